@@ -1,0 +1,150 @@
+"""Back-ends compared on the same problem: shadow mode, their own closed loops, and timing.
+
+Shadow mode: one closed loop is driven by the reference back-end; at every step, every back-end
+solves the same QP from the same state, and its first move is compared with the reference's,
+separately on steps where the reference's plan touches a bound and steps where it does not.
+The clipped closed form is a different controller when a bound is active, so it is judged on
+inactive steps only. Each back-end then runs its own closed loop, for its metrics.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .experiment import metric_rows
+from .simulate import simulate_variant
+from .solvers import REGISTRY, make_backend
+
+
+@dataclass
+class ShadowRecord:
+    """One back-end's first moves against the reference's, step by step."""
+
+    solver: str
+    exact: bool
+    diff: list[float] = field(default_factory=list)  # |Δu − Δu_ref| (NaN when the back-end failed)
+    solve_time: list[float] = field(default_factory=list)
+    ok: list[bool] = field(default_factory=list)
+
+
+@dataclass
+class VariantComparison:
+    variant: str
+    reference: str
+    active: np.ndarray  # bool per step: the reference's plan touches a bound
+    t: np.ndarray
+    shadows: dict[str, ShadowRecord]
+    loop_rows: dict[str, dict]  # solver -> the metrics row of its own closed loop
+    loop_u_diff: dict[str, float]  # solver -> max |u − u_ref| over its own closed loop
+
+
+def is_exact(name: str) -> bool:
+    return name.startswith("qpsolvers:") or REGISTRY[name].exact
+
+
+def compare_variant(scenario, variant: str, settings, solvers: list[str], reference: str,
+                    options: dict[str, dict] | None = None, progress=None) -> VariantComparison:
+    """Shadow-mode comparison, then each back-end's own closed loop, for one variant."""
+    options = options or {}
+    ref_settings = settings.model_copy(update={"solver": reference, "solver_options": options.get(reference, {})})
+    shadow_names = [s for s in solvers if s != reference]
+    records = {name: ShadowRecord(name, is_exact(name)) for name in [reference, *shadow_names]}
+    backends = {}
+    active = []
+
+    from .controller import EnergyMPC
+    from .simulate import design_from_scenario
+
+    # every back-end gets its own controller (and so its own QP and warm start) on the same model
+    model = design_from_scenario(scenario)
+    controllers = {}
+    for name in shadow_names:
+        controllers[name] = EnergyMPC.from_settings(
+            model, settings.model_copy(update={"solver": name, "solver_options": options.get(name, {})}))
+        backends[name] = controllers[name].backend
+
+    def on_step(k, dx0, dx1, y, reference_value, u_prev, res):
+        ref_ctrl = on_step.controller
+        qp = ref_ctrl.qp
+        q = qp.linear_term((dx0, dx1), y, reference_value, u_prev)
+        lower, upper = qp.bounds(u_prev)
+        ref_move = res.u - u_prev  # the reference's applied move (already clipped)
+        active.append(res.active)
+        records[reference].diff.append(0.0)
+        records[reference].solve_time.append(res.solve_time)
+        records[reference].ok.append(res.ok)
+        for name in shadow_names:
+            ctrl = controllers[name]
+            if ctrl.closed_form:
+                t0 = time.perf_counter()
+                move = ctrl.closed_form_move(dx0, dx1, y, reference_value, u_prev)
+                ok, st = True, time.perf_counter() - t0
+            else:
+                sol = backends[name].solve(q, lower, upper)
+                ok, st = sol.ok, sol.solve_time
+                move = float(sol.x[0]) if sol.ok else math.nan
+            rec = records[name]
+            rec.diff.append(abs(move - ref_move) if ok else math.nan)
+            rec.solve_time.append(st)
+            rec.ok.append(ok)
+
+    # the reference loop, with a hook that also gives us its controller's QP
+    from . import simulate as sim
+
+    ref_ctrl = EnergyMPC.from_settings(model, ref_settings)
+    on_step.controller = ref_ctrl
+    inputs = sim.loop_inputs(scenario, settings.state, settings.prediction_horizon)
+    ref_traj = sim.run_loop(ref_ctrl, sim.plant_from_scenario(scenario), inputs, variant, on_step)
+    if progress:
+        progress(f"{variant}: shadow mode done")
+
+    loop_rows, loop_u_diff = {}, {}
+    for name in [reference, *shadow_names]:
+        s = settings.model_copy(update={"solver": name, "solver_options": options.get(name, {})})
+        traj = ref_traj if name == reference else simulate_variant(scenario, variant, s)
+        row = metric_rows(_single(scenario, variant, s), {variant: traj}, scenario.seed)[0]
+        loop_rows[name] = row
+        loop_u_diff[name] = float(np.max(np.abs(traj.u - ref_traj.u)))
+        if progress:
+            progress(f"{variant}: {name} closed loop done")
+    return VariantComparison(variant, reference, np.array(active, dtype=bool), ref_traj.t, records, loop_rows, loop_u_diff)
+
+
+def _single(scenario, variant, settings):
+    """The scenario with only `variant`, under `settings`, as its own baseline."""
+    return scenario.model_copy(update={
+        "controller": settings, "compare": {variant: {}}, "baseline": variant,
+    })
+
+
+def summary_rows(cmp: VariantComparison, tol: float) -> list[dict]:
+    """One row per back-end for solvers.csv, with the verdict against `tol`."""
+    rows = []
+    inactive = ~cmp.active
+    for name, rec in cmp.shadows.items():
+        diff = np.array(rec.diff, dtype=float)
+        st = np.array(rec.solve_time, dtype=float) * 1e6
+        ok = np.array(rec.ok, dtype=bool)
+        d_in = diff[inactive]
+        d_act = diff[cmp.active]
+        max_in = float(np.nanmax(d_in)) if np.any(np.isfinite(d_in)) else math.nan
+        max_act = float(np.nanmax(d_act)) if np.any(np.isfinite(d_act)) else math.nan
+        judged = diff if rec.exact else np.where(inactive, diff, 0.0)
+        bad = np.flatnonzero((judged > tol) | ~ok)
+        loop = cmp.loop_rows[name]
+        rows.append({
+            "variant": cmp.variant, "solver": name, "role": "reference" if name == cmp.reference else "shadow",
+            "exact": rec.exact, "steps": len(diff), "active_steps": int(cmp.active.sum()),
+            "max_diff_inactive": max_in, "max_diff_active": max_act if rec.exact else math.nan,
+            "failed_steps": int((~ok).sum()), "steps_over_tol": len(bad), "tol": tol,
+            "agrees": len(bad) == 0, "first_bad_steps": " ".join(str(k) for k in bad[:10]),
+            "solve_time_median_us": float(np.median(st)), "solve_time_p95_us": float(np.percentile(st, 95)),
+            "loop_energy": loop["energy"], "loop_mean_abs_error": loop["mean_abs_error"],
+            "loop_max_abs_error": loop["max_abs_error"], "loop_settling_time": loop["settling_time"],
+            "loop_solver_failures": loop["solver_failures"], "loop_max_u_diff": cmp.loop_u_diff[name],
+        })
+    return rows

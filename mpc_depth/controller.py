@@ -1,0 +1,113 @@
+"""EnergyMPC: one controller variant, from its settings to u(k) at every sample.
+
+The QP (H, the pieces of q, the bounds) is built once in the constructor and the back-end set up
+once; `step` only forms the new linear term and bounds. The closed form takes a fast path: its
+first move is a precomputed gain applied to a handful of floats.
+
+Saturation: the applied input is always clipped to ±u_max. Failure policy when a QP back-end does
+not solve: `fallback` applies the clipped closed form, `hold` keeps u(k−1), `raise` stops with
+`SolverFailedError`. A NaN never reaches the plant.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SolverFailedError
+from .model import DiscreteModel
+from .prediction import prediction_matrices
+from .qp import EnergyQP, build_qp
+from .solvers import make_backend
+
+
+@dataclass(frozen=True)
+class StepResult:
+    u: float
+    solve_time: float  # s
+    ok: bool  # the back-end solved (the closed form always does)
+    iterations: int
+    active: bool  # a bound was active: the clipped first move (closed) or the plan touching the box (QP)
+    status: str
+
+
+class EnergyMPC:
+    """Velocity-form MPC with the quadratic energy term β‖U‖² (Γ_y = I, Γ_u = αI, Θ = βI)."""
+
+    def __init__(self, model: DiscreteModel, *, alpha: float, beta: float, prediction_horizon: int,
+                 control_horizon: int, u_max: float, solver: str = "closed", solver_options: dict | None = None,
+                 reference_preview: bool = False, on_failure: str = "fallback") -> None:
+        if on_failure not in ("fallback", "hold", "raise"):
+            raise ValueError(f"expected on_failure fallback | hold | raise, found {on_failure!r}")
+        self.model = model
+        self.prediction = prediction_matrices(model, prediction_horizon, control_horizon)
+        self.qp: EnergyQP = build_qp(self.prediction, alpha, beta, u_max)
+        self.u_max = float(u_max)
+        self.solver = solver
+        self.reference_preview = bool(reference_preview)
+        self.on_failure = on_failure
+        gain = self.qp.first_move_gain()
+        self._gx0, self._gx1 = (float(g) for g in gain.x)
+        self._gy = gain.y
+        self._gu = gain.u
+        self._gR = gain.R
+        self.backend = make_backend(solver, solver_options)
+        self.closed_form = solver == "closed"
+        self.backend.setup(self.qp)
+
+    @classmethod
+    def from_settings(cls, model: DiscreteModel, settings) -> "EnergyMPC":
+        """From a scenario's ControllerSettings (or anything with the same attributes)."""
+        return cls(model, alpha=settings.alpha, beta=settings.beta,
+                   prediction_horizon=settings.prediction_horizon, control_horizon=settings.control_horizon,
+                   u_max=settings.u_max, solver=settings.solver, solver_options=dict(settings.solver_options),
+                   reference_preview=settings.reference_preview, on_failure=settings.on_failure)
+
+    @property
+    def horizon(self) -> tuple[int, int]:
+        return self.prediction.horizons
+
+    def closed_form_move(self, dx0: float, dx1: float, y: float, reference, u_prev: float) -> float:
+        """Δu(k) of the unconstrained closed form (eq. 23), before clipping."""
+        if self.reference_preview:
+            return (self._gx0 * dx0 + self._gx1 * dx1 + self._gy * y + float(self._gR @ reference)
+                    + self._gu * u_prev)
+        return self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference) + self._gu * u_prev
+
+    def _clip(self, u: float) -> tuple[float, bool]:
+        if u > self.u_max:
+            return self.u_max, True
+        if u < -self.u_max:
+            return -self.u_max, True
+        return u, False
+
+    def step(self, k: int, dx0: float, dx1: float, y: float, reference, u_prev: float) -> StepResult:
+        """u(k) from Δx(k) = (dx0, dx1), the measured y(k), the reference and u(k−1).
+
+        `reference` is r(k) (a float, held over the horizon) or, with reference_preview, the
+        vector R(k+1) of the next p set-points.
+        """
+        if self.closed_form:
+            t0 = time.perf_counter()
+            u, clipped = self._clip(u_prev + self.closed_form_move(dx0, dx1, y, reference, u_prev))
+            return StepResult(u, time.perf_counter() - t0, True, 0, clipped, "solved")
+        qp = self.qp
+        q = qp.linear_term((dx0, dx1), y, reference, u_prev)
+        lower, upper = qp.bounds(u_prev)
+        sol = self.backend.solve(q, lower, upper)
+        if sol.ok:
+            plan_u = qp.A @ sol.x
+            active = bool(np.any(plan_u >= upper - 1e-7) or np.any(plan_u <= lower + 1e-7))
+            u, _ = self._clip(u_prev + float(sol.x[0]))
+            return StepResult(u, sol.solve_time, True, sol.iterations, active, sol.status)
+        if self.on_failure == "raise":
+            raise SolverFailedError(f"{self.solver} failed at step {k} with status {sol.status!r} (on_failure: raise)")
+        if self.on_failure == "hold":
+            u = u_prev
+        else:
+            u = self.closed_form_move(dx0, dx1, y, reference, u_prev) + u_prev
+        u, clipped = self._clip(u if math.isfinite(u) else u_prev)
+        return StepResult(u, sol.solve_time, False, sol.iterations, clipped, sol.status)

@@ -1,0 +1,60 @@
+"""The simulated vehicle: the nonlinear heave dynamics of eq. 27, and the depth sensor's noise.
+
+The controller's design model (`model.py`) is eq. 27 linearised at v_z = 0 and discretised exactly;
+this plant keeps the |z'| damping term and integrates it with fixed-step RK4 while u is held over
+the sample (zero-order hold). The model uncertainty x of the paper's section 4.4 scales the
+plant's continuous-time A_c by (1 − x) with B_c kept; for the output z that is the same as the
+mass M/(1 − x) with the damping coefficients unchanged, which is how it is applied here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class HeavePlant:
+    """(M / (1 − x)) z'' + (d1 + d2 |z'|) z' = u, integrated over one sample with u held."""
+
+    def __init__(self, mass: float, linear_damping: float, quadratic_damping: float, sample_time: float,
+                 uncertainty: float = 0.0, substeps: int = 10) -> None:
+        if not uncertainty < 1.0:
+            raise ValueError(f"expected uncertainty x < 1, found {uncertainty}")
+        self.mass = float(mass) / (1.0 - float(uncertainty))
+        self.linear_damping = float(linear_damping)
+        self.quadratic_damping = float(quadratic_damping)
+        self.sample_time = float(sample_time)
+        self.substeps = int(substeps)
+
+    def step(self, z: float, v: float, u: float) -> tuple[float, float]:
+        """The state one sample later. Plain floats throughout: numpy scalars here double the run time."""
+        inv_m = 1.0 / self.mass
+        d1 = self.linear_damping
+        d2 = self.quadratic_damping
+        h = self.sample_time / self.substeps
+        h2 = 0.5 * h
+        h6 = h / 6.0
+        u = float(u)
+        for _ in range(self.substeps):
+            a1 = (u - (d1 + d2 * abs(v)) * v) * inv_m
+            v2 = v + h2 * a1
+            a2 = (u - (d1 + d2 * abs(v2)) * v2) * inv_m
+            v3 = v + h2 * a2
+            a3 = (u - (d1 + d2 * abs(v3)) * v3) * inv_m
+            v4 = v + h * a3
+            a4 = (u - (d1 + d2 * abs(v4)) * v4) * inv_m
+            z += h6 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+            v += h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        return z, v
+
+
+def noise_sigma_from_dbw(dbw: float) -> float:
+    """Standard deviation in metres of noise whose power is `dbw` dB in mm² (28 dBW -> 0.02512 m)."""
+    return math.sqrt(10.0 ** (dbw / 10.0)) * 1e-3
+
+
+def measurement_noise(sigma: float, n_samples: int, seed: int | np.random.SeedSequence) -> np.ndarray:
+    """White Gaussian depth noise, one draw per sample, from a numpy Generator seeded by `seed`."""
+    rng = np.random.default_rng(seed)
+    return rng.normal(0.0, 1.0, n_samples) * float(sigma)

@@ -1,0 +1,136 @@
+"""The energy-augmented condensed QP (eqs. 14, 19-22), built once per controller.
+
+With Γ_y = I, Γ_u = αI and Θ = βI, the cost of eq. 14 in the decision ΔU (m × 1) is
+
+    J = ‖S_u ΔU − e‖² + α²‖ΔU‖² + β‖u(k−1)·1 + I_Δ ΔU‖²,     e = R(k+1) − S_x Δx(k) − I_c y(k)
+
+which, up to a constant, is ½ ΔUᵀ H ΔU + qᵀ ΔU with
+
+    H = 2 (S_uᵀS_u + α² I + β I_ΔᵀI_Δ)                       (eq. 20, "E")
+    q = −2 (S_uᵀ e − β I_Δᵀ 1 u(k−1))                         (eq. 21, "F")
+
+and the box −u_max ≤ u(k−1)·1 + I_Δ ΔU ≤ u_max on every input of the control horizon.
+H is fixed; only q and the bounds change from step to step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+
+from .prediction import Prediction
+
+
+@dataclass(frozen=True)
+class FirstMoveGain:
+    """Unconstrained first move as a handful of numbers.
+
+    Held set-point: Δu(k) = x·Δx(k) + y·(y(k) − r(k)) + u·u(k−1).
+    With preview:   Δu(k) = x·Δx(k) + y·y(k) + R·R(k+1) + u·u(k−1)   (and R.sum() == −y).
+    """
+
+    x: np.ndarray  # n
+    y: float
+    u: float
+    R: np.ndarray  # p
+
+
+@dataclass(frozen=True)
+class EnergyQP:
+    """½ ΔUᵀ H ΔU + qᵀ ΔU  s.t.  lb − u(k−1) ≤ I_Δ ΔU ≤ ub − u(k−1)."""
+
+    H: np.ndarray  # m × m, symmetric positive definite
+    A: np.ndarray  # m × m, I_Δ (constraint matrix)
+    Q_x: np.ndarray  # m × n:   q = Q_x Δx + q_y y + Q_r R + q_u u(k−1)
+    q_y: np.ndarray  # m
+    Q_r: np.ndarray  # m × p
+    q_u: np.ndarray  # m
+    u_max: float
+    alpha: float
+    beta: float
+    _chol: tuple = field(repr=False, compare=False, default=None)
+
+    @property
+    def n_vars(self) -> int:
+        return self.H.shape[0]
+
+    def linear_term(self, dx: np.ndarray, y: float, reference: float | np.ndarray, u_prev: float) -> np.ndarray:
+        """q for the state increment `dx`, measured output `y`, reference (a scalar is held over p)."""
+        q = self.Q_x @ np.asarray(dx, dtype=float) + self.q_y * y + self.q_u * u_prev
+        if np.ndim(reference) == 0:
+            return q - self.q_y * float(reference)  # Q_r @ (r·1) = −q_y r
+        return q + self.Q_r @ np.asarray(reference, dtype=float)
+
+    def bounds(self, u_prev: float) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds on I_Δ ΔU."""
+        m = self.n_vars
+        return np.full(m, -self.u_max - u_prev), np.full(m, self.u_max - u_prev)
+
+    def unconstrained(self, q: np.ndarray) -> np.ndarray:
+        """The minimiser without bounds, −H⁻¹ q (eq. 22)."""
+        return -cho_solve(self._chol, q)
+
+    def cost(self, dU: np.ndarray, q: np.ndarray) -> float:
+        return float(0.5 * dU @ self.H @ dU + q @ dU)
+
+    def first_move_gain(self) -> FirstMoveGain:
+        """The first row of −H⁻¹ applied to each part of q: the closed form as a handful of numbers."""
+        row = -cho_solve(self._chol, np.eye(self.n_vars)[:, 0])  # −H⁻¹ e₁ (H symmetric)
+        return FirstMoveGain(
+            x=row @ self.Q_x,
+            y=float(row @ self.q_y),
+            u=float(row @ self.q_u),
+            R=row @ self.Q_r,
+        )
+
+    def kkt_residuals(self, dU: np.ndarray, q: np.ndarray, u_prev: float) -> dict[str, float]:
+        """Stationarity, primal feasibility and complementarity of a candidate solution.
+
+        The multipliers are recovered from the active set by least squares, so this needs no dual
+        solution from the back-end and judges every back-end the same way.
+        """
+        lower, upper = self.bounds(u_prev)
+        Ax = self.A @ dU
+        scale = max(1.0, self.u_max)
+        tol = 1e-7 * scale
+        at_upper = Ax >= upper - tol
+        at_lower = Ax <= lower + tol
+        active = at_upper | at_lower
+        grad = self.H @ dU + q
+        lam = np.zeros(self.n_vars)  # signed: positive pushes against the upper bound
+        if active.any():
+            A_act = self.A[active]
+            lam_act, *_ = np.linalg.lstsq(A_act.T, -grad, rcond=None)
+            lam[active] = lam_act
+        stationarity = np.abs(grad + self.A.T @ lam).max()
+        primal = max(0.0, float((Ax - upper).max()), float((lower - Ax).max()))
+        wrong_sign = np.where(at_upper, np.minimum(lam, 0.0), 0.0) + np.where(at_lower & ~at_upper, np.maximum(lam, 0.0), 0.0)
+        return {
+            "stationarity": float(stationarity),
+            "primal": primal,
+            "dual_sign": float(np.abs(wrong_sign).max()),
+            "n_active": int(active.sum()),
+        }
+
+
+def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float) -> EnergyQP:
+    """Assemble H and the pieces of q once (eqs. 20-21)."""
+    S_u, S_x, I_c, I_d = pred.S_u, pred.S_x, pred.I_c, pred.I_delta
+    p, m = S_u.shape
+    H = 2.0 * (S_u.T @ S_u + alpha**2 * np.eye(m) + beta * I_d.T @ I_d)
+    H = 0.5 * (H + H.T)
+    ones_m = np.ones(m)
+    return EnergyQP(
+        H=H,
+        A=I_d.copy(),
+        Q_x=2.0 * S_u.T @ S_x,
+        q_y=2.0 * S_u.T @ I_c.ravel(),
+        Q_r=-2.0 * S_u.T,
+        q_u=2.0 * beta * I_d.T @ ones_m,
+        u_max=float(u_max),
+        alpha=float(alpha),
+        beta=float(beta),
+        _chol=cho_factor(H),
+    )

@@ -1,0 +1,117 @@
+"""Writers for run outputs: CSV (deterministic float text) and JSON with provenance.
+
+Every file is written to a temporary name beside it and renamed into place, so a crash or Ctrl-C
+never leaves a half-written file behind. Floats are written as Python's shortest round-trip text,
+so the same numbers always give the same bytes.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import platform
+import sys
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from .errors import OutputExistsError
+
+# columns holding wall-clock measurements: they differ from run to run, so they are written only
+# when asked for (`--timing`) and the files stay byte-identical otherwise
+TIMING_COLUMNS = ("solve_time_median_us", "solve_time_p95_us", "solve_time_max_us")
+
+VERSIONED_PACKAGES = ("mpc-depth", "numpy", "scipy", "osqp", "clarabel", "daqp", "qpsolvers", "pydantic", "pyyaml")
+
+
+def cell(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return ""
+        return repr(value)
+    if hasattr(value, "item"):  # numpy scalar
+        return cell(value.item())
+    return str(value)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "w", encoding="utf-8", newline="") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def csv_text(header: Sequence[str], rows: Iterable[Sequence]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    for row in rows:
+        writer.writerow([cell(v) for v in row])
+    return buf.getvalue()
+
+
+def write_rows_csv(path: Path, rows: list[dict], timing: bool = False) -> None:
+    """Rows of dicts with one header; timing columns blank unless `timing`."""
+    if not rows:
+        atomic_write_text(path, "")
+        return
+    header = list(rows[0])
+    blank = set() if timing else set(TIMING_COLUMNS)
+    atomic_write_text(path, csv_text(header, ([math.nan if k in blank else r[k] for k in header] for r in rows)))
+
+
+def write_trajectory_csv(path: Path, trajectories: dict, timing: bool = False) -> None:
+    """t, r, then z, y, u (and v, active, ok, iterations, status) for each variant, a row per sample."""
+    names = list(trajectories)
+    first = trajectories[names[0]]
+    per = ["z", "v", "y", "u", "active", "ok", "iterations", "status"] + (["solve_time_us"] if timing else [])
+    header = ["t", "r"] + [f"{col}_{name}" for name in names for col in per]
+    columns = [first.t.tolist(), first.r.tolist()]
+    for name in names:
+        tr = trajectories[name]
+        columns += [tr.z.tolist(), tr.v.tolist(), tr.y.tolist(), tr.u.tolist(), tr.active.tolist(), tr.ok.tolist(),
+                    tr.iterations.tolist(), list(tr.status)]
+        if timing:
+            columns.append((tr.solve_time * 1e6).tolist())
+    atomic_write_text(path, csv_text(header, zip(*columns)))
+
+
+def versions() -> dict[str, str | None]:
+    from .solvers import package_version
+
+    out = {name: package_version(name) for name in VERSIONED_PACKAGES}
+    out["python"] = platform.python_version()
+    return out
+
+
+def write_json(path: Path, data: dict) -> None:
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False, default=_json_default) + "\n")
+
+
+def _json_default(obj):
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def provenance(command: Sequence[str] | None = None) -> dict:
+    return {"versions": versions(), "platform": platform.platform(),
+            "command": list(command) if command is not None else list(sys.argv)}
+
+
+def prepare_output_dir(path: Path, force: bool) -> Path:
+    """Create the output folder; refuse an existing non-empty one unless `force`."""
+    path = Path(path)
+    if path.exists() and any(path.iterdir()) and not force:
+        raise OutputExistsError(f"output folder {path} exists already; pass --force to write into it, or --out another")
+    path.mkdir(parents=True, exist_ok=True)
+    return path

@@ -1,0 +1,145 @@
+"""The closed loop: a controller variant on the nonlinear plant with a noisy depth sensor.
+
+Timing (the paper's): at t_k = k·Tc the depth is measured, u(k) is computed and held over
+[t_k, t_k + Tc). Δx(0) = 0 and u(−1) = 0. Every variant of a scenario sees the same noise
+sequence (drawn from the scenario's seed), so differences between variants are the controllers'.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .controller import EnergyMPC
+from .model import DiscreteModel, Vehicle, design_model
+from .plant import HeavePlant, measurement_noise
+from .reference import reference_signal
+
+
+@dataclass
+class Trajectory:
+    """One closed-loop run, sample by sample."""
+
+    name: str
+    t: np.ndarray
+    r: np.ndarray  # reference r(k)
+    z: np.ndarray  # true depth
+    v: np.ndarray  # true heave velocity
+    y: np.ndarray  # measured depth
+    u: np.ndarray  # applied input
+    solve_time: np.ndarray  # s per step
+    ok: np.ndarray  # bool, the back-end solved
+    iterations: np.ndarray
+    active: np.ndarray  # bool, a bound was active
+    status: list[str] = field(default_factory=list)
+
+    @property
+    def solver_failures(self) -> int:
+        return int(np.count_nonzero(~self.ok))
+
+
+@dataclass(frozen=True)
+class LoopInputs:
+    """Everything a run needs besides the controller, as numbers and arrays."""
+
+    t: np.ndarray  # n samples
+    reference: np.ndarray  # r at t_0 ... t_{n+p} (extended past the end for preview)
+    noise: np.ndarray  # n samples, metres
+    z0: float
+    v0: float
+    state: str  # "true" | "model" | "measured"
+
+
+def design_from_scenario(scenario) -> DiscreteModel:
+    """The controller's model: the scenario's nominal vehicle, linearised at v_z = 0, ZOH."""
+    plant = scenario.plant
+    vehicle = Vehicle(plant.mass, plant.linear_damping, plant.quadratic_damping)
+    return design_model(vehicle, scenario.sample_time)
+
+
+def plant_from_scenario(scenario) -> HeavePlant:
+    p = scenario.plant
+    return HeavePlant(p.mass, p.linear_damping, p.quadratic_damping, scenario.sample_time,
+                      uncertainty=p.uncertainty, substeps=p.substeps)
+
+
+def loop_inputs(scenario, state: str, horizon: int, seed=None) -> LoopInputs:
+    n = scenario.n_samples
+    ts = scenario.sample_time
+    t_ext = np.arange(n + horizon + 1) * ts
+    ref = reference_signal(scenario.reference, t_ext, scenario.initial.depth)
+    noise = measurement_noise(scenario.noise.sigma, n, scenario.seed if seed is None else seed)
+    return LoopInputs(t=t_ext[:n], reference=ref, noise=noise, z0=float(scenario.initial.depth),
+                      v0=float(scenario.initial.velocity), state=state)
+
+
+def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name: str = "mpc",
+             on_step=None) -> Trajectory:
+    """Step the closed loop over all samples. Plain floats in the loop; arrays only to record.
+
+    `on_step(k, dx0, dx1, y, reference, u_prev, result)`, when given, sees every controller call
+    (the solver comparison replays each step's QP on other back-ends from it).
+    """
+    n = len(inputs.t)
+    p = controller.horizon[0]
+    ts = plant.sample_time
+    ref = inputs.reference
+    ref_list = ref.tolist()
+    noise = inputs.noise.tolist()
+    preview = controller.reference_preview
+    state = inputs.state
+    A = controller.model.A
+    B = controller.model.B.ravel()
+    a00, a01, a10, a11 = (float(a) for a in A.ravel())
+    b0, b1 = float(B[0]), float(B[1])
+
+    z, v = inputs.z0, inputs.v0
+    z_prev, v_prev = z, v  # Δx(0) = 0
+    xm0, xm1 = z, v  # internal-model state estimate
+    xm0_prev, xm1_prev = z, v
+    y_prev = None
+    vm_prev = inputs.v0  # finite-difference velocity estimate
+    u_prev = 0.0
+    zs, vs, ys, us = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+    times, oks, iters, actives, statuses = [0.0] * n, [True] * n, [0] * n, [False] * n, [""] * n
+    for k in range(n):
+        y = z + noise[k]
+        if state == "true":
+            dx0, dx1 = z - z_prev, v - v_prev
+        elif state == "model":
+            if k > 0:
+                xm0, xm1 = a00 * xm0 + a01 * xm1 + b0 * u_prev, a10 * xm0 + a11 * xm1 + b1 * u_prev
+            dx0, dx1 = xm0 - xm0_prev, xm1 - xm1_prev
+            xm0_prev, xm1_prev = xm0, xm1
+        else:  # "measured": finite differences of the noisy depth
+            if y_prev is None:
+                dx0 = dx1 = 0.0
+            else:
+                vm = (y - y_prev) / ts
+                dx0, dx1 = y - y_prev, vm - vm_prev
+                vm_prev = vm
+            y_prev = y
+        reference = ref[k + 1:k + 1 + p] if preview else ref_list[k]
+        res = controller.step(k, dx0, dx1, y, reference, u_prev)
+        if on_step is not None:
+            on_step(k, dx0, dx1, y, reference, u_prev, res)
+        u = res.u
+        zs[k], vs[k], ys[k], us[k] = z, v, y, u
+        times[k], oks[k], iters[k], actives[k], statuses[k] = res.solve_time, res.ok, res.iterations, res.active, res.status
+        z_prev, v_prev = z, v
+        z, v = plant.step(z, v, u)
+        u_prev = u
+    return Trajectory(
+        name=name, t=inputs.t.copy(), r=ref[:n].copy(), z=np.array(zs), v=np.array(vs), y=np.array(ys),
+        u=np.array(us), solve_time=np.array(times), ok=np.array(oks, dtype=bool), iterations=np.array(iters),
+        active=np.array(actives, dtype=bool), status=statuses,
+    )
+
+
+def simulate_variant(scenario, name: str, settings, seed=None, on_step=None) -> Trajectory:
+    """One variant of a scenario through the closed loop."""
+    controller = EnergyMPC.from_settings(design_from_scenario(scenario), settings)
+    inputs = loop_inputs(scenario, settings.state, settings.prediction_horizon, seed)
+    return run_loop(controller, plant_from_scenario(scenario), inputs, name, on_step)
+

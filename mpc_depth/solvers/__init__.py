@@ -1,0 +1,75 @@
+"""QP back-ends behind one interface (`base.Backend`), and the registry that makes them by name.
+
+Each back-end lives in its own module and imports its library only when it is set up, so
+`import mpc_depth` imports no solver.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+from dataclasses import dataclass
+
+from ..errors import SolverNotInstalledError
+from .base import Backend, Solution
+
+
+@dataclass(frozen=True)
+class BackendInfo:
+    name: str
+    module: str  # our adapter module
+    cls: str
+    package: str  # the distribution it needs
+    exact: bool
+    summary: str
+
+    @property
+    def install_hint(self) -> str:
+        return f"pip install {self.package}"
+
+
+REGISTRY: dict[str, BackendInfo] = {
+    "closed": BackendInfo("closed", ".closed", "ClosedForm", "numpy", False, "unconstrained closed form (eq. 22), u clipped"),
+    "osqp": BackendInfo("osqp", ".osqp_", "OSQPBackend", "osqp", True, "operator splitting (ADMM), tight tolerances, polished"),
+    "clarabel": BackendInfo("clarabel", ".clarabel_", "ClarabelBackend", "clarabel", True, "interior point"),
+    "daqp": BackendInfo("daqp", ".daqp_", "DAQPBackend", "daqp", True, "dual active set, the fastest exact back-end here"),
+}
+
+
+def package_version(package: str) -> str | None:
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def is_installed(name: str) -> bool:
+    if name.startswith("qpsolvers:"):
+        return package_version("qpsolvers") is not None
+    return package_version(REGISTRY[name].package) is not None
+
+
+def make_backend(name: str, options: dict | None = None) -> Backend:
+    """A fresh back-end by name: `closed`, `osqp`, `clarabel`, `daqp` or `qpsolvers:NAME`."""
+    if name.startswith("qpsolvers:"):
+        if package_version("qpsolvers") is None:
+            raise SolverNotInstalledError("back-end 'qpsolvers:...' needs qpsolvers: pip install qpsolvers")
+        from .qpsolvers_ import QpsolversBackend
+
+        return QpsolversBackend(name.split(":", 1)[1], options)
+    if name not in REGISTRY:
+        raise SolverNotInstalledError(
+            f"unknown back-end {name!r}; known: {', '.join(REGISTRY)} or qpsolvers:NAME"
+        )
+    info = REGISTRY[name]
+    if package_version(info.package) is None:
+        installed = [n for n in REGISTRY if is_installed(n)]
+        raise SolverNotInstalledError(
+            f"back-end {name!r} needs the package {info.package!r}, which is not installed "
+            f"(install it with: {info.install_hint}); installed back-ends: {', '.join(installed)}"
+        )
+    module = importlib.import_module(info.module, __name__)
+    return getattr(module, info.cls)(options)
+
+
+__all__ = ["Backend", "Solution", "REGISTRY", "BackendInfo", "make_backend", "is_installed", "package_version"]

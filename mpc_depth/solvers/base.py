@@ -1,0 +1,47 @@
+"""The one small interface every QP back-end implements.
+
+A back-end is set up once with the fixed part of the QP (H and the constraint matrix), then asked
+at each step to solve for a new linear term and new bounds. It times its own solve, maps its
+library's status onto `Solution.ok`, and never raises for a failed solve: a failure is a
+`Solution` with ok=False and x=None, which the controller's failure policy handles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..qp import EnergyQP
+
+
+@dataclass(frozen=True)
+class Solution:
+    x: np.ndarray | None  # the optimal ΔU, None when the solve failed
+    ok: bool
+    status: str  # the back-end's own status name
+    iterations: int
+    solve_time: float  # seconds, measured around the library's solve call
+
+
+class Backend(Protocol):
+    name: str
+    exact: bool  # True when the back-end solves the box-constrained QP (closed form: False)
+
+    def setup(self, qp: EnergyQP) -> None: ...
+
+    def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Solution: ...
+
+
+def merge_options(name: str, defaults: dict[str, Any], options: dict[str, Any], allowed: set[str] | None) -> dict[str, Any]:
+    """Defaults overridden by the user's options, passed through unchanged; unknown names rejected."""
+    from ..errors import SolverOptionError
+
+    if allowed is not None:
+        unknown = sorted(set(options) - allowed)
+        if unknown:
+            raise SolverOptionError(
+                f"unknown {name} option(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(allowed))}"
+            )
+    return {**defaults, **options}

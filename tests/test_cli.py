@@ -1,0 +1,97 @@
+"""The command line through the installed `mpc-depth` entry point, un-mocked."""
+
+import csv
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import PAPER
+
+ENTRY = shutil.which("mpc-depth", path=str(Path(sys.executable).parent)) or shutil.which("mpc-depth")
+
+
+def cli(*args, cwd=None):
+    assert ENTRY, "the mpc-depth entry point is not installed"
+    return subprocess.run([ENTRY, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def test_run_end_to_end(tmp_path):
+    out = tmp_path / "step"
+    res = cli("run", PAPER / "step.yaml", "--out", out)
+    assert res.returncode == 0, res.stderr
+    assert "energy Σu² (N²)" in res.stdout and "conventional" in res.stdout
+    rows = list(csv.DictReader(open(out / "metrics.csv")))
+    assert [r["controller"] for r in rows] == ["conventional", "energy"]
+    energy = {r["controller"]: r for r in rows}
+    assert 30 <= float(energy["energy"]["reduction_pct"]) <= 40
+    assert float(energy["conventional"]["settling_time"]) == pytest.approx(12.67, abs=0.005)
+    assert float(energy["energy"]["settling_time"]) == pytest.approx(12.83, abs=0.005)
+    header = next(csv.reader(open(out / "trajectory.csv")))
+    assert header[:2] == ["t", "r"] and {"z_energy", "y_energy", "u_energy", "u_conventional"} <= set(header)
+    meta = json.load(open(out / "run.json"))
+    assert meta["seed"] == 0 and meta["scenario"]["controller"]["prediction_horizon"] == 80
+    assert meta["versions"]["numpy"] and meta["versions"]["osqp"]
+
+
+def test_two_noise_free_runs_are_byte_identical(tmp_path):
+    for name in ("a", "b"):
+        res = cli("run", PAPER / "sine.yaml", "--set", "noise.std=0", "--out", tmp_path / name)
+        assert res.returncode == 0, res.stderr
+    for f in ("metrics.csv", "trajectory.csv"):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes()
+
+
+def test_existing_output_folder_is_not_overwritten(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    res = cli("run", PAPER / "step.yaml", "--out", out)
+    assert res.returncode == 2 and "--force" in res.stderr
+    assert not (out / "metrics.csv").exists()
+    assert cli("run", PAPER / "step.yaml", "--out", out, "--force").returncode == 0
+    assert (out / "keep.txt").read_text() == "precious" and (out / "metrics.csv").exists()
+
+
+def test_default_output_folder(tmp_path):
+    res = cli("run", PAPER / "step.yaml", "--set", "compare={mpc: {}}", "--set", "baseline=mpc", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    (folder,) = (tmp_path / "runs").iterdir()
+    assert folder.name.startswith("paper-step-") and (folder / "metrics.csv").exists()
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["run", "missing.yaml"], "missing.yaml"),
+        (["run", PAPER / "step.yaml", "--set", "controller.betaa=1"], "betaa"),
+        (["run", PAPER / "step.yaml", "--set", "controller.control_horizon=100"], "control_horizon"),
+        (["run", PAPER / "step.yaml", "--set", "controller.solver=nosuch"], "solver"),
+        (["validate", PAPER / "step.yaml", "--set", "noise.std=-1"], "noise.std"),
+    ],
+)
+def test_bad_input_exits_2_without_a_traceback(tmp_path, args, message):
+    res = cli(*args, cwd=tmp_path)
+    assert res.returncode == 2, (res.stdout, res.stderr)
+    assert message in res.stderr
+    assert "Traceback" not in res.stderr
+
+
+def test_validate_and_solvers():
+    res = cli("validate", PAPER / "triangle.yaml")
+    assert res.returncode == 0 and "ok" in res.stdout
+    res = cli("solvers")
+    assert res.returncode == 0
+    for name in ("closed", "osqp", "clarabel", "daqp", "qpsolvers:NAME"):
+        assert name in res.stdout
+
+
+def test_help_explains_every_command():
+    res = cli("--help")
+    assert res.returncode == 0
+    for command in ("run", "validate", "solvers"):
+        assert command in res.stdout
+    assert "--set" in cli("run", "--help").stdout

@@ -1,0 +1,57 @@
+import numpy as np
+import pytest
+
+from mpc_depth.model import Vehicle, design_model, zoh
+from mpc_depth.plant import HeavePlant, noise_sigma_from_dbw
+
+
+def test_design_model_matches_table_1(paper_model):
+    # READING.md: A = [[1, 0.14640], [0, 0.76703]], B = [9.43e-5, 1.0838e-3]
+    np.testing.assert_allclose(paper_model.A, [[1.0, 0.14640], [0.0, 0.76703]], atol=5e-6)
+    np.testing.assert_allclose(paper_model.B.ravel(), [9.43e-5, 1.0838e-3], rtol=1e-3)
+    np.testing.assert_array_equal(paper_model.C, [[1.0, 0.0]])
+
+
+def test_zoh_against_closed_form_first_order_lag():
+    # x' = -a x + b u  ->  A = exp(-aT), B = b (1 - exp(-aT)) / a
+    a, b, T = 1.7, 0.3, 0.25
+    A, B = zoh(np.array([[-a]]), np.array([[b]]), T)
+    assert A[0, 0] == pytest.approx(np.exp(-a * T), rel=1e-14)
+    assert B[0, 0] == pytest.approx(b * (1 - np.exp(-a * T)) / a, rel=1e-12)
+
+
+def test_linearisation_at_speed_adds_quadratic_damping():
+    veh = Vehicle(100.0, 200.0, -40.0)
+    a_c, _ = veh.continuous(velocity=0.5)
+    # d/dv [(d1 + d2|v|) v] = d1 + 2 d2 |v| = 200 - 40
+    assert a_c[1, 1] == pytest.approx(-(200.0 - 40.0) / 100.0)
+
+
+def test_plant_without_quadratic_damping_equals_the_zoh_model(paper_model):
+    plant = HeavePlant(135.0727, 214.9528, 0.0, 1.0 / 6.0, substeps=40)
+    x = np.array([0.3, -0.05])
+    z, v = x
+    for u in (16.0, -3.0, 7.5, 0.0):
+        z, v = plant.step(z, v, u)
+        x = paper_model.A @ x + paper_model.B.ravel() * u
+        np.testing.assert_allclose([z, v], x, rtol=0, atol=1e-10)
+
+
+def test_uncertainty_keeps_the_dc_gain_and_slows_the_plant():
+    nominal = HeavePlant(135.0727, 214.9528, 0.0, 1.0 / 6.0)
+    uncertain = HeavePlant(135.0727, 214.9528, 0.0, 1.0 / 6.0, uncertainty=0.5)
+    assert uncertain.mass == pytest.approx(2 * 135.0727)
+    zn = vn = zu = vu = 0.0
+    for _ in range(6):  # one second of 10 N
+        zn, vn = nominal.step(zn, vn, 10.0)
+        zu, vu = uncertain.step(zu, vu, 10.0)
+    assert vu < vn
+    for _ in range(600):  # 100 s: both at the terminal velocity u / d1
+        zn, vn = nominal.step(zn, vn, 10.0)
+        zu, vu = uncertain.step(zu, vu, 10.0)
+    assert vn == pytest.approx(10.0 / 214.9528, rel=1e-9)
+    assert vu == pytest.approx(10.0 / 214.9528, rel=1e-9)
+
+
+def test_noise_28_dbw_in_mm():
+    assert noise_sigma_from_dbw(28.0) == pytest.approx(0.025119, rel=1e-4)

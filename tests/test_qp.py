@@ -1,0 +1,181 @@
+"""The energy-augmented QP: its algebra against eq. 14 evaluated directly, and every back-end
+against the closed form (no active bound) or the KKT conditions (active bound)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from conftest import EXACT_BACKENDS, FIRST_MOVE_ATOL, KKT_ATOL, PAPER
+from mpc_depth.prediction import prediction_matrices
+from mpc_depth.qp import build_qp
+from mpc_depth.solvers import make_backend
+
+
+def direct_cost(pred, alpha, beta, dU, dx, y, R, u_prev):
+    """Eq. 14 term by term, with Γ_y = I, Γ_u = αI, Θ = βI."""
+    Y = pred.S_x @ dx + pred.I_c.ravel() * y + pred.S_u @ dU
+    U = u_prev + pred.I_delta @ dU
+    return np.sum((Y - R) ** 2) + np.sum((alpha * dU) ** 2) + beta * np.sum(U**2)
+
+
+@pytest.fixture(scope="module")
+def pred(paper_model):
+    return prediction_matrices(paper_model, 80, 8)
+
+
+def test_hessian_symmetric_positive_definite(pred):
+    for alpha, beta in [(0.01, 0.0), (0.01, 1e-4), (0.5, 0.05), (0.0, 0.0)]:
+        H = build_qp(pred, alpha, beta, 16.0).H
+        np.testing.assert_array_equal(H, H.T)
+        assert np.linalg.eigvalsh(H).min() > 0
+
+
+def test_quadratic_form_equals_eq_14(pred, rng):
+    qp = build_qp(pred, 0.01, 1e-4, 16.0)
+    dx, y, r, u_prev = np.array([0.01, -0.02]), 0.7, 1.0, 3.0
+    q = qp.linear_term(dx, y, r, u_prev)
+    R = np.full(80, r)
+    base = direct_cost(pred, 0.01, 1e-4, np.zeros(8), dx, y, R, u_prev)
+    for _ in range(5):
+        dU = rng.normal(size=8)
+        assert qp.cost(dU, q) + base == pytest.approx(direct_cost(pred, 0.01, 1e-4, dU, dx, y, R, u_prev), rel=1e-11)
+    # a previewed reference vector equal to the held one gives the same q
+    np.testing.assert_allclose(qp.linear_term(dx, y, R, u_prev), q, rtol=1e-12, atol=1e-12)
+
+
+def test_beta_zero_is_the_conventional_controller(pred):
+    """β = 0: H = E' (eq. 8) and q = F' (eq. 9), built here from the paper's formulas."""
+    alpha = 0.01
+    qp = build_qp(pred, alpha, 0.0, 16.0)
+    E1 = 2 * (pred.S_u.T @ pred.S_u + alpha**2 * np.eye(8))
+    dx, y, r, u_prev = np.array([0.02, 0.01]), 0.4, 1.0, -5.0
+    Ep = np.full(80, r) - pred.S_x @ dx - pred.I_c.ravel() * y
+    F1 = -2 * pred.S_u.T @ Ep
+    np.testing.assert_allclose(qp.H, E1, rtol=1e-14)
+    np.testing.assert_allclose(qp.linear_term(dx, y, r, u_prev), F1, rtol=1e-12, atol=1e-12)
+
+
+def test_first_move_gain_is_the_first_row_of_the_closed_form(pred, rng):
+    qp = build_qp(pred, 0.01, 1e-4, 16.0)
+    g = qp.first_move_gain()
+    for _ in range(5):
+        dx, y, r, u_prev = rng.normal(size=2) * 0.05, rng.normal(), rng.normal(), rng.normal() * 5
+        expected = qp.unconstrained(qp.linear_term(dx, y, r, u_prev))[0]
+        assert g.x @ dx + g.y * (y - r) + g.u * u_prev == pytest.approx(expected, rel=1e-10, abs=1e-12)
+        R = rng.normal(size=80)
+        expected = qp.unconstrained(qp.linear_term(dx, y, R, u_prev))[0]
+        assert g.x @ dx + g.y * y + g.R @ R + g.u * u_prev == pytest.approx(expected, rel=1e-10, abs=1e-12)
+
+
+def closed_loop_states(name="step.yaml"):
+    """(dx, y, r, u_prev) at every step of the paper's closed loop (closed form, energy variant)."""
+    from mpc_depth.scenario import load_scenario
+    from mpc_depth.simulate import simulate_variant
+
+    sc = load_scenario(PAPER / name)
+    settings_ = dict(sc.variants())["energy"]
+    tr = simulate_variant(sc, "energy", settings_)
+    z_prev = np.concatenate([[tr.z[0]], tr.z[:-1]])
+    v_prev = np.concatenate([[tr.v[0]], tr.v[:-1]])
+    u_prev = np.concatenate([[0.0], tr.u[:-1]])
+    return [((tr.z[k] - z_prev[k], tr.v[k] - v_prev[k]), tr.y[k], tr.r[k], u_prev[k]) for k in range(len(tr.t))]
+
+
+@pytest.fixture(scope="module")
+def states():
+    return closed_loop_states()[:: 4]  # 600 steps spread over the run
+
+
+@pytest.mark.parametrize("backend_name", EXACT_BACKENDS)
+def test_backends_agree_with_closed_form_when_no_bound_is_active(pred, states, backend_name):
+    qp = build_qp(pred, 0.01, 1e-4, 16.0)
+    backend = make_backend(backend_name)
+    backend.setup(qp)
+    n_inactive = n_active = 0
+    for dx, y, r, u_prev in states:
+        q = qp.linear_term(dx, y, r, u_prev)
+        lower, upper = qp.bounds(u_prev)
+        sol = backend.solve(q, lower, upper)
+        assert sol.ok, sol.status
+        plan = qp.unconstrained(q)
+        inside = np.all(qp.A @ plan < upper - 1e-6) and np.all(qp.A @ plan > lower + 1e-6)
+        if inside:
+            n_inactive += 1
+            assert abs(sol.x[0] - plan[0]) <= FIRST_MOVE_ATOL[backend_name]
+        else:
+            n_active += 1
+            kkt = qp.kkt_residuals(sol.x, q, u_prev)
+            assert kkt["stationarity"] <= KKT_ATOL[backend_name], kkt
+            assert kkt["primal"] <= KKT_ATOL[backend_name], kkt
+            assert kkt["dual_sign"] <= KKT_ATOL[backend_name], kkt
+            assert kkt["n_active"] >= 1
+    assert n_inactive > 100 and n_active > 10  # both kinds of step were exercised
+
+
+def test_exact_backends_agree_with_each_other_on_active_steps(pred, states):
+    qp = build_qp(pred, 0.01, 1e-4, 16.0)
+    backends = {name: make_backend(name) for name in EXACT_BACKENDS}
+    for b in backends.values():
+        b.setup(qp)
+    worst = 0.0
+    for dx, y, r, u_prev in states:
+        q = qp.linear_term(dx, y, r, u_prev)
+        lower, upper = qp.bounds(u_prev)
+        moves = [b.solve(q, lower, upper).x[0] for b in backends.values()]
+        worst = max(worst, max(moves) - min(moves))
+    assert worst <= 1e-6
+
+
+def test_kkt_check_rejects_a_wrong_solution(pred):
+    qp = build_qp(pred, 0.01, 1e-4, 16.0)
+    q = qp.linear_term((0.0, 0.0), 0.0, 1.0, 0.0)  # a 1 m step: the plan saturates
+    lower, upper = qp.bounds(0.0)
+    x = make_backend("daqp")
+    x.setup(qp)
+    sol = x.solve(q, lower, upper).x
+    assert qp.kkt_residuals(sol, q, 0.0)["stationarity"] < 1e-6
+    assert qp.kkt_residuals(sol * 0.9, q, 0.0)["stationarity"] > 1e-3
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    beta1=st.floats(0.0, 0.05),
+    factor=st.floats(1.0, 100.0),
+    y=st.floats(-2.0, 2.0),
+    r=st.floats(-2.0, 2.0),
+    u_prev=st.floats(-16.0, 16.0),
+    dx0=st.floats(-0.05, 0.05),
+    dx1=st.floats(-0.05, 0.05),
+)
+def test_plan_energy_never_grows_with_beta(pred, beta1, factor, y, r, u_prev, dx0, dx1):
+    """Σu² of the optimal plan is non-increasing in β: unconstrained and with the box (DAQP)."""
+    beta2 = beta1 * factor if beta1 > 0 else 1e-4 * factor
+    plans = []
+    for beta in (beta1, beta2):
+        qp = build_qp(pred, 0.01, beta, 16.0)
+        q = qp.linear_term((dx0, dx1), y, r, u_prev)
+        lower, upper = qp.bounds(u_prev)
+        d = make_backend("daqp")
+        d.setup(qp)
+        sol = d.solve(q, lower, upper)
+        assert sol.ok
+        plans.append((u_prev + qp.A @ qp.unconstrained(q), u_prev + qp.A @ sol.x))
+    for i in range(2):
+        e1, e2 = np.sum(plans[0][i] ** 2), np.sum(plans[1][i] ** 2)
+        assert e2 <= e1 * (1 + 1e-9) + 1e-9
+
+
+@settings(max_examples=30, deadline=None)
+@given(u_max=st.floats(0.5, 30.0), extra=st.floats(0.0, 20.0), r=st.floats(-3.0, 3.0))
+def test_looser_input_limit_never_raises_the_optimal_cost(pred, u_max, extra, r):
+    costs = []
+    for limit in (u_max, u_max + extra):
+        qp = build_qp(pred, 0.01, 1e-4, limit)
+        q = qp.linear_term((0.0, 0.0), 0.0, r, 0.0)
+        d = make_backend("daqp")
+        d.setup(qp)
+        sol = d.solve(q, *qp.bounds(0.0))
+        assert sol.ok
+        costs.append(qp.cost(sol.x, q))
+    assert costs[1] <= costs[0] + 1e-9 * max(1.0, abs(costs[0]))
