@@ -267,17 +267,15 @@ def main(argv: list[str] | None = None) -> None:
     except MpcDepthError as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(1)
-    except Exception as exc:  # click's usage errors and aborts
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
+    except typer.Abort:
+        sys.stderr.write("aborted\n")
+        sys.exit(EXIT_INTERRUPTED)
+    except Exception as exc:
+        # click's usage errors (typer re-exports or vendors click, so match the interface, not the class)
+        if hasattr(exc, "show") and isinstance(getattr(exc, "exit_code", None), int):
             exc.show()
             sys.exit(exc.exit_code)
-        if isinstance(exc, click.exceptions.Abort):
-            sys.stderr.write("aborted\n")
-            sys.exit(EXIT_INTERRUPTED)
         raise
-
 
 if __name__ == "__main__":
     main()

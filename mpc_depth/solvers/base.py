@@ -42,6 +42,7 @@ def merge_options(name: str, defaults: dict[str, Any], options: dict[str, Any], 
         unknown = sorted(set(options) - allowed)
         if unknown:
             raise SolverOptionError(
-                f"unknown {name} option(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(allowed))}"
+                f"controller.solver_options: unknown {name} option(s) {', '.join(map(repr, unknown))}; "
+                f"allowed: {', '.join(sorted(allowed)) or 'none (the closed form takes no options)'}"
             )
     return {**defaults, **options}

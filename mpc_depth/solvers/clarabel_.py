@@ -42,11 +42,11 @@ class ClarabelBackend:
         for key, value in self._options.items():
             if not hasattr(settings, key):
                 allowed = sorted(k for k in dir(settings) if not k.startswith("_") and k != "default")
-                raise SolverOptionError(f"unknown clarabel option {key!r}; allowed: {', '.join(allowed)}")
+                raise SolverOptionError(f"controller.solver_options: unknown clarabel option {key!r}; allowed: {', '.join(allowed)}")
             try:
                 setattr(settings, key, value)
             except (TypeError, ValueError, OverflowError) as exc:
-                raise SolverOptionError(f"clarabel option {key}={value!r}: {exc}") from None
+                raise SolverOptionError(f"controller.solver_options: clarabel option {key}={value!r}: {exc}") from None
         m = qp.n_vars
         self._m = m
         G = np.vstack([qp.A, -qp.A])

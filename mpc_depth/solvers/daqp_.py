@@ -44,7 +44,7 @@ class DAQPBackend:
         settings = model.settings
         unknown = sorted(set(self._options) - set(settings))
         if unknown:
-            raise SolverOptionError(f"unknown daqp option(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(settings))}")
+            raise SolverOptionError(f"controller.solver_options: unknown daqp option(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(settings))}")
         model.settings = {**settings, **self._options}
         self._model = model
 

@@ -55,6 +55,13 @@ class OSQPBackend:
 
         from ..errors import SolverOptionError
 
+        settings_cls = getattr(getattr(osqp, "ext_builtin", None), "OSQPSettings", None)
+        if settings_cls is not None:
+            allowed = {k for k in vars(settings_cls) if not k.startswith("_")}
+            unknown = sorted(set(self._settings) - allowed)
+            if unknown:
+                raise SolverOptionError(f"controller.solver_options: unknown osqp option(s) {', '.join(map(repr, unknown))}; "
+                                        f"allowed: {', '.join(sorted(allowed))}")
         m = qp.n_vars
         lower, upper = qp.bounds(0.0)
         self._solver = osqp.OSQP()
@@ -63,7 +70,7 @@ class OSQPBackend:
                 sp.csc_matrix(np.triu(qp.H)), np.zeros(m), sp.csc_matrix(qp.A), lower, upper, **self._settings
             )
         except (ValueError, TypeError) as exc:
-            raise SolverOptionError(f"osqp rejected its options {self._settings}: {exc}") from None
+            raise SolverOptionError(f"controller.solver_options: osqp refused its options: {exc}") from None
         self._solved = {osqp.SolverStatus.OSQP_SOLVED}
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Solution:

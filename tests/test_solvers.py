@@ -1,0 +1,124 @@
+"""Every back-end on reference QPs with known solutions; the failure policies; the registry."""
+
+import numpy as np
+import pytest
+
+from conftest import EXACT_BACKENDS, PAPER
+from mpc_depth.errors import SolverFailedError, SolverNotInstalledError, SolverOptionError
+from mpc_depth.qp import EnergyQP
+from mpc_depth.solvers import make_backend
+
+# back-end -> (atol, rtol) on the solution of the reference problems below
+SOLUTION_TOL = {"osqp": (1e-7, 1e-7), "clarabel": (1e-7, 1e-7), "daqp": (1e-9, 1e-9), "qpsolvers:daqp": (1e-9, 1e-9)}
+
+
+def box_qp(H, A, u_max):
+    """An EnergyQP holding only what a back-end's set-up reads: H, the constraint matrix, the limit."""
+    from scipy.linalg import cho_factor
+
+    n = H.shape[0]
+    z = np.zeros(n)
+    return EnergyQP(H=np.asarray(H, float), A=np.asarray(A, float), Q_x=np.zeros((n, 2)), q_y=z, Q_r=np.zeros((n, 1)),
+                    q_u=z, u_max=u_max, alpha=0.0, beta=0.0, _chol=cho_factor(np.asarray(H, float)))
+
+
+# (name, H, A, q, lower, upper, solution): solutions worked out by hand
+REFERENCE_QPS = [
+    # min (x - c)^2 per coordinate with a box: the clipped c
+    ("separable box", 2 * np.eye(3), np.eye(3), -2 * np.array([0.5, 3.0, -4.0]), -np.ones(3), np.ones(3),
+     np.array([0.5, 1.0, -1.0])),
+    # unconstrained optimum inside: x = -H^-1 q
+    ("inactive", np.array([[4.0, 1.0], [1.0, 3.0]]), np.eye(2), np.array([1.0, 2.0]), -10 * np.ones(2), 10 * np.ones(2),
+     -np.linalg.solve([[4.0, 1.0], [1.0, 3.0]], [1.0, 2.0])),
+    # cumulative constraint I_Δ: x1 <= 1 and x1 + x2 <= 1 with target (2, 2): x = (1, 0) ... see below
+    # min (x1-2)^2 + (x2-2)^2 s.t. x1 <= 1, x1 + x2 <= 1 -> KKT: x1 = 1 - x2 and on the line
+    # x1 + x2 = 1 the nearest point to (2,2) is (0.5, 0.5), which satisfies x1 <= 1
+    ("cumulative", 2 * np.eye(2), np.tril(np.ones((2, 2))), np.array([-4.0, -4.0]), -5 * np.ones(2), np.ones(2),
+     np.array([0.5, 0.5])),
+    # both bounds of a coordinate pinned: lower = upper
+    ("pinned", 2 * np.eye(2), np.eye(2), np.array([-2.0, 0.0]), np.array([0.3, -1.0]), np.array([0.3, 1.0]),
+     np.array([0.3, 0.0])),
+]
+
+
+@pytest.mark.parametrize("backend", list(SOLUTION_TOL))
+@pytest.mark.parametrize("case", REFERENCE_QPS, ids=[c[0] for c in REFERENCE_QPS])
+def test_backends_on_reference_qps(backend, case):
+    _, H, A, q, lower, upper, expected = case
+    b = make_backend(backend)
+    b.setup(box_qp(H, A, 10.0))
+    sol = b.solve(q, lower, upper)
+    assert sol.ok, sol.status
+    atol, rtol = SOLUTION_TOL[backend]
+    np.testing.assert_allclose(sol.x, expected, atol=atol, rtol=rtol)
+    assert sol.solve_time > 0
+
+
+def test_closed_form_ignores_the_bounds():
+    b = make_backend("closed")
+    H = 2 * np.eye(2)
+    b.setup(box_qp(H, np.eye(2), 1.0))
+    sol = b.solve(np.array([-10.0, 4.0]), -np.ones(2), np.ones(2))
+    np.testing.assert_allclose(sol.x, [5.0, -2.0])
+
+
+def run(overrides):
+    from mpc_depth.experiment import run_scenario
+    from mpc_depth.scenario import load_scenario
+
+    base = ["compare={energy: {}}", "baseline=energy"]
+    return run_scenario(load_scenario(PAPER / "step.yaml", base + overrides)).trajectories["energy"]
+
+
+FORCED_FAILURE = {"osqp": "controller.solver_options={max_iter: 1, polishing: false}",
+                  "daqp": "controller.solver_options={iter_limit: 1}"}
+
+
+@pytest.mark.parametrize("backend", sorted(FORCED_FAILURE))
+def test_fallback_applies_the_clipped_closed_form(backend):
+    failing = run([f"controller.solver={backend}", FORCED_FAILURE[backend], "controller.on_failure=fallback"])
+    closed = run(["controller.solver=closed"])
+    assert failing.solver_failures == len(failing.u)  # one iteration never solves this QP
+    assert all("iter" in status for status in failing.status)  # the back-end's own status is kept
+    # every step fell back: the closed-form loop exactly, and no NaN reached the plant
+    assert np.all(np.isfinite(failing.u)) and np.all(np.isfinite(failing.z))
+    np.testing.assert_allclose(failing.u, closed.u, rtol=0, atol=1e-12)
+
+
+def test_hold_keeps_the_previous_input():
+    tr = run(["controller.solver=osqp", FORCED_FAILURE["osqp"], "controller.on_failure=hold"])
+    assert tr.solver_failures == len(tr.u)
+    np.testing.assert_array_equal(tr.u, 0.0)  # u(-1) = 0 held throughout
+
+
+def test_raise_names_the_step_and_the_status():
+    with pytest.raises(SolverFailedError, match=r"osqp failed at step 0 with status .*max"):
+        run(["controller.solver=osqp", FORCED_FAILURE["osqp"], "controller.on_failure=raise"])
+
+
+def test_missing_backend_gives_the_install_hint(monkeypatch):
+    import mpc_depth.solvers as solvers
+
+    real = solvers.package_version
+    monkeypatch.setattr(solvers, "package_version", lambda name: None if name == "daqp" else real(name))
+    with pytest.raises(SolverNotInstalledError, match=r"pip install daqp") as err:
+        make_backend("daqp")
+    assert "installed back-ends: closed, osqp, clarabel" in str(err.value)
+
+
+def test_missing_qpsolvers_solver_lists_the_installed_ones():
+    b = make_backend("qpsolvers:nosuchsolver")
+    with pytest.raises(SolverNotInstalledError, match=r"installed: .*daqp.*pip install 'qpsolvers\[nosuchsolver\]'"):
+        b.setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+
+
+@pytest.mark.parametrize("backend", EXACT_BACKENDS + ["closed"])
+def test_unknown_solver_option_is_an_error(backend):
+    with pytest.raises(SolverOptionError, match="not_an_option"):
+        b = make_backend(backend, {"not_an_option": 1})
+        b.setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+
+
+def test_user_options_are_passed_through_unchanged():
+    b = make_backend("osqp", {"eps_abs": 1e-3, "rho": 0.5})
+    assert b._settings["eps_abs"] == 1e-3 and b._settings["rho"] == 0.5 and b._settings["eps_rel"] == 1e-12
