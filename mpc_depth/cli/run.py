@@ -1,0 +1,90 @@
+"""`mpc-depth run` and `mpc-depth validate`: a scenario's variants side by side."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.table import Table
+
+from . import SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
+
+METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
+    ("alpha", "α", "{:.4g}"), ("beta", "β", "{:.4g}"), ("solver", "solver", "{}"),
+    ("energy", "energy Σu² (N²)", "{:,.0f}"), ("reduction_pct", "reduction vs baseline (%)", "{:.2f}"),
+    ("settling_time", "settling time (s)", "{:.2f}"),
+    ("mean_abs_error", "mean |error| (m)", "{:.5f}"), ("mean_abs_error_steady", "mean |error|, steady windows (m)", "{:.5f}"),
+    ("max_abs_error", "max |error| (m)", "{:.5f}"),
+    ("mean_abs_error_true", "mean |error|, true depth (m)", "{:.5f}"), ("max_abs_error_true", "max |error|, true depth (m)", "{:.5f}"),
+    ("saturated_fraction", "samples at ±u_max (%)", "{:.1%}"), ("solver_failures", "solver failures", "{}"),
+    ("solve_time_median_us", "solve time, median (µs)", "{:.1f}"),
+]
+
+
+def _fmt(value, spec: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—"
+    if spec == "{:.1%}":
+        return f"{100 * value:.1f}"
+    return spec.format(value)
+
+
+def metrics_table(rows: list[dict], title: str) -> Table:
+    """Metrics down, variants across: the layout of the paper's Tables 3-5."""
+    table = Table(title=title, title_justify="left")
+    table.add_column("metric")
+    for row in rows:
+        table.add_column(str(row["controller"]), justify="right")
+    for key, label, spec in METRIC_ROWS:
+        table.add_row(label, *[_fmt(row[key], spec) for row in rows])
+    return table
+
+
+@app.command()
+def run(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file, e.g. configs/paper/step.yaml.")],
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder [default: runs/<name>-<timestamp>].")] = None,
+    set_: SetOption = None,
+    seed: Annotated[Optional[int], typer.Option(help="Noise seed (overrides the scenario's `seed`).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
+    timing: Annotated[bool, typer.Option("--timing/--no-timing", help="Also write wall-clock solve times to the CSV files (they differ run to run, so they are left blank by default and the files are byte-identical across runs).")] = False,
+) -> None:
+    """Run every controller variant of SCENARIO side by side on the nonlinear plant.
+
+    Prints a table of the variants and writes metrics.csv (one row per variant), trajectory.csv
+    (t, r and z, y, u for each variant) and run.json (the resolved scenario, versions, seed).
+    """
+    from ..experiment import run_scenario
+    from ..results import prepare_output_dir, provenance, write_json, write_rows_csv, write_trajectory_csv
+
+    sc = load_scenario_file(scenario, set_)
+    out_dir = prepare_output_dir(out or default_out_dir(sc.name), force)
+    with err_console.status(f"running {sc.name} …") as status:
+        result = run_scenario(sc, seed=seed, progress=lambda name: status.update(f"{sc.name}: {name} done"))
+    write_rows_csv(out_dir / "metrics.csv", result.rows, timing=timing)
+    write_trajectory_csv(out_dir / "trajectory.csv", result.trajectories, timing=timing)
+    write_json(out_dir / "run.json", {
+        "scenario": sc.to_dict(), "source": str(scenario), "overrides": list(set_ or []), "seed": result.seed,
+        "metrics": result.rows, **provenance(),
+    })
+    out_console.print(metrics_table(result.rows, f"{sc.name} (seed {result.seed}, baseline {sc.baseline_name})"))
+    failures = sum(r["solver_failures"] for r in result.rows)
+    if failures:
+        err_console.print(f"[yellow]warning:[/] {failures} failed solves were handled by the failure policy "
+                          "(see solver_failures and the status columns of trajectory.csv)")
+    err_console.print(f"wrote {out_dir}/metrics.csv, trajectory.csv, run.json", highlight=False)
+
+
+@app.command()
+def validate(
+    file: Annotated[Path, typer.Argument(help="Scenario YAML file to check.")],
+    set_: SetOption = None,
+) -> None:
+    """Check a scenario file and name every problem (exit 2 if there is one)."""
+    sc = load_scenario_file(file, set_)
+    names = ", ".join(name for name, _ in sc.variants())
+    out_console.print(f"{file}: ok — scenario {sc.name!r}, {sc.n_samples} samples, variants: {names}", highlight=False)
+
+

@@ -1,0 +1,121 @@
+"""`mpc-depth solvers` and `mpc-depth compare-solvers`: the QP back-ends, and their agreement."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.table import Table
+
+from . import EXIT_CHECK_FAILED, SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
+
+@app.command()
+def solvers() -> None:
+    """List the QP back-ends: which are installed, their versions, and how to install the rest."""
+    from ..solvers import REGISTRY, is_installed, package_version
+
+    table = Table(title="QP back-ends (controller.solver)", title_justify="left")
+    table.add_column("name", no_wrap=True)
+    table.add_column("installed", no_wrap=True)
+    table.add_column("exact QP", no_wrap=True)
+    table.add_column("notes")
+    for name, info in REGISTRY.items():
+        version = package_version(info.package)
+        note = info.summary if is_installed(name) else f"{info.summary}; install: {info.install_hint}"
+        table.add_row(name, version or "no", "yes" if info.exact else "no (u clipped)", note)
+    version = package_version("qpsolvers")
+    if version:
+        import qpsolvers
+
+        note = f"any solver qpsolvers knows; installed: {', '.join(sorted(qpsolvers.available_solvers))}; more: pip install 'qpsolvers[NAME]'"
+    else:
+        note = "any solver qpsolvers knows; install: pip install qpsolvers"
+    table.add_row("qpsolvers:NAME", version or "no", "yes", note)
+    out_console.print(table)
+
+
+def _parse_solver_options(specs: list[str] | None) -> dict[str, dict]:
+    """`NAME.KEY=VALUE` (VALUE read as YAML) -> {NAME: {KEY: VALUE}}."""
+    from ..scenario import parse_value
+
+    out: dict[str, dict] = {}
+    for spec in specs or []:
+        key, sep, value = spec.partition("=")
+        name, dot, option = key.rpartition(".")
+        if not sep or not dot or not name or not option:
+            raise typer.BadParameter(f"expected NAME.KEY=VALUE, e.g. osqp.eps_abs=1e-3; found {spec!r}", param_hint="--option")
+        out.setdefault(name, {})[option] = parse_value(value, f"--option {spec!r}")
+    return out
+
+
+@app.command("compare-solvers")
+def compare_solvers(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    solvers_: Annotated[str, typer.Option("--solvers", help="Comma-separated back-ends to compare.")] = "closed,osqp,clarabel,daqp",
+    reference: Annotated[Optional[str], typer.Option(help="Exact back-end that drives the loop [default: daqp if listed, else the first exact one].")] = None,
+    tol: Annotated[float, typer.Option(help="Largest first-move difference (N) an exact back-end may show.")] = 1e-6,
+    option: Annotated[Optional[list[str]], typer.Option("--option", "-O", metavar="NAME.KEY=VALUE", help="A solver option for one back-end, e.g. -O osqp.eps_abs=1e-3 (repeatable).")] = None,
+    variant: Annotated[Optional[list[str]], typer.Option(help="Only these variants of the scenario [default: all].")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder [default: runs/<name>-solvers-<timestamp>].")] = None,
+    set_: SetOption = None,
+    force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
+) -> None:
+    """Run the same closed loop with several QP back-ends: disagreement, timing, own-loop metrics.
+
+    Shadow mode: the reference back-end drives one closed loop; at every step each other back-end
+    solves the same QP from the same state, and its first move is compared with the reference's, on
+    steps with and without an active bound (the clipped closed form only on steps without). Then each
+    back-end runs its own closed loop. Exits 1 when an exact back-end differs by more than --tol, or
+    the closed form does on a step with no active bound. Writes solvers.csv.
+    """
+    from ..compare import compare_variant, is_exact, summary_rows
+    from ..results import prepare_output_dir, write_rows_csv
+    from ..solvers import REGISTRY
+
+    names = [s.strip() for s in solvers_.split(",") if s.strip()]
+    for name in names:
+        if not (name in REGISTRY or (name.startswith("qpsolvers:") and len(name) > len("qpsolvers:"))):
+            raise typer.BadParameter(f"unknown back-end {name!r}; known: {', '.join(REGISTRY)}, qpsolvers:NAME", param_hint="--solvers")
+    if reference is None:
+        exact = [n for n in names if is_exact(n)]
+        reference = "daqp" if "daqp" in names else (exact[0] if exact else None)
+    if reference is None or not (reference in REGISTRY or reference.startswith("qpsolvers:")) or not is_exact(reference):
+        raise typer.BadParameter(f"the reference must be an exact back-end (osqp, clarabel, daqp, qpsolvers:NAME); found {reference!r}", param_hint="--reference")
+    if reference not in names:
+        names.insert(0, reference)
+    options = _parse_solver_options(option)
+    sc = load_scenario_file(scenario, set_)
+    if sc.controller.solver_options and sc.controller.solver in names:
+        options.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
+    variants = dict(sc.variants())
+    chosen = variant or list(variants)
+    for v in chosen:
+        if v not in variants:
+            raise typer.BadParameter(f"no variant {v!r} in {scenario}; variants: {', '.join(variants)}", param_hint="--variant")
+    out_dir = prepare_output_dir(out or default_out_dir(sc.name, "solvers"), force)
+    rows = []
+    with err_console.status("comparing back-ends …") as status:
+        for v in chosen:
+            cmp = compare_variant(sc, v, variants[v], names, reference, options, progress=status.update)
+            rows += summary_rows(cmp, tol)
+    write_rows_csv(out_dir / "solvers.csv", rows, timing=True)
+
+    table = Table(title=f"{sc.name}: max |Δu − Δu_{reference}| in N on steps with no active bound (free) and "
+                  f"with one (bound); tol {tol:g} N; * drives the loop", title_justify="left")
+    for col in ("variant", "solver", "free N", "bound N", "fail", "ok", "med µs", "p95 µs"):
+        table.add_column(col, justify="left" if col in ("variant", "solver") else "right", no_wrap=True)
+    for r in rows:
+        table.add_row(r["variant"], r["solver"] + ("*" if r["role"] == "reference" else ""),
+                      f"{r['max_diff_inactive']:.1e}", "—" if math.isnan(r["max_diff_active"]) else f"{r['max_diff_active']:.1e}",
+                      str(r["failed_steps"]), "[green]yes[/]" if r["agrees"] else "[red]NO[/]",
+                      f"{r['solve_time_median_us']:.1f}", f"{r['solve_time_p95_us']:.1f}")
+    out_console.print(table)
+    err_console.print(f"wrote {out_dir}/solvers.csv", highlight=False)
+    bad = [r for r in rows if not r["agrees"]]
+    for r in bad:
+        err_console.print(f"[red]disagreement:[/] {r['variant']}/{r['solver']}: {r['steps_over_tol']} steps over {tol:g} N "
+                          f"(or failed); first steps k = {r['first_bad_steps']}", highlight=False)
+    if bad:
+        raise typer.Exit(EXIT_CHECK_FAILED)
