@@ -1,0 +1,128 @@
+"""`mpc-depth sweep`: a grid over scenario fields × seeds, in parallel, resumable."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from . import EXIT_INTERRUPTED, SetOption, app, default_out_dir, err_console, out_console
+
+SWEEP_OUTPUTS = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
+
+
+@app.command()
+def sweep(
+    file: Annotated[Path, typer.Argument(help="A sweep file (configs/sweeps/*.yaml), or a scenario file together with --grid.")],
+    grid: Annotated[Optional[list[str]], typer.Option("--grid", "-g", metavar="FIELD=VALUES",
+        help="Sweep FIELD over VALUES: start:stop:count (linspace), log:a:b:n (10^a … 10^b) or v1,v2,…; "
+             "repeatable, e.g. --grid controller.beta=0:0.01:11. Makes FILE the base scenario.")] = None,
+    seeds: Annotated[Optional[int], typer.Option(help="Number of noise seeds per cell [sweep file's, or 1].")] = None,
+    root_seed: Annotated[Optional[int], typer.Option(help="Root of the seed sequence [sweep file's, or 0].")] = None,
+    variant: Annotated[Optional[str], typer.Option(help="The variant whose metrics fill a row [the last non-baseline one].")] = None,
+    set_: SetOption = None,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder [default: runs/<name>-<timestamp>].")] = None,
+    workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count() or 1,
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786 (needs mpc-depth[dask]).")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Complete the sweep in --out: skip finished rows, run the rest.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Start again in an existing --out folder (its sweep files are replaced).")] = False,
+    timing: Annotated[bool, typer.Option("--timing/--no-timing", help="Write wall-clock solve times into sweep.csv (they make rows differ run to run).")] = False,
+    plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Draw pareto.png (needs matplotlib).")] = True,
+) -> None:
+    """Run a grid over scenario fields × noise seeds and summarise the energy/error trade-off.
+
+    One row per (cell, seed) in sweep.csv, appended and flushed as each run finishes: Ctrl-C or a
+    kill leaves a valid file, and --resume completes it. At the end: sweep.csv sorted by (cell,
+    seed), sweep_summary.csv (mean and std over seeds per cell), pareto.csv (cells not dominated in
+    energy and error, the knee marked) and pareto.png. Rows do not depend on --workers.
+    """
+    from ..errors import ScenarioError
+    from ..results import prepare_output_dir
+    from ..sweep import load_sweep, make_sweep, parse_axis, run_sweep
+
+    if grid:
+        axes = {}
+        for spec in grid:
+            fieldname, sep, values = spec.partition("=")
+            if not sep or not fieldname.strip():
+                raise typer.BadParameter(f"expected FIELD=VALUES, e.g. controller.beta=0:0.01:11; found {spec!r}", param_hint="--grid")
+            axes[fieldname.strip()] = parse_axis(values, f"--grid {fieldname.strip()}")
+        sw = make_sweep(file, axes, seeds=1 if seeds is None else seeds, root_seed=root_seed or 0,
+                        overrides=set_ or [], variant=variant, label="command line")
+    else:
+        if seeds is not None or root_seed is not None or variant is not None or set_:
+            raise typer.BadParameter("--seeds, --root-seed, --variant and --set go with --grid; in a sweep file, set them there",
+                                     param_hint="--grid")
+        sw = load_sweep(file)
+    if workers < 1:
+        raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
+    if resume and out is None:
+        raise typer.BadParameter("--resume needs the --out folder of the sweep to complete", param_hint="--resume")
+    if resume and force:
+        raise typer.BadParameter("--resume keeps the rows already written and --force discards them: choose one", param_hint="--force")
+    out_dir = Path(out) if out is not None else default_out_dir(sw.name)
+    if resume:
+        if not (out_dir / "sweep.csv").exists():
+            raise ScenarioError(f"{out_dir}: no sweep.csv to resume")
+    else:
+        prepare_output_dir(out_dir, force)
+        for name in SWEEP_OUTPUTS:
+            (out_dir / name).unlink(missing_ok=True)
+
+    err_console.print(f"{sw.name}: {len(sw.cells)} cells × {len(sw.seeds)} seeds = {sw.n_runs} runs "
+                      f"({'dask ' + scheduler if scheduler else f'{workers} worker(s)'}) → {out_dir}", highlight=False)
+    progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                        TextColumn("{task.fields[rate]} runs/s"), TimeElapsedColumn(), TextColumn("ETA"),
+                        TimeRemainingColumn(), console=err_console, transient=False)
+    state = {"task": None, "done": 0, "t0": time.perf_counter()}
+
+    def on_start(todo: int, done: int) -> None:
+        state["task"] = progress.add_task("sweep", total=todo + done, completed=done, rate="—")
+        if done:
+            err_console.print(f"resuming: {done} rows already in sweep.csv, {todo} to run", highlight=False)
+
+    def on_row(row: dict) -> None:
+        state["done"] += 1
+        rate = state["done"] / max(time.perf_counter() - state["t0"], 1e-9)
+        progress.update(state["task"], advance=1, rate=f"{rate:.1f}")
+
+    try:
+        with progress:
+            result = run_sweep(sw, out_dir, workers=workers, scheduler=scheduler, resume=resume, timing=timing,
+                               on_row=on_row, on_start=on_start)
+    except KeyboardInterrupt:
+        err_console.print(f"interrupted after {state['done']} new rows; sweep.csv holds every finished row. "
+                          f"Complete it with: mpc-depth sweep {file} --resume --out {out_dir}", highlight=False)
+        raise typer.Exit(EXIT_INTERRUPTED)
+    elapsed = time.perf_counter() - state["t0"]
+    if plot and result.front:
+        _plot_pareto(sw, out_dir, result)
+    statuses = ", ".join(f"{n} {s}" for s, n in sorted(result.statuses.items()))
+    out_console.print(f"{sw.name}: {len(result.rows)} rows ({statuses}); ran {result.ran} in {elapsed:.1f} s "
+                      f"({result.ran / max(elapsed, 1e-9):.1f} runs/s)", highlight=False)
+    if result.knee is not None:
+        k = result.knee
+        values = ", ".join(f"{a}={k[a]:.4g}" if isinstance(k[a], float) else f"{a}={k[a]}" for a in sw.axes)
+        out_console.print(f"Pareto front: {len(result.front)} of {len(result.summary)} cells; knee at {values}: "
+                          f"{sw.pareto_x} {k[sw.pareto_x + '_mean']:.6g}, {sw.pareto_y} {k[sw.pareto_y + '_mean']:.4g} "
+                          f"(mean over {k['runs_ok']} seeds)", highlight=False)
+    bad = {s: n for s, n in result.statuses.items() if s != "ok"}
+    if bad:
+        err_console.print(f"[yellow]warning:[/] {sum(bad.values())} rows are not ok ({', '.join(f'{n} {s}' for s, n in bad.items())}): "
+                          "see the status and error columns of sweep.csv; they are left out of the summaries")
+    written = [n for n in SWEEP_OUTPUTS if (out_dir / n).exists()]
+    err_console.print(f"wrote {out_dir}/" + ", ".join(written), highlight=False)
+
+
+def _plot_pareto(sw, out_dir: Path, result) -> None:
+    try:
+        from ..plots import plot_pareto
+    except ImportError:
+        err_console.print("[yellow]note:[/] matplotlib is not installed: no pareto.png (pip install 'mpc-depth[plot]')")
+        return
+    plot_pareto(result.summary, result.front, result.knee, x=sw.pareto_x, y=sw.pareto_y,
+                axes=list(sw.axes), title=sw.name, path=Path(out_dir) / "pareto.png")

@@ -1,0 +1,89 @@
+"""Summaries of a sweep: mean and std over seeds per cell, the energy/error Pareto front, its knee."""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def _num(value) -> float:
+    if value is None or value == "":
+        return math.nan
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def summarize(rows: Sequence[dict], cells: Sequence[dict], metrics: Sequence[str]) -> list[dict]:
+    """One row per cell: the grid values (`cells[i]`), how many seeds ran fine, mean and std of
+    each metric over the seeds whose status is ok (NaN where none is)."""
+    by_cell: dict[int, list[dict]] = defaultdict(list)
+    for r in rows:
+        by_cell[int(r["cell"])].append(r)
+    out = []
+    for cell in sorted(by_cell):
+        group = by_cell[cell]
+        ok = [r for r in group if r["status"] == "ok"]
+        summary = {"cell": cell, **cells[cell], "runs": len(group), "runs_ok": len(ok)}
+        for m in metrics:
+            values = np.array([_num(r[m]) for r in ok], dtype=float)
+            values = values[np.isfinite(values)]
+            summary[f"{m}_mean"] = float(values.mean()) if values.size else math.nan
+            summary[f"{m}_std"] = float(values.std(ddof=1)) if values.size > 1 else (0.0 if values.size else math.nan)
+        out.append(summary)
+    return out
+
+
+def non_dominated(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Mask of the points no other point beats in both x and y (both minimised); NaN points are
+    never on the front. Ties: identical points are all kept."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    finite = np.isfinite(x) & np.isfinite(y)
+    mask = np.zeros(x.shape, dtype=bool)
+    idx = np.flatnonzero(finite)
+    order = idx[np.lexsort((y[idx], x[idx]))]  # by x, then y
+    best_y = math.inf
+    last = None
+    for i in order:
+        if y[i] < best_y:
+            mask[i] = True
+            best_y = y[i]
+            last = i
+        elif last is not None and x[i] == x[last] and y[i] == y[last]:
+            mask[i] = True
+    return mask
+
+
+def knee_index(x: np.ndarray, y: np.ndarray) -> int | None:
+    """The front point farthest from the chord between its two ends, axes scaled to [0, 1]:
+    where a little more energy stops buying much accuracy. None for an empty front."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.size == 0:
+        return None
+    if x.size <= 2:
+        return int(np.argmin(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))
+    xs = (x - x.min()) / (np.ptp(x) or 1.0)
+    ys = (y - y.min()) / (np.ptp(y) or 1.0)
+    a = np.array([xs[np.argmin(xs)], ys[np.argmin(xs)]])
+    b = np.array([xs[np.argmax(xs)], ys[np.argmax(xs)]])
+    d = b - a
+    norm = np.hypot(*d) or 1.0
+    dist = np.abs(d[0] * (ys - a[1]) - d[1] * (xs - a[0])) / norm
+    return int(np.argmax(dist))
+
+
+def pareto_rows(summary: Sequence[dict], x_metric: str, y_metric: str) -> tuple[list[dict], dict | None]:
+    """The cells on the front of mean x against mean y (sorted by x), and the knee among them."""
+    x = np.array([_num(s[f"{x_metric}_mean"]) for s in summary])
+    y = np.array([_num(s[f"{y_metric}_mean"]) for s in summary])
+    mask = non_dominated(x, y)
+    front = sorted((s for s, m in zip(summary, mask) if m), key=lambda s: (_num(s[f"{x_metric}_mean"]), _num(s[f"{y_metric}_mean"])))
+    k = knee_index(np.array([_num(s[f"{x_metric}_mean"]) for s in front]), np.array([_num(s[f"{y_metric}_mean"]) for s in front]))
+    rows = [{**s, "knee": i == k} for i, s in enumerate(front)]
+    return rows, (rows[k] if k is not None else None)

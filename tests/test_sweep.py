@@ -1,0 +1,211 @@
+"""Sweeps: grid parsing, bad sweep files, determinism across executors, kill and resume, the front."""
+
+import csv
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import PAPER, ROOT
+from mpc_depth.errors import ScenarioError
+from mpc_depth.pareto import knee_index, non_dominated
+from mpc_depth.sweep import load_sweep, make_sweep, parse_axis, run_sweep
+from test_cli import ENTRY, cli
+
+
+@pytest.mark.parametrize("spec,expected", [
+    ([0, 1e-4, 1e-3], [0, 1e-4, 1e-3]),
+    ({"linspace": [0, 1, 3]}, [0.0, 0.5, 1.0]),
+    ({"logspace": [-2, 0, 3]}, [0.01, 0.1, 1.0]),
+    ([0, {"logspace": [-1, 0, 2]}], [0, 0.1, 1.0]),
+    ("0:0.01:3", [0.0, 0.005, 0.01]),
+    ("log:-2:0:3", [0.01, 0.1, 1.0]),
+    ("1,2,osqp", [1, 2, "osqp"]),
+    (0.5, [0.5]),
+])
+def test_parse_axis(spec, expected):
+    got = parse_axis(spec, "grid.x")
+    assert len(got) == len(expected)
+    for g, e in zip(got, expected):
+        assert g == pytest.approx(e) if isinstance(e, float) else g == e
+
+
+@pytest.mark.parametrize("spec,message", [
+    ([], "empty list"), ({"linspace": [0, 1, 0]}, "count must be"), ("0:1", "start:stop:count"),
+    ({"range": [0, 1]}, "linspace"), ({"linspace": [0, ".nan", 2]}, "finite"),
+])
+def test_parse_axis_errors(spec, message):
+    with pytest.raises(ScenarioError, match=message):
+        parse_axis(spec, "grid.x")
+
+
+def test_the_shipped_sweep_file():
+    sw = load_sweep(ROOT / "configs" / "sweeps" / "alpha_beta.yaml")
+    assert len(sw.cells) == 400 and sw.seeds == [0, 1, 2] and sw.variant == "energy" and sw.baseline == "conventional"
+    alphas, betas = sw.axes["controller.alpha"], sw.axes["controller.beta"]
+    assert alphas[0] == pytest.approx(0.01) and alphas[-1] == pytest.approx(0.5, rel=1e-5)
+    assert betas[0] == 0.0 and any(b == pytest.approx(1e-4, rel=1e-9) for b in betas)
+
+
+def write(tmp_path, text, name="sweep.yaml"):
+    path = tmp_path / name
+    path.write_text(text.replace("BASE", str(PAPER / "sine.yaml")))
+    return path
+
+
+@pytest.mark.parametrize("body,message", [
+    ("base: BASE\ngrid: {controller.beta: [0, 1]}\nseedz: 2\n", "unknown field(s) 'seedz'"),
+    ("base: BASE\ngrid: {controller.betaa: [0, 1]}\n", "betaa"),
+    ("base: BASE\ngrid: {controller.beta: []}\n", "empty list"),
+    ("base: BASE\ngrid: {controller.beta: {linspace: [0, 1, 0]}}\n", "count must be"),
+    ("base: BASE\ngrid: {controller.beta: [0, 1]}\nseeds: 0\n", "zero seeds"),
+    ("base: nope.yaml\ngrid: {controller.beta: [0]}\n", "no scenario file"),
+    ("base: BASE\ngrid: {controller.beta: [-1]}\n", "controller.beta"),
+    ("base: BASE\ngrid: {}\n", "grid"),
+    ("base: BASE\ngrid: {controller.beta: [0]}\nvariant: nope\n", "allowed: conventional, energy"),
+])
+def test_bad_sweep_files(tmp_path, body, message):
+    path = write(tmp_path, body)
+    with pytest.raises(ScenarioError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        load_sweep(path)
+    res = cli("sweep", path, "--out", tmp_path / "out", "--no-plot")
+    assert res.returncode == 2 and str(path.name) in res.stderr and "Traceback" not in res.stderr
+
+
+def small_sweep(**kw):
+    return make_sweep(PAPER / "sine.yaml", {"controller.alpha": [0.01, 0.1], "controller.beta": [0.0, 1e-4, 1e-3]},
+                      seeds=2, **kw)
+
+
+def sweep_text(out):
+    return (Path(out) / "sweep.csv").read_text()
+
+
+@pytest.fixture(scope="module")
+def serial_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    result = run_sweep(small_sweep(), out, workers=1)
+    return out, result
+
+
+def test_rows_do_not_depend_on_workers_or_executor(serial_run, tmp_path):
+    out1, result = serial_run
+    assert len(result.rows) == 12 and result.statuses == {"ok": 12}
+    out2 = tmp_path / "two"
+    out2.mkdir()
+    run_sweep(small_sweep(), out2, workers=2)
+    assert sweep_text(out2) == sweep_text(out1)
+
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        out3 = tmp_path / "dask"
+        out3.mkdir()
+        run_sweep(small_sweep(), out3, scheduler=cluster.scheduler_address)
+    assert sweep_text(out3) == sweep_text(out1)
+
+
+def test_rows_match_single_runs(serial_run):
+    """A sweep row is the same closed loop as `run` with the cell's values and the row's seed."""
+    from mpc_depth.experiment import run_scenario
+    from mpc_depth.scenario import load_scenario
+
+    _, result = serial_run
+    row = result.rows[4]  # cell 2 (alpha 0.01, beta 1e-3), seed index 0
+    sc = load_scenario(PAPER / "sine.yaml", [f"controller.alpha={row['controller.alpha']}", f"controller.beta={row['controller.beta']}"])
+    single = {r["controller"]: r for r in run_scenario(sc, seed=int(row["seed"])).rows}
+    assert float(row["energy"]) == single["energy"]["energy"]
+    assert float(row["baseline_energy"]) == single["conventional"]["energy"]
+    assert float(row["reduction_pct"]) == pytest.approx(single["energy"]["reduction_pct"], rel=1e-12)
+
+
+def test_common_noise_streams_share_seeds_across_cells(serial_run):
+    _, result = serial_run
+    seeds = {(r["cell"], r["seed_index"]): r["seed"] for r in result.rows}
+    assert seeds[("0", "0")] == seeds[("5", "0")] != seeds[("0", "1")]
+    per_cell = small_sweep(noise_streams="per_cell")
+    assert per_cell.seed_for(0, 0) != per_cell.seed_for(5, 0)
+
+
+def test_killed_and_resumed_sweep_gives_the_same_rows(serial_run, tmp_path):
+    out1, _ = serial_run
+    sweep_file = write(tmp_path, "base: BASE\ngrid:\n  controller.alpha: [0.01, 0.1]\n  controller.beta: [0.0, 1.0e-4, 1.0e-3]\nseeds: 2\n")
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([ENTRY, "sweep", str(sweep_file), "--out", str(out), "--workers", "1", "--no-plot"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    csv_path = out / "sweep.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        if csv_path.exists() and csv_path.read_text().count("\n") >= 4:  # header + 3 rows
+            break
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = csv_path.read_text().count("\n") - 1
+    assert 3 <= partial < 12, partial
+    with open(csv_path, "a") as fh:  # a row torn by the kill
+        fh.write("7,1,0.1,ok,,energy,paper-si")
+    res = cli("sweep", sweep_file, "--out", out, "--resume", "--workers", "2", "--no-plot")
+    assert res.returncode == 0, res.stderr
+    assert "resuming" in res.stderr
+    assert sweep_text(out) == sweep_text(out1)
+
+
+def test_resume_refuses_another_sweep(serial_run, tmp_path):
+    out1, _ = serial_run
+    other = make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0, 2e-3]}, seeds=2)
+    with pytest.raises(ScenarioError, match="different sweep"):
+        run_sweep(other, out1, resume=True)
+
+
+def test_pareto_csv_holds_exactly_the_non_dominated_cells(serial_run):
+    out, result = serial_run
+    summary = list(csv.DictReader(open(out / "sweep_summary.csv")))
+    front = {int(r["cell"]) for r in csv.DictReader(open(out / "pareto.csv"))}
+    pts = {int(r["cell"]): (float(r["energy_mean"]), float(r["mean_abs_error_mean"])) for r in summary}
+    for c, (e, err) in pts.items():
+        dominated = any(e2 <= e and r2 <= err and (e2 < e or r2 < err) for c2, (e2, r2) in pts.items() if c2 != c)
+        assert (c in front) == (not dominated), c
+    assert sum(r["knee"] == "true" for r in csv.DictReader(open(out / "pareto.csv"))) == 1
+
+
+def test_non_dominated_against_brute_force(rng):
+    for _ in range(20):
+        x = rng.integers(0, 6, 30).astype(float)  # many ties
+        y = rng.integers(0, 6, 30).astype(float)
+        x[rng.integers(0, 30)] = np.nan
+        mask = non_dominated(x, y)
+        for i in range(30):
+            if not np.isfinite(x[i]):
+                assert not mask[i]
+                continue
+            dominated = any(np.isfinite(x[j]) and x[j] <= x[i] and y[j] <= y[i] and (x[j] < x[i] or y[j] < y[i]) for j in range(30))
+            assert mask[i] == (not dominated)
+
+
+def test_knee_of_an_l_shaped_front():
+    x = np.array([0.0, 0.1, 0.2, 1.0])
+    y = np.array([1.0, 0.2, 0.1, 0.0])
+    assert knee_index(x, y) == 1
+
+
+def test_a_failing_cell_is_a_row_not_a_crash(tmp_path):
+    sw = make_sweep(PAPER / "step.yaml", {"controller.solver_options.iter_limit": [1, 10000]}, seeds=1,
+                    overrides=["controller.solver=daqp", "controller.on_failure=raise"])
+    result = run_sweep(sw, tmp_path, workers=1)
+    statuses = [r["status"] for r in result.rows]
+    assert statuses == ["error", "ok"]
+    assert "SolverFailedError" in result.rows[0]["error"] and "step 0" in result.rows[0]["error"]
+    assert result.summary[0]["runs_ok"] == 0 and np.isnan(result.summary[0]["energy_mean"])
+
+
+def test_an_unstable_cell_is_flagged(tmp_path):
+    # negative quadratic damping beyond what the thrust limit can hold: the plant runs away
+    sw = make_sweep(PAPER / "step.yaml", {"plant.quadratic_damping": [-41.8985, -1e4]}, seeds=1,
+                    overrides=["controller.u_max=1e5"])
+    result = run_sweep(sw, tmp_path, workers=1)
+    assert [r["status"] for r in result.rows] == ["ok", "unstable"]
+    assert result.summary[1]["runs_ok"] == 0
