@@ -29,10 +29,10 @@ VERSIONED_PACKAGES = ("mpc-depth", "numpy", "scipy", "osqp", "clarabel", "daqp",
 def cell(value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
-    if isinstance(value, float):
+    if isinstance(value, float):  # numpy's float64 too: repr of a plain float, never 'np.float64(...)'
         if math.isnan(value):
             return ""
-        return repr(value)
+        return repr(float(value))
     if hasattr(value, "item"):  # numpy scalar
         return cell(value.item())
     return str(value)
@@ -106,6 +106,18 @@ def _json_default(obj):
 def provenance(command: Sequence[str] | None = None) -> dict:
     return {"versions": versions(), "platform": platform.platform(),
             "command": list(command) if command is not None else list(sys.argv)}
+
+
+def write_run(out_dir: Path, result, *, source: str | None = None, overrides: Sequence[str] = (),
+              timing: bool = False) -> None:
+    """The files of one scenario run (an experiment.RunResult): metrics.csv, trajectory.csv, run.json."""
+    out_dir = Path(out_dir)
+    write_rows_csv(out_dir / "metrics.csv", result.rows, timing=timing)
+    write_trajectory_csv(out_dir / "trajectory.csv", result.trajectories, timing=timing)
+    write_json(out_dir / "run.json", {
+        "scenario": result.scenario.to_dict(), "source": source, "overrides": list(overrides), "seed": result.seed,
+        "metrics": result.rows, **provenance(),
+    })
 
 
 def prepare_output_dir(path: Path, force: bool) -> Path:

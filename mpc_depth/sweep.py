@@ -98,6 +98,13 @@ def _parse_axis_text(text: str, where: str) -> list:
 # the sweep definition
 
 
+def noise_seed(root_seed: int, seed_index: int, cell: int | None = None) -> int:
+    """Seed `seed_index` of the SeedSequence rooted at `root_seed` (and spawned from `cell` when
+    given), as a 63-bit integer a scenario's `seed:` accepts."""
+    key = (seed_index,) if cell is None else (cell, seed_index)
+    return int(np.random.SeedSequence(root_seed, spawn_key=key).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
 @dataclass(frozen=True)
 class Sweep:
     name: str
@@ -125,8 +132,7 @@ class Sweep:
 
     def seed_for(self, cell: int, seed_index: int) -> int:
         """The noise seed of (cell, seed): a 63-bit integer from SeedSequence, usable as `seed:`."""
-        key = (seed_index,) if self.noise_streams == "common" else (cell, seed_index)
-        return int(np.random.SeedSequence(self.root_seed, spawn_key=key).generate_state(1, np.uint64)[0] >> np.uint64(1))
+        return noise_seed(self.root_seed, seed_index, cell if self.noise_streams == "per_cell" else None)
 
     def cell_scenario(self, cell: int):
         """The validated scenario of one cell: the base with the cell's grid values set."""

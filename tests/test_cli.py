@@ -95,3 +95,12 @@ def test_help_explains_every_command():
     for command in ("run", "validate", "solvers"):
         assert command in res.stdout
     assert "--set" in cli("run", "--help").stdout
+
+
+def test_run_warns_when_a_variant_is_unstable(tmp_path):
+    # p = 2, m = 1, α = 0.001: the conventional loop's full spectral radius is 1.04
+    res = cli("run", PAPER / "step.yaml", "--set", "controller.prediction_horizon=2", "--set", "controller.control_horizon=1",
+              "--set", "controller.alpha=0.001", "--out", tmp_path)
+    assert res.returncode == 0
+    assert "variant 'conventional'" in res.stderr and ">= 1" in res.stderr
+    assert "warning" not in cli("run", PAPER / "step.yaml", "--out", tmp_path / "ok").stderr

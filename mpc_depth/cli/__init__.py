@@ -16,6 +16,7 @@ import typer
 from rich.console import Console
 
 from ..errors import MpcDepthError, OutputExistsError, ScenarioError, SolverFailedError, SolverNotInstalledError, SolverOptionError
+from ..plots import PlotUnavailableError
 
 app = typer.Typer(
     name="mpc-depth",
@@ -60,7 +61,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(code or 0)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
-    except (ScenarioError, SolverNotInstalledError, SolverOptionError, OutputExistsError) as exc:
+    except (ScenarioError, SolverNotInstalledError, SolverOptionError, OutputExistsError, PlotUnavailableError) as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(EXIT_BAD_INPUT)
     except SolverFailedError as exc:
@@ -85,3 +86,7 @@ def main(argv: list[str] | None = None) -> None:
 # the commands register themselves on `app`
 from . import run as _run  # noqa: E402,F401
 from . import solvers as _solvers  # noqa: E402,F401
+from . import plot as _plot  # noqa: E402,F401
+from . import sweep as _sweep  # noqa: E402,F401
+from . import stability as _stability  # noqa: E402,F401
+from . import reproduce as _reproduce  # noqa: E402,F401

@@ -45,36 +45,52 @@ def metrics_table(rows: list[dict], title: str) -> Table:
 @app.command()
 def run(
     scenario: Annotated[Path, typer.Argument(help="Scenario YAML file, e.g. configs/paper/step.yaml.")],
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder [default: runs/<name>-<timestamp>].")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-<timestamp>).")] = None,
     set_: SetOption = None,
     seed: Annotated[Optional[int], typer.Option(help="Noise seed (overrides the scenario's `seed`).")] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
     timing: Annotated[bool, typer.Option("--timing/--no-timing", help="Also write wall-clock solve times to the CSV files (they differ run to run, so they are left blank by default and the files are byte-identical across runs).")] = False,
+    plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Also draw trajectory.png: depth, error and input against time (needs matplotlib).")] = False,
 ) -> None:
     """Run every controller variant of SCENARIO side by side on the nonlinear plant.
 
-    Prints a table of the variants and writes metrics.csv (one row per variant), trajectory.csv
-    (t, r and z, y, u for each variant) and run.json (the resolved scenario, versions, seed).
+    Prints a table of the variants and writes metrics.csv (one row per variant), trajectory.csv (t, r and z, y, u for each variant) and run.json (the resolved scenario, versions, seed); with --plot also trajectory.png.
     """
     from ..experiment import run_scenario
-    from ..results import prepare_output_dir, provenance, write_json, write_rows_csv, write_trajectory_csv
+    from ..results import prepare_output_dir, write_run
 
     sc = load_scenario_file(scenario, set_)
     out_dir = prepare_output_dir(out or default_out_dir(sc.name), force)
     with err_console.status(f"running {sc.name} …") as status:
         result = run_scenario(sc, seed=seed, progress=lambda name: status.update(f"{sc.name}: {name} done"))
-    write_rows_csv(out_dir / "metrics.csv", result.rows, timing=timing)
-    write_trajectory_csv(out_dir / "trajectory.csv", result.trajectories, timing=timing)
-    write_json(out_dir / "run.json", {
-        "scenario": sc.to_dict(), "source": str(scenario), "overrides": list(set_ or []), "seed": result.seed,
-        "metrics": result.rows, **provenance(),
-    })
+    write_run(out_dir, result, source=str(scenario), overrides=set_ or [], timing=timing)
     out_console.print(metrics_table(result.rows, f"{sc.name} (seed {result.seed}, baseline {sc.baseline_name})"))
+    _warn_unstable(sc)
     failures = sum(r["solver_failures"] for r in result.rows)
     if failures:
         err_console.print(f"[yellow]warning:[/] {failures} failed solves were handled by the failure policy "
                           "(see solver_failures and the status columns of trajectory.csv)")
-    err_console.print(f"wrote {out_dir}/metrics.csv, trajectory.csv, run.json", highlight=False)
+    written = "metrics.csv, trajectory.csv, run.json"
+    if plot:
+        from ..plots import plot_run
+
+        plot_run(out_dir)
+        written += ", trajectory.png"
+    err_console.print(f"wrote {out_dir}/{written}", highlight=False)
+
+
+def _warn_unstable(sc) -> None:
+    """A warning for each variant whose unconstrained linear loop (full state) is not stable."""
+    from ..simulate import design_from_scenario
+    from ..stability import full_loop_radius
+
+    model = design_from_scenario(sc)
+    for name, s in sc.variants():
+        radius = full_loop_radius(model, s.prediction_horizon, s.control_horizon, s.alpha, s.beta)
+        if radius >= 1.0:
+            err_console.print(f"[yellow]warning:[/] variant {name!r}: the full closed loop's spectral radius is "
+                              f"{radius:.4f} >= 1 (unstable without the input limit); see `mpc-depth stability`",
+                              highlight=False)
 
 
 @app.command()

@@ -54,11 +54,11 @@ def _parse_solver_options(specs: list[str] | None) -> dict[str, dict]:
 def compare_solvers(
     scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
     solvers_: Annotated[str, typer.Option("--solvers", help="Comma-separated back-ends to compare.")] = "closed,osqp,clarabel,daqp",
-    reference: Annotated[Optional[str], typer.Option(help="Exact back-end that drives the loop [default: daqp if listed, else the first exact one].")] = None,
+    reference: Annotated[Optional[str], typer.Option(help="Exact back-end that drives the loop (default: daqp if listed, else the first exact one).")] = None,
     tol: Annotated[float, typer.Option(help="Largest first-move difference (N) an exact back-end may show.")] = 1e-6,
     option: Annotated[Optional[list[str]], typer.Option("--option", "-O", metavar="NAME.KEY=VALUE", help="A solver option for one back-end, e.g. -O osqp.eps_abs=1e-3 (repeatable).")] = None,
-    variant: Annotated[Optional[list[str]], typer.Option(help="Only these variants of the scenario [default: all].")] = None,
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder [default: runs/<name>-solvers-<timestamp>].")] = None,
+    variant: Annotated[Optional[list[str]], typer.Option(help="Only these variants of the scenario (default: all).")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-solvers-<timestamp>).")] = None,
     set_: SetOption = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
 ) -> None:

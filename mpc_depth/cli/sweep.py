@@ -21,13 +21,13 @@ def sweep(
     grid: Annotated[Optional[list[str]], typer.Option("--grid", "-g", metavar="FIELD=VALUES",
         help="Sweep FIELD over VALUES: start:stop:count (linspace), log:a:b:n (10^a … 10^b) or v1,v2,…; "
              "repeatable, e.g. --grid controller.beta=0:0.01:11. Makes FILE the base scenario.")] = None,
-    seeds: Annotated[Optional[int], typer.Option(help="Number of noise seeds per cell [sweep file's, or 1].")] = None,
-    root_seed: Annotated[Optional[int], typer.Option(help="Root of the seed sequence [sweep file's, or 0].")] = None,
-    variant: Annotated[Optional[str], typer.Option(help="The variant whose metrics fill a row [the last non-baseline one].")] = None,
+    seeds: Annotated[Optional[int], typer.Option(help="Number of noise seeds per cell (sweep file's, or 1).")] = None,
+    root_seed: Annotated[Optional[int], typer.Option(help="Root of the seed sequence (sweep file's, or 0).")] = None,
+    variant: Annotated[Optional[str], typer.Option(help="The variant whose metrics fill a row (the last non-baseline one).")] = None,
     set_: SetOption = None,
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder [default: runs/<name>-<timestamp>].")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-<timestamp>).")] = None,
     workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count() or 1,
-    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786 (needs mpc-depth[dask]).")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786 (needs mpc-depth\\[dask]).")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Complete the sweep in --out: skip finished rows, run the rest.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Start again in an existing --out folder (its sweep files are replaced).")] = False,
     timing: Annotated[bool, typer.Option("--timing/--no-timing", help="Write wall-clock solve times into sweep.csv (they make rows differ run to run).")] = False,
@@ -119,10 +119,10 @@ def sweep(
 
 
 def _plot_pareto(sw, out_dir: Path, result) -> None:
+    from ..plots import PlotUnavailableError, plot_pareto
+
     try:
-        from ..plots import plot_pareto
-    except ImportError:
-        err_console.print("[yellow]note:[/] matplotlib is not installed: no pareto.png (pip install 'mpc-depth[plot]')")
-        return
-    plot_pareto(result.summary, result.front, result.knee, x=sw.pareto_x, y=sw.pareto_y,
-                axes=list(sw.axes), title=sw.name, path=Path(out_dir) / "pareto.png")
+        plot_pareto(result.summary, result.front, result.knee, x=sw.pareto_x, y=sw.pareto_y,
+                    axes=list(sw.axes), title=sw.name, path=Path(out_dir) / "pareto.png")
+    except PlotUnavailableError as exc:
+        err_console.print(f"[yellow]note:[/] no pareto.png: {exc}", highlight=False)

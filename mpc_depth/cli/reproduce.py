@@ -1,0 +1,109 @@
+"""`mpc-depth reproduce`: the paper's Tables 3-7 over N noise seeds, and its figures."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from . import app, default_out_dir, err_console, out_console
+
+PAPER_SCENARIOS = ("step.yaml", "sine.yaml", "triangle.yaml")
+
+
+@app.command()
+def reproduce(
+    seeds: Annotated[int, typer.Option(help="Noise seeds per table entry.")] = 20,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/paper-reproduction-<timestamp>).")] = None,
+    workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count() or 1,
+    paper_dir: Annotated[Path, typer.Option(help="Folder with the paper's scenarios step.yaml, sine.yaml, triangle.yaml.")] = Path("configs/paper"),
+    force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
+    plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Draw the paper's Figures 2-4 (trajectories of seed 0) as PNG.")] = True,
+) -> None:
+    """Run the paper's Tables 3-7 over many noise seeds and set the published numbers beside them.
+
+    Writes tables.md and tables.csv (published value, reproduced mean ± std, and whether the published value lies within mean ± 2 std), the per-seed rows of every table under table_N/, and with --plot the figures of the step, sine and triangle runs (seed 0) under figures/.
+    """
+    from ..experiment import run_scenario
+    from ..reproduce import METRIC_LABELS, _fmt, reproduce_tables, tables_markdown
+    from ..results import atomic_write_text, prepare_output_dir, write_rows_csv, write_run
+    from ..scenario import load_scenario
+    from ..sweep import noise_seed
+
+    if seeds < 1:
+        raise typer.BadParameter(f"must be >= 1; found {seeds}", param_hint="--seeds")
+    missing = [n for n in PAPER_SCENARIOS if not (paper_dir / n).is_file()]
+    if missing:
+        raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (run from the project folder, or point --paper-dir at them)",
+                                 param_hint="--paper-dir")
+    out_dir = prepare_output_dir(out or default_out_dir("paper-reproduction"), force)
+    progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                        TextColumn("ETA"), TimeRemainingColumn(), console=err_console)
+    with progress:
+        task = progress.add_task("reproducing", total=0)
+
+        def on_start(label: str, n: int) -> None:
+            progress.update(task, total=progress.tasks[0].total + n, description=label)
+
+        rows = reproduce_tables(paper_dir, seeds, out_dir, workers=workers,
+                                on_row=lambda _row: progress.advance(task), on_start=on_start)
+    write_rows_csv(out_dir / "tables.csv", [r.as_dict() for r in rows])
+    atomic_write_text(out_dir / "tables.md", tables_markdown(rows, seeds))
+
+    current = None
+    table = None
+    for r in rows:
+        if r.table != current:
+            if table is not None:
+                out_console.print(table)
+            current = r.table
+            table = Table(title=f"{r.table.replace('_', ' ').capitalize()}: {r.title}", title_justify="left")
+            for col in ("metric", "controller", "published", f"reproduced ({seeds} seeds)", "within"):
+                table.add_column(col, justify="left" if col in ("metric", "controller") else "right")
+        within = {True: "[green]yes[/]", False: "[red]no[/]", None: "—"}[r.within]
+        table.add_row(METRIC_LABELS.get(r.metric, r.metric), r.column, _fmt(r.metric, r.published),
+                      f"{_fmt(r.metric, r.mean)} ± {_fmt(r.metric, r.std)}", within)
+    if table is not None:
+        out_console.print(table)
+    judged = [r for r in rows if r.within is not None]
+    out_console.print(f"{sum(r.within for r in judged)} of {len(judged)} published values lie within the reproduced "
+                      "mean ± 2 std", highlight=False)
+
+    written = ["tables.md", "tables.csv"]
+    if plot:
+        from ..plots import plot_run
+
+        seed = noise_seed(0, 0)
+        for name in PAPER_SCENARIOS:
+            folder = out_dir / "figures" / name.removesuffix(".yaml")
+            folder.mkdir(parents=True, exist_ok=True)
+            result = run_scenario(load_scenario(paper_dir / name), seed=seed)
+            write_run(folder, result, source=str(paper_dir / name))
+            plot_run(folder)
+        written.append("figures/*/trajectory.png")
+        written.append(_figure_1(paper_dir, out_dir))
+    err_console.print(f"wrote {out_dir}/" + ", ".join(written), highlight=False)
+
+
+def _figure_1(paper_dir: Path, out_dir: Path) -> str:
+    """The paper's Figure 1: eq. 26 over α ∈ [0.01, 0.5] × β ∈ [0, 0.05], beside the full loop's radius."""
+    import numpy as np
+
+    from ..plots import plot_stability
+    from ..scenario import load_scenario
+    from ..simulate import design_from_scenario
+    from ..stability import eq26_radius, full_loop_radius, stability_grid
+
+    sc = load_scenario(paper_dir / "step.yaml")
+    model, c = design_from_scenario(sc), sc.controller
+    p, m = c.prediction_horizon, c.control_horizon
+    grid = stability_grid(model, p, m, np.linspace(0.01, 0.5, 50), np.linspace(0.0, 0.05, 51))
+    radii = (eq26_radius(model, p, m, 0.01, 1e-4), full_loop_radius(model, p, m, 0.01, 1e-4))
+    plot_stability(out_dir / "figures" / "stability.png", grid, paper_radii=radii,
+                   title=f"Figure 1: spectral radius over α × β (p = {p}, m = {m})")
+    return "figures/stability.png"
