@@ -28,24 +28,28 @@ class HeavePlant:
         self.substeps = int(substeps)
 
     def step(self, z: float, v: float, u: float) -> tuple[float, float]:
-        """The state one sample later. Plain floats throughout: numpy scalars here double the run time."""
+        """The state one sample later. Plain floats throughout: numpy scalars here double the run time.
+
+        RK4 on v' = (u − (d1 + d2|v|) v)/M with z' = v; the stages of z are the v stages, so z
+        needs no evaluation of its own. |v| is written as a comparison (cheaper than abs()).
+        """
         inv_m = 1.0 / self.mass
-        d1 = self.linear_damping
-        d2 = self.quadratic_damping
+        c1 = self.linear_damping * inv_m
+        c2 = self.quadratic_damping * inv_m
         h = self.sample_time / self.substeps
         h2 = 0.5 * h
         h6 = h / 6.0
-        u = float(u)
+        f = float(u) * inv_m
         for _ in range(self.substeps):
-            a1 = (u - (d1 + d2 * abs(v)) * v) * inv_m
+            a1 = f - (c1 + c2 * (v if v >= 0.0 else -v)) * v
             v2 = v + h2 * a1
-            a2 = (u - (d1 + d2 * abs(v2)) * v2) * inv_m
+            a2 = f - (c1 + c2 * (v2 if v2 >= 0.0 else -v2)) * v2
             v3 = v + h2 * a2
-            a3 = (u - (d1 + d2 * abs(v3)) * v3) * inv_m
+            a3 = f - (c1 + c2 * (v3 if v3 >= 0.0 else -v3)) * v3
             v4 = v + h * a3
-            a4 = (u - (d1 + d2 * abs(v4)) * v4) * inv_m
-            z += h6 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-            v += h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            a4 = f - (c1 + c2 * (v4 if v4 >= 0.0 else -v4)) * v4
+            z += h6 * (v + 2.0 * (v2 + v3) + v4)
+            v += h6 * (a1 + 2.0 * (a2 + a3) + a4)
         return z, v
 
 
