@@ -12,8 +12,8 @@ not solve: `fallback` applies the clipped closed form, `hold` keeps u(k−1), `r
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass
+from time import perf_counter
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,8 +24,7 @@ from .qp import EnergyQP, build_qp
 from .solvers import make_backend
 
 
-@dataclass(frozen=True)
-class StepResult:
+class StepResult(NamedTuple):  # a tuple: made at every sample, so cheaper than a dataclass
     u: float
     solve_time: float  # s
     ok: bool  # the back-end solved (the closed form always does)
@@ -91,9 +90,16 @@ class EnergyMPC:
         vector R(k+1) of the next p set-points.
         """
         if self.closed_form:
-            t0 = time.perf_counter()
-            u, clipped = self._clip(u_prev + self.closed_form_move(dx0, dx1, y, reference, u_prev))
-            return StepResult(u, time.perf_counter() - t0, True, 0, clipped, "solved")
+            t0 = perf_counter()
+            if self.reference_preview:
+                u = u_prev + self.closed_form_move(dx0, dx1, y, reference, u_prev)
+            else:  # closed_form_move inlined: this is the hot path of every closed-form run
+                u = u_prev + self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference) + self._gu * u_prev
+            u_max = self.u_max
+            clipped = u > u_max or u < -u_max
+            if clipped:
+                u = u_max if u > 0 else -u_max
+            return StepResult(u, perf_counter() - t0, True, 0, clipped, "solved")
         qp = self.qp
         q = qp.linear_term((dx0, dx1), y, reference, u_prev)
         lower, upper = qp.bounds(u_prev)

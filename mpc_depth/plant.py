@@ -18,7 +18,7 @@ class HeavePlant:
     """(M / (1 − x)) z'' + (d1 + d2 |z'|) z' = u, integrated over one sample with u held."""
 
     def __init__(self, mass: float, linear_damping: float, quadratic_damping: float, sample_time: float,
-                 uncertainty: float = 0.0, substeps: int = 10) -> None:
+                 uncertainty: float = 0.0, substeps: int = 4) -> None:
         if not uncertainty < 1.0:
             raise ValueError(f"expected uncertainty x < 1, found {uncertainty}")
         self.mass = float(mass) / (1.0 - float(uncertainty))

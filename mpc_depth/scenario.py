@@ -107,7 +107,7 @@ class PlantSpec(_Frozen):
     linear_damping: Float = Field(214.9528, gt=0, description="N s/m")
     quadratic_damping: Float = Field(-41.8985, description="N s^2/m^2 (the paper's sign)")
     uncertainty: Float = Field(0.0, lt=1, gt=-1, description="x: plant A_c = (1 - x) design A_c")
-    substeps: Int = Field(10, ge=1, le=10000, description="RK4 sub-steps per sample")
+    substeps: Int = Field(4, ge=1, le=10000, description="RK4 sub-steps per sample (4: within 3e-9 m of 40 on the paper step)")
 
 
 class InitialState(_Frozen):

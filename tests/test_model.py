@@ -55,3 +55,20 @@ def test_uncertainty_keeps_the_dc_gain_and_slows_the_plant():
 
 def test_noise_28_dbw_in_mm():
     assert noise_sigma_from_dbw(28.0) == pytest.approx(0.025119, rel=1e-4)
+
+
+def test_default_substeps_are_converged():
+    """The default RK4 sub-steps against 40 on the paper's step: the depth within 1e-8 m."""
+    from conftest import PAPER
+    from mpc_depth.experiment import run_scenario
+    from mpc_depth.scenario import load_scenario
+
+    default = run_scenario(load_scenario(PAPER / "step.yaml")).trajectories["energy"]
+    fine = run_scenario(load_scenario(PAPER / "step.yaml", ["plant.substeps=40"])).trajectories["energy"]
+    assert load_scenario(PAPER / "step.yaml").plant.substeps == 4
+    np.testing.assert_allclose(default.z, fine.z, rtol=0, atol=1e-8)
+    assert energy_of(default) == pytest.approx(energy_of(fine), rel=1e-8)  # measured: 2e-9
+
+
+def energy_of(traj):
+    return float(traj.u @ traj.u)
