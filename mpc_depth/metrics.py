@@ -82,6 +82,8 @@ def trajectory_metrics(traj, *, error_window: tuple[float, float], steady_window
     mean_t, max_t = abs_error_stats(err_true, win)
     mean_s = abs_error_stats(err_meas, window_mask(traj.t, steady_windows))[0] if steady_windows else math.nan
     st_us = np.asarray(traj.solve_time, dtype=float) * 1e6
+    if st_us.size and np.isnan(st_us[0]):  # not timed (the batch path): no percentiles of NaN
+        st_us = st_us[:0]
     return {
         "energy": energy(traj.u),
         "mean_abs_error": mean_m,

@@ -21,7 +21,7 @@ import json
 import math
 import os
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -120,7 +120,17 @@ class Sweep:
     pareto_y: str = "mean_abs_error"
     source: str = "<sweep>"
     description: str = ""
+    fast: bool = True  # closed-form cells through the batch path (fastloop); results equal to 1e-9
     _cells: list = field(default_factory=list, compare=False, repr=False)
+    _scenarios: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __getstate__(self):  # ship the definition to workers, not the caches
+        state = dict(self.__dict__)
+        state["_scenarios"] = {}
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
 
     @property
     def cells(self) -> list[dict[str, Any]]:
@@ -135,10 +145,16 @@ class Sweep:
         return noise_seed(self.root_seed, seed_index, cell if self.noise_streams == "per_cell" else None)
 
     def cell_scenario(self, cell: int):
-        """The validated scenario of one cell: the base with the cell's grid values set."""
+        """The validated scenario of one cell: the base with the cell's grid values set (kept for
+        the other seeds of the cell; a frozen Scenario is safe to share)."""
         from .scenario import scenario_from_dict
 
-        return scenario_from_dict(self.base, str(self.base_path), list(self.cells[cell].items()))
+        cache = self._scenarios
+        if cell not in cache:
+            if len(cache) > 4096:
+                cache.clear()
+            cache[cell] = scenario_from_dict(self.base, str(self.base_path), list(self.cells[cell].items()))
+        return cache[cell]
 
     def fingerprint(self) -> str:
         """A hash of everything that determines the rows: a resumed sweep must match it."""
@@ -146,6 +162,11 @@ class Sweep:
                            "variant": self.variant, "baseline": self.baseline, "noise": self.noise_streams},
                           sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    @property
+    def run_names(self) -> list[str]:
+        """The variants each (cell, seed) runs: the baseline and the swept variant."""
+        return [self.baseline] if self.baseline == self.variant else [self.baseline, self.variant]
 
     @property
     def n_runs(self) -> int:
@@ -250,10 +271,18 @@ def row_columns(sweep: Sweep) -> list[str]:
             + [c for c in COLUMNS + EXTRA_COLUMNS if c != "controller"])
 
 
-def run_task(sweep: Sweep, cell: int, seed_index: int) -> dict:
-    """The row of one (cell, seed). Never raises for a bad run: the row says what happened."""
-    from .experiment import metric_rows
+def _simulate_each(scenario, names, settings, seed):
     from .simulate import simulate_variant
+
+    return {n: simulate_variant(scenario, n, settings[n], seed) for n in names}
+
+
+def run_task(sweep: Sweep, cell: int, seed_index: int, simulate=_simulate_each) -> dict:
+    """The row of one (cell, seed). Never raises for a bad run: the row says what happened.
+
+    `simulate(scenario, names, settings, seed) -> {name: Trajectory}` runs the closed loops
+    (the one-run path by default; run_chunk hands in trajectories of the fast batch path)."""
+    from .experiment import metric_rows
 
     seed = sweep.seed_for(cell, seed_index)
     row: dict[str, Any] = {"cell": cell, "seed_index": seed_index, **sweep.cells[cell], "status": "ok", "error": "",
@@ -261,8 +290,7 @@ def run_task(sweep: Sweep, cell: int, seed_index: int) -> dict:
     try:
         scenario = sweep.cell_scenario(cell)
         settings = dict(scenario.variants())
-        names = [sweep.baseline] if sweep.baseline == sweep.variant else [sweep.baseline, sweep.variant]
-        trajectories = {n: simulate_variant(scenario, n, settings[n], seed) for n in names}
+        trajectories = simulate(scenario, sweep.run_names, settings, seed)
         metrics = {r["controller"]: r for r in metric_rows(scenario, trajectories, seed)}[sweep.variant]
         traj = trajectories[sweep.variant]
         if not (np.all(np.isfinite(traj.z)) and np.all(np.isfinite(traj.u))) or np.max(np.abs(traj.z - traj.r)) > 1e3:
@@ -278,8 +306,45 @@ def run_task(sweep: Sweep, cell: int, seed_index: int) -> dict:
     return row
 
 
+def _fast_trajectories(sweep: Sweep, tasks: list[tuple[int, int]]) -> dict[tuple[int, int], dict]:
+    """Trajectories of the tasks the closed-form batch path can run, all in one batch; identical
+    runs (a baseline shared by cells that differ only in the swept variant's β) are run once."""
+    from .fastloop import make_case, run_cases, unsupported_reason
+
+    plans: dict[tuple[int, int], dict[str, object]] = {}
+    unique: dict[tuple, int] = {}
+    cases = []
+    for cell, seed_index in tasks:
+        try:
+            scenario = sweep.cell_scenario(cell)
+            settings = dict(scenario.variants())
+            if any(unsupported_reason(scenario, settings[n]) for n in sweep.run_names):
+                continue
+            seed = sweep.seed_for(cell, seed_index)
+            plan = {}
+            for name in sweep.run_names:
+                case = make_case(scenario, settings[name], seed)
+                key = case.key(repr(scenario.reference), scenario.noise.sigma, seed)
+                if key not in unique:
+                    unique[key] = len(cases)
+                    cases.append(case)
+                plan[name] = unique[key]
+            plans[(cell, seed_index)] = plan
+        except Exception:  # the one-run path reports it in the row
+            continue
+    trajectories = run_cases(cases)
+    return {task: {name: replace(trajectories[i], name=name) for name, i in plan.items()} for task, plan in plans.items()}
+
+
 def run_chunk(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
-    return [run_task(sweep, c, s) for c, s in tasks]
+    """Rows of several tasks: the closed-form ones through the fast batch path (unless
+    `sweep.fast` is off), the rest one run at a time."""
+    fast = _fast_trajectories(sweep, tasks) if sweep.fast else {}
+    rows = []
+    for cell, seed_index in tasks:
+        done = fast.get((cell, seed_index))
+        rows.append(run_task(sweep, cell, seed_index, (lambda *_, done=done: done) if done else _simulate_each))
+    return rows
 
 
 def _pin_blas_threads() -> None:
@@ -346,13 +411,15 @@ def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_row: Callable[[dict],
     """Run `tasks` and hand each finished row to `on_row` (in completion order)."""
     if not tasks:
         return
-    if chunk_size is None:
-        chunk_size = max(1, min(16, len(tasks) // (4 * max(1, workers)) or 1))
+    if chunk_size is None:  # a few chunks per worker; the batch path wants them large
+        cap = 256 if sweep.fast else 16
+        chunk_size = max(1, min(cap, len(tasks) // (4 * max(1, workers)) or 1))
     if scheduler is not None:
         _execute_dask(sweep, tasks, on_row, scheduler, chunk_size)
     elif workers <= 1:
-        for c, s in tasks:
-            on_row(run_task(sweep, c, s))
+        for chunk in _chunks(tasks, chunk_size):
+            for row in run_chunk(sweep, chunk):
+                on_row(row)
     else:
         _execute_processes(sweep, tasks, on_row, workers, chunk_size)
 

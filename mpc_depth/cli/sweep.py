@@ -32,6 +32,7 @@ def sweep(
     force: Annotated[bool, typer.Option("--force", help="Start again in an existing --out folder (its sweep files are replaced).")] = False,
     timing: Annotated[bool, typer.Option("--timing/--no-timing", help="Write wall-clock solve times into sweep.csv (they make rows differ run to run).")] = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Draw pareto.png (needs matplotlib).")] = True,
+    fast: Annotated[bool, typer.Option("--fast/--no-fast", help="Run closed-form cells through the batch path (compiled with numba when installed); the rows equal the one-run path's.")] = True,
 ) -> None:
     """Run a grid over scenario fields × noise seeds and summarise the energy/error trade-off.
 
@@ -58,6 +59,10 @@ def sweep(
             raise typer.BadParameter("--seeds, --root-seed, --variant and --set go with --grid; in a sweep file, set them there",
                                      param_hint="--grid")
         sw = load_sweep(file)
+    if not fast:
+        from dataclasses import replace
+
+        sw = replace(sw, fast=False)
     if workers < 1:
         raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
     if resume and out is None:
