@@ -5,12 +5,13 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= runs/paper-step
 
-.PHONY: run test test-all check-solvers install clean help
+.PHONY: run test test-all bench install clean help
 
 help:
 	@echo "make run        set up .venv, install, run the paper's step comparison (configs/paper/step.yaml)"
 	@echo "make test       set up, then the fast test suite"
 	@echo "make test-all   set up, then every test including the slow ones (many seeds)"
+	@echo "make bench      set up with the benchmark extras, then print the speed table (a few minutes)"
 	@echo "make clean      remove .venv and build artefacts"
 
 $(STAMP): pyproject.toml
@@ -29,6 +30,15 @@ test: $(STAMP)
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ""
+
+BENCH_STAMP := $(VENV)/.installed-bench
+
+$(BENCH_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
+	@touch $(BENCH_STAMP)
+
+bench: $(BENCH_STAMP)
+	$(BIN)/python benchmarks/bench.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info mpc_depth.egg-info .pytest_cache

@@ -1,0 +1,201 @@
+"""Speed of mpc-depth on the paper's problem (m = 8, p = 80, 2400 samples, nonlinear plant, noise),
+against a CVXPY formulation of the same QP, with the machine named. `make bench` runs it.
+
+Every figure is measured in this one run; ratios compare figures of this run only. Medians with the
+10th-90th percentile spread. Timing is wall-clock (time.perf_counter) on an otherwise idle machine.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+STEP = ROOT / "configs" / "paper" / "step.yaml"
+SINE = ROOT / "configs" / "paper" / "sine.yaml"
+
+
+def machine() -> str:
+    cpu = platform.processor() or "?"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numpy
+    return (f"{cpu}, {os.cpu_count()} cores; {platform.system()} {platform.release()}; "
+            f"Python {platform.python_version()}, numpy {numpy.__version__}")
+
+
+def spread(values) -> tuple[float, float, float]:
+    a = np.asarray(values, dtype=float)
+    return float(np.median(a)), float(np.percentile(a, 10)), float(np.percentile(a, 90))
+
+
+def fmt(med, lo, hi, unit):
+    return f"{med:,.2f} {unit} ({lo:,.2f}–{hi:,.2f})"
+
+
+def energy_settings(name=STEP, overrides=()):
+    from mpc_depth.scenario import load_scenario
+
+    sc = load_scenario(name, ["compare={energy: {}}", "baseline=energy", *overrides])
+    return sc, sc.controller
+
+
+def per_step_times():
+    """Controller time per step inside the library's closed loop, per back-end."""
+    from mpc_depth.simulate import simulate_variant
+
+    rows = {}
+    for solver in ("closed", "daqp", "osqp", "clarabel"):
+        sc, s = energy_settings(overrides=[f"controller.solver={solver}"])
+        simulate_variant(sc, "energy", s)  # warm up
+        times = simulate_variant(sc, "energy", s).solve_time * 1e6
+        rows[solver] = spread(times)
+    return rows
+
+
+def whole_runs(repeats=15):
+    """A whole 2400-sample run through the library (controller, plant, noise, recording)."""
+    from mpc_depth.simulate import simulate_variant
+
+    rows = {}
+    for solver, n in (("closed", repeats), ("daqp", max(3, repeats // 3)), ("osqp", 3), ("clarabel", 3)):
+        sc, s = energy_settings(overrides=[f"controller.solver={solver}"])
+        simulate_variant(sc, "energy", s)
+        t = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            simulate_variant(sc, "energy", s)
+            t.append((time.perf_counter() - t0) * 1e3)
+        rows[solver] = spread(t)
+    return rows
+
+
+def batch(n_cells=1000):
+    """The closed-form batch path: runs per second on one core, numba and numpy lockstep."""
+    from mpc_depth.fastloop import compiled_kernel, make_case, run_cases
+    from mpc_depth.scenario import load_scenario_dict, scenario_from_dict
+
+    base = load_scenario_dict(SINE)
+    alphas = np.geomspace(0.01, 0.5, 50)
+    betas = np.linspace(0.0, 0.005, n_cells // 50)
+    cases = []
+    for a in alphas:
+        for b in betas:
+            sc = scenario_from_dict(base, str(SINE), [("controller.alpha", float(a)), ("controller.beta", float(b))])
+            cases.append(make_case(sc, sc.controller, seed=1))
+    out = {}
+    methods = ["numba", "numpy"] if compiled_kernel() is not None else ["numpy"]
+    for method in methods:
+        run_cases(cases[:4], method=method)  # compile / warm up
+        t = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            run_cases(cases, method=method)
+            t.append(len(cases) / (time.perf_counter() - t0))
+        out[method] = spread(t)
+    return out, len(cases)
+
+
+def sweep_end_to_end(workers):
+    """`mpc-depth sweep` in the library: a 50 x 20 alpha/beta grid on the sine, 1 seed, rows per second."""
+    import tempfile
+
+    from mpc_depth.sweep import make_sweep, run_sweep
+
+    sw = make_sweep(SINE, {"controller.alpha": [float(a) for a in np.geomspace(0.01, 0.5, 50)],
+                           "controller.beta": [float(b) for b in np.linspace(0.0, 0.005, 20)]}, seeds=1)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        result = run_sweep(sw, Path(tmp), workers=workers)
+        dt = time.perf_counter() - t0
+    return len(result.rows) / dt, dt
+
+
+def cvxpy_peer(steps=300):
+    """The same QP posed in CVXPY with Parameters, solved by OSQP and Clarabel through CVXPY, in shadow
+    mode on the states of our DAQP-driven loop: first moves checked against ours, then timed."""
+    try:
+        import cvxpy as cp
+    except ImportError:
+        return None
+    from mpc_depth.controller import EnergyMPC
+    from mpc_depth.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop
+
+    sc, s = energy_settings(overrides=["controller.solver=daqp"])
+    ctrl = EnergyMPC.from_settings(design_from_scenario(sc), s)
+    states = []
+    run_loop(ctrl, plant_from_scenario(sc), loop_inputs(sc, s.state, s.prediction_horizon),
+             on_step=lambda k, d0, d1, y, r, up, res: states.append((d0, d1, y, r, up, res.u - up)))
+    pred = ctrl.prediction
+    p, m = pred.S_u.shape
+    dU = cp.Variable(m)
+    e = cp.Parameter(p)
+    u_prev = cp.Parameter()
+    U = u_prev + pred.I_delta @ dU
+    cost = cp.sum_squares(pred.S_u @ dU - e) + s.alpha**2 * cp.sum_squares(dU) + s.beta * cp.sum_squares(U)
+    problem = cp.Problem(cp.Minimize(cost), [U <= s.u_max, U >= -s.u_max])
+    idx = np.linspace(0, len(states) - 1, steps).astype(int)
+    out = {}
+    for solver, opts in (("OSQP", {"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 200000}),
+                         ("CLARABEL", {"tol_gap_abs": 1e-13, "tol_gap_rel": 1e-13, "tol_feas": 1e-13})):
+        worst, times = 0.0, []
+        for i in idx:
+            d0, d1, y, r, up, ref_move = states[i]
+            e.value = r - pred.S_x @ np.array([d0, d1]) - y
+            u_prev.value = up
+            t0 = time.perf_counter()
+            problem.solve(solver=solver, warm_start=True, **opts)
+            times.append((time.perf_counter() - t0) * 1e6)
+            worst = max(worst, abs(float(dU.value[0]) - ref_move))
+        out[f"cvxpy+{solver.lower()}"] = (spread(times), worst)
+    return out
+
+
+def main() -> int:
+    print(f"machine: {machine()}")
+    print("problem: paper step (energy variant), m = 8, p = 80, 2400 samples, nonlinear plant, 28 dBW noise\n")
+    steps = per_step_times()
+    closed = steps["closed"][0]
+    print("controller time per step, inside the closed loop (median, p10-p90)")
+    for name, (med, lo, hi) in steps.items():
+        print(f"  {name:10s} {fmt(med, lo, hi, 'µs'):34s} {med / closed:8.1f}× closed")
+    runs = whole_runs()
+    closed_run = runs["closed"][0]
+    print("\nwhole 2400-sample run through the library (median, p10-p90)")
+    for name, (med, lo, hi) in runs.items():
+        print(f"  {name:10s} {fmt(med, lo, hi, 'ms'):34s} {med / closed_run:8.1f}× closed")
+    rates, n = batch()
+    print(f"\nclosed-form batch path, {n} cells of the sine, one core (runs/s, median of 3)")
+    for name, (med, lo, hi) in rates.items():
+        print(f"  {name:10s} {med:10,.0f} runs/s ({lo:,.0f}–{hi:,.0f})   {med * closed_run / 1e3:6.1f}× the one-run path")
+    for workers in (1, os.cpu_count() or 1):
+        rate, dt = sweep_end_to_end(workers)
+        print(f"  sweep end to end, 1,000 cells × 1 seed, {workers} worker(s): {rate:,.0f} rows/s ({dt:.2f} s, "
+              "each row the swept variant and its baseline, validation, metrics and CSV included)")
+    peers = cvxpy_peer()
+    print("\npeers: the same QP, shadow mode on our DAQP loop's states (per step, median, p10-p90)")
+    if peers is None:
+        print("  cvxpy not installed (pip install 'mpc-depth[bench]')")
+    else:
+        for name, ((med, lo, hi), worst) in peers.items():
+            ok = "agrees" if worst <= 1e-6 else "DIFFERS"
+            print(f"  {name:16s} {fmt(med, lo, hi, 'µs'):34s} {med / steps['daqp'][0]:6.0f}× our daqp, "
+                  f"{med / steps['osqp'][0]:5.1f}× our osqp; first move {ok} (max |Δ| {worst:.1e} N)")
+    print("  qpmpc, do-mpc: not timed — neither can pose this cost (a weight on y alone, α² on ΔU and β on U "
+          "over a control horizon shorter than the prediction horizon), so their first moves cannot match ours")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
