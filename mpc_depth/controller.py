@@ -7,6 +7,9 @@ first move is a precomputed gain applied to a handful of floats.
 Saturation: the applied input is always clipped to ±u_max. Failure policy when a QP back-end does
 not solve: `fallback` applies the clipped closed form, `hold` keeps u(k−1), `raise` stops with
 `SolverFailedError`. A NaN never reaches the plant.
+
+With `u_trim` the energy term is β‖U − u_trim‖² (qp.py); with `state: kalman` the controller owns
+its Kalman filter (`estimator`), which the closed loop (simulate.py) runs on the noisy depth.
 """
 
 from __future__ import annotations
@@ -34,16 +37,22 @@ class StepResult(NamedTuple):  # a tuple: made at every sample, so cheaper than 
 
 
 class EnergyMPC:
-    """Velocity-form MPC with the quadratic energy term β‖U‖² (Γ_y = I, Γ_u = αI, Θ = βI)."""
+    """Velocity-form MPC with the quadratic energy term β‖U − u_trim‖² (Γ_y = I, Γ_u = αI, Θ = βI)."""
 
     def __init__(self, model: DiscreteModel, *, alpha: float, beta: float, prediction_horizon: int,
                  control_horizon: int, u_max: float, solver: str = "closed", solver_options: dict | None = None,
-                 reference_preview: bool = False, on_failure: str = "fallback") -> None:
+                 reference_preview: bool = False, on_failure: str = "fallback", u_trim: float = 0.0,
+                 estimator=None) -> None:
         if on_failure not in ("fallback", "hold", "raise"):
             raise ValueError(f"expected on_failure fallback | hold | raise, found {on_failure!r}")
+        if isinstance(u_trim, str) or not math.isfinite(u_trim):
+            raise ValueError(f"expected u_trim as a finite number of newtons, found {u_trim!r} "
+                             "(`auto` is resolved by Scenario.variants())")
         self.model = model
         self.prediction = prediction_matrices(model, prediction_horizon, control_horizon)
-        self.qp: EnergyQP = build_qp(self.prediction, alpha, beta, u_max)
+        self.qp: EnergyQP = build_qp(self.prediction, alpha, beta, u_max, u_trim)
+        self.u_trim = float(u_trim)
+        self.estimator = estimator  # estimator.KalmanFilter for `state: kalman`, else None
         self.u_max = float(u_max)
         self.solver = solver
         self.reference_preview = bool(reference_preview)
@@ -59,11 +68,18 @@ class EnergyMPC:
 
     @classmethod
     def from_settings(cls, model: DiscreteModel, settings) -> "EnergyMPC":
-        """From a scenario's ControllerSettings (or anything with the same attributes)."""
+        """From a scenario's resolved ControllerSettings (`Scenario.variants()`), or anything with the
+        same attributes; `state: kalman` builds the Kalman filter on `model`."""
+        estimator = None
+        if getattr(settings, "state", None) == "kalman":
+            from .estimator import kalman_from_settings
+
+            estimator = kalman_from_settings(model, settings)
         return cls(model, alpha=settings.alpha, beta=settings.beta,
                    prediction_horizon=settings.prediction_horizon, control_horizon=settings.control_horizon,
                    u_max=settings.u_max, solver=settings.solver, solver_options=dict(settings.solver_options),
-                   reference_preview=settings.reference_preview, on_failure=settings.on_failure)
+                   reference_preview=settings.reference_preview, on_failure=settings.on_failure,
+                   u_trim=getattr(settings, "u_trim", 0.0), estimator=estimator)
 
     @property
     def horizon(self) -> tuple[int, int]:
@@ -73,8 +89,8 @@ class EnergyMPC:
         """Δu(k) of the unconstrained closed form (eq. 23), before clipping."""
         if self.reference_preview:
             return (self._gx0 * dx0 + self._gx1 * dx1 + self._gy * y + float(self._gR @ reference)
-                    + self._gu * u_prev)
-        return self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference) + self._gu * u_prev
+                    + self._gu * (u_prev - self.u_trim))
+        return self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference) + self._gu * (u_prev - self.u_trim)
 
     def _clip(self, u: float) -> tuple[float, bool]:
         if u > self.u_max:
@@ -94,19 +110,24 @@ class EnergyMPC:
             if self.reference_preview:
                 u = u_prev + self.closed_form_move(dx0, dx1, y, reference, u_prev)
             else:  # closed_form_move inlined: this is the hot path of every closed-form run
-                u = u_prev + self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference) + self._gu * u_prev
+                u = (u_prev + self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference)
+                     + self._gu * (u_prev - self.u_trim))
             u_max = self.u_max
             clipped = u > u_max or u < -u_max
             if clipped:
                 u = u_max if u > 0 else -u_max
             return StepResult(u, perf_counter() - t0, True, 0, clipped, "solved")
         qp = self.qp
-        q = qp.linear_term((dx0, dx1), y, reference, u_prev)
+        if self.reference_preview:
+            q = qp.linear_term((dx0, dx1), y, reference, u_prev)
+        else:
+            q = qp.linear_term_held(dx0, dx1, y, reference, u_prev)
         lower, upper = qp.bounds(u_prev)
         sol = self.backend.solve(q, lower, upper)
         if sol.ok:
-            plan_u = qp.A @ sol.x
-            active = bool(np.any(plan_u >= upper - 1e-7) or np.any(plan_u <= lower + 1e-7))
+            plan_du = np.cumsum(sol.x)  # I_Δ ΔU: the planned u − u(k−1)
+            room = self.u_max - 1e-7
+            active = bool(plan_du.max() >= room - u_prev or plan_du.min() <= -room - u_prev)
             u, _ = self._clip(u_prev + float(sol.x[0]))
             return StepResult(u, sol.solve_time, True, sol.iterations, active, sol.status)
         if self.on_failure == "raise":

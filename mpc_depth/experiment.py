@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .energy import scenario_power_metrics
 from .metrics import COLUMNS, EXTRA_COLUMNS, reduction_pct, trajectory_metrics
 from .reference import first_step
 from .simulate import Trajectory, simulate_variant
@@ -29,6 +30,7 @@ def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int) -> lis
         s = settings[name]
         m = trajectory_metrics(traj, error_window=scenario.error_window, steady_windows=scenario.metrics.steady_windows,
                                step=step, band=scenario.metrics.settling_band, u_max=s.u_max)
+        m.update(scenario_power_metrics(traj.u, scenario))
         if name == baseline:
             base_metrics = m
         rows.append({
@@ -36,11 +38,15 @@ def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int) -> lis
             "prediction_horizon": s.prediction_horizon, "control_horizon": s.control_horizon, "solver": s.solver,
             "seed": seed, **m, "u_max": s.u_max, "state": s.state, "reference_preview": s.reference_preview,
             "uncertainty": scenario.plant.uncertainty, "noise_std": scenario.noise.sigma, "baseline": baseline,
+            "u_trim": s.u_trim, "disturbed": scenario.disturbance.active,
         })
     base_energy = base_metrics["energy"] if base_metrics is not None else math.nan
+    base_j = base_metrics["energy_j"] if base_metrics is not None else math.nan
     for row in rows:
         row["baseline_energy"] = base_energy
         row["reduction_pct"] = reduction_pct(base_energy, row["energy"])
+        row["baseline_energy_j"] = base_j
+        row["reduction_j_pct"] = reduction_pct(base_j, row["energy_j"])
     order = COLUMNS + EXTRA_COLUMNS
     return [{key: row[key] for key in order} for row in rows]
 

@@ -24,10 +24,13 @@ STATE_CODES = {"true": 0, "model": 1, "measured": 2}
 # the fields the fast path implements; any other field of the plant or controller that is not at its
 # default (e.g. one added later) sends the run to the one-run path
 PLANT_FIELDS = {"mass", "linear_damping", "quadratic_damping", "uncertainty", "substeps"}
+# (the Kalman filter's settings matter only with state: kalman, which the state check refuses; the
+# power model only feeds the metrics, computed afterwards from u)
 CONTROLLER_FIELDS = {"alpha", "beta", "prediction_horizon", "control_horizon", "u_max", "solver", "solver_options",
-                     "state", "reference_preview", "on_failure"}
+                     "state", "reference_preview", "on_failure", "kalman_process_std", "kalman_measurement_std",
+                     "kalman_disturbance", "kalman_disturbance_std"}
 SCENARIO_FIELDS = {"name", "description", "duration", "sample_time", "plant", "initial", "reference", "noise", "seed",
-                   "controller", "compare", "baseline", "metrics"}
+                   "controller", "compare", "baseline", "metrics", "power"}
 
 
 def _non_default(model, known: set[str]) -> list[str]:

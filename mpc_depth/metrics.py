@@ -16,7 +16,10 @@ COLUMNS = [
     "solver_failures", "solve_time_median_us",
 ]
 EXTRA_COLUMNS = ["u_max", "state", "reference_preview", "uncertainty", "noise_std", "baseline",
-                 "baseline_energy", "active_fraction", "solve_time_p95_us", "solve_time_max_us"]
+                 "baseline_energy", "active_fraction", "solve_time_p95_us", "solve_time_max_us",
+                 # issue 7: electrical energy (energy.py), the true-depth steady error, trim and disturbances
+                 "mean_abs_error_steady_true", "thruster_energy_j", "energy_j", "energy_wh", "mean_power_w",
+                 "endurance_h", "baseline_energy_j", "reduction_j_pct", "u_trim", "disturbed"]
 
 
 def energy(u: np.ndarray) -> float:
@@ -80,7 +83,9 @@ def trajectory_metrics(traj, *, error_window: tuple[float, float], steady_window
     win = window_mask(traj.t, [error_window])
     mean_m, max_m = abs_error_stats(err_meas, win)
     mean_t, max_t = abs_error_stats(err_true, win)
-    mean_s = abs_error_stats(err_meas, window_mask(traj.t, steady_windows))[0] if steady_windows else math.nan
+    steady = window_mask(traj.t, steady_windows) if steady_windows else None
+    mean_s = abs_error_stats(err_meas, steady)[0] if steady_windows else math.nan
+    mean_s_true = abs_error_stats(err_true, steady)[0] if steady_windows else math.nan
     st_us = np.asarray(traj.solve_time, dtype=float) * 1e6
     if st_us.size and np.isnan(st_us[0]):  # not timed (the batch path): no percentiles of NaN
         st_us = st_us[:0]
@@ -89,6 +94,7 @@ def trajectory_metrics(traj, *, error_window: tuple[float, float], steady_window
         "mean_abs_error": mean_m,
         "max_abs_error": max_m,
         "mean_abs_error_steady": mean_s,
+        "mean_abs_error_steady_true": mean_s_true,
         "mean_abs_error_true": mean_t,
         "max_abs_error_true": max_t,
         "settling_time": settling_time(traj.t, traj.z, step, band),

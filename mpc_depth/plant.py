@@ -53,6 +53,42 @@ class HeavePlant:
         return z, v
 
 
+    def step_forced(self, z: float, v: float, u: float, forces, current: float = 0.0) -> tuple[float, float]:
+        """`step` with an external force and a vertical current (disturbance.py):
+
+            M v' = u + f(t) − (d1 + d2 |v − w|)(v − w),   z' = v
+
+        `forces` holds f (N, positive down) at the 2·substeps + 1 times t_k + j·h/2 (RK4 evaluates
+        each sub-step at its start, middle and end); the current w (m/s, positive down) is held over
+        the sample. With forces all 0 and w = 0 this is `step` to rounding (tested)."""
+        inv_m = 1.0 / self.mass
+        c1 = self.linear_damping * inv_m
+        c2 = self.quadratic_damping * inv_m
+        h = self.sample_time / self.substeps
+        h2 = 0.5 * h
+        h6 = h / 6.0
+        w = float(current)
+        fu = float(u)
+        for i in range(self.substeps):
+            f0 = (fu + forces[2 * i]) * inv_m
+            fm = (fu + forces[2 * i + 1]) * inv_m
+            f1 = (fu + forces[2 * i + 2]) * inv_m
+            r = v - w
+            a1 = f0 - (c1 + c2 * (r if r >= 0.0 else -r)) * r
+            v2 = v + h2 * a1
+            r = v2 - w
+            a2 = fm - (c1 + c2 * (r if r >= 0.0 else -r)) * r
+            v3 = v + h2 * a2
+            r = v3 - w
+            a3 = fm - (c1 + c2 * (r if r >= 0.0 else -r)) * r
+            v4 = v + h * a3
+            r = v4 - w
+            a4 = f1 - (c1 + c2 * (r if r >= 0.0 else -r)) * r
+            z += h6 * (v + 2.0 * (v2 + v3) + v4)
+            v += h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        return z, v
+
+
 def noise_sigma_from_dbw(dbw: float) -> float:
     """Standard deviation in metres of noise whose power is `dbw` dB in mm² (28 dBW -> 0.02512 m)."""
     return math.sqrt(10.0 ** (dbw / 10.0)) * 1e-3

@@ -2,12 +2,16 @@
 
 With Γ_y = I, Γ_u = αI and Θ = βI, the cost of eq. 14 in the decision ΔU (m × 1) is
 
-    J = ‖S_u ΔU − e‖² + α²‖ΔU‖² + β‖u(k−1)·1 + I_Δ ΔU‖²,     e = R(k+1) − S_x Δx(k) − I_c y(k)
+    J = ‖S_u ΔU − e‖² + α²‖ΔU‖² + β‖u(k−1)·1 + I_Δ ΔU − u_trim·1‖²,     e = R(k+1) − S_x Δx(k) − I_c y(k)
 
 which, up to a constant, is ½ ΔUᵀ H ΔU + qᵀ ΔU with
 
     H = 2 (S_uᵀS_u + α² I + β I_ΔᵀI_Δ)                       (eq. 20, "E")
-    q = −2 (S_uᵀ e − β I_Δᵀ 1 u(k−1))                         (eq. 21, "F")
+    q = −2 (S_uᵀ e − β I_Δᵀ 1 (u(k−1) − u_trim))             (eq. 21, "F"; the paper's u_trim = 0)
+
+u_trim is the input the energy term pulls towards: 0 in the paper, the holding thrust when a
+constant force (a buoyancy offset) must be held, so that the energy term does not trade depth error
+for thrust it cannot avoid.
 
 and the box −u_max ≤ u(k−1)·1 + I_Δ ΔU ≤ u_max on every input of the control horizon.
 H is fixed; only q and the bounds change from step to step.
@@ -27,8 +31,8 @@ from .prediction import Prediction
 class FirstMoveGain:
     """Unconstrained first move as a handful of numbers.
 
-    Held set-point: Δu(k) = x·Δx(k) + y·(y(k) − r(k)) + u·u(k−1).
-    With preview:   Δu(k) = x·Δx(k) + y·y(k) + R·R(k+1) + u·u(k−1)   (and R.sum() == −y).
+    Held set-point: Δu(k) = x·Δx(k) + y·(y(k) − r(k)) + u·(u(k−1) − u_trim).
+    With preview:   Δu(k) = x·Δx(k) + y·y(k) + R·R(k+1) + u·(u(k−1) − u_trim)   (and R.sum() == −y).
     """
 
     x: np.ndarray  # n
@@ -50,6 +54,7 @@ class EnergyQP:
     u_max: float
     alpha: float
     beta: float
+    u_trim: float = 0.0  # N: the energy term is β‖U − u_trim·1‖²
     _chol: tuple = field(repr=False, compare=False, default=None)
 
     @property
@@ -58,15 +63,35 @@ class EnergyQP:
 
     def linear_term(self, dx: np.ndarray, y: float, reference: float | np.ndarray, u_prev: float) -> np.ndarray:
         """q for the state increment `dx`, measured output `y`, reference (a scalar is held over p)."""
-        q = self.Q_x @ np.asarray(dx, dtype=float) + self.q_y * y + self.q_u * u_prev
+        q = self.Q_x @ np.asarray(dx, dtype=float) + self.q_y * y + self.q_u * (u_prev - self.u_trim)
         if np.ndim(reference) == 0:
             return q - self.q_y * float(reference)  # Q_r @ (r·1) = −q_y r
         return q + self.Q_r @ np.asarray(reference, dtype=float)
 
+    def linear_term_held(self, dx0: float, dx1: float, y: float, r: float, u_prev: float) -> np.ndarray:
+        """`linear_term` for a held set-point r, as one matrix-vector product (the per-step path)."""
+        return self._M_held @ np.array((dx0, dx1, y - r, u_prev - self.u_trim))
+
+    @property
+    def _M_held(self) -> np.ndarray:
+        M = self.__dict__.get("_M_held_cache")
+        if M is None:
+            M = np.column_stack([self.Q_x, self.q_y, self.q_u])
+            object.__setattr__(self, "_M_held_cache", M)
+        return M
+
     def bounds(self, u_prev: float) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds on I_Δ ΔU."""
-        m = self.n_vars
-        return np.full(m, -self.u_max - u_prev), np.full(m, self.u_max - u_prev)
+        ones = self._ones
+        return ones * (-self.u_max - u_prev), ones * (self.u_max - u_prev)
+
+    @property
+    def _ones(self) -> np.ndarray:
+        ones = self.__dict__.get("_ones_cache")
+        if ones is None:
+            ones = np.ones(self.n_vars)
+            object.__setattr__(self, "_ones_cache", ones)
+        return ones
 
     def unconstrained(self, q: np.ndarray) -> np.ndarray:
         """The minimiser without bounds, −H⁻¹ q (eq. 22)."""
@@ -115,8 +140,8 @@ class EnergyQP:
         }
 
 
-def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float) -> EnergyQP:
-    """Assemble H and the pieces of q once (eqs. 20-21)."""
+def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: float = 0.0) -> EnergyQP:
+    """Assemble H and the pieces of q once (eqs. 20-21); `u_trim` as in the module docstring."""
     S_u, S_x, I_c, I_d = pred.S_u, pred.S_x, pred.I_c, pred.I_delta
     p, m = S_u.shape
     H = 2.0 * (S_u.T @ S_u + alpha**2 * np.eye(m) + beta * I_d.T @ I_d)
@@ -132,5 +157,6 @@ def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float) -> Energ
         u_max=float(u_max),
         alpha=float(alpha),
         beta=float(beta),
+        u_trim=float(u_trim),
         _chol=cho_factor(H),
     )

@@ -68,7 +68,9 @@ def write_rows_csv(path: Path, rows: list[dict], timing: bool = False) -> None:
 
 
 def write_trajectory_csv(path: Path, trajectories: dict, timing: bool = False) -> None:
-    """t, r, then z, y, u (and v, active, ok, iterations, status) for each variant, a row per sample."""
+    """t, r, then z, y, u (and v, active, ok, iterations, status) for each variant, a row per sample;
+    then the variants' extra series (zhat, vhat, dhat of a Kalman filter; force, current of a
+    disturbed plant) as `<series>_<variant>`, when a run has them."""
     names = list(trajectories)
     first = trajectories[names[0]]
     per = ["z", "v", "y", "u", "active", "ok", "iterations", "status"] + (["solve_time_us"] if timing else [])
@@ -80,6 +82,10 @@ def write_trajectory_csv(path: Path, trajectories: dict, timing: bool = False) -
                     tr.iterations.tolist(), list(tr.status)]
         if timing:
             columns.append((tr.solve_time * 1e6).tolist())
+    for name in names:  # the extended loop's series (Kalman estimates, disturbances), when there are any
+        for key, series in getattr(trajectories[name], "extras", {}).items():
+            header.append(f"{key}_{name}")
+            columns.append(series.tolist())
     atomic_write_text(path, csv_text(header, zip(*columns)))
 
 

@@ -211,6 +211,23 @@ def _non_finite(value: Any, loc: tuple) -> list[InitErrorDetails]:
     return []
 
 
+# Defaults of the Kalman filter's process noise (see estimator.py and README for how they were chosen)
+KALMAN_PROCESS_STD = 0.5  # N
+KALMAN_DISTURBANCE_STD = 0.05  # N per sample
+KALMAN_MIN_MEASUREMENT_STD = 1e-4  # m: the filter's floor when the scenario has no noise
+
+
+def _trim_value(value: Any) -> Any:
+    """u_trim: a number (N) or the word `auto`; one clear message otherwise."""
+    if isinstance(value, str) and value == "auto":
+        return value
+    if isinstance(value, (bool, str, bytes)) or not isinstance(value, (int, float)):
+        raise PydanticCustomError(_RULE, "{msg}", {"msg": "expected a number (N) or auto"})
+    if not math.isfinite(value):
+        raise PydanticCustomError(_RULE, "{msg}", {"msg": "must be a finite number, not NaN or infinity"})
+    return value
+
+
 class ControllerSettings(_Frozen):
     alpha: Float = Field(0.01, ge=0)
     beta: Float = Field(1.0e-4, ge=0)
@@ -219,9 +236,17 @@ class ControllerSettings(_Frozen):
     u_max: Float = Field(16.0, gt=0)
     solver: Text = "closed"
     solver_options: dict[Text, Any] = Field(default_factory=dict)
-    state: Literal["true", "model", "measured"] = "true"
+    state: Literal["true", "model", "measured", "kalman"] = "true"
     reference_preview: Bool = False
     on_failure: Literal["fallback", "hold", "raise"] = "fallback"
+    # β‖U − u_trim‖²: the input the energy term pulls towards (N), or `auto`: the thrust that holds a
+    # depth against the scenario's buoyancy offset and mean current (resolved by Scenario.variants)
+    u_trim: Annotated[Union[Float, Literal["auto"]], BeforeValidator(_trim_value)] = 0.0
+    # the Kalman filter of `state: kalman` (estimator.py); ignored by the other states
+    kalman_process_std: Float = Field(KALMAN_PROCESS_STD, gt=0, description="N, force noise per sample through B")
+    kalman_measurement_std: Float | None = Field(None, gt=0, description="m; null: the scenario's noise sigma")
+    kalman_disturbance: Bool = False
+    kalman_disturbance_std: Float = Field(KALMAN_DISTURBANCE_STD, gt=0, description="N per sample, random walk of d")
 
     @field_validator("state", mode="before")
     @classmethod
@@ -273,6 +298,73 @@ class MetricsSpec(_Frozen):
         return out + [(("steady_windows", i), w) for i, w in enumerate(self.steady_windows)]
 
 
+class ThrusterSpec(_Frozen):
+    """Momentum theory at zero advance speed: electrical power P = n (|T|/n)^1.5 / (η sqrt(2 ρ A)) for
+    the heave thrust T shared by n thrusters (energy.py). Defaults: sea water, one 100 mm propeller,
+    η = 0.5 (propeller figure of merit × motor × driver)."""
+
+    density: Float = Field(1025.0, gt=0, description="kg/m^3 (sea water)")
+    disc_area: Float = Field(math.pi * 0.05**2, gt=0, description="m^2 per thruster (a 100 mm propeller)")
+    efficiency: Float = Field(0.5, gt=0, le=1, description="ideal induced power / electrical power")
+    count: Int = Field(1, ge=1, le=64, description="thrusters sharing the heave thrust equally")
+
+
+class PowerSpec(_Frozen):
+    """Electrical energy of a run (metrics only: the closed loop does not depend on it)."""
+
+    thruster: ThrusterSpec = ThrusterSpec()
+    hotel_load_w: Float = Field(0.0, ge=0, description="W drawn all the time (sensors, computer)")
+    battery_wh: Float | None = Field(None, gt=0, description="Wh; with it, endurance_h")
+
+
+class ConstantCurrent(_Frozen):
+    kind: Literal["constant"]
+    velocity: Float = 0.0  # m/s, positive downwards (towards greater depth)
+
+
+class GaussMarkovCurrent(_Frozen):
+    """First-order Gauss-Markov: w = mean + x, dx = -x/τ dt + σ sqrt(2/τ) dW (stationary std σ)."""
+
+    kind: Literal["gauss_markov"]
+    mean: Float = 0.0  # m/s
+    std: Float = Field(ge=0)  # m/s, stationary standard deviation
+    time_constant: Float = Field(gt=0)  # s
+
+
+Current = Annotated[Union[ConstantCurrent, GaussMarkovCurrent], Field(discriminator="kind")]
+
+
+class WaveComponent(_Frozen):
+    amplitude: Float  # N
+    period: Float = Field(gt=0)  # s
+    phase: Float = 0.0  # rad
+
+
+class DisturbanceSpec(_Frozen):
+    """Forces and currents acting on the plant only (the controller's model does not know them):
+
+        M z'' + (d1 + d2 |z' − w|)(z' − w) = u − buoyancy + Σ a_i sin(2π t / T_i + φ_i)
+
+    with the vertical current w (m/s, positive down) and the buoyancy offset (N, positive: the
+    vehicle is buoyant and floats up, towards smaller depth)."""
+
+    buoyancy: Float = 0.0
+    current: Current = ConstantCurrent(kind="constant")
+    waves: list[WaveComponent] = Field(default_factory=list)
+
+    @property
+    def active(self) -> bool:
+        """Whether any disturbance acts (all at their defaults: the plant of the paper)."""
+        c = self.current
+        moving = c.velocity != 0.0 if isinstance(c, ConstantCurrent) else (c.mean != 0.0 or c.std != 0.0)
+        return self.buoyancy != 0.0 or moving or bool(self.waves)
+
+    @property
+    def mean_current(self) -> float:
+        c = self.current
+        return float(c.velocity if isinstance(c, ConstantCurrent) else c.mean)
+
+
 def _none_is_empty(value: Any) -> Any:
     """`compare: {energy: }` (a null variant) means a variant with no override."""
     if isinstance(value, Mapping):
@@ -295,6 +387,8 @@ class Scenario(_Frozen):
         default_factory=lambda: {"mpc": {}})
     baseline: Text | None = None
     metrics: MetricsSpec = MetricsSpec()
+    disturbance: DisturbanceSpec = DisturbanceSpec()
+    power: PowerSpec = PowerSpec()
 
     # Where the scenario was read from: set by the loaders, not a field of the file.
     _source: str | None = PrivateAttr(None)
@@ -386,22 +480,56 @@ class Scenario(_Frozen):
         _raise(problems)
         return metrics
 
+    @field_validator("disturbance")
+    @classmethod
+    def _waves_resolved(cls, dist: DisturbanceSpec, info: ValidationInfo) -> DisturbanceSpec:
+        sample_time, plant = info.data.get("sample_time"), info.data.get("plant")
+        if sample_time is None or plant is None:
+            return dist
+        h = sample_time / plant.substeps
+        problems = [
+            _problem(("waves", i, "period"), f"too short for the plant's RK4 sub-steps of {h:.4g} s (needs >= 10 of "
+                     f"them per period, >= {10 * h:.4g} s); raise plant.substeps", w.period)
+            for i, w in enumerate(dist.waves) if w.period < 10.0 * h
+        ]
+        _raise(problems)
+        return dist
+
     # -- derived values ----------------------------------------------------------------------
+
+    def trim_force(self) -> float:
+        """The constant thrust (N) that holds the vehicle at rest against the buoyancy offset and
+        the mean current: u = buoyancy − (d1 + d2 |w|) w (what `u_trim: auto` resolves to)."""
+        d, p = self.disturbance, self.plant
+        w = d.mean_current
+        return float(d.buoyancy - (p.linear_damping + p.quadratic_damping * abs(w)) * w)
+
+    def _resolved(self, settings: ControllerSettings) -> ControllerSettings:
+        """`u_trim: auto` as its number; for `state: kalman`, the measurement std from the noise."""
+        update: dict[str, Any] = {}
+        if settings.u_trim == "auto":
+            update["u_trim"] = self.trim_force()
+        if settings.state == "kalman" and settings.kalman_measurement_std is None:
+            update["kalman_measurement_std"] = max(self.noise.sigma, KALMAN_MIN_MEASUREMENT_STD)
+        return settings.model_copy(update=update) if update else settings
+
 
     @property
     def n_samples(self) -> int:
         return int(round(self.duration / self.sample_time))
 
     def variants(self) -> list[tuple[str, ControllerSettings]]:
-        """Each variant's resolved controller settings (validated), in file order."""
+        """Each variant's resolved controller settings (validated), in file order; `u_trim: auto` is
+        replaced by its force and, for `state: kalman`, a missing kalman_measurement_std by the noise sigma."""
         base = self.controller.model_dump()
-        return [(name, ControllerSettings.model_validate({**base, **ov})) for name, ov in self.compare.items()]
+        return [(name, self._resolved(ControllerSettings.model_validate({**base, **ov})))
+                for name, ov in self.compare.items()]
 
     def variant(self, name: str) -> ControllerSettings:
         """One variant's resolved controller settings; KeyError naming the variants if unknown."""
         if name not in self.compare:
             raise KeyError(f"no variant {name!r}; variants: {', '.join(self.compare)}")
-        return ControllerSettings.model_validate({**self.controller.model_dump(), **self.compare[name]})
+        return self._resolved(ControllerSettings.model_validate({**self.controller.model_dump(), **self.compare[name]}))
 
     @property
     def baseline_name(self) -> str:
@@ -781,6 +909,7 @@ class _Where:
         self.model: type[BaseModel] | None = None
         self.annotation: Any = None
         self.kind: str | None = None
+        self.kind_of: str | None = None  # the field whose kind it is (reference, current)
         self.is_union = False
         self.key_error = False
         tp: Any = Scenario
@@ -789,6 +918,7 @@ class _Where:
             tags = _tag_map(tp)
             if tags is not None and el in tags:  # the kind tag pydantic puts in the loc
                 self.kind, tp = el, tags[el]
+                self.kind_of = str(self.segments[-1]) if self.segments else None
                 continue
             if el == "[key]":  # the key itself is wrong, not its value
                 self.key_error = True
@@ -842,7 +972,7 @@ def _format_errors(exc: ValidationError) -> list[tuple[tuple, str]]:
         if etype == "extra_forbidden":
             name = loc[-1] if loc else "?"
             allowed = list(where.model.model_fields) if where.model else []
-            of_kind = f" for reference kind '{where.kind}'" if where.kind else ""
+            of_kind = f" for {where.kind_of or 'the'} kind '{where.kind}'" if where.kind else ""
             msg = f"unknown field '{name}'{of_kind}; allowed: {', '.join(allowed)}{_did_you_mean(name, allowed)}"
         elif etype in ("union_tag_invalid", "union_tag_not_found"):
             tags = list(_tag_map(_unwrap(where.target)) or {})

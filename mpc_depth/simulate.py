@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .controller import EnergyMPC
+from .disturbance import PlantDisturbance, plant_disturbance
 from .model import DiscreteModel, Vehicle, design_model
 from .plant import HeavePlant, measurement_noise
 from .reference import reference_signal
@@ -33,6 +34,9 @@ class Trajectory:
     iterations: np.ndarray
     active: np.ndarray  # bool, a bound was active
     status: list[str] = field(default_factory=list)
+    # per-sample series of the extended loop, by name: zhat, vhat (and dhat) of the Kalman
+    # filter; force (N, the external force at t_k) and current (m/s) of a disturbed plant
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def solver_failures(self) -> int:
@@ -48,7 +52,8 @@ class LoopInputs:
     noise: np.ndarray  # n samples, metres
     z0: float
     v0: float
-    state: str  # "true" | "model" | "measured"
+    state: str  # "true" | "model" | "measured" | "kalman"
+    disturbance: PlantDisturbance | None = None  # None: the paper's undisturbed plant
 
 
 def design_from_scenario(scenario) -> DiscreteModel:
@@ -69,17 +74,24 @@ def loop_inputs(scenario, state: str, horizon: int, seed=None) -> LoopInputs:
     ts = scenario.sample_time
     t_ext = np.arange(n + horizon + 1) * ts
     ref = reference_signal(scenario.reference, t_ext, scenario.initial.depth)
-    noise = measurement_noise(scenario.noise.sigma, n, scenario.seed if seed is None else seed)
+    seed = scenario.seed if seed is None else seed
+    noise = measurement_noise(scenario.noise.sigma, n, seed)
+    dist = plant_disturbance(scenario.disturbance, n, ts, scenario.plant.substeps, seed)
     return LoopInputs(t=t_ext[:n], reference=ref, noise=noise, z0=float(scenario.initial.depth),
-                      v0=float(scenario.initial.velocity), state=state)
+                      v0=float(scenario.initial.velocity), state=state, disturbance=dist)
 
 
 def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name: str = "mpc",
              on_step=None) -> Trajectory:
     """Step the closed loop over all samples. Plain floats in the loop; arrays only to record.
 
-    `on_step(k, dx0, dx1, y, reference, u_prev, result)`, when given, sees every controller call
-    (the solver comparison replays each step's QP on other back-ends from it).
+    The controller's state increment comes from the vehicle (`true`), an internal model (`model`),
+    finite differences of the noisy depth (`measured`) or the Kalman filter of `state: kalman`
+    (controller.estimator), which also hands the controller the filtered depth ẑ(k|k) in place of
+    y(k); the trajectory's `y` stays the measured depth. The plant is disturbed by
+    `inputs.disturbance` when there is one. `on_step(k, dx0, dx1, y, reference, u_prev, result)`,
+    when given, sees every controller call with the y the controller saw (the solver comparison
+    replays each step's QP on other back-ends from it).
     """
     n = len(inputs.t)
     p = controller.horizon[0]
@@ -93,6 +105,18 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
     B = controller.model.B.ravel()
     a00, a01, a10, a11 = (float(a) for a in A.ravel())
     b0, b1 = float(B[0]), float(B[1])
+    kf = controller.estimator if state == "kalman" else None
+    if state == "kalman":
+        if kf is None:
+            raise ValueError("state 'kalman' needs a controller with its Kalman filter (EnergyMPC.from_settings "
+                             "with state: kalman)")
+        l0, l1 = float(kf.L[0]), float(kf.L[1])
+        l2 = float(kf.L[2]) if kf.disturbance else 0.0
+        with_d = kf.disturbance
+    dist = inputs.disturbance
+    if dist is not None:
+        forces = dist.forces.tolist()
+        currents = dist.current.tolist()
 
     z, v = inputs.z0, inputs.v0
     z_prev, v_prev = z, v  # Δx(0) = 0
@@ -100,11 +124,15 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
     xm0_prev, xm1_prev = z, v
     y_prev = None
     vm_prev = inputs.v0  # finite-difference velocity estimate
+    xf0, xf1, xf2 = z, v, 0.0  # Kalman estimate x̂(k|k) (d̂ = xf2)
+    xf0_prev = xf1_prev = None
     u_prev = 0.0
     zs, vs, ys, us = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
     times, oks, iters, actives, statuses = [0.0] * n, [True] * n, [0] * n, [False] * n, [""] * n
+    zh, vh, dh = ([0.0] * n, [0.0] * n, [0.0] * n) if kf is not None else (None, None, None)
     for k in range(n):
         y = z + noise[k]
+        y_ctrl = y
         if state == "true":
             dx0, dx1 = z - z_prev, v - v_prev
         elif state == "model":
@@ -112,7 +140,7 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
                 xm0, xm1 = a00 * xm0 + a01 * xm1 + b0 * u_prev, a10 * xm0 + a11 * xm1 + b1 * u_prev
             dx0, dx1 = xm0 - xm0_prev, xm1 - xm1_prev
             xm0_prev, xm1_prev = xm0, xm1
-        else:  # "measured": finite differences of the noisy depth
+        elif state == "measured":
             if y_prev is None:
                 dx0 = dx1 = 0.0
             else:
@@ -120,20 +148,42 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
                 dx0, dx1 = y - y_prev, vm - vm_prev
                 vm_prev = vm
             y_prev = y
+        else:  # kalman: predict with u(k−1) (+ d̂), correct with y(k)
+            if k > 0:
+                f = u_prev + xf2 if with_d else u_prev
+                xf0, xf1 = a00 * xf0 + a01 * xf1 + b0 * f, a10 * xf0 + a11 * xf1 + b1 * f
+            innovation = y - xf0
+            xf0, xf1, xf2 = xf0 + l0 * innovation, xf1 + l1 * innovation, xf2 + l2 * innovation
+            if xf0_prev is None:
+                xf0_prev, xf1_prev = xf0, xf1
+            dx0, dx1 = xf0 - xf0_prev, xf1 - xf1_prev
+            xf0_prev, xf1_prev = xf0, xf1
+            y_ctrl = xf0
+            zh[k], vh[k], dh[k] = xf0, xf1, xf2
         reference = ref[k + 1:k + 1 + p] if preview else ref_list[k]
-        res = controller.step(k, dx0, dx1, y, reference, u_prev)
+        res = controller.step(k, dx0, dx1, y_ctrl, reference, u_prev)
         if on_step is not None:
-            on_step(k, dx0, dx1, y, reference, u_prev, res)
+            on_step(k, dx0, dx1, y_ctrl, reference, u_prev, res)
         u = res.u
         zs[k], vs[k], ys[k], us[k] = z, v, y, u
         times[k], oks[k], iters[k], actives[k], statuses[k] = res.solve_time, res.ok, res.iterations, res.active, res.status
         z_prev, v_prev = z, v
-        z, v = plant.step(z, v, u)
+        if dist is None:
+            z, v = plant.step(z, v, u)
+        else:
+            z, v = plant.step_forced(z, v, u, forces[k], currents[k])
         u_prev = u
+    extras: dict[str, np.ndarray] = {}
+    if kf is not None:
+        extras.update(zhat=np.array(zh), vhat=np.array(vh))
+        if kf.disturbance:
+            extras["dhat"] = np.array(dh)
+    if dist is not None:
+        extras.update(force=dist.forces[:, 0].copy(), current=dist.current.copy())
     return Trajectory(
         name=name, t=inputs.t.copy(), r=ref[:n].copy(), z=np.array(zs), v=np.array(vs), y=np.array(ys),
         u=np.array(us), solve_time=np.array(times), ok=np.array(oks, dtype=bool), iterations=np.array(iters),
-        active=np.array(actives, dtype=bool), status=statuses,
+        active=np.array(actives, dtype=bool), status=statuses, extras=extras,
     )
 
 

@@ -182,7 +182,7 @@ INVALID = [
     ("--set compare.energy.control_horizon=11", ScenarioError,
      ["compare.energy.control_horizon: control_horizon (m) must not exceed prediction_horizon (p = 10)"]),
     ("--set compare.energy.state=exact", ScenarioError,
-     ["compare.energy.state: must be one of: true, model, measured (got 'exact')"]),
+     ["compare.energy.state: must be one of: true, model, measured, kalman (got 'exact')"]),
     (MINIMAL.replace("{dbw: 28}", "{dbw: 28, std: 0.1}"), ScenarioError, ["noise: give exactly one of dbw"]),
     (MINIMAL.replace("u_max: 16.0", "u_max: 16.0, solver: gurobi"), ScenarioError,
      ["controller.solver: unknown solver 'gurobi'; allowed: closed, osqp, clarabel, daqp or qpsolvers:NAME"]),

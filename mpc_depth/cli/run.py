@@ -18,6 +18,9 @@ METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
     ("mean_abs_error", "mean |error| (m)", "{:.5f}"), ("mean_abs_error_steady", "mean |error|, steady windows (m)", "{:.5f}"),
     ("max_abs_error", "max |error| (m)", "{:.5f}"),
     ("mean_abs_error_true", "mean |error|, true depth (m)", "{:.5f}"), ("max_abs_error_true", "max |error|, true depth (m)", "{:.5f}"),
+    ("mean_abs_error_steady_true", "mean |error|, steady, true depth (m)", "{:.5f}"),
+    ("energy_wh", "electrical energy (Wh)", "{:.4f}"), ("reduction_j_pct", "electrical reduction (%)", "{:.2f}"),
+    ("mean_power_w", "mean electrical power (W)", "{:.3f}"), ("endurance_h", "endurance on the battery (h)", "{:.1f}"),
     ("saturated_fraction", "samples at ±u_max (%)", "{:.1%}"), ("solver_failures", "solver failures", "{}"),
     ("solve_time_median_us", "solve time, median (µs)", "{:.1f}"),
 ]
@@ -31,6 +34,13 @@ def _fmt(value, spec: str) -> str:
     return spec.format(value)
 
 
+OPTIONAL_ROWS = {"mean_abs_error_steady_true", "endurance_h"}  # shown only when some variant has a value
+
+
+def _has_value(rows: list[dict], key: str) -> bool:
+    return any(not (isinstance(r[key], float) and math.isnan(r[key])) for r in rows)
+
+
 def metrics_table(rows: list[dict], title: str) -> Table:
     """Metrics down, variants across: the layout of the paper's Tables 3-5."""
     table = Table(title=title, title_justify="left")
@@ -38,6 +48,8 @@ def metrics_table(rows: list[dict], title: str) -> Table:
     for row in rows:
         table.add_column(str(row["controller"]), justify="right")
     for key, label, spec in METRIC_ROWS:
+        if key in OPTIONAL_ROWS and not _has_value(rows, key):
+            continue
         table.add_row(label, *[_fmt(row[key], spec) for row in rows])
     return table
 
@@ -66,6 +78,10 @@ def run(
     write_run(out_dir, result, source=str(scenario), overrides=set_ or [], timing=timing)
     out_console.print(metrics_table(result.rows, f"{sc.name} (seed {result.seed}, baseline {sc.baseline_name})"))
     _warn_unstable(sc)
+    from ..energy import energy_warnings
+
+    for message in energy_warnings(result.rows):
+        err_console.print(f"[yellow]warning:[/] {message}", highlight=False)
     failures = sum(r["solver_failures"] for r in result.rows)
     if failures:
         err_console.print(f"[yellow]warning:[/] {failures} failed solves were handled by the failure policy "

@@ -5,6 +5,7 @@ A `daqp.Model` workspace is allocated once; the linear term and bounds are updat
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -54,12 +55,11 @@ class DAQPBackend:
         model.update(f=q, bupper=upper, blower=lower)
         x, _fval, exitflag, info = model.solve()
         dt = time.perf_counter() - t0
-        x = np.array(x)
-        ok = exitflag == 1 and np.all(np.isfinite(x))
+        ok = exitflag == 1 and math.isfinite(x.sum())
         return Solution(
-            x=x if ok else None,
-            ok=bool(ok),
-            status=EXIT_NAMES.get(int(exitflag), f"exitflag_{exitflag}"),
-            iterations=int(info.get("iterations", 0)) if isinstance(info, dict) else 0,
+            x=x.copy() if ok else None,
+            ok=ok,
+            status="optimal" if exitflag == 1 else EXIT_NAMES.get(int(exitflag), f"exitflag_{exitflag}"),
+            iterations=int(info["iterations"]),
             solve_time=dt,
         )

@@ -1,0 +1,97 @@
+"""`mpc-depth tune`: the β (optionally α) of least energy within an error budget."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.table import Table
+
+from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, out_console
+
+
+def _grid(text: str | None, option: str):
+    if text is None:
+        return None
+    from ..sweep import parse_axis
+
+    values = parse_axis(text, option)
+    if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
+        raise typer.BadParameter(f"expected numbers, found {values!r}", param_hint=option)
+    return [float(v) for v in values]
+
+
+@app.command()
+def tune(
+    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file, e.g. configs/paper/sine.yaml.")],
+    max_error: Annotated[float, typer.Option("--max-error", "-e", help="The error budget E in metres: the mean over seeds of --metric must stay <= E.")],
+    seeds: Annotated[int, typer.Option(help="Noise seeds per point (the sweep's common streams).")] = 3,
+    metric: Annotated[str, typer.Option(help="Error metric held to the budget: mean_abs_error (measured depth, the paper's), "
+                                             "mean_abs_error_true, max_abs_error, mean_abs_error_steady, ...")] = "mean_abs_error",
+    energy_metric: Annotated[str, typer.Option(help="Energy minimised: energy (Σu², N²), energy_j (electrical, J) or thruster_energy_j.")] = "energy",
+    alpha: Annotated[bool, typer.Option("--alpha/--no-alpha", help="Also tune α over --alphas (β is bisected for each α).")] = False,
+    betas: Annotated[Optional[str], typer.Option(help="Coarse β grid, as in sweep --grid: log:-6:-2:13 (default, and 0 is always added) or v1,v2,...")] = None,
+    alphas: Annotated[Optional[str], typer.Option(help="α grid with --alpha (default log:-2:-0.30103:6, 0.01 … 0.5, and the scenario's α).")] = None,
+    bisections: Annotated[int, typer.Option(help="Bisection steps on β at the budget's boundary.")] = 6,
+    variant: Annotated[Optional[str], typer.Option(help="The variant to tune (the last non-baseline one).")] = None,
+    root_seed: Annotated[int, typer.Option(help="Root of the noise seed sequence.")] = 0,
+    set_: SetOption = None,
+    workers: Annotated[int, typer.Option(help="Local worker processes per sweep (1: in this process).")] = 1,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-tune-<timestamp>).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
+) -> None:
+    """Find the β (with --alpha, also α) of least energy whose mean error over seeds stays within --max-error.
+
+    A coarse sweep over β (0 and a log grid), then bisection on β at the budget's boundary; the
+    same noise seeds for every point. Prints the choice and the energy saved against β = 0, and
+    writes tune.csv (every point), tune.json (the choice) and the sweeps' files. Exit 1 if no point
+    meets the budget.
+    """
+    from ..results import prepare_output_dir
+    from ..scenario import load_scenario
+    from ..tune import tune as run_tune
+    from ..tune import write_tune
+
+    if workers < 1:
+        raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
+    sc = load_scenario(scenario, set_ or [])
+    out_dir = prepare_output_dir(out or default_out_dir(sc.name, "tune"), force)
+    with err_console.status(f"tuning {sc.name} …") as status:
+        result = run_tune(scenario, max_error, out_dir, seeds=seeds, root_seed=root_seed, metric=metric,
+                          energy_metric=energy_metric, tune_alpha=alpha, betas=_grid(betas, "--betas"),
+                          alphas=_grid(alphas, "--alphas"), bisections=bisections, overrides=set_ or [],
+                          variant=variant, workers=workers, progress=status.update)
+    write_tune(out_dir, result)
+    out_console.print(_table(result))
+    for note in result.notes:
+        err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
+    unit = "N²" if result.energy_metric == "energy" else "J"
+    c, ref = result.choice, result.reference
+    if c is None:
+        err_console.print(f"no β meets {result.metric} <= {result.max_error:g} m over {len(result.seeds)} seeds; "
+                          f"see {out_dir}/tune.csv", highlight=False, soft_wrap=True)
+        raise typer.Exit(EXIT_CHECK_FAILED)
+    out_console.print(
+        f"choice: α = {c.alpha:.4g}, β = {c.beta:.4g}: {result.metric} {c.error_mean:.5f} ± {c.error_std:.5f} m "
+        f"(<= {result.max_error:g}) over {len(result.seeds)} seeds; {result.energy_metric} {c.energy_mean:,.1f} {unit}",
+        highlight=False, soft_wrap=True)
+    if ref is not None:
+        out_console.print(f"energy saved against β = 0 (α = {ref.alpha:.4g}, {result.energy_metric} {ref.energy_mean:,.1f} {unit}, "
+                          f"{result.metric} {ref.error_mean:.5f} m): {result.saved_pct:.2f} %", highlight=False, soft_wrap=True)
+    out_console.print("use it with: " + " ".join(f"--set {o}" for o in result.overrides), highlight=False, soft_wrap=True)
+    err_console.print(f"wrote {out_dir}/tune.csv, tune.json, coarse/, bisect/", highlight=False, soft_wrap=True)
+
+
+def _table(result) -> Table:
+    table = Table(title=f"{result.scenario}: {result.variant}, {result.metric} <= {result.max_error:g} m", title_justify="left")
+    for col in ("stage", "α", "β", f"{result.metric} (m)", result.energy_metric, "ok"):
+        table.add_column(col, justify="left" if col == "stage" else "right")
+    for p in sorted(result.points, key=lambda p: (p.alpha, p.beta)):
+        mark = "✓" if p.feasible else ("fail" if p.runs_ok < p.runs else "")
+        chosen = " ←" if p is result.choice else ""
+        err = "—" if math.isnan(p.error_mean) else f"{p.error_mean:.5f}"
+        en = "—" if math.isnan(p.energy_mean) else f"{p.energy_mean:,.1f}"
+        table.add_row(p.stage, f"{p.alpha:.4g}", f"{p.beta:.4g}", err, en, mark + chosen)
+    return table

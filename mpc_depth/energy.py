@@ -1,0 +1,81 @@
+"""Electrical energy of a run, beside the paper's Σu² proxy: a thruster model and a hotel load.
+
+Thruster: momentum (actuator-disc) theory at zero advance speed. A propeller of disc area A in
+water of density ρ producing thrust T needs the ideal induced power |T|^1.5 / sqrt(2ρA); the
+electrical power is that divided by an overall efficiency η (propeller figure of merit × motor ×
+driver). With the heave thrust shared equally by n thrusters,
+
+    P(T) = n (|T|/n)^1.5 / (η sqrt(2ρA)) = |T|^1.5 / (η sqrt(2ρA n))
+
+and the run's electrical energy is Σ_k (P(u_k) + P_hotel) Tc, exact for the zero-order-hold input
+(u_k is held over its sample and P depends only on |u|). The model holds while the vehicle's heave
+speed is small against the induced velocity sqrt(|T|/(2ρA)) (≈ 1 m/s at 16 N for the default disc;
+the paper's vehicle moves at under 0.08 m/s). Defaults (scenario `power:`): ρ = 1025 kg/m³, one
+100 mm propeller (A = 7.854e-3 m²), η = 0.5, no hotel load, no battery.
+
+Because P grows as |T|^1.5 and Σu² as T², a controller can lower Σu² and still draw more electrical
+energy (it spreads thrust thinly over more samples); `energy_warnings` says so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+J_PER_WH = 3600.0
+
+
+def thrust_power_coefficient(density: float, disc_area: float, efficiency: float, count: int = 1) -> float:
+    """k in P = k |T|^1.5 (W per N^1.5): 1 / (η sqrt(2 ρ A n))."""
+    return 1.0 / (efficiency * math.sqrt(2.0 * density * disc_area * count))
+
+
+def thruster_power(u: np.ndarray, density: float, disc_area: float, efficiency: float, count: int = 1) -> np.ndarray:
+    """Electrical power (W) of the thrusters for each thrust in `u` (N)."""
+    u = np.abs(np.asarray(u, dtype=float))
+    return thrust_power_coefficient(density, disc_area, efficiency, count) * u * np.sqrt(u)
+
+
+def power_metrics(u: np.ndarray, sample_time: float, *, density: float, disc_area: float, efficiency: float,
+                  count: int = 1, hotel_load_w: float = 0.0, battery_wh: float | None = None) -> dict[str, float]:
+    """thruster_energy_j, energy_j (thrusters + hotel), energy_wh, mean_power_w and endurance_h
+    (battery_wh / mean_power_w; NaN without a battery) of a run with input `u` held per sample."""
+    u = np.asarray(u, dtype=float)
+    duration = u.size * float(sample_time)
+    thrust_j = float(thruster_power(u, density, disc_area, efficiency, count).sum() * sample_time)
+    total_j = thrust_j + float(hotel_load_w) * duration
+    mean_w = total_j / duration if duration > 0 else math.nan
+    if battery_wh is None or not mean_w > 0:
+        endurance = math.nan if battery_wh is None or math.isnan(mean_w) else math.inf
+    else:
+        endurance = float(battery_wh) / mean_w
+    return {"thruster_energy_j": thrust_j, "energy_j": total_j, "energy_wh": total_j / J_PER_WH,
+            "mean_power_w": mean_w, "endurance_h": endurance}
+
+
+def scenario_power_metrics(u: np.ndarray, scenario) -> dict[str, float]:
+    """`power_metrics` with the scenario's `power:` section and sample time."""
+    p = scenario.power
+    t = p.thruster
+    return power_metrics(u, scenario.sample_time, density=t.density, disc_area=t.disc_area, efficiency=t.efficiency,
+                         count=t.count, hotel_load_w=p.hotel_load_w, battery_wh=p.battery_wh)
+
+
+def energy_warnings(rows: Sequence[dict]) -> list[str]:
+    """One message per variant whose Σu² is below its baseline's while its electrical energy is above.
+
+    `rows` are metrics rows (experiment.metric_rows): they carry `energy`, `baseline_energy`,
+    `energy_j` and `baseline_energy_j`."""
+    out = []
+    for r in rows:
+        e, e0 = r["energy"], r["baseline_energy"]
+        j, j0 = r["energy_j"], r["baseline_energy_j"]
+        if r["controller"] == r["baseline"] or any(isinstance(x, float) and math.isnan(x) for x in (e, e0, j, j0)):
+            continue
+        if e < e0 and j > j0:
+            out.append(f"variant {r['controller']!r} lowers Σu² by {100 * (e0 - e) / e0:.1f} % against "
+                       f"{r['baseline']!r} but raises the electrical energy by {100 * (j - j0) / j0:.1f} % "
+                       f"({j:.4g} J against {j0:.4g} J; thruster power grows as |T|^1.5, not T²)")
+    return out

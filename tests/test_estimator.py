@@ -1,0 +1,144 @@
+"""The Kalman filter of `state: kalman`: its gain against scipy's DARE solver, the loop's inline filter
+against the matrix form, its covariance against a Monte Carlo run, and the closed loop on the paper's
+step against true-state and finite-difference feedback over seeds."""
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_discrete_are
+
+from conftest import PAPER, ROOT
+from mpc_depth.errors import ScenarioError
+from mpc_depth.estimator import doubling_dare, kalman_filter
+from mpc_depth.experiment import run_scenario
+from mpc_depth.scenario import load_scenario
+from mpc_depth.simulate import design_from_scenario
+
+EXAMPLE = ROOT / "configs" / "examples" / "kalman.yaml"
+
+
+@pytest.mark.parametrize("process_std, measurement_std, disturbance, disturbance_std", [
+    (0.5, 0.02512, False, 0.05), (0.05, 0.02512, False, 0.05), (5.0, 0.001, False, 0.05), (0.5, 1e-4, False, 0.05),
+    (0.5, 0.02512, True, 0.05), (2.0, 0.01, True, 0.5), (0.1, 0.05, True, 0.001),
+])
+def test_steady_state_gain_matches_scipy_dare(paper_model, process_std, measurement_std, disturbance, disturbance_std):
+    """Doubling algorithm against scipy.linalg.solve_discrete_are (generalised Schur): P to 1e-9 of its
+    largest entry, the gain L to 1e-8 relative; P also satisfies the filter Riccati equation."""
+    kf = kalman_filter(paper_model, process_std, measurement_std, disturbance, disturbance_std)
+    A, C, Q, R = kf.A, kf.C, kf.Q, kf.R
+    P_ref = solve_discrete_are(A.T, C[:, None], Q, np.array([[R]]))
+    scale = np.abs(P_ref).max()
+    np.testing.assert_allclose(kf.P, P_ref, rtol=0, atol=1e-9 * scale)
+    L_ref = P_ref @ C / (C @ P_ref @ C + R)
+    np.testing.assert_allclose(kf.L, L_ref, rtol=1e-8, atol=1e-14)
+    residual = A @ kf.P @ A.T - np.outer(A @ kf.P @ C, C @ kf.P @ A.T) / (C @ kf.P @ C + R) + Q - kf.P
+    assert np.abs(residual).max() <= 1e-12 * scale
+    # the filter is stable: the error dynamics (I − L C) A have spectral radius < 1
+    assert np.abs(np.linalg.eigvals((np.eye(kf.n_states) - np.outer(kf.L, C)) @ A)).max() < 1.0
+
+
+def test_doubling_on_a_control_dare_too(rng):
+    """The same routine on a random stabilisable control problem, against scipy."""
+    F = rng.normal(size=(4, 4))
+    G = rng.normal(size=(4, 2))
+    Q = np.eye(4)
+    R = np.diag([0.5, 2.0])
+    np.testing.assert_allclose(doubling_dare(F, G, Q, R), solve_discrete_are(F, G, Q, R), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("extra", [[], ["controller.kalman_disturbance=true", "disturbance.buoyancy=3.0"]])
+def test_inline_filter_in_the_loop_equals_the_matrix_form(extra):
+    """The loop's float-by-float filter against KalmanFilter.run on the recorded y and u: 1e-12."""
+    from mpc_depth.controller import EnergyMPC
+
+    sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman"] + extra)
+    res = run_scenario(sc, seed=4)
+    for name, tr in res.trajectories.items():
+        kf = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant(name)).estimator
+        xs = kf.run(tr.y, tr.u, (0.0, 0.0))
+        np.testing.assert_allclose(tr.extras["zhat"], xs[:, 0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tr.extras["vhat"], xs[:, 1], rtol=0, atol=1e-12)
+        if kf.disturbance:
+            np.testing.assert_allclose(tr.extras["dhat"], xs[:, 2], rtol=0, atol=1e-10)
+
+
+def test_filter_error_covariance_matches_monte_carlo(paper_model):
+    """On the linear model driven by exactly the noise the filter assumes (σ_f = 0.5 N, σ_n = 25 mm),
+    the errors' standard deviations over 120,000 samples equal sqrt(diag((I − L C) P)) within 5 %
+    (over noise seeds 0-7 they were within 2.6 %), and their means are below 0.2 std (0.1 measured)."""
+    kf = kalman_filter(paper_model, 0.5, 0.02512)
+    rng = np.random.default_rng(7)
+    n = 120_000
+    A, B = paper_model.A, paper_model.B.ravel()
+    u = 3.0 * np.sin(np.arange(n) / 200.0)  # a known input, applied after each estimate
+    w = rng.normal(0.0, 0.5, n)
+    x = np.zeros(2)
+    xs = np.empty((n, 2))
+    for k in range(n):
+        xs[k] = x
+        x = A @ x + B * (u[k] + w[k])
+    y = xs[:, 0] + rng.normal(0.0, 0.02512, n)
+    est = kf.run(y, u, (0.0, 0.0))
+    err = (est - xs)[1000:]
+    expected = np.sqrt(np.diag(kf.posterior))
+    np.testing.assert_allclose(err.std(axis=0), expected, rtol=0.05)
+    assert np.abs(err.mean(axis=0)).max() < 0.2 * expected.min()  # unbiased
+    # and it beats the raw sensor on the depth by a wide margin
+    assert err[:, 0].std() < 0.2 * 0.02512
+
+
+def seed_means(path, seeds, overrides=()):
+    sc = load_scenario(path, list(overrides))
+    acc = {}
+    for seed in seeds:
+        for row in run_scenario(sc, seed=seed).rows:
+            for key in ("energy", "energy_j", "mean_abs_error_steady_true", "mean_abs_error_true", "settling_time"):
+                acc.setdefault(row["controller"], {}).setdefault(key, []).append(row[key])
+    return {name: {k: float(np.mean(v)) for k, v in d.items()} for name, d in acc.items()}
+
+
+@pytest.mark.parametrize("beta", [1e-4, 0.0])
+def test_kalman_on_the_paper_step_beats_finite_differences_and_keeps_the_true_error(beta):
+    """Acceptance (issue 7), 6 seeds: the filter's energy is below finite-differenced feedback's and its
+    steady true-depth error within 2x true-state feedback's (it is below it: 1.9 vs 3.7 mm at β = 1e-4)."""
+    m = seed_means(EXAMPLE, range(6), [f"controller.beta={beta}"])
+    kf, true_, fd = m["kalman"], m["true_state"], m["finite_difference"]
+    assert kf["energy"] < fd["energy"] and kf["energy_j"] < fd["energy_j"]
+    assert kf["mean_abs_error_steady_true"] <= 2.0 * true_["mean_abs_error_steady_true"]
+    # measured margins (6 seeds): energy 6-15x below FD; the steady true error below true-state feedback's
+    assert kf["energy"] < 0.2 * fd["energy"]
+    assert kf["mean_abs_error_steady_true"] < true_["mean_abs_error_steady_true"]
+    assert abs(kf["settling_time"] - true_["settling_time"]) < 0.5  # the step is as fast
+
+
+def test_the_disturbance_state_removes_the_bias_of_a_buoyancy_offset():
+    """5 N buoyancy, trimmed: the plain filter sits ~0.25 m off in depth (it explains the unmodelled force
+    by a wrong state); with the disturbance state, d̂ → −5 N (force positive down) and the bias is gone."""
+    sc = load_scenario(EXAMPLE, ["disturbance.buoyancy=5.0", "controller.u_trim=auto",
+                                 "compare={plain: {state: kalman}, with_d: {state: kalman, kalman_disturbance: true}}", "baseline=plain"])
+    res = run_scenario(sc, seed=1)
+    bias = {}
+    for name, tr in res.trajectories.items():
+        k = (tr.t >= 100.0) & (tr.t < 200.0)
+        bias[name] = float(np.mean(tr.z[k] - tr.r[k]))
+    assert abs(bias["plain"]) > 0.2
+    assert abs(bias["with_d"]) < 0.005
+    dhat = res.trajectories["with_d"].extras["dhat"]
+    assert np.mean(dhat[1200:]) == pytest.approx(-5.0, abs=0.15)
+
+
+def test_kalman_settings_are_validated_and_resolved():
+    sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman", "noise.std=0"])
+    assert sc.variant("energy").kalman_measurement_std == 1e-4  # the floor for a noise-free scenario
+    sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman"])
+    assert sc.variant("energy").kalman_measurement_std == pytest.approx(0.0251188643, rel=1e-9)
+    assert load_scenario(PAPER / "step.yaml").variant("energy").kalman_measurement_std is None  # other states: untouched
+    for override, message in [
+        ("controller.kalman_process_std=0", "controller.kalman_process_std: must be > 0 (got 0)"),
+        ("controller.kalman_disturbance=maybe", "controller.kalman_disturbance: expected true or false"),
+        ("compare.energy.kalman_measurement_std=-1", "compare.energy.kalman_measurement_std: must be > 0"),
+        ("controller.kalman_gain=1", "controller.kalman_gain: unknown field 'kalman_gain'; allowed: alpha, beta,"),
+        ("controller.state=kalmann", "controller.state: must be one of: true, model, measured, kalman; did you mean 'kalman'?"),
+    ]:
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(PAPER / "step.yaml", [override])
+        assert message in str(info.value), str(info.value)
