@@ -411,6 +411,7 @@ def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_row: Callable[[dict],
     """Run `tasks` and hand each finished row to `on_row` (in completion order)."""
     if not tasks:
         return
+    workers = useful_workers(sweep, len(tasks), workers)
     if chunk_size is None:  # a few chunks per worker; the batch path wants them large
         cap = 256 if sweep.fast else 16
         chunk_size = max(1, min(cap, len(tasks) // (4 * max(1, workers)) or 1))
@@ -422,6 +423,27 @@ def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_row: Callable[[dict],
                 on_row(row)
     else:
         _execute_processes(sweep, tasks, on_row, workers, chunk_size)
+
+
+FAST_ROWS_PER_WORKER = 2000  # a spawned worker costs ~0.8 s to start; the batch path does ~1,000 rows/s
+
+
+def useful_workers(sweep: Sweep, n_tasks: int, workers: int) -> int:
+    """Local workers worth starting: all of them, except for a sweep the batch path can run whole,
+    where a worker only pays for its start-up past about FAST_ROWS_PER_WORKER rows."""
+    if workers <= 1 or not sweep.fast:
+        return workers
+    from .fastloop import unsupported_reason
+
+    try:
+        first, last = sweep.cell_scenario(0), sweep.cell_scenario(len(sweep.cells) - 1)
+    except Exception:
+        return workers
+    for sc in (first, last):
+        settings = dict(sc.variants())
+        if any(unsupported_reason(sc, settings[n]) for n in sweep.run_names):
+            return workers
+    return max(1, min(workers, n_tasks // FAST_ROWS_PER_WORKER))
 
 
 def _execute_processes(sweep, tasks, on_row, workers, chunk_size) -> None:

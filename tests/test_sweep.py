@@ -93,8 +93,23 @@ def serial_run(tmp_path_factory):
 
 
 def test_rows_do_not_depend_on_workers_or_executor(serial_run, tmp_path):
+    from dataclasses import replace
+
+    from mpc_depth.sweep import useful_workers
+
     out1, result = serial_run
     assert len(result.rows) == 12 and result.statuses == {"ok": 12}
+    # the one-run path in a pool of 2 processes, against itself in one process
+    slow = replace(small_sweep(), fast=False)
+    assert useful_workers(slow, 12, 2) == 2
+    ref, two = tmp_path / "slow1", tmp_path / "slow2"
+    ref.mkdir()
+    two.mkdir()
+    run_sweep(slow, ref, workers=1)
+    run_sweep(slow, two, workers=2)
+    assert sweep_text(two) == sweep_text(ref)
+    # the batch path: a small sweep stays in one process, a large one would use both
+    assert useful_workers(small_sweep(), 12, 2) == 1 and useful_workers(small_sweep(), 10_000, 2) == 2
     out2 = tmp_path / "two"
     out2.mkdir()
     run_sweep(small_sweep(), out2, workers=2)

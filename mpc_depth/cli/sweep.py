@@ -78,8 +78,12 @@ def sweep(
         for name in SWEEP_OUTPUTS:
             (out_dir / name).unlink(missing_ok=True)
 
+    from ..sweep import useful_workers
+
+    local = useful_workers(sw, sw.n_runs, workers)
+    note = "" if local == workers else f" (of {workers}: the batch path runs this many rows faster than workers start)"
     err_console.print(f"{sw.name}: {len(sw.cells)} cells × {len(sw.seeds)} seeds = {sw.n_runs} runs "
-                      f"({'dask ' + scheduler if scheduler else f'{workers} worker(s)'}) → {out_dir}", highlight=False)
+                      f"({'dask ' + scheduler if scheduler else f'{local} worker(s){note}'}) → {out_dir}", highlight=False)
     progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                         TextColumn("{task.fields[rate]} runs/s"), TimeElapsedColumn(), TextColumn("ETA"),
                         TimeRemainingColumn(), console=err_console, transient=False)
