@@ -64,11 +64,7 @@ def compare_solvers(
 ) -> None:
     """Run the same closed loop with several QP back-ends: disagreement, timing, own-loop metrics.
 
-    Shadow mode: the reference back-end drives one closed loop; at every step each other back-end
-    solves the same QP from the same state, and its first move is compared with the reference's, on
-    steps with and without an active bound (the clipped closed form only on steps without). Then each
-    back-end runs its own closed loop. Exits 1 when an exact back-end differs by more than --tol, or
-    the closed form does on a step with no active bound. Writes solvers.csv.
+    Shadow mode: the reference back-end drives one closed loop; at every step each other back-end solves the same QP from the same state, and its first move is compared with the reference's, on steps with and without an active bound (the clipped closed form only on steps without). Then each back-end runs its own closed loop. Exits 1 when an exact back-end differs by more than --tol, or the closed form does on a step with no active bound. Writes solvers.csv.
     """
     from ..compare import compare_variant, is_exact, summary_rows
     from ..results import prepare_output_dir, write_rows_csv

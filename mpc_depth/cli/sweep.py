@@ -36,10 +36,7 @@ def sweep(
 ) -> None:
     """Run a grid over scenario fields × noise seeds and summarise the energy/error trade-off.
 
-    One row per (cell, seed) in sweep.csv, appended and flushed as each run finishes: Ctrl-C or a
-    kill leaves a valid file, and --resume completes it. At the end: sweep.csv sorted by (cell,
-    seed), sweep_summary.csv (mean and std over seeds per cell), pareto.csv (cells not dominated in
-    energy and error, the knee marked) and pareto.png. Rows do not depend on --workers.
+    One row per (cell, seed) in sweep.csv, appended and flushed as each run finishes: Ctrl-C or a kill leaves a valid file, and --resume completes it. At the end: sweep.csv sorted by (cell, seed), sweep_summary.csv (mean and std over seeds per cell), pareto.csv (cells not dominated in energy and error, the knee marked) and pareto.png. Rows do not depend on --workers.
     """
     from ..errors import ScenarioError
     from ..results import prepare_output_dir

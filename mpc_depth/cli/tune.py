@@ -44,10 +44,7 @@ def tune(
 ) -> None:
     """Find the β (with --alpha, also α) of least energy whose mean error over seeds stays within --max-error.
 
-    A coarse sweep over β (0 and a log grid), then bisection on β at the budget's boundary; the
-    same noise seeds for every point. Prints the choice and the energy saved against β = 0, and
-    writes tune.csv (every point), tune.json (the choice) and the sweeps' files. Exit 1 if no point
-    meets the budget.
+    A coarse sweep over β (0 and a log grid), then bisection on β at the budget's boundary; the same noise seeds for every point. Prints the choice and the energy saved against β = 0, and writes tune.csv (every point), tune.json (the choice) and the sweeps' files. Exit 1 if no point meets the budget.
     """
     from ..results import prepare_output_dir
     from ..scenario import load_scenario
