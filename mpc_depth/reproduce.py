@@ -131,7 +131,8 @@ def tables_markdown(rows: list[TableRow], seeds: int) -> str:
                   "| metric | controller | published | reproduced | within |", "|---|---|---|---|---|"]
         for r in group:
             within = {True: "yes", False: "**no**", None: "—"}[r.within]
-            lines.append(f"| {METRIC_LABELS.get(r.metric, r.metric)} | {r.column} | {_fmt(r.metric, r.published)} | "
+            label = METRIC_LABELS.get(r.metric, r.metric).replace("|", "\\|")
+            lines.append(f"| {label} | {r.column} | {_fmt(r.metric, r.published)} | "
                          f"{_fmt(r.metric, r.mean)} ± {_fmt(r.metric, r.std)} | {within} |")
         lines.append("")
     n_yes = sum(r.within is True for r in rows)

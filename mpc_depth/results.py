@@ -98,7 +98,21 @@ def versions() -> dict[str, str | None]:
 
 
 def write_json(path: Path, data: dict) -> None:
-    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False, default=_json_default) + "\n")
+    """Standard JSON: NaN and infinities become null."""
+    atomic_write_text(path, json.dumps(_finite(data), indent=2, sort_keys=False, default=_json_default,
+                                       allow_nan=False) + "\n")
+
+
+def _finite(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if hasattr(obj, "tolist") and not isinstance(obj, (str, bytes)):
+        return _finite(obj.tolist())
+    return obj
 
 
 def _json_default(obj):
@@ -126,10 +140,41 @@ def write_run(out_dir: Path, result, *, source: str | None = None, overrides: Se
     })
 
 
-def prepare_output_dir(path: Path, force: bool) -> Path:
-    """Create the output folder; refuse an existing non-empty one unless `force`."""
+def prepare_output_dir(path: Path, force: bool, stale: Sequence[str] = ()) -> Path:
+    """Create the output folder; refuse an existing non-empty one unless `force` (then the files
+    named in `stale`, which this command writes, are removed first, so none is left from before)."""
     path = Path(path)
-    if path.exists() and any(path.iterdir()) and not force:
-        raise OutputExistsError(f"output folder {path} exists already; pass --force to write into it, or --out another")
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        if path.exists() and not path.is_dir():
+            raise OutputExistsError(f"output folder {path} is a file; give --out a folder")
+        if path.exists() and any(path.iterdir()) and not force:
+            raise OutputExistsError(f"output folder {path} exists already; pass --force to write into it, or --out another")
+        path.mkdir(parents=True, exist_ok=True)
+        for name in stale:
+            (path / name).unlink(missing_ok=True)
+    except OSError as exc:
+        if isinstance(exc, OutputExistsError):
+            raise
+        raise OutputExistsError(f"cannot use {path} as the output folder: {exc.strerror or exc}") from None
     return path
+
+
+def new_output_dir(base: Path) -> Path:
+    """A folder that did not exist: `base`, else base-2, base-3, … (made atomically, so runs started
+    in the same second, or in parallel, never share one)."""
+    base = Path(base)
+    for i in range(1, 10_000):
+        path = base if i == 1 else base.with_name(f"{base.name}-{i}")
+        try:
+            path.mkdir(parents=True)
+            return path
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise OutputExistsError(f"cannot create the output folder {path}: {exc.strerror or exc}") from None
+    raise OutputExistsError(f"no free output folder beside {base}")
+
+
+def output_dir(out: Path | None, default: Path, force: bool, stale: Sequence[str] = ()) -> Path:
+    """--out if given (checked as prepare_output_dir does), else a new folder at `default`."""
+    return prepare_output_dir(out, force, stale) if out is not None else new_output_dir(default)

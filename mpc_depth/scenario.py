@@ -396,6 +396,14 @@ class Scenario(_Frozen):
 
     # -- cross-field rules (each runs only when the fields it needs are valid) ----------------
 
+    @field_validator("name")
+    @classmethod
+    def _name_is_a_folder_name(cls, name: str) -> str:
+        # the name becomes a folder name (runs/<name>-<timestamp>)
+        if any(c in name for c in "/\\\x00") or name.strip(".") == "":
+            raise ValueError("the name becomes a folder name: no '/', '\\' or NUL, and not '.' or '..'")
+        return name
+
     @field_validator("sample_time")
     @classmethod
     def _whole_samples(cls, sample_time: float, info: ValidationInfo) -> float:
@@ -828,7 +836,16 @@ def _kind_of(value: Any) -> str:
 def _show(value: Any, limit: int = 60) -> str:
     """A value as the user would write it in YAML, shortened."""
 
-    def fmt(v: Any) -> str:
+    budget = [limit + 1]  # characters still wanted: stop expanding (aliases can nest or loop) past it
+
+    def fmt(v: Any, depth: int = 0) -> str:
+        if budget[0] <= 0 or depth > 20:
+            return "..."
+        out = _fmt_one(v, depth)
+        budget[0] -= len(out)
+        return out
+
+    def _fmt_one(v: Any, depth: int) -> str:
         if v is None:
             return "null"
         if isinstance(v, bool):
@@ -842,9 +859,21 @@ def _show(value: Any, limit: int = 60) -> str:
         if isinstance(v, str):
             return repr(v)
         if isinstance(v, Mapping):
-            return "{" + ", ".join(f"{k}: {fmt(x)}" for k, x in v.items()) + "}"
+            parts = []
+            for k, x in v.items():
+                if budget[0] <= 0:
+                    parts.append("...")
+                    break
+                parts.append(f"{k}: {fmt(x, depth + 1)}")
+            return "{" + ", ".join(parts) + "}"
         if isinstance(v, (list, tuple, set, frozenset)):
-            return "[" + ", ".join(fmt(x) for x in v) + "]"
+            parts = []
+            for x in v:
+                if budget[0] <= 0:
+                    parts.append("...")
+                    break
+                parts.append(fmt(x, depth + 1))
+            return "[" + ", ".join(parts) + "]"
         return repr(v)
 
     text = fmt(value)

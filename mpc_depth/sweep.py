@@ -479,7 +479,14 @@ def _execute_dask(sweep, tasks, on_row, scheduler, chunk_size) -> None:
         from .errors import SolverNotInstalledError
 
         raise SolverNotInstalledError("--scheduler needs dask.distributed: pip install 'mpc-depth[dask]'") from None
-    client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
+    if isinstance(scheduler, str):
+        try:
+            client = Client(scheduler, timeout=10)
+        except (OSError, ValueError, TypeError) as exc:
+            raise ScenarioError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({exc}); "
+                                "give its address as tcp://HOST:PORT") from None
+    else:
+        client = scheduler
     try:
         [remote_sweep] = client.scatter([sweep], broadcast=True)
         futures = [client.submit(run_chunk, remote_sweep, chunk, pure=False) for chunk in _chunks(tasks, chunk_size)]

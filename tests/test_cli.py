@@ -104,3 +104,40 @@ def test_run_warns_when_a_variant_is_unstable(tmp_path):
     assert res.returncode == 0
     assert "variant 'conventional'" in res.stderr and ">= 1" in res.stderr
     assert "warning" not in cli("run", PAPER / "step.yaml", "--out", tmp_path / "ok").stderr
+
+
+def test_default_output_folders_never_collide(tmp_path):
+    from mpc_depth.results import new_output_dir
+
+    first = new_output_dir(tmp_path / "runs" / "x-20260101-000000")
+    second = new_output_dir(tmp_path / "runs" / "x-20260101-000000")
+    assert first != second and first.is_dir() and second.name == "x-20260101-000000-2"
+
+
+def test_run_json_is_standard_json(tmp_path):
+    res = cli("run", PAPER / "step.yaml", "--out", tmp_path)
+    assert res.returncode == 0
+    text = (tmp_path / "run.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
+
+
+@pytest.mark.parametrize("args,message", [
+    (["compare-solvers", PAPER / "step.yaml", "--tol", "nan"], "finite"),
+    (["compare-solvers", PAPER / "step.yaml", "-O", "nosuch.eps=1"], "not compared"),
+    (["validate", PAPER / "step.yaml", "--set", "controller.solver=osqp", "--set", "controller.solver_options.epsabs=1"], "epsabs"),
+    (["validate", PAPER / "step.yaml", "--set", "name=../../evil"], "folder name"),
+    (["run", PAPER / "step.yaml", "--out", PAPER / "step.yaml"], "is a file"),
+    (["sweep", PAPER / "step.yaml", "--grid", "controller.beta=0,1", "--grid", "controller.beta=2"], "twice"),
+])
+def test_more_bad_input_exits_2(tmp_path, args, message):
+    res = cli(*args, cwd=tmp_path)
+    assert res.returncode == 2, (res.stdout, res.stderr)
+    assert message in res.stderr and "Traceback" not in res.stderr
+
+
+def test_a_self_referencing_yaml_gives_a_short_message(tmp_path):
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("a: &a [*a, *a]\nb: &b [*a, *a, *a, *a]\nc: [*b, *b, *b, *b, *b, *b]\n")
+    res = cli("validate", bomb, cwd=tmp_path)
+    assert res.returncode == 2 and len(res.stderr) < 5000 and "unknown field 'a'" in res.stderr

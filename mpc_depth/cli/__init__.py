@@ -49,9 +49,20 @@ def default_out_dir(name: str, suffix: str = "") -> Path:
 
 
 def load_scenario_file(path: Path, overrides: list[str] | None):
+    """The validated scenario, with every variant's QP back-end set up once, so that a misspelt or
+    mistyped solver option or a missing back-end is reported here, with the file and the variant."""
+    from ..controller import EnergyMPC
     from ..scenario import load_scenario
+    from ..simulate import design_from_scenario
 
-    return load_scenario(path, overrides or [])
+    sc = load_scenario(path, overrides or [])
+    model = design_from_scenario(sc)
+    for name, settings in sc.variants():
+        try:
+            EnergyMPC.from_settings(model, settings)
+        except (SolverOptionError, SolverNotInstalledError) as exc:
+            raise type(exc)(f"{path}: variant {name!r} (solver {settings.solver}): {exc}") from None
+    return sc
 
 
 def main(argv: list[str] | None = None) -> None:

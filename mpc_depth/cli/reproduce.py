@@ -31,7 +31,7 @@ def reproduce(
     """
     from ..experiment import run_scenario
     from ..reproduce import METRIC_LABELS, _fmt, reproduce_tables, tables_markdown
-    from ..results import atomic_write_text, prepare_output_dir, write_rows_csv, write_run
+    from ..results import atomic_write_text, output_dir, write_rows_csv, write_run
     from ..scenario import load_scenario
     from ..sweep import noise_seed
 
@@ -41,7 +41,7 @@ def reproduce(
     if missing:
         raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (run from the project folder, or point --paper-dir at them)",
                                  param_hint="--paper-dir")
-    out_dir = prepare_output_dir(out or default_out_dir("paper-reproduction"), force)
+    out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, ("tables.md", "tables.csv"))
     progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                         TextColumn("ETA"), TimeRemainingColumn(), console=err_console)
     with progress:

@@ -54,12 +54,15 @@ def metrics_table(rows: list[dict], title: str) -> Table:
     return table
 
 
+RUN_FILES = ("metrics.csv", "trajectory.csv", "run.json", "trajectory.png")
+
+
 @app.command()
 def run(
     scenario: Annotated[Path, typer.Argument(help="Scenario YAML file, e.g. configs/paper/step.yaml.")],
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-<timestamp>).")] = None,
     set_: SetOption = None,
-    seed: Annotated[Optional[int], typer.Option(help="Noise seed (overrides the scenario's `seed`).")] = None,
+    seed: Annotated[Optional[int], typer.Option(min=0, help="Noise seed (overrides the scenario's `seed`).")] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
     timing: Annotated[bool, typer.Option("--timing/--no-timing", help="Also write wall-clock solve times to the CSV files (they differ run to run, so they are left blank by default and the files are byte-identical across runs).")] = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Also draw trajectory.png: depth, error and input against time (needs matplotlib).")] = False,
@@ -69,10 +72,10 @@ def run(
     Prints a table of the variants and writes metrics.csv (one row per variant), trajectory.csv (t, r and z, y, u for each variant) and run.json (the resolved scenario, versions, seed); with --plot also trajectory.png.
     """
     from ..experiment import run_scenario
-    from ..results import prepare_output_dir, write_run
+    from ..results import output_dir, write_run
 
     sc = load_scenario_file(scenario, set_)
-    out_dir = prepare_output_dir(out or default_out_dir(sc.name), force)
+    out_dir = output_dir(out, default_out_dir(sc.name), force, RUN_FILES)
     with err_console.status(f"running {sc.name} …") as status:
         result = run_scenario(sc, seed=seed, progress=lambda name: status.update(f"{sc.name}: {name} done"))
     write_run(out_dir, result, source=str(scenario), overrides=set_ or [], timing=timing)

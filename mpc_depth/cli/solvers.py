@@ -67,10 +67,12 @@ def compare_solvers(
     Shadow mode: the reference back-end drives one closed loop; at every step each other back-end solves the same QP from the same state, and its first move is compared with the reference's, on steps with and without an active bound (the clipped closed form only on steps without). Then each back-end runs its own closed loop. Exits 1 when an exact back-end differs by more than --tol, or the closed form does on a step with no active bound. Writes solvers.csv.
     """
     from ..compare import compare_variant, is_exact, summary_rows
-    from ..results import prepare_output_dir, write_rows_csv
+    from ..results import output_dir, write_rows_csv
     from ..solvers import REGISTRY
 
-    names = [s.strip() for s in solvers_.split(",") if s.strip()]
+    if not (math.isfinite(tol) and tol >= 0):
+        raise typer.BadParameter(f"must be a finite number >= 0; found {tol}", param_hint="--tol")
+    names = list(dict.fromkeys(s.strip() for s in solvers_.split(",") if s.strip()))  # each once, in order
     for name in names:
         if not (name in REGISTRY or (name.startswith("qpsolvers:") and len(name) > len("qpsolvers:"))):
             raise typer.BadParameter(f"unknown back-end {name!r}; known: {', '.join(REGISTRY)}, qpsolvers:NAME", param_hint="--solvers")
@@ -78,10 +80,14 @@ def compare_solvers(
         exact = [n for n in names if is_exact(n)]
         reference = "daqp" if "daqp" in names else (exact[0] if exact else None)
     if reference is None or not (reference in REGISTRY or reference.startswith("qpsolvers:")) or not is_exact(reference):
-        raise typer.BadParameter(f"the reference must be an exact back-end (osqp, clarabel, daqp, qpsolvers:NAME); found {reference!r}", param_hint="--reference")
+        raise typer.BadParameter(f"the reference must be an exact back-end (osqp, clarabel, daqp, qpsolvers:NAME); found {reference or 'no exact back-end in --solvers'}", param_hint="--reference")
     if reference not in names:
         names.insert(0, reference)
     options = _parse_solver_options(option)
+    stray = sorted(set(options) - set(names))
+    if stray:
+        raise typer.BadParameter(f"options for {', '.join(stray)}, which is not compared (--solvers {','.join(names)})",
+                                 param_hint="--option")
     sc = load_scenario_file(scenario, set_)
     if sc.controller.solver_options and sc.controller.solver in names:
         options.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
@@ -90,7 +96,7 @@ def compare_solvers(
     for v in chosen:
         if v not in variants:
             raise typer.BadParameter(f"no variant {v!r} in {scenario}; variants: {', '.join(variants)}", param_hint="--variant")
-    out_dir = prepare_output_dir(out or default_out_dir(sc.name, "solvers"), force)
+    out_dir = output_dir(out, default_out_dir(sc.name, "solvers"), force, ("solvers.csv",))
     rows = []
     with err_console.status("comparing back-ends …") as status:
         for v in chosen:

@@ -73,7 +73,7 @@ def stability(
 
     Prints the range of each radius, the values at each variant's α and β, and any unstable cell.
     """
-    from ..results import prepare_output_dir, write_rows_csv
+    from ..results import output_dir, write_rows_csv
     from ..simulate import design_from_scenario
     from ..stability import eq26_radius, full_loop_radius, stability_grid
 
@@ -86,7 +86,7 @@ def stability(
     sc = load_scenario_file(path, set_)
     model = design_from_scenario(sc)
     p, m = sc.controller.prediction_horizon, sc.controller.control_horizon
-    out_dir = prepare_output_dir(out or default_out_dir(sc.name, "stability"), force)
+    out_dir = output_dir(out, default_out_dir(sc.name, "stability"), force, ("stability.csv", "stability.png"))
 
     t0 = time.perf_counter()
     grid = stability_grid(model, p, m, alphas, betas)

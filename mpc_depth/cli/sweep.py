@@ -19,7 +19,7 @@ SWEEP_OUTPUTS = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "
 def sweep(
     file: Annotated[Path, typer.Argument(help="A sweep file (configs/sweeps/*.yaml), or a scenario file together with --grid.")],
     grid: Annotated[Optional[list[str]], typer.Option("--grid", "-g", metavar="FIELD=VALUES",
-        help="Sweep FIELD over VALUES: start:stop:count (linspace), log:a:b:n (10^a … 10^b) or v1,v2,…; "
+        help="Sweep FIELD over VALUES: start:stop:count (linspace), log:A:B:N (10^A … 10^B) or v1,v2,…; "
              "repeatable, e.g. --grid controller.beta=0:0.01:11. Makes FILE the base scenario.")] = None,
     seeds: Annotated[Optional[int], typer.Option(help="Number of noise seeds per cell (sweep file's, or 1).")] = None,
     root_seed: Annotated[Optional[int], typer.Option(help="Root of the seed sequence (sweep file's, or 0).")] = None,
@@ -39,7 +39,7 @@ def sweep(
     One row per (cell, seed) in sweep.csv, appended and flushed as each run finishes: Ctrl-C or a kill leaves a valid file, and --resume completes it. At the end: sweep.csv sorted by (cell, seed), sweep_summary.csv (mean and std over seeds per cell), pareto.csv (cells not dominated in energy and error, the knee marked) and pareto.png. Rows do not depend on --workers.
     """
     from ..errors import ScenarioError
-    from ..results import prepare_output_dir
+    from ..results import output_dir
     from ..sweep import load_sweep, make_sweep, parse_axis, run_sweep
 
     if grid:
@@ -48,13 +48,17 @@ def sweep(
             fieldname, sep, values = spec.partition("=")
             if not sep or not fieldname.strip():
                 raise typer.BadParameter(f"expected FIELD=VALUES, e.g. controller.beta=0:0.01:11; found {spec!r}", param_hint="--grid")
+            if fieldname.strip() in axes:
+                raise typer.BadParameter(f"{fieldname.strip()} is given twice; give each field once, with all its values",
+                                         param_hint="--grid")
             axes[fieldname.strip()] = parse_axis(values, f"--grid {fieldname.strip()}")
         sw = make_sweep(file, axes, seeds=1 if seeds is None else seeds, root_seed=root_seed or 0,
                         overrides=set_ or [], variant=variant, label="command line")
     else:
         if seeds is not None or root_seed is not None or variant is not None or set_:
-            raise typer.BadParameter("--seeds, --root-seed, --variant and --set go with --grid; in a sweep file, set them there",
-                                     param_hint="--grid")
+            raise typer.BadParameter(f"{file} is a sweep file: its seeds, root_seed, variant and set are written in it; "
+                                     "--seeds, --root-seed, --variant and --set go with --grid and a scenario file",
+                                     param_hint="--seeds/--root-seed/--variant/--set")
         sw = load_sweep(file)
     if not fast:
         from dataclasses import replace
@@ -66,14 +70,12 @@ def sweep(
         raise typer.BadParameter("--resume needs the --out folder of the sweep to complete", param_hint="--resume")
     if resume and force:
         raise typer.BadParameter("--resume keeps the rows already written and --force discards them: choose one", param_hint="--force")
-    out_dir = Path(out) if out is not None else default_out_dir(sw.name)
     if resume:
+        out_dir = Path(out)
         if not (out_dir / "sweep.csv").exists():
             raise ScenarioError(f"{out_dir}: no sweep.csv to resume")
     else:
-        prepare_output_dir(out_dir, force)
-        for name in SWEEP_OUTPUTS:
-            (out_dir / name).unlink(missing_ok=True)
+        out_dir = output_dir(out, default_out_dir(sw.name), force, SWEEP_OUTPUTS)
 
     from ..sweep import useful_workers
 
@@ -102,7 +104,7 @@ def sweep(
                                on_row=on_row, on_start=on_start)
     except KeyboardInterrupt:
         err_console.print(f"interrupted after {state['done']} new rows; sweep.csv holds every finished row. "
-                          f"Complete it with: mpc-depth sweep {file} --resume --out {out_dir}", highlight=False)
+                          f"Complete it with: {_resume_command(out_dir)}", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_INTERRUPTED)
     elapsed = time.perf_counter() - state["t0"]
     if plot and result.front:
@@ -122,6 +124,17 @@ def sweep(
                           "see the status and error columns of sweep.csv; they are left out of the summaries")
     written = [n for n in SWEEP_OUTPUTS if (out_dir / n).exists()]
     err_console.print(f"wrote {out_dir}/" + ", ".join(written), highlight=False)
+
+
+def _resume_command(out_dir: Path) -> str:
+    """This command line again, with --resume and --out (and without --force)."""
+    import shlex
+    import sys
+
+    args = ["mpc-depth"] + [a for a in sys.argv[1:] if a not in ("--force", "--resume")]
+    if "--out" not in args and "-o" not in args:
+        args += ["--out", str(out_dir)]
+    return shlex.join(args + ["--resume"])
 
 
 def _plot_pareto(sw, out_dir: Path, result) -> None:

@@ -46,7 +46,10 @@ class DAQPBackend:
         unknown = sorted(set(self._options) - set(settings))
         if unknown:
             raise SolverOptionError(f"controller.solver_options: unknown daqp option(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(settings))}")
-        model.settings = {**settings, **self._options}
+        try:
+            model.settings = {**settings, **self._options}
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise SolverOptionError(f"controller.solver_options: daqp refused {self._options}: {exc}") from None
         self._model = model
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Solution:

@@ -72,6 +72,7 @@ class OSQPBackend:
         except (ValueError, TypeError) as exc:
             raise SolverOptionError(f"controller.solver_options: osqp refused its options: {exc}") from None
         self._solved = {osqp.SolverStatus.OSQP_SOLVED}
+        self._sigint = osqp.SolverStatus.OSQP_SIGINT
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Solution:
         s = self._solver
@@ -85,6 +86,8 @@ class OSQPBackend:
         finally:
             sys.stdout = stdout
         info = res.info
+        if info.status_val == int(self._sigint):  # OSQP caught Ctrl-C itself: pass it on, not a failed solve
+            raise KeyboardInterrupt
         ok = info.status_val in {int(v) for v in self._solved} and np.all(np.isfinite(res.x))
         return Solution(
             x=np.array(res.x) if ok else None,
