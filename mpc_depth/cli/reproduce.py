@@ -37,6 +37,11 @@ def reproduce(
 
     if seeds < 1:
         raise typer.BadParameter(f"must be >= 1; found {seeds}", param_hint="--seeds")
+    if workers < 1:
+        raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
+    if seeds < 3:
+        err_console.print(f"[yellow]note:[/] with {seeds} seed(s) the std is {'zero' if seeds == 1 else 'rough'}: "
+                          "the 'within' column means little; use --seeds 10 or more", highlight=False)
     missing = [n for n in PAPER_SCENARIOS if not (paper_dir / n).is_file()]
     if missing:
         raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (run from the project folder, or point --paper-dir at them)",

@@ -22,7 +22,7 @@ def solvers() -> None:
     table.add_column("exact QP", no_wrap=True)
     table.add_column("notes")
     for name, info in REGISTRY.items():
-        version = package_version(info.package)
+        version = "built in" if info.package == "numpy" else package_version(info.package)
         note = info.summary if is_installed(name) else f"{info.summary}; install: {info.install_hint}"
         table.add_row(name, version or "no", "yes" if info.exact else "no (u clipped)", note)
     version = package_version("qpsolvers")

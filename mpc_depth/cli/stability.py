@@ -135,7 +135,7 @@ def stability(
                           f"{listed}{more}", highlight=False)
     else:
         out_console.print(f"stable: all {full.size} cells have a full-loop radius < 1 "
-                          f"(largest {full.max():.4f}, margin {1 - full.max():.1e})", highlight=False)
+                          f"(largest {full.max():.6f}, margin {1 - full.max():.1e})", highlight=False)
     if eq26_over:
         out_console.print(f"eq. 26 radius > 1 in {eq26_over} cells", highlight=False)
     written = ["stability.csv"]

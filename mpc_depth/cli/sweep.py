@@ -117,7 +117,7 @@ def sweep(
         values = ", ".join(f"{a}={k[a]:.4g}" if isinstance(k[a], float) else f"{a}={k[a]}" for a in sw.axes)
         out_console.print(f"Pareto front: {len(result.front)} of {len(result.summary)} cells; knee at {values}: "
                           f"{sw.pareto_x} {k[sw.pareto_x + '_mean']:.6g}, {sw.pareto_y} {k[sw.pareto_y + '_mean']:.4g} "
-                          f"(mean over {k['runs_ok']} seeds)", highlight=False)
+                          f"(mean over {k['runs_ok']} seed{'s' if k['runs_ok'] != 1 else ''})", highlight=False)
     bad = {s: n for s, n in result.statuses.items() if s != "ok"}
     if bad:
         err_console.print(f"[yellow]warning:[/] {sum(bad.values())} rows are not ok ({', '.join(f'{n} {s}' for s, n in bad.items())}): "

@@ -66,6 +66,11 @@ def tune(
         err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
     unit = "N²" if result.energy_metric == "energy" else "J"
     c, ref = result.choice, result.reference
+    if c is None and all(math.isnan(p.error_mean) for p in result.points):
+        err_console.print(f"error: {result.metric} is not defined for this scenario (NaN at every point: e.g. "
+                          "mean_abs_error_steady needs metrics.steady_windows); choose another --metric",
+                          highlight=False, soft_wrap=True)
+        raise typer.Exit(2)
     if c is None:
         err_console.print(f"no β meets {result.metric} <= {result.max_error:g} m over {len(result.seeds)} seeds; "
                           f"see {out_dir}/tune.csv", highlight=False, soft_wrap=True)
