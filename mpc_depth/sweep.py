@@ -32,8 +32,9 @@ from .metrics import COLUMNS, EXTRA_COLUMNS
 
 SWEEP_FIELDS = {"name", "description", "base", "set", "grid", "seeds", "root_seed", "variant", "noise_streams", "pareto"}
 PARETO_FIELDS = {"x", "y"}
-SUMMARY_METRICS = ["energy", "reduction_pct", "mean_abs_error", "max_abs_error", "mean_abs_error_steady",
-                   "mean_abs_error_true", "max_abs_error_true", "settling_time", "saturated_fraction", "solver_failures"]
+SUMMARY_METRICS = ["energy", "reduction_pct", "energy_j", "reduction_j_pct", "mean_power_w", "mean_abs_error",
+                   "max_abs_error", "mean_abs_error_steady", "mean_abs_error_true", "max_abs_error_true",
+                   "mean_abs_error_steady_true", "settling_time", "saturated_fraction", "solver_failures"]
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 
@@ -235,7 +236,7 @@ def make_sweep(base_path: str | Path, axes: dict[str, list], *, seeds: int | lis
     if variant not in names:
         raise ScenarioError(f"{label}: variant: {variant!r} is not a variant of {base_path.name}; allowed: {', '.join(names)}")
     for metric in (pareto_x, pareto_y):
-        if metric not in COLUMNS + EXTRA_COLUMNS:
+        if metric not in SUMMARY_METRICS:
             raise ScenarioError(f"{label}: pareto: {metric!r} is not a metric column; allowed: {', '.join(SUMMARY_METRICS)}")
     if not axes:
         raise ScenarioError(f"{label}: grid: give at least one field to sweep")

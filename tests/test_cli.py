@@ -141,3 +141,10 @@ def test_a_self_referencing_yaml_gives_a_short_message(tmp_path):
     bomb.write_text("a: &a [*a, *a]\nb: &b [*a, *a, *a, *a]\nc: [*b, *b, *b, *b, *b, *b]\n")
     res = cli("validate", bomb, cwd=tmp_path)
     assert res.returncode == 2 and len(res.stderr) < 5000 and "unknown field 'a'" in res.stderr
+
+
+def test_version():
+    from mpc_depth import __version__
+
+    res = cli("--version")
+    assert res.returncode == 0 and res.stdout.strip() == f"mpc-depth {__version__}"

@@ -224,3 +224,13 @@ def test_an_unstable_cell_is_flagged(tmp_path):
     result = run_sweep(sw, tmp_path, workers=1)
     assert [r["status"] for r in result.rows] == ["ok", "unstable"]
     assert result.summary[1]["runs_ok"] == 0
+
+
+def test_pareto_on_electrical_energy(tmp_path):
+    sw = make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0, 1e-4, 1e-3]}, seeds=1, pareto_x="energy_j")
+    result = run_sweep(sw, tmp_path, workers=1)
+    joules = [s["energy_j_mean"] for s in result.summary]
+    assert joules == sorted(joules, reverse=True)  # more β, fewer joules on the sine
+    assert len(result.front) == 3
+    with pytest.raises(ScenarioError, match="not a metric column"):
+        make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0]}, pareto_x="joules")

@@ -65,6 +65,22 @@ def load_scenario_file(path: Path, overrides: list[str] | None):
     return sc
 
 
+def _version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        out_console.print(f"mpc-depth {__version__}", highlight=False)
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                          help="Print the version and exit.")] = False,
+) -> None:
+    """Energy-aware model predictive control of an AUV's depth (Yao et al., Sensors 2019): run YAML scenarios, compare conventional and energy-aware MPC, compare QP back-ends, sweep α and β."""
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: map the library's errors onto exit codes, never a traceback for bad input."""
     try:
