@@ -33,15 +33,14 @@ SCENARIO_FIELDS = {"name", "description", "duration", "sample_time", "plant", "i
                    "controller", "compare", "baseline", "metrics", "power"}
 
 
+@functools.lru_cache(maxsize=32)
+def _defaults(model_class, known: frozenset) -> tuple:
+    return tuple((name, info.get_default(call_default_factory=True))
+                 for name, info in model_class.model_fields.items() if name not in known)
+
+
 def _non_default(model, known: set[str]) -> list[str]:
-    out = []
-    for name, info in type(model).model_fields.items():
-        if name in known:
-            continue
-        default = info.get_default(call_default_factory=True)
-        if getattr(model, name) != default:
-            out.append(name)
-    return out
+    return [name for name, default in _defaults(type(model), frozenset(known)) if getattr(model, name) != default]
 
 
 def unsupported_reason(scenario, settings) -> str | None:

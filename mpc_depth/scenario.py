@@ -393,6 +393,7 @@ class Scenario(_Frozen):
     # Where the scenario was read from: set by the loaders, not a field of the file.
     _source: str | None = PrivateAttr(None)
     _base_dir: Path | None = PrivateAttr(None)
+    _variants: list | None = PrivateAttr(None)  # variants() resolved once (the scenario is frozen)
 
     # -- cross-field rules (each runs only when the fields it needs are valid) ----------------
 
@@ -522,6 +523,12 @@ class Scenario(_Frozen):
         return settings.model_copy(update=update) if update else settings
 
 
+    def model_copy(self, *, update=None, deep: bool = False):
+        """A copy with `update` applied; the resolved variants are worked out anew for it."""
+        copy = super().model_copy(update=update, deep=deep)
+        copy._variants = None
+        return copy
+
     @property
     def n_samples(self) -> int:
         return int(round(self.duration / self.sample_time))
@@ -529,9 +536,11 @@ class Scenario(_Frozen):
     def variants(self) -> list[tuple[str, ControllerSettings]]:
         """Each variant's resolved controller settings (validated), in file order; `u_trim: auto` is
         replaced by its force and, for `state: kalman`, a missing kalman_measurement_std by the noise sigma."""
-        base = self.controller.model_dump()
-        return [(name, self._resolved(ControllerSettings.model_validate({**base, **ov})))
-                for name, ov in self.compare.items()]
+        if self._variants is None:
+            base = self.controller.model_dump()
+            self._variants = [(name, self._resolved(ControllerSettings.model_validate({**base, **ov})))
+                              for name, ov in self.compare.items()]
+        return list(self._variants)
 
     def variant(self, name: str) -> ControllerSettings:
         """One variant's resolved controller settings; KeyError naming the variants if unknown."""

@@ -252,3 +252,13 @@ def test_models_validate_without_the_loader():
         ControllerSettings(prediction_horizon=4, control_horizon=8)
     assert Scenario.model_validate({"name": "x", "duration": 1, "sample_time": 0.5,
                                     "reference": {"kind": "sine"}}).baseline_name == "mpc"
+
+
+def test_copies_resolve_their_own_variants():
+    from mpc_depth.scenario import load_scenario
+
+    sc = load_scenario(PAPER / "step.yaml")
+    assert [n for n, _ in sc.variants()] == ["conventional", "energy"]  # resolved and kept
+    copy = sc.model_copy(update={"compare": {"x": {"beta": 0.5}}, "baseline": "x"})
+    assert [(n, s.beta) for n, s in copy.variants()] == [("x", 0.5)]
+    assert [n for n, _ in sc.variants()] == ["conventional", "energy"]
