@@ -59,7 +59,7 @@ RUN_FILES = ("metrics.csv", "trajectory.csv", "run.json", "trajectory.png")
 
 @app.command()
 def run(
-    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file, e.g. configs/paper/step.yaml.")],
+    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file, e.g. configs/paper/step.yaml.")],
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-<timestamp>).")] = None,
     set_: SetOption = None,
     seed: Annotated[Optional[int], typer.Option(min=0, help="Noise seed (overrides the scenario's `seed`).")] = None,
@@ -114,7 +114,7 @@ def _warn_unstable(sc) -> None:
 
 @app.command()
 def validate(
-    file: Annotated[Path, typer.Argument(help="Scenario YAML file to check.")],
+    file: Annotated[Path, typer.Argument(metavar="FILE", help="Scenario YAML file to check.")],
     set_: SetOption = None,
 ) -> None:
     """Check a scenario file and name every problem (exit 2 if there is one)."""

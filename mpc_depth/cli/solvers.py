@@ -52,7 +52,7 @@ def _parse_solver_options(specs: list[str] | None) -> dict[str, dict]:
 
 @app.command("compare-solvers")
 def compare_solvers(
-    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file.")],
+    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file.")],
     solvers_: Annotated[str, typer.Option("--solvers", help="Comma-separated back-ends to compare.")] = "closed,osqp,clarabel,daqp",
     reference: Annotated[Optional[str], typer.Option(help="Exact back-end that drives the loop (default: daqp if listed, else the first exact one).")] = None,
     tol: Annotated[float, typer.Option(help="Largest first-move difference (N) an exact back-end may show.")] = 1e-6,

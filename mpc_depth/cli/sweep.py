@@ -17,7 +17,7 @@ SWEEP_OUTPUTS = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "
 
 @app.command()
 def sweep(
-    file: Annotated[Path, typer.Argument(help="A sweep file (configs/sweeps/*.yaml), or a scenario file together with --grid.")],
+    file: Annotated[Path, typer.Argument(metavar="SWEEP", help="A sweep file (configs/sweeps/*.yaml), or a scenario file together with --grid.")],
     grid: Annotated[Optional[list[str]], typer.Option("--grid", "-g", metavar="FIELD=VALUES",
         help="Sweep FIELD over VALUES: start:stop:count (linspace), log:A:B:N (10^A … 10^B) or v1,v2,…; "
              "repeatable, e.g. --grid controller.beta=0:0.01:11. Makes FILE the base scenario.")] = None,

@@ -25,7 +25,7 @@ def _grid(text: str | None, option: str):
 
 @app.command()
 def tune(
-    scenario: Annotated[Path, typer.Argument(help="Scenario YAML file, e.g. configs/paper/sine.yaml.")],
+    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file, e.g. configs/paper/sine.yaml.")],
     max_error: Annotated[float, typer.Option("--max-error", "-e", help="The error budget E in metres: the mean over seeds of --metric must stay <= E.")],
     seeds: Annotated[int, typer.Option(help="Noise seeds per point (the sweep's common streams).")] = 3,
     metric: Annotated[str, typer.Option(help="Error metric held to the budget: mean_abs_error (measured depth, the paper's), "
