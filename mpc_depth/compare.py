@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .controller import EnergyMPC
 from .experiment import metric_rows
-from .simulate import simulate_variant
-from .solvers import REGISTRY, make_backend
+from .simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
+from .solvers import REGISTRY
 
 
 @dataclass
@@ -50,25 +51,19 @@ def compare_variant(scenario, variant: str, settings, solvers: list[str], refere
                     options: dict[str, dict] | None = None, progress=None) -> VariantComparison:
     """Shadow-mode comparison, then each back-end's own closed loop, for one variant."""
     options = options or {}
-    ref_settings = settings.model_copy(update={"solver": reference, "solver_options": options.get(reference, {})})
+
+    def with_solver(name: str):
+        return settings.model_copy(update={"solver": name, "solver_options": options.get(name, {})})
+
     shadow_names = [s for s in solvers if s != reference]
     records = {name: ShadowRecord(name, is_exact(name)) for name in [reference, *shadow_names]}
-    backends = {}
     active = []
-
-    from .controller import EnergyMPC
-    from .simulate import design_from_scenario
-
     # every back-end gets its own controller (and so its own QP and warm start) on the same model
     model = design_from_scenario(scenario)
-    controllers = {}
-    for name in shadow_names:
-        controllers[name] = EnergyMPC.from_settings(
-            model, settings.model_copy(update={"solver": name, "solver_options": options.get(name, {})}))
-        backends[name] = controllers[name].backend
+    ref_ctrl = EnergyMPC.from_settings(model, with_solver(reference))
+    controllers = {name: EnergyMPC.from_settings(model, with_solver(name)) for name in shadow_names}
 
     def on_step(k, dx0, dx1, y, reference_value, u_prev, res):
-        ref_ctrl = on_step.controller
         qp = ref_ctrl.qp
         q = qp.linear_term((dx0, dx1), y, reference_value, u_prev)
         lower, upper = qp.bounds(u_prev)
@@ -77,14 +72,13 @@ def compare_variant(scenario, variant: str, settings, solvers: list[str], refere
         records[reference].diff.append(0.0)
         records[reference].solve_time.append(res.solve_time)
         records[reference].ok.append(res.ok)
-        for name in shadow_names:
-            ctrl = controllers[name]
+        for name, ctrl in controllers.items():
             if ctrl.closed_form:
                 t0 = time.perf_counter()
                 move = ctrl.closed_form_move(dx0, dx1, y, reference_value, u_prev)
                 ok, st = True, time.perf_counter() - t0
             else:
-                sol = backends[name].solve(q, lower, upper)
+                sol = ctrl.backend.solve(q, lower, upper)
                 ok, st = sol.ok, sol.solve_time
                 move = float(sol.x[0]) if sol.ok else math.nan
             rec = records[name]
@@ -92,22 +86,16 @@ def compare_variant(scenario, variant: str, settings, solvers: list[str], refere
             rec.solve_time.append(st)
             rec.ok.append(ok)
 
-    # the reference loop, with a hook that also gives us its controller's QP
-    from . import simulate as sim
-
-    ref_ctrl = EnergyMPC.from_settings(model, ref_settings)
-    on_step.controller = ref_ctrl
-    inputs = sim.loop_inputs(scenario, settings.state, settings.prediction_horizon)
-    ref_traj = sim.run_loop(ref_ctrl, sim.plant_from_scenario(scenario), inputs, variant, on_step)
+    inputs = loop_inputs(scenario, settings.state, settings.prediction_horizon)
+    ref_traj = run_loop(ref_ctrl, plant_from_scenario(scenario), inputs, variant, on_step)
     if progress:
         progress(f"{variant}: shadow mode done")
 
     loop_rows, loop_u_diff = {}, {}
     for name in [reference, *shadow_names]:
-        s = settings.model_copy(update={"solver": name, "solver_options": options.get(name, {})})
+        s = with_solver(name)
         traj = ref_traj if name == reference else simulate_variant(scenario, variant, s)
-        row = metric_rows(_single(scenario, variant, s), {variant: traj}, scenario.seed)[0]
-        loop_rows[name] = row
+        loop_rows[name] = metric_rows(_single(scenario, variant, s), {variant: traj}, scenario.seed)[0]
         loop_u_diff[name] = float(np.max(np.abs(traj.u - ref_traj.u)))
         if progress:
             progress(f"{variant}: {name} closed loop done")

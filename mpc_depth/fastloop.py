@@ -12,13 +12,12 @@ numba is an optional extra (`pip install 'mpc-depth[fast]'`); without it the num
 from __future__ import annotations
 
 import functools
-import json
 import os
 from dataclasses import dataclass
 
 import numpy as np
 
-from .simulate import LoopInputs, Trajectory, design_from_scenario, loop_inputs
+from .simulate import LoopInputs, Trajectory, loop_inputs
 
 STATE_CODES = {"true": 0, "model": 1, "measured": 2}
 # the fields the fast path implements; any other field of the plant or controller that is not at its
@@ -96,37 +95,6 @@ def _gains(mass, d1, d2, ts, p, m, alpha, beta, u_max):
             tuple(float(a) for a in A) + (float(B[0]), float(B[1])))
 
 
-@functools.lru_cache(maxsize=64)
-def _noise(sigma: float, n: int, seed) -> np.ndarray:
-    from .plant import measurement_noise
-
-    out = measurement_noise(sigma, n, seed)
-    out.flags.writeable = False
-    return out
-
-
-@functools.lru_cache(maxsize=256)
-def _reference(reference_json: str, n: int, ts: float, initial_depth: float) -> np.ndarray:
-    from types import SimpleNamespace
-
-    from .reference import reference_signal
-
-    out = reference_signal(SimpleNamespace(**json.loads(reference_json)), np.arange(n) * ts, initial_depth)
-    out.flags.writeable = False
-    return out
-
-
-def _inputs(scenario, state: str, horizon: int, seed) -> LoopInputs:
-    """loop_inputs, with the noise and the reference kept for the next runs that share them."""
-    seed = scenario.seed if seed is None else seed
-    if not isinstance(seed, int):
-        return loop_inputs(scenario, state, horizon, seed)
-    n, ts = scenario.n_samples, scenario.sample_time
-    ref = _reference(scenario.reference.model_dump_json(), n + horizon + 1, ts, float(scenario.initial.depth))
-    return LoopInputs(t=np.arange(n) * ts, reference=ref, noise=_noise(float(scenario.noise.sigma), n, seed),
-                      z0=float(scenario.initial.depth), v0=float(scenario.initial.velocity), state=state)
-
-
 def make_case(scenario, settings, seed=None) -> Case:
     pl = scenario.plant
     gains, gain_R, model = _gains(pl.mass, pl.linear_damping, pl.quadratic_damping, scenario.sample_time,
@@ -135,7 +103,7 @@ def make_case(scenario, settings, seed=None) -> Case:
     return Case(gains=gains, gain_R=gain_R, u_max=float(settings.u_max), preview=bool(settings.reference_preview),
                 model=model, plant=(pl.mass / (1.0 - pl.uncertainty), pl.linear_damping, pl.quadratic_damping,
                                     scenario.sample_time, int(pl.substeps)),
-                inputs=_inputs(scenario, settings.state, settings.prediction_horizon, seed))
+                inputs=loop_inputs(scenario, settings.state, settings.prediction_horizon, seed))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -67,6 +67,7 @@ def _per_seed(rows: list[dict], metric: str) -> dict[tuple[int, int], float]:
 def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int = 1, scheduler=None,
                      on_row: Callable[[dict], None] | None = None, on_start=None) -> list[TableRow]:
     """Run every table over `seeds` seeds (rows in out_dir/<table>/...) and compare with the paper."""
+    from .results import prepare_output_dir
     from .sweep import make_sweep, run_sweep
 
     published = load_published()["tables"]
@@ -77,20 +78,19 @@ def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int
         for variant, grid in (("conventional", [0.0]), ("energy", sorted(set(uncertainties)))):
             sweep = make_sweep(Path(paper_dir) / spec["scenario"], {"plant.uncertainty": grid}, seeds=seeds,
                                variant=variant, name=f"{table}-{variant}")
-            folder = Path(out_dir) / table / variant
-            folder.mkdir(parents=True, exist_ok=True)
-            for stale in ("sweep.csv", "sweep.json"):
-                (folder / stale).unlink(missing_ok=True)
+            folder = prepare_output_dir(Path(out_dir) / table / variant, True, ("sweep.csv", "sweep.json"))
             if on_start is not None:
                 on_start(f"{table} {variant}", sweep.n_runs)
             runs[variant] = (sweep, run_sweep(sweep, folder, workers=workers, scheduler=scheduler, on_row=on_row).rows)
-        conv_sweep, conv_rows = runs["conventional"]
+        conv_rows = runs["conventional"][1]
         energy_sweep, energy_rows = runs["energy"]
         cell_of = {x: i for i, x in enumerate(energy_sweep.axes["plant.uncertainty"])}
         for metric, values in spec["rows"].items():
             for column, value, x in zip(spec["columns"], values, spec.get("uncertainty", [0.0, 0.0])):
+                if column == "conventional" and metric == "reduction_pct":
+                    continue  # the baseline's own reduction is 0 by definition
                 if column == "conventional":
-                    samples = _per_seed(conv_rows, metric) if metric != "reduction_pct" else {}
+                    samples = _per_seed(conv_rows, metric)
                 elif metric == "reduction_pct":
                     base = _per_seed(conv_rows, "energy")
                     en = _per_seed(energy_rows, "energy")
@@ -100,8 +100,6 @@ def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int
                     c = cell_of[x]
                     samples = {k: v for k, v in _per_seed(energy_rows, metric).items() if k[0] == c}
                 arr = np.array([v for v in samples.values() if math.isfinite(v)])
-                if column == "conventional" and metric == "reduction_pct":
-                    continue
                 results.append(TableRow(table, spec["title"], metric, column, value,
                                         float(arr.mean()) if arr.size else math.nan,
                                         float(arr.std(ddof=1)) if arr.size > 1 else 0.0, int(arr.size)))

@@ -7,7 +7,10 @@ sequence (drawn from the scenario's seed), so differences between variants are t
 
 from __future__ import annotations
 
+import functools
+import json
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -69,15 +72,32 @@ def plant_from_scenario(scenario) -> HeavePlant:
                       uncertainty=p.uncertainty, substeps=p.substeps)
 
 
+@functools.lru_cache(maxsize=64)
+def _noise(sigma: float, n: int, seed: int) -> np.ndarray:
+    out = measurement_noise(sigma, n, seed)
+    out.flags.writeable = False  # shared by the runs that ask for the same stream
+    return out
+
+
+@functools.lru_cache(maxsize=256)
+def _reference(reference_json: str, n: int, ts: float, initial_depth: float) -> np.ndarray:
+    spec = SimpleNamespace(**json.loads(reference_json))
+    out = reference_signal(spec, np.arange(n) * ts, initial_depth)
+    out.flags.writeable = False
+    return out
+
+
 def loop_inputs(scenario, state: str, horizon: int, seed=None) -> LoopInputs:
+    """The run's inputs; the reference and (for an integer seed) the noise are kept for the next
+    runs that share them, as the variants of a scenario and the cells of a sweep do."""
     n = scenario.n_samples
     ts = scenario.sample_time
-    t_ext = np.arange(n + horizon + 1) * ts
-    ref = reference_signal(scenario.reference, t_ext, scenario.initial.depth)
+    ref = _reference(scenario.reference.model_dump_json(), n + horizon + 1, ts, float(scenario.initial.depth))
     seed = scenario.seed if seed is None else seed
-    noise = measurement_noise(scenario.noise.sigma, n, seed)
+    sigma = float(scenario.noise.sigma)
+    noise = _noise(sigma, n, seed) if isinstance(seed, int) else measurement_noise(sigma, n, seed)
     dist = plant_disturbance(scenario.disturbance, n, ts, scenario.plant.substeps, seed)
-    return LoopInputs(t=t_ext[:n], reference=ref, noise=noise, z0=float(scenario.initial.depth),
+    return LoopInputs(t=np.arange(n) * ts, reference=ref, noise=noise, z0=float(scenario.initial.depth),
                       v0=float(scenario.initial.velocity), state=state, disturbance=dist)
 
 
