@@ -83,7 +83,7 @@ def whole_runs(repeats=15):
 
 def batch(n_cells=1000):
     """The closed-form batch path: runs per second on one core, numba and numpy lockstep."""
-    from mpc_depth.fastloop import compiled_kernel, make_case, run_cases
+    from mpc_depth.batch import compiled_kernel, make_case, run_cases
     from mpc_depth.scenario import load_scenario_dict, scenario_from_dict
 
     base = load_scenario_dict(SINE)

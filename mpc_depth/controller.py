@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import SolverFailedError
+from .loopcore import clip_input, first_move, move_increment, plan_active
 from .model import DiscreteModel
 from .prediction import prediction_matrices
 from .qp import EnergyQP, build_qp
@@ -87,17 +88,17 @@ class EnergyMPC:
 
     def closed_form_move(self, dx0: float, dx1: float, y: float, reference, u_prev: float) -> float:
         """Δu(k) of the unconstrained closed form (eq. 23), before clipping."""
-        if self.reference_preview:
-            return (self._gx0 * dx0 + self._gx1 * dx1 + self._gy * y + float(self._gR @ reference)
-                    + self._gu * (u_prev - self.u_trim))
-        return self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference) + self._gu * (u_prev - self.u_trim)
+        ey, ref_term = self._reference_terms(y, reference)
+        return move_increment(self._gx0, self._gx1, self._gy, self._gu, dx0, dx1, ey, ref_term, u_prev, self.u_trim)
 
-    def _clip(self, u: float) -> tuple[float, bool]:
-        if u > self.u_max:
-            return self.u_max, True
-        if u < -self.u_max:
-            return -self.u_max, True
-        return u, False
+    def _reference_terms(self, y: float, reference) -> tuple[float, float]:
+        if self.reference_preview:
+            return y, float(self._gR @ reference)
+        return y - reference, 0.0
+
+    def _closed_form_input(self, dx0: float, dx1: float, y: float, reference, u_prev: float) -> float:
+        ey, ref_term = self._reference_terms(y, reference)
+        return first_move(self._gx0, self._gx1, self._gy, self._gu, dx0, dx1, ey, ref_term, u_prev, self.u_trim)
 
     def step(self, k: int, dx0: float, dx1: float, y: float, reference, u_prev: float) -> StepResult:
         """u(k) from Δx(k) = (dx0, dx1), the measured y(k), the reference and u(k−1).
@@ -107,15 +108,7 @@ class EnergyMPC:
         """
         if self.closed_form:
             t0 = perf_counter()
-            if self.reference_preview:
-                u = u_prev + self.closed_form_move(dx0, dx1, y, reference, u_prev)
-            else:  # closed_form_move inlined: this is the hot path of every closed-form run
-                u = (u_prev + self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference)
-                     + self._gu * (u_prev - self.u_trim))
-            u_max = self.u_max
-            clipped = u > u_max or u < -u_max
-            if clipped:
-                u = u_max if u > 0 else -u_max
+            u, clipped = clip_input(self._closed_form_input(dx0, dx1, y, reference, u_prev), self.u_max)
             return StepResult(u, perf_counter() - t0, True, 0, clipped, "solved")
         qp = self.qp
         if self.reference_preview:
@@ -125,16 +118,11 @@ class EnergyMPC:
         lower, upper = qp.bounds(u_prev)
         sol = self.backend.solve(q, lower, upper)
         if sol.ok:
-            plan_du = np.cumsum(sol.x)  # I_Δ ΔU: the planned u − u(k−1)
-            room = self.u_max - 1e-7
-            active = bool(plan_du.max() >= room - u_prev or plan_du.min() <= -room - u_prev)
-            u, _ = self._clip(u_prev + float(sol.x[0]))
+            active = plan_active(np.cumsum(sol.x), u_prev, self.u_max)  # the plan I_Δ ΔU against the box
+            u, _ = clip_input(u_prev + float(sol.x[0]), self.u_max)
             return StepResult(u, sol.solve_time, True, sol.iterations, active, sol.status)
         if self.on_failure == "raise":
             raise SolverFailedError(f"{self.solver} failed at step {k} with status {sol.status!r} (on_failure: raise)")
-        if self.on_failure == "hold":
-            u = u_prev
-        else:
-            u = self.closed_form_move(dx0, dx1, y, reference, u_prev) + u_prev
-        u, clipped = self._clip(u if math.isfinite(u) else u_prev)
+        u = u_prev if self.on_failure == "hold" else self._closed_form_input(dx0, dx1, y, reference, u_prev)
+        u, clipped = clip_input(u if math.isfinite(u) else u_prev, self.u_max)
         return StepResult(u, sol.solve_time, False, sol.iterations, clipped, sol.status)

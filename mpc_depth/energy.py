@@ -39,20 +39,24 @@ def thruster_power(u: np.ndarray, density: float, disc_area: float, efficiency: 
 
 
 def power_metrics(u: np.ndarray, sample_time: float, *, density: float, disc_area: float, efficiency: float,
-                  count: int = 1, hotel_load_w: float = 0.0, battery_wh: float | None = None) -> dict[str, float]:
+                  count: int = 1, hotel_load_w: float = 0.0, battery_wh: float | None = None) -> dict:
     """thruster_energy_j, energy_j (thrusters + hotel), energy_wh, mean_power_w and endurance_h
-    (battery_wh / mean_power_w; NaN without a battery) of a run with input `u` held per sample."""
+    (battery_wh / mean_power_w; NaN without a battery) of a run with input `u` held per sample:
+    floats for one run, arrays for a stack of runs (samples on the last axis)."""
     u = np.asarray(u, dtype=float)
-    duration = u.size * float(sample_time)
-    thrust_j = float(thruster_power(u, density, disc_area, efficiency, count).sum() * sample_time)
+    duration = u.shape[-1] * float(sample_time)
+    thrust_j = thruster_power(u, density, disc_area, efficiency, count).sum(axis=-1) * sample_time
     total_j = thrust_j + float(hotel_load_w) * duration
-    mean_w = total_j / duration if duration > 0 else math.nan
-    if battery_wh is None or not mean_w > 0:
-        endurance = math.nan if battery_wh is None or math.isnan(mean_w) else math.inf
-    else:
-        endurance = float(battery_wh) / mean_w
-    return {"thruster_energy_j": thrust_j, "energy_j": total_j, "energy_wh": total_j / J_PER_WH,
-            "mean_power_w": mean_w, "endurance_h": endurance}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean_w = total_j / duration if duration > 0 else np.full(np.shape(total_j), math.nan)
+        if battery_wh is None:
+            endurance = np.full(np.shape(total_j), math.nan)
+        else:
+            endurance = np.where(mean_w > 0, float(battery_wh) / np.where(mean_w > 0, mean_w, 1.0),
+                                 np.where(np.isnan(mean_w), math.nan, math.inf))
+    out = {"thruster_energy_j": thrust_j, "energy_j": total_j, "energy_wh": total_j / J_PER_WH,
+           "mean_power_w": mean_w, "endurance_h": endurance}
+    return {k: float(v) for k, v in out.items()} if u.ndim == 1 else out
 
 
 def scenario_power_metrics(u: np.ndarray, scenario) -> dict[str, float]:

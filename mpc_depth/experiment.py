@@ -6,7 +6,9 @@ import math
 from dataclasses import dataclass
 
 from .energy import scenario_power_metrics
-from .metrics import COLUMNS, EXTRA_COLUMNS, reduction_pct, trajectory_metrics
+import numpy as np
+
+from .metrics import COLUMNS, EXTRA_COLUMNS, reduction_pct, stack_metrics
 from .reference import first_step
 from .simulate import Trajectory, simulate_variant
 
@@ -19,18 +21,46 @@ class RunResult:
     rows: list[dict]  # one per variant, keys COLUMNS + EXTRA_COLUMNS
 
 
-def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int) -> list[dict]:
-    """One row per variant with the columns of metrics.csv; reduction against the baseline."""
-    step = first_step(scenario.reference, scenario.initial.depth)
+def run_metrics(scenario, trajectories: list[Trajectory], u_max: list[float]) -> list[dict]:
+    """The metric columns of runs of one scenario's length and metric settings (error windows,
+    settling band, power model), one dict each: computed on the stacked runs at once."""
+    if not trajectories:
+        return []
+    stack = {f: np.array([getattr(tr, f) for tr in trajectories]) for f in ("r", "z", "y", "u", "active", "ok",
+                                                                         "solve_time")}
+    m = stack_metrics(trajectories[0].t, stack["r"], stack["z"], stack["y"], stack["u"], stack["active"], stack["ok"],
+                      stack["solve_time"], error_window=scenario.error_window,
+                      steady_windows=scenario.metrics.steady_windows,
+                      step=first_step(scenario.reference, scenario.initial.depth),
+                      band=scenario.metrics.settling_band, u_max=np.asarray(u_max, dtype=float))
+    m.update(scenario_power_metrics(stack["u"], scenario))
+    keys = list(m)
+    columns = [np.asarray(m[k]).tolist() for k in keys]
+    rows = [dict(zip(keys, values)) for values in zip(*columns)]
+    for row in rows:
+        row["solver_failures"] = int(row["solver_failures"])
+    return rows
+
+
+def metrics_key(scenario) -> tuple:
+    """Runs of scenarios with equal keys can share one `run_metrics` call."""
+    mt = scenario.metrics
+    return (scenario.n_samples, scenario.sample_time, scenario.error_window, tuple(map(tuple, mt.steady_windows)),
+            first_step(scenario.reference, scenario.initial.depth), mt.settling_band, scenario.initial.depth,
+            scenario.power.model_dump_json())
+
+
+def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int, computed: dict[str, dict] | None = None) -> list[dict]:
+    """One row per variant with the columns of metrics.csv; reduction against the baseline.
+
+    `computed` may hold a variant's `run_metrics` already (a sweep computes a batch's at once)."""
     settings = dict(scenario.variants())
     baseline = scenario.baseline_name
     base_metrics = None
     rows = []
     for name, traj in trajectories.items():
         s = settings[name]
-        m = trajectory_metrics(traj, error_window=scenario.error_window, steady_windows=scenario.metrics.steady_windows,
-                               step=step, band=scenario.metrics.settling_band, u_max=s.u_max)
-        m.update(scenario_power_metrics(traj.u, scenario))
+        m = dict(computed[name]) if computed and name in computed else run_metrics(scenario, [traj], [s.u_max])[0]
         if name == baseline:
             base_metrics = m
         rows.append({

@@ -22,10 +22,11 @@ EXTRA_COLUMNS = ["u_max", "state", "reference_preview", "uncertainty", "noise_st
                  "endurance_h", "baseline_energy_j", "reduction_j_pct", "u_trim", "disturbed"]
 
 
-def energy(u: np.ndarray) -> float:
-    """Σ u_k² over all samples, in N² (eq. 28)."""
+def energy(u: np.ndarray):
+    """Σ u_k² over the samples (the last axis), in N² (eq. 28): a float for one run, an array for a
+    stack of runs."""
     u = np.asarray(u, dtype=float)
-    return float(u @ u)
+    return float(u @ u) if u.ndim == 1 else np.einsum("ij,ij->i", u, u)
 
 
 def reduction_pct(baseline_energy: float, energy_value: float) -> float:
@@ -45,63 +46,95 @@ def window_mask(t: np.ndarray, windows: Sequence[tuple[float, float]]) -> np.nda
     return mask
 
 
-def abs_error_stats(error: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
-    """(mean, max) of |error| over the masked samples; NaN when the mask is empty."""
-    e = np.abs(np.asarray(error, dtype=float)[mask])
-    if e.size == 0:
-        return math.nan, math.nan
-    return float(e.mean()), float(e.max())
+def _scalar(x):
+    return float(x) if np.ndim(x) == 0 else x
 
 
-def settling_time(t: np.ndarray, z: np.ndarray, step: tuple[float, float, float] | None, band: float = 0.1) -> float:
+def abs_error_stats(error: np.ndarray, mask: np.ndarray):
+    """(mean, max) of |error| over the masked samples (the last axis); NaN when the mask is empty."""
+    e = np.abs(np.asarray(error, dtype=float)[..., mask])
+    if e.shape[-1] == 0:
+        nan = np.full(e.shape[:-1], math.nan)
+        return _scalar(nan), _scalar(nan.copy())
+    return _scalar(e.mean(axis=-1)), _scalar(e.max(axis=-1))
+
+
+def settling_time(t: np.ndarray, z: np.ndarray, step: tuple[float, float, float] | None, band: float = 0.1):
     """Time from the step until the first sample whose true depth is within ±band·|step size| of
-    the target (the paper's reading: 12.67 s is 76 samples of 1/6 s); NaN without a step or entry."""
+    the target (the paper's reading: 12.67 s is 76 samples of 1/6 s); NaN without a step or entry.
+    `z` is one run or a stack of runs (samples on the last axis)."""
+    z = np.asarray(z, dtype=float)
     if step is None:
-        return math.nan
+        return _scalar(np.full(z.shape[:-1], math.nan))
     t_step, before, after = step
     t = np.asarray(t, dtype=float)
     tol = band * abs(after - before)
-    after_step = t >= t_step - 1e-9
-    inside = np.flatnonzero(after_step & (np.abs(np.asarray(z) - after) <= tol))
-    if inside.size == 0:
-        return math.nan
-    return float(t[inside[0]] - t_step)
+    inside = (t >= t_step - 1e-9) & (np.abs(z - after) <= tol)
+    first = np.argmax(inside, axis=-1)
+    out = np.where(inside.any(axis=-1), t[first] - t_step, math.nan)
+    return _scalar(out)
 
 
-def saturated_fraction(u: np.ndarray, u_max: float, rtol: float = 1e-6) -> float:
+def saturated_fraction(u: np.ndarray, u_max, rtol: float = 1e-6):
     """Fraction of samples with the input at its limit, within rtol·u_max (an interior-point
-    back-end stops a hair inside the bound)."""
+    back-end stops a hair inside the bound). `u_max` is a number, or one per run of a stack."""
     u = np.asarray(u, dtype=float)
-    return float(np.mean(np.abs(u) >= u_max * (1.0 - rtol))) if u.size else math.nan
+    if u.shape[-1] == 0:
+        return _scalar(np.full(u.shape[:-1], math.nan))
+    limit = np.asarray(u_max, dtype=float)[..., None] * (1.0 - rtol)
+    return _scalar(np.mean(np.abs(u) >= limit, axis=-1))
 
 
-def trajectory_metrics(traj, *, error_window: tuple[float, float], steady_windows: Sequence[tuple[float, float]],
-                       step: tuple[float, float, float] | None, band: float, u_max: float) -> dict[str, float]:
-    """The metric columns of one run (no reduction: that needs the baseline)."""
-    err_meas = traj.r - traj.y
-    err_true = traj.r - traj.z
-    win = window_mask(traj.t, [error_window])
+def _solve_time_stats(solve_time: np.ndarray) -> tuple:
+    st_us = np.asarray(solve_time, dtype=float) * 1e6
+    if st_us.shape[-1] == 0 or np.isnan(st_us[..., 0]).all():  # not timed (the batch path)
+        nan = _scalar(np.full(st_us.shape[:-1], math.nan))
+        return nan, nan, nan
+    return (_scalar(np.median(st_us, axis=-1)), _scalar(np.percentile(st_us, 95, axis=-1)),
+            _scalar(st_us.max(axis=-1)))
+
+
+def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window: tuple[float, float],
+                  steady_windows: Sequence[tuple[float, float]], step: tuple[float, float, float] | None,
+                  band: float, u_max) -> dict:
+    """The metric columns (no reduction: that needs the baseline) of one run, or of a stack of runs
+    of one length (arrays runs × samples, one u_max per run): floats, or one array entry per run."""
+    err_meas = r - y
+    err_true = r - z
+    win = window_mask(t, [error_window])
     mean_m, max_m = abs_error_stats(err_meas, win)
     mean_t, max_t = abs_error_stats(err_true, win)
-    steady = window_mask(traj.t, steady_windows) if steady_windows else None
-    mean_s = abs_error_stats(err_meas, steady)[0] if steady_windows else math.nan
-    mean_s_true = abs_error_stats(err_true, steady)[0] if steady_windows else math.nan
-    st_us = np.asarray(traj.solve_time, dtype=float) * 1e6
-    if st_us.size and np.isnan(st_us[0]):  # not timed (the batch path): no percentiles of NaN
-        st_us = st_us[:0]
+    shape = np.shape(u)[:-1]
+    if steady_windows:
+        steady = window_mask(t, steady_windows)
+        mean_s = abs_error_stats(err_meas, steady)[0]
+        mean_s_true = abs_error_stats(err_true, steady)[0]
+    else:
+        mean_s = mean_s_true = _scalar(np.full(shape, math.nan))
+    median, p95, worst = _solve_time_stats(solve_time)
+    n = np.shape(u)[-1]
     return {
-        "energy": energy(traj.u),
+        "energy": energy(u),
         "mean_abs_error": mean_m,
         "max_abs_error": max_m,
         "mean_abs_error_steady": mean_s,
         "mean_abs_error_steady_true": mean_s_true,
         "mean_abs_error_true": mean_t,
         "max_abs_error_true": max_t,
-        "settling_time": settling_time(traj.t, traj.z, step, band),
-        "saturated_fraction": saturated_fraction(traj.u, u_max),
-        "solver_failures": traj.solver_failures,
-        "active_fraction": float(np.mean(traj.active)) if len(traj.active) else math.nan,
-        "solve_time_median_us": float(np.median(st_us)) if st_us.size else math.nan,
-        "solve_time_p95_us": float(np.percentile(st_us, 95)) if st_us.size else math.nan,
-        "solve_time_max_us": float(st_us.max()) if st_us.size else math.nan,
+        "settling_time": settling_time(t, z, step, band),
+        "saturated_fraction": saturated_fraction(u, u_max),
+        "solver_failures": _scalar(np.count_nonzero(~np.asarray(ok, dtype=bool), axis=-1)) if n else 0,
+        "active_fraction": _scalar(np.mean(active, axis=-1)) if n else math.nan,
+        "solve_time_median_us": median,
+        "solve_time_p95_us": p95,
+        "solve_time_max_us": worst,
     }
+
+
+def trajectory_metrics(traj, *, error_window: tuple[float, float], steady_windows: Sequence[tuple[float, float]],
+                       step: tuple[float, float, float] | None, band: float, u_max: float) -> dict[str, float]:
+    """The metric columns of one run (no reduction: that needs the baseline)."""
+    m = stack_metrics(traj.t, traj.r, traj.z, traj.y, traj.u, traj.active, traj.ok, traj.solve_time,
+                      error_window=error_window, steady_windows=steady_windows, step=step, band=band, u_max=u_max)
+    m["solver_failures"] = int(m["solver_failures"])
+    return m

@@ -160,3 +160,27 @@ def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: 
         u_trim=float(u_trim),
         _chol=cho_factor(H),
     )
+
+
+@dataclass(frozen=True)
+class PlanForm:
+    """The QP in the plan's cumulative increments d = I_Δ ΔU = U − u(k−1)·1, where the box on U is
+    a simple bound on each d_i (the form loopcore.box_qp solves):
+
+        min ½ dᵀ G d + gᵀ d,   −u_max − u(k−1) ≤ d_i ≤ u_max − u(k−1),   G = I_Δ⁻ᵀ H I_Δ⁻¹
+
+    and the unconstrained plan d* = D·(Δx0, Δx1, ey, u(k−1) − u_trim) + D_R·R(k+1), with ey = y − r
+    for a held set-point (D_R unused) or ey = y with preview; g = −G d*."""
+
+    G: np.ndarray  # m × m
+    D: np.ndarray  # m × 4
+    D_R: np.ndarray  # m × p
+
+
+def plan_form(qp: EnergyQP) -> PlanForm:
+    """`PlanForm` of a built QP: ΔU* = −H⁻¹q split by the pieces of q, accumulated by I_Δ."""
+    K = -cho_solve(qp._chol, np.column_stack([qp.Q_x, qp.q_y, qp.q_u]))
+    K_R = -cho_solve(qp._chol, qp.Q_r)
+    L_inv = np.linalg.inv(qp.A)  # I_Δ⁻¹: the first-difference matrix
+    G = L_inv.T @ qp.H @ L_inv
+    return PlanForm(G=0.5 * (G + G.T), D=np.cumsum(K, axis=0), D_R=np.cumsum(K_R, axis=0))

@@ -18,6 +18,7 @@ from .controller import EnergyMPC
 from .disturbance import PlantDisturbance, plant_disturbance
 from .model import DiscreteModel, Vehicle, design_model
 from .plant import HeavePlant, measurement_noise
+from .loopcore import STATE_CODES, initial_state, state_increment
 from .reference import reference_signal
 
 
@@ -115,71 +116,38 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
     """
     n = len(inputs.t)
     p = controller.horizon[0]
-    ts = plant.sample_time
     ref = inputs.reference
     ref_list = ref.tolist()
     noise = inputs.noise.tolist()
     preview = controller.reference_preview
-    state = inputs.state
+    kind = STATE_CODES[inputs.state]
     A = controller.model.A
     B = controller.model.B.ravel()
-    a00, a01, a10, a11 = (float(a) for a in A.ravel())
-    b0, b1 = float(B[0]), float(B[1])
-    kf = controller.estimator if state == "kalman" else None
-    if state == "kalman":
+    kf = controller.estimator if inputs.state == "kalman" else None
+    gains = (0.0, 0.0, 0.0, 0.0)
+    if inputs.state == "kalman":
         if kf is None:
             raise ValueError("state 'kalman' needs a controller with its Kalman filter (EnergyMPC.from_settings "
                              "with state: kalman)")
-        l0, l1 = float(kf.L[0]), float(kf.L[1])
-        l2 = float(kf.L[2]) if kf.disturbance else 0.0
-        with_d = kf.disturbance
+        gains = (float(kf.L[0]), float(kf.L[1]), float(kf.L[2]) if kf.disturbance else 0.0,
+                 1.0 if kf.disturbance else 0.0)
+    params = tuple(float(a) for a in A.ravel()) + (float(B[0]), float(B[1]), plant.sample_time) + gains
     dist = inputs.disturbance
     if dist is not None:
         forces = dist.forces.tolist()
         currents = dist.current.tolist()
 
     z, v = inputs.z0, inputs.v0
-    z_prev, v_prev = z, v  # Δx(0) = 0
-    xm0, xm1 = z, v  # internal-model state estimate
-    xm0_prev, xm1_prev = z, v
-    y_prev = None
-    vm_prev = inputs.v0  # finite-difference velocity estimate
-    xf0, xf1, xf2 = z, v, 0.0  # Kalman estimate x̂(k|k) (d̂ = xf2)
-    xf0_prev = xf1_prev = None
+    state = initial_state(z, v)
     u_prev = 0.0
     zs, vs, ys, us = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
     times, oks, iters, actives, statuses = [0.0] * n, [True] * n, [0] * n, [False] * n, [""] * n
     zh, vh, dh = ([0.0] * n, [0.0] * n, [0.0] * n) if kf is not None else (None, None, None)
     for k in range(n):
         y = z + noise[k]
-        y_ctrl = y
-        if state == "true":
-            dx0, dx1 = z - z_prev, v - v_prev
-        elif state == "model":
-            if k > 0:
-                xm0, xm1 = a00 * xm0 + a01 * xm1 + b0 * u_prev, a10 * xm0 + a11 * xm1 + b1 * u_prev
-            dx0, dx1 = xm0 - xm0_prev, xm1 - xm1_prev
-            xm0_prev, xm1_prev = xm0, xm1
-        elif state == "measured":
-            if y_prev is None:
-                dx0 = dx1 = 0.0
-            else:
-                vm = (y - y_prev) / ts
-                dx0, dx1 = y - y_prev, vm - vm_prev
-                vm_prev = vm
-            y_prev = y
-        else:  # kalman: predict with u(k−1) (+ d̂), correct with y(k)
-            if k > 0:
-                f = u_prev + xf2 if with_d else u_prev
-                xf0, xf1 = a00 * xf0 + a01 * xf1 + b0 * f, a10 * xf0 + a11 * xf1 + b1 * f
-            innovation = y - xf0
-            xf0, xf1, xf2 = xf0 + l0 * innovation, xf1 + l1 * innovation, xf2 + l2 * innovation
-            if xf0_prev is None:
-                xf0_prev, xf1_prev = xf0, xf1
-            dx0, dx1 = xf0 - xf0_prev, xf1 - xf1_prev
-            xf0_prev, xf1_prev = xf0, xf1
-            y_ctrl = xf0
-            zh[k], vh[k], dh[k] = xf0, xf1, xf2
+        dx0, dx1, y_ctrl = state_increment(kind, k, z, v, y, u_prev, state, params)
+        if kf is not None:
+            zh[k], vh[k], dh[k] = state[2], state[3], state[8]
         reference = ref[k + 1:k + 1 + p] if preview else ref_list[k]
         res = controller.step(k, dx0, dx1, y_ctrl, reference, u_prev)
         if on_step is not None:
@@ -187,7 +155,6 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
         u = res.u
         zs[k], vs[k], ys[k], us[k] = z, v, y, u
         times[k], oks[k], iters[k], actives[k], statuses[k] = res.solve_time, res.ok, res.iterations, res.active, res.status
-        z_prev, v_prev = z, v
         if dist is None:
             z, v = plant.step(z, v, u)
         else:

@@ -79,7 +79,7 @@ def _space(kind: str, a, b, n, where: str) -> list[float]:
 def _parse_axis_text(text: str, where: str) -> list:
     from .scenario import parse_value
 
-    parts = text.split(":")
+    parts = text.split(":") if "," not in text else [text]  # a list may hold values with colons (qpsolvers:NAME)
     try:
         if len(parts) == 3:
             return _space("linspace", float(parts[0]), float(parts[1]), int(parts[2]), where)
@@ -87,7 +87,7 @@ def _parse_axis_text(text: str, where: str) -> list:
             return _space("logspace", float(parts[1]), float(parts[2]), int(parts[3]), where)
     except ValueError:
         raise ScenarioError(f"{where}: expected start:stop:count (e.g. 0:0.01:11) or log:a:b:n; found {text!r}") from None
-    if ":" in text:
+    if ":" in text and "," not in text and not text.startswith("qpsolvers:"):
         raise ScenarioError(f"{where}: expected start:stop:count (e.g. 0:0.01:11) or log:a:b:n; found {text!r}")
     values = [parse_value(v.strip(), where) for v in text.split(",") if v.strip()]
     if not values:
@@ -106,6 +106,30 @@ def noise_seed(root_seed: int, seed_index: int, cell: int | None = None) -> int:
     return int(np.random.SeedSequence(root_seed, spawn_key=key).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
+def controller_cell(base, values: dict[str, Any]):
+    """The base scenario with controller fields set, validated as the whole scenario would be, or
+    None when a value is refused (the caller then validates the whole scenario for its message).
+
+    Only the controller and the variants merged into it depend on controller fields, so
+    validating the new controller and each variant's merged settings is the scenario's whole
+    check; this is what lets a sweep over controller fields skip re-reading the rest per cell."""
+    from pydantic import ValidationError
+
+    from .scenario import ControllerSettings
+
+    try:
+        controller = ControllerSettings.model_validate({**base.controller.model_dump(), **values})
+        merged = controller.model_dump()
+        variants = [(name, base._resolved(ControllerSettings.model_validate({**merged, **override})))
+                    for name, override in base.compare.items()]
+    except ValidationError:
+        return None
+    scenario = base.model_copy(update={"controller": controller})
+    scenario._variants = variants
+    scenario._source, scenario._base_dir = base._source, base._base_dir
+    return scenario
+
+
 @dataclass(frozen=True)
 class Sweep:
     name: str
@@ -121,13 +145,15 @@ class Sweep:
     pareto_y: str = "mean_abs_error"
     source: str = "<sweep>"
     description: str = ""
-    fast: bool = True  # closed-form cells through the batch path (fastloop); results equal to 1e-9
+    fast: bool = True  # closed-form cells through the batch path (batch.py); results equal to 1e-9
     _cells: list = field(default_factory=list, compare=False, repr=False)
     _scenarios: dict = field(default_factory=dict, compare=False, repr=False)
+    _base_scenario: Any = field(default=None, compare=False, repr=False)
 
     def __getstate__(self):  # ship the definition to workers, not the caches
         state = dict(self.__dict__)
         state["_scenarios"] = {}
+        state["_base_scenario"] = None
         return state
 
     def __setstate__(self, state):
@@ -148,14 +174,28 @@ class Sweep:
     def cell_scenario(self, cell: int):
         """The validated scenario of one cell: the base with the cell's grid values set (kept for
         the other seeds of the cell; a frozen Scenario is safe to share)."""
-        from .scenario import scenario_from_dict
-
         cache = self._scenarios
         if cell not in cache:
             if len(cache) > 4096:
                 cache.clear()
-            cache[cell] = scenario_from_dict(self.base, str(self.base_path), list(self.cells[cell].items()))
+            cache[cell] = self._resolve(cell)
         return cache[cell]
+
+    def _resolve(self, cell: int):
+        from .scenario import scenario_from_dict
+
+        values = self.cells[cell]
+        if self._base_scenario is None:
+            base = scenario_from_dict(self.base, str(self.base_path))
+            object.__setattr__(self, "_base_scenario", base)
+        fields = [f.split(".", 1)[1] for f in values if f.startswith("controller.") and f.count(".") == 1]
+        if len(fields) == len(values):
+            quick = controller_cell(self._base_scenario, dict(zip(fields, values.values())))
+            if quick is not None:
+                return quick
+        # any other field, or a value the quick check refuses: the whole scenario validated, whose
+        # error names the file and the field
+        return scenario_from_dict(self.base, str(self.base_path), list(values.items()))
 
     def fingerprint(self) -> str:
         """A hash of everything that determines the rows: a resumed sweep must match it."""
@@ -268,8 +308,11 @@ def _check_cells(sweep: Sweep, label: str) -> None:
 
 
 def row_columns(sweep: Sweep) -> list[str]:
-    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant"]
+    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant", "path"]
             + [c for c in COLUMNS + EXTRA_COLUMNS if c != "controller"])
+
+
+PATHS = ("batch", "single")  # the `path` column: which closed loop ran the row
 
 
 def _simulate_each(scenario, names, settings, seed):
@@ -278,74 +321,118 @@ def _simulate_each(scenario, names, settings, seed):
     return {n: simulate_variant(scenario, n, settings[n], seed) for n in names}
 
 
-def run_task(sweep: Sweep, cell: int, seed_index: int, simulate=_simulate_each) -> dict:
-    """The row of one (cell, seed). Never raises for a bad run: the row says what happened.
+def _row_status(traj, metrics) -> str:
+    if not (np.all(np.isfinite(traj.z)) and np.all(np.isfinite(traj.u))) or np.max(np.abs(traj.z - traj.r)) > 1e3:
+        return "unstable"
+    return "solver_failures" if metrics["solver_failures"] else "ok"
 
-    `simulate(scenario, names, settings, seed) -> {name: Trajectory}` runs the closed loops
-    (the one-run path by default; run_chunk hands in trajectories of the fast batch path)."""
+
+def _row(sweep: Sweep, cell: int, seed_index: int, path: str) -> dict[str, Any]:
+    return {"cell": cell, "seed_index": seed_index, **sweep.cells[cell], "status": "ok", "error": "",
+            "variant": sweep.variant, "path": path}
+
+
+def _fill_row(row: dict, sweep: Sweep, scenario, trajectories, seed, computed=None) -> dict:
     from .experiment import metric_rows
 
+    metrics = {r["controller"]: r for r in metric_rows(scenario, trajectories, seed, computed)}[sweep.variant]
+    row["status"] = _row_status(trajectories[sweep.variant], metrics)
+    metrics.pop("controller")
+    row.update(metrics)
+    return row
+
+
+def run_task(sweep: Sweep, cell: int, seed_index: int) -> dict:
+    """The row of one (cell, seed) on the one-run path. Never raises for a bad run: the row says
+    what happened (its status and error)."""
     seed = sweep.seed_for(cell, seed_index)
-    row: dict[str, Any] = {"cell": cell, "seed_index": seed_index, **sweep.cells[cell], "status": "ok", "error": "",
-                           "variant": sweep.variant}
+    row = _row(sweep, cell, seed_index, "single")
     try:
         scenario = sweep.cell_scenario(cell)
         settings = dict(scenario.variants())
-        trajectories = simulate(scenario, sweep.run_names, settings, seed)
-        metrics = {r["controller"]: r for r in metric_rows(scenario, trajectories, seed)}[sweep.variant]
-        traj = trajectories[sweep.variant]
-        if not (np.all(np.isfinite(traj.z)) and np.all(np.isfinite(traj.u))) or np.max(np.abs(traj.z - traj.r)) > 1e3:
-            row["status"] = "unstable"
-        elif metrics["solver_failures"]:
-            row["status"] = "solver_failures"
-        metrics.pop("controller")
-        row.update(metrics)
-    except Exception as exc:  # a row with the reason, not a crashed sweep
+        _fill_row(row, sweep, scenario, _simulate_each(scenario, sweep.run_names, settings, seed), seed)
+    except Exception as exc:  # a failed run is a row with its reason, not a crashed sweep
         row["status"] = "error"
         row["error"] = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:500]
         row["seed"] = seed
     return row
 
 
-def _fast_trajectories(sweep: Sweep, tasks: list[tuple[int, int]]) -> dict[tuple[int, int], dict]:
-    """Trajectories of the tasks the closed-form batch path can run, all in one batch; identical
-    runs (a baseline shared by cells that differ only in the swept variant's β) are run once."""
-    from .fastloop import make_case, run_cases, unsupported_reason
+def batch_reason(sweep: Sweep, cell: int) -> str | None:
+    """Why a cell's runs cannot take the batch path (batch.unsupported_reason of its variants),
+    or None when they can."""
+    from .batch import unsupported_reason
 
-    plans: dict[tuple[int, int], dict[str, object]] = {}
+    if not sweep.fast:
+        return "--no-fast"
+    scenario = sweep.cell_scenario(cell)
+    settings = dict(scenario.variants())
+    for name in sweep.run_names:
+        reason = unsupported_reason(scenario, settings[name])
+        if reason:
+            return f"{name}: {reason}"
+    return None
+
+
+def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
+    """Rows of tasks the batch path runs, all in one batch. Identical runs (a baseline shared by
+    cells that differ only in the swept variant's settings, on common noise) run once, and the
+    metrics of runs with the same metric settings are computed on them stacked."""
+    from .batch import failure_message, make_case, run_cases
+    from .experiment import metrics_key, run_metrics
+
     unique: dict[tuple, int] = {}
-    cases = []
+    cases, owners, plans = [], [], []
     for cell, seed_index in tasks:
-        try:
-            scenario = sweep.cell_scenario(cell)
-            settings = dict(scenario.variants())
-            if any(unsupported_reason(scenario, settings[n]) for n in sweep.run_names):
-                continue
-            seed = sweep.seed_for(cell, seed_index)
-            plan = {}
-            for name in sweep.run_names:
-                case = make_case(scenario, settings[name], seed)
-                key = case.key(repr(scenario.reference), scenario.noise.sigma, seed)
-                if key not in unique:
-                    unique[key] = len(cases)
-                    cases.append(case)
-                plan[name] = unique[key]
-            plans[(cell, seed_index)] = plan
-        except Exception:  # the one-run path reports it in the row
-            continue
-    trajectories = run_cases(cases)
-    return {task: {name: replace(trajectories[i], name=name) for name, i in plan.items()} for task, plan in plans.items()}
-
-
-def run_chunk(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
-    """Rows of several tasks: the closed-form ones through the fast batch path (unless
-    `sweep.fast` is off), the rest one run at a time."""
-    fast = _fast_trajectories(sweep, tasks) if sweep.fast else {}
+        scenario = sweep.cell_scenario(cell)
+        settings = dict(scenario.variants())
+        seed = sweep.seed_for(cell, seed_index)
+        plan = {}
+        for name in sweep.run_names:
+            case = make_case(scenario, settings[name], seed)
+            key = case.key(repr(scenario.reference), scenario.noise.sigma, seed)
+            if key not in unique:
+                unique[key] = len(cases)
+                cases.append(case)
+                owners.append((scenario, settings[name].u_max))
+            plan[name] = unique[key]
+        plans.append((cell, seed_index, scenario, seed, plan))
+    trajectories = run_cases(cases, raise_failures=False)
+    groups: dict[tuple, list[int]] = {}
+    for i, (scenario, _) in enumerate(owners):
+        groups.setdefault(metrics_key(scenario), []).append(i)
+    computed: list[dict | None] = [None] * len(cases)
+    for idx in groups.values():
+        for i, m in zip(idx, run_metrics(owners[idx[0]][0], [trajectories[i] for i in idx], [owners[i][1] for i in idx])):
+            computed[i] = m
     rows = []
-    for cell, seed_index in tasks:
-        done = fast.get((cell, seed_index))
-        rows.append(run_task(sweep, cell, seed_index, (lambda *_, done=done: done) if done else _simulate_each))
+    for cell, seed_index, scenario, seed, plan in plans:
+        row = _row(sweep, cell, seed_index, "batch")
+        runs = {name: replace(trajectories[i], name=name) for name, i in plan.items()}
+        _fill_row(row, sweep, scenario, runs, seed, {name: computed[i] for name, i in plan.items()})
+        failed = [failure_message(cases[i], trajectories[i]) for i in plan.values()]
+        failed = [f for f in failed if f]
+        if failed:
+            row["status"] = "error"
+            row["error"] = "SolverFailedError: " + failed[0]
+        rows.append(row)
     return rows
+
+
+def run_chunk(sweep: Sweep, tasks: list[tuple[int, int]]) -> tuple[list[dict], dict[str, int]]:
+    """Rows of several tasks, and why tasks took the one-run path ({reason: count}): the tasks the
+    batch path implements run there together (unless `sweep.fast` is off), the rest one at a time."""
+    batch, single, reasons = [], [], {}
+    for task in tasks:
+        reason = batch_reason(sweep, task[0])
+        if reason is None:
+            batch.append(task)
+        else:
+            single.append(task)
+            reasons[reason] = reasons.get(reason, 0) + 1
+    rows = _batch_rows(sweep, batch) if batch else []
+    rows += [run_task(sweep, cell, seed_index) for cell, seed_index in single]
+    return rows, reasons
 
 
 def _pin_blas_threads() -> None:
@@ -375,7 +462,7 @@ def read_rows(path: Path, columns: list[str]) -> list[dict]:
 
 
 class RowWriter:
-    """Appends rows to a CSV and flushes each, so a kill loses at most the row being written."""
+    """Appends rows to a CSV and flushes after each write, so a kill loses at most the rows being written."""
 
     def __init__(self, path: Path, columns: list[str], timing: bool) -> None:
         from .results import TIMING_COLUMNS
@@ -390,9 +477,14 @@ class RowWriter:
             self._fh.flush()
 
     def write(self, row: dict) -> None:
+        self.write_many([row])
+
+    def write_many(self, rows: list[dict]) -> None:
+        """The rows in one write, then one flush: a kill loses at most the rows being written."""
         from .results import cell
 
-        self._writer.writerow(["" if k in self._blank else cell(row.get(k, math.nan)) for k in self._columns])
+        blank, columns = self._blank, self._columns
+        self._writer.writerows(["" if k in blank else cell(row.get(k, math.nan)) for k in columns] for row in rows)
         self._fh.flush()
 
     def close(self) -> None:
@@ -407,9 +499,10 @@ def _chunks(tasks: list[tuple[int, int]], size: int) -> list[list[tuple[int, int
     return [tasks[i:i + size] for i in range(0, len(tasks), size)]
 
 
-def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_row: Callable[[dict], None], *, workers: int = 1,
-            scheduler: str | None = None, chunk_size: int | None = None) -> None:
-    """Run `tasks` and hand each finished row to `on_row` (in completion order)."""
+def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_chunk: Callable[[list[dict], dict[str, int]], None], *,
+            workers: int = 1, scheduler: str | None = None, chunk_size: int | None = None) -> None:
+    """Run `tasks` and hand each finished chunk's rows (and its one-run reasons, as run_chunk gives
+    them) to `on_chunk`, in completion order."""
     if not tasks:
         return
     workers = useful_workers(sweep, len(tasks), workers)
@@ -417,16 +510,15 @@ def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_row: Callable[[dict],
         cap = 256 if sweep.fast else 16
         chunk_size = max(1, min(cap, len(tasks) // (4 * max(1, workers)) or 1))
     if scheduler is not None:
-        _execute_dask(sweep, tasks, on_row, scheduler, chunk_size)
+        _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size)
     elif workers <= 1:
         for chunk in _chunks(tasks, chunk_size):
-            for row in run_chunk(sweep, chunk):
-                on_row(row)
+            on_chunk(*run_chunk(sweep, chunk))
     else:
-        _execute_processes(sweep, tasks, on_row, workers, chunk_size)
+        _execute_processes(sweep, tasks, on_chunk, workers, chunk_size)
 
 
-FAST_ROWS_PER_WORKER = 2000  # a spawned worker costs ~0.8 s to start; the batch path does ~1,000 rows/s
+FAST_ROWS_PER_WORKER = 2000  # a spawned worker costs ~1 s to start; the batch path runs thousands of rows/s
 
 
 def useful_workers(sweep: Sweep, n_tasks: int, workers: int) -> int:
@@ -434,20 +526,12 @@ def useful_workers(sweep: Sweep, n_tasks: int, workers: int) -> int:
     where a worker only pays for its start-up past about FAST_ROWS_PER_WORKER rows."""
     if workers <= 1 or not sweep.fast:
         return workers
-    from .fastloop import unsupported_reason
-
-    try:
-        first, last = sweep.cell_scenario(0), sweep.cell_scenario(len(sweep.cells) - 1)
-    except Exception:
+    if any(batch_reason(sweep, cell) for cell in {0, len(sweep.cells) - 1}):
         return workers
-    for sc in (first, last):
-        settings = dict(sc.variants())
-        if any(unsupported_reason(sc, settings[n]) for n in sweep.run_names):
-            return workers
     return max(1, min(workers, n_tasks // FAST_ROWS_PER_WORKER))
 
 
-def _execute_processes(sweep, tasks, on_row, workers, chunk_size) -> None:
+def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size) -> None:
     import concurrent.futures as cf
     import multiprocessing as mp
 
@@ -459,8 +543,7 @@ def _execute_processes(sweep, tasks, on_row, workers, chunk_size) -> None:
             futures = [pool.submit(run_chunk, sweep, chunk) for chunk in _chunks(tasks, chunk_size)]
             try:
                 for fut in cf.as_completed(futures):
-                    for row in fut.result():
-                        on_row(row)
+                    on_chunk(*fut.result())
             except BaseException:
                 for f in futures:
                     f.cancel()
@@ -473,7 +556,7 @@ def _execute_processes(sweep, tasks, on_row, workers, chunk_size) -> None:
                 os.environ[v] = old
 
 
-def _execute_dask(sweep, tasks, on_row, scheduler, chunk_size) -> None:
+def _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size) -> None:
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
@@ -493,8 +576,7 @@ def _execute_dask(sweep, tasks, on_row, scheduler, chunk_size) -> None:
         futures = [client.submit(run_chunk, remote_sweep, chunk, pure=False) for chunk in _chunks(tasks, chunk_size)]
         try:
             for fut in as_completed(futures):
-                for row in fut.result():
-                    on_row(row)
+                on_chunk(*fut.result())
         except BaseException:
             client.cancel(futures)
             raise
@@ -520,15 +602,19 @@ class SweepResult:
     knee: dict | None
     ran: int  # runs done by this call (the rest were resumed)
     statuses: dict[str, int]
+    paths: dict[str, int] = field(default_factory=dict)  # rows by the closed loop that ran them (`path`)
+    single_reasons: dict[str, int] = field(default_factory=dict)  # why this call's one-run rows took that path
 
 
 def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, resume: bool = False,
               timing: bool = False, on_row: Callable[[dict], None] | None = None,
-              on_start: Callable[[int, int], None] | None = None) -> SweepResult:
+              on_start: Callable[[int, int], None] | None = None,
+              on_rows: Callable[[list[dict]], None] | None = None) -> SweepResult:
     """Run every (cell, seed) not yet in `out_dir/sweep.csv`, then write the summaries.
 
     `out_dir` must exist. Without `resume`, sweep.csv must not exist yet. `on_start(todo, done)`
-    is called once the pending work is known, `on_row(row)` after each row is written.
+    is called once the pending work is known; `on_rows(rows)` after each chunk of rows is written,
+    `on_row(row)` for each of its rows.
     """
     from .results import provenance, write_json
 
@@ -557,16 +643,24 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
     if on_start is not None:
         on_start(len(todo), len(done))
     writer = RowWriter(csv_path, columns, timing)
+    reasons: dict[str, int] = {}
     try:
-        def record(row: dict) -> None:
-            writer.write(row)
+        def record(rows: list[dict], single: dict[str, int]) -> None:
+            writer.write_many(rows)
+            for reason, count in single.items():
+                reasons[reason] = reasons.get(reason, 0) + count
+            if on_rows is not None:
+                on_rows(rows)
             if on_row is not None:
-                on_row(row)
+                for row in rows:
+                    on_row(row)
 
         execute(sweep, todo, record, workers=workers, scheduler=scheduler)
     finally:
         writer.close()
-    return finish_sweep(sweep, out_dir, ran=len(todo))
+    result = finish_sweep(sweep, out_dir, ran=len(todo))
+    result.single_reasons = reasons
+    return result
 
 
 def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0) -> SweepResult:
@@ -576,13 +670,17 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0) -> SweepResult:
 
     columns = row_columns(sweep)
     csv_path = Path(out_dir) / "sweep.csv"
-    rows = sorted(read_rows(csv_path, columns), key=lambda r: (int(r["cell"]), int(r["seed_index"])))
-    atomic_write_text(csv_path, csv_text(columns, ([r[c] for c in columns] for r in rows)))
+    read = read_rows(csv_path, columns)
+    rows = sorted(read, key=lambda r: (int(r["cell"]), int(r["seed_index"])))
+    if any(a is not b for a, b in zip(read, rows)):  # rewritten only when the rows came out of order
+        atomic_write_text(csv_path, csv_text(columns, ([r[c] for c in columns] for r in rows)))
     summary = summarize(rows, sweep.cells, SUMMARY_METRICS)
     front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
     write_rows_csv(Path(out_dir) / "sweep_summary.csv", summary)
     write_rows_csv(Path(out_dir) / "pareto.csv", front)
     statuses: dict[str, int] = {}
+    paths: dict[str, int] = {}
     for r in rows:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-    return SweepResult(rows, summary, front, knee, ran, statuses)
+        paths[r["path"]] = paths.get(r["path"], 0) + 1
+    return SweepResult(rows, summary, front, knee, ran, statuses, paths)

@@ -32,7 +32,7 @@ def sweep(
     force: Annotated[bool, typer.Option("--force", help="Start again in an existing --out folder (its sweep files are replaced).")] = False,
     timing: Annotated[bool, typer.Option("--timing/--no-timing", help="Write wall-clock solve times into sweep.csv (they make rows differ run to run).")] = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Draw pareto.png (needs matplotlib).")] = True,
-    fast: Annotated[bool, typer.Option("--fast/--no-fast", help="Run closed-form cells through the batch path (compiled with numba when installed); the rows equal the one-run path's.")] = True,
+    fast: Annotated[bool, typer.Option("--fast/--no-fast", help="Run cells through the batch path (compiled with numba when installed): the closed form, and the exact box QP for daqp, osqp and clarabel. The rows equal the one-run path's to 1e-9; --no-fast runs every cell one at a time through its back-end.")] = True,
 ) -> None:
     """Run a grid over scenario fields × noise seeds and summarise the energy/error trade-off.
 
@@ -93,15 +93,15 @@ def sweep(
         if done:
             err_console.print(f"resuming: {done} rows already in sweep.csv, {todo} to run", highlight=False)
 
-    def on_row(row: dict) -> None:
-        state["done"] += 1
+    def on_rows(rows: list[dict]) -> None:
+        state["done"] += len(rows)
         rate = state["done"] / max(time.perf_counter() - state["t0"], 1e-9)
-        progress.update(state["task"], advance=1, rate=f"{rate:.1f}")
+        progress.update(state["task"], advance=len(rows), rate=f"{rate:.1f}")
 
     try:
         with progress:
             result = run_sweep(sw, out_dir, workers=workers, scheduler=scheduler, resume=resume, timing=timing,
-                               on_row=on_row, on_start=on_start)
+                               on_rows=on_rows, on_start=on_start)
     except KeyboardInterrupt:
         err_console.print(f"interrupted after {state['done']} new rows; sweep.csv holds every finished row. "
                           f"Complete it with: {_resume_command(out_dir)}", highlight=False, soft_wrap=True)
@@ -110,8 +110,12 @@ def sweep(
     if plot and result.front:
         _plot_pareto(sw, out_dir, result)
     statuses = ", ".join(f"{n} {s}" for s, n in sorted(result.statuses.items()))
-    out_console.print(f"{sw.name}: {len(result.rows)} rows ({statuses}); ran {result.ran} in {elapsed:.1f} s "
-                      f"({result.ran / max(elapsed, 1e-9):.1f} runs/s)", highlight=False)
+    paths = ", ".join(f"{result.paths.get(p, 0)} {p}" for p in ("batch", "single"))
+    out_console.print(f"{sw.name}: {len(result.rows)} rows ({statuses}; path: {paths}); ran {result.ran} in "
+                      f"{elapsed:.1f} s ({result.ran / max(elapsed, 1e-9):.1f} rows/s)", highlight=False)
+    for reason, count in sorted(result.single_reasons.items(), key=lambda kv: -kv[1]):
+        err_console.print(f"note: {count} row{'s' if count != 1 else ''} took the one-run path: {reason}",
+                          highlight=False)
     if result.knee is not None:
         k = result.knee
         values = ", ".join(f"{a}={k[a]:.4g}" if isinstance(k[a], float) else f"{a}={k[a]}" for a in sw.axes)

@@ -1,0 +1,408 @@
+"""The closed loop's pieces, each written once: the plant step, the state increment of each `state`
+kind, the first-move law with its clipping, and the box-constrained QP step.
+
+Every driver calls these functions: the one-run path (`simulate.run_loop`, with back-ends, records,
+disturbances and the Kalman filter) as plain Python on floats; the compiled batch (`batch.py`) as
+numba-compiled functions; the numpy lockstep (`batch.py`) on arrays of runs, one run an element.
+So each function is written to take a float, a numba scalar or a numpy array alike: arithmetic
+only, no `min`/`max`/`if` on the values (branches are on integers and flags that are the same for
+every element). The QP step takes numpy arrays; numba compiles it and the lockstep calls it per run.
+
+State of the increment (a list of floats in Python, a row of a float array in numba, a 2-D array
+with one column per run in the lockstep), slot by slot:
+
+    0, 1  z(k−1), v(k−1)           previous true state (`true`)
+    2, 3  x̂0, x̂1                   the internal model's state (`model`), or the Kalman estimate
+    4, 5  x̂0(k−1), x̂1(k−1)         the previous estimate (`model`, `kalman`)
+    6     y(k−1)                    previous measurement (`measured`)
+    7     v̂(k−1)                    previous finite-difference velocity (`measured`)
+    8     d̂                         the Kalman filter's input-disturbance estimate
+
+Parameters of the increment (a tuple, or an array row): a00 a01 a10 a11 b0 b1 of the design model,
+the sample time, the Kalman gains l0 l1 l2 and 1.0 when the filter estimates a disturbance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+STATE_TRUE, STATE_MODEL, STATE_MEASURED, STATE_KALMAN = 0, 1, 2, 3
+STATE_CODES = {"true": STATE_TRUE, "model": STATE_MODEL, "measured": STATE_MEASURED, "kalman": STATE_KALMAN}
+N_STATE = 9
+N_PARAMS = 11
+ACTIVE_MARGIN = 1e-7  # N: a planned input this close to ±u_max counts as at the bound
+# the box-QP step's exits
+QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1
+
+
+def initial_state(z0, v0) -> list:
+    """The increment's state before sample 0 (Δx(0) = 0; see the module docstring)."""
+    return [z0, v0, z0, v0, z0, v0, 0.0 * z0, v0, 0.0 * z0]
+
+
+def plant_step(z, v, u, inv_m, c1, c2, h, substeps, forced, forces, w):
+    """The state one sample later: RK4 on M v' = u + f(t) − (d1 + d2 |v − w|)(v − w), z' = v,
+    with u held over the sample (inv_m = 1/M, c1 = d1/M, c2 = d2/M, h = Tc/substeps).
+
+    `forced`: `forces` holds the external force f (N) at the 2·substeps + 1 RK4 stage times
+    t_k + j·h/2 (disturbance.py); otherwise f = 0 and `forces` is not read. `w` is the vertical
+    current, held over the sample (0 for the paper's plant). The stages of z are the v stages, so
+    z needs no evaluation of its own; |r| is `abs`, which floats, numba and numpy arrays all take."""
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    f0 = u * inv_m
+    fm = f0
+    f1 = f0
+    for i in range(substeps):
+        if forced:
+            f0 = (u + forces[2 * i]) * inv_m
+            fm = (u + forces[2 * i + 1]) * inv_m
+            f1 = (u + forces[2 * i + 2]) * inv_m
+        r = v - w
+        a1 = f0 - (c1 + c2 * abs(r)) * r
+        v2 = v + h2 * a1
+        r = v2 - w
+        a2 = fm - (c1 + c2 * abs(r)) * r
+        v3 = v + h2 * a2
+        r = v3 - w
+        a3 = fm - (c1 + c2 * abs(r)) * r
+        v4 = v + h * a3
+        r = v4 - w
+        a4 = f1 - (c1 + c2 * abs(r)) * r
+        z = z + h6 * (v + 2.0 * (v2 + v3) + v4)
+        v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+    return z, v
+
+
+def state_increment(kind, k, z, v, y, u_prev, S, P):
+    """(Δx0, Δx1, y_ctrl) of sample k for the `state` kind, updating the state S in place.
+
+    true: Δx from the vehicle; model: from the design model run on the applied inputs; measured:
+    finite differences of the noisy depth; kalman: the steady-state filter (predict with u(k−1)
+    and d̂, correct with y(k)), whose filtered depth ẑ(k|k) the controller sees in place of y(k)."""
+    if kind == STATE_TRUE:
+        dx0 = z - S[0]
+        dx1 = v - S[1]
+        S[0] = z
+        S[1] = v
+        return dx0, dx1, y
+    if kind == STATE_MODEL:
+        if k > 0:
+            t0 = P[0] * S[2] + P[1] * S[3] + P[4] * u_prev
+            S[3] = P[2] * S[2] + P[3] * S[3] + P[5] * u_prev
+            S[2] = t0
+        dx0 = S[2] - S[4]
+        dx1 = S[3] - S[5]
+        S[4] = S[2]
+        S[5] = S[3]
+        return dx0, dx1, y
+    if kind == STATE_MEASURED:
+        if k == 0:
+            dx0 = 0.0 * y
+            dx1 = 0.0 * y
+        else:
+            vm = (y - S[6]) / P[6]
+            dx0 = y - S[6]
+            dx1 = vm - S[7]
+            S[7] = vm
+        S[6] = y
+        return dx0, dx1, y
+    # kalman
+    if k > 0:
+        f = u_prev + P[10] * S[8]
+        t0 = P[0] * S[2] + P[1] * S[3] + P[4] * f
+        S[3] = P[2] * S[2] + P[3] * S[3] + P[5] * f
+        S[2] = t0
+    innovation = y - S[2]
+    S[2] = S[2] + P[7] * innovation
+    S[3] = S[3] + P[8] * innovation
+    S[8] = S[8] + P[9] * innovation
+    if k == 0:
+        S[4] = S[2]
+        S[5] = S[3]
+    dx0 = S[2] - S[4]
+    dx1 = S[3] - S[5]
+    S[4] = S[2]
+    S[5] = S[3]
+    return dx0, dx1, S[2]
+
+
+def move_increment(gx0, gx1, gy, gu, dx0, dx1, ey, ref_term, u_prev, u_trim):
+    """Δu(k) of the unconstrained closed form (eq. 23), the first row of −H⁻¹q:
+
+        Δu(k) = gx·Δx(k) + gy·ey + ref_term + gu·(u(k−1) − u_trim)
+
+    with ey = y(k) − r(k) and ref_term = 0 for a held set-point, or ey = y(k) and
+    ref_term = g_R·R(k+1) with reference preview."""
+    return gx0 * dx0 + gx1 * dx1 + gy * ey + ref_term + gu * (u_prev - u_trim)
+
+
+def first_move(gx0, gx1, gy, gu, dx0, dx1, ey, ref_term, u_prev, u_trim):
+    """u(k) = u(k−1) + Δu(k) of the closed form, before clipping (`move_increment`)."""
+    return u_prev + move_increment(gx0, gx1, gy, gu, dx0, dx1, ey, ref_term, u_prev, u_trim)
+
+
+def qp_max_iter(m):
+    """The box-QP step's iteration limit for m variables (an active-set method on a box typically
+    needs at most a few passes over the bounds)."""
+    return 10 * m + 50
+
+
+def clip_input(u, u_max):
+    """(u clipped to ±u_max, whether it was clipped). Written as arithmetic on the flags so that
+    it takes arrays too; each term is exact (a product with 0 or 1), so the result is bitwise
+    u or ±u_max. A NaN passes through unclipped."""
+    high = u > u_max
+    low = u < -u_max
+    clipped = high | low
+    return u * (1 - clipped) + u_max * high - u_max * low, clipped
+
+
+def plan_active(d, u_prev, u_max) -> bool:
+    """Whether a planned input U = u(k−1) + d touches ±u_max (within ACTIVE_MARGIN); d holds the
+    plan's cumulative increments I_Δ ΔU."""
+    room = u_max - ACTIVE_MARGIN
+    active = False
+    for i in range(d.shape[0]):
+        if d[i] >= room - u_prev or d[i] <= -room - u_prev:
+            active = True
+    return active
+
+
+def plan_feasible(d, lo, hi) -> bool:
+    """Whether every planned increment satisfies lo ≤ d_i ≤ hi."""
+    for i in range(d.shape[0]):
+        if d[i] < lo or d[i] > hi:
+            return False
+    return True
+
+
+def box_qp(G, g, lo, hi, W, x, work, free, max_iter):
+    """min ½ dᵀG d + gᵀd subject to lo ≤ d_i ≤ hi, by a primal active-set method.
+
+    This is the MPC's QP in the plan's cumulative increments d = I_Δ ΔU = U − u(k−1)·1, where the
+    box on U is a simple bound on each d_i (G = I_Δ⁻ᵀ H I_Δ⁻¹ is symmetric positive definite, so
+    the minimiser is unique). W is the working set, warm-started from the previous step and
+    updated in place: 0 free, −1 at lo, +1 at hi. `x` (length m) holds the start (clipped into the
+    box) and receives the solution; `work` is scratch of at least m·(m + 2) floats and `free` of m
+    integers. Returns (exit, iterations): QP_SOLVED, or
+    QP_ITERATION_LIMIT with x the last feasible iterate.
+
+    Each iteration minimises over the free variables with the bound ones fixed (a Cholesky solve
+    of G restricted to them). A step that would leave the box stops at the first bound met, which
+    joins W; at a minimiser over W, a bound whose multiplier has the wrong sign (G x + g pointing
+    out of the box) leaves W, the most negative first. A strictly convex QP ends in finitely many
+    steps; multipliers within a tolerance of 0 (1e-13 of the gradient's scale) count as right."""
+    m = g.shape[0]
+    L = work[: m * m].reshape((m, m))
+    rhs = work[m * m: m * m + m]
+    xn = work[m * m + m: m * m + 2 * m]
+    scale = 0.0
+    for i in range(m):
+        if abs(g[i]) > scale:
+            scale = abs(g[i])
+        for j in range(m):
+            gs = abs(G[i, j]) * (abs(lo) + abs(hi))
+            if gs > scale:
+                scale = gs
+    tol = 1e-13 * scale
+    for i in range(m):  # a feasible start on the warm working set
+        if W[i] < 0:
+            x[i] = lo
+        elif W[i] > 0:
+            x[i] = hi
+        elif x[i] < lo:
+            x[i] = lo
+        elif x[i] > hi:
+            x[i] = hi
+    for it in range(max_iter):
+        nf = 0
+        for i in range(m):
+            if W[i] == 0:
+                free[nf] = i
+                nf += 1
+        # the minimiser over the free variables: G_FF x_F = −(g_F + G_FB x_B)
+        for a in range(nf):
+            i = free[a]
+            s = -g[i]
+            for j in range(m):
+                if W[j] != 0:
+                    s -= G[i, j] * x[j]
+            rhs[a] = s
+            for b in range(a + 1):
+                L[a, b] = G[i, free[b]]
+        for a in range(nf):  # Cholesky in place (lower triangle), then two triangular solves
+            for b in range(a + 1):
+                s = L[a, b]
+                for c in range(b):
+                    s -= L[a, c] * L[b, c]
+                if a == b:
+                    L[a, a] = math.sqrt(s)
+                else:
+                    L[a, b] = s / L[b, b]
+        for a in range(nf):
+            s = rhs[a]
+            for c in range(a):
+                s -= L[a, c] * rhs[c]
+            rhs[a] = s / L[a, a]
+        for a in range(nf - 1, -1, -1):
+            s = rhs[a]
+            for c in range(a + 1, nf):
+                s -= L[c, a] * rhs[c]
+            rhs[a] = s / L[a, a]
+        for i in range(m):
+            xn[i] = x[i]
+        for a in range(nf):
+            xn[free[a]] = rhs[a]
+        # the longest feasible step towards it
+        step = 1.0
+        block = -1
+        side = 0
+        for a in range(nf):
+            i = free[a]
+            p = xn[i] - x[i]
+            if xn[i] < lo and p < 0.0:
+                t = (lo - x[i]) / p
+                if t < step:
+                    step, block, side = t, i, -1
+            elif xn[i] > hi and p > 0.0:
+                t = (hi - x[i]) / p
+                if t < step:
+                    step, block, side = t, i, 1
+        if block >= 0:
+            for a in range(nf):
+                i = free[a]
+                x[i] = x[i] + step * (xn[i] - x[i])
+            x[block] = lo if side < 0 else hi
+            W[block] = side
+            continue
+        for i in range(m):
+            x[i] = xn[i]
+        # multipliers of the bound variables: λ = ±(G x + g), positive when the bound holds x back
+        worst = -tol
+        leave = -1
+        for i in range(m):
+            if W[i] != 0:
+                grad = g[i]
+                for j in range(m):
+                    grad += G[i, j] * x[j]
+                lam = grad if W[i] < 0 else -grad
+                if lam < worst:
+                    worst, leave = lam, i
+        if leave < 0:
+            return QP_SOLVED, it + 1
+        W[leave] = 0
+    return QP_ITERATION_LIMIT, max_iter
+
+
+def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
+    """The MPC's box-constrained QP step from its unconstrained plan d* (= I_Δ ΔU*): a convex QP's
+    unconstrained minimiser is its solution whenever it satisfies the bounds, so the active-set
+    solver runs only when d* leaves the box (then on g = −G d*, warm-started from W). Returns
+    (exit, iterations) with the plan in x: QP_INTERIOR (x = d*, W emptied), QP_SOLVED or
+    QP_ITERATION_LIMIT (box_qp's). `work` needs m·(m + 3) floats here."""
+    m = dstar.shape[0]
+    for i in range(m):
+        x[i] = dstar[i]
+    if plan_feasible(dstar, lo, hi):
+        for i in range(m):
+            W[i] = 0
+        return QP_INTERIOR, 0
+    g = work[m * (m + 2): m * (m + 3)]
+    for i in range(m):
+        s = 0.0
+        for j in range(m):
+            s -= G[i, j] * dstar[j]
+        g[i] = s
+    return box_qp(G, g, lo, hi, W, x, work, free, max_iter)
+
+
+# ---------------------------------------------------------------------------------------------
+# the compiled batch driver's loop (batch.py compiles it with numba). It lives in this file so that
+# numba's cache, which follows the file of the function it compiles, is renewed whenever any piece
+# of the loop changes.
+
+JITTED = ("initial_state", "plant_step", "state_increment", "move_increment", "first_move", "qp_max_iter",
+          "clip_input", "plan_active", "plan_feasible", "box_qp", "box_qp_step")
+
+
+def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS, PLANT, STATE, Z0, V0, REF, NOISE,
+                 Z, V, Y, U, ACT, OK, ITERS):
+    """N runs stepped together: the sample loop outside, the runs inside, which lets the compiler
+    overlap the runs' serial RK4 chains. Row i of a parameter array is run i: first-move gains G4
+    and GR (on R(k+1), with preview PRE[i]), limit, trim, whether the run solves the box QP
+    (EXACT[i], with its plan form in the first MM[i] rows of D, DR, GD) and its failure policy
+    (POLICY: 0 fallback, 1 hold, 2 raise, which the caller raises on). Signals are time-major,
+    [k, i] (REF, NOISE and the outputs), so the inner loop walks contiguous memory."""
+    n, N = NOISE.shape
+    p = GR.shape[1]
+    M = GD.shape[1]
+    z = Z0.copy()
+    v = V0.copy()
+    S = np.empty((N, N_STATE))
+    for i in range(N):
+        init = initial_state(Z0[i], V0[i])
+        for j in range(N_STATE):
+            S[i, j] = init[j]
+    u_prev = np.zeros(N)
+    W = np.zeros((N, M), dtype=np.int64)
+    X = np.zeros((N, M))
+    DS = np.zeros((N, M))
+    FREE = np.zeros((N, M), dtype=np.int64)
+    WORK = np.zeros((N, M * (M + 3)))
+    no_forces = np.zeros(1)
+    for k in range(n):
+        for i in range(N):
+            zi = z[i]
+            vi = v[i]
+            up = u_prev[i]
+            y = zi + NOISE[k, i]
+            dx0, dx1, yc = state_increment(STATE[i], k, zi, vi, y, up, S[i], PARAMS[i])
+            acc = 0.0
+            if PRE[i]:
+                for j in range(p):
+                    acc += GR[i, j] * REF[k + 1 + j, i]
+                ey = yc
+            else:
+                ey = yc - REF[k, i]
+            um = UMAX[i]
+            u = first_move(G4[i, 0], G4[i, 1], G4[i, 2], G4[i, 3], dx0, dx1, ey, acc, up, UTRIM[i])
+            ok = True
+            iters = 0
+            active = False
+            if EXACT[i]:
+                m = MM[i]
+                ut = up - UTRIM[i]
+                for r in range(m):
+                    s = D[i, r, 0] * dx0 + D[i, r, 1] * dx1 + D[i, r, 2] * ey + D[i, r, 3] * ut
+                    if PRE[i]:
+                        for j in range(p):
+                            s += DR[i, r, j] * REF[k + 1 + j, i]
+                    DS[i, r] = s
+                exit_, iters = box_qp_step(GD[i, :m, :m], DS[i, :m], -um - up, um - up, W[i, :m], X[i, :m],
+                                           WORK[i], FREE[i, :m], qp_max_iter(m))
+                if exit_ == QP_SOLVED:
+                    u = up + X[i, 0]
+                elif exit_ == QP_ITERATION_LIMIT:
+                    ok = False
+                    if POLICY[i] == 1:
+                        u = up
+                if ok:
+                    active = plan_active(X[i, :m], up, um)
+            u, clipped = clip_input(u, um)
+            if not (EXACT[i] and ok):
+                active = clipped
+            Z[k, i] = zi
+            V[k, i] = vi
+            Y[k, i] = y
+            U[k, i] = u
+            ACT[k, i] = active
+            OK[k, i] = ok
+            ITERS[k, i] = iters
+            substeps = int(PLANT[i, 4])
+            inv_m = 1.0 / PLANT[i, 0]
+            z[i], v[i] = plant_step(zi, vi, u, inv_m, PLANT[i, 1] * inv_m, PLANT[i, 2] * inv_m,
+                                    PLANT[i, 3] / substeps, substeps, False, no_forces, 0.0)
+            u_prev[i] = u
