@@ -107,19 +107,57 @@ def batch(n_cells=1000):
     return out, len(cases)
 
 
-def sweep_end_to_end(workers):
-    """`mpc-depth sweep` in the library: a 50 x 20 alpha/beta grid on the sine, 1 seed, rows per second."""
+def _sweep_seconds(solver, n_cells, workers, fast=True):
+    """Wall time of `mpc-depth sweep configs/paper/sine.yaml --grid controller.beta=0:0.01:N --seeds 1`
+    in the library (validation, batch or one-run path, metrics, CSV, summaries), and its row count."""
     import tempfile
+    from dataclasses import replace
 
-    from mpc_depth.sweep import make_sweep, run_sweep
+    from mpc_depth.sweep import make_sweep, parse_axis, run_sweep
 
-    sw = make_sweep(SINE, {"controller.alpha": [float(a) for a in np.geomspace(0.01, 0.5, 50)],
-                           "controller.beta": [float(b) for b in np.linspace(0.0, 0.005, 20)]}, seeds=1)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
+        sw = make_sweep(SINE, {"controller.beta": parse_axis(f"0:0.01:{n_cells}", "grid")}, seeds=1,
+                        overrides=[f"controller.solver={solver}"])
+        if not fast:
+            sw = replace(sw, fast=False)
         result = run_sweep(sw, Path(tmp), workers=workers)
         dt = time.perf_counter() - t0
-    return len(result.rows) / dt, dt
+    assert len(result.rows) == n_cells and result.paths.get("batch" if fast else "single") == n_cells
+    return dt
+
+
+def sweep_rates(workers, big=10_010, small=10, repeats=3):
+    """Rows per second of a sweep at the margin: (T(big cells) − T(small cells)) / (big − small),
+    so start-up (processes, imports, numba's cache) cancels out. Median of `repeats`."""
+    out = {}
+    for solver, fast, n_big in (("closed", True, big), ("daqp", True, big), ("daqp", False, 210)):
+        rates = []
+        for _ in range(repeats):
+            t_small = _sweep_seconds(solver, small, workers, fast)
+            t_big = _sweep_seconds(solver, n_big, workers, fast)
+            rates.append((n_big - small) / max(t_big - t_small, 1e-9))
+        out[(solver, "batch" if fast else "one-run")] = spread(rates)
+    return out
+
+
+def kernel_alone(n_runs=2000):
+    """The compiled kernel alone on the sweep's runs (one core): runs per second, median of 3."""
+    from mpc_depth.batch import compiled_kernel, make_case, run_cases
+    from mpc_depth.scenario import load_scenario
+
+    if compiled_kernel() is None:
+        return None
+    sc = load_scenario(SINE)
+    cases = [make_case(sc, sc.controller.model_copy(update={"beta": float(b)}), seed=1)
+             for b in np.linspace(0.0, 0.01, n_runs)]
+    run_cases(cases[:4])
+    t = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        run_cases(cases)
+        t.append(n_runs / (time.perf_counter() - t0))
+    return spread(t)
 
 
 def cvxpy_peer(steps=300):
@@ -179,10 +217,18 @@ def main() -> int:
     print(f"\nclosed-form batch path, {n} cells of the sine, one core (runs/s, median of 3)")
     for name, (med, lo, hi) in rates.items():
         print(f"  {name:10s} {med:10,.0f} runs/s ({lo:,.0f}–{hi:,.0f})   {med * closed_run / 1e3:6.1f}× the one-run path")
-    for workers in (1, os.cpu_count() or 1):
-        rate, dt = sweep_end_to_end(workers)
-        print(f"  sweep end to end, 1,000 cells × 1 seed, {workers} worker(s): {rate:,.0f} rows/s ({dt:.2f} s, "
-              "each row the swept variant and its baseline, validation, metrics and CSV included)")
+    workers = os.cpu_count() or 1
+    kernel = kernel_alone()
+    rates = sweep_rates(workers)
+    print(f"\nsweeps end to end, the sine, --grid controller.beta=0:0.01:N --seeds 1 --workers {workers}: rows/s at "
+          "the margin, (T(10,010 cells) − T(10 cells)) / 10,000 (one-run: 210 cells), median of 3")
+    for (solver, path), (med, lo, hi) in rates.items():
+        print(f"  {solver:7s} {path:8s} {med:10,.0f} rows/s ({lo:,.0f}–{hi:,.0f})")
+    closed_rate = rates[("closed", "batch")][0]
+    print(f"  ratios: constrained (daqp) batch / one-run {rates[('daqp', 'batch')][0] / rates[('daqp', 'one-run')][0]:,.0f}×")
+    if kernel is not None:
+        print(f"  the kernel alone, one core: {kernel[0]:,.0f} runs/s; closed-form sweep end to end / "
+              f"({workers} × kernel alone) = {closed_rate / (workers * kernel[0]):.2f}")
     peers = cvxpy_peer()
     print("\npeers: the same QP, shadow mode on our DAQP loop's states (per step, median, p10-p90)")
     if peers is None:

@@ -186,17 +186,17 @@ def _compiled_batch(kernel, cases: list[Case]):
     N, n = len(cases), len(cases[0].inputs.noise)
     a = _stack(cases, plans=True)
     p = a["GR"].shape[1]
-    REF = np.zeros((n + p + 1, N))
+    REF = np.zeros((N, n + p + 1))
     for i, c in enumerate(cases):
         m = min(len(c.inputs.reference), n + p + 1)
-        REF[:m, i] = c.inputs.reference[:m]
-    NOISE = np.ascontiguousarray(np.array([c.inputs.noise for c in cases]).T)
-    Z, V, Y, U = (np.empty((n, N)) for _ in range(4))
-    ACT, OK = np.empty((n, N), dtype=np.bool_), np.empty((n, N), dtype=np.bool_)
-    ITERS = np.empty((n, N), dtype=np.int64)
+        REF[i, :m] = c.inputs.reference[:m]
+    NOISE = np.array([c.inputs.noise for c in cases])
+    Z, V, Y, U = (np.empty((N, n)) for _ in range(4))
+    ACT, OK = np.empty((N, n), dtype=np.bool_), np.empty((N, n), dtype=np.bool_)
+    ITERS = np.empty((N, n), dtype=np.int64)
     kernel(a["G4"], a["GR"], a["PRE"], a["UMAX"], a["UTRIM"], a["EXACT"], a["POLICY"], a["MM"], a["D"], a["DR"],
            a["GD"], a["PARAMS"], a["PLANT"], a["STATE"], a["Z0"], a["V0"], REF, NOISE, Z, V, Y, U, ACT, OK, ITERS)
-    return tuple(x.T for x in (Z, V, Y, U, ACT, OK, ITERS))
+    return Z, V, Y, U, ACT, OK, ITERS  # one contiguous row per run
 
 
 # ---------------------------------------------------------------------------------------------
@@ -322,17 +322,15 @@ def failure_message(case: Case, traj: Trajectory) -> str | None:
 
 
 def _trajectory(name, case, Z, V, Y, U, A, OK, ITERS) -> Trajectory:
-    # contiguous copies: numpy's reductions (u @ u) sum a strided row in another order, and the
-    # metrics must not depend on how many runs shared the batch
-    Z, V, Y, U = (np.ascontiguousarray(a) for a in (Z, V, Y, U))
+    # the drivers hand over contiguous rows: numpy's reductions (u @ u) sum a strided row in another
+    # order, and the metrics must not depend on how many runs shared the batch
     n = len(Z)
-    ok = np.array(OK, dtype=bool)
+    ok = OK
     if case.exact:
         status = ["optimal"] * n
         for k in np.flatnonzero(~ok):
             status[k] = "iteration_limit"
     else:
         status = ["solved"] * n
-    return Trajectory(name=name, t=case.inputs.t.copy(), r=case.inputs.reference[:n].copy(), z=Z, v=V, y=Y, u=U,
-                      solve_time=np.full(n, np.nan), ok=ok, iterations=np.array(ITERS, dtype=int),
-                      active=np.asarray(A, dtype=bool), status=status)
+    return Trajectory(name=name, t=case.inputs.t, r=case.inputs.reference[:n], z=Z, v=V, y=Y, u=U,
+                      solve_time=np.full(n, np.nan), ok=ok, iterations=ITERS, active=A, status=status)

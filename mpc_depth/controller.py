@@ -118,7 +118,7 @@ class EnergyMPC:
         lower, upper = qp.bounds(u_prev)
         sol = self.backend.solve(q, lower, upper)
         if sol.ok:
-            active = plan_active(np.cumsum(sol.x), u_prev, self.u_max)  # the plan I_Δ ΔU against the box
+            active = plan_active(np.cumsum(sol.x).tolist(), u_prev, self.u_max)  # the plan I_Δ ΔU against the box
             u, _ = clip_input(u_prev + float(sol.x[0]), self.u_max)
             return StepResult(u, sol.solve_time, True, sol.iterations, active, sol.status)
         if self.on_failure == "raise":

@@ -162,10 +162,10 @@ def clip_input(u, u_max):
 
 def plan_active(d, u_prev, u_max) -> bool:
     """Whether a planned input U = u(k−1) + d touches ±u_max (within ACTIVE_MARGIN); d holds the
-    plan's cumulative increments I_Δ ΔU."""
+    plan's cumulative increments I_Δ ΔU (an array, or a list: Python loops over a list faster)."""
     room = u_max - ACTIVE_MARGIN
     active = False
-    for i in range(d.shape[0]):
+    for i in range(len(d)):
         if d[i] >= room - u_prev or d[i] <= -room - u_prev:
             active = True
     return active
@@ -334,9 +334,10 @@ def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS,
     overlap the runs' serial RK4 chains. Row i of a parameter array is run i: first-move gains G4
     and GR (on R(k+1), with preview PRE[i]), limit, trim, whether the run solves the box QP
     (EXACT[i], with its plan form in the first MM[i] rows of D, DR, GD) and its failure policy
-    (POLICY: 0 fallback, 1 hold, 2 raise, which the caller raises on). Signals are time-major,
-    [k, i] (REF, NOISE and the outputs), so the inner loop walks contiguous memory."""
-    n, N = NOISE.shape
+    (POLICY: 0 fallback, 1 hold, 2 raise, which the caller raises on). Signals are [i, k] (REF,
+    NOISE and the outputs): each run's row is contiguous for its caller, and the inner loop's
+    accesses, one row per run, stay within a few cache lines per run."""
+    N, n = NOISE.shape
     p = GR.shape[1]
     M = GD.shape[1]
     z = Z0.copy()
@@ -358,15 +359,15 @@ def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS,
             zi = z[i]
             vi = v[i]
             up = u_prev[i]
-            y = zi + NOISE[k, i]
+            y = zi + NOISE[i, k]
             dx0, dx1, yc = state_increment(STATE[i], k, zi, vi, y, up, S[i], PARAMS[i])
             acc = 0.0
             if PRE[i]:
                 for j in range(p):
-                    acc += GR[i, j] * REF[k + 1 + j, i]
+                    acc += GR[i, j] * REF[i, k + 1 + j]
                 ey = yc
             else:
-                ey = yc - REF[k, i]
+                ey = yc - REF[i, k]
             um = UMAX[i]
             u = first_move(G4[i, 0], G4[i, 1], G4[i, 2], G4[i, 3], dx0, dx1, ey, acc, up, UTRIM[i])
             ok = True
@@ -379,7 +380,7 @@ def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS,
                     s = D[i, r, 0] * dx0 + D[i, r, 1] * dx1 + D[i, r, 2] * ey + D[i, r, 3] * ut
                     if PRE[i]:
                         for j in range(p):
-                            s += DR[i, r, j] * REF[k + 1 + j, i]
+                            s += DR[i, r, j] * REF[i, k + 1 + j]
                     DS[i, r] = s
                 exit_, iters = box_qp_step(GD[i, :m, :m], DS[i, :m], -um - up, um - up, W[i, :m], X[i, :m],
                                            WORK[i], FREE[i, :m], qp_max_iter(m))
@@ -394,13 +395,13 @@ def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS,
             u, clipped = clip_input(u, um)
             if not (EXACT[i] and ok):
                 active = clipped
-            Z[k, i] = zi
-            V[k, i] = vi
-            Y[k, i] = y
-            U[k, i] = u
-            ACT[k, i] = active
-            OK[k, i] = ok
-            ITERS[k, i] = iters
+            Z[i, k] = zi
+            V[i, k] = vi
+            Y[i, k] = y
+            U[i, k] = u
+            ACT[i, k] = active
+            OK[i, k] = ok
+            ITERS[i, k] = iters
             substeps = int(PLANT[i, 4])
             inv_m = 1.0 / PLANT[i, 0]
             z[i], v[i] = plant_step(zi, vi, u, inv_m, PLANT[i, 1] * inv_m, PLANT[i, 2] * inv_m,

@@ -19,22 +19,31 @@ def _num(value) -> float:
 
 
 def summarize(rows: Sequence[dict], cells: Sequence[dict], metrics: Sequence[str]) -> list[dict]:
-    """One row per cell: the grid values (`cells[i]`), how many seeds ran fine, mean and std of
-    each metric over the seeds whose status is ok (NaN where none is)."""
-    by_cell: dict[int, list[dict]] = defaultdict(list)
-    for r in rows:
-        by_cell[int(r["cell"])].append(r)
-    out = []
-    for cell in sorted(by_cell):
-        group = by_cell[cell]
-        ok = [r for r in group if r["status"] == "ok"]
-        summary = {"cell": cell, **cells[cell], "runs": len(group), "runs_ok": len(ok)}
-        for m in metrics:
-            values = np.array([_num(r[m]) for r in ok], dtype=float)
-            values = values[np.isfinite(values)]
-            summary[f"{m}_mean"] = float(values.mean()) if values.size else math.nan
-            summary[f"{m}_std"] = float(values.std(ddof=1)) if values.size > 1 else (0.0 if values.size else math.nan)
-        out.append(summary)
+    """One row per cell: the grid values (`cells[i]`), how many seeds ran fine, mean and std
+    (ddof = 1; 0 for one seed) of each metric over the seeds whose status is ok, NaN where none is.
+    Computed per metric over all rows at once (a sweep may hold tens of thousands)."""
+    if not rows:
+        return []
+    cell_of = np.array([int(r["cell"]) for r in rows])
+    ok = np.array([r["status"] == "ok" for r in rows])
+    present, index = np.unique(cell_of, return_inverse=True)
+    runs = np.bincount(index, minlength=len(present))
+    runs_ok = np.bincount(index, weights=ok, minlength=len(present)).astype(int)
+    out = [{"cell": int(c), **cells[int(c)], "runs": int(n), "runs_ok": int(k)} for c, n, k in zip(present, runs, runs_ok)]
+    for m in metrics:
+        values = np.array([_num(r[m]) for r in rows], dtype=float)
+        use = ok & np.isfinite(values)
+        count = np.bincount(index, weights=use, minlength=len(present))
+        total = np.bincount(index, weights=np.where(use, values, 0.0), minlength=len(present))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = total / count
+            dev = np.where(use, values - mean[index], 0.0)
+            var = np.bincount(index, weights=dev * dev, minlength=len(present)) / (count - 1)
+        std = np.where(count > 1, np.sqrt(var), np.where(count == 1, 0.0, math.nan))
+        mean = np.where(count > 0, mean, math.nan)
+        for summary, a, b in zip(out, mean.tolist(), std.tolist()):
+            summary[f"{m}_mean"] = a
+            summary[f"{m}_std"] = b
     return out
 
 

@@ -95,14 +95,14 @@ class EnergyQP:
 
     def unconstrained(self, q: np.ndarray) -> np.ndarray:
         """The minimiser without bounds, −H⁻¹ q (eq. 22)."""
-        return -cho_solve(self._chol, q)
+        return -cho_solve(self._chol, q, check_finite=False)
 
     def cost(self, dU: np.ndarray, q: np.ndarray) -> float:
         return float(0.5 * dU @ self.H @ dU + q @ dU)
 
     def first_move_gain(self) -> FirstMoveGain:
         """The first row of −H⁻¹ applied to each part of q: the closed form as a handful of numbers."""
-        row = -cho_solve(self._chol, np.eye(self.n_vars)[:, 0])  # −H⁻¹ e₁ (H symmetric)
+        row = -cho_solve(self._chol, np.eye(self.n_vars)[:, 0], check_finite=False)  # −H⁻¹ e₁ (H symmetric)
         return FirstMoveGain(
             x=row @ self.Q_x,
             y=float(row @ self.q_y),
@@ -140,25 +140,38 @@ class EnergyQP:
         }
 
 
+def _products(pred: Prediction) -> tuple:
+    """The products of the prediction matrices that build_qp needs, kept on the (frozen)
+    prediction: a sweep builds many QPs on one prediction. Read-only, since QPs share them."""
+    cached = pred.__dict__.get("_products")
+    if cached is None:
+        S_u, I_d = pred.S_u, pred.I_delta
+        cached = (S_u.T @ S_u, I_d.T @ I_d, 2.0 * S_u.T @ pred.S_x, 2.0 * S_u.T @ pred.I_c.ravel(), -2.0 * S_u.T,
+                  I_d.T @ np.ones(I_d.shape[0]))
+        for a in cached:
+            a.flags.writeable = False
+        object.__setattr__(pred, "_products", cached)
+    return cached
+
+
 def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: float = 0.0) -> EnergyQP:
     """Assemble H and the pieces of q once (eqs. 20-21); `u_trim` as in the module docstring."""
-    S_u, S_x, I_c, I_d = pred.S_u, pred.S_x, pred.I_c, pred.I_delta
-    p, m = S_u.shape
-    H = 2.0 * (S_u.T @ S_u + alpha**2 * np.eye(m) + beta * I_d.T @ I_d)
+    SuSu, IdId, Q_x, q_y, Q_r, Id_1 = _products(pred)
+    m = SuSu.shape[0]
+    H = 2.0 * (SuSu + alpha**2 * np.eye(m) + beta * IdId)
     H = 0.5 * (H + H.T)
-    ones_m = np.ones(m)
     return EnergyQP(
         H=H,
-        A=I_d.copy(),
-        Q_x=2.0 * S_u.T @ S_x,
-        q_y=2.0 * S_u.T @ I_c.ravel(),
-        Q_r=-2.0 * S_u.T,
-        q_u=2.0 * beta * I_d.T @ ones_m,
+        A=pred.I_delta.copy(),
+        Q_x=Q_x,
+        q_y=q_y,
+        Q_r=Q_r,
+        q_u=2.0 * beta * Id_1,
         u_max=float(u_max),
         alpha=float(alpha),
         beta=float(beta),
         u_trim=float(u_trim),
-        _chol=cho_factor(H),
+        _chol=cho_factor(H, check_finite=False),  # finite by construction (validated weights)
     )
 
 
@@ -179,8 +192,8 @@ class PlanForm:
 
 def plan_form(qp: EnergyQP) -> PlanForm:
     """`PlanForm` of a built QP: ΔU* = −H⁻¹q split by the pieces of q, accumulated by I_Δ."""
-    K = -cho_solve(qp._chol, np.column_stack([qp.Q_x, qp.q_y, qp.q_u]))
-    K_R = -cho_solve(qp._chol, qp.Q_r)
+    K = -cho_solve(qp._chol, np.column_stack([qp.Q_x, qp.q_y, qp.q_u]), check_finite=False)
+    K_R = -cho_solve(qp._chol, qp.Q_r, check_finite=False)
     L_inv = np.linalg.inv(qp.A)  # I_Δ⁻¹: the first-difference matrix
     G = L_inv.T @ qp.H @ L_inv
     return PlanForm(G=0.5 * (G + G.T), D=np.cumsum(K, axis=0), D_R=np.cumsum(K_R, axis=0))

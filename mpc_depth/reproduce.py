@@ -65,7 +65,7 @@ def _per_seed(rows: list[dict], metric: str) -> dict[tuple[int, int], float]:
 
 
 def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int = 1, scheduler=None,
-                     on_row: Callable[[dict], None] | None = None, on_start=None) -> list[TableRow]:
+                     on_progress: Callable[[int], None] | None = None, on_start=None) -> list[TableRow]:
     """Run every table over `seeds` seeds (rows in out_dir/<table>/...) and compare with the paper."""
     from .results import prepare_output_dir
     from .sweep import make_sweep, run_sweep
@@ -81,7 +81,7 @@ def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int
             folder = prepare_output_dir(Path(out_dir) / table / variant, True, ("sweep.csv", "sweep.json"))
             if on_start is not None:
                 on_start(f"{table} {variant}", sweep.n_runs)
-            runs[variant] = (sweep, run_sweep(sweep, folder, workers=workers, scheduler=scheduler, on_row=on_row).rows)
+            runs[variant] = (sweep, run_sweep(sweep, folder, workers=workers, scheduler=scheduler, on_progress=on_progress).rows)
         conv_rows = runs["conventional"][1]
         energy_sweep, energy_rows = runs["energy"]
         cell_of = {x: i for i, x in enumerate(energy_sweep.axes["plant.uncertainty"])}

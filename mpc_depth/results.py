@@ -27,6 +27,13 @@ VERSIONED_PACKAGES = ("mpc-depth", "numpy", "scipy", "osqp", "clarabel", "daqp",
 
 
 def cell(value) -> str:
+    kind = type(value)  # the common kinds first, by identity (a sweep formats millions of cells)
+    if kind is float:
+        return repr(value) if value == value else ""
+    if kind is str:
+        return value
+    if kind is int:
+        return str(value)
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):  # numpy's float64 too: repr of a plain float, never 'np.float64(...)'

@@ -88,12 +88,26 @@ def _reference(reference_json: str, n: int, ts: float, initial_depth: float) -> 
     return out
 
 
+_SPEC_TEXT: dict[int, tuple] = {}
+
+
+def reference_text(spec) -> str:
+    """The reference spec as JSON text (a cache key for its signal); kept per spec object, since
+    the cells of a sweep share one."""
+    hit = _SPEC_TEXT.get(id(spec))
+    if hit is None or hit[0] is not spec:
+        if len(_SPEC_TEXT) > 1024:
+            _SPEC_TEXT.clear()
+        hit = _SPEC_TEXT[id(spec)] = (spec, spec.model_dump_json())
+    return hit[1]
+
+
 def loop_inputs(scenario, state: str, horizon: int, seed=None) -> LoopInputs:
     """The run's inputs; the reference and (for an integer seed) the noise are kept for the next
     runs that share them, as the variants of a scenario and the cells of a sweep do."""
     n = scenario.n_samples
     ts = scenario.sample_time
-    ref = _reference(scenario.reference.model_dump_json(), n + horizon + 1, ts, float(scenario.initial.depth))
+    ref = _reference(reference_text(scenario.reference), n + horizon + 1, ts, float(scenario.initial.depth))
     seed = scenario.seed if seed is None else seed
     sigma = float(scenario.noise.sigma)
     noise = _noise(sigma, n, seed) if isinstance(seed, int) else measurement_noise(sigma, n, seed)

@@ -106,7 +106,7 @@ def noise_seed(root_seed: int, seed_index: int, cell: int | None = None) -> int:
     return int(np.random.SeedSequence(root_seed, spawn_key=key).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
-def controller_cell(base, values: dict[str, Any]):
+def controller_cell(base, values: dict[str, Any], cache: dict):
     """The base scenario with controller fields set, validated as the whole scenario would be, or
     None when a value is refused (the caller then validates the whole scenario for its message).
 
@@ -117,11 +117,25 @@ def controller_cell(base, values: dict[str, Any]):
 
     from .scenario import ControllerSettings
 
+    # `cache` (one per base scenario) keeps its controller's dump and the variants cells share
+    if "dump" not in cache:
+        cache["dump"] = base.controller.model_dump()
     try:
-        controller = ControllerSettings.model_validate({**base.controller.model_dump(), **values})
-        merged = controller.model_dump()
-        variants = [(name, base._resolved(ControllerSettings.model_validate({**merged, **override})))
-                    for name, override in base.compare.items()]
+        controller = ControllerSettings.model_validate({**cache["dump"], **values})
+        variants = []
+        for name, override in base.compare.items():
+            if not override:  # the variant is the controller itself
+                variants.append((name, base._resolved(controller)))
+                continue
+            free = tuple(sorted((k, repr(v)) for k, v in values.items() if k not in override))
+            key = (name, free)
+            if key not in cache:  # the same merged settings in every cell that differs only in `override`'s fields
+                if len(cache) > 4096:
+                    cache.clear()
+                    cache["dump"] = base.controller.model_dump()
+                cache[key] = base._resolved(ControllerSettings.model_validate(
+                    {**cache["dump"], **values, **override}))
+            variants.append((name, cache[key]))
     except ValidationError:
         return None
     scenario = base.model_copy(update={"controller": controller})
@@ -149,11 +163,13 @@ class Sweep:
     _cells: list = field(default_factory=list, compare=False, repr=False)
     _scenarios: dict = field(default_factory=dict, compare=False, repr=False)
     _base_scenario: Any = field(default=None, compare=False, repr=False)
+    _cell_cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __getstate__(self):  # ship the definition to workers, not the caches
         state = dict(self.__dict__)
         state["_scenarios"] = {}
         state["_base_scenario"] = None
+        state["_cell_cache"] = {}
         return state
 
     def __setstate__(self, state):
@@ -190,7 +206,7 @@ class Sweep:
             object.__setattr__(self, "_base_scenario", base)
         fields = [f.split(".", 1)[1] for f in values if f.startswith("controller.") and f.count(".") == 1]
         if len(fields) == len(values):
-            quick = controller_cell(self._base_scenario, dict(zip(fields, values.values())))
+            quick = controller_cell(self._base_scenario, dict(zip(fields, values.values())), self._cell_cache)
             if quick is not None:
                 return quick
         # any other field, or a value the quick check refuses: the whole scenario validated, whose
@@ -380,6 +396,7 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
     metrics of runs with the same metric settings are computed on them stacked."""
     from .batch import failure_message, make_case, run_cases
     from .experiment import metrics_key, run_metrics
+    from .simulate import reference_text
 
     unique: dict[tuple, int] = {}
     cases, owners, plans = [], [], []
@@ -390,7 +407,7 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
         plan = {}
         for name in sweep.run_names:
             case = make_case(scenario, settings[name], seed)
-            key = case.key(repr(scenario.reference), scenario.noise.sigma, seed)
+            key = case.key(reference_text(scenario.reference), scenario.noise.sigma, seed)
             if key not in unique:
                 unique[key] = len(cases)
                 cases.append(case)
@@ -435,6 +452,26 @@ def run_chunk(sweep: Sweep, tasks: list[tuple[int, int]]) -> tuple[list[dict], d
     return rows, reasons
 
 
+def format_rows(columns: list[str], rows: list[dict], timing: bool) -> str:
+    """Rows as sweep.csv lines (timing columns blank unless `timing`)."""
+    import io
+
+    from .results import TIMING_COLUMNS, cell
+
+    blank = () if timing else TIMING_COLUMNS
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(
+        ["" if k in blank else cell(row.get(k, math.nan)) for k in columns] for row in rows)
+    return buf.getvalue()
+
+
+def chunk_output(sweep: Sweep, tasks: list[tuple[int, int]], timing: bool) -> tuple[str, int, dict[str, int]]:
+    """What a worker sends back for a chunk: its rows as CSV lines, their count, and the one-run
+    reasons (formatting in the worker keeps the main process's share of the work small)."""
+    rows, reasons = run_chunk(sweep, tasks)
+    return format_rows(row_columns(sweep), rows, timing), len(rows), reasons
+
+
 def _pin_blas_threads() -> None:
     for var in BLAS_THREAD_VARS:
         os.environ[var] = "1"
@@ -444,8 +481,8 @@ def _pin_blas_threads() -> None:
 # the CSV: append as rows finish, resume from what is there
 
 
-def read_rows(path: Path, columns: list[str]) -> list[dict]:
-    """Rows already in a sweep.csv (a last line cut short by a kill is dropped)."""
+def _row_lines(path: Path, columns: list[str]) -> list[str]:
+    """The whole row lines of a sweep.csv, header checked (a last line cut short by a kill is dropped)."""
     if not path.exists():
         return []
     with open(path, newline="", encoding="utf-8") as fh:
@@ -454,37 +491,37 @@ def read_rows(path: Path, columns: list[str]) -> list[dict]:
         return []
     if not text.endswith("\n"):  # a row cut short
         text = text[: text.rfind("\n") + 1]
-    reader = csv.reader(text.splitlines())
-    header = next(reader, None)
+    lines = text.splitlines(keepends=True)
+    header = next(csv.reader(lines[:1]), None)
     if header != columns:
         raise ScenarioError(f"{path}: its columns do not match this sweep's; use another --out, or --force to start again")
-    return [dict(zip(header, r)) for r in reader if len(r) == len(header)]
+    return lines[1:]
+
+
+def read_rows(path: Path, columns: list[str]) -> list[dict]:
+    """Rows already in a sweep.csv (a last line cut short by a kill is dropped)."""
+    return [dict(zip(columns, r)) for r in csv.reader(_row_lines(path, columns)) if len(r) == len(columns)]
 
 
 class RowWriter:
     """Appends rows to a CSV and flushes after each write, so a kill loses at most the rows being written."""
 
     def __init__(self, path: Path, columns: list[str], timing: bool) -> None:
-        from .results import TIMING_COLUMNS
-
         new = not path.exists() or path.stat().st_size == 0
         self._fh = open(path, "a", newline="", encoding="utf-8")
-        self._writer = csv.writer(self._fh, lineterminator="\n")
         self._columns = columns
-        self._blank = set() if timing else set(TIMING_COLUMNS)
+        self._timing = timing
         if new:
-            self._writer.writerow(columns)
-            self._fh.flush()
+            from .results import csv_text
+
+            self.write_text(csv_text(columns, []))
 
     def write(self, row: dict) -> None:
-        self.write_many([row])
+        self.write_text(format_rows(self._columns, [row], self._timing))
 
-    def write_many(self, rows: list[dict]) -> None:
-        """The rows in one write, then one flush: a kill loses at most the rows being written."""
-        from .results import cell
-
-        blank, columns = self._blank, self._columns
-        self._writer.writerows(["" if k in blank else cell(row.get(k, math.nan)) for k in columns] for row in rows)
+    def write_text(self, text: str) -> None:
+        """Whole CSV lines (format_rows'), in one write and one flush."""
+        self._fh.write(text)
         self._fh.flush()
 
     def close(self) -> None:
@@ -499,10 +536,10 @@ def _chunks(tasks: list[tuple[int, int]], size: int) -> list[list[tuple[int, int
     return [tasks[i:i + size] for i in range(0, len(tasks), size)]
 
 
-def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_chunk: Callable[[list[dict], dict[str, int]], None], *,
-            workers: int = 1, scheduler: str | None = None, chunk_size: int | None = None) -> None:
-    """Run `tasks` and hand each finished chunk's rows (and its one-run reasons, as run_chunk gives
-    them) to `on_chunk`, in completion order."""
+def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_chunk: Callable[[str, int, dict[str, int]], None], *,
+            workers: int = 1, scheduler: str | None = None, chunk_size: int | None = None, timing: bool = False) -> None:
+    """Run `tasks` and hand each finished chunk (chunk_output: CSV text, row count, one-run
+    reasons) to `on_chunk`, in completion order."""
     if not tasks:
         return
     workers = useful_workers(sweep, len(tasks), workers)
@@ -510,12 +547,12 @@ def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_chunk: Callable[[list
         cap = 256 if sweep.fast else 16
         chunk_size = max(1, min(cap, len(tasks) // (4 * max(1, workers)) or 1))
     if scheduler is not None:
-        _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size)
+        _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size, timing)
     elif workers <= 1:
         for chunk in _chunks(tasks, chunk_size):
-            on_chunk(*run_chunk(sweep, chunk))
+            on_chunk(*chunk_output(sweep, chunk, timing))
     else:
-        _execute_processes(sweep, tasks, on_chunk, workers, chunk_size)
+        _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing)
 
 
 FAST_ROWS_PER_WORKER = 2000  # a spawned worker costs ~1 s to start; the batch path runs thousands of rows/s
@@ -531,7 +568,7 @@ def useful_workers(sweep: Sweep, n_tasks: int, workers: int) -> int:
     return max(1, min(workers, n_tasks // FAST_ROWS_PER_WORKER))
 
 
-def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size) -> None:
+def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> None:
     import concurrent.futures as cf
     import multiprocessing as mp
 
@@ -540,7 +577,7 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size) -> None:
     try:
         ctx = mp.get_context("spawn")
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pin_blas_threads) as pool:
-            futures = [pool.submit(run_chunk, sweep, chunk) for chunk in _chunks(tasks, chunk_size)]
+            futures = [pool.submit(chunk_output, sweep, chunk, timing) for chunk in _chunks(tasks, chunk_size)]
             try:
                 for fut in cf.as_completed(futures):
                     on_chunk(*fut.result())
@@ -556,7 +593,7 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size) -> None:
                 os.environ[v] = old
 
 
-def _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size) -> None:
+def _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size, timing) -> None:
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
@@ -573,7 +610,8 @@ def _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size) -> None:
         client = scheduler
     try:
         [remote_sweep] = client.scatter([sweep], broadcast=True)
-        futures = [client.submit(run_chunk, remote_sweep, chunk, pure=False) for chunk in _chunks(tasks, chunk_size)]
+        futures = [client.submit(chunk_output, remote_sweep, chunk, timing, pure=False)
+                   for chunk in _chunks(tasks, chunk_size)]
         try:
             for fut in as_completed(futures):
                 on_chunk(*fut.result())
@@ -607,14 +645,12 @@ class SweepResult:
 
 
 def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, resume: bool = False,
-              timing: bool = False, on_row: Callable[[dict], None] | None = None,
-              on_start: Callable[[int, int], None] | None = None,
-              on_rows: Callable[[list[dict]], None] | None = None) -> SweepResult:
+              timing: bool = False, on_start: Callable[[int, int], None] | None = None,
+              on_progress: Callable[[int], None] | None = None) -> SweepResult:
     """Run every (cell, seed) not yet in `out_dir/sweep.csv`, then write the summaries.
 
     `out_dir` must exist. Without `resume`, sweep.csv must not exist yet. `on_start(todo, done)`
-    is called once the pending work is known; `on_rows(rows)` after each chunk of rows is written,
-    `on_row(row)` for each of its rows.
+    is called once the pending work is known, `on_progress(n)` after each n new rows are written.
     """
     from .results import provenance, write_json
 
@@ -645,17 +681,14 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
     writer = RowWriter(csv_path, columns, timing)
     reasons: dict[str, int] = {}
     try:
-        def record(rows: list[dict], single: dict[str, int]) -> None:
-            writer.write_many(rows)
+        def record(text: str, n: int, single: dict[str, int]) -> None:
+            writer.write_text(text)
             for reason, count in single.items():
                 reasons[reason] = reasons.get(reason, 0) + count
-            if on_rows is not None:
-                on_rows(rows)
-            if on_row is not None:
-                for row in rows:
-                    on_row(row)
+            if on_progress is not None:
+                on_progress(n)
 
-        execute(sweep, todo, record, workers=workers, scheduler=scheduler)
+        execute(sweep, todo, record, workers=workers, scheduler=scheduler, timing=timing)
     finally:
         writer.close()
     result = finish_sweep(sweep, out_dir, ran=len(todo))
@@ -670,10 +703,13 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0) -> SweepResult:
 
     columns = row_columns(sweep)
     csv_path = Path(out_dir) / "sweep.csv"
-    read = read_rows(csv_path, columns)
-    rows = sorted(read, key=lambda r: (int(r["cell"]), int(r["seed_index"])))
-    if any(a is not b for a, b in zip(read, rows)):  # rewritten only when the rows came out of order
-        atomic_write_text(csv_path, csv_text(columns, ([r[c] for c in columns] for r in rows)))
+    lines = _row_lines(csv_path, columns)
+    parsed = [(r, line) for r, line in zip(csv.reader(lines), lines) if len(r) == len(columns)]
+    order = sorted(range(len(parsed)), key=lambda i: (int(parsed[i][0][0]), int(parsed[i][0][1])))
+    if order != list(range(len(parsed))) or len(parsed) != len(lines):  # rewritten only when needed
+        parsed = [parsed[i] for i in order]
+        atomic_write_text(csv_path, csv_text(columns, []) + "".join(line for _, line in parsed))
+    rows = [dict(zip(columns, r)) for r, _ in parsed]
     summary = summarize(rows, sweep.cells, SUMMARY_METRICS)
     front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
     write_rows_csv(Path(out_dir) / "sweep_summary.csv", summary)

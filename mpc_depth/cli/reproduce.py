@@ -56,7 +56,7 @@ def reproduce(
             progress.update(task, total=progress.tasks[0].total + n, description=label)
 
         rows = reproduce_tables(paper_dir, seeds, out_dir, workers=workers,
-                                on_row=lambda _row: progress.advance(task), on_start=on_start)
+                                on_progress=lambda n: progress.advance(task, n), on_start=on_start)
     write_rows_csv(out_dir / "tables.csv", [r.as_dict() for r in rows])
     atomic_write_text(out_dir / "tables.md", tables_markdown(rows, seeds))
 

@@ -93,15 +93,15 @@ def sweep(
         if done:
             err_console.print(f"resuming: {done} rows already in sweep.csv, {todo} to run", highlight=False)
 
-    def on_rows(rows: list[dict]) -> None:
-        state["done"] += len(rows)
+    def on_progress(n: int) -> None:
+        state["done"] += n
         rate = state["done"] / max(time.perf_counter() - state["t0"], 1e-9)
-        progress.update(state["task"], advance=len(rows), rate=f"{rate:.1f}")
+        progress.update(state["task"], advance=n, rate=f"{rate:.1f}")
 
     try:
         with progress:
             result = run_sweep(sw, out_dir, workers=workers, scheduler=scheduler, resume=resume, timing=timing,
-                               on_rows=on_rows, on_start=on_start)
+                               on_progress=on_progress, on_start=on_start)
     except KeyboardInterrupt:
         err_console.print(f"interrupted after {state['done']} new rows; sweep.csv holds every finished row. "
                           f"Complete it with: {_resume_command(out_dir)}", highlight=False, soft_wrap=True)

@@ -8,16 +8,14 @@ library's status onto `Solution.ok`, and never raises for a failed solve: a fail
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 from ..qp import EnergyQP
 
 
-@dataclass(frozen=True)
-class Solution:
+class Solution(NamedTuple):  # a tuple: made at every step, so cheaper than a frozen dataclass
     x: np.ndarray | None  # the optimal ΔU, None when the solve failed
     ok: bool
     status: str  # the back-end's own status name

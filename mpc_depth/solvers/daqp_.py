@@ -56,11 +56,11 @@ class DAQPBackend:
         model = self._model
         t0 = time.perf_counter()
         model.update(f=q, bupper=upper, blower=lower)
-        x, _fval, exitflag, info = model.solve()
+        x, fval, exitflag, info = model.solve()
         dt = time.perf_counter() - t0
-        ok = exitflag == 1 and math.isfinite(x.sum())
+        ok = exitflag == 1 and math.isfinite(fval)  # the objective is NaN or infinite whenever x is
         return Solution(
-            x=x.copy() if ok else None,
+            x=x if ok else None,  # a new array from each solve
             ok=ok,
             status="optimal" if exitflag == 1 else EXIT_NAMES.get(int(exitflag), f"exitflag_{exitflag}"),
             iterations=int(info["iterations"]),
