@@ -194,9 +194,10 @@ def _compiled_batch(kernel, cases: list[Case]):
     Z, V, Y, U = (np.empty((N, n)) for _ in range(4))
     ACT, OK = np.empty((N, n), dtype=np.bool_), np.empty((N, n), dtype=np.bool_)
     ITERS = np.empty((N, n), dtype=np.int64)
+    DIVK = np.empty(N, dtype=np.int64)
     kernel(a["G4"], a["GR"], a["PRE"], a["UMAX"], a["UTRIM"], a["EXACT"], a["POLICY"], a["MM"], a["D"], a["DR"],
-           a["GD"], a["PARAMS"], a["PLANT"], a["STATE"], a["Z0"], a["V0"], REF, NOISE, Z, V, Y, U, ACT, OK, ITERS)
-    return Z, V, Y, U, ACT, OK, ITERS  # one contiguous row per run
+           a["GD"], a["PARAMS"], a["PLANT"], a["STATE"], a["Z0"], a["V0"], REF, NOISE, Z, V, Y, U, ACT, OK, ITERS, DIVK)
+    return Z, V, Y, U, ACT, OK, ITERS, DIVK  # one contiguous row per run
 
 
 # ---------------------------------------------------------------------------------------------
@@ -204,6 +205,11 @@ def _compiled_batch(kernel, cases: list[Case]):
 
 
 def _lockstep(cases: list[Case]):
+    with np.errstate(over="ignore", invalid="ignore"):  # a run on its way to divergence overflows
+        return _lockstep_steps(cases)
+
+
+def _lockstep_steps(cases: list[Case]):
     """Runs of one length, sub-step count, state kind and preview setting, stepped together with
     the loopcore pieces on arrays; an exact run's box-QP step is called on it alone."""
     n = len(cases[0].inputs.noise)
@@ -235,14 +241,22 @@ def _lockstep(cases: list[Case]):
     Z, V, Y, U = (np.empty((N, n)) for _ in range(4))
     ACT, OK = np.empty((N, n), dtype=bool), np.ones((N, n), dtype=bool)
     ITERS = np.zeros((N, n), dtype=np.int64)
+    DIVK = np.full(N, -1, dtype=np.int64)
     no_forces = np.zeros(1)
     for k in range(n):
+        newly = (DIVK < 0) & ~core.state_ok(z, v, ref[:, k])
+        DIVK[newly] = k
+        dead = DIVK >= 0
+        if dead.any():  # a diverged run stops: NaN from there on, and its QP is never posed
+            z, v = np.where(dead, np.nan, z), np.where(dead, np.nan, v)
         y = z + noise[:, k]
         dx0, dx1, yc = core.state_increment(kind, k, z, v, y, u_prev, S, P)
         ey = yc if preview else yc - ref[:, k]
         u = core.first_move(g[0], g[1], g[2], g[3], dx0, dx1, ey, pre_term[:, k], u_prev, u_trim)
         active = np.zeros(N, dtype=bool)
         for i in exact:
+            if dead[i]:
+                continue
             w = qp[i]
             up = u_prev[i]
             R = cases[i].inputs.reference[k + 1:k + 1 + w["DR"].shape[1]] if preview else None
@@ -263,10 +277,13 @@ def _lockstep(cases: list[Case]):
         for i in range(N):
             if not (cases[i].exact and OK[i, k]):
                 active[i] = clipped[i]
+        if dead.any():
+            u = np.where(dead, np.nan, u)
+            active = active & ~dead
         Z[:, k], V[:, k], Y[:, k], U[:, k], ACT[:, k] = z, v, y, u, active
         z, v = core.plant_step(z, v, u, inv_m, c1, c2, h, substeps, False, no_forces, 0.0)
         u_prev = u
-    return Z, V, Y, U, ACT, OK, ITERS
+    return Z, V, Y, U, ACT, OK, ITERS, DIVK
 
 
 def _qp_work(case: Case) -> dict:
@@ -321,7 +338,7 @@ def failure_message(case: Case, traj: Trajectory) -> str | None:
     return f"the batch path's box QP failed at step {k} with status {traj.status[k]!r} (on_failure: raise)"
 
 
-def _trajectory(name, case, Z, V, Y, U, A, OK, ITERS) -> Trajectory:
+def _trajectory(name, case, Z, V, Y, U, A, OK, ITERS, DIVK) -> Trajectory:
     # the drivers hand over contiguous rows: numpy's reductions (u @ u) sum a strided row in another
     # order, and the metrics must not depend on how many runs shared the batch
     n = len(Z)
@@ -332,5 +349,10 @@ def _trajectory(name, case, Z, V, Y, U, A, OK, ITERS) -> Trajectory:
             status[k] = "iteration_limit"
     else:
         status = ["solved"] * n
+    diverged_at = None
+    if DIVK >= 0:
+        status[int(DIVK):] = ["diverged"] * (n - int(DIVK))
+        diverged_at = float(case.inputs.t[int(DIVK)])
     return Trajectory(name=name, t=case.inputs.t, r=case.inputs.reference[:n], z=Z, v=V, y=Y, u=U,
-                      solve_time=np.full(n, np.nan), ok=ok, iterations=ITERS, active=A, status=status)
+                      solve_time=np.full(n, np.nan), ok=ok, iterations=ITERS, active=A, status=status,
+                      diverged_at=diverged_at)

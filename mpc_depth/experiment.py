@@ -69,6 +69,7 @@ def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int, comput
             "seed": seed, **m, "u_max": s.u_max, "state": s.state, "reference_preview": s.reference_preview,
             "uncertainty": scenario.plant.uncertainty, "noise_std": scenario.noise.sigma, "baseline": baseline,
             "u_trim": s.u_trim, "disturbed": scenario.disturbance.active,
+            "diverged_at": math.nan if traj.diverged_at is None else traj.diverged_at,
         })
     base_energy = base_metrics["energy"] if base_metrics is not None else math.nan
     base_j = base_metrics["energy_j"] if base_metrics is not None else math.nan
@@ -79,6 +80,11 @@ def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int, comput
         row["reduction_j_pct"] = reduction_pct(base_j, row["energy_j"])
     order = COLUMNS + EXTRA_COLUMNS
     return [{key: row[key] for key in order} for row in rows]
+
+
+def diverged(result: "RunResult") -> list[tuple[str, float]]:
+    """(variant, time) of each variant whose loop stopped on a runaway or non-finite state."""
+    return [(name, tr.diverged_at) for name, tr in result.trajectories.items() if tr.diverged_at is not None]
 
 
 def run_scenario(scenario, seed: int | None = None, progress=None) -> RunResult:

@@ -33,6 +33,9 @@ STATE_CODES = {"true": STATE_TRUE, "model": STATE_MODEL, "measured": STATE_MEASU
 N_STATE = 9
 N_PARAMS = 11
 ACTIVE_MARGIN = 1e-7  # N: a planned input this close to ±u_max counts as at the bound
+# a run has diverged once its state leaves these bounds (or is not finite): the loop stops there
+RUNAWAY_ERROR = 1e3  # m, |z − r|
+RUNAWAY_SPEED = 1e2  # m/s, |v| (the paper's damping d1 + d2|v| turns negative above 5.1 m/s)
 # the box-QP step's exits
 QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1
 
@@ -40,6 +43,12 @@ QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1
 def initial_state(z0, v0) -> list:
     """The increment's state before sample 0 (Δx(0) = 0; see the module docstring)."""
     return [z0, v0, z0, v0, z0, v0, 0.0 * z0, v0, 0.0 * z0]
+
+
+def state_ok(z, v, r):
+    """Whether the state is finite and within the runaway bounds (|z − r| ≤ RUNAWAY_ERROR,
+    |v| ≤ RUNAWAY_SPEED); NaN compares false, so a non-finite state is not ok."""
+    return (abs(z - r) <= RUNAWAY_ERROR) & (abs(v) <= RUNAWAY_SPEED)
 
 
 def plant_step(z, v, u, inv_m, c1, c2, h, substeps, forced, forces, w):
@@ -324,19 +333,20 @@ def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
 # numba's cache, which follows the file of the function it compiles, is renewed whenever any piece
 # of the loop changes.
 
-JITTED = ("initial_state", "plant_step", "state_increment", "move_increment", "first_move", "qp_max_iter",
+JITTED = ("initial_state", "state_ok", "plant_step", "state_increment", "move_increment", "first_move", "qp_max_iter",
           "clip_input", "plan_active", "plan_feasible", "box_qp", "box_qp_step")
 
 
 def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS, PLANT, STATE, Z0, V0, REF, NOISE,
-                 Z, V, Y, U, ACT, OK, ITERS):
+                 Z, V, Y, U, ACT, OK, ITERS, DIVK):
     """N runs stepped together: the sample loop outside, the runs inside, which lets the compiler
     overlap the runs' serial RK4 chains. Row i of a parameter array is run i: first-move gains G4
     and GR (on R(k+1), with preview PRE[i]), limit, trim, whether the run solves the box QP
     (EXACT[i], with its plan form in the first MM[i] rows of D, DR, GD) and its failure policy
     (POLICY: 0 fallback, 1 hold, 2 raise, which the caller raises on). Signals are [i, k] (REF,
     NOISE and the outputs): each run's row is contiguous for its caller, and the inner loop's
-    accesses, one row per run, stay within a few cache lines per run."""
+    accesses, one row per run, stay within a few cache lines per run. A run whose state leaves the
+    runaway bounds stops: DIVK[i] is that sample (−1 for none), its samples from there on NaN."""
     N, n = NOISE.shape
     p = GR.shape[1]
     M = GD.shape[1]
@@ -354,10 +364,23 @@ def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS,
     FREE = np.zeros((N, M), dtype=np.int64)
     WORK = np.zeros((N, M * (M + 3)))
     no_forces = np.zeros(1)
+    for i in range(N):
+        DIVK[i] = -1
     for k in range(n):
         for i in range(N):
             zi = z[i]
             vi = v[i]
+            if DIVK[i] < 0 and not state_ok(zi, vi, REF[i, k]):
+                DIVK[i] = k
+            if DIVK[i] >= 0:
+                Z[i, k] = np.nan
+                V[i, k] = np.nan
+                Y[i, k] = np.nan
+                U[i, k] = np.nan
+                ACT[i, k] = False
+                OK[i, k] = True
+                ITERS[i, k] = 0
+                continue
             up = u_prev[i]
             y = zi + NOISE[i, k]
             dx0, dx1, yc = state_increment(STATE[i], k, zi, vi, y, up, S[i], PARAMS[i])

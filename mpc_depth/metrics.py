@@ -19,7 +19,9 @@ EXTRA_COLUMNS = ["u_max", "state", "reference_preview", "uncertainty", "noise_st
                  "baseline_energy", "active_fraction", "solve_time_p95_us", "solve_time_max_us",
                  # issue 7: electrical energy (energy.py), the true-depth steady error, trim and disturbances
                  "mean_abs_error_steady_true", "thruster_energy_j", "energy_j", "energy_wh", "mean_power_w",
-                 "endurance_h", "baseline_energy_j", "reduction_j_pct", "u_trim", "disturbed"]
+                 "endurance_h", "baseline_energy_j", "reduction_j_pct", "u_trim", "disturbed",
+                 # the time the loop stopped on a runaway or non-finite state (loopcore.state_ok), else empty
+                 "diverged_at"]
 
 
 def energy(u: np.ndarray):
@@ -90,8 +92,12 @@ def _solve_time_stats(solve_time: np.ndarray) -> tuple:
     if st_us.shape[-1] == 0 or np.isnan(st_us[..., 0]).all():  # not timed (the batch path)
         nan = _scalar(np.full(st_us.shape[:-1], math.nan))
         return nan, nan, nan
-    return (_scalar(np.median(st_us, axis=-1)), _scalar(np.percentile(st_us, 95, axis=-1)),
-            _scalar(st_us.max(axis=-1)))
+    import warnings
+
+    with warnings.catch_warnings():  # a diverged run has NaN times after it stopped
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return (_scalar(np.nanmedian(st_us, axis=-1)), _scalar(np.nanpercentile(st_us, 95, axis=-1)),
+                _scalar(np.nanmax(st_us, axis=-1)))
 
 
 def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window: tuple[float, float],

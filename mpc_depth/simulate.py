@@ -8,6 +8,7 @@ sequence (drawn from the scenario's seed), so differences between variants are t
 from __future__ import annotations
 
 import functools
+import math
 import json
 from dataclasses import dataclass, field
 from types import SimpleNamespace
@@ -18,7 +19,7 @@ from .controller import EnergyMPC
 from .disturbance import PlantDisturbance, plant_disturbance
 from .model import DiscreteModel, Vehicle, design_model
 from .plant import HeavePlant, measurement_noise
-from .loopcore import STATE_CODES, initial_state, state_increment
+from .loopcore import STATE_CODES, initial_state, state_increment, state_ok
 from .reference import reference_signal
 
 
@@ -41,6 +42,9 @@ class Trajectory:
     # per-sample series of the extended loop, by name: zhat, vhat (and dhat) of the Kalman
     # filter; force (N, the external force at t_k) and current (m/s) of a disturbed plant
     extras: dict[str, np.ndarray] = field(default_factory=dict)
+    # the time (s) of the first sample whose state left loopcore's runaway bounds or was not
+    # finite: the loop stopped there (NaN samples from there on); None when it did not diverge
+    diverged_at: float | None = None
 
     @property
     def solver_failures(self) -> int:
@@ -157,7 +161,11 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
     zs, vs, ys, us = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
     times, oks, iters, actives, statuses = [0.0] * n, [True] * n, [0] * n, [False] * n, [""] * n
     zh, vh, dh = ([0.0] * n, [0.0] * n, [0.0] * n) if kf is not None else (None, None, None)
+    stopped = n
     for k in range(n):
+        if not state_ok(z, v, ref_list[k]):  # diverged: stop before any solver sees the state
+            stopped = k
+            break
         y = z + noise[k]
         dx0, dx1, y_ctrl = state_increment(kind, k, z, v, y, u_prev, state, params)
         if kf is not None:
@@ -174,6 +182,15 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
         else:
             z, v = plant.step_forced(z, v, u, forces[k], currents[k])
         u_prev = u
+    diverged_at = None
+    if stopped < n:
+        nan = math.nan
+        for k in range(stopped, n):
+            zs[k] = vs[k] = ys[k] = us[k] = times[k] = nan
+            statuses[k] = "diverged"
+            if kf is not None:
+                zh[k] = vh[k] = dh[k] = nan
+        diverged_at = float(inputs.t[stopped])
     extras: dict[str, np.ndarray] = {}
     if kf is not None:
         extras.update(zhat=np.array(zh), vhat=np.array(vh))
@@ -184,7 +201,7 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
     return Trajectory(
         name=name, t=inputs.t.copy(), r=ref[:n].copy(), z=np.array(zs), v=np.array(vs), y=np.array(ys),
         u=np.array(us), solve_time=np.array(times), ok=np.array(oks, dtype=bool), iterations=np.array(iters),
-        active=np.array(actives, dtype=bool), status=statuses, extras=extras,
+        active=np.array(actives, dtype=bool), status=statuses, extras=extras, diverged_at=diverged_at,
     )
 
 

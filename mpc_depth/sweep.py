@@ -338,8 +338,8 @@ def _simulate_each(scenario, names, settings, seed):
 
 
 def _row_status(traj, metrics) -> str:
-    if not (np.all(np.isfinite(traj.z)) and np.all(np.isfinite(traj.u))) or np.max(np.abs(traj.z - traj.r)) > 1e3:
-        return "unstable"
+    if traj.diverged_at is not None:
+        return "diverged"
     return "solver_failures" if metrics["solver_failures"] else "ok"
 
 

@@ -217,12 +217,14 @@ def test_a_failing_cell_is_a_row_not_a_crash(tmp_path):
     assert result.summary[0]["runs_ok"] == 0 and np.isnan(result.summary[0]["energy_mean"])
 
 
-def test_an_unstable_cell_is_flagged(tmp_path):
-    # negative quadratic damping beyond what the thrust limit can hold: the plant runs away
+def test_a_diverging_cell_is_flagged(tmp_path):
+    # negative quadratic damping beyond what the thrust limit can hold: the plant runs away, and the
+    # row says when the loop stopped
     sw = make_sweep(PAPER / "step.yaml", {"plant.quadratic_damping": [-41.8985, -1e4]}, seeds=1,
                     overrides=["controller.u_max=1e5"])
     result = run_sweep(sw, tmp_path, workers=1)
-    assert [r["status"] for r in result.rows] == ["ok", "unstable"]
+    assert [r["status"] for r in result.rows] == ["ok", "diverged"]
+    assert result.rows[0]["diverged_at"] == "" and 0.0 < float(result.rows[1]["diverged_at"]) < 400.0
     assert result.summary[1]["runs_ok"] == 0
 
 

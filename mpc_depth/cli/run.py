@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
+from . import EXIT_CHECK_FAILED, SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
 
 METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
     ("alpha", "α", "{:.4g}"), ("beta", "β", "{:.4g}"), ("solver", "solver", "{}"),
@@ -96,6 +96,17 @@ def run(
         plot_run(out_dir)
         written += ", trajectory.png"
     err_console.print(f"wrote {out_dir}/{written}", highlight=False)
+    from ..experiment import diverged
+    from ..loopcore import RUNAWAY_ERROR, RUNAWAY_SPEED
+
+    gone = diverged(result)
+    if gone:
+        for name, t in gone:
+            err_console.print(f"error: variant {name!r} diverged at t = {t:.3f} s: its state left |z − r| ≤ "
+                              f"{RUNAWAY_ERROR:g} m, |v| ≤ {RUNAWAY_SPEED:g} m/s or was not finite, so the loop stopped "
+                              "there (its metrics are NaN; trajectory.csv says 'diverged' from that sample on)",
+                              highlight=False, markup=False)
+        raise typer.Exit(EXIT_CHECK_FAILED)
 
 
 def _warn_unstable(sc) -> None:
