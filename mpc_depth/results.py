@@ -17,7 +17,7 @@ import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from .errors import OutputExistsError
+from .errors import MpcDepthError, OutputBusyError, OutputError, OutputExistsError
 
 # columns holding wall-clock measurements: they differ from run to run, so they are written only
 # when asked for (`--timing`) and the files stay byte-identical otherwise
@@ -147,39 +147,79 @@ def write_run(out_dir: Path, result, *, source: str | None = None, overrides: Se
     })
 
 
+LOCK_NAME = ".mpc-depth.lock"  # in every output folder: held (flock) by the command writing into it
+_HELD: dict[str, object] = {}  # this process's locks, released when it exits (or is killed)
+
+
+def lock_output_dir(path: Path) -> None:
+    """Hold the folder's lock for the rest of this process, so that no second command writes into
+    it at the same time (a second one is refused, naming the first). Re-entrant in one process."""
+    import fcntl
+
+    key = str(Path(path).resolve())
+    if key in _HELD:
+        return
+    try:
+        fh = open(Path(path) / LOCK_NAME, "a+", encoding="utf-8")
+    except OSError as exc:
+        raise OutputError(f"cannot write into the output folder {path}: {exc.strerror or exc}") from None
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        who = fh.read().strip() or "another process"
+        fh.close()
+        raise OutputBusyError(f"output folder {path} is in use by another mpc-depth command ({who}); wait for it "
+                              "to finish, or give another --out") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"pid {os.getpid()}\n")
+    fh.flush()
+    _HELD[key] = fh
+
+
+def _contents(path: Path) -> list[Path]:
+    return [p for p in path.iterdir() if p.name != LOCK_NAME]
+
+
 def prepare_output_dir(path: Path, force: bool, stale: Sequence[str] = ()) -> Path:
-    """Create the output folder; refuse an existing non-empty one unless `force` (then the files
-    named in `stale`, which this command writes, are removed first, so none is left from before)."""
+    """Create the output folder and hold its lock; refuse an existing non-empty one unless `force`
+    (then the files named in `stale`, which this command writes, are removed first, so none is
+    left from before)."""
     path = Path(path)
     try:
         if path.exists() and not path.is_dir():
             raise OutputExistsError(f"output folder {path} is a file; give --out a folder")
-        if path.exists() and any(path.iterdir()) and not force:
-            raise OutputExistsError(f"output folder {path} exists already; pass --force to write into it, or --out another")
         path.mkdir(parents=True, exist_ok=True)
+        lock_output_dir(path)
+        if _contents(path) and not force:
+            raise OutputExistsError(f"output folder {path} exists already; pass --force to write into it, or --out another")
         for name in stale:
             (path / name).unlink(missing_ok=True)
     except OSError as exc:
-        if isinstance(exc, OutputExistsError):
+        if isinstance(exc, MpcDepthError):
             raise
-        raise OutputExistsError(f"cannot use {path} as the output folder: {exc.strerror or exc}") from None
+        raise OutputError(f"cannot use {path} as the output folder: {exc.strerror or exc}") from None
     return path
 
 
 def new_output_dir(base: Path) -> Path:
     """A folder that did not exist: `base`, else base-2, base-3, … (made atomically, so runs started
-    in the same second, or in parallel, never share one)."""
+    in the same second, or in parallel, never share one), its lock held."""
     base = Path(base)
     for i in range(1, 10_000):
         path = base if i == 1 else base.with_name(f"{base.name}-{i}")
         try:
             path.mkdir(parents=True)
+            lock_output_dir(path)
             return path
         except FileExistsError:
             continue
         except OSError as exc:
-            raise OutputExistsError(f"cannot create the output folder {path}: {exc.strerror or exc}") from None
-    raise OutputExistsError(f"no free output folder beside {base}")
+            if isinstance(exc, MpcDepthError):
+                raise
+            raise OutputError(f"cannot create the output folder {path}: {exc.strerror or exc}") from None
+    raise OutputError(f"no free output folder beside {base}")
 
 
 def output_dir(out: Path | None, default: Path, force: bool, stale: Sequence[str] = ()) -> Path:

@@ -639,11 +639,18 @@ def _check_nodes(node: yaml.Node, path: tuple, seen: set[int]) -> list[str]:
     return problems
 
 
+MAX_FILE_CHARS = 10_000_000
+
+
 def _parse_yaml(text: str, label: str, path: tuple = ()) -> Any:
     """Safe-load one YAML document; refused tags and duplicate keys are reported with their field
     path (`path` is where the text goes) before anything is constructed."""
-    loader = _Loader(text)
+    if len(text) > MAX_FILE_CHARS:
+        raise ScenarioError(f"{label}: {len(text):,} characters; a scenario or sweep file is at most "
+                            f"{MAX_FILE_CHARS:,}")
+    loader = None
     try:
+        loader = _Loader(text)  # refuses control characters (YAML's printable set)
         node = loader.get_single_node()
         if node is None:
             return None
@@ -658,9 +665,12 @@ def _parse_yaml(text: str, label: str, path: tuple = ()) -> Any:
     except (yaml.YAMLError, ValueError, TypeError, OverflowError) as exc:
         if isinstance(exc, ScenarioError):
             raise
-        raise ScenarioError(f"{label}: cannot read the YAML: {exc}") from None
+        raise ScenarioError(f"{label}: cannot read the YAML: {' '.join(str(exc).split())}") from None
+    except RecursionError:
+        raise ScenarioError(f"{label}: the YAML is nested too deeply (a scenario is a few levels deep)") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def parse_value(text: str, label: str = "value") -> Any:
@@ -721,6 +731,8 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<dict>", override
 def _validate(data: dict[str, Any], label: str, path: Path | None, overrides: list[Any]) -> Scenario:
     try:
         scenario = Scenario.model_validate(data)
+    except RecursionError:
+        raise ScenarioError(f"{label}: nested too deeply (a scenario is a few levels deep)") from None
     except ValidationError as exc:
         hints = [(_split_path(o)[0], o) for o in overrides if isinstance(o, str)]
         _scenario_error([f"{label}: {line}{_override_hint(segs, hints)}" for segs, line in _format_errors(exc)])

@@ -35,6 +35,7 @@ PARETO_FIELDS = {"x", "y"}
 SUMMARY_METRICS = ["energy", "reduction_pct", "energy_j", "reduction_j_pct", "mean_power_w", "mean_abs_error",
                    "max_abs_error", "mean_abs_error_steady", "mean_abs_error_true", "max_abs_error_true",
                    "mean_abs_error_steady_true", "settling_time", "saturated_fraction", "solver_failures"]
+MAX_ROWS = 5_000_000  # rows of one sweep (cells × seeds); each row is kept in memory at the end
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 
@@ -72,6 +73,10 @@ def _space(kind: str, a, b, n, where: str) -> list[float]:
             raise ScenarioError(f"{where}: {what} must be a finite number; found {v!r}")
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ScenarioError(f"{where}: count must be a whole number >= 1 (an empty range has no cells); found {n!r}")
+    if n > MAX_ROWS:
+        from .errors import ProblemTooLargeError
+
+        raise ProblemTooLargeError(f"{where}: {n:,} values; a sweep holds at most {MAX_ROWS:,} rows")
     values = np.linspace(a, b, n) if kind == "linspace" else np.logspace(a, b, n)
     return [float(v) for v in values]
 
@@ -214,11 +219,17 @@ class Sweep:
         return scenario_from_dict(self.base, str(self.base_path), list(values.items()))
 
     def fingerprint(self) -> str:
-        """A hash of everything that determines the rows: a resumed sweep must match it."""
+        """A hash of everything that determines the rows (each row carries it as `sweep_id`): a
+        resumed sweep must match it."""
+        cached = self.__dict__.get("_fingerprint")
+        if cached is not None:
+            return cached
         blob = json.dumps({"base": self.base, "axes": self.axes, "seeds": self.seeds, "root": self.root_seed,
                            "variant": self.variant, "baseline": self.baseline, "noise": self.noise_streams},
                           sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        value = hashlib.sha256(blob.encode()).hexdigest()[:16]
+        object.__setattr__(self, "_fingerprint", value)
+        return value
 
     @property
     def run_names(self) -> list[str]:
@@ -277,6 +288,10 @@ def make_sweep(base_path: str | Path, axes: dict[str, list], *, seeds: int | lis
     if isinstance(seeds, int):
         if seeds < 1:
             raise ScenarioError(f"{label}: seeds: must be >= 1 (zero seeds runs nothing); found {seeds}")
+        if seeds > MAX_ROWS:
+            from .errors import ProblemTooLargeError
+
+            raise ProblemTooLargeError(f"{label}: seeds: {seeds:,}; a sweep holds at most {MAX_ROWS:,} rows")
         seeds = list(range(seeds))
     if any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         raise ScenarioError(f"{label}: seeds: seed indices must be distinct whole numbers >= 0; found {seeds!r}")
@@ -296,6 +311,17 @@ def make_sweep(base_path: str | Path, axes: dict[str, list], *, seeds: int | lis
             raise ScenarioError(f"{label}: pareto: {metric!r} is not a metric column; allowed: {', '.join(SUMMARY_METRICS)}")
     if not axes:
         raise ScenarioError(f"{label}: grid: give at least one field to sweep")
+    n_rows = math.prod(len(v) for v in axes.values()) * len(seeds)
+    if n_rows > MAX_ROWS:
+        from .errors import ProblemTooLargeError
+
+        raise ProblemTooLargeError(f"{label}: {' × '.join(f'{len(v):,}' for v in axes.values())} cells × {len(seeds):,} "
+                                   f"seeds = {n_rows:,} rows; a sweep holds at most {MAX_ROWS:,} (its rows and "
+                                   "summaries are kept in memory): split it, or use fewer values")
+    if "seed" in axes:
+        raise ScenarioError(f"{label}: grid: seed cannot be a grid field: a sweep's noise seeds come from its seeds "
+                            "and root_seed (every row's seed column holds the one it ran); sweep seeds with "
+                            "seeds: N (--seeds N) or seeds: [indices]")
     sweep = Sweep(name=name or f"{scenario.name}-sweep", base_path=base_path, base=base, axes=axes, seeds=list(seeds),
                   root_seed=root_seed, variant=variant, baseline=baseline, noise_streams=noise_streams,
                   pareto_x=pareto_x, pareto_y=pareto_y, source=label, description=description)
@@ -324,7 +350,7 @@ def _check_cells(sweep: Sweep, label: str) -> None:
 
 
 def row_columns(sweep: Sweep) -> list[str]:
-    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant", "path"]
+    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant", "path", "sweep_id"]
             + [c for c in COLUMNS + EXTRA_COLUMNS if c != "controller"])
 
 
@@ -345,7 +371,7 @@ def _row_status(traj, metrics) -> str:
 
 def _row(sweep: Sweep, cell: int, seed_index: int, path: str) -> dict[str, Any]:
     return {"cell": cell, "seed_index": seed_index, **sweep.cells[cell], "status": "ok", "error": "",
-            "variant": sweep.variant, "path": path}
+            "variant": sweep.variant, "path": path, "sweep_id": sweep.fingerprint()}
 
 
 def _fill_row(row: dict, sweep: Sweep, scenario, trajectories, seed, computed=None) -> dict:
@@ -477,6 +503,22 @@ def _pin_blas_threads() -> None:
         os.environ[var] = "1"
 
 
+def _worker_init(parent: int) -> None:
+    """A sweep worker: one BLAS thread, and it ends itself when the main process is gone (killed
+    with SIGKILL, say), so that no orphan keeps computing."""
+    import threading
+    import time
+
+    _pin_blas_threads()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="mpc-depth-parent-watch").start()
+
+
 # ---------------------------------------------------------------------------------------------
 # the CSV: append as rows finish, resume from what is there
 
@@ -576,11 +618,17 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> N
     _pin_blas_threads()  # inherited by the spawned workers: one BLAS thread each
     try:
         ctx = mp.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pin_blas_threads) as pool:
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                                    initargs=(os.getpid(),)) as pool:
             futures = [pool.submit(chunk_output, sweep, chunk, timing) for chunk in _chunks(tasks, chunk_size)]
             try:
                 for fut in cf.as_completed(futures):
                     on_chunk(*fut.result())
+            except cf.process.BrokenProcessPool:
+                from .errors import WorkerLostError
+
+                raise WorkerLostError("a sweep worker process died (killed, or out of memory); the rows it had "
+                                      "finished are in sweep.csv") from None
             except BaseException:
                 for f in futures:
                     f.cancel()
@@ -593,6 +641,32 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> N
                 os.environ[v] = old
 
 
+SCHEDULER_TIMEOUT = 15.0  # s for a Dask scheduler to answer, handshake included
+
+
+def _connect(Client, address: str):
+    """A Dask client of the scheduler at `address`, or ScenarioError within SCHEDULER_TIMEOUT: a
+    listener that is not Dask (which never completes the handshake) must not hang the sweep."""
+    import threading
+
+    box: dict = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = Client(address, timeout=SCHEDULER_TIMEOUT)
+        except BaseException as exc:  # handed to the caller below, which reports it
+            box["error"] = exc
+
+    thread = threading.Thread(target=connect, daemon=True, name="mpc-depth-dask-connect")
+    thread.start()
+    thread.join(SCHEDULER_TIMEOUT + 2.0)
+    if "client" in box:
+        return box["client"]
+    why = f"{type(box['error']).__name__}: {box['error']}" if "error" in box else f"no answer within {SCHEDULER_TIMEOUT:g} s"
+    raise ScenarioError(f"--scheduler {address}: cannot reach a Dask scheduler there ({' '.join(why.split())}); "
+                        "give the address of a running dask scheduler as tcp://HOST:PORT")
+
+
 def _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size, timing) -> None:
     try:
         from dask.distributed import Client, as_completed
@@ -601,11 +675,7 @@ def _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size, timing) -> None
 
         raise SolverNotInstalledError("--scheduler needs dask.distributed: pip install 'mpc-depth[dask]'") from None
     if isinstance(scheduler, str):
-        try:
-            client = Client(scheduler, timeout=10)
-        except (OSError, ValueError, TypeError) as exc:
-            raise ScenarioError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({exc}); "
-                                "give its address as tcp://HOST:PORT") from None
+        client = _connect(Client, scheduler)
     else:
         client = scheduler
     try:
@@ -652,28 +722,48 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
     `out_dir` must exist. Without `resume`, sweep.csv must not exist yet. `on_start(todo, done)`
     is called once the pending work is known, `on_progress(n)` after each n new rows are written.
     """
-    from .results import provenance, write_json
+    from .results import atomic_write_text, csv_text, lock_output_dir, provenance, write_json
 
     out_dir = Path(out_dir)
     csv_path = out_dir / "sweep.csv"
     meta_path = out_dir / "sweep.json"
     columns = row_columns(sweep)
-    if resume and meta_path.exists():
-        previous = json.loads(meta_path.read_text())
-        if previous.get("fingerprint") != sweep.fingerprint():
-            raise ScenarioError(f"{meta_path}: this folder holds a different sweep (the base, grid or seeds changed); "
-                                "resume it with the same sweep, or use another --out")
-    elif csv_path.exists() and not resume:
+    lock_output_dir(out_dir)  # one command at a time in a sweep folder (a second --resume is refused)
+    if not resume and csv_path.exists():
         raise ScenarioError(f"{csv_path} exists; pass --resume to complete it, or --force to start again")
+    done = []
+    if resume:
+        if meta_path.exists():
+            try:
+                previous = json.loads(meta_path.read_text(encoding="utf-8"))
+            except (ValueError, UnicodeDecodeError) as exc:
+                raise ScenarioError(f"{meta_path}: not a sweep.json this tool wrote ({exc}); the rows of sweep.csv "
+                                    "carry the sweep's fingerprint, so delete sweep.json to resume from them") from None
+            if not isinstance(previous, dict) or previous.get("fingerprint") != sweep.fingerprint():
+                raise ScenarioError(f"{meta_path}: this folder holds a different sweep (the base, grid or seeds "
+                                    "changed); resume it with the same sweep, or use another --out")
+        done = read_rows(csv_path, columns)
+        other = {r["sweep_id"] for r in done} - {sweep.fingerprint()}
+        if other:
+            raise ScenarioError(f"{csv_path}: its rows belong to a different sweep (sweep_id {', '.join(sorted(other))}, "
+                                f"this one is {sweep.fingerprint()}); resume it with the same sweep, or use another --out")
+        for r in done:
+            try:
+                cell, seed_index = int(r["cell"]), int(r["seed_index"])
+            except ValueError:
+                raise ScenarioError(f"{csv_path}: a row's cell or seed_index is not a number "
+                                    f"({r['cell']!r}, {r['seed_index']!r}); the file is damaged") from None
+            if not (0 <= cell < len(sweep.cells) and seed_index in sweep.seeds):
+                raise ScenarioError(f"{csv_path}: a row names cell {cell}, seed {seed_index}, which this sweep does "
+                                    "not have; the file is damaged or from another sweep")
     write_json(meta_path, {"name": sweep.name, "source": sweep.source, "base": str(sweep.base_path),
                            "axes": sweep.axes, "seeds": sweep.seeds, "root_seed": sweep.root_seed,
                            "noise_streams": sweep.noise_streams, "variant": sweep.variant, "baseline": sweep.baseline,
                            "fingerprint": sweep.fingerprint(), **provenance()})
-    done = read_rows(csv_path, columns) if resume else []
     if resume and csv_path.exists():
-        # drop a torn last line for good before appending after it
-        from .results import atomic_write_text, csv_text
-
+        # drop a torn last line (and any duplicate) for good before appending after it
+        unique = {(r["cell"], r["seed_index"]): r for r in done}
+        done = list(unique.values())
         atomic_write_text(csv_path, csv_text(columns, ([r[c] for c in columns] for r in done)))
     todo = pending_tasks(sweep, done)
     if on_start is not None:
@@ -693,6 +783,13 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
         writer.close()
     result = finish_sweep(sweep, out_dir, ran=len(todo))
     result.single_reasons = reasons
+    keys = {(int(r["cell"]), int(r["seed_index"])) for r in result.rows}
+    if len(result.rows) != sweep.n_runs or len(keys) != sweep.n_runs:
+        from .errors import IncompleteResultError
+
+        raise IncompleteResultError(f"{csv_path} holds {len(result.rows)} rows ({len(keys)} distinct) where the sweep has "
+                                    f"{sweep.n_runs} (cells × seeds); the summaries are of what is there. Complete it "
+                                    "with --resume")
     return result
 
 

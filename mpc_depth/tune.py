@@ -184,6 +184,10 @@ def tune(base_path: str | Path, max_error: float, out_dir: str | Path, *, seeds:
         lo, hi = best.beta, above[0].beta
         for _ in range(bisections):
             mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * hi
+            if not lo < mid < hi or (hi - lo) <= BETA_RTOL * hi:  # β has stopped changing: converged
+                notes.append(f"α = {alpha:.4g}: β converged to {lo:.6g} (its bracket is within {BETA_RTOL:g} of β); "
+                             "no more bisections")
+                break
             n_probe += 1
             if progress:
                 progress(f"bisection {n_probe}: α = {alpha:.4g}, β = {mid:.4g}")
@@ -203,6 +207,9 @@ def tune(base_path: str | Path, max_error: float, out_dir: str | Path, *, seeds:
     return TuneResult(scenario.name, variant, metric, energy_metric, float(max_error), seed_list,
                       [noise_seed(root_seed, j) for j in seed_list], root_seed, points, choice, reference,
                       tune_alpha, notes)
+
+
+BETA_RTOL = 1e-6  # bisection on β stops once its bracket is this narrow, relative to β
 
 
 def write_tune(out_dir: str | Path, result: TuneResult) -> None:

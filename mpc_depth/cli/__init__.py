@@ -15,7 +15,8 @@ from typing import Annotated, Optional
 import typer
 from rich.console import Console
 
-from ..errors import MpcDepthError, OutputExistsError, ScenarioError, SolverFailedError, SolverNotInstalledError, SolverOptionError
+from ..errors import (DivergedError, IncompleteResultError, MpcDepthError, OutputError, ProblemTooLargeError,
+                      ScenarioError, SolverFailedError, SolverNotInstalledError, SolverOptionError, WorkerLostError)
 from ..plots import PlotUnavailableError
 
 app = typer.Typer(
@@ -48,20 +49,14 @@ def default_out_dir(name: str, suffix: str = "") -> Path:
     return Path("runs") / f"{name}{'-' + suffix if suffix else ''}-{stamp}"
 
 
-def load_scenario_file(path: Path, overrides: list[str] | None):
-    """The validated scenario, with every variant's QP back-end set up once, so that a misspelt or
-    mistyped solver option or a missing back-end is reported here, with the file and the variant."""
-    from ..controller import EnergyMPC
+def load_scenario_file(path: Path, overrides: list[str] | None, runs: int = 1):
+    """The validated and fully checked scenario (check.check_scenario: every variant's back-end set
+    up with its options, the size estimated), so that every command reports a bad input the same way."""
+    from ..check import check_scenario
     from ..scenario import load_scenario
-    from ..simulate import design_from_scenario
 
     sc = load_scenario(path, overrides or [])
-    model = design_from_scenario(sc)
-    for name, settings in sc.variants():
-        try:
-            EnergyMPC.from_settings(model, settings)
-        except (SolverOptionError, SolverNotInstalledError) as exc:
-            raise type(exc)(f"{path}: variant {name!r} (solver {settings.solver}): {exc}") from None
+    check_scenario(sc, str(path), runs=runs)
     return sc
 
 
@@ -81,16 +76,27 @@ def _options(
     """Energy-aware model predictive control of an AUV's depth (Yao et al., Sensors 2019): run YAML scenarios, compare conventional and energy-aware MPC, compare QP back-ends, sweep α and β."""
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt  # SIGTERM ends a command as Ctrl-C does: finished files kept, the same message
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: map the library's errors onto exit codes, never a traceback for bad input."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         code = app(args=argv, standalone_mode=False)  # click returns typer.Exit's code here
         sys.exit(code or 0)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
-    except (ScenarioError, SolverNotInstalledError, SolverOptionError, OutputExistsError, PlotUnavailableError) as exc:
+    except (ScenarioError, SolverNotInstalledError, SolverOptionError, OutputError, PlotUnavailableError,
+            ProblemTooLargeError, WorkerLostError) as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(EXIT_BAD_INPUT)
+    except (DivergedError, IncompleteResultError) as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        sys.exit(EXIT_CHECK_FAILED)
     except SolverFailedError as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(EXIT_SOLVER_FAILED)
@@ -100,6 +106,14 @@ def main(argv: list[str] | None = None) -> None:
     except MpcDepthError as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(1)
+    except MemoryError:
+        sys.stderr.write("error: out of memory: the problem is too large for this machine (fewer cells, "
+                         "samples or a shorter horizon)\n")
+        sys.exit(EXIT_BAD_INPUT)
+    except OSError as exc:  # a full disk, a folder that cannot be written, a broken worker pool
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        sys.stderr.write(f"error: {exc.strerror or exc}{where}\n")
+        sys.exit(EXIT_BAD_INPUT)
     except typer.Abort:
         sys.stderr.write("aborted\n")
         sys.exit(EXIT_INTERRUPTED)

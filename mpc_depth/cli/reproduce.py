@@ -11,7 +11,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from . import app, default_out_dir, err_console, out_console
+from . import load_scenario_file, app, default_out_dir, err_console, out_console
 
 PAPER_SCENARIOS = ("step.yaml", "sine.yaml", "triangle.yaml")
 
@@ -46,6 +46,8 @@ def reproduce(
     if missing:
         raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (run from the project folder, or point --paper-dir at them)",
                                  param_hint="--paper-dir")
+    for name in PAPER_SCENARIOS:  # every input checked before any work
+        load_scenario_file(paper_dir / name, [], runs=seeds)
     out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, ("tables.md", "tables.csv"))
     progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                         TextColumn("ETA"), TimeRemainingColumn(), console=err_console)

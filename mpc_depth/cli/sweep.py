@@ -10,7 +10,8 @@ from typing import Annotated, Optional
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from . import EXIT_INTERRUPTED, SetOption, app, default_out_dir, err_console, out_console
+from . import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED, SetOption, app, default_out_dir, err_console, out_console
+from ..errors import IncompleteResultError, OutputBusyError, WorkerLostError
 
 SWEEP_OUTPUTS = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
 
@@ -64,6 +65,9 @@ def sweep(
         from dataclasses import replace
 
         sw = replace(sw, fast=False)
+    from ..check import check_sweep
+
+    check_sweep(sw)
     if workers < 1:
         raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
     if resume and out is None:
@@ -74,6 +78,9 @@ def sweep(
         out_dir = Path(out)
         if not (out_dir / "sweep.csv").exists():
             raise ScenarioError(f"{out_dir}: no sweep.csv to resume")
+        from ..results import lock_output_dir
+
+        lock_output_dir(out_dir)
     else:
         out_dir = output_dir(out, default_out_dir(sw.name), force, SWEEP_OUTPUTS)
 
@@ -106,6 +113,17 @@ def sweep(
         err_console.print(f"interrupted after {state['done']} new rows; sweep.csv holds every finished row. "
                           f"Complete it with: {_resume_command(out_dir)}", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_INTERRUPTED)
+    except IncompleteResultError as exc:
+        err_console.print(f"error: {exc}: {_resume_command(out_dir)}", highlight=False, soft_wrap=True, markup=False)
+        raise typer.Exit(EXIT_CHECK_FAILED)
+    except (WorkerLostError, OSError) as exc:
+        if isinstance(exc, OutputBusyError):
+            raise
+        what = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        where = f" ({exc.filename})" if isinstance(exc, OSError) and exc.filename else ""
+        err_console.print(f"error: {what}{where}; sweep.csv holds every finished row. Once the cause is fixed, "
+                          f"complete it with: {_resume_command(out_dir)}", highlight=False, soft_wrap=True, markup=False)
+        raise typer.Exit(EXIT_BAD_INPUT)
     elapsed = time.perf_counter() - state["t0"]
     if plot and result.front:
         _plot_pareto(sw, out_dir, result)

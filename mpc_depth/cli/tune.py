@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, out_console
+from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, out_console
 
 
 def _grid(text: str | None, option: str):
@@ -47,13 +47,12 @@ def tune(
     A coarse sweep over β (0 and a log grid), then bisection on β at the budget's boundary; the same noise seeds for every point. Prints the choice and the energy saved against β = 0, and writes tune.csv (every point), tune.json (the choice) and the sweeps' files. Exit 1 if no point meets the budget.
     """
     from ..results import output_dir
-    from ..scenario import load_scenario
     from ..tune import tune as run_tune
     from ..tune import write_tune
 
     if workers < 1:
         raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
-    sc = load_scenario(scenario, set_ or [])
+    sc = load_scenario_file(scenario, set_ or [])
     out_dir = output_dir(out, default_out_dir(sc.name, "tune"), force)
     with err_console.status(f"tuning {sc.name} …") as status:
         result = run_tune(scenario, max_error, out_dir, seeds=seeds, root_seed=root_seed, metric=metric,

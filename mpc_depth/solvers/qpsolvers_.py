@@ -36,6 +36,16 @@ class QpsolversBackend:
         self._qpsolvers = qpsolvers
         self._H = qp.H
         self._G = np.vstack([qp.A, -qp.A])
+        if self._options:  # the options checked by the solver itself, on this QP from rest
+            from ..errors import SolverOptionError
+
+            lower, upper = qp.bounds(0.0)
+            problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))
+            try:
+                qpsolvers.solve_problem(problem, solver=self._solver, **self._options)
+            except Exception as exc:  # each solver raises its own kind for a bad option
+                raise SolverOptionError(f"controller.solver_options: {self.name} refused {self._options}: "
+                                        f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Solution:
         qps = self._qpsolvers

@@ -1,0 +1,104 @@
+"""The one full check of a scenario that every command runs before any work.
+
+Validation (scenario.py) says a file is well formed; this says it can run here: every variant's QP
+back-end is set up with its options (a misspelt option, a value the solver refuses, a back-end
+that is not installed), and the problem's size is estimated and refused when it is far beyond
+this machine. Commands call `check_scenario` (run, validate, compare-solvers, stability, tune,
+reproduce) or `check_sweep` (every distinct back-end setting of a sweep's cells), so the same bad
+input gives the same error, and the same exit code, from all of them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+from .errors import ProblemTooLargeError, SolverNotInstalledError, SolverOptionError
+
+MAX_SECONDS = 7 * 24 * 3600.0  # a week of computing, estimated: beyond that a command is refused
+STEP_SECONDS = 2e-6  # plant and loop per sample of one run (the one-run path, with margin)
+FLOP_SECONDS = 2e-9  # per floating-point operation of the controller
+
+
+def memory_bytes() -> int:
+    """This machine's physical memory."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 8 << 30
+
+
+def estimate(n_samples: int, p: int, m: int, runs: int = 1) -> tuple[float, float]:
+    """(bytes, seconds) of `runs` closed loops of n samples with horizons p, m, roughly: the
+    prediction and QP matrices and the recorded samples in memory; per sample the loop and the
+    controller's work (matrix products of order p·m and m², an active-set solve of order m³)."""
+    matrices = 8.0 * (4 * p * m + 4 * m * m + 2 * p)
+    record = 8.0 * 16 * n_samples
+    flops = 4.0 * p * m + 2.0 * m * m + (m ** 3) / 3.0
+    return matrices + record, runs * n_samples * (STEP_SECONDS + FLOP_SECONDS * flops)
+
+
+def _size(label: str, what: str, n_samples: int, p: int, m: int, runs: int) -> None:
+    nbytes, seconds = estimate(n_samples, p, m, runs)
+    limit = memory_bytes() // 2
+    if nbytes > limit or seconds > MAX_SECONDS:
+        raise ProblemTooLargeError(
+            f"{label}: {what} is far beyond this machine: {n_samples:,} samples, p = {p:,}, m = {m:,}, {runs:,} "
+            f"run{'s' if runs != 1 else ''} need about {nbytes / 2**30:,.1f} GiB (this machine: "
+            f"{memory_bytes() / 2**30:,.0f} GiB) and {seconds / 3600:,.1f} h of computing (the limit: "
+            f"{MAX_SECONDS / 3600:,.0f} h); shorten the run, the horizons or the grid")
+
+
+def check_backend(settings, model, label: str, variant: str) -> None:
+    """Set up the variant's back-end with its options on its QP; errors name file and variant."""
+    from .controller import EnergyMPC
+
+    try:
+        EnergyMPC.from_settings(model, settings)
+    except (SolverOptionError, SolverNotInstalledError) as exc:
+        raise type(exc)(f"{label}: variant {variant!r} (solver {settings.solver}): {exc}") from None
+
+
+def check_scenario(scenario, label: str | None = None, runs: int = 1) -> None:
+    """The full check of a validated scenario, for `runs` closed loops of each variant."""
+    from .simulate import design_from_scenario
+
+    label = label or scenario.source or scenario.name
+    variants = scenario.variants()
+    for name, s in variants:
+        _size(label, f"variant {name!r}", scenario.n_samples, s.prediction_horizon, s.control_horizon,
+              runs * len(variants))
+    model = design_from_scenario(scenario)
+    for name, s in variants:
+        check_backend(s, model, label, name)
+
+
+def check_sweep(sweep) -> None:
+    """Every distinct back-end setting (solver, options, horizons) among the sweep's cells set up
+    once, and the whole sweep's size estimated."""
+    from .simulate import design_from_scenario
+
+    seen: set = set()
+    total_seconds = 0.0
+    first = sweep.cell_scenario(0)
+    for cell in range(len(sweep.cells)):
+        sc = sweep.cell_scenario(cell)
+        settings = dict(sc.variants())
+        for name in sweep.run_names:
+            s = settings[name]
+            key = (s.solver, json.dumps(s.solver_options, sort_keys=True, default=str), s.prediction_horizon,
+                   s.control_horizon, s.state)
+            if key in seen:
+                continue
+            seen.add(key)
+            _size(sweep.source, f"cell {cell}, variant {name!r}", sc.n_samples, s.prediction_horizon,
+                  s.control_horizon, 1)
+            check_backend(s, design_from_scenario(sc), f"{sweep.source}: grid cell {cell}", name)
+    s = first.variant(sweep.variant)
+    _, per_run = estimate(first.n_samples, s.prediction_horizon, s.control_horizon, 1)
+    total_seconds = per_run * sweep.n_runs * len(sweep.run_names)
+    if total_seconds > MAX_SECONDS * max(1, os.cpu_count() or 1):
+        raise ProblemTooLargeError(
+            f"{sweep.source}: {sweep.n_runs:,} runs × {len(sweep.run_names)} variants of {first.n_samples:,} samples "
+            f"need about {total_seconds / 3600:,.0f} h of computing on the one-run path; the limit is "
+            f"{MAX_SECONDS / 3600:,.0f} h per core: shrink the grid or the seeds")
