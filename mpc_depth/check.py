@@ -78,9 +78,10 @@ def check_sweep(sweep) -> None:
     once, and the whole sweep's size estimated."""
     from .simulate import design_from_scenario
 
-    seen: set = set()
-    total_seconds = 0.0
     first = sweep.cell_scenario(0)
+    base = sweep._base_scenario or first
+    check_scenario(base, str(sweep.base_path))  # what every cell shares, in the words `run` uses
+    seen: set = set()
     for cell in range(len(sweep.cells)):
         sc = sweep.cell_scenario(cell)
         settings = dict(sc.variants())

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ScenarioError
+from .errors import MpcDepthError, ScenarioError
 from .metrics import COLUMNS, EXTRA_COLUMNS
 
 SWEEP_FIELDS = {"name", "description", "base", "set", "grid", "seeds", "root_seed", "variant", "noise_streams", "pareto"}
@@ -90,7 +90,9 @@ def _parse_axis_text(text: str, where: str) -> list:
             return _space("linspace", float(parts[0]), float(parts[1]), int(parts[2]), where)
         if len(parts) == 4 and parts[0] in ("log", "logspace"):
             return _space("logspace", float(parts[1]), float(parts[2]), int(parts[3]), where)
-    except ValueError:
+    except ValueError as exc:
+        if isinstance(exc, MpcDepthError):
+            raise
         raise ScenarioError(f"{where}: expected start:stop:count (e.g. 0:0.01:11) or log:a:b:n; found {text!r}") from None
     if ":" in text and "," not in text and not text.startswith("qpsolvers:"):
         raise ScenarioError(f"{where}: expected start:stop:count (e.g. 0:0.01:11) or log:a:b:n; found {text!r}")

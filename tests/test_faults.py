@@ -81,3 +81,253 @@ def test_run_exits_1_naming_the_diverged_variant(tmp_path, solver):
     assert res.returncode == 1, res.stderr
     assert "variant 'energy' diverged at t = " in res.stderr and "Traceback" not in res.stderr
     assert (tmp_path / "r" / "metrics.csv").exists()  # the results are written, and said to be what they are
+
+
+# ---------------------------------------------------------------------------------------------
+# the command line under faults: every one a clear exit, nothing lost, nothing left running
+
+import os
+import signal
+import socket
+import threading
+import time
+
+TIMEOUT = 120 * float(os.environ.get("MPC_DEPTH_TEST_TIME_FACTOR", "1"))
+
+
+def cli(*args, **kw):
+    return subprocess.run([ENTRY, *map(str, args)], capture_output=True, text=True, timeout=TIMEOUT, **kw)
+
+
+def small_sweep_args(out):
+    return ["sweep", PAPER / "sine.yaml", "--grid", "controller.beta=0,1e-4,1e-3", "--out", out, "--workers", "1",
+            "--no-plot"]
+
+
+def test_a_second_command_into_a_busy_folder_is_refused(tmp_path):
+    from mpc_depth.results import lock_output_dir
+
+    out = tmp_path / "busy"
+    out.mkdir()
+    lock_output_dir(out)  # this process is "another command" writing there
+    for args in (["run", PAPER / "step.yaml", "--out", out, "--force"], small_sweep_args(out) + ["--force"]):
+        res = cli(*args)
+        assert res.returncode == 2, res.stderr
+        assert "in use by another mpc-depth command" in res.stderr and f"pid {os.getpid()}" in res.stderr
+
+
+def test_two_runs_started_into_one_new_folder_one_wins(tmp_path):
+    out = tmp_path / "same"
+    procs = [subprocess.Popen([ENTRY, "run", str(PAPER / "step.yaml"), "--out", str(out)], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    codes = sorted(p.wait(timeout=TIMEOUT) for p in procs)
+    assert codes == [0, 2]  # the other is refused: the folder is busy or already holds a run
+
+
+def test_concurrent_resume_is_refused(tmp_path):
+    from mpc_depth.results import lock_output_dir
+
+    out = tmp_path / "s"
+    assert cli(*small_sweep_args(out)).returncode == 0
+    lock_output_dir(out)
+    res = cli(*small_sweep_args(out), "--resume")
+    assert res.returncode == 2 and "in use" in res.stderr
+
+
+def test_resume_without_sweep_json_still_refuses_a_changed_sweep(tmp_path):
+    out = tmp_path / "s"
+    assert cli(*small_sweep_args(out)).returncode == 0
+    (out / "sweep.json").unlink()
+    changed = [a if a != "controller.beta=0,1e-4,1e-3" else "controller.beta=0,2e-4,1e-3" for a in small_sweep_args(out)]
+    res = cli(*changed, "--resume")
+    assert res.returncode == 2 and "belong to a different sweep" in res.stderr
+    res = cli(*small_sweep_args(out), "--resume")  # the same sweep resumes (nothing left to run)
+    assert res.returncode == 0, res.stderr
+
+
+def test_corrupted_resume_files(tmp_path):
+    out = tmp_path / "s"
+    assert cli(*small_sweep_args(out)).returncode == 0
+    (out / "sweep.json").write_text("{not json")
+    res = cli(*small_sweep_args(out), "--resume")
+    assert res.returncode == 2 and "not a sweep.json" in res.stderr and "Traceback" not in res.stderr
+    (out / "sweep.json").unlink()
+    lines = (out / "sweep.csv").read_text().splitlines()
+    (out / "sweep.csv").write_text("\n".join([lines[0], "x,y" + lines[1][3:]] + lines[2:]) + "\n")
+    res = cli(*small_sweep_args(out), "--resume")
+    assert res.returncode == 2 and "damaged" in res.stderr and "Traceback" not in res.stderr
+    (out / "sweep.csv").write_text("garbage,header\n1,2\n")
+    res = cli(*small_sweep_args(out), "--resume")
+    assert res.returncode == 2 and "columns do not match" in res.stderr
+
+
+def test_a_grid_over_seed_is_refused(tmp_path):
+    res = cli("sweep", PAPER / "sine.yaml", "--grid", "seed=0,1", "--out", tmp_path / "s")
+    assert res.returncode == 2 and "seed cannot be a grid field" in res.stderr
+
+
+def test_an_unwritable_output_folder(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    for out in (blocker / "below", "/proc/mpc-depth-cannot-write-here"):
+        res = cli("run", PAPER / "step.yaml", "--out", out)
+        assert res.returncode == 2, res.stderr
+        assert "error:" in res.stderr and "Traceback" not in res.stderr
+    assert [p.name for p in tmp_path.iterdir()] == ["file"]  # no temporary file left behind
+
+
+def test_control_characters_and_deep_nesting_are_errors(tmp_path):
+    cases = {"ctrl.yaml": 'name: "a\x01b"\nduration: 10\n', "deep.yaml": "a: " + "[" * 5000 + "]" * 5000 + "\n",
+             "deepmap.yaml": "a: " + "{b: " * 3000 + "1" + "}" * 3000 + "\n"}
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text)
+        res = cli("validate", tmp_path / name)
+        assert res.returncode == 2, (name, res.stderr)
+        assert f"{tmp_path / name}:" in res.stderr and "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize("args, words", [
+    (["run", PAPER / "step.yaml", "--set", "duration=1e12", "--set", "metrics.error_window=[0, 1e12]"], "far beyond"),
+    (["run", PAPER / "step.yaml", "--set", "controller.prediction_horizon=200000", "--set",
+      "controller.control_horizon=20000"], "far beyond"),
+    (["sweep", PAPER / "sine.yaml", "--grid", "controller.beta=0:1:100000000"], "at most"),
+    (["sweep", PAPER / "sine.yaml", "--grid", "controller.beta=0:1:3000", "--grid", "controller.alpha=0.01:0.5:3000"],
+     "at most"),
+])
+def test_oversized_problems_are_refused_with_the_estimate(tmp_path, args, words):
+    res = cli(*args, "--out", tmp_path / "o")
+    assert res.returncode == 2, res.stderr
+    assert words in res.stderr and "Traceback" not in res.stderr and "MemoryError" not in res.stderr
+
+
+def test_a_scheduler_that_is_not_dask_does_not_hang(tmp_path, monkeypatch):
+    pytest.importorskip("distributed")
+    from mpc_depth import sweep as sweep_module
+    from mpc_depth.errors import ScenarioError
+
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(8)
+    accepted = []
+    stop = threading.Event()
+
+    def accept():  # accepts and never answers
+        listener.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                accepted.append(listener.accept()[0])
+            except OSError:
+                pass
+
+    threading.Thread(target=accept, daemon=True).start()
+    monkeypatch.setattr(sweep_module, "SCHEDULER_TIMEOUT", 1.0)
+    sw = make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0, 1e-4]}, seeds=1)
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(ScenarioError, match="cannot reach a Dask scheduler"):
+            run_sweep(sw, tmp_path, scheduler=f"tcp://127.0.0.1:{listener.getsockname()[1]}")
+    finally:
+        stop.set()
+        listener.close()
+    assert time.monotonic() - t0 < 30
+
+
+def test_tune_stops_bisecting_once_beta_converges(tmp_path):
+    from mpc_depth.tune import tune
+
+    result = tune(PAPER / "sine.yaml", 0.05, tmp_path, seeds=1, bisections=10_000)
+    bisected = [p for p in result.points if p.stage == "bisect"]
+    assert 0 < len(bisected) < 60
+    assert any("converged" in n for n in result.notes)
+
+
+def _children(pid):
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True).stdout
+    return [int(x) for x in out.split()]
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    stat = open(f"/proc/{pid}/stat").read().split()[2] if os.path.exists(f"/proc/{pid}/stat") else "X"
+    return stat not in ("Z", "X")
+
+
+def _slow_sweep(out):
+    """A sweep on the one-run path with two workers, long enough to be interrupted."""
+    return subprocess.Popen([ENTRY, "sweep", str(PAPER / "step.yaml"), "--grid", "controller.beta=0:0.01:400",
+                             "--set", "controller.solver=daqp", "--no-fast", "--workers", "2", "--out", str(out),
+                             "--no-plot"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _workers_of(proc, n=2):
+    deadline = time.monotonic() + TIMEOUT
+    while time.monotonic() < deadline:
+        kids = [k for k in _children(proc.pid) if "resource_tracker" not in open(f"/proc/{k}/cmdline").read()]
+        if len(kids) >= n and (Path(proc.args[proc.args.index("--out") + 1]) / "sweep.csv").exists():
+            return kids
+        time.sleep(0.1)
+    raise AssertionError("the sweep's workers did not start")
+
+
+def test_a_killed_worker_is_reported_with_the_resume_command(tmp_path):
+    proc = _slow_sweep(tmp_path / "s")
+    kids = _workers_of(proc)
+    os.kill(kids[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 2, err
+    assert "worker process died" in err and "--resume" in err and "Traceback" not in err
+
+
+def test_workers_end_with_the_main_process(tmp_path):
+    proc = _slow_sweep(tmp_path / "s")
+    kids = _workers_of(proc)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_alive(k) for k in kids):
+        time.sleep(0.1)
+    assert not any(_alive(k) for k in kids)
+
+
+def test_sigterm_is_handled_like_ctrl_c(tmp_path):
+    proc = _slow_sweep(tmp_path / "s")
+    _workers_of(proc)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 130, err
+    assert "interrupted after" in err and "--resume" in err
+
+
+@pytest.mark.parametrize("bad, word", [("  solver: daqp\n  solver_options: {bogus_tol: 1}", "bogus_tol"),
+                                       ("  solver: qpsolvers:proxqp", "proxqp")])
+def test_one_bad_input_one_sentence_from_every_command(tmp_path, bad, word):
+    """A misspelt solver option gives the same exit code and the same error line from every
+    command that takes the scenario (check.check_scenario, before any work)."""
+    step = tmp_path / "paper" / "step.yaml"
+    step.parent.mkdir()
+    for name in ("step.yaml", "sine.yaml", "triangle.yaml"):
+        text = (PAPER / name).read_text()
+        if name == "step.yaml":
+            text = text.replace("  solver: closed", bad)
+            assert word in text
+        (tmp_path / "paper" / name).write_text(text)
+    runs = {
+        "run": cli("run", step, "--out", tmp_path / "r"),
+        "validate": cli("validate", step),
+        "sweep": cli("sweep", step, "--grid", "controller.beta=0,1e-4", "--out", tmp_path / "s"),
+        "tune": cli("tune", step, "--max-error", "0.06", "--out", tmp_path / "t"),
+        "compare-solvers": cli("compare-solvers", step, "--out", tmp_path / "c"),
+        "stability": cli("stability", step, "--out", tmp_path / "st"),
+        "reproduce": cli("reproduce", "--paper-dir", tmp_path / "paper", "--seeds", "1", "--out", tmp_path / "rp"),
+    }
+    lines = {}
+    for command, res in runs.items():
+        assert res.returncode == 2, (command, res.stderr)
+        [line] = [x for x in res.stderr.splitlines() if x.startswith("error:")]
+        lines[command] = line
+    assert len(set(lines.values())) == 1, lines
+    assert word in lines["run"] and str(step) in lines["run"] and "variant" in lines["run"]
+    assert not any(p.exists() for p in (tmp_path / "r", tmp_path / "s", tmp_path / "t", tmp_path / "rp"))
