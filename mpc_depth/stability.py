@@ -59,7 +59,6 @@ one batched m × m solve and one batched eigenvalue call for the whole grid.
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 
@@ -255,46 +254,4 @@ def stability_grid(model: DiscreteModel, p: int, m: int, alphas, betas) -> dict[
 # ---------------------------------------------------------------------------------------------------
 # ranges as text
 
-_RANGE_HELP = "expected START:STOP:COUNT (e.g. 0.01:0.5:50), a single number, or a comma list (e.g. 0,1e-4,0.05)"
-
-
-def _number(text: str, whole: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ValueError(f"{text.strip()!r} in {whole!r} is not a number; {_RANGE_HELP}") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{text.strip()!r} in {whole!r} is not a finite number; {_RANGE_HELP}")
-    return value
-
-
-def parse_range(text: str) -> np.ndarray:
-    """"0.01:0.5:50" -> np.linspace(0.01, 0.5, 50); "0.01" -> [0.01]; "0,1e-4,0.05" -> those values.
-
-    Bad text raises ValueError saying what was expected. COUNT is a whole number >= 1 (1 only when
-    START == STOP). Values keep their order.
-    """
-    if not isinstance(text, str):
-        raise ValueError(f"expected text, found {type(text).__name__}; {_RANGE_HELP}")
-    whole = text
-    text = text.strip()
-    if not text:
-        raise ValueError(f"empty range; {_RANGE_HELP}")
-    if ":" in text:
-        parts = text.split(":")
-        if len(parts) != 3:
-            raise ValueError(f"{whole!r} has {len(parts)} fields separated by ':', not 3; {_RANGE_HELP}")
-        start, stop = _number(parts[0], whole), _number(parts[1], whole)
-        count_text = parts[2].strip()
-        if not re.fullmatch(r"\+?\d+", count_text):
-            raise ValueError(f"COUNT {count_text!r} in {whole!r} is not a whole number; {_RANGE_HELP}")
-        count = int(count_text)
-        if count < 1:
-            raise ValueError(f"COUNT in {whole!r} must be at least 1, found {count}")
-        if count == 1 and start != stop:
-            raise ValueError(f"COUNT 1 in {whole!r} with START != STOP is ambiguous; give a single number")
-        return np.linspace(start, stop, count)
-    parts = text.split(",")
-    if any(not part.strip() for part in parts):
-        raise ValueError(f"{whole!r} has an empty item; {_RANGE_HELP}")
-    return np.array([_number(part, whole) for part in parts], dtype=float)
+from .sweep.grid import parse_range  # noqa: E402  (the one range grammar, shared with sweep --grid)

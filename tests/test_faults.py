@@ -202,7 +202,7 @@ def test_oversized_problems_are_refused_with_the_estimate(tmp_path, args, words)
 
 def test_a_scheduler_that_is_not_dask_does_not_hang(tmp_path, monkeypatch):
     pytest.importorskip("distributed")
-    from mpc_depth import sweep as sweep_module
+    from mpc_depth.sweep import executors as sweep_module
     from mpc_depth.errors import ScenarioError
 
     listener = socket.socket()

@@ -35,7 +35,7 @@ def test_parse_axis(spec, expected):
 
 
 @pytest.mark.parametrize("spec,message", [
-    ([], "empty list"), ({"linspace": [0, 1, 0]}, "count must be"), ("0:1", "start:stop:count"),
+    ([], "empty list"), ({"linspace": [0, 1, 0]}, "count must be"), ("0:1", "START:STOP:COUNT"),
     ({"range": [0, 1]}, "linspace"), ({"linspace": [0, ".nan", 2]}, "finite"),
 ])
 def test_parse_axis_errors(spec, message):

@@ -1,0 +1,264 @@
+"""A sweep's definition: the base scenario, the grid, the seeds, and each cell's validated scenario."""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ScenarioError
+from .grid import MAX_ROWS, parse_axis
+
+SWEEP_FIELDS = {"name", "description", "base", "set", "grid", "seeds", "root_seed", "variant", "noise_streams", "pareto"}
+PARETO_FIELDS = {"x", "y"}
+SUMMARY_METRICS = ["energy", "reduction_pct", "energy_j", "reduction_j_pct", "mean_power_w", "mean_abs_error",
+                   "max_abs_error", "mean_abs_error_steady", "mean_abs_error_true", "max_abs_error_true",
+                   "mean_abs_error_steady_true", "settling_time", "saturated_fraction", "solver_failures"]
+
+
+def noise_seed(root_seed: int, seed_index: int, cell: int | None = None) -> int:
+    """Seed `seed_index` of the SeedSequence rooted at `root_seed` (and spawned from `cell` when
+    given), as a 63-bit integer a scenario's `seed:` accepts."""
+    key = (seed_index,) if cell is None else (cell, seed_index)
+    return int(np.random.SeedSequence(root_seed, spawn_key=key).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def controller_cell(base, values: dict[str, Any], cache: dict):
+    """The base scenario with controller fields set, validated as the whole scenario would be, or
+    None when a value is refused (the caller then validates the whole scenario for its message).
+
+    Only the controller and the variants merged into it depend on controller fields, so
+    validating the new controller and each variant's merged settings is the scenario's whole
+    check; this is what lets a sweep over controller fields skip re-reading the rest per cell."""
+    from pydantic import ValidationError
+
+    from ..scenario import ControllerSettings
+
+    # `cache` (one per base scenario) keeps its controller's dump and the variants cells share
+    if "dump" not in cache:
+        cache["dump"] = base.controller.model_dump()
+    try:
+        controller = ControllerSettings.model_validate({**cache["dump"], **values})
+        variants = []
+        for name, override in base.compare.items():
+            if not override:  # the variant is the controller itself
+                variants.append((name, base._resolved(controller)))
+                continue
+            free = tuple(sorted((k, repr(v)) for k, v in values.items() if k not in override))
+            key = (name, free)
+            if key not in cache:  # the same merged settings in every cell that differs only in `override`'s fields
+                if len(cache) > 4096:
+                    cache.clear()
+                    cache["dump"] = base.controller.model_dump()
+                cache[key] = base._resolved(ControllerSettings.model_validate(
+                    {**cache["dump"], **values, **override}))
+            variants.append((name, cache[key]))
+    except ValidationError:
+        return None
+    scenario = base.model_copy(update={"controller": controller})
+    scenario._variants = variants
+    scenario._source, scenario._base_dir = base._source, base._base_dir
+    return scenario
+
+
+@dataclass(frozen=True)
+class Sweep:
+    name: str
+    base_path: Path
+    base: dict  # the base scenario as read (overrides in `set` applied), not yet validated
+    axes: dict[str, list]  # dotted field -> values, in grid order
+    seeds: list[int]  # seed indices
+    root_seed: int
+    variant: str
+    baseline: str
+    noise_streams: str
+    pareto_x: str = "energy"
+    pareto_y: str = "mean_abs_error"
+    source: str = "<sweep>"
+    description: str = ""
+    fast: bool = True  # closed-form cells through the batch path (batch.py); results equal to 1e-9
+    _cells: list = field(default_factory=list, compare=False, repr=False)
+    _scenarios: dict = field(default_factory=dict, compare=False, repr=False)
+    _base_scenario: Any = field(default=None, compare=False, repr=False)
+    _cell_cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __getstate__(self):  # ship the definition to workers, not the caches
+        state = dict(self.__dict__)
+        state["_scenarios"] = {}
+        state["_base_scenario"] = None
+        state["_cell_cache"] = {}
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+
+    @property
+    def cells(self) -> list[dict[str, Any]]:
+        """Every grid cell as {field: value}, the first axis varying slowest."""
+        if not self._cells:
+            names = list(self.axes)
+            self._cells.extend(dict(zip(names, combo)) for combo in itertools.product(*self.axes.values()))
+        return self._cells
+
+    def seed_for(self, cell: int, seed_index: int) -> int:
+        """The noise seed of (cell, seed): a 63-bit integer from SeedSequence, usable as `seed:`."""
+        return noise_seed(self.root_seed, seed_index, cell if self.noise_streams == "per_cell" else None)
+
+    def cell_scenario(self, cell: int):
+        """The validated scenario of one cell: the base with the cell's grid values set (kept for
+        the other seeds of the cell; a frozen Scenario is safe to share)."""
+        cache = self._scenarios
+        if cell not in cache:
+            if len(cache) > 4096:
+                cache.clear()
+            cache[cell] = self._resolve(cell)
+        return cache[cell]
+
+    def _resolve(self, cell: int):
+        from ..scenario import scenario_from_dict
+
+        values = self.cells[cell]
+        if self._base_scenario is None:
+            base = scenario_from_dict(self.base, str(self.base_path))
+            object.__setattr__(self, "_base_scenario", base)
+        fields = [f.split(".", 1)[1] for f in values if f.startswith("controller.") and f.count(".") == 1]
+        if len(fields) == len(values):
+            quick = controller_cell(self._base_scenario, dict(zip(fields, values.values())), self._cell_cache)
+            if quick is not None:
+                return quick
+        # any other field, or a value the quick check refuses: the whole scenario validated, whose
+        # error names the file and the field
+        return scenario_from_dict(self.base, str(self.base_path), list(values.items()))
+
+    def fingerprint(self) -> str:
+        """A hash of everything that determines the rows (each row carries it as `sweep_id`): a
+        resumed sweep must match it."""
+        cached = self.__dict__.get("_fingerprint")
+        if cached is not None:
+            return cached
+        blob = json.dumps({"base": self.base, "axes": self.axes, "seeds": self.seeds, "root": self.root_seed,
+                           "variant": self.variant, "baseline": self.baseline, "noise": self.noise_streams},
+                          sort_keys=True, default=str)
+        value = hashlib.sha256(blob.encode()).hexdigest()[:16]
+        object.__setattr__(self, "_fingerprint", value)
+        return value
+
+    @property
+    def run_names(self) -> list[str]:
+        """The variants each (cell, seed) runs: the baseline and the swept variant."""
+        return [self.baseline] if self.baseline == self.variant else [self.baseline, self.variant]
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.cells) * len(self.seeds)
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and check a sweep file; every cell's scenario is validated before anything runs."""
+    from ..scenario import load_scenario_dict
+
+    path = Path(path)
+    data = load_scenario_dict(path)  # the same safe YAML reading as a scenario
+    label = str(path)
+    unknown = sorted(set(data) - SWEEP_FIELDS)
+    if unknown:
+        raise ScenarioError(f"{label}: unknown field(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(SWEEP_FIELDS))}")
+    for required in ("base", "grid"):
+        if required not in data:
+            raise ScenarioError(f"{label}: {required}: missing; a sweep needs a base scenario and a grid")
+    if not isinstance(data["base"], str):
+        raise ScenarioError(f"{label}: base: expected the path of a scenario file; found {data['base']!r}")
+    base_path = (path.parent / data["base"]).resolve()
+    if not base_path.is_file():
+        raise ScenarioError(f"{label}: base: no scenario file {data['base']!r} (looked for {base_path})")
+    grid = data["grid"]
+    if not isinstance(grid, dict) or not grid:
+        raise ScenarioError(f"{label}: grid: expected a mapping of dotted fields to values, e.g. controller.beta: [0, 1.0e-4]")
+    axes = {str(k): parse_axis(v, f"{label}: grid.{k}") for k, v in grid.items()}
+    pareto = data.get("pareto") or {}
+    if not isinstance(pareto, dict) or set(pareto) - PARETO_FIELDS:
+        raise ScenarioError(f"{label}: pareto: allowed fields: x, y (metric columns); found {pareto!r}")
+    return make_sweep(base_path, axes, seeds=data.get("seeds", 1), root_seed=data.get("root_seed", 0),
+                      overrides=data.get("set") or [], variant=data.get("variant"),
+                      noise_streams=data.get("noise_streams", "common"), name=data.get("name"),
+                      pareto_x=pareto.get("x", "energy"), pareto_y=pareto.get("y", "mean_abs_error"),
+                      label=label, description=str(data.get("description", "")))
+
+
+def make_sweep(base_path: str | Path, axes: dict[str, list], *, seeds: int | list[int] = 1, root_seed: int = 0,
+               overrides: Iterable[str] = (), variant: str | None = None, noise_streams: str = "common",
+               name: str | None = None, pareto_x: str = "energy", pareto_y: str = "mean_abs_error",
+               label: str = "<command line>", description: str = "") -> Sweep:
+    """A checked Sweep from its parts (the sweep file's fields, or the command line's)."""
+    from ..scenario import apply_overrides, load_scenario_dict, scenario_from_dict
+
+    base_path = Path(base_path)
+    base = apply_overrides(load_scenario_dict(base_path), list(overrides))
+    scenario = scenario_from_dict(base, str(base_path))  # the base itself must be valid
+    if isinstance(seeds, bool) or not (isinstance(seeds, int) or (isinstance(seeds, list) and seeds)):
+        raise ScenarioError(f"{label}: seeds: expected a number of seeds >= 1 or a non-empty list of seed indices; found {seeds!r}")
+    if isinstance(seeds, int):
+        if seeds < 1:
+            raise ScenarioError(f"{label}: seeds: must be >= 1 (zero seeds runs nothing); found {seeds}")
+        if seeds > MAX_ROWS:
+            from ..errors import ProblemTooLargeError
+
+            raise ProblemTooLargeError(f"{label}: seeds: {seeds:,}; a sweep holds at most {MAX_ROWS:,} rows")
+        seeds = list(range(seeds))
+    if any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        raise ScenarioError(f"{label}: seeds: seed indices must be distinct whole numbers >= 0; found {seeds!r}")
+    if isinstance(root_seed, bool) or not isinstance(root_seed, int) or root_seed < 0:
+        raise ScenarioError(f"{label}: root_seed: expected a whole number >= 0; found {root_seed!r}")
+    if noise_streams not in ("common", "per_cell"):
+        raise ScenarioError(f"{label}: noise_streams: allowed: common, per_cell; found {noise_streams!r}")
+    names = [n for n, _ in scenario.variants()]
+    baseline = scenario.baseline_name
+    if variant is None:
+        others = [n for n in names if n != baseline]
+        variant = others[-1] if others else baseline
+    if variant not in names:
+        raise ScenarioError(f"{label}: variant: {variant!r} is not a variant of {base_path.name}; allowed: {', '.join(names)}")
+    for metric in (pareto_x, pareto_y):
+        if metric not in SUMMARY_METRICS:
+            raise ScenarioError(f"{label}: pareto: {metric!r} is not a metric column; allowed: {', '.join(SUMMARY_METRICS)}")
+    if not axes:
+        raise ScenarioError(f"{label}: grid: give at least one field to sweep")
+    n_rows = math.prod(len(v) for v in axes.values()) * len(seeds)
+    if n_rows > MAX_ROWS:
+        from ..errors import ProblemTooLargeError
+
+        raise ProblemTooLargeError(f"{label}: {' × '.join(f'{len(v):,}' for v in axes.values())} cells × {len(seeds):,} "
+                                   f"seeds = {n_rows:,} rows; a sweep holds at most {MAX_ROWS:,} (its rows and "
+                                   "summaries are kept in memory): split it, or use fewer values")
+    if "seed" in axes:
+        raise ScenarioError(f"{label}: grid: seed cannot be a grid field: a sweep's noise seeds come from its seeds "
+                            "and root_seed (every row's seed column holds the one it ran); sweep seeds with "
+                            "seeds: N (--seeds N) or seeds: [indices]")
+    sweep = Sweep(name=name or f"{scenario.name}-sweep", base_path=base_path, base=base, axes=axes, seeds=list(seeds),
+                  root_seed=root_seed, variant=variant, baseline=baseline, noise_streams=noise_streams,
+                  pareto_x=pareto_x, pareto_y=pareto_y, source=label, description=description)
+    _check_cells(sweep, label)
+    return sweep
+
+
+def _check_cells(sweep: Sweep, label: str) -> None:
+    """Validate every cell; report the first few bad ones with the grid values that made them."""
+    problems = []
+    for i, cell in enumerate(sweep.cells):
+        try:
+            sweep.cell_scenario(i)
+        except ScenarioError as exc:
+            values = ", ".join(f"{k}={v!r}" for k, v in cell.items())
+            problems.append(f"{label}: grid cell {i} ({values}):\n  " + str(exc).replace("\n", "\n  "))
+            if len(problems) >= 3:
+                problems.append(f"{label}: (stopped after 3 bad cells of {len(sweep.cells)})")
+                break
+    if problems:
+        raise ScenarioError("\n".join(problems))

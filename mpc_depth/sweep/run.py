@@ -1,0 +1,131 @@
+"""A whole sweep: resume checks, the run, the sorted file, the summaries and the row-count check."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import ScenarioError
+from .definition import SUMMARY_METRICS, Sweep
+from .executors import execute
+from .files import RowWriter, _row_lines, pending_tasks, read_rows
+from .tasks import row_columns
+
+@dataclass
+class SweepResult:
+    rows: list[dict]  # as read back from sweep.csv, sorted by (cell, seed_index)
+    summary: list[dict]
+    front: list[dict]
+    knee: dict | None
+    ran: int  # runs done by this call (the rest were resumed)
+    statuses: dict[str, int]
+    paths: dict[str, int] = field(default_factory=dict)  # rows by the closed loop that ran them (`path`)
+    single_reasons: dict[str, int] = field(default_factory=dict)  # why this call's one-run rows took that path
+
+
+def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, resume: bool = False,
+              timing: bool = False, on_start: Callable[[int, int], None] | None = None,
+              on_progress: Callable[[int], None] | None = None) -> SweepResult:
+    """Run every (cell, seed) not yet in `out_dir/sweep.csv`, then write the summaries.
+
+    `out_dir` must exist. Without `resume`, sweep.csv must not exist yet. `on_start(todo, done)`
+    is called once the pending work is known, `on_progress(n)` after each n new rows are written.
+    """
+    from ..results import atomic_write_text, csv_text, lock_output_dir, provenance, write_json
+
+    out_dir = Path(out_dir)
+    csv_path = out_dir / "sweep.csv"
+    meta_path = out_dir / "sweep.json"
+    columns = row_columns(sweep)
+    lock_output_dir(out_dir)  # one command at a time in a sweep folder (a second --resume is refused)
+    if not resume and csv_path.exists():
+        raise ScenarioError(f"{csv_path} exists; pass --resume to complete it, or --force to start again")
+    done = []
+    if resume:
+        if meta_path.exists():
+            try:
+                previous = json.loads(meta_path.read_text(encoding="utf-8"))
+            except (ValueError, UnicodeDecodeError) as exc:
+                raise ScenarioError(f"{meta_path}: not a sweep.json this tool wrote ({exc}); the rows of sweep.csv "
+                                    "carry the sweep's fingerprint, so delete sweep.json to resume from them") from None
+            if not isinstance(previous, dict) or previous.get("fingerprint") != sweep.fingerprint():
+                raise ScenarioError(f"{meta_path}: this folder holds a different sweep (the base, grid or seeds "
+                                    "changed); resume it with the same sweep, or use another --out")
+        done = read_rows(csv_path, columns)
+        other = {r["sweep_id"] for r in done} - {sweep.fingerprint()}
+        if other:
+            raise ScenarioError(f"{csv_path}: its rows belong to a different sweep (sweep_id {', '.join(sorted(other))}, "
+                                f"this one is {sweep.fingerprint()}); resume it with the same sweep, or use another --out")
+        for r in done:
+            try:
+                cell, seed_index = int(r["cell"]), int(r["seed_index"])
+            except ValueError:
+                raise ScenarioError(f"{csv_path}: a row's cell or seed_index is not a number "
+                                    f"({r['cell']!r}, {r['seed_index']!r}); the file is damaged") from None
+            if not (0 <= cell < len(sweep.cells) and seed_index in sweep.seeds):
+                raise ScenarioError(f"{csv_path}: a row names cell {cell}, seed {seed_index}, which this sweep does "
+                                    "not have; the file is damaged or from another sweep")
+    write_json(meta_path, {"name": sweep.name, "source": sweep.source, "base": str(sweep.base_path),
+                           "axes": sweep.axes, "seeds": sweep.seeds, "root_seed": sweep.root_seed,
+                           "noise_streams": sweep.noise_streams, "variant": sweep.variant, "baseline": sweep.baseline,
+                           "fingerprint": sweep.fingerprint(), **provenance()})
+    if resume and csv_path.exists():
+        # drop a torn last line (and any duplicate) for good before appending after it
+        unique = {(r["cell"], r["seed_index"]): r for r in done}
+        done = list(unique.values())
+        atomic_write_text(csv_path, csv_text(columns, ([r[c] for c in columns] for r in done)))
+    todo = pending_tasks(sweep, done)
+    if on_start is not None:
+        on_start(len(todo), len(done))
+    writer = RowWriter(csv_path, columns, timing)
+    reasons: dict[str, int] = {}
+    try:
+        def record(text: str, n: int, single: dict[str, int]) -> None:
+            writer.write_text(text)
+            for reason, count in single.items():
+                reasons[reason] = reasons.get(reason, 0) + count
+            if on_progress is not None:
+                on_progress(n)
+
+        execute(sweep, todo, record, workers=workers, scheduler=scheduler, timing=timing)
+    finally:
+        writer.close()
+    result = finish_sweep(sweep, out_dir, ran=len(todo))
+    result.single_reasons = reasons
+    keys = {(int(r["cell"]), int(r["seed_index"])) for r in result.rows}
+    if len(result.rows) != sweep.n_runs or len(keys) != sweep.n_runs:
+        from ..errors import IncompleteResultError
+
+        raise IncompleteResultError(f"{csv_path} holds {len(result.rows)} rows ({len(keys)} distinct) where the sweep has "
+                                    f"{sweep.n_runs} (cells × seeds); the summaries are of what is there. Complete it "
+                                    "with --resume")
+    return result
+
+
+def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0) -> SweepResult:
+    """Sort sweep.csv by (cell, seed) and write sweep_summary.csv, pareto.csv (and pareto.png)."""
+    from ..pareto import pareto_rows, summarize
+    from ..results import atomic_write_text, csv_text, write_rows_csv
+
+    columns = row_columns(sweep)
+    csv_path = Path(out_dir) / "sweep.csv"
+    lines = _row_lines(csv_path, columns)
+    parsed = [(r, line) for r, line in zip(csv.reader(lines), lines) if len(r) == len(columns)]
+    order = sorted(range(len(parsed)), key=lambda i: (int(parsed[i][0][0]), int(parsed[i][0][1])))
+    if order != list(range(len(parsed))) or len(parsed) != len(lines):  # rewritten only when needed
+        parsed = [parsed[i] for i in order]
+        atomic_write_text(csv_path, csv_text(columns, []) + "".join(line for _, line in parsed))
+    rows = [dict(zip(columns, r)) for r, _ in parsed]
+    summary = summarize(rows, sweep.cells, SUMMARY_METRICS)
+    front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
+    write_rows_csv(Path(out_dir) / "sweep_summary.csv", summary)
+    write_rows_csv(Path(out_dir) / "pareto.csv", front)
+    statuses: dict[str, int] = {}
+    paths: dict[str, int] = {}
+    for r in rows:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+        paths[r["path"]] = paths.get(r["path"], 0) + 1
+    return SweepResult(rows, summary, front, knee, ran, statuses, paths)

@@ -1,0 +1,159 @@
+"""The rows of a sweep: each (cell, seed) on the batch path or the one-run path, and why."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import replace
+from typing import Any
+
+from ..metrics import COLUMNS, EXTRA_COLUMNS
+from .definition import Sweep
+
+def row_columns(sweep: Sweep) -> list[str]:
+    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant", "path", "sweep_id"]
+            + [c for c in COLUMNS + EXTRA_COLUMNS if c != "controller"])
+
+
+PATHS = ("batch", "single")  # the `path` column: which closed loop ran the row
+
+
+def _simulate_each(scenario, names, settings, seed):
+    from ..simulate import simulate_variant
+
+    return {n: simulate_variant(scenario, n, settings[n], seed) for n in names}
+
+
+def _row_status(traj, metrics) -> str:
+    if traj.diverged_at is not None:
+        return "diverged"
+    return "solver_failures" if metrics["solver_failures"] else "ok"
+
+
+def _row(sweep: Sweep, cell: int, seed_index: int, path: str) -> dict[str, Any]:
+    return {"cell": cell, "seed_index": seed_index, **sweep.cells[cell], "status": "ok", "error": "",
+            "variant": sweep.variant, "path": path, "sweep_id": sweep.fingerprint()}
+
+
+def _fill_row(row: dict, sweep: Sweep, scenario, trajectories, seed, computed=None) -> dict:
+    from ..experiment import metric_rows
+
+    metrics = {r["controller"]: r for r in metric_rows(scenario, trajectories, seed, computed)}[sweep.variant]
+    row["status"] = _row_status(trajectories[sweep.variant], metrics)
+    metrics.pop("controller")
+    row.update(metrics)
+    return row
+
+
+def run_task(sweep: Sweep, cell: int, seed_index: int) -> dict:
+    """The row of one (cell, seed) on the one-run path. Never raises for a bad run: the row says
+    what happened (its status and error)."""
+    seed = sweep.seed_for(cell, seed_index)
+    row = _row(sweep, cell, seed_index, "single")
+    try:
+        scenario = sweep.cell_scenario(cell)
+        settings = dict(scenario.variants())
+        _fill_row(row, sweep, scenario, _simulate_each(scenario, sweep.run_names, settings, seed), seed)
+    except Exception as exc:  # a failed run is a row with its reason, not a crashed sweep
+        row["status"] = "error"
+        row["error"] = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:500]
+        row["seed"] = seed
+    return row
+
+
+def batch_reason(sweep: Sweep, cell: int) -> str | None:
+    """Why a cell's runs cannot take the batch path (batch.unsupported_reason of its variants),
+    or None when they can."""
+    from ..batch import unsupported_reason
+
+    if not sweep.fast:
+        return "--no-fast"
+    scenario = sweep.cell_scenario(cell)
+    settings = dict(scenario.variants())
+    for name in sweep.run_names:
+        reason = unsupported_reason(scenario, settings[name])
+        if reason:
+            return f"{name}: {reason}"
+    return None
+
+
+def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
+    """Rows of tasks the batch path runs, all in one batch. Identical runs (a baseline shared by
+    cells that differ only in the swept variant's settings, on common noise) run once, and the
+    metrics of runs with the same metric settings are computed on them stacked."""
+    from ..batch import failure_message, make_case, run_cases
+    from ..experiment import metrics_key, run_metrics
+    from ..simulate import reference_text
+
+    unique: dict[tuple, int] = {}
+    cases, owners, plans = [], [], []
+    for cell, seed_index in tasks:
+        scenario = sweep.cell_scenario(cell)
+        settings = dict(scenario.variants())
+        seed = sweep.seed_for(cell, seed_index)
+        plan = {}
+        for name in sweep.run_names:
+            case = make_case(scenario, settings[name], seed)
+            key = case.key(reference_text(scenario.reference), scenario.noise.sigma, seed)
+            if key not in unique:
+                unique[key] = len(cases)
+                cases.append(case)
+                owners.append((scenario, settings[name].u_max))
+            plan[name] = unique[key]
+        plans.append((cell, seed_index, scenario, seed, plan))
+    trajectories = run_cases(cases, raise_failures=False)
+    groups: dict[tuple, list[int]] = {}
+    for i, (scenario, _) in enumerate(owners):
+        groups.setdefault(metrics_key(scenario), []).append(i)
+    computed: list[dict | None] = [None] * len(cases)
+    for idx in groups.values():
+        for i, m in zip(idx, run_metrics(owners[idx[0]][0], [trajectories[i] for i in idx], [owners[i][1] for i in idx])):
+            computed[i] = m
+    rows = []
+    for cell, seed_index, scenario, seed, plan in plans:
+        row = _row(sweep, cell, seed_index, "batch")
+        runs = {name: replace(trajectories[i], name=name) for name, i in plan.items()}
+        _fill_row(row, sweep, scenario, runs, seed, {name: computed[i] for name, i in plan.items()})
+        failed = [failure_message(cases[i], trajectories[i]) for i in plan.values()]
+        failed = [f for f in failed if f]
+        if failed:
+            row["status"] = "error"
+            row["error"] = "SolverFailedError: " + failed[0]
+        rows.append(row)
+    return rows
+
+
+def run_chunk(sweep: Sweep, tasks: list[tuple[int, int]]) -> tuple[list[dict], dict[str, int]]:
+    """Rows of several tasks, and why tasks took the one-run path ({reason: count}): the tasks the
+    batch path implements run there together (unless `sweep.fast` is off), the rest one at a time."""
+    batch, single, reasons = [], [], {}
+    for task in tasks:
+        reason = batch_reason(sweep, task[0])
+        if reason is None:
+            batch.append(task)
+        else:
+            single.append(task)
+            reasons[reason] = reasons.get(reason, 0) + 1
+    rows = _batch_rows(sweep, batch) if batch else []
+    rows += [run_task(sweep, cell, seed_index) for cell, seed_index in single]
+    return rows, reasons
+
+
+def format_rows(columns: list[str], rows: list[dict], timing: bool) -> str:
+    """Rows as sweep.csv lines (timing columns blank unless `timing`)."""
+    import io
+
+    from ..results import TIMING_COLUMNS, cell
+
+    blank = () if timing else TIMING_COLUMNS
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(
+        ["" if k in blank else cell(row.get(k, math.nan)) for k in columns] for row in rows)
+    return buf.getvalue()
+
+
+def chunk_output(sweep: Sweep, tasks: list[tuple[int, int]], timing: bool) -> tuple[str, int, dict[str, int]]:
+    """What a worker sends back for a chunk: its rows as CSV lines, their count, and the one-run
+    reasons (formatting in the worker keeps the main process's share of the work small)."""
+    rows, reasons = run_chunk(sweep, tasks)
+    return format_rows(row_columns(sweep), rows, timing), len(rows), reasons
