@@ -1,0 +1,235 @@
+"""The whole scenario: its sections and the cross-field rules between them (`Scenario`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import BeforeValidator, Field, PrivateAttr, ValidationError, ValidationInfo, field_validator
+from pydantic_core import PydanticCustomError
+
+from .messages import _RULE, _did_you_mean, _fmt_num, _problem, _raise, _relocate
+from .sections import (
+    KALMAN_MIN_MEASUREMENT_STD,
+    Float,
+    Int,
+    Text,
+    _Frozen,
+    ControllerSettings,
+    DisturbanceSpec,
+    InitialState,
+    MetricsSpec,
+    NoiseSpec,
+    PlantSpec,
+    PowerSpec,
+    Reference,
+    StepReference,
+    WaypointsReference,
+    _none_is_empty,
+)
+
+class Scenario(_Frozen):
+    name: Text = Field(min_length=1)
+    description: Text = ""
+    duration: Float = Field(gt=0)
+    sample_time: Float = Field(gt=0)
+    plant: PlantSpec = PlantSpec()
+    initial: InitialState = InitialState()
+    reference: Reference
+    noise: NoiseSpec = NoiseSpec(std=0.0)
+    seed: Int = Field(0, ge=0)
+    controller: ControllerSettings = ControllerSettings()
+    compare: Annotated[dict[Text, dict[Text, Any]], BeforeValidator(_none_is_empty)] = Field(
+        default_factory=lambda: {"mpc": {}})
+    baseline: Text | None = None
+    metrics: MetricsSpec = MetricsSpec()
+    disturbance: DisturbanceSpec = DisturbanceSpec()
+    power: PowerSpec = PowerSpec()
+
+    # Where the scenario was read from: set by the loaders, not a field of the file.
+    _source: str | None = PrivateAttr(None)
+    _base_dir: Path | None = PrivateAttr(None)
+    _variants: list | None = PrivateAttr(None)  # variants() resolved once (the scenario is frozen)
+
+    # -- cross-field rules (each runs only when the fields it needs are valid) ----------------
+
+    @field_validator("name")
+    @classmethod
+    def _name_is_a_folder_name(cls, name: str) -> str:
+        # the name becomes a folder name (runs/<name>-<timestamp>)
+        if any(c in name for c in "/\\\x00") or name.strip(".") == "":
+            raise ValueError("the name becomes a folder name: no '/', '\\' or NUL, and not '.' or '..'")
+        return name
+
+    @field_validator("sample_time")
+    @classmethod
+    def _whole_samples(cls, sample_time: float, info: ValidationInfo) -> float:
+        duration = info.data.get("duration")
+        if duration is None:
+            return sample_time
+        ratio = duration / sample_time
+        n = round(ratio)
+        if n < 1:
+            raise PydanticCustomError(_RULE, "{msg}", {"msg": (
+                f"the run has no sample: duration ({_fmt_num(duration)} s) is shorter than one sample_time")})
+        if abs(ratio - n) > 1e-6 * ratio:
+            raise PydanticCustomError(_RULE, "{msg}", {"msg": (
+                f"duration / sample_time must be a whole number of samples, but "
+                f"{_fmt_num(duration)} / {sample_time:.10g} = {ratio:.6g}")})
+        return sample_time
+
+    @field_validator("reference")
+    @classmethod
+    def _reference_in_run(cls, ref: Any, info: ValidationInfo) -> Any:
+        duration = info.data.get("duration")
+        if duration is None:
+            return ref
+        problems = []
+        if isinstance(ref, StepReference):
+            for i, (t, _) in enumerate(ref.levels):
+                if not 0.0 <= t < duration:
+                    problems.append(_problem(("levels", i, 0), f"step time must be within the run "
+                                             f"[0, {_fmt_num(duration)})", t))
+        elif isinstance(ref, WaypointsReference):
+            for i, (t, _) in enumerate(ref.points):
+                if not 0.0 <= t <= duration:
+                    problems.append(_problem(("points", i, 0), f"waypoint time must be within the run "
+                                             f"[0, {_fmt_num(duration)}]", t))
+        _raise(problems)
+        return ref
+
+    @field_validator("compare")
+    @classmethod
+    def _variants_valid(cls, compare: dict[str, dict[str, Any]], info: ValidationInfo) -> dict[str, dict[str, Any]]:
+        if not compare:
+            raise PydanticCustomError(_RULE, "{msg}", {"msg": "needs at least one variant, e.g. {energy: {}}"})
+        base = info.data.get("controller")
+        if base is None:  # the controller's own errors are reported; nothing to merge into
+            return compare
+        base = base.model_dump()
+        problems, resolved = [], {}
+        for name, override in compare.items():
+            if not name.strip():
+                problems.append(_problem((name,), "a variant needs a non-empty name", name))
+                continue
+            try:
+                settings = ControllerSettings.model_validate({**base, **override})
+            except ValidationError as exc:
+                problems += _relocate(exc, (name,))
+                continue
+            resolved[name] = {k: getattr(settings, k) for k in override}
+        _raise(problems)
+        return resolved
+
+    @field_validator("baseline")
+    @classmethod
+    def _baseline_known(cls, baseline: str | None, info: ValidationInfo) -> str | None:
+        compare = info.data.get("compare")
+        if baseline is not None and compare is not None and baseline not in compare:
+            raise PydanticCustomError(_RULE, "{msg}", {"msg": (
+                f"must name a variant of compare; allowed: {', '.join(compare)}{_did_you_mean(baseline, compare)}")})
+        return baseline
+
+    @field_validator("metrics")
+    @classmethod
+    def _windows_in_run(cls, metrics: MetricsSpec, info: ValidationInfo) -> MetricsSpec:
+        duration = info.data.get("duration")
+        if duration is None:
+            return metrics
+        tol = 1e-9 * duration
+        problems = [
+            _problem(loc, f"window must lie within the run [0, {_fmt_num(duration)}]", [start, end])
+            for loc, (start, end) in metrics._windows()
+            if start < -tol or end > duration + tol
+        ]
+        _raise(problems)
+        return metrics
+
+    @field_validator("disturbance")
+    @classmethod
+    def _waves_resolved(cls, dist: DisturbanceSpec, info: ValidationInfo) -> DisturbanceSpec:
+        sample_time, plant = info.data.get("sample_time"), info.data.get("plant")
+        if sample_time is None or plant is None:
+            return dist
+        h = sample_time / plant.substeps
+        problems = [
+            _problem(("waves", i, "period"), f"too short for the plant's RK4 sub-steps of {h:.4g} s (needs >= 10 of "
+                     f"them per period, >= {10 * h:.4g} s); raise plant.substeps", w.period)
+            for i, w in enumerate(dist.waves) if w.period < 10.0 * h
+        ]
+        _raise(problems)
+        return dist
+
+    # -- derived values ----------------------------------------------------------------------
+
+    def trim_force(self) -> float:
+        """The constant thrust (N) that holds the vehicle at rest against the buoyancy offset and
+        the mean current: u = buoyancy − (d1 + d2 |w|) w (what `u_trim: auto` resolves to)."""
+        d, p = self.disturbance, self.plant
+        w = d.mean_current
+        return float(d.buoyancy - (p.linear_damping + p.quadratic_damping * abs(w)) * w)
+
+    def _resolved(self, settings: ControllerSettings) -> ControllerSettings:
+        """`u_trim: auto` as its number; for `state: kalman`, the measurement std from the noise."""
+        update: dict[str, Any] = {}
+        if settings.u_trim == "auto":
+            update["u_trim"] = self.trim_force()
+        if settings.state == "kalman" and settings.kalman_measurement_std is None:
+            update["kalman_measurement_std"] = max(self.noise.sigma, KALMAN_MIN_MEASUREMENT_STD)
+        return settings.model_copy(update=update) if update else settings
+
+
+    def model_copy(self, *, update=None, deep: bool = False):
+        """A copy with `update` applied; the resolved variants are worked out anew for it."""
+        copy = super().model_copy(update=update, deep=deep)
+        copy._variants = None
+        return copy
+
+    @property
+    def n_samples(self) -> int:
+        return int(round(self.duration / self.sample_time))
+
+    def variants(self) -> list[tuple[str, ControllerSettings]]:
+        """Each variant's resolved controller settings (validated), in file order; `u_trim: auto` is
+        replaced by its force and, for `state: kalman`, a missing kalman_measurement_std by the noise sigma."""
+        if self._variants is None:
+            base = self.controller.model_dump()
+            self._variants = [(name, self._resolved(ControllerSettings.model_validate({**base, **ov})))
+                              for name, ov in self.compare.items()]
+        return list(self._variants)
+
+    def variant(self, name: str) -> ControllerSettings:
+        """One variant's resolved controller settings; KeyError naming the variants if unknown."""
+        if name not in self.compare:
+            raise KeyError(f"no variant {name!r}; variants: {', '.join(self.compare)}")
+        return self._resolved(ControllerSettings.model_validate({**self.controller.model_dump(), **self.compare[name]}))
+
+    @property
+    def baseline_name(self) -> str:
+        return self.baseline if self.baseline is not None else next(iter(self.compare))
+
+    @property
+    def error_window(self) -> tuple[float, float]:
+        return self.metrics.error_window or (0.0, self.duration)
+
+    @property
+    def source(self) -> str | None:
+        """The file this scenario was read from (as given to the loader), or None."""
+        return self._source
+
+    @property
+    def base_dir(self) -> Path | None:
+        """The absolute directory of the source file: paths inside a file are relative to it."""
+        return self._base_dir
+
+    def resolve_path(self, path: str | Path) -> Path:
+        """A path written in the scenario file, made relative to that file's directory."""
+        p = Path(path).expanduser()
+        if p.is_absolute() or self._base_dir is None:
+            return p
+        return self._base_dir / p
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved scenario as plain JSON-able data (lists, not tuples); validates back to an
+        equal scenario with `scenario_from_dict`. The source file is not included (see `source`)."""
+        return self.model_dump(mode="json")

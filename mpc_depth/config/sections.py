@@ -1,0 +1,315 @@
+"""The sections of a scenario file as frozen pydantic models: field types, plant, initial state,
+reference, noise, controller, metrics, power and disturbance."""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, Strict, field_validator, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError, PydanticKnownError
+
+from .messages import _RULE, _did_you_mean, _fmt_num, _problem, _raise
+
+# --------------------------------------------------------------------------------------------
+# Number types: ints are accepted for floats, booleans and strings never pass as numbers.
+
+
+def _not_bool_or_text(kind: str):
+    def check(value: Any) -> Any:
+        if isinstance(value, (bool, str, bytes)):
+            raise PydanticKnownError(kind)
+        return value
+
+    return check
+
+
+Float = Annotated[float, Strict()]  # strict float: int and numpy floats accepted; bool/str not
+Int = Annotated[int, BeforeValidator(_not_bool_or_text("int_type"))]  # numpy ints and 80.0 accepted
+Bool = Annotated[bool, Strict()]
+Text = Annotated[str, Strict()]
+Pair = tuple[Float, Float]
+
+SOLVERS = ("closed", "osqp", "clarabel", "daqp")
+_QPSOLVERS_RE = re.compile(r"qpsolvers:[A-Za-z0-9_]+")
+
+# --------------------------------------------------------------------------------------------
+# The models
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class PlantSpec(_Frozen):
+    """Nonlinear heave plant: mass z'' + (linear_damping + quadratic_damping*|z'|) z' = u."""
+
+    mass: Float = Field(135.0727, gt=0, description="kg")
+    linear_damping: Float = Field(214.9528, gt=0, description="N s/m")
+    quadratic_damping: Float = Field(-41.8985, description="N s^2/m^2 (the paper's sign)")
+    uncertainty: Float = Field(0.0, lt=1, gt=-1, description="x: plant A_c = (1 - x) design A_c")
+    substeps: Int = Field(4, ge=1, le=10000, description="RK4 sub-steps per sample (4: within 3e-9 m of 40 on the paper step)")
+
+
+class InitialState(_Frozen):
+    depth: Float = 0.0
+    velocity: Float = 0.0
+
+
+def _increasing(points: list[tuple[float, float]], field: str, what: str) -> list[InitErrorDetails]:
+    problems = []
+    for i in range(1, len(points)):
+        if not points[i][0] > points[i - 1][0]:
+            problems.append(_problem(
+                (field, i, 0),
+                f"{what} times must be strictly increasing: {_fmt_num(points[i][0])} follows "
+                f"{_fmt_num(points[i - 1][0])}", points[i][0]))
+    return problems
+
+
+class StepReference(_Frozen):
+    kind: Literal["step"]
+    levels: list[Pair] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _times_increase(self) -> StepReference:
+        _raise(_increasing(self.levels, "levels", "step"))
+        return self
+
+
+class SineReference(_Frozen):
+    kind: Literal["sine"]
+    amplitude: Float = 1.0
+    period: Float = Field(200.0, gt=0)
+    offset: Float = 0.0
+
+
+class TriangleReference(_Frozen):
+    kind: Literal["triangle"]
+    low: Float = 0.0
+    high: Float = 2.0
+    period: Float = Field(200.0, gt=0)
+
+    @model_validator(mode="after")
+    def _low_below_high(self) -> TriangleReference:
+        if not self.low < self.high:
+            _raise([_problem(("high",), f"high must be greater than low ({_fmt_num(self.low)})", self.high)])
+        return self
+
+
+class WaypointsReference(_Frozen):
+    kind: Literal["waypoints"]
+    points: list[Pair] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _times_increase(self) -> WaypointsReference:
+        _raise(_increasing(self.points, "points", "waypoint"))
+        return self
+
+
+Reference = Annotated[
+    Union[StepReference, SineReference, TriangleReference, WaypointsReference],
+    Field(discriminator="kind"),
+]
+
+
+class NoiseSpec(_Frozen):
+    """White Gaussian noise on the measured depth: `dbw` (variance 10^(dbw/10) mm^2) or `std` in m."""
+
+    dbw: Float | None = None
+    std: Float | None = Field(None, ge=0)
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> NoiseSpec:
+        if (self.dbw is None) == (self.std is None):
+            found = "both" if self.dbw is not None else "neither"
+            _raise([_problem((), f"give exactly one of dbw (noise power, dB in mm^2) or std (metres), "
+                                 f"found {found}", {"dbw": self.dbw, "std": self.std})])
+        if self.dbw is not None:
+            try:
+                ok = math.isfinite(self.sigma)
+            except OverflowError:
+                ok = False
+            if not ok:
+                _raise([_problem(("dbw",), "too large: the noise's standard deviation overflows", self.dbw)])
+        return self
+
+    @property
+    def sigma(self) -> float:
+        """Standard deviation in metres."""
+        if self.dbw is not None:
+            return math.sqrt(10.0 ** (self.dbw / 10.0)) * 1e-3
+        return float(self.std or 0.0)
+
+
+def _non_finite(value: Any, loc: tuple) -> list[InitErrorDetails]:
+    if isinstance(value, float) and not math.isfinite(value):
+        return [_problem(loc, "must be a finite number, not NaN or infinity", value)]
+    if isinstance(value, Mapping):
+        return [p for k, v in value.items() for p in _non_finite(v, loc + (k,))]
+    if isinstance(value, (list, tuple)):
+        return [p for i, v in enumerate(value) for p in _non_finite(v, loc + (i,))]
+    return []
+
+
+# Defaults of the Kalman filter's process noise (see estimator.py and README for how they were chosen)
+KALMAN_PROCESS_STD = 0.5  # N
+KALMAN_DISTURBANCE_STD = 0.05  # N per sample
+KALMAN_MIN_MEASUREMENT_STD = 1e-4  # m: the filter's floor when the scenario has no noise
+
+
+def _trim_value(value: Any) -> Any:
+    """u_trim: a number (N) or the word `auto`; one clear message otherwise."""
+    if isinstance(value, str) and value == "auto":
+        return value
+    if isinstance(value, (bool, str, bytes)) or not isinstance(value, (int, float)):
+        raise PydanticCustomError(_RULE, "{msg}", {"msg": "expected a number (N) or auto"})
+    if not math.isfinite(value):
+        raise PydanticCustomError(_RULE, "{msg}", {"msg": "must be a finite number, not NaN or infinity"})
+    return value
+
+
+class ControllerSettings(_Frozen):
+    alpha: Float = Field(0.01, ge=0)
+    beta: Float = Field(1.0e-4, ge=0)
+    prediction_horizon: Int = Field(80, ge=1)
+    control_horizon: Int = Field(8, ge=1)
+    u_max: Float = Field(16.0, gt=0)
+    solver: Text = "closed"
+    solver_options: dict[Text, Any] = Field(default_factory=dict)
+    state: Literal["true", "model", "measured", "kalman"] = "true"
+    reference_preview: Bool = False
+    on_failure: Literal["fallback", "hold", "raise"] = "fallback"
+    # β‖U − u_trim‖²: the input the energy term pulls towards (N), or `auto`: the thrust that holds a
+    # depth against the scenario's buoyancy offset and mean current (resolved by Scenario.variants)
+    u_trim: Annotated[Union[Float, Literal["auto"]], BeforeValidator(_trim_value)] = 0.0
+    # the Kalman filter of `state: kalman` (estimator.py); ignored by the other states
+    kalman_process_std: Float = Field(KALMAN_PROCESS_STD, gt=0, description="N, force noise per sample through B")
+    kalman_measurement_std: Float | None = Field(None, gt=0, description="m; null: the scenario's noise sigma")
+    kalman_disturbance: Bool = False
+    kalman_disturbance_std: Float = Field(KALMAN_DISTURBANCE_STD, gt=0, description="N per sample, random walk of d")
+
+    @field_validator("state", mode="before")
+    @classmethod
+    def _unquoted_true(cls, value: Any) -> Any:
+        return "true" if value is True else value  # `state: true` unquoted in YAML is a boolean
+
+    @field_validator("solver")
+    @classmethod
+    def _solver_spelling(cls, value: str) -> str:
+        if value in SOLVERS or _QPSOLVERS_RE.fullmatch(value):
+            return value
+        if value.startswith("qpsolvers:"):
+            raise PydanticCustomError(_RULE, "qpsolvers: needs a solver name after the colon, e.g. qpsolvers:proxqp")
+        hint = f"; did you mean '{value.lower()}'?" if value.lower() in SOLVERS else _did_you_mean(value, SOLVERS)
+        raise PydanticCustomError(
+            _RULE, "{msg}", {"msg": f"unknown solver '{value}'; allowed: {', '.join(SOLVERS)} or qpsolvers:NAME{hint}"})
+
+    @field_validator("solver_options")
+    @classmethod
+    def _finite_options(cls, value: dict[str, Any]) -> dict[str, Any]:
+        _raise(_non_finite(value, ()), "solver_options")
+        return value
+
+    @model_validator(mode="after")
+    def _horizons(self) -> ControllerSettings:
+        if self.control_horizon > self.prediction_horizon:
+            _raise([_problem(("control_horizon",),
+                             f"control_horizon (m) must not exceed prediction_horizon (p = "
+                             f"{self.prediction_horizon})", self.control_horizon)])
+        return self
+
+
+class MetricsSpec(_Frozen):
+    error_window: Pair | None = None
+    steady_windows: list[Pair] = Field(default_factory=list)
+    settling_band: Float = Field(0.1, gt=0, lt=1)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> MetricsSpec:
+        problems = []
+        for loc, (start, end) in self._windows():
+            if not start < end:
+                problems.append(_problem(loc, "window start must be before its end", [start, end]))
+        _raise(problems)
+        return self
+
+    def _windows(self) -> list[tuple[tuple, tuple[float, float]]]:
+        out = [(("error_window",), self.error_window)] if self.error_window is not None else []
+        return out + [(("steady_windows", i), w) for i, w in enumerate(self.steady_windows)]
+
+
+class ThrusterSpec(_Frozen):
+    """Momentum theory at zero advance speed: electrical power P = n (|T|/n)^1.5 / (η sqrt(2 ρ A)) for
+    the heave thrust T shared by n thrusters (energy.py). Defaults: sea water, one 100 mm propeller,
+    η = 0.5 (propeller figure of merit × motor × driver)."""
+
+    density: Float = Field(1025.0, gt=0, description="kg/m^3 (sea water)")
+    disc_area: Float = Field(math.pi * 0.05**2, gt=0, description="m^2 per thruster (a 100 mm propeller)")
+    efficiency: Float = Field(0.5, gt=0, le=1, description="ideal induced power / electrical power")
+    count: Int = Field(1, ge=1, le=64, description="thrusters sharing the heave thrust equally")
+
+
+class PowerSpec(_Frozen):
+    """Electrical energy of a run (metrics only: the closed loop does not depend on it)."""
+
+    thruster: ThrusterSpec = ThrusterSpec()
+    hotel_load_w: Float = Field(0.0, ge=0, description="W drawn all the time (sensors, computer)")
+    battery_wh: Float | None = Field(None, gt=0, description="Wh; with it, endurance_h")
+
+
+class ConstantCurrent(_Frozen):
+    kind: Literal["constant"]
+    velocity: Float = 0.0  # m/s, positive downwards (towards greater depth)
+
+
+class GaussMarkovCurrent(_Frozen):
+    """First-order Gauss-Markov: w = mean + x, dx = -x/τ dt + σ sqrt(2/τ) dW (stationary std σ)."""
+
+    kind: Literal["gauss_markov"]
+    mean: Float = 0.0  # m/s
+    std: Float = Field(ge=0)  # m/s, stationary standard deviation
+    time_constant: Float = Field(gt=0)  # s
+
+
+Current = Annotated[Union[ConstantCurrent, GaussMarkovCurrent], Field(discriminator="kind")]
+
+
+class WaveComponent(_Frozen):
+    amplitude: Float  # N
+    period: Float = Field(gt=0)  # s
+    phase: Float = 0.0  # rad
+
+
+class DisturbanceSpec(_Frozen):
+    """Forces and currents acting on the plant only (the controller's model does not know them):
+
+        M z'' + (d1 + d2 |z' − w|)(z' − w) = u − buoyancy + Σ a_i sin(2π t / T_i + φ_i)
+
+    with the vertical current w (m/s, positive down) and the buoyancy offset (N, positive: the
+    vehicle is buoyant and floats up, towards smaller depth)."""
+
+    buoyancy: Float = 0.0
+    current: Current = ConstantCurrent(kind="constant")
+    waves: list[WaveComponent] = Field(default_factory=list)
+
+    @property
+    def active(self) -> bool:
+        """Whether any disturbance acts (all at their defaults: the plant of the paper)."""
+        c = self.current
+        moving = c.velocity != 0.0 if isinstance(c, ConstantCurrent) else (c.mean != 0.0 or c.std != 0.0)
+        return self.buoyancy != 0.0 or moving or bool(self.waves)
+
+    @property
+    def mean_current(self) -> float:
+        c = self.current
+        return float(c.velocity if isinstance(c, ConstantCurrent) else c.mean)
+
+
+def _none_is_empty(value: Any) -> Any:
+    """`compare: {energy: }` (a null variant) means a variant with no override."""
+    if isinstance(value, Mapping):
+        return {k: ({} if v is None else v) for k, v in value.items()}
+    return value
