@@ -1,15 +1,13 @@
 """The closed loop's pieces, each written once: the plant step, the state increment of each `state`
 kind, the first-move law with its clipping, and the box-constrained QP step.
 
-Every driver calls these functions: the one-run path (`simulate.run_loop`, with back-ends, records,
-disturbances and the Kalman filter) as plain Python on floats; the compiled batch (`batch.py`) as
-numba-compiled functions; the numpy lockstep (`batch.py`) on arrays of runs, one run an element.
-So each function is written to take a float, a numba scalar or a numpy array alike: arithmetic
-only, no `min`/`max`/`if` on the values (branches are on integers and flags that are the same for
-every element). The QP step takes numpy arrays; numba compiles it and the lockstep calls it per run.
+The one-run path (`simulate.run_loop`: back-ends, records, disturbances, the Kalman filter) calls
+them as plain Python on floats, the compiled batch (`batch.py`) as numba functions, the numpy
+lockstep (`batch.py`) on arrays with one run an element: so they take a float, a numba scalar or
+an array alike (arithmetic only; branches only on flags the same for every element). The QP step
+takes numpy arrays; numba compiles it and the lockstep calls it per run.
 
-State of the increment (a list of floats in Python, a row of a float array in numba, a 2-D array
-with one column per run in the lockstep), slot by slot:
+The increment's state (a list in Python, an array row in numba, a 2-D array in the lockstep):
 
     0, 1  z(k−1), v(k−1)           previous true state (`true`)
     2, 3  x̂0, x̂1                   the internal model's state (`model`), or the Kalman estimate
@@ -31,7 +29,6 @@ import numpy as np
 STATE_TRUE, STATE_MODEL, STATE_MEASURED, STATE_KALMAN = 0, 1, 2, 3
 STATE_CODES = {"true": STATE_TRUE, "model": STATE_MODEL, "measured": STATE_MEASURED, "kalman": STATE_KALMAN}
 N_STATE = 9
-N_PARAMS = 11
 ACTIVE_MARGIN = 1e-7  # N: a planned input this close to ±u_max counts as at the bound
 # a run has diverged once its state leaves these bounds (or is not finite): the loop stops there
 RUNAWAY_ERROR = 1e3  # m, |z − r|
@@ -46,8 +43,7 @@ def initial_state(z0, v0) -> list:
 
 
 def state_ok(z, v, r):
-    """Whether the state is finite and within the runaway bounds (|z − r| ≤ RUNAWAY_ERROR,
-    |v| ≤ RUNAWAY_SPEED); NaN compares false, so a non-finite state is not ok."""
+    """Whether the state is within the runaway bounds (NaN compares false: a non-finite state is not)."""
     return (abs(z - r) <= RUNAWAY_ERROR) & (abs(v) <= RUNAWAY_SPEED)
 
 
@@ -61,14 +57,10 @@ def plant_step(z, v, u, inv_m, c1, c2, h, substeps, forced, forces, w):
     z needs no evaluation of its own; |r| is `abs`, which floats, numba and numpy arrays all take."""
     h2 = 0.5 * h
     h6 = h / 6.0
-    f0 = u * inv_m
-    fm = f0
-    f1 = f0
+    f0 = fm = f1 = u * inv_m
     for i in range(substeps):
         if forced:
-            f0 = (u + forces[2 * i]) * inv_m
-            fm = (u + forces[2 * i + 1]) * inv_m
-            f1 = (u + forces[2 * i + 2]) * inv_m
+            f0, fm, f1 = (u + forces[2 * i]) * inv_m, (u + forces[2 * i + 1]) * inv_m, (u + forces[2 * i + 2]) * inv_m
         r = v - w
         a1 = f0 - (c1 + c2 * abs(r)) * r
         v2 = v + h2 * a1
@@ -92,29 +84,23 @@ def state_increment(kind, k, z, v, y, u_prev, S, P):
     finite differences of the noisy depth; kalman: the steady-state filter (predict with u(k−1)
     and d̂, correct with y(k)), whose filtered depth ẑ(k|k) the controller sees in place of y(k)."""
     if kind == STATE_TRUE:
-        dx0 = z - S[0]
-        dx1 = v - S[1]
-        S[0] = z
-        S[1] = v
+        dx0, dx1 = z - S[0], v - S[1]
+        S[0], S[1] = z, v
         return dx0, dx1, y
     if kind == STATE_MODEL:
         if k > 0:
             t0 = P[0] * S[2] + P[1] * S[3] + P[4] * u_prev
             S[3] = P[2] * S[2] + P[3] * S[3] + P[5] * u_prev
             S[2] = t0
-        dx0 = S[2] - S[4]
-        dx1 = S[3] - S[5]
-        S[4] = S[2]
-        S[5] = S[3]
+        dx0, dx1 = S[2] - S[4], S[3] - S[5]
+        S[4], S[5] = S[2], S[3]
         return dx0, dx1, y
     if kind == STATE_MEASURED:
         if k == 0:
-            dx0 = 0.0 * y
-            dx1 = 0.0 * y
+            dx0 = dx1 = 0.0 * y
         else:
             vm = (y - S[6]) / P[6]
-            dx0 = y - S[6]
-            dx1 = vm - S[7]
+            dx0, dx1 = y - S[6], vm - S[7]
             S[7] = vm
         S[6] = y
         return dx0, dx1, y
@@ -129,12 +115,9 @@ def state_increment(kind, k, z, v, y, u_prev, S, P):
     S[3] = S[3] + P[8] * innovation
     S[8] = S[8] + P[9] * innovation
     if k == 0:
-        S[4] = S[2]
-        S[5] = S[3]
-    dx0 = S[2] - S[4]
-    dx1 = S[3] - S[5]
-    S[4] = S[2]
-    S[5] = S[3]
+        S[4], S[5] = S[2], S[3]
+    dx0, dx1 = S[2] - S[4], S[3] - S[5]
+    S[4], S[5] = S[2], S[3]
     return dx0, dx1, S[2]
 
 
@@ -154,8 +137,7 @@ def first_move(gx0, gx1, gy, gu, dx0, dx1, ey, ref_term, u_prev, u_trim):
 
 
 def qp_max_iter(m):
-    """The box-QP step's iteration limit for m variables (an active-set method on a box typically
-    needs at most a few passes over the bounds)."""
+    """The box-QP step's iteration limit for m variables (a few passes over the bounds)."""
     return 10 * m + 50
 
 
@@ -191,19 +173,14 @@ def plan_feasible(d, lo, hi) -> bool:
 def box_qp(G, g, lo, hi, W, x, work, free, max_iter):
     """min ½ dᵀG d + gᵀd subject to lo ≤ d_i ≤ hi, by a primal active-set method.
 
-    This is the MPC's QP in the plan's cumulative increments d = I_Δ ΔU = U − u(k−1)·1, where the
-    box on U is a simple bound on each d_i (G = I_Δ⁻ᵀ H I_Δ⁻¹ is symmetric positive definite, so
-    the minimiser is unique). W is the working set, warm-started from the previous step and
-    updated in place: 0 free, −1 at lo, +1 at hi. `x` (length m) holds the start (clipped into the
-    box) and receives the solution; `work` is scratch of at least m·(m + 2) floats and `free` of m
-    integers. Returns (exit, iterations): QP_SOLVED, or
-    QP_ITERATION_LIMIT with x the last feasible iterate.
-
-    Each iteration minimises over the free variables with the bound ones fixed (a Cholesky solve
-    of G restricted to them). A step that would leave the box stops at the first bound met, which
-    joins W; at a minimiser over W, a bound whose multiplier has the wrong sign (G x + g pointing
-    out of the box) leaves W, the most negative first. A strictly convex QP ends in finitely many
-    steps; multipliers within a tolerance of 0 (1e-13 of the gradient's scale) count as right."""
+    The MPC's QP in the plan's cumulative increments d = I_Δ ΔU = U − u(k−1)·1, where the box on U
+    bounds each d_i (G = I_Δ⁻ᵀ H I_Δ⁻¹ is positive definite: one minimiser). W, the working set
+    (0 free, −1 at lo, +1 at hi), is warm-started and updated in place; x holds the start (clipped
+    into the box) and receives the solution; `work` has m·(m + 2) floats, `free` m integers.
+    Returns (QP_SOLVED or QP_ITERATION_LIMIT, iterations). Each iteration minimises over the free
+    variables (a Cholesky solve of G on them); a step that would leave the box stops at the first
+    bound met, which joins W; at a minimiser over W the bound whose multiplier is most negative
+    (G x + g pointing out of the box, beyond 1e-13 of the gradient's scale) leaves it."""
     m = g.shape[0]
     L = work[: m * m].reshape((m, m))
     rhs = work[m * m: m * m + m]
@@ -313,11 +290,9 @@ def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
     (exit, iterations) with the plan in x: QP_INTERIOR (x = d*, W emptied), QP_SOLVED or
     QP_ITERATION_LIMIT (box_qp's). `work` needs m·(m + 3) floats here."""
     m = dstar.shape[0]
-    for i in range(m):
-        x[i] = dstar[i]
+    x[:] = dstar
     if plan_feasible(dstar, lo, hi):
-        for i in range(m):
-            W[i] = 0
+        W[:] = 0
         return QP_INTERIOR, 0
     g = work[m * (m + 2): m * (m + 3)]
     for i in range(m):
@@ -329,9 +304,8 @@ def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
 
 
 # ---------------------------------------------------------------------------------------------
-# the compiled batch driver's loop (batch.py compiles it with numba). It lives in this file so that
-# numba's cache, which follows the file of the function it compiles, is renewed whenever any piece
-# of the loop changes.
+# the compiled batch driver's loop (batch.py compiles it): here, since numba's cache follows the
+# file of the function it compiles, so that it is renewed whenever any piece of the loop changes
 
 JITTED = ("initial_state", "state_ok", "plant_step", "state_increment", "move_increment", "first_move", "qp_max_iter",
           "clip_input", "plan_active", "plan_feasible", "box_qp", "box_qp_step")
@@ -344,9 +318,8 @@ def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS,
     and GR (on R(k+1), with preview PRE[i]), limit, trim, whether the run solves the box QP
     (EXACT[i], with its plan form in the first MM[i] rows of D, DR, GD) and its failure policy
     (POLICY: 0 fallback, 1 hold, 2 raise, which the caller raises on). Signals are [i, k] (REF,
-    NOISE and the outputs): each run's row is contiguous for its caller, and the inner loop's
-    accesses, one row per run, stay within a few cache lines per run. A run whose state leaves the
-    runaway bounds stops: DIVK[i] is that sample (−1 for none), its samples from there on NaN."""
+    NOISE, outputs), a contiguous row per run. A run whose state leaves the runaway bounds stops:
+    DIVK[i] is that sample (−1 for none), its samples from there on NaN."""
     N, n = NOISE.shape
     p = GR.shape[1]
     M = GD.shape[1]
@@ -373,13 +346,8 @@ def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS,
             if DIVK[i] < 0 and not state_ok(zi, vi, REF[i, k]):
                 DIVK[i] = k
             if DIVK[i] >= 0:
-                Z[i, k] = np.nan
-                V[i, k] = np.nan
-                Y[i, k] = np.nan
-                U[i, k] = np.nan
-                ACT[i, k] = False
-                OK[i, k] = True
-                ITERS[i, k] = 0
+                Z[i, k] = V[i, k] = Y[i, k] = U[i, k] = np.nan
+                ACT[i, k], OK[i, k], ITERS[i, k] = False, True, 0
                 continue
             up = u_prev[i]
             y = zi + NOISE[i, k]

@@ -262,10 +262,17 @@ def _slow_sweep(out):
                              "--no-plot"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def _cmdline(pid):
+    try:
+        return open(f"/proc/{pid}/cmdline").read()
+    except OSError:  # gone already
+        return "resource_tracker"
+
+
 def _workers_of(proc, n=2):
     deadline = time.monotonic() + TIMEOUT
     while time.monotonic() < deadline:
-        kids = [k for k in _children(proc.pid) if "resource_tracker" not in open(f"/proc/{k}/cmdline").read()]
+        kids = [k for k in _children(proc.pid) if "resource_tracker" not in _cmdline(k)]
         if len(kids) >= n and (Path(proc.args[proc.args.index("--out") + 1]) / "sweep.csv").exists():
             return kids
         time.sleep(0.1)
