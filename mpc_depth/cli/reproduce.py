@@ -21,7 +21,7 @@ def reproduce(
     seeds: Annotated[int, typer.Option(help="Noise seeds per table entry.")] = 20,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/paper-reproduction-<timestamp>).")] = None,
     workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count() or 1,
-    paper_dir: Annotated[Path, typer.Option(help="Folder with the paper's scenarios step.yaml, sine.yaml, triangle.yaml.")] = Path("configs/paper"),
+    paper_dir: Annotated[Optional[Path], typer.Option(metavar="DIR", help="Folder with the paper's scenarios step.yaml, sine.yaml, triangle.yaml (default: the copies shipped with mpc-depth, as `mpc-depth init` writes them).", show_default=False)] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Draw the paper's Figures 2-4 (trajectories of seed 0) as PNG.")] = True,
 ) -> None:
@@ -42,9 +42,13 @@ def reproduce(
     if seeds < 3:
         err_console.print(f"[yellow]note:[/] with {seeds} seed(s) the std is {'zero' if seeds == 1 else 'rough'}: "
                           "the 'within' column means little; use --seeds 10 or more", highlight=False)
+    if paper_dir is None:
+        from ..shipped import paper_dir as shipped_paper_dir
+
+        paper_dir = shipped_paper_dir()
     missing = [n for n in PAPER_SCENARIOS if not (paper_dir / n).is_file()]
     if missing:
-        raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (run from the project folder, or point --paper-dir at them)",
+        raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (point --paper-dir at a folder that holds them, e.g. one written by `mpc-depth init`)",
                                  param_hint="--paper-dir")
     out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, ("tables.md", "tables.csv"))
     progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),

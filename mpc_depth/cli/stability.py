@@ -20,14 +20,10 @@ MAX_LISTED = 5  # unstable cells listed on the terminal
 
 
 def _default_scenario() -> Path:
-    """configs/paper/step.yaml in the working folder, else the one of the source tree."""
-    if DEFAULT_SCENARIO.is_file():
-        return DEFAULT_SCENARIO
-    beside = Path(__file__).resolve().parents[2] / DEFAULT_SCENARIO
-    if beside.is_file():
-        return beside
-    raise typer.BadParameter(f"no SCENARIO given and no {DEFAULT_SCENARIO} here; name a scenario file",
-                             param_hint="SCENARIO")
+    """The paper's step scenario as shipped with the package (configs/paper/step.yaml)."""
+    from ..shipped import paper_dir
+
+    return paper_dir() / "step.yaml"
 
 
 def _grid_values(text: str, option: str, symbol: str) -> np.ndarray:
@@ -53,7 +49,7 @@ def _cell_text(alpha: float, beta: float) -> str:
 
 @app.command()
 def stability(
-    scenario: Annotated[Optional[Path], typer.Argument(metavar="SCENARIO", help=f"Scenario YAML file (default: {DEFAULT_SCENARIO}); its design model, p and m are used.", show_default=False)] = None,
+    scenario: Annotated[Optional[Path], typer.Argument(metavar="SCENARIO", help=f"Scenario YAML file (default: the shipped {DEFAULT_SCENARIO}); its design model, p and m are used.", show_default=False)] = None,
     alpha: Annotated[str, typer.Option("--alpha", help="α values: START:STOP:COUNT (linspace), a number, or a comma list.")] = "0.01:0.5:50",
     beta: Annotated[str, typer.Option("--beta", help="β values: START:STOP:COUNT (linspace), a number, or a comma list.")] = "0:0.05:51",
     set_: SetOption = None,
