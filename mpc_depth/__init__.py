@@ -1,12 +1,29 @@
 """mpc-depth: energy-aware model predictive control of an AUV's depth.
 
-The library in one import; numerical modules load no solver and no plotting library until used:
+The library in one import. Each command of the `mpc-depth` tool is a function here that returns its
+results as data (the rows of the CSV files it writes, see docs/outputs.md):
 
-    from mpc_depth import load_scenario, run_scenario
-    result = run_scenario(load_scenario("configs/paper/step.yaml"))
-    result.rows  # one metrics row per controller variant
+- `run(scenario)`: every controller variant side by side (`mpc-depth run`)
+- `sweep(file, grid=...)`: a grid over scenario fields × noise seeds (`mpc-depth sweep`)
+- `tune(scenario, max_error)`: the least-energy β within an error budget (`mpc-depth tune`)
+- `compare_solvers(scenario)`: QP back-ends on the same closed loop (`mpc-depth compare-solvers`)
+- `stability(scenario)`: eq. 26 and full-loop spectral radii over α × β (`mpc-depth stability`)
+- `reproduce(seeds)`: the paper's Tables 3-7 over noise seeds (`mpc-depth reproduce`)
+
+and `load_scenario`, `paper_scenario`, `plot_run`, `plot_sweep`, `init_configs`. Importing the package
+loads no solver and no plotting library; each is imported when first used.
+
+>>> import mpc_depth
+>>> result = mpc_depth.run(mpc_depth.paper_scenario("step"), overrides=["controller.beta=0.002"])
+>>> [row["controller"] for row in result.rows]
+['conventional', 'energy']
+
+The names `sweep`, `tune`, `stability` and `reproduce` are these functions, also after the modules
+of the same name have been imported: reach a module's contents with `from mpc_depth.sweep import …`.
 """
 
+import sys
+import types
 from importlib.metadata import PackageNotFoundError, version
 
 try:
@@ -14,17 +31,37 @@ try:
 except PackageNotFoundError:  # running from a source tree without installing
     __version__ = "0+unknown"
 
+# name -> (module, attribute), imported when first asked for
+_EXPORTS = {
+    "run": ("api", "run"), "sweep": ("api", "sweep"), "tune": ("api", "tune"),
+    "compare_solvers": ("api", "compare_solvers"), "stability": ("api", "stability"),
+    "reproduce": ("api", "reproduce"), "paper_scenario": ("api", "paper_scenario"),
+    "load_scenario": ("scenario", "load_scenario"), "run_scenario": ("experiment", "run_scenario"),
+    "plot_run": ("plots", "plot_run"), "plot_sweep": ("plots", "plot_sweep"),
+    "init_configs": ("shipped", "init_configs"),
+}
+
 
 def __getattr__(name: str):
-    if name == "load_scenario":
-        from .scenario import load_scenario
+    if name in _EXPORTS:
+        from importlib import import_module
 
-        return load_scenario
-    if name == "run_scenario":
-        from .experiment import run_scenario
-
-        return run_scenario
+        module, attribute = _EXPORTS[name]
+        return getattr(import_module(f"{__name__}.{module}"), attribute)
     raise AttributeError(f"module 'mpc_depth' has no attribute {name!r}")
 
 
-__all__ = ["load_scenario", "run_scenario", "__version__"]
+class _Package(types.ModuleType):
+    """Keeps `mpc_depth.sweep` (and tune, stability, reproduce) the API functions: importing a
+    submodule of the same name would otherwise set the package's attribute to that module."""
+
+    def __setattr__(self, name, value):
+        if name in _EXPORTS and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
+
+__all__ = ["run", "sweep", "tune", "compare_solvers", "stability", "reproduce", "paper_scenario",
+           "load_scenario", "run_scenario", "plot_run", "plot_sweep", "init_configs", "__version__"]

@@ -47,6 +47,28 @@ def is_exact(name: str) -> bool:
     return name.startswith("qpsolvers:") or REGISTRY[name].exact
 
 
+def is_known(name: str) -> bool:
+    """A registered back-end, or qpsolvers:NAME."""
+    return name in REGISTRY or (name.startswith("qpsolvers:") and len(name) > len("qpsolvers:"))
+
+
+def choose_reference(names: list[str], reference: str | None = None) -> str:
+    """The exact back-end that drives the shadow loop: `reference` if given (checked), else daqp
+    when listed, else the first exact one of `names`. Raises ScenarioError naming what is wrong."""
+    from .errors import ScenarioError
+
+    for name in names:
+        if not is_known(name):
+            raise ScenarioError(f"unknown back-end {name!r}; known: {', '.join(REGISTRY)}, qpsolvers:NAME")
+    if reference is None:
+        exact = [n for n in names if is_exact(n)]
+        reference = "daqp" if "daqp" in names else (exact[0] if exact else None)
+    if reference is None or not is_known(reference) or not is_exact(reference):
+        raise ScenarioError("the reference must be an exact back-end (osqp, clarabel, daqp, qpsolvers:NAME); "
+                            f"found {reference or 'no exact back-end among the solvers'}")
+    return reference
+
+
 def compare_variant(scenario, variant: str, settings, solvers: list[str], reference: str,
                     options: dict[str, dict] | None = None, progress=None) -> VariantComparison:
     """Shadow-mode comparison, then each back-end's own closed loop, for one variant."""

@@ -131,12 +131,14 @@ def provenance(command: Sequence[str] | None = None) -> dict:
 def write_run(out_dir: Path, result, *, source: str | None = None, overrides: Sequence[str] = (),
               timing: bool = False) -> None:
     """The files of one scenario run (an experiment.RunResult): metrics.csv, trajectory.csv, run.json."""
+    from .columns import reference
+
     out_dir = Path(out_dir)
     write_rows_csv(out_dir / "metrics.csv", result.rows, timing=timing)
     write_trajectory_csv(out_dir / "trajectory.csv", result.trajectories, timing=timing)
     write_json(out_dir / "run.json", {
         "scenario": result.scenario.to_dict(), "source": source, "overrides": list(overrides), "seed": result.seed,
-        "metrics": result.rows, **provenance(),
+        "metrics": result.rows, "columns": {f: reference(f) for f in ("metrics.csv", "trajectory.csv")}, **provenance(),
     })
 
 

@@ -252,10 +252,19 @@ def stability_grid(model: DiscreteModel, p: int, m: int, alphas, betas) -> dict[
     }
 
 
+def stability_rows(grid: dict[str, np.ndarray]) -> list[dict]:
+    """The rows of stability.csv from a `stability_grid` result: one per (α, β), α varying slowest."""
+    eq26, full = grid["eq26_radius"], grid["full_loop_radius"]
+    return [{"alpha": float(a), "beta": float(b), "eq26_radius": float(eq26[i, j]),
+             "full_loop_radius": float(full[i, j]), "stable": bool(full[i, j] < 1.0)}
+            for i, a in enumerate(grid["alpha"]) for j, b in enumerate(grid["beta"])]
+
+
 # ---------------------------------------------------------------------------------------------------
 # ranges as text
 
-_RANGE_HELP = "expected START:STOP:COUNT (e.g. 0.01:0.5:50), a single number, or a comma list (e.g. 0,1e-4,0.05)"
+_RANGE_HELP = ("expected START:STOP:COUNT (e.g. 0.01:0.5:50), log:A:B:COUNT (10^A … 10^B), a single number, "
+               "or a comma list (e.g. 0,1e-4,0.05)")
 
 
 def _number(text: str, whole: str) -> float:
@@ -269,7 +278,8 @@ def _number(text: str, whole: str) -> float:
 
 
 def parse_range(text: str) -> np.ndarray:
-    """"0.01:0.5:50" -> np.linspace(0.01, 0.5, 50); "0.01" -> [0.01]; "0,1e-4,0.05" -> those values.
+    """"0.01:0.5:50" -> np.linspace(0.01, 0.5, 50); "log:-5:-2:4" -> np.logspace(-5, -2, 4);
+    "0.01" -> [0.01]; "0,1e-4,0.05" -> those values.
 
     Bad text raises ValueError saying what was expected. COUNT is a whole number >= 1 (1 only when
     START == STOP). Values keep their order.
@@ -280,7 +290,10 @@ def parse_range(text: str) -> np.ndarray:
     text = text.strip()
     if not text:
         raise ValueError(f"empty range; {_RANGE_HELP}")
-    if ":" in text:
+    log = text.lower().startswith("log:")
+    if log:
+        text = text[4:]
+    if ":" in text or log:
         parts = text.split(":")
         if len(parts) != 3:
             raise ValueError(f"{whole!r} has {len(parts)} fields separated by ':', not 3; {_RANGE_HELP}")
@@ -293,7 +306,7 @@ def parse_range(text: str) -> np.ndarray:
             raise ValueError(f"COUNT in {whole!r} must be at least 1, found {count}")
         if count == 1 and start != stop:
             raise ValueError(f"COUNT 1 in {whole!r} with START != STOP is ambiguous; give a single number")
-        return np.linspace(start, stop, count)
+        return np.logspace(start, stop, count) if log else np.linspace(start, stop, count)
     parts = text.split(",")
     if any(not part.strip() for part in parts):
         raise ValueError(f"{whole!r} has an empty item; {_RANGE_HELP}")

@@ -122,6 +122,7 @@ class Sweep:
     source: str = "<sweep>"
     description: str = ""
     fast: bool = True  # closed-form cells through the batch path (fastloop); results equal to 1e-9
+    overrides: tuple[str, ...] = ()  # the sweep's own `set` (FIELD=VALUE texts), applied to `base` already
     _cells: list = field(default_factory=list, compare=False, repr=False)
     _scenarios: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -157,6 +158,14 @@ class Sweep:
             cache[cell] = scenario_from_dict(self.base, str(self.base_path), list(self.cells[cell].items()))
         return cache[cell]
 
+    def set_options(self, cell: int) -> str:
+        """The `--set` options that make `cell` from the base scenario file, shell-quoted:
+        `mpc-depth run BASE <these> --seed SEED` repeats a row of the cell."""
+        import shlex
+
+        texts = list(self.overrides) + [override_text(k, v) for k, v in self.cells[cell].items()]
+        return " ".join(f"--set {shlex.quote(t)}" for t in texts)
+
     def fingerprint(self) -> str:
         """A hash of everything that determines the rows: a resumed sweep must match it."""
         blob = json.dumps({"base": self.base, "axes": self.axes, "seeds": self.seeds, "root": self.root_seed,
@@ -172,6 +181,30 @@ class Sweep:
     @property
     def n_runs(self) -> int:
         return len(self.cells) * len(self.seeds)
+
+
+def override_text(fieldname: str, value: Any) -> str:
+    """`FIELD=VALUE` whose VALUE reads back (as YAML) to `value`: floats at full precision."""
+    from .scenario import parse_value
+
+    if isinstance(value, str):
+        try:
+            plain = parse_value(value) == value
+        except ScenarioError:
+            plain = False
+        return f"{fieldname}={value if plain else json.dumps(value)}"
+    if isinstance(value, float):
+        return f"{fieldname}={value!r}"
+    return f"{fieldname}={json.dumps(value, default=str)}"
+
+
+def _override_texts(overrides: Iterable[Any]) -> tuple[str, ...]:
+    from .scenario import _as_list
+
+    out = []
+    for o in _as_list(overrides):
+        out.append(o if isinstance(o, str) else override_text(str(o[0]), o[1]))
+    return tuple(out)
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -242,7 +275,8 @@ def make_sweep(base_path: str | Path, axes: dict[str, list], *, seeds: int | lis
         raise ScenarioError(f"{label}: grid: give at least one field to sweep")
     sweep = Sweep(name=name or f"{scenario.name}-sweep", base_path=base_path, base=base, axes=axes, seeds=list(seeds),
                   root_seed=root_seed, variant=variant, baseline=baseline, noise_streams=noise_streams,
-                  pareto_x=pareto_x, pareto_y=pareto_y, source=label, description=description)
+                  pareto_x=pareto_x, pareto_y=pareto_y, source=label, description=description,
+                  overrides=_override_texts(overrides))
     _check_cells(sweep, label)
     return sweep
 
@@ -268,7 +302,7 @@ def _check_cells(sweep: Sweep, label: str) -> None:
 
 
 def row_columns(sweep: Sweep) -> list[str]:
-    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant"]
+    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant", "set"]
             + [c for c in COLUMNS + EXTRA_COLUMNS if c != "controller"])
 
 
@@ -287,7 +321,7 @@ def run_task(sweep: Sweep, cell: int, seed_index: int, simulate=_simulate_each) 
 
     seed = sweep.seed_for(cell, seed_index)
     row: dict[str, Any] = {"cell": cell, "seed_index": seed_index, **sweep.cells[cell], "status": "ok", "error": "",
-                           "variant": sweep.variant}
+                           "variant": sweep.variant, "set": sweep.set_options(cell)}
     try:
         scenario = sweep.cell_scenario(cell)
         settings = dict(scenario.variants())
@@ -530,6 +564,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
     `out_dir` must exist. Without `resume`, sweep.csv must not exist yet. `on_start(todo, done)`
     is called once the pending work is known, `on_row(row)` after each row is written.
     """
+    from .columns import reference
     from .results import provenance, write_json
 
     out_dir = Path(out_dir)
@@ -546,7 +581,9 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
     write_json(meta_path, {"name": sweep.name, "source": sweep.source, "base": str(sweep.base_path),
                            "axes": sweep.axes, "seeds": sweep.seeds, "root_seed": sweep.root_seed,
                            "noise_streams": sweep.noise_streams, "variant": sweep.variant, "baseline": sweep.baseline,
-                           "fingerprint": sweep.fingerprint(), **provenance()})
+                           "set": list(sweep.overrides), "fingerprint": sweep.fingerprint(),
+                           "columns": {f: reference(f) for f in ("sweep.csv", "sweep_summary.csv", "pareto.csv")},
+                           **provenance()})
     done = read_rows(csv_path, columns) if resume else []
     if resume and csv_path.exists():
         # drop a torn last line for good before appending after it

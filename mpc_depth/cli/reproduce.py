@@ -23,7 +23,7 @@ def reproduce(
     workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count() or 1,
     paper_dir: Annotated[Optional[Path], typer.Option(metavar="DIR", help="Folder with the paper's scenarios step.yaml, sine.yaml, triangle.yaml (default: the copies shipped with mpc-depth, as `mpc-depth init` writes them).", show_default=False)] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
-    plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Draw the paper's Figures 2-4 (trajectories of seed 0) as PNG.")] = True,
+    plot: Annotated[Optional[bool], typer.Option("--plot/--no-plot", help="Draw the paper's Figures 1-4 (stability map; trajectories of seed 0) as PNG (default: on when matplotlib is installed).", show_default=False)] = None,
 ) -> None:
     """Run the paper's Tables 3-7 over many noise seeds and set the published numbers beside them.
 
@@ -50,6 +50,18 @@ def reproduce(
     if missing:
         raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (point --paper-dir at a folder that holds them, e.g. one written by `mpc-depth init`)",
                                  param_hint="--paper-dir")
+    import importlib.util
+
+    has_matplotlib = importlib.util.find_spec("matplotlib") is not None
+    if plot and not has_matplotlib:
+        from ..plots import INSTALL_HINT
+
+        raise typer.BadParameter(f"needs matplotlib, which is not installed; {INSTALL_HINT}", param_hint="--plot")
+    if plot is None:
+        plot = has_matplotlib
+        if not plot:
+            err_console.print("[yellow]note:[/] matplotlib is not installed, so no figures (pip install "
+                              "'mpc-depth\\[plot]')", highlight=False)
     out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, ("tables.md", "tables.csv"))
     progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                         TextColumn("ETA"), TimeRemainingColumn(), console=err_console)

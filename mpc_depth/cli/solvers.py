@@ -66,43 +66,25 @@ def compare_solvers(
 
     Shadow mode: the reference back-end drives one closed loop; at every step each other back-end solves the same QP from the same state, and its first move is compared with the reference's, on steps with and without an active bound (the clipped closed form only on steps without). Then each back-end runs its own closed loop. Exits 1 when an exact back-end differs by more than --tol, or the closed form does on a step with no active bound. Writes solvers.csv.
     """
-    from ..compare import compare_variant, is_exact, summary_rows
-    from ..results import output_dir, write_rows_csv
-    from ..solvers import REGISTRY
+    from ..api import compare_solvers as run_comparison
+    from ..compare import choose_reference
+    from ..results import output_dir
 
     if not (math.isfinite(tol) and tol >= 0):
         raise typer.BadParameter(f"must be a finite number >= 0; found {tol}", param_hint="--tol")
     names = list(dict.fromkeys(s.strip() for s in solvers_.split(",") if s.strip()))  # each once, in order
-    for name in names:
-        if not (name in REGISTRY or (name.startswith("qpsolvers:") and len(name) > len("qpsolvers:"))):
-            raise typer.BadParameter(f"unknown back-end {name!r}; known: {', '.join(REGISTRY)}, qpsolvers:NAME", param_hint="--solvers")
-    if reference is None:
-        exact = [n for n in names if is_exact(n)]
-        reference = "daqp" if "daqp" in names else (exact[0] if exact else None)
-    if reference is None or not (reference in REGISTRY or reference.startswith("qpsolvers:")) or not is_exact(reference):
-        raise typer.BadParameter(f"the reference must be an exact back-end (osqp, clarabel, daqp, qpsolvers:NAME); found {reference or 'no exact back-end in --solvers'}", param_hint="--reference")
-    if reference not in names:
-        names.insert(0, reference)
+    reference = choose_reference(names, reference)
     options = _parse_solver_options(option)
-    stray = sorted(set(options) - set(names))
+    stray = sorted(set(options) - set(names) - {reference})
     if stray:
         raise typer.BadParameter(f"options for {', '.join(stray)}, which is not compared (--solvers {','.join(names)})",
                                  param_hint="--option")
     sc = load_scenario_file(scenario, set_)
-    if sc.controller.solver_options and sc.controller.solver in names:
-        options.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
-    variants = dict(sc.variants())
-    chosen = variant or list(variants)
-    for v in chosen:
-        if v not in variants:
-            raise typer.BadParameter(f"no variant {v!r} in {scenario}; variants: {', '.join(variants)}", param_hint="--variant")
     out_dir = output_dir(out, default_out_dir(sc.name, "solvers"), force, ("solvers.csv",))
-    rows = []
     with err_console.status("comparing back-ends …") as status:
-        for v in chosen:
-            cmp = compare_variant(sc, v, variants[v], names, reference, options, progress=status.update)
-            rows += summary_rows(cmp, tol)
-    write_rows_csv(out_dir / "solvers.csv", rows, timing=True)
+        cmp = run_comparison(sc, names, reference=reference, tol=tol, options=options, variants=variant,
+                             out=out_dir, force=True, progress=status.update)
+    rows = cmp.rows
 
     table = Table(title=f"{sc.name}: max |Δu − Δu_{reference}| in N on steps with no active bound (free) and "
                   f"with one (bound); tol {tol:g} N; * drives the loop", title_justify="left")

@@ -50,8 +50,8 @@ def _cell_text(alpha: float, beta: float) -> str:
 @app.command()
 def stability(
     scenario: Annotated[Optional[Path], typer.Argument(metavar="SCENARIO", help=f"Scenario YAML file (default: the shipped {DEFAULT_SCENARIO}); its design model, p and m are used.", show_default=False)] = None,
-    alpha: Annotated[str, typer.Option("--alpha", help="α values: START:STOP:COUNT (linspace), a number, or a comma list.")] = "0.01:0.5:50",
-    beta: Annotated[str, typer.Option("--beta", help="β values: START:STOP:COUNT (linspace), a number, or a comma list.")] = "0:0.05:51",
+    alpha: Annotated[str, typer.Option("--alpha", help="α values: START:STOP:COUNT (linspace), log:A:B:COUNT (10^A … 10^B), a number, or a comma list.")] = "0.01:0.5:50",
+    beta: Annotated[str, typer.Option("--beta", help="β values: START:STOP:COUNT (linspace), log:A:B:COUNT (10^A … 10^B), a number, or a comma list; the map's β axis is logarithmic when β spans decades.")] = "0:0.05:51",
     set_: SetOption = None,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-stability-<timestamp>).")] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
@@ -71,7 +71,7 @@ def stability(
     """
     from ..results import output_dir, write_rows_csv
     from ..simulate import design_from_scenario
-    from ..stability import eq26_radius, full_loop_radius, stability_grid
+    from ..stability import eq26_radius, full_loop_radius, stability_grid, stability_rows
 
     alphas = _grid_values(alpha, "--alpha", "α")
     betas = _grid_values(beta, "--beta", "β")
@@ -89,9 +89,7 @@ def stability(
     elapsed = time.perf_counter() - t0
     eq26, full = grid["eq26_radius"], grid["full_loop_radius"]
     stable = full < 1.0
-    rows = [{"alpha": float(a), "beta": float(b), "eq26_radius": float(eq26[i, j]),
-             "full_loop_radius": float(full[i, j]), "stable": bool(stable[i, j])}
-            for i, a in enumerate(alphas) for j, b in enumerate(betas)]
+    rows = stability_rows(grid)
     write_rows_csv(out_dir / "stability.csv", rows)
 
     def radii(a: float, b: float) -> tuple[float, float]:
