@@ -60,6 +60,14 @@ class TableRow:
                 "within_2std": "" if self.within is None else self.within}
 
 
+def planned_runs(seeds: int) -> int:
+    """The rows `reproduce_tables` runs for `seeds` seeds (a progress bar's total)."""
+    total = 0
+    for spec in load_published()["tables"].values():
+        total += seeds * (1 + len(set(spec.get("uncertainty", [0.0, 0.0])[1:])))
+    return total
+
+
 def _per_seed(rows: list[dict], metric: str) -> dict[tuple[int, int], float]:
     return {(int(r["cell"]), int(r["seed_index"])): float(r[metric]) if r[metric] != "" else math.nan for r in rows}
 

@@ -164,7 +164,7 @@ def tune(base_path: str | Path, max_error: float, out_dir: str | Path, *, seeds:
                 for i, c in enumerate(sw.cells)]
 
     if progress:
-        progress(f"coarse sweep: {len(alpha_grid)} α × {len(beta_grid)} β × {seeds} seeds")
+        progress(f"coarse sweep: {len(alpha_grid)} α × {len(beta_grid)} β × {seeds} seed{'' if seeds == 1 else 's'}")
     points = evaluate({a_field: alpha_grid, b_field: beta_grid}, out_dir / "coarse", "coarse")
     notes: list[str] = []
     n_probe = 0

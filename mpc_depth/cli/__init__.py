@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+import typer.main
 from rich.console import Console
 
 from ..errors import MpcDepthError, OutputExistsError, ScenarioError, SolverFailedError, SolverNotInstalledError, SolverOptionError
@@ -81,10 +82,101 @@ def _options(
     """Energy-aware model predictive control of an AUV's depth (Yao et al., Sensors 2019): run YAML scenarios, compare conventional and energy-aware MPC, compare QP back-ends, sweep α and β."""
 
 
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """'1 seed', '3 seeds', '1 cell', '0 rows' (words: the plural when it is not word + 's')."""
+    return f"{n} {word if n == 1 else (words or word + 's')}"
+
+
+# metavars of options that give none: by option name, else by the kind of value
+_METAVARS = {"out": "DIR", "paper_dir": "DIR", "scheduler": "ADDRESS", "variant": "NAME", "reference": "NAME",
+             "solvers": "NAMES", "metric": "COLUMN", "energy_metric": "COLUMN", "alpha": "VALUES", "beta": "VALUES",
+             "betas": "VALUES", "alphas": "VALUES", "tol": "NEWTONS", "max_error": "METRES"}
+_TYPE_METAVARS = {"integer": "N", "float": "NUMBER", "path": "PATH", "file": "FILE", "directory": "DIR"}
+
+
+def _kind(param) -> str:
+    """integer, float, path, … of an option's value (click's type name; typer >= 0.20 has its own)."""
+    descriptor = getattr(param, "type_descriptor", None)
+    if descriptor is not None:
+        if getattr(descriptor, "is_path", False):
+            return "path"
+        annotation = getattr(descriptor, "annotation", None)
+        return {int: "integer", float: "float"}.get(annotation, "")
+    return getattr(getattr(param, "type", None), "name", "")
+
+
+def _plain_usage(param, ctx) -> list[str]:
+    """SCENARIO for a required argument, [SCENARIO] for an optional one, RUN_DIR... for many."""
+    name = param.metavar or param.name.upper()
+    name = name if param.required else f"[{name}]"
+    return [name + ("..." if param.nargs != 1 else "")]
+
+
+def _tidy(command) -> None:
+    """Help text as a reader wants it, whatever the typer version: every option's metavar in
+    capitals (none for a flag: no `<bool>`, `<int>` or `<list[str]>`), and arguments in the usage
+    line without braces. Applied to the click commands built from `app`, so new commands get it too."""
+    import types
+
+    for param in getattr(command, "params", []):
+        if param.param_type_name == "option":
+            if getattr(param, "is_flag", False):
+                param.metavar = ""
+            elif param.metavar is None:
+                param.metavar = _METAVARS.get(param.name) or _TYPE_METAVARS.get(_kind(param)) or param.name.upper()
+        elif param.param_type_name == "argument":
+            if param.metavar is None:
+                param.metavar = param.name.upper()
+            param.get_usage_pieces = types.MethodType(_plain_usage, param)
+            if hasattr(param, "display_type_rich"):  # typer >= 0.20 shows `<path>` beside the name
+                param.display_type_rich = lambda ctx=None: None
+    command.get_help_option = types.MethodType(_flag_help_option(command.get_help_option), command)
+    for sub in getattr(command, "commands", {}).values():
+        _tidy(sub)
+
+
+def _flag_help_option(get_help_option):
+    """--help as a flag without a `<bool>` placeholder."""
+    def wrapped(self, ctx):
+        option = get_help_option(ctx)
+        if option is not None:
+            option.metavar = ""
+        return option
+    return wrapped
+
+
+def _usage_error(exc) -> int:
+    """A click usage error in the tool's own style: `error: …`, then the usage line and where the
+    help is."""
+    ctx = getattr(exc, "ctx", None)
+    if type(exc).__name__ == "BadParameter":
+        hint = exc.param_hint
+        if hint is None and getattr(exc, "param", None) is not None:
+            try:
+                hint = exc.param.get_error_hint(ctx)
+            except TypeError:  # typer's own parameters take no context
+                hint = exc.param.get_error_hint()
+        if isinstance(hint, (list, tuple)):
+            hint = " / ".join(hint)
+        text = exc.message[:1].lower() + exc.message[1:] if exc.message[:2].istitle() else exc.message
+        message = f"{str(hint).strip(chr(39))}: {text}" if hint else text
+    else:
+        message = exc.format_message()
+        message = message[:1].lower() + message[1:]
+    sys.stderr.write(f"error: {message.rstrip('.')}\n")
+    if ctx is not None:
+        usage = ctx.get_usage().strip()
+        usage = usage[:1].lower() + usage[1:] if usage.startswith("Usage") else usage
+        sys.stderr.write(f"{usage}  (see {ctx.command_path} --help)\n")
+    return exc.exit_code
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: map the library's errors onto exit codes, never a traceback for bad input."""
+    command = typer.main.get_command(app)
+    _tidy(command)
     try:
-        code = app(args=argv, standalone_mode=False)  # click returns typer.Exit's code here
+        code = command.main(args=argv, prog_name="mpc-depth", standalone_mode=False)  # returns typer.Exit's code
         sys.exit(code or 0)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
@@ -105,10 +197,10 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(EXIT_INTERRUPTED)
     except Exception as exc:
         # click's usage errors (typer re-exports or vendors click, so match the interface, not the class)
-        if hasattr(exc, "show") and isinstance(getattr(exc, "exit_code", None), int):
-            exc.show()
-            sys.exit(exc.exit_code)
+        if hasattr(exc, "format_message") and isinstance(getattr(exc, "exit_code", None), int):
+            sys.exit(_usage_error(exc))
         raise
+
 
 # the commands register themselves on `app`
 from . import run as _run  # noqa: E402,F401

@@ -8,10 +8,10 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from . import app, default_out_dir, err_console, out_console
+from . import app, default_out_dir, err_console, out_console, plural
+from .progress import make_progress
 
 PAPER_SCENARIOS = ("step.yaml", "sine.yaml", "triangle.yaml")
 
@@ -40,7 +40,7 @@ def reproduce(
     if workers < 1:
         raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
     if seeds < 3:
-        err_console.print(f"[yellow]note:[/] with {seeds} seed(s) the std is {'zero' if seeds == 1 else 'rough'}: "
+        err_console.print(f"[yellow]note:[/] with {plural(seeds, 'seed')} the std is {'zero' if seeds == 1 else 'rough'}: "
                           "the 'within' column means little; use --seeds 10 or more", highlight=False)
     if paper_dir is None:
         from ..shipped import paper_dir as shipped_paper_dir
@@ -63,13 +63,14 @@ def reproduce(
             err_console.print("[yellow]note:[/] matplotlib is not installed, so no figures (pip install "
                               "'mpc-depth\\[plot]')", highlight=False)
     out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, ("tables.md", "tables.csv"))
-    progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                        TextColumn("ETA"), TimeRemainingColumn(), console=err_console)
+    from ..reproduce import planned_runs
+
+    progress = make_progress(err_console)
     with progress:
-        task = progress.add_task("reproducing", total=0)
+        task = progress.add_task("reproducing", total=planned_runs(seeds))
 
         def on_start(label: str, n: int) -> None:
-            progress.update(task, total=progress.tasks[0].total + n, description=label)
+            progress.update(task, description=label)
 
         rows = reproduce_tables(paper_dir, seeds, out_dir, workers=workers,
                                 on_row=lambda _row: progress.advance(task), on_start=on_start)
@@ -84,7 +85,7 @@ def reproduce(
                 out_console.print(table)
             current = r.table
             table = Table(title=f"{r.table.replace('_', ' ').capitalize()}: {r.title}", title_justify="left")
-            for col in ("metric", "controller", "published", f"reproduced ({seeds} seeds)", "within"):
+            for col in ("metric", "controller", "published", f"reproduced ({plural(seeds, 'seed')})", "within"):
                 table.add_column(col, justify="left" if col in ("metric", "controller") else "right")
         within = {True: "[green]yes[/]", False: "[red]no[/]", None: "—"}[r.within]
         table.add_row(METRIC_LABELS.get(r.metric, r.metric), r.column, _fmt(r.metric, r.published),

@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
+from . import SetOption, load_scenario_file, app, default_out_dir, err_console, out_console, plural
 
 METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
     ("alpha", "α", "{:.4g}"), ("beta", "β", "{:.4g}"), ("solver", "solver", "{}"),
@@ -87,7 +87,7 @@ def run(
         err_console.print(f"[yellow]warning:[/] {message}", highlight=False)
     failures = sum(r["solver_failures"] for r in result.rows)
     if failures:
-        err_console.print(f"[yellow]warning:[/] {failures} failed solves were handled by the failure policy "
+        err_console.print(f"[yellow]warning:[/] {plural(failures, 'failed solve was', 'failed solves were')} handled by the failure policy "
                           "(see solver_failures and the status columns of trajectory.csv)")
     written = "metrics.csv, trajectory.csv, run.json"
     if plot:

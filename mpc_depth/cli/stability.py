@@ -12,7 +12,7 @@ import typer
 from rich.table import Table
 
 from ..plots import INSTALL_HINT
-from . import SetOption, app, default_out_dir, err_console, load_scenario_file, out_console
+from . import SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
 
 DEFAULT_SCENARIO = Path("configs") / "paper" / "step.yaml"
 PAPER_POINT = (0.01, 1.0e-4)  # (α, β) of the paper's energy-aware controller
@@ -50,8 +50,8 @@ def _cell_text(alpha: float, beta: float) -> str:
 @app.command()
 def stability(
     scenario: Annotated[Optional[Path], typer.Argument(metavar="SCENARIO", help=f"Scenario YAML file (default: the shipped {DEFAULT_SCENARIO}); its design model, p and m are used.", show_default=False)] = None,
-    alpha: Annotated[str, typer.Option("--alpha", help="α values: START:STOP:COUNT (linspace), log:A:B:COUNT (10^A … 10^B), a number, or a comma list.")] = "0.01:0.5:50",
-    beta: Annotated[str, typer.Option("--beta", help="β values: START:STOP:COUNT (linspace), log:A:B:COUNT (10^A … 10^B), a number, or a comma list; the map's β axis is logarithmic when β spans decades.")] = "0:0.05:51",
+    alpha: Annotated[str, typer.Option("--alpha", help="α values: START:STOP:COUNT (linspace), log:START:STOP:COUNT (10^START … 10^STOP), a number, or a comma list.")] = "0.01:0.5:50",
+    beta: Annotated[str, typer.Option("--beta", help="β values: START:STOP:COUNT (linspace), log:START:STOP:COUNT (10^START … 10^STOP), a number, or a comma list; the map's β axis is logarithmic when β spans decades.")] = "0:0.05:51",
     set_: SetOption = None,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-stability-<timestamp>).")] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
@@ -125,13 +125,13 @@ def stability(
     if unstable.size:
         listed = ", ".join(f"({_cell_text(alphas[i], betas[j])}: {full[i, j]:.4f})" for i, j in unstable[:MAX_LISTED])
         more = f" and {len(unstable) - MAX_LISTED} more" if len(unstable) > MAX_LISTED else ""
-        out_console.print(f"[red]unstable:[/] {len(unstable)} of {full.size} cells have a full-loop radius >= 1: "
+        out_console.print(f"[red]unstable:[/] {len(unstable)} of {plural(full.size, 'cell')} {'has' if len(unstable) == 1 else 'have'} a full-loop radius >= 1: "
                           f"{listed}{more}", highlight=False)
     else:
-        out_console.print(f"stable: all {full.size} cells have a full-loop radius < 1 "
+        out_console.print(f"stable: {'the cell has' if full.size == 1 else f'all {full.size} cells have'} a full-loop radius < 1 "
                           f"(largest {full.max():.6f}, margin {1 - full.max():.1e})", highlight=False)
     if eq26_over:
-        out_console.print(f"eq. 26 radius > 1 in {eq26_over} cells", highlight=False)
+        out_console.print(f"eq. 26 radius > 1 in {plural(eq26_over, 'cell')}", highlight=False)
     written = ["stability.csv"]
     if do_plot:
         from ..plots import plot_stability
@@ -141,5 +141,5 @@ def stability(
                        title=f"{sc.name}: spectral radius over α × β (p = {p}, m = {m}, Tc = {sc.sample_time:.4g} s)",
                        own=own, own_radii=radii(*own), paper_radii=r_paper)
         written.append("stability.png")
-    err_console.print(f"grid of {full.size} cells in {elapsed * 1e3:.0f} ms; wrote {out_dir}/{', '.join(written)}",
+    err_console.print(f"grid of {plural(full.size, 'cell')} in {elapsed * 1e3:.0f} ms; wrote {out_dir}/{', '.join(written)}",
                       highlight=False)

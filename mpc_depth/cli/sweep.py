@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from . import EXIT_INTERRUPTED, SetOption, app, default_out_dir, err_console, out_console
+from . import EXIT_INTERRUPTED, SetOption, app, default_out_dir, err_console, out_console, plural
+from .progress import make_progress
 
 SWEEP_OUTPUTS = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
 
@@ -19,7 +19,7 @@ SWEEP_OUTPUTS = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "
 def sweep(
     file: Annotated[Path, typer.Argument(metavar="SWEEP", help="A sweep file (configs/sweeps/*.yaml), or a scenario file together with --grid.")],
     grid: Annotated[Optional[list[str]], typer.Option("--grid", "-g", metavar="FIELD=VALUES",
-        help="Sweep FIELD over VALUES: start:stop:count (linspace), log:A:B:N (10^A … 10^B) or v1,v2,…; "
+        help="Sweep FIELD over VALUES: START:STOP:COUNT (linspace), log:START:STOP:COUNT (10^START … 10^STOP) or v1,v2,…; "
              "repeatable, e.g. --grid controller.beta=0:0.01:11. Makes FILE the base scenario.")] = None,
     seeds: Annotated[Optional[int], typer.Option(help="Number of noise seeds per cell (sweep file's, or 1).")] = None,
     root_seed: Annotated[Optional[int], typer.Option(help="Root of the seed sequence (sweep file's, or 0).")] = None,
@@ -80,18 +80,17 @@ def sweep(
     from ..sweep import useful_workers
 
     local = useful_workers(sw, sw.n_runs, workers)
-    note = "" if local == workers else f" (of {workers}: the batch path runs this many rows faster than workers start)"
-    err_console.print(f"{sw.name}: {len(sw.cells)} cells × {len(sw.seeds)} seeds = {sw.n_runs} runs "
-                      f"({'dask ' + scheduler if scheduler else f'{local} worker(s){note}'}) → {out_dir}", highlight=False)
-    progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TextColumn("{task.fields[rate]} runs/s"), TimeElapsedColumn(), TextColumn("ETA"),
-                        TimeRemainingColumn(), console=err_console, transient=False)
+    note = "" if local == workers else f" of {workers}: the batch path runs this many rows faster than more workers start"
+    where = f"dask {scheduler}" if scheduler else plural(local, "worker") + note
+    err_console.print(f"{sw.name}: {plural(len(sw.cells), 'cell')} × {plural(len(sw.seeds), 'seed')} = "
+                      f"{plural(sw.n_runs, 'run')} ({where}) → {out_dir}", highlight=False)
+    progress = make_progress(err_console, rate=True)
     state = {"task": None, "done": 0, "t0": time.perf_counter()}
 
     def on_start(todo: int, done: int) -> None:
-        state["task"] = progress.add_task("sweep", total=todo + done, completed=done, rate="—")
+        state["task"] = progress.add_task("sweep", total=todo + done, completed=done, rate="—", resumed=done)
         if done:
-            err_console.print(f"resuming: {done} rows already in sweep.csv, {todo} to run", highlight=False)
+            err_console.print(f"resuming: {plural(done, 'row')} already in sweep.csv, {todo} to run", highlight=False)
 
     def on_row(row: dict) -> None:
         state["done"] += 1
@@ -103,24 +102,24 @@ def sweep(
             result = run_sweep(sw, out_dir, workers=workers, scheduler=scheduler, resume=resume, timing=timing,
                                on_row=on_row, on_start=on_start)
     except KeyboardInterrupt:
-        err_console.print(f"interrupted after {state['done']} new rows; sweep.csv holds every finished row. "
+        err_console.print(f"interrupted after {plural(state['done'], 'new row')}; sweep.csv holds every finished row. "
                           f"Complete it with: {_resume_command(out_dir)}", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_INTERRUPTED)
     elapsed = time.perf_counter() - state["t0"]
     if plot and result.front:
         _plot_pareto(sw, out_dir, result)
     statuses = ", ".join(f"{n} {s}" for s, n in sorted(result.statuses.items()))
-    out_console.print(f"{sw.name}: {len(result.rows)} rows ({statuses}); ran {result.ran} in {elapsed:.1f} s "
+    out_console.print(f"{sw.name}: {plural(len(result.rows), 'row')} ({statuses}); ran {result.ran} in {elapsed:.1f} s "
                       f"({result.ran / max(elapsed, 1e-9):.1f} runs/s)", highlight=False)
     if result.knee is not None:
         k = result.knee
         values = ", ".join(f"{a}={k[a]:.4g}" if isinstance(k[a], float) else f"{a}={k[a]}" for a in sw.axes)
-        out_console.print(f"Pareto front: {len(result.front)} of {len(result.summary)} cells; knee at {values}: "
+        out_console.print(f"Pareto front: {len(result.front)} of {plural(len(result.summary), 'cell')}; knee at {values}: "
                           f"{sw.pareto_x} {k[sw.pareto_x + '_mean']:.6g}, {sw.pareto_y} {k[sw.pareto_y + '_mean']:.4g} "
-                          f"(mean over {k['runs_ok']} seed{'s' if k['runs_ok'] != 1 else ''})", highlight=False)
+                          f"(mean over {plural(k['runs_ok'], 'seed')})", highlight=False)
     bad = {s: n for s, n in result.statuses.items() if s != "ok"}
     if bad:
-        err_console.print(f"[yellow]warning:[/] {sum(bad.values())} rows are not ok ({', '.join(f'{n} {s}' for s, n in bad.items())}): "
+        err_console.print(f"[yellow]warning:[/] {plural(sum(bad.values()), 'row is', 'rows are')} not ok ({', '.join(f'{n} {s}' for s, n in bad.items())}): "
                           "see the status and error columns of sweep.csv; they are left out of the summaries")
     written = [n for n in SWEEP_OUTPUTS if (out_dir / n).exists()]
     err_console.print(f"wrote {out_dir}/" + ", ".join(written), highlight=False)

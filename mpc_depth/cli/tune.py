@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, out_console
+from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, out_console, plural
 
 
 def _grid(text: str | None, option: str):
@@ -72,12 +72,12 @@ def tune(
                           highlight=False, soft_wrap=True)
         raise typer.Exit(2)
     if c is None:
-        err_console.print(f"no β meets {result.metric} <= {result.max_error:g} m over {len(result.seeds)} seeds; "
+        err_console.print(f"no β meets {result.metric} <= {result.max_error:g} m over {plural(len(result.seeds), 'seed')}; "
                           f"see {out_dir}/tune.csv", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_CHECK_FAILED)
     out_console.print(
         f"choice: α = {c.alpha:.4g}, β = {c.beta:.4g}: {result.metric} {c.error_mean:.5f} ± {c.error_std:.5f} m "
-        f"(<= {result.max_error:g}) over {len(result.seeds)} seeds; {result.energy_metric} {c.energy_mean:,.1f} {unit}",
+        f"(<= {result.max_error:g}) over {plural(len(result.seeds), 'seed')}; {result.energy_metric} {c.energy_mean:,.1f} {unit}",
         highlight=False, soft_wrap=True)
     if ref is not None:
         out_console.print(f"energy saved against β = 0 (α = {ref.alpha:.4g}, {result.energy_metric} {ref.energy_mean:,.1f} {unit}, "

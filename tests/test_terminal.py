@@ -1,0 +1,105 @@
+"""Terminal text: every command's --help is clean, usage errors look like the tool's own, plurals."""
+
+import os
+import re
+import subprocess
+
+import pytest
+
+from conftest import PAPER
+from test_cli import ENTRY, cli
+
+
+def commands() -> list[str]:
+    import typer.main
+
+    from mpc_depth.cli import app
+
+    return sorted(typer.main.get_command(app).commands)
+
+
+def help_text(*command) -> str:
+    env = {**os.environ, "COLUMNS": "100", "TERM": "dumb"}
+    res = subprocess.run([ENTRY, *command, "--help"], capture_output=True, text=True, env=env, timeout=60)
+    assert res.returncode == 0, res.stderr
+    return res.stdout
+
+
+def emoji_in(text: str) -> list[str]:
+    from rich._emoji_codes import EMOJI
+
+    emoji = set(EMOJI.values())
+    found = [ch for ch in text if ch in emoji or 0x1F000 <= ord(ch) <= 0x1FAFF or 0x2600 <= ord(ch) <= 0x27BF]
+    return found
+
+
+TYPE_PLACEHOLDER = re.compile(r"<(bool|int|float|str|text|path|file|dir|directory|integer|list\[[^>]*\]|[a-z]+ range)>")
+BRACED_METAVAR = re.compile(r"\{[A-Z][A-Z_]*\}")
+
+
+def test_every_command_is_listed():
+    names = commands()
+    for expected in ("run", "sweep", "plot", "init", "reproduce", "stability", "tune", "compare-solvers", "validate", "solvers"):
+        assert expected in names
+    top = help_text()
+    assert all(name in top for name in names)
+
+
+@pytest.mark.parametrize("command", [()] + [(c,) for c in commands()], ids=lambda c: " ".join(c) or "mpc-depth")
+def test_help_has_no_emoji_type_placeholders_or_braces(command):
+    text = help_text(*command)
+    assert not emoji_in(text), (emoji_in(text), text)
+    assert not TYPE_PLACEHOLDER.findall(text), text
+    assert not BRACED_METAVAR.findall(text), text
+
+
+def test_metavars_are_capitals():
+    text = help_text("sweep")
+    for option, metavar in (("--out", "DIR"), ("--seeds", "N"), ("--workers", "N"), ("--grid", "FIELD=VALUES"),
+                            ("--scheduler", "ADDRESS")):
+        assert re.search(rf"{option}\b.*\b{re.escape(metavar)}\b", text), option
+    assert "log:START:STOP:COUNT" in text
+    assert "Usage: mpc-depth sweep [OPTIONS] SWEEP" in text
+
+
+@pytest.mark.parametrize("args,message", [
+    (["run"], "error: missing argument 'SCENARIO'"),
+    (["sweep", PAPER / "step.yaml", "--grid", "controller.beta=0,1", "--workers", "0"], "error: --workers: must be >= 1"),
+    (["run", PAPER / "step.yaml", "--seed", "-1"], "error: --seed: "),
+    (["run", PAPER / "step.yaml", "--nosuch"], "error: no such option: --nosuch"),
+    (["nosuchcommand"], "error: no such command 'nosuchcommand'"),
+    (["run", "missing.yaml"], "error: missing.yaml"),
+])
+def test_one_error_style(tmp_path, args, message):
+    res = cli(*args, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.startswith(message), res.stderr
+    assert "Error:" not in res.stderr and "Traceback" not in res.stderr and "╭" not in res.stderr
+
+
+def test_usage_errors_name_the_help(tmp_path):
+    res = cli("run", cwd=tmp_path)
+    assert "usage: mpc-depth run [OPTIONS] SCENARIO  (see mpc-depth run --help)" in res.stderr
+
+
+def test_plurals_in_the_sweep_lines(tmp_path):
+    res = cli("sweep", PAPER / "step.yaml", "--grid", "controller.beta=0", "--out", tmp_path / "one", "--no-plot",
+              "--workers", "1")
+    assert res.returncode == 0, res.stderr
+    assert "1 cell × 1 seed = 1 run (1 worker)" in res.stderr
+    assert "1 row (1 ok)" in res.stdout and "(mean over 1 seed)" in res.stdout
+    assert "(s)" not in res.stderr + res.stdout and " 1 seeds" not in res.stdout
+
+
+def test_steady_eta_uses_the_mean_rate():
+    from rich.progress import Progress
+
+    from mpc_depth.cli.progress import SteadyETA
+
+    progress = Progress()
+    task_id = progress.add_task("x", total=100, resumed=20, completed=20)
+    task = progress.tasks[0]
+    assert str(SteadyETA().render(task)) == "ETA -:--:--"
+    task.start_time = task.get_time() - 30.0  # 30 s in, 30 new rows done: 50 left at 1 row/s
+    progress.update(task_id, completed=50)
+    assert str(SteadyETA().render(task)) == "ETA 0:00:50"
