@@ -1,34 +1,52 @@
 """docs/energy_error_kalman.png: energy against steady true-depth error over β, true-state feedback
-against the Kalman filter (paper step, 5 seeds). Run from the project folder:
+against the Kalman filter (the paper's step, means over 5 seeds). Run from the project folder:
 `.venv/bin/python docs/fig_kalman.py`."""
 import numpy as np
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-from mpc_depth.scenario import load_scenario
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.ticker import FuncFormatter
+
 from mpc_depth.experiment import run_scenario
-betas = [0.0, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3]
+from mpc_depth.scenario import load_scenario
+
+BETAS = [0.0, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3]
+MARKERS = ["o", "s", "^", "D", "v", "P", "X"]  # one per β, shared by both curves
+NAMES = {"true_state": ("true-state feedback (the paper)", "C0"), "kalman": ("Kalman filter on the noisy depth", "C1")}
+SEEDS = range(5)
+
 out = {}
-for b in betas:
-    sc = load_scenario("configs/examples/kalman.yaml", [f"controller.beta={b}", "compare={true_state: {state: 'true'}, kalman: {state: kalman}}"])
-    for s in range(5):
+for b in BETAS:
+    sc = load_scenario("configs/examples/kalman.yaml",
+                       [f"controller.beta={b}", "compare={true_state: {state: 'true'}, kalman: {state: kalman}}"])
+    for s in SEEDS:
         for r in run_scenario(sc, seed=s).rows:
             out.setdefault((r["controller"], b), []).append((r["mean_abs_error_steady_true"], r["energy"], r["energy_j"]))
-fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-for name, color in (("true_state", "C0"), ("kalman", "C1")):
-    pts = np.array([np.mean(out[(name, b)], axis=0) for b in betas])
-    for ax, col, lab in ((axes[0], 1, "energy Σu² (N²)"), (axes[1], 2, "electrical energy (J)")):
-        ax.plot(pts[:, 0] * 1e3, pts[:, col], "o-", color=color, label={"true_state": "true-state feedback (paper)", "kalman": "Kalman filter on the noisy depth"}[name])
-        for b, (x, *_), y in zip(betas, pts, pts[:, col]):
-            ax.annotate(f"β={b:g}", (x * 1e3, y), textcoords="offset points", xytext=(5, 2) if name == "true_state" else (-48, -9), fontsize=7, color=color)
-        ax.set_xlabel("mean |r − z|, steady windows, true depth (mm)")
-        ax.set_ylabel(lab)
-        ax.set_yscale("log")
-        ax.set_xscale("log")
-        ax.grid(alpha=0.3)
-axes[0].legend(fontsize=8)
-fig.suptitle("Paper step (seed means over 5 seeds): energy against error, β from 0 to 3e-3")
-fig.tight_layout()
-fig.savefig("docs/energy_error_kalman.png", dpi=120)
-for b in betas:
-    print(b, [tuple(np.round(np.mean(out[(n, b)], axis=0), 5)) for n in ("true_state", "kalman")])
+
+fig = Figure(figsize=(11, 4.6), layout="constrained")
+axes = fig.subplots(1, 2)
+plain = FuncFormatter(lambda v, _: f"{v:g}")
+for name, (label, colour) in NAMES.items():
+    pts = np.array([np.mean(out[(name, b)], axis=0) for b in BETAS])
+    for ax, col in ((axes[0], 1), (axes[1], 2)):
+        ax.plot(pts[:, 0] * 1e3, pts[:, col], "-", color=colour, lw=1.4, zorder=1)
+        for (x, *_), y, marker in zip(pts, pts[:, col], MARKERS):
+            ax.plot([x * 1e3], [y], marker=marker, color=colour, mec="black", mew=0.6, ms=8, ls="none", zorder=2)
+for ax, label in ((axes[0], "energy Σu² (N²)"), (axes[1], "electrical energy (J)")):
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(plain)
+        axis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
+    ax.set_xlabel("mean |r − z| over the steady windows, true depth (mm, log)")
+    ax.set_ylabel(label + ", log")
+    ax.grid(True, which="both", alpha=0.25)
+curves = [Line2D([], [], color=c, lw=1.6, label=lab) for lab, c in NAMES.values()]
+betas = [Line2D([], [], marker=m, color="0.6", mec="black", mew=0.6, ms=7, ls="none", label=f"β = {b:g}")
+         for b, m in zip(BETAS, MARKERS)]
+axes[0].legend(handles=curves, fontsize="small", loc="lower left")
+fig.legend(handles=betas, loc="outside right center", fontsize="small", title="energy weight", frameon=False)
+fig.suptitle("The paper's step, means over 5 noise seeds: energy against steady error as β grows "
+             "(lower left is better)", fontsize="medium")
+fig.savefig("docs/energy_error_kalman.png", dpi=120, metadata={"Software": None})
+for b in BETAS:
+    print(b, [tuple(np.round(np.mean(out[(n, b)], axis=0), 5)) for n in NAMES])

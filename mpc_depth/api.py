@@ -496,7 +496,7 @@ class StabilityMap:
         return bool((self.full_loop_radius < 1.0).all())
 
 
-def stability(scenario=None, *, alphas="0.01:0.5:50", betas="0:0.05:51", overrides: Iterable[str] = (),
+def stability(scenario=None, *, alphas="0.01:0.5:50", betas="0,log:-5:-1.30103:38", overrides: Iterable[str] = (),
               out: PathLike | None = None, force: bool = False, plot: bool = False) -> StabilityMap:
     """Spectral radius of eq. 26 and of the full unconstrained loop over an α × β grid,
     as `mpc-depth stability` computes it.

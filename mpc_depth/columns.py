@@ -271,7 +271,7 @@ def outputs_markdown() -> str:
               "## sweep.json", "",
               "Written by `mpc-depth sweep`: `name`, `source`, `base` (the base scenario's path), `set` (the "
               "sweep's own --set values, part of every row's `set`), `axes` (field: values), `seeds` (indices), "
-              "`root_seed`, `noise_streams`, `variant`, `baseline`, `fingerprint` (a hash that --resume checks), "
+              "`root_seed`, `noise_streams`, `variant`, `baseline`, `pareto` (the metrics of the front's axes), `fingerprint` (a hash that --resume checks), "
               "`columns` (the reference of sweep.csv, sweep_summary.csv and pareto.csv) and the provenance of run.json.",
               ""]
     return "\n".join(lines)

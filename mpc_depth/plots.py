@@ -229,8 +229,9 @@ def plot_trajectories(t, r, variants: Mapping[str, Mapping[str, np.ndarray]], *,
     for name in names:
         ax_z.plot(t, variants[name]["z"], color=colour[name], lw=1.2)
     ax_z.plot(t, r, color="black", ls="--", lw=1.0, dashes=(5, 3))
-    ax_z.set_ylabel("depth (m)")
-    ax_z.set_title("(a) depth: reference and true depth z", loc="left", fontsize="medium")
+    ax_z.invert_yaxis()  # depth grows downward, as the vehicle dives
+    ax_z.set_ylabel("depth (m, down)")
+    ax_z.set_title("(a) depth: reference and true depth z (surface at the top)", loc="left", fontsize="medium")
 
     # (b) tracking error: measured (light, thin) under true (dark, thin)
     for name in names:
@@ -270,7 +271,7 @@ def plot_trajectories(t, r, variants: Mapping[str, Mapping[str, np.ndarray]], *,
         ax_u.set_ylim(-1.15 * top, 1.15 * top)
     ax_u.set_ylabel("input u (N)")
     ax_u.set_xlabel("time (s)")
-    ax_u.set_title("(c) input u (thrust)", loc="left", fontsize="medium")
+    ax_u.set_title("(c) input u: heave thrust, positive down", loc="left", fontsize="medium")
     if t.size > 1:
         ax_u.set_xlim(t[0], t[-1])
 
@@ -364,97 +365,60 @@ def plot_run(run_dir) -> list[Path]:
 
 PAPER_POINT = {"controller.alpha": 0.01, "controller.beta": 1e-4}
 PARETO_FILE = "pareto.png"
-AXIS_LABELS = {"energy": "energy Σu² (N²)", "mean_abs_error": "mean |error|, measured depth (m)",
-               "max_abs_error": "max |error|, measured depth (m)", "mean_abs_error_true": "mean |error|, true depth (m)",
-               "max_abs_error_true": "max |error|, true depth (m)", "mean_abs_error_steady": "mean |error|, steady windows (m)",
-               "settling_time": "settling time (s)", "saturated_fraction": "fraction of samples at ±u_max",
-               "reduction_pct": "energy reduction (%)"}
 
 
-def _is_paper_point(cell: Mapping, axes: Sequence[str]) -> bool:
-    """The paper's α = 0.01, β = 1e-4 among the swept fields (and nothing else swept)."""
-    if not axes or any(a not in PAPER_POINT for a in axes):
-        return False
-    try:
-        return all(math.isclose(float(cell[a]), PAPER_POINT[a], rel_tol=1e-6) for a in axes)
-    except (TypeError, ValueError):
-        return False
+def plot_pareto(*args, **kwargs) -> Path:
+    """pareto.png of a sweep (see plots_sweep.plot_pareto)."""
+    from .plots_sweep import plot_pareto as draw
+
+    return draw(*args, **kwargs)
 
 
-def plot_pareto(summary: Sequence[Mapping], front: Sequence[Mapping], knee: Mapping | None, *, x: str, y: str,
-                axes: Sequence[str], title: str, path) -> Path:
-    """Every cell's mean `y` against mean `x`, the non-dominated cells joined and highlighted, the
-    knee named, and the paper's point marked when it is a cell of the grid."""
-    Figure = _figure_class()
-    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
-    ax = fig.add_subplot()
-    xs = np.array([float(s[f"{x}_mean"]) for s in summary], dtype=float)
-    ys = np.array([float(s[f"{y}_mean"]) for s in summary], dtype=float)
-    colour_axis = next((a for a in axes if a.endswith("beta")), axes[-1] if axes else None)
-    colour = None
-    if colour_axis is not None:
-        try:
-            colour = np.array([float(s[colour_axis]) for s in summary])
-        except (TypeError, ValueError):
-            colour = None
-    if colour is not None:
-        norm = None
-        positive = colour[colour > 0]
-        if positive.size and colour.min() >= 0 and colour.max() / positive.min() > 100:  # spans decades
-            from matplotlib.colors import SymLogNorm
+def plot_sweep(sweep_dir, metrics=None) -> list[Path]:
+    """heatmap.png of a sweep folder (see plots_sweep.plot_sweep)."""
+    from .plots_sweep import plot_sweep as draw
 
-            norm = SymLogNorm(linthresh=float(positive.min()), vmin=0.0, vmax=float(colour.max()))
-        sc = ax.scatter(xs, ys, c=colour, cmap="viridis", norm=norm, s=14, alpha=0.8, label="grid cells")
-        fig.colorbar(sc, ax=ax, label=colour_axis)
-    else:
-        ax.scatter(xs, ys, s=14, color="0.5", alpha=0.8, label="grid cells")
-    fx = [float(s[f"{x}_mean"]) for s in front]
-    fy = [float(s[f"{y}_mean"]) for s in front]
-    ax.plot(fx, fy, "-o", color="tab:red", ms=4, lw=1.2, label=f"Pareto front ({len(front)} cells)")
-
-    def describe(cell: Mapping) -> str:
-        parts = []
-        for a in axes:
-            try:
-                parts.append(f"{a.split('.')[-1]}={float(cell[a]):.3g}")
-            except (TypeError, ValueError):
-                parts.append(f"{a.split('.')[-1]}={cell[a]}")
-        return ", ".join(parts)
-
-    if knee is not None:
-        kx, ky = float(knee[f"{x}_mean"]), float(knee[f"{y}_mean"])
-        ax.plot([kx], [ky], marker="D", ms=9, mfc="none", mec="black", mew=1.5, ls="none", label=f"knee: {describe(knee)}")
-    paper = [s for s in summary if _is_paper_point(s, axes)]
-    if paper:
-        px, py = float(paper[0][f"{x}_mean"]), float(paper[0][f"{y}_mean"])
-        ax.plot([px], [py], marker="*", ms=14, color="gold", mec="black", ls="none",
-                label="the paper's point (α = 0.01, β = 1e-4)")
-    ax.set_xlabel(AXIS_LABELS.get(x, x))
-    ax.set_ylabel(AXIS_LABELS.get(y, y))
-    runs = int(summary[0]["runs"]) if summary else 0
-    ax.set_title(f"{title}: mean over {runs} seeds per cell (lower left is better)", fontsize="medium")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small", loc="upper right")
-    path = Path(path)
-    fig.savefig(path, dpi=DPI, metadata={"Software": None})
-    return path
+    return draw(sweep_dir, metrics)
 
 
 # ---------------------------------------------------------------------------------------------------
 # stability maps
 
 
-def _edges(values: np.ndarray) -> np.ndarray:
-    """Cell edges around sorted centres: half-way between neighbours, half a step beyond the ends (not below 0)."""
+def _edges(values: np.ndarray, transform=None) -> np.ndarray:
+    """Cell edges around sorted centres: half-way between neighbours, half a step beyond the ends
+    (not below 0 on a linear axis), the half-ways taken on the axis's scale (`transform`, e.g. log)."""
+    if transform is not None:
+        inverse = transform.inverted()
+        t = transform.transform(np.asarray(values, dtype=float))
+        return inverse.transform(_edges(t, None) if t.size > 1 else np.array([t[0] - 0.5, t[0] + 0.5]))
     if values.size == 1:
         half = 0.05 * abs(values[0]) or 5e-3
         edges = np.array([values[0] - half, values[0] + half])
     else:
         mid = 0.5 * (values[1:] + values[:-1])
         edges = np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
-    if values[0] >= 0:  # weights are never negative: the axis starts at 0 at the lowest
+    if values[0] >= 0 and transform is None:  # weights are never negative: the axis starts at 0 at the lowest
         edges[0] = max(edges[0], 0.0)
     return edges
+
+
+def _scale_note(scale: str) -> str:
+    return {"log": ", log scale", "symlog": ", log scale (0 at the bottom)"}.get(scale, "")
+
+
+def _axis_scale(values: np.ndarray):
+    """("linear", None, {}), or a log / symlog scale with its transform when the values span decades
+    (positive ones at least 100 times apart); symlog keeps a 0 among them on the axis."""
+    from matplotlib.scale import LogTransform, SymmetricalLogTransform
+
+    positive = values[values > 0]
+    if values.min() < 0 or positive.size < 2 or positive.max() / positive.min() < 100:
+        return "linear", None, {}
+    if values.min() == 0:
+        lt = float(positive.min())
+        return "symlog", SymmetricalLogTransform(10, lt, 0.5), {"linthresh": lt, "linscale": 0.5}
+    return "log", LogTransform(10), {}
 
 
 def plot_stability(path: Path, grid: dict, *, title: str, own: tuple[float, float] | None = None,
@@ -467,7 +431,9 @@ def plot_stability(path: Path, grid: dict, *, title: str, own: tuple[float, floa
     from matplotlib.figure import Figure
 
     alphas, betas = grid["alpha"], grid["beta"]
-    ax_edges, be_edges = _edges(alphas), _edges(betas)
+    x_scale, x_transform, x_kw = _axis_scale(alphas)
+    y_scale, y_transform, y_kw = _axis_scale(betas)
+    ax_edges, be_edges = _edges(alphas, x_transform), _edges(betas, y_transform)
     fig = Figure(figsize=(13.0, 5.4), dpi=150, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2)
@@ -490,10 +456,12 @@ def plot_stability(path: Path, grid: dict, *, title: str, own: tuple[float, floa
                 ax.clabel(cs, fmt="%.3g", fontsize=8)
             if hi >= 1.0 > lo:
                 ax.contour(alphas, betas, z.T, levels=[1.0], colors="red", linewidths=1.6)
+        ax.set_xscale(x_scale, **x_kw)
+        ax.set_yscale(y_scale, **y_kw)
         ax.set_xlim(ax_edges[0], ax_edges[-1])
         ax.set_ylim(be_edges[0], be_edges[-1])
-        ax.set_xlabel("α, weight of ΔU: Γ$_u$ = αI (m/N)", fontsize=11)
-        ax.set_ylabel("β, energy weight: Θ = βI (m²/N²)", fontsize=11)
+        ax.set_xlabel("α, weight of ΔU: Γ$_u$ = αI (m/N)" + _scale_note(x_scale), fontsize=11)
+        ax.set_ylabel("β, energy weight: Θ = βI (m²/N²)" + _scale_note(y_scale), fontsize=11)
         ax.set_title(panel_title, fontsize=11)
         ax.tick_params(labelsize=10)
         a0, b0 = PAPER_POINT["controller.alpha"], PAPER_POINT["controller.beta"]

@@ -263,8 +263,8 @@ def stability_rows(grid: dict[str, np.ndarray]) -> list[dict]:
 # ---------------------------------------------------------------------------------------------------
 # ranges as text
 
-_RANGE_HELP = ("expected START:STOP:COUNT (e.g. 0.01:0.5:50), log:A:B:COUNT (10^A … 10^B), a single number, "
-               "or a comma list (e.g. 0,1e-4,0.05)")
+_RANGE_HELP = ("expected START:STOP:COUNT (e.g. 0.01:0.5:50), log:START:STOP:COUNT (10^START … 10^STOP), "
+               "a single number, or a comma list of these (e.g. 0,1e-4,0.05 or 0,log:-5:-2:10)")
 
 
 def _number(text: str, whole: str) -> float:
@@ -279,10 +279,11 @@ def _number(text: str, whole: str) -> float:
 
 def parse_range(text: str) -> np.ndarray:
     """"0.01:0.5:50" -> np.linspace(0.01, 0.5, 50); "log:-5:-2:4" -> np.logspace(-5, -2, 4);
-    "0.01" -> [0.01]; "0,1e-4,0.05" -> those values.
+    "0.01" -> [0.01]; "0,1e-4,0.05" -> those values; "0,log:-5:-2:4" -> 0 and the logspace.
 
-    Bad text raises ValueError saying what was expected. COUNT is a whole number >= 1 (1 only when
-    START == STOP). Values keep their order.
+    Items are separated by commas, each a number or a range. Bad text raises ValueError saying
+    what was expected. COUNT is a whole number >= 1 (1 only when START == STOP). Values keep their
+    order.
     """
     if not isinstance(text, str):
         raise ValueError(f"expected text, found {type(text).__name__}; {_RANGE_HELP}")
@@ -290,24 +291,28 @@ def parse_range(text: str) -> np.ndarray:
     text = text.strip()
     if not text:
         raise ValueError(f"empty range; {_RANGE_HELP}")
-    log = text.lower().startswith("log:")
-    if log:
-        text = text[4:]
-    if ":" in text or log:
-        parts = text.split(":")
-        if len(parts) != 3:
-            raise ValueError(f"{whole!r} has {len(parts)} fields separated by ':', not 3; {_RANGE_HELP}")
-        start, stop = _number(parts[0], whole), _number(parts[1], whole)
-        count_text = parts[2].strip()
-        if not re.fullmatch(r"\+?\d+", count_text):
-            raise ValueError(f"COUNT {count_text!r} in {whole!r} is not a whole number; {_RANGE_HELP}")
-        count = int(count_text)
-        if count < 1:
-            raise ValueError(f"COUNT in {whole!r} must be at least 1, found {count}")
-        if count == 1 and start != stop:
-            raise ValueError(f"COUNT 1 in {whole!r} with START != STOP is ambiguous; give a single number")
-        return np.logspace(start, stop, count) if log else np.linspace(start, stop, count)
     parts = text.split(",")
     if any(not part.strip() for part in parts):
         raise ValueError(f"{whole!r} has an empty item; {_RANGE_HELP}")
-    return np.array([_number(part, whole) for part in parts], dtype=float)
+    return np.concatenate([_range_item(part.strip(), whole) for part in parts])
+
+
+def _range_item(text: str, whole: str) -> np.ndarray:
+    log = text.lower().startswith("log:")
+    if log:
+        text = text[4:]
+    if ":" not in text and not log:
+        return np.array([_number(text, whole)])
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise ValueError(f"{whole!r} has {len(parts)} fields separated by ':', not 3; {_RANGE_HELP}")
+    start, stop = _number(parts[0], whole), _number(parts[1], whole)
+    count_text = parts[2].strip()
+    if not re.fullmatch(r"\+?\d+", count_text):
+        raise ValueError(f"COUNT {count_text!r} in {whole!r} is not a whole number; {_RANGE_HELP}")
+    count = int(count_text)
+    if count < 1:
+        raise ValueError(f"COUNT in {whole!r} must be at least 1, found {count}")
+    if count == 1 and start != stop:
+        raise ValueError(f"COUNT 1 in {whole!r} with START != STOP is ambiguous; give a single number")
+    return np.logspace(start, stop, count) if log else np.linspace(start, stop, count)

@@ -581,7 +581,8 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
     write_json(meta_path, {"name": sweep.name, "source": sweep.source, "base": str(sweep.base_path),
                            "axes": sweep.axes, "seeds": sweep.seeds, "root_seed": sweep.root_seed,
                            "noise_streams": sweep.noise_streams, "variant": sweep.variant, "baseline": sweep.baseline,
-                           "set": list(sweep.overrides), "fingerprint": sweep.fingerprint(),
+                           "set": list(sweep.overrides), "pareto": {"x": sweep.pareto_x, "y": sweep.pareto_y},
+                           "fingerprint": sweep.fingerprint(),
                            "columns": {f: reference(f) for f in ("sweep.csv", "sweep_summary.csv", "pareto.csv")},
                            **provenance()})
     done = read_rows(csv_path, columns) if resume else []

@@ -1,4 +1,4 @@
-"""`mpc-depth plot`: the figures of run folders (depth, tracking error and input against time)."""
+"""`mpc-depth plot`: the figures of run folders (depth, error and input against time) and sweep folders (heatmaps)."""
 
 from __future__ import annotations
 
@@ -13,41 +13,52 @@ from . import EXIT_BAD_INPUT, app, err_console
 
 # typer's rich help keeps a docstring's line breaks and re-wraps them, so the paragraphs are single lines
 HELP = "\n\n".join([
-    "Draw the figures of each RUN_DIR: trajectory.png, written into the folder.",
-    "Three stacked panels on one time axis, as the paper's Figures 2-5: (a) the reference and each variant's "
-    "true depth; (b) the tracking error, r − y on the measured depth (light) and r − z on the true depth (dark), "
-    "with the scenario's error and steady windows shaded (the axis zooms onto the steady-state error when the "
-    "transients would flatten it, and says so); (c) the input u with dashed lines at ±u_max. The legend gives "
-    "each variant's energy Σu² and its reduction against the baseline, from run.json.",
-    "Needs matplotlib: pip install 'mpc-depth\\[plot]'. Exit 2 when a folder or its trajectory.csv is missing "
-    "or malformed.",
+    "Draw the figures of each FOLDER: trajectory.png for a run folder, heatmap.png for a sweep folder, "
+    "written into the folder.",
+    "A run folder (mpc-depth run): three stacked panels on one time axis, as the paper's Figures 2-5: (a) the "
+    "reference and each variant's true depth, drawn downward; (b) the tracking error, r − y on the measured depth "
+    "(light) and r − z on the true depth (dark), with the scenario's error and steady windows shaded (the axis "
+    "zooms onto the steady-state error when the transients would flatten it, and says so); (c) the input u with "
+    "dashed lines at ±u_max. The legend gives each variant's energy Σu² and its reduction against the baseline, "
+    "from run.json.",
+    "A sweep folder (mpc-depth sweep): for a grid over two fields (α × β), heatmaps of the mean energy and the "
+    "mean error per cell, the knee of the Pareto front and the paper's point marked; for one field, both "
+    "against it.",
+    "Needs matplotlib: pip install 'mpc-depth\\[plot]'. Exit 2 when a folder or its files are missing or "
+    "malformed.",
 ])
 
 
 @app.command(help=HELP)
 def plot(
-    run_dirs: Annotated[list[Path], typer.Argument(
-        metavar="RUN_DIR", show_default=False,
-        help="Run folder(s) written by `mpc-depth run`, holding trajectory.csv (and run.json for the title, "
-        "windows, limits and energies).")],
+    folders: Annotated[list[Path], typer.Argument(
+        metavar="FOLDER", show_default=False,
+        help="Run folders written by `mpc-depth run` (trajectory.csv, and run.json for the title, windows, "
+        "limits and energies) or sweep folders written by `mpc-depth sweep` (sweep.json, sweep_summary.csv).")],
 ) -> None:
-    """Draw trajectory.png in each run folder (help text: HELP)."""
-    from ..plots import TRAJECTORY_FILE, PlotUnavailableError, RunFolderError, plot_run
+    """Draw trajectory.png in each run folder, heatmap.png in each sweep folder (help text: HELP)."""
+    from ..plots import TRAJECTORY_FILE, PlotUnavailableError, RunFolderError, plot_run, plot_sweep
+    from ..plots_sweep import SWEEP_SUMMARY
 
-    for run_dir in run_dirs:  # check them all before drawing any
-        if not run_dir.is_dir():
-            raise typer.BadParameter(f"{run_dir}: no such run folder", param_hint="RUN_DIR")
-        if not (run_dir / TRAJECTORY_FILE).is_file():
-            raise typer.BadParameter(f"{run_dir} holds no {TRAJECTORY_FILE}; is it a folder written by "
-                                     "`mpc-depth run`?", param_hint="RUN_DIR")
-    for run_dir in run_dirs:
+    kinds = []
+    for folder in folders:  # check them all before drawing any
+        if not folder.is_dir():
+            raise typer.BadParameter(f"{folder}: no such folder", param_hint="FOLDER")
+        if (folder / TRAJECTORY_FILE).is_file():
+            kinds.append(plot_run)
+        elif (folder / SWEEP_SUMMARY).is_file():
+            kinds.append(plot_sweep)
+        else:
+            raise typer.BadParameter(f"{folder} holds neither {TRAJECTORY_FILE} nor {SWEEP_SUMMARY}; is it a folder "
+                                     "written by `mpc-depth run` or `mpc-depth sweep`?", param_hint="FOLDER")
+    for folder, draw in zip(folders, kinds):
         try:
-            with err_console.status(f"plotting {run_dir} …"):
-                written = plot_run(run_dir)
+            with err_console.status(f"plotting {folder} …"):
+                written = draw(folder)
         except PlotUnavailableError as exc:
             sys.stderr.write(f"error: {exc}\n")  # unwrapped, as main() writes errors
             raise typer.Exit(EXIT_BAD_INPUT) from None
         except RunFolderError as exc:
-            raise typer.BadParameter(str(exc), param_hint="RUN_DIR") from None
+            raise typer.BadParameter(str(exc), param_hint="FOLDER") from None
         for path in written:
             err_console.print(f"wrote {path}", highlight=False, markup=False, soft_wrap=True)

@@ -16,6 +16,7 @@ from . import SetOption, app, default_out_dir, err_console, load_scenario_file, 
 
 DEFAULT_SCENARIO = Path("configs") / "paper" / "step.yaml"
 PAPER_POINT = (0.01, 1.0e-4)  # (α, β) of the paper's energy-aware controller
+DEFAULT_BETAS = "0,log:-5:-1.30103:38"  # 0 and 1e-5 … 0.05, ten per decade
 MAX_LISTED = 5  # unstable cells listed on the terminal
 
 
@@ -51,7 +52,7 @@ def _cell_text(alpha: float, beta: float) -> str:
 def stability(
     scenario: Annotated[Optional[Path], typer.Argument(metavar="SCENARIO", help=f"Scenario YAML file (default: the shipped {DEFAULT_SCENARIO}); its design model, p and m are used.", show_default=False)] = None,
     alpha: Annotated[str, typer.Option("--alpha", help="α values: START:STOP:COUNT (linspace), log:START:STOP:COUNT (10^START … 10^STOP), a number, or a comma list.")] = "0.01:0.5:50",
-    beta: Annotated[str, typer.Option("--beta", help="β values: START:STOP:COUNT (linspace), log:START:STOP:COUNT (10^START … 10^STOP), a number, or a comma list; the map's β axis is logarithmic when β spans decades.")] = "0:0.05:51",
+    beta: Annotated[str, typer.Option("--beta", help="β values: START:STOP:COUNT (linspace), log:START:STOP:COUNT (10^START … 10^STOP), a number, or a comma list of these (default: 0 and 1e-5 … 0.05, 10 per decade); the map's β axis is logarithmic when β spans decades. The paper's Figure 1: 0:0.05:51.")] = DEFAULT_BETAS,
     set_: SetOption = None,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-stability-<timestamp>).")] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
