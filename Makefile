@@ -5,13 +5,14 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= runs/paper-step
 
-.PHONY: run test test-all bench install clean help
+.PHONY: run test test-all bench docs install clean help
 
 help:
 	@echo "make run        set up .venv, install, run the paper's step comparison (configs/paper/step.yaml)"
 	@echo "make test       set up, then the fast test suite"
 	@echo "make test-all   set up, then every test including the slow ones (many seeds)"
 	@echo "make bench      set up with the benchmark extras, then print the speed table (a few minutes)"
+	@echo "make docs       set up, then write docs/outputs.md and the API reference in docs/api/ (pdoc)"
 	@echo "make clean      remove .venv and build artefacts"
 
 $(STAMP): pyproject.toml
@@ -31,6 +32,9 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ""
 
+docs: $(STAMP)
+	$(BIN)/python docs/build.py
+
 BENCH_STAMP := $(VENV)/.installed-bench
 
 $(BENCH_STAMP): $(STAMP)
@@ -41,4 +45,4 @@ bench: $(BENCH_STAMP)
 	$(BIN)/python benchmarks/bench.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info mpc_depth.egg-info .pytest_cache
+	rm -rf $(VENV) build dist *.egg-info mpc_depth.egg-info .pytest_cache docs/api

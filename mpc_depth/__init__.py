@@ -11,7 +11,7 @@ results as data (the rows of the CSV files it writes, see docs/outputs.md):
 - `reproduce(seeds)`: the paper's Tables 3-7 over noise seeds (`mpc-depth reproduce`)
 
 and `load_scenario`, `paper_scenario`, `plot_run`, `plot_sweep`, `init_configs`. Importing the package
-loads no solver and no plotting library; each is imported when first used.
+loads no solver and no plotting library (each is imported when first used), so it is quick.
 
 >>> import mpc_depth
 >>> result = mpc_depth.run(mpc_depth.paper_scenario("step"), overrides=["controller.beta=0.002"])
@@ -31,24 +31,10 @@ try:
 except PackageNotFoundError:  # running from a source tree without installing
     __version__ = "0+unknown"
 
-# name -> (module, attribute), imported when first asked for
-_EXPORTS = {
-    "run": ("api", "run"), "sweep": ("api", "sweep"), "tune": ("api", "tune"),
-    "compare_solvers": ("api", "compare_solvers"), "stability": ("api", "stability"),
-    "reproduce": ("api", "reproduce"), "paper_scenario": ("api", "paper_scenario"),
-    "load_scenario": ("scenario", "load_scenario"), "run_scenario": ("experiment", "run_scenario"),
-    "plot_run": ("plots", "plot_run"), "plot_sweep": ("plots", "plot_sweep"),
-    "init_configs": ("shipped", "init_configs"),
-}
+from .api import (compare_solvers, init_configs, load_scenario, paper_scenario, plot_run, plot_sweep,  # noqa: E402
+                  reproduce, run, run_scenario, stability, sweep, tune)
 
-
-def __getattr__(name: str):
-    if name in _EXPORTS:
-        from importlib import import_module
-
-        module, attribute = _EXPORTS[name]
-        return getattr(import_module(f"{__name__}.{module}"), attribute)
-    raise AttributeError(f"module 'mpc_depth' has no attribute {name!r}")
+_EXPORTS = ("run", "sweep", "tune", "compare_solvers", "stability", "reproduce")
 
 
 class _Package(types.ModuleType):

@@ -23,8 +23,9 @@ from typing import Any
 
 from .errors import ScenarioError
 
-__all__ = ["run", "sweep", "tune", "compare_solvers", "stability", "reproduce", "paper_scenario",
-           "SweepOutput", "SolverComparison", "StabilityMap", "Reproduction"]
+__all__ = ["run", "sweep", "tune", "compare_solvers", "stability", "reproduce", "paper_scenario", "load_scenario",
+           "run_scenario", "plot_run", "plot_sweep", "init_configs", "SweepOutput", "SolverComparison", "StabilityMap",
+           "Reproduction"]
 
 PathLike = str | Path
 
@@ -54,6 +55,91 @@ def paper_scenario(name: str = "step") -> Path:
     if not path.is_file():
         raise ScenarioError(f"no paper scenario {name!r}; allowed: step, sine, triangle")
     return path
+
+
+def load_scenario(path: PathLike, overrides: Iterable[str] = ()):
+    """Read, check and freeze a scenario file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A scenario YAML file (configs/paper/step.yaml, or your own).
+    overrides : iterable of str
+        ``FIELD=VALUE`` texts, as ``--set`` takes them.
+
+    Returns
+    -------
+    Scenario
+        A validated, frozen pydantic model; ``scenario.variants()`` lists (name, settings).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, the field and what is allowed, for every problem found.
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> sc = mpc_depth.load_scenario(mpc_depth.paper_scenario("step"), ["controller.beta=0.002"])
+    >>> sc.name, sc.controller.beta, [name for name, _ in sc.variants()]
+    ('paper-step', 0.002, ['conventional', 'energy'])
+    """
+    from .scenario import load_scenario as load
+
+    return load(path, list(overrides))
+
+
+def run_scenario(scenario, seed: int | None = None, progress=None):
+    """Every variant of a loaded scenario on the same noise (`run` without files; see there).
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> rows = mpc_depth.run_scenario(mpc_depth.load_scenario(mpc_depth.paper_scenario("step"))).rows
+    >>> round(rows[0]["settling_time"], 2)
+    12.67
+    """
+    from .experiment import run_scenario as run_it
+
+    return run_it(scenario, seed=seed, progress=progress)
+
+
+def plot_run(run_dir: PathLike) -> list[Path]:
+    """Draw trajectory.png into a folder written by `run` (or `mpc-depth run`); needs matplotlib.
+
+    Three panels on one time axis: the depth (drawn downward) against the reference, the tracking
+    error with the scenario's windows shaded, and the input with the limits. Returns the paths written.
+    """
+    from .plots import plot_run as draw
+
+    return draw(run_dir)
+
+
+def plot_sweep(sweep_dir: PathLike, metrics: Sequence[str] | None = None) -> list[Path]:
+    """Draw heatmap.png into a folder written by `sweep` with `out` (or `mpc-depth sweep`); needs matplotlib.
+
+    For a sweep over two fields (α × β), one heatmap per metric (default: mean energy and mean
+    error); for one field, the metrics against it. Returns the paths written.
+    """
+    from .plots import plot_sweep as draw
+
+    return draw(sweep_dir, metrics)
+
+
+def init_configs(dest: PathLike, force: bool = False) -> list[Path]:
+    """Copy the shipped configs (paper/, sweeps/, examples/) into `dest`, as `mpc-depth init` does.
+
+    Examples
+    --------
+    >>> import mpc_depth, tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     written = mpc_depth.init_configs(tmp)
+    ...     sorted({p.relative_to(tmp).parts[0] for p in written})
+    ['examples', 'paper', 'sweeps']
+    """
+    from .shipped import init_configs as copy
+
+    return copy(dest, force)
 
 
 def _scenario(scenario, overrides: Iterable[str] = ()):

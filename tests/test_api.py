@@ -1,0 +1,78 @@
+"""The Python API: the docstrings' examples run (doctest), and each function's result is the data
+its command writes."""
+
+import doctest
+import importlib
+import math
+
+import pytest
+
+from conftest import PAPER
+
+
+@pytest.mark.parametrize("module", ["mpc_depth", "mpc_depth.api", "mpc_depth.stability", "mpc_depth.shipped"])
+def test_docstring_examples(module):
+    mod = importlib.import_module(module)
+    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE, verbose=False)
+    assert result.failed == 0
+    if module in ("mpc_depth", "mpc_depth.api"):
+        assert result.attempted > 5 if module == "mpc_depth.api" else result.attempted > 0
+
+
+def test_exports():
+    import mpc_depth
+    import mpc_depth.reproduce  # noqa: F401  importing the modules keeps the functions
+    import mpc_depth.stability  # noqa: F401
+    import mpc_depth.sweep  # noqa: F401
+    import mpc_depth.tune  # noqa: F401
+
+    for name in ("run", "sweep", "tune", "compare_solvers", "stability", "reproduce"):
+        fn = getattr(mpc_depth, name)
+        assert callable(fn) and fn.__module__ == "mpc_depth.api", name
+        assert "Examples" in fn.__doc__ and "Parameters" in fn.__doc__ and "Returns" in fn.__doc__
+    from mpc_depth.sweep import load_sweep  # the module is still there
+    assert callable(load_sweep)
+
+
+def test_run_writes_what_the_command_writes(tmp_path):
+    import mpc_depth
+
+    result = mpc_depth.run(PAPER / "step.yaml", out=tmp_path / "r", seed=5, overrides=["controller.beta=0.001"])
+    assert {p.name for p in (tmp_path / "r").iterdir()} == {"metrics.csv", "trajectory.csv", "run.json"}
+    assert result.seed == 5 and result.rows[1]["beta"] == 0.001
+    from mpc_depth.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="betaa"):
+        mpc_depth.run(PAPER / "step.yaml", overrides=["controller.betaa=1"])
+
+
+def test_sweep_takes_a_scenario_object_and_writes_nothing_without_out(tmp_path, monkeypatch):
+    import mpc_depth
+
+    monkeypatch.chdir(tmp_path)
+    sc = mpc_depth.load_scenario(PAPER / "sine.yaml", ["noise.std=0"])
+    res = mpc_depth.sweep(sc, grid={"controller.beta": [0.0, 1e-3]}, seeds=2)
+    assert list(tmp_path.iterdir()) == [] and res.out_dir is None
+    assert [r["seed_index"] for r in res.rows] == [0, 1, 0, 1]
+    assert all(isinstance(r["energy"], float) and r["status"] == "ok" for r in res.rows)
+    assert res.rows[0]["energy"] == res.rows[1]["energy"]  # no noise: the seeds agree
+    assert len(res.summary) == 2 and res.knee is not None and res.knee["knee"] is True
+    assert math.isnan(res.rows[0]["solve_time_median_us"])
+
+
+def test_sweep_of_a_sweep_file_refuses_grid_options():
+    import mpc_depth
+    from mpc_depth.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="sweep file"):
+        mpc_depth.sweep(PAPER.parent / "sweeps" / "alpha_beta.yaml", seeds=2)
+
+
+def test_stability_and_compare_results():
+    import mpc_depth
+
+    grid = mpc_depth.stability(alphas="0.01:0.5:3", betas="0,log:-5:-2:4")
+    assert grid.full_loop_radius.shape == (3, 5) and len(grid.rows) == 15 and grid.stable
+    cmp = mpc_depth.compare_solvers(PAPER / "step.yaml", ["closed", "daqp"], tol=1e-6,
+                                    overrides=["compare={energy: {}}", "baseline=energy"])
+    assert cmp.agree and [r["solver"] for r in cmp.rows] == ["daqp", "closed"]
