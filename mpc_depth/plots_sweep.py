@@ -166,7 +166,7 @@ def plot_pareto(summary: Sequence[Mapping], front: Sequence[Mapping], knee: Mapp
                               label=f"knee: {describe(knee)}"))
     if paper:
         handles.append(Line2D([], [], marker="*", color="gold", mec="black", ls="none", ms=14,
-                              label="the paper's point (α = 0.01, β = 1e-4)"))
+                              label="the paper's weights (α = 0.01, β = 1e-4)"))
     panels[0].legend(handles=handles, fontsize="small", loc="upper right", framealpha=0.9)
     runs = int(summary[0]["runs"]) if summary else 0
     fig.suptitle(f"{title}: mean over {runs} seed{'s' if runs != 1 else ''} per cell (lower left is better)",
@@ -256,7 +256,7 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
         ax.set_title(AXIS_LABELS.get(m, m), fontsize="medium")
     what = f"variant {variant!r}, " if variant else ""
     fig.suptitle(f"{name}: {what}mean over {runs} seed{'s' if runs != 1 else ''} per cell"
-                 + ("  (◇ knee of the Pareto front, ★ the paper's point)" if len(fields) == 2 else ""),
+                 + ("  (◇ knee of the Pareto front, ★ the paper's weights α = 0.01, β = 1e-4)" if len(fields) == 2 else ""),
                  fontsize="medium")
     return [_save(fig, sweep_dir / HEATMAP_FILE)]
 

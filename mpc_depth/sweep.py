@@ -79,6 +79,13 @@ def _space(kind: str, a, b, n, where: str) -> list[float]:
 def _parse_axis_text(text: str, where: str) -> list:
     from .scenario import parse_value
 
+    if "," in text and ":" in text:  # a list mixing values and ranges: 0,log:-5:-2:4
+        values = []
+        for item in text.split(","):
+            if not item.strip():
+                raise ScenarioError(f"{where}: an empty item in {text!r}")
+            values += _parse_axis_text(item.strip(), where)
+        return values
     parts = text.split(":")
     try:
         if len(parts) == 3:
