@@ -18,11 +18,34 @@ def commands() -> list[str]:
     return sorted(typer.main.get_command(app).commands)
 
 
-def help_text(*command) -> str:
+RENDER = """
+import contextlib, io, json, sys
+from mpc_depth.cli import main
+out = {}
+for name in json.loads(sys.argv[1]):
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        try:
+            main(([name] if name else []) + ["--help"])
+        except SystemExit as exc:
+            assert not exc.code, (name, exc.code)
+    out[name] = buf.getvalue()
+print(json.dumps(out))
+"""
+
+
+@pytest.fixture(scope="module")
+def helps() -> dict[str, str]:
+    """Every command's --help, rendered in one process at 100 columns, as the entry point renders it."""
+    import json
+    import sys
+
     env = {**os.environ, "COLUMNS": "100", "TERM": "dumb"}
-    res = subprocess.run([ENTRY, *command, "--help"], capture_output=True, text=True, env=env, timeout=60)
+    names = [""] + commands()
+    res = subprocess.run([sys.executable, "-c", RENDER, json.dumps(names)], capture_output=True, text=True, env=env,
+                         timeout=120)
     assert res.returncode == 0, res.stderr
-    return res.stdout
+    return json.loads(res.stdout)
 
 
 def emoji_in(text: str) -> list[str]:
@@ -37,24 +60,30 @@ TYPE_PLACEHOLDER = re.compile(r"<(bool|int|float|str|text|path|file|dir|director
 BRACED_METAVAR = re.compile(r"\{[A-Z][A-Z_]*\}")
 
 
-def test_every_command_is_listed():
+def test_every_command_is_listed(helps):
     names = commands()
     for expected in ("run", "sweep", "plot", "init", "reproduce", "stability", "tune", "compare-solvers", "validate", "solvers"):
         assert expected in names
-    top = help_text()
-    assert all(name in top for name in names)
+    assert all(name in helps[""] for name in names)
 
 
-@pytest.mark.parametrize("command", [()] + [(c,) for c in commands()], ids=lambda c: " ".join(c) or "mpc-depth")
-def test_help_has_no_emoji_type_placeholders_or_braces(command):
-    text = help_text(*command)
+def test_help_through_the_entry_point_is_the_same(helps):
+    env = {**os.environ, "COLUMNS": "100", "TERM": "dumb"}
+    res = subprocess.run([ENTRY, "sweep", "--help"], capture_output=True, text=True, env=env, timeout=60)
+    assert res.returncode == 0 and res.stdout == helps["sweep"]
+
+
+@pytest.mark.parametrize("command", [""] + commands(), ids=lambda c: c or "mpc-depth")
+def test_help_has_no_emoji_type_placeholders_or_braces(helps, command):
+    text = helps[command]
+    assert text.strip(), command
     assert not emoji_in(text), (emoji_in(text), text)
     assert not TYPE_PLACEHOLDER.findall(text), text
     assert not BRACED_METAVAR.findall(text), text
 
 
-def test_metavars_are_capitals():
-    text = help_text("sweep")
+def test_metavars_are_capitals(helps):
+    text = helps["sweep"]
     for option, metavar in (("--out", "DIR"), ("--seeds", "N"), ("--workers", "N"), ("--grid", "FIELD=VALUES"),
                             ("--scheduler", "ADDRESS")):
         assert re.search(rf"{option}\b.*\b{re.escape(metavar)}\b", text), option
