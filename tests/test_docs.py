@@ -79,10 +79,30 @@ def blocks(doc: str) -> list[Block]:
     return out
 
 
+LEFT_OUT = {".venv", "runs", "build", "dist", "__pycache__", ".pytest_cache", ".hypothesis", ".git"}
+
+
+def tracked_files() -> list[str]:
+    """The files a fresh clone has: git's tracked and new files (not ignored), or outside a git
+    checkout (a copy of one) every file but the set-up and the outputs."""
+    res = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True, text=True)
+    if res.returncode == 0 and res.stdout.strip():
+        return res.stdout.splitlines()
+    out = []
+    for p in sorted(ROOT.rglob("*")):
+        parts = p.relative_to(ROOT).parts
+        if set(parts) & LEFT_OUT or any(part.endswith(".egg-info") for part in parts):
+            continue
+        if any((ROOT.joinpath(*parts[:i])).is_symlink() for i in range(1, len(parts))):
+            continue  # inside a linked folder (mpc_depth/configs): the link is copied as a link
+        if p.is_file() or p.is_symlink():
+            out.append(str(p.relative_to(ROOT)))
+    return out
+
+
 def fresh_copy(dest: Path) -> Path:
-    """The repository's files as a fresh clone has them (tracked and new, not ignored)."""
-    names = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, capture_output=True,
-                           text=True, check=True).stdout.splitlines()
+    """The repository's files as a fresh clone has them."""
+    names = tracked_files()
     for name in names:
         src = ROOT / name
         if src.is_symlink():

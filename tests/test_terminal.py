@@ -115,9 +115,10 @@ def test_plurals_in_the_sweep_lines(tmp_path):
     res = cli("sweep", PAPER / "step.yaml", "--grid", "controller.beta=0", "--out", tmp_path / "one", "--no-plot",
               "--workers", "1")
     assert res.returncode == 0, res.stderr
-    assert "1 cell × 1 seed = 1 run (1 worker)" in res.stderr
-    assert "1 row (1 ok)" in res.stdout and "(mean over 1 seed)" in res.stdout
-    assert "(s)" not in res.stderr + res.stdout and " 1 seeds" not in res.stdout
+    out, err = " ".join(res.stdout.split()), " ".join(res.stderr.split())  # as one line, whatever the width
+    assert "1 cell × 1 seed = 1 run (1 worker)" in err
+    assert "1 row (1 ok)" in out and "(mean over 1 seed)" in out
+    assert "(s)" not in err + out and " 1 seeds" not in out
 
 
 def test_steady_eta_uses_the_mean_rate():
