@@ -1,0 +1,308 @@
+"""The Python API's checks: back-ends against each other, stability over α × β, the paper's tables.
+
+Part of the API of `mpc_depth.api` (and `mpc_depth`): `compare_solvers`, `stability` and `reproduce`,
+each returning what its command writes, as data.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError
+
+PathLike = str | Path
+
+__all__ = ["compare_solvers", "stability", "reproduce", "SolverComparison", "StabilityMap", "Reproduction"]
+
+
+def _scenario(scenario, overrides=()):
+    from .api import _scenario as load
+
+    return load(scenario, overrides)
+
+
+def _out_dir(out, force, stale=()):
+    from .api import _out_dir as prepare
+
+    return prepare(out, force, stale)
+
+
+# ---------------------------------------------------------------------------------------------------
+# compare-solvers
+
+
+@dataclass
+class SolverComparison:
+    """What `compare_solvers` returns: solvers.csv as data.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One row per (variant, back-end): ``max_diff_inactive``, ``max_diff_active`` (N),
+        ``agrees``, solve times, and the back-end's own closed loop (``loop_energy``, …).
+    reference : str
+        The back-end that drove the shadow loop.
+    tol : float
+        The tolerance in N.
+    """
+
+    rows: list[dict]
+    reference: str
+    tol: float
+
+    @property
+    def agree(self) -> bool:
+        """True when every back-end agrees with the reference within `tol` (exit 0 of the command)."""
+        return all(r["agrees"] for r in self.rows)
+
+
+def compare_solvers(scenario, solvers: Sequence[str] = ("closed", "osqp", "clarabel", "daqp"), *,
+                    reference: str | None = None, tol: float = 1e-6,
+                    options: Mapping[str, Mapping[str, Any]] | None = None, variants: Sequence[str] | None = None,
+                    overrides: Iterable[str] = (), out: PathLike | None = None, force: bool = False,
+                    progress=None) -> SolverComparison:
+    """Run the same closed loop with several QP back-ends, as `mpc-depth compare-solvers` does.
+
+    Parameters
+    ----------
+    scenario : str, pathlib.Path or Scenario
+        The scenario.
+    solvers : sequence of str
+        Back-ends to compare (closed, osqp, clarabel, daqp, qpsolvers:NAME).
+    reference : str, optional
+        The exact back-end that drives the loop (default: daqp if listed, else the first exact one).
+    tol : float
+        The largest first-move difference (N) an exact back-end may show.
+    options : mapping, optional
+        Solver options per back-end, e.g. ``{"osqp": {"eps_abs": 1e-3}}``.
+    variants : sequence of str, optional
+        Only these variants (default: all).
+    overrides : iterable of str
+        ``FIELD=VALUE`` texts applied to the scenario.
+    out : str or pathlib.Path, optional
+        Write solvers.csv there.
+    force : bool
+        Write into an `out` folder that holds files already.
+    progress : callable, optional
+        Called with a line of text as each loop finishes.
+
+    Returns
+    -------
+    SolverComparison
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> cmp = mpc_depth.compare_solvers(mpc_depth.paper_scenario("step"), ["closed", "daqp"])
+    >>> cmp.agree, cmp.reference
+    (True, 'daqp')
+    >>> sorted({row["solver"] for row in cmp.rows})
+    ['closed', 'daqp']
+    """
+    from .compare import choose_reference, compare_variant, summary_rows
+    from .results import write_rows_csv
+
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol >= 0):
+        raise ScenarioError(f"tol: expected a finite number >= 0; found {tol!r}")
+    names = list(dict.fromkeys(solvers))
+    reference = choose_reference(names, reference)
+    if reference not in names:
+        names.insert(0, reference)
+    sc = _scenario(scenario, overrides)
+    opts = {k: dict(v) for k, v in (options or {}).items()}
+    if sc.controller.solver_options and sc.controller.solver in names:
+        opts.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
+    settings = dict(sc.variants())
+    chosen = list(variants or settings)
+    for v in chosen:
+        if v not in settings:
+            raise ScenarioError(f"no variant {v!r} in the scenario; variants: {', '.join(settings)}")
+    folder = _out_dir(out, force, ("solvers.csv",))
+    rows = []
+    for v in chosen:
+        rows += summary_rows(compare_variant(sc, v, settings[v], names, reference, opts, progress=progress), tol)
+    if folder is not None:
+        write_rows_csv(folder / "solvers.csv", rows, timing=True)
+    return SolverComparison(rows, reference, float(tol))
+
+
+# ---------------------------------------------------------------------------------------------------
+# stability
+
+
+@dataclass
+class StabilityMap:
+    """What `stability` returns: stability.csv as data, and the grid as arrays.
+
+    Attributes
+    ----------
+    alphas, betas : numpy.ndarray
+        The grid's axes.
+    eq26_radius, full_loop_radius : numpy.ndarray
+        (len(alphas), len(betas)) spectral radii; cell [i, j] is alphas[i], betas[j].
+    rows : list of dict
+        stability.csv: alpha, beta, eq26_radius, full_loop_radius, stable.
+    """
+
+    alphas: Any
+    betas: Any
+    eq26_radius: Any
+    full_loop_radius: Any
+    rows: list[dict] = field(default_factory=list)
+
+    @property
+    def stable(self) -> bool:
+        """True when every cell's full-loop radius is below 1."""
+        return bool((self.full_loop_radius < 1.0).all())
+
+
+def stability(scenario=None, *, alphas="0.01:0.5:50", betas="0,log:-5:-1.30103:38", overrides: Iterable[str] = (),
+              out: PathLike | None = None, force: bool = False, plot: bool = False) -> StabilityMap:
+    """Spectral radius of eq. 26 and of the full unconstrained loop over an α × β grid,
+    as `mpc-depth stability` computes it.
+
+    Parameters
+    ----------
+    scenario : str, pathlib.Path or Scenario, optional
+        Its design model, p and m are used (default: the paper's step).
+    alphas, betas : str or sequence of float
+        The grid: values, or text ``START:STOP:COUNT``, ``log:A:B:N`` or ``v1,v2,…``.
+    overrides : iterable of str
+        ``FIELD=VALUE`` texts applied to the scenario.
+    out : str or pathlib.Path, optional
+        Write stability.csv there (and stability.png with `plot`).
+    force : bool
+        Write into an `out` folder that holds files already.
+    plot : bool
+        Also draw stability.png (needs matplotlib).
+
+    Returns
+    -------
+    StabilityMap
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> grid = mpc_depth.stability(alphas=[0.01, 0.1], betas=[0.0, 1e-4])
+    >>> grid.eq26_radius.shape, grid.stable
+    ((2, 2), True)
+    >>> round(float(grid.eq26_radius[0, 1]), 3)
+    0.739
+    """
+    import numpy as np
+
+    from .results import write_rows_csv
+    from .simulate import design_from_scenario
+    from .stability import parse_range, stability_grid, stability_rows
+
+    def axis(values, name):
+        try:
+            arr = parse_range(values) if isinstance(values, str) else np.asarray(values, dtype=float)
+        except ValueError as exc:
+            raise ScenarioError(f"{name}: {exc}") from None
+        return np.unique(arr)
+
+    from .api import paper_scenario
+
+    sc = _scenario(paper_scenario("step") if scenario is None else scenario, overrides)
+    a, b = axis(alphas, "alphas"), axis(betas, "betas")
+    c = sc.controller
+    try:
+        grid = stability_grid(design_from_scenario(sc), c.prediction_horizon, c.control_horizon, a, b)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    result = StabilityMap(grid["alpha"], grid["beta"], grid["eq26_radius"], grid["full_loop_radius"],
+                          stability_rows(grid))
+    folder = _out_dir(out, force, ("stability.csv", "stability.png"))
+    if folder is not None:
+        write_rows_csv(folder / "stability.csv", result.rows)
+        if plot:
+            from .plots import plot_stability
+
+            plot_stability(folder / "stability.png", grid, title=f"{sc.name}: spectral radius over α × β "
+                           f"(p = {c.prediction_horizon}, m = {c.control_horizon})", own=(c.alpha, c.beta))
+    return result
+
+
+# ---------------------------------------------------------------------------------------------------
+# reproduce
+
+
+@dataclass
+class Reproduction:
+    """What `reproduce` returns: tables.csv as data, and tables.md as text.
+
+    Attributes
+    ----------
+    tables : list of TableRow
+        One per published value: ``table, metric, column, published, mean, std, within``.
+    markdown : str
+        tables.md.
+    """
+
+    tables: list
+    markdown: str
+
+    @property
+    def rows(self) -> list[dict]:
+        """tables.csv: one dict per published value."""
+        return [t.as_dict() for t in self.tables]
+
+    @property
+    def within(self) -> int:
+        """How many published values lie within the reproduced mean ± 2 std."""
+        return sum(t.within is True for t in self.tables)
+
+
+def reproduce(seeds: int = 20, *, paper_dir: PathLike | None = None, workers: int = 1,
+              out: PathLike | None = None, force: bool = False) -> Reproduction:
+    """The paper's Tables 3-7 over many noise seeds, beside the published numbers, as
+    `mpc-depth reproduce` runs them (without the figures).
+
+    Parameters
+    ----------
+    seeds : int
+        Noise seeds per table entry.
+    paper_dir : str or pathlib.Path, optional
+        A folder with step.yaml, sine.yaml and triangle.yaml (default: the shipped ones).
+    workers : int
+        Local worker processes.
+    out : str or pathlib.Path, optional
+        Write tables.md, tables.csv and each table's sweep rows there.
+    force : bool
+        Write into an `out` folder that holds files already.
+
+    Returns
+    -------
+    Reproduction
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> result = mpc_depth.reproduce(seeds=1)
+    >>> len(result.tables), sorted({t.table for t in result.tables})[0]
+    (61, 'table_3')
+    >>> step = {(t.metric, t.column): t for t in result.tables if t.table == "table_3"}
+    >>> step["settling_time", "conventional"].published, round(step["settling_time", "conventional"].mean, 2)
+    (12.67, 12.67)
+    """
+    from .reproduce import reproduce_tables, tables_markdown
+    from .results import atomic_write_text, write_rows_csv
+    from .shipped import paper_dir as shipped_paper_dir
+
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ScenarioError(f"seeds: expected a whole number >= 1; found {seeds!r}")
+    where = Path(paper_dir) if paper_dir is not None else shipped_paper_dir()
+    with tempfile.TemporaryDirectory(prefix="mpc-depth-reproduce-") as tmp:
+        folder = _out_dir(out, force, ("tables.md", "tables.csv")) if out is not None else Path(tmp)
+        tables = reproduce_tables(where, seeds, folder, workers=workers)
+        result = Reproduction(tables, tables_markdown(tables, seeds))
+        if out is not None:
+            write_rows_csv(folder / "tables.csv", result.rows)
+            atomic_write_text(folder / "tables.md", result.markdown)
+    return result
