@@ -251,6 +251,14 @@ def stability_grid(model: DiscreteModel, p: int, m: int, alphas, betas) -> dict[
     }
 
 
+def stability_rows(grid: dict[str, np.ndarray]) -> list[dict]:
+    """The rows of stability.csv from a `stability_grid` result: one per (α, β), α varying slowest."""
+    eq26, full = grid["eq26_radius"], grid["full_loop_radius"]
+    return [{"alpha": float(a), "beta": float(b), "eq26_radius": float(eq26[i, j]),
+             "full_loop_radius": float(full[i, j]), "stable": bool(full[i, j] < 1.0)}
+            for i, a in enumerate(grid["alpha"]) for j, b in enumerate(grid["beta"])]
+
+
 # ---------------------------------------------------------------------------------------------------
 # ranges as text
 

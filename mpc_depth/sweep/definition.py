@@ -83,15 +83,18 @@ class Sweep:
     pareto_y: str = "mean_abs_error"
     source: str = "<sweep>"
     description: str = ""
-    fast: bool = True  # closed-form cells through the batch path (batch.py); results equal to 1e-9
+    fast: bool = True  # cells through the batch path (batch.py) where it can run them; rows equal to 1e-9
+    overrides: tuple[str, ...] = ()  # the sweep's own `set` (FIELD=VALUE texts), applied to `base` already
     _cells: list = field(default_factory=list, compare=False, repr=False)
     _scenarios: dict = field(default_factory=dict, compare=False, repr=False)
+    _sets: dict = field(default_factory=dict, compare=False, repr=False)
     _base_scenario: Any = field(default=None, compare=False, repr=False)
     _cell_cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __getstate__(self):  # ship the definition to workers, not the caches
         state = dict(self.__dict__)
         state["_scenarios"] = {}
+        state["_sets"] = {}
         state["_base_scenario"] = None
         state["_cell_cache"] = {}
         return state
@@ -137,6 +140,17 @@ class Sweep:
         # error names the file and the field
         return scenario_from_dict(self.base, str(self.base_path), list(values.items()))
 
+    def set_options(self, cell: int) -> str:
+        """The `--set` options that make `cell` from the base scenario file, shell-quoted:
+        `mpc-depth run BASE <these> --seed SEED` repeats a row of the cell."""
+        import shlex
+
+        cache = self._sets
+        if cell not in cache:
+            texts = list(self.overrides) + [override_text(k, v) for k, v in self.cells[cell].items()]
+            cache[cell] = " ".join(f"--set {shlex.quote(t)}" for t in texts)
+        return cache[cell]
+
     def fingerprint(self) -> str:
         """A hash of everything that determines the rows (each row carries it as `sweep_id`): a
         resumed sweep must match it."""
@@ -158,6 +172,27 @@ class Sweep:
     @property
     def n_runs(self) -> int:
         return len(self.cells) * len(self.seeds)
+
+
+def override_text(fieldname: str, value: Any) -> str:
+    """`FIELD=VALUE` whose VALUE reads back (as YAML) to `value`: floats at full precision."""
+    from ..scenario import parse_value
+
+    if isinstance(value, str):
+        try:
+            plain = parse_value(value) == value
+        except ScenarioError:
+            plain = False
+        return f"{fieldname}={value if plain else json.dumps(value)}"
+    if isinstance(value, float):
+        return f"{fieldname}={value!r}"
+    return f"{fieldname}={json.dumps(value, default=str)}"
+
+
+def _override_texts(overrides: Iterable[Any]) -> tuple[str, ...]:
+    from ..config.overrides import _as_list
+
+    return tuple(o if isinstance(o, str) else override_text(str(o[0]), o[1]) for o in _as_list(overrides))
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -243,7 +278,8 @@ def make_sweep(base_path: str | Path, axes: dict[str, list], *, seeds: int | lis
                             "seeds: N (--seeds N) or seeds: [indices]")
     sweep = Sweep(name=name or f"{scenario.name}-sweep", base_path=base_path, base=base, axes=axes, seeds=list(seeds),
                   root_seed=root_seed, variant=variant, baseline=baseline, noise_streams=noise_streams,
-                  pareto_x=pareto_x, pareto_y=pareto_y, source=label, description=description)
+                  pareto_x=pareto_x, pareto_y=pareto_y, source=label, description=description,
+                  overrides=_override_texts(overrides))
     _check_cells(sweep, label)
     return sweep
 

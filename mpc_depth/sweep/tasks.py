@@ -11,7 +11,7 @@ from ..metrics import COLUMNS, EXTRA_COLUMNS
 from .definition import Sweep
 
 def row_columns(sweep: Sweep) -> list[str]:
-    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant", "path", "sweep_id"]
+    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant", "set", "path", "sweep_id"]
             + [c for c in COLUMNS + EXTRA_COLUMNS if c != "controller"])
 
 
@@ -32,7 +32,7 @@ def _row_status(traj, metrics) -> str:
 
 def _row(sweep: Sweep, cell: int, seed_index: int, path: str) -> dict[str, Any]:
     return {"cell": cell, "seed_index": seed_index, **sweep.cells[cell], "status": "ok", "error": "",
-            "variant": sweep.variant, "path": path, "sweep_id": sweep.fingerprint()}
+            "variant": sweep.variant, "set": sweep.set_options(cell), "path": path, "sweep_id": sweep.fingerprint()}
 
 
 def _fill_row(row: dict, sweep: Sweep, scenario, trajectories, seed, computed=None) -> dict:

@@ -1,0 +1,457 @@
+"""The Python API: what each command does, as a function that returns its results as data.
+
+Each function takes a scenario (a path, or a `Scenario` from `load_scenario`) and returns a result
+object holding what the command writes: rows as lists of dicts with the columns of the CSV files
+(docs/outputs.md), numbers as numbers. Give `out` to also write the command's files there (a new or
+empty folder; `force=True` writes into a used one); without it nothing is written, except the
+temporary files a sweep needs while it runs.
+
+>>> import mpc_depth
+>>> result = mpc_depth.run(mpc_depth.paper_scenario("step"))
+>>> [row["controller"] for row in result.rows]
+['conventional', 'energy']
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError
+
+__all__ = ["run", "sweep", "tune", "compare_solvers", "stability", "reproduce", "paper_scenario", "load_scenario",
+           "run_scenario", "plot_run", "plot_sweep", "init_configs", "SweepOutput", "SolverComparison", "StabilityMap",
+           "Reproduction"]
+
+PathLike = str | Path
+
+
+def paper_scenario(name: str = "step") -> Path:
+    """The path of one of the paper's scenarios as shipped with the package.
+
+    Parameters
+    ----------
+    name : {"step", "sine", "triangle"}
+        Table 3 (step), 4 (sine) or 5 (triangle).
+
+    Returns
+    -------
+    pathlib.Path
+        ``.../configs/paper/<name>.yaml`` inside the installed package.
+
+    Examples
+    --------
+    >>> from mpc_depth import paper_scenario
+    >>> paper_scenario("sine").name
+    'sine.yaml'
+    """
+    from .shipped import paper_dir
+
+    path = paper_dir() / f"{name}.yaml"
+    if not path.is_file():
+        raise ScenarioError(f"no paper scenario {name!r}; allowed: step, sine, triangle")
+    return path
+
+
+def load_scenario(path: PathLike, overrides: Iterable[str] = ()):
+    """Read, check and freeze a scenario file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A scenario YAML file (configs/paper/step.yaml, or your own).
+    overrides : iterable of str
+        ``FIELD=VALUE`` texts, as ``--set`` takes them.
+
+    Returns
+    -------
+    Scenario
+        A validated, frozen pydantic model; ``scenario.variants()`` lists (name, settings).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, the field and what is allowed, for every problem found.
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> sc = mpc_depth.load_scenario(mpc_depth.paper_scenario("step"), ["controller.beta=0.002"])
+    >>> sc.name, sc.controller.beta, [name for name, _ in sc.variants()]
+    ('paper-step', 0.002, ['conventional', 'energy'])
+    """
+    from .scenario import load_scenario as load
+
+    return load(path, list(overrides))
+
+
+def run_scenario(scenario, seed: int | None = None, progress=None):
+    """Every variant of a loaded scenario on the same noise (`run` without files; see there).
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> rows = mpc_depth.run_scenario(mpc_depth.load_scenario(mpc_depth.paper_scenario("step"))).rows
+    >>> round(rows[0]["settling_time"], 2)
+    12.67
+    """
+    from .experiment import run_scenario as run_it
+
+    return run_it(scenario, seed=seed, progress=progress)
+
+
+def plot_run(run_dir: PathLike) -> list[Path]:
+    """Draw trajectory.png into a folder written by `run` (or `mpc-depth run`); needs matplotlib.
+
+    Three panels on one time axis: the depth (drawn downward) against the reference, the tracking
+    error with the scenario's windows shaded, and the input with the limits. Returns the paths written.
+    """
+    from .plots import plot_run as draw
+
+    return draw(run_dir)
+
+
+def plot_sweep(sweep_dir: PathLike, metrics: Sequence[str] | None = None) -> list[Path]:
+    """Draw heatmap.png into a folder written by `sweep` with `out` (or `mpc-depth sweep`); needs matplotlib.
+
+    For a sweep over two fields (α × β), one heatmap per metric (default: mean energy and mean
+    error); for one field, the metrics against it. Returns the paths written.
+    """
+    from .plots import plot_sweep as draw
+
+    return draw(sweep_dir, metrics)
+
+
+def init_configs(dest: PathLike, force: bool = False) -> list[Path]:
+    """Copy the shipped configs (paper/, sweeps/, examples/) into `dest`, as `mpc-depth init` does.
+
+    Examples
+    --------
+    >>> import mpc_depth, tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     written = mpc_depth.init_configs(tmp)
+    ...     sorted({p.relative_to(tmp).parts[0] for p in written})
+    ['examples', 'paper', 'sweeps']
+    """
+    from .shipped import init_configs as copy
+
+    return copy(dest, force)
+
+
+def _scenario(scenario, overrides: Iterable[str] = ()):
+    """A validated Scenario from a path or a Scenario (the overrides applied to either)."""
+    from .scenario import Scenario, load_scenario, scenario_from_dict
+
+    overrides = list(overrides)
+    if isinstance(scenario, Scenario):
+        return scenario_from_dict(scenario.to_dict(), "<scenario>", overrides) if overrides else scenario
+    if isinstance(scenario, (str, Path)):
+        return load_scenario(scenario, overrides)
+    raise TypeError(f"expected a scenario file's path or a Scenario; found {type(scenario).__name__}")
+
+
+def _scenario_file(scenario, folder: Path) -> Path:
+    """A path for the functions that read the file themselves: the path as given, or a Scenario
+    written to `folder` as YAML."""
+    from .scenario import Scenario
+
+    if isinstance(scenario, (str, Path)):
+        return Path(scenario)
+    if isinstance(scenario, Scenario):
+        import yaml
+
+        from .results import _finite
+
+        path = Path(folder) / f"{scenario.name}.yaml"
+        path.write_text(yaml.safe_dump(_finite(scenario.to_dict()), sort_keys=False), encoding="utf-8")
+        return path
+    raise TypeError(f"expected a scenario file's path or a Scenario; found {type(scenario).__name__}")
+
+
+def _out_dir(out: PathLike | None, force: bool, stale: Sequence[str] = ()) -> Path | None:
+    from .results import prepare_output_dir
+
+    return None if out is None else prepare_output_dir(Path(out), force, stale)
+
+
+def typed(row: Mapping[str, Any]) -> dict[str, Any]:
+    """A row read back from a CSV file with its text turned into numbers and flags: '' -> NaN,
+    'true'/'false' -> bool, whole numbers -> int, other numbers -> float; other text is kept."""
+    out = {}
+    for key, value in row.items():
+        if not isinstance(value, str):
+            out[key] = value
+        elif value == "":
+            out[key] = math.nan
+        elif value in ("true", "false"):
+            out[key] = value == "true"
+        else:
+            try:
+                out[key] = int(value)
+            except ValueError:
+                try:
+                    out[key] = float(value)
+                except ValueError:
+                    out[key] = value
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------
+# run
+
+
+def run(scenario, *, seed: int | None = None, overrides: Iterable[str] = (), out: PathLike | None = None,
+        force: bool = False, timing: bool = False, plot: bool = False):
+    """Run every controller variant of a scenario side by side, as `mpc-depth run` does.
+
+    Parameters
+    ----------
+    scenario : str, pathlib.Path or Scenario
+        A scenario file, or a scenario from `load_scenario`.
+    seed : int, optional
+        The noise seed (default: the scenario's ``seed``); a ``seed`` of a sweep row as it is.
+    overrides : iterable of str
+        ``FIELD=VALUE`` texts, as ``--set`` takes them (e.g. ``"controller.beta=0.002"``).
+    out : str or pathlib.Path, optional
+        Also write metrics.csv, trajectory.csv and run.json into this folder.
+    force : bool
+        Write into an `out` folder that holds files already.
+    timing : bool
+        Keep the wall-clock solve times in the CSV files written to `out`.
+    plot : bool
+        Also draw trajectory.png into `out` (needs matplotlib).
+
+    Returns
+    -------
+    RunResult
+        ``rows``: the rows of metrics.csv, one per variant; ``trajectories``: {variant: Trajectory}
+        with arrays ``t, r, z, v, y, u`` and per-step solver records; ``scenario``, ``seed``.
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> result = mpc_depth.run(mpc_depth.paper_scenario("step"))
+    >>> energy = {row["controller"]: row["energy"] for row in result.rows}
+    >>> round(100 * (1 - energy["energy"] / energy["conventional"]), 1)
+    34.8
+    >>> result.trajectories["energy"].u.shape
+    (2400,)
+    >>> quieter = mpc_depth.run(mpc_depth.paper_scenario("step"), overrides=["noise.std=0"], seed=3)
+    >>> quieter.seed, round(quieter.rows[0]["mean_abs_error_steady"], 6)
+    (3, 0.0)
+    """
+    from .experiment import run_scenario
+    from .results import write_run
+
+    sc = _scenario(scenario, overrides)
+    folder = _out_dir(out, force, ("metrics.csv", "trajectory.csv", "run.json", "trajectory.png"))
+    result = run_scenario(sc, seed=seed)
+    if folder is not None:
+        write_run(folder, result, source=str(scenario) if isinstance(scenario, (str, Path)) else None,
+                  overrides=list(overrides), timing=timing)
+        if plot:
+            from .plots import plot_run
+
+            plot_run(folder)
+    return result
+
+
+# ---------------------------------------------------------------------------------------------------
+# sweep
+
+
+@dataclass
+class SweepOutput:
+    """What `sweep` returns: the files of `mpc-depth sweep` as data.
+
+    Attributes
+    ----------
+    definition : Sweep
+        The checked sweep (its ``axes``, ``cells``, ``seeds``, ``variant``, ``baseline``).
+    rows : list of dict
+        sweep.csv: one row per (cell, seed), sorted by (cell, seed), numbers as numbers.
+    summary : list of dict
+        sweep_summary.csv: one row per cell, ``<metric>_mean`` and ``<metric>_std`` over the ok seeds.
+    front : list of dict
+        pareto.csv: the cells no other cell beats in both mean energy and mean error, with ``knee``.
+    knee : dict or None
+        The front's knee (a row of `front`).
+    out_dir : pathlib.Path or None
+        The folder written, when `out` was given.
+    """
+
+    definition: Any
+    rows: list[dict]
+    summary: list[dict]
+    front: list[dict]
+    knee: dict | None
+    out_dir: Path | None = None
+
+
+def sweep(file, *, grid: Mapping[str, Any] | None = None, seeds: int | list[int] | None = None,
+          root_seed: int = 0, overrides: Iterable[str] = (), variant: str | None = None,
+          out: PathLike | None = None, force: bool = False, resume: bool = False, workers: int = 1,
+          fast: bool = True, plot: bool = False) -> SweepOutput:
+    """Run a grid over scenario fields × noise seeds, as `mpc-depth sweep` does.
+
+    Parameters
+    ----------
+    file : str, pathlib.Path or Scenario
+        A sweep file (configs/sweeps/*.yaml), or with `grid` a scenario file or Scenario.
+    grid : mapping of str to values, optional
+        ``{field: values}``; values as a list, or text as ``--grid`` takes it
+        (``"0:0.01:11"``, ``"log:-5:-2:4"``, ``"0,1e-4"``). Makes `file` the base scenario.
+    seeds : int or list of int, optional
+        With `grid`: the number of noise seeds per cell (default 1), or a list of seed indices.
+    root_seed : int
+        With `grid`: the root of the seed sequence.
+    overrides : iterable of str
+        With `grid`: ``FIELD=VALUE`` texts applied to the base scenario.
+    variant : str, optional
+        With `grid`: the variant whose metrics fill a row (default: the last non-baseline one).
+    out : str or pathlib.Path, optional
+        Write sweep.csv, sweep.json, sweep_summary.csv and pareto.csv there (without it, they are
+        written to a temporary folder and removed).
+    force, resume : bool
+        As ``--force`` (start again in a used `out`) and ``--resume`` (complete the sweep in `out`).
+    workers : int
+        Local worker processes (1: in this process).
+    fast : bool
+        Run closed-form cells through the batch path.
+    plot : bool
+        Also draw pareto.png into `out` (needs matplotlib).
+
+    Returns
+    -------
+    SweepOutput
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> result = mpc_depth.sweep(mpc_depth.paper_scenario("sine"), grid={"controller.beta": [0.0, 1e-4, 1e-3]})
+    >>> [row["controller.beta"] for row in result.rows]
+    [0.0, 0.0001, 0.001]
+    >>> [round(row["reduction_pct"], 1) for row in result.rows]
+    [0.0, 22.0, 44.4]
+    >>> result.rows[1]["set"]
+    '--set controller.beta=0.0001'
+    """
+    from dataclasses import replace
+
+    from .sweep import load_sweep, make_sweep, parse_axis, run_sweep
+
+    tmp = tempfile.TemporaryDirectory(prefix="mpc-depth-sweep-")
+    try:
+        if grid is not None:
+            axes = {str(k): parse_axis(v, f"grid {k}") for k, v in grid.items()}
+            base = _scenario_file(file, Path(tmp.name))
+            definition = make_sweep(base, axes, seeds=1 if seeds is None else seeds, root_seed=root_seed,
+                                    overrides=list(overrides), variant=variant, label="grid")
+        else:
+            if seeds is not None or variant is not None or list(overrides):
+                raise ScenarioError(f"{file}: a sweep file holds its seeds, variant and set; give `grid` to "
+                                    "sweep a scenario file with these")
+            definition = load_sweep(file)
+        if not fast:
+            definition = replace(definition, fast=False)
+        if out is None:
+            folder = Path(tmp.name) / "sweep"
+            folder.mkdir()
+        elif resume:
+            folder = Path(out)
+            if not (folder / "sweep.csv").exists():
+                raise ScenarioError(f"{folder}: no sweep.csv to resume")
+        else:
+            folder = _out_dir(out, force, ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png"))
+        res = run_sweep(definition, folder, workers=workers, resume=resume)
+        if plot and out is not None and res.front:
+            from .plots import plot_pareto
+
+            plot_pareto(res.summary, res.front, res.knee, x=definition.pareto_x, y=definition.pareto_y,
+                        axes=list(definition.axes), title=definition.name, path=folder / "pareto.png")
+        return SweepOutput(definition, [typed(r) for r in res.rows], res.summary, res.front, res.knee,
+                           None if out is None else folder)
+    finally:
+        tmp.cleanup()
+
+
+# ---------------------------------------------------------------------------------------------------
+# tune
+
+
+def tune(scenario, max_error: float, *, seeds: int = 3, metric: str = "mean_abs_error",
+         energy_metric: str = "energy", tune_alpha: bool = False, betas: Iterable[float] | None = None,
+         alphas: Iterable[float] | None = None, bisections: int = 6, overrides: Iterable[str] = (),
+         variant: str | None = None, root_seed: int = 0, workers: int = 1, out: PathLike | None = None,
+         force: bool = False):
+    """The β (and with `tune_alpha` α) of least energy whose mean error stays within a budget,
+    as `mpc-depth tune` finds it.
+
+    Parameters
+    ----------
+    scenario : str, pathlib.Path or Scenario
+        The scenario to tune.
+    max_error : float
+        The budget E in metres: the mean over seeds of `metric` must stay ≤ E.
+    seeds : int
+        Noise seeds per evaluated point (the same for every point).
+    metric : str
+        The error column held to the budget (mean_abs_error, mean_abs_error_true, max_abs_error, …).
+    energy_metric : {"energy", "energy_j", "thruster_energy_j"}
+        The energy column minimised.
+    tune_alpha : bool
+        Also search α (β is bisected for each α of `alphas`).
+    betas, alphas : iterable of float, optional
+        The coarse grids (default: 0 and 1e-6 … 1e-2, three per decade; α 0.01 … 0.5).
+    bisections : int
+        Bisection steps on β at the budget's boundary.
+    overrides : iterable of str
+        ``FIELD=VALUE`` texts applied to the scenario.
+    variant : str, optional
+        The variant to tune (default: the last non-baseline one).
+    root_seed : int
+        The root of the noise seed sequence.
+    workers : int
+        Local worker processes per sweep.
+    out : str or pathlib.Path, optional
+        Write tune.csv, tune.json and the sweeps' folders there.
+    force : bool
+        Write into an `out` folder that holds files already.
+
+    Returns
+    -------
+    TuneResult
+        ``choice`` (a TunePoint with ``alpha, beta, error_mean, energy_mean``; None when no point
+        meets the budget), ``reference`` (β = 0), ``saved_pct``, ``overrides`` (the --set texts
+        that select the choice) and ``points`` (the rows of tune.csv).
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> result = mpc_depth.tune(mpc_depth.paper_scenario("sine"), 0.05, seeds=1, bisections=2)
+    >>> result.choice.error_mean <= 0.05 and result.saved_pct > 10
+    True
+    >>> result.overrides[0].startswith("compare.energy.beta=")
+    True
+    """
+    from .tune import tune as _tune
+    from .tune import write_tune
+
+    with tempfile.TemporaryDirectory(prefix="mpc-depth-tune-") as tmp:
+        path = _scenario_file(scenario, Path(tmp))
+        folder = _out_dir(out, force) if out is not None else Path(tmp) / "tune"
+        folder.mkdir(parents=True, exist_ok=True)
+        result = _tune(path, max_error, folder, seeds=seeds, root_seed=root_seed, metric=metric,
+                       energy_metric=energy_metric, tune_alpha=tune_alpha, betas=betas, alphas=alphas,
+                       bisections=bisections, overrides=list(overrides), variant=variant, workers=workers)
+        if out is not None:
+            write_tune(folder, result)
+    return result
+
+
+from .checks import (Reproduction, SolverComparison, StabilityMap, compare_solvers, reproduce,  # noqa: E402
+                     stability)
