@@ -89,11 +89,9 @@ def _is_paper_point(cell: Mapping, axes: Sequence[str]) -> bool:
 
 
 def _save(fig, path) -> Path:
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, dpi=DPI, format="png", metadata={"Software": None})
-    tmp.replace(path)
-    return path
+    from .plots import save_figure
+
+    return save_figure(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------------------

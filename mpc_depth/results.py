@@ -17,6 +17,8 @@ import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
+import numpy as np
+
 from .errors import MpcDepthError, OutputBusyError, OutputError, OutputExistsError
 
 # columns holding wall-clock measurements: they differ from run to run, so they are written only
@@ -94,6 +96,96 @@ def write_trajectory_csv(path: Path, trajectories: dict, timing: bool = False) -
             header.append(f"{key}_{name}")
             columns.append(series.tolist())
     atomic_write_text(path, csv_text(header, zip(*columns)))
+
+
+# ---------------------------------------------------------------------------------------------------
+# reading a run folder back (trajectory.csv, run.json)
+
+# per-variant columns of trajectory.csv (write_trajectory_csv); solve_time_us is optional
+PER_VARIANT = ("z", "v", "y", "u", "active", "ok", "iterations", "status")
+OPTIONAL_PER_VARIANT = ("solve_time_us",)
+_FLOAT = ("z", "v", "y", "u", "solve_time_us")
+_BOOL = ("active", "ok")
+
+
+class RunFolderError(MpcDepthError, ValueError):
+    """A file of a run folder (trajectory.csv, run.json) is not what mpc-depth writes; the message names it."""
+
+
+def _parse_float(text: str) -> float:
+    return math.nan if text == "" else float(text)
+
+
+def _parse_bool(text: str) -> bool:
+    if text == "true":
+        return True
+    if text == "false":
+        return False
+    raise ValueError(f"not true/false: {text!r}")
+
+
+def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray, dict[str, dict[str, np.ndarray]]]:
+    """Read a trajectory.csv written by `mpc-depth run`.
+
+    Returns (t, r, variants) with variants {name: {"z", "v", "y", "u": float arrays, "active", "ok": bool
+    arrays, "iterations": int array, "status": str array, and "solve_time_us" when the file has it}},
+    in the file's column order. A header that is not a trajectory file, or a cell that does not parse,
+    raises RunFolderError (a ValueError) naming the file.
+    """
+    path = Path(path)
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    if not rows:
+        raise RunFolderError(f"{path}: empty file, not a trajectory file (expected a header t,r,z_NAME,...)")
+    header, body = rows[0], rows[1:]
+    index = {name: i for i, name in enumerate(header)}
+    names = [col[2:] for col in header if col.startswith("z_") and len(col) > 2]
+    if header[:2] != ["t", "r"] or not names:
+        raise RunFolderError(f"{path}: not a trajectory file: the header must start t,r and hold z_NAME, y_NAME, "
+                             f"u_NAME, ... per variant; it starts {','.join(header[:4])!r}")
+    missing = [f"{col}_{name}" for name in names for col in PER_VARIANT if f"{col}_{name}" not in index]
+    if missing:
+        raise RunFolderError(f"{path}: not a trajectory file: missing column(s) {', '.join(missing)}")
+    for lineno, row in enumerate(body, start=2):
+        if len(row) != len(header):
+            raise RunFolderError(f"{path}, line {lineno}: {len(row)} cells, the header has {len(header)}")
+
+    def column(name: str, parse) -> list:
+        i = index[name]
+        out = []
+        for lineno, row in enumerate(body, start=2):
+            try:
+                out.append(parse(row[i]))
+            except ValueError as exc:
+                raise RunFolderError(f"{path}, line {lineno}, column {name}: {exc}") from None
+        return out
+
+    t = np.array(column("t", float), dtype=float)
+    r = np.array(column("r", _parse_float), dtype=float)
+    variants: dict[str, dict[str, np.ndarray]] = {}
+    for name in names:
+        data: dict[str, np.ndarray] = {}
+        for col in PER_VARIANT + OPTIONAL_PER_VARIANT:
+            key = f"{col}_{name}"
+            if key not in index:
+                continue
+            if col in _FLOAT:
+                data[col] = np.array(column(key, _parse_float), dtype=float)
+            elif col in _BOOL:
+                data[col] = np.array(column(key, _parse_bool), dtype=bool)
+            elif col == "iterations":
+                data[col] = np.array(column(key, int), dtype=int)
+            else:
+                data[col] = np.array(column(key, str), dtype=str)
+        variants[name] = data
+    return t, r, variants
+
+
+def read_run_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise RunFolderError(f"{path}: not valid JSON ({exc})") from None
 
 
 def versions() -> dict[str, str | None]:

@@ -10,12 +10,12 @@ import pytest
 from conftest import PAPER
 
 
-@pytest.mark.parametrize("module", ["mpc_depth", "mpc_depth.api", "mpc_depth.checks", "mpc_depth.stability", "mpc_depth.shipped"])
+@pytest.mark.parametrize("module", ["mpc_depth", "mpc_depth.api", "mpc_depth.api_checks", "mpc_depth.api_sweeps", "mpc_depth.stability", "mpc_depth.shipped"])
 def test_docstring_examples(module):
     mod = importlib.import_module(module)
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE, verbose=False)
     assert result.failed == 0
-    if module in ("mpc_depth", "mpc_depth.api", "mpc_depth.checks"):
+    if module in ("mpc_depth", "mpc_depth.api", "mpc_depth.api_checks", "mpc_depth.api_sweeps"):
         assert result.attempted >= 3
 
 
@@ -28,7 +28,7 @@ def test_exports():
 
     for name in ("run", "sweep", "tune", "compare_solvers", "stability", "reproduce"):
         fn = getattr(mpc_depth, name)
-        assert callable(fn) and fn.__module__ in ("mpc_depth.api", "mpc_depth.checks"), name
+        assert callable(fn) and fn.__module__ in ("mpc_depth.api", "mpc_depth.api_checks", "mpc_depth.api_sweeps"), name
         assert "Examples" in fn.__doc__ and "Parameters" in fn.__doc__ and "Returns" in fn.__doc__
     from mpc_depth.sweep import load_sweep  # the module is still there
     assert callable(load_sweep)

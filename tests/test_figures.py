@@ -52,7 +52,7 @@ def test_plot_sweep_one_field_and_too_many(tmp_path):
 
 
 def test_stability_axis_is_log_when_beta_spans_decades():
-    from mpc_depth.plots import _axis_scale, _edges
+    from mpc_depth.plots_stability import _axis_scale, _edges
 
     assert _axis_scale(np.linspace(0, 0.05, 51))[0] == "linear"
     assert _axis_scale(np.logspace(-5, -2, 10))[0] == "log"

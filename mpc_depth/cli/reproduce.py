@@ -117,7 +117,7 @@ def _figure_1(paper_dir: Path, out_dir: Path) -> str:
     """The paper's Figure 1: eq. 26 over α ∈ [0.01, 0.5] × β ∈ [0, 0.05], beside the full loop's radius."""
     import numpy as np
 
-    from ..plots import plot_stability
+    from ..plots_stability import plot_stability
     from ..scenario import load_scenario
     from ..simulate import design_from_scenario
     from ..stability import eq26_radius, full_loop_radius, stability_grid

@@ -135,7 +135,7 @@ def stability(
         out_console.print(f"eq. 26 radius > 1 in {plural(eq26_over, 'cell')}", highlight=False)
     written = ["stability.csv"]
     if do_plot:
-        from ..plots import plot_stability
+        from ..plots_stability import plot_stability
 
         r_paper = radii(*PAPER_POINT)
         plot_stability(out_dir / "stability.png", grid,

@@ -1,6 +1,6 @@
 """The Python API's checks: back-ends against each other, stability over α × β, the paper's tables.
 
-Part of the API of `mpc_depth.api` (and `mpc_depth`): `compare_solvers`, `stability` and `reproduce`,
+Part of the API of `mpc_depth.api` (and `mpc_depth`); api_sweeps.py holds `sweep` and `tune`: `compare_solvers`, `stability` and `reproduce`,
 each returning what its command writes, as data.
 """
 
@@ -222,7 +222,7 @@ def stability(scenario=None, *, alphas="0.01:0.5:50", betas="0,log:-5:-1.30103:3
     if folder is not None:
         write_rows_csv(folder / "stability.csv", result.rows)
         if plot:
-            from .plots import plot_stability
+            from .plots_stability import plot_stability
 
             plot_stability(folder / "stability.png", grid, title=f"{sc.name}: spectral radius over α × β "
                            f"(p = {c.prediction_horizon}, m = {c.control_horizon})", own=(c.alpha, c.beta))

@@ -1,0 +1,211 @@
+"""The Python API's sweeps: `sweep` (a grid over scenario fields × noise seeds) and `tune` (the
+least-energy β within an error budget), each returning what its command writes, as data. Part of
+the API of `mpc_depth.api` (and `mpc_depth`)."""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .api import PathLike, _out_dir, _scenario_file, typed
+from .errors import ScenarioError
+
+__all__ = ["sweep", "tune", "SweepOutput"]
+
+
+# ---------------------------------------------------------------------------------------------------
+# sweep
+
+
+@dataclass
+class SweepOutput:
+    """What `sweep` returns: the files of `mpc-depth sweep` as data.
+
+    Attributes
+    ----------
+    definition : Sweep
+        The checked sweep (its ``axes``, ``cells``, ``seeds``, ``variant``, ``baseline``).
+    rows : list of dict
+        sweep.csv: one row per (cell, seed), sorted by (cell, seed), numbers as numbers.
+    summary : list of dict
+        sweep_summary.csv: one row per cell, ``<metric>_mean`` and ``<metric>_std`` over the ok seeds.
+    front : list of dict
+        pareto.csv: the cells no other cell beats in both mean energy and mean error, with ``knee``.
+    knee : dict or None
+        The front's knee (a row of `front`).
+    out_dir : pathlib.Path or None
+        The folder written, when `out` was given.
+    """
+
+    definition: Any
+    rows: list[dict]
+    summary: list[dict]
+    front: list[dict]
+    knee: dict | None
+    out_dir: Path | None = None
+
+
+def sweep(file, *, grid: Mapping[str, Any] | None = None, seeds: int | list[int] | None = None,
+          root_seed: int = 0, overrides: Iterable[str] = (), variant: str | None = None,
+          out: PathLike | None = None, force: bool = False, resume: bool = False, workers: int = 1,
+          fast: bool = True, plot: bool = False) -> SweepOutput:
+    """Run a grid over scenario fields × noise seeds, as `mpc-depth sweep` does.
+
+    Parameters
+    ----------
+    file : str, pathlib.Path or Scenario
+        A sweep file (configs/sweeps/*.yaml), or with `grid` a scenario file or Scenario.
+    grid : mapping of str to values, optional
+        ``{field: values}``; values as a list, or text as ``--grid`` takes it
+        (``"0:0.01:11"``, ``"log:-5:-2:4"``, ``"0,1e-4"``). Makes `file` the base scenario.
+    seeds : int or list of int, optional
+        With `grid`: the number of noise seeds per cell (default 1), or a list of seed indices.
+    root_seed : int
+        With `grid`: the root of the seed sequence.
+    overrides : iterable of str
+        With `grid`: ``FIELD=VALUE`` texts applied to the base scenario.
+    variant : str, optional
+        With `grid`: the variant whose metrics fill a row (default: the last non-baseline one).
+    out : str or pathlib.Path, optional
+        Write sweep.csv, sweep.json, sweep_summary.csv and pareto.csv there (without it, they are
+        written to a temporary folder and removed).
+    force, resume : bool
+        As ``--force`` (start again in a used `out`) and ``--resume`` (complete the sweep in `out`).
+    workers : int
+        Local worker processes (1: in this process).
+    fast : bool
+        Run closed-form cells through the batch path.
+    plot : bool
+        Also draw pareto.png into `out` (needs matplotlib).
+
+    Returns
+    -------
+    SweepOutput
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> result = mpc_depth.sweep(mpc_depth.paper_scenario("sine"), grid={"controller.beta": [0.0, 1e-4, 1e-3]})
+    >>> [row["controller.beta"] for row in result.rows]
+    [0.0, 0.0001, 0.001]
+    >>> [round(row["reduction_pct"], 1) for row in result.rows]
+    [0.0, 22.0, 44.4]
+    >>> result.rows[1]["set"]
+    '--set controller.beta=0.0001'
+    """
+    from dataclasses import replace
+
+    from .sweep import load_sweep, make_sweep, parse_axis, run_sweep
+
+    tmp = tempfile.TemporaryDirectory(prefix="mpc-depth-sweep-")
+    try:
+        if grid is not None:
+            axes = {str(k): parse_axis(v, f"grid {k}") for k, v in grid.items()}
+            base = _scenario_file(file, Path(tmp.name))
+            definition = make_sweep(base, axes, seeds=1 if seeds is None else seeds, root_seed=root_seed,
+                                    overrides=list(overrides), variant=variant, label="grid")
+        else:
+            if seeds is not None or variant is not None or list(overrides):
+                raise ScenarioError(f"{file}: a sweep file holds its seeds, variant and set; give `grid` to "
+                                    "sweep a scenario file with these")
+            definition = load_sweep(file)
+        if not fast:
+            definition = replace(definition, fast=False)
+        if out is None:
+            folder = Path(tmp.name) / "sweep"
+            folder.mkdir()
+        elif resume:
+            folder = Path(out)
+            if not (folder / "sweep.csv").exists():
+                raise ScenarioError(f"{folder}: no sweep.csv to resume")
+        else:
+            folder = _out_dir(out, force, ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png"))
+        res = run_sweep(definition, folder, workers=workers, resume=resume)
+        if plot and out is not None and res.front:
+            from .plots import plot_pareto
+
+            plot_pareto(res.summary, res.front, res.knee, x=definition.pareto_x, y=definition.pareto_y,
+                        axes=list(definition.axes), title=definition.name, path=folder / "pareto.png")
+        return SweepOutput(definition, [typed(r) for r in res.rows], res.summary, res.front, res.knee,
+                           None if out is None else folder)
+    finally:
+        tmp.cleanup()
+
+
+# ---------------------------------------------------------------------------------------------------
+# tune
+
+
+def tune(scenario, max_error: float, *, seeds: int = 3, metric: str = "mean_abs_error",
+         energy_metric: str = "energy", tune_alpha: bool = False, betas: Iterable[float] | None = None,
+         alphas: Iterable[float] | None = None, bisections: int = 6, overrides: Iterable[str] = (),
+         variant: str | None = None, root_seed: int = 0, workers: int = 1, out: PathLike | None = None,
+         force: bool = False):
+    """The β (and with `tune_alpha` α) of least energy whose mean error stays within a budget,
+    as `mpc-depth tune` finds it.
+
+    Parameters
+    ----------
+    scenario : str, pathlib.Path or Scenario
+        The scenario to tune.
+    max_error : float
+        The budget E in metres: the mean over seeds of `metric` must stay ≤ E.
+    seeds : int
+        Noise seeds per evaluated point (the same for every point).
+    metric : str
+        The error column held to the budget (mean_abs_error, mean_abs_error_true, max_abs_error, …).
+    energy_metric : {"energy", "energy_j", "thruster_energy_j"}
+        The energy column minimised.
+    tune_alpha : bool
+        Also search α (β is bisected for each α of `alphas`).
+    betas, alphas : iterable of float, optional
+        The coarse grids (default: 0 and 1e-6 … 1e-2, three per decade; α 0.01 … 0.5).
+    bisections : int
+        Bisection steps on β at the budget's boundary.
+    overrides : iterable of str
+        ``FIELD=VALUE`` texts applied to the scenario.
+    variant : str, optional
+        The variant to tune (default: the last non-baseline one).
+    root_seed : int
+        The root of the noise seed sequence.
+    workers : int
+        Local worker processes per sweep.
+    out : str or pathlib.Path, optional
+        Write tune.csv, tune.json and the sweeps' folders there.
+    force : bool
+        Write into an `out` folder that holds files already.
+
+    Returns
+    -------
+    TuneResult
+        ``choice`` (a TunePoint with ``alpha, beta, error_mean, energy_mean``; None when no point
+        meets the budget), ``reference`` (β = 0), ``saved_pct``, ``overrides`` (the --set texts
+        that select the choice) and ``points`` (the rows of tune.csv).
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> result = mpc_depth.tune(mpc_depth.paper_scenario("sine"), 0.05, seeds=1, bisections=2)
+    >>> result.choice.error_mean <= 0.05 and result.saved_pct > 10
+    True
+    >>> result.overrides[0].startswith("compare.energy.beta=")
+    True
+    """
+    from .tune import tune as _tune
+    from .tune import write_tune
+
+    with tempfile.TemporaryDirectory(prefix="mpc-depth-tune-") as tmp:
+        path = _scenario_file(scenario, Path(tmp))
+        folder = _out_dir(out, force) if out is not None else Path(tmp) / "tune"
+        folder.mkdir(parents=True, exist_ok=True)
+        result = _tune(path, max_error, folder, seeds=seeds, root_seed=root_seed, metric=metric,
+                       energy_metric=energy_metric, tune_alpha=tune_alpha, betas=betas, alphas=alphas,
+                       bisections=bisections, overrides=list(overrides), variant=variant, workers=workers)
+        if out is not None:
+            write_tune(folder, result)
+    return result
+
+
