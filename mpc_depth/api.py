@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ScenarioError
+from .results import RUN_FILES
 
 __all__ = ["run", "sweep", "tune", "compare_solvers", "stability", "reproduce", "paper_scenario", "load_scenario",
            "run_scenario", "plot_run", "plot_sweep", "init_configs", "SweepOutput", "SolverComparison", "StabilityMap",
@@ -246,7 +247,7 @@ def run(scenario, *, seed: int | None = None, overrides: Iterable[str] = (), out
     from .results import write_run
 
     sc = _scenario(scenario, overrides)
-    folder = _out_dir(out, force, ("metrics.csv", "trajectory.csv", "run.json", "trajectory.png"))
+    folder = _out_dir(out, force, RUN_FILES)
     result = run_scenario(sc, seed=seed)
     if folder is not None:
         write_run(folder, result, source=str(scenario) if isinstance(scenario, (str, Path)) else None,

@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ScenarioError
+from .solvers import SOLVERS
+from .results import SOLVERS_CSV, STABILITY_CSV, STABILITY_PNG, TABLES_CSV, TABLES_MD
 
 PathLike = str | Path
 
@@ -61,7 +63,7 @@ class SolverComparison:
         return all(r["agrees"] for r in self.rows)
 
 
-def compare_solvers(scenario, solvers: Sequence[str] = ("closed", "osqp", "clarabel", "daqp"), *,
+def compare_solvers(scenario, solvers: Sequence[str] = SOLVERS, *,
                     reference: str | None = None, tol: float = 1e-6,
                     options: Mapping[str, Mapping[str, Any]] | None = None, variants: Sequence[str] | None = None,
                     overrides: Iterable[str] = (), out: PathLike | None = None, force: bool = False,
@@ -122,12 +124,12 @@ def compare_solvers(scenario, solvers: Sequence[str] = ("closed", "osqp", "clara
     for v in chosen:
         if v not in settings:
             raise ScenarioError(f"no variant {v!r} in the scenario; variants: {', '.join(settings)}")
-    folder = _out_dir(out, force, ("solvers.csv",))
+    folder = _out_dir(out, force, (SOLVERS_CSV,))
     rows = []
     for v in chosen:
         rows += summary_rows(compare_variant(sc, v, settings[v], names, reference, opts, progress=progress), tol)
     if folder is not None:
-        write_rows_csv(folder / "solvers.csv", rows, timing=True)
+        write_rows_csv(folder / SOLVERS_CSV, rows, timing=True)
     return SolverComparison(rows, reference, float(tol))
 
 
@@ -218,13 +220,13 @@ def stability(scenario=None, *, alphas="0.01:0.5:50", betas="0,log:-5:-1.30103:3
         raise ScenarioError(str(exc)) from None
     result = StabilityMap(grid["alpha"], grid["beta"], grid["eq26_radius"], grid["full_loop_radius"],
                           stability_rows(grid))
-    folder = _out_dir(out, force, ("stability.csv", "stability.png"))
+    folder = _out_dir(out, force, (STABILITY_CSV, STABILITY_PNG))
     if folder is not None:
-        write_rows_csv(folder / "stability.csv", result.rows)
+        write_rows_csv(folder / STABILITY_CSV, result.rows)
         if plot:
             from .plots_stability import plot_stability
 
-            plot_stability(folder / "stability.png", grid, title=f"{sc.name}: spectral radius over α × β "
+            plot_stability(folder / STABILITY_PNG, grid, title=f"{sc.name}: spectral radius over α × β "
                            f"(p = {c.prediction_horizon}, m = {c.control_horizon})", own=(c.alpha, c.beta))
     return result
 
@@ -299,10 +301,10 @@ def reproduce(seeds: int = 20, *, paper_dir: PathLike | None = None, workers: in
         raise ScenarioError(f"seeds: expected a whole number >= 1; found {seeds!r}")
     where = Path(paper_dir) if paper_dir is not None else shipped_paper_dir()
     with tempfile.TemporaryDirectory(prefix="mpc-depth-reproduce-") as tmp:
-        folder = _out_dir(out, force, ("tables.md", "tables.csv")) if out is not None else Path(tmp)
+        folder = _out_dir(out, force, (TABLES_MD, TABLES_CSV)) if out is not None else Path(tmp)
         tables = reproduce_tables(where, seeds, folder, workers=workers)
         result = Reproduction(tables, tables_markdown(tables, seeds))
         if out is not None:
-            write_rows_csv(folder / "tables.csv", result.rows)
-            atomic_write_text(folder / "tables.md", result.markdown)
+            write_rows_csv(folder / TABLES_CSV, result.rows)
+            atomic_write_text(folder / TABLES_MD, result.markdown)
     return result

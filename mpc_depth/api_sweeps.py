@@ -12,6 +12,7 @@ from typing import Any
 
 from .api import PathLike, _out_dir, _scenario_file, typed
 from .errors import ScenarioError
+from .results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES
 
 __all__ = ["sweep", "tune", "SweepOutput"]
 
@@ -119,16 +120,16 @@ def sweep(file, *, grid: Mapping[str, Any] | None = None, seeds: int | list[int]
             folder.mkdir()
         elif resume:
             folder = Path(out)
-            if not (folder / "sweep.csv").exists():
+            if not (folder / SWEEP_CSV).exists():
                 raise ScenarioError(f"{folder}: no sweep.csv to resume")
         else:
-            folder = _out_dir(out, force, ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png"))
+            folder = _out_dir(out, force, SWEEP_FILES)
         res = run_sweep(definition, folder, workers=workers, resume=resume)
         if plot and out is not None and res.front:
             from .plots import plot_pareto
 
             plot_pareto(res.summary, res.front, res.knee, x=definition.pareto_x, y=definition.pareto_y,
-                        axes=list(definition.axes), title=definition.name, path=folder / "pareto.png")
+                        axes=list(definition.axes), title=definition.name, path=folder / PARETO_PNG)
         return SweepOutput(definition, [typed(r) for r in res.rows], res.summary, res.front, res.knee,
                            None if out is None else folder)
     finally:

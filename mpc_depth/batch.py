@@ -25,7 +25,7 @@ from .loopcore import QP_ITERATION_LIMIT, QP_SOLVED, STATE_CODES
 from .simulate import LoopInputs, Trajectory, loop_inputs
 
 BATCH_STATES = ("true", "model", "measured")
-EXACT_SOLVERS = ("daqp", "osqp", "clarabel")  # back-ends that solve the box-constrained QP exactly
+from .solvers import EXACT_SOLVERS  # noqa: E402  (the back-ends that solve the box-constrained QP exactly)
 POLICY_CODES = {"fallback": 0, "hold": 1, "raise": 2}
 # the fields the batch path implements; any other field of the plant, controller or scenario that is
 # not at its default (one added later, say) sends the run to the one-run path

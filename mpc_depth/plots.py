@@ -17,11 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MpcDepthError
+from .config.sections import PAPER_ALPHA, PAPER_BETA
+from .results import RUN_JSON, TRAJECTORY_CSV, TRAJECTORY_PNG
 
 INSTALL_HINT = "pip install 'mpc-depth[plot]'"
-TRAJECTORY_FILE = "trajectory.csv"
-RUN_FILE = "run.json"
-FIGURE_FILE = "trajectory.png"
 
 # per-variant columns of trajectory.csv (see results.write_trajectory_csv); solve_time_us is optional
 PER_VARIANT = ("z", "v", "y", "u", "active", "ok", "iterations", "status")
@@ -267,12 +266,12 @@ def plot_run(run_dir) -> list[Path]:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise FileNotFoundError(f"{run_dir}: no such run folder")
-    traj_path = run_dir / TRAJECTORY_FILE
+    traj_path = run_dir / TRAJECTORY_CSV
     if not traj_path.is_file():
-        raise FileNotFoundError(f"{run_dir} holds no {TRAJECTORY_FILE} (is it a folder written by `mpc-depth run`?)")
+        raise FileNotFoundError(f"{run_dir} holds no {TRAJECTORY_CSV} (is it a folder written by `mpc-depth run`?)")
     _figure_class()  # fail on a missing matplotlib before reading anything
     t, r, variants = read_trajectory_csv(traj_path)
-    meta_path = run_dir / RUN_FILE
+    meta_path = run_dir / RUN_JSON
     meta = read_run_json(meta_path) if meta_path.is_file() else {}
     scenario = meta.get("scenario") or {}
     windows = scenario.get("metrics") or {}
@@ -286,15 +285,14 @@ def plot_run(run_dir) -> list[Path]:
         subtitle = f"{subtitle}  (seed {seed})" if subtitle else f"seed {seed}"
     out = plot_trajectories(t, r, variants, title=title, subtitle=subtitle, u_max=_variant_u_max(meta, list(variants)),
                             error_window=error_window, steady_windows=windows.get("steady_windows"),
-                            labels=_legend_labels(meta, list(variants)), path=run_dir / FIGURE_FILE)
+                            labels=_legend_labels(meta, list(variants)), path=run_dir / TRAJECTORY_PNG)
     return [out]
 
 
 # ---------------------------------------------------------------------------------------------------
 # sweeps
 
-PAPER_POINT = {"controller.alpha": 0.01, "controller.beta": 1e-4}
-PARETO_FILE = "pareto.png"
+PAPER_POINT = {"controller.alpha": PAPER_ALPHA, "controller.beta": PAPER_BETA}
 
 
 def plot_pareto(*args, **kwargs) -> Path:

@@ -22,10 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from .plots import DPI, PAPER_POINT, PlotUnavailableError, RunFolderError, _figure_class
+from .results import HEATMAP_PNG, PARETO_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV
 
-SWEEP_SUMMARY = "sweep_summary.csv"
-SWEEP_META = "sweep.json"
-HEATMAP_FILE = "heatmap.png"
 AXIS_LABELS = {"energy": "energy Σu² (N²)", "energy_j": "electrical energy (J)", "mean_abs_error": "mean |error|, measured depth (m)",
                "max_abs_error": "max |error|, measured depth (m)", "mean_abs_error_true": "mean |error|, true depth (m)",
                "max_abs_error_true": "max |error|, true depth (m)", "mean_abs_error_steady": "mean |error|, steady windows (m)",
@@ -217,7 +215,7 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
     sweep_dir = Path(sweep_dir)
     if not sweep_dir.is_dir():
         raise FileNotFoundError(f"{sweep_dir}: no such sweep folder")
-    meta_path, summary_path = sweep_dir / SWEEP_META, sweep_dir / SWEEP_SUMMARY
+    meta_path, summary_path = sweep_dir / SWEEP_JSON, sweep_dir / SWEEP_SUMMARY_CSV
     for p in (meta_path, summary_path):
         if not p.is_file():
             raise RunFolderError(f"{sweep_dir} holds no {p.name}; is it a folder written by `mpc-depth sweep`?")
@@ -237,8 +235,8 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
         if f"{m}_mean" not in rows[0]:
             raise RunFolderError(f"{summary_path}: no column {m}_mean")
     knee = None
-    if (sweep_dir / "pareto.csv").is_file():
-        with open(sweep_dir / "pareto.csv", newline="", encoding="utf-8") as fh:
+    if (sweep_dir / PARETO_CSV).is_file():
+        with open(sweep_dir / PARETO_CSV, newline="", encoding="utf-8") as fh:
             knee = next((r for r in csv.DictReader(fh) if r.get("knee") == "true"), None)
     runs = max((int(r["runs"]) for r in rows), default=0)
     axes_values = [list(dict.fromkeys(_value(v) for v in (meta["axes"][f]))) for f in fields]
@@ -256,7 +254,7 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
     fig.suptitle(f"{name}: {what}mean over {runs} seed{'s' if runs != 1 else ''} per cell"
                  + ("  (◇ knee of the Pareto front, ★ the paper's weights α = 0.01, β = 1e-4)" if len(fields) == 2 else ""),
                  fontsize="medium")
-    return [_save(fig, sweep_dir / HEATMAP_FILE)]
+    return [_save(fig, sweep_dir / HEATMAP_PNG)]
 
 
 def _index(values: list, value) -> int | None:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from .results import SWEEP_CSV, SWEEP_JSON
 
 # half a unit of the last digit the paper prints, per metric
 PUBLISHED_ROUNDING = {"settling_time": 0.005, "mean_abs_error": 5e-6, "mean_abs_error_steady": 5e-6,
@@ -86,7 +87,7 @@ def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int
         for variant, grid in (("conventional", [0.0]), ("energy", sorted(set(uncertainties)))):
             sweep = make_sweep(Path(paper_dir) / spec["scenario"], {"plant.uncertainty": grid}, seeds=seeds,
                                variant=variant, name=f"{table}-{variant}")
-            folder = prepare_output_dir(Path(out_dir) / table / variant, True, ("sweep.csv", "sweep.json"))
+            folder = prepare_output_dir(Path(out_dir) / table / variant, True, (SWEEP_CSV, SWEEP_JSON))
             if on_start is not None:
                 on_start(f"{table} {variant}", sweep.n_runs)
             runs[variant] = (sweep, run_sweep(sweep, folder, workers=workers, scheduler=scheduler, on_progress=on_progress).rows)

@@ -21,6 +21,27 @@ import numpy as np
 
 from .errors import MpcDepthError, OutputBusyError, OutputError, OutputExistsError
 
+# the files the commands write, named once
+METRICS_CSV = "metrics.csv"
+TRAJECTORY_CSV = "trajectory.csv"
+RUN_JSON = "run.json"
+TRAJECTORY_PNG = "trajectory.png"
+SWEEP_CSV = "sweep.csv"
+SWEEP_JSON = "sweep.json"
+SWEEP_SUMMARY_CSV = "sweep_summary.csv"
+PARETO_CSV = "pareto.csv"
+PARETO_PNG = "pareto.png"
+HEATMAP_PNG = "heatmap.png"
+SOLVERS_CSV = "solvers.csv"
+STABILITY_CSV = "stability.csv"
+STABILITY_PNG = "stability.png"
+TABLES_MD = "tables.md"
+TABLES_CSV = "tables.csv"
+TUNE_CSV = "tune.csv"
+TUNE_JSON = "tune.json"
+RUN_FILES = (METRICS_CSV, TRAJECTORY_CSV, RUN_JSON, TRAJECTORY_PNG)
+SWEEP_FILES = (SWEEP_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV, PARETO_CSV, PARETO_PNG)
+
 # columns holding wall-clock measurements: they differ from run to run, so they are written only
 # when asked for (`--timing`) and the files stay byte-identical otherwise
 TIMING_COLUMNS = ("solve_time_median_us", "solve_time_p95_us", "solve_time_max_us")
@@ -233,11 +254,11 @@ def write_run(out_dir: Path, result, *, source: str | None = None, overrides: Se
     from .columns import reference
 
     out_dir = Path(out_dir)
-    write_rows_csv(out_dir / "metrics.csv", result.rows, timing=timing)
-    write_trajectory_csv(out_dir / "trajectory.csv", result.trajectories, timing=timing)
-    write_json(out_dir / "run.json", {
+    write_rows_csv(out_dir / METRICS_CSV, result.rows, timing=timing)
+    write_trajectory_csv(out_dir / TRAJECTORY_CSV, result.trajectories, timing=timing)
+    write_json(out_dir / RUN_JSON, {
         "scenario": result.scenario.to_dict(), "source": source, "overrides": list(overrides), "seed": result.seed,
-        "metrics": result.rows, "columns": {f: reference(f) for f in ("metrics.csv", "trajectory.csv")}, **provenance(),
+        "metrics": result.rows, "columns": {f: reference(f) for f in (METRICS_CSV, TRAJECTORY_CSV)}, **provenance(),
     })
 
 

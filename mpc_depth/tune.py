@@ -27,12 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ScenarioError
+from .results import SWEEP_FILES, TUNE_CSV, TUNE_JSON
 
 ERROR_METRICS = ("mean_abs_error", "max_abs_error", "mean_abs_error_steady", "mean_abs_error_true",
                  "max_abs_error_true", "mean_abs_error_steady_true")
 ENERGY_METRICS = ("energy", "energy_j", "thruster_energy_j")
 DEFAULT_BETAS = [0.0] + [float(b) for b in np.logspace(-6, -2, 13)]  # 0, 1e-6 … 1e-2, 3 per decade
-SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
 DEFAULT_ALPHAS = [float(a) for a in np.logspace(-2, math.log10(0.5), 6)]  # 0.01 … 0.5
 
 
@@ -217,5 +217,5 @@ def write_tune(out_dir: str | Path, result: TuneResult) -> None:
     from .results import provenance, write_json, write_rows_csv
 
     out_dir = Path(out_dir)
-    write_rows_csv(out_dir / "tune.csv", [asdict(p) for p in result.points])
-    write_json(out_dir / "tune.json", {**result.to_dict(), **provenance()})
+    write_rows_csv(out_dir / TUNE_CSV, [asdict(p) for p in result.points])
+    write_json(out_dir / TUNE_JSON, {**result.to_dict(), **provenance()})

@@ -37,19 +37,19 @@ def plot(
         "limits and energies) or sweep folders written by `mpc-depth sweep` (sweep.json, sweep_summary.csv).")],
 ) -> None:
     """Draw trajectory.png in each run folder, heatmap.png in each sweep folder (help text: HELP)."""
-    from ..plots import TRAJECTORY_FILE, PlotUnavailableError, RunFolderError, plot_run, plot_sweep
-    from ..plots_sweep import SWEEP_SUMMARY
+    from ..plots import TRAJECTORY_CSV, PlotUnavailableError, RunFolderError, plot_run, plot_sweep
+    from ..plots_sweep import SWEEP_SUMMARY_CSV
 
     kinds = []
     for folder in folders:  # check them all before drawing any
         if not folder.is_dir():
             raise typer.BadParameter(f"{folder}: no such folder", param_hint="FOLDER")
-        if (folder / TRAJECTORY_FILE).is_file():
+        if (folder / TRAJECTORY_CSV).is_file():
             kinds.append(plot_run)
-        elif (folder / SWEEP_SUMMARY).is_file():
+        elif (folder / SWEEP_SUMMARY_CSV).is_file():
             kinds.append(plot_sweep)
         else:
-            raise typer.BadParameter(f"{folder} holds neither {TRAJECTORY_FILE} nor {SWEEP_SUMMARY}; is it a folder "
+            raise typer.BadParameter(f"{folder} holds neither {TRAJECTORY_CSV} nor {SWEEP_SUMMARY_CSV}; is it a folder "
                                      "written by `mpc-depth run` or `mpc-depth sweep`?", param_hint="FOLDER")
     for folder, draw in zip(folders, kinds):
         try:

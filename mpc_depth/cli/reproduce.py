@@ -11,6 +11,7 @@ from rich.table import Table
 
 from . import app, default_out_dir, err_console, load_scenario_file, out_console, plural
 from .progress import make_progress
+from ..results import STABILITY_PNG, TABLES_CSV, TABLES_MD
 
 PAPER_SCENARIOS = ("step.yaml", "sine.yaml", "triangle.yaml")
 
@@ -63,7 +64,7 @@ def reproduce(
         if not plot:
             err_console.print("[yellow]note:[/] matplotlib is not installed, so no figures (pip install "
                               "'mpc-depth\\[plot]')", highlight=False)
-    out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, ("tables.md", "tables.csv"))
+    out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, (TABLES_MD, TABLES_CSV))
     from ..reproduce import planned_runs
 
     progress = make_progress(err_console)
@@ -75,8 +76,8 @@ def reproduce(
 
         rows = reproduce_tables(paper_dir, seeds, out_dir, workers=workers,
                                 on_progress=lambda n: progress.advance(task, n), on_start=on_start)
-    write_rows_csv(out_dir / "tables.csv", [r.as_dict() for r in rows])
-    atomic_write_text(out_dir / "tables.md", tables_markdown(rows, seeds))
+    write_rows_csv(out_dir / TABLES_CSV, [r.as_dict() for r in rows])
+    atomic_write_text(out_dir / TABLES_MD, tables_markdown(rows, seeds))
 
     current = None
     table = None
@@ -97,7 +98,7 @@ def reproduce(
     out_console.print(f"{sum(r.within for r in judged)} of {len(judged)} published values lie within the reproduced "
                       "mean ± 2 std", highlight=False)
 
-    written = ["tables.md", "tables.csv"]
+    written = [TABLES_MD, TABLES_CSV]
     if plot:
         from ..plots import plot_run
 
@@ -127,6 +128,6 @@ def _figure_1(paper_dir: Path, out_dir: Path) -> str:
     p, m = c.prediction_horizon, c.control_horizon
     grid = stability_grid(model, p, m, np.linspace(0.01, 0.5, 50), np.linspace(0.0, 0.05, 51))
     radii = (eq26_radius(model, p, m, 0.01, 1e-4), full_loop_radius(model, p, m, 0.01, 1e-4))
-    plot_stability(out_dir / "figures" / "stability.png", grid, paper_radii=radii,
+    plot_stability(out_dir / "figures" / STABILITY_PNG, grid, paper_radii=radii,
                    title=f"Figure 1: spectral radius over α × β (p = {p}, m = {m})")
     return "figures/stability.png"

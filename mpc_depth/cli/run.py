@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
+from ..results import RUN_FILES
 
 METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
     ("alpha", "α", "{:.4g}"), ("beta", "β", "{:.4g}"), ("solver", "solver", "{}"),
@@ -54,7 +55,6 @@ def metrics_table(rows: list[dict], title: str) -> Table:
     return table
 
 
-RUN_FILES = ("metrics.csv", "trajectory.csv", "run.json", "trajectory.png")
 
 
 @app.command()

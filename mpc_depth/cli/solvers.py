@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from . import EXIT_CHECK_FAILED, SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
+from ..results import SOLVERS_CSV
 
 @app.command()
 def solvers() -> None:
@@ -80,7 +81,7 @@ def compare_solvers(
         raise typer.BadParameter(f"options for {', '.join(stray)}, which is not compared (--solvers {','.join(names)})",
                                  param_hint="--option")
     sc = load_scenario_file(scenario, set_)
-    out_dir = output_dir(out, default_out_dir(sc.name, "solvers"), force, ("solvers.csv",))
+    out_dir = output_dir(out, default_out_dir(sc.name, "solvers"), force, (SOLVERS_CSV,))
     with err_console.status("comparing back-ends …") as status:
         cmp = run_comparison(sc, names, reference=reference, tol=tol, options=options, variants=variant,
                              out=out_dir, force=True, progress=status.update)

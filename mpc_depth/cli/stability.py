@@ -11,11 +11,13 @@ import numpy as np
 import typer
 from rich.table import Table
 
+from ..config.sections import PAPER_ALPHA, PAPER_BETA
 from ..plots import INSTALL_HINT
 from . import SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
+from ..results import STABILITY_CSV, STABILITY_PNG
 
 DEFAULT_SCENARIO = Path("configs") / "paper" / "step.yaml"
-PAPER_POINT = (0.01, 1.0e-4)  # (α, β) of the paper's energy-aware controller
+PAPER_POINT = (PAPER_ALPHA, PAPER_BETA)  # (α, β) of the paper's energy-aware controller
 DEFAULT_BETAS = "0,log:-5:-1.30103:38"  # 0 and 1e-5 … 0.05, ten per decade
 MAX_LISTED = 5  # unstable cells listed on the terminal
 
@@ -83,7 +85,7 @@ def stability(
     sc = load_scenario_file(path, set_)
     model = design_from_scenario(sc)
     p, m = sc.controller.prediction_horizon, sc.controller.control_horizon
-    out_dir = output_dir(out, default_out_dir(sc.name, "stability"), force, ("stability.csv", "stability.png"))
+    out_dir = output_dir(out, default_out_dir(sc.name, "stability"), force, (STABILITY_CSV, STABILITY_PNG))
 
     t0 = time.perf_counter()
     grid = stability_grid(model, p, m, alphas, betas)
@@ -91,7 +93,7 @@ def stability(
     eq26, full = grid["eq26_radius"], grid["full_loop_radius"]
     stable = full < 1.0
     rows = stability_rows(grid)
-    write_rows_csv(out_dir / "stability.csv", rows)
+    write_rows_csv(out_dir / STABILITY_CSV, rows)
 
     def radii(a: float, b: float) -> tuple[float, float]:
         return eq26_radius(model, p, m, a, b), full_loop_radius(model, p, m, a, b)
@@ -133,14 +135,14 @@ def stability(
                           f"(largest {full.max():.6f}, margin {1 - full.max():.1e})", highlight=False)
     if eq26_over:
         out_console.print(f"eq. 26 radius > 1 in {plural(eq26_over, 'cell')}", highlight=False)
-    written = ["stability.csv"]
+    written = [STABILITY_CSV]
     if do_plot:
         from ..plots_stability import plot_stability
 
         r_paper = radii(*PAPER_POINT)
-        plot_stability(out_dir / "stability.png", grid,
+        plot_stability(out_dir / STABILITY_PNG, grid,
                        title=f"{sc.name}: spectral radius over α × β (p = {p}, m = {m}, Tc = {sc.sample_time:.4g} s)",
                        own=own, own_radii=radii(*own), paper_radii=r_paper)
-        written.append("stability.png")
+        written.append(STABILITY_PNG)
     err_console.print(f"grid of {plural(full.size, 'cell')} in {elapsed * 1e3:.0f} ms; wrote {out_dir}/{', '.join(written)}",
                       highlight=False)

@@ -12,8 +12,8 @@ import typer
 from ..errors import IncompleteResultError, OutputBusyError, WorkerLostError
 from . import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED, SetOption, app, default_out_dir, err_console, out_console, plural
 from .progress import make_progress
+from ..results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES
 
-SWEEP_OUTPUTS = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
 
 
 @app.command()
@@ -76,13 +76,13 @@ def sweep(
         raise typer.BadParameter("--resume keeps the rows already written and --force discards them: choose one", param_hint="--force")
     if resume:
         out_dir = Path(out)
-        if not (out_dir / "sweep.csv").exists():
+        if not (out_dir / SWEEP_CSV).exists():
             raise ScenarioError(f"{out_dir}: no sweep.csv to resume")
         from ..results import lock_output_dir
 
         lock_output_dir(out_dir)
     else:
-        out_dir = output_dir(out, default_out_dir(sw.name), force, SWEEP_OUTPUTS)
+        out_dir = output_dir(out, default_out_dir(sw.name), force, SWEEP_FILES)
 
     from ..sweep import useful_workers
 
@@ -143,7 +143,7 @@ def sweep(
     if bad:
         err_console.print(f"[yellow]warning:[/] {plural(sum(bad.values()), 'row is', 'rows are')} not ok ({', '.join(f'{n} {s}' for s, n in bad.items())}): "
                           "see the status and error columns of sweep.csv; they are left out of the summaries")
-    written = [n for n in SWEEP_OUTPUTS if (out_dir / n).exists()]
+    written = [n for n in SWEEP_FILES if (out_dir / n).exists()]
     err_console.print(f"wrote {out_dir}/" + ", ".join(written), highlight=False)
 
 
@@ -163,6 +163,6 @@ def _plot_pareto(sw, out_dir: Path, result) -> None:
 
     try:
         plot_pareto(result.summary, result.front, result.knee, x=sw.pareto_x, y=sw.pareto_y,
-                    axes=list(sw.axes), title=sw.name, path=Path(out_dir) / "pareto.png")
+                    axes=list(sw.axes), title=sw.name, path=Path(out_dir) / PARETO_PNG)
     except PlotUnavailableError as exc:
         err_console.print(f"[yellow]note:[/] no pareto.png: {exc}", highlight=False)

@@ -32,7 +32,7 @@ Bool = Annotated[bool, Strict()]
 Text = Annotated[str, Strict()]
 Pair = tuple[Float, Float]
 
-SOLVERS = ("closed", "osqp", "clarabel", "daqp")
+from ..solvers import SOLVERS  # noqa: E402  (the built-in back-ends, named once in the registry)
 _QPSOLVERS_RE = re.compile(r"qpsolvers:[A-Za-z0-9_]+")
 
 # --------------------------------------------------------------------------------------------
@@ -171,9 +171,12 @@ def _trim_value(value: Any) -> Any:
     return value
 
 
+PAPER_ALPHA, PAPER_BETA = 0.01, 1.0e-4  # the paper's energy-aware controller (its Tables 3-5): the defaults
+
+
 class ControllerSettings(_Frozen):
-    alpha: Float = Field(0.01, ge=0)
-    beta: Float = Field(1.0e-4, ge=0)
+    alpha: Float = Field(PAPER_ALPHA, ge=0)
+    beta: Float = Field(PAPER_BETA, ge=0)
     prediction_horizon: Int = Field(80, ge=1)
     control_horizon: Int = Field(8, ge=1)
     u_max: Float = Field(16.0, gt=0)

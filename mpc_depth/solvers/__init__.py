@@ -36,6 +36,10 @@ REGISTRY: dict[str, BackendInfo] = {
 }
 
 
+SOLVERS = tuple(REGISTRY)  # the built-in back-ends (and qpsolvers:NAME)
+EXACT_SOLVERS = tuple(name for name, info in REGISTRY.items() if info.exact)  # they solve the box QP exactly
+
+
 def package_version(package: str) -> str | None:
     try:
         return importlib.metadata.version(package)

@@ -13,6 +13,7 @@ from .definition import SUMMARY_METRICS, Sweep
 from .executors import execute
 from .files import RowWriter, _row_lines, pending_tasks, read_rows
 from .tasks import row_columns
+from ..results import PARETO_CSV, SWEEP_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV
 
 @dataclass
 class SweepResult:
@@ -38,8 +39,8 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
     from ..results import atomic_write_text, csv_text, lock_output_dir, provenance, write_json
 
     out_dir = Path(out_dir)
-    csv_path = out_dir / "sweep.csv"
-    meta_path = out_dir / "sweep.json"
+    csv_path = out_dir / SWEEP_CSV
+    meta_path = out_dir / SWEEP_JSON
     columns = row_columns(sweep)
     lock_output_dir(out_dir)  # one command at a time in a sweep folder (a second --resume is refused)
     if not resume and csv_path.exists():
@@ -74,7 +75,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
                            "noise_streams": sweep.noise_streams, "variant": sweep.variant, "baseline": sweep.baseline,
                            "set": list(sweep.overrides), "pareto": {"x": sweep.pareto_x, "y": sweep.pareto_y},
                            "fingerprint": sweep.fingerprint(),
-                           "columns": {f: reference(f) for f in ("sweep.csv", "sweep_summary.csv", "pareto.csv")},
+                           "columns": {f: reference(f) for f in (SWEEP_CSV, SWEEP_SUMMARY_CSV, PARETO_CSV)},
                            **provenance()})
     if resume and csv_path.exists():
         # drop a torn last line (and any duplicate) for good before appending after it
@@ -115,7 +116,7 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0) -> SweepResult:
     from ..results import atomic_write_text, csv_text, write_rows_csv
 
     columns = row_columns(sweep)
-    csv_path = Path(out_dir) / "sweep.csv"
+    csv_path = Path(out_dir) / SWEEP_CSV
     lines = _row_lines(csv_path, columns)
     parsed = [(r, line) for r, line in zip(csv.reader(lines), lines) if len(r) == len(columns)]
     order = sorted(range(len(parsed)), key=lambda i: (int(parsed[i][0][0]), int(parsed[i][0][1])))
@@ -125,8 +126,8 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0) -> SweepResult:
     rows = [dict(zip(columns, r)) for r, _ in parsed]
     summary = summarize(rows, sweep.cells, SUMMARY_METRICS)
     front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
-    write_rows_csv(Path(out_dir) / "sweep_summary.csv", summary)
-    write_rows_csv(Path(out_dir) / "pareto.csv", front)
+    write_rows_csv(Path(out_dir) / SWEEP_SUMMARY_CSV, summary)
+    write_rows_csv(Path(out_dir) / PARETO_CSV, front)
     statuses: dict[str, int] = {}
     paths: dict[str, int] = {}
     for r in rows:
