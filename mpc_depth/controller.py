@@ -118,8 +118,10 @@ class EnergyMPC:
         lower, upper = qp.bounds(u_prev)
         sol = self.backend.solve(q, lower, upper)
         if sol.ok:
-            active = plan_active(np.cumsum(sol.x).tolist(), u_prev, self.u_max)  # the plan I_Δ ΔU against the box
-            u, _ = clip_input(u_prev + float(sol.x[0]), self.u_max)
+            x = sol.x
+            u_max = self.u_max
+            active = plan_active(x.cumsum().tolist(), u_prev, u_max)  # the plan I_Δ ΔU against the box
+            u, _ = clip_input(u_prev + float(x[0]), u_max)
             return StepResult(u, sol.solve_time, True, sol.iterations, active, sol.status)
         if self.on_failure == "raise":
             raise SolverFailedError(f"{self.solver} failed at step {k} with status {sol.status!r} (on_failure: raise)")

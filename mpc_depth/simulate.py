@@ -162,6 +162,7 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
     times, oks, iters, actives, statuses = [0.0] * n, [True] * n, [0] * n, [False] * n, [""] * n
     zh, vh, dh = ([0.0] * n, [0.0] * n, [0.0] * n) if kf is not None else (None, None, None)
     stopped = n
+    step, plant_step = controller.step, plant.step  # bound once: the loop runs thousands of samples
     for k in range(n):
         if not state_ok(z, v, ref_list[k]):  # diverged: stop before any solver sees the state
             stopped = k
@@ -171,14 +172,14 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
         if kf is not None:
             zh[k], vh[k], dh[k] = state[2], state[3], state[8]
         reference = ref[k + 1:k + 1 + p] if preview else ref_list[k]
-        res = controller.step(k, dx0, dx1, y_ctrl, reference, u_prev)
+        res = step(k, dx0, dx1, y_ctrl, reference, u_prev)
         if on_step is not None:
             on_step(k, dx0, dx1, y_ctrl, reference, u_prev, res)
         u = res.u
         zs[k], vs[k], ys[k], us[k] = z, v, y, u
         times[k], oks[k], iters[k], actives[k], statuses[k] = res.solve_time, res.ok, res.iterations, res.active, res.status
         if dist is None:
-            z, v = plant.step(z, v, u)
+            z, v = plant_step(z, v, u)
         else:
             z, v = plant.step_forced(z, v, u, forces[k], currents[k])
         u_prev = u
