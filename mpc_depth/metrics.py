@@ -54,7 +54,9 @@ def _scalar(x):
 
 def abs_error_stats(error: np.ndarray, mask: np.ndarray):
     """(mean, max) of |error| over the masked samples (the last axis); NaN when the mask is empty."""
-    e = np.abs(np.asarray(error, dtype=float)[..., mask])
+    # C order: a boolean index on the last axis of a stack gives a strided result, whose row sums
+    # numpy would add in another order than one run's: a row's metrics must not depend on its stack
+    e = np.ascontiguousarray(np.abs(np.asarray(error, dtype=float)[..., mask]))
     if e.shape[-1] == 0:
         nan = np.full(e.shape[:-1], math.nan)
         return _scalar(nan), _scalar(nan.copy())

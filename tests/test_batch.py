@@ -257,3 +257,19 @@ def test_the_shipped_sweep_rows_say_batch(tmp_path):
     small = make_sweep(sw.base_path, {k: v[:2] for k, v in sw.axes.items()}, seeds=1, variant=sw.variant)
     result = run_sweep(small, tmp_path, workers=1)
     assert result.paths == {"batch": 4} and result.single_reasons == {}
+
+
+def test_a_rows_metrics_do_not_depend_on_its_batch():
+    """The same run alone and among others gives the same bits (closed loop and metrics), so a
+    sweep's rows do not depend on its chunks, its workers or what a resume leaves to run."""
+    from mpc_depth.experiment import run_metrics
+
+    sc = load_scenario(PAPER / "sine.yaml")
+    cases = [make_case(sc, sc.controller.model_copy(update={"alpha": a, "beta": b}), seed=3)
+             for a in (0.01, 0.1) for b in (0.0, 2e-4, 6e-4, 1e-3)]
+    together = run_cases(cases)
+    stacked = run_metrics(sc, together, [16.0] * len(cases))
+    for i, case in enumerate(cases):
+        [alone] = run_cases([case])
+        np.testing.assert_array_equal(alone.u, together[i].u)
+        assert run_metrics(sc, [alone], [16.0])[0] == pytest.approx(stacked[i], rel=0, abs=0, nan_ok=True)
