@@ -10,6 +10,10 @@ not solve: `fallback` applies the clipped closed form, `hold` keeps u(k−1), `r
 
 With `u_trim` the energy term is β‖U − u_trim‖² (qp.py); with `state: kalman` the controller owns
 its Kalman filter (`estimator`), which the closed loop (simulate.py) runs on the noisy depth.
+
+With `cost: electrical` the cost gains γ·Tc·Σ P(u) (cost.py): the step is a power-cone program,
+solved by a conic back-end (clarabel or scs) set up once; `electrical` holds the problem. With
+γ = 0 on a back-end without cones it is the quadratic cost's QP.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from .errors import SolverFailedError
 from .model import DiscreteModel
 from .prediction import prediction_matrices
 from .qp import EnergyQP, build_qp
-from .solvers import make_backend
+from .solvers import REGISTRY, make_backend
 
 
 class StepResult(NamedTuple):  # a tuple: made at every sample, so cheaper than a dataclass
@@ -42,7 +46,8 @@ class EnergyMPC:
     def __init__(self, model: DiscreteModel, *, alpha: float, beta: float, prediction_horizon: int,
                  control_horizon: int, u_max: float, solver: str = "closed", solver_options: dict | None = None,
                  reference_preview: bool = False, on_failure: str = "fallback", u_trim: float = 0.0,
-                 estimator=None) -> None:
+                 estimator=None, cost: str = "quadratic", gamma: float = 0.0, power_coefficient: float | None = None,
+                 reverse_efficiency_ratio: float = 1.0) -> None:
         if on_failure not in ("fallback", "hold", "raise"):
             raise ValueError(f"expected on_failure fallback | hold | raise, found {on_failure!r}")
         if isinstance(u_trim, str) or not math.isfinite(u_trim):
@@ -62,14 +67,38 @@ class EnergyMPC:
         self._gy = gain.y
         self._gu = gain.u
         self._gR = gain.R
-        self.backend = make_backend(solver, solver_options)
+        self.electrical = None  # cost.ElectricalProblem when the step is a conic program
+        if cost not in ("quadratic", "electrical"):
+            raise ValueError(f"expected cost quadratic | electrical, found {cost!r}")
+        cones = solver in REGISTRY and REGISTRY[solver].cones
+        if cost == "electrical" and (gamma > 0 or cones):
+            if not cones:
+                from .errors import SolverNotInstalledError
+                from .solvers import cone_backends
+
+                raise SolverNotInstalledError(f"the electrical cost with gamma > 0 needs a back-end with power cones "
+                                              f"({', '.join(cone_backends())}); {solver!r} has none")
+            if power_coefficient is None:
+                raise ValueError("the electrical cost needs the thruster's power coefficient: "
+                                 "EnergyMPC.from_settings(model, settings, power=scenario.power)")
+            from .cost import build_electrical
+            from .solvers import make_conic_backend
+
+            self.electrical = build_electrical(self.qp, gamma=gamma, sample_time=model.sample_time,
+                                               power_coefficient=power_coefficient,
+                                               reverse_ratio=reverse_efficiency_ratio)
+            self.backend = make_conic_backend(solver, solver_options)
+            self.backend.setup(self.electrical)
+        else:
+            self.backend = make_backend(solver, solver_options)
+            self.backend.setup(self.qp)
         self.closed_form = solver == "closed"
-        self.backend.setup(self.qp)
 
     @classmethod
-    def from_settings(cls, model: DiscreteModel, settings) -> "EnergyMPC":
+    def from_settings(cls, model: DiscreteModel, settings, power=None) -> "EnergyMPC":
         """From a scenario's resolved ControllerSettings (`Scenario.variants()`), or anything with the
-        same attributes; `state: kalman` builds the Kalman filter on `model`."""
+        same attributes; `state: kalman` builds the Kalman filter on `model`. `power` is the
+        scenario's `power:` section, which `cost: electrical` needs."""
         estimator = None
         if getattr(settings, "state", None) == "kalman":
             from .estimator import kalman_from_settings
@@ -79,7 +108,7 @@ class EnergyMPC:
                    prediction_horizon=settings.prediction_horizon, control_horizon=settings.control_horizon,
                    u_max=settings.u_max, solver=settings.solver, solver_options=dict(settings.solver_options),
                    reference_preview=settings.reference_preview, on_failure=settings.on_failure,
-                   u_trim=getattr(settings, "u_trim", 0.0), estimator=estimator)
+                   u_trim=getattr(settings, "u_trim", 0.0), estimator=estimator, **_cost_kwargs(settings, power))
 
     @property
     def horizon(self) -> tuple[int, int]:
@@ -123,7 +152,10 @@ class EnergyMPC:
         else:
             q = qp.linear_term_held(dx0, dx1, y, reference, u_prev)
         lower, upper = qp.bounds(u_prev)
-        sol = self.backend.solve(q, lower, upper)
+        if self.electrical is None:
+            sol = self.backend.solve(q, lower, upper)
+        else:
+            sol = self.backend.solve(q, lower, upper, u_prev)
         if sol.ok:
             plan_du = np.cumsum(sol.x)  # I_Δ ΔU: the planned u − u(k−1)
             room = self.u_max - 1e-7
@@ -138,3 +170,17 @@ class EnergyMPC:
             u = self.closed_form_move(dx0, dx1, y, reference, u_prev) + u_prev
         u, clipped = self._clip(u if math.isfinite(u) else u_prev)
         return StepResult(u, sol.solve_time, False, sol.iterations, clipped, sol.status)
+
+
+def _cost_kwargs(settings, power) -> dict:
+    """The electrical cost's arguments of EnergyMPC from the settings and the `power:` section."""
+    cost = getattr(settings, "cost", "quadratic")
+    if cost == "quadratic":
+        return {}
+    out = {"cost": cost, "gamma": float(getattr(settings, "gamma", 0.0))}
+    if power is not None:
+        from .energy import scenario_power_coefficient
+
+        out["power_coefficient"] = scenario_power_coefficient(power)
+        out["reverse_efficiency_ratio"] = float(power.reverse_efficiency_ratio)
+    return out

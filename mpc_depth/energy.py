@@ -13,6 +13,11 @@ speed is small against the induced velocity sqrt(|T|/(2ρA)) (≈ 1 m/s at 16 N 
 the paper's vehicle moves at under 0.08 m/s). Defaults (scenario `power:`): ρ = 1025 kg/m³, one
 100 mm propeller (A = 7.854e-3 m²), η = 0.5, no hotel load, no battery.
 
+Reverse thrust: many thrusters give less thrust in reverse for the same power. With
+`power.reverse_efficiency_ratio` ρ (reverse efficiency over forward, default 1) a negative thrust
+(u < 0, towards smaller depth) draws P(|u|)/ρ. Every joule metric and the electrical cost
+(cost.py) use this one model.
+
 Because P grows as |T|^1.5 and Σu² as T², a controller can lower Σu² and still draw more electrical
 energy (it spreads thrust thinly over more samples); `energy_warnings` says so.
 """
@@ -32,19 +37,26 @@ def thrust_power_coefficient(density: float, disc_area: float, efficiency: float
     return 1.0 / (efficiency * math.sqrt(2.0 * density * disc_area * count))
 
 
-def thruster_power(u: np.ndarray, density: float, disc_area: float, efficiency: float, count: int = 1) -> np.ndarray:
-    """Electrical power (W) of the thrusters for each thrust in `u` (N)."""
-    u = np.abs(np.asarray(u, dtype=float))
-    return thrust_power_coefficient(density, disc_area, efficiency, count) * u * np.sqrt(u)
+def thruster_power(u: np.ndarray, density: float, disc_area: float, efficiency: float, count: int = 1,
+                   reverse_efficiency_ratio: float = 1.0) -> np.ndarray:
+    """Electrical power (W) of the thrusters for each thrust in `u` (N); a negative thrust draws
+    1/reverse_efficiency_ratio times the power of the same forward thrust."""
+    u = np.asarray(u, dtype=float)
+    a = np.abs(u)
+    p = thrust_power_coefficient(density, disc_area, efficiency, count) * a * np.sqrt(a)
+    if reverse_efficiency_ratio != 1.0:
+        p = np.where(u < 0, p / reverse_efficiency_ratio, p)
+    return p
 
 
 def power_metrics(u: np.ndarray, sample_time: float, *, density: float, disc_area: float, efficiency: float,
-                  count: int = 1, hotel_load_w: float = 0.0, battery_wh: float | None = None) -> dict[str, float]:
+                  count: int = 1, hotel_load_w: float = 0.0, battery_wh: float | None = None,
+                  reverse_efficiency_ratio: float = 1.0) -> dict[str, float]:
     """thruster_energy_j, energy_j (thrusters + hotel), energy_wh, mean_power_w and endurance_h
     (battery_wh / mean_power_w; NaN without a battery) of a run with input `u` held per sample."""
     u = np.asarray(u, dtype=float)
     duration = u.size * float(sample_time)
-    thrust_j = float(thruster_power(u, density, disc_area, efficiency, count).sum() * sample_time)
+    thrust_j = float(thruster_power(u, density, disc_area, efficiency, count, reverse_efficiency_ratio).sum() * sample_time)
     total_j = thrust_j + float(hotel_load_w) * duration
     mean_w = total_j / duration if duration > 0 else math.nan
     if battery_wh is None or not mean_w > 0:
@@ -60,7 +72,14 @@ def scenario_power_metrics(u: np.ndarray, scenario) -> dict[str, float]:
     p = scenario.power
     t = p.thruster
     return power_metrics(u, scenario.sample_time, density=t.density, disc_area=t.disc_area, efficiency=t.efficiency,
-                         count=t.count, hotel_load_w=p.hotel_load_w, battery_wh=p.battery_wh)
+                         count=t.count, hotel_load_w=p.hotel_load_w, battery_wh=p.battery_wh,
+                         reverse_efficiency_ratio=p.reverse_efficiency_ratio)
+
+
+def scenario_power_coefficient(scenario_power) -> float:
+    """k in P = k |T|^1.5 (W per N^1.5) for a scenario's `power:` section (forward thrust)."""
+    t = scenario_power.thruster
+    return thrust_power_coefficient(t.density, t.disc_area, t.efficiency, t.count)
 
 
 def energy_warnings(rows: Sequence[dict]) -> list[str]:

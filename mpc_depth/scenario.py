@@ -62,7 +62,8 @@ Bool = Annotated[bool, Strict()]
 Text = Annotated[str, Strict()]
 Pair = tuple[Float, Float]
 
-SOLVERS = ("closed", "osqp", "clarabel", "daqp")
+SOLVERS = ("closed", "osqp", "clarabel", "daqp", "scs")
+CONE_SOLVERS = ("clarabel", "scs")  # back-ends that pose the electrical cost's power cones
 _QPSOLVERS_RE = re.compile(r"qpsolvers:[A-Za-z0-9_]+")
 _RULE = "scenario_rule"  # pydantic error type of the cross-field rules below
 
@@ -247,6 +248,10 @@ class ControllerSettings(_Frozen):
     kalman_measurement_std: Float | None = Field(None, gt=0, description="m; null: the scenario's noise sigma")
     kalman_disturbance: Bool = False
     kalman_disturbance_std: Float = Field(KALMAN_DISTURBANCE_STD, gt=0, description="N per sample, random walk of d")
+    # quadratic: the paper's cost; electrical: + gamma·Tc·Σ P(u) over the control horizon, P the
+    # thruster power of `power:` (cost.py), posed with power cones (clarabel or scs)
+    cost: Literal["quadratic", "electrical"] = "quadratic"
+    gamma: Float = Field(0.0, ge=0, description="m^2 per joule: the weight on the thrusters' energy (cost: electrical)")
 
     @field_validator("state", mode="before")
     @classmethod
@@ -276,6 +281,12 @@ class ControllerSettings(_Frozen):
             _raise([_problem(("control_horizon",),
                              f"control_horizon (m) must not exceed prediction_horizon (p = "
                              f"{self.prediction_horizon})", self.control_horizon)])
+        if self.gamma > 0 and self.cost != "electrical":
+            _raise([_problem(("gamma",), "gamma weighs the thrusters' energy in the electrical cost: set "
+                             "cost: electrical, or gamma: 0", self.gamma)])
+        if self.cost == "electrical" and self.gamma > 0 and self.solver not in CONE_SOLVERS:
+            _raise([_problem(("solver",), f"the electrical cost with gamma > 0 is a power-cone program; "
+                             f"back-end '{self.solver}' poses no cones: use {' or '.join(CONE_SOLVERS)}", self.solver)])
         return self
 
 
@@ -310,11 +321,14 @@ class ThrusterSpec(_Frozen):
 
 
 class PowerSpec(_Frozen):
-    """Electrical energy of a run (metrics only: the closed loop does not depend on it)."""
+    """Electrical energy of a run: every joule metric, and the electrical cost (controller.cost)."""
 
     thruster: ThrusterSpec = ThrusterSpec()
     hotel_load_w: Float = Field(0.0, ge=0, description="W drawn all the time (sensors, computer)")
     battery_wh: Float | None = Field(None, gt=0, description="Wh; with it, endurance_h")
+    reverse_efficiency_ratio: Float = Field(1.0, gt=0, le=10, description=(
+        "efficiency in reverse (negative thrust, towards smaller depth) over forward: reverse power is "
+        "P/ratio; 0.7: reverse thrust costs 1/0.7 as much power"))
 
 
 class ConstantCurrent(_Frozen):

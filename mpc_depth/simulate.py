@@ -209,7 +209,7 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
 
 def simulate_variant(scenario, name: str, settings, seed=None, on_step=None) -> Trajectory:
     """One variant of a scenario through the closed loop."""
-    controller = EnergyMPC.from_settings(design_from_scenario(scenario), settings)
+    controller = EnergyMPC.from_settings(design_from_scenario(scenario), settings, power=scenario.power)
     inputs = loop_inputs(scenario, settings.state, settings.prediction_horizon, seed)
     return run_loop(controller, plant_from_scenario(scenario), inputs, name, on_step)
 

@@ -185,7 +185,7 @@ INVALID = [
      ["compare.energy.state: must be one of: true, model, measured, kalman (got 'exact')"]),
     (MINIMAL.replace("{dbw: 28}", "{dbw: 28, std: 0.1}"), ScenarioError, ["noise: give exactly one of dbw"]),
     (MINIMAL.replace("u_max: 16.0", "u_max: 16.0, solver: gurobi"), ScenarioError,
-     ["controller.solver: unknown solver 'gurobi'; allowed: closed, osqp, clarabel, daqp or qpsolvers:NAME"]),
+     ["controller.solver: unknown solver 'gurobi'; allowed: closed, osqp, clarabel, daqp, scs or qpsolvers:NAME"]),
     (MINIMAL.replace("[[1.0, 5.0]]", "[[5.0, 11.0]]"), ScenarioError,
      ["metrics.steady_windows[0]: window must lie within the run [0, 10] (got [5.0, 11.0])"]),
     (MINIMAL.replace("noise: {dbw: 28}", "noise: !!python/object/apply:os.system ['echo hacked']"), ScenarioError,

@@ -59,7 +59,7 @@ def load_scenario_file(path: Path, overrides: list[str] | None):
     model = design_from_scenario(sc)
     for name, settings in sc.variants():
         try:
-            EnergyMPC.from_settings(model, settings)
+            EnergyMPC.from_settings(model, settings, power=sc.power)
         except (SolverOptionError, SolverNotInstalledError) as exc:
             raise type(exc)(f"{path}: variant {name!r} (solver {settings.solver}): {exc}") from None
     return sc

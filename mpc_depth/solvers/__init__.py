@@ -1,5 +1,8 @@
 """QP back-ends behind one interface (`base.Backend`), and the registry that makes them by name.
 
+Back-ends that can pose power cones (clarabel, scs) also have a conic adapter for the electrical
+cost (cost.py): `make_conic_backend` makes it; its `solve` takes u(k−1) as well.
+
 Each back-end lives in its own module and imports its library only when it is set up, so
 `import mpc_depth` imports no solver.
 """
@@ -22,6 +25,11 @@ class BackendInfo:
     package: str  # the distribution it needs
     exact: bool
     summary: str
+    conic_cls: str | None = None  # the adapter for the electrical cost's power cones, if it has one
+
+    @property
+    def cones(self) -> bool:
+        return self.conic_cls is not None
 
     @property
     def install_hint(self) -> str:
@@ -31,9 +39,18 @@ class BackendInfo:
 REGISTRY: dict[str, BackendInfo] = {
     "closed": BackendInfo("closed", ".closed", "ClosedForm", "numpy", False, "unconstrained closed form (eq. 22), u clipped"),
     "osqp": BackendInfo("osqp", ".osqp_", "OSQPBackend", "osqp", True, "operator splitting (ADMM), tight tolerances, polished"),
-    "clarabel": BackendInfo("clarabel", ".clarabel_", "ClarabelBackend", "clarabel", True, "interior point"),
+    "clarabel": BackendInfo("clarabel", ".clarabel_", "ClarabelBackend", "clarabel", True,
+                            "interior point; power cones for the electrical cost", "ClarabelConicBackend"),
     "daqp": BackendInfo("daqp", ".daqp_", "DAQPBackend", "daqp", True, "dual active set, the fastest exact back-end here"),
+    "scs": BackendInfo("scs", ".scs_", "SCSBackend", "scs", True,
+                       "splitting conic solver (slow, tight tolerances): cross-checks the electrical cost", "SCSConicBackend"),
 }
+CONIC_MODULES = {"clarabel": ".clarabel_conic", "scs": ".scs_"}
+
+
+def cone_backends() -> list[str]:
+    """The back-ends that can pose the electrical cost's power cones."""
+    return [n for n, info in REGISTRY.items() if info.cones]
 
 
 def package_version(package: str) -> str | None:
@@ -72,4 +89,21 @@ def make_backend(name: str, options: dict | None = None) -> Backend:
     return getattr(module, info.cls)(options)
 
 
-__all__ = ["Backend", "Solution", "REGISTRY", "BackendInfo", "make_backend", "is_installed", "package_version"]
+def make_conic_backend(name: str, options: dict | None = None):
+    """A fresh conic back-end for the electrical cost: `clarabel` or `scs`."""
+    if name.startswith("qpsolvers:") or name not in REGISTRY or not REGISTRY[name].cones:
+        raise SolverNotInstalledError(
+            f"back-end {name!r} cannot pose the electrical cost's power cones; use one of: {', '.join(cone_backends())}")
+    info = REGISTRY[name]
+    if package_version(info.package) is None:
+        raise SolverNotInstalledError(
+            f"back-end {name!r} needs the package {info.package!r}, which is not installed "
+            f"(install it with: {'pip install ' + repr('mpc-depth[scs]') if name == 'scs' else info.install_hint}); "
+            f"installed cone back-ends: {', '.join(n for n in cone_backends() if is_installed(n)) or 'none'}"
+        )
+    module = importlib.import_module(CONIC_MODULES[name], __name__)
+    return getattr(module, info.conic_cls)(options)
+
+
+__all__ = ["Backend", "Solution", "REGISTRY", "BackendInfo", "make_backend", "make_conic_backend", "cone_backends",
+           "is_installed", "package_version"]
