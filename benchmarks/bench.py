@@ -3,6 +3,7 @@ against a CVXPY formulation of the same QP, with the machine named. `make bench`
 
 Every figure is measured in this one run; ratios compare figures of this run only. Medians with the
 10th-90th percentile spread. Timing is wall-clock (time.perf_counter) on an otherwise idle machine.
+`python benchmarks/bench.py electrical` prints only the electrical cost's figures.
 """
 
 from __future__ import annotations
@@ -162,8 +163,56 @@ def cvxpy_peer(steps=300):
     return out
 
 
+def electrical_step_times(gamma=0.01):
+    """The electrical cost's power-cone program per step inside the closed loop (Clarabel, with and
+    without the active-set polish; SCS), symmetric and with reverse_efficiency_ratio 0.7, and the
+    per-step first-move gap between Clarabel and SCS measured in shadow mode on the same states."""
+    from mpc_depth.controller import EnergyMPC
+    from mpc_depth.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
+
+    rows = {}
+    for rho in (1.0, 0.7):
+        base = ["controller.cost=electrical", f"controller.gamma={gamma}", "controller.beta=0",
+                f"power.reverse_efficiency_ratio={rho}"]
+        for label, extra in (("clarabel", []), ("clarabel, no polish", ["controller.solver_options={polish: false}"]),
+                             ("scs", ["controller.solver=scs"])):
+            solver = ["controller.solver=clarabel"] if not label.startswith("scs") else []
+            sc, s = energy_settings(overrides=base + solver + extra)
+            t0 = time.perf_counter()
+            traj = simulate_variant(sc, "energy", s)
+            wall = time.perf_counter() - t0
+            rows[(rho, label)] = (spread(traj.solve_time * 1e6), float(np.median(traj.iterations)), wall)
+    sc, s = energy_settings(overrides=["controller.cost=electrical", f"controller.gamma={gamma}", "controller.beta=0",
+                                       "controller.solver=clarabel"])
+    model = design_from_scenario(sc)
+    ctrl = EnergyMPC.from_settings(model, s, power=sc.power)
+    other = EnergyMPC.from_settings(model, s.model_copy(update={"solver": "scs"}), power=sc.power)
+    gaps = []
+
+    def on_step(k, d0, d1, y, r, up, res):
+        q = ctrl.qp.linear_term_held(d0, d1, y, r, up)
+        lo, hi = ctrl.qp.bounds(up)
+        o = other.backend.solve(q, lo, hi, up)
+        gaps.append(abs(float(o.x[0]) - (res.u - up)) if o.ok else float("inf"))
+
+    run_loop(ctrl, plant_from_scenario(sc), loop_inputs(sc, s.state, s.prediction_horizon), on_step=on_step)
+    return rows, max(gaps)
+
+
+def print_electrical() -> None:
+    rows, gap = electrical_step_times()
+    print("electrical cost (power cones), paper step, γ = 0.01 m²/J, β = 0: time per step inside the closed loop "
+          "(median, p10-p90), median interior-point iterations, whole run")
+    for (rho, label), ((med, lo, hi), iters, wall) in rows.items():
+        print(f"  ratio {rho:3.1f}  {label:20s} {fmt(med, lo, hi, 'µs'):36s} {iters:5.0f} it   {wall:6.2f} s")
+    print(f"  Clarabel against SCS in shadow mode, 2400 steps: max |Δu − Δu_scs| {gap:.1e} N (target 1e-5 N)")
+
+
 def main() -> int:
     print(f"machine: {machine()}")
+    if sys.argv[1:] == ["electrical"]:
+        print_electrical()
+        return 0
     print("problem: paper step (energy variant), m = 8, p = 80, 2400 samples, nonlinear plant, 28 dBW noise\n")
     steps = per_step_times()
     closed = steps["closed"][0]
@@ -194,6 +243,8 @@ def main() -> int:
                   f"{med / steps['osqp'][0]:5.1f}× our osqp; first move {ok} (max |Δ| {worst:.1e} N)")
     print("  qpmpc, do-mpc: not timed — neither can pose this cost (a weight on y alone, α² on ΔU and β on U "
           "over a control horizon shorter than the prediction horizon), so their first moves cannot match ours")
+    print()
+    print_electrical()
     return 0
 
 

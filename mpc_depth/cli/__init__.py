@@ -118,3 +118,4 @@ from . import sweep as _sweep  # noqa: E402,F401
 from . import stability as _stability  # noqa: E402,F401
 from . import reproduce as _reproduce  # noqa: E402,F401
 from . import tune as _tune  # noqa: E402,F401
+from . import frontier as _frontier  # noqa: E402,F401

@@ -50,12 +50,17 @@ def _parse_solver_options(specs: list[str] | None) -> dict[str, dict]:
     return out
 
 
+DEFAULT_SOLVERS = "closed,osqp,clarabel,daqp"
+DEFAULT_CONE_SOLVERS = ("clarabel", "scs")
+
+
 @app.command("compare-solvers")
 def compare_solvers(
     scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file.")],
-    solvers_: Annotated[str, typer.Option("--solvers", help="Comma-separated back-ends to compare.")] = "closed,osqp,clarabel,daqp",
-    reference: Annotated[Optional[str], typer.Option(help="Exact back-end that drives the loop (default: daqp if listed, else the first exact one).")] = None,
+    solvers_: Annotated[Optional[str], typer.Option("--solvers", help=f"Comma-separated back-ends to compare (default: {DEFAULT_SOLVERS}; for a variant with the electrical cost, the installed ones of clarabel, scs).")] = None,
+    reference: Annotated[Optional[str], typer.Option(help="Exact back-end that drives the loop (default: daqp if listed, else the first exact one; for the electrical cost, the first with cones).")] = None,
     tol: Annotated[float, typer.Option(help="Largest first-move difference (N) an exact back-end may show.")] = 1e-6,
+    conic_tol: Annotated[float, typer.Option(help="The same for a variant with the electrical cost (a power-cone program).")] = 1e-5,
     option: Annotated[Optional[list[str]], typer.Option("--option", "-O", metavar="NAME.KEY=VALUE", help="A solver option for one back-end, e.g. -O osqp.eps_abs=1e-3 (repeatable).")] = None,
     variant: Annotated[Optional[list[str]], typer.Option(help="Only these variants of the scenario (default: all).")] = None,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-solvers-<timestamp>).")] = None,
@@ -64,60 +69,99 @@ def compare_solvers(
 ) -> None:
     """Run the same closed loop with several QP back-ends: disagreement, timing, own-loop metrics.
 
-    Shadow mode: the reference back-end drives one closed loop; at every step each other back-end solves the same QP from the same state, and its first move is compared with the reference's, on steps with and without an active bound (the clipped closed form only on steps without). Then each back-end runs its own closed loop. Exits 1 when an exact back-end differs by more than --tol, or the closed form does on a step with no active bound. Writes solvers.csv.
+    Shadow mode: the reference back-end drives one closed loop; at every step each other back-end solves the same QP from the same state, and its first move is compared with the reference's, on steps with and without an active bound (the clipped closed form only on steps without). Then each back-end runs its own closed loop. A variant with the electrical cost is a power-cone program: the back-ends with cones are compared (to --conic-tol), and at every step each one's J must be no higher than that of the quadratic-cost solution evaluated under the electrical objective. Exits 1 when an exact back-end differs by more than the tolerance, fails the J check, or the closed form differs on a step with no active bound. Writes solvers.csv.
     """
-    from ..compare import compare_variant, is_exact, summary_rows
+    from ..compare import compare_variant, has_cones, is_electrical, is_exact, summary_rows
     from ..results import output_dir, write_rows_csv
-    from ..solvers import REGISTRY
+    from ..solvers import REGISTRY, is_installed
 
-    if not (math.isfinite(tol) and tol >= 0):
-        raise typer.BadParameter(f"must be a finite number >= 0; found {tol}", param_hint="--tol")
-    names = list(dict.fromkeys(s.strip() for s in solvers_.split(",") if s.strip()))  # each once, in order
-    for name in names:
-        if not (name in REGISTRY or (name.startswith("qpsolvers:") and len(name) > len("qpsolvers:"))):
-            raise typer.BadParameter(f"unknown back-end {name!r}; known: {', '.join(REGISTRY)}, qpsolvers:NAME", param_hint="--solvers")
-    if reference is None:
-        exact = [n for n in names if is_exact(n)]
-        reference = "daqp" if "daqp" in names else (exact[0] if exact else None)
-    if reference is None or not (reference in REGISTRY or reference.startswith("qpsolvers:")) or not is_exact(reference):
-        raise typer.BadParameter(f"the reference must be an exact back-end (osqp, clarabel, daqp, qpsolvers:NAME); found {reference or 'no exact back-end in --solvers'}", param_hint="--reference")
-    if reference not in names:
-        names.insert(0, reference)
+    for value, hint in ((tol, "--tol"), (conic_tol, "--conic-tol")):
+        if not (math.isfinite(value) and value >= 0):
+            raise typer.BadParameter(f"must be a finite number >= 0; found {value}", param_hint=hint)
+
+    def parse_names(text: str) -> list[str]:
+        names = list(dict.fromkeys(s.strip() for s in text.split(",") if s.strip()))  # each once, in order
+        for name in names:
+            if not (name in REGISTRY or (name.startswith("qpsolvers:") and len(name) > len("qpsolvers:"))):
+                raise typer.BadParameter(f"unknown back-end {name!r}; known: {', '.join(REGISTRY)}, qpsolvers:NAME", param_hint="--solvers")
+        return names
+
+    def with_reference(names: list[str], electrical: bool) -> tuple[list[str], str]:
+        ref = reference
+        if ref is None:
+            exact = [n for n in names if (has_cones(n) if electrical else is_exact(n))]
+            ref = ("daqp" if "daqp" in names and not electrical else (exact[0] if exact else None))
+        if ref is None or not (ref in REGISTRY or ref.startswith("qpsolvers:")) or not is_exact(ref):
+            raise typer.BadParameter(f"the reference must be an exact back-end (osqp, clarabel, daqp, scs, qpsolvers:NAME); found {ref or 'no exact back-end in --solvers'}", param_hint="--reference")
+        return ([ref] + [n for n in names if n != ref]) if ref not in names else names, ref
+
+    given = parse_names(solvers_) if solvers_ is not None else None
     options = _parse_solver_options(option)
-    stray = sorted(set(options) - set(names))
-    if stray:
-        raise typer.BadParameter(f"options for {', '.join(stray)}, which is not compared (--solvers {','.join(names)})",
-                                 param_hint="--option")
     sc = load_scenario_file(scenario, set_)
-    if sc.controller.solver_options and sc.controller.solver in names:
-        options.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
     variants = dict(sc.variants())
     chosen = variant or list(variants)
     for v in chosen:
         if v not in variants:
             raise typer.BadParameter(f"no variant {v!r} in {scenario}; variants: {', '.join(variants)}", param_hint="--variant")
+    plans = {}
+    for v in chosen:
+        electrical = is_electrical(variants[v])
+        if given is not None:
+            names = given
+        elif electrical:
+            names = [n for n in DEFAULT_CONE_SOLVERS if is_installed(n)]
+        else:
+            names = parse_names(DEFAULT_SOLVERS)
+        if electrical and not any(has_cones(n) for n in names):
+            raise typer.BadParameter(f"variant {v!r} has the electrical cost (a power-cone program); none of "
+                                     f"{', '.join(names)} poses cones: use clarabel or scs", param_hint="--solvers")
+        names, ref = with_reference([n for n in names if has_cones(n)] if electrical else names, electrical)
+        plans[v] = (names, ref, conic_tol if electrical else tol)
+    compared = {n for names, _, _ in plans.values() for n in names}
+    stray = sorted(set(options) - compared)
+    if stray:
+        raise typer.BadParameter(f"options for {', '.join(stray)}, which is not compared (--solvers {','.join(sorted(compared))})",
+                                 param_hint="--option")
+    if sc.controller.solver_options and sc.controller.solver in compared:
+        options.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
     out_dir = output_dir(out, default_out_dir(sc.name, "solvers"), force, ("solvers.csv",))
     rows = []
+    skipped: dict[str, list[str]] = {}
     with err_console.status("comparing back-ends …") as status:
         for v in chosen:
-            cmp = compare_variant(sc, v, variants[v], names, reference, options, progress=status.update)
-            rows += summary_rows(cmp, tol)
+            names, ref, v_tol = plans[v]
+            cmp = compare_variant(sc, v, variants[v], names, ref, options, progress=status.update)
+            rows += summary_rows(cmp, v_tol)
+            if given is not None and cmp.electrical:
+                skipped[v] = [n for n in given if not has_cones(n)]
     write_rows_csv(out_dir / "solvers.csv", rows, timing=True)
 
-    table = Table(title=f"{sc.name}: max |Δu − Δu_{reference}| in N on steps with no active bound (free) and "
-                  f"with one (bound); tol {tol:g} N; * drives the loop", title_justify="left")
-    for col in ("variant", "solver", "free N", "bound N", "fail", "ok", "med µs", "p95 µs"):
+    title = (f"{sc.name}: max |Δu − Δu_ref| in N on steps with no active bound (free) and with one (bound); "
+             f"tol {tol:g} N ({conic_tol:g} N for the electrical cost); * drives the loop")
+    electrical_any = any(r["cost"] == "electrical" for r in rows)
+    table = Table(title=title, title_justify="left")
+    cols = ["variant", "solver", "free N", "bound N", "fail"] + (["J check"] if electrical_any else []) + ["ok", "med µs", "p95 µs"]
+    for col in cols:
         table.add_column(col, justify="left" if col in ("variant", "solver") else "right", no_wrap=True)
     for r in rows:
-        table.add_row(r["variant"], r["solver"] + ("*" if r["role"] == "reference" else ""),
-                      f"{r['max_diff_inactive']:.1e}", "—" if math.isnan(r["max_diff_active"]) else f"{r['max_diff_active']:.1e}",
-                      str(r["failed_steps"]), "[green]yes[/]" if r["agrees"] else "[red]NO[/]",
-                      f"{r['solve_time_median_us']:.1f}", f"{r['solve_time_p95_us']:.1f}")
+        cells = [r["variant"], r["solver"] + ("*" if r["role"] == "reference" else ""),
+                 f"{r['max_diff_inactive']:.1e}", "—" if math.isnan(r["max_diff_active"]) else f"{r['max_diff_active']:.1e}",
+                 str(r["failed_steps"])]
+        if electrical_any:
+            cells.append("—" if r["cost"] != "electrical" else
+                         ("[green]pass[/]" if r["j_check_failed_steps"] == 0 else f"[red]{r['j_check_failed_steps']} steps[/]"))
+        cells += ["[green]yes[/]" if r["agrees"] else "[red]NO[/]", f"{r['solve_time_median_us']:.1f}", f"{r['solve_time_p95_us']:.1f}"]
+        table.add_row(*cells)
     out_console.print(table)
+    for v, names in skipped.items():
+        if names:
+            err_console.print(f"note: {v}: {', '.join(names)} skipped (no power cones for the electrical cost)", highlight=False)
     err_console.print(f"wrote {out_dir}/solvers.csv", highlight=False)
     bad = [r for r in rows if not r["agrees"]]
     for r in bad:
-        err_console.print(f"[red]disagreement:[/] {r['variant']}/{r['solver']}: {r['steps_over_tol']} steps over {tol:g} N "
-                          f"(or failed); first steps k = {r['first_bad_steps']}", highlight=False)
+        j = (f"; J above the quadratic-cost solution's on {r['j_check_failed_steps']} steps"
+             if r["cost"] == "electrical" and r["j_check_failed_steps"] else "")
+        err_console.print(f"[red]disagreement:[/] {r['variant']}/{r['solver']}: {r['steps_over_tol']} steps over {r['tol']:g} N "
+                          f"(or failed){j}; first steps k = {r['first_bad_steps']}", highlight=False)
     if bad:
         raise typer.Exit(EXIT_CHECK_FAILED)

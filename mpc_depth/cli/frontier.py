@@ -1,0 +1,158 @@
+"""`mpc-depth frontier`: the energy–error fronts of the knobs α, β, α × β and the electrical cost."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.table import Table
+
+from . import EXIT_INTERRUPTED, SetOption, app, default_out_dir, err_console, out_console
+
+
+def _values(text: str | None, option: str):
+    if text is None:
+        return None
+    from ..sweep import parse_axis
+
+    values = parse_axis(text, option)
+    if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
+        raise typer.BadParameter(f"expected numbers, found {values!r}", param_hint=option)
+    return [float(v) for v in values]
+
+
+@app.command()
+def frontier(
+    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file, e.g. configs/paper/step.yaml.")],
+    seeds: Annotated[int, typer.Option(help="Noise seeds per point (common to every point and family).")] = 3,
+    points: Annotated[int, typer.Option(help="Values per swept knob: K α, K β (with 0), K γ (with 0); the two-knob families are K × K.")] = 8,
+    error_metric: Annotated[str, typer.Option(help="The error on the fronts' x axis: mean_abs_error (measured depth, the paper's), "
+                                                   "mean_abs_error_true, mean_abs_error_steady, max_abs_error, ...")] = "mean_abs_error",
+    families: Annotated[str, typer.Option(help="Comma-separated families: alpha, beta, alpha_beta, electrical.")] = "alpha,beta,alpha_beta,electrical",
+    levels: Annotated[Optional[str], typer.Option(help="Error levels (m) for frontier_summary.csv, e.g. 0.057,0.06,0.065 "
+                                                       "(default: 5 levels inside the range every front covers).")] = None,
+    alphas: Annotated[Optional[str], typer.Option(help="α values, as in sweep --grid (default: K values 0.01 … 0.5, log-spaced).")] = None,
+    betas: Annotated[Optional[str], typer.Option(help="β values (default: 0 and K−1 values 1e-6 … 3e-3; the scenario's β is added).")] = None,
+    gammas: Annotated[Optional[str], typer.Option(help="γ values in m²/J (default: 0 and K−1 values 1e-4 … 0.03).")] = None,
+    qp_solver: Annotated[Optional[str], typer.Option(help="Back-end of the Σu² families (default: the scenario's if it is an exact one, else daqp; closed: the clipped closed form).")] = None,
+    conic_solver: Annotated[str, typer.Option(help="Back-end of the electrical family: clarabel or scs.")] = "clarabel",
+    variant: Annotated[Optional[str], typer.Option(help="The variant whose settings the families start from (the last non-baseline one).")] = None,
+    root_seed: Annotated[int, typer.Option(help="Root of the noise seed sequence.")] = 0,
+    set_: SetOption = None,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-frontier-<timestamp>); one subfolder per family holds its sweep.")] = None,
+    workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count() or 1,
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786 (needs mpc-depth\\[dask]).")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Complete the sweeps in --out: finished rows are kept, the rest run.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Start again in an existing --out folder.")] = False,
+    plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Draw frontier.png (needs matplotlib).")] = True,
+) -> None:
+    """Trace the energy–error fronts of four ways of tuning the MPC, on common noise seeds.
+
+    Families: alpha (β = 0, α varied), beta (the paper's knob, at the scenario's α), alpha_beta (both), and electrical (the thrusters' power in the cost, α × γ, γ = 0 included). Each family is a sweep in its own subfolder of --out (resumable, parallel, Dask). Writes frontier.csv (every point, its front marked), frontier_summary.csv (joules each family needs at the error levels, and the saving against the best Σu² family and against β), frontier.json and frontier.png.
+    """
+    from ..frontier import FAMILIES, OUTPUTS, run_frontier, write_frontier
+    from ..results import output_dir
+    from ..scenario import load_scenario
+
+    if workers < 1:
+        raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
+    fams = [f.strip() for f in families.split(",") if f.strip()]
+    bad = [f for f in fams if f not in FAMILIES]
+    if bad or not fams:
+        raise typer.BadParameter(f"unknown {', '.join(map(repr, bad)) or 'none given'}; allowed: {', '.join(FAMILIES)}",
+                                 param_hint="--families")
+    if resume and out is None:
+        raise typer.BadParameter("--resume needs the --out folder of the frontier to complete", param_hint="--resume")
+    if resume and force:
+        raise typer.BadParameter("--resume keeps the rows already written and --force discards them: choose one", param_hint="--force")
+    sc = load_scenario(scenario, set_ or [])
+    level_values = _values(levels, "--levels")
+    if level_values is not None and any(not math.isfinite(v) or v <= 0 for v in level_values):
+        raise typer.BadParameter(f"expected positive numbers of metres, found {level_values!r}", param_hint="--levels")
+    if resume:
+        out_dir = Path(out)
+        out_dir.mkdir(parents=True, exist_ok=True)
+    else:
+        out_dir = output_dir(out, default_out_dir(sc.name, "frontier"), force, OUTPUTS)
+    t0 = time.perf_counter()
+    done = {"rows": 0}
+
+    def on_row(_row) -> None:
+        done["rows"] += 1
+
+    try:
+        with err_console.status(f"frontier of {sc.name} …") as status:
+            def progress(text: str) -> None:
+                status.update(f"{text} ({done['rows']} runs done, {time.perf_counter() - t0:.0f} s)")
+                err_console.print(text, highlight=False)
+
+            result = run_frontier(scenario, out_dir, seeds=seeds, points=points, metric=error_metric,
+                                  root_seed=root_seed, families=fams, alphas=_values(alphas, "--alphas"),
+                                  betas=_values(betas, "--betas"), gammas=_values(gammas, "--gammas"),
+                                  levels=level_values, qp_solver=qp_solver, conic_solver=conic_solver,
+                                  overrides=set_ or [], variant=variant, workers=workers, scheduler=scheduler,
+                                  resume=resume, progress=progress, on_row=on_row)
+    except KeyboardInterrupt:
+        err_console.print(f"interrupted after {done['rows']} runs; each family's sweep.csv holds its finished rows. "
+                          f"Complete it with --resume --out {out_dir}", highlight=False, soft_wrap=True)
+        raise typer.Exit(EXIT_INTERRUPTED)
+    written = write_frontier(out_dir, result, plot=False)
+    if plot:
+        from ..plots import PlotUnavailableError, plot_frontier
+
+        try:
+            written.append(plot_frontier(result, out_dir / "frontier.png"))
+        except PlotUnavailableError as exc:
+            err_console.print(f"[yellow]note:[/] no frontier.png: {exc}", highlight=False)
+    elapsed = time.perf_counter() - t0
+    out_console.print(_table(result))
+    for key, where in (("common", "where every front is defined"), ("pairwise", "wherever it and a Σu² front are")):
+        c = result.check.get(key) or {}
+        if c.get("compared"):
+            lo, hi = c["error_range"]
+            out_console.print(
+                f"electrical front against the best Σu² front {where} ({lo:.4g}–{hi:.4g} m, {c['compared']} front points): "
+                f"{'never more joules' if c['never_worse'] else 'more joules somewhere'}; saving from "
+                f"{c['min_saving_pct']:+.2f} % (at {c['min_saving_at']:.4g} m) to {c['max_saving_pct']:+.2f} % "
+                f"(at {c['max_saving_at']:.4g} m)", highlight=False, soft_wrap=True)
+    for note in result.notes:
+        err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
+    bad_points = [p for p in result.points if p.runs_ok < p.seeds]
+    if bad_points:
+        err_console.print(f"[yellow]warning:[/] {len(bad_points)} points have runs that are not ok (see the family's "
+                          "sweep.csv); they are left off the fronts", highlight=False, soft_wrap=True)
+    out_console.print(f"{len(result.points)} points × {result.seeds} seeds in {elapsed:.1f} s", highlight=False)
+    err_console.print(f"wrote {out_dir}/" + ", ".join(p.name for p in written) + ", and one sweep folder per family",
+                      highlight=False, soft_wrap=True)
+
+
+def _table(result) -> Table:
+    from ..frontier import FAMILIES
+
+    fams = [f for f in FAMILIES if result.family(f)]
+    table = Table(title=f"{result.scenario}: joules needed at each level of {result.metric} (mean over {result.seeds} seeds, "
+                  "along each family's front; saved: by the electrical cost against the best Σu² family)", title_justify="left")
+    short = {"alpha": "α", "beta": "β", "alpha_beta": "α×β", "electrical": "electrical"}
+    table.add_column("error (m)", justify="right", no_wrap=True)
+    for f in fams:
+        table.add_column(short[f] + " (J)", justify="right", no_wrap=True)
+    table.add_column("best Σu²", justify="left", no_wrap=True)
+    table.add_column("saved", justify="right", no_wrap=True)
+    by_level: dict[float, dict[str, dict]] = {}
+    for r in result.summary:
+        by_level.setdefault(r["error_level"], {})[r["family"]] = r
+    for level, rows in by_level.items():
+        cells = [f"{level:.4f}"]
+        for f in fams:
+            j = rows[f]["energy_j"] if f in rows else math.nan
+            cells.append("—" if math.isnan(j) else f"{j:,.1f}")
+        any_row = next(iter(rows.values()))
+        cells.append(short.get(any_row["best_sumsq_family"], "—"))
+        e = rows.get("electrical", {}).get("saving_vs_best_sumsq_pct", math.nan)
+        cells.append("—" if math.isnan(e) else f"{e:.2f} %")
+        table.add_row(*cells)
+    return table
