@@ -200,7 +200,9 @@ class ElectricalProblem:
         the wrong sign is released and the round repeated. The refined point is returned only if
         its J is no higher than the given one's, up to rounding (else the given point, with
         polished False).
-        Returns (ΔU, info): info has `polished`, `rounds`, `newton` (steps) and `step` (the size
+        Returns (ΔU, info): info has `polished`, `converged` (polished, the last Newton step below
+        1e-7·u_max and every held input's multiplier of the right sign: a KKT point of this
+        strictly convex problem, so its optimum), `rounds`, `newton` (steps) and `step` (the size
         of the last Newton step, N)."""
         from scipy.linalg.lapack import dposv
 
@@ -230,6 +232,8 @@ class ElectricalProblem:
             free = ~held
             idx = np.flatnonzero(free) if any_held else None
             Hff = Hu if idx is None else Hu[np.ix_(idx, idx)]
+            if idx is not None and idx.size == 0:
+                last = 0.0  # every input at a bound: nothing left to move
             for _ in range(max_newton if (idx is None or idx.size) else 0):
                 g, r = gradient(u)
                 hphi = 0.75 / np.maximum(r, 1e-9)
@@ -256,8 +260,6 @@ class ElectricalProblem:
                     break
                 if last <= small:
                     break
-            else:
-                pass
             if not any_held:
                 break
             g, _ = gradient(u)
@@ -267,11 +269,16 @@ class ElectricalProblem:
                 break
             held = held & ~wrong
             any_held = bool(held.any())
+        converged = last <= small
+        if converged and any_held:
+            g, _ = gradient(u)
+            converged = not (held & (sign(u) * g > mult_tol)).any()
         f0, f1 = self._objective_u(u0, u_prev, Hu, lin), self._objective_u(u, u_prev, Hu, lin)
         # "no higher" up to the rounding of J's cancelling terms (½ΔUᵀHΔU ≈ −½qᵀΔU near the optimum)
         polished = bool(math.isfinite(f1) and f1 <= f0 + 1e-13 * (1.0 + abs(f0)))
         du = D @ ((u if polished else u0) - u_prev)
-        return du, {"polished": polished, "rounds": rounds, "newton": steps, "step": math.sqrt(last)}
+        return du, {"polished": polished, "converged": polished and converged, "rounds": rounds, "newton": steps,
+                    "step": math.sqrt(last)}
 
     def _objective_u(self, u: np.ndarray, u_prev: float, Hu: np.ndarray, lin: np.ndarray) -> float:
         """`objective` in the inputs u (Hu = DᵀHD, lin = Dᵀq): the same J up to the constant."""

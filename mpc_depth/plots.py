@@ -586,8 +586,10 @@ def plot_frontier(result, path) -> Path:
     verdict = ""
     if check.get("compared"):
         lo, hi = check["error_range"]
+        a, b = round(check["min_saving_pct"], 1) + 0.0, round(check["max_saving_pct"], 1) + 0.0  # no "-0.0"
         verdict = (f"\nwhere all fronts overlap ({lo:.4g}–{hi:.4g} m) the electrical front needs "
-                   f"{check['min_saving_pct']:+.1f} % to {check['max_saving_pct']:+.1f} % fewer joules than the best Σu² front")
+                   + (f"{a:.1f}–{b:.1f} % fewer joules than the best Σu² front" if a >= 0 else
+                      f"from {-a:.1f} % more to {b:.1f} % fewer joules than the best Σu² front"))
     fig.suptitle(f"{result.scenario}: energy against {result.metric}, mean over {result.seeds} seeds per point "
                  f"(Σu² families on {result.qp_solver}, electrical on {result.conic_solver}){verdict}", fontsize=11)
     path = Path(path)

@@ -117,7 +117,7 @@ def frontier(
             out_console.print(
                 f"electrical front against the best Σu² front {where} ({lo:.4g}–{hi:.4g} m, {c['compared']} front points): "
                 f"{'never more joules' if c['never_worse'] else 'more joules somewhere'}; saving from "
-                f"{c['min_saving_pct']:+.2f} % (at {c['min_saving_at']:.4g} m) to {c['max_saving_pct']:+.2f} % "
+                f"{round(c['min_saving_pct'], 2) + 0.0:+.2f} % (at {c['min_saving_at']:.4g} m) to {c['max_saving_pct']:+.2f} % "
                 f"(at {c['max_saving_at']:.4g} m)", highlight=False, soft_wrap=True)
     for note in result.notes:
         err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)

@@ -10,7 +10,10 @@ relative gap of 1e-10 still leaves first moves ~1e-4 N from the optimum, and 1e-
 iterations. So the solve runs at 1e-9 and the answer is then polished on its active set
 (ElectricalProblem.polish: damped Newton steps on J itself), which brings the first move to within
 1e-8 N of SCS at 1e-12 at a fraction of the cost; `polish: false` turns it off. The polish never
-returns a point with a higher J than Clarabel's.
+returns a point with a higher J than Clarabel's. Near the cones' tip (inputs near 0 N, with an
+asymmetric power model) Clarabel sometimes stops with InsufficientProgress; that answer is taken
+only when the polish reaches a KKT point from it (the problem is strictly convex, so that point is
+the optimum), else the step fails and the controller's failure policy applies.
 """
 
 from __future__ import annotations
@@ -78,6 +81,9 @@ class ClarabelConicBackend:
         self._c = form.c0.copy()
         self._m = form.m
         self._status_ok = {clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved}
+        # near the cones' tip (inputs near 0 N with reverse_efficiency_ratio < 1) Clarabel can stop
+        # with InsufficientProgress at a point the polish takes to a KKT point: accepted only then
+        self._status_rescue = {clarabel.SolverStatus.InsufficientProgress}
         self._solver = clarabel.DefaultSolver(sp.csc_matrix(form.P), self._c, sp.csc_matrix(form.A),
                                               form.b(0.0), cones, settings)
 
@@ -90,8 +96,12 @@ class ClarabelConicBackend:
         s.update(q=c, b=form.b0 + form.b1 * u_prev)
         sol = s.solve()
         x = np.array(sol.x[: self._m])
-        ok = sol.status in self._status_ok and bool(np.all(np.isfinite(x)))
-        if ok and self._polish:
-            x, _info = self._problem.polish(x, q, u_prev)
+        finite = bool(np.all(np.isfinite(x)))
+        ok = sol.status in self._status_ok and finite
+        status = str(sol.status)
+        if self._polish and (ok or (finite and sol.status in self._status_rescue)):
+            x, info = self._problem.polish(x, q, u_prev)
+            if not ok and info["converged"]:
+                ok, status = True, f"{status}, polished to the optimum"
         dt = time.perf_counter() - t0
-        return Solution(x=x if ok else None, ok=ok, status=str(sol.status), iterations=int(sol.iterations), solve_time=dt)
+        return Solution(x=x if ok else None, ok=ok, status=status, iterations=int(sol.iterations), solve_time=dt)

@@ -7,7 +7,9 @@ last. SCS is a first-order method: on this ill-conditioned problem it needs tigh
 (1e-12) and hundreds of iterations per step, milliseconds where Clarabel takes a fraction of
 one, so it is a cross-check, not the back-end to run sweeps with. Its answer is not polished
 (`polish: true` applies the same active-set refinement as Clarabel's), so that the comparison
-sets two independent numerical paths side by side.
+sets two independent numerical paths side by side. A solve that stops at the iteration limit
+(SOLVED_INACCURATE: a few steps near the cones' tip with an asymmetric power model) is taken only
+if the polish reaches a KKT point from it, and says so in its status.
 """
 
 from __future__ import annotations
@@ -24,12 +26,13 @@ DEFAULTS = {
     "eps_abs": 1e-12,
     "eps_rel": 1e-12,
     "eps_infeas": 1e-12,
-    "max_iters": 1_000_000,
+    "max_iters": 100_000,
     "verbose": False,
     "polish": False,  # ours, not SCS's
 }
 OWN_OPTIONS = {"polish"}
-STATUS_OK = {1}  # SOLVED (2, SOLVED_INACCURATE, counts as a failure)
+STATUS_OK = {1}  # SOLVED
+STATUS_RESCUE = {2}  # SOLVED_INACCURATE (the iteration limit): taken only if the polish reaches a KKT point
 
 
 class _SCS:
@@ -70,11 +73,18 @@ class _SCS:
         out = self._solver.solve(warm_start=True)
         info = out["info"]
         x = np.array(out["x"][: self._m])
-        ok = int(info["status_val"]) in STATUS_OK and bool(np.all(np.isfinite(x)))
-        if ok and self._polish:
-            x, _ = self._problem.polish(x, q, u_prev)
+        finite = bool(np.all(np.isfinite(x)))
+        code = int(info["status_val"])
+        ok = code in STATUS_OK and finite
+        status = str(info["status"])
+        if finite and (code in STATUS_RESCUE or (ok and self._polish)):
+            polished, pinfo = self._problem.polish(x, q, u_prev)
+            if ok:
+                x = polished
+            elif pinfo["converged"]:
+                x, ok, status = polished, True, f"{status}, polished to the optimum"
         dt = time.perf_counter() - t0
-        return Solution(x=x if ok else None, ok=ok, status=str(info["status"]), iterations=int(info["iter"]), solve_time=dt)
+        return Solution(x=x if ok else None, ok=ok, status=status, iterations=int(info["iter"]), solve_time=dt)
 
 
 class SCSConicBackend(_SCS):
