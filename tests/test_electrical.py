@@ -194,8 +194,10 @@ def loop_with_checks(sc, name="energy", scs=False):
     s = sc.variant(name)
     model = design_from_scenario(sc)
     ctrl = EnergyMPC.from_settings(model, s, power=sc.power)
-    quad = EnergyMPC.from_settings(model, s.model_copy(update={"solver": "daqp", "cost": "quadratic", "gamma": 0.0}))
-    other = EnergyMPC.from_settings(model, s.model_copy(update={"solver": "scs"}), power=sc.power) if scs else None
+    quad = EnergyMPC.from_settings(model, s.model_copy(update={"solver": "daqp", "solver_options": {}, "cost": "quadratic",
+                                                                "gamma": 0.0}))
+    other = (EnergyMPC.from_settings(model, s.model_copy(update={"solver": "scs", "solver_options": {}}), power=sc.power)
+             if scs else None)
     prob = ctrl.electrical
     excess, diff = [], []
 
@@ -301,3 +303,26 @@ def test_electrical_on_a_cone_back_end_validates():
     s = sc.variant("energy")
     assert (s.cost, s.gamma, s.solver, sc.power.reverse_efficiency_ratio) == ("electrical", 0.01, "clarabel", 0.7)
     assert sc.variant("conventional").cost == "electrical"  # variants inherit the controller's cost
+
+
+def test_compare_solvers_gates_the_conic_problem(tmp_path):
+    """compare-solvers on an electrical variant: the cone back-ends only, the J check, exit 0; a
+    loose SCS exits 1."""
+    import csv
+
+    from test_cli import cli
+
+    pytest.importorskip("scs")
+    args = ["compare-solvers", PAPER / "step.yaml", "--variant", "energy"]
+    for o in SHORT + ["compare.energy.cost=electrical", "compare.energy.gamma=0.01", "compare.energy.solver=clarabel"]:
+        args += ["--set", o]
+    res = cli(*args, "--out", tmp_path / "ok")
+    assert res.returncode == 0, res.stderr + res.stdout
+    rows = {r["solver"]: r for r in csv.DictReader(open(tmp_path / "ok" / "solvers.csv"))}
+    assert set(rows) == {"clarabel", "scs"} and rows["clarabel"]["role"] == "reference"
+    assert all(r["cost"] == "electrical" and r["j_check_failed_steps"] == "0" for r in rows.values())
+    assert float(rows["scs"]["max_diff_inactive"]) <= CONIC_FIRST_MOVE_ATOL
+    loose = cli(*args, "--solvers", "clarabel,scs,daqp", "-O", "scs.eps_abs=1e-3", "-O", "scs.eps_rel=1e-3",
+                "--out", tmp_path / "loose")
+    assert loose.returncode == 1 and "disagreement" in loose.stderr
+    assert "daqp skipped" in loose.stderr
