@@ -244,11 +244,12 @@ def run_frontier(base_path: str | Path, out_dir: str | Path, *, seeds: int = 3, 
                  qp_solver: str | None = None, conic_solver: str = "clarabel", overrides: Iterable = (),
                  variant: str | None = None, workers: int = 1, scheduler=None, resume: bool = False,
                  progress: Callable[[str], None] | None = None,
-                 on_row: Callable[[dict], None] | None = None) -> FrontierResult:
+                 on_progress: Callable[[int], None] | None = None) -> FrontierResult:
     """Every family's sweep below `out_dir/<family>/` (which is created), then the fronts.
 
     `resume` completes the sweeps already there (a finished one costs nothing); without it a
-    family's old sweep files are replaced. Raises ScenarioError for bad input."""
+    family's old sweep files are replaced. `progress(text)` hears of each family as it starts,
+    `on_progress(n)` of each n new rows. Raises ScenarioError for bad input."""
     from .scenario import CONE_SOLVERS, load_scenario
     from .sweep import make_sweep, run_sweep
     from .tune import ERROR_METRICS
@@ -304,7 +305,7 @@ def run_frontier(base_path: str | Path, out_dir: str | Path, *, seeds: int = 3, 
         if progress:
             progress(f"{family}: {len(sw.cells)} points × {seeds} seeds = {sw.n_runs} runs")
         res = run_sweep(sw, where, workers=workers, scheduler=scheduler, resume=resume and (where / "sweep.csv").exists(),
-                        on_row=on_row)
+                        on_progress=on_progress)
         all_points += _points(family, sw, res.summary, metric, variant, own)
     _mark_fronts(all_points)
     fronts = {f: front([p for p in all_points if p.family == f]) for f in families}

@@ -247,13 +247,13 @@ def test_j_check_at_every_step_of_a_short_loop(rho):
 
 
 def test_electrical_variants_take_the_one_run_path():
-    from mpc_depth.fastloop import unsupported_reason
+    from mpc_depth.batch import unsupported_reason
 
     sc = scenario(*ELECTRICAL, "controller.gamma=0.01")
     reason = unsupported_reason(sc, sc.variant("energy"))
-    assert reason is not None and "solver" in reason
-    sc0 = scenario("controller.cost=electrical")  # γ = 0 on the closed form: still not the fast path's default
-    assert unsupported_reason(sc0, sc0.variant("energy")) is not None
+    assert reason is not None and "controller.cost" in reason
+    sc0 = scenario("controller.cost=electrical")  # γ = 0 on the closed form: still not the batch path's default
+    assert "controller.cost" in unsupported_reason(sc0, sc0.variant("energy"))
 
 
 @pytest.mark.slow

@@ -59,8 +59,8 @@ def short_frontier(tmp_path_factory):
     out = tmp_path_factory.mktemp("frontier")
     rows = []
     res = run_frontier(PAPER / "step.yaml", out, seeds=2, points=2, overrides=SHORT, gammas=[0.0, 0.01],
-                       on_row=rows.append)
-    return out, res, len(rows)
+                       on_progress=rows.append)
+    return out, res, sum(rows)
 
 
 def test_families_run_on_the_sweep_machinery(short_frontier):
@@ -94,8 +94,8 @@ def test_files_and_resume(short_frontier, tmp_path):
     assert (out / "frontier.png").stat().st_size > 10_000
     again = []
     res2 = run_frontier(PAPER / "step.yaml", out, seeds=2, points=2, overrides=SHORT, gammas=[0.0, 0.01],
-                        resume=True, on_row=again.append)
-    assert again == []  # every sweep was complete
+                        resume=True, on_progress=again.append)
+    assert sum(again) == 0  # every sweep was complete
     assert [(p.family, p.energy_j_mean) for p in res2.points] == [(p.family, p.energy_j_mean) for p in res.points]
 
 

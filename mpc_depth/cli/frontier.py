@@ -81,8 +81,8 @@ def frontier(
     t0 = time.perf_counter()
     done = {"rows": 0}
 
-    def on_row(_row) -> None:
-        done["rows"] += 1
+    def on_progress(n: int) -> None:
+        done["rows"] += n
 
     try:
         with err_console.status(f"frontier of {sc.name} …") as status:
@@ -95,7 +95,7 @@ def frontier(
                                   betas=_values(betas, "--betas"), gammas=_values(gammas, "--gammas"),
                                   levels=level_values, qp_solver=qp_solver, conic_solver=conic_solver,
                                   overrides=set_ or [], variant=variant, workers=workers, scheduler=scheduler,
-                                  resume=resume, progress=progress, on_row=on_row)
+                                  resume=resume, progress=progress, on_progress=on_progress)
     except KeyboardInterrupt:
         err_console.print(f"interrupted after {done['rows']} runs; each family's sweep.csv holds its finished rows. "
                           f"Complete it with --resume --out {out_dir}", highlight=False, soft_wrap=True)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Annotated, Optional
@@ -11,7 +10,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from . import app, default_out_dir, err_console, out_console
+from . import load_scenario_file, app, default_out_dir, err_console, out_console
 
 PAPER_SCENARIOS = ("step.yaml", "sine.yaml", "triangle.yaml")
 
@@ -46,6 +45,8 @@ def reproduce(
     if missing:
         raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (run from the project folder, or point --paper-dir at them)",
                                  param_hint="--paper-dir")
+    for name in PAPER_SCENARIOS:  # every input checked before any work
+        load_scenario_file(paper_dir / name, [], runs=seeds)
     out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, ("tables.md", "tables.csv"))
     progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                         TextColumn("ETA"), TimeRemainingColumn(), console=err_console)
@@ -56,7 +57,7 @@ def reproduce(
             progress.update(task, total=progress.tasks[0].total + n, description=label)
 
         rows = reproduce_tables(paper_dir, seeds, out_dir, workers=workers,
-                                on_row=lambda _row: progress.advance(task), on_start=on_start)
+                                on_progress=lambda n: progress.advance(task, n), on_start=on_start)
     write_rows_csv(out_dir / "tables.csv", [r.as_dict() for r in rows])
     atomic_write_text(out_dir / "tables.md", tables_markdown(rows, seeds))
 
