@@ -207,7 +207,7 @@ class ElectricalProblem:
         from scipy.linalg.lapack import dposv
 
         D, Hu, Dt = self._u_space()
-        m, u_max, w, rho = self.m, self.u_max, self.weight, self.reverse_ratio
+        u_max, w, rho = self.u_max, self.weight, self.reverse_ratio
         sym = rho == 1.0
         lin = Dt @ q
         sqrt, absolute, sign = np.sqrt, np.abs, np.sign
