@@ -137,3 +137,14 @@ def test_paper_step_electrical_front_against_the_alpha_front(tmp_path):
         if math.isfinite(j):
             assert j <= p.energy_j_mean * (1 + 1e-6)  # γ = 0 runs the same loops to 1e-6 N
     assert res.check["common"]["compared"] > 0
+
+
+def test_frontier_files_match_the_column_reference(short_frontier):
+    from mpc_depth.columns import expand
+
+    out, res, _ = short_frontier
+    write_frontier(out, res, plot=False)
+    for name in ("frontier.csv", "frontier_summary.csv"):
+        with open(out / name, newline="", encoding="utf-8") as fh:
+            header = next(csv.reader(fh))
+        assert set(header) == set(expand(name, metrics=["mean_abs_error"])), name

@@ -12,22 +12,19 @@ import typer
 from rich.table import Table
 
 from ..plots import INSTALL_HINT
-from . import SetOption, app, default_out_dir, err_console, load_scenario_file, out_console
+from . import SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
 
 DEFAULT_SCENARIO = Path("configs") / "paper" / "step.yaml"
 PAPER_POINT = (0.01, 1.0e-4)  # (α, β) of the paper's energy-aware controller
+DEFAULT_BETAS = "0,log:-5:-1.30103:38"  # 0 and 1e-5 … 0.05, ten per decade
 MAX_LISTED = 5  # unstable cells listed on the terminal
 
 
 def _default_scenario() -> Path:
-    """configs/paper/step.yaml in the working folder, else the one of the source tree."""
-    if DEFAULT_SCENARIO.is_file():
-        return DEFAULT_SCENARIO
-    beside = Path(__file__).resolve().parents[2] / DEFAULT_SCENARIO
-    if beside.is_file():
-        return beside
-    raise typer.BadParameter(f"no SCENARIO given and no {DEFAULT_SCENARIO} here; name a scenario file",
-                             param_hint="SCENARIO")
+    """The paper's step scenario as shipped with the package (configs/paper/step.yaml)."""
+    from ..shipped import paper_dir
+
+    return paper_dir() / "step.yaml"
 
 
 def _grid_values(text: str, option: str, symbol: str) -> np.ndarray:
@@ -53,9 +50,9 @@ def _cell_text(alpha: float, beta: float) -> str:
 
 @app.command()
 def stability(
-    scenario: Annotated[Optional[Path], typer.Argument(metavar="SCENARIO", help=f"Scenario YAML file (default: {DEFAULT_SCENARIO}); its design model, p and m are used.", show_default=False)] = None,
-    alpha: Annotated[str, typer.Option("--alpha", help="α values: START:STOP:COUNT (linspace), a number, or a comma list.")] = "0.01:0.5:50",
-    beta: Annotated[str, typer.Option("--beta", help="β values: START:STOP:COUNT (linspace), a number, or a comma list.")] = "0:0.05:51",
+    scenario: Annotated[Optional[Path], typer.Argument(metavar="SCENARIO", help=f"Scenario YAML file (default: the shipped {DEFAULT_SCENARIO}); its design model, p and m are used.", show_default=False)] = None,
+    alpha: Annotated[str, typer.Option("--alpha", help="α values: START:STOP:COUNT (linspace), log:START:STOP:COUNT (10^START … 10^STOP), a number, or a comma list.")] = "0.01:0.5:50",
+    beta: Annotated[str, typer.Option("--beta", help="β values: START:STOP:COUNT (linspace), log:START:STOP:COUNT (10^START … 10^STOP), a number, or a comma list of these (default: 0 and 1e-5 … 0.05, 10 per decade); the map's β axis is logarithmic when β spans decades. The paper's Figure 1: 0:0.05:51.")] = DEFAULT_BETAS,
     set_: SetOption = None,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-stability-<timestamp>).")] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
@@ -75,7 +72,7 @@ def stability(
     """
     from ..results import output_dir, write_rows_csv
     from ..simulate import design_from_scenario
-    from ..stability import eq26_radius, full_loop_radius, stability_grid
+    from ..stability import eq26_radius, full_loop_radius, stability_grid, stability_rows
 
     alphas = _grid_values(alpha, "--alpha", "α")
     betas = _grid_values(beta, "--beta", "β")
@@ -93,9 +90,7 @@ def stability(
     elapsed = time.perf_counter() - t0
     eq26, full = grid["eq26_radius"], grid["full_loop_radius"]
     stable = full < 1.0
-    rows = [{"alpha": float(a), "beta": float(b), "eq26_radius": float(eq26[i, j]),
-             "full_loop_radius": float(full[i, j]), "stable": bool(stable[i, j])}
-            for i, a in enumerate(alphas) for j, b in enumerate(betas)]
+    rows = stability_rows(grid)
     write_rows_csv(out_dir / "stability.csv", rows)
 
     def radii(a: float, b: float) -> tuple[float, float]:
@@ -131,21 +126,21 @@ def stability(
     if unstable.size:
         listed = ", ".join(f"({_cell_text(alphas[i], betas[j])}: {full[i, j]:.4f})" for i, j in unstable[:MAX_LISTED])
         more = f" and {len(unstable) - MAX_LISTED} more" if len(unstable) > MAX_LISTED else ""
-        out_console.print(f"[red]unstable:[/] {len(unstable)} of {full.size} cells have a full-loop radius >= 1: "
+        out_console.print(f"[red]unstable:[/] {len(unstable)} of {plural(full.size, 'cell')} {'has' if len(unstable) == 1 else 'have'} a full-loop radius >= 1: "
                           f"{listed}{more}", highlight=False)
     else:
-        out_console.print(f"stable: all {full.size} cells have a full-loop radius < 1 "
+        out_console.print(f"stable: {'the cell has' if full.size == 1 else f'all {full.size} cells have'} a full-loop radius < 1 "
                           f"(largest {full.max():.6f}, margin {1 - full.max():.1e})", highlight=False)
     if eq26_over:
-        out_console.print(f"eq. 26 radius > 1 in {eq26_over} cells", highlight=False)
+        out_console.print(f"eq. 26 radius > 1 in {plural(eq26_over, 'cell')}", highlight=False)
     written = ["stability.csv"]
     if do_plot:
-        from ..plots import plot_stability
+        from ..plots_stability import plot_stability
 
         r_paper = radii(*PAPER_POINT)
         plot_stability(out_dir / "stability.png", grid,
                        title=f"{sc.name}: spectral radius over α × β (p = {p}, m = {m}, Tc = {sc.sample_time:.4g} s)",
                        own=own, own_radii=radii(*own), paper_radii=r_paper)
         written.append("stability.png")
-    err_console.print(f"grid of {full.size} cells in {elapsed * 1e3:.0f} ms; wrote {out_dir}/{', '.join(written)}",
+    err_console.print(f"grid of {plural(full.size, 'cell')} in {elapsed * 1e3:.0f} ms; wrote {out_dir}/{', '.join(written)}",
                       highlight=False)

@@ -52,8 +52,8 @@ def _space(kind: str, a, b, n, where: str) -> list[float]:
     return [float(v) for v in values]
 
 
-RANGE_HELP = ("expected START:STOP:COUNT (e.g. 0.01:0.5:50), log:A:B:COUNT (10^A … 10^B), a single number, "
-              "or a comma list (e.g. 0,1e-4,0.05)")
+RANGE_HELP = ("expected START:STOP:COUNT (e.g. 0.01:0.5:50), log:START:STOP:COUNT (10^START … 10^STOP), "
+              "a single number, or a comma list of these (e.g. 0,1e-4,0.05 or 0,log:-5:-2:10)")
 
 
 def _number(text: str, whole: str) -> float:
@@ -68,56 +68,81 @@ def _number(text: str, whole: str) -> float:
 
 def parse_range(text: str) -> np.ndarray:
     """Numbers from text: "0.01:0.5:50" -> np.linspace(0.01, 0.5, 50); "log:-5:-2:4" ->
-    np.logspace(-5, -2, 4); "0.01" -> [0.01]; "0,1e-4,0.05" -> those values, in their order.
+    np.logspace(-5, -2, 4); "0.01" -> [0.01]; "0,1e-4,0.05" -> those values; "0,log:-5:-2:4" -> 0
+    and the logspace. Items are separated by commas, each a number or a range, and keep their order.
 
     Bad text raises ValueError saying what was expected. COUNT is a whole number >= 1 (1 only when
-    START == STOP) and at most MAX_ROWS."""
+    START == STOP); more than MAX_ROWS values in all are refused."""
     if not isinstance(text, str):
         raise ValueError(f"expected text, found {type(text).__name__}; {RANGE_HELP}")
     whole = text
     text = text.strip()
     if not text:
         raise ValueError(f"empty range; {RANGE_HELP}")
-    if ":" in text:
-        parts = text.split(":")
-        log = parts[0].strip() in ("log", "logspace")
-        if log:
-            parts = parts[1:]
-        if len(parts) != 3:
-            raise ValueError(f"{whole!r} has {len(parts)} fields separated by ':', not 3; {RANGE_HELP}")
-        start, stop = _number(parts[0], whole), _number(parts[1], whole)
-        count_text = parts[2].strip()
-        if not re.fullmatch(r"\+?\d+", count_text):
-            raise ValueError(f"COUNT {count_text!r} in {whole!r} is not a whole number; {RANGE_HELP}")
-        count = int(count_text)
-        if count < 1:
-            raise ValueError(f"COUNT in {whole!r} must be at least 1, found {count}")
-        if count == 1 and start != stop:
-            raise ValueError(f"COUNT 1 in {whole!r} with START != STOP is ambiguous; give a single number")
-        if count > MAX_ROWS:
-            from ..errors import ProblemTooLargeError
-
-            raise ProblemTooLargeError(f"{whole!r}: {count:,} values; a sweep holds at most {MAX_ROWS:,} rows")
-        return np.logspace(start, stop, count) if log else np.linspace(start, stop, count)
     parts = text.split(",")
     if any(not part.strip() for part in parts):
         raise ValueError(f"{whole!r} has an empty item; {RANGE_HELP}")
-    return np.array([_number(part, whole) for part in parts], dtype=float)
+    values = np.concatenate([_range_item(part.strip(), whole) for part in parts])
+    if values.size > MAX_ROWS:
+        from ..errors import ProblemTooLargeError
+
+        raise ProblemTooLargeError(f"{whole!r}: {values.size:,} values; a sweep holds at most {MAX_ROWS:,} rows")
+    return values
+
+
+def _range_item(text: str, whole: str) -> np.ndarray:
+    log = text.lower().startswith("log:")
+    if log:
+        text = text[4:]
+    if ":" not in text and not log:
+        return np.array([_number(text, whole)])
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise ValueError(f"{whole!r} has {len(parts)} fields separated by ':', not 3; {RANGE_HELP}")
+    start, stop = _number(parts[0], whole), _number(parts[1], whole)
+    count_text = parts[2].strip()
+    if not re.fullmatch(r"\+?\d+", count_text):
+        raise ValueError(f"COUNT {count_text!r} in {whole!r} is not a whole number; {RANGE_HELP}")
+    count = int(count_text)
+    if count < 1:
+        raise ValueError(f"COUNT in {whole!r} must be at least 1, found {count}")
+    if count == 1 and start != stop:
+        raise ValueError(f"COUNT 1 in {whole!r} with START != STOP is ambiguous; give a single number")
+    if count > MAX_ROWS:
+        from ..errors import ProblemTooLargeError
+
+        raise ProblemTooLargeError(f"{whole!r}: {count:,} values; a sweep holds at most {MAX_ROWS:,} rows")
+    return np.logspace(start, stop, count) if log else np.linspace(start, stop, count)
+
+
+def _is_range(item: str) -> bool:
+    return ":" in item and not item.startswith("qpsolvers:")
 
 
 def _parse_axis_text(text: str, where: str) -> list:
-    """A text axis: a range of numbers (parse_range), or a comma list of values of any kind, each
-    read as YAML (`closed,daqp,qpsolvers:osqp`, `true,false`)."""
+    """A text axis: comma-separated items, each a range of numbers (parse_range's: a:b:n,
+    log:a:b:n) or a value of any kind read as YAML (`closed,daqp,qpsolvers:osqp`, `true,false`,
+    `0,log:-5:-2:4`)."""
     from ..scenario import parse_value
 
-    if ":" in text and "," not in text and not text.strip().startswith("qpsolvers:"):
-        try:
-            return [float(v) for v in parse_range(text)]
-        except ValueError as exc:
-            if isinstance(exc, MpcDepthError):
-                raise
-            raise ScenarioError(f"{where}: {exc}") from None
-    values = [parse_value(v.strip(), where) for v in text.split(",") if v.strip()]
+    items = [item.strip() for item in text.split(",")]
+    if len(items) > 1 and not all(items):
+        raise ScenarioError(f"{where}: an empty item in {text!r}; {RANGE_HELP}")
+    values: list = []
+    for item in (i for i in items if i):
+        if _is_range(item):
+            try:
+                values += [float(v) for v in parse_range(item)]
+            except ValueError as exc:
+                if isinstance(exc, MpcDepthError):
+                    raise
+                raise ScenarioError(f"{where}: {exc}") from None
+        else:
+            values.append(parse_value(item, where))
     if not values:
         raise ScenarioError(f"{where}: no values in {text!r}; {RANGE_HELP}")
+    if len(values) > MAX_ROWS:
+        from ..errors import ProblemTooLargeError
+
+        raise ProblemTooLargeError(f"{where}: {len(values):,} values; a sweep holds at most {MAX_ROWS:,} rows")
     return values

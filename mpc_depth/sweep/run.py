@@ -34,6 +34,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
     `out_dir` must exist. Without `resume`, sweep.csv must not exist yet. `on_start(todo, done)`
     is called once the pending work is known, `on_progress(n)` after each n new rows are written.
     """
+    from ..columns import reference
     from ..results import atomic_write_text, csv_text, lock_output_dir, provenance, write_json
 
     out_dir = Path(out_dir)
@@ -71,7 +72,10 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
     write_json(meta_path, {"name": sweep.name, "source": sweep.source, "base": str(sweep.base_path),
                            "axes": sweep.axes, "seeds": sweep.seeds, "root_seed": sweep.root_seed,
                            "noise_streams": sweep.noise_streams, "variant": sweep.variant, "baseline": sweep.baseline,
-                           "fingerprint": sweep.fingerprint(), **provenance()})
+                           "set": list(sweep.overrides), "pareto": {"x": sweep.pareto_x, "y": sweep.pareto_y},
+                           "fingerprint": sweep.fingerprint(),
+                           "columns": {f: reference(f) for f in ("sweep.csv", "sweep_summary.csv", "pareto.csv")},
+                           **provenance()})
     if resume and csv_path.exists():
         # drop a torn last line (and any duplicate) for good before appending after it
         unique = {(r["cell"], r["seed_index"]): r for r in done}
