@@ -258,6 +258,6 @@ def run(scenario, *, seed: int | None = None, overrides: Iterable[str] = (), out
     return result
 
 
-from .api_sweeps import SweepOutput, sweep, tune  # noqa: E402
+from .api_sweeps import SweepOutput, frontier, sweep, tune  # noqa: E402
 from .api_checks import (Reproduction, SolverComparison, StabilityMap, compare_solvers, reproduce,  # noqa: E402
                      stability)

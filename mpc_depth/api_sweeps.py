@@ -1,5 +1,6 @@
-"""The Python API's sweeps: `sweep` (a grid over scenario fields × noise seeds) and `tune` (the
-least-energy β within an error budget), each returning what its command writes, as data. Part of
+"""The Python API's sweeps: `sweep` (a grid over scenario fields × noise seeds), `tune` (the
+least-energy β within an error budget) and `frontier` (the energy–error fronts of the knobs), each
+returning what its command writes, as data. Part of
 the API of `mpc_depth.api` (and `mpc_depth`)."""
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from typing import Any
 from .api import PathLike, _out_dir, _scenario_file, typed
 from .errors import ScenarioError
 
-__all__ = ["sweep", "tune", "SweepOutput"]
+__all__ = ["sweep", "tune", "frontier", "SweepOutput"]
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -209,3 +210,90 @@ def tune(scenario, max_error: float, *, seeds: int = 3, metric: str = "mean_abs_
     return result
 
 
+
+
+# ---------------------------------------------------------------------------------------------------
+# frontier
+
+
+def frontier(scenario, *, seeds: int = 3, points: int = 8, error_metric: str = "mean_abs_error",
+             families: Iterable[str] = ("alpha", "beta", "alpha_beta", "electrical"),
+             alphas: Iterable[float] | None = None, betas: Iterable[float] | None = None,
+             gammas: Iterable[float] | None = None, levels: Iterable[float] | None = None,
+             qp_solver: str | None = None, conic_solver: str = "clarabel", overrides: Iterable[str] = (),
+             variant: str | None = None, root_seed: int = 0, workers: int = 1, scheduler=None,
+             out: PathLike | None = None, force: bool = False, resume: bool = False, plot: bool = False):
+    """The energy–error fronts of the knobs α, β, α × β and the electrical cost, as
+    `mpc-depth frontier` traces them.
+
+    Parameters
+    ----------
+    scenario : str, pathlib.Path or Scenario
+        The scenario.
+    seeds : int
+        Noise seeds per point (common to every point and family).
+    points : int
+        Values per swept knob (K α, K β with 0, K γ with 0; the two-knob families are K × K).
+    error_metric : str
+        The error on the fronts' axis (mean_abs_error, mean_abs_error_true, …).
+    families : iterable of str
+        Among alpha, beta, alpha_beta, electrical.
+    alphas, betas, gammas : iterable of float, optional
+        The grids (default: α 0.01 … 0.5, β 0 and 1e-6 … 3e-3 with the scenario's β, γ 0 and 1e-4 … 0.03).
+    levels : iterable of float, optional
+        Error levels (m) of the summary (default: five inside the range every front covers).
+    qp_solver, conic_solver : str
+        Back-ends of the Σu² families (default: the scenario's exact one, else daqp) and of the
+        electrical family (clarabel or scs).
+    overrides : iterable of str
+        ``FIELD=VALUE`` texts applied to the scenario.
+    variant : str, optional
+        The variant the families start from (default: the last non-baseline one).
+    root_seed : int
+        The root of the noise seed sequence.
+    workers : int
+        Local worker processes per family's sweep.
+    scheduler : str or dask.distributed.Client, optional
+        Run the sweeps on Dask.
+    out : str or pathlib.Path, optional
+        Write frontier.csv, frontier_summary.csv, frontier.json (and with `plot` frontier.png) and
+        one sweep folder per family there.
+    force, resume : bool
+        Write into an `out` folder that holds files already; complete the sweeps in it.
+    plot : bool
+        Draw frontier.png (needs matplotlib and `out`).
+
+    Returns
+    -------
+    frontier.FrontierResult
+        ``points`` (the rows of frontier.csv), ``summary`` (frontier_summary.csv), ``levels`` and
+        ``check`` (the electrical front against the best Σu² front, where all fronts overlap and
+        pairwise).
+
+    Examples
+    --------
+    >>> import mpc_depth
+    >>> res = mpc_depth.frontier(mpc_depth.paper_scenario("step"), seeds=1, points=2, families=["alpha", "electrical"],
+    ...                          gammas=[0.0, 0.01], overrides=["duration=40.0", "reference.levels=[[0.0, 1.0]]",
+    ...                                                         "metrics.error_window=[0.0, 40.0]", "metrics.steady_windows=[]"])
+    >>> sorted({p.family for p in res.points}), len(res.points)
+    (['alpha', 'electrical'], 6)
+    """
+    from .frontier import OUTPUTS, run_frontier, write_frontier
+
+    with tempfile.TemporaryDirectory(prefix="mpc-depth-frontier-") as tmp:
+        path = _scenario_file(scenario, Path(tmp))
+        if out is None:
+            folder = Path(tmp) / "frontier"
+        elif resume:
+            folder = Path(out)
+            folder.mkdir(parents=True, exist_ok=True)
+        else:
+            folder = _out_dir(out, force, OUTPUTS)
+        result = run_frontier(path, folder, seeds=seeds, points=points, metric=error_metric, root_seed=root_seed,
+                              families=families, alphas=alphas, betas=betas, gammas=gammas, levels=levels,
+                              qp_solver=qp_solver, conic_solver=conic_solver, overrides=list(overrides),
+                              variant=variant, workers=workers, scheduler=scheduler, resume=resume)
+        if out is not None:
+            write_frontier(folder, result, plot=plot)
+    return result
