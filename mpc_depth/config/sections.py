@@ -32,8 +32,10 @@ Bool = Annotated[bool, Strict()]
 Text = Annotated[str, Strict()]
 Pair = tuple[Float, Float]
 
-SOLVERS = ("closed", "osqp", "clarabel", "daqp", "scs")
-CONE_SOLVERS = ("clarabel", "scs")  # back-ends that pose the electrical cost's power cones
+from ..solvers import SOLVERS  # noqa: E402  (the built-in back-ends, named once in the registry)
+from ..solvers import cone_backends  # noqa: E402
+
+CONE_SOLVERS = tuple(cone_backends())  # back-ends that pose the electrical cost's power cones
 _QPSOLVERS_RE = re.compile(r"qpsolvers:[A-Za-z0-9_]+")
 
 # --------------------------------------------------------------------------------------------
@@ -172,9 +174,12 @@ def _trim_value(value: Any) -> Any:
     return value
 
 
+PAPER_ALPHA, PAPER_BETA = 0.01, 1.0e-4  # the paper's energy-aware controller (its Tables 3-5): the defaults
+
+
 class ControllerSettings(_Frozen):
-    alpha: Float = Field(0.01, ge=0)
-    beta: Float = Field(1.0e-4, ge=0)
+    alpha: Float = Field(PAPER_ALPHA, ge=0)
+    beta: Float = Field(PAPER_BETA, ge=0)
     prediction_horizon: Int = Field(80, ge=1)
     control_horizon: Int = Field(8, ge=1)
     u_max: Float = Field(16.0, gt=0)

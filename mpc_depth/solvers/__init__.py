@@ -53,6 +53,10 @@ def cone_backends() -> list[str]:
     return [n for n, info in REGISTRY.items() if info.cones]
 
 
+SOLVERS = tuple(REGISTRY)  # the built-in back-ends (and qpsolvers:NAME)
+EXACT_SOLVERS = tuple(name for name, info in REGISTRY.items() if info.exact)  # they solve the box QP exactly
+
+
 def package_version(package: str) -> str | None:
     try:
         return importlib.metadata.version(package)
