@@ -46,25 +46,39 @@ class SolverComparison:
     ----------
     rows : list of dict
         One row per (variant, back-end): ``max_diff_inactive``, ``max_diff_active`` (N),
-        ``agrees``, solve times, and the back-end's own closed loop (``loop_energy``, …).
+        ``agrees``, solve times, the back-end's own closed loop (``loop_energy``, …) and, for a
+        variant with the electrical cost, the J check (``j_excess_max``, ``j_check_failed_steps``).
     reference : str
-        The back-end that drove the shadow loop.
+        The back-end that drove the shadow loop (of the first variant; each row's ``role`` says).
     tol : float
-        The tolerance in N.
+        The tolerance in N (quadratic cost).
+    conic_tol : float
+        The tolerance in N for a variant with the electrical cost (a power-cone program).
+    skipped : dict
+        Variant -> back-ends left out because they pose no power cones.
     """
 
     rows: list[dict]
     reference: str
     tol: float
+    conic_tol: float = 1e-5
+    skipped: dict = field(default_factory=dict)
 
     @property
     def agree(self) -> bool:
-        """True when every back-end agrees with the reference within `tol` (exit 0 of the command)."""
+        """True when every back-end agrees with the reference within its tolerance and passes the
+        J check (exit 0 of the command)."""
         return all(r["agrees"] for r in self.rows)
 
 
-def compare_solvers(scenario, solvers: Sequence[str] = SOLVERS, *,
-                    reference: str | None = None, tol: float = 1e-6,
+# the default comparison of the quadratic cost: every back-end but scs, the power cones' cross-check
+# (slow on the QP); a variant with the electrical cost compares the back-ends with cones
+DEFAULT_SOLVERS = tuple(name for name in SOLVERS if name != "scs")
+DEFAULT_CONE_SOLVERS = ("clarabel", "scs")
+
+
+def compare_solvers(scenario, solvers: Sequence[str] | None = None, *,
+                    reference: str | None = None, tol: float = 1e-6, conic_tol: float = 1e-5,
                     options: Mapping[str, Mapping[str, Any]] | None = None, variants: Sequence[str] | None = None,
                     overrides: Iterable[str] = (), out: PathLike | None = None, force: bool = False,
                     progress=None) -> SolverComparison:
@@ -74,12 +88,18 @@ def compare_solvers(scenario, solvers: Sequence[str] = SOLVERS, *,
     ----------
     scenario : str, pathlib.Path or Scenario
         The scenario.
-    solvers : sequence of str
-        Back-ends to compare (closed, osqp, clarabel, daqp, qpsolvers:NAME).
+    solvers : sequence of str, optional
+        Back-ends to compare (closed, osqp, clarabel, daqp, scs, qpsolvers:NAME); default
+        closed, osqp, clarabel, daqp, and for a variant with the electrical cost the installed
+        ones of clarabel and scs (only back-ends with power cones take part in such a variant).
     reference : str, optional
-        The exact back-end that drives the loop (default: daqp if listed, else the first exact one).
+        The exact back-end that drives the loop (default: daqp if listed, else the first exact one;
+        for the electrical cost, the first with cones).
     tol : float
         The largest first-move difference (N) an exact back-end may show.
+    conic_tol : float
+        The same for a variant with the electrical cost; its back-ends must also pass the J check
+        (no step's J above that of the quadratic-cost solution under the electrical objective).
     options : mapping, optional
         Solver options per back-end, e.g. ``{"osqp": {"eps_abs": 1e-3}}``.
     variants : sequence of str, optional
@@ -106,31 +126,53 @@ def compare_solvers(scenario, solvers: Sequence[str] = SOLVERS, *,
     >>> sorted({row["solver"] for row in cmp.rows})
     ['closed', 'daqp']
     """
-    from .compare import choose_reference, compare_variant, summary_rows
+    from .compare import choose_reference, compare_variant, has_cones, is_electrical, is_known, summary_rows
     from .results import write_rows_csv
+    from .solvers import is_installed
 
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol >= 0):
-        raise ScenarioError(f"tol: expected a finite number >= 0; found {tol!r}")
-    names = list(dict.fromkeys(solvers))
-    reference = choose_reference(names, reference)
-    if reference not in names:
-        names.insert(0, reference)
+    for value, name in ((tol, "tol"), (conic_tol, "conic_tol")):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            raise ScenarioError(f"{name}: expected a finite number >= 0; found {value!r}")
+    given = list(dict.fromkeys(solvers)) if solvers is not None else None
+    from .solvers import REGISTRY
+
+    for name in given or []:
+        if not is_known(name):
+            raise ScenarioError(f"unknown back-end {name!r}; known: {', '.join(REGISTRY)}, qpsolvers:NAME")
     sc = _scenario(scenario, overrides)
-    opts = {k: dict(v) for k, v in (options or {}).items()}
-    if sc.controller.solver_options and sc.controller.solver in names:
-        opts.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
     settings = dict(sc.variants())
     chosen = list(variants or settings)
     for v in chosen:
         if v not in settings:
             raise ScenarioError(f"no variant {v!r} in the scenario; variants: {', '.join(settings)}")
+    plans, skipped = {}, {}
+    for v in chosen:
+        if is_electrical(settings[v]):
+            names = given if given is not None else [n for n in DEFAULT_CONE_SOLVERS if is_installed(n)]
+            skipped[v] = [n for n in names if not has_cones(n)]
+            names = [n for n in names if has_cones(n)]
+            if not names:
+                raise ScenarioError(f"variant {v!r} has the electrical cost (a power-cone program); none of "
+                                    f"{', '.join(given or [])} poses cones: compare clarabel or scs")
+            ref = reference if reference is not None and has_cones(reference) else names[0]
+            plans[v] = (names if ref in names else [ref, *names], ref, conic_tol)
+        else:
+            names = given if given is not None else list(DEFAULT_SOLVERS)
+            ref = choose_reference(names, reference)
+            plans[v] = (names if ref in names else [ref, *names], ref, tol)
+    opts = {k: dict(v) for k, v in (options or {}).items()}
+    compared = {n for names, _, _ in plans.values() for n in names}
+    if sc.controller.solver_options and sc.controller.solver in compared:
+        opts.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
     folder = _out_dir(out, force, (SOLVERS_CSV,))
     rows = []
     for v in chosen:
-        rows += summary_rows(compare_variant(sc, v, settings[v], names, reference, opts, progress=progress), tol)
+        names, ref, v_tol = plans[v]
+        rows += summary_rows(compare_variant(sc, v, settings[v], names, ref, opts, progress=progress), v_tol)
     if folder is not None:
         write_rows_csv(folder / SOLVERS_CSV, rows, timing=True)
-    return SolverComparison(rows, reference, float(tol))
+    first = plans[chosen[0]][1] if chosen else (reference or "daqp")
+    return SolverComparison(rows, first, float(tol), float(conic_tol), {v: n for v, n in skipped.items() if n})
 
 
 # ---------------------------------------------------------------------------------------------------

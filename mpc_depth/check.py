@@ -49,12 +49,13 @@ def _size(label: str, what: str, n_samples: int, p: int, m: int, runs: int) -> N
             f"{MAX_SECONDS / 3600:,.0f} h); shorten the run, the horizons or the grid")
 
 
-def check_backend(settings, model, label: str, variant: str) -> None:
-    """Set up the variant's back-end with its options on its QP; errors name file and variant."""
+def check_backend(settings, model, label: str, variant: str, power=None) -> None:
+    """Set up the variant's back-end with its options on its QP (or, with `cost: electrical`, its
+    power-cone program, which needs the scenario's `power:`); errors name file and variant."""
     from .controller import EnergyMPC
 
     try:
-        EnergyMPC.from_settings(model, settings)
+        EnergyMPC.from_settings(model, settings, power=power)
     except (SolverOptionError, SolverNotInstalledError) as exc:
         raise type(exc)(f"{label}: variant {variant!r} (solver {settings.solver}): {exc}") from None
 
@@ -70,7 +71,7 @@ def check_scenario(scenario, label: str | None = None, runs: int = 1) -> None:
               runs * len(variants))
     model = design_from_scenario(scenario)
     for name, s in variants:
-        check_backend(s, model, label, name)
+        check_backend(s, model, label, name, scenario.power)
 
 
 def check_sweep(sweep) -> None:
@@ -88,13 +89,13 @@ def check_sweep(sweep) -> None:
         for name in sweep.run_names:
             s = settings[name]
             key = (s.solver, json.dumps(s.solver_options, sort_keys=True, default=str), s.prediction_horizon,
-                   s.control_horizon, s.state)
+                   s.control_horizon, s.state, s.cost)
             if key in seen:
                 continue
             seen.add(key)
             _size(sweep.source, f"cell {cell}, variant {name!r}", sc.n_samples, s.prediction_horizon,
                   s.control_horizon, 1)
-            check_backend(s, design_from_scenario(sc), f"{sweep.source}: grid cell {cell}", name)
+            check_backend(s, design_from_scenario(sc), f"{sweep.source}: grid cell {cell}", name, sc.power)
     s = first.variant(sweep.variant)
     _, per_run = estimate(first.n_samples, s.prediction_horizon, s.control_horizon, 1)
     total_seconds = per_run * sweep.n_runs * len(sweep.run_names)

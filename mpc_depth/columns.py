@@ -161,6 +161,41 @@ SOLVERS = _group({
     "loop_settling_time": ("s", "settling_time of its own closed loop"),
     "loop_solver_failures": ("", "solver_failures of its own closed loop"),
     "loop_max_u_diff": ("N", "max |u − u_ref| between its own closed loop and the reference's"),
+    "cost": ("", "quadratic, or electrical (a power-cone program: --conic-tol and the J check apply)"),
+    "j_excess_max": ("", "electrical cost: max over steps of (J − J_quadratic)/(1 + |J_quadratic|), J_quadratic the "
+                         "electrical objective at the quadratic-cost solution; ≤ 1e-10 passes (empty otherwise)"),
+    "j_check_failed_steps": ("", "electrical cost: steps whose J is above J_quadratic (or failed); 0 passes"),
+})
+
+# --- frontier.csv of `frontier`: one row per evaluated point of a family
+FRONTIER = _group({
+    "family": ("", "alpha, beta, alpha_beta or electrical"),
+    "alpha": ("m/N", "α of the point"),
+    "beta": ("m²/N²", "β of the point"),
+    "gamma": ("m²/J", "γ of the point (electrical cost; 0 for the Σu² families)"),
+    "seeds": ("", "noise seeds run (common to every point)"),
+    "runs_ok": ("", "seeds whose status is ok; a point with fewer is left off the fronts"),
+    "energy_j_mean": ("J", "mean over seeds of energy_j"),
+    "energy_j_std": ("J", "its standard deviation over seeds"),
+    "energy_mean": ("N²", "mean over seeds of Σu²"),
+    "energy_std": ("N²", "its standard deviation over seeds"),
+    "<metric>_mean": ("m", "mean over seeds of the error metric (frontier.json: metric)"),
+    "<metric>_std": ("m", "its standard deviation over seeds"),
+    "on_front": ("", "true on the family's front of mean joules against mean error"),
+    "on_front_energy": ("", "true on the family's front of mean Σu² against mean error"),
+    "scenario_point": ("", "true for the scenario's own α and β (in the beta family)"),
+})
+
+# --- frontier_summary.csv of `frontier`: one row per (error level, family)
+FRONTIER_SUMMARY = _group({
+    "error_level": ("m", "the error level"),
+    "family": ("", "the family"),
+    "energy_j": ("J", "joules along the family's front at the level (linear between its points; empty outside them)"),
+    "energy_j_evaluated": ("J", "the least mean joules among the family's points whose mean error is within the level"),
+    "energy": ("N²", "Σu² along the family's Σu² front at the level"),
+    "best_sumsq_family": ("", "the Σu² family (alpha, beta, alpha_beta) needing the fewest joules at the level"),
+    "saving_vs_best_sumsq_pct": ("%", "joules saved by this family against best_sumsq_family"),
+    "saving_vs_beta_pct": ("%", "joules saved by this family against the beta family (the paper's knob)"),
 })
 
 # --- tables.csv of `reproduce`: one row per published value
@@ -222,6 +257,9 @@ FILES: dict[str, FileRef] = {
     "tables.csv": FileRef("reproduce", "one row per published value of Tables 3-7, beside the reproduced mean ± std",
                           (TABLES,)),
     "tune.csv": FileRef("tune", "one row per evaluated (α, β) point", (TUNE,)),
+    "frontier.csv": FileRef("frontier", "one row per evaluated point of the four families", (FRONTIER,)),
+    "frontier_summary.csv": FileRef("frontier", "one row per (error level, family): the joules each family needs",
+                                    (FRONTIER_SUMMARY,)),
 }
 
 

@@ -302,6 +302,13 @@ def plot_pareto(*args, **kwargs) -> Path:
     return draw(*args, **kwargs)
 
 
+def plot_frontier(result, path) -> Path:
+    """frontier.png of `mpc-depth frontier` (see plots_frontier.plot_frontier)."""
+    from .plots_frontier import plot_frontier as draw
+
+    return draw(result, path)
+
+
 def plot_sweep(sweep_dir, metrics=None) -> list[Path]:
     """heatmap.png of a sweep folder (see plots_sweep.plot_sweep)."""
     from .plots_sweep import plot_sweep as draw

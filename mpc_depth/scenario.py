@@ -22,6 +22,7 @@ from .config.sections import (
     KALMAN_DISTURBANCE_STD,
     KALMAN_MIN_MEASUREMENT_STD,
     KALMAN_PROCESS_STD,
+    CONE_SOLVERS,
     SOLVERS,
     ControllerSettings,
     DisturbanceSpec,
@@ -38,7 +39,7 @@ from .config.sections import (
 )
 from .config.yamlio import load_scenario, load_scenario_dict, parse_value, scenario_from_dict
 
-__all__ = ["KALMAN_DISTURBANCE_STD", "KALMAN_MIN_MEASUREMENT_STD", "KALMAN_PROCESS_STD", "SOLVERS", "ControllerSettings",
+__all__ = ["CONE_SOLVERS", "KALMAN_DISTURBANCE_STD", "KALMAN_MIN_MEASUREMENT_STD", "KALMAN_PROCESS_STD", "SOLVERS", "ControllerSettings",
            "DisturbanceSpec", "InitialState", "MetricsSpec", "NoiseSpec", "PlantSpec", "PowerSpec", "Scenario",
            "SineReference", "StepReference", "ThrusterSpec", "TriangleReference", "WaypointsReference",
            "apply_overrides", "load_scenario", "load_scenario_dict", "parse_value", "scenario_from_dict"]
