@@ -18,6 +18,7 @@ from .errors import ProblemTooLargeError, SolverNotInstalledError, SolverOptionE
 MAX_SECONDS = 7 * 24 * 3600.0  # a week of computing, estimated: beyond that a command is refused
 STEP_SECONDS = 2e-6  # plant and loop per sample of one run (the one-run path, with margin)
 FLOP_SECONDS = 2e-9  # per floating-point operation of the controller
+RECORD_BYTES = 800.0  # memory per sample of one run at its peak (measured: about 530 B, paper step, 2 variants)
 
 
 def memory_bytes() -> int:
@@ -28,18 +29,19 @@ def memory_bytes() -> int:
         return 8 << 30
 
 
-def estimate(n_samples: int, p: int, m: int, runs: int = 1) -> tuple[float, float]:
+def estimate(n_samples: int, p: int, m: int, runs: int = 1, held: int = 1) -> tuple[float, float]:
     """(bytes, seconds) of `runs` closed loops of n samples with horizons p, m, roughly: the
     prediction and QP matrices and the recorded samples in memory; per sample the loop and the
-    controller's work (matrix products of order p·m and m², an active-set solve of order m³)."""
+    controller's work (matrix products of order p·m and m², an active-set solve of order m³);
+    `held` runs are in memory at once (a scenario's variants)."""
     matrices = 8.0 * (4 * p * m + 4 * m * m + 2 * p)
-    record = 8.0 * 16 * n_samples
+    record = RECORD_BYTES * n_samples  # per run: the loop's records, the trajectory, its share of trajectory.csv
     flops = 4.0 * p * m + 2.0 * m * m + (m ** 3) / 3.0
-    return matrices + record, runs * n_samples * (STEP_SECONDS + FLOP_SECONDS * flops)
+    return matrices + held * record, runs * n_samples * (STEP_SECONDS + FLOP_SECONDS * flops)
 
 
-def _size(label: str, what: str, n_samples: int, p: int, m: int, runs: int) -> None:
-    nbytes, seconds = estimate(n_samples, p, m, runs)
+def _size(label: str, what: str, n_samples: int, p: int, m: int, runs: int, held: int = 1) -> None:
+    nbytes, seconds = estimate(n_samples, p, m, runs, held)
     limit = memory_bytes() // 2
     if nbytes > limit or seconds > MAX_SECONDS:
         raise ProblemTooLargeError(
@@ -68,8 +70,16 @@ def check_scenario(scenario, label: str | None = None, runs: int = 1) -> None:
     variants = scenario.variants()
     for name, s in variants:
         _size(label, f"variant {name!r}", scenario.n_samples, s.prediction_horizon, s.control_horizon,
-              runs * len(variants))
+              runs * len(variants), held=len(variants))
     model = design_from_scenario(scenario)
+    import numpy as np
+
+    if not (np.all(np.isfinite(model.A)) and np.all(np.isfinite(model.B)) and np.abs(model.B).max() > 0):
+        from .errors import ScenarioError
+
+        raise ScenarioError(f"{label}: plant: mass {scenario.plant.mass:g} kg and damping {scenario.plant.linear_damping:g} "
+                            f"N s/m give a design model with non-finite or zero entries over sample_time "
+                            f"{scenario.sample_time:g} s; use physical values")
     for name, s in variants:
         check_backend(s, model, label, name, scenario.power)
 

@@ -160,6 +160,7 @@ SOLVERS = _group({
     "loop_max_abs_error": ("m", "max_abs_error of its own closed loop"),
     "loop_settling_time": ("s", "settling_time of its own closed loop"),
     "loop_solver_failures": ("", "solver_failures of its own closed loop"),
+    "loop_diverged_at": ("s", "when its own closed loop (or the reference's) diverged; such a back-end never agrees; empty when none did"),
     "loop_max_u_diff": ("N", "max |u − u_ref| between its own closed loop and the reference's"),
     "cost": ("", "quadratic, or electrical (a power-cone program: --conic-tol and the J check apply)"),
     "j_excess_max": ("", "electrical cost: max over steps of (J − J_quadratic)/(1 + |J_quadratic|), J_quadratic the "

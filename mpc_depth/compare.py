@@ -199,12 +199,16 @@ def summary_rows(cmp: VariantComparison, tol: float) -> list[dict]:
         jx = np.array(rec.j_excess, dtype=float)
         j_bad = int(np.count_nonzero(~(jx <= J_RTOL))) if cmp.electrical else 0  # NaN (a failed solve) counts
         loop = cmp.loop_rows[name]
+        at = [r.get("diverged_at", math.nan) for r in (loop, cmp.loop_rows.get(cmp.reference, {}))]
+        diverged = any(not math.isnan(t) for t in at)
         rows.append({
             "variant": cmp.variant, "solver": name, "role": "reference" if name == cmp.reference else "shadow",
             "exact": rec.exact, "steps": len(diff), "active_steps": int(cmp.active.sum()),
             "max_diff_inactive": max_in, "max_diff_active": max_act if rec.exact else math.nan,
             "failed_steps": int((~ok).sum()), "steps_over_tol": len(bad), "tol": tol,
-            "agrees": len(bad) == 0 and j_bad == 0, "first_bad_steps": " ".join(str(k) for k in bad[:10]),
+            # a loop that diverged compares nothing past its end: it never agrees (the loops' diverged_at says when)
+            "agrees": len(bad) == 0 and j_bad == 0 and not diverged, "first_bad_steps": " ".join(str(k) for k in bad[:10]),
+            "loop_diverged_at": next((t for t in at if not math.isnan(t)), math.nan),
             "cost": "electrical" if cmp.electrical else "quadratic",
             "j_excess_max": float(np.nanmax(jx)) if cmp.electrical and np.any(np.isfinite(jx)) else math.nan,
             "j_check_failed_steps": j_bad if cmp.electrical else math.nan,

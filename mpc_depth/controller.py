@@ -22,7 +22,6 @@ import math
 from time import perf_counter
 from typing import NamedTuple
 
-import numpy as np
 
 from .errors import SolverFailedError
 from .loopcore import clip_input, first_move, move_increment, plan_active

@@ -222,8 +222,10 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
     Figure = _figure_class()
     try:
         meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise RunFolderError(f"{meta_path}: not valid JSON ({exc})") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("axes") or {}, dict):
+        raise RunFolderError(f"{meta_path}: not a sweep.json this tool wrote (expected a mapping with axes)")
     fields = list(meta.get("axes") or {})
     if not 1 <= len(fields) <= 2:
         raise RunFolderError(f"{sweep_dir}: heatmaps need a sweep over one or two fields; this one sweeps "
@@ -234,6 +236,10 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
     for m in metrics:
         if f"{m}_mean" not in rows[0]:
             raise RunFolderError(f"{summary_path}: no column {m}_mean")
+    missing = [f for f in fields if f not in rows[0]]
+    if missing:
+        raise RunFolderError(f"{summary_path}: no column {', '.join(missing)}, which {meta_path.name} names as swept; "
+                             "the two files are not of one sweep")
     knee = None
     if (sweep_dir / PARETO_CSV).is_file():
         with open(sweep_dir / PARETO_CSV, newline="", encoding="utf-8") as fh:

@@ -71,11 +71,18 @@ def cell(value) -> str:
 def atomic_write_text(path: Path, text: str) -> None:
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8", newline="") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:  # a full disk, a file-size limit, a folder gone: no temporary file left behind
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def csv_text(header: Sequence[str], rows: Iterable[Sequence]) -> str:
@@ -154,8 +161,11 @@ def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray, dict[str, dict[st
     raises RunFolderError (a ValueError) naming the file.
     """
     path = Path(path)
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise RunFolderError(f"{path}: not a trajectory file this tool wrote ({exc})") from None
     if not rows:
         raise RunFolderError(f"{path}: empty file, not a trajectory file (expected a header t,r,z_NAME,...)")
     header, body = rows[0], rows[1:]
@@ -204,9 +214,12 @@ def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray, dict[str, dict[st
 
 def read_run_json(path: Path) -> dict:
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise RunFolderError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise RunFolderError(f"{path}: not a run.json this tool wrote (expected a mapping, found {type(data).__name__})")
+    return data
 
 
 def versions() -> dict[str, str | None]:
@@ -305,9 +318,13 @@ def prepare_output_dir(path: Path, force: bool, stale: Sequence[str] = ()) -> Pa
     try:
         if path.exists() and not path.is_dir():
             raise OutputExistsError(f"output folder {path} is a file; give --out a folder")
+        had_lock = (path / LOCK_NAME).exists()
         path.mkdir(parents=True, exist_ok=True)
         lock_output_dir(path)
         if _contents(path) and not force:
+            if not had_lock:  # leave the user's folder as it was
+                _HELD.pop(str(path.resolve())).close()
+                (path / LOCK_NAME).unlink(missing_ok=True)
             raise OutputExistsError(f"output folder {path} exists already; pass --force to write into it, or --out another")
         for name in stale:
             (path / name).unlink(missing_ok=True)

@@ -338,3 +338,95 @@ def test_one_bad_input_one_sentence_from_every_command(tmp_path, bad, word):
     assert len(set(lines.values())) == 1, lines
     assert word in lines["run"] and str(step) in lines["run"] and "variant" in lines["run"]
     assert not any(p.exists() for p in (tmp_path / "r", tmp_path / "s", tmp_path / "t", tmp_path / "rp"))
+
+
+# ---------------------------------------------------------------------------------------------
+# a hostile pass's findings, each held
+
+
+def test_compare_solvers_on_a_diverging_loop_never_agrees(tmp_path):
+    res = cli("compare-solvers", PAPER / "step.yaml", "--set", RUNAWAY[0], "--solvers", "closed,clarabel,daqp",
+              "--out", tmp_path / "c")
+    assert res.returncode == 1, res.stderr
+    assert "diverged at t = " in res.stderr and "no agreement" in res.stderr
+
+
+@pytest.mark.parametrize("extra, words", [
+    ([], "no row is ok"),
+    (["--set", "controller.solver=osqp", "--set", "controller.solver_options={max_iter: 1}", "--set",
+      "controller.on_failure=raise"], "ended in an error"),
+])
+def test_a_sweep_with_no_good_row_exits_1(tmp_path, extra, words):
+    args = ["--set", RUNAWAY[0]] if not extra else extra
+    res = cli("sweep", PAPER / "step.yaml", "--grid", "controller.beta=0,1e-4", *args, "--out", tmp_path / "s",
+              "--no-plot", "--workers", "1")
+    assert res.returncode == 1, res.stderr
+    assert words in res.stderr
+
+
+def test_resume_refuses_tampered_rows(tmp_path):
+    out = tmp_path / "s"
+    assert cli(*small_sweep_args(out)).returncode == 0
+    text = (out / "sweep.csv").read_text()
+    header, first, *rest = text.splitlines()
+    cols = header.split(",")
+    for col, value, words in (("energy", "NOTANUMBER", "is not a number"), ("status", "weird", "not one this tool writes")):
+        cells = first.split(",")
+        cells[cols.index(col)] = value
+        (out / "sweep.csv").write_text("\n".join([header, ",".join(cells), *rest]) + "\n")
+        res = cli(*small_sweep_args(out), "--resume")
+        assert res.returncode == 2 and words in res.stderr, res.stderr
+    (out / "sweep.csv").write_bytes(b"\xff\xfe\x00binary")
+    res = cli(*small_sweep_args(out), "--resume")
+    assert res.returncode == 2 and "not UTF-8" in res.stderr and "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize("sets", [["controller.solver=osqp", "controller.solver_options={eps_abs: -1}"],
+                                  ["controller.solver=osqp", "controller.solver_options={max_iter: 0}"],
+                                  ["plant.mass=1e-300"], ["plant.linear_damping=1e300"]])
+def test_values_a_back_end_or_the_model_refuses_are_bad_input(sets):
+    res = cli("validate", PAPER / "step.yaml", *[a for s in sets for a in ("--set", s)])
+    assert res.returncode == 2 and res.stderr.startswith("error:") and "Traceback" not in res.stderr, res.stderr
+
+
+def test_plot_on_damaged_folders(tmp_path):
+    run = tmp_path / "r"
+    assert cli("run", PAPER / "step.yaml", "--out", run).returncode == 0
+    (run / "run.json").write_text("[1, 2]")
+    res = cli("plot", run)
+    assert res.returncode == 2 and "not a run.json" in res.stderr
+    (run / "trajectory.csv").write_bytes(b"\xff\xfe\x00\x01")
+    res = cli("plot", run)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+
+
+def test_a_failed_write_leaves_no_temporary_file_and_a_refused_folder_no_lock(tmp_path):
+    out = tmp_path / "small"
+    res = subprocess.run(["bash", "-c", f"ulimit -f 200; exec {ENTRY} run {PAPER / 'step.yaml'} --out {out}"],
+                         capture_output=True, text=True, timeout=TIMEOUT)
+    assert res.returncode == 2 and "cannot write" in res.stderr, res.stderr
+    assert not [p for p in out.iterdir() if ".tmp" in p.name]
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("x")
+    assert cli("run", PAPER / "step.yaml", "--out", mine).returncode == 2
+    assert [p.name for p in mine.iterdir()] == ["notes.txt"]
+
+
+def test_sigterm_on_run_says_what_is_left(tmp_path):
+    proc = subprocess.Popen([ENTRY, "run", str(PAPER / "step.yaml"), "--set", "controller.solver=clarabel",
+                             "--set", "duration=40000", "--set", "metrics.error_window=[0, 40000]",
+                             "--out", str(tmp_path / "r")], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 130 and "interrupted" in err
+
+
+def test_names_with_control_characters_and_pipes_as_files(tmp_path):
+    res = cli("validate", PAPER / "step.yaml", "--set", 'name="a\\x1b[31mred"')
+    assert res.returncode == 2 and "control" in res.stderr
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    res = cli("validate", fifo)
+    assert res.returncode == 2 and "not a regular file" in res.stderr

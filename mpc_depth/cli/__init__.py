@@ -35,6 +35,7 @@ EXIT_CHECK_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_SOLVER_FAILED = 3
 EXIT_INTERRUPTED = 130
+INTERRUPT_REPORTED: list = []  # a command that said what an interruption left appends to it
 
 SetOption = Annotated[
     Optional[list[str]],
@@ -177,6 +178,8 @@ def main(argv: list[str] | None = None) -> None:
     _tidy(command)
     try:
         code = command.main(args=argv, prog_name="mpc-depth", standalone_mode=False)  # returns typer.Exit's code
+        if code == EXIT_INTERRUPTED and not INTERRUPT_REPORTED:  # typer turns Ctrl-C (and our SIGTERM) into 130
+            sys.stderr.write("interrupted; files already written are complete (any other was not written)\n")
         sys.exit(code or 0)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)

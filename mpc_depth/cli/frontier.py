@@ -11,7 +11,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import EXIT_INTERRUPTED, SetOption, app, default_out_dir, err_console, out_console
+from . import EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, default_out_dir, err_console, out_console
 
 
 def _values(text: str | None, option: str):
@@ -99,6 +99,7 @@ def frontier(
     except KeyboardInterrupt:
         err_console.print(f"interrupted after {done['rows']} runs; each family's sweep.csv holds its finished rows. "
                           f"Complete it with --resume --out {out_dir}", highlight=False, soft_wrap=True)
+        INTERRUPT_REPORTED.append(True)
         raise typer.Exit(EXIT_INTERRUPTED)
     written = write_frontier(out_dir, result, plot=False)
     if plot:

@@ -105,7 +105,7 @@ def run(
             err_console.print(f"error: variant {name!r} diverged at t = {t:.3f} s: its state left |z − r| ≤ "
                               f"{RUNAWAY_ERROR:g} m, |v| ≤ {RUNAWAY_SPEED:g} m/s or was not finite, so the loop stopped "
                               "there (its metrics are NaN; trajectory.csv says 'diverged' from that sample on)",
-                              highlight=False, markup=False)
+                              highlight=False, markup=False, soft_wrap=True)
         raise typer.Exit(EXIT_CHECK_FAILED)
 
 

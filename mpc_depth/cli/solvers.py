@@ -116,6 +116,11 @@ def compare_solvers(
         err_console.print(f"note: {v}: {', '.join(skipped)} skipped (no power cones for the electrical cost)", highlight=False)
     err_console.print(f"wrote {out_dir}/solvers.csv", highlight=False)
     bad = [r for r in rows if not r["agrees"]]
+    for r in rows:
+        if not math.isnan(r["loop_diverged_at"]):
+            err_console.print(f"error: {r['variant']}/{r['solver']}: its closed loop diverged at t = "
+                              f"{r['loop_diverged_at']:.3f} s, so there is nothing to compare past that; no agreement",
+                              highlight=False, markup=False, soft_wrap=True)
     for r in bad:
         j = (f"; J above the quadratic-cost solution's on {r['j_check_failed_steps']} steps"
              if r["cost"] == "electrical" and r["j_check_failed_steps"] else "")

@@ -10,7 +10,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import IncompleteResultError, OutputBusyError, WorkerLostError
-from . import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED, SetOption, app, default_out_dir, err_console, out_console, plural
+from . import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, default_out_dir, err_console, out_console, plural
 from .progress import make_progress
 from ..results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES
 
@@ -53,21 +53,27 @@ def sweep(
                 raise typer.BadParameter(f"{fieldname.strip()} is given twice; give each field once, with all its values",
                                          param_hint="--grid")
             axes[fieldname.strip()] = parse_axis(values, f"--grid {fieldname.strip()}")
-        sw = make_sweep(file, axes, seeds=1 if seeds is None else seeds, root_seed=root_seed or 0,
-                        overrides=set_ or [], variant=variant, label="command line")
+        import math
+
+        cells = math.prod(len(v) for v in axes.values())
+        with err_console.status(f"checking {plural(cells, 'grid cell')} …"):  # every cell is validated first
+            sw = make_sweep(file, axes, seeds=1 if seeds is None else seeds, root_seed=root_seed or 0,
+                            overrides=set_ or [], variant=variant, label="command line")
     else:
         if seeds is not None or root_seed is not None or variant is not None or set_:
             raise typer.BadParameter(f"{file} is a sweep file: its seeds, root_seed, variant and set are written in it; "
                                      "--seeds, --root-seed, --variant and --set go with --grid and a scenario file",
                                      param_hint="--seeds/--root-seed/--variant/--set")
-        sw = load_sweep(file)
+        with err_console.status(f"checking {file} and its grid cells …"):
+            sw = load_sweep(file)
     if not fast:
         from dataclasses import replace
 
         sw = replace(sw, fast=False)
     from ..check import check_sweep
 
-    check_sweep(sw)
+    with err_console.status(f"setting up the back-ends of {plural(len(sw.cells), 'cell')} …"):
+        check_sweep(sw)
     if workers < 1:
         raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
     if resume and out is None:
@@ -111,6 +117,7 @@ def sweep(
     except KeyboardInterrupt:
         err_console.print(f"interrupted after {plural(state['done'], 'new row')}; sweep.csv holds every finished row. "
                           f"Complete it with: {_resume_command(out_dir)}", highlight=False, soft_wrap=True)
+        INTERRUPT_REPORTED.append(True)
         raise typer.Exit(EXIT_INTERRUPTED)
     except IncompleteResultError as exc:
         err_console.print(f"error: {exc}: {_resume_command(out_dir)}", highlight=False, soft_wrap=True, markup=False)
@@ -145,6 +152,12 @@ def sweep(
                           "see the status and error columns of sweep.csv; they are left out of the summaries")
     written = [n for n in SWEEP_FILES if (out_dir / n).exists()]
     err_console.print(f"wrote {out_dir}/" + ", ".join(written), highlight=False)
+    errors = result.statuses.get("error", 0)
+    if not result.statuses.get("ok", 0) or errors:  # nothing to summarise, or runs that did not finish
+        why = (f"{plural(errors, 'row')} ended in an error (see the error column)" if errors
+               else "no row is ok, so the summaries hold nothing")
+        err_console.print(f"error: {why}", highlight=False, markup=False, soft_wrap=True)
+        raise typer.Exit(EXIT_CHECK_FAILED)
 
 
 def _resume_command(out_dir: Path) -> str:

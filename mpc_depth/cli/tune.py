@@ -65,6 +65,10 @@ def tune(
         err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
     unit = "N²" if result.energy_metric == "energy" else "J"
     c, ref = result.choice, result.reference
+    if c is None and not any(p.runs_ok for p in result.points):
+        err_console.print(f"error: no run of any point finished ok (each diverged or failed; see the status column of "
+                          f"{out_dir}/coarse/sweep.csv), so no β can be chosen", highlight=False, soft_wrap=True, markup=False)
+        raise typer.Exit(EXIT_CHECK_FAILED)
     if c is None and all(math.isnan(p.error_mean) for p in result.points):
         err_console.print(f"error: {result.metric} is not defined for this scenario (NaN at every point: e.g. "
                           "mean_abs_error_steady needs metrics.steady_windows); choose another --metric",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import unicodedata
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -59,6 +60,8 @@ class Scenario(_Frozen):
         # the name becomes a folder name (runs/<name>-<timestamp>)
         if any(c in name for c in "/\\\x00") or name.strip(".") == "":
             raise ValueError("the name becomes a folder name: no '/', '\\' or NUL, and not '.' or '..'")
+        if any(unicodedata.category(c) in ("Cc", "Cf") for c in name):  # terminal escapes, bells, bidi marks
+            raise ValueError("the name becomes a folder name and is printed: no control or format characters")
         return name
 
     @field_validator("sample_time")

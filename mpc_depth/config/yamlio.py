@@ -122,6 +122,8 @@ def load_scenario_dict(path: str | Path) -> dict[str, Any]:
     ScenarioError naming the file if it is missing, unreadable, not YAML, or not a mapping."""
     label = _label(path)
     p = Path(path)
+    if p.exists() and not p.is_dir() and not p.is_file():
+        raise ScenarioError(f"{label}: not a regular file (a pipe or a device); give a scenario file")
     try:
         raw = p.read_bytes()
     except FileNotFoundError:

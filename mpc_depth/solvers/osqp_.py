@@ -69,8 +69,10 @@ class OSQPBackend:
             self._solver.setup(
                 sp.csc_matrix(np.triu(qp.H)), np.zeros(m), sp.csc_matrix(qp.A), lower, upper, **self._settings
             )
-        except (ValueError, TypeError) as exc:
-            raise SolverOptionError(f"controller.solver_options: osqp refused its options: {exc}") from None
+        except Exception as exc:  # osqp raises its own OSQPException (a data or settings error code)
+            first = " ".join(str(exc).split("Invoked with")[0].split())  # pybind's argument dump left out
+            raise SolverOptionError(f"controller.solver_options: osqp refused its options {self._settings} "
+                                    f"({type(exc).__name__}: {first or 'no detail'}); see the osqp settings") from None
         self._solved = {osqp.SolverStatus.OSQP_SOLVED}
         self._sigint = osqp.SolverStatus.OSQP_SIGINT
 

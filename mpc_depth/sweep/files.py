@@ -14,8 +14,12 @@ def _row_lines(path: Path, columns: list[str]) -> list[str]:
     """The whole row lines of a sweep.csv, header checked (a last line cut short by a kill is dropped)."""
     if not path.exists():
         return []
-    with open(path, newline="", encoding="utf-8") as fh:
-        text = fh.read()
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            text = fh.read()
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a sweep.csv this tool wrote (not UTF-8 text); use another --out, or "
+                            "--force to start again") from None
     if not text:
         return []
     if not text.endswith("\n"):  # a row cut short

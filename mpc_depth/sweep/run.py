@@ -12,7 +12,7 @@ from ..errors import ScenarioError
 from .definition import SUMMARY_METRICS, Sweep
 from .executors import execute
 from .files import RowWriter, _row_lines, pending_tasks, read_rows
-from .tasks import row_columns
+from .tasks import ROW_STATUSES, row_columns
 from ..results import PARETO_CSV, SWEEP_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV
 
 @dataclass
@@ -70,6 +70,15 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
             if not (0 <= cell < len(sweep.cells) and seed_index in sweep.seeds):
                 raise ScenarioError(f"{csv_path}: a row names cell {cell}, seed {seed_index}, which this sweep does "
                                     "not have; the file is damaged or from another sweep")
+            if r["status"] not in ROW_STATUSES:
+                raise ScenarioError(f"{csv_path}: cell {cell}, seed {seed_index}: status {r['status']!r} is not one "
+                                    f"this tool writes ({', '.join(ROW_STATUSES)}); the file is damaged")
+            for metric in SUMMARY_METRICS:
+                try:
+                    float(r[metric] or "nan")
+                except ValueError:
+                    raise ScenarioError(f"{csv_path}: cell {cell}, seed {seed_index}: {metric} {r[metric]!r} is not a "
+                                        "number; the file is damaged (delete the row to run it again)") from None
     write_json(meta_path, {"name": sweep.name, "source": sweep.source, "base": str(sweep.base_path),
                            "axes": sweep.axes, "seeds": sweep.seeds, "root_seed": sweep.root_seed,
                            "noise_streams": sweep.noise_streams, "variant": sweep.variant, "baseline": sweep.baseline,

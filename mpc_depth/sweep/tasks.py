@@ -15,6 +15,7 @@ def row_columns(sweep: Sweep) -> list[str]:
             + [c for c in COLUMNS + EXTRA_COLUMNS if c != "controller"])
 
 
+ROW_STATUSES = ("ok", "diverged", "solver_failures", "error")  # the `status` column
 PATHS = ("batch", "single")  # the `path` column: which closed loop ran the row
 
 
