@@ -1,7 +1,9 @@
-"""Shared fixtures and the tolerance table (back-end -> first-move tolerance), stated, never defaulted."""
+"""Shared fixtures, the tolerance table (back-end -> first-move tolerance, stated, never defaulted) and
+the subprocess timeout, scaled for a loaded machine."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +18,15 @@ FIRST_MOVE_ATOL = {"closed": 1e-9, "osqp": 1e-6, "clarabel": 1e-6, "daqp": 1e-6}
 KKT_ATOL = {"osqp": 1e-6, "clarabel": 1e-6, "daqp": 1e-6}
 EXACT_BACKENDS = ["osqp", "clarabel", "daqp"]
 
+# Subprocess timeouts are there to stop a hung command, not to time it: every one is multiplied by
+# MPC_DEPTH_TEST_TIMEOUT_FACTOR (default 1; raise it on a slow or shared machine).
+TIMEOUT_FACTOR = float(os.environ.get("MPC_DEPTH_TEST_TIMEOUT_FACTOR", "1") or 1)
+
+
+def timeout(seconds: float) -> float:
+    """A subprocess timeout of `seconds` on an idle machine, scaled by TIMEOUT_FACTOR."""
+    return seconds * TIMEOUT_FACTOR
+
 
 @pytest.fixture(scope="session")
 def paper_model():
@@ -24,6 +35,7 @@ def paper_model():
     return design_model(Vehicle(135.0727, 214.9528, -41.8985), 1.0 / 6.0)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture
 def rng():
+    """A generator of the test's own: the same inputs whatever runs before it, or with -k."""
     return np.random.default_rng(12345)

@@ -9,14 +9,16 @@ from pathlib import Path
 
 import pytest
 
-from conftest import PAPER
+from conftest import PAPER, timeout
 
 ENTRY = shutil.which("mpc-depth", path=str(Path(sys.executable).parent)) or shutil.which("mpc-depth")
 
 
-def cli(*args, cwd=None):
+def cli(*args, cwd=None, env=None):
+    """`mpc-depth ARGS` through the installed entry point; the timeout only stops a hung command."""
     assert ENTRY, "the mpc-depth entry point is not installed"
-    return subprocess.run([ENTRY, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300)
+    return subprocess.run([ENTRY, *map(str, args)], capture_output=True, text=True, cwd=cwd, env=env,
+                          timeout=timeout(300))
 
 
 def test_run_end_to_end(tmp_path):

@@ -82,8 +82,8 @@ def test_terminal_states_without_thrust():
     assert v_root == pytest.approx(-0.0233674, abs=1e-7)
     sc = load_scenario(PAPER / "step.yaml", ["disturbance.buoyancy=4.0",
                                              "disturbance.current={kind: constant, velocity: -0.02}"])
-    u_hold = sc.trim_force()  # 4 + (d1 + d2 · 0.02) · 0.02 = 8.2823 N
-    assert u_hold == pytest.approx(4.0 + (D1 + D2 * 0.02) * 0.02, rel=1e-15)
+    u_hold = sc.trim_force()  # by hand: 4 + (214.9528 − 41.8985 · 0.02) · 0.02 = 4 + 214.11483 · 0.02
+    assert u_hold == pytest.approx(8.2822966, abs=1e-7)
     z = v = 0.0
     for _ in range(600):
         z, v = plant.step_forced(z, v, u_hold, [-4.0] * 9, -0.02)
@@ -246,7 +246,15 @@ def test_invalid_disturbance_and_trim_fields(override, message):
 def test_auto_trim_resolves_from_buoyancy_and_mean_current():
     sc = load_scenario(PAPER / "step.yaml", ["compare.energy.u_trim=auto", "disturbance.buoyancy=2.0",
                                              "disturbance.current={kind: gauss_markov, mean: 0.01, std: 0.005, time_constant: 20}"])
-    assert sc.variant("energy").u_trim == pytest.approx(2.0 - (D1 + D2 * 0.01) * 0.01, rel=1e-15)
+    # by hand: 2 − (214.9528 − 41.8985 · 0.01) · 0.01 = 2 − 214.533815 · 0.01 = −0.14533815 N
+    trim = sc.variant("energy").u_trim
+    assert trim == pytest.approx(-0.14533815, abs=1e-9)
+    # and it holds the vehicle at rest in the mean current (0.01 m/s) against the 2 N buoyancy
+    z = v = 0.0
+    plant = HeavePlant(M, D1, D2, TS)
+    for _ in range(600):
+        z, v = plant.step_forced(z, v, trim, [-2.0] * 9, 0.01)
+    assert abs(z) < 1e-12 and abs(v) < 1e-12
     assert sc.variant("conventional").u_trim == 0.0
     assert load_scenario(PAPER / "step.yaml", ["controller.u_trim=auto"]).variant("energy").u_trim == 0.0
     with pytest.raises(ValueError, match="auto"):

@@ -36,6 +36,30 @@ def test_steady_state_gain_matches_scipy_dare(paper_model, process_std, measurem
     assert np.abs(np.linalg.eigvals((np.eye(kf.n_states) - np.outer(kf.L, C)) @ A)).max() < 1.0
 
 
+@pytest.mark.parametrize("process_std, measurement_std, disturbance", [
+    (0.5, 0.02512, False), (5.0, 0.001, False), (0.5, 0.02512, True), (2.0, 0.01, True),
+])
+def test_posterior_covariance_is_the_textbook_update(paper_model, process_std, measurement_std, disturbance):
+    """The filtered estimate's covariance after one measurement of the a-priori P: the textbook
+    P − P Cᵀ (C P Cᵀ + R)⁻¹ C P, which equals the Joseph form (I − L C) P (I − L C)ᵀ + L R Lᵀ and the
+    information form (P⁻¹ + Cᵀ R⁻¹ C)⁻¹, all three computed here from P, C and R alone."""
+    kf = kalman_filter(paper_model, process_std, measurement_std, disturbance)
+    P, C, R = kf.P, kf.C[None, :], kf.R
+    S = (C @ P @ C.T).item() + R
+    textbook = P - (P @ C.T) @ (C @ P) / S
+    gain = (P @ C.T / S).ravel()
+    I_LC = np.eye(kf.n_states) - np.outer(gain, C.ravel())
+    joseph = I_LC @ P @ I_LC.T + R * np.outer(gain, gain)
+    information = np.linalg.inv(np.linalg.inv(P) + C.T @ C / R)
+    scale = np.abs(textbook).max()
+    for other in (joseph, information):
+        np.testing.assert_allclose(other, textbook, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(kf.posterior, textbook, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(kf.L, gain, rtol=1e-12)
+    # the depth's posterior variance is below both its prior variance and the sensor's
+    assert kf.posterior[0, 0] < min(P[0, 0], R)
+
+
 def test_doubling_on_a_control_dare_too(rng):
     """The same routine on a random stabilisable control problem, against scipy."""
     F = rng.normal(size=(4, 4))
@@ -59,6 +83,38 @@ def test_inline_filter_in_the_loop_equals_the_matrix_form(extra):
         np.testing.assert_allclose(tr.extras["vhat"], xs[:, 1], rtol=0, atol=1e-12)
         if kf.disturbance:
             np.testing.assert_allclose(tr.extras["dhat"], xs[:, 2], rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("beta", [1e-4, 0.0])
+def test_the_controller_acts_on_the_filtered_depth(beta):
+    """Under state: kalman every u(k) is the controller's step on the filter's output: Δx̂(k|k) and the
+    filtered depth ẑ(k|k) in place of the measured y(k). The filter is run here by its textbook
+    recursion on the recorded y and u (x̂⁻ = A x̂ + B u, x̂ = x̂⁻ + L (y − C x̂⁻)) and each step replayed
+    on a fresh controller; the measured depth in its place gives other inputs."""
+    from mpc_depth.controller import EnergyMPC
+
+    sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman", "duration=60", "metrics.error_window=[0, 60]",
+                                             "metrics.steady_windows=[[20, 60]]", "reference.levels=[[0, 1], [30, 0.5]]",
+                                             f"compare.energy.beta={beta}"])
+    name = "energy"
+    tr = run_scenario(sc, seed=3).trajectories[name]
+    ctrl = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant(name))
+    kf = ctrl.estimator
+    A, B, L = ctrl.model.A, ctrl.model.B.ravel(), kf.L
+    x = np.zeros(2)
+    x_prev = None
+    replay, noisy = [], []
+    for k in range(len(tr.t)):
+        if k:
+            x = A @ x + B * tr.u[k - 1]
+        x = x + L * (tr.y[k] - x[0])
+        dx = x - (x if x_prev is None else x_prev)
+        x_prev = x
+        u_prev = tr.u[k - 1] if k else 0.0
+        replay.append(ctrl.step(k, dx[0], dx[1], x[0], tr.r[k], u_prev).u)
+        noisy.append(ctrl.step(k, dx[0], dx[1], tr.y[k], tr.r[k], u_prev).u)
+    np.testing.assert_allclose(tr.u, replay, rtol=0, atol=1e-9)
+    assert np.abs(np.array(noisy) - tr.u).max() > 0.1  # the noisy depth would move u by more than 0.1 N
 
 
 def test_filter_error_covariance_matches_monte_carlo(paper_model):

@@ -1,5 +1,7 @@
 """configs/examples/: each file validates through the command line and shows what it says it shows."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -31,10 +33,22 @@ def rows_of(name, seeds=(0, 1)):
 
 
 def test_power_example_endurance():
-    for r in run_scenario(load_scenario(EXAMPLES / "power.yaml")).rows:
-        assert r["endurance_h"] == pytest.approx(500.0 / r["mean_power_w"], rel=1e-12)
-        assert r["mean_power_w"] > 12.0  # the hotel load is a floor
-        assert r["energy_j"] == pytest.approx(r["thruster_energy_j"] + 12.0 * 400.0, rel=1e-12)
+    """power.yaml's joules and endurance worked out from each run's thrust by momentum theory: two 76 mm
+    propellers (A = 0.004536 m² each) in sea water (ρ = 1025) at η = 0.4 share T, so
+    P(T) = |T|^1.5 / (η sqrt(2 ρ A · 2)) = 0.57971 |T|^1.5 W; with the 12 W hotel load over the 400 s
+    run and the 500 Wh battery, endurance = 500 Wh / (E / 400 s)."""
+    k = 1.0 / (0.4 * math.sqrt(2 * 1025.0 * 0.004536 * 2))
+    assert k == pytest.approx(0.57971, rel=1e-4)  # 1 / (0.4 · sqrt(18.5976)) = 1 / 1.72499
+    res = run_scenario(load_scenario(EXAMPLES / "power.yaml"))
+    for r in res.rows:
+        u = res.trajectories[r["controller"]].u
+        thruster_j = k * float(np.sum(np.abs(u) ** 1.5)) / 6.0  # each u held Tc = 1/6 s
+        total_j = thruster_j + 12.0 * 400.0
+        assert r["thruster_energy_j"] == pytest.approx(thruster_j, rel=1e-12)
+        assert r["energy_j"] == pytest.approx(total_j, rel=1e-12)
+        assert r["energy_wh"] == pytest.approx(total_j / 3600.0, rel=1e-12)
+        assert r["mean_power_w"] == pytest.approx(total_j / 400.0, rel=1e-12)
+        assert r["endurance_h"] == pytest.approx(500.0 / (total_j / 400.0), rel=1e-12)
     m = rows_of("power.yaml")
     assert m["energy"]["reduction_j_pct"] > 5.0 and m["energy"]["endurance_h"] > m["conventional"]["endurance_h"]
 

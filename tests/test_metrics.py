@@ -38,3 +38,45 @@ def test_settling_time_is_the_first_entry_into_the_band():
 
 def test_saturated_fraction_tolerates_an_interior_point_hair():
     assert saturated_fraction(np.array([16.0, -16.0, 15.99999999, 3.0]), 16.0) == 0.75
+
+
+@pytest.mark.parametrize("before, after", [(2.0, 3.0), (3.0, 1.0), (-1.0, -1.5)])
+def test_settling_band_is_a_tenth_of_the_step_size_not_of_the_depth(before, after):
+    """z = after + (before − after) e^{−t/5} is within 0.1 |after − before| of `after` from
+    t = 5 ln 10 = 11.51 s on (sample 70 of 1/6 s); a band of 0.1 |after| or 0.1 |before| would be
+    entered elsewhere (2 → 3: 0.3 m at 6.0 s)."""
+    t = np.arange(200) / 6.0
+    z = after + (before - after) * np.exp(-t / 5.0)
+    assert settling_time(t, z, (0.0, before, after), 0.1) == pytest.approx(70 / 6, rel=1e-12)
+    # a band of 0.2: 5 ln 5 = 8.05 s, sample 49
+    assert settling_time(t, z, (0.0, before, after), 0.2) == pytest.approx(49 / 6, rel=1e-12)
+
+
+def test_first_step_starts_from_the_initial_depth():
+    from types import SimpleNamespace
+
+    from mpc_depth.reference import first_step
+
+    step = lambda levels: SimpleNamespace(kind="step", levels=levels)  # noqa: E731
+    assert first_step(step([(0.0, 3.0)]), 2.0) == (0.0, 2.0, 3.0)
+    assert first_step(step([(0.0, 2.0), (50.0, 3.0)]), 2.0) == (50.0, 2.0, 3.0)  # no step at t = 0
+    assert first_step(step([(0.0, 2.0)]), 2.0) is None
+    assert first_step(SimpleNamespace(kind="sine"), 0.0) is None
+
+
+def test_a_step_from_another_depth_settles_as_the_paper_step():
+    """Eq. 27 does not depend on z and the controller acts on increments and errors, so the paper's step
+    moved 2 m down (start at 2 m, 3 m from t = 0, 2 m from 200 s) is the same run shifted, on the same
+    noise: the same settling time, 76 samples (12.67 s) for conventional MPC, 77 for energy-aware."""
+    from conftest import PAPER
+    from mpc_depth.experiment import run_scenario
+    from mpc_depth.scenario import load_scenario
+
+    paper = {r["controller"]: r for r in run_scenario(load_scenario(PAPER / "step.yaml")).rows}
+    moved = load_scenario(PAPER / "step.yaml", ["initial.depth=2.0", "reference.levels=[[0.0, 3.0], [200.0, 2.0]]"])
+    rows = {r["controller"]: r for r in run_scenario(moved).rows}
+    for name, samples in (("conventional", 76), ("energy", 77)):
+        assert rows[name]["settling_time"] == pytest.approx(samples / 6, rel=1e-12)
+        assert paper[name]["settling_time"] == pytest.approx(samples / 6, rel=1e-12)
+        assert rows[name]["energy"] == pytest.approx(paper[name]["energy"], rel=1e-9)
+        assert rows[name]["mean_abs_error"] == pytest.approx(paper[name]["mean_abs_error"], rel=1e-9)

@@ -6,10 +6,30 @@ from mpc_depth.plant import HeavePlant, noise_sigma_from_dbw
 
 
 def test_design_model_matches_table_1(paper_model):
-    # READING.md: A = [[1, 0.14640], [0, 0.76703]], B = [9.43e-5, 1.0838e-3]
+    # Table 1 prints A = [[1, 0.1464], [0, 0.7670]], B = [0.0001, 0.0011]; the exact ZOH of eq. 27 at v_z = 0 with
+    # Tc = 1/6 s gives them to more digits: a = d1/M, e = exp(-a Tc), A[0,1] = (1 - e)/a, A[1,1] = e
     np.testing.assert_allclose(paper_model.A, [[1.0, 0.14640], [0.0, 0.76703]], atol=5e-6)
     np.testing.assert_allclose(paper_model.B.ravel(), [9.43e-5, 1.0838e-3], rtol=1e-3)
     np.testing.assert_array_equal(paper_model.C, [[1.0, 0.0]])
+    M, d1, T = 135.0727, 214.9528, 1.0 / 6.0
+    a = d1 / M
+    e = np.exp(-a * T)
+    np.testing.assert_allclose(paper_model.A, [[1.0, (1 - e) / a], [0.0, e]], rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(paper_model.B.ravel(), [(T - (1 - e) / a) / (M * a), (1 - e) / (M * a)], rtol=1e-10)
+    assert paper_model.sample_time == T and paper_model.n_states == 2
+
+
+def test_design_model_linearised_at_speed(paper_model):
+    """At z' = 0.2 the damping is d1 + 2 d2 |z'| = 214.9528 − 16.7594 = 198.1934 N s/m: the same closed
+    form with a = 198.1934 / M."""
+    from mpc_depth.model import design_model as dm
+
+    M, T = 135.0727, 1.0 / 6.0
+    a = (214.9528 + 2 * -41.8985 * 0.2) / M
+    e = np.exp(-a * T)
+    model = dm(Vehicle(M, 214.9528, -41.8985), T, velocity=-0.2)
+    np.testing.assert_allclose(model.A, [[1.0, (1 - e) / a], [0.0, e]], rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(model.B.ravel(), [(T - (1 - e) / a) / (M * a), (1 - e) / (M * a)], rtol=1e-10)
 
 
 def test_zoh_against_closed_form_first_order_lag():

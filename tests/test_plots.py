@@ -1,6 +1,5 @@
 """Figures of a run: reading trajectory.csv back, the PNG, `mpc-depth plot`, matplotlib kept optional."""
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -8,17 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import PAPER
+from conftest import PAPER, timeout
+from test_cli import cli
 
 pytest.importorskip("matplotlib")
 
-ENTRY = shutil.which("mpc-depth", path=str(Path(sys.executable).parent)) or shutil.which("mpc-depth")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
-
-def cli(*args, cwd=None):
-    assert ENTRY, "the mpc-depth entry point is not installed"
-    return subprocess.run([ENTRY, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=300)
 
 
 @pytest.fixture(scope="module")
@@ -174,7 +168,7 @@ def test_importing_plots_does_not_import_matplotlib():
     code = ("import sys, mpc_depth.plots, mpc_depth.cli\n"
             "loaded = [m for m in sys.modules if m == 'matplotlib' or m.startswith('matplotlib.')]\n"
             "assert not loaded, loaded\n")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout(60))
     assert res.returncode == 0, res.stderr
 
 
@@ -190,7 +184,7 @@ def test_missing_matplotlib_gives_the_install_hint(run_dir):
             "    print(exc)\n"
             "else:\n"
             "    raise SystemExit('no error')\n")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout(60))
     assert res.returncode == 0, res.stderr
     assert "pip install 'mpc-depth[plot]'" in res.stdout
     assert not (run_dir / "trajectory.png").exists()
@@ -203,6 +197,6 @@ def test_cli_plot_without_matplotlib_exits_2_with_the_hint(tmp_path, run_dir):
     import os
 
     env = {**os.environ, "PYTHONPATH": str(fake.parent)}
-    res = subprocess.run([ENTRY, "plot", str(run_dir)], capture_output=True, text=True, timeout=60, env=env)
+    res = cli("plot", run_dir, env=env)
     assert res.returncode == 2, (res.stdout, res.stderr)
     assert "pip install 'mpc-depth[plot]'" in res.stderr and "Traceback" not in res.stderr

@@ -24,11 +24,28 @@ def pred(paper_model):
     return prediction_matrices(paper_model, 80, 8)
 
 
-def test_hessian_symmetric_positive_definite(pred):
-    for alpha, beta in [(0.01, 0.0), (0.01, 1e-4), (0.5, 0.05), (0.0, 0.0)]:
-        H = build_qp(pred, alpha, beta, 16.0).H
-        np.testing.assert_array_equal(H, H.T)
-        assert np.linalg.eigvalsh(H).min() > 0
+def paper_S_u(model, p, m):
+    """S_u of eq. 6 from its definition: entry (i, j) = Σ_{l=1}^{i−j+1} C A^{l−1} B for j <= i."""
+    A, B, C = model.A, model.B.ravel(), model.C.ravel()
+    S = np.zeros((p, m))
+    for i in range(p):
+        for j in range(min(i + 1, m)):
+            S[i, j] = sum(C @ np.linalg.matrix_power(A, l) @ B for l in range(i - j + 1))
+    return S
+
+
+@pytest.mark.parametrize("alpha, beta", [(0.01, 0.0), (0.01, 1e-4), (0.5, 0.05), (0.0, 0.0)])
+def test_hessian_is_eq_20_and_positive_definite(paper_model, pred, alpha, beta):
+    """H = E = 2 (S_uᵀS_u + α² I + β I_ΔᵀI_Δ) (eq. 20) with S_u from its definition and I_Δ the
+    lower-triangular ones of eq. 17; its least eigenvalue is at least 2α² (the other terms are PSD)
+    and positive even at α = β = 0 (S_u has full column rank: CB ≠ 0)."""
+    S_u = paper_S_u(paper_model, 80, 8)
+    L = np.tril(np.ones((8, 8)))
+    E = 2 * (S_u.T @ S_u + alpha**2 * np.eye(8) + beta * L.T @ L)
+    H = build_qp(pred, alpha, beta, 16.0).H
+    np.testing.assert_allclose(H, E, rtol=1e-12, atol=1e-12 * np.abs(E).max())
+    lowest = np.linalg.eigvalsh(H).min()
+    assert lowest > 0 and lowest >= 2 * alpha**2 * (1 - 1e-9)
 
 
 def test_quadratic_form_equals_eq_14(pred, rng):

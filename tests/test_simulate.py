@@ -1,53 +1,88 @@
-"""The closed loop: an independent loop of eq. 10 for β = 0, the paper's numbers, the options."""
+"""The closed loop: an independent loop of eqs. 10 and 22, the paper's numbers, the options."""
+
+import math
 
 import numpy as np
 import pytest
 
 from conftest import PAPER
 from mpc_depth.experiment import run_scenario
-from mpc_depth.model import Vehicle, design_model
-from mpc_depth.plant import HeavePlant, measurement_noise, noise_sigma_from_dbw
 from mpc_depth.scenario import load_scenario
 from mpc_depth.simulate import simulate_variant
+
+# eq. 27: 135.0727 z'' + (214.9528 − 41.8985 |z'|) z' = u, sampled at Tc = 1/6 s
+MASS, D1, D2, TC = 135.0727, 214.9528, -41.8985, 1.0 / 6.0
 
 
 def by_controller(rows):
     return {r["controller"]: r for r in rows}
 
 
-def test_beta_zero_loop_equals_an_independent_conventional_mpc():
-    """Eq. 10 written out from the paper's matrices, stepped by hand, against the library's loop."""
-    sc = load_scenario(PAPER / "step.yaml")
-    conv = dict(sc.variants())["conventional"]
-    tr = simulate_variant(sc, "conventional", conv)
+def independent_design_model():
+    """Eq. 27 linearised at z' = 0 (x' = [[0, 1], [0, −d1/M]] x + [0, 1/M] u), discretised by hand:
+    with a = d1/M, e = exp(−a Tc): A = [[1, (1 − e)/a], [0, e]], B = [(Tc − (1 − e)/a)/(M a), (1 − e)/(M a)]."""
+    a = D1 / MASS
+    e = math.exp(-a * TC)
+    A = np.array([[1.0, (1.0 - e) / a], [0.0, e]])
+    B = np.array([(TC - (1.0 - e) / a) / (MASS * a), (1.0 - e) / (MASS * a)])
+    return A, B, np.array([1.0, 0.0])
 
-    model = design_model(Vehicle(135.0727, 214.9528, -41.8985), 1 / 6)
-    A, B, C = model.A, model.B.ravel(), model.C.ravel()
+
+def rk4_plant_step(z, v, u, substeps=4):
+    """Eq. 27 over one sample with u held: classic RK4 on the state (z, v), written out here."""
+    def f(state):
+        vz = state[1]
+        return np.array([vz, (u - (D1 + D2 * abs(vz)) * vz) / MASS])
+
+    x = np.array([z, v])
+    h = TC / substeps
+    for _ in range(substeps):
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return float(x[0]), float(x[1])
+
+
+@pytest.mark.parametrize("variant, beta", [("conventional", 0.0), ("energy", 1e-4)])
+def test_the_loop_equals_an_independent_mpc_of_eqs_10_and_22(variant, beta):
+    """The paper's controller written out from its equations and stepped by hand against the library's
+    loop: S_u, S_x from their definitions (eq. 6), E and F of eqs. 20-21 (E', F' of eqs. 8-9 at β = 0),
+    Δu(k) the first entry of −E⁻¹F (eqs. 22-23), u(k) = u(k−1) + Δu(k) clipped to ±16 N (eq. 24 and the
+    input limit); the plant is eq. 27 by its own RK4; the sensor noise is σ times numpy's standard
+    normals from default_rng(seed) with σ² = 28 dB in mm², σ = 10^(28/20) mm = 25.12 mm."""
+    sc = load_scenario(PAPER / "step.yaml")
+    tr = simulate_variant(sc, variant, sc.variant(variant))
+
+    A, B, C = independent_design_model()
     p, m, alpha = 80, 8, 0.01
+    CAB = [C @ np.linalg.matrix_power(A, i) @ B for i in range(p)]  # C A^i B
     S_u = np.zeros((p, m))
     for i in range(p):
         for j in range(min(i + 1, m)):
-            S_u[i, j] = sum(C @ np.linalg.matrix_power(A, l) @ B for l in range(i - j + 1))
+            S_u[i, j] = sum(CAB[: i - j + 1])  # Σ_{l=1}^{i−j+1} C A^{l−1} B
     S_x = np.array([sum(C @ np.linalg.matrix_power(A, l) for l in range(1, i + 2)) for i in range(p)])
-    E1 = 2 * (S_u.T @ S_u + alpha**2 * np.eye(m))
-    plant = HeavePlant(135.0727, 214.9528, -41.8985, 1 / 6)
-    noise = measurement_noise(noise_sigma_from_dbw(28), 2400, 0)
-    z = v = 0.0
-    z_prev = v_prev = 0.0
-    u_prev = 0.0
+    I_delta = np.tril(np.ones((m, m)))
+    E = 2 * (S_u.T @ S_u + alpha**2 * np.eye(m) + beta * I_delta.T @ I_delta)
+    first_row = np.linalg.solve(E, np.eye(m))[0]  # first row of E⁻¹ (E is symmetric)
+    sigma = 10 ** (28 / 20) * 1e-3
+    noise = np.random.default_rng(0).standard_normal(2400) * sigma
+    z = v = z_prev = v_prev = u_prev = 0.0
     us = []
     for k in range(2400):
         y = z + noise[k]
-        r = 1.0 if k * (1 / 6) < 200 - 1e-9 else 0.0
-        Ep = r - S_x @ np.array([z - z_prev, v - v_prev]) - y
-        F1 = -2 * S_u.T @ Ep
-        du = -np.linalg.solve(E1, F1)[0]
-        u = float(np.clip(u_prev + du, -16, 16))
+        r = 1.0 if k * TC < 200 - 1e-9 else 0.0
+        Ep = r - S_x @ np.array([z - z_prev, v - v_prev]) - y  # eq. 7 with R(k+1) = r(k) held
+        F = -2 * (S_u.T @ Ep - beta * I_delta.T @ np.full(m, u_prev))  # eq. 21
+        u = min(16.0, max(-16.0, u_prev - first_row @ F))
         us.append(u)
         z_prev, v_prev = z, v
-        z, v = plant.step(z, v, u)
+        z, v = rk4_plant_step(z, v, u)
         u_prev = u
+    np.testing.assert_allclose(tr.y - tr.z, noise, rtol=0, atol=1e-15)
     np.testing.assert_allclose(tr.u, us, rtol=0, atol=1e-8)
+    assert max(abs(u) for u in us) == 16.0  # the limit was met and held
 
 
 def test_paper_step_seed_0():
@@ -61,7 +96,9 @@ def test_paper_step_seed_0():
         assert 0.0 < row["saturated_fraction"] < 0.1
 
 
-# READING.md's independent reproduction: mean and the spread it gives, over noise seeds
+# Tables 3-5 of the paper as reproduced by an independent implementation that uses the readings of the
+# paper's lost text (Table 1's model, m = 8, the ΔU weight α², the set-point held over the horizon, the
+# noise and error conventions): (mean, 3 per-seed std) over 20 noise seeds, per (variant, metric)
 READING = {
     "step.yaml": {
         ("conventional", "energy"): (70900, 950 * 3), ("energy", "energy"): (45900, 200 * 3),
@@ -105,7 +142,7 @@ def check_against_reading(name, seeds, widen):
 
 @pytest.mark.parametrize("name", sorted(READING))
 def test_paper_tables_3_to_5_ten_seeds(name):
-    """The means over 10 seeds lie within the spread READING.md gives (1 per-seed std)."""
+    """The means over 10 seeds lie within one per-seed std of the independent reproduction."""
     check_against_reading(name, range(10), widen=1.0 / 3)
 
 

@@ -91,6 +91,45 @@ def test_hold_keeps_the_previous_input():
     np.testing.assert_array_equal(tr.u, 0.0)  # u(-1) = 0 held throughout
 
 
+def failing_controller(policy, backend="osqp"):
+    from mpc_depth.controller import EnergyMPC
+    from mpc_depth.model import Vehicle, design_model
+
+    options = {"osqp": {"max_iter": 1, "polishing": False}, "daqp": {"iter_limit": 1}}[backend]
+    model = design_model(Vehicle(135.0727, 214.9528, -41.8985), 1.0 / 6.0)
+    return EnergyMPC(model, alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0,
+                     solver=backend, solver_options=options, on_failure=policy)
+
+
+@pytest.mark.parametrize("backend", sorted(FORCED_FAILURE))
+@pytest.mark.parametrize("u_prev, held", [(7.25, 7.25), (-3.5, -3.5), (16.0, 16.0), (20.0, 16.0), (-18.0, -16.0)])
+def test_hold_keeps_a_non_zero_previous_input(backend, u_prev, held):
+    """`hold` applies u(k−1) itself (clipped to ±u_max), where `fallback` applies u(k−1) plus the
+    closed-form move: on a 2 cm error that move is 1.6 to 11 N here, so the two cannot be confused."""
+    hold, fallback = failing_controller("hold", backend), failing_controller("fallback", backend)
+    args = (5, 0.002, -0.001, 1.0, 1.02, u_prev)  # k, Δx(k), y(k), r(k), u(k−1)
+    res = hold.step(*args)
+    assert not res.ok and res.u == held
+    assert res.active == (abs(u_prev) > 16.0)  # clipped only when u(k−1) was beyond the limit
+    moved = fallback.step(*args)
+    expected = max(-16.0, min(16.0, u_prev + fallback.closed_form_move(*args[1:])))
+    assert not moved.ok and moved.u == pytest.approx(expected, abs=1e-12) and abs(moved.u - held) > 1.0
+
+
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp"])
+def test_the_registry_makes_the_backend_it_names(name):
+    """Each name builds its own back-end: its name and exactness, and its own status on a solved QP."""
+    from mpc_depth.solvers import REGISTRY
+
+    statuses = {"closed": "solved", "osqp": "solved", "clarabel": "Solved", "daqp": "optimal"}
+    b = make_backend(name)
+    assert b.name == name and b.exact == REGISTRY[name].exact == (name != "closed")
+    b.setup(box_qp(2 * np.eye(2), np.eye(2), 10.0))
+    sol = b.solve(np.array([-2.0, 4.0]), -10 * np.ones(2), 10 * np.ones(2))
+    assert sol.ok and sol.status == statuses[name]
+    np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-7)
+
+
 def test_raise_names_the_step_and_the_status():
     with pytest.raises(SolverFailedError, match=r"osqp failed at step 0 with status .*max"):
         run(["controller.solver=osqp", FORCED_FAILURE["osqp"], "controller.on_failure=raise"])

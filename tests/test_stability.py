@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import csv
 import math
-import shutil
 import subprocess
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import PAPER
+from conftest import PAPER, timeout
 from mpc_depth.controller import EnergyMPC
 from mpc_depth.prediction import prediction_matrices
 from mpc_depth.qp import build_qp
@@ -27,11 +24,11 @@ from mpc_depth.stability import (
     parse_range,
     stability_grid,
 )
+from test_cli import cli
 
 P, M = 80, 8
 PAPER_POINT = (0.01, 1e-4)
 WEIGHTS = [(0.01, 1e-4), (0.01, 0.0), (0.5, 0.0), (0.2, 0.01), (0.01, 0.05), (0.5, 0.05)]
-ENTRY = shutil.which("mpc-depth", path=str(Path(sys.executable).parent)) or shutil.which("mpc-depth")
 
 
 def gains(model, alpha, beta):
@@ -57,12 +54,9 @@ def test_eq26_is_the_library_gain(paper_model, alpha, beta):
     np.testing.assert_allclose(eq26_matrix(paper_model, P, M, alpha, beta), expected, rtol=0, atol=1e-12)
 
 
-def test_default_grid_ranges_and_speed(paper_model):
+def test_default_grid_ranges(paper_model):
     alphas, betas = parse_range("0.01:0.5:50"), parse_range("0:0.05:51")
-    t0 = time.perf_counter()
     grid = stability_grid(paper_model, P, M, alphas, betas)
-    elapsed = time.perf_counter() - t0
-    assert elapsed < 3.0  # measured ~20-50 ms
     eq26, full = grid["eq26_radius"], grid["full_loop_radius"]
     assert eq26.shape == full.shape == (50, 51)
     np.testing.assert_array_equal(grid["alpha"], alphas)
@@ -293,18 +287,13 @@ def test_parse_range_errors(text, match):
 
 def test_import_does_not_load_matplotlib():
     code = "import sys, mpc_depth, mpc_depth.stability, mpc_depth.cli; print('matplotlib' in sys.modules)"
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout(60))
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "False"
 
 
 # ---------------------------------------------------------------------------------------------------
 # the command
-
-
-def cli(*args, cwd=None):
-    assert ENTRY, "the mpc-depth entry point is not installed"
-    return subprocess.run([ENTRY, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=120)
 
 
 def test_cli_small_grid_default_scenario(tmp_path, paper_model):

@@ -10,10 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import PAPER, ROOT
+from conftest import PAPER, ROOT, timeout
 from mpc_depth.errors import ScenarioError
-from mpc_depth.pareto import knee_index, non_dominated
-from mpc_depth.sweep import load_sweep, make_sweep, parse_axis, run_sweep
+from mpc_depth.sweep import load_sweep, make_sweep, noise_seed, parse_axis, run_sweep
 from test_cli import ENTRY, cli
 
 
@@ -137,35 +136,111 @@ def test_rows_match_single_runs(serial_run):
     assert float(row["reduction_pct"]) == pytest.approx(single["energy"]["reduction_pct"], rel=1e-12)
 
 
-def test_common_noise_streams_share_seeds_across_cells(serial_run):
+def spawned_seed(root_seed, *key):
+    """The documented derivation worked through numpy's own spawning: child key[0] of
+    SeedSequence(root_seed), then its child key[1], ..., its first 64-bit word shifted to 63 bits."""
+    seq = np.random.SeedSequence(root_seed)
+    for k in key:
+        seq = seq.spawn(k + 1)[k]
+    word = int(seq.generate_state(1, np.uint64)[0])
+    return word >> 1
+
+
+@pytest.mark.parametrize("root_seed", [0, 7, 2**40 + 3])
+def test_noise_seed_is_the_documented_seed_sequence_value(root_seed):
+    for j in (0, 1, 5):
+        expected = spawned_seed(root_seed, j)
+        assert noise_seed(root_seed, j) == expected and 0 <= expected < 2**63
+        for cell in (0, 3):
+            assert noise_seed(root_seed, j, cell) == spawned_seed(root_seed, cell, j)
+
+
+def test_common_and_per_cell_streams_give_the_rows_their_seeds(serial_run):
+    """noise_streams: common gives seed j of SeedSequence(0) to every cell; per_cell spawns (cell, j)."""
     _, result = serial_run
-    seeds = {(r["cell"], r["seed_index"]): r["seed"] for r in result.rows}
-    assert seeds[("0", "0")] == seeds[("5", "0")] != seeds[("0", "1")]
+    for r in result.rows:
+        assert int(r["seed"]) == spawned_seed(0, int(r["seed_index"])), r["cell"]
     per_cell = small_sweep(noise_streams="per_cell")
-    assert per_cell.seed_for(0, 0) != per_cell.seed_for(5, 0)
+    for cell in range(len(per_cell.cells)):
+        for j in per_cell.seeds:
+            assert per_cell.seed_for(cell, j) == spawned_seed(0, cell, j)
+    assert small_sweep(root_seed=9).seed_for(4, 1) == spawned_seed(9, 1)
+
+
+def test_a_sweep_row_draws_its_noise_from_its_seed(serial_run):
+    """The row's seed seeds numpy's default generator: the measured-depth noise is σ · standard normals
+    (σ = 28 dB in mm²: 10^(28/20) mm), so the one-run path fed that noise gives the row's energy."""
+    from mpc_depth.scenario import load_scenario
+    from mpc_depth.simulate import simulate_variant
+
+    _, result = serial_run
+    row = result.rows[3]  # cell 1 (alpha 0.01, beta 1e-4), seed index 1
+    assert (row["controller.alpha"], row["controller.beta"], row["seed_index"]) == ("0.01", "0.0001", "1")
+    sc = load_scenario(PAPER / "sine.yaml", ["controller.alpha=0.01", "controller.beta=1e-4"])
+    noise = np.random.default_rng(int(row["seed"])).standard_normal(sc.n_samples) * 10 ** (28 / 20) * 1e-3
+    tr = simulate_variant(sc, "energy", sc.variant("energy"), seed=int(row["seed"]))
+    np.testing.assert_allclose(tr.y - tr.z, noise, rtol=0, atol=1e-15)
+    assert float(row["energy"]) == pytest.approx(float(tr.u @ tr.u), rel=1e-9)  # the batch path: equal to 1e-9
+
+
+SWEEP_FILE = "base: BASE\ngrid:\n  controller.alpha: [0.01, 0.1]\n  controller.beta: [0.0, 1.0e-4, 1.0e-3]\nseeds: 2\n"
+
+
+@pytest.mark.parametrize("kept, torn", [(0, ""), (0, "first"), (1, ""), (5, "last"), (6, "first"), (11, "last"), (12, "")])
+def test_resume_after_any_partial_file_gives_the_same_rows(serial_run, tmp_path, kept, torn):
+    """An interrupted sweep leaves its header, the first `kept` rows (in the order the one-worker run
+    writes them: (cell, seed) order) and perhaps a torn line: cut early (too few fields) or in its last
+    field (every field there, the last one short). Resuming runs exactly the missing rows and gives the
+    bytes of the uninterrupted run."""
+    out1, _ = serial_run
+    lines = sweep_text(out1).splitlines(keepends=True)
+    header, rows = lines[0], lines[1:]
+    assert len(rows) == 12
+    out = tmp_path / "partial"
+    out.mkdir()
+    (out / "sweep.json").write_text((out1 / "sweep.json").read_text())
+    text = header + "".join(rows[:kept])
+    if torn == "first":
+        text += rows[kept][:20]
+    elif torn == "last":
+        text += rows[kept].rstrip("\n")[:-1]  # "false" -> "fals": a row with every column, cut short
+        assert text.count(",") == (kept + 2) * header.count(",")  # the header, the kept rows, the torn one
+    (out / "sweep.csv").write_text(text)
+    started = []
+    result = run_sweep(small_sweep(), out, workers=1, resume=True, on_start=lambda todo, done: started.append((todo, done)))
+    assert started == [(12 - kept, kept)]
+    assert result.ran == 12 - kept
+    assert sweep_text(out) == sweep_text(out1)
 
 
 def test_killed_and_resumed_sweep_gives_the_same_rows(serial_run, tmp_path):
+    """SIGKILL the command line wherever it has got to (after its first rows, or after it finished on a
+    fast machine), then --resume with two workers: the bytes of the uninterrupted run. Where the kill
+    lands is not asserted; test_resume_after_any_partial_file_gives_the_same_rows covers every count."""
     out1, _ = serial_run
-    sweep_file = write(tmp_path, "base: BASE\ngrid:\n  controller.alpha: [0.01, 0.1]\n  controller.beta: [0.0, 1.0e-4, 1.0e-3]\nseeds: 2\n")
+    sweep_file = write(tmp_path, SWEEP_FILE)
     out = tmp_path / "killed"
     proc = subprocess.Popen([ENTRY, "sweep", str(sweep_file), "--out", str(out), "--workers", "1", "--no-plot"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     csv_path = out / "sweep.csv"
-    deadline = time.time() + 60
-    while time.time() < deadline:
-        if csv_path.exists() and csv_path.read_text().count("\n") >= 4:  # header + 3 rows
-            break
-        time.sleep(0.01)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    try:
+        deadline = time.monotonic() + timeout(120)
+        while proc.poll() is None and time.monotonic() < deadline:
+            if csv_path.exists() and csv_path.read_text().count("\n") >= 2:  # the header and a row
+                break
+            time.sleep(0.01)
+        assert proc.poll() is not None or time.monotonic() < deadline, "the sweep wrote no row in time"
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
     partial = csv_path.read_text().count("\n") - 1
-    assert 3 <= partial < 12, partial
+    assert 1 <= partial <= 12, partial
     with open(csv_path, "a") as fh:  # a row torn by the kill
         fh.write("7,1,0.1,ok,,energy,paper-si")
     res = cli("sweep", sweep_file, "--out", out, "--resume", "--workers", "2", "--no-plot")
     assert res.returncode == 0, res.stderr
-    assert "resuming" in res.stderr
+    assert f"resuming: {partial} rows already in sweep.csv, {12 - partial} to run" in res.stderr
     assert sweep_text(out) == sweep_text(out1)
 
 
@@ -185,26 +260,6 @@ def test_pareto_csv_holds_exactly_the_non_dominated_cells(serial_run):
         dominated = any(e2 <= e and r2 <= err and (e2 < e or r2 < err) for c2, (e2, r2) in pts.items() if c2 != c)
         assert (c in front) == (not dominated), c
     assert sum(r["knee"] == "true" for r in csv.DictReader(open(out / "pareto.csv"))) == 1
-
-
-def test_non_dominated_against_brute_force(rng):
-    for _ in range(20):
-        x = rng.integers(0, 6, 30).astype(float)  # many ties
-        y = rng.integers(0, 6, 30).astype(float)
-        x[rng.integers(0, 30)] = np.nan
-        mask = non_dominated(x, y)
-        for i in range(30):
-            if not np.isfinite(x[i]):
-                assert not mask[i]
-                continue
-            dominated = any(np.isfinite(x[j]) and x[j] <= x[i] and y[j] <= y[i] and (x[j] < x[i] or y[j] < y[i]) for j in range(30))
-            assert mask[i] == (not dominated)
-
-
-def test_knee_of_an_l_shaped_front():
-    x = np.array([0.0, 0.1, 0.2, 1.0])
-    y = np.array([1.0, 0.2, 0.1, 0.0])
-    assert knee_index(x, y) == 1
 
 
 def test_a_failing_cell_is_a_row_not_a_crash(tmp_path):

@@ -26,7 +26,8 @@ def test_tune_on_the_sine_meets_the_budget(sine_tuned):
     c = res.choice
     assert c is not None and c.feasible and c.beta > 0 and c.alpha == 0.01
     sc = load_scenario(PAPER / "sine.yaml", res.overrides)
-    rows = [{r["controller"]: r for r in run_scenario(sc, seed=s).rows}["energy"] for s in res.noise_seeds]
+    runs = [{r["controller"]: r for r in run_scenario(sc, seed=s).rows} for s in res.noise_seeds]
+    rows = [run["energy"] for run in runs]
     measured = float(np.mean([r["mean_abs_error"] for r in rows]))
     assert measured <= 0.05
     assert measured == pytest.approx(c.error_mean, rel=1e-9)
@@ -38,8 +39,14 @@ def test_tune_on_the_sine_meets_the_budget(sine_tuned):
     assert not nearest.feasible and nearest.beta / c.beta < 1.02
     # the paper's β = 1e-4 breaks this budget (0.0546 m); β = 0 is the reference
     assert res.reference.beta == 0.0 and res.reference.error_mean < 0.035
+    # the saving against β = 0 (the sine's conventional variant: same α), measured again on the same seeds:
+    # eq. 29 on the mean energies of the two re-measured loops
+    e_choice = float(np.mean([run["energy"]["energy"] for run in runs]))
+    e_reference = float(np.mean([run["conventional"]["energy"] for run in runs]))
+    assert [run["conventional"]["beta"] for run in runs] == [0.0] * len(runs)
+    assert res.reference.energy_mean == pytest.approx(e_reference, rel=1e-9)
+    assert res.saved_pct == pytest.approx(100 * (e_reference - e_choice) / e_reference, rel=1e-8)
     assert 15.0 < res.saved_pct < 25.0
-    assert res.saved_pct == pytest.approx(100 * (1 - c.energy_mean / res.reference.energy_mean), rel=1e-12)
 
 
 def test_the_choice_has_the_least_energy_of_the_points_in_budget(sine_tuned):
