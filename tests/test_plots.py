@@ -13,6 +13,48 @@ from test_cli import cli
 pytest.importorskip("matplotlib")
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+# matplotlib's tab:blue and tab:orange: the first two variants' colours
+VARIANT_RGB = [(0x1F / 255, 0x77 / 255, 0xB4 / 255), (0xFF / 255, 0x7F / 255, 0x0E / 255)]
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every matplotlib Figure saved during the test, captured as it is saved (the plotted objects)."""
+    from matplotlib.figure import Figure
+
+    saved = []
+    original = Figure.savefig
+
+    def capture(self, *args, **kwargs):
+        saved.append(self)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", capture)
+    return saved
+
+
+def assert_png(path: Path, size=(1275, 1350), colours=VARIANT_RGB, ink=(0.03, 0.6)):
+    """A PNG of `size` pixels (rows, columns) that shows a figure: the fraction of its pixels that are
+    not white lies within `ink` (a blank canvas has none, a flooded one most), and each of `colours`
+    (a plotted line's) covers at least 200 pixels."""
+    import matplotlib.image as mpimg
+
+    assert path.is_file() and path.read_bytes()[:8] == PNG_MAGIC
+    img = mpimg.imread(path)[..., :3]
+    assert img.shape[:2] == size
+    inked = np.any(img < 0.95, axis=-1).mean()
+    assert ink[0] < inked < ink[1], inked
+    for rgb in colours:
+        near = np.all(np.abs(img - np.array(rgb)) < 0.06, axis=-1).sum()
+        assert near >= 200, (rgb, near)
+
+
+def line_data(ax):
+    return [(np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)) for line in ax.lines]
+
+
+def spans(ax):
+    return sorted((round(p.get_x(), 9), round(p.get_x() + p.get_width(), 9)) for p in ax.patches)
 
 
 @pytest.fixture(scope="module")
@@ -89,25 +131,63 @@ def test_read_trajectory_csv_names_a_bad_cell(tmp_path, step_result):
         read_trajectory_csv(path)
 
 
-def assert_png(path: Path):
-    assert path.is_file() and path.stat().st_size > 20_000
-    assert path.read_bytes()[:8] == PNG_MAGIC
-
-
-def test_plot_run_writes_the_figure(run_dir):
+def test_plot_run_draws_the_run(run_dir, step_result, figures):
+    """The figure of the paper's step through matplotlib's objects: (a) each variant's true depth and the
+    dashed reference, (b) r − y and r − z with the steady windows of Table 3 shaded and the axis zoomed
+    onto their errors, (c) each u with dashed lines at ±16 N; titles and legend from run.json."""
     from mpc_depth.plots import plot_run
 
     written = plot_run(run_dir)
     assert written == [run_dir / "trajectory.png"]
+    (fig,) = figures
+    ax_z, ax_e, ax_u = fig.axes[:3]
+    assert [ax.get_ylabel() for ax in (ax_z, ax_e, ax_u)] == ["depth (m)", "error (m)", "input u (N)"]
+    assert ax_u.get_xlabel() == "time (s)"
+    trs = list(step_result.trajectories.values())
+    t, r = trs[0].t, trs[0].r
+    depth = line_data(ax_z)
+    assert len(depth) == 3
+    for (x, y), tr in zip(depth, trs):
+        np.testing.assert_allclose(x, t, atol=1e-12)
+        np.testing.assert_allclose(y, tr.z, atol=1e-12)
+    np.testing.assert_allclose(depth[2][1], r, atol=1e-12)
+    assert ax_z.lines[2].get_linestyle() == "--" and ax_z.lines[2].get_color() == "black"
+    errors = line_data(ax_e)
+    for i, tr in enumerate(trs):
+        np.testing.assert_allclose(errors[i][1], r - tr.y, atol=1e-12)
+        np.testing.assert_allclose(errors[2 + i][1], r - tr.z, atol=1e-12)
+    assert spans(ax_e) == [(20.0, 200.0), (220.0, 400.0)]  # the error window [0, 400) is the whole run
+    # the transients (1 m) would flatten the steady errors: the axis holds the largest steady |error| with
+    # 15 % room, rounded up on the 1-1.5-2-2.5-3-4-5-6-8 ladder (at most a factor 1.5 more)
+    steady = ((t >= 20) & (t < 200)) | ((t >= 220) & (t < 400))
+    level = max(np.abs(r - getattr(tr, k))[steady].max() for tr in trs for k in ("y", "z"))
+    low, high = ax_e.get_ylim()
+    assert low == -high and 1.15 * level <= high <= 1.5 * 1.15 * level
+    inputs = line_data(ax_u)
+    for (_, u), tr in zip(inputs, trs):
+        np.testing.assert_allclose(u, tr.u, atol=1e-12)
+    assert sorted(float(y[0]) for _, y in inputs[2:]) == [-16.0, 16.0]
+    assert ax_u.get_ylim() == pytest.approx((-18.4, 18.4))  # 1.15 u_max
+    assert ax_u.get_xlim() == pytest.approx((t[0], t[-1]))
+    assert fig._suptitle.get_text().startswith("paper-step\n") and "(seed 0)" in fig._suptitle.get_text()
+    legend = [x.get_text() for x in fig.legends[0].get_texts()]
+    rows = {row["controller"]: row for row in step_result.rows}
+    assert legend[:3] == ["reference r", f"conventional (Σu² {rows['conventional']['energy']:,.0f} N²)",
+                          f"energy (Σu² {rows['energy']['energy']:,.0f} N², −{rows['energy']['reduction_pct']:.1f} %)"]
+    assert "±u_max = 16 N" in legend and "steady window" in legend
     assert_png(written[0])
 
 
-def test_plot_run_without_run_json(tmp_path, step_result):
+def test_plot_run_without_run_json(tmp_path, step_result, figures):
     from mpc_depth.plots import plot_run
 
     folder = write_run(tmp_path / "bare", step_result, timing=True, meta=False)
     (png,) = plot_run(folder)
     assert_png(png)
+    (fig,) = figures
+    ax_e, ax_u = fig.axes[1], fig.axes[2]
+    assert spans(ax_e) == [] and len(ax_u.lines) == 2  # no windows and no limit lines without run.json
+    assert fig._suptitle.get_text() == "bare"
 
 
 def test_plot_run_missing_pieces(tmp_path):
@@ -119,7 +199,7 @@ def test_plot_run_missing_pieces(tmp_path):
         plot_run(tmp_path)
 
 
-def test_plot_trajectories_with_per_variant_limits(tmp_path):
+def test_plot_trajectories_with_per_variant_limits(tmp_path, figures):
     from mpc_depth.plots import plot_trajectories
 
     t = np.linspace(0.0, 10.0, 61)
@@ -129,7 +209,17 @@ def test_plot_trajectories_with_per_variant_limits(tmp_path):
     out = plot_trajectories(t, r, variants, title="synthetic", u_max={"a": 1.0, "b": 2.0},
                             error_window=(2.0, 10.0), steady_windows=[(2.0, 5.0)], path=tmp_path / "f.png")
     assert out == tmp_path / "f.png"
-    assert out.read_bytes()[:8] == PNG_MAGIC
+    assert_png(out)
+    (fig,) = figures
+    ax_z, ax_e, ax_u = fig.axes[:3]
+    np.testing.assert_allclose(ax_z.lines[0].get_ydata(), r * 0.9)
+    np.testing.assert_allclose(ax_z.lines[1].get_ydata(), r * 0.8)
+    # one pair of limit lines per variant, in the variant's colour; the axis spans the larger with 15 % room
+    limits = sorted((float(line.get_ydata()[0]), line.get_color()) for line in ax_u.lines[2:])
+    assert limits == [(-2.0, "tab:orange"), (-1.0, "tab:blue"), (1.0, "tab:blue"), (2.0, "tab:orange")]
+    assert ax_u.get_ylim() == pytest.approx((-2.3, 2.3))
+    assert spans(ax_e) == [(2.0, 5.0), (2.0, 10.0)]
+    assert fig._suptitle.get_text() == "synthetic"
 
 
 def test_cli_plot(run_dir):
@@ -200,3 +290,54 @@ def test_cli_plot_without_matplotlib_exits_2_with_the_hint(tmp_path, run_dir):
     res = cli("plot", run_dir, env=env)
     assert res.returncode == 2, (res.stdout, res.stderr)
     assert "pip install 'mpc-depth[plot]'" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_pareto_figure_plots_every_cell_and_the_front(tmp_path, figures):
+    """pareto.png: a scatter of every cell's means, the front joined in red, the knee and the paper's
+    point (α = 0.01, β = 1e-4, a cell here) marked; β colours the cells."""
+    from mpc_depth.plots import plot_pareto
+
+    cells = [(0.01, 0.0, 100.0, 0.02), (0.01, 1e-4, 70.0, 0.03), (0.01, 1e-3, 40.0, 0.06), (0.1, 1e-4, 80.0, 0.05)]
+    summary = [{"cell": i, "controller.alpha": a, "controller.beta": b, "energy_mean": e, "mean_abs_error_mean": err,
+                "runs": 3} for i, (a, b, e, err) in enumerate(cells)]
+    front = [summary[2], summary[1], summary[0]]
+    out = plot_pareto(summary, front, summary[1], x="energy", y="mean_abs_error",
+                      axes=["controller.alpha", "controller.beta"], title="t", path=tmp_path / "p.png")
+    assert out == tmp_path / "p.png"
+    (fig,) = figures
+    ax = fig.axes[0]
+    (scatter,) = ax.collections
+    np.testing.assert_allclose(scatter.get_offsets(), [(e, err) for *_, e, err in cells])
+    np.testing.assert_allclose(scatter.get_array(), [b for _, b, *_ in cells])
+    front_line, knee, paper = ax.lines
+    np.testing.assert_allclose(front_line.get_xdata(), [40.0, 70.0, 100.0])
+    np.testing.assert_allclose(front_line.get_ydata(), [0.06, 0.03, 0.02])
+    assert (knee.get_xdata()[0], knee.get_ydata()[0]) == (70.0, 0.03)
+    assert (paper.get_xdata()[0], paper.get_ydata()[0]) == (70.0, 0.03)
+    assert ax.get_xlabel() == "energy Σu² (N²)" and ax.get_ylabel() == "mean |error|, measured depth (m)"
+    assert "mean over 3 seeds" in ax.get_title()
+    labels = [x.get_text() for x in ax.get_legend().get_texts()]
+    assert labels[1] == "Pareto front (3 cells)" and labels[2] == "knee: alpha=0.01, beta=0.0001"
+    assert_png(out, size=(900, 1200), colours=[(0xD6 / 255, 0x27 / 255, 0x28 / 255)])  # the front: tab:red
+
+
+def test_stability_figure_maps_both_radii(tmp_path, paper_model, figures):
+    """stability.png: the eq. 26 radius and the full loop's over α × β as colour meshes whose cells hold
+    the grid's values, with the paper's point starred."""
+    from mpc_depth.plots import plot_stability
+    from mpc_depth.stability import stability_grid
+
+    alphas, betas = np.linspace(0.01, 0.5, 4), np.linspace(0.0, 0.05, 3)
+    grid = stability_grid(paper_model, 80, 8, alphas, betas)
+    plot_stability(tmp_path / "s.png", grid, title="map")
+    (fig,) = figures
+    panels = [ax for ax in fig.axes if ax.collections and ax.get_xlabel()]
+    assert len(panels) == 2
+    for ax, key in zip(panels, ("eq26_radius", "full_loop_radius")):
+        mesh = ax.collections[0]
+        np.testing.assert_allclose(np.asarray(mesh.get_array()).reshape(3, 4), grid[key].T, rtol=1e-15)
+        assert ax.get_xlim() == pytest.approx((0.0, 0.5 + 0.5 * (0.5 - 0.01) / 3))
+        star = ax.lines[0]
+        assert (star.get_xdata()[0], star.get_ydata()[0]) == (0.01, 1e-4) and star.get_marker() == "*"
+    assert fig._suptitle.get_text() == "map"
+    assert_png(tmp_path / "s.png", size=(810, 1950), colours=[], ink=(0.3, 0.9))  # two filled maps

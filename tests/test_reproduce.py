@@ -63,5 +63,7 @@ def test_reproduce_command(tmp_path):
     assert "Table 3" in res.stdout and "published values lie within" in res.stdout
     rows = list(csv.DictReader(open(tmp_path / "rep" / "tables.csv")))
     assert len(rows) == 61 and {"published", "mean", "std", "within_2std"} <= set(rows[0])
+    from test_plots import assert_png
+
     for name in ("step", "sine", "triangle"):
-        assert (tmp_path / "rep" / "figures" / name / "trajectory.png").stat().st_size > 10_000
+        assert_png(tmp_path / "rep" / "figures" / name / "trajectory.png")

@@ -310,8 +310,9 @@ def test_cli_small_grid_default_scenario(tmp_path, paper_model):
     np.testing.assert_allclose(got[:, 0], grid["eq26_radius"].ravel(), rtol=1e-12)
     np.testing.assert_allclose(got[:, 1], grid["full_loop_radius"].ravel(), rtol=1e-12)
     assert all(r["stable"] == "true" for r in rows)
-    png = out / "stability.png"
-    assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from test_plots import assert_png
+
+    assert_png(out / "stability.png", size=(810, 1950), colours=[], ink=(0.3, 0.9))  # two filled maps
 
 
 def test_cli_scenario_overrides_and_no_plot(tmp_path, paper_model):
