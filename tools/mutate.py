@@ -1,0 +1,383 @@
+"""A small mutation pass over the numerical core: plausible single-line bugs, one at a time.
+
+Each mutant replaces one exact snippet of one line of a module (the snippet must occur exactly once),
+runs the tests that cover that module, and counts the mutant caught when they fail. The module is
+restored from git after every mutant (`git checkout -- FILE`), and its compiled bytecode removed so
+that no stale .pyc is imported. Mutants the suite cannot tell from the original (same behaviour) are
+listed in EQUIVALENT with the reason; they are reported apart and not counted against the score.
+
+    nice -n 19 .venv/bin/python tools/mutate.py              # all mutants, a table and the score
+    .venv/bin/python tools/mutate.py --check                 # only check that every mutant applies
+    nice -n 19 .venv/bin/python tools/mutate.py -k qp -k plant --json out.json
+
+It refuses to run when a target module has uncommitted changes (it restores modules from git).
+Not part of CI: it takes about half an hour on two cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+
+
+@dataclass(frozen=True)
+class Mutant:
+    path: str  # relative to the repository root
+    old: str  # an exact snippet, occurring once in the file
+    new: str
+    what: str  # the bug it stands for
+
+
+def m(module: str, old: str, new: str, what: str) -> Mutant:
+    path = f"mpc_depth/{module}.py" if "/" not in module else f"mpc_depth/{module}"
+    return Mutant(path, old, new, what)
+
+
+MUTANTS: list[Mutant] = [
+    # --- model.py: eq. 27 linearised, exact ZOH --------------------------------------------------------
+    m("model", "self.linear_damping + 2.0 * self.quadratic_damping", "self.linear_damping + self.quadratic_damping",
+      "linearisation at speed without the factor 2 of d/dv (d2 |v| v)"),
+    m("model", "[0.0, -damping / self.mass]]", "[0.0, damping / self.mass]]", "damping with the wrong sign"),
+    m("model", "b_c = np.array([[0.0], [1.0 / self.mass]])", "b_c = np.array([[1.0 / self.mass], [0.0]])",
+      "the input drives the depth, not the velocity"),
+    m("model", "block[:n, n:] = b_c", "block[n:, :n] = b_c.T", "B placed below A in the ZOH block"),
+    m("model", "phi = expm(block * sample_time)", "phi = expm(block) * sample_time", "sample time outside expm"),
+    m("model", "return phi[:n, :n], phi[:n, n:]", "return phi[:n, :n], b_c * sample_time", "Euler B instead of ZOH"),
+    m("model", "C=np.array([[1.0, 0.0]])", "C=np.array([[0.0, 1.0]])", "velocity measured instead of depth"),
+    m("model", "zoh(*vehicle.continuous(velocity), sample_time)", "zoh(*vehicle.continuous(), sample_time)",
+      "linearisation point ignored"),
+    # --- prediction.py: S_u, S_x, I_c, I_Δ (eqs. 6, 15-17) --------------------------------------------
+    m("prediction", "if not (1 <= m <= p):", "if not (1 <= m < p):", "m = p refused"),
+    m("prediction", "powers[i] = (C @ a_pow).ravel()", "powers[i] = (C @ a_pow @ A).ravel()", "S_x one power too high"),
+    m("prediction", "markov[i] = (C @ a_pow @ B).item()", "markov[i] = (C @ a_pow @ A @ B).item()",
+      "Markov parameters one power too high"),
+    m("prediction", "step_resp = np.cumsum(markov)", "step_resp = markov", "S_u from impulse instead of step response"),
+    m("prediction", "S_x = np.cumsum(powers, axis=0)", "S_x = powers", "S_x without the running sum"),
+    m("prediction", "S_u[j:, j] = step_resp[: p - j]", "S_u[j:, j] = step_resp[j:]", "S_u columns shifted wrongly"),
+    m("prediction", "I_c=np.ones((p, 1))", "I_c=np.zeros((p, 1))", "I_c forgotten"),
+    m("prediction", "I_delta=np.tril(np.ones((m, m)))", "I_delta=np.triu(np.ones((m, m)))", "I_Δ upper instead of lower"),
+    # --- qp.py: H, q, bounds, closed form (eqs. 19-23) ----------------------------------------------------
+    m("qp", "alpha**2 * np.eye(m)", "alpha * np.eye(m)", "ΔU weighted by α instead of α²"),
+    m("qp", "beta * I_d.T @ I_d)", "beta * I_d @ I_d.T)", "energy term of H transposed"),
+    m("qp", "H = 0.5 * (H + H.T)", "H = 0.5 * (H + H)", "symmetrisation dropped"),
+    m("qp", "Q_x=2.0 * S_u.T @ S_x,", "Q_x=-2.0 * S_u.T @ S_x,", "sign of the Δx term of q"),
+    m("qp", "q_y=2.0 * S_u.T @ I_c.ravel(),", "q_y=S_u.T @ I_c.ravel(),", "factor 2 lost in the y term"),
+    m("qp", "Q_r=-2.0 * S_u.T,", "Q_r=2.0 * S_u.T,", "sign of the reference term"),
+    m("qp", "q_u=2.0 * beta * I_d.T @ ones_m,", "q_u=2.0 * beta * I_d @ ones_m,", "I_Δ instead of I_Δᵀ in F (eq. 21)"),
+    m("qp", "q_u=2.0 * beta * I_d.T @ ones_m,", "q_u=2.0 * alpha * I_d.T @ ones_m,", "α instead of β in F"),
+    m("qp", "self.q_u * (u_prev - self.u_trim)\n        if", "self.q_u * (u_prev + self.u_trim)\n        if",
+      "trim with the wrong sign in linear_term"),
+    m("qp", "return q - self.q_y * float(reference)", "return q + self.q_y * float(reference)",
+      "held reference with the wrong sign"),
+    m("qp", "np.array((dx0, dx1, y - r, u_prev - self.u_trim))", "np.array((dx0, dx1, r - y, u_prev - self.u_trim))",
+      "held error with the wrong sign on the per-step path"),
+    m("qp", "np.array((dx0, dx1, y - r, u_prev - self.u_trim))", "np.array((dx1, dx0, y - r, u_prev - self.u_trim))",
+      "Δz and Δv swapped on the per-step path"),
+    m("qp", "ones * (-self.u_max - u_prev)", "ones * (-self.u_max + u_prev)", "lower bound shifted the wrong way"),
+    m("qp", "ones * (self.u_max - u_prev)", "ones * (self.u_max + u_prev)", "upper bound shifted the wrong way"),
+    m("qp", "return -cho_solve(self._chol, q)", "return cho_solve(self._chol, q)", "closed form without the minus"),
+    m("qp", "return float(0.5 * dU @ self.H @ dU + q @ dU)", "return float(dU @ self.H @ dU + q @ dU)",
+      "cost without the ½"),
+    m("qp", "np.eye(self.n_vars)[:, 0])", "np.eye(self.n_vars)[:, 1])", "second move taken as the first"),
+    m("qp", "u=float(row @ self.q_u),", "u=float(row @ self.q_y),", "u(k−1) gain from the y column"),
+    m("qp", "R=row @ self.Q_r,", "R=-row @ self.Q_r,", "preview gain with the wrong sign"),
+    m("qp", "stationarity = np.abs(grad + self.A.T @ lam).max()", "stationarity = np.abs(grad - self.A.T @ lam).max()",
+      "KKT stationarity with the multipliers' sign flipped"),
+    m("qp", "at_lower = Ax <= lower + tol", "at_lower = Ax <= lower - tol", "lower bound never seen active"),
+    m("qp", "float((Ax - upper).max())", "float((upper - Ax).max())", "primal residual of the upper bound inverted"),
+    # --- solvers/ ------------------------------------------------------------------------------------------
+    m("solvers/__init__.py", '"daqp": BackendInfo("daqp", ".daqp_", "DAQPBackend"',
+      '"daqp": BackendInfo("daqp", ".osqp_", "OSQPBackend"', "the registry builds OSQP for daqp"),
+    m("solvers/__init__.py", '"closed": BackendInfo("closed", ".closed", "ClosedForm", "numpy", False',
+      '"closed": BackendInfo("closed", ".closed", "ClosedForm", "numpy", True', "the closed form listed as exact"),
+    m("solvers/__init__.py", "if package_version(info.package) is None:", "if package_version(info.package) is not None:",
+      "installed back-ends refused"),
+    m("solvers/osqp_.py", '"eps_abs": 1e-12,', '"eps_abs": 1e-3,', "OSQP at its loose default tolerance"),
+    m("solvers/osqp_.py", "sp.csc_matrix(np.triu(qp.H)), np.zeros(m)", "sp.csc_matrix(np.tril(qp.H)), np.zeros(m)",
+      "OSQP handed the lower triangle (it reads the upper)"),
+    m("solvers/osqp_.py", "s.update(q=q, l=lower, u=upper)", "s.update(q=q, l=upper, u=lower)", "OSQP bounds swapped"),
+    m("solvers/osqp_.py", "x=np.array(res.x) if ok else None,", "x=np.array(res.x),", "a failed OSQP solve hands on x"),
+    m("solvers/clarabel_.py", "s.update(q=q, b=np.concatenate([upper, -lower]))",
+      "s.update(q=q, b=np.concatenate([upper, lower]))", "Clarabel's lower bound without its sign"),
+    m("solvers/clarabel_.py", "G = np.vstack([qp.A, -qp.A])", "G = np.vstack([qp.A, qp.A])", "Clarabel's cone rows"),
+    m("solvers/daqp_.py", "model.update(f=q, bupper=upper, blower=lower)", "model.update(f=q, bupper=lower, blower=upper)",
+      "DAQP bounds swapped"),
+    m("solvers/daqp_.py", "ok = exitflag == 1 and", "ok = exitflag != 0 and", "DAQP failures counted as solved"),
+    m("solvers/closed.py", "x = self._qp.unconstrained(q)", "x = -self._qp.unconstrained(q)", "closed form negated"),
+    m("solvers/base.py", "return {**defaults, **options}", "return {**options, **defaults}",
+      "defaults override the user's solver options"),
+    m("solvers/base.py", "unknown = sorted(set(options) - allowed)", "unknown = sorted(allowed - set(options))",
+      "unknown options computed backwards"),
+    # --- controller.py ------------------------------------------------------------------------------------
+    m("controller", "            u = u_prev\n", "            u = 0.0\n", "hold applies 0 instead of u(k−1)"),
+    m("controller", "u = self.closed_form_move(dx0, dx1, y, reference, u_prev) + u_prev",
+      "u = self.closed_form_move(dx0, dx1, y, reference, u_prev)", "fallback applies Δu instead of u"),
+    m("controller", "+ self._gu * (u_prev - self.u_trim))\n            u_max",
+      "+ self._gu * u_prev)\n            u_max", "the hot path ignores u_trim"),
+    m("controller", "u = u_max if u > 0 else -u_max", "u = u_max", "clipping a negative input to +u_max"),
+    m("controller", "clipped = u > u_max or u < -u_max", "clipped = u > u_max", "negative saturation not clipped"),
+    m("controller", "return -self.u_max, True", "return self.u_max, True", "QP path clips negatives to +u_max"),
+    m("controller", "u, _ = self._clip(u_prev + float(sol.x[0]))", "u, _ = self._clip(float(sol.x[0]))",
+      "QP path applies Δu instead of u"),
+    m("controller", "room = self.u_max - 1e-7", "room = self.u_max + 1e-7", "the plan is never seen on the box"),
+    m("controller", "plan_du = np.cumsum(sol.x)", "plan_du = sol.x", "the plan's inputs without the running sum"),
+    m("controller", "float(self._gR @ reference)", "float(self._gR @ reference[::-1])", "preview reversed"),
+    m("controller", "self._gy * (y - reference) + self._gu * (u_prev - self.u_trim)",
+      "self._gy * (reference - y) + self._gu * (u_prev - self.u_trim)", "closed_form_move error with the wrong sign"),
+    m("controller", 'u_trim=getattr(settings, "u_trim", 0.0)', "u_trim=0.0", "the scenario's u_trim dropped"),
+    m("controller", "u = u_prev + self.closed_form_move(dx0, dx1, y, reference, u_prev)",
+      "u = self.closed_form_move(dx0, dx1, y, reference, u_prev)", "preview path applies Δu instead of u"),
+    m("controller", "self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference)\n",
+      "self._gx0 * dx1 + self._gx1 * dx0 + self._gy * (y - reference)\n", "hot path swaps Δz and Δv"),
+    # --- plant.py: RK4 on eq. 27, noise ----------------------------------------------------------------------
+    m("plant", "self.mass = float(mass) / (1.0 - float(uncertainty))", "self.mass = float(mass) * (1.0 - float(uncertainty))",
+      "uncertainty makes the plant lighter"),
+    m("plant", "if not uncertainty < 1.0:", "if not uncertainty <= 1.0:", "x = 1 accepted (infinite mass)"),
+    m("plant", "        h2 = 0.5 * h\n        h6 = h / 6.0\n        f = float(u) * inv_m",
+      "        h2 = h\n        h6 = h / 6.0\n        f = float(u) * inv_m", "RK4 half step as a full step"),
+    m("plant", "        h6 = h / 6.0\n        f = float(u) * inv_m", "        h6 = h / 3.0\n        f = float(u) * inv_m",
+      "RK4 weights over 3 instead of 6"),
+    m("plant", "a2 = f - (c1 + c2 * (v2 if v2 >= 0.0 else -v2)) * v2",
+      "a2 = f - (c1 + c2 * (v2 if v2 >= 0.0 else v2)) * v2", "|v| lost in one RK4 stage"),
+    m("plant", "v4 = v + h * a3\n            a4 = f -", "v4 = v + h2 * a3\n            a4 = f -", "last RK4 stage at h/2"),
+    m("plant", "z += h6 * (v + 2.0 * (v2 + v3) + v4)\n            v += h6 * (a1 + 2.0 * (a2 + a3) + a4)\n        return z, v\n\n\n    def",
+      "z += h6 * (v + 2.0 * (v2 + v3) + v3)\n            v += h6 * (a1 + 2.0 * (a2 + a3) + a4)\n        return z, v\n\n\n    def",
+      "RK4 depth update with a stage repeated"),
+    m("plant", "v += h6 * (a1 + 2.0 * (a2 + a3) + a4)\n        return z, v\n\n\n    def",
+      "v += h6 * (a1 + 2.0 * (a2 + a3) + a3)\n        return z, v\n\n\n    def", "RK4 velocity update with a stage repeated"),
+    m("plant", "        c2 = self.quadratic_damping * inv_m\n        h = self.sample_time / self.substeps\n        h2 = 0.5 * h\n        h6 = h / 6.0\n        f =",
+      "        c2 = self.quadratic_damping\n        h = self.sample_time / self.substeps\n        h2 = 0.5 * h\n        h6 = h / 6.0\n        f =",
+      "quadratic damping not divided by the mass"),
+    m("plant", "f = float(u) * inv_m", "f = float(u)", "thrust not divided by the mass"),
+    m("plant", "for _ in range(self.substeps):", "for _ in range(self.substeps - 1):", "one RK4 sub-step short"),
+    m("plant", "fm = (fu + forces[2 * i + 1]) * inv_m", "fm = (fu + forces[2 * i]) * inv_m", "mid-step force from the start"),
+    m("plant", "            r = v2 - w\n", "            r = v2 + w\n", "current with the wrong sign in a stage"),
+    m("plant", "a4 = f1 - (c1", "a4 = fm - (c1", "end-of-step force from the middle"),
+    m("plant", "return math.sqrt(10.0 ** (dbw / 10.0)) * 1e-3", "return 10.0 ** (dbw / 10.0) * 1e-3",
+      "noise variance used as its standard deviation"),
+    m("plant", "return rng.normal(0.0, 1.0, n_samples) * float(sigma)", "return rng.normal(0.0, float(sigma), n_samples)",
+      "σ passed to the generator instead of scaling"),
+    m("plant", "return rng.normal(0.0, 1.0, n_samples) * float(sigma)", "return rng.uniform(-1.0, 1.0, n_samples) * float(sigma)",
+      "uniform noise instead of Gaussian"),
+    # --- metrics.py ------------------------------------------------------------------------------------------
+    m("metrics", "return float(u @ u)", "return float(np.abs(u).sum())", "Σ|u| instead of Σu² (eq. 28)"),
+    m("metrics", "100.0 * (baseline_energy - energy_value) / baseline_energy",
+      "100.0 * (baseline_energy - energy_value) / energy_value", "reduction over the variant's energy (eq. 29)"),
+    m("metrics", "(t < b - eps)", "(t <= b - eps)", "windows closed at their end"),
+    m("metrics", "mask |= (t >= a - eps)", "mask &= (t >= a - eps)", "windows intersected instead of joined"),
+    m("metrics", "e = np.abs(np.asarray(error, dtype=float)[mask])", "e = np.asarray(error, dtype=float)[mask]",
+      "signed errors averaged"),
+    m("metrics", "tol = band * abs(after - before)", "tol = band * abs(after)", "settling band of the target depth"),
+    m("metrics", "return float(t[inside[0]] - t_step)", "return float(t[inside[0]])", "settling time from t = 0"),
+    m("metrics", "np.abs(u) >= u_max * (1.0 - rtol)", "np.abs(u) >= u_max", "saturation missed a hair inside"),
+    m("metrics", "err_true = traj.r - traj.z", "err_true = traj.r - traj.y", "true errors on the measured depth"),
+    m("metrics", "mean_s = abs_error_stats(err_meas, steady)[0]", "mean_s = abs_error_stats(err_true, steady)[0]",
+      "steady error on the true depth"),
+    m("metrics", '"max_abs_error": max_m,', '"max_abs_error": mean_m,', "max error column holds the mean"),
+    m("metrics", '"active_fraction": float(np.mean(traj.active))', '"active_fraction": float(np.mean(traj.ok))',
+      "active fraction from the solved flags"),
+    m("metrics", '"solve_time_median_us": float(np.median(st_us))', '"solve_time_median_us": float(np.mean(st_us))',
+      "median solve time as the mean"),
+    m("metrics", '"solve_time_p95_us": float(np.percentile(st_us, 95))', '"solve_time_p95_us": float(np.percentile(st_us, 5))',
+      "p95 as p5"),
+    # --- energy.py ---------------------------------------------------------------------------------------------
+    m("energy", "1.0 / (efficiency * math.sqrt(2.0 * density * disc_area * count))",
+      "1.0 / (efficiency * math.sqrt(density * disc_area * count))", "momentum theory without the 2"),
+    m("energy", "1.0 / (efficiency * math.sqrt(2.0 * density * disc_area * count))",
+      "1.0 / (efficiency * math.sqrt(2.0 * density * disc_area) * count)", "thrusters sharing T: n instead of √n"),
+    m("energy", "* u * np.sqrt(u)", "* u * u", "power as T² instead of |T|^1.5"),
+    m("energy", "duration = u.size * float(sample_time)", "duration = (u.size - 1) * float(sample_time)",
+      "duration one sample short"),
+    m("energy", "total_j = thrust_j + float(hotel_load_w) * duration", "total_j = thrust_j + float(hotel_load_w)",
+      "hotel load as joules, not watts"),
+    m("energy", "endurance = float(battery_wh) / mean_w", "endurance = float(battery_wh) * J_PER_WH / mean_w",
+      "endurance in seconds"),
+    m("energy", '"energy_wh": total_j / J_PER_WH', '"energy_wh": total_j / 1000.0', "Wh as kJ"),
+    m("energy", ".sum() * sample_time)", ".sum())", "power summed without the sample time"),
+    m("energy", "if e < e0 and j > j0:", "if e < e0 or j > j0:", "warning on either change"),
+    # --- estimator.py --------------------------------------------------------------------------------------------
+    m("estimator", "np.outer(self.L, self.C)) @ self.P", "np.outer(self.C, self.L)) @ self.P",
+      "posterior with the outer product transposed"),
+    m("estimator", "x = self.A @ x + self.B * u[k - 1]", "x = self.A @ x + self.B * u[k]", "predicted with u(k)"),
+    m("estimator", "x = x + self.L * (y[k] - self.C @ x)", "x = x + self.L * (self.C @ x - y[k])", "innovation sign"),
+    m("estimator", "h_next = h + a.T @ h @ wa", "h_next = h + a @ h @ wa", "doubling step transposed"),
+    m("estimator", "g = g + a @ wg @ a.T", "g = g + a.T @ wg @ a", "doubling G update transposed"),
+    m("estimator", "w = eye + g @ h", "w = eye + h @ g", "W = I + H G"),
+    m("estimator", "        Q = process_std**2 * np.outer(B, B)\n    R", "        Q = process_std * np.outer(B, B)\n    R",
+      "process noise std as variance"),
+    m("estimator", "R = float(measurement_std) ** 2", "R = float(measurement_std)", "measurement std as variance"),
+    m("estimator", "L = P @ C / (C @ P @ C + R)", "L = P @ C / (C @ P @ C)", "gain without R"),
+    m("estimator", "Aa[:n, n] = B", "Aa[n, :n] = B", "disturbance enters the wrong row"),
+    m("estimator", "Q[n, n] = disturbance_std**2", "Q[n, n] = disturbance_std", "disturbance std as variance"),
+    m("estimator", "P = doubling_dare(A.T, C[:, None], Q, np.array([[R]]))",
+      "P = doubling_dare(A, C[:, None], Q, np.array([[R]]))", "control Riccati equation for the filter"),
+    m("estimator", "return kalman_filter(model, settings.kalman_process_std, settings.kalman_measurement_std,",
+      "return kalman_filter(model, settings.kalman_measurement_std, settings.kalman_process_std,",
+      "process and measurement std swapped"),
+    m("estimator", "tol: float = 1e-13", "tol: float = 1e-3", "Riccati iteration stopped early"),
+    # --- pareto.py -------------------------------------------------------------------------------------------------
+    m("pareto", "values.std(ddof=1)", "values.std(ddof=0)", "population std over seeds"),
+    m("pareto", 'ok = [r for r in group if r["status"] == "ok"]', "ok = list(group)", "failed seeds in the means"),
+    m("pareto", "values = values[np.isfinite(values)]", "values = values", "NaN seeds in the means"),
+    m("pareto", "(0.0 if values.size else math.nan)", "(math.nan if values.size else math.nan)", "std of one seed NaN"),
+    m("pareto", "if y[i] < best_y:", "if y[i] <= best_y:", "equal-error points with more energy kept"),
+    m("pareto", "np.lexsort((y[idx], x[idx]))", "np.lexsort((x[idx], y[idx]))", "front swept in the wrong order"),
+    m("pareto", "dist = np.abs(d[0] * (ys - a[1]) - d[1] * (xs - a[0])) / norm",
+      "dist = (d[0] * (ys - a[1]) - d[1] * (xs - a[0])) / norm", "signed chord distance"),
+    m("pareto", "xs = (x - x.min()) / (np.ptp(x) or 1.0)", "xs = x / (np.ptp(x) or 1.0)", "energy axis not shifted to 0"),
+    m("pareto", "ys = (y - y.min()) / (np.ptp(y) or 1.0)", "ys = (y - y.min()) / (np.ptp(x) or 1.0)",
+      "error axis scaled by the energy span"),
+    m("pareto", 'rows = [{**s, "knee": i == k}', 'rows = [{**s, "knee": i != k}', "knee flag inverted"),
+    m("pareto", "key=lambda s: (_num(s[f\"{x_metric}_mean\"]), _num(s[f\"{y_metric}_mean\"])))",
+      "key=lambda s: (_num(s[f\"{y_metric}_mean\"]), _num(s[f\"{x_metric}_mean\"])))", "front sorted by error"),
+    # --- sweep.py: the seed derivation and resume ----------------------------------------------------------------------
+    m("sweep", "key = (seed_index,) if cell is None else (cell, seed_index)",
+      "key = (seed_index,) if cell is None else (seed_index, cell)", "per-cell spawn key reversed"),
+    m("sweep", "key = (seed_index,) if cell is None else (cell, seed_index)",
+      "key = (seed_index,) if cell is None else (cell + seed_index,)", "per-cell streams collide"),
+    m("sweep", ">> np.uint64(1))", ">> np.uint64(2))", "62-bit seeds"),
+    m("sweep", "generate_state(1, np.uint64)[0]", "generate_state(1, np.uint32)[0]", "32-bit words"),
+    m("sweep", 'cell if self.noise_streams == "per_cell" else None', 'cell if self.noise_streams == "common" else None',
+      "common and per_cell swapped"),
+    m("sweep", 'if not text.endswith("\\n"):  # a row cut short', 'if text.endswith("\\n"):  # a row cut short',
+      "resume drops its last complete row"),
+    m("sweep", 'text = text[: text.rfind("\\n") + 1]', 'text = text[: text.rfind("\\n")]',
+      "torn line cut one character early"),
+    m("sweep", 'if not text.endswith("\\n"):  # a row cut short', 'if False:  # a row cut short',
+      "a torn last line kept"),
+    m("sweep", "for r in reader if len(r) == len(header)]", "for r in reader if r]", "short rows kept"),
+    m("sweep", "if (c, s) not in finished]", "if (c, s) in finished]", "resume reruns the finished rows"),
+    m("sweep", "done = read_rows(csv_path, columns) if resume else []", "done = read_rows(csv_path, columns)[:-1] if resume else []",
+      "resume forgets the last row it read"),
+]
+
+# Mutants that cannot change what any caller sees, with the reason; reported, not scored.
+EQUIVALENT = {
+    "symmetrisation dropped": "S_uᵀS_u + α²I + βI_ΔᵀI_Δ is symmetric to the last bit already (each entry is the same "
+                              "sum in the same order), so ½(H + H) == ½(H + Hᵀ) exactly",
+    "σ passed to the generator instead of scaling": "Generator.normal(0, σ) computes 0 + σ·g for the same standard "
+                                                    "normal g, which equals g·σ to the last bit",
+    "energy axis not shifted to 0": "the distance from the chord is translation invariant: the chord's ends are "
+                                    "shifted with the points",
+    "torn line cut one character early": "the text is split into lines afterwards; dropping the final newline leaves "
+                                         "the same lines",
+}
+
+# the tests that cover each module (stability's CLI tests and sweep's command-line tests left out: slow)
+STABILITY = ["tests/test_stability.py", "-k", "not cli and not import"]
+TESTS = {
+    "model": ["tests/test_model.py", "tests/test_prediction.py", "tests/test_simulate.py"],
+    "prediction": ["tests/test_prediction.py", "tests/test_qp.py", *STABILITY],
+    "qp": ["tests/test_qp.py", "tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_simulate.py", *STABILITY],
+    "solvers": ["tests/test_solvers.py", "tests/test_qp.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
+    "controller": ["tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_estimator.py", "tests/test_simulate.py",
+                   *STABILITY],
+    "plant": ["tests/test_model.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
+    "metrics": ["tests/test_metrics.py", "tests/test_energy.py", "tests/test_simulate.py"],
+    "energy": ["tests/test_energy.py", "tests/test_examples.py", "-k", "not validates"],
+    "estimator": ["tests/test_estimator.py"],
+    "pareto": ["tests/test_pareto.py", "tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
+    "sweep": ["tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
+}
+
+
+def module_of(path: str) -> str:
+    rel = Path(path).relative_to("mpc_depth")
+    return rel.parts[0] if len(rel.parts) > 1 else rel.stem
+
+
+def apply(mutant: Mutant) -> str:
+    """Write the mutant; returns the original text. The snippet must occur exactly once."""
+    path = ROOT / mutant.path
+    text = path.read_text()
+    count = text.count(mutant.old)
+    if count != 1:
+        raise SystemExit(f"{mutant.path}: the snippet for {mutant.what!r} occurs {count} times, expected once")
+    path.write_text(text.replace(mutant.old, mutant.new))
+    drop_bytecode(path)
+    return text
+
+
+def drop_bytecode(path: Path) -> None:
+    for pyc in (path.parent / "__pycache__").glob(f"{path.stem}.*.pyc"):
+        pyc.unlink()
+
+
+def restore(mutant: Mutant) -> None:
+    subprocess.run(["git", "checkout", "--", mutant.path], cwd=ROOT, check=True)
+    drop_bytecode(ROOT / mutant.path)
+
+
+def run_tests(args: list[str], timeout: float) -> tuple[bool, float]:
+    """(caught, seconds): caught when the tests fail, error or hang."""
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    t0 = time.monotonic()
+    try:
+        res = subprocess.run([PY, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *args], cwd=ROOT, env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=timeout)
+        caught = res.returncode != 0
+    except subprocess.TimeoutExpired:
+        caught = True
+    return caught, time.monotonic() - t0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("-k", action="append", default=[], help="only mutants whose module or description contains this")
+    ap.add_argument("--check", action="store_true", help="only check that every mutant applies; run no tests")
+    ap.add_argument("--json", type=Path, help="write the results here")
+    ap.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant before it counts as caught (a hang)")
+    opts = ap.parse_args()
+
+    mutants = [mu for mu in MUTANTS if not opts.k or any(k in module_of(mu.path) or k in mu.what for k in opts.k)]
+    assert len({mu.what for mu in MUTANTS}) == len(MUTANTS), "descriptions must be unique"
+    assert set(EQUIVALENT) <= {mu.what for mu in MUTANTS}
+    dirty = subprocess.run(["git", "status", "--porcelain", "--", *sorted({mu.path for mu in mutants})], cwd=ROOT,
+                           capture_output=True, text=True, check=True).stdout.strip()
+    if dirty and not opts.check:
+        raise SystemExit(f"uncommitted changes in target modules (they are restored from git):\n{dirty}")
+    if opts.check:
+        for mu in mutants:
+            text = (ROOT / mu.path).read_text()
+            if text.count(mu.old) != 1:
+                raise SystemExit(f"{mu.path}: {mu.what!r}: snippet occurs {text.count(mu.old)} times")
+        print(f"{len(mutants)} mutants apply")
+        return 0
+
+    results = []
+    for i, mu in enumerate(mutants, 1):
+        apply(mu)
+        try:
+            caught, seconds = run_tests(TESTS[module_of(mu.path)], opts.timeout)
+        finally:
+            restore(mu)
+        verdict = "caught" if caught else ("equivalent" if mu.what in EQUIVALENT else "SURVIVED")
+        results.append({"path": mu.path, "what": mu.what, "verdict": verdict, "seconds": round(seconds, 1)})
+        print(f"{i:3d}/{len(mutants)} {verdict:10s} {seconds:6.1f} s  {mu.path}: {mu.what}", flush=True)
+
+    scored = [r for r in results if r["verdict"] != "equivalent"]
+    caught = sum(r["verdict"] == "caught" for r in scored)
+    print(f"\n{len(results)} mutants: {caught} caught, {len(scored) - caught} survived, "
+          f"{len(results) - len(scored)} equivalent; score {100 * caught / max(1, len(scored)):.1f} % of the "
+          f"non-equivalent ones")
+    for r in results:
+        if r["verdict"] == "SURVIVED":
+            print(f"  survived: {r['path']}: {r['what']}")
+        elif r["verdict"] == "equivalent":
+            print(f"  equivalent: {r['path']}: {r['what']} ({EQUIVALENT[r['what']]})")
+    if opts.json:
+        opts.json.write_text(json.dumps({"results": results, "caught": caught, "scored": len(scored)}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
