@@ -236,6 +236,8 @@ MUTANTS: list[Mutant] = [
     m("pareto", "xs = (x - x.min()) / (np.ptp(x) or 1.0)", "xs = x / (np.ptp(x) or 1.0)", "energy axis not shifted to 0"),
     m("pareto", "ys = (y - y.min()) / (np.ptp(y) or 1.0)", "ys = (y - y.min()) / (np.ptp(x) or 1.0)",
       "error axis scaled by the energy span"),
+    m("pareto", "return int(np.argmin(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))",
+      "return int(np.argmax(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))", "two-point knee at the far end"),
     m("pareto", 'rows = [{**s, "knee": i == k}', 'rows = [{**s, "knee": i != k}', "knee flag inverted"),
     m("pareto", "key=lambda s: (_num(s[f\"{x_metric}_mean\"]), _num(s[f\"{y_metric}_mean\"])))",
       "key=lambda s: (_num(s[f\"{y_metric}_mean\"]), _num(s[f\"{x_metric}_mean\"])))", "front sorted by error"),
@@ -268,6 +270,9 @@ EQUIVALENT = {
                                                     "normal g, which equals g·σ to the last bit",
     "energy axis not shifted to 0": "the distance from the chord is translation invariant: the chord's ends are "
                                     "shifted with the points",
+    "error axis scaled by the energy span": "the farthest point from the chord through the front's ends does not "
+                                            "depend on how either axis is scaled: scaling y by c scales every "
+                                            "point's signed distance by the same factor",
     "torn line cut one character early": "the text is split into lines afterwards; dropping the final newline leaves "
                                          "the same lines",
 }
