@@ -117,6 +117,21 @@ def test_the_controller_acts_on_the_filtered_depth(beta):
     assert np.abs(np.array(noisy) - tr.u).max() > 0.1  # the noisy depth would move u by more than 0.1 N
 
 
+def test_run_starts_from_the_given_estimate(paper_model, rng):
+    """KalmanFilter.run from x̂(0|−1) = x0: no prediction before the first measurement, then
+    x̂⁻ = A x̂ + B u(k−1) and x̂ = x̂⁻ + L (y − C x̂⁻), written out here."""
+    kf = kalman_filter(paper_model, 0.5, 0.02512)
+    y, u = rng.normal(size=50) * 0.1 + 1.0, rng.normal(size=50) * 5
+    x = np.array([0.4, -0.05])
+    expected = []
+    for k in range(50):
+        if k:
+            x = kf.A @ x + kf.B * u[k - 1]
+        x = x + kf.L * (y[k] - x[0])
+        expected.append(x)
+    np.testing.assert_allclose(kf.run(y, u, (0.4, -0.05)), expected, rtol=1e-13, atol=1e-15)
+
+
 def test_filter_error_covariance_matches_monte_carlo(paper_model):
     """On the linear model driven by exactly the noise the filter assumes (σ_f = 0.5 N, σ_n = 25 mm),
     the errors' standard deviations over 120,000 samples equal sqrt(diag((I − L C) P)) within 5 %
@@ -140,6 +155,31 @@ def test_filter_error_covariance_matches_monte_carlo(paper_model):
     assert np.abs(err.mean(axis=0)).max() < 0.2 * expected.min()  # unbiased
     # and it beats the raw sensor on the depth by a wide margin
     assert err[:, 0].std() < 0.2 * 0.02512
+
+
+def test_disturbance_filter_covariance_matches_monte_carlo(paper_model):
+    """The filter with the disturbance state on the augmented linear model it assumes: a force noise of
+    σ_f = 0.5 N, a random-walk force d with steps of σ_d = 0.05 N, sensor noise σ_n = 25 mm. Over 60,000
+    samples the errors' standard deviations of z, v and d equal sqrt(diag((I − L C) P)) within 8 % (over
+    seeds 0-5 within 3.2 %; a filter that takes σ_d for its variance is 12-50 % off)."""
+    sf, sd, sn = 0.5, 0.05, 0.02512
+    kf = kalman_filter(paper_model, sf, sn, disturbance=True, disturbance_std=sd)
+    rng = np.random.default_rng(7)
+    n = 60_000
+    A, B = paper_model.A, paper_model.B.ravel()
+    u = 3.0 * np.sin(np.arange(n) / 200.0)
+    w, wd = rng.normal(0.0, sf, n), rng.normal(0.0, sd, n)
+    x, d = np.zeros(2), 0.0
+    truth = np.empty((n, 3))
+    for k in range(n):
+        truth[k] = x[0], x[1], d
+        x = A @ x + B * (u[k] + d + w[k])
+        d += wd[k]
+    y = truth[:, 0] + rng.normal(0.0, sn, n)
+    err = (kf.run(y, u, (0.0, 0.0)) - truth)[1000:]
+    expected = np.sqrt(np.diag(kf.posterior))
+    np.testing.assert_allclose(err.std(axis=0), expected, rtol=0.08)
+    assert np.all(np.abs(err.mean(axis=0)) < 0.2 * expected)
 
 
 def seed_means(path, seeds, overrides=()):

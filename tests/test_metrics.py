@@ -80,3 +80,51 @@ def test_a_step_from_another_depth_settles_as_the_paper_step():
         assert paper[name]["settling_time"] == pytest.approx(samples / 6, rel=1e-12)
         assert rows[name]["energy"] == pytest.approx(paper[name]["energy"], rel=1e-9)
         assert rows[name]["mean_abs_error"] == pytest.approx(paper[name]["mean_abs_error"], rel=1e-9)
+
+
+def hand_trajectory(solve_time_us):
+    from mpc_depth.simulate import Trajectory
+
+    t = np.arange(6.0)  # Tc = 1 s
+    z = np.array([0.0, 0.5, 0.8, 0.95, 1.0, 1.02])
+    y = z + np.array([0.1, -0.1, 0.05, 0.0, -0.02, 0.03])
+    u = np.array([16.0, 16.0, 4.0, -2.0, 0.0, -16.0])
+    ok = np.array([True, True, False, True, True, True])
+    active = np.array([True, False, False, False, False, True])
+    return Trajectory("x", t, np.ones(6), z, np.zeros(6), y, u, np.asarray(solve_time_us, dtype=float) * 1e-6, ok,
+                      np.zeros(6, dtype=int), active, [""] * 6)
+
+
+def test_trajectory_metrics_worked_by_hand():
+    """Six samples, r = 1: r − y = 0.9, 0.6, 0.15, 0.05, 0.02, −0.05 and r − z = 1, 0.5, 0.2, 0.05, 0, −0.02.
+    Error window [1, 5) holds samples 1-4, the steady window [3, 6) samples 3-5."""
+    from mpc_depth.metrics import trajectory_metrics
+
+    m = trajectory_metrics(hand_trajectory([1, 2, 3, 4, 100, 5]), error_window=(1.0, 5.0), steady_windows=[(3.0, 6.0)],
+                           step=(0.0, 0.0, 1.0), band=0.1, u_max=16.0)
+    expected = {
+        "energy": 788.0,  # 3 · 256 + 16 + 4
+        "mean_abs_error": 0.82 / 4, "max_abs_error": 0.6,  # 0.6 + 0.15 + 0.05 + 0.02
+        "mean_abs_error_true": 0.75 / 4, "max_abs_error_true": 0.5,  # 0.5 + 0.2 + 0.05 + 0
+        "mean_abs_error_steady": 0.12 / 3, "mean_abs_error_steady_true": 0.07 / 3,
+        "settling_time": 3.0,  # z = 0.95 is the first within 0.1 of 1
+        "saturated_fraction": 0.5, "active_fraction": 2 / 6, "solver_failures": 1,
+        # solve times sorted 1, 2, 3, 4, 5, 100 µs: median (3 + 4)/2, p95 at rank 0.95 · 5 = 4.75: 5 + 0.75 · 95
+        "solve_time_median_us": 3.5, "solve_time_p95_us": 76.25, "solve_time_max_us": 100.0,
+    }
+    assert set(m) == set(expected)
+    for key, value in expected.items():
+        assert m[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+    # untimed runs (the batch path records NaN): no percentiles of NaN
+    m = trajectory_metrics(hand_trajectory([math.nan] * 6), error_window=(1.0, 5.0), steady_windows=[],
+                           step=None, band=0.1, u_max=16.0)
+    for key in ("solve_time_median_us", "solve_time_p95_us", "solve_time_max_us", "mean_abs_error_steady",
+                "mean_abs_error_steady_true", "settling_time"):
+        assert math.isnan(m[key]), key
+    assert m["mean_abs_error"] == pytest.approx(0.205, rel=1e-12)
+
+
+def test_windows_include_their_start_and_exclude_their_end():
+    t = np.arange(10.0)
+    np.testing.assert_array_equal(np.flatnonzero(window_mask(t, [(2.0, 4.0), (7.0, 8.0)])), [2, 3, 7])
+    np.testing.assert_array_equal(np.flatnonzero(window_mask(t, [(2.0, 4.0), (3.0, 6.0)])), [2, 3, 4, 5])

@@ -92,3 +92,38 @@ def test_default_substeps_are_converged():
 
 def energy_of(traj):
     return float(traj.u @ traj.u)
+
+
+@pytest.mark.parametrize("x", [1.0, 1.5])
+def test_uncertainty_of_one_or_more_is_refused(x):
+    """x scales A_c by (1 − x): at x >= 1 the plant would have no (or a negative) mass M / (1 − x)."""
+    with pytest.raises(ValueError, match=f"expected uncertainty x < 1, found {x}"):
+        HeavePlant(135.0727, 214.9528, -41.8985, 1.0 / 6.0, uncertainty=x)
+
+
+def independent_rk4(z, v, u, mass, d1, d2, h, n):
+    """Classic RK4 on (z, v)' = (v, (u − (d1 + d2 |v|) v) / mass), n steps of h."""
+    def f(x):
+        return np.array([x[1], (u - (d1 + d2 * abs(x[1])) * x[1]) / mass])
+
+    x = np.array([z, v], dtype=float)
+    for _ in range(n):
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+@pytest.mark.parametrize("substeps", [1, 3, 10])
+@pytest.mark.parametrize("uncertainty", [0.0, 0.3])
+def test_plant_step_is_rk4_with_its_substeps(rng, substeps, uncertainty):
+    """One sample of eq. 27 (mass M/(1 − x)) against RK4 written out, with the plant's own number of
+    sub-steps of Tc/n, from states with either sign of velocity."""
+    M, d1, d2, ts = 135.0727, 214.9528, -41.8985, 1.0 / 6.0
+    plant = HeavePlant(M, d1, d2, ts, uncertainty=uncertainty, substeps=substeps)
+    for _ in range(10):
+        z, v, u = rng.normal(), rng.normal() * 0.3, rng.normal() * 10
+        expected = independent_rk4(z, v, u, M / (1 - uncertainty), d1, d2, ts / substeps, substeps)
+        np.testing.assert_allclose(plant.step(z, v, u), expected, rtol=1e-13, atol=1e-15)

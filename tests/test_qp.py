@@ -196,3 +196,38 @@ def test_looser_input_limit_never_raises_the_optimal_cost(pred, u_max, extra, r)
         assert sol.ok
         costs.append(qp.cost(sol.x, q))
     assert costs[1] <= costs[0] + 1e-9 * max(1.0, abs(costs[0]))
+
+
+@pytest.mark.parametrize("u_trim", [0.0, -2.5])
+def test_held_linear_term_is_the_general_one(pred, rng, u_trim):
+    """linear_term_held (the per-step path) against linear_term with the set-point held (a scalar) and
+    as a vector of p equal set-points."""
+    qp = build_qp(pred, 0.01, 1e-4, 16.0, u_trim=u_trim)
+    for _ in range(20):
+        dx0, dx1 = rng.normal(size=2) * [0.02, 0.05]
+        y, r, u_prev = rng.normal(), rng.normal(), rng.normal() * 8
+        held = qp.linear_term_held(dx0, dx1, y, r, u_prev)
+        np.testing.assert_allclose(held, qp.linear_term((dx0, dx1), y, r, u_prev), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(held, qp.linear_term((dx0, dx1), y, np.full(80, r), u_prev), rtol=1e-10, atol=1e-10)
+
+
+def test_kkt_residuals_on_a_box_worked_by_hand():
+    """min (x − c)² on −1 <= x <= 1, one variable (H = 2, q = −2c): at x = 1 the gradient is 2 − 2c, and the
+    multiplier of the upper bound is λ = 2c − 2 (stationarity 2(x − c) + λ = 0), which must be >= 0."""
+    from test_solvers import box_qp
+
+    qp = box_qp(2 * np.eye(1), np.eye(1), 1.0)
+    at_bound = np.array([1.0])
+    right = qp.kkt_residuals(at_bound, np.array([-6.0]), 0.0)  # c = 3: λ = 4, the optimum
+    assert right == {"stationarity": 0.0, "primal": 0.0, "dual_sign": 0.0, "n_active": 1}
+    wrong = qp.kkt_residuals(at_bound, np.array([-1.0]), 0.0)  # c = 0.5: λ = −1 pulls off the bound
+    assert wrong["dual_sign"] == pytest.approx(1.0) and wrong["stationarity"] < 1e-12
+    # at x = −1 the gradient is −2 − 2c and λ = 2 + 2c, which must be <= 0 at the lower bound
+    lower = qp.kkt_residuals(-at_bound, np.array([4.0]), 0.0)  # c = −2: λ = −2, the optimum
+    assert lower["dual_sign"] == 0.0 and lower["stationarity"] < 1e-12 and lower["n_active"] == 1
+    lower_wrong = qp.kkt_residuals(-at_bound, np.array([-1.0]), 0.0)  # c = 0.5: λ = 3 pulls off the bound
+    assert lower_wrong["dual_sign"] == pytest.approx(3.0)
+    outside = qp.kkt_residuals(np.array([1.5]), np.array([-6.0]), 0.0)
+    assert outside["primal"] == pytest.approx(0.5)
+    inside = qp.kkt_residuals(np.array([0.25]), np.array([-1.0]), 0.0)  # c = 0.5, x = 0.25: gradient −0.5, free
+    assert inside["stationarity"] == pytest.approx(0.5) and inside["n_active"] == 0

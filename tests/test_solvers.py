@@ -161,3 +161,16 @@ def test_unknown_solver_option_is_an_error(backend):
 def test_user_options_are_passed_through_unchanged():
     b = make_backend("osqp", {"eps_abs": 1e-3, "rho": 0.5})
     assert b._settings["eps_abs"] == 1e-3 and b._settings["rho"] == 0.5 and b._settings["eps_rel"] == 1e-12
+
+
+FAILING_OPTIONS = {"osqp": {"max_iter": 1, "polishing": False}, "daqp": {"iter_limit": 1}, "clarabel": {"max_iter": 1}}
+
+
+@pytest.mark.parametrize("backend", sorted(FAILING_OPTIONS))
+def test_a_failed_solve_hands_on_no_solution(backend):
+    """A back-end that stops short reports ok=False with its own status and x=None, never a partial x."""
+    H = 2 * np.array([[4.0, 1.0], [1.0, 3.0]])
+    b = make_backend(backend, FAILING_OPTIONS[backend])
+    b.setup(box_qp(H, np.tril(np.ones((2, 2))), 1.0))
+    sol = b.solve(np.array([-40.0, 30.0]), -np.ones(2), np.ones(2))
+    assert not sol.ok and sol.x is None and sol.status not in ("solved", "optimal", "Solved")

@@ -186,12 +186,13 @@ def test_a_sweep_row_draws_its_noise_from_its_seed(serial_run):
 SWEEP_FILE = "base: BASE\ngrid:\n  controller.alpha: [0.01, 0.1]\n  controller.beta: [0.0, 1.0e-4, 1.0e-3]\nseeds: 2\n"
 
 
-@pytest.mark.parametrize("kept, torn", [(0, ""), (0, "first"), (1, ""), (5, "last"), (6, "first"), (11, "last"), (12, "")])
+@pytest.mark.parametrize("kept, torn", [(0, ""), (0, "first"), (1, ""), (5, "last"), (6, "first"), (11, "last"), (12, ""),
+                                        (3, "ended")])
 def test_resume_after_any_partial_file_gives_the_same_rows(serial_run, tmp_path, kept, torn):
     """An interrupted sweep leaves its header, the first `kept` rows (in the order the one-worker run
-    writes them: (cell, seed) order) and perhaps a torn line: cut early (too few fields) or in its last
-    field (every field there, the last one short). Resuming runs exactly the missing rows and gives the
-    bytes of the uninterrupted run."""
+    writes them: (cell, seed) order) and perhaps a torn line: cut early (too few fields), in its last
+    field (every field there, the last one short), or cut early and then ended by a newline (a short
+    row). Resuming runs exactly the missing rows and gives the bytes of the uninterrupted run."""
     out1, _ = serial_run
     lines = sweep_text(out1).splitlines(keepends=True)
     header, rows = lines[0], lines[1:]
@@ -202,6 +203,8 @@ def test_resume_after_any_partial_file_gives_the_same_rows(serial_run, tmp_path,
     text = header + "".join(rows[:kept])
     if torn == "first":
         text += rows[kept][:20]
+    elif torn == "ended":
+        text += rows[kept][:20] + "\n"
     elif torn == "last":
         text += rows[kept].rstrip("\n")[:-1]  # "false" -> "fals": a row with every column, cut short
         assert text.count(",") == (kept + 2) * header.count(",")  # the header, the kept rows, the torn one

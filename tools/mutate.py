@@ -66,6 +66,7 @@ MUTANTS: list[Mutant] = [
     m("prediction", "I_c=np.ones((p, 1))", "I_c=np.zeros((p, 1))", "I_c forgotten"),
     m("prediction", "I_delta=np.tril(np.ones((m, m)))", "I_delta=np.triu(np.ones((m, m)))", "I_Δ upper instead of lower"),
     # --- qp.py: H, q, bounds, closed form (eqs. 19-23) ----------------------------------------------------
+    m("qp", "u_trim=float(u_trim),", "u_trim=0.0,", "build_qp drops the trim"),
     m("qp", "alpha**2 * np.eye(m)", "alpha * np.eye(m)", "ΔU weighted by α instead of α²"),
     m("qp", "beta * I_d.T @ I_d)", "beta * I_d @ I_d.T)", "energy term of H transposed"),
     m("qp", "H = 0.5 * (H + H.T)", "H = 0.5 * (H + H)", "symmetrisation dropped"),
@@ -133,6 +134,8 @@ MUTANTS: list[Mutant] = [
     m("controller", "float(self._gR @ reference)", "float(self._gR @ reference[::-1])", "preview reversed"),
     m("controller", "self._gy * (y - reference) + self._gu * (u_prev - self.u_trim)",
       "self._gy * (reference - y) + self._gu * (u_prev - self.u_trim)", "closed_form_move error with the wrong sign"),
+    m("controller", "lower, upper = qp.bounds(u_prev)", "lower, upper = qp.bounds(0.0)", "QP bounds as if u(k−1) = 0"),
+    m("controller", 'if self.on_failure == "raise":', 'if self.on_failure == "hold":', "hold raises, raise holds"),
     m("controller", 'u_trim=getattr(settings, "u_trim", 0.0)', "u_trim=0.0", "the scenario's u_trim dropped"),
     m("controller", "u = u_prev + self.closed_form_move(dx0, dx1, y, reference, u_prev)",
       "u = self.closed_form_move(dx0, dx1, y, reference, u_prev)", "preview path applies Δu instead of u"),
@@ -157,6 +160,7 @@ MUTANTS: list[Mutant] = [
     m("plant", "        c2 = self.quadratic_damping * inv_m\n        h = self.sample_time / self.substeps\n        h2 = 0.5 * h\n        h6 = h / 6.0\n        f =",
       "        c2 = self.quadratic_damping\n        h = self.sample_time / self.substeps\n        h2 = 0.5 * h\n        h6 = h / 6.0\n        f =",
       "quadratic damping not divided by the mass"),
+    m("plant", "self.substeps = int(substeps)", "self.substeps = 4", "sub-steps fixed at 4"),
     m("plant", "f = float(u) * inv_m", "f = float(u)", "thrust not divided by the mass"),
     m("plant", "for _ in range(self.substeps):", "for _ in range(self.substeps - 1):", "one RK4 sub-step short"),
     m("plant", "fm = (fu + forces[2 * i + 1]) * inv_m", "fm = (fu + forces[2 * i]) * inv_m", "mid-step force from the start"),
@@ -173,6 +177,7 @@ MUTANTS: list[Mutant] = [
     m("metrics", "100.0 * (baseline_energy - energy_value) / baseline_energy",
       "100.0 * (baseline_energy - energy_value) / energy_value", "reduction over the variant's energy (eq. 29)"),
     m("metrics", "(t < b - eps)", "(t <= b - eps)", "windows closed at their end"),
+    m("metrics", "(t < b - eps)", "(t < b + eps)", "windows include their end"),
     m("metrics", "mask |= (t >= a - eps)", "mask &= (t >= a - eps)", "windows intersected instead of joined"),
     m("metrics", "e = np.abs(np.asarray(error, dtype=float)[mask])", "e = np.asarray(error, dtype=float)[mask]",
       "signed errors averaged"),
@@ -194,6 +199,7 @@ MUTANTS: list[Mutant] = [
       "1.0 / (efficiency * math.sqrt(density * disc_area * count))", "momentum theory without the 2"),
     m("energy", "1.0 / (efficiency * math.sqrt(2.0 * density * disc_area * count))",
       "1.0 / (efficiency * math.sqrt(2.0 * density * disc_area) * count)", "thrusters sharing T: n instead of √n"),
+    m("energy", "u = np.abs(np.asarray(u, dtype=float))", "u = np.asarray(u, dtype=float)", "negative thrust without |·|"),
     m("energy", "* u * np.sqrt(u)", "* u * u", "power as T² instead of |T|^1.5"),
     m("energy", "duration = u.size * float(sample_time)", "duration = (u.size - 1) * float(sample_time)",
       "duration one sample short"),
@@ -207,6 +213,9 @@ MUTANTS: list[Mutant] = [
     # --- estimator.py --------------------------------------------------------------------------------------------
     m("estimator", "np.outer(self.L, self.C)) @ self.P", "np.outer(self.C, self.L)) @ self.P",
       "posterior with the outer product transposed"),
+    m("estimator", "x[: len(x0)] = x0", "x[: len(x0)] = 0.0", "initial estimate ignored"),
+    m("estimator", "            if k:\n                x = self.A", "            if True:\n                x = self.A",
+      "a prediction before the first measurement"),
     m("estimator", "x = self.A @ x + self.B * u[k - 1]", "x = self.A @ x + self.B * u[k]", "predicted with u(k)"),
     m("estimator", "x = x + self.L * (y[k] - self.C @ x)", "x = x + self.L * (self.C @ x - y[k])", "innovation sign"),
     m("estimator", "h_next = h + a.T @ h @ wa", "h_next = h + a @ h @ wa", "doubling step transposed"),
@@ -225,6 +234,7 @@ MUTANTS: list[Mutant] = [
       "process and measurement std swapped"),
     m("estimator", "tol: float = 1e-13", "tol: float = 1e-3", "Riccati iteration stopped early"),
     # --- pareto.py -------------------------------------------------------------------------------------------------
+    m("pareto", '"runs": len(group)', '"runs": len(ok)', "runs counts only the ok seeds"),
     m("pareto", "values.std(ddof=1)", "values.std(ddof=0)", "population std over seeds"),
     m("pareto", 'ok = [r for r in group if r["status"] == "ok"]', "ok = list(group)", "failed seeds in the means"),
     m("pareto", "values = values[np.isfinite(values)]", "values = values", "NaN seeds in the means"),
@@ -273,18 +283,20 @@ EQUIVALENT = {
     "error axis scaled by the energy span": "the farthest point from the chord through the front's ends does not "
                                             "depend on how either axis is scaled: scaling y by c scales every "
                                             "point's signed distance by the same factor",
+    "windows closed at their end": "with the end at b − eps (eps = 1e-9 max|t|), t < b − eps and t <= b − eps differ "
+                                   "only for a sample at exactly b − eps",
     "torn line cut one character early": "the text is split into lines afterwards; dropping the final newline leaves "
                                          "the same lines",
 }
 
 # the tests that cover each module (stability's CLI tests and sweep's command-line tests left out: slow)
-STABILITY = ["tests/test_stability.py", "-k", "not cli and not import"]
+STABILITY = ["tests/test_stability.py", "-k", "not test_cli_ and not test_import_does"]
 TESTS = {
     "model": ["tests/test_model.py", "tests/test_prediction.py", "tests/test_simulate.py"],
     "prediction": ["tests/test_prediction.py", "tests/test_qp.py", *STABILITY],
-    "qp": ["tests/test_qp.py", "tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_simulate.py", *STABILITY],
-    "solvers": ["tests/test_solvers.py", "tests/test_qp.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
-    "controller": ["tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_estimator.py", "tests/test_simulate.py",
+    "qp": ["tests/test_qp.py", "tests/test_controller.py", "tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_simulate.py", *STABILITY],
+    "solvers": ["tests/test_solvers.py", "tests/test_qp.py", "tests/test_controller.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
+    "controller": ["tests/test_controller.py", "tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_estimator.py", "tests/test_simulate.py",
                    *STABILITY],
     "plant": ["tests/test_model.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
     "metrics": ["tests/test_metrics.py", "tests/test_energy.py", "tests/test_simulate.py"],

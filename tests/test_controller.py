@@ -1,0 +1,81 @@
+"""EnergyMPC (controller.py): the QP path's first move and its "a bound is active" flag, the QP path's
+closed loop against the closed form where no bound binds, and the checks of its settings."""
+
+import numpy as np
+import pytest
+
+from conftest import EXACT_BACKENDS, PAPER
+from mpc_depth.controller import EnergyMPC
+from mpc_depth.experiment import run_scenario
+from mpc_depth.scenario import load_scenario
+
+
+def controller(paper_model, solver="daqp", **kw):
+    settings = dict(alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0, solver=solver)
+    return EnergyMPC(paper_model, **{**settings, **kw})
+
+
+def plan(ctrl, y, r, u_prev):
+    """The inputs u(k−1) + I_Δ ΔU the unconstrained optimum plans at rest (Δx = 0): −H⁻¹q by numpy."""
+    qp = ctrl.qp
+    q = qp.linear_term(np.zeros(2), y, r, u_prev)
+    return u_prev + np.cumsum(-np.linalg.solve(qp.H, q))
+
+
+def test_a_plan_that_reaches_the_box_is_active(paper_model):
+    """20 cm short of the set-point at u(k−1) = 8 N: the optimum moves straight to the 16 N limit."""
+    ctrl = controller(paper_model)
+    assert plan(ctrl, 0.8, 1.0, 8.0).max() > 16.0  # the unconstrained plan would pass the limit
+    res = ctrl.step(0, 0.0, 0.0, 0.8, 1.0, 8.0)
+    assert res.ok and res.active and res.u == pytest.approx(16.0, abs=1e-9)
+
+
+def test_a_plan_inside_the_box_is_not_active(paper_model):
+    """5 cm short at u(k−1) = 14 N: the plan first eases off, then climbs to 15.77 N, inside the box; so
+    the QP's solution is the unconstrained one and no bound is active, although single moves of the
+    plan (up to 3.9 N) exceed the 2 N of room above u(k−1): it is the running sum that counts."""
+    ctrl = controller(paper_model)
+    inputs = plan(ctrl, 0.95, 1.0, 14.0)
+    assert inputs.max() == pytest.approx(15.7676, abs=1e-3) and inputs.min() > -16.0
+    assert np.diff(np.concatenate([[14.0], inputs])).max() > 2.0
+    res = ctrl.step(0, 0.0, 0.0, 0.95, 1.0, 14.0)
+    assert res.ok and not res.active
+    assert res.u == pytest.approx(inputs[0], abs=1e-6)
+
+
+def test_the_box_is_taken_about_the_previous_input(paper_model):
+    """50 cm too deep at u(k−1) = +14 N: the unconstrained plan falls to −41 N, so the optimum puts u at
+    the lower limit −16 N, a 30 N move (the box is on u = u(k−1) + I_Δ ΔU, not on ΔU)."""
+    ctrl = controller(paper_model)
+    assert plan(ctrl, 1.5, 1.0, 14.0).min() < -40.0
+    res = ctrl.step(0, 0.0, 0.0, 1.5, 1.0, 14.0)
+    assert res.ok and res.active and res.u == pytest.approx(-16.0, abs=1e-9)
+
+
+def test_the_closed_form_is_active_when_it_clips(paper_model):
+    ctrl = controller(paper_model, solver="closed")
+    assert ctrl.step(0, 0.0, 0.0, 0.8, 1.0, 8.0).active
+    res = ctrl.step(0, 0.0, 0.0, 0.95, 1.0, 14.0)
+    assert not res.active and res.u == pytest.approx(plan(ctrl, 0.95, 1.0, 14.0)[0], rel=1e-10)
+
+
+@pytest.mark.parametrize("backend", EXACT_BACKENDS)
+def test_qp_loop_equals_the_closed_form_loop_where_no_bound_binds(backend):
+    """The paper's step scaled to 10 cm, with the sensor noise: the energy-aware loop never reaches
+    ±16 N, so every QP back-end's loop is the closed form's (the box is inactive at every step)."""
+    base = ["reference.levels=[[0.0, 0.1], [200.0, 0.0]]", "compare={energy: {}}", "baseline=energy"]
+    closed = run_scenario(load_scenario(PAPER / "step.yaml", base)).trajectories["energy"]
+    qp = run_scenario(load_scenario(PAPER / "step.yaml", base + [f"controller.solver={backend}"])).trajectories["energy"]
+    assert not closed.active.any() and not qp.active.any() and qp.solver_failures == 0
+    assert np.abs(closed.u).max() > 8.0  # the loop does work
+    np.testing.assert_allclose(qp.u, closed.u, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"on_failure": "retry"}, "on_failure fallback | hold | raise"),
+    ({"u_trim": "auto"}, "u_trim as a finite number"),
+    ({"u_trim": float("nan")}, "u_trim as a finite number"),
+])
+def test_bad_settings_are_refused(paper_model, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        controller(paper_model, **kwargs)
