@@ -9,6 +9,12 @@ listed in EQUIVALENT with the reason; they are reported apart and not counted ag
     nice -n 19 .venv/bin/python tools/mutate.py              # all mutants, a table and the score
     .venv/bin/python tools/mutate.py --check                 # only check that every mutant applies
     nice -n 19 .venv/bin/python tools/mutate.py -k qp -k plant --json out.json
+    nice -n 19 .venv/bin/python tools/mutate.py --auto 150 --seed 0   # a random sample of operator swaps
+
+Besides the hand-written list (MUTANTS), `--auto N` draws N mutants at random from every operator,
+comparison, boolean and small-number token of the same modules (only noise_seed and seed_for in
+sweep.py), one token each: + ↔ −, * ↔ /, < ↔ <=, == ↔ !=, and ↔ or, min ↔ max, True ↔ False, n → n + 1,
+... Nobody picked those, so they check the suite against bugs its author did not think of.
 
 It refuses to run when a target module has uncommitted changes (it restores modules from git).
 Not part of CI: it takes about half an hour on two cores.
@@ -32,9 +38,10 @@ PY = sys.executable
 @dataclass(frozen=True)
 class Mutant:
     path: str  # relative to the repository root
-    old: str  # an exact snippet, occurring once in the file
+    old: str  # an exact snippet, occurring once in the file (or the token at `at`)
     new: str
     what: str  # the bug it stands for
+    at: tuple[int, int] | None = None  # (line, column) of the token, for the generated mutants
 
 
 def m(module: str, old: str, new: str, what: str) -> Mutant:
@@ -272,6 +279,85 @@ MUTANTS: list[Mutant] = [
       "resume forgets the last row it read"),
 ]
 
+# --- generated mutants (--auto) -----------------------------------------------------------------------
+
+AUTO_MODULES = ["model", "prediction", "qp", "solvers/__init__.py", "solvers/base.py", "solvers/closed.py",
+                "solvers/osqp_.py", "solvers/clarabel_.py", "solvers/daqp_.py", "solvers/qpsolvers_.py", "controller",
+                "plant", "metrics", "energy", "estimator", "pareto", "sweep"]
+AUTO_FUNCTIONS = {"mpc_depth/sweep.py": {"noise_seed", "seed_for"}}  # only these functions of these files
+OP_SWAPS = {"+": "-", "-": "+", "*": "/", "/": "*", "**": "*", "//": "/", "<": "<=", "<=": "<", ">": ">=", ">=": ">",
+            "==": "!=", "!=": "==", "+=": "-=", "-=": "+=", "*=": "/=", "|=": "&=", "&=": "|="}
+NAME_SWAPS = {"and": "or", "or": "and", "True": "False", "False": "True", "min": "max", "max": "min"}
+
+
+def _number_mutant(text: str) -> str | None:
+    if "e" in text.lower() or "j" in text.lower() or "_" in text or text.startswith("0x"):
+        return None  # tolerances and sizes: mostly no behaviour to see
+    if "." in text:
+        value = float(text)
+        return "1.0" if value == 0.0 else repr(value * 2)
+    return str(int(text) + 1)
+
+
+def _function_lines(tree, names: set[str]) -> set[int]:
+    import ast
+
+    lines = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name in names:
+            lines.update(range(node.lineno, node.end_lineno + 1))
+    return lines
+
+
+def generated_mutants() -> list[Mutant]:
+    """One mutant per swappable token of the modules (annotations and strings left alone)."""
+    import ast
+    import io
+    import tokenize
+
+    out = []
+    for module in AUTO_MODULES:
+        path = f"mpc_depth/{module}.py" if "/" not in module else f"mpc_depth/{module}"
+        text = (ROOT / path).read_text()
+        tree = ast.parse(text)
+        allowed = _function_lines(tree, AUTO_FUNCTIONS[path]) if path in AUTO_FUNCTIONS else None
+        annotations = set()
+        for node in ast.walk(tree):  # positions inside annotations: `float | None` etc. never run
+            for ann in ([node.annotation] if isinstance(node, (ast.arg, ast.AnnAssign)) and node.annotation else []) + (
+                    [node.returns] if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.returns else []):
+                for sub in ast.walk(ann):
+                    if hasattr(sub, "lineno"):
+                        annotations.add((sub.lineno, sub.col_offset))
+        lines = text.splitlines()
+        seen: dict[tuple, int] = {}
+        for tok in tokenize.generate_tokens(io.StringIO(text).readline):
+            (row, col), _ = tok.start, tok.end
+            if allowed is not None and row not in allowed:
+                continue
+            if tok.type == tokenize.OP:
+                new = OP_SWAPS.get(tok.string)
+            elif tok.type == tokenize.NAME:
+                new = NAME_SWAPS.get(tok.string)
+            elif tok.type == tokenize.NUMBER:
+                new = _number_mutant(tok.string)
+            else:
+                new = None
+            if new is None or (row, col) in annotations:
+                continue
+            mutated = lines[:]
+            mutated[row - 1] = lines[row - 1][:col] + new + lines[row - 1][col + len(tok.string):]
+            try:  # a swap that is not Python (** of a dict unpacking, ...) is no mutant
+                compile("\n".join(mutated), path, "exec")
+            except SyntaxError:
+                continue
+            line = lines[row - 1].strip()
+            key = (path, line, tok.string, new)
+            seen[key] = seen.get(key, 0) + 1
+            what = f"{line}  [{tok.string} -> {new} #{seen[key]}]"
+            out.append(Mutant(path, tok.string, new, what, at=(row, col)))
+    return out
+
+
 # Mutants that cannot change what any caller sees, with the reason; reported, not scored.
 EQUIVALENT = {
     "symmetrisation dropped": "S_uᵀS_u + α²I + βI_ΔᵀI_Δ is symmetric to the last bit already (each entry is the same "
@@ -288,6 +374,9 @@ EQUIVALENT = {
     "torn line cut one character early": "the text is split into lines afterwards; dropping the final newline leaves "
                                          "the same lines",
 }
+
+# generated mutants (by their description) that cannot change what any caller sees, with the reason
+AUTO_EQUIVALENT: dict[str, str] = {}
 
 # the tests that cover each module (stability's CLI tests and sweep's command-line tests left out: slow)
 STABILITY = ["tests/test_stability.py", "-k", "not test_cli_ and not test_import_does"]
@@ -316,6 +405,15 @@ def apply(mutant: Mutant) -> str:
     """Write the mutant; returns the original text. The snippet must occur exactly once."""
     path = ROOT / mutant.path
     text = path.read_text()
+    if mutant.at is not None:
+        lines = text.splitlines(keepends=True)
+        row, col = mutant.at
+        line = lines[row - 1]
+        assert line[col:col + len(mutant.old)] == mutant.old, (mutant.what, line)
+        lines[row - 1] = line[:col] + mutant.new + line[col + len(mutant.old):]
+        path.write_text("".join(lines))
+        drop_bytecode(path)
+        return text
     count = text.count(mutant.old)
     if count != 1:
         raise SystemExit(f"{mutant.path}: the snippet for {mutant.what!r} occurs {count} times, expected once")
@@ -353,11 +451,21 @@ def main() -> int:
     ap.add_argument("--check", action="store_true", help="only check that every mutant applies; run no tests")
     ap.add_argument("--json", type=Path, help="write the results here")
     ap.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant before it counts as caught (a hang)")
+    ap.add_argument("--auto", type=int, metavar="N", help="N generated mutants drawn at random instead of the list")
+    ap.add_argument("--seed", type=int, default=0, help="the draw of --auto")
     opts = ap.parse_args()
 
-    mutants = [mu for mu in MUTANTS if not opts.k or any(k in module_of(mu.path) or k in mu.what for k in opts.k)]
-    assert len({mu.what for mu in MUTANTS}) == len(MUTANTS), "descriptions must be unique"
-    assert set(EQUIVALENT) <= {mu.what for mu in MUTANTS}
+    if opts.auto:
+        import random
+
+        pool = generated_mutants()
+        chosen = random.Random(opts.seed).sample(pool, min(opts.auto, len(pool)))
+        print(f"{len(chosen)} of {len(pool)} generated mutants (seed {opts.seed})", flush=True)
+    else:
+        assert len({mu.what for mu in MUTANTS}) == len(MUTANTS), "descriptions must be unique"
+        assert set(EQUIVALENT) <= {mu.what for mu in MUTANTS} | set(AUTO_EQUIVALENT)
+        chosen = MUTANTS
+    mutants = [mu for mu in chosen if not opts.k or any(k in module_of(mu.path) or k in mu.what for k in opts.k)]
     dirty = subprocess.run(["git", "status", "--porcelain", "--", *sorted({mu.path for mu in mutants})], cwd=ROOT,
                            capture_output=True, text=True, check=True).stdout.strip()
     if dirty and not opts.check:
@@ -365,7 +473,7 @@ def main() -> int:
     if opts.check:
         for mu in mutants:
             text = (ROOT / mu.path).read_text()
-            if text.count(mu.old) != 1:
+            if mu.at is None and text.count(mu.old) != 1:
                 raise SystemExit(f"{mu.path}: {mu.what!r}: snippet occurs {text.count(mu.old)} times")
         print(f"{len(mutants)} mutants apply")
         return 0
@@ -377,7 +485,7 @@ def main() -> int:
             caught, seconds = run_tests(TESTS[module_of(mu.path)], opts.timeout)
         finally:
             restore(mu)
-        verdict = "caught" if caught else ("equivalent" if mu.what in EQUIVALENT else "SURVIVED")
+        verdict = "caught" if caught else ("equivalent" if mu.what in EQUIVALENT or mu.what in AUTO_EQUIVALENT else "SURVIVED")
         results.append({"path": mu.path, "what": mu.what, "verdict": verdict, "seconds": round(seconds, 1)})
         print(f"{i:3d}/{len(mutants)} {verdict:10s} {seconds:6.1f} s  {mu.path}: {mu.what}", flush=True)
 
@@ -390,7 +498,7 @@ def main() -> int:
         if r["verdict"] == "SURVIVED":
             print(f"  survived: {r['path']}: {r['what']}")
         elif r["verdict"] == "equivalent":
-            print(f"  equivalent: {r['path']}: {r['what']} ({EQUIVALENT[r['what']]})")
+            print(f"  equivalent: {r['path']}: {r['what']} ({EQUIVALENT.get(r['what']) or AUTO_EQUIVALENT[r['what']]})")
     if opts.json:
         opts.json.write_text(json.dumps({"results": results, "caught": caught, "scored": len(scored)}, indent=1) + "\n")
     return 0
