@@ -79,3 +79,47 @@ def test_qp_loop_equals_the_closed_form_loop_where_no_bound_binds(backend):
 def test_bad_settings_are_refused(paper_model, kwargs, message):
     with pytest.raises(ValueError, match=message):
         controller(paper_model, **kwargs)
+
+
+@pytest.mark.parametrize("beta, u_trim", [(1e-4, 0.0), (1e-3, 2.5), (0.0, 0.0)])
+def test_preview_closed_form_is_the_first_move_of_the_qp_optimum(paper_model, rng, beta, u_trim):
+    """With reference_preview the closed form's u(k) is u(k−1) + the first entry of −H⁻¹ q, q built from
+    the vector R(k+1) of the next p set-points (eqs. 21-24), here solved by numpy."""
+    ctrl = controller(paper_model, solver="closed", beta=beta, u_trim=u_trim, reference_preview=True, u_max=1e9)
+    qp = ctrl.qp
+    for _ in range(5):
+        dx, y, u_prev = rng.normal(size=2) * [0.02, 0.05], rng.normal(), rng.normal() * 8
+        R = 1.0 + 0.1 * rng.normal(size=80)
+        move = -np.linalg.solve(qp.H, qp.linear_term(dx, y, R, u_prev))[0]
+        assert ctrl.step(0, dx[0], dx[1], y, R, u_prev).u == pytest.approx(u_prev + move, rel=1e-10, abs=1e-10)
+
+
+@pytest.mark.parametrize("solver", ["closed", "daqp"])
+def test_a_small_limit_clips_to_its_sign(paper_model, solver):
+    """u_max = 0.5 N: a demand up gives +0.5, a demand down −0.5, each flagged active."""
+    ctrl = controller(paper_model, solver=solver, u_max=0.5)
+    up, down = ctrl.step(0, 0.0, 0.0, 0.9, 1.0, 0.0), ctrl.step(0, 0.0, 0.0, 1.1, 1.0, 0.0)
+    assert (up.u, up.active) == (pytest.approx(0.5, abs=1e-9), True)
+    assert (down.u, down.active) == (pytest.approx(-0.5, abs=1e-9), True)
+
+
+@pytest.mark.parametrize("u_prev", [16.0, -16.0])
+def test_holding_the_limit_is_not_clipping(paper_model, u_prev):
+    """Conventional MPC (β = 0: no pull on u(k−1)) at rest on its set-point moves by exactly 0, so
+    u(k) = u(k−1) = ±u_max: at the limit, not beyond it, so not clipped."""
+    res = controller(paper_model, solver="closed", beta=0.0).step(0, 0.0, 0.0, 1.0, 1.0, u_prev)
+    assert res.u == u_prev and not res.active
+
+
+def test_from_settings_takes_any_object_with_the_fields(paper_model):
+    """A settings object without u_trim or state (an older caller's) gives the paper's controller: no
+    trim, no filter."""
+    from types import SimpleNamespace
+
+    settings = SimpleNamespace(alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0,
+                               solver="closed", solver_options={}, reference_preview=False, on_failure="fallback")
+    ctrl = EnergyMPC.from_settings(paper_model, settings)
+    assert ctrl.u_trim == 0.0 and ctrl.estimator is None and ctrl.horizon == (80, 8)
+    same = controller(paper_model, solver="closed")
+    args = (0, 0.001, -0.002, 0.97, 1.0, 3.0)
+    assert ctrl.step(*args).u == same.step(*args).u

@@ -238,3 +238,20 @@ def test_kalman_settings_are_validated_and_resolved():
         with pytest.raises(ScenarioError) as info:
             load_scenario(PAPER / "step.yaml", [override])
         assert message in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("args", [(0.0, 0.02512, False, 0.05), (0.5, 0.0, False, 0.05), (0.5, 0.02512, True, 0.0),
+                                  (-0.5, 0.02512, False, 0.05)])
+def test_noise_levels_must_be_positive(paper_model, args):
+    with pytest.raises(ValueError, match="expected positive noise standard deviations"):
+        kalman_filter(paper_model, *args)
+
+
+def test_a_disturbance_std_is_needed_only_with_the_disturbance_state(paper_model):
+    assert kalman_filter(paper_model, 0.5, 0.02512, False, 0.0).n_states == 2
+    from types import SimpleNamespace
+
+    from mpc_depth.estimator import kalman_from_settings
+
+    with pytest.raises(ValueError, match="kalman_measurement_std is not set"):
+        kalman_from_settings(paper_model, SimpleNamespace(kalman_measurement_std=None))

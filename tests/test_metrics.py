@@ -128,3 +128,15 @@ def test_windows_include_their_start_and_exclude_their_end():
     t = np.arange(10.0)
     np.testing.assert_array_equal(np.flatnonzero(window_mask(t, [(2.0, 4.0), (7.0, 8.0)])), [2, 3, 7])
     np.testing.assert_array_equal(np.flatnonzero(window_mask(t, [(2.0, 4.0), (3.0, 6.0)])), [2, 3, 4, 5])
+
+
+def test_a_depth_already_in_the_band_at_the_step_settles_at_once():
+    """The step's own sample counts: at the target from t = 10 s on (sample 60 of 1/6 s), settling 0 s."""
+    t = np.arange(200) / 6.0
+    assert settling_time(t, np.ones(200), (10.0, 0.0, 1.0)) == 0.0
+    assert settling_time(t, np.where(t < 10.0 - 1e-9, 0.0, 1.0), (10.0, 0.0, 1.0)) == 0.0
+
+
+def test_the_saturation_threshold_itself_counts():
+    threshold = 16.0 * (1.0 - 1e-6)
+    assert saturated_fraction(np.array([threshold, -threshold, np.nextafter(threshold, 0.0), 0.0]), 16.0) == 0.5

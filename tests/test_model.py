@@ -45,6 +45,26 @@ def test_linearisation_at_speed_adds_quadratic_damping():
     a_c, _ = veh.continuous(velocity=0.5)
     # d/dv [(d1 + d2|v|) v] = d1 + 2 d2 |v| = 200 - 40
     assert a_c[1, 1] == pytest.approx(-(200.0 - 40.0) / 100.0)
+    a_0, b_0 = veh.continuous()  # by default at rest: the linear damping alone
+    np.testing.assert_array_equal(a_0, [[0.0, 1.0], [0.0, -2.0]])
+    np.testing.assert_array_equal(b_0, [[0.0], [0.01]])
+
+
+def test_model_objects_are_frozen(paper_model):
+    """The model, the prediction, the QP and a solution are values: set once, never changed in place."""
+    import dataclasses
+
+    from mpc_depth.prediction import prediction_matrices
+    from mpc_depth.qp import build_qp
+    from mpc_depth.solvers import Solution
+
+    pred = prediction_matrices(paper_model, 10, 3)
+    qp = build_qp(pred, 0.01, 1e-4, 16.0)
+    objects = [(Vehicle(1.0, 2.0, 3.0), "mass"), (paper_model, "A"), (pred, "S_u"), (qp, "H"),
+               (qp.first_move_gain(), "y"), (Solution(None, False, "x", 0, 0.0), "ok")]
+    for obj, name in objects:
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, name, None)
 
 
 def test_plant_without_quadratic_damping_equals_the_zoh_model(paper_model):

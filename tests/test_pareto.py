@@ -67,3 +67,14 @@ def test_knee_of_short_fronts():
     # two points off a front: the one with the smaller sum of coordinates over their spans (2, 0.8),
     # 1/2 + 0.2/0.8 = 0.75 against 3/2 + 1/0.8 = 2.75
     assert knee_index(np.array([3.0, 1.0]), np.array([1.0, 0.2])) == 1
+
+
+def test_knee_of_two_points_of_equal_energy_is_the_more_accurate():
+    assert knee_index(np.array([2.0, 2.0]), np.array([0.5, 0.2])) == 1
+    assert knee_index(np.array([2.0, 2.0]), np.array([0.2, 0.5])) == 0
+
+
+def test_a_summary_without_finite_values_has_no_front():
+    summary = [{"cell": 0, "energy_mean": math.nan, "mean_abs_error_mean": 0.1},
+               {"cell": 1, "energy_mean": "", "mean_abs_error_mean": None}]
+    assert pareto_rows(summary, "energy", "mean_abs_error") == ([], None)

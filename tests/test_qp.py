@@ -231,3 +231,20 @@ def test_kkt_residuals_on_a_box_worked_by_hand():
     assert outside["primal"] == pytest.approx(0.5)
     inside = qp.kkt_residuals(np.array([0.25]), np.array([-1.0]), 0.0)  # c = 0.5, x = 0.25: gradient −0.5, free
     assert inside["stationarity"] == pytest.approx(0.5) and inside["n_active"] == 0
+
+
+def test_kkt_primal_residual_and_active_threshold_by_hand():
+    """Two variables in [−1, 1]² (identity constraints): x = (−1.5, 0.25) is 0.5 below the lower bound of
+    the first; a point within 1e-7 · max(1, u_max) of a bound counts as on it (an interior-point solver
+    stops a hair inside), one 10 times farther does not."""
+    from test_solvers import box_qp
+
+    qp = box_qp(2 * np.eye(2), np.eye(2), 1.0)
+    assert qp.kkt_residuals(np.array([-1.5, 0.25]), np.zeros(2), 0.0)["primal"] == pytest.approx(0.5)
+    assert qp.kkt_residuals(np.array([0.25, 1.5]), np.zeros(2), 0.0)["primal"] == pytest.approx(0.5)
+    wide = box_qp(2 * np.eye(2), np.eye(2), 16.0)  # bounds ±16 about u(k−1) = 0: threshold 1.6e-6
+    q = -2 * np.array([20.0, 0.0])  # c = (20, 0): the optimum is (16, 0), λ = 8 on the upper bound
+    near = wide.kkt_residuals(np.array([16.0 - 1e-6, 0.0]), q, 0.0)
+    assert near["n_active"] == 1 and near["stationarity"] < 1e-12 and near["dual_sign"] == 0.0
+    far = wide.kkt_residuals(np.array([16.0 - 1e-5, 0.0]), q, 0.0)
+    assert far["n_active"] == 0 and far["stationarity"] == pytest.approx(8.0, rel=1e-5)

@@ -102,7 +102,7 @@ def failing_controller(policy, backend="osqp"):
 
 
 @pytest.mark.parametrize("backend", sorted(FORCED_FAILURE))
-@pytest.mark.parametrize("u_prev, held", [(7.25, 7.25), (-3.5, -3.5), (16.0, 16.0), (20.0, 16.0), (-18.0, -16.0)])
+@pytest.mark.parametrize("u_prev, held", [(7.25, 7.25), (-3.5, -3.5), (16.0, 16.0), (-16.0, -16.0), (20.0, 16.0), (-18.0, -16.0)])
 def test_hold_keeps_a_non_zero_previous_input(backend, u_prev, held):
     """`hold` applies u(k−1) itself (clipped to ±u_max), where `fallback` applies u(k−1) plus the
     closed-form move: on a 2 cm error that move is 1.6 to 11 N here, so the two cannot be confused."""
@@ -174,3 +174,47 @@ def test_a_failed_solve_hands_on_no_solution(backend):
     b.setup(box_qp(H, np.tril(np.ones((2, 2))), 1.0))
     sol = b.solve(np.array([-40.0, 30.0]), -np.ones(2), np.ones(2))
     assert not sol.ok and sol.x is None and sol.status not in ("solved", "optimal", "Solved")
+
+
+# DAQP's exit flags (its constants.h): 1 optimal, 2 soft optimal, -1 infeasible, -2 cycling, -3 unbounded,
+# -4 iteration limit
+@pytest.mark.parametrize("exitflag, ok, status", [(1, True, "optimal"), (2, False, "soft_optimal"),
+                                                  (-1, False, "infeasible"), (-2, False, "cycling"),
+                                                  (-3, False, "unbounded"), (-4, False, "iteration_limit"),
+                                                  (-9, False, "exitflag_-9")])
+def test_daqp_exit_flags_map_to_their_status(monkeypatch, exitflag, ok, status):
+    """DAQP's exit flag through a stand-in for the library (the real one cannot be made to cycle on
+    demand): only `optimal` hands on a solution; every other flag is a failed solve under its own name."""
+    import sys
+    import types
+
+    class Model:
+        settings = {"primal_tol": 1e-6, "iter_limit": 1000}
+
+        def setup(self, *args):
+            pass
+
+        def update(self, **kwargs):
+            pass
+
+        def solve(self):
+            return np.array([0.5, -0.5]), 0.0, exitflag, {"iterations": 3}
+
+    monkeypatch.setitem(sys.modules, "daqp", types.SimpleNamespace(Model=Model))
+    b = make_backend("daqp")
+    b.setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+    sol = b.solve(np.zeros(2), -np.ones(2), np.ones(2))
+    assert (sol.ok, sol.status, sol.iterations) == (ok, status, 3)
+    assert (sol.x is not None) == ok
+
+
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "qpsolvers:daqp"])
+def test_a_backend_is_exact_when_it_keeps_the_box(name):
+    """`exact` says the back-end solves the box-constrained QP: on min Σ(x − c)² with c = (0.5, 3, −4) in
+    [−1, 1]³ an exact back-end returns the clipped c, the closed form c itself."""
+    b = make_backend(name)
+    b.setup(box_qp(2 * np.eye(3), np.eye(3), 1.0))
+    sol = b.solve(-2 * np.array([0.5, 3.0, -4.0]), -np.ones(3), np.ones(3))
+    expected = [0.5, 1.0, -1.0] if b.exact else [0.5, 3.0, -4.0]
+    np.testing.assert_allclose(sol.x, expected, atol=1e-7)
+    assert b.exact == (name != "closed")
