@@ -53,8 +53,16 @@ def test_the_box_is_taken_about_the_previous_input(paper_model):
 
 
 def test_the_closed_form_is_active_when_it_clips(paper_model):
+    import time
+
     ctrl = controller(paper_model, solver="closed")
-    assert ctrl.step(0, 0.0, 0.0, 0.8, 1.0, 8.0).active
+    before = time.perf_counter()
+    clipped = ctrl.step(0, 0.0, 0.0, 0.8, 1.0, 8.0)
+    window = time.perf_counter() - before
+    assert clipped.active and clipped.u == 16.0
+    # the closed form always solves, without iterations, and times itself inside the call
+    assert (clipped.ok, clipped.iterations, clipped.status) == (True, 0, "solved")
+    assert 0.0 <= clipped.solve_time <= window
     res = ctrl.step(0, 0.0, 0.0, 0.95, 1.0, 14.0)
     assert not res.active and res.u == pytest.approx(plan(ctrl, 0.95, 1.0, 14.0)[0], rel=1e-10)
 
@@ -95,10 +103,17 @@ def test_preview_closed_form_is_the_first_move_of_the_qp_optimum(paper_model, rn
 
 
 @pytest.mark.parametrize("solver", ["closed", "daqp"])
-def test_a_small_limit_clips_to_its_sign(paper_model, solver):
-    """u_max = 0.5 N: a demand up gives +0.5, a demand down −0.5, each flagged active."""
+@pytest.mark.parametrize("demand", [0.8, 3.0])
+def test_a_small_limit_clips_to_its_sign(paper_model, solver, demand):
+    """u_max = 0.5 N: an error that asks for +0.8 N (or 3 N) unclipped gives +0.5, the opposite error −0.5,
+    each flagged active. From rest u(k) = g_y (y − r) is linear in the error, so the error that asks
+    for `demand` is found from the unclipped response to 1 cm."""
+    free = controller(paper_model, solver="closed", u_max=1e9)
+    per_cm = free.step(0, 0.0, 0.0, 0.99, 1.0, 0.0).u
+    error = 0.01 * demand / per_cm
+    assert free.step(0, 0.0, 0.0, 1.0 - error, 1.0, 0.0).u == pytest.approx(demand, rel=1e-9)
     ctrl = controller(paper_model, solver=solver, u_max=0.5)
-    up, down = ctrl.step(0, 0.0, 0.0, 0.9, 1.0, 0.0), ctrl.step(0, 0.0, 0.0, 1.1, 1.0, 0.0)
+    up, down = ctrl.step(0, 0.0, 0.0, 1.0 - error, 1.0, 0.0), ctrl.step(0, 0.0, 0.0, 1.0 + error, 1.0, 0.0)
     assert (up.u, up.active) == (pytest.approx(0.5, abs=1e-9), True)
     assert (down.u, down.active) == (pytest.approx(-0.5, abs=1e-9), True)
 

@@ -87,3 +87,23 @@ def test_power_section_is_validated_like_the_rest(tmp_path):
         load_scenario(PAPER / "step.yaml", ["power.thruster.efficiency=1.5"])
     with pytest.raises(ScenarioError, match=r"power\.hotel_load_w: must be >= 0"):
         load_scenario(PAPER / "step.yaml", ["power.hotel_load_w=-1"])
+
+
+def test_one_thruster_by_default_and_endurance_at_low_power():
+    from mpc_depth.energy import thrust_power_coefficient
+
+    # one 0.01 m² disc, η = 0.5: k = 1 / (0.5 · sqrt(2 · 1025 · 0.01)) = 1 / (0.5 · 4.5276926) = 0.4417261
+    assert thrust_power_coefficient(1025.0, 0.01, 0.5) == pytest.approx(0.4417261, rel=1e-6)
+    kw = dict(density=1025.0, disc_area=0.01, efficiency=0.5, battery_wh=2.0)
+    idle = power_metrics(np.zeros(4), 0.5, **kw)  # no thrust, no hotel load: a battery lasts for ever
+    assert idle["mean_power_w"] == 0.0 and idle["endurance_h"] == math.inf
+    low = power_metrics(np.zeros(4), 0.5, hotel_load_w=0.5, **kw)  # 0.5 W: 2 Wh last 4 h
+    assert low["endurance_h"] == pytest.approx(4.0, rel=1e-12)
+
+
+def test_no_warning_when_the_joules_stay_the_same():
+    row = {"controller": "energy", "baseline": "conventional", "energy": 10.0, "baseline_energy": 16.0,
+           "energy_j": 5.0, "baseline_energy_j": 5.0}
+    assert energy_warnings([row]) == []
+    assert len(energy_warnings([{**row, "energy_j": 5.5}])) == 1
+    assert energy_warnings([{**row, "energy": 16.0, "energy_j": 5.5}]) == []  # Σu² not lower

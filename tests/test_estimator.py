@@ -255,3 +255,10 @@ def test_a_disturbance_std_is_needed_only_with_the_disturbance_state(paper_model
 
     with pytest.raises(ValueError, match="kalman_measurement_std is not set"):
         kalman_from_settings(paper_model, SimpleNamespace(kalman_measurement_std=None))
+
+
+def test_the_default_disturbance_step_is_five_hundredths_of_a_newton(paper_model):
+    """σ_d defaults to 0.05 N per sample (the module's documented default)."""
+    default = kalman_filter(paper_model, 0.5, 0.02512, disturbance=True)
+    np.testing.assert_array_equal(default.P, kalman_filter(paper_model, 0.5, 0.02512, True, 0.05).P)
+    assert default.Q[2, 2] == pytest.approx(0.05**2, rel=1e-15)

@@ -140,3 +140,16 @@ def test_a_depth_already_in_the_band_at_the_step_settles_at_once():
 def test_the_saturation_threshold_itself_counts():
     threshold = 16.0 * (1.0 - 1e-6)
     assert saturated_fraction(np.array([threshold, -threshold, np.nextafter(threshold, 0.0), 0.0]), 16.0) == 0.5
+
+
+def test_metrics_of_a_one_sample_run():
+    from mpc_depth.metrics import trajectory_metrics
+    from mpc_depth.simulate import Trajectory
+
+    one = lambda v: np.array([v])  # noqa: E731
+    for solve_time, median in ((2e-6, 2.0), (math.nan, math.nan)):
+        tr = Trajectory("x", one(0.0), one(1.0), one(0.5), one(0.0), one(0.6), one(3.0), one(solve_time),
+                        one(True), one(0), one(False), [""])
+        m = trajectory_metrics(tr, error_window=(0.0, 1.0), steady_windows=[], step=None, band=0.1, u_max=16.0)
+        assert m["energy"] == 9.0 and m["mean_abs_error"] == pytest.approx(0.4) and m["max_abs_error_true"] == 0.5
+        assert m["solve_time_median_us"] == pytest.approx(median, nan_ok=True)

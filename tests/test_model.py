@@ -51,18 +51,10 @@ def test_linearisation_at_speed_adds_quadratic_damping():
 
 
 def test_model_objects_are_frozen(paper_model):
-    """The model, the prediction, the QP and a solution are values: set once, never changed in place."""
+    """The vehicle and its design model are values: set once, never changed in place."""
     import dataclasses
 
-    from mpc_depth.prediction import prediction_matrices
-    from mpc_depth.qp import build_qp
-    from mpc_depth.solvers import Solution
-
-    pred = prediction_matrices(paper_model, 10, 3)
-    qp = build_qp(pred, 0.01, 1e-4, 16.0)
-    objects = [(Vehicle(1.0, 2.0, 3.0), "mass"), (paper_model, "A"), (pred, "S_u"), (qp, "H"),
-               (qp.first_move_gain(), "y"), (Solution(None, False, "x", 0, 0.0), "ok")]
-    for obj, name in objects:
+    for obj, name in [(Vehicle(1.0, 2.0, 3.0), "mass"), (paper_model, "A")]:
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(obj, name, None)
 

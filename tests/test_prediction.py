@@ -38,3 +38,10 @@ def test_structure(paper_model):
 def test_invalid_horizons(paper_model, p, m):
     with pytest.raises(ValueError, match="control_horizon"):
         prediction_matrices(paper_model, p, m)
+
+
+def test_prediction_is_frozen(paper_model):
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        prediction_matrices(paper_model, 10, 3).S_u = None

@@ -248,3 +248,12 @@ def test_kkt_primal_residual_and_active_threshold_by_hand():
     assert near["n_active"] == 1 and near["stationarity"] < 1e-12 and near["dual_sign"] == 0.0
     far = wide.kkt_residuals(np.array([16.0 - 1e-5, 0.0]), q, 0.0)
     assert far["n_active"] == 0 and far["stationarity"] == pytest.approx(8.0, rel=1e-5)
+
+
+def test_the_qp_and_its_gain_are_frozen(pred):
+    import dataclasses
+
+    qp = build_qp(pred, 0.01, 1e-4, 16.0)
+    for obj, name in [(qp, "H"), (qp, "u_trim"), (qp.first_move_gain(), "y")]:
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, name, None)

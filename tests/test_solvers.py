@@ -121,13 +121,24 @@ def test_the_registry_makes_the_backend_it_names(name):
     """Each name builds its own back-end: its name and exactness, and its own status on a solved QP."""
     from mpc_depth.solvers import REGISTRY
 
+    import dataclasses
+    import time
+
     statuses = {"closed": "solved", "osqp": "solved", "clarabel": "Solved", "daqp": "optimal"}
     b = make_backend(name)
     assert b.name == name and b.exact == REGISTRY[name].exact == (name != "closed")
     b.setup(box_qp(2 * np.eye(2), np.eye(2), 10.0))
+    before = time.perf_counter()
     sol = b.solve(np.array([-2.0, 4.0]), -10 * np.ones(2), 10 * np.ones(2))
+    window = time.perf_counter() - before
     assert sol.ok and sol.status == statuses[name]
     np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-7)
+    assert 0.0 < sol.solve_time <= window  # a duration measured inside the call, not a clock reading
+    assert sol.iterations == 0 if name == "closed" else sol.iterations >= 1  # the closed form does not iterate
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sol.ok = False
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        REGISTRY[name].module = ".closed"
 
 
 def test_raise_names_the_step_and_the_status():
@@ -153,9 +164,15 @@ def test_missing_qpsolvers_solver_lists_the_installed_ones():
 
 @pytest.mark.parametrize("backend", EXACT_BACKENDS + ["closed"])
 def test_unknown_solver_option_is_an_error(backend):
-    with pytest.raises(SolverOptionError, match="not_an_option"):
+    with pytest.raises(SolverOptionError, match="not_an_option") as info:
         b = make_backend(backend, {"not_an_option": 1})
         b.setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+    # the message lists the options the back-end does take
+    known = {"osqp": ["eps_abs", "max_iter"], "clarabel": ["max_iter", "tol_gap_abs"], "daqp": ["iter_limit", "primal_tol"],
+             "closed": ["none (the closed form takes no options)"]}[backend]
+    allowed = str(info.value).split("allowed: ", 1)[1]
+    assert all(k in allowed for k in known), allowed
+    assert "default" not in allowed.split(", ")
 
 
 def test_user_options_are_passed_through_unchanged():
@@ -218,3 +235,57 @@ def test_a_backend_is_exact_when_it_keeps_the_box(name):
     expected = [0.5, 1.0, -1.0] if b.exact else [0.5, 3.0, -4.0]
     np.testing.assert_allclose(sol.x, expected, atol=1e-7)
     assert b.exact == (name != "closed")
+
+
+class StandInQpsolvers:
+    """qpsolvers' Problem, SolverError and solve_problem, the last recording its call and answering as told."""
+
+    class SolverError(Exception):
+        pass
+
+    available_solvers = ["daqp"]
+
+    def __init__(self, answer):
+        self.answer, self.calls = answer, []
+
+    def Problem(self, *args):  # noqa: N802 (qpsolvers' name)
+        return args
+
+    def solve_problem(self, problem, **kwargs):
+        self.calls.append(kwargs)
+        if isinstance(self.answer, Exception):
+            raise self.answer
+        return self.answer
+
+
+@pytest.mark.parametrize("answer, ok", [
+    ("raise", False),
+    ({"found": False, "x": [0.5, -0.5]}, False),  # not found, although an x came back
+    ({"found": True, "x": None}, False),
+    ({"found": True, "x": [np.nan, 0.0]}, False),
+    ({"found": True, "x": [0.5, -0.5]}, True),
+])
+def test_qpsolvers_backend_passes_options_through_and_maps_its_answer(monkeypatch, answer, ok):
+    """Through a stand-in for qpsolvers: the options reach solve_problem unchanged, next to the solver's
+    name; a SolverError, a solution not found, a missing or non-finite x are failed solves without x."""
+    import sys
+    import time
+    import types
+
+    from mpc_depth.solvers.qpsolvers_ import QpsolversBackend
+
+    fake = StandInQpsolvers(None)
+    fake.answer = fake.SolverError("no luck") if answer == "raise" else types.SimpleNamespace(**answer)
+    monkeypatch.setitem(sys.modules, "qpsolvers", fake)
+    b = QpsolversBackend("daqp", {"primal_tol": 1e-10, "iter_limit": 50})
+    b.setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+    before = time.perf_counter()
+    sol = b.solve(np.zeros(2), -np.ones(2), np.ones(2))
+    window = time.perf_counter() - before
+    assert fake.calls == [{"solver": "daqp", "primal_tol": 1e-10, "iter_limit": 50}]
+    assert sol.ok == ok and (sol.x is not None) == ok and sol.iterations == 0
+    assert 0.0 <= sol.solve_time <= window
+    if answer == "raise":
+        assert sol.status == "error: no luck"
+    else:
+        assert sol.status == ("found" if ok else "not_found")

@@ -413,6 +413,22 @@ AUTO_EQUIVALENT_RULES = [
      "a is the lowest-energy point and xs is shifted to start at 0, so a[0] = 0"),
     ("ys = (y - y.min()) / (np.ptp(y) or 1.0)", "- -> +", "the distance from the chord is translation invariant"),
     ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "- -> +", "the distance from the chord is translation invariant"),
+    ("ys = (y - y.min()) / (np.ptp(y) or 1.0)", "/ -> *", "the farthest point from the chord through the front's "
+                                                         "ends does not depend on the scale of either axis"),
+    ("ys = (y - y.min()) / (np.ptp(y) or 1.0)", "1.0 -> 2.0", "as above: a scale of the error axis"),
+    ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "/ -> *", "as above: a scale of the energy axis"),
+    ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "1.0 -> 2.0", "as above: a scale of the energy axis"),
+    ("mask |= (t >= a - eps) & (t < b - eps)", "< -> <=", "differs only for a sample at exactly b − eps"),
+    ("eps = 1e-9 * max(1.0,", "max -> min", "eps only has to absorb the rounding of k·Tc (about 1e-14 s here); "
+                                            "1e-9 does that as well as 1e-9·max|t|"),
+    ("after_step = t >= t_step - 1e-9", ">= -> >", "differs only for a sample at exactly t_step − 1e-9"),
+    ("n = A.shape[0]", "0 -> 1", "A is square"),
+    ("return self.H.shape[0]", "0 -> 1", "H is square"),
+    ("return self.A.shape[0]", "0 -> 1", "A is square"),
+    ('"polish_refine_iter": 10,', "10 -> 11", "one more refinement pass of an already polished solution: the "
+                                               "answer stays within the 1e-6 N the tests hold OSQP to"),
+    ('"max_iter": 200000,', "200000 -> 200001", "an iteration limit the tight problems here never reach"),
+    ("max_iter: int = 200) -> np.ndarray:", "200 -> 201", "the doubling iteration converges in about 10 steps"),
 ]
 
 
