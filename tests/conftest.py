@@ -8,6 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
+
+# Hypothesis draws the same examples on every run (derived from each test), and keeps no database of
+# past failures between runs: a property test passes or fails the same way every time.
+settings.register_profile("mpc-depth", derandomize=True, database=None)
+settings.load_profile("mpc-depth")
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "paper"

@@ -31,6 +31,7 @@ def test_forced_step_without_forcing_is_the_plant_step_bit_for_bit(rng):
     for _ in range(200):
         z, v, u = rng.normal(), rng.normal() * 0.1, rng.normal() * 10
         assert plant.step_forced(z, v, u, zeros, 0.0) == plant.step(z, v, u)
+        assert plant.step_forced(z, v, u, zeros) == plant.step(z, v, u)  # no current by default
 
 
 def test_forced_plant_against_solve_ivp():

@@ -107,3 +107,13 @@ def test_no_warning_when_the_joules_stay_the_same():
     assert energy_warnings([row]) == []
     assert len(energy_warnings([{**row, "energy_j": 5.5}])) == 1
     assert energy_warnings([{**row, "energy": 16.0, "energy_j": 5.5}]) == []  # Σu² not lower
+
+
+def test_power_of_short_and_empty_runs():
+    """One sample of 3 N held 0.5 s: 5.1961524 · 0.4417261 W = 2.2952761 W for 0.5 s; no samples: no power."""
+    kw = dict(density=1025.0, disc_area=0.01, efficiency=0.5)
+    one = power_metrics(np.array([3.0]), 0.5, **kw)
+    assert one["mean_power_w"] == pytest.approx(2.2952761, rel=1e-6)
+    assert one["energy_j"] == pytest.approx(0.5 * 2.2952761, rel=1e-6)
+    empty = power_metrics(np.array([]), 0.5, battery_wh=2.0, **kw)
+    assert empty["energy_j"] == 0.0 and math.isnan(empty["mean_power_w"]) and math.isnan(empty["endurance_h"])

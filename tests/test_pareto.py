@@ -78,3 +78,10 @@ def test_a_summary_without_finite_values_has_no_front():
     summary = [{"cell": 0, "energy_mean": math.nan, "mean_abs_error_mean": 0.1},
                {"cell": 1, "energy_mean": "", "mean_abs_error_mean": None}]
     assert pareto_rows(summary, "energy", "mean_abs_error") == ([], None)
+
+
+def test_knee_of_three_points_is_the_middle_one_however_the_front_bends():
+    """Three points: the ends lie on their own chord, so the middle one is farthest from it, below the
+    chord (a convex front) or above it (a concave one)."""
+    assert knee_index(np.array([0.0, 0.1, 1.0]), np.array([1.0, 0.1, 0.0])) == 1
+    assert knee_index(np.array([0.0, 0.9, 1.0]), np.array([1.0, 0.9, 0.0])) == 1

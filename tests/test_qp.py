@@ -248,6 +248,10 @@ def test_kkt_primal_residual_and_active_threshold_by_hand():
     assert near["n_active"] == 1 and near["stationarity"] < 1e-12 and near["dual_sign"] == 0.0
     far = wide.kkt_residuals(np.array([16.0 - 1e-5, 0.0]), q, 0.0)
     assert far["n_active"] == 0 and far["stationarity"] == pytest.approx(8.0, rel=1e-5)
+    # below 1 N the threshold is 1e-7 itself: the max(1, u_max) does not shrink it
+    q1 = -2 * np.array([2.0, 0.0])
+    assert qp.kkt_residuals(np.array([1.0 - 0.5e-7, 0.0]), q1, 0.0)["n_active"] == 1
+    assert qp.kkt_residuals(np.array([1.0 - 1.5e-7, 0.0]), q1, 0.0)["n_active"] == 0
 
 
 def test_the_qp_and_its_gain_are_frozen(pred):

@@ -429,6 +429,15 @@ AUTO_EQUIVALENT_RULES = [
                                                "answer stays within the 1e-6 N the tests hold OSQP to"),
     ('"max_iter": 200000,', "200000 -> 200001", "an iteration limit the tight problems here never reach"),
     ("max_iter: int = 200) -> np.ndarray:", "200 -> 201", "the doubling iteration converges in about 10 steps"),
+    ("lower, upper = qp.bounds(0.0)", "0.0 -> 1.0", "the set-up's bounds are replaced by every solve's update"),
+    ('if r["controller"] == r["baseline"] or any(', "or -> and", "the skip is redundant: the baseline has "
+                                                                "e == e0 and a NaN compares false, so neither warns"),
+    ("def power_metrics(u: np.ndarray, sample_time: float, *, density", "* -> /",
+     "the parameters after the marker stay keywords-allowed; every caller passes them by keyword"),
+    ("_chol: tuple = field(repr=False, compare=False, default=None)", "False -> True #2",
+     "the QP's equality compares its arrays, which is ambiguous with or without the factor"),
+    ('1: "optimal",', "1 -> 2", "exit flag 1 is named before the table is read; the duplicate key 2 keeps "
+                               "the later 'soft_optimal'"),
 ]
 
 
