@@ -92,7 +92,9 @@ import socket
 import threading
 import time
 
-TIMEOUT = 120 * float(os.environ.get("MPC_DEPTH_TEST_TIME_FACTOR", "1"))
+from conftest import TIMEOUT_FACTOR  # noqa: E402
+
+TIMEOUT = 120 * TIMEOUT_FACTOR
 
 
 def cli(*args, **kw):

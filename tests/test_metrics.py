@@ -38,3 +38,118 @@ def test_settling_time_is_the_first_entry_into_the_band():
 
 def test_saturated_fraction_tolerates_an_interior_point_hair():
     assert saturated_fraction(np.array([16.0, -16.0, 15.99999999, 3.0]), 16.0) == 0.75
+
+
+@pytest.mark.parametrize("before, after", [(2.0, 3.0), (3.0, 1.0), (-1.0, -1.5)])
+def test_settling_band_is_a_tenth_of_the_step_size_not_of_the_depth(before, after):
+    """z = after + (before − after) e^{−t/5} is within 0.1 |after − before| of `after` from
+    t = 5 ln 10 = 11.51 s on (sample 70 of 1/6 s); a band of 0.1 |after| or 0.1 |before| would be
+    entered elsewhere (2 → 3: 0.3 m at 6.0 s)."""
+    t = np.arange(200) / 6.0
+    z = after + (before - after) * np.exp(-t / 5.0)
+    assert settling_time(t, z, (0.0, before, after), 0.1) == pytest.approx(70 / 6, rel=1e-12)
+    # a band of 0.2: 5 ln 5 = 8.05 s, sample 49
+    assert settling_time(t, z, (0.0, before, after), 0.2) == pytest.approx(49 / 6, rel=1e-12)
+
+
+def test_first_step_starts_from_the_initial_depth():
+    from types import SimpleNamespace
+
+    from mpc_depth.reference import first_step
+
+    step = lambda levels: SimpleNamespace(kind="step", levels=levels)  # noqa: E731
+    assert first_step(step([(0.0, 3.0)]), 2.0) == (0.0, 2.0, 3.0)
+    assert first_step(step([(0.0, 2.0), (50.0, 3.0)]), 2.0) == (50.0, 2.0, 3.0)  # no step at t = 0
+    assert first_step(step([(0.0, 2.0)]), 2.0) is None
+    assert first_step(SimpleNamespace(kind="sine"), 0.0) is None
+
+
+def test_a_step_from_another_depth_settles_as_the_paper_step():
+    """Eq. 27 does not depend on z and the controller acts on increments and errors, so the paper's step
+    moved 2 m down (start at 2 m, 3 m from t = 0, 2 m from 200 s) is the same run shifted, on the same
+    noise: the same settling time, 76 samples (12.67 s) for conventional MPC, 77 for energy-aware."""
+    from conftest import PAPER
+    from mpc_depth.experiment import run_scenario
+    from mpc_depth.scenario import load_scenario
+
+    paper = {r["controller"]: r for r in run_scenario(load_scenario(PAPER / "step.yaml")).rows}
+    moved = load_scenario(PAPER / "step.yaml", ["initial.depth=2.0", "reference.levels=[[0.0, 3.0], [200.0, 2.0]]"])
+    rows = {r["controller"]: r for r in run_scenario(moved).rows}
+    for name, samples in (("conventional", 76), ("energy", 77)):
+        assert rows[name]["settling_time"] == pytest.approx(samples / 6, rel=1e-12)
+        assert paper[name]["settling_time"] == pytest.approx(samples / 6, rel=1e-12)
+        assert rows[name]["energy"] == pytest.approx(paper[name]["energy"], rel=1e-9)
+        assert rows[name]["mean_abs_error"] == pytest.approx(paper[name]["mean_abs_error"], rel=1e-9)
+
+
+def hand_trajectory(solve_time_us):
+    from mpc_depth.simulate import Trajectory
+
+    t = np.arange(6.0)  # Tc = 1 s
+    z = np.array([0.0, 0.5, 0.8, 0.95, 1.0, 1.02])
+    y = z + np.array([0.1, -0.1, 0.05, 0.0, -0.02, 0.03])
+    u = np.array([16.0, 16.0, 4.0, -2.0, 0.0, -16.0])
+    ok = np.array([True, True, False, True, True, True])
+    active = np.array([True, False, False, False, False, True])
+    return Trajectory("x", t, np.ones(6), z, np.zeros(6), y, u, np.asarray(solve_time_us, dtype=float) * 1e-6, ok,
+                      np.zeros(6, dtype=int), active, [""] * 6)
+
+
+def test_trajectory_metrics_worked_by_hand():
+    """Six samples, r = 1: r − y = 0.9, 0.6, 0.15, 0.05, 0.02, −0.05 and r − z = 1, 0.5, 0.2, 0.05, 0, −0.02.
+    Error window [1, 5) holds samples 1-4, the steady window [3, 6) samples 3-5."""
+    from mpc_depth.metrics import trajectory_metrics
+
+    m = trajectory_metrics(hand_trajectory([1, 2, 3, 4, 100, 5]), error_window=(1.0, 5.0), steady_windows=[(3.0, 6.0)],
+                           step=(0.0, 0.0, 1.0), band=0.1, u_max=16.0)
+    expected = {
+        "energy": 788.0,  # 3 · 256 + 16 + 4
+        "mean_abs_error": 0.82 / 4, "max_abs_error": 0.6,  # 0.6 + 0.15 + 0.05 + 0.02
+        "mean_abs_error_true": 0.75 / 4, "max_abs_error_true": 0.5,  # 0.5 + 0.2 + 0.05 + 0
+        "mean_abs_error_steady": 0.12 / 3, "mean_abs_error_steady_true": 0.07 / 3,
+        "settling_time": 3.0,  # z = 0.95 is the first within 0.1 of 1
+        "saturated_fraction": 0.5, "active_fraction": 2 / 6, "solver_failures": 1,
+        # solve times sorted 1, 2, 3, 4, 5, 100 µs: median (3 + 4)/2, p95 at rank 0.95 · 5 = 4.75: 5 + 0.75 · 95
+        "solve_time_median_us": 3.5, "solve_time_p95_us": 76.25, "solve_time_max_us": 100.0,
+    }
+    assert set(m) == set(expected)
+    for key, value in expected.items():
+        assert m[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+    # untimed runs (the batch path records NaN): no percentiles of NaN
+    m = trajectory_metrics(hand_trajectory([math.nan] * 6), error_window=(1.0, 5.0), steady_windows=[],
+                           step=None, band=0.1, u_max=16.0)
+    for key in ("solve_time_median_us", "solve_time_p95_us", "solve_time_max_us", "mean_abs_error_steady",
+                "mean_abs_error_steady_true", "settling_time"):
+        assert math.isnan(m[key]), key
+    assert m["mean_abs_error"] == pytest.approx(0.205, rel=1e-12)
+
+
+def test_windows_include_their_start_and_exclude_their_end():
+    t = np.arange(10.0)
+    np.testing.assert_array_equal(np.flatnonzero(window_mask(t, [(2.0, 4.0), (7.0, 8.0)])), [2, 3, 7])
+    np.testing.assert_array_equal(np.flatnonzero(window_mask(t, [(2.0, 4.0), (3.0, 6.0)])), [2, 3, 4, 5])
+
+
+def test_a_depth_already_in_the_band_at_the_step_settles_at_once():
+    """The step's own sample counts: at the target from t = 10 s on (sample 60 of 1/6 s), settling 0 s."""
+    t = np.arange(200) / 6.0
+    assert settling_time(t, np.ones(200), (10.0, 0.0, 1.0)) == 0.0
+    assert settling_time(t, np.where(t < 10.0 - 1e-9, 0.0, 1.0), (10.0, 0.0, 1.0)) == 0.0
+
+
+def test_the_saturation_threshold_itself_counts():
+    threshold = 16.0 * (1.0 - 1e-6)
+    assert saturated_fraction(np.array([threshold, -threshold, np.nextafter(threshold, 0.0), 0.0]), 16.0) == 0.5
+
+
+def test_metrics_of_a_one_sample_run():
+    from mpc_depth.metrics import trajectory_metrics
+    from mpc_depth.simulate import Trajectory
+
+    one = lambda v: np.array([v])  # noqa: E731
+    for solve_time, median in ((2e-6, 2.0), (math.nan, math.nan)):
+        tr = Trajectory("x", one(0.0), one(1.0), one(0.5), one(0.0), one(0.6), one(3.0), one(solve_time),
+                        one(True), one(0), one(False), [""])
+        m = trajectory_metrics(tr, error_window=(0.0, 1.0), steady_windows=[], step=None, band=0.1, u_max=16.0)
+        assert m["energy"] == 9.0 and m["mean_abs_error"] == pytest.approx(0.4) and m["max_abs_error_true"] == 0.5
+        assert m["solve_time_median_us"] == pytest.approx(median, nan_ok=True)

@@ -6,10 +6,30 @@ from mpc_depth.plant import HeavePlant, noise_sigma_from_dbw
 
 
 def test_design_model_matches_table_1(paper_model):
-    # READING.md: A = [[1, 0.14640], [0, 0.76703]], B = [9.43e-5, 1.0838e-3]
+    # Table 1 prints A = [[1, 0.1464], [0, 0.7670]], B = [0.0001, 0.0011]; the exact ZOH of eq. 27 at v_z = 0 with
+    # Tc = 1/6 s gives them to more digits: a = d1/M, e = exp(-a Tc), A[0,1] = (1 - e)/a, A[1,1] = e
     np.testing.assert_allclose(paper_model.A, [[1.0, 0.14640], [0.0, 0.76703]], atol=5e-6)
     np.testing.assert_allclose(paper_model.B.ravel(), [9.43e-5, 1.0838e-3], rtol=1e-3)
     np.testing.assert_array_equal(paper_model.C, [[1.0, 0.0]])
+    M, d1, T = 135.0727, 214.9528, 1.0 / 6.0
+    a = d1 / M
+    e = np.exp(-a * T)
+    np.testing.assert_allclose(paper_model.A, [[1.0, (1 - e) / a], [0.0, e]], rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(paper_model.B.ravel(), [(T - (1 - e) / a) / (M * a), (1 - e) / (M * a)], rtol=1e-10)
+    assert paper_model.sample_time == T and paper_model.n_states == 2
+
+
+def test_design_model_linearised_at_speed(paper_model):
+    """At z' = 0.2 the damping is d1 + 2 d2 |z'| = 214.9528 − 16.7594 = 198.1934 N s/m: the same closed
+    form with a = 198.1934 / M."""
+    from mpc_depth.model import design_model as dm
+
+    M, T = 135.0727, 1.0 / 6.0
+    a = (214.9528 + 2 * -41.8985 * 0.2) / M
+    e = np.exp(-a * T)
+    model = dm(Vehicle(M, 214.9528, -41.8985), T, velocity=-0.2)
+    np.testing.assert_allclose(model.A, [[1.0, (1 - e) / a], [0.0, e]], rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(model.B.ravel(), [(T - (1 - e) / a) / (M * a), (1 - e) / (M * a)], rtol=1e-10)
 
 
 def test_zoh_against_closed_form_first_order_lag():
@@ -25,6 +45,18 @@ def test_linearisation_at_speed_adds_quadratic_damping():
     a_c, _ = veh.continuous(velocity=0.5)
     # d/dv [(d1 + d2|v|) v] = d1 + 2 d2 |v| = 200 - 40
     assert a_c[1, 1] == pytest.approx(-(200.0 - 40.0) / 100.0)
+    a_0, b_0 = veh.continuous()  # by default at rest: the linear damping alone
+    np.testing.assert_array_equal(a_0, [[0.0, 1.0], [0.0, -2.0]])
+    np.testing.assert_array_equal(b_0, [[0.0], [0.01]])
+
+
+def test_model_objects_are_frozen(paper_model):
+    """The vehicle and its design model are values: set once, never changed in place."""
+    import dataclasses
+
+    for obj, name in [(Vehicle(1.0, 2.0, 3.0), "mass"), (paper_model, "A")]:
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, name, None)
 
 
 def test_plant_without_quadratic_damping_equals_the_zoh_model(paper_model):
@@ -72,3 +104,38 @@ def test_default_substeps_are_converged():
 
 def energy_of(traj):
     return float(traj.u @ traj.u)
+
+
+@pytest.mark.parametrize("x", [1.0, 1.5])
+def test_uncertainty_of_one_or_more_is_refused(x):
+    """x scales A_c by (1 − x): at x >= 1 the plant would have no (or a negative) mass M / (1 − x)."""
+    with pytest.raises(ValueError, match=f"expected uncertainty x < 1, found {x}"):
+        HeavePlant(135.0727, 214.9528, -41.8985, 1.0 / 6.0, uncertainty=x)
+
+
+def independent_rk4(z, v, u, mass, d1, d2, h, n):
+    """Classic RK4 on (z, v)' = (v, (u − (d1 + d2 |v|) v) / mass), n steps of h."""
+    def f(x):
+        return np.array([x[1], (u - (d1 + d2 * abs(x[1])) * x[1]) / mass])
+
+    x = np.array([z, v], dtype=float)
+    for _ in range(n):
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+@pytest.mark.parametrize("substeps", [1, 3, 10])
+@pytest.mark.parametrize("uncertainty", [0.0, 0.3])
+def test_plant_step_is_rk4_with_its_substeps(rng, substeps, uncertainty):
+    """One sample of eq. 27 (mass M/(1 − x)) against RK4 written out, with the plant's own number of
+    sub-steps of Tc/n, from states with either sign of velocity."""
+    M, d1, d2, ts = 135.0727, 214.9528, -41.8985, 1.0 / 6.0
+    plant = HeavePlant(M, d1, d2, ts, uncertainty=uncertainty, substeps=substeps)
+    for _ in range(10):
+        z, v, u = rng.normal(), rng.normal() * 0.3, rng.normal() * 10
+        expected = independent_rk4(z, v, u, M / (1 - uncertainty), d1, d2, ts / substeps, substeps)
+        np.testing.assert_allclose(plant.step(z, v, u), expected, rtol=1e-13, atol=1e-15)

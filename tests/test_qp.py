@@ -24,11 +24,28 @@ def pred(paper_model):
     return prediction_matrices(paper_model, 80, 8)
 
 
-def test_hessian_symmetric_positive_definite(pred):
-    for alpha, beta in [(0.01, 0.0), (0.01, 1e-4), (0.5, 0.05), (0.0, 0.0)]:
-        H = build_qp(pred, alpha, beta, 16.0).H
-        np.testing.assert_array_equal(H, H.T)
-        assert np.linalg.eigvalsh(H).min() > 0
+def paper_S_u(model, p, m):
+    """S_u of eq. 6 from its definition: entry (i, j) = Σ_{l=1}^{i−j+1} C A^{l−1} B for j <= i."""
+    A, B, C = model.A, model.B.ravel(), model.C.ravel()
+    S = np.zeros((p, m))
+    for i in range(p):
+        for j in range(min(i + 1, m)):
+            S[i, j] = sum(C @ np.linalg.matrix_power(A, l) @ B for l in range(i - j + 1))
+    return S
+
+
+@pytest.mark.parametrize("alpha, beta", [(0.01, 0.0), (0.01, 1e-4), (0.5, 0.05), (0.0, 0.0)])
+def test_hessian_is_eq_20_and_positive_definite(paper_model, pred, alpha, beta):
+    """H = E = 2 (S_uᵀS_u + α² I + β I_ΔᵀI_Δ) (eq. 20) with S_u from its definition and I_Δ the
+    lower-triangular ones of eq. 17; its least eigenvalue is at least 2α² (the other terms are PSD)
+    and positive even at α = β = 0 (S_u has full column rank: CB ≠ 0)."""
+    S_u = paper_S_u(paper_model, 80, 8)
+    L = np.tril(np.ones((8, 8)))
+    E = 2 * (S_u.T @ S_u + alpha**2 * np.eye(8) + beta * L.T @ L)
+    H = build_qp(pred, alpha, beta, 16.0).H
+    np.testing.assert_allclose(H, E, rtol=1e-12, atol=1e-12 * np.abs(E).max())
+    lowest = np.linalg.eigvalsh(H).min()
+    assert lowest > 0 and lowest >= 2 * alpha**2 * (1 - 1e-9)
 
 
 def test_quadratic_form_equals_eq_14(pred, rng):
@@ -179,3 +196,68 @@ def test_looser_input_limit_never_raises_the_optimal_cost(pred, u_max, extra, r)
         assert sol.ok
         costs.append(qp.cost(sol.x, q))
     assert costs[1] <= costs[0] + 1e-9 * max(1.0, abs(costs[0]))
+
+
+@pytest.mark.parametrize("u_trim", [0.0, -2.5])
+def test_held_linear_term_is_the_general_one(pred, rng, u_trim):
+    """linear_term_held (the per-step path) against linear_term with the set-point held (a scalar) and
+    as a vector of p equal set-points."""
+    qp = build_qp(pred, 0.01, 1e-4, 16.0, u_trim=u_trim)
+    for _ in range(20):
+        dx0, dx1 = rng.normal(size=2) * [0.02, 0.05]
+        y, r, u_prev = rng.normal(), rng.normal(), rng.normal() * 8
+        held = qp.linear_term_held(dx0, dx1, y, r, u_prev)
+        np.testing.assert_allclose(held, qp.linear_term((dx0, dx1), y, r, u_prev), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(held, qp.linear_term((dx0, dx1), y, np.full(80, r), u_prev), rtol=1e-10, atol=1e-10)
+
+
+def test_kkt_residuals_on_a_box_worked_by_hand():
+    """min (x − c)² on −1 <= x <= 1, one variable (H = 2, q = −2c): at x = 1 the gradient is 2 − 2c, and the
+    multiplier of the upper bound is λ = 2c − 2 (stationarity 2(x − c) + λ = 0), which must be >= 0."""
+    from test_solvers import box_qp
+
+    qp = box_qp(2 * np.eye(1), np.eye(1), 1.0)
+    at_bound = np.array([1.0])
+    right = qp.kkt_residuals(at_bound, np.array([-6.0]), 0.0)  # c = 3: λ = 4, the optimum
+    assert right == {"stationarity": 0.0, "primal": 0.0, "dual_sign": 0.0, "n_active": 1}
+    wrong = qp.kkt_residuals(at_bound, np.array([-1.0]), 0.0)  # c = 0.5: λ = −1 pulls off the bound
+    assert wrong["dual_sign"] == pytest.approx(1.0) and wrong["stationarity"] < 1e-12
+    # at x = −1 the gradient is −2 − 2c and λ = 2 + 2c, which must be <= 0 at the lower bound
+    lower = qp.kkt_residuals(-at_bound, np.array([4.0]), 0.0)  # c = −2: λ = −2, the optimum
+    assert lower["dual_sign"] == 0.0 and lower["stationarity"] < 1e-12 and lower["n_active"] == 1
+    lower_wrong = qp.kkt_residuals(-at_bound, np.array([-1.0]), 0.0)  # c = 0.5: λ = 3 pulls off the bound
+    assert lower_wrong["dual_sign"] == pytest.approx(3.0)
+    outside = qp.kkt_residuals(np.array([1.5]), np.array([-6.0]), 0.0)
+    assert outside["primal"] == pytest.approx(0.5)
+    inside = qp.kkt_residuals(np.array([0.25]), np.array([-1.0]), 0.0)  # c = 0.5, x = 0.25: gradient −0.5, free
+    assert inside["stationarity"] == pytest.approx(0.5) and inside["n_active"] == 0
+
+
+def test_kkt_primal_residual_and_active_threshold_by_hand():
+    """Two variables in [−1, 1]² (identity constraints): x = (−1.5, 0.25) is 0.5 below the lower bound of
+    the first; a point within 1e-7 · max(1, u_max) of a bound counts as on it (an interior-point solver
+    stops a hair inside), one 10 times farther does not."""
+    from test_solvers import box_qp
+
+    qp = box_qp(2 * np.eye(2), np.eye(2), 1.0)
+    assert qp.kkt_residuals(np.array([-1.5, 0.25]), np.zeros(2), 0.0)["primal"] == pytest.approx(0.5)
+    assert qp.kkt_residuals(np.array([0.25, 1.5]), np.zeros(2), 0.0)["primal"] == pytest.approx(0.5)
+    wide = box_qp(2 * np.eye(2), np.eye(2), 16.0)  # bounds ±16 about u(k−1) = 0: threshold 1.6e-6
+    q = -2 * np.array([20.0, 0.0])  # c = (20, 0): the optimum is (16, 0), λ = 8 on the upper bound
+    near = wide.kkt_residuals(np.array([16.0 - 1e-6, 0.0]), q, 0.0)
+    assert near["n_active"] == 1 and near["stationarity"] < 1e-12 and near["dual_sign"] == 0.0
+    far = wide.kkt_residuals(np.array([16.0 - 1e-5, 0.0]), q, 0.0)
+    assert far["n_active"] == 0 and far["stationarity"] == pytest.approx(8.0, rel=1e-5)
+    # below 1 N the threshold is 1e-7 itself: the max(1, u_max) does not shrink it
+    q1 = -2 * np.array([2.0, 0.0])
+    assert qp.kkt_residuals(np.array([1.0 - 0.5e-7, 0.0]), q1, 0.0)["n_active"] == 1
+    assert qp.kkt_residuals(np.array([1.0 - 1.5e-7, 0.0]), q1, 0.0)["n_active"] == 0
+
+
+def test_the_qp_and_its_gain_are_frozen(pred):
+    import dataclasses
+
+    qp = build_qp(pred, 0.01, 1e-4, 16.0)
+    for obj, name in [(qp, "H"), (qp, "u_trim"), (qp.first_move_gain(), "y")]:
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, name, None)

@@ -91,6 +91,56 @@ def test_hold_keeps_the_previous_input():
     np.testing.assert_array_equal(tr.u, 0.0)  # u(-1) = 0 held throughout
 
 
+def failing_controller(policy, backend="osqp"):
+    from mpc_depth.controller import EnergyMPC
+    from mpc_depth.model import Vehicle, design_model
+
+    options = {"osqp": {"max_iter": 1, "polishing": False}, "daqp": {"iter_limit": 1}}[backend]
+    model = design_model(Vehicle(135.0727, 214.9528, -41.8985), 1.0 / 6.0)
+    return EnergyMPC(model, alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0,
+                     solver=backend, solver_options=options, on_failure=policy)
+
+
+@pytest.mark.parametrize("backend", sorted(FORCED_FAILURE))
+@pytest.mark.parametrize("u_prev, held", [(7.25, 7.25), (-3.5, -3.5), (16.0, 16.0), (-16.0, -16.0), (20.0, 16.0), (-18.0, -16.0)])
+def test_hold_keeps_a_non_zero_previous_input(backend, u_prev, held):
+    """`hold` applies u(k−1) itself (clipped to ±u_max), where `fallback` applies u(k−1) plus the
+    closed-form move: on a 2 cm error that move is 1.6 to 11 N here, so the two cannot be confused."""
+    hold, fallback = failing_controller("hold", backend), failing_controller("fallback", backend)
+    args = (5, 0.002, -0.001, 1.0, 1.02, u_prev)  # k, Δx(k), y(k), r(k), u(k−1)
+    res = hold.step(*args)
+    assert not res.ok and res.u == held
+    assert res.active == (abs(u_prev) > 16.0)  # clipped only when u(k−1) was beyond the limit
+    moved = fallback.step(*args)
+    expected = max(-16.0, min(16.0, u_prev + fallback.closed_form_move(*args[1:])))
+    assert not moved.ok and moved.u == pytest.approx(expected, abs=1e-12) and abs(moved.u - held) > 1.0
+
+
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp"])
+def test_the_registry_makes_the_backend_it_names(name):
+    """Each name builds its own back-end: its name and exactness, and its own status on a solved QP."""
+    from mpc_depth.solvers import REGISTRY
+
+    import dataclasses
+    import time
+
+    statuses = {"closed": "solved", "osqp": "solved", "clarabel": "Solved", "daqp": "optimal"}
+    b = make_backend(name)
+    assert b.name == name and b.exact == REGISTRY[name].exact == (name != "closed")
+    b.setup(box_qp(2 * np.eye(2), np.eye(2), 10.0))
+    before = time.perf_counter()
+    sol = b.solve(np.array([-2.0, 4.0]), -10 * np.ones(2), 10 * np.ones(2))
+    window = time.perf_counter() - before
+    assert sol.ok and sol.status == statuses[name]
+    np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-7)
+    assert 0.0 < sol.solve_time <= window  # a duration measured inside the call, not a clock reading
+    assert sol.iterations == 0 if name == "closed" else sol.iterations >= 1  # the closed form does not iterate
+    with pytest.raises(AttributeError):  # a frozen record (a NamedTuple)
+        sol.ok = False
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        REGISTRY[name].module = ".closed"
+
+
 def test_raise_names_the_step_and_the_status():
     with pytest.raises(SolverFailedError, match=r"osqp failed at step 0 with status .*max"):
         run(["controller.solver=osqp", FORCED_FAILURE["osqp"], "controller.on_failure=raise"])
@@ -114,11 +164,131 @@ def test_missing_qpsolvers_solver_lists_the_installed_ones():
 
 @pytest.mark.parametrize("backend", EXACT_BACKENDS + ["closed"])
 def test_unknown_solver_option_is_an_error(backend):
-    with pytest.raises(SolverOptionError, match="not_an_option"):
+    with pytest.raises(SolverOptionError, match="not_an_option") as info:
         b = make_backend(backend, {"not_an_option": 1})
         b.setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+    # the message lists the options the back-end does take
+    known = {"osqp": ["eps_abs", "max_iter"], "clarabel": ["max_iter", "tol_gap_abs"], "daqp": ["iter_limit", "primal_tol"],
+             "closed": ["none (the closed form takes no options)"]}[backend]
+    allowed = str(info.value).split("allowed: ", 1)[1]
+    assert all(k in allowed for k in known), allowed
+    assert "default" not in allowed.split(", ")
 
 
 def test_user_options_are_passed_through_unchanged():
     b = make_backend("osqp", {"eps_abs": 1e-3, "rho": 0.5})
     assert b._settings["eps_abs"] == 1e-3 and b._settings["rho"] == 0.5 and b._settings["eps_rel"] == 1e-12
+
+
+FAILING_OPTIONS = {"osqp": {"max_iter": 1, "polishing": False}, "daqp": {"iter_limit": 1}, "clarabel": {"max_iter": 1}}
+
+
+@pytest.mark.parametrize("backend", sorted(FAILING_OPTIONS))
+def test_a_failed_solve_hands_on_no_solution(backend):
+    """A back-end that stops short reports ok=False with its own status and x=None, never a partial x."""
+    H = 2 * np.array([[4.0, 1.0], [1.0, 3.0]])
+    b = make_backend(backend, FAILING_OPTIONS[backend])
+    b.setup(box_qp(H, np.tril(np.ones((2, 2))), 1.0))
+    sol = b.solve(np.array([-40.0, 30.0]), -np.ones(2), np.ones(2))
+    assert not sol.ok and sol.x is None and sol.status not in ("solved", "optimal", "Solved")
+
+
+# DAQP's exit flags (its constants.h): 1 optimal, 2 soft optimal, -1 infeasible, -2 cycling, -3 unbounded,
+# -4 iteration limit
+@pytest.mark.parametrize("exitflag, ok, status", [(1, True, "optimal"), (2, False, "soft_optimal"),
+                                                  (-1, False, "infeasible"), (-2, False, "cycling"),
+                                                  (-3, False, "unbounded"), (-4, False, "iteration_limit"),
+                                                  (-9, False, "exitflag_-9")])
+def test_daqp_exit_flags_map_to_their_status(monkeypatch, exitflag, ok, status):
+    """DAQP's exit flag through a stand-in for the library (the real one cannot be made to cycle on
+    demand): only `optimal` hands on a solution; every other flag is a failed solve under its own name."""
+    import sys
+    import types
+
+    class Model:
+        settings = {"primal_tol": 1e-6, "iter_limit": 1000}
+
+        def setup(self, *args):
+            pass
+
+        def update(self, **kwargs):
+            pass
+
+        def solve(self):
+            return np.array([0.5, -0.5]), 0.0, exitflag, {"iterations": 3}
+
+    monkeypatch.setitem(sys.modules, "daqp", types.SimpleNamespace(Model=Model))
+    b = make_backend("daqp")
+    b.setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+    sol = b.solve(np.zeros(2), -np.ones(2), np.ones(2))
+    assert (sol.ok, sol.status, sol.iterations) == (ok, status, 3)
+    assert (sol.x is not None) == ok
+
+
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "qpsolvers:daqp"])
+def test_a_backend_is_exact_when_it_keeps_the_box(name):
+    """`exact` says the back-end solves the box-constrained QP: on min Σ(x − c)² with c = (0.5, 3, −4) in
+    [−1, 1]³ an exact back-end returns the clipped c, the closed form c itself."""
+    b = make_backend(name)
+    b.setup(box_qp(2 * np.eye(3), np.eye(3), 1.0))
+    sol = b.solve(-2 * np.array([0.5, 3.0, -4.0]), -np.ones(3), np.ones(3))
+    expected = [0.5, 1.0, -1.0] if b.exact else [0.5, 3.0, -4.0]
+    np.testing.assert_allclose(sol.x, expected, atol=1e-7)
+    assert b.exact == (name != "closed")
+
+
+class StandInQpsolvers:
+    """qpsolvers' Problem, SolverError and solve_problem, the last recording its call and answering as told."""
+
+    class SolverError(Exception):
+        pass
+
+    available_solvers = ["daqp"]
+
+    def __init__(self, answer):
+        self.answer, self.calls = answer, []
+
+    def Problem(self, *args):  # noqa: N802 (qpsolvers' name)
+        return args
+
+    def solve_problem(self, problem, **kwargs):
+        self.calls.append(kwargs)
+        if isinstance(self.answer, Exception):
+            raise self.answer
+        return self.answer
+
+
+@pytest.mark.parametrize("answer, ok", [
+    ("raise", False),
+    ({"found": False, "x": [0.5, -0.5]}, False),  # not found, although an x came back
+    ({"found": True, "x": None}, False),
+    ({"found": True, "x": [np.nan, 0.0]}, False),
+    ({"found": True, "x": [0.5, -0.5]}, True),
+])
+def test_qpsolvers_backend_passes_options_through_and_maps_its_answer(monkeypatch, answer, ok):
+    """Through a stand-in for qpsolvers: the options reach solve_problem unchanged, next to the solver's
+    name; a SolverError, a solution not found, a missing or non-finite x are failed solves without x."""
+    import sys
+    import time
+    import types
+
+    from mpc_depth.solvers.qpsolvers_ import QpsolversBackend
+
+    fake = StandInQpsolvers(None)
+    fake.answer = types.SimpleNamespace(found=True, x=[0.0, 0.0])
+    monkeypatch.setitem(sys.modules, "qpsolvers", fake)
+    b = QpsolversBackend("daqp", {"primal_tol": 1e-10, "iter_limit": 50})
+    b.setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+    assert fake.calls == [{"solver": "daqp", "primal_tol": 1e-10, "iter_limit": 50}]  # set-up tries the options once
+    fake.calls.clear()
+    fake.answer = fake.SolverError("no luck") if answer == "raise" else types.SimpleNamespace(**answer)
+    before = time.perf_counter()
+    sol = b.solve(np.zeros(2), -np.ones(2), np.ones(2))
+    window = time.perf_counter() - before
+    assert fake.calls == [{"solver": "daqp", "primal_tol": 1e-10, "iter_limit": 50}]
+    assert sol.ok == ok and (sol.x is not None) == ok and sol.iterations == 0
+    assert 0.0 <= sol.solve_time <= window
+    if answer == "raise":
+        assert sol.status == "error: no luck"
+    else:
+        assert sol.status == ("found" if ok else "not_found")
