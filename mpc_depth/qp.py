@@ -22,7 +22,25 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg.lapack import dpotrf, dpotrs
+
+
+def _cho_factor(H: np.ndarray) -> np.ndarray:
+    """The upper Cholesky factor of the symmetric positive definite H (LAPACK's dpotrf, called
+    directly: a sweep factors thousands of small H, and scipy.linalg's wrappers cost more than the
+    factorisation)."""
+    c, info = dpotrf(H, lower=0, clean=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"H is not positive definite (dpotrf info {info})")
+    return c
+
+
+def _cho_solve(c: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """H⁻¹ b from `_cho_factor`'s factor (dpotrs)."""
+    x, info = dpotrs(c, b, lower=0)
+    if info != 0:
+        raise ValueError(f"dpotrs info {info}")
+    return x
 
 from .prediction import Prediction
 
@@ -95,14 +113,14 @@ class EnergyQP:
 
     def unconstrained(self, q: np.ndarray) -> np.ndarray:
         """The minimiser without bounds, −H⁻¹ q (eq. 22)."""
-        return -cho_solve(self._chol, q, check_finite=False)
+        return -_cho_solve(self._chol, np.asarray(q, dtype=float))
 
     def cost(self, dU: np.ndarray, q: np.ndarray) -> float:
         return float(0.5 * dU @ self.H @ dU + q @ dU)
 
     def first_move_gain(self) -> FirstMoveGain:
         """The first row of −H⁻¹ applied to each part of q: the closed form as a handful of numbers."""
-        row = -cho_solve(self._chol, np.eye(self.n_vars)[:, 0], check_finite=False)  # −H⁻¹ e₁ (H symmetric)
+        row = -_cho_solve(self._chol, np.eye(self.n_vars)[:, 0])  # −H⁻¹ e₁ (H symmetric)
         return FirstMoveGain(
             x=row @ self.Q_x,
             y=float(row @ self.q_y),
@@ -171,7 +189,7 @@ def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: 
         alpha=float(alpha),
         beta=float(beta),
         u_trim=float(u_trim),
-        _chol=cho_factor(H, check_finite=False),  # finite by construction (validated weights)
+        _chol=_cho_factor(H),  # finite by construction (validated weights)
     )
 
 
@@ -192,8 +210,8 @@ class PlanForm:
 
 def plan_form(qp: EnergyQP) -> PlanForm:
     """`PlanForm` of a built QP: ΔU* = −H⁻¹q split by the pieces of q, accumulated by I_Δ."""
-    K = -cho_solve(qp._chol, np.column_stack([qp.Q_x, qp.q_y, qp.q_u]), check_finite=False)
-    K_R = -cho_solve(qp._chol, qp.Q_r, check_finite=False)
+    K = -_cho_solve(qp._chol, np.column_stack([qp.Q_x, qp.q_y, qp.q_u]))
+    K_R = -_cho_solve(qp._chol, np.ascontiguousarray(qp.Q_r))
     L_inv = np.linalg.inv(qp.A)  # I_Δ⁻¹: the first-difference matrix
     G = L_inv.T @ qp.H @ L_inv
     return PlanForm(G=0.5 * (G + G.T), D=np.cumsum(K, axis=0), D_R=np.cumsum(K_R, axis=0))

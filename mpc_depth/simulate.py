@@ -92,6 +92,13 @@ def _reference(reference_json: str, n: int, ts: float, initial_depth: float) -> 
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _times(n: int, ts: float) -> np.ndarray:
+    out = np.arange(n) * ts
+    out.flags.writeable = False  # shared by the runs of one length and sample time
+    return out
+
+
 _SPEC_TEXT: dict[int, tuple] = {}
 
 
@@ -116,7 +123,7 @@ def loop_inputs(scenario, state: str, horizon: int, seed=None) -> LoopInputs:
     sigma = float(scenario.noise.sigma)
     noise = _noise(sigma, n, seed) if isinstance(seed, int) else measurement_noise(sigma, n, seed)
     dist = plant_disturbance(scenario.disturbance, n, ts, scenario.plant.substeps, seed)
-    return LoopInputs(t=np.arange(n) * ts, reference=ref, noise=noise, z0=float(scenario.initial.depth),
+    return LoopInputs(t=_times(n, ts), reference=ref, noise=noise, z0=float(scenario.initial.depth),
                       v0=float(scenario.initial.velocity), state=state, disturbance=dist)
 
 

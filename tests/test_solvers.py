@@ -14,12 +14,12 @@ SOLUTION_TOL = {"osqp": (1e-7, 1e-7), "clarabel": (1e-7, 1e-7), "daqp": (1e-9, 1
 
 def box_qp(H, A, u_max):
     """An EnergyQP holding only what a back-end's set-up reads: H, the constraint matrix, the limit."""
-    from scipy.linalg import cho_factor
+    from mpc_depth.qp import _cho_factor
 
     n = H.shape[0]
     z = np.zeros(n)
     return EnergyQP(H=np.asarray(H, float), A=np.asarray(A, float), Q_x=np.zeros((n, 2)), q_y=z, Q_r=np.zeros((n, 1)),
-                    q_u=z, u_max=u_max, alpha=0.0, beta=0.0, _chol=cho_factor(np.asarray(H, float)))
+                    q_u=z, u_max=u_max, alpha=0.0, beta=0.0, _chol=_cho_factor(np.asarray(H, float)))
 
 
 # (name, H, A, q, lower, upper, solution): solutions worked out by hand

@@ -77,7 +77,7 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> N
     saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARS}
     _pin_blas_threads()  # inherited by the spawned workers: one BLAS thread each
     try:
-        ctx = mp.get_context("spawn")
+        ctx = mp.get_context(START_METHOD)
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
                                     initargs=(os.getpid(),)) as pool:
             futures = [pool.submit(chunk_output, sweep, chunk, timing) for chunk in _chunks(tasks, chunk_size)]
@@ -101,6 +101,10 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> N
                 os.environ[v] = old
 
 
+# local workers are forked where the platform can (Linux): they start at once with this process's
+# modules, its validated sweep and its compiled kernel, where a spawned one re-imports them all
+# (about a second each, which a sweep of a few seconds would feel); elsewhere they are spawned
+START_METHOD = "fork" if "fork" in __import__("multiprocessing").get_all_start_methods() else "spawn"
 SCHEDULER_TIMEOUT = 15.0  # s for a Dask scheduler to answer, handshake included
 
 
