@@ -432,3 +432,28 @@ def test_names_with_control_characters_and_pipes_as_files(tmp_path):
     os.mkfifo(fifo)
     res = cli("validate", fifo)
     assert res.returncode == 2 and "not a regular file" in res.stderr
+
+
+def test_figures_are_written_whole(tmp_path, monkeypatch):
+    """A figure whose writing fails (a full disk, say) leaves neither a truncated PNG under its name
+    nor a temporary file; an earlier figure of that name is kept as it was."""
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    from mpc_depth.plots import save_figure
+
+    path = tmp_path / "f.png"
+    path.write_bytes(b"the figure from before")
+    fig = Figure()
+    fig.add_subplot().plot([0, 1], [1, 0])
+
+    def full_disk(fname, **kw):
+        with open(fname, "wb") as fh:
+            fh.write(b"\x89PNG half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(fig, "savefig", full_disk)
+    with pytest.raises(OSError):
+        save_figure(fig, path)
+    assert path.read_bytes() == b"the figure from before"
+    assert [p.name for p in tmp_path.iterdir()] == ["f.png"]
