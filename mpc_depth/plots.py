@@ -8,9 +8,8 @@ backend is needed (the PNG is rendered by Agg), and a caller's own pyplot state 
 
 from __future__ import annotations
 
-import csv
-import json
 import math
+import os
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -18,11 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MpcDepthError
+from .config.sections import PAPER_ALPHA, PAPER_BETA
+from .results import RUN_JSON, TRAJECTORY_CSV, TRAJECTORY_PNG
 
 INSTALL_HINT = "pip install 'mpc-depth[plot]'"
-TRAJECTORY_FILE = "trajectory.csv"
-RUN_FILE = "run.json"
-FIGURE_FILE = "trajectory.png"
 
 # per-variant columns of trajectory.csv (see results.write_trajectory_csv); solve_time_us is optional
 PER_VARIANT = ("z", "v", "y", "u", "active", "ok", "iterations", "status")
@@ -39,8 +37,21 @@ class PlotUnavailableError(MpcDepthError, ImportError):
     """Plotting was asked for but matplotlib is not installed; the message gives the install hint."""
 
 
-class RunFolderError(MpcDepthError, ValueError):
-    """A file of a run folder (trajectory.csv, run.json) is not what mpc-depth writes; the message names it."""
+from .results import RunFolderError, read_run_json, read_trajectory_csv  # noqa: F401  (results.py reads run folders)
+
+
+def save_figure(fig, path, **options) -> Path:
+    """A figure written whole: to a temporary name beside `path`, then renamed (a full disk or a
+    kill never leaves a truncated PNG under the final name, nor a temporary file behind)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        fig.savefig(tmp, format="png", metadata={"Software": None}, **options)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
 
 
 def _figure_class():
@@ -50,86 +61,6 @@ def _figure_class():
     except ImportError as exc:
         raise PlotUnavailableError(f"plotting needs matplotlib, which is not installed; {INSTALL_HINT}") from exc
     return Figure
-
-
-# ---------------------------------------------------------------------------------------------------
-# reading
-
-
-def _parse_float(text: str) -> float:
-    return math.nan if text == "" else float(text)
-
-
-def _parse_bool(text: str) -> bool:
-    if text == "true":
-        return True
-    if text == "false":
-        return False
-    raise ValueError(f"not true/false: {text!r}")
-
-
-def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray, dict[str, dict[str, np.ndarray]]]:
-    """Read a trajectory.csv written by `mpc-depth run`.
-
-    Returns (t, r, variants) with variants {name: {"z", "v", "y", "u": float arrays, "active", "ok": bool
-    arrays, "iterations": int array, "status": str array, and "solve_time_us" when the file has it}},
-    in the file's column order. A header that is not a trajectory file, or a cell that does not parse,
-    raises RunFolderError (a ValueError) naming the file.
-    """
-    path = Path(path)
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
-    if not rows:
-        raise RunFolderError(f"{path}: empty file, not a trajectory file (expected a header t,r,z_NAME,...)")
-    header, body = rows[0], rows[1:]
-    index = {name: i for i, name in enumerate(header)}
-    names = [col[2:] for col in header if col.startswith("z_") and len(col) > 2]
-    if header[:2] != ["t", "r"] or not names:
-        raise RunFolderError(f"{path}: not a trajectory file: the header must start t,r and hold z_NAME, y_NAME, "
-                             f"u_NAME, ... per variant; it starts {','.join(header[:4])!r}")
-    missing = [f"{col}_{name}" for name in names for col in PER_VARIANT if f"{col}_{name}" not in index]
-    if missing:
-        raise RunFolderError(f"{path}: not a trajectory file: missing column(s) {', '.join(missing)}")
-    for lineno, row in enumerate(body, start=2):
-        if len(row) != len(header):
-            raise RunFolderError(f"{path}, line {lineno}: {len(row)} cells, the header has {len(header)}")
-
-    def column(name: str, parse) -> list:
-        i = index[name]
-        out = []
-        for lineno, row in enumerate(body, start=2):
-            try:
-                out.append(parse(row[i]))
-            except ValueError as exc:
-                raise RunFolderError(f"{path}, line {lineno}, column {name}: {exc}") from None
-        return out
-
-    t = np.array(column("t", float), dtype=float)
-    r = np.array(column("r", _parse_float), dtype=float)
-    variants: dict[str, dict[str, np.ndarray]] = {}
-    for name in names:
-        data: dict[str, np.ndarray] = {}
-        for col in PER_VARIANT + OPTIONAL_PER_VARIANT:
-            key = f"{col}_{name}"
-            if key not in index:
-                continue
-            if col in _FLOAT:
-                data[col] = np.array(column(key, _parse_float), dtype=float)
-            elif col in _BOOL:
-                data[col] = np.array(column(key, _parse_bool), dtype=bool)
-            elif col == "iterations":
-                data[col] = np.array(column(key, int), dtype=int)
-            else:
-                data[col] = np.array(column(key, str), dtype=str)
-        variants[name] = data
-    return t, r, variants
-
-
-def _read_run_json(path: Path) -> dict:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise RunFolderError(f"{path}: not valid JSON ({exc})") from None
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -229,8 +160,9 @@ def plot_trajectories(t, r, variants: Mapping[str, Mapping[str, np.ndarray]], *,
     for name in names:
         ax_z.plot(t, variants[name]["z"], color=colour[name], lw=1.2)
     ax_z.plot(t, r, color="black", ls="--", lw=1.0, dashes=(5, 3))
-    ax_z.set_ylabel("depth (m)")
-    ax_z.set_title("(a) depth: reference and true depth z", loc="left", fontsize="medium")
+    ax_z.invert_yaxis()  # depth grows downward, as the vehicle dives
+    ax_z.set_ylabel("depth (m, down)")
+    ax_z.set_title("(a) depth: reference and true depth z (surface at the top)", loc="left", fontsize="medium")
 
     # (b) tracking error: measured (light, thin) under true (dark, thin)
     for name in names:
@@ -270,7 +202,7 @@ def plot_trajectories(t, r, variants: Mapping[str, Mapping[str, np.ndarray]], *,
         ax_u.set_ylim(-1.15 * top, 1.15 * top)
     ax_u.set_ylabel("input u (N)")
     ax_u.set_xlabel("time (s)")
-    ax_u.set_title("(c) input u (thrust)", loc="left", fontsize="medium")
+    ax_u.set_title("(c) input u: heave thrust, positive down", loc="left", fontsize="medium")
     if t.size > 1:
         ax_u.set_xlim(t[0], t[-1])
 
@@ -293,9 +225,7 @@ def plot_trajectories(t, r, variants: Mapping[str, Mapping[str, np.ndarray]], *,
                frameon=False)
     fig.suptitle(title if not subtitle else f"{title}\n{subtitle}", fontsize="medium")
 
-    path = Path(path)
-    fig.savefig(path, dpi=DPI, metadata={"Software": None})
-    return path
+    return save_figure(fig, path, dpi=DPI)
 
 
 def _variant_u_max(meta: dict, names: Sequence[str]) -> float | dict[str, float] | None:
@@ -336,13 +266,13 @@ def plot_run(run_dir) -> list[Path]:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise FileNotFoundError(f"{run_dir}: no such run folder")
-    traj_path = run_dir / TRAJECTORY_FILE
+    traj_path = run_dir / TRAJECTORY_CSV
     if not traj_path.is_file():
-        raise FileNotFoundError(f"{run_dir} holds no {TRAJECTORY_FILE} (is it a folder written by `mpc-depth run`?)")
+        raise FileNotFoundError(f"{run_dir} holds no {TRAJECTORY_CSV} (is it a folder written by `mpc-depth run`?)")
     _figure_class()  # fail on a missing matplotlib before reading anything
     t, r, variants = read_trajectory_csv(traj_path)
-    meta_path = run_dir / RUN_FILE
-    meta = _read_run_json(meta_path) if meta_path.is_file() else {}
+    meta_path = run_dir / RUN_JSON
+    meta = read_run_json(meta_path) if meta_path.is_file() else {}
     scenario = meta.get("scenario") or {}
     windows = scenario.get("metrics") or {}
     error_window = windows.get("error_window")
@@ -355,164 +285,34 @@ def plot_run(run_dir) -> list[Path]:
         subtitle = f"{subtitle}  (seed {seed})" if subtitle else f"seed {seed}"
     out = plot_trajectories(t, r, variants, title=title, subtitle=subtitle, u_max=_variant_u_max(meta, list(variants)),
                             error_window=error_window, steady_windows=windows.get("steady_windows"),
-                            labels=_legend_labels(meta, list(variants)), path=run_dir / FIGURE_FILE)
+                            labels=_legend_labels(meta, list(variants)), path=run_dir / TRAJECTORY_PNG)
     return [out]
 
 
 # ---------------------------------------------------------------------------------------------------
 # sweeps
 
-PAPER_POINT = {"controller.alpha": 0.01, "controller.beta": 1e-4}
-PARETO_FILE = "pareto.png"
-AXIS_LABELS = {"energy": "energy Σu² (N²)", "mean_abs_error": "mean |error|, measured depth (m)",
-               "max_abs_error": "max |error|, measured depth (m)", "mean_abs_error_true": "mean |error|, true depth (m)",
-               "max_abs_error_true": "max |error|, true depth (m)", "mean_abs_error_steady": "mean |error|, steady windows (m)",
-               "settling_time": "settling time (s)", "saturated_fraction": "fraction of samples at ±u_max",
-               "reduction_pct": "energy reduction (%)"}
+PAPER_POINT = {"controller.alpha": PAPER_ALPHA, "controller.beta": PAPER_BETA}
 
 
-def _is_paper_point(cell: Mapping, axes: Sequence[str]) -> bool:
-    """The paper's α = 0.01, β = 1e-4 among the swept fields (and nothing else swept)."""
-    if not axes or any(a not in PAPER_POINT for a in axes):
-        return False
-    try:
-        return all(math.isclose(float(cell[a]), PAPER_POINT[a], rel_tol=1e-6) for a in axes)
-    except (TypeError, ValueError):
-        return False
+def plot_pareto(*args, **kwargs) -> Path:
+    """pareto.png of a sweep (see plots_sweep.plot_pareto)."""
+    from .plots_sweep import plot_pareto as draw
+
+    return draw(*args, **kwargs)
 
 
-def plot_pareto(summary: Sequence[Mapping], front: Sequence[Mapping], knee: Mapping | None, *, x: str, y: str,
-                axes: Sequence[str], title: str, path) -> Path:
-    """Every cell's mean `y` against mean `x`, the non-dominated cells joined and highlighted, the
-    knee named, and the paper's point marked when it is a cell of the grid."""
-    Figure = _figure_class()
-    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
-    ax = fig.add_subplot()
-    xs = np.array([float(s[f"{x}_mean"]) for s in summary], dtype=float)
-    ys = np.array([float(s[f"{y}_mean"]) for s in summary], dtype=float)
-    colour_axis = next((a for a in axes if a.endswith("beta")), axes[-1] if axes else None)
-    colour = None
-    if colour_axis is not None:
-        try:
-            colour = np.array([float(s[colour_axis]) for s in summary])
-        except (TypeError, ValueError):
-            colour = None
-    if colour is not None:
-        norm = None
-        positive = colour[colour > 0]
-        if positive.size and colour.min() >= 0 and colour.max() / positive.min() > 100:  # spans decades
-            from matplotlib.colors import SymLogNorm
+def plot_frontier(result, path) -> Path:
+    """frontier.png of `mpc-depth frontier` (see plots_frontier.plot_frontier)."""
+    from .plots_frontier import plot_frontier as draw
 
-            norm = SymLogNorm(linthresh=float(positive.min()), vmin=0.0, vmax=float(colour.max()))
-        sc = ax.scatter(xs, ys, c=colour, cmap="viridis", norm=norm, s=14, alpha=0.8, label="grid cells")
-        fig.colorbar(sc, ax=ax, label=colour_axis)
-    else:
-        ax.scatter(xs, ys, s=14, color="0.5", alpha=0.8, label="grid cells")
-    fx = [float(s[f"{x}_mean"]) for s in front]
-    fy = [float(s[f"{y}_mean"]) for s in front]
-    ax.plot(fx, fy, "-o", color="tab:red", ms=4, lw=1.2, label=f"Pareto front ({len(front)} cells)")
-
-    def describe(cell: Mapping) -> str:
-        parts = []
-        for a in axes:
-            try:
-                parts.append(f"{a.split('.')[-1]}={float(cell[a]):.3g}")
-            except (TypeError, ValueError):
-                parts.append(f"{a.split('.')[-1]}={cell[a]}")
-        return ", ".join(parts)
-
-    if knee is not None:
-        kx, ky = float(knee[f"{x}_mean"]), float(knee[f"{y}_mean"])
-        ax.plot([kx], [ky], marker="D", ms=9, mfc="none", mec="black", mew=1.5, ls="none", label=f"knee: {describe(knee)}")
-    paper = [s for s in summary if _is_paper_point(s, axes)]
-    if paper:
-        px, py = float(paper[0][f"{x}_mean"]), float(paper[0][f"{y}_mean"])
-        ax.plot([px], [py], marker="*", ms=14, color="gold", mec="black", ls="none",
-                label="the paper's point (α = 0.01, β = 1e-4)")
-    ax.set_xlabel(AXIS_LABELS.get(x, x))
-    ax.set_ylabel(AXIS_LABELS.get(y, y))
-    runs = int(summary[0]["runs"]) if summary else 0
-    ax.set_title(f"{title}: mean over {runs} seeds per cell (lower left is better)", fontsize="medium")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small", loc="upper right")
-    path = Path(path)
-    fig.savefig(path, dpi=DPI, metadata={"Software": None})
-    return path
+    return draw(result, path)
 
 
-# ---------------------------------------------------------------------------------------------------
-# stability maps
+def plot_sweep(sweep_dir, metrics=None) -> list[Path]:
+    """heatmap.png of a sweep folder (see plots_sweep.plot_sweep)."""
+    from .plots_sweep import plot_sweep as draw
+
+    return draw(sweep_dir, metrics)
 
 
-def _edges(values: np.ndarray) -> np.ndarray:
-    """Cell edges around sorted centres: half-way between neighbours, half a step beyond the ends (not below 0)."""
-    if values.size == 1:
-        half = 0.05 * abs(values[0]) or 5e-3
-        edges = np.array([values[0] - half, values[0] + half])
-    else:
-        mid = 0.5 * (values[1:] + values[:-1])
-        edges = np.concatenate([[2 * values[0] - mid[0]], mid, [2 * values[-1] - mid[-1]]])
-    if values[0] >= 0:  # weights are never negative: the axis starts at 0 at the lowest
-        edges[0] = max(edges[0], 0.0)
-    return edges
-
-
-def plot_stability(path: Path, grid: dict, *, title: str, own: tuple[float, float] | None = None,
-                   own_radii: tuple[float, float] | None = None, paper_radii: tuple[float, float] | None = None) -> None:
-    """stability.png: the eq. 26 radius (the paper's Figure 1) beside the full loop's, over α × β.
-
-    matplotlib is imported here, on a bare Figure rendered by Agg: nothing global is touched.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    alphas, betas = grid["alpha"], grid["beta"]
-    ax_edges, be_edges = _edges(alphas), _edges(betas)
-    fig = Figure(figsize=(13.0, 5.4), dpi=150, layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, 2)
-    panels = [
-        ("eq26_radius", "eq. 26: max |eig $K_{\\Delta x}$|\n(the paper's Figure 1; leaves out the u(k−1) feedback)",
-         "max |eig $K_{\\Delta x}$|", 0),
-        ("full_loop_radius", "full linear loop, state [x(k), x(k−1), u(k−1)]: max |eig Φ|\n"
-         "(unconstrained, design model as plant; < 1 is stable)", "max |eig Φ|", 1),
-    ]
-    for ax, (key, panel_title, label, which) in zip(axes, panels):
-        z = grid[key]
-        mesh = ax.pcolormesh(ax_edges, be_edges, z.T, cmap="viridis", shading="flat")
-        bar = fig.colorbar(mesh, ax=ax)
-        bar.set_label(label + " (–)", fontsize=11)
-        if alphas.size >= 2 and betas.size >= 2:
-            lo, hi = float(z.min()), float(z.max())
-            levels = [v for v in (0.8, 0.9, 0.95, 0.98, 0.99, 0.999) if lo < v < hi]
-            if levels:
-                cs = ax.contour(alphas, betas, z.T, levels=levels, colors="white", linewidths=0.8, alpha=0.8)
-                ax.clabel(cs, fmt="%.3g", fontsize=8)
-            if hi >= 1.0 > lo:
-                ax.contour(alphas, betas, z.T, levels=[1.0], colors="red", linewidths=1.6)
-        ax.set_xlim(ax_edges[0], ax_edges[-1])
-        ax.set_ylim(be_edges[0], be_edges[-1])
-        ax.set_xlabel("α, weight of ΔU: Γ$_u$ = αI (m/N)", fontsize=11)
-        ax.set_ylabel("β, energy weight: Θ = βI (m²/N²)", fontsize=11)
-        ax.set_title(panel_title, fontsize=11)
-        ax.tick_params(labelsize=10)
-        a0, b0 = PAPER_POINT["controller.alpha"], PAPER_POINT["controller.beta"]
-        text = "paper: α = 0.01, β = 10⁻⁴"
-        if paper_radii is not None:
-            text += f"\nradius {paper_radii[which]:.3f}"
-        ax.plot([a0], [b0], marker="*", markersize=15, color="red", markeredgecolor="white", zorder=5, clip_on=False)
-        ax.annotate(text, (a0, b0), xytext=(0.22, 0.16), textcoords="axes fraction", fontsize=10, color="black",
-                    bbox=dict(boxstyle="round", fc="white", ec="0.4", alpha=0.9),
-                    arrowprops=dict(arrowstyle="->", color="0.15", lw=1.2), zorder=6)
-        if own is not None and not np.allclose(own, (a0, b0), rtol=1e-12, atol=0.0):
-            text = f"scenario: α = {own[0]:g}, β = {own[1]:g}"
-            if own_radii is not None:
-                text += f"\nradius {own_radii[which]:.3f}"
-            ax.plot([own[0]], [own[1]], marker="D", markersize=8, color="orange", markeredgecolor="black", zorder=5, clip_on=False)
-            ax.annotate(text, own, xytext=(0.55, 0.80), textcoords="axes fraction", fontsize=10,
-                        bbox=dict(boxstyle="round", fc="white", ec="0.4", alpha=0.9),
-                        arrowprops=dict(arrowstyle="->", color="0.15", lw=1.2), zorder=6)
-    fig.suptitle(title, fontsize=12)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, format="png")
-    tmp.replace(path)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from .results import SWEEP_CSV, SWEEP_JSON
 
 # half a unit of the last digit the paper prints, per metric
 PUBLISHED_ROUNDING = {"settling_time": 0.005, "mean_abs_error": 5e-6, "mean_abs_error_steady": 5e-6,
@@ -60,12 +61,20 @@ class TableRow:
                 "within_2std": "" if self.within is None else self.within}
 
 
+def planned_runs(seeds: int) -> int:
+    """The rows `reproduce_tables` runs for `seeds` seeds (a progress bar's total)."""
+    total = 0
+    for spec in load_published()["tables"].values():
+        total += seeds * (1 + len(set(spec.get("uncertainty", [0.0, 0.0])[1:])))
+    return total
+
+
 def _per_seed(rows: list[dict], metric: str) -> dict[tuple[int, int], float]:
     return {(int(r["cell"]), int(r["seed_index"])): float(r[metric]) if r[metric] != "" else math.nan for r in rows}
 
 
 def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int = 1, scheduler=None,
-                     on_row: Callable[[dict], None] | None = None, on_start=None) -> list[TableRow]:
+                     on_progress: Callable[[int], None] | None = None, on_start=None) -> list[TableRow]:
     """Run every table over `seeds` seeds (rows in out_dir/<table>/...) and compare with the paper."""
     from .results import prepare_output_dir
     from .sweep import make_sweep, run_sweep
@@ -78,10 +87,10 @@ def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int
         for variant, grid in (("conventional", [0.0]), ("energy", sorted(set(uncertainties)))):
             sweep = make_sweep(Path(paper_dir) / spec["scenario"], {"plant.uncertainty": grid}, seeds=seeds,
                                variant=variant, name=f"{table}-{variant}")
-            folder = prepare_output_dir(Path(out_dir) / table / variant, True, ("sweep.csv", "sweep.json"))
+            folder = prepare_output_dir(Path(out_dir) / table / variant, True, (SWEEP_CSV, SWEEP_JSON))
             if on_start is not None:
                 on_start(f"{table} {variant}", sweep.n_runs)
-            runs[variant] = (sweep, run_sweep(sweep, folder, workers=workers, scheduler=scheduler, on_row=on_row).rows)
+            runs[variant] = (sweep, run_sweep(sweep, folder, workers=workers, scheduler=scheduler, on_progress=on_progress).rows)
         conv_rows = runs["conventional"][1]
         energy_sweep, energy_rows = runs["energy"]
         cell_of = {x: i for i, x in enumerate(energy_sweep.axes["plant.uncertainty"])}

@@ -27,12 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ScenarioError
+from .results import SWEEP_FILES, TUNE_CSV, TUNE_JSON
 
 ERROR_METRICS = ("mean_abs_error", "max_abs_error", "mean_abs_error_steady", "mean_abs_error_true",
                  "max_abs_error_true", "mean_abs_error_steady_true")
 ENERGY_METRICS = ("energy", "energy_j", "thruster_energy_j")
 DEFAULT_BETAS = [0.0] + [float(b) for b in np.logspace(-6, -2, 13)]  # 0, 1e-6 … 1e-2, 3 per decade
-SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
 DEFAULT_ALPHAS = [float(a) for a in np.logspace(-2, math.log10(0.5), 6)]  # 0.01 … 0.5
 
 
@@ -164,7 +164,7 @@ def tune(base_path: str | Path, max_error: float, out_dir: str | Path, *, seeds:
                 for i, c in enumerate(sw.cells)]
 
     if progress:
-        progress(f"coarse sweep: {len(alpha_grid)} α × {len(beta_grid)} β × {seeds} seeds")
+        progress(f"coarse sweep: {len(alpha_grid)} α × {len(beta_grid)} β × {seeds} seed{'' if seeds == 1 else 's'}")
     points = evaluate({a_field: alpha_grid, b_field: beta_grid}, out_dir / "coarse", "coarse")
     notes: list[str] = []
     n_probe = 0
@@ -184,6 +184,10 @@ def tune(base_path: str | Path, max_error: float, out_dir: str | Path, *, seeds:
         lo, hi = best.beta, above[0].beta
         for _ in range(bisections):
             mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * hi
+            if not lo < mid < hi or (hi - lo) <= BETA_RTOL * hi:  # β has stopped changing: converged
+                notes.append(f"α = {alpha:.4g}: β converged to {lo:.6g} (its bracket is within {BETA_RTOL:g} of β); "
+                             "no more bisections")
+                break
             n_probe += 1
             if progress:
                 progress(f"bisection {n_probe}: α = {alpha:.4g}, β = {mid:.4g}")
@@ -205,10 +209,13 @@ def tune(base_path: str | Path, max_error: float, out_dir: str | Path, *, seeds:
                       tune_alpha, notes)
 
 
+BETA_RTOL = 1e-6  # bisection on β stops once its bracket is this narrow, relative to β
+
+
 def write_tune(out_dir: str | Path, result: TuneResult) -> None:
     """tune.csv (every evaluated point) and tune.json (the choice, the reference and the search)."""
     from .results import provenance, write_json, write_rows_csv
 
     out_dir = Path(out_dir)
-    write_rows_csv(out_dir / "tune.csv", [asdict(p) for p in result.points])
-    write_json(out_dir / "tune.json", {**result.to_dict(), **provenance()})
+    write_rows_csv(out_dir / TUNE_CSV, [asdict(p) for p in result.points])
+    write_json(out_dir / TUNE_JSON, {**result.to_dict(), **provenance()})

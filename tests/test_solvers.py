@@ -135,7 +135,7 @@ def test_the_registry_makes_the_backend_it_names(name):
     np.testing.assert_allclose(sol.x, [1.0, -2.0], atol=1e-7)
     assert 0.0 < sol.solve_time <= window  # a duration measured inside the call, not a clock reading
     assert sol.iterations == 0 if name == "closed" else sol.iterations >= 1  # the closed form does not iterate
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(AttributeError):  # a solution is a value (a named tuple)
         sol.ok = False
     with pytest.raises(dataclasses.FrozenInstanceError):
         REGISTRY[name].module = ".closed"
@@ -253,6 +253,10 @@ class StandInQpsolvers:
 
     def solve_problem(self, problem, **kwargs):
         self.calls.append(kwargs)
+        if len(self.calls) == 1:  # the set-up's check of the options: they are fine
+            import types
+
+            return types.SimpleNamespace(found=True, x=np.zeros(2))
         if isinstance(self.answer, Exception):
             raise self.answer
         return self.answer
@@ -267,7 +271,8 @@ class StandInQpsolvers:
 ])
 def test_qpsolvers_backend_passes_options_through_and_maps_its_answer(monkeypatch, answer, ok):
     """Through a stand-in for qpsolvers: the options reach solve_problem unchanged, next to the solver's
-    name; a SolverError, a solution not found, a missing or non-finite x are failed solves without x."""
+    name (at set-up, where they are checked, and at each solve); a SolverError, a solution not found, a
+    missing or non-finite x are failed solves without x."""
     import sys
     import time
     import types
@@ -282,7 +287,7 @@ def test_qpsolvers_backend_passes_options_through_and_maps_its_answer(monkeypatc
     before = time.perf_counter()
     sol = b.solve(np.zeros(2), -np.ones(2), np.ones(2))
     window = time.perf_counter() - before
-    assert fake.calls == [{"solver": "daqp", "primal_tol": 1e-10, "iter_limit": 50}]
+    assert fake.calls == [{"solver": "daqp", "primal_tol": 1e-10, "iter_limit": 50}] * 2  # set-up's check, the solve
     assert sol.ok == ok and (sol.x is not None) == ok and sol.iterations == 0
     assert 0.0 <= sol.solve_time <= window
     if answer == "raise":

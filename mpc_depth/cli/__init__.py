@@ -13,9 +13,11 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+import typer.main
 from rich.console import Console
 
-from ..errors import MpcDepthError, OutputExistsError, ScenarioError, SolverFailedError, SolverNotInstalledError, SolverOptionError
+from ..errors import (DivergedError, IncompleteResultError, MpcDepthError, OutputError, ProblemTooLargeError,
+                      ScenarioError, SolverFailedError, SolverNotInstalledError, SolverOptionError, WorkerLostError)
 from ..plots import PlotUnavailableError
 
 app = typer.Typer(
@@ -33,6 +35,7 @@ EXIT_CHECK_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_SOLVER_FAILED = 3
 EXIT_INTERRUPTED = 130
+INTERRUPT_REPORTED: list = []  # a command that said what an interruption left appends to it
 
 SetOption = Annotated[
     Optional[list[str]],
@@ -48,20 +51,14 @@ def default_out_dir(name: str, suffix: str = "") -> Path:
     return Path("runs") / f"{name}{'-' + suffix if suffix else ''}-{stamp}"
 
 
-def load_scenario_file(path: Path, overrides: list[str] | None):
-    """The validated scenario, with every variant's QP back-end set up once, so that a misspelt or
-    mistyped solver option or a missing back-end is reported here, with the file and the variant."""
-    from ..controller import EnergyMPC
+def load_scenario_file(path: Path, overrides: list[str] | None, runs: int = 1):
+    """The validated and fully checked scenario (check.check_scenario: every variant's back-end set
+    up with its options, the size estimated), so that every command reports a bad input the same way."""
+    from ..check import check_scenario
     from ..scenario import load_scenario
-    from ..simulate import design_from_scenario
 
     sc = load_scenario(path, overrides or [])
-    model = design_from_scenario(sc)
-    for name, settings in sc.variants():
-        try:
-            EnergyMPC.from_settings(model, settings)
-        except (SolverOptionError, SolverNotInstalledError) as exc:
-            raise type(exc)(f"{path}: variant {name!r} (solver {settings.solver}): {exc}") from None
+    check_scenario(sc, str(path), runs=runs)
     return sc
 
 
@@ -81,16 +78,118 @@ def _options(
     """Energy-aware model predictive control of an AUV's depth (Yao et al., Sensors 2019): run YAML scenarios, compare conventional and energy-aware MPC, compare QP back-ends, sweep α and β."""
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt  # SIGTERM ends a command as Ctrl-C does: finished files kept, the same message
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """'1 seed', '3 seeds', '1 cell', '0 rows' (words: the plural when it is not word + 's')."""
+    return f"{n} {word if n == 1 else (words or word + 's')}"
+
+
+# metavars of options that give none: by option name, else by the kind of value
+_METAVARS = {"out": "DIR", "paper_dir": "DIR", "scheduler": "ADDRESS", "variant": "NAME", "reference": "NAME",
+             "solvers": "NAMES", "metric": "COLUMN", "energy_metric": "COLUMN", "alpha": "VALUES", "beta": "VALUES",
+             "betas": "VALUES", "alphas": "VALUES", "tol": "NEWTONS", "max_error": "METRES"}
+_TYPE_METAVARS = {"integer": "N", "float": "NUMBER", "path": "PATH", "file": "FILE", "directory": "DIR"}
+
+
+def _kind(param) -> str:
+    """integer, float, path, … of an option's value (click's type name; typer >= 0.20 has its own)."""
+    descriptor = getattr(param, "type_descriptor", None)
+    if descriptor is not None:
+        if getattr(descriptor, "is_path", False):
+            return "path"
+        annotation = getattr(descriptor, "annotation", None)
+        return {int: "integer", float: "float"}.get(annotation, "")
+    return getattr(getattr(param, "type", None), "name", "")
+
+
+def _plain_usage(param, ctx) -> list[str]:
+    """SCENARIO for a required argument, [SCENARIO] for an optional one, RUN_DIR... for many."""
+    name = param.metavar or param.name.upper()
+    name = name if param.required else f"[{name}]"
+    return [name + ("..." if param.nargs != 1 else "")]
+
+
+def _tidy(command) -> None:
+    """Help text as a reader wants it, whatever the typer version: every option's metavar in
+    capitals (none for a flag: no `<bool>`, `<int>` or `<list[str]>`), and arguments in the usage
+    line without braces. Applied to the click commands built from `app`, so new commands get it too."""
+    import types
+
+    for param in getattr(command, "params", []):
+        if param.param_type_name == "option":
+            if getattr(param, "is_flag", False):
+                param.metavar = ""
+            elif param.metavar is None:
+                param.metavar = _METAVARS.get(param.name) or _TYPE_METAVARS.get(_kind(param)) or param.name.upper()
+        elif param.param_type_name == "argument":
+            if param.metavar is None:
+                param.metavar = param.name.upper()
+            param.get_usage_pieces = types.MethodType(_plain_usage, param)
+            if hasattr(param, "display_type_rich"):  # typer >= 0.20 shows `<path>` beside the name
+                param.display_type_rich = lambda ctx=None: None
+    command.get_help_option = types.MethodType(_flag_help_option(command.get_help_option), command)
+    for sub in getattr(command, "commands", {}).values():
+        _tidy(sub)
+
+
+def _flag_help_option(get_help_option):
+    """--help as a flag without a `<bool>` placeholder."""
+    def wrapped(self, ctx):
+        option = get_help_option(ctx)
+        if option is not None:
+            option.metavar = ""
+        return option
+    return wrapped
+
+
+def _usage_error(exc) -> int:
+    """A click usage error in the tool's own style: `error: …`, then the usage line and where the
+    help is."""
+    ctx = getattr(exc, "ctx", None)
+    if type(exc).__name__ == "BadParameter":
+        hint = exc.param_hint
+        if hint is None and getattr(exc, "param", None) is not None:
+            try:
+                hint = exc.param.get_error_hint(ctx)
+            except TypeError:  # typer's own parameters take no context
+                hint = exc.param.get_error_hint()
+        if isinstance(hint, (list, tuple)):
+            hint = " / ".join(hint)
+        text = exc.message[:1].lower() + exc.message[1:] if exc.message[:2].istitle() else exc.message
+        message = f"{str(hint).strip(chr(39))}: {text}" if hint else text
+    else:
+        message = exc.format_message()
+        message = message[:1].lower() + message[1:]
+    sys.stderr.write(f"error: {message.rstrip('.')}\n")
+    if ctx is not None:
+        usage = ctx.get_usage().strip()
+        usage = usage[:1].lower() + usage[1:] if usage.startswith("Usage") else usage
+        sys.stderr.write(f"{usage}  (see {ctx.command_path} --help)\n")
+    return exc.exit_code
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: map the library's errors onto exit codes, never a traceback for bad input."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminate)
+    command = typer.main.get_command(app)
+    _tidy(command)
     try:
-        code = app(args=argv, standalone_mode=False)  # click returns typer.Exit's code here
+        code = command.main(args=argv, prog_name="mpc-depth", standalone_mode=False)  # returns typer.Exit's code
+        if code == EXIT_INTERRUPTED and not INTERRUPT_REPORTED:  # typer turns Ctrl-C (and our SIGTERM) into 130
+            sys.stderr.write("interrupted; files already written are complete (any other was not written)\n")
         sys.exit(code or 0)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
-    except (ScenarioError, SolverNotInstalledError, SolverOptionError, OutputExistsError, PlotUnavailableError) as exc:
+    except (ScenarioError, SolverNotInstalledError, SolverOptionError, OutputError, PlotUnavailableError,
+            ProblemTooLargeError, WorkerLostError) as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(EXIT_BAD_INPUT)
+    except (DivergedError, IncompleteResultError) as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        sys.exit(EXIT_CHECK_FAILED)
     except SolverFailedError as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(EXIT_SOLVER_FAILED)
@@ -100,15 +199,23 @@ def main(argv: list[str] | None = None) -> None:
     except MpcDepthError as exc:
         sys.stderr.write(f"error: {exc}\n")
         sys.exit(1)
+    except MemoryError:
+        sys.stderr.write("error: out of memory: the problem is too large for this machine (fewer cells, "
+                         "samples or a shorter horizon)\n")
+        sys.exit(EXIT_BAD_INPUT)
+    except OSError as exc:  # a full disk, a folder that cannot be written, a broken worker pool
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        sys.stderr.write(f"error: {exc.strerror or exc}{where}\n")
+        sys.exit(EXIT_BAD_INPUT)
     except typer.Abort:
         sys.stderr.write("aborted\n")
         sys.exit(EXIT_INTERRUPTED)
     except Exception as exc:
         # click's usage errors (typer re-exports or vendors click, so match the interface, not the class)
-        if hasattr(exc, "show") and isinstance(getattr(exc, "exit_code", None), int):
-            exc.show()
-            sys.exit(exc.exit_code)
+        if hasattr(exc, "format_message") and isinstance(getattr(exc, "exit_code", None), int):
+            sys.exit(_usage_error(exc))
         raise
+
 
 # the commands register themselves on `app`
 from . import run as _run  # noqa: E402,F401
@@ -118,3 +225,5 @@ from . import sweep as _sweep  # noqa: E402,F401
 from . import stability as _stability  # noqa: E402,F401
 from . import reproduce as _reproduce  # noqa: E402,F401
 from . import tune as _tune  # noqa: E402,F401
+from . import init as _init  # noqa: E402,F401
+from . import frontier as _frontier  # noqa: E402,F401

@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from . import app, default_out_dir, err_console, out_console
+from . import app, default_out_dir, err_console, load_scenario_file, out_console, plural
+from .progress import make_progress
+from ..results import STABILITY_PNG, TABLES_CSV, TABLES_MD
 
 PAPER_SCENARIOS = ("step.yaml", "sine.yaml", "triangle.yaml")
 
@@ -21,9 +21,9 @@ def reproduce(
     seeds: Annotated[int, typer.Option(help="Noise seeds per table entry.")] = 20,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/paper-reproduction-<timestamp>).")] = None,
     workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count() or 1,
-    paper_dir: Annotated[Path, typer.Option(help="Folder with the paper's scenarios step.yaml, sine.yaml, triangle.yaml.")] = Path("configs/paper"),
+    paper_dir: Annotated[Optional[Path], typer.Option(metavar="DIR", help="Folder with the paper's scenarios step.yaml, sine.yaml, triangle.yaml (default: the copies shipped with mpc-depth, as `mpc-depth init` writes them).", show_default=False)] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
-    plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Draw the paper's Figures 2-4 (trajectories of seed 0) as PNG.")] = True,
+    plot: Annotated[Optional[bool], typer.Option("--plot/--no-plot", help="Draw the paper's Figures 1-4 (stability map; trajectories of seed 0) as PNG (default: on when matplotlib is installed).", show_default=False)] = None,
 ) -> None:
     """Run the paper's Tables 3-7 over many noise seeds and set the published numbers beside them.
 
@@ -40,25 +40,44 @@ def reproduce(
     if workers < 1:
         raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
     if seeds < 3:
-        err_console.print(f"[yellow]note:[/] with {seeds} seed(s) the std is {'zero' if seeds == 1 else 'rough'}: "
+        err_console.print(f"[yellow]note:[/] with {plural(seeds, 'seed')} the std is {'zero' if seeds == 1 else 'rough'}: "
                           "the 'within' column means little; use --seeds 10 or more", highlight=False)
+    if paper_dir is None:
+        from ..shipped import paper_dir as shipped_paper_dir
+
+        paper_dir = shipped_paper_dir()
     missing = [n for n in PAPER_SCENARIOS if not (paper_dir / n).is_file()]
     if missing:
-        raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (run from the project folder, or point --paper-dir at them)",
+        raise typer.BadParameter(f"{paper_dir} lacks {', '.join(missing)} (point --paper-dir at a folder that holds them, e.g. one written by `mpc-depth init`)",
                                  param_hint="--paper-dir")
-    out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, ("tables.md", "tables.csv"))
-    progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                        TextColumn("ETA"), TimeRemainingColumn(), console=err_console)
+    for name in PAPER_SCENARIOS:  # every input checked before any work
+        load_scenario_file(paper_dir / name, [], runs=seeds)
+    import importlib.util
+
+    has_matplotlib = importlib.util.find_spec("matplotlib") is not None
+    if plot and not has_matplotlib:
+        from ..plots import INSTALL_HINT
+
+        raise typer.BadParameter(f"needs matplotlib, which is not installed; {INSTALL_HINT}", param_hint="--plot")
+    if plot is None:
+        plot = has_matplotlib
+        if not plot:
+            err_console.print("[yellow]note:[/] matplotlib is not installed, so no figures (pip install "
+                              "'mpc-depth\\[plot]')", highlight=False)
+    out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, (TABLES_MD, TABLES_CSV))
+    from ..reproduce import planned_runs
+
+    progress = make_progress(err_console)
     with progress:
-        task = progress.add_task("reproducing", total=0)
+        task = progress.add_task("reproducing", total=planned_runs(seeds))
 
         def on_start(label: str, n: int) -> None:
-            progress.update(task, total=progress.tasks[0].total + n, description=label)
+            progress.update(task, description=label)
 
         rows = reproduce_tables(paper_dir, seeds, out_dir, workers=workers,
-                                on_row=lambda _row: progress.advance(task), on_start=on_start)
-    write_rows_csv(out_dir / "tables.csv", [r.as_dict() for r in rows])
-    atomic_write_text(out_dir / "tables.md", tables_markdown(rows, seeds))
+                                on_progress=lambda n: progress.advance(task, n), on_start=on_start)
+    write_rows_csv(out_dir / TABLES_CSV, [r.as_dict() for r in rows])
+    atomic_write_text(out_dir / TABLES_MD, tables_markdown(rows, seeds))
 
     current = None
     table = None
@@ -68,7 +87,7 @@ def reproduce(
                 out_console.print(table)
             current = r.table
             table = Table(title=f"{r.table.replace('_', ' ').capitalize()}: {r.title}", title_justify="left")
-            for col in ("metric", "controller", "published", f"reproduced ({seeds} seeds)", "within"):
+            for col in ("metric", "controller", "published", f"reproduced ({plural(seeds, 'seed')})", "within"):
                 table.add_column(col, justify="left" if col in ("metric", "controller") else "right")
         within = {True: "[green]yes[/]", False: "[red]no[/]", None: "—"}[r.within]
         table.add_row(METRIC_LABELS.get(r.metric, r.metric), r.column, _fmt(r.metric, r.published),
@@ -79,7 +98,7 @@ def reproduce(
     out_console.print(f"{sum(r.within for r in judged)} of {len(judged)} published values lie within the reproduced "
                       "mean ± 2 std", highlight=False)
 
-    written = ["tables.md", "tables.csv"]
+    written = [TABLES_MD, TABLES_CSV]
     if plot:
         from ..plots import plot_run
 
@@ -99,7 +118,7 @@ def _figure_1(paper_dir: Path, out_dir: Path) -> str:
     """The paper's Figure 1: eq. 26 over α ∈ [0.01, 0.5] × β ∈ [0, 0.05], beside the full loop's radius."""
     import numpy as np
 
-    from ..plots import plot_stability
+    from ..plots_stability import plot_stability
     from ..scenario import load_scenario
     from ..simulate import design_from_scenario
     from ..stability import eq26_radius, full_loop_radius, stability_grid
@@ -109,6 +128,6 @@ def _figure_1(paper_dir: Path, out_dir: Path) -> str:
     p, m = c.prediction_horizon, c.control_horizon
     grid = stability_grid(model, p, m, np.linspace(0.01, 0.5, 50), np.linspace(0.0, 0.05, 51))
     radii = (eq26_radius(model, p, m, 0.01, 1e-4), full_loop_radius(model, p, m, 0.01, 1e-4))
-    plot_stability(out_dir / "figures" / "stability.png", grid, paper_radii=radii,
+    plot_stability(out_dir / "figures" / STABILITY_PNG, grid, paper_radii=radii,
                    title=f"Figure 1: spectral radius over α × β (p = {p}, m = {m})")
     return "figures/stability.png"

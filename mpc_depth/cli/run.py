@@ -9,7 +9,8 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
+from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
+from ..results import RUN_FILES
 
 METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
     ("alpha", "α", "{:.4g}"), ("beta", "β", "{:.4g}"), ("solver", "solver", "{}"),
@@ -54,7 +55,6 @@ def metrics_table(rows: list[dict], title: str) -> Table:
     return table
 
 
-RUN_FILES = ("metrics.csv", "trajectory.csv", "run.json", "trajectory.png")
 
 
 @app.command()
@@ -87,7 +87,7 @@ def run(
         err_console.print(f"[yellow]warning:[/] {message}", highlight=False)
     failures = sum(r["solver_failures"] for r in result.rows)
     if failures:
-        err_console.print(f"[yellow]warning:[/] {failures} failed solves were handled by the failure policy "
+        err_console.print(f"[yellow]warning:[/] {plural(failures, 'failed solve was', 'failed solves were')} handled by the failure policy "
                           "(see solver_failures and the status columns of trajectory.csv)")
     written = "metrics.csv, trajectory.csv, run.json"
     if plot:
@@ -96,6 +96,17 @@ def run(
         plot_run(out_dir)
         written += ", trajectory.png"
     err_console.print(f"wrote {out_dir}/{written}", highlight=False)
+    from ..experiment import diverged
+    from ..loopcore import RUNAWAY_ERROR, RUNAWAY_SPEED
+
+    gone = diverged(result)
+    if gone:
+        for name, t in gone:
+            err_console.print(f"error: variant {name!r} diverged at t = {t:.3f} s: its state left |z − r| ≤ "
+                              f"{RUNAWAY_ERROR:g} m, |v| ≤ {RUNAWAY_SPEED:g} m/s or was not finite, so the loop stopped "
+                              "there (its metrics are NaN; trajectory.csv says 'diverged' from that sample on)",
+                              highlight=False, markup=False, soft_wrap=True)
+        raise typer.Exit(EXIT_CHECK_FAILED)
 
 
 def _warn_unstable(sc) -> None:

@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, out_console
+from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
 
 
 def _grid(text: str | None, option: str):
@@ -47,13 +47,12 @@ def tune(
     A coarse sweep over β (0 and a log grid), then bisection on β at the budget's boundary; the same noise seeds for every point. Prints the choice and the energy saved against β = 0, and writes tune.csv (every point), tune.json (the choice) and the sweeps' files. Exit 1 if no point meets the budget.
     """
     from ..results import output_dir
-    from ..scenario import load_scenario
     from ..tune import tune as run_tune
     from ..tune import write_tune
 
     if workers < 1:
         raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
-    sc = load_scenario(scenario, set_ or [])
+    sc = load_scenario_file(scenario, set_ or [])
     out_dir = output_dir(out, default_out_dir(sc.name, "tune"), force)
     with err_console.status(f"tuning {sc.name} …") as status:
         result = run_tune(scenario, max_error, out_dir, seeds=seeds, root_seed=root_seed, metric=metric,
@@ -66,18 +65,22 @@ def tune(
         err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
     unit = "N²" if result.energy_metric == "energy" else "J"
     c, ref = result.choice, result.reference
+    if c is None and not any(p.runs_ok for p in result.points):
+        err_console.print(f"error: no run of any point finished ok (each diverged or failed; see the status column of "
+                          f"{out_dir}/coarse/sweep.csv), so no β can be chosen", highlight=False, soft_wrap=True, markup=False)
+        raise typer.Exit(EXIT_CHECK_FAILED)
     if c is None and all(math.isnan(p.error_mean) for p in result.points):
         err_console.print(f"error: {result.metric} is not defined for this scenario (NaN at every point: e.g. "
                           "mean_abs_error_steady needs metrics.steady_windows); choose another --metric",
                           highlight=False, soft_wrap=True)
         raise typer.Exit(2)
     if c is None:
-        err_console.print(f"no β meets {result.metric} <= {result.max_error:g} m over {len(result.seeds)} seeds; "
+        err_console.print(f"no β meets {result.metric} <= {result.max_error:g} m over {plural(len(result.seeds), 'seed')}; "
                           f"see {out_dir}/tune.csv", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_CHECK_FAILED)
     out_console.print(
         f"choice: α = {c.alpha:.4g}, β = {c.beta:.4g}: {result.metric} {c.error_mean:.5f} ± {c.error_std:.5f} m "
-        f"(<= {result.max_error:g}) over {len(result.seeds)} seeds; {result.energy_metric} {c.energy_mean:,.1f} {unit}",
+        f"(<= {result.max_error:g}) over {plural(len(result.seeds), 'seed')}; {result.energy_metric} {c.energy_mean:,.1f} {unit}",
         highlight=False, soft_wrap=True)
     if ref is not None:
         out_console.print(f"energy saved against β = 0 (α = {ref.alpha:.4g}, {result.energy_metric} {ref.energy_mean:,.1f} {unit}, "
