@@ -283,8 +283,11 @@ MUTANTS: list[Mutant] = [
 
 AUTO_MODULES = ["model", "prediction", "qp", "solvers/__init__.py", "solvers/base.py", "solvers/closed.py",
                 "solvers/osqp_.py", "solvers/clarabel_.py", "solvers/daqp_.py", "solvers/qpsolvers_.py", "controller",
-                "plant", "metrics", "energy", "estimator", "pareto", "sweep"]
-AUTO_FUNCTIONS = {"mpc_depth/sweep.py": {"noise_seed", "seed_for"}}  # only these functions of these files
+                "loopcore", "plant", "metrics", "energy", "estimator", "pareto", "sweep/definition.py"]
+# only these functions of these files (the seed derivation of the sweep; loopcore's batch kernel is
+# the batch path's, which tests/test_batch.py holds to the one-run path)
+AUTO_FUNCTIONS = {"mpc_depth/sweep/definition.py": {"noise_seed", "seed_for"}}
+AUTO_SKIP_FUNCTIONS = {"mpc_depth/loopcore.py": {"batch_kernel", "box_qp", "box_qp_step", "qp_max_iter", "plan_feasible"}}
 OP_SWAPS = {"+": "-", "-": "+", "*": "/", "/": "*", "**": "*", "//": "/", "<": "<=", "<=": "<", ">": ">=", ">=": ">",
             "==": "!=", "!=": "==", "+=": "-=", "-=": "+=", "*=": "/=", "|=": "&=", "&=": "|="}
 NAME_SWAPS = {"and": "or", "or": "and", "True": "False", "False": "True", "min": "max", "max": "min"}
@@ -321,6 +324,7 @@ def generated_mutants() -> list[Mutant]:
         text = (ROOT / path).read_text()
         tree = ast.parse(text)
         allowed = _function_lines(tree, AUTO_FUNCTIONS[path]) if path in AUTO_FUNCTIONS else None
+        skipped = _function_lines(tree, AUTO_SKIP_FUNCTIONS[path]) if path in AUTO_SKIP_FUNCTIONS else set()
         annotations = set()
         for node in ast.walk(tree):  # positions inside annotations: `float | None` etc. never run
             for ann in ([node.annotation] if isinstance(node, (ast.arg, ast.AnnAssign)) and node.annotation else []) + (
@@ -332,7 +336,7 @@ def generated_mutants() -> list[Mutant]:
         seen: dict[tuple, int] = {}
         for tok in tokenize.generate_tokens(io.StringIO(text).readline):
             (row, col), _ = tok.start, tok.end
-            if allowed is not None and row not in allowed:
+            if (allowed is not None and row not in allowed) or row in skipped:
                 continue
             if tok.type == tokenize.OP:
                 new = OP_SWAPS.get(tok.string)
@@ -465,6 +469,8 @@ TESTS = {
     "estimator": ["tests/test_estimator.py"],
     "pareto": ["tests/test_pareto.py", "tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
     "sweep": ["tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
+    "loopcore": ["tests/test_controller.py", "tests/test_model.py", "tests/test_solvers.py", "tests/test_disturbance.py",
+                 "tests/test_simulate.py", "tests/test_estimator.py", *STABILITY],
 }
 
 
@@ -536,19 +542,27 @@ def main() -> int:
     else:
         assert len({mu.what for mu in MUTANTS}) == len(MUTANTS), "descriptions must be unique"
         assert set(EQUIVALENT) <= {mu.what for mu in MUTANTS}
-        chosen = MUTANTS
+        chosen = [mu for mu in MUTANTS if (ROOT / mu.path).exists() and (ROOT / mu.path).read_text().count(mu.old) == 1]
+        if len(chosen) < len(MUTANTS) and not opts.check:
+            print(f"{len(MUTANTS) - len(chosen)} of the {len(MUTANTS)} hand-written mutants do not apply to this tree "
+                  "(their line moved or changed; --check lists them)", flush=True)
+        if opts.check:
+            chosen = MUTANTS
     mutants = [mu for mu in chosen if not opts.k or any(k in module_of(mu.path) or k in mu.what for k in opts.k)]
     dirty = subprocess.run(["git", "status", "--porcelain", "--", *sorted({mu.path for mu in mutants})], cwd=ROOT,
                            capture_output=True, text=True, check=True).stdout.strip()
     if dirty and not opts.check:
         raise SystemExit(f"uncommitted changes in target modules (they are restored from git):\n{dirty}")
     if opts.check:
+        bad = []
         for mu in mutants:
-            text = (ROOT / mu.path).read_text()
-            if mu.at is None and text.count(mu.old) != 1:
-                raise SystemExit(f"{mu.path}: {mu.what!r}: snippet occurs {text.count(mu.old)} times")
-        print(f"{len(mutants)} mutants apply")
-        return 0
+            path = ROOT / mu.path
+            count = path.read_text().count(mu.old) if path.exists() else -1
+            if mu.at is None and count != 1:
+                bad.append(f"{mu.path}: {mu.what!r}: snippet occurs {count} times" if count >= 0 else
+                           f"{mu.path}: no such file ({mu.what!r})")
+        print("\n".join(bad) + ("\n" if bad else "") + f"{len(mutants) - len(bad)} of {len(mutants)} mutants apply")
+        return 1 if bad else 0
 
     results = []
     for i, mu in enumerate(mutants, 1):
