@@ -133,7 +133,7 @@ def test_read_trajectory_csv_names_a_bad_cell(tmp_path, step_result):
 
 def test_plot_run_draws_the_run(run_dir, step_result, figures):
     """The figure of the paper's step through matplotlib's objects: (a) each variant's true depth and the
-    dashed reference, (b) r − y and r − z with the steady windows of Table 3 shaded and the axis zoomed
+    dashed reference, drawn downward, (b) r − y and r − z with the steady windows of Table 3 shaded and the axis zoomed
     onto their errors, (c) each u with dashed lines at ±16 N; titles and legend from run.json."""
     from mpc_depth.plots import plot_run
 
@@ -141,8 +141,8 @@ def test_plot_run_draws_the_run(run_dir, step_result, figures):
     assert written == [run_dir / "trajectory.png"]
     (fig,) = figures
     ax_z, ax_e, ax_u = fig.axes[:3]
-    assert [ax.get_ylabel() for ax in (ax_z, ax_e, ax_u)][1:] == ["error (m)", "input u (N)"]
-    assert ax_z.get_ylabel().startswith("depth (m") and ax_z.yaxis_inverted()  # depth drawn downward
+    assert [ax.get_ylabel() for ax in (ax_z, ax_e, ax_u)] == ["depth (m, down)", "error (m)", "input u (N)"]
+    assert ax_z.yaxis_inverted()  # depth grows downward
     assert ax_u.get_xlabel() == "time (s)"
     trs = list(step_result.trajectories.values())
     t, r = trs[0].t, trs[0].r
@@ -294,10 +294,9 @@ def test_cli_plot_without_matplotlib_exits_2_with_the_hint(tmp_path, run_dir):
 
 
 def test_pareto_figure_plots_every_cell_and_the_front(tmp_path, figures):
-    """pareto.png: one panel per grid field, each a scatter of every cell's means coloured by that
-    field, the front joined and ringed, the knee and the paper's point (α = 0.01, β = 1e-4, a cell
-    here) marked."""
-    from mpc_depth.plots import plot_pareto
+    """pareto.png: every cell's means in one panel per swept field, coloured by that field; the front
+    joined and ringed, the knee and the paper's point (α = 0.01, β = 1e-4, a cell here) marked."""
+    from mpc_depth.plots_sweep import plot_pareto
 
     cells = [(0.01, 0.0, 100.0, 0.02), (0.01, 1e-4, 70.0, 0.03), (0.01, 1e-3, 40.0, 0.06), (0.1, 1e-4, 80.0, 0.05)]
     summary = [{"cell": i, "controller.alpha": a, "controller.beta": b, "energy_mean": e, "mean_abs_error_mean": err,
@@ -307,23 +306,53 @@ def test_pareto_figure_plots_every_cell_and_the_front(tmp_path, figures):
                       axes=["controller.alpha", "controller.beta"], title="t", path=tmp_path / "p.png")
     assert out == tmp_path / "p.png"
     (fig,) = figures
-    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]  # the colour bars are axes of their own
+    panels = [ax for ax in fig.axes if ax.get_xlabel() == "energy Σu² (N²)"]
     assert len(panels) == 2
-    for ax, column in zip(panels, (0, 1)):  # α colours the first panel, β the second
+    for ax, column in zip(panels, (0, 1)):  # coloured by α, then by β
         (scatter,) = ax.collections
         np.testing.assert_allclose(scatter.get_offsets(), [(e, err) for *_, e, err in cells])
         np.testing.assert_allclose(scatter.get_array(), [c[column] for c in cells])
         line, rings, knee, paper = ax.lines
-        for trace in (line, rings):
-            np.testing.assert_allclose(trace.get_xdata(), [40.0, 70.0, 100.0])
-            np.testing.assert_allclose(trace.get_ydata(), [0.06, 0.03, 0.02])
-        assert (knee.get_xdata()[0], knee.get_ydata()[0]) == (70.0, 0.03)
-        assert (paper.get_xdata()[0], paper.get_ydata()[0]) == (70.0, 0.03)
-        assert ax.get_xlabel() == "energy Σu² (N²)"
-    assert panels[0].get_ylabel().startswith("mean |error|, measured depth (m)")
+        for front_line in (line, rings):
+            np.testing.assert_allclose(front_line.get_xdata(), [40.0, 70.0, 100.0])
+            np.testing.assert_allclose(front_line.get_ydata(), [0.06, 0.03, 0.02])
+        assert (knee.get_xdata()[0], knee.get_ydata()[0], knee.get_marker()) == (70.0, 0.03, "D")
+        assert (paper.get_xdata()[0], paper.get_ydata()[0], paper.get_marker()) == (70.0, 0.03, "*")
+    assert panels[0].get_ylabel() == "mean |error|, measured depth (m)"
     assert "mean over 3 seeds" in fig._suptitle.get_text()
     labels = [x.get_text() for x in panels[0].get_legend().get_texts()]
-    assert labels[1].startswith("Pareto front (3 cells") and labels[2] == "knee: α = 0.01, β = 0.0001"
+    assert labels[:3] == ["grid cells (4)", "Pareto front (3 cells: none beats them in both)", "knee: α = 0.01, β = 0.0001"]
+    assert_png(out, size=(840, 2010), colours=[(1.0, 0.84, 0.0)])  # 13.4 × 5.6 in at 150 dpi; the gold star
+
+
+def test_sweep_heatmap_holds_the_summary_means(tmp_path, figures):
+    """heatmap.png of an α × β sweep: one colour mesh per metric whose cell (β index, α index) holds that
+    cell's mean from sweep_summary.csv, the knee of pareto.csv and the paper's point marked."""
+    import csv
+
+    from mpc_depth.plots_sweep import plot_sweep
+    from mpc_depth.sweep import make_sweep, run_sweep
+
+    alphas, betas = [0.01, 0.1], [0.0, 1e-4, 1e-3]
+    sw = make_sweep(PAPER / "sine.yaml", {"controller.alpha": alphas, "controller.beta": betas}, seeds=1)
+    run_sweep(sw, tmp_path, workers=1)
+    summary = list(csv.DictReader(open(tmp_path / "sweep_summary.csv")))
+    (knee,) = [r for r in csv.DictReader(open(tmp_path / "pareto.csv")) if r["knee"] == "true"]
+    figures.clear()
+    (png,) = plot_sweep(tmp_path)
+    (fig,) = figures
+    panels = [ax for ax in fig.axes if ax.get_title() in ("energy Σu² (N²)", "mean |error|, measured depth (m)")]
+    assert [ax.get_title() for ax in panels] == ["energy Σu² (N²)", "mean |error|, measured depth (m)"]
+    for ax, metric in zip(panels, ("energy", "mean_abs_error")):
+        expected = np.full((3, 2), np.nan)
+        for r in summary:
+            expected[betas.index(float(r["controller.beta"])), alphas.index(float(r["controller.alpha"]))] = float(r[f"{metric}_mean"])
+        np.testing.assert_allclose(np.asarray(ax.collections[0].get_array()).reshape(3, 2), expected, rtol=1e-12)
+        knee_marker, paper = ax.lines
+        i, j = alphas.index(float(knee["controller.alpha"])), betas.index(float(knee["controller.beta"]))
+        assert (knee_marker.get_xdata()[0], knee_marker.get_ydata()[0]) == (i, j)
+        assert (paper.get_xdata()[0], paper.get_ydata()[0]) == (0, 1)  # α = 0.01, β = 1e-4
+    assert_png(png, size=(810, 1860), colours=[], ink=(0.2, 0.9))
 
 
 def test_stability_figure_maps_both_radii(tmp_path, paper_model, figures):

@@ -190,9 +190,9 @@ SWEEP_FILE = "base: BASE\ngrid:\n  controller.alpha: [0.01, 0.1]\n  controller.b
                                         (3, "ended")])
 def test_resume_after_any_partial_file_gives_the_same_rows(serial_run, tmp_path, kept, torn):
     """An interrupted sweep leaves its header, the first `kept` rows (in the order the one-worker run
-    writes them: (cell, seed) order) and perhaps a torn line: cut early (too few fields), in its last
-    field (every field there, the last one short), or cut early and then ended by a newline (a short
-    row). Resuming runs exactly the missing rows and gives the bytes of the uninterrupted run."""
+    writes them: (cell, seed) order) and perhaps a torn line: cut early, cut in its last value (the
+    fields after it, empty here, lost), or cut early and then ended by a newline (a short row).
+    Resuming runs exactly the missing rows and gives the bytes of the uninterrupted run."""
     out1, _ = serial_run
     lines = sweep_text(out1).splitlines(keepends=True)
     header, rows = lines[0], lines[1:]
@@ -206,16 +206,32 @@ def test_resume_after_any_partial_file_gives_the_same_rows(serial_run, tmp_path,
     elif torn == "ended":
         text += rows[kept][:20] + "\n"
     elif torn == "last":
-        row = rows[kept].rstrip("\n")  # ends "...,false," (disturbed, then an empty diverged_at)
-        i = row.rindex("e,")
-        text += row[:i] + row[i + 1:]  # "false" -> "fals": every column there, a row cut short
-        assert text.count(",") == (kept + 2) * header.count(",")  # the header, the kept rows, the torn one
+        text += rows[kept].rstrip("\n").rstrip(",")[:-1]  # ",false," -> ",fals": the last value cut short
     (out / "sweep.csv").write_text(text)
     started = []
     result = run_sweep(small_sweep(), out, workers=1, resume=True, on_start=lambda todo, done: started.append((todo, done)))
     assert started == [(12 - kept, kept)]
     assert result.ran == 12 - kept
     assert sweep_text(out) == sweep_text(out1)
+
+
+def test_a_torn_row_with_every_field_is_run_again(tmp_path):
+    """A diverged row ends in a value (when it diverged), so a kill can leave a last line with every field
+    and that value cut short: it is no row, and resuming runs it again."""
+    sw = make_sweep(PAPER / "step.yaml", {"plant.quadratic_damping": [-41.8985, -1e4]}, seeds=1,
+                    overrides=["controller.u_max=1e5"])
+    whole = tmp_path / "whole"
+    whole.mkdir()
+    assert run_sweep(sw, whole, workers=1).statuses == {"ok": 1, "diverged": 1}
+    header, first, last = sweep_text(whole).splitlines(keepends=True)
+    torn = last.rstrip("\n")[:-1]
+    assert torn.count(",") == header.count(",") and not last.rstrip("\n").endswith(",")
+    out = tmp_path / "torn"
+    out.mkdir()
+    (out / "sweep.json").write_text((whole / "sweep.json").read_text())
+    (out / "sweep.csv").write_text(header + first + torn)
+    result = run_sweep(sw, out, workers=1, resume=True)
+    assert result.ran == 1 and sweep_text(out) == sweep_text(whole)
 
 
 def test_killed_and_resumed_sweep_gives_the_same_rows(serial_run, tmp_path):
