@@ -262,3 +262,10 @@ def test_the_default_disturbance_step_is_five_hundredths_of_a_newton(paper_model
     default = kalman_filter(paper_model, 0.5, 0.02512, disturbance=True)
     np.testing.assert_array_equal(default.P, kalman_filter(paper_model, 0.5, 0.02512, True, 0.05).P)
     assert default.Q[2, 2] == pytest.approx(0.05**2, rel=1e-15)
+
+
+def test_the_filter_is_frozen(paper_model):
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        kalman_filter(paper_model, 0.5, 0.02512).L = None

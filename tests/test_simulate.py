@@ -189,3 +189,41 @@ def test_noise_comes_from_the_seed():
     np.testing.assert_array_equal(a.y, b.y)
     assert not np.array_equal(a.y, c.y)
     assert np.std(a.y[1800:] - a.z[1800:]) == pytest.approx(0.02512, rel=0.1)
+
+
+@pytest.mark.parametrize("state", ["measured", "model", "true"])
+def test_each_state_source_feeds_the_controller_its_documented_increment(state):
+    """Every u(k) of the loop replayed on a fresh controller from the recorded run, with Δx(k) worked out
+    by the state source's own rule: `true` the plant's (z, v) differenced; `model` the design model run on
+    the applied inputs from the initial state, x̂(k) = A x̂(k−1) + B u(k−1), differenced; `measured` finite
+    differences of the noisy depth, Δz = y(k) − y(k−1) and Δv = v̂(k) − v̂(k−1) with v̂(k) = Δz / Tc
+    (v̂(0) the initial velocity, Δx(0) = 0)."""
+    from mpc_depth.controller import EnergyMPC
+    from mpc_depth.simulate import design_from_scenario
+
+    sc = load_scenario(PAPER / "step.yaml", [f"controller.state={state}", "duration=40", "metrics.error_window=[0, 40]",
+                                             "metrics.steady_windows=[[20, 40]]", "reference.levels=[[0, 1], [20, 0.5]]"])
+    tr = simulate_variant(sc, "energy", sc.variant("energy"), seed=2)
+    ctrl = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant("energy"))
+    A, B = ctrl.model.A, ctrl.model.B.ravel()
+    x_prev = x = np.array([tr.z[0], tr.v[0]])
+    v_hat = 0.0
+    replay = []
+    for k in range(len(tr.t)):
+        u_prev = tr.u[k - 1] if k else 0.0
+        if state == "true":
+            x = np.array([tr.z[k], tr.v[k]])
+            dx = x - x_prev
+        elif state == "model":
+            x = A @ x + B * u_prev if k else x
+            dx = x - x_prev
+        else:
+            if k:
+                dz = tr.y[k] - tr.y[k - 1]
+                dx = np.array([dz, dz / TC - v_hat])
+                v_hat = dz / TC
+            else:
+                dx = np.zeros(2)
+        x_prev = x
+        replay.append(ctrl.step(k, dx[0], dx[1], tr.y[k], tr.r[k], u_prev).u)
+    np.testing.assert_allclose(tr.u, replay, rtol=0, atol=1e-9)
