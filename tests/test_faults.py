@@ -281,6 +281,7 @@ def _workers_of(proc, n=2):
     raise AssertionError("the sweep's workers did not start")
 
 
+@pytest.mark.slow  # a sweep of several seconds, killed: in make test-all and CI
 def test_a_killed_worker_is_reported_with_the_resume_command(tmp_path):
     proc = _slow_sweep(tmp_path / "s")
     kids = _workers_of(proc)
@@ -290,6 +291,7 @@ def test_a_killed_worker_is_reported_with_the_resume_command(tmp_path):
     assert "worker process died" in err and "--resume" in err and "Traceback" not in err
 
 
+@pytest.mark.slow  # a sweep of several seconds, killed: in make test-all and CI
 def test_workers_end_with_the_main_process(tmp_path):
     proc = _slow_sweep(tmp_path / "s")
     kids = _workers_of(proc)
@@ -301,6 +303,7 @@ def test_workers_end_with_the_main_process(tmp_path):
     assert not any(_alive(k) for k in kids)
 
 
+@pytest.mark.slow  # a sweep of several seconds, killed: in make test-all and CI
 def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     proc = _slow_sweep(tmp_path / "s")
     _workers_of(proc)
@@ -415,6 +418,7 @@ def test_a_failed_write_leaves_no_temporary_file_and_a_refused_folder_no_lock(tm
     assert [p.name for p in mine.iterdir()] == ["notes.txt"]
 
 
+@pytest.mark.slow  # a sweep of several seconds, killed: in make test-all and CI
 def test_sigterm_on_run_says_what_is_left(tmp_path):
     proc = subprocess.Popen([ENTRY, "run", str(PAPER / "step.yaml"), "--set", "controller.solver=clarabel",
                              "--set", "duration=40000", "--set", "metrics.error_window=[0, 40000]",
