@@ -45,6 +45,18 @@ SetOption = Annotated[
 ]
 
 
+def number_values(text: str | None, option: str) -> list[float] | None:
+    """An option's numbers in the grid grammar (sweep/grid.py), or None when it is not given."""
+    if text is None:
+        return None
+    from ..sweep import parse_axis
+
+    values = parse_axis(text, option)
+    if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
+        raise typer.BadParameter(f"expected numbers, found {values!r}", param_hint=option)
+    return [float(v) for v in values]
+
+
 def default_out_dir(name: str, suffix: str = "") -> Path:
     """runs/<name>[-suffix]-<timestamp>"""
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")

@@ -11,18 +11,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, default_out_dir, err_console, out_console
-
-
-def _values(text: str | None, option: str):
-    if text is None:
-        return None
-    from ..sweep import parse_axis
-
-    values = parse_axis(text, option)
-    if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
-        raise typer.BadParameter(f"expected numbers, found {values!r}", param_hint=option)
-    return [float(v) for v in values]
+from . import EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, default_out_dir, err_console, number_values, out_console
 
 
 @app.command()
@@ -70,7 +59,7 @@ def frontier(
     if resume and force:
         raise typer.BadParameter("--resume keeps the rows already written and --force discards them: choose one", param_hint="--force")
     sc = load_scenario(scenario, set_ or [])
-    level_values = _values(levels, "--levels")
+    level_values = number_values(levels, "--levels")
     if level_values is not None and any(not math.isfinite(v) or v <= 0 for v in level_values):
         raise typer.BadParameter(f"expected positive numbers of metres, found {level_values!r}", param_hint="--levels")
     if resume:
@@ -91,8 +80,8 @@ def frontier(
                 err_console.print(text, highlight=False)
 
             result = run_frontier(scenario, out_dir, seeds=seeds, points=points, metric=error_metric,
-                                  root_seed=root_seed, families=fams, alphas=_values(alphas, "--alphas"),
-                                  betas=_values(betas, "--betas"), gammas=_values(gammas, "--gammas"),
+                                  root_seed=root_seed, families=fams, alphas=number_values(alphas, "--alphas"),
+                                  betas=number_values(betas, "--betas"), gammas=number_values(gammas, "--gammas"),
                                   levels=level_values, qp_solver=qp_solver, conic_solver=conic_solver,
                                   overrides=set_ or [], variant=variant, workers=workers, scheduler=scheduler,
                                   resume=resume, progress=progress, on_progress=on_progress)

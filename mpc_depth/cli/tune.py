@@ -9,18 +9,8 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
-
-
-def _grid(text: str | None, option: str):
-    if text is None:
-        return None
-    from ..sweep import parse_axis
-
-    values = parse_axis(text, option)
-    if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
-        raise typer.BadParameter(f"expected numbers, found {values!r}", param_hint=option)
-    return [float(v) for v in values]
+from . import (EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, number_values,
+               out_console, plural)
 
 
 @app.command()
@@ -56,8 +46,8 @@ def tune(
     out_dir = output_dir(out, default_out_dir(sc.name, "tune"), force)
     with err_console.status(f"tuning {sc.name} …") as status:
         result = run_tune(scenario, max_error, out_dir, seeds=seeds, root_seed=root_seed, metric=metric,
-                          energy_metric=energy_metric, tune_alpha=alpha, betas=_grid(betas, "--betas"),
-                          alphas=_grid(alphas, "--alphas"), bisections=bisections, overrides=set_ or [],
+                          energy_metric=energy_metric, tune_alpha=alpha, betas=number_values(betas, "--betas"),
+                          alphas=number_values(alphas, "--alphas"), bisections=bisections, overrides=set_ or [],
                           variant=variant, workers=workers, progress=status.update)
     write_tune(out_dir, result)
     out_console.print(_table(result))
