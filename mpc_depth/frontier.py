@@ -252,6 +252,7 @@ def run_frontier(base_path: str | Path, out_dir: str | Path, *, seeds: int = 3, 
     `on_progress(n)` of each n new rows. Raises ScenarioError for bad input."""
     from .scenario import CONE_SOLVERS, load_scenario
     from .sweep import make_sweep, run_sweep
+    from .sweep.definition import swept_variant
     from .tune import ERROR_METRICS
 
     base_path = Path(base_path)
@@ -266,12 +267,7 @@ def run_frontier(base_path: str | Path, out_dir: str | Path, *, seeds: int = 3, 
     if unknown or not families:
         raise ScenarioError(f"--families: unknown {', '.join(map(repr, unknown)) or 'none given'}; allowed: {', '.join(FAMILIES)}")
     scenario = load_scenario(base_path, overrides)
-    names = [n for n, _ in scenario.variants()]
-    if variant is None:
-        others = [n for n in names if n != scenario.baseline_name]
-        variant = others[-1] if others else scenario.baseline_name
-    if variant not in names:
-        raise ScenarioError(f"--variant: {variant!r} is not a variant of {base_path.name}; allowed: {', '.join(names)}")
+    variant = swept_variant(scenario, variant, "--variant", base_path.name)
     if "." in variant:
         raise ScenarioError(f"--variant: a variant whose name has a dot ({variant!r}) cannot be swept")
     own = scenario.variant(variant)

@@ -118,6 +118,7 @@ def tune(base_path: str | Path, max_error: float, out_dir: str | Path, *, seeds:
     `coarse/` and `bisect/NN/`. Raises ScenarioError for bad input."""
     from .scenario import load_scenario
     from .sweep import make_sweep, noise_seed, run_sweep
+    from .sweep.definition import swept_variant
 
     base_path = Path(base_path)
     overrides = list(overrides)
@@ -132,12 +133,7 @@ def tune(base_path: str | Path, max_error: float, out_dir: str | Path, *, seeds:
     if isinstance(bisections, bool) or not isinstance(bisections, int) or bisections < 0:
         raise ScenarioError(f"--bisections: expected a whole number >= 0, found {bisections!r}")
     scenario = load_scenario(base_path, overrides)
-    names = [n for n, _ in scenario.variants()]
-    if variant is None:
-        others = [n for n in names if n != scenario.baseline_name]
-        variant = others[-1] if others else scenario.baseline_name
-    if variant not in names:
-        raise ScenarioError(f"--variant: {variant!r} is not a variant of {base_path.name}; allowed: {', '.join(names)}")
+    variant = swept_variant(scenario, variant, "--variant", base_path.name)
     if "." in variant:
         raise ScenarioError(f"--variant: cannot tune a variant whose name has a dot ({variant!r})")
     alpha0 = scenario.variant(variant).alpha

@@ -195,6 +195,18 @@ def _override_texts(overrides: Iterable[Any]) -> tuple[str, ...]:
     return tuple(o if isinstance(o, str) else override_text(str(o[0]), o[1]) for o in _as_list(overrides))
 
 
+def swept_variant(scenario, variant: str | None, where: str, file_name: str) -> str:
+    """The variant whose metrics fill a sweep's rows (and that tune and frontier vary): the one
+    named, else the last variant that is not the baseline (the baseline itself when it is alone)."""
+    names = [n for n, _ in scenario.variants()]
+    if variant is None:
+        others = [n for n in names if n != scenario.baseline_name]
+        variant = others[-1] if others else scenario.baseline_name
+    if variant not in names:
+        raise ScenarioError(f"{where}: {variant!r} is not a variant of {file_name}; allowed: {', '.join(names)}")
+    return variant
+
+
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file; every cell's scenario is validated before anything runs."""
     from ..scenario import load_scenario_dict
@@ -253,13 +265,8 @@ def make_sweep(base_path: str | Path, axes: dict[str, list], *, seeds: int | lis
         raise ScenarioError(f"{label}: root_seed: expected a whole number >= 0; found {root_seed!r}")
     if noise_streams not in ("common", "per_cell"):
         raise ScenarioError(f"{label}: noise_streams: allowed: common, per_cell; found {noise_streams!r}")
-    names = [n for n, _ in scenario.variants()]
     baseline = scenario.baseline_name
-    if variant is None:
-        others = [n for n in names if n != baseline]
-        variant = others[-1] if others else baseline
-    if variant not in names:
-        raise ScenarioError(f"{label}: variant: {variant!r} is not a variant of {base_path.name}; allowed: {', '.join(names)}")
+    variant = swept_variant(scenario, variant, f"{label}: variant", base_path.name)
     for metric in (pareto_x, pareto_y):
         if metric not in SUMMARY_METRICS:
             raise ScenarioError(f"{label}: pareto: {metric!r} is not a metric column; allowed: {', '.join(SUMMARY_METRICS)}")
