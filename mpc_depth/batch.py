@@ -137,9 +137,13 @@ def _params(case: Case) -> tuple:
 
 @functools.lru_cache(maxsize=1)
 def compiled_kernel():
-    """loopcore.batch_kernel compiled by numba (its pieces registered as jitable, so the compiled
-    loop calls the same functions the Python paths call), or None without numba (or with
-    MPC_DEPTH_NO_NUMBA set)."""
+    """The compiled batch by state kind: loopcore's kernel_true, kernel_model and kernel_measured
+    compiled by numba (their pieces registered as jitable, so the compiled loop calls the same
+    functions the Python paths call), or None without numba (or with MPC_DEPTH_NO_NUMBA set).
+
+    The loop allocates nothing, so it is compiled without numba's reference counting (`_nrt`),
+    which otherwise counts every array handed to a function at every step; a numba that does not
+    know the option compiles the same loop with counting (slower, the same numbers)."""
     if os.environ.get("MPC_DEPTH_NO_NUMBA"):
         return None
     try:
@@ -147,9 +151,13 @@ def compiled_kernel():
         from numba.extending import register_jitable
     except ImportError:
         return None
-    for name in core.JITTED:
-        register_jitable(getattr(core, name))
-    return numba.njit(cache=True, nogil=True)(core.batch_kernel)
+    from numba.core import options as numba_options
+
+    options = {"_nrt": False} if hasattr(getattr(numba_options, "DefaultOptions", None), "_nrt") else {}
+    for name in core.JITTED:  # the loop inlined into each kernel, where its state kind is a constant
+        register_jitable(forceinline=name in core.INLINED, **options)(getattr(core, name))
+    return {kind: numba.njit(cache=True, nogil=True, **options)(getattr(core, name))
+            for kind, name in core.KERNELS.items()}
 
 
 def _stack(cases: list[Case], plans: bool):
@@ -182,22 +190,30 @@ def _stack(cases: list[Case], plans: bool):
                 Z0=np.array([c.inputs.z0 for c in cases]), V0=np.array([c.inputs.v0 for c in cases]))
 
 
-def _compiled_batch(kernel, cases: list[Case]):
-    N, n = len(cases), len(cases[0].inputs.noise)
-    a = _stack(cases, plans=True)
-    p = a["GR"].shape[1]
-    REF = np.zeros((N, n + p + 1))
-    for i, c in enumerate(cases):
-        m = min(len(c.inputs.reference), n + p + 1)
-        REF[i, :m] = c.inputs.reference[:m]
-    NOISE = np.array([c.inputs.noise for c in cases])
-    Z, V, Y, U = (np.empty((N, n)) for _ in range(4))
-    ACT, OK = np.empty((N, n), dtype=np.bool_), np.empty((N, n), dtype=np.bool_)
-    ITERS = np.empty((N, n), dtype=np.int64)
-    DIVK = np.empty(N, dtype=np.int64)
-    kernel(a["G4"], a["GR"], a["PRE"], a["UMAX"], a["UTRIM"], a["EXACT"], a["POLICY"], a["MM"], a["D"], a["DR"],
-           a["GD"], a["PARAMS"], a["PLANT"], a["STATE"], a["Z0"], a["V0"], REF, NOISE, Z, V, Y, U, ACT, OK, ITERS, DIVK)
-    return Z, V, Y, U, ACT, OK, ITERS, DIVK  # one contiguous row per run
+def _compiled_batch(kernel, cases: list[Case]) -> list[tuple]:
+    """The runs of one length, sub-step count and state kind through the compiled loop, BLOCK runs
+    per call: each call's arrays are small enough to stay in the cache, and the allocator reuses
+    them from one call to the next. Returns each block's outputs (a contiguous row per run)."""
+    n = len(cases[0].inputs.noise)
+    entry = kernel[STATE_CODES[cases[0].inputs.state]]
+    blocks = []
+    for s in range(0, len(cases), core.BLOCK):
+        block = cases[s:s + core.BLOCK]
+        N = len(block)
+        a = _stack(block, plans=True)
+        p = a["GR"].shape[1]
+        REF = np.zeros((N, n + p + 1))
+        for i, c in enumerate(block):
+            m = min(len(c.inputs.reference), n + p + 1)
+            REF[i, :m] = c.inputs.reference[:m]
+        NOISE = np.array([c.inputs.noise for c in block])
+        out = (np.empty((N, n)), np.empty((N, n)), np.empty((N, n)), np.empty((N, n)), np.empty((N, n), dtype=np.bool_),
+               np.empty((N, n), dtype=np.bool_), np.empty((N, n), dtype=np.int64), np.empty(N, dtype=np.int64))
+        entry(a["G4"], a["GR"], a["PRE"], a["UMAX"], a["UTRIM"], a["EXACT"], a["POLICY"], a["MM"], a["D"], a["DR"],
+              a["GD"], a["PARAMS"], a["PLANT"], a["Z0"], a["V0"], REF, NOISE, *out,
+              *core.scratch(N, a["GD"].shape[1], a["PARAMS"].shape[1]))
+        blocks.append(out)
+    return blocks
 
 
 # ---------------------------------------------------------------------------------------------
@@ -290,39 +306,58 @@ def _qp_work(case: Case) -> dict:
     plan = case.plan
     m = plan.G.shape[0]
     return {"G": plan.G, "D": plan.D, "DR": plan.D_R, "W": np.zeros(m, dtype=np.int64), "x": np.zeros(m),
-            "work": np.zeros(m * (m + 3)), "free": np.zeros(m, dtype=np.int64), "max_iter": core.qp_max_iter(m)}
+            "work": np.zeros(core.qp_work_size(m)), "free": np.zeros(m, dtype=np.int64), "max_iter": core.qp_max_iter(m)}
 
 
 def _lockstep_key(case: Case) -> tuple:
     return (len(case.inputs.noise), case.plant[4], case.inputs.state, case.preview)
 
 
-def run_cases(cases: list[Case], names: list[str] | None = None, method: str = "auto",
-              raise_failures: bool = True) -> list[Trajectory]:
-    """Every case through the closed loop; `method` is auto (numba if installed), numba or numpy.
-
-    A failed box-QP step (its iteration limit) is handled by the case's on_failure policy; under
-    `raise` it raises SolverFailedError naming the step, unless `raise_failures` is off (the
-    trajectory then records the failure in `ok` and `status`, and the caller reports it)."""
-    if not cases:
-        return []
-    names = names or ["mpc"] * len(cases)
+def run_blocks(cases: list[Case], method: str = "auto"):
+    """Every case through the closed loop, a block of cases at a time: yields (the cases' indices,
+    their signals) with the signals stacked, one contiguous row per case: t, r, z, v, y, u,
+    active, ok, iterations, solve_time (NaN: the batch is not timed) and divk (the sample a run
+    diverged at, −1 for none). `method` is auto (numba if installed), numba or numpy. Each block's
+    arrays are its own, so a caller that reduces a block and lets it go holds little memory."""
     kernel = compiled_kernel() if method in ("auto", "numba") else None
     if method == "numba" and kernel is None:
         raise ImportError("the numba kernel needs numba: pip install 'mpc-depth[fast]'")
     groups: dict[tuple, list[int]] = {}
     for i, c in enumerate(cases):
-        key = (len(c.inputs.noise),) if kernel is not None else _lockstep_key(c)
+        key = (len(c.inputs.noise), c.plant[4], c.inputs.state) if kernel is not None else _lockstep_key(c)
         groups.setdefault(key, []).append(i)
-    result: list[Trajectory | None] = [None] * len(cases)
     for idx in groups.values():
         group = [cases[i] for i in idx]
-        out = _compiled_batch(kernel, group) if kernel is not None else _lockstep(group)
-        for row, i in enumerate(idx):
-            result[i] = _trajectory(names[i], cases[i], *(x[row] for x in out))
+        if kernel is not None:
+            outs = _compiled_batch(kernel, group)
+        else:
+            outs = [_lockstep(group)]
+        start = 0
+        for Z, V, Y, U, ACT, OK, ITERS, DIVK in outs:
+            members = idx[start:start + len(Z)]
+            start += len(Z)
+            n = Z.shape[1]
+            first = cases[members[0]].inputs
+            yield members, {"t": first.t, "r": np.array([cases[i].inputs.reference[:n] for i in members]), "z": Z,
+                            "v": V, "y": Y, "u": U, "active": ACT, "ok": OK, "iterations": ITERS,
+                            "solve_time": np.full(Z.shape, np.nan), "divk": DIVK}
+
+
+def run_cases(cases: list[Case], names: list[str] | None = None, method: str = "auto",
+              raise_failures: bool = True) -> list[Trajectory]:
+    """Every case through the closed loop (run_blocks), as trajectories.
+
+    A failed box-QP step (its iteration limit) is handled by the case's on_failure policy; under
+    `raise` it raises SolverFailedError naming the step, unless `raise_failures` is off (the
+    trajectory then records the failure in `ok` and `status`, and the caller reports it)."""
+    names = names or ["mpc"] * len(cases)
+    result: list[Trajectory | None] = [None] * len(cases)
+    for members, block in run_blocks(cases, method):
+        for row, i in enumerate(members):
+            result[i] = _trajectory(names[i], cases[i], block, row)
     if raise_failures:
         for case, traj in zip(cases, result):
-            message = failure_message(case, traj)
+            message = failure_message(case, traj.ok)
             if message:
                 from .errors import SolverFailedError
 
@@ -330,29 +365,35 @@ def run_cases(cases: list[Case], names: list[str] | None = None, method: str = "
     return result  # type: ignore[return-value]
 
 
-def failure_message(case: Case, traj: Trajectory) -> str | None:
-    """What `on_failure: raise` reports for a run whose box-QP step failed, else None."""
-    if case.on_failure != "raise" or traj.ok.all():
+def failure_message(case: Case, ok: np.ndarray) -> str | None:
+    """What `on_failure: raise` reports for a run whose box-QP step failed (`ok`: the run's steps
+    that did not), else None."""
+    if case.on_failure != "raise" or ok.all():
         return None
-    k = int(np.flatnonzero(~traj.ok)[0])
-    return f"the batch path's box QP failed at step {k} with status {traj.status[k]!r} (on_failure: raise)"
+    k = int(np.flatnonzero(~ok)[0])
+    return f"the batch path's box QP failed at step {k} with status 'iteration_limit' (on_failure: raise)"
 
 
-def _trajectory(name, case, Z, V, Y, U, A, OK, ITERS, DIVK) -> Trajectory:
+def diverged_at(case: Case, divk: int) -> float | None:
+    """The time a run diverged at, from the sample run_blocks gives (None for −1)."""
+    return None if divk < 0 else float(case.inputs.t[int(divk)])
+
+
+def _trajectory(name, case, block: dict, row: int) -> Trajectory:
     # the drivers hand over contiguous rows: numpy's reductions (u @ u) sum a strided row in another
     # order, and the metrics must not depend on how many runs shared the batch
-    n = len(Z)
-    ok = OK
+    ok = block["ok"][row]
+    n = len(ok)
     if case.exact:
         status = ["optimal"] * n
         for k in np.flatnonzero(~ok):
             status[k] = "iteration_limit"
     else:
         status = ["solved"] * n
-    diverged_at = None
-    if DIVK >= 0:
-        status[int(DIVK):] = ["diverged"] * (n - int(DIVK))
-        diverged_at = float(case.inputs.t[int(DIVK)])
-    return Trajectory(name=name, t=case.inputs.t, r=case.inputs.reference[:n], z=Z, v=V, y=Y, u=U,
-                      solve_time=np.full(n, np.nan), ok=ok, iterations=ITERS, active=A, status=status,
-                      diverged_at=diverged_at)
+    divk = int(block["divk"][row])
+    if divk >= 0:
+        status[divk:] = ["diverged"] * (n - divk)
+    return Trajectory(name=name, t=case.inputs.t, r=case.inputs.reference[:n], z=block["z"][row], v=block["v"][row],
+                      y=block["y"][row], u=block["u"][row], solve_time=np.full(n, np.nan), ok=ok,
+                      iterations=block["iterations"][row], active=block["active"][row], status=status,
+                      diverged_at=diverged_at(case, divk))

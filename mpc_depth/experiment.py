@@ -21,14 +21,22 @@ class RunResult:
     rows: list[dict]  # one per variant, keys COLUMNS + EXTRA_COLUMNS
 
 
+STACKED = ("r", "z", "y", "u", "active", "ok", "solve_time")  # the signals stacked_metrics reads
+
+
 def run_metrics(scenario, trajectories: list[Trajectory], u_max: list[float]) -> list[dict]:
     """The metric columns of runs of one scenario's length and metric settings (error windows,
     settling band, power model), one dict each: computed on the stacked runs at once."""
     if not trajectories:
         return []
-    stack = {f: np.array([getattr(tr, f) for tr in trajectories]) for f in ("r", "z", "y", "u", "active", "ok",
-                                                                         "solve_time")}
-    m = stack_metrics(trajectories[0].t, stack["r"], stack["z"], stack["y"], stack["u"], stack["active"], stack["ok"],
+    stack = {f: np.array([getattr(tr, f) for tr in trajectories]) for f in STACKED}
+    return stacked_metrics(scenario, trajectories[0].t, stack, u_max)
+
+
+def stacked_metrics(scenario, t, stack: dict, u_max: list[float]) -> list[dict]:
+    """run_metrics on runs already stacked: `stack` holds the STACKED signals, runs × samples
+    (the batch path's blocks come so), one contiguous row per run."""
+    m = stack_metrics(t, stack["r"], stack["z"], stack["y"], stack["u"], stack["active"], stack["ok"],
                       stack["solve_time"], error_window=scenario.error_window,
                       steady_windows=scenario.metrics.steady_windows,
                       step=first_step(scenario.reference, scenario.initial.depth),
@@ -53,7 +61,8 @@ def metrics_key(scenario) -> tuple:
 def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int, computed: dict[str, dict] | None = None) -> list[dict]:
     """One row per variant with the columns of metrics.csv; reduction against the baseline.
 
-    `computed` may hold a variant's `run_metrics` already (a sweep computes a batch's at once)."""
+    `computed` may hold a variant's `run_metrics` already (a sweep computes a batch's at once);
+    a variant with computed metrics needs only its `diverged_at` of the trajectory."""
     settings = dict(scenario.variants())
     baseline = scenario.baseline_name
     base_metrics = None

@@ -35,11 +35,12 @@ RUNAWAY_ERROR = 1e3  # m, |z − r|
 RUNAWAY_SPEED = 1e2  # m/s, |v| (the paper's damping d1 + d2|v| turns negative above 5.1 m/s)
 # the box-QP step's exits
 QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1
+BLOCK = 32  # runs per call of the compiled batch: their rows of every signal stay in the cache
 
 
-def initial_state(z0, v0) -> list:
+def initial_state(z0, v0) -> tuple:
     """The increment's state before sample 0 (Δx(0) = 0; see the module docstring)."""
-    return [z0, v0, z0, v0, z0, v0, 0.0 * z0, v0, 0.0 * z0]
+    return (z0, v0, z0, v0, z0, v0, 0.0 * z0, v0, 0.0 * z0)
 
 
 def state_ok(z, v, r):
@@ -47,33 +48,40 @@ def state_ok(z, v, r):
     return (abs(z - r) <= RUNAWAY_ERROR) & (abs(v) <= RUNAWAY_SPEED)
 
 
+def rk4_substep(z, v, f0, fm, f1, c1, c2, h, h2, h6, w):
+    """One RK4 step of length h (h2 = h/2, h6 = h/6) of v' = f(t) − (c1 + c2 |v − w|)(v − w), z' = v,
+    with f0, fm, f1 the force per mass at its start, middle and end. The stages of z are the v
+    stages, so z needs no evaluation of its own; |r| is `abs`, which floats, numba and numpy arrays
+    all take. Branch-free, so that the compiled batch steps many runs with one vector instruction."""
+    r = v - w
+    a1 = f0 - (c1 + c2 * abs(r)) * r
+    v2 = v + h2 * a1
+    r = v2 - w
+    a2 = fm - (c1 + c2 * abs(r)) * r
+    v3 = v + h2 * a2
+    r = v3 - w
+    a3 = fm - (c1 + c2 * abs(r)) * r
+    v4 = v + h * a3
+    r = v4 - w
+    a4 = f1 - (c1 + c2 * abs(r)) * r
+    return z + h6 * (v + 2.0 * (v2 + v3) + v4), v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+
+
 def plant_step(z, v, u, inv_m, c1, c2, h, substeps, forced, forces, w):
-    """The state one sample later: RK4 on M v' = u + f(t) − (d1 + d2 |v − w|)(v − w), z' = v,
-    with u held over the sample (inv_m = 1/M, c1 = d1/M, c2 = d2/M, h = Tc/substeps).
+    """The state one sample later: `substeps` RK4 steps (rk4_substep) of M v' = u + f(t) −
+    (d1 + d2 |v − w|)(v − w), z' = v, with u held over the sample (inv_m = 1/M, c1 = d1/M,
+    c2 = d2/M, h = Tc/substeps).
 
     `forced`: `forces` holds the external force f (N) at the 2·substeps + 1 RK4 stage times
     t_k + j·h/2 (disturbance.py); otherwise f = 0 and `forces` is not read. `w` is the vertical
-    current, held over the sample (0 for the paper's plant). The stages of z are the v stages, so
-    z needs no evaluation of its own; |r| is `abs`, which floats, numba and numpy arrays all take."""
+    current, held over the sample (0 for the paper's plant)."""
     h2 = 0.5 * h
     h6 = h / 6.0
     f0 = fm = f1 = u * inv_m
     for i in range(substeps):
         if forced:
             f0, fm, f1 = (u + forces[2 * i]) * inv_m, (u + forces[2 * i + 1]) * inv_m, (u + forces[2 * i + 2]) * inv_m
-        r = v - w
-        a1 = f0 - (c1 + c2 * abs(r)) * r
-        v2 = v + h2 * a1
-        r = v2 - w
-        a2 = fm - (c1 + c2 * abs(r)) * r
-        v3 = v + h2 * a2
-        r = v3 - w
-        a3 = fm - (c1 + c2 * abs(r)) * r
-        v4 = v + h * a3
-        r = v4 - w
-        a4 = f1 - (c1 + c2 * abs(r)) * r
-        z = z + h6 * (v + 2.0 * (v2 + v3) + v4)
-        v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        z, v = rk4_substep(z, v, f0, fm, f1, c1, c2, h, h2, h6, w)
     return z, v
 
 
@@ -170,29 +178,43 @@ def plan_feasible(d, lo, hi) -> bool:
     return True
 
 
+def qp_work_size(m):
+    """The floats of box_qp_step's `work` for m variables: the Cholesky factor, three vectors, the
+    free set it factors and its flag."""
+    return m * (m + 4) + 1
+
+
 def box_qp(G, g, lo, hi, W, x, work, free, max_iter):
     """min ½ dᵀG d + gᵀd subject to lo ≤ d_i ≤ hi, by a primal active-set method.
 
     The MPC's QP in the plan's cumulative increments d = I_Δ ΔU = U − u(k−1)·1, where the box on U
     bounds each d_i (G = I_Δ⁻ᵀ H I_Δ⁻¹ is positive definite: one minimiser). W, the working set
     (0 free, −1 at lo, +1 at hi), is warm-started and updated in place; x holds the start (clipped
-    into the box) and receives the solution; `work` has m·(m + 2) floats, `free` m integers.
+    into the box) and receives the solution; `work` has qp_work_size(m) floats, `free` m integers.
     Returns (QP_SOLVED or QP_ITERATION_LIMIT, iterations). Each iteration minimises over the free
     variables (a Cholesky solve of G on them); a step that would leave the box stops at the first
     bound met, which joins W; at a minimiser over W the bound whose multiplier is most negative
-    (G x + g pointing out of the box, beyond 1e-13 of the gradient's scale) leaves it."""
+    (G x + g pointing out of the box, beyond 1e-13 of the gradient's scale) leaves it.
+
+    `work` keeps the last Cholesky factor and the free set it is of from one call to the next (for
+    the same G: zero it for a new one), so a warm start on the same working set, the usual case
+    from one sample to the next, solves without factorising: the factor is the same numbers."""
     m = g.shape[0]
     L = work[: m * m].reshape((m, m))
     rhs = work[m * m: m * m + m]
     xn = work[m * m + m: m * m + 2 * m]
-    scale = 0.0
+    factored = work[m * m + 3 * m: m * m + 4 * m]  # 1.0 where the factor's variable is free
+    valid = m * (m + 4)  # work[valid] is 1.0 once the factor is of the free set `factored`
+    scale = 0.0  # max |g_i| and max |G_ij|·(|lo| + |hi|) (a product with one factor commutes with max)
+    gmax = 0.0
     for i in range(m):
         if abs(g[i]) > scale:
             scale = abs(g[i])
         for j in range(m):
-            gs = abs(G[i, j]) * (abs(lo) + abs(hi))
-            if gs > scale:
-                scale = gs
+            if abs(G[i, j]) > gmax:
+                gmax = abs(G[i, j])
+    if gmax * (abs(lo) + abs(hi)) > scale:
+        scale = gmax * (abs(lo) + abs(hi))
     tol = 1e-13 * scale
     for i in range(m):  # a feasible start on the warm working set
         if W[i] < 0:
@@ -205,10 +227,13 @@ def box_qp(G, g, lo, hi, W, x, work, free, max_iter):
             x[i] = hi
     for it in range(max_iter):
         nf = 0
+        same = work[valid] == 1.0
         for i in range(m):
             if W[i] == 0:
                 free[nf] = i
                 nf += 1
+            if (W[i] == 0) != (factored[i] == 1.0):
+                same = False
         # the minimiser over the free variables: G_FF x_F = −(g_F + G_FB x_B)
         for a in range(nf):
             i = free[a]
@@ -217,17 +242,22 @@ def box_qp(G, g, lo, hi, W, x, work, free, max_iter):
                 if W[j] != 0:
                     s -= G[i, j] * x[j]
             rhs[a] = s
-            for b in range(a + 1):
-                L[a, b] = G[i, free[b]]
-        for a in range(nf):  # Cholesky in place (lower triangle), then two triangular solves
-            for b in range(a + 1):
-                s = L[a, b]
-                for c in range(b):
-                    s -= L[a, c] * L[b, c]
-                if a == b:
-                    L[a, a] = math.sqrt(s)
-                else:
-                    L[a, b] = s / L[b, b]
+        if not same:  # G_FF = L Lᵀ, in place (lower triangle)
+            for a in range(nf):
+                for b in range(a + 1):
+                    L[a, b] = G[free[a], free[b]]
+            for a in range(nf):
+                for b in range(a + 1):
+                    s = L[a, b]
+                    for c in range(b):
+                        s -= L[a, c] * L[b, c]
+                    if a == b:
+                        L[a, a] = math.sqrt(s)
+                    else:
+                        L[a, b] = s / L[b, b]
+            for i in range(m):
+                factored[i] = 1.0 if W[i] == 0 else 0.0
+            work[valid] = 1.0
         for a in range(nf):
             s = rhs[a]
             for c in range(a):
@@ -288,13 +318,16 @@ def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
     unconstrained minimiser is its solution whenever it satisfies the bounds, so the active-set
     solver runs only when d* leaves the box (then on g = −G d*, warm-started from W). Returns
     (exit, iterations) with the plan in x: QP_INTERIOR (x = d*, W emptied), QP_SOLVED or
-    QP_ITERATION_LIMIT (box_qp's). `work` needs m·(m + 3) floats here."""
+    QP_ITERATION_LIMIT (box_qp's). `work` has qp_work_size(m) floats (box_qp's, whose factor it
+    keeps from call to call)."""
     m = dstar.shape[0]
-    x[:] = dstar
+    for i in range(m):  # (element loops: numba's slice assignment costs more than the whole check)
+        x[i] = dstar[i]
     if plan_feasible(dstar, lo, hi):
-        W[:] = 0
+        for i in range(m):
+            W[i] = 0
         return QP_INTERIOR, 0
-    g = work[m * (m + 2): m * (m + 3)]
+    g = work[m * (m + 2): m * (m + 3)]  # box_qp's layout leaves this slice to its caller
     for i in range(m):
         s = 0.0
         for j in range(m):
@@ -307,37 +340,75 @@ def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
 # the compiled batch driver's loop (batch.py compiles it): here, since numba's cache follows the
 # file of the function it compiles, so that it is renewed whenever any piece of the loop changes
 
-JITTED = ("initial_state", "state_ok", "plant_step", "state_increment", "move_increment", "first_move", "qp_max_iter",
-          "clip_input", "plan_active", "plan_feasible", "box_qp", "box_qp_step")
+JITTED = ("initial_state", "state_ok", "rk4_substep", "plant_step", "state_increment", "move_increment", "first_move",
+          "qp_max_iter", "qp_work_size", "clip_input", "plan_active", "plan_feasible", "box_qp", "box_qp_step",
+          "block_loop")
+INLINED = ("block_loop",)  # compiled into each entry point, where its `kind` is a constant
+
+# The compiled batch's entry points, one per state kind the batch runs: the kind is a constant in
+# each, so that its loop holds only that kind's increment (behind a run-time branch on the kind the
+# loop runs at half the speed). Each is its own function for numba's cache.
 
 
-def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS, PLANT, STATE, Z0, V0, REF, NOISE,
-                 Z, V, Y, U, ACT, OK, ITERS, DIVK):
-    """N runs stepped together: the sample loop outside, the runs inside, which lets the compiler
-    overlap the runs' serial RK4 chains. Row i of a parameter array is run i: first-move gains G4
-    and GR (on R(k+1), with preview PRE[i]), limit, trim, whether the run solves the box QP
-    (EXACT[i], with its plan form in the first MM[i] rows of D, DR, GD) and its failure policy
-    (POLICY: 0 fallback, 1 hold, 2 raise, which the caller raises on). Signals are [i, k] (REF,
-    NOISE, outputs), a contiguous row per run. A run whose state leaves the runaway bounds stops:
-    DIVK[i] is that sample (−1 for none), its samples from there on NaN."""
+def kernel_true(*args):
+    block_loop(STATE_TRUE, *args)
+
+
+def kernel_model(*args):
+    block_loop(STATE_MODEL, *args)
+
+
+def kernel_measured(*args):
+    block_loop(STATE_MEASURED, *args)
+
+
+KERNELS = {STATE_TRUE: "kernel_true", STATE_MODEL: "kernel_model", STATE_MEASURED: "kernel_measured"}
+
+
+def scratch(N, M, K) -> tuple:
+    """block_loop's working arrays, in its argument order, for N runs, M the largest control
+    horizon, K the increment's parameters. The loop allocates nothing, so that numba compiles it
+    without reference counting (counting the arrays handed to the QP step cost more than the step):
+    z v F c1 c2 h h2 h6 inv_m u_prev (one value per run), the increment's state S, the QP's working
+    set W, plan X, unconstrained plan DS, free list FREE and `work`, and one run's state and
+    parameters (srow, prow)."""
+    runs = tuple(np.zeros(N) for _ in range(10))
+    return runs + (np.zeros((N, N_STATE)), np.zeros((N, M), dtype=np.int64), np.zeros((N, M)), np.zeros((N, M)),
+                   np.zeros((N, M), dtype=np.int64), np.zeros((N, qp_work_size(M))), np.zeros(N_STATE), np.zeros(K))
+
+
+def block_loop(kind, G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS, PLANT, Z0, V0, REF, NOISE,
+               Z, V, Y, U, ACT, OK, ITERS, DIVK, z, v, F, c1, c2, h, h2, h6, inv_m, u_prev, S, W, X, DS, FREE, WORK,
+               srow, prow):
+    """N runs of the state kind `kind` stepped together: the sample loop outside, the runs inside.
+    Each sample first sets every run's input (the branches: preview, exact QP, divergence), then
+    steps every run's plant one RK4 sub-step at a time in a loop over the runs that has no branch,
+    which the compiler turns into vector instructions (the plant's serial RK4 chain would otherwise
+    be most of a run's time).
+
+    Row i of a parameter array is run i: first-move gains G4 and GR (on R(k+1), with preview
+    PRE[i]), limit, trim, whether the run solves the box QP (EXACT[i], with its plan form in the
+    first MM[i] rows of D, DR, GD) and its failure policy (POLICY: 0 fallback, 1 hold, 2 raise,
+    which the caller raises on). Every run has the sub-step count PLANT[0, 4] (the caller groups
+    them so). Signals are [i, k] (REF, NOISE, outputs), a contiguous row per run. A run whose state
+    leaves the runaway bounds stops: DIVK[i] is that sample (−1 for none), its samples from there
+    on NaN. The arguments after DIVK are working arrays (`scratch`)."""
     N, n = NOISE.shape
     p = GR.shape[1]
-    M = GD.shape[1]
-    z = Z0.copy()
-    v = V0.copy()
-    S = np.empty((N, N_STATE))
+    substeps = int(PLANT[0, 4]) if N > 0 else 1
     for i in range(N):
+        z[i] = Z0[i]
+        v[i] = V0[i]
         init = initial_state(Z0[i], V0[i])
         for j in range(N_STATE):
             S[i, j] = init[j]
-    u_prev = np.zeros(N)
-    W = np.zeros((N, M), dtype=np.int64)
-    X = np.zeros((N, M))
-    DS = np.zeros((N, M))
-    FREE = np.zeros((N, M), dtype=np.int64)
-    WORK = np.zeros((N, M * (M + 3)))
-    no_forces = np.zeros(1)
-    for i in range(N):
+        # the plant's numbers, as plant_step takes them
+        inv_m[i] = 1.0 / PLANT[i, 0]
+        c1[i] = PLANT[i, 1] * inv_m[i]
+        c2[i] = PLANT[i, 2] * inv_m[i]
+        h[i] = PLANT[i, 3] / substeps
+        h2[i] = 0.5 * h[i]
+        h6[i] = h[i] / 6.0
         DIVK[i] = -1
     for k in range(n):
         for i in range(N):
@@ -348,10 +419,17 @@ def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS,
             if DIVK[i] >= 0:
                 Z[i, k] = V[i, k] = Y[i, k] = U[i, k] = np.nan
                 ACT[i, k], OK[i, k], ITERS[i, k] = False, True, 0
+                F[i] = 0.0
                 continue
             up = u_prev[i]
             y = zi + NOISE[i, k]
-            dx0, dx1, yc = state_increment(STATE[i], k, zi, vi, y, up, S[i], PARAMS[i])
+            for j in range(N_STATE):  # copied in and out: a row view per sample costs more
+                srow[j] = S[i, j]
+            for j in range(prow.shape[0]):
+                prow[j] = PARAMS[i, j]
+            dx0, dx1, yc = state_increment(kind, k, zi, vi, y, up, srow, prow)
+            for j in range(N_STATE):
+                S[i, j] = srow[j]
             acc = 0.0
             if PRE[i]:
                 for j in range(p):
@@ -393,8 +471,8 @@ def batch_kernel(G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS,
             ACT[i, k] = active
             OK[i, k] = ok
             ITERS[i, k] = iters
-            substeps = int(PLANT[i, 4])
-            inv_m = 1.0 / PLANT[i, 0]
-            z[i], v[i] = plant_step(zi, vi, u, inv_m, PLANT[i, 1] * inv_m, PLANT[i, 2] * inv_m,
-                                    PLANT[i, 3] / substeps, substeps, False, no_forces, 0.0)
+            F[i] = u * inv_m[i]
             u_prev[i] = u
+        for _ in range(substeps):  # plant_step's sub-steps, every run at once
+            for i in range(N):
+                z[i], v[i] = rk4_substep(z[i], v[i], F[i], F[i], F[i], c1[i], c2[i], h[i], h2[i], h6[i], 0.0)

@@ -163,7 +163,7 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
         currents = dist.current.tolist()
 
     z, v = inputs.z0, inputs.v0
-    state = initial_state(z, v)
+    state = list(initial_state(z, v))
     u_prev = 0.0
     zs, vs, ys, us = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
     times, oks, iters, actives, statuses = [0.0] * n, [True] * n, [0] * n, [False] * n, [""] * n

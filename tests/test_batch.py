@@ -105,7 +105,7 @@ def test_box_qp_step_equals_daqp_at_every_step(name, overrides):
     plan = plan_form(ctrl.qp)
     m = plan.G.shape[0]
     W, x = np.zeros(m, dtype=np.int64), np.zeros(m)
-    work, free = np.zeros(m * (m + 3)), np.zeros(m, dtype=np.int64)
+    work, free = np.zeros(loopcore.qp_work_size(m)), np.zeros(m, dtype=np.int64)
     worst, bound = 0.0, 0
     for dx0, dx1, y, ref, up, u_daqp in steps:
         ey = y if s.reference_preview else y - ref
@@ -123,7 +123,8 @@ def test_box_qp_step_equals_daqp_at_every_step(name, overrides):
 
 def test_box_qp_against_daqp_on_random_boxes():
     """Random SPD G, random linear terms and boxes of every width: the active-set solution equals
-    DAQP's, with and without a warm working set."""
+    DAQP's, with and without a warm working set, and on later linear terms with the factor that
+    `work` kept from the call before (the batch's sample-to-sample case)."""
     import daqp
 
     rng = np.random.default_rng(7)
@@ -131,16 +132,21 @@ def test_box_qp_against_daqp_on_random_boxes():
         m = int(rng.integers(1, 13))
         A = rng.normal(size=(m, m))
         G = A @ A.T + 0.05 * np.eye(m)
-        g = rng.normal(size=m) * 10.0 ** rng.uniform(-2, 2)
         lo, hi = -abs(rng.normal()) * 3, abs(rng.normal()) * 3
-        W = rng.integers(-1, 2, size=m) if trial % 2 else np.zeros(m, dtype=np.int64)
+        W = (rng.integers(-1, 2, size=m) if trial % 2 else np.zeros(m)).astype(np.int64)
         x = rng.normal(size=m)
-        exit_, _ = loopcore.box_qp(G, g, lo, hi, W.astype(np.int64), x, np.zeros(m * (m + 2)),
-                                   np.zeros(m, dtype=np.int64), loopcore.qp_max_iter(m))
-        assert exit_ == loopcore.QP_SOLVED
-        ref, _, flag, _ = daqp.solve(G, g, np.eye(m), np.full(m, hi), np.full(m, lo), np.zeros(m, dtype=np.intc))
-        assert flag == 1
-        np.testing.assert_allclose(x, ref, rtol=0, atol=1e-9 * max(1.0, np.abs(ref).max()))
+        work = np.zeros(loopcore.qp_work_size(m))
+        for call in range(3):
+            g = rng.normal(size=m) * 10.0 ** rng.uniform(-2, 2)
+            exit_, _ = loopcore.box_qp(G, g, lo, hi, W, x, work, np.zeros(m, dtype=np.int64), loopcore.qp_max_iter(m))
+            assert exit_ == loopcore.QP_SOLVED
+            ref, _, flag, _ = daqp.solve(G, g, np.eye(m), np.full(m, hi), np.full(m, lo), np.zeros(m, dtype=np.intc))
+            assert flag == 1
+            np.testing.assert_allclose(x, ref, rtol=0, atol=1e-9 * max(1.0, np.abs(ref).max()))
+            fresh = x.copy()
+            loopcore.box_qp(G, g, lo, hi, W.copy(), fresh, np.zeros(loopcore.qp_work_size(m)),
+                            np.zeros(m, dtype=np.int64), loopcore.qp_max_iter(m))
+            assert np.array_equal(fresh, x)  # a kept factor is the same numbers as a new one
 
 
 def test_paper_step_reduction_on_every_path(loop_path):
@@ -237,7 +243,7 @@ def test_a_broken_batch_path_fails_loudly(tmp_path, monkeypatch):
     def broken(*args, **kwargs):
         raise RuntimeError("batch path broken on purpose")
 
-    monkeypatch.setattr(batch, "run_cases", broken)
+    monkeypatch.setattr(batch, "run_blocks", broken)
     sw = make_sweep(PAPER / "step.yaml", {"controller.beta": [0.0, 1e-4]}, seeds=1)
     with pytest.raises(RuntimeError, match="on purpose"):
         run_sweep(sw, tmp_path, workers=1)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import replace
+from dataclasses import dataclass
 from typing import Any
 
 from ..metrics import COLUMNS, EXTRA_COLUMNS
@@ -78,12 +78,21 @@ def batch_reason(sweep: Sweep, cell: int) -> str | None:
     return None
 
 
+@dataclass(frozen=True)
+class _Outcome:
+    """What a row needs of a batch run besides its metrics."""
+
+    diverged_at: float | None
+    failure: str | None  # batch.failure_message
+
+
 def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
     """Rows of tasks the batch path runs, all in one batch. Identical runs (a baseline shared by
     cells that differ only in the swept variant's settings, on common noise) run once, and the
-    metrics of runs with the same metric settings are computed on them stacked."""
-    from ..batch import failure_message, make_case, run_cases
-    from ..experiment import metrics_key, run_metrics
+    metrics of runs with the same metric settings are computed on the batch's blocks of stacked
+    runs as they come (batch.run_blocks), so that no trajectory outlives its block."""
+    from ..batch import diverged_at, failure_message, make_case, run_blocks
+    from ..experiment import metrics_key, stacked_metrics
     from ..simulate import reference_text
 
     unique: dict[tuple, int] = {}
@@ -102,21 +111,25 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
                 owners.append((scenario, settings[name].u_max))
             plan[name] = unique[key]
         plans.append((cell, seed_index, scenario, seed, plan))
-    trajectories = run_cases(cases, raise_failures=False)
     groups: dict[tuple, list[int]] = {}
     for i, (scenario, _) in enumerate(owners):
         groups.setdefault(metrics_key(scenario), []).append(i)
     computed: list[dict | None] = [None] * len(cases)
+    outcomes: list[_Outcome | None] = [None] * len(cases)
     for idx in groups.values():
-        for i, m in zip(idx, run_metrics(owners[idx[0]][0], [trajectories[i] for i in idx], [owners[i][1] for i in idx])):
-            computed[i] = m
+        scenario = owners[idx[0]][0]
+        for members, block in run_blocks([cases[i] for i in idx]):
+            members = [idx[j] for j in members]
+            for i, m in zip(members, stacked_metrics(scenario, block["t"], block, [owners[i][1] for i in members])):
+                computed[i] = m
+            for i, ok, divk in zip(members, block["ok"], block["divk"]):
+                outcomes[i] = _Outcome(diverged_at(cases[i], divk), failure_message(cases[i], ok))
     rows = []
     for cell, seed_index, scenario, seed, plan in plans:
         row = _row(sweep, cell, seed_index, "batch")
-        runs = {name: replace(trajectories[i], name=name) for name, i in plan.items()}
+        runs = {name: outcomes[i] for name, i in plan.items()}
         _fill_row(row, sweep, scenario, runs, seed, {name: computed[i] for name, i in plan.items()})
-        failed = [failure_message(cases[i], trajectories[i]) for i in plan.values()]
-        failed = [f for f in failed if f]
+        failed = [outcomes[i].failure for i in plan.values() if outcomes[i].failure]
         if failed:
             row["status"] = "error"
             row["error"] = "SolverFailedError: " + failed[0]
