@@ -35,6 +35,9 @@ PLANT_FIELDS = {"mass", "linear_damping", "quadratic_damping", "uncertainty", "s
 CONTROLLER_FIELDS = {"alpha", "beta", "prediction_horizon", "control_horizon", "u_max", "solver", "solver_options",
                      "state", "reference_preview", "on_failure", "u_trim", "kalman_process_std",
                      "kalman_measurement_std", "kalman_disturbance", "kalman_disturbance_std"}
+# grid fields whose values never decide whether the batch path runs a cell: numbers it takes as they are
+NEUTRAL_FIELDS = frozenset({f"controller.{n}" for n in CONTROLLER_FIELDS - {"solver", "solver_options", "state"}}
+                           | {f"plant.{n}" for n in PLANT_FIELDS})
 SCENARIO_FIELDS = {"name", "description", "duration", "sample_time", "plant", "initial", "reference", "noise", "seed",
                    "controller", "compare", "baseline", "metrics", "power"}
 

@@ -140,9 +140,15 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
 def run_chunk(sweep: Sweep, tasks: list[tuple[int, int]]) -> tuple[list[dict], dict[str, int]]:
     """Rows of several tasks, and why tasks took the one-run path ({reason: count}): the tasks the
     batch path implements run there together (unless `sweep.fast` is off), the rest one at a time."""
+    from ..batch import NEUTRAL_FIELDS
+
     batch, single, reasons = [], [], {}
+    known: dict[tuple, str | None] = {}  # cells equal but in neutral fields have one reason
     for task in tasks:
-        reason = batch_reason(sweep, task[0])
+        key = tuple((f, v) for f, v in sweep.cells[task[0]].items() if f not in NEUTRAL_FIELDS)
+        if key not in known:
+            known[key] = batch_reason(sweep, task[0])
+        reason = known[key]
         if reason is None:
             batch.append(task)
         else:
