@@ -234,13 +234,15 @@ def frontier(scenario, *, seeds: int = 3, points: int = 8, error_metric: str = "
     seeds : int
         Noise seeds per point (common to every point and family).
     points : int
-        Values per swept knob (K α, K β with 0, K γ with 0; the two-knob families are K × K).
+        Values per swept knob (K α, K β with 0, K γ with 0; alpha_beta is K × K, electrical K α ×
+        the K−1 γ > 0 at β = 0 and α × β at γ = 0, where it is the quadratic cost).
     error_metric : str
         The error on the fronts' axis (mean_abs_error, mean_abs_error_true, …).
     families : iterable of str
         Among alpha, beta, alpha_beta, electrical.
     alphas, betas, gammas : iterable of float, optional
-        The grids (default: α 0.01 … 0.5, β 0 and 1e-6 … 3e-3 with the scenario's β, γ 0 and 1e-4 … 0.03).
+        The grids (default: α 0.01 … 0.5, β 0 and 1e-6 … 3e-3, γ 0 and 1e-4 … 0.03; the scenario's
+        α and β, and β = 0, are always added).
     levels : iterable of float, optional
         Error levels (m) of the summary (default: five inside the range every front covers).
     qp_solver, conic_solver : str
@@ -278,7 +280,7 @@ def frontier(scenario, *, seeds: int = 3, points: int = 8, error_metric: str = "
     ...                          gammas=[0.0, 0.01], overrides=["duration=40.0", "reference.levels=[[0.0, 1.0]]",
     ...                                                         "metrics.error_window=[0.0, 40.0]", "metrics.steady_windows=[]"])
     >>> sorted({p.family for p in res.points}), len(res.points)
-    (['alpha', 'electrical'], 6)
+    (['alpha', 'electrical'], 10)
     """
     from .frontier import OUTPUTS, run_frontier, write_frontier
 

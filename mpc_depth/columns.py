@@ -173,7 +173,7 @@ FRONTIER = _group({
     "family": ("", "alpha, beta, alpha_beta or electrical"),
     "alpha": ("m/N", "α of the point"),
     "beta": ("m²/N²", "β of the point"),
-    "gamma": ("m²/J", "γ of the point (electrical cost; 0 for the Σu² families)"),
+    "gamma": ("m²/J", "γ of the point (electrical cost; 0 for the Σu² families and the electrical family's quadratic slice)"),
     "seeds": ("", "noise seeds run (common to every point)"),
     "runs_ok": ("", "seeds whose status is ok; a point with fewer is left off the fronts"),
     "energy_j_mean": ("J", "mean over seeds of energy_j"),
@@ -182,8 +182,8 @@ FRONTIER = _group({
     "energy_std": ("N²", "its standard deviation over seeds"),
     "<metric>_mean": ("m", "mean over seeds of the error metric (frontier.json: metric)"),
     "<metric>_std": ("m", "its standard deviation over seeds"),
-    "on_front": ("", "true on the family's front of mean joules against mean error"),
-    "on_front_energy": ("", "true on the family's front of mean Σu² against mean error"),
+    "on_front": ("", "true on the family's front of mean joules against mean error (a vertex of its lower convex hull)"),
+    "on_front_energy": ("", "true on the family's front of mean Σu² against mean error (a vertex of its lower convex hull)"),
     "scenario_point": ("", "true for the scenario's own α and β (in the beta family)"),
 })
 
@@ -191,7 +191,7 @@ FRONTIER = _group({
 FRONTIER_SUMMARY = _group({
     "error_level": ("m", "the error level"),
     "family": ("", "the family"),
-    "energy_j": ("J", "joules along the family's front at the level (linear between its points; empty outside them)"),
+    "energy_j": ("J", "joules along the family's front at the level (linear between its vertices; empty outside them)"),
     "energy_j_evaluated": ("J", "the least mean joules among the family's points whose mean error is within the level"),
     "energy": ("N²", "Σu² along the family's Σu² front at the level"),
     "best_sumsq_family": ("", "the Σu² family (alpha, beta, alpha_beta) needing the fewest joules at the level"),

@@ -7,21 +7,32 @@ streams, SeedSequence(root_seed)):
 
 * `alpha`: β = 0, γ = 0, α varied (the input-increment weight alone);
 * `beta`: α as in the scenario, β varied (the paper's knob; the scenario's own β is a point);
-* `alpha_beta`: α × β;
-* `electrical`: `cost: electrical`, β = 0, α × γ (γ = 0 included: the `alpha` family's points).
+* `alpha_beta`: α × β (the α grid holds the scenario's α and the β grid 0, so this family holds
+  the points of `alpha` and `beta`);
+* `electrical`: `cost: electrical`, α × β × γ in two sweeps: α × γ for γ > 0 at β = 0
+  (`electrical/`), and its γ = 0 slice, α × β (`electrical_gamma0/`). At γ = 0 the electrical
+  cost is the quadratic cost (the same loop to 1e-6 N, tests/test_electrical.py), so that slice
+  runs as the quadratic cost on the QP back-end (the batch path): it is the `alpha_beta` family's
+  points, on the same seeds. The family therefore holds every Σu² family's points.
 
-The Σu² families run the box-constrained QP (`--qp-solver`, DAQP by default, or the scenario's
-back-end when it is an exact one), the electrical family the power-cone program (`--conic-solver`,
-Clarabel), so that every family puts the same box on the inputs of the horizon and γ = 0 is the
-`alpha` family to 1e-6 N. The clipped closed form is a different controller when the bound is
-active (a few per cent of energy on the paper step), so it is used only if asked for.
+The Σu² families (and the γ = 0 slice) run the box-constrained QP (`--qp-solver`, DAQP by default,
+or the scenario's back-end when it is an exact one), the electrical family's γ > 0 points the
+power-cone program (`--conic-solver`, Clarabel), so that every family puts the same box on the
+inputs of the horizon. The clipped closed form is a different controller when the bound is active
+(a few per cent of energy on the paper step), so it is used only if asked for.
 
-For each family the non-dominated points of mean joules against mean error form its front; the
-joules needed at an error level are interpolated linearly along the front (NaN outside its range).
-`frontier_summary.csv` gives them at the levels, with the saving of each family against the best
-Σu² family and against `beta`; `compare_fronts` checks the electrical front against the lower
-envelope of the Σu² fronts at every front point, where all fronts overlap and wherever the
-electrical front and a Σu² front do.
+A family's front is the lower convex hull of its points' mean joules against mean error, from its
+least error to its least joules: the least mean joules its controllers reach at a mean error when
+each mission may run any of them (one controller on a fraction of the missions and another on the
+rest mixes both means linearly), so the points it leaves out are beaten at their error by such a
+mix. Joules at an error level are read along it (NaN outside its range). The hull of more points is
+nowhere higher, so a family that holds another's points needs no more joules at any error both
+reach; straight lines between the merely non-dominated points would not keep that order (a point
+of the larger family above a chord of the smaller one's front pulls its front up).
+`frontier_summary.csv` gives the joules at the levels, with the saving of each family against the
+best Σu² family and against `beta`, and the least joules of a single evaluated point within the
+level; `compare_fronts` checks the electrical front against the lower envelope of the Σu² fronts at
+every front point, where all fronts overlap and wherever the electrical front and a Σu² front do.
 """
 
 from __future__ import annotations
@@ -38,7 +49,8 @@ from .errors import ScenarioError
 FAMILIES = ("alpha", "beta", "alpha_beta", "electrical")
 SUMSQ_FAMILIES = ("alpha", "beta", "alpha_beta")
 FAMILY_LABELS = {"alpha": "α alone (β = 0)", "beta": "β at the scenario's α (the paper's knob)",
-                 "alpha_beta": "α × β", "electrical": "electrical cost, α × γ"}
+                 "alpha_beta": "α × β", "electrical": "electrical cost, α × γ and α × β at γ = 0"}
+GAMMA0 = "electrical_gamma0"  # the subfolder of the electrical family's γ = 0 slice
 SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
 OUTPUTS = ("frontier.csv", "frontier_summary.csv", "frontier.png", "frontier.json")
 
@@ -102,7 +114,10 @@ class FrontierResult:
 
 
 def front(points: Sequence[FrontPoint], energy: str = "energy_j") -> list[FrontPoint]:
-    """The non-dominated points (mean energy against mean error, both minimised), by error."""
+    """A family's front, by error: the vertices of the lower convex hull of its points (mean energy
+    against mean error, both minimised) from the least error to the least energy. Points with a
+    failed run are left out; of points with equal values one is kept; points on a segment are not
+    vertices."""
     from .pareto import non_dominated
 
     x = np.array([getattr(p, f"{energy}_mean") for p in points], dtype=float)
@@ -110,7 +125,21 @@ def front(points: Sequence[FrontPoint], energy: str = "energy_j") -> list[FrontP
     ok = np.array([p.runs_ok == p.seeds for p in points], dtype=bool)
     x = np.where(ok, x, np.nan)
     mask = non_dominated(x, y)
-    return sorted((p for p, m in zip(points, mask) if m), key=lambda p: (p.error_mean, getattr(p, f"{energy}_mean")))
+    pareto = sorted((p for p, m in zip(points, mask) if m), key=lambda p: (p.error_mean, getattr(p, f"{energy}_mean")))
+    hull: list[FrontPoint] = []
+    for p in pareto:  # by error up, energy down: keep the turns to the left (Andrew's monotone chain)
+        while len(hull) >= 2 and _not_below(hull[-2], hull[-1], p, energy):
+            hull.pop()
+        if hull and hull[-1].error_mean == p.error_mean:
+            continue  # the same values as the last vertex (a tie kept by non_dominated)
+        hull.append(p)
+    return hull
+
+
+def _not_below(a: FrontPoint, b: FrontPoint, c: FrontPoint, energy: str) -> bool:
+    """True when b is on or above the chord from a to c (errors a < b ≤ c)."""
+    ja, jb, jc = (getattr(p, f"{energy}_mean") for p in (a, b, c))
+    return (jb - ja) * (c.error_mean - a.error_mean) >= (jc - ja) * (b.error_mean - a.error_mean)
 
 
 def energy_at(front_points: Sequence[FrontPoint], level: float, energy: str = "energy_j") -> float:
@@ -215,18 +244,22 @@ def summary_rows(points: Sequence[FrontPoint], levels: Sequence[float]) -> list[
 
 
 def _family_plan(family: str, variant: str, alphas, betas, gammas, qp_solver: str, conic_solver: str):
-    """(axes, overrides) of one family's sweep: grid fields and fixed fields of the variant."""
+    """The sweeps of one family: [(subfolder, axes, overrides)], the grid fields and the fixed
+    fields of the variant. The electrical family is two: α × γ at β = 0 for the γ > 0 of `gammas`
+    (none if there are none), and its γ = 0 slice α × β, which is the quadratic cost."""
     v = f"compare.{variant}"
     quadratic = [(f"{v}.cost", "quadratic"), (f"{v}.gamma", 0.0), (f"{v}.solver", qp_solver)]
     if family == "alpha":
-        return {f"{v}.alpha": alphas}, quadratic + [(f"{v}.beta", 0.0)]
+        return [(family, {f"{v}.alpha": alphas}, quadratic + [(f"{v}.beta", 0.0)])]
     if family == "beta":
-        return {f"{v}.beta": betas}, quadratic
+        return [(family, {f"{v}.beta": betas}, quadratic)]
     if family == "alpha_beta":
-        return {f"{v}.alpha": alphas, f"{v}.beta": betas}, quadratic
+        return [(family, {f"{v}.alpha": alphas, f"{v}.beta": betas}, quadratic)]
     if family == "electrical":
-        return ({f"{v}.alpha": alphas, f"{v}.gamma": gammas},
-                [(f"{v}.cost", "electrical"), (f"{v}.beta", 0.0), (f"{v}.solver", conic_solver)])
+        positive = [g for g in gammas if g > 0]
+        conic = [(family, {f"{v}.alpha": alphas, f"{v}.gamma": positive},
+                  [(f"{v}.cost", "electrical"), (f"{v}.beta", 0.0), (f"{v}.solver", conic_solver)])] if positive else []
+        return conic + [(GAMMA0, {f"{v}.alpha": alphas, f"{v}.beta": betas}, quadratic)]
     raise ScenarioError(f"unknown family {family!r}; allowed: {', '.join(FAMILIES)}")
 
 
@@ -279,30 +312,31 @@ def run_frontier(base_path: str | Path, out_dir: str | Path, *, seeds: int = 3, 
                          "so that every family has the same box on the horizon; --qp-solver closed runs the closed form")
     if conic_solver not in CONE_SOLVERS:
         raise ScenarioError(f"--conic-solver: {conic_solver!r} poses no power cones; allowed: {', '.join(CONE_SOLVERS)}")
-    alpha_grid = _grid(default_alphas(points) if alphas is None else alphas, "alphas")
-    beta_grid = _grid((default_betas(points) if betas is None else list(betas)) + [own.beta], "betas")
+    # the scenario's α and β, and β = 0, are always in the grids: α × β then holds the points of the
+    # alpha and beta families, and the electrical family (α × β at γ = 0) those of all three
+    alpha_grid = _grid((default_alphas(points) if alphas is None else list(alphas)) + [own.alpha], "alphas")
+    beta_grid = _grid((default_betas(points) if betas is None else list(betas)) + [0.0, own.beta], "betas")
     gamma_grid = _grid(default_gammas(points) if gammas is None else gammas, "gammas")
-    if 0.0 not in gamma_grid:
-        gamma_grid = [0.0] + gamma_grid
-        notes.append("γ = 0 added to the electrical family: it is the α family, so the electrical front can only match or beat it")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     run_overrides = overrides + [f"baseline={variant}"]
     all_points: list[FrontPoint] = []
     for family in families:
-        axes, fixed = _family_plan(family, variant, alpha_grid, beta_grid, gamma_grid, qp_solver, conic_solver)
-        sw = make_sweep(base_path, axes, seeds=seeds, root_seed=root_seed, overrides=run_overrides + fixed,
-                        variant=variant, name=f"{scenario.name}-frontier-{family}", label=f"frontier {family}")
-        where = out_dir / family
-        where.mkdir(exist_ok=True)
-        if not resume:
-            for old in SWEEP_FILES:
-                (where / old).unlink(missing_ok=True)
-        if progress:
-            progress(f"{family}: {len(sw.cells)} points × {seeds} seeds = {sw.n_runs} runs")
-        res = run_sweep(sw, where, workers=workers, scheduler=scheduler, resume=resume and (where / "sweep.csv").exists(),
-                        on_progress=on_progress)
-        all_points += _points(family, sw, res.summary, metric, variant, own)
+        for folder, axes, fixed in _family_plan(family, variant, alpha_grid, beta_grid, gamma_grid, qp_solver,
+                                                conic_solver):
+            sw = make_sweep(base_path, axes, seeds=seeds, root_seed=root_seed, overrides=run_overrides + fixed,
+                            variant=variant, name=f"{scenario.name}-frontier-{folder}", label=f"frontier {folder}")
+            where = out_dir / folder
+            where.mkdir(exist_ok=True)
+            if not resume:
+                for old in SWEEP_FILES:
+                    (where / old).unlink(missing_ok=True)
+            if progress:
+                what = " (γ = 0: the quadratic cost, α × β)" if folder == GAMMA0 else ""
+                progress(f"{folder}{what}: {len(sw.cells)} points × {seeds} seeds = {sw.n_runs} runs")
+            res = run_sweep(sw, where, workers=workers, scheduler=scheduler,
+                            resume=resume and (where / "sweep.csv").exists(), on_progress=on_progress)
+            all_points += _points(family, sw, res.summary, metric, variant, own)
     _mark_fronts(all_points)
     fronts = {f: front([p for p in all_points if p.family == f]) for f in families}
     level_list = sorted(float(x) for x in levels) if levels is not None else default_levels(fronts)
@@ -316,8 +350,8 @@ def _points(family: str, sw, summary: list[dict], metric: str, variant: str, own
     v = f"compare.{variant}"
     out = []
     for s in summary:
-        alpha = float(s.get(f"{v}.alpha", own.alpha if family == "beta" else 0.0))
-        beta = float(s.get(f"{v}.beta", 0.0 if family in ("alpha", "electrical") else own.beta))
+        alpha = float(s.get(f"{v}.alpha", own.alpha))  # every family but beta sweeps α
+        beta = float(s.get(f"{v}.beta", 0.0))  # alpha and electrical at γ > 0 run at β = 0
         gamma = float(s.get(f"{v}.gamma", 0.0))
         p = FrontPoint(family, alpha, beta, gamma, len(sw.seeds), int(s["runs_ok"]), s["energy_j_mean"], s["energy_j_std"],
                        s["energy_mean"], s["energy_std"], s[f"{metric}_mean"], s[f"{metric}_std"])

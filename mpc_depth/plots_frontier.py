@@ -16,7 +16,7 @@ FAMILY_STYLES = {"alpha": ("tab:blue", "o"), "beta": ("tab:orange", "s"), "alpha
 
 
 def plot_frontier(result, path) -> Path:
-    """frontier.png: each family's evaluated points (faint) and front (joined), joules and Σu²
+    """frontier.png: each family's evaluated points (faint) and front (its lower convex hull, joined), joules and Σu²
     against the error metric side by side, the scenario's point starred, the error levels of
     frontier_summary.csv dotted. The view is the error range where the fronts overlap and a
     little beyond; points far off it are left outside the axes (they are all in frontier.csv)."""
@@ -71,13 +71,13 @@ def plot_frontier(result, path) -> Path:
     axes[0].set_title("joules: lower left is better; dotted: the error levels of frontier_summary.csv", fontsize=10)
     axes[1].set_title("the same controllers by Σu²: the proxy the paper and the Σu² families minimise", fontsize=10)
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(handles), 5), fontsize=10, frameon=False)
-    check = (result.check or {}).get("common") or {}
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(handles), 3), fontsize=10, frameon=False)
+    check = (result.check or {}).get("pairwise") or {}
     verdict = ""
     if check.get("compared"):
         lo, hi = check["error_range"]
         a, b = round(check["min_saving_pct"], 1) + 0.0, round(check["max_saving_pct"], 1) + 0.0  # no "-0.0"
-        verdict = (f"\nwhere all fronts overlap ({lo:.4g}–{hi:.4g} m) the electrical front needs "
+        verdict = (f"\nwherever it and a Σu² front are defined ({lo:.4g}–{hi:.4g} m) the electrical front needs "
                    + (f"{a:.1f}–{b:.1f} % fewer joules than the best Σu² front" if a >= 0 else
                       f"from {-a:.1f} % more to {b:.1f} % fewer joules than the best Σu² front"))
     fig.suptitle(f"{result.scenario}: energy against {result.metric}, mean over {result.seeds} seeds per point "

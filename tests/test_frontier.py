@@ -7,11 +7,12 @@ import csv
 import json
 import math
 
+import numpy as np
 import pytest
 
 from conftest import PAPER
 from mpc_depth.errors import ScenarioError
-from mpc_depth.frontier import (FAMILIES, FrontPoint, compare_fronts, default_levels, energy_at, front,
+from mpc_depth.frontier import (FAMILIES, SUMSQ_FAMILIES, FrontPoint, compare_fronts, default_levels, energy_at, front,
                                 least_evaluated, run_frontier, summary_rows, write_frontier)
 from test_cli import cli
 
@@ -34,6 +35,42 @@ def test_front_interpolation_and_budget():
     assert least_evaluated(pts, 0.066) == 900 and math.isnan(least_evaluated(pts, 0.055))
 
 
+def test_front_is_the_lower_convex_hull():
+    # none of these points is dominated. (0.06, 850) lies below the chord (0.05, 1000)–(0.08, 600),
+    # 866.7 at 0.06, so it is a vertex; (0.07, 760) and (0.075, 725) lie above the chord
+    # (0.06, 850)–(0.08, 600), 725 and 662.5 there, so mixes of those two controllers beat them;
+    # (0.07, 725) is on that chord (not a vertex); a duplicate point counts once
+    pts = [pt("alpha", 0.05, 1000), pt("alpha", 0.06, 850), pt("alpha", 0.07, 760), pt("alpha", 0.075, 725),
+           pt("alpha", 0.08, 600), pt("alpha", 0.08, 600)]
+    fr = front(pts)
+    assert [(p.error_mean, p.energy_j_mean) for p in fr] == [(0.05, 1000), (0.06, 850), (0.08, 600)]
+    assert energy_at(fr, 0.07) == pytest.approx(725) and energy_at(fr, 0.075) == pytest.approx(662.5)
+    assert [(p.error_mean, p.energy_j_mean) for p in front(pts + [pt("alpha", 0.07, 725)])] == \
+        [(0.05, 1000), (0.06, 850), (0.08, 600)]
+
+
+def test_a_family_holding_anothers_points_never_needs_more_joules():
+    """The hull of more points is nowhere higher: the electrical family, which holds the α × β
+    points at γ = 0, can need no more joules than α × β wherever both fronts are defined. Straight
+    lines between the non-dominated points would not keep this order."""
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        e = np.sort(rng.uniform(0.05, 0.15, 12))
+        j = np.sort(rng.uniform(300, 1500, 12))[::-1] * rng.uniform(0.9, 1.1, 12)
+        small = [pt("alpha_beta", a, b) for a, b in zip(e, j)]
+        # more points anywhere above the least joules (a point below them would end the larger
+        # family's front, at its least joules, before the smaller one's: nothing to compare there)
+        extra = [pt("electrical", a, b) for a, b in zip(rng.uniform(0.04, 0.16, 6), rng.uniform(j.min(), 1500, 6))]
+        big = [pt("electrical", p.error_mean, p.energy_j_mean) for p in small] + extra
+        c = compare_fronts({"alpha_beta": front(small), "electrical": front(big)})["pairwise"]
+        assert c["compared"] > 0 and c["never_worse"] is True, c
+    # the counterexample for straight lines between non-dominated points: (0.06, 820) is not
+    # dominated by (0.05, 1000) or (0.07, 600), but lies above their chord (800 at 0.06)
+    small = [pt("alpha_beta", 0.05, 1000), pt("alpha_beta", 0.07, 600)]
+    big = [pt("electrical", p.error_mean, p.energy_j_mean) for p in small] + [pt("electrical", 0.06, 820)]
+    assert energy_at(front(big), 0.06) == pytest.approx(800) == energy_at(front(small), 0.06)
+
+
 def test_compare_fronts_and_levels():
     fronts = {"alpha": [pt("alpha", 0.05, 1000), pt("alpha", 0.07, 600)],
               "alpha_beta": [pt("alpha_beta", 0.05, 950), pt("alpha_beta", 0.07, 640)],
@@ -51,7 +88,11 @@ def test_compare_fronts_and_levels():
     rows = summary_rows([p for f in fronts.values() for p in f], [0.06])
     by = {r["family"]: r for r in rows}
     assert by["electrical"]["best_sumsq_family"] == "alpha_beta"
-    assert by["electrical"]["saving_vs_best_sumsq_pct"] == pytest.approx(100 * (795 - 800) / 795)
+    # summary_rows takes each family's front itself: (0.06, 800) lies above the electrical chord
+    # (0.05, 900)–(0.07, 590), 745 at 0.06, so the front reads 745 there
+    assert by["electrical"]["energy_j"] == pytest.approx(745)
+    assert by["electrical"]["saving_vs_best_sumsq_pct"] == pytest.approx(100 * (795 - 745) / 795)
+    assert by["electrical"]["energy_j_evaluated"] == 800  # the one evaluated point within 0.06
 
 
 @pytest.fixture(scope="module")
@@ -66,19 +107,33 @@ def short_frontier(tmp_path_factory):
 def test_families_run_on_the_sweep_machinery(short_frontier):
     out, res, n_rows = short_frontier
     counts = {f: len(res.family(f)) for f in FAMILIES}
-    assert counts == {"alpha": 2, "beta": 3, "alpha_beta": 6, "electrical": 4}  # β: 0, 3e-3 and the scenario's 1e-4
+    # β: 0, 3e-3 and the scenario's 1e-4; electrical: α × γ for γ = 0.01, and α × β at γ = 0
+    assert counts == {"alpha": 2, "beta": 3, "alpha_beta": 6, "electrical": 2 + 6}
     assert n_rows == 2 * sum(counts.values())
-    for f in FAMILIES:
-        assert (out / f / "sweep.csv").exists() and (out / f / "sweep_summary.csv").exists()
+    for folder in (*FAMILIES, "electrical_gamma0"):
+        assert (out / folder / "sweep.csv").exists() and (out / folder / "sweep_summary.csv").exists()
     assert all(p.runs_ok == 2 for p in res.points)
     assert res.qp_solver == "daqp" and res.conic_solver == "clarabel"
-    # γ = 0 of the electrical family is the α family: the same loops to 1e-6 N, so the same metrics
-    for a in res.family("alpha"):
-        (e,) = [p for p in res.family("electrical") if p.alpha == a.alpha and p.gamma == 0.0]
-        assert e.error_mean == pytest.approx(a.error_mean, rel=1e-6)
-        assert e.energy_j_mean == pytest.approx(a.energy_j_mean, rel=1e-6)
+    assert {(p.beta, p.gamma > 0) for p in res.family("electrical") if p.gamma > 0} == {(0.0, True)}
     star = [p for p in res.points if p.scenario_point]
     assert len(star) == 1 and (star[0].family, star[0].alpha, star[0].beta) == ("beta", 0.01, 1e-4)
+
+
+def test_the_electrical_family_holds_every_sumsq_familys_points(short_frontier):
+    """Its γ = 0 slice is α × β, which holds the alpha and beta families' points: the same loops on
+    the same seeds, so the same metrics; hence its front needs no more joules than any Σu² front
+    wherever both are defined (the comparison the paper step's slow test makes on the full grid)."""
+    _, res, _ = short_frontier
+    at_zero = {(p.alpha, p.beta): p for p in res.family("electrical") if p.gamma == 0.0}
+    for f in ("alpha", "beta", "alpha_beta"):
+        for p in res.family(f):
+            e = at_zero[(p.alpha, p.beta)]
+            assert (e.error_mean, e.energy_j_mean, e.energy_mean) == (p.error_mean, p.energy_j_mean, p.energy_mean)
+    for energy in ("energy_j", "energy"):
+        fronts = {f: front(res.family(f), energy) for f in FAMILIES}
+        c = compare_fronts(fronts, energy)["pairwise"]
+        assert c["compared"] > 0 and c["never_worse"] is True, (energy, c)
+    assert res.check["pairwise"]["never_worse"] is True
 
 
 def test_files_and_resume(short_frontier, tmp_path):
@@ -127,16 +182,25 @@ def test_cli_end_to_end(tmp_path):
 
 
 @pytest.mark.slow
-def test_paper_step_electrical_front_against_the_alpha_front(tmp_path):
-    """The electrical family holds the α family (γ = 0), so at each of the α front's points the
-    electrical front needs no more joules; the saving against the best Σu² family is reported."""
+def test_paper_step_electrical_front_never_needs_more_joules(tmp_path):
+    """Acceptance, on the paper step with 3 seeds and the default grids: wherever the electrical
+    front and a Σu² front are both defined, the electrical one needs no more joules than the best
+    Σu² front, at every vertex of either (both are piecewise linear, so also in between); at each
+    Σu² vertex too, and within each error budget among single evaluated points."""
     res = run_frontier(PAPER / "step.yaml", tmp_path, seeds=3, workers=2)
-    fr_e = front(res.family("electrical"))
-    for p in front(res.family("alpha")):
-        j = energy_at(fr_e, p.error_mean)
-        if math.isfinite(j):
-            assert j <= p.energy_j_mean * (1 + 1e-6)  # γ = 0 runs the same loops to 1e-6 N
-    assert res.check["common"]["compared"] > 0
+    fronts = {f: front(res.family(f)) for f in FAMILIES}
+    assert res.check["pairwise"]["compared"] > 0 and res.check["pairwise"]["never_worse"] is True, res.check
+    assert res.check["common"]["never_worse"] is True
+    fr_e = fronts["electrical"]
+    for f in SUMSQ_FAMILIES:
+        for p in fronts[f]:
+            j = energy_at(fr_e, p.error_mean)
+            if math.isfinite(j):
+                assert j <= p.energy_j_mean, (f, p)
+            assert least_evaluated(res.family("electrical"), p.error_mean) <= p.energy_j_mean, (f, p)
+    # it starts at an error no higher than any Σu² front's and ends at joules no higher than theirs
+    assert fr_e[0].error_mean <= min(fronts[f][0].error_mean for f in SUMSQ_FAMILIES)
+    assert fr_e[-1].energy_j_mean <= min(fronts[f][-1].energy_j_mean for f in SUMSQ_FAMILIES)
 
 
 def test_frontier_files_match_the_column_reference(short_frontier):

@@ -18,14 +18,15 @@ from . import EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, default_out_
 def frontier(
     scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file, e.g. configs/paper/step.yaml.")],
     seeds: Annotated[int, typer.Option(help="Noise seeds per point (common to every point and family).")] = 3,
-    points: Annotated[int, typer.Option(help="Values per swept knob: K α, K β (with 0), K γ (with 0); the two-knob families are K × K.")] = 8,
+    points: Annotated[int, typer.Option(help="Values per swept knob: K α, K β (with 0), K γ (with 0); alpha_beta is K × K, electrical "
+                                              "K α × the K−1 γ > 0 at β = 0, and α × β at γ = 0.")] = 8,
     error_metric: Annotated[str, typer.Option(help="The error on the fronts' x axis: mean_abs_error (measured depth, the paper's), "
                                                    "mean_abs_error_true, mean_abs_error_steady, max_abs_error, ...")] = "mean_abs_error",
     families: Annotated[str, typer.Option(help="Comma-separated families: alpha, beta, alpha_beta, electrical.")] = "alpha,beta,alpha_beta,electrical",
     levels: Annotated[Optional[str], typer.Option(help="Error levels (m) for frontier_summary.csv, e.g. 0.057,0.06,0.065 "
                                                        "(default: 5 levels inside the range every front covers).")] = None,
-    alphas: Annotated[Optional[str], typer.Option(help="α values, as in sweep --grid (default: K values 0.01 … 0.5, log-spaced).")] = None,
-    betas: Annotated[Optional[str], typer.Option(help="β values (default: 0 and K−1 values 1e-6 … 3e-3; the scenario's β is added).")] = None,
+    alphas: Annotated[Optional[str], typer.Option(help="α values, as in sweep --grid (default: K values 0.01 … 0.5, log-spaced; the scenario's α is added).")] = None,
+    betas: Annotated[Optional[str], typer.Option(help="β values (default: 0 and K−1 values 1e-6 … 3e-3; 0 and the scenario's β are added).")] = None,
     gammas: Annotated[Optional[str], typer.Option(help="γ values in m²/J (default: 0 and K−1 values 1e-4 … 0.03).")] = None,
     qp_solver: Annotated[Optional[str], typer.Option(help="Back-end of the Σu² families (default: the scenario's if it is an exact one, else daqp; closed: the clipped closed form).")] = None,
     conic_solver: Annotated[str, typer.Option(help="Back-end of the electrical family: clarabel or scs.")] = "clarabel",
@@ -41,7 +42,7 @@ def frontier(
 ) -> None:
     """Trace the energy–error fronts of four ways of tuning the MPC, on common noise seeds.
 
-    Families: alpha (β = 0, α varied), beta (the paper's knob, at the scenario's α), alpha_beta (both), and electrical (the thrusters' power in the cost, α × γ, γ = 0 included). Each family is a sweep in its own subfolder of --out (resumable, parallel, Dask). Writes frontier.csv (every point, its front marked), frontier_summary.csv (joules each family needs at the error levels, and the saving against the best Σu² family and against β), frontier.json and frontier.png.
+    Families: alpha (β = 0, α varied), beta (the paper's knob, at the scenario's α), alpha_beta (both), and electrical (the thrusters' power in the cost: α × γ at β = 0, and α × β at γ = 0, where it is the quadratic cost, so that it holds every other family's points). Each family is a sweep in its own subfolder of --out (the electrical family's γ = 0 slice in electrical_gamma0; resumable, parallel, Dask). A front is the lower convex hull of the family's points. Writes frontier.csv (every point, its front marked), frontier_summary.csv (joules each family needs at the error levels, and the saving against the best Σu² family and against β), frontier.json and frontier.png.
     """
     from ..frontier import FAMILIES, OUTPUTS, run_frontier, write_frontier
     from ..results import output_dir
@@ -116,7 +117,7 @@ def frontier(
         err_console.print(f"[yellow]warning:[/] {len(bad_points)} points have runs that are not ok (see the family's "
                           "sweep.csv); they are left off the fronts", highlight=False, soft_wrap=True)
     out_console.print(f"{len(result.points)} points × {result.seeds} seeds in {elapsed:.1f} s", highlight=False)
-    err_console.print(f"wrote {out_dir}/" + ", ".join(p.name for p in written) + ", and one sweep folder per family",
+    err_console.print(f"wrote {out_dir}/" + ", ".join(p.name for p in written) + ", and the families' sweep folders",
                       highlight=False, soft_wrap=True)
 
 
