@@ -48,40 +48,35 @@ def state_ok(z, v, r):
     return (abs(z - r) <= RUNAWAY_ERROR) & (abs(v) <= RUNAWAY_SPEED)
 
 
-def rk4_substep(z, v, f0, fm, f1, c1, c2, h, h2, h6, w):
-    """One RK4 step of length h (h2 = h/2, h6 = h/6) of v' = f(t) − (c1 + c2 |v − w|)(v − w), z' = v,
-    with f0, fm, f1 the force per mass at its start, middle and end. The stages of z are the v
-    stages, so z needs no evaluation of its own; |r| is `abs`, which floats, numba and numpy arrays
-    all take. Branch-free, so that the compiled batch steps many runs with one vector instruction."""
-    r = v - w
-    a1 = f0 - (c1 + c2 * abs(r)) * r
-    v2 = v + h2 * a1
-    r = v2 - w
-    a2 = fm - (c1 + c2 * abs(r)) * r
-    v3 = v + h2 * a2
-    r = v3 - w
-    a3 = fm - (c1 + c2 * abs(r)) * r
-    v4 = v + h * a3
-    r = v4 - w
-    a4 = f1 - (c1 + c2 * abs(r)) * r
-    return z + h6 * (v + 2.0 * (v2 + v3) + v4), v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-
-
 def plant_step(z, v, u, inv_m, c1, c2, h, substeps, forced, forces, w):
-    """The state one sample later: `substeps` RK4 steps (rk4_substep) of M v' = u + f(t) −
-    (d1 + d2 |v − w|)(v − w), z' = v, with u held over the sample (inv_m = 1/M, c1 = d1/M,
-    c2 = d2/M, h = Tc/substeps).
+    """The state one sample later: RK4 on M v' = u + f(t) − (d1 + d2 |v − w|)(v − w), z' = v,
+    with u held over the sample (inv_m = 1/M, c1 = d1/M, c2 = d2/M, h = Tc/substeps).
 
     `forced`: `forces` holds the external force f (N) at the 2·substeps + 1 RK4 stage times
     t_k + j·h/2 (disturbance.py); otherwise f = 0 and `forces` is not read. `w` is the vertical
-    current, held over the sample (0 for the paper's plant)."""
+    current, held over the sample (0 for the paper's plant). The stages of z are the v stages, so
+    z needs no evaluation of its own; |r| is `abs`, which floats, numba and numpy arrays all take.
+    Without forcing, `substeps` steps equal as many calls with one sub-step each, number for
+    number (the compiled batch steps its runs so, one sub-step of every run at a time)."""
     h2 = 0.5 * h
     h6 = h / 6.0
     f0 = fm = f1 = u * inv_m
     for i in range(substeps):
         if forced:
             f0, fm, f1 = (u + forces[2 * i]) * inv_m, (u + forces[2 * i + 1]) * inv_m, (u + forces[2 * i + 2]) * inv_m
-        z, v = rk4_substep(z, v, f0, fm, f1, c1, c2, h, h2, h6, w)
+        r = v - w
+        a1 = f0 - (c1 + c2 * abs(r)) * r
+        v2 = v + h2 * a1
+        r = v2 - w
+        a2 = fm - (c1 + c2 * abs(r)) * r
+        v3 = v + h2 * a2
+        r = v3 - w
+        a3 = fm - (c1 + c2 * abs(r)) * r
+        v4 = v + h * a3
+        r = v4 - w
+        a4 = f1 - (c1 + c2 * abs(r)) * r
+        z = z + h6 * (v + 2.0 * (v2 + v3) + v4)
+        v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
     return z, v
 
 
@@ -340,7 +335,7 @@ def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
 # the compiled batch driver's loop (batch.py compiles it): here, since numba's cache follows the
 # file of the function it compiles, so that it is renewed whenever any piece of the loop changes
 
-JITTED = ("initial_state", "state_ok", "rk4_substep", "plant_step", "state_increment", "move_increment", "first_move",
+JITTED = ("initial_state", "state_ok", "plant_step", "state_increment", "move_increment", "first_move",
           "qp_max_iter", "qp_work_size", "clip_input", "plan_active", "plan_feasible", "box_qp", "box_qp_step",
           "block_loop")
 INLINED = ("block_loop",)  # compiled into each entry point, where its `kind` is a constant
@@ -369,16 +364,16 @@ def scratch(N, M, K) -> tuple:
     """block_loop's working arrays, in its argument order, for N runs, M the largest control
     horizon, K the increment's parameters. The loop allocates nothing, so that numba compiles it
     without reference counting (counting the arrays handed to the QP step cost more than the step):
-    z v F c1 c2 h h2 h6 inv_m u_prev (one value per run), the increment's state S, the QP's working
+    z v c1 c2 h inv_m u_prev (one value per run), the increment's state S, the QP's working
     set W, plan X, unconstrained plan DS, free list FREE and `work`, and one run's state and
     parameters (srow, prow)."""
-    runs = tuple(np.zeros(N) for _ in range(10))
+    runs = tuple(np.zeros(N) for _ in range(7))
     return runs + (np.zeros((N, N_STATE)), np.zeros((N, M), dtype=np.int64), np.zeros((N, M)), np.zeros((N, M)),
                    np.zeros((N, M), dtype=np.int64), np.zeros((N, qp_work_size(M))), np.zeros(N_STATE), np.zeros(K))
 
 
 def block_loop(kind, G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS, PLANT, Z0, V0, REF, NOISE,
-               Z, V, Y, U, ACT, OK, ITERS, DIVK, z, v, F, c1, c2, h, h2, h6, inv_m, u_prev, S, W, X, DS, FREE, WORK,
+               Z, V, Y, U, ACT, OK, ITERS, DIVK, z, v, c1, c2, h, inv_m, u_prev, S, W, X, DS, FREE, WORK,
                srow, prow):
     """N runs of the state kind `kind` stepped together: the sample loop outside, the runs inside.
     Each sample first sets every run's input (the branches: preview, exact QP, divergence), then
@@ -407,8 +402,6 @@ def block_loop(kind, G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PAR
         c1[i] = PLANT[i, 1] * inv_m[i]
         c2[i] = PLANT[i, 2] * inv_m[i]
         h[i] = PLANT[i, 3] / substeps
-        h2[i] = 0.5 * h[i]
-        h6[i] = h[i] / 6.0
         DIVK[i] = -1
     for k in range(n):
         for i in range(N):
@@ -419,7 +412,7 @@ def block_loop(kind, G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PAR
             if DIVK[i] >= 0:
                 Z[i, k] = V[i, k] = Y[i, k] = U[i, k] = np.nan
                 ACT[i, k], OK[i, k], ITERS[i, k] = False, True, 0
-                F[i] = 0.0
+                u_prev[i] = 0.0
                 continue
             up = u_prev[i]
             y = zi + NOISE[i, k]
@@ -471,8 +464,7 @@ def block_loop(kind, G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PAR
             ACT[i, k] = active
             OK[i, k] = ok
             ITERS[i, k] = iters
-            F[i] = u * inv_m[i]
             u_prev[i] = u
-        for _ in range(substeps):  # plant_step's sub-steps, every run at once
+        for _ in range(substeps):  # one sub-step of every run at a time: a loop with no branch
             for i in range(N):
-                z[i], v[i] = rk4_substep(z[i], v[i], F[i], F[i], F[i], c1[i], c2[i], h[i], h2[i], h6[i], 0.0)
+                z[i], v[i] = plant_step(z[i], v[i], u_prev[i], inv_m[i], c1[i], c2[i], h[i], 1, False, h, 0.0)

@@ -85,12 +85,16 @@ def atomic_write_text(path: Path, text: str) -> None:
         raise
 
 
+def cells(values: Iterable) -> list[str]:
+    """`cell` of each value; a finite float, the common case, without the call."""
+    return [repr(v) if type(v) is float and v == v else cell(v) for v in values]
+
+
 def csv_text(header: Sequence[str], rows: Iterable[Sequence]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
-    for row in rows:
-        writer.writerow([cell(v) for v in row])
+    writer.writerows(cells(row) for row in rows)
     return buf.getvalue()
 
 

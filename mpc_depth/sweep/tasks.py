@@ -96,6 +96,10 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
     from ..simulate import reference_text
 
     unique: dict[tuple, int] = {}
+    # the runs of one settings object in cells that share the scenario's other sections (the cells
+    # of a controller grid share them, and a variant no grid field touches keeps its object): one
+    # case, found without building it again; every object in the key lives as long as `plans`
+    shared: dict[tuple, int] = {}
     cases, owners, plans = [], [], []
     for cell, seed_index in tasks:
         scenario = sweep.cell_scenario(cell)
@@ -103,13 +107,18 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
         seed = sweep.seed_for(cell, seed_index)
         plan = {}
         for name in sweep.run_names:
+            same = (id(settings[name]), id(scenario.plant), id(scenario.reference), id(scenario.noise),
+                    id(scenario.initial), id(scenario.disturbance), scenario.duration, scenario.sample_time, seed)
+            if same in shared:
+                plan[name] = shared[same]
+                continue
             case = make_case(scenario, settings[name], seed)
             key = case.key(reference_text(scenario.reference), scenario.noise.sigma, seed)
             if key not in unique:
                 unique[key] = len(cases)
                 cases.append(case)
                 owners.append((scenario, settings[name].u_max))
-            plan[name] = unique[key]
+            plan[name] = shared[same] = unique[key]
         plans.append((cell, seed_index, scenario, seed, plan))
     groups: dict[tuple, list[int]] = {}
     for i, (scenario, _) in enumerate(owners):
@@ -163,12 +172,17 @@ def format_rows(columns: list[str], rows: list[dict], timing: bool) -> str:
     """Rows as sweep.csv lines (timing columns blank unless `timing`)."""
     import io
 
-    from ..results import TIMING_COLUMNS, cell
+    from ..results import TIMING_COLUMNS, cells
 
-    blank = () if timing else TIMING_COLUMNS
+    keys = [k for k in columns if timing or k not in TIMING_COLUMNS]
+    blank = [i for i, k in enumerate(columns) if not timing and k in TIMING_COLUMNS]
     buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows(
-        ["" if k in blank else cell(row.get(k, math.nan)) for k in columns] for row in rows)
+    writer = csv.writer(buf, lineterminator="\n")
+    for row in rows:
+        line = cells([row.get(k, math.nan) for k in keys])
+        for i in blank:
+            line.insert(i, "")
+        writer.writerow(line)
     return buf.getvalue()
 
 
