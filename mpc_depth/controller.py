@@ -19,6 +19,7 @@ solved by a conic back-end (clarabel or scs) set up once; `electrical` holds the
 from __future__ import annotations
 
 import math
+from itertools import accumulate
 from time import perf_counter
 from typing import NamedTuple
 
@@ -151,7 +152,7 @@ class EnergyMPC:
         if sol.ok:
             x = sol.x
             u_max = self.u_max
-            active = plan_active(x.cumsum().tolist(), u_prev, u_max)  # the plan I_Δ ΔU against the box
+            active = plan_active(list(accumulate(x.tolist())), u_prev, u_max)  # the plan I_Δ ΔU (cumsum's sums)
             u, _ = clip_input(u_prev + float(x[0]), u_max)
             return StepResult(u, sol.solve_time, True, sol.iterations, active, sol.status)
         if self.on_failure == "raise":

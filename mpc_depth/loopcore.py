@@ -158,11 +158,12 @@ def plan_active(d, u_prev, u_max) -> bool:
     """Whether a planned input U = u(k−1) + d touches ±u_max (within ACTIVE_MARGIN); d holds the
     plan's cumulative increments I_Δ ΔU (an array, or a list: Python loops over a list faster)."""
     room = u_max - ACTIVE_MARGIN
-    active = False
+    high = room - u_prev
+    low = -room - u_prev
     for i in range(len(d)):
-        if d[i] >= room - u_prev or d[i] <= -room - u_prev:
-            active = True
-    return active
+        if d[i] >= high or d[i] <= low:
+            return True
+    return False
 
 
 def plan_feasible(d, lo, hi) -> bool:
