@@ -54,9 +54,13 @@ def _scalar(x):
 
 def abs_error_stats(error: np.ndarray, mask: np.ndarray):
     """(mean, max) of |error| over the masked samples (the last axis); NaN when the mask is empty."""
+    return _abs_stats(np.abs(np.asarray(error, dtype=float)), mask)
+
+
+def _abs_stats(a: np.ndarray, mask: np.ndarray):
     # C order: a boolean index on the last axis of a stack gives a strided result, whose row sums
     # numpy would add in another order than one run's: a row's metrics must not depend on its stack
-    e = np.ascontiguousarray(np.abs(np.asarray(error, dtype=float)[..., mask]))
+    e = a if mask.all() and a.flags.c_contiguous else np.ascontiguousarray(a[..., mask])
     if e.shape[-1] == 0:
         nan = np.full(e.shape[:-1], math.nan)
         return _scalar(nan), _scalar(nan.copy())
@@ -107,16 +111,16 @@ def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window: tuple[
                   band: float, u_max) -> dict:
     """The metric columns (no reduction: that needs the baseline) of one run, or of a stack of runs
     of one length (arrays runs × samples, one u_max per run): floats, or one array entry per run."""
-    err_meas = r - y
-    err_true = r - z
+    abs_meas = np.abs(np.asarray(r - y, dtype=float))  # each |error| once, for every window
+    abs_true = np.abs(np.asarray(r - z, dtype=float))
     win = window_mask(t, [error_window])
-    mean_m, max_m = abs_error_stats(err_meas, win)
-    mean_t, max_t = abs_error_stats(err_true, win)
+    mean_m, max_m = _abs_stats(abs_meas, win)
+    mean_t, max_t = _abs_stats(abs_true, win)
     shape = np.shape(u)[:-1]
     if steady_windows:
         steady = window_mask(t, steady_windows)
-        mean_s = abs_error_stats(err_meas, steady)[0]
-        mean_s_true = abs_error_stats(err_true, steady)[0]
+        mean_s = _abs_stats(abs_meas, steady)[0]
+        mean_s_true = _abs_stats(abs_true, steady)[0]
     else:
         mean_s = mean_s_true = _scalar(np.full(shape, math.nan))
     median, p95, worst = _solve_time_stats(solve_time)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -23,6 +24,7 @@ SUMMARY_METRICS = ["energy", "reduction_pct", "energy_j", "reduction_j_pct", "me
                    "mean_abs_error_steady_true", "settling_time", "saturated_fraction", "solver_failures"]
 
 
+@functools.lru_cache(maxsize=4096)  # every cell of a sweep on common noise asks for the same few
 def noise_seed(root_seed: int, seed_index: int, cell: int | None = None) -> int:
     """Seed `seed_index` of the SeedSequence rooted at `root_seed` (and spawned from `cell` when
     given), as a 63-bit integer a scenario's `seed:` accepts."""
