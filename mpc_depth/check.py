@@ -84,6 +84,10 @@ def check_scenario(scenario, label: str | None = None, runs: int = 1) -> None:
         check_backend(s, model, label, name, scenario.power)
 
 
+# the controller fields that decide which back-end a variant sets up, and how (check_sweep's key)
+BACKEND_FIELDS = {"solver", "solver_options", "prediction_horizon", "control_horizon", "state", "cost"}
+
+
 def check_sweep(sweep) -> None:
     """Every distinct back-end setting (solver, options, horizons) among the sweep's cells set up
     once, and the whole sweep's size estimated."""
@@ -93,7 +97,15 @@ def check_sweep(sweep) -> None:
     base = sweep._base_scenario or first
     check_scenario(base, str(sweep.base_path))  # what every cell shares, in the words `run` uses
     seen: set = set()
-    for cell in range(len(sweep.cells)):
+    groups: set = set()
+    for cell, values in enumerate(sweep.cells):
+        # cells that differ only in controller numbers outside BACKEND_FIELDS set up the same
+        # back-ends (make_sweep has validated every cell already): one of them is checked
+        group = tuple((f, repr(v)) for f, v in values.items()
+                      if not (f.startswith("controller.") and f.count(".") == 1 and f[11:] not in BACKEND_FIELDS))
+        if group in groups:
+            continue
+        groups.add(group)
         sc = sweep.cell_scenario(cell)
         settings = dict(sc.variants())
         for name in sweep.run_names:
