@@ -90,11 +90,13 @@ def cells(values: Iterable) -> list[str]:
     return [repr(v) if type(v) is float and v == v else cell(v) for v in values]
 
 
-def csv_text(header: Sequence[str], rows: Iterable[Sequence]) -> str:
+def csv_text(header: Sequence[str], rows: Iterable[Sequence], formatted: bool = False) -> str:
+    """A CSV file's text: the header, then each row's `cells` (or the rows as they are, when
+    they are `formatted` already)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(header)
-    writer.writerows(cells(row) for row in rows)
+    writer.writerows(rows if formatted else (cells(row) for row in rows))
     return buf.getvalue()
 
 

@@ -122,7 +122,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
 def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0) -> SweepResult:
     """Sort sweep.csv by (cell, seed) and write sweep_summary.csv, pareto.csv (and pareto.png)."""
     from ..pareto import pareto_rows, summarize
-    from ..results import atomic_write_text, csv_text, write_rows_csv
+    from ..results import atomic_write_text, cells, csv_text, write_rows_csv
 
     columns = row_columns(sweep)
     csv_path = Path(out_dir) / SWEEP_CSV
@@ -135,8 +135,17 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0) -> SweepResult:
     rows = [dict(zip(columns, r)) for r, _ in parsed]
     summary = summarize(rows, sweep.cells, SUMMARY_METRICS)
     front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
-    write_rows_csv(Path(out_dir) / SWEEP_SUMMARY_CSV, summary)
-    write_rows_csv(Path(out_dir) / PARETO_CSV, front)
+    if summary:  # (no timing columns here) a front row is its cell's summary row and `knee`: formatted once
+        header = list(summary[0])
+        lines = [cells(s[k] for k in header) for s in summary]
+        atomic_write_text(Path(out_dir) / SWEEP_SUMMARY_CSV, csv_text(header, lines, formatted=True))
+        line_of = {s["cell"]: line for s, line in zip(summary, lines)}
+        front_lines = [line_of[f["cell"]] + cells([f["knee"]]) for f in front]
+        atomic_write_text(Path(out_dir) / PARETO_CSV, csv_text(header + ["knee"], front_lines, formatted=True)
+                          if front else "")
+    else:
+        write_rows_csv(Path(out_dir) / SWEEP_SUMMARY_CSV, summary)
+        write_rows_csv(Path(out_dir) / PARETO_CSV, front)
     statuses: dict[str, int] = {}
     paths: dict[str, int] = {}
     for r in rows:
