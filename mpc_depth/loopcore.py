@@ -176,8 +176,8 @@ def plan_feasible(d, lo, hi) -> bool:
 
 def qp_work_size(m):
     """The floats of box_qp_step's `work` for m variables: the Cholesky factor, three vectors, the
-    free set it factors and its flag."""
-    return m * (m + 4) + 1
+    free set it factors and its flag, and max |G_ij|."""
+    return m * (m + 4) + 2
 
 
 def box_qp(G, g, lo, hi, W, x, work, free, max_iter):
@@ -192,9 +192,10 @@ def box_qp(G, g, lo, hi, W, x, work, free, max_iter):
     bound met, which joins W; at a minimiser over W the bound whose multiplier is most negative
     (G x + g pointing out of the box, beyond 1e-13 of the gradient's scale) leaves it.
 
-    `work` keeps the last Cholesky factor and the free set it is of from one call to the next (for
-    the same G: zero it for a new one), so a warm start on the same working set, the usual case
-    from one sample to the next, solves without factorising: the factor is the same numbers."""
+    `work` keeps the last Cholesky factor and the free set it is of, and max |G_ij|, from one call
+    to the next (for the same G: zero it for a new one), so a warm start on the same working set,
+    the usual case from one sample to the next, solves without factorising: the factor is the
+    same numbers."""
     m = g.shape[0]
     L = work[: m * m].reshape((m, m))
     rhs = work[m * m: m * m + m]
@@ -202,13 +203,16 @@ def box_qp(G, g, lo, hi, W, x, work, free, max_iter):
     factored = work[m * m + 3 * m: m * m + 4 * m]  # 1.0 where the factor's variable is free
     valid = m * (m + 4)  # work[valid] is 1.0 once the factor is of the free set `factored`
     scale = 0.0  # max |g_i| and max |G_ij|·(|lo| + |hi|) (a product with one factor commutes with max)
-    gmax = 0.0
     for i in range(m):
         if abs(g[i]) > scale:
             scale = abs(g[i])
-        for j in range(m):
-            if abs(G[i, j]) > gmax:
-                gmax = abs(G[i, j])
+    gmax = work[valid + 1]  # kept too (G is positive definite, so 0 means not yet)
+    if gmax == 0.0:
+        for i in range(m):
+            for j in range(m):
+                if abs(G[i, j]) > gmax:
+                    gmax = abs(G[i, j])
+        work[valid + 1] = gmax
     if gmax * (abs(lo) + abs(hi)) > scale:
         scale = gmax * (abs(lo) + abs(hi))
     tol = 1e-13 * scale

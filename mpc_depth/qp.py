@@ -19,6 +19,7 @@ H is fixed; only q and the bounds change from step to step.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -208,10 +209,19 @@ class PlanForm:
     D_R: np.ndarray  # m × p
 
 
+@functools.lru_cache(maxsize=16)
+def _difference_matrix(m: int) -> np.ndarray:
+    """I_Δ⁻¹ for m moves: the first-difference matrix, 1 on the diagonal and −1 below it (exactly
+    what inverting the lower triangle of ones gives). Read-only: plan forms share it."""
+    out = np.eye(m) - np.eye(m, k=-1)
+    out.flags.writeable = False
+    return out
+
+
 def plan_form(qp: EnergyQP) -> PlanForm:
     """`PlanForm` of a built QP: ΔU* = −H⁻¹q split by the pieces of q, accumulated by I_Δ."""
     K = -_cho_solve(qp._chol, np.column_stack([qp.Q_x, qp.q_y, qp.q_u]))
     K_R = -_cho_solve(qp._chol, np.ascontiguousarray(qp.Q_r))
-    L_inv = np.linalg.inv(qp.A)  # I_Δ⁻¹: the first-difference matrix
+    L_inv = _difference_matrix(qp.n_vars)  # I_Δ⁻¹ (qp.A is I_Δ, the lower triangle of ones)
     G = L_inv.T @ qp.H @ L_inv
     return PlanForm(G=0.5 * (G + G.T), D=np.cumsum(K, axis=0), D_R=np.cumsum(K_R, axis=0))
