@@ -15,6 +15,7 @@ temporary files a sweep needs while it runs.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -85,7 +86,7 @@ def load_scenario(path: PathLike, overrides: Iterable[str] = ()):
     """
     from .scenario import load_scenario as load
 
-    return load(path, list(overrides))
+    return load(path, override_list(overrides))
 
 
 def run_scenario(scenario, seed: int | None = None, progress=None):
@@ -100,7 +101,7 @@ def run_scenario(scenario, seed: int | None = None, progress=None):
     """
     from .experiment import run_scenario as run_it
 
-    return run_it(scenario, seed=seed, progress=progress)
+    return run_it(scenario, seed=check_seed(seed), progress=progress)
 
 
 def plot_run(run_dir: PathLike) -> list[Path]:
@@ -141,11 +142,35 @@ def init_configs(dest: PathLike, force: bool = False) -> list[Path]:
     return copy(dest, force)
 
 
+def override_list(overrides) -> list[str]:
+    """`overrides` as a list of ``FIELD=VALUE`` texts: one text alone is one override (not a
+    sequence of characters); anything else that is not text is refused with what was found."""
+    if isinstance(overrides, str):
+        return [overrides]
+    try:
+        out = list(overrides)
+    except TypeError:
+        raise TypeError(f"overrides: expected FIELD=VALUE texts; found {type(overrides).__name__}") from None
+    wrong = [o for o in out if not isinstance(o, str)]
+    if wrong:
+        raise TypeError(f"overrides: expected FIELD=VALUE texts; found {wrong[0]!r} ({type(wrong[0]).__name__})")
+    return out
+
+
+def check_seed(seed) -> int | None:
+    """A noise seed as `seed:` takes it: None (the scenario's) or a non-negative integer."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or int(seed) < 0:
+        raise ValueError(f"seed: expected a non-negative integer (or None for the scenario's); found {seed!r}")
+    return int(seed)
+
+
 def _scenario(scenario, overrides: Iterable[str] = ()):
     """A validated Scenario from a path or a Scenario (the overrides applied to either)."""
     from .scenario import Scenario, load_scenario, scenario_from_dict
 
-    overrides = list(overrides)
+    overrides = override_list(overrides)
     if isinstance(scenario, Scenario):
         return scenario_from_dict(scenario.to_dict(), "<scenario>", overrides) if overrides else scenario
     if isinstance(scenario, (str, Path)):
@@ -246,6 +271,8 @@ def run(scenario, *, seed: int | None = None, overrides: Iterable[str] = (), out
     from .experiment import run_scenario
     from .results import write_run
 
+    overrides = override_list(overrides)
+    seed = check_seed(seed)
     sc = _scenario(scenario, overrides)
     folder = _out_dir(out, force, RUN_FILES)
     result = run_scenario(sc, seed=seed)

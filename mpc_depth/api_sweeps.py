@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .api import PathLike, _out_dir, _scenario_file, typed
+from .api import PathLike, _out_dir, _scenario_file, override_list, typed
 from .errors import ScenarioError
 from .results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES
 
@@ -108,9 +108,9 @@ def sweep(file, *, grid: Mapping[str, Any] | None = None, seeds: int | list[int]
             axes = {str(k): parse_axis(v, f"grid {k}") for k, v in grid.items()}
             base = _scenario_file(file, Path(tmp.name))
             definition = make_sweep(base, axes, seeds=1 if seeds is None else seeds, root_seed=root_seed,
-                                    overrides=list(overrides), variant=variant, label="grid")
+                                    overrides=override_list(overrides), variant=variant, label="grid")
         else:
-            if seeds is not None or variant is not None or list(overrides):
+            if seeds is not None or variant is not None or override_list(overrides):
                 raise ScenarioError(f"{file}: a sweep file holds its seeds, variant and set; give `grid` to "
                                     "sweep a scenario file with these")
             definition = load_sweep(file)
@@ -205,7 +205,7 @@ def tune(scenario, max_error: float, *, seeds: int = 3, metric: str = "mean_abs_
         folder.mkdir(parents=True, exist_ok=True)
         result = _tune(path, max_error, folder, seeds=seeds, root_seed=root_seed, metric=metric,
                        energy_metric=energy_metric, tune_alpha=tune_alpha, betas=betas, alphas=alphas,
-                       bisections=bisections, overrides=list(overrides), variant=variant, workers=workers)
+                       bisections=bisections, overrides=override_list(overrides), variant=variant, workers=workers)
         if out is not None:
             write_tune(folder, result)
     return result
@@ -295,7 +295,7 @@ def frontier(scenario, *, seeds: int = 3, points: int = 8, error_metric: str = "
             folder = _out_dir(out, force, OUTPUTS)
         result = run_frontier(path, folder, seeds=seeds, points=points, metric=error_metric, root_seed=root_seed,
                               families=families, alphas=alphas, betas=betas, gammas=gammas, levels=levels,
-                              qp_solver=qp_solver, conic_solver=conic_solver, overrides=list(overrides),
+                              qp_solver=qp_solver, conic_solver=conic_solver, overrides=override_list(overrides),
                               variant=variant, workers=workers, scheduler=scheduler, resume=resume)
         if out is not None:
             write_frontier(folder, result, plot=plot)

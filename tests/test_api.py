@@ -77,3 +77,19 @@ def test_stability_and_compare_results():
     cmp = mpc_depth.compare_solvers(PAPER / "step.yaml", ["closed", "daqp"], tol=1e-6,
                                     overrides=["compare={energy: {}}", "baseline=energy"])
     assert cmp.agree and [r["solver"] for r in cmp.rows] == ["daqp", "closed"]
+
+
+def test_library_inputs_are_checked_with_what_was_found():
+    """One FIELD=VALUE text is one override, not a sequence of characters; a seed the scenario file
+    would refuse is refused before any run, with what was given."""
+    import mpc_depth
+
+    step = mpc_depth.paper_scenario("step")
+    one = mpc_depth.run(step, overrides="noise.std=0", seed=3)
+    assert one.rows[0]["noise_std"] == 0.0
+    assert one.rows == mpc_depth.run(step, overrides=["noise.std=0"], seed=3).rows
+    for bad in (-1, 1.5, True, "3"):
+        with pytest.raises(ValueError, match=f"seed: expected a non-negative integer.*found {bad!r}"):
+            mpc_depth.run(step, seed=bad)
+    with pytest.raises(TypeError, match="overrides: expected FIELD=VALUE texts; found 3 \\(int\\)"):
+        mpc_depth.run(step, overrides=[3])
