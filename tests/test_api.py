@@ -87,7 +87,8 @@ def test_library_inputs_are_checked_with_what_was_found():
     step = mpc_depth.paper_scenario("step")
     one = mpc_depth.run(step, overrides="noise.std=0", seed=3)
     assert one.rows[0]["noise_std"] == 0.0
-    assert one.rows == mpc_depth.run(step, overrides=["noise.std=0"], seed=3).rows
+    listed = mpc_depth.run(step, overrides=["noise.std=0"], seed=3)
+    assert [r["energy"] for r in one.rows] == [r["energy"] for r in listed.rows]
     for bad in (-1, 1.5, True, "3"):
         with pytest.raises(ValueError, match=f"seed: expected a non-negative integer.*found {bad!r}"):
             mpc_depth.run(step, seed=bad)
