@@ -279,3 +279,18 @@ def test_a_rows_metrics_do_not_depend_on_its_batch():
         [alone] = run_cases([case])
         np.testing.assert_array_equal(alone.u, together[i].u)
         assert run_metrics(sc, [alone], [16.0])[0] == pytest.approx(stacked[i], rel=0, abs=0, nan_ok=True)
+
+
+def test_cells_that_differ_only_in_metric_settings_keep_their_own_metrics():
+    """Two cells with one closed loop but another settling band, in one chunk: the loop may run
+    once, but each row's settling time is its own band's (as on the one-run path)."""
+    from mpc_depth.sweep import run_chunk, run_task
+
+    sw = make_sweep(PAPER / "step.yaml", {"metrics.settling_band": [0.05, 0.3]}, seeds=1)
+    rows, reasons = run_chunk(sw, [(0, 0), (1, 0)])
+    single = [run_task(sw, 0, 0), run_task(sw, 1, 0)]
+    assert not reasons and [r["path"] for r in rows] == ["batch", "batch"]
+    assert rows[0]["settling_time"] > rows[1]["settling_time"]  # a narrower band is entered later
+    for got, want in zip(rows, single):
+        assert got["settling_time"] == pytest.approx(want["settling_time"], rel=1e-9)
+        assert got["energy"] == pytest.approx(want["energy"], rel=1e-9)

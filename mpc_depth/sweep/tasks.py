@@ -95,25 +95,32 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
     from ..experiment import metrics_key, stacked_metrics
     from ..simulate import reference_text
 
+    # a run and its metrics once for cells that ask for the same: the same closed loop (case.key)
+    # under the same metric settings (metrics_key; a grid over metrics.* gives each cell its own)
     unique: dict[tuple, int] = {}
     # the runs of one settings object in cells that share the scenario's other sections (the cells
     # of a controller grid share them, and a variant no grid field touches keeps its object): one
     # case, found without building it again; every object in the key lives as long as `plans`
     shared: dict[tuple, int] = {}
+    measured: dict[tuple, tuple] = {}  # metrics_key by the sections it reads
     cases, owners, plans = [], [], []
     for cell, seed_index in tasks:
         scenario = sweep.cell_scenario(cell)
         settings = dict(scenario.variants())
         seed = sweep.seed_for(cell, seed_index)
+        sections = (id(scenario.plant), id(scenario.reference), id(scenario.noise), id(scenario.initial),
+                    id(scenario.disturbance), id(scenario.metrics), id(scenario.power), scenario.duration,
+                    scenario.sample_time)
+        if sections not in measured:
+            measured[sections] = metrics_key(scenario)
         plan = {}
         for name in sweep.run_names:
-            same = (id(settings[name]), id(scenario.plant), id(scenario.reference), id(scenario.noise),
-                    id(scenario.initial), id(scenario.disturbance), scenario.duration, scenario.sample_time, seed)
+            same = (id(settings[name]), seed) + sections
             if same in shared:
                 plan[name] = shared[same]
                 continue
             case = make_case(scenario, settings[name], seed)
-            key = case.key(reference_text(scenario.reference), scenario.noise.sigma, seed)
+            key = (case.key(reference_text(scenario.reference), scenario.noise.sigma, seed), measured[sections])
             if key not in unique:
                 unique[key] = len(cases)
                 cases.append(case)
