@@ -126,7 +126,7 @@ SUMMARY = _group({
     "<metric>_std": ("as <metric>", "sample standard deviation over the cell's ok seeds (0 for one seed)"),
 })
 PARETO = {**SUMMARY, **_group({
-    "knee": ("", "true for the front's knee: the point farthest from the chord between its ends, axes scaled to [0, 1]"),
+    "knee": ("", "true for the front's knee: the point farthest from the chord between its ends, axes scaled to [0, 1]; of two points, the one of less energy"),
 })}
 
 # --- stability.csv: one row per (α, β)

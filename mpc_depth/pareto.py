@@ -69,13 +69,17 @@ def non_dominated(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def knee_index(x: np.ndarray, y: np.ndarray) -> int | None:
     """The front point farthest from the chord between its two ends, axes scaled to [0, 1]:
-    where a little more energy stops buying much accuracy. None for an empty front."""
+    where a little more energy stops buying much accuracy. None for an empty front.
+
+    Ties go to the first point (the front's least energy, as pareto_rows sorts it). One or two points
+    are all ends of the chord, a tie by definition: the knee is the point of least energy, then of least
+    error (so of two points, one of which beats the other, the better one)."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     if x.size == 0:
         return None
     if x.size <= 2:
-        return int(np.argmin(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))
+        return int(np.lexsort((y, x))[0])
     xs = (x - x.min()) / (np.ptp(x) or 1.0)
     ys = (y - y.min()) / (np.ptp(y) or 1.0)
     a = np.array([xs[np.argmin(xs)], ys[np.argmin(xs)]])

@@ -138,3 +138,24 @@ def test_from_settings_takes_any_object_with_the_fields(paper_model):
     same = controller(paper_model, solver="closed")
     args = (0, 0.001, -0.002, 0.97, 1.0, 3.0)
     assert ctrl.step(*args).u == same.step(*args).u
+
+
+def test_the_electrical_cost_is_symmetric_unless_told_otherwise(paper_model):
+    """Without a reverse-efficiency ratio (one, by default) the electrical cost prices a thrust and its
+    reverse alike, so the mirrored state (Δx, y, r, u(k−1) negated) gets the mirrored input; a ratio of 2
+    (reverse thrust dearer) breaks the mirror."""
+    import math
+
+    from mpc_depth.energy import thrust_power_coefficient
+
+    k = thrust_power_coefficient(1025.0, math.pi * 0.05**2, 0.5)
+
+    def pair(**kw):
+        ctrl = controller(paper_model, solver="clarabel", beta=0.0, cost="electrical", gamma=0.05,
+                          power_coefficient=k, **kw)
+        return ctrl.step(0, 0.002, 0.01, 0.7, 1.0, 3.0).u, ctrl.step(0, -0.002, -0.01, -0.7, -1.0, -3.0).u
+
+    ahead, mirrored = pair()
+    assert ahead > 1.0 and mirrored == pytest.approx(-ahead, abs=1e-6)
+    ahead, mirrored = pair(reverse_efficiency_ratio=2.0)
+    assert abs(mirrored + ahead) > 1.0

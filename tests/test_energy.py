@@ -117,3 +117,13 @@ def test_power_of_short_and_empty_runs():
     assert one["energy_j"] == pytest.approx(0.5 * 2.2952761, rel=1e-6)
     empty = power_metrics(np.array([]), 0.5, battery_wh=2.0, **kw)
     assert empty["energy_j"] == 0.0 and math.isnan(empty["mean_power_w"]) and math.isnan(empty["endurance_h"])
+
+
+@pytest.mark.parametrize("ratio", [2.0, 0.7])
+def test_reverse_thrust_draws_the_power_over_the_ratio_and_forward_thrust_never(ratio):
+    """P(T) = k|T|^1.5 forward and k|T|^1.5 / ρ in reverse (T < 0), with k = 0.4417261 W/N^1.5 (above):
+    at ±0.5 N, k · 0.5^1.5 = 0.4417261 · 0.3535534 = 0.1561738 W; at ±4 N, k · 8 = 3.5338088 W; zero thrust draws nothing."""
+    u = np.array([-4.0, -0.5, 0.0, 0.5, 4.0])
+    p = thruster_power(u, 1025.0, 0.01, 0.5, reverse_efficiency_ratio=ratio)
+    forward = np.array([3.5338088, 0.1561738, 0.0, 0.1561738, 3.5338088])
+    np.testing.assert_allclose(p, forward / np.array([ratio, ratio, 1.0, 1.0, 1.0]), rtol=1e-6)

@@ -69,16 +69,19 @@ def test_doubling_on_a_control_dare_too(rng):
     np.testing.assert_allclose(doubling_dare(F, G, Q, R), solve_discrete_are(F, G, Q, R), rtol=1e-9, atol=1e-9)
 
 
-@pytest.mark.parametrize("extra", [[], ["controller.kalman_disturbance=true", "disturbance.buoyancy=3.0"]])
+@pytest.mark.parametrize("extra", [[], ["controller.kalman_disturbance=true", "disturbance.buoyancy=3.0"],
+                                   ["controller.kalman_disturbance=true", "initial.depth=2.0", "initial.velocity=0.05"]])
 def test_inline_filter_in_the_loop_equals_the_matrix_form(extra):
-    """The loop's float-by-float filter against KalmanFilter.run on the recorded y and u: 1e-12."""
+    """The loop's float-by-float filter against KalmanFilter.run on the recorded y and u: 1e-12. The
+    filter starts from the initial state, x̂(0|−1) = (z(0), v(0)), and the disturbance estimate from 0
+    (also when the run starts 2 m down)."""
     from mpc_depth.controller import EnergyMPC
 
     sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman"] + extra)
     res = run_scenario(sc, seed=4)
     for name, tr in res.trajectories.items():
         kf = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant(name)).estimator
-        xs = kf.run(tr.y, tr.u, (0.0, 0.0))
+        xs = kf.run(tr.y, tr.u, (float(sc.initial.depth), float(sc.initial.velocity)))
         np.testing.assert_allclose(tr.extras["zhat"], xs[:, 0], rtol=0, atol=1e-12)
         np.testing.assert_allclose(tr.extras["vhat"], xs[:, 1], rtol=0, atol=1e-12)
         if kf.disturbance:

@@ -28,6 +28,9 @@ def test_state_ok_bounds():
     assert not state_ok(0.0, float("inf"), 1.0)
     assert not state_ok(0.0, RUNAWAY_SPEED * 1.01, 0.0)
     assert not state_ok(2000.0, 0.0, 0.0)
+    # on the bounds themselves (|z − r| = 1000 m, |v| = 100 m/s) the state has not left them yet
+    assert state_ok(1001.0, 0.0, 1.0) and state_ok(-999.0, 0.0, 1.0) and not state_ok(1001.5, 0.0, 1.0)
+    assert state_ok(0.0, 100.0, 0.0) and state_ok(0.0, -100.0, 0.0) and not state_ok(0.0, -100.5, 0.0)
     np.testing.assert_array_equal(state_ok(np.array([0.0, np.nan]), np.zeros(2), np.zeros(2)), [True, False])
 
 

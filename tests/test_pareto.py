@@ -64,9 +64,24 @@ def test_knee_of_an_l_shaped_front():
 def test_knee_of_short_fronts():
     assert knee_index(np.array([]), np.array([])) is None
     assert knee_index(np.array([3.0]), np.array([1.0])) == 0
-    # two points off a front: the one with the smaller sum of coordinates over their spans (2, 0.8),
-    # 1/2 + 0.2/0.8 = 0.75 against 3/2 + 1/0.8 = 2.75
+    # two points off a front, one beating the other in both: the better one, whichever comes first
     assert knee_index(np.array([3.0, 1.0]), np.array([1.0, 0.2])) == 1
+    assert knee_index(np.array([1.0, 3.0]), np.array([0.2, 1.0])) == 0
+
+
+def test_knee_of_a_two_point_front_is_its_end_of_least_energy():
+    """Both points of a two-point front are ends of its chord (distance 0): a tie, which goes to the point
+    of least energy, in either order. (Their coordinates over the spans always sum alike, x₁/Δx + y₁/Δy =
+    x₂/Δx + y₂/Δy, so a rule on those sums is decided by rounding: 10 % of random fronts went the other way.)"""
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        x = np.sort(rng.uniform(1e4, 1e5, 2))
+        y = np.sort(rng.uniform(0.01, 0.1, 2))[::-1]
+        assert knee_index(x, y) == 0 and knee_index(x[::-1], y[::-1]) == 1
+    summary = [{"cell": 0, "energy_mean": 80.0, "mean_abs_error_mean": 0.03},
+               {"cell": 1, "energy_mean": 70.0, "mean_abs_error_mean": 0.05}]
+    front, knee = pareto_rows(summary, "energy", "mean_abs_error")
+    assert [r["cell"] for r in front] == [1, 0] and knee["cell"] == 1 and [r["knee"] for r in front] == [True, False]
 
 
 def test_knee_of_two_points_of_equal_energy_is_the_more_accurate():

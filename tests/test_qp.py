@@ -261,3 +261,42 @@ def test_the_qp_and_its_gain_are_frozen(pred):
     for obj, name in [(qp, "H"), (qp, "u_trim"), (qp.first_move_gain(), "y")]:
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(obj, name, None)
+
+
+def test_dual_sign_is_the_worst_bound_of_several():
+    """Two variables in [−1, 1]², min Σ(x − c)² (H = 2I, q = −2c): at x = (1, 0.25) with c = (0.5, 0.25)
+    the first sits on its upper bound with λ = 2c₁ − 2 = −1 (pulling off it) and the second is free,
+    its multiplier 0: the residual is the worse of the two, 1, not the better, 0."""
+    from test_solvers import box_qp
+
+    qp = box_qp(2 * np.eye(2), np.eye(2), 1.0)
+    res = qp.kkt_residuals(np.array([1.0, 0.25]), -2 * np.array([0.5, 0.25]), 0.0)
+    assert res["n_active"] == 1 and res["stationarity"] < 1e-12
+    assert res["dual_sign"] == pytest.approx(1.0)
+    # both on their bounds, the second rightly (c₂ = 3: λ = 4), the first wrongly (λ = −1)
+    both = qp.kkt_residuals(np.array([1.0, 1.0]), -2 * np.array([0.5, 3.0]), 0.0)
+    assert both["n_active"] == 2 and both["dual_sign"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("alpha, beta, u_trim", [(0.01, 1e-4, 0.0), (0.3, 0.02, -2.5)])
+def test_plan_form_is_the_qp_in_the_plans_increments(pred, rng, alpha, beta, u_trim):
+    """qp.plan_form (the batch path's QP) against the QP it restates, in d = I_Δ ΔU = U − u(k−1)·1:
+    ½ dᵀ G d equals ½ ΔUᵀ H ΔU with ΔU the first differences of d (np.diff), for any d; the unconstrained
+    plan D·(Δx0, Δx1, ey, u(k−1) − u_trim) is the running sum of the closed form's ΔU* = −H⁻¹q built from
+    qp.linear_term, held (ey = y − r) and, with D_R·R, previewed (ey = y)."""
+    from mpc_depth.qp import plan_form
+
+    qp = build_qp(pred, alpha, beta, 16.0, u_trim=u_trim)
+    plan = plan_form(qp)
+    assert plan.G.shape == (8, 8) and plan.D.shape == (8, 4) and plan.D_R.shape == (8, 80)
+    for _ in range(5):
+        d = rng.normal(size=8) * 5
+        dU = np.diff(d, prepend=0.0)
+        assert 0.5 * d @ plan.G @ d == pytest.approx(0.5 * dU @ qp.H @ dU, rel=1e-10)
+        dx, y, r, u_prev = rng.normal(size=2) * [0.02, 0.05], rng.normal(), rng.normal(), rng.normal() * 8
+        held = np.cumsum(qp.unconstrained(qp.linear_term(dx, y, r, u_prev)))
+        np.testing.assert_allclose(plan.D @ [dx[0], dx[1], y - r, u_prev - u_trim], held, rtol=1e-9, atol=1e-9)
+        R = rng.normal(size=80)
+        ahead = np.cumsum(qp.unconstrained(qp.linear_term(dx, y, R, u_prev)))
+        np.testing.assert_allclose(plan.D @ [dx[0], dx[1], y, u_prev - u_trim] + plan.D_R @ R, ahead, rtol=1e-9,
+                                   atol=1e-9)

@@ -191,19 +191,22 @@ def test_noise_comes_from_the_seed():
     assert np.std(a.y[1800:] - a.z[1800:]) == pytest.approx(0.02512, rel=0.1)
 
 
-@pytest.mark.parametrize("state", ["measured", "model", "true"])
-def test_each_state_source_feeds_the_controller_its_documented_increment(state):
+@pytest.mark.parametrize("state, noise", [("measured", []), ("model", []), ("true", []),
+                                          ("measured", ["noise.std=0"])])
+def test_each_state_source_feeds_the_controller_its_documented_increment(state, noise):
     """Every u(k) of the loop replayed on a fresh controller from the recorded run, with Δx(k) worked out
     by the state source's own rule: `true` the plant's (z, v) differenced; `model` the design model run on
     the applied inputs from the initial state, x̂(k) = A x̂(k−1) + B u(k−1), differenced; `measured` finite
     differences of the noisy depth, Δz = y(k) − y(k−1) and Δv = v̂(k) − v̂(k−1) with v̂(k) = Δz / Tc
-    (v̂(0) the initial velocity, Δx(0) = 0)."""
+    (v̂(0) the initial velocity, Δx(0) = 0; also when the first measured depth is exactly 0, noise-free)."""
     from mpc_depth.controller import EnergyMPC
     from mpc_depth.simulate import design_from_scenario
 
     sc = load_scenario(PAPER / "step.yaml", [f"controller.state={state}", "duration=40", "metrics.error_window=[0, 40]",
-                                             "metrics.steady_windows=[[20, 40]]", "reference.levels=[[0, 1], [20, 0.5]]"])
+                                             "metrics.steady_windows=[[20, 40]]", "reference.levels=[[0, 1], [20, 0.5]]",
+                                             *noise])
     tr = simulate_variant(sc, "energy", sc.variant("energy"), seed=2)
+    assert np.isfinite(tr.u).all()
     ctrl = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant("energy"))
     A, B = ctrl.model.A, ctrl.model.B.ravel()
     x_prev = x = np.array([tr.z[0], tr.v[0]])

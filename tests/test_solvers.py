@@ -194,10 +194,12 @@ def test_a_failed_solve_hands_on_no_solution(backend):
 
 
 # DAQP's exit flags (its constants.h): 1 optimal, 2 soft optimal, -1 infeasible, -2 cycling, -3 unbounded,
-# -4 iteration limit
+# -4 iteration limit, -5 nonconvex, -6 overdetermined initial active set
 @pytest.mark.parametrize("exitflag, ok, status", [(1, True, "optimal"), (2, False, "soft_optimal"),
                                                   (-1, False, "infeasible"), (-2, False, "cycling"),
                                                   (-3, False, "unbounded"), (-4, False, "iteration_limit"),
+                                                  (-5, False, "nonconvex"),
+                                                  (-6, False, "overdetermined_initial_active_set"),
                                                   (-9, False, "exitflag_-9")])
 def test_daqp_exit_flags_map_to_their_status(monkeypatch, exitflag, ok, status):
     """DAQP's exit flag through a stand-in for the library (the real one cannot be made to cycle on

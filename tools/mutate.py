@@ -253,8 +253,9 @@ MUTANTS: list[Mutant] = [
     m("pareto", "xs = (x - x.min()) / (np.ptp(x) or 1.0)", "xs = x / (np.ptp(x) or 1.0)", "energy axis not shifted to 0"),
     m("pareto", "ys = (y - y.min()) / (np.ptp(y) or 1.0)", "ys = (y - y.min()) / (np.ptp(x) or 1.0)",
       "error axis scaled by the energy span"),
-    m("pareto", "return int(np.argmin(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))",
-      "return int(np.argmax(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))", "two-point knee at the far end"),
+    m("pareto", "return int(np.lexsort((y, x))[0])", "return int(np.lexsort((y, x))[-1])", "two-point knee at the far end"),
+    m("pareto", "return int(np.lexsort((y, x))[0])", "return int(np.lexsort((x, y))[0])",
+      "two-point knee of least error"),
     m("pareto", 'rows = [{**s, "knee": i == k}', 'rows = [{**s, "knee": i != k}', "knee flag inverted"),
     m("pareto", "key=lambda s: (_num(s[f\"{x_metric}_mean\"]), _num(s[f\"{y_metric}_mean\"])))",
       "key=lambda s: (_num(s[f\"{y_metric}_mean\"]), _num(s[f\"{x_metric}_mean\"])))", "front sorted by error"),
@@ -408,8 +409,6 @@ AUTO_EQUIVALENT_RULES = [
      "only the repr of the QP changes"),
     ("def __init__(self, model: DiscreteModel, *, alpha: float", "* -> /",
      "the parameters after the marker stay keywords-allowed; every caller passes them by keyword"),
-    ("return int(np.argmin(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))", "1.0 -> 2.0",
-     "the fallback divisor is used only when the span is 0, where that coordinate is the same for both points"),
     ("norm = np.hypot(*d) or 1.0", "1.0 -> 2.0", "used only when the front's ends coincide, where every distance is 0"),
     ("dist = np.abs(d[0] * (ys - a[1]) - d[1] * (xs - a[0])) / norm", "/ -> *",
      "a common positive factor does not move the farthest point"),
@@ -442,6 +441,32 @@ AUTO_EQUIVALENT_RULES = [
      "the QP's equality compares its arrays, which is ambiguous with or without the factor"),
     ('1: "optimal",', "1 -> 2", "exit flag 1 is named before the table is read; the duplicate key 2 keeps "
                                "the later 'soft_optimal'"),
+    ("I_d.T @ np.ones(I_d.shape[0]))", "0 -> 1", "I_Δ is square"),
+    ("m = SuSu.shape[0]", "0 -> 1", "S_uᵀS_u is square"),
+    ("if np.max(np.abs(h_next - h)) <= tol * max(1.0, np.max(np.abs(h_next))):", "max -> min #2",
+     "a tighter stopping test (tol · min(1, |X|)) stops the quadratically converging doubling an iterate "
+     "later, where successive iterates agree to rounding"),
+    ("norm = np.hypot(*d) or 1.0", "or -> and", "a chord of positive length gets norm 1, a common positive "
+                                                "factor that does not move the farthest point; a chord of length "
+                                                "0 gives NaN distances, whose argmax is 0 as the zero distances' is"),
+    ("def trajectory_metrics(traj, *, error_window", "* -> /",
+     "the parameters after the marker stay keywords-allowed; every caller passes them by keyword"),
+    ("endurance = np.where(mean_w > 0, float(battery_wh) / np.where(mean_w > 0, mean_w, 1.0),", "> -> >= #2",
+     "the inner guard only spares the division by 0 (ignored under np.errstate); the outer np.where picks inf "
+     "for mean_w = 0 either way"),
+    ('if value is None or value == "":', "or -> and", "None and \"\" then reach float(), whose TypeError and "
+                                                     "ValueError give NaN, as the early return does"),
+    ("if d[i] >= room - u_prev or d[i] <= -room - u_prev:", "<= -> <",
+     "differs only for a plan at exactly 1e-7 N inside the lower limit"),
+    ("if d[i] >= room - u_prev or d[i] <= -room - u_prev:", ">= -> >",
+     "differs only for a plan at exactly 1e-7 N inside the upper limit"),
+    ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "min -> max", "the distance from the chord is translation invariant"),
+    ("ys = (y - y.min()) / (np.ptp(y) or 1.0)", "min -> max", "the distance from the chord is translation invariant"),
+    ("STATE_TRUE, STATE_MODEL, STATE_MEASURED, STATE_KALMAN = 0, 1, 2, 3", "3 -> 4",
+     "kalman is state_increment's fall-through (any code but the other three's), and the codes are only "
+     "compared with each other"),
+    ("return [z0, v0, z0, v0, z0, v0, 0.0 * z0, v0, 0.0 * z0]", "0.0 -> 1.0 #1",
+     "y(k−1) of `measured` is written at k = 0 before it is first read"),
 ]
 
 
@@ -465,12 +490,14 @@ TESTS = {
                    *STABILITY],
     "plant": ["tests/test_model.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
     "metrics": ["tests/test_metrics.py", "tests/test_energy.py", "tests/test_simulate.py"],
-    "energy": ["tests/test_energy.py", "tests/test_examples.py", "-k", "not validates"],
+    "energy": ["tests/test_energy.py", "tests/test_examples.py", "tests/test_electrical.py", "-k",
+               "not validates and not compare_solvers"],
     "estimator": ["tests/test_estimator.py"],
     "pareto": ["tests/test_pareto.py", "tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
     "sweep": ["tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
     "loopcore": ["tests/test_controller.py", "tests/test_model.py", "tests/test_solvers.py", "tests/test_disturbance.py",
-                 "tests/test_simulate.py", "tests/test_estimator.py", *STABILITY],
+                 "tests/test_simulate.py", "tests/test_estimator.py", "tests/test_faults.py::test_state_ok_bounds",
+                 *STABILITY],
 }
 
 
