@@ -159,3 +159,12 @@ def test_the_electrical_cost_is_symmetric_unless_told_otherwise(paper_model):
     assert ahead > 1.0 and mirrored == pytest.approx(-ahead, abs=1e-6)
     ahead, mirrored = pair(reverse_efficiency_ratio=2.0)
     assert abs(mirrored + ahead) > 1.0
+
+
+def test_the_electrical_cost_without_gamma_is_the_box_qp(paper_model):
+    """γ defaults to 0, where the electrical cost adds nothing: a back-end without power cones (DAQP)
+    takes it, and its moves are the quadratic cost's."""
+    plain, electrical = controller(paper_model), controller(paper_model, cost="electrical")
+    assert electrical.electrical is None
+    for state in [(0.0, 0.0, 0.8, 1.0, 8.0), (0.002, -0.01, 0.95, 1.0, 14.0)]:
+        assert electrical.step(0, *state).u == plain.step(0, *state).u

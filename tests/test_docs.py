@@ -114,8 +114,12 @@ def fresh_copy(dest: Path) -> Path:
     return dest
 
 
-def environment(bin_dir: Path) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH")}
+def environment(bin_dir: Path, fresh: bool = False) -> dict[str, str]:
+    """The blocks' environment: `bin_dir` first on PATH. PYTHONPATH stays (it names the tree under test
+    when that is not the installed one, as in a second git worktree), except in a fresh virtual
+    environment (`fresh`), whose own installation is what its blocks test."""
+    drop = ("VIRTUAL_ENV", "PYTHONPATH") if fresh else ("VIRTUAL_ENV",)
+    env = {k: v for k, v in os.environ.items() if k not in drop}
     env.update(PATH=f"{bin_dir}{os.pathsep}{env.get('PATH', '')}", COLUMNS="100", TERM="dumb")
     return env
 
@@ -194,7 +198,7 @@ def run_doc(doc: str, tmp_path: Path, slow: bool) -> int:
             venv = tmp_path / "venv"
             if not venv.exists():
                 subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=600)
-            run_block(block, work, environment(venv / "bin"))
+            run_block(block, work, environment(venv / "bin", fresh=True))
         else:
             run_block(block, work, env)
         ran += 1

@@ -234,7 +234,7 @@ def test_a_scheduler_that_is_not_dask_does_not_hang(tmp_path, monkeypatch):
     finally:
         stop.set()
         listener.close()
-    assert time.monotonic() - t0 < 30
+    assert time.monotonic() - t0 < 30 * TIMEOUT_FACTOR  # a hang guard, not a timing
 
 
 def test_tune_stops_bisecting_once_beta_converges(tmp_path):

@@ -153,3 +153,19 @@ def test_metrics_of_a_one_sample_run():
         m = trajectory_metrics(tr, error_window=(0.0, 1.0), steady_windows=[], step=None, band=0.1, u_max=16.0)
         assert m["energy"] == 9.0 and m["mean_abs_error"] == pytest.approx(0.4) and m["max_abs_error_true"] == 0.5
         assert m["solve_time_median_us"] == pytest.approx(median, nan_ok=True)
+
+
+def test_the_edge_of_the_settling_band_is_inside():
+    """A step 0 → 1 with a band of 0.25 (both exact in binary): z = 0.75 at t = 2 s is on the edge of the
+    band, |0.75 − 1| = 0.25, which counts as settled; so does −0.25 from above, at t = 3 s of the mirror."""
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    assert settling_time(t, np.array([0.0, 0.5, 0.75, 1.0, 1.0]), (0.0, 0.0, 1.0), 0.25) == 2.0
+    assert settling_time(t, np.array([0.0, 1.5, 1.4, 1.25, 1.0]), (0.0, 0.0, 1.0), 0.25) == 3.0
+
+
+def test_saturated_fraction_of_no_samples_is_nan():
+    """An empty run has no fraction: NaN as a float, and one NaN per run of an empty stack."""
+    empty = saturated_fraction(np.array([]), 16.0)
+    assert isinstance(empty, float) and math.isnan(empty)
+    stack = saturated_fraction(np.zeros((3, 0)), np.full(3, 16.0))
+    assert stack.shape == (3,) and np.isnan(stack).all()

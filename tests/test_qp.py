@@ -300,3 +300,25 @@ def test_plan_form_is_the_qp_in_the_plans_increments(pred, rng, alpha, beta, u_t
         ahead = np.cumsum(qp.unconstrained(qp.linear_term(dx, y, R, u_prev)))
         np.testing.assert_allclose(plan.D @ [dx[0], dx[1], y, u_prev - u_trim] + plan.D_R @ R, ahead, rtol=1e-9,
                                    atol=1e-9)
+
+
+def test_qps_built_on_one_prediction_cannot_change_each_others_arrays(pred):
+    """The products of the prediction matrices are shared by every QP built on it (a sweep builds many):
+    writing into one QP's linear-term pieces is refused rather than changing every other QP."""
+    a, b = build_qp(pred, 0.01, 1e-4, 16.0), build_qp(pred, 0.3, 0.02, 8.0)
+    assert np.shares_memory(a.Q_x, b.Q_x)
+    for name in ("Q_x", "q_y", "Q_r"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(a, name)[0] = 1.0
+
+
+def test_a_qp_built_without_a_trim_pulls_towards_zero_thrust():
+    """EnergyQP's u_trim defaults to 0 (the paper's energy term β‖U‖²): with q_u = (1, 2) the linear term at
+    rest (Δx = 0, y = r) is q_u · u(k−1) itself, here (3, 6) for u(k−1) = 3."""
+    from mpc_depth.qp import EnergyQP, _cho_factor
+
+    H = 2 * np.eye(2)
+    qp = EnergyQP(H=H, A=np.eye(2), Q_x=np.zeros((2, 2)), q_y=np.zeros(2), Q_r=np.zeros((2, 1)), q_u=np.array([1.0, 2.0]),
+                  u_max=10.0, alpha=0.0, beta=0.0, _chol=_cho_factor(H))
+    np.testing.assert_array_equal(qp.linear_term(np.zeros(2), 0.5, 0.5, 3.0), [3.0, 6.0])
+    np.testing.assert_array_equal(qp.linear_term_held(0.0, 0.0, 0.5, 0.5, 3.0), [3.0, 6.0])

@@ -116,7 +116,7 @@ def test_hold_keeps_a_non_zero_previous_input(backend, u_prev, held):
     assert not moved.ok and moved.u == pytest.approx(expected, abs=1e-12) and abs(moved.u - held) > 1.0
 
 
-@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp"])
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "scs"])
 def test_the_registry_makes_the_backend_it_names(name):
     """Each name builds its own back-end: its name and exactness, and its own status on a solved QP."""
     from mpc_depth.solvers import REGISTRY
@@ -124,7 +124,9 @@ def test_the_registry_makes_the_backend_it_names(name):
     import dataclasses
     import time
 
-    statuses = {"closed": "solved", "osqp": "solved", "clarabel": "Solved", "daqp": "optimal"}
+    if name == "scs":
+        pytest.importorskip("scs")
+    statuses = {"closed": "solved", "osqp": "solved", "clarabel": "Solved", "daqp": "optimal", "scs": "solved"}
     b = make_backend(name)
     assert b.name == name and b.exact == REGISTRY[name].exact == (name != "closed")
     b.setup(box_qp(2 * np.eye(2), np.eye(2), 10.0))
@@ -227,10 +229,12 @@ def test_daqp_exit_flags_map_to_their_status(monkeypatch, exitflag, ok, status):
     assert (sol.x is not None) == ok
 
 
-@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "qpsolvers:daqp"])
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "qpsolvers:daqp", "scs"])
 def test_a_backend_is_exact_when_it_keeps_the_box(name):
     """`exact` says the back-end solves the box-constrained QP: on min Σ(x − c)² with c = (0.5, 3, −4) in
     [−1, 1]³ an exact back-end returns the clipped c, the closed form c itself."""
+    if name == "scs":
+        pytest.importorskip("scs")
     b = make_backend(name)
     b.setup(box_qp(2 * np.eye(3), np.eye(3), 1.0))
     sol = b.solve(-2 * np.array([0.5, 3.0, -4.0]), -np.ones(3), np.ones(3))
@@ -296,3 +300,16 @@ def test_qpsolvers_backend_passes_options_through_and_maps_its_answer(monkeypatc
         assert sol.status == "error: no luck"
     else:
         assert sol.status == ("found" if ok else "not_found")
+
+
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "scs"])
+def test_a_backend_prints_nothing_of_its_own(name, capfd):
+    """The terminal is the command line's: a back-end's set-up and solves write nothing to stdout or
+    stderr (file descriptors included, where the compiled solvers print), also with an active bound."""
+    if name == "scs":
+        pytest.importorskip("scs")
+    b = make_backend(name)
+    b.setup(box_qp(2 * np.eye(3), np.eye(3), 1.0))
+    for c in ([0.5, 3.0, -4.0], [0.1, 0.2, 0.3]):
+        assert b.solve(-2 * np.array(c), -np.ones(3), np.ones(3)).ok
+    assert capfd.readouterr() == ("", "")

@@ -467,6 +467,22 @@ AUTO_EQUIVALENT_RULES = [
      "compared with each other"),
     ("return [z0, v0, z0, v0, z0, v0, 0.0 * z0, v0, 0.0 * z0]", "0.0 -> 1.0 #1",
      "y(k−1) of `measured` is written at k = 0 before it is first read"),
+    ("inside = (t >= t_step - 1e-9) & (np.abs(z - after) <= tol)", ">= -> >",
+     "differs only for a sample at exactly t_step − 1e-9"),
+    ("endurance = np.where(mean_w > 0, float(battery_wh) / np.where(mean_w > 0, mean_w, 1.0),", "1.0 -> 2.0",
+     "the inner fallback divisor is used only where mean_w <= 0, where the outer np.where picks inf or NaN"),
+    ("mean_w = total_j / duration if duration > 0 else np.full(np.shape(total_j), math.nan)", "> -> >=",
+     "at duration 0 the division gives NaN (0 J over 0 s, warnings ignored under np.errstate), as the "
+     "else branch does"),
+    ("QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1", "1 -> 2",
+     "the box-QP step's exits are only compared with each other's names, and 0, 2, −1 or 0, 1, −2 stay "
+     "distinct"),
+    ("p = np.where(u < 0, p / reverse_efficiency_ratio, p)", "< -> <=", "at u = 0 the power is 0, divided or not"),
+    ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
+                                                "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
+    ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
+     "- -> +", "the set-up solves this problem only to see whether the solver takes the options; its answer is "
+               "discarded, and every step hands over its own bounds"),
 ]
 
 
