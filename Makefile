@@ -4,12 +4,14 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= runs/paper-step
+# the fast suite's processes (pytest-xdist; each test file stays in one process)
+TEST_WORKERS ?= 2
 
 .PHONY: run test test-all bench docs install clean help
 
 help:
 	@echo "make run        set up .venv, install, run the paper's step comparison (configs/paper/step.yaml)"
-	@echo "make test       set up, then the fast test suite"
+	@echo "make test       set up, then the fast test suite (TEST_WORKERS=2 processes)"
 	@echo "make test-all   set up, then every test including the slow ones (many seeds)"
 	@echo "make bench      set up with the benchmark extras, then print the speed table (a few minutes)"
 	@echo "make docs       set up, then write docs/outputs.md and the API reference in docs/api/ (pdoc)"
@@ -27,7 +29,7 @@ run: $(STAMP)
 	$(BIN)/mpc-depth run configs/paper/step.yaml --out $(OUT) --force
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ""
