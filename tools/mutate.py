@@ -478,6 +478,8 @@ AUTO_EQUIVALENT_RULES = [
      "the box-QP step's exits are only compared with each other's names, and 0, 2, −1 or 0, 1, −2 stay "
      "distinct"),
     ("p = np.where(u < 0, p / reverse_efficiency_ratio, p)", "< -> <=", "at u = 0 the power is 0, divided or not"),
+    ("def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window", "* -> /",
+     "the parameters after the marker stay keywords-allowed; every caller passes them by keyword"),
     ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
                                                 "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
     ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
