@@ -168,3 +168,13 @@ def test_the_electrical_cost_without_gamma_is_the_box_qp(paper_model):
     assert electrical.electrical is None
     for state in [(0.0, 0.0, 0.8, 1.0, 8.0), (0.002, -0.01, 0.95, 1.0, 14.0)]:
         assert electrical.step(0, *state).u == plain.step(0, *state).u
+
+
+def test_the_electrical_cost_needs_power_cones_once_gamma_is_positive(paper_model):
+    """γ > 0 (even a small one) makes the step a power-cone program, which DAQP cannot pose: refused, in a
+    sentence naming the back-ends that can."""
+    from mpc_depth.errors import SolverNotInstalledError
+
+    for gamma in (0.01, 2.0):
+        with pytest.raises(SolverNotInstalledError, match="needs a back-end with power cones"):
+            controller(paper_model, cost="electrical", gamma=gamma, power_coefficient=0.5)

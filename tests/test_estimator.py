@@ -70,11 +70,12 @@ def test_doubling_on_a_control_dare_too(rng):
 
 
 @pytest.mark.parametrize("extra", [[], ["controller.kalman_disturbance=true", "disturbance.buoyancy=3.0"],
-                                   ["controller.kalman_disturbance=true", "initial.depth=2.0", "initial.velocity=0.05"]])
+                                   ["controller.kalman_disturbance=true", "initial.depth=2.0", "initial.velocity=0.05"],
+                                   ["noise.std=0"]])
 def test_inline_filter_in_the_loop_equals_the_matrix_form(extra):
     """The loop's float-by-float filter against KalmanFilter.run on the recorded y and u: 1e-12. The
     filter starts from the initial state, x̂(0|−1) = (z(0), v(0)), and the disturbance estimate from 0
-    (also when the run starts 2 m down)."""
+    (also when the run starts 2 m down, and when a noise-free run leaves the estimate at exactly 0)."""
     from mpc_depth.controller import EnergyMPC
 
     sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman"] + extra)

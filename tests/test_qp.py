@@ -257,8 +257,10 @@ def test_kkt_primal_residual_and_active_threshold_by_hand():
 def test_the_qp_and_its_gain_are_frozen(pred):
     import dataclasses
 
+    from mpc_depth.qp import plan_form
+
     qp = build_qp(pred, 0.01, 1e-4, 16.0)
-    for obj, name in [(qp, "H"), (qp, "u_trim"), (qp.first_move_gain(), "y")]:
+    for obj, name in [(qp, "H"), (qp, "u_trim"), (qp.first_move_gain(), "y"), (plan_form(qp), "G")]:
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(obj, name, None)
 

@@ -203,8 +203,9 @@ def test_each_state_source_feeds_the_controller_its_documented_increment(state, 
     from mpc_depth.simulate import design_from_scenario
 
     sc = load_scenario(PAPER / "step.yaml", [f"controller.state={state}", "duration=40", "metrics.error_window=[0, 40]",
-                                             "metrics.steady_windows=[[20, 40]]", "reference.levels=[[0, 1], [20, 0.5]]",
-                                             *noise])
+                                             "metrics.steady_windows=[[20, 40]]",
+                                             # held at 0 first: the first moves are not saturated, so Δx(0) shows
+                                             "reference.levels=[[0, 0], [5, 1], [20, 0.5]]", *noise])
     tr = simulate_variant(sc, "energy", sc.variant("energy"), seed=2)
     assert np.isfinite(tr.u).all()
     ctrl = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant("energy"))

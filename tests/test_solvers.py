@@ -313,3 +313,27 @@ def test_a_backend_prints_nothing_of_its_own(name, capfd):
     for c in ([0.5, 3.0, -4.0], [0.1, 0.2, 0.3]):
         assert b.solve(-2 * np.array(c), -np.ones(3), np.ones(3)).ok
     assert capfd.readouterr() == ("", "")
+
+
+@pytest.mark.parametrize("name", ["closed", "osqp", "daqp", "qpsolvers:daqp", "nope"])
+def test_only_the_backends_with_power_cones_take_the_electrical_cost(name):
+    """make_conic_backend refuses a back-end without power cones (or an unknown one) in one sentence that
+    names the ones that have them."""
+    from mpc_depth.errors import SolverNotInstalledError
+    from mpc_depth.solvers import make_conic_backend
+
+    with pytest.raises(SolverNotInstalledError, match=rf"back-end '{name}' cannot pose .* power cones; use one of: clarabel"):
+        make_conic_backend(name)
+
+
+@pytest.mark.parametrize("options, detail", [({"eps_abs": -1.0}, "OSQPException: 2"),
+                                             ({"max_iter": "many"}, "TypeError: (): incompatible function arguments")])
+def test_osqp_refusing_its_options_is_one_sentence(options, detail):
+    """An option value OSQP refuses at set-up (a negative tolerance; a string for a count) is a
+    SolverOptionError naming the options and OSQP's own first words, without pybind's argument dump."""
+    from mpc_depth.errors import SolverOptionError
+
+    with pytest.raises(SolverOptionError) as err:
+        make_backend("osqp", options).setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+    text = str(err.value)
+    assert "osqp refused its options" in text and detail in text and "Invoked with" not in text

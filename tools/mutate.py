@@ -480,6 +480,14 @@ AUTO_EQUIVALENT_RULES = [
     ("p = np.where(u < 0, p / reverse_efficiency_ratio, p)", "< -> <=", "at u = 0 the power is 0, divided or not"),
     ("def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window", "* -> /",
      "the parameters after the marker stay keywords-allowed; every caller passes them by keyword"),
+    ("n = F.shape[0]", "0 -> 1", "F (A or Aᵀ) is square"),
+    ("eps = 1e-9 * max(1.0, float(np.abs(t).max()) if t.size else 1.0)", "1.0 -> 2.0",
+     "eps only has to absorb the rounding of k·Tc (about 1e-14 s here), far below 1e-9 and 2e-9 alike"),
+    ("ys = (y - y.min()) / (np.ptp(y) or 1.0)", "or -> and", "a positive span gives the scale 1 (the knee does not "
+     "depend on an axis's scale); a zero span on a front of three or more points means identical points, "
+     "whose distances (0, or NaN) give argmax 0 alike"),
+    ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "or -> and", "as for the error axis: a scale, or identical points"),
+    ("at_upper = Ax >= upper - tol", ">= -> >", "differs only for a solution at exactly upper − tol"),
     ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
                                                 "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
     ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
