@@ -488,6 +488,8 @@ AUTO_EQUIVALENT_RULES = [
      "whose distances (0, or NaN) give argmax 0 alike"),
     ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "or -> and", "as for the error axis: a scale, or identical points"),
     ("at_upper = Ax >= upper - tol", ">= -> >", "differs only for a solution at exactly upper − tol"),
+    ('return QpsolversBackend(name.split(":", 1)[1], options)', "1 -> 2 #1",
+     "one split or two differ only for a name with a second colon, which no qpsolvers solver has"),
     ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
                                                 "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
     ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
@@ -513,7 +515,8 @@ TESTS = {
     "qp": ["tests/test_qp.py", "tests/test_controller.py", "tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_simulate.py", *STABILITY],
     "solvers": ["tests/test_solvers.py", "tests/test_qp.py", "tests/test_controller.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
     "controller": ["tests/test_controller.py", "tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_estimator.py", "tests/test_simulate.py",
-                   *STABILITY],
+                   "tests/test_electrical.py", "tests/test_stability.py", "-k",
+                   "not test_cli_ and not test_import_does and not compare_solvers"],
     "plant": ["tests/test_model.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
     "metrics": ["tests/test_metrics.py", "tests/test_energy.py", "tests/test_simulate.py"],
     "energy": ["tests/test_energy.py", "tests/test_examples.py", "tests/test_electrical.py", "-k",
