@@ -169,3 +169,24 @@ def test_saturated_fraction_of_no_samples_is_nan():
     assert isinstance(empty, float) and math.isnan(empty)
     stack = saturated_fraction(np.zeros((3, 0)), np.full(3, 16.0))
     assert stack.shape == (3,) and np.isnan(stack).all()
+
+
+@pytest.mark.parametrize("steady", [[(0.5, 1.0)], []])
+def test_a_stack_of_runs_has_each_runs_own_metrics(rng, steady):
+    """stack_metrics on two runs at once (the batch path: untimed, NaN solve times) gives, entry by entry,
+    what each run gives alone; every column is one value per run, NaN columns included."""
+    from mpc_depth.metrics import stack_metrics
+
+    t = np.arange(7) / 6.0
+    r = np.ones((2, 7))
+    z = rng.normal(1.0, 0.1, (2, 7))
+    y = z + rng.normal(0.0, 0.02, (2, 7))
+    u = rng.normal(0.0, 8.0, (2, 7))
+    active, ok, st = u > 0, np.array([[True] * 7, [True] * 6 + [False]]), np.full((2, 7), math.nan)
+    kw = dict(error_window=(0.0, 1.0), steady_windows=steady, step=(0.0, 0.0, 1.0), band=0.1)
+    both = stack_metrics(t, r, z, y, u, active, ok, st, u_max=np.array([16.0, 4.0]), **kw)
+    for i, u_max in enumerate((16.0, 4.0)):
+        alone = stack_metrics(t, r[i], z[i], y[i], u[i], active[i], ok[i], st[i], u_max=u_max, **kw)
+        for key, value in alone.items():
+            assert np.shape(both[key]) == (2,), key
+            assert both[key][i] == pytest.approx(value, rel=1e-12, nan_ok=True), key

@@ -490,6 +490,11 @@ AUTO_EQUIVALENT_RULES = [
     ("at_upper = Ax >= upper - tol", ">= -> >", "differs only for a solution at exactly upper − tol"),
     ('return QpsolversBackend(name.split(":", 1)[1], options)', "1 -> 2 #1",
      "one split or two differ only for a name with a second colon, which no qpsolvers solver has"),
+    ("QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1", "0 -> 1",
+     "an interior exit leaves the unconstrained plan d* in x, so taking it for a solved one applies "
+     "u(k−1) + d*[0], the closed-form move the input already holds (tests/test_batch.py too cannot tell)"),
+    ("S[3] = P[2] * S[2] + P[3] * S[3] + P[5] *", "2 -> 3 #2",
+     "P[2] is a10 of the design model, 0 for every heave model (depth does not drive velocity): 0·x̂0 = 0·x̂1"),
     ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
                                                 "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
     ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
