@@ -495,6 +495,8 @@ AUTO_EQUIVALENT_RULES = [
      "u(k−1) + d*[0], the closed-form move the input already holds (tests/test_batch.py too cannot tell)"),
     ("S[3] = P[2] * S[2] + P[3] * S[3] + P[5] *", "2 -> 3 #2",
      "P[2] is a10 of the design model, 0 for every heave model (depth does not drive velocity): 0·x̂0 = 0·x̂1"),
+    ("mean = np.where(count > 0, mean, math.nan)", "> -> >=", "a cell with no ok seed already has the mean 0/0 = NaN "
+                                                             "(warnings ignored under np.errstate)"),
     ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
                                                 "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
     ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
@@ -531,7 +533,7 @@ TESTS = {
     "sweep": ["tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
     "loopcore": ["tests/test_controller.py", "tests/test_model.py", "tests/test_solvers.py", "tests/test_disturbance.py",
                  "tests/test_simulate.py", "tests/test_estimator.py", "tests/test_faults.py::test_state_ok_bounds",
-                 *STABILITY],
+                 "tests/test_batch.py", *STABILITY],
 }
 
 
