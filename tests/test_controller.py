@@ -178,3 +178,15 @@ def test_the_electrical_cost_needs_power_cones_once_gamma_is_positive(paper_mode
     for gamma in (0.01, 2.0):
         with pytest.raises(SolverNotInstalledError, match="needs a back-end with power cones"):
             controller(paper_model, cost="electrical", gamma=gamma, power_coefficient=0.5)
+
+
+def test_settings_without_a_gamma_build_the_box_qp(paper_model):
+    """from_settings takes anything with the settings' attributes; one that asks for the electrical cost
+    but has no `gamma` gets γ = 0, the box QP itself (which DAQP poses), not a power-cone program."""
+    from types import SimpleNamespace
+
+    s = SimpleNamespace(alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0, solver="daqp",
+                        solver_options={}, reference_preview=False, on_failure="fallback", cost="electrical")
+    ctrl = EnergyMPC.from_settings(paper_model, s)
+    assert ctrl.electrical is None
+    assert ctrl.step(0, 0.0, 0.0, 0.8, 1.0, 8.0).u == controller(paper_model).step(0, 0.0, 0.0, 0.8, 1.0, 8.0).u

@@ -192,11 +192,12 @@ def test_noise_comes_from_the_seed():
 
 
 @pytest.mark.parametrize("state, noise", [("measured", []), ("model", []), ("true", []),
-                                          ("measured", ["noise.std=0"])])
+                                          ("measured", ["noise.std=0"]), ("model", ["initial.velocity=0.05"])])
 def test_each_state_source_feeds_the_controller_its_documented_increment(state, noise):
     """Every u(k) of the loop replayed on a fresh controller from the recorded run, with Δx(k) worked out
     by the state source's own rule: `true` the plant's (z, v) differenced; `model` the design model run on
-    the applied inputs from the initial state, x̂(k) = A x̂(k−1) + B u(k−1), differenced; `measured` finite
+    the applied inputs from the initial state (no step before sample 0), x̂(k) = A x̂(k−1) + B u(k−1),
+    differenced; `measured` finite
     differences of the noisy depth, Δz = y(k) − y(k−1) and Δv = v̂(k) − v̂(k−1) with v̂(k) = Δz / Tc
     (v̂(0) the initial velocity, Δx(0) = 0; also when the first measured depth is exactly 0, noise-free)."""
     from mpc_depth.controller import EnergyMPC

@@ -337,3 +337,23 @@ def test_osqp_refusing_its_options_is_one_sentence(options, detail):
         make_backend("osqp", options).setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
     text = str(err.value)
     assert "osqp refused its options" in text and detail in text and "Invoked with" not in text
+
+
+def test_osqp_as_configured_is_polished_to_the_active_set(paper_model):
+    """OSQP at eps 1e-12 with solution polishing (its defaults here) lands on DAQP's answer to 1e-10 N on
+    the paper's QPs, bounds active or not (seen: 3e-12; unpolished ADMM stops about 3e-9 away)."""
+    from mpc_depth.prediction import prediction_matrices
+    from mpc_depth.qp import build_qp
+
+    pred = prediction_matrices(paper_model, 80, 8)
+    rng = np.random.default_rng(0)
+    for beta in (0.0, 1e-4):
+        qp = build_qp(pred, 0.01, beta, 16.0)
+        osqp, daqp = make_backend("osqp"), make_backend("daqp")
+        osqp.setup(qp)
+        daqp.setup(qp)
+        for _ in range(20):
+            u_prev = rng.uniform(-14, 14)
+            q = qp.linear_term(rng.normal(0, 0.02, 2), rng.normal(0.5, 0.5), 1.0, u_prev)
+            lower, upper = qp.bounds(u_prev)
+            np.testing.assert_allclose(osqp.solve(q, lower, upper).x, daqp.solve(q, lower, upper).x, rtol=0, atol=1e-10)

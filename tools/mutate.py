@@ -497,6 +497,11 @@ AUTO_EQUIVALENT_RULES = [
      "P[2] is a10 of the design model, 0 for every heave model (depth does not drive velocity): 0·x̂0 = 0·x̂1"),
     ("mean = np.where(count > 0, mean, math.nan)", "> -> >=", "a cell with no ok seed already has the mean 0/0 = NaN "
                                                              "(warnings ignored under np.errstate)"),
+    ("if np.max(np.abs(h_next - h)) <= tol * max(1.0, np.max(np.abs(h_next))):", "1.0 -> 2.0",
+     "a stopping test a factor looser on small iterates: the quadratically converging doubling stops at the "
+     "same iterate, or one earlier that already agrees to about 1e-13"),
+    ("eps = 1e-9 * max(1.0, float(np.abs(t).max()) if t.size else 1.0)", "1.0 -> 2.0 #2",
+     "the fallback is used only without samples, where no window holds any"),
     ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
                                                 "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
     ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
