@@ -481,7 +481,7 @@ AUTO_EQUIVALENT_RULES = [
     ("def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window", "* -> /",
      "the parameters after the marker stay keywords-allowed; every caller passes them by keyword"),
     ("n = F.shape[0]", "0 -> 1", "F (A or Aᵀ) is square"),
-    ("eps = 1e-9 * max(1.0, float(np.abs(t).max()) if t.size else 1.0)", "1.0 -> 2.0",
+    ("eps = 1e-9 * max(1.0, float(np.abs(t).max()) if t.size else 1.0)", "1.0 -> 2.0 #1",
      "eps only has to absorb the rounding of k·Tc (about 1e-14 s here), far below 1e-9 and 2e-9 alike"),
     ("ys = (y - y.min()) / (np.ptp(y) or 1.0)", "or -> and", "a positive span gives the scale 1 (the knee does not "
      "depend on an axis's scale); a zero span on a front of three or more points means identical points, "
