@@ -97,9 +97,10 @@ def test_the_controller_acts_on_the_filtered_depth(beta):
     on a fresh controller; the measured depth in its place gives other inputs."""
     from mpc_depth.controller import EnergyMPC
 
+    # held at 0 first: the first moves are not saturated, so the first increments show
     sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman", "duration=60", "metrics.error_window=[0, 60]",
-                                             "metrics.steady_windows=[[20, 60]]", "reference.levels=[[0, 1], [30, 0.5]]",
-                                             f"compare.energy.beta={beta}"])
+                                             "metrics.steady_windows=[[20, 60]]",
+                                             "reference.levels=[[0, 0], [5, 1], [30, 0.5]]", f"compare.energy.beta={beta}"])
     name = "energy"
     tr = run_scenario(sc, seed=3).trajectories[name]
     ctrl = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant(name))

@@ -171,10 +171,11 @@ def test_saturated_fraction_of_no_samples_is_nan():
     assert stack.shape == (3,) and np.isnan(stack).all()
 
 
-@pytest.mark.parametrize("steady", [[(0.5, 1.0)], []])
+@pytest.mark.parametrize("steady", [[(0.5, 1.0)], [], [(5.0, 6.0)]])
 def test_a_stack_of_runs_has_each_runs_own_metrics(rng, steady):
     """stack_metrics on two runs at once (the batch path: untimed, NaN solve times) gives, entry by entry,
-    what each run gives alone; every column is one value per run, NaN columns included."""
+    what each run gives alone; every column is one value per run, NaN columns included (no steady
+    window, or one after the run's end)."""
     from mpc_depth.metrics import stack_metrics
 
     t = np.arange(7) / 6.0
@@ -190,3 +191,20 @@ def test_a_stack_of_runs_has_each_runs_own_metrics(rng, steady):
         for key, value in alone.items():
             assert np.shape(both[key]) == (2,), key
             assert both[key][i] == pytest.approx(value, rel=1e-12, nan_ok=True), key
+
+
+def test_metrics_of_a_run_without_samples_are_nan():
+    """No samples: no errors, no fraction, no solve times (NaN), no energy and no failures (0)."""
+    from mpc_depth.metrics import stack_metrics
+
+    e = np.array([])
+    m = stack_metrics(e, e, e, e, e, e.astype(bool), e.astype(bool), e, error_window=(0.0, 1.0),
+                      steady_windows=[(0.0, 1.0)], step=None, band=0.1, u_max=16.0)
+    assert m["energy"] == 0.0 and m["solver_failures"] == 0
+    for key in ("mean_abs_error", "max_abs_error_true", "mean_abs_error_steady", "saturated_fraction",
+                "active_fraction", "solve_time_median_us", "solve_time_p95_us", "solve_time_max_us"):
+        assert isinstance(m[key], float) and math.isnan(m[key]), key
+
+
+def test_saturated_fraction_of_one_sample():
+    assert saturated_fraction(np.array([16.0]), 16.0) == 1.0 and saturated_fraction(np.array([3.0]), 16.0) == 0.0

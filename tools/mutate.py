@@ -502,6 +502,9 @@ AUTO_EQUIVALENT_RULES = [
      "same iterate, or one earlier that already agrees to about 1e-13"),
     ("eps = 1e-9 * max(1.0, float(np.abs(t).max()) if t.size else 1.0)", "1.0 -> 2.0 #2",
      "the fallback is used only without samples, where no window holds any"),
+    ("generate_state(1, np.uint64)[0] >> np.uint64(1))", "1 -> 2 #1",
+     "the first word of SeedSequence.generate_state(n) does not depend on n"),
+    ("N_STATE = 9", "9 -> 10", "a tenth slot in the increment's state that nothing reads or writes"),
     ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
                                                 "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
     ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
