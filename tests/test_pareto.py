@@ -103,6 +103,8 @@ def test_knee_of_three_points_is_the_middle_one_however_the_front_bends():
 
 
 def test_the_sample_std_of_two_seeds():
-    """Two ok seeds, energies 1 and 3: mean 2, deviations ±1, so the sample std (n − 1 = 1) is sqrt(2)."""
-    s = summarize([row(0, 1.0), row(0, 3.0)], [{"controller.beta": 0.0}], ["energy"])
-    assert s[0]["energy_mean"] == 2.0 and s[0]["energy_std"] == pytest.approx(math.sqrt(2.0), rel=1e-15)
+    """Two ok seeds, energies 1 and 3: mean 2, deviations ±1, so the sample std (n − 1 = 1) is sqrt(2); a
+    failed seed and a NaN beside them change neither."""
+    for extra in ([], [row(0, 50.0, status="error"), row(0, "nan")]):
+        s = summarize([row(0, 1.0), *extra, row(0, 3.0)], [{"controller.beta": 0.0}], ["energy"])
+        assert s[0]["energy_mean"] == 2.0 and s[0]["energy_std"] == pytest.approx(math.sqrt(2.0), rel=1e-15)
