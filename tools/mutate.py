@@ -505,6 +505,8 @@ AUTO_EQUIVALENT_RULES = [
     ("generate_state(1, np.uint64)[0] >> np.uint64(1))", "1 -> 2 #1",
      "the first word of SeedSequence.generate_state(n) does not depend on n"),
     ("N_STATE = 9", "9 -> 10", "a tenth slot in the increment's state that nothing reads or writes"),
+    ("wrong_sign = np.where(at_upper, np.minimum(lam, 0.0), 0.0) + np.where(at_lower & ~at_upper,", "+ -> - #1",
+     "the two terms are non-zero on disjoint entries (upper, or lower and not upper), and only |·| is read"),
     ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
                                                 "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
     ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
