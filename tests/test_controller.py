@@ -138,3 +138,55 @@ def test_from_settings_takes_any_object_with_the_fields(paper_model):
     same = controller(paper_model, solver="closed")
     args = (0, 0.001, -0.002, 0.97, 1.0, 3.0)
     assert ctrl.step(*args).u == same.step(*args).u
+
+
+def test_the_electrical_cost_is_symmetric_unless_told_otherwise(paper_model):
+    """Without a reverse-efficiency ratio (one, by default) the electrical cost prices a thrust and its
+    reverse alike, so the mirrored state (Δx, y, r, u(k−1) negated) gets the mirrored input; a ratio of 2
+    (reverse thrust dearer) breaks the mirror."""
+    import math
+
+    from mpc_depth.energy import thrust_power_coefficient
+
+    k = thrust_power_coefficient(1025.0, math.pi * 0.05**2, 0.5)
+
+    def pair(**kw):
+        ctrl = controller(paper_model, solver="clarabel", beta=0.0, cost="electrical", gamma=0.05,
+                          power_coefficient=k, **kw)
+        return ctrl.step(0, 0.002, 0.01, 0.7, 1.0, 3.0).u, ctrl.step(0, -0.002, -0.01, -0.7, -1.0, -3.0).u
+
+    ahead, mirrored = pair()
+    assert ahead > 1.0 and mirrored == pytest.approx(-ahead, abs=1e-6)
+    ahead, mirrored = pair(reverse_efficiency_ratio=2.0)
+    assert abs(mirrored + ahead) > 1.0
+
+
+def test_the_electrical_cost_without_gamma_is_the_box_qp(paper_model):
+    """γ defaults to 0, where the electrical cost adds nothing: a back-end without power cones (DAQP)
+    takes it, and its moves are the quadratic cost's."""
+    plain, electrical = controller(paper_model), controller(paper_model, cost="electrical")
+    assert electrical.electrical is None
+    for state in [(0.0, 0.0, 0.8, 1.0, 8.0), (0.002, -0.01, 0.95, 1.0, 14.0)]:
+        assert electrical.step(0, *state).u == plain.step(0, *state).u
+
+
+def test_the_electrical_cost_needs_power_cones_once_gamma_is_positive(paper_model):
+    """γ > 0 (even a small one) makes the step a power-cone program, which DAQP cannot pose: refused, in a
+    sentence naming the back-ends that can."""
+    from mpc_depth.errors import SolverNotInstalledError
+
+    for gamma in (0.01, 2.0):
+        with pytest.raises(SolverNotInstalledError, match="needs a back-end with power cones"):
+            controller(paper_model, cost="electrical", gamma=gamma, power_coefficient=0.5)
+
+
+def test_settings_without_a_gamma_build_the_box_qp(paper_model):
+    """from_settings takes anything with the settings' attributes; one that asks for the electrical cost
+    but has no `gamma` gets γ = 0, the box QP itself (which DAQP poses), not a power-cone program."""
+    from types import SimpleNamespace
+
+    s = SimpleNamespace(alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0, solver="daqp",
+                        solver_options={}, reference_preview=False, on_failure="fallback", cost="electrical")
+    ctrl = EnergyMPC.from_settings(paper_model, s)
+    assert ctrl.electrical is None
+    assert ctrl.step(0, 0.0, 0.0, 0.8, 1.0, 8.0).u == controller(paper_model).step(0, 0.0, 0.0, 0.8, 1.0, 8.0).u

@@ -153,3 +153,58 @@ def test_metrics_of_a_one_sample_run():
         m = trajectory_metrics(tr, error_window=(0.0, 1.0), steady_windows=[], step=None, band=0.1, u_max=16.0)
         assert m["energy"] == 9.0 and m["mean_abs_error"] == pytest.approx(0.4) and m["max_abs_error_true"] == 0.5
         assert m["solve_time_median_us"] == pytest.approx(median, nan_ok=True)
+
+
+def test_the_edge_of_the_settling_band_is_inside():
+    """A step 0 → 1 with a band of 0.25 (both exact in binary): z = 0.75 at t = 2 s is on the edge of the
+    band, |0.75 − 1| = 0.25, which counts as settled; so does −0.25 from above, at t = 3 s of the mirror."""
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    assert settling_time(t, np.array([0.0, 0.5, 0.75, 1.0, 1.0]), (0.0, 0.0, 1.0), 0.25) == 2.0
+    assert settling_time(t, np.array([0.0, 1.5, 1.4, 1.25, 1.0]), (0.0, 0.0, 1.0), 0.25) == 3.0
+
+
+def test_saturated_fraction_of_no_samples_is_nan():
+    """An empty run has no fraction: NaN as a float, and one NaN per run of an empty stack."""
+    empty = saturated_fraction(np.array([]), 16.0)
+    assert isinstance(empty, float) and math.isnan(empty)
+    stack = saturated_fraction(np.zeros((3, 0)), np.full(3, 16.0))
+    assert stack.shape == (3,) and np.isnan(stack).all()
+
+
+@pytest.mark.parametrize("steady", [[(0.5, 1.0)], [], [(5.0, 6.0)]])
+def test_a_stack_of_runs_has_each_runs_own_metrics(rng, steady):
+    """stack_metrics on two runs at once (the batch path: untimed, NaN solve times) gives, entry by entry,
+    what each run gives alone; every column is one value per run, NaN columns included (no steady
+    window, or one after the run's end)."""
+    from mpc_depth.metrics import stack_metrics
+
+    t = np.arange(7) / 6.0
+    r = np.ones((2, 7))
+    z = rng.normal(1.0, 0.1, (2, 7))
+    y = z + rng.normal(0.0, 0.02, (2, 7))
+    u = rng.normal(0.0, 8.0, (2, 7))
+    active, ok, st = u > 0, np.array([[True] * 7, [True] * 6 + [False]]), np.full((2, 7), math.nan)
+    kw = dict(error_window=(0.0, 1.0), steady_windows=steady, step=(0.0, 0.0, 1.0), band=0.1)
+    both = stack_metrics(t, r, z, y, u, active, ok, st, u_max=np.array([16.0, 4.0]), **kw)
+    for i, u_max in enumerate((16.0, 4.0)):
+        alone = stack_metrics(t, r[i], z[i], y[i], u[i], active[i], ok[i], st[i], u_max=u_max, **kw)
+        for key, value in alone.items():
+            assert np.shape(both[key]) == (2,), key
+            assert both[key][i] == pytest.approx(value, rel=1e-12, nan_ok=True), key
+
+
+def test_metrics_of_a_run_without_samples_are_nan():
+    """No samples: no errors, no fraction, no solve times (NaN), no energy and no failures (0)."""
+    from mpc_depth.metrics import stack_metrics
+
+    e = np.array([])
+    m = stack_metrics(e, e, e, e, e, e.astype(bool), e.astype(bool), e, error_window=(0.0, 1.0),
+                      steady_windows=[(0.0, 1.0)], step=None, band=0.1, u_max=16.0)
+    assert m["energy"] == 0.0 and m["solver_failures"] == 0
+    for key in ("mean_abs_error", "max_abs_error_true", "mean_abs_error_steady", "saturated_fraction",
+                "active_fraction", "solve_time_median_us", "solve_time_p95_us", "solve_time_max_us"):
+        assert isinstance(m[key], float) and math.isnan(m[key]), key
+
+
+def test_saturated_fraction_of_one_sample():
+    assert saturated_fraction(np.array([16.0]), 16.0) == 1.0 and saturated_fraction(np.array([3.0]), 16.0) == 0.0

@@ -116,7 +116,7 @@ def test_hold_keeps_a_non_zero_previous_input(backend, u_prev, held):
     assert not moved.ok and moved.u == pytest.approx(expected, abs=1e-12) and abs(moved.u - held) > 1.0
 
 
-@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp"])
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "scs"])
 def test_the_registry_makes_the_backend_it_names(name):
     """Each name builds its own back-end: its name and exactness, and its own status on a solved QP."""
     from mpc_depth.solvers import REGISTRY
@@ -124,7 +124,9 @@ def test_the_registry_makes_the_backend_it_names(name):
     import dataclasses
     import time
 
-    statuses = {"closed": "solved", "osqp": "solved", "clarabel": "Solved", "daqp": "optimal"}
+    if name == "scs":
+        pytest.importorskip("scs")
+    statuses = {"closed": "solved", "osqp": "solved", "clarabel": "Solved", "daqp": "optimal", "scs": "solved"}
     b = make_backend(name)
     assert b.name == name and b.exact == REGISTRY[name].exact == (name != "closed")
     b.setup(box_qp(2 * np.eye(2), np.eye(2), 10.0))
@@ -194,10 +196,12 @@ def test_a_failed_solve_hands_on_no_solution(backend):
 
 
 # DAQP's exit flags (its constants.h): 1 optimal, 2 soft optimal, -1 infeasible, -2 cycling, -3 unbounded,
-# -4 iteration limit
+# -4 iteration limit, -5 nonconvex, -6 overdetermined initial active set
 @pytest.mark.parametrize("exitflag, ok, status", [(1, True, "optimal"), (2, False, "soft_optimal"),
                                                   (-1, False, "infeasible"), (-2, False, "cycling"),
                                                   (-3, False, "unbounded"), (-4, False, "iteration_limit"),
+                                                  (-5, False, "nonconvex"),
+                                                  (-6, False, "overdetermined_initial_active_set"),
                                                   (-9, False, "exitflag_-9")])
 def test_daqp_exit_flags_map_to_their_status(monkeypatch, exitflag, ok, status):
     """DAQP's exit flag through a stand-in for the library (the real one cannot be made to cycle on
@@ -225,10 +229,12 @@ def test_daqp_exit_flags_map_to_their_status(monkeypatch, exitflag, ok, status):
     assert (sol.x is not None) == ok
 
 
-@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "qpsolvers:daqp"])
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "qpsolvers:daqp", "scs"])
 def test_a_backend_is_exact_when_it_keeps_the_box(name):
     """`exact` says the back-end solves the box-constrained QP: on min Σ(x − c)² with c = (0.5, 3, −4) in
     [−1, 1]³ an exact back-end returns the clipped c, the closed form c itself."""
+    if name == "scs":
+        pytest.importorskip("scs")
     b = make_backend(name)
     b.setup(box_qp(2 * np.eye(3), np.eye(3), 1.0))
     sol = b.solve(-2 * np.array([0.5, 3.0, -4.0]), -np.ones(3), np.ones(3))
@@ -294,3 +300,60 @@ def test_qpsolvers_backend_passes_options_through_and_maps_its_answer(monkeypatc
         assert sol.status == "error: no luck"
     else:
         assert sol.status == ("found" if ok else "not_found")
+
+
+@pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "scs"])
+def test_a_backend_prints_nothing_of_its_own(name, capfd):
+    """The terminal is the command line's: a back-end's set-up and solves write nothing to stdout or
+    stderr (file descriptors included, where the compiled solvers print), also with an active bound."""
+    if name == "scs":
+        pytest.importorskip("scs")
+    b = make_backend(name)
+    b.setup(box_qp(2 * np.eye(3), np.eye(3), 1.0))
+    for c in ([0.5, 3.0, -4.0], [0.1, 0.2, 0.3]):
+        assert b.solve(-2 * np.array(c), -np.ones(3), np.ones(3)).ok
+    assert capfd.readouterr() == ("", "")
+
+
+@pytest.mark.parametrize("name", ["closed", "osqp", "daqp", "qpsolvers:daqp", "nope"])
+def test_only_the_backends_with_power_cones_take_the_electrical_cost(name):
+    """make_conic_backend refuses a back-end without power cones (or an unknown one) in one sentence that
+    names the ones that have them."""
+    from mpc_depth.errors import SolverNotInstalledError
+    from mpc_depth.solvers import make_conic_backend
+
+    with pytest.raises(SolverNotInstalledError, match=rf"back-end '{name}' cannot pose .* power cones; use one of: clarabel"):
+        make_conic_backend(name)
+
+
+@pytest.mark.parametrize("options, detail", [({"eps_abs": -1.0}, "OSQPException: 2"),
+                                             ({"max_iter": "many"}, "TypeError: (): incompatible function arguments")])
+def test_osqp_refusing_its_options_is_one_sentence(options, detail):
+    """An option value OSQP refuses at set-up (a negative tolerance; a string for a count) is a
+    SolverOptionError naming the options and OSQP's own first words, without pybind's argument dump."""
+    from mpc_depth.errors import SolverOptionError
+
+    with pytest.raises(SolverOptionError) as err:
+        make_backend("osqp", options).setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
+    text = str(err.value)
+    assert "osqp refused its options" in text and detail in text and "Invoked with" not in text
+
+
+def test_osqp_as_configured_is_polished_to_the_active_set(paper_model):
+    """OSQP at eps 1e-12 with solution polishing (its defaults here) lands on DAQP's answer to 1e-10 N on
+    the paper's QPs, bounds active or not (seen: 3e-12; unpolished ADMM stops about 3e-9 away)."""
+    from mpc_depth.prediction import prediction_matrices
+    from mpc_depth.qp import build_qp
+
+    pred = prediction_matrices(paper_model, 80, 8)
+    rng = np.random.default_rng(0)
+    for beta in (0.0, 1e-4):
+        qp = build_qp(pred, 0.01, beta, 16.0)
+        osqp, daqp = make_backend("osqp"), make_backend("daqp")
+        osqp.setup(qp)
+        daqp.setup(qp)
+        for _ in range(20):
+            u_prev = rng.uniform(-14, 14)
+            q = qp.linear_term(rng.normal(0, 0.02, 2), rng.normal(0.5, 0.5), 1.0, u_prev)
+            lower, upper = qp.bounds(u_prev)
+            np.testing.assert_allclose(osqp.solve(q, lower, upper).x, daqp.solve(q, lower, upper).x, rtol=0, atol=1e-10)

@@ -253,8 +253,9 @@ MUTANTS: list[Mutant] = [
     m("pareto", "xs = (x - x.min()) / (np.ptp(x) or 1.0)", "xs = x / (np.ptp(x) or 1.0)", "energy axis not shifted to 0"),
     m("pareto", "ys = (y - y.min()) / (np.ptp(y) or 1.0)", "ys = (y - y.min()) / (np.ptp(x) or 1.0)",
       "error axis scaled by the energy span"),
-    m("pareto", "return int(np.argmin(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))",
-      "return int(np.argmax(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))", "two-point knee at the far end"),
+    m("pareto", "return int(np.lexsort((y, x))[0])", "return int(np.lexsort((y, x))[-1])", "two-point knee at the far end"),
+    m("pareto", "return int(np.lexsort((y, x))[0])", "return int(np.lexsort((x, y))[0])",
+      "two-point knee of least error"),
     m("pareto", 'rows = [{**s, "knee": i == k}', 'rows = [{**s, "knee": i != k}', "knee flag inverted"),
     m("pareto", "key=lambda s: (_num(s[f\"{x_metric}_mean\"]), _num(s[f\"{y_metric}_mean\"])))",
       "key=lambda s: (_num(s[f\"{y_metric}_mean\"]), _num(s[f\"{x_metric}_mean\"])))", "front sorted by error"),
@@ -408,8 +409,6 @@ AUTO_EQUIVALENT_RULES = [
      "only the repr of the QP changes"),
     ("def __init__(self, model: DiscreteModel, *, alpha: float", "* -> /",
      "the parameters after the marker stay keywords-allowed; every caller passes them by keyword"),
-    ("return int(np.argmin(x / (np.ptp(x) or 1.0) + y / (np.ptp(y) or 1.0)))", "1.0 -> 2.0",
-     "the fallback divisor is used only when the span is 0, where that coordinate is the same for both points"),
     ("norm = np.hypot(*d) or 1.0", "1.0 -> 2.0", "used only when the front's ends coincide, where every distance is 0"),
     ("dist = np.abs(d[0] * (ys - a[1]) - d[1] * (xs - a[0])) / norm", "/ -> *",
      "a common positive factor does not move the farthest point"),
@@ -442,6 +441,77 @@ AUTO_EQUIVALENT_RULES = [
      "the QP's equality compares its arrays, which is ambiguous with or without the factor"),
     ('1: "optimal",', "1 -> 2", "exit flag 1 is named before the table is read; the duplicate key 2 keeps "
                                "the later 'soft_optimal'"),
+    ("I_d.T @ np.ones(I_d.shape[0]))", "0 -> 1", "I_Δ is square"),
+    ("m = SuSu.shape[0]", "0 -> 1", "S_uᵀS_u is square"),
+    ("if np.max(np.abs(h_next - h)) <= tol * max(1.0, np.max(np.abs(h_next))):", "max -> min #2",
+     "a tighter stopping test (tol · min(1, |X|)) stops the quadratically converging doubling an iterate "
+     "later, where successive iterates agree to rounding"),
+    ("norm = np.hypot(*d) or 1.0", "or -> and", "a chord of positive length gets norm 1, a common positive "
+                                                "factor that does not move the farthest point; a chord of length "
+                                                "0 gives NaN distances, whose argmax is 0 as the zero distances' is"),
+    ("def trajectory_metrics(traj, *, error_window", "* -> /",
+     "the parameters after the marker stay keywords-allowed; every caller passes them by keyword"),
+    ("endurance = np.where(mean_w > 0, float(battery_wh) / np.where(mean_w > 0, mean_w, 1.0),", "> -> >= #2",
+     "the inner guard only spares the division by 0 (ignored under np.errstate); the outer np.where picks inf "
+     "for mean_w = 0 either way"),
+    ('if value is None or value == "":', "or -> and", "None and \"\" then reach float(), whose TypeError and "
+                                                     "ValueError give NaN, as the early return does"),
+    ("if d[i] >= room - u_prev or d[i] <= -room - u_prev:", "<= -> <",
+     "differs only for a plan at exactly 1e-7 N inside the lower limit"),
+    ("if d[i] >= room - u_prev or d[i] <= -room - u_prev:", ">= -> >",
+     "differs only for a plan at exactly 1e-7 N inside the upper limit"),
+    ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "min -> max", "the distance from the chord is translation invariant"),
+    ("ys = (y - y.min()) / (np.ptp(y) or 1.0)", "min -> max", "the distance from the chord is translation invariant"),
+    ("STATE_TRUE, STATE_MODEL, STATE_MEASURED, STATE_KALMAN = 0, 1, 2, 3", "3 -> 4",
+     "kalman is state_increment's fall-through (any code but the other three's), and the codes are only "
+     "compared with each other"),
+    ("return [z0, v0, z0, v0, z0, v0, 0.0 * z0, v0, 0.0 * z0]", "0.0 -> 1.0 #1",
+     "y(k−1) of `measured` is written at k = 0 before it is first read"),
+    ("inside = (t >= t_step - 1e-9) & (np.abs(z - after) <= tol)", ">= -> >",
+     "differs only for a sample at exactly t_step − 1e-9"),
+    ("endurance = np.where(mean_w > 0, float(battery_wh) / np.where(mean_w > 0, mean_w, 1.0),", "1.0 -> 2.0",
+     "the inner fallback divisor is used only where mean_w <= 0, where the outer np.where picks inf or NaN"),
+    ("mean_w = total_j / duration if duration > 0 else np.full(np.shape(total_j), math.nan)", "> -> >=",
+     "at duration 0 the division gives NaN (0 J over 0 s, warnings ignored under np.errstate), as the "
+     "else branch does"),
+    ("QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1", "1 -> 2",
+     "the box-QP step's exits are only compared with each other's names, and 0, 2, −1 or 0, 1, −2 stay "
+     "distinct"),
+    ("p = np.where(u < 0, p / reverse_efficiency_ratio, p)", "< -> <=", "at u = 0 the power is 0, divided or not"),
+    ("def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window", "* -> /",
+     "the parameters after the marker stay keywords-allowed; every caller passes them by keyword"),
+    ("n = F.shape[0]", "0 -> 1", "F (A or Aᵀ) is square"),
+    ("eps = 1e-9 * max(1.0, float(np.abs(t).max()) if t.size else 1.0)", "1.0 -> 2.0 #1",
+     "eps only has to absorb the rounding of k·Tc (about 1e-14 s here), far below 1e-9 and 2e-9 alike"),
+    ("ys = (y - y.min()) / (np.ptp(y) or 1.0)", "or -> and", "a positive span gives the scale 1 (the knee does not "
+     "depend on an axis's scale); a zero span on a front of three or more points means identical points, "
+     "whose distances (0, or NaN) give argmax 0 alike"),
+    ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "or -> and", "as for the error axis: a scale, or identical points"),
+    ("at_upper = Ax >= upper - tol", ">= -> >", "differs only for a solution at exactly upper − tol"),
+    ('return QpsolversBackend(name.split(":", 1)[1], options)', "1 -> 2 #1",
+     "one split or two differ only for a name with a second colon, which no qpsolvers solver has"),
+    ("QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1", "0 -> 1",
+     "an interior exit leaves the unconstrained plan d* in x, so taking it for a solved one applies "
+     "u(k−1) + d*[0], the closed-form move the input already holds (tests/test_batch.py too cannot tell)"),
+    ("S[3] = P[2] * S[2] + P[3] * S[3] + P[5] *", "2 -> 3 #2",
+     "P[2] is a10 of the design model, 0 for every heave model (depth does not drive velocity): 0·x̂0 = 0·x̂1"),
+    ("mean = np.where(count > 0, mean, math.nan)", "> -> >=", "a cell with no ok seed already has the mean 0/0 = NaN "
+                                                             "(warnings ignored under np.errstate)"),
+    ("if np.max(np.abs(h_next - h)) <= tol * max(1.0, np.max(np.abs(h_next))):", "1.0 -> 2.0",
+     "a stopping test a factor looser on small iterates: the quadratically converging doubling stops at the "
+     "same iterate, or one earlier that already agrees to about 1e-13"),
+    ("eps = 1e-9 * max(1.0, float(np.abs(t).max()) if t.size else 1.0)", "1.0 -> 2.0 #2",
+     "the fallback is used only without samples, where no window holds any"),
+    ("generate_state(1, np.uint64)[0] >> np.uint64(1))", "1 -> 2 #1",
+     "the first word of SeedSequence.generate_state(n) does not depend on n"),
+    ("N_STATE = 9", "9 -> 10", "a tenth slot in the increment's state that nothing reads or writes"),
+    ("wrong_sign = np.where(at_upper, np.minimum(lam, 0.0), 0.0) + np.where(at_lower & ~at_upper,", "+ -> - #1",
+     "the two terms are non-zero on disjoint entries (upper, or lower and not upper), and only |·| is read"),
+    ('"warm_starting": True,', "True -> False", "warm starting changes where OSQP starts, not the optimum it "
+                                                "reaches at eps 1e-12 (the tests hold it to 1e-6 N)"),
+    ("problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
+     "- -> +", "the set-up solves this problem only to see whether the solver takes the options; its answer is "
+               "discarded, and every step hands over its own bounds"),
 ]
 
 
@@ -462,15 +532,18 @@ TESTS = {
     "qp": ["tests/test_qp.py", "tests/test_controller.py", "tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_simulate.py", *STABILITY],
     "solvers": ["tests/test_solvers.py", "tests/test_qp.py", "tests/test_controller.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
     "controller": ["tests/test_controller.py", "tests/test_solvers.py", "tests/test_disturbance.py", "tests/test_estimator.py", "tests/test_simulate.py",
-                   *STABILITY],
+                   "tests/test_electrical.py", "tests/test_stability.py", "-k",
+                   "not test_cli_ and not test_import_does and not compare_solvers"],
     "plant": ["tests/test_model.py", "tests/test_disturbance.py", "tests/test_simulate.py"],
     "metrics": ["tests/test_metrics.py", "tests/test_energy.py", "tests/test_simulate.py"],
-    "energy": ["tests/test_energy.py", "tests/test_examples.py", "-k", "not validates"],
+    "energy": ["tests/test_energy.py", "tests/test_examples.py", "tests/test_electrical.py", "-k",
+               "not validates and not compare_solvers"],
     "estimator": ["tests/test_estimator.py"],
     "pareto": ["tests/test_pareto.py", "tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
     "sweep": ["tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
     "loopcore": ["tests/test_controller.py", "tests/test_model.py", "tests/test_solvers.py", "tests/test_disturbance.py",
-                 "tests/test_simulate.py", "tests/test_estimator.py", *STABILITY],
+                 "tests/test_simulate.py", "tests/test_estimator.py", "tests/test_faults.py::test_state_ok_bounds",
+                 "tests/test_batch.py", *STABILITY],
 }
 
 
