@@ -88,10 +88,15 @@ def check_scenario(scenario, label: str | None = None, runs: int = 1) -> None:
 BACKEND_FIELDS = {"solver", "solver_options", "prediction_horizon", "control_horizon", "state", "cost"}
 
 
+def _backend_neutral(field: str) -> bool:
+    return field.startswith("controller.") and field.count(".") == 1 and field[11:] not in BACKEND_FIELDS
+
+
 def check_sweep(sweep) -> None:
     """Every distinct back-end setting (solver, options, horizons) among the sweep's cells set up
     once, and the whole sweep's size estimated."""
     from .simulate import design_from_scenario
+    from .sweep.definition import alike_key
 
     first = sweep.cell_scenario(0)
     base = sweep._base_scenario or first
@@ -101,8 +106,7 @@ def check_sweep(sweep) -> None:
     for cell, values in enumerate(sweep.cells):
         # cells that differ only in controller numbers outside BACKEND_FIELDS set up the same
         # back-ends (make_sweep has validated every cell already): one of them is checked
-        group = tuple((f, repr(v)) for f, v in values.items()
-                      if not (f.startswith("controller.") and f.count(".") == 1 and f[11:] not in BACKEND_FIELDS))
+        group = alike_key(values, _backend_neutral)
         if group in groups:
             continue
         groups.add(group)

@@ -294,3 +294,17 @@ def test_cells_that_differ_only_in_metric_settings_keep_their_own_metrics():
     for got, want in zip(rows, single):
         assert got["settling_time"] == pytest.approx(want["settling_time"], rel=1e-9)
         assert got["energy"] == pytest.approx(want["energy"], rel=1e-9)
+
+
+def test_a_grid_over_list_valued_fields_runs_on_the_batch_path():
+    """Grid values that are lists (reference levels) do not hash: a chunk still groups its cells
+    for the batch-path question, and each row is its own reference's."""
+    from mpc_depth.sweep import run_chunk, run_task
+
+    levels = [[[0.0, 0.0], [10.0, 1.0]], [[0.0, 0.0], [10.0, 2.0]]]
+    sw = make_sweep(PAPER / "step.yaml", {"reference.levels": levels}, seeds=1)
+    rows, reasons = run_chunk(sw, [(0, 0), (1, 0)])
+    assert not reasons and [r["path"] for r in rows] == ["batch", "batch"]
+    for cell, got in enumerate(rows):
+        assert got["energy"] == pytest.approx(run_task(sw, cell, 0)["energy"], rel=1e-9)
+    assert rows[1]["energy"] > rows[0]["energy"]  # the 2 m step needs more thrust than the 1 m one

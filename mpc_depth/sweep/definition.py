@@ -7,7 +7,7 @@ import hashlib
 import itertools
 import json
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +30,12 @@ def noise_seed(root_seed: int, seed_index: int, cell: int | None = None) -> int:
     given), as a 63-bit integer a scenario's `seed:` accepts."""
     key = (seed_index,) if cell is None else (cell, seed_index)
     return int(np.random.SeedSequence(root_seed, spawn_key=key).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def alike_key(values: dict[str, Any], neutral: Callable[[str], bool]) -> tuple:
+    """A key equal for cells whose grid values differ only in `neutral` fields: the other fields
+    and their values' repr (grid values may be lists or mappings, which do not hash)."""
+    return tuple((f, repr(v)) for f, v in values.items() if not neutral(f))
 
 
 def controller_cell(base, values: dict[str, Any], cache: dict):

@@ -157,11 +157,12 @@ def run_chunk(sweep: Sweep, tasks: list[tuple[int, int]]) -> tuple[list[dict], d
     """Rows of several tasks, and why tasks took the one-run path ({reason: count}): the tasks the
     batch path implements run there together (unless `sweep.fast` is off), the rest one at a time."""
     from ..batch import NEUTRAL_FIELDS
+    from .definition import alike_key
 
     batch, single, reasons = [], [], {}
     known: dict[tuple, str | None] = {}  # cells equal but in neutral fields have one reason
     for task in tasks:
-        key = tuple((f, v) for f, v in sweep.cells[task[0]].items() if f not in NEUTRAL_FIELDS)
+        key = alike_key(sweep.cells[task[0]], NEUTRAL_FIELDS.__contains__)
         if key not in known:
             known[key] = batch_reason(sweep, task[0])
         reason = known[key]
