@@ -30,7 +30,7 @@ def summarize(rows: Sequence[dict], cells: Sequence[dict], metrics: Sequence[str
     runs_ok = np.bincount(index, weights=ok, minlength=len(present)).astype(int)
     out = [{"cell": int(c), **cells[int(c)], "runs": int(n), "runs_ok": int(k)} for c, n, k in zip(present, runs, runs_ok)]
     for m in metrics:
-        values = np.array([_num(r[m]) for r in rows], dtype=float)
+        values = np.array([_num(r.get(m)) for r in rows], dtype=float)  # a failed run's row may lack them
         use = ok & np.isfinite(values)
         count = np.bincount(index, weights=use, minlength=len(present))
         total = np.bincount(index, weights=np.where(use, values, 0.0), minlength=len(present))
@@ -94,8 +94,8 @@ def pareto_rows(summary: Sequence[dict], x_metric: str, y_metric: str) -> tuple[
     """The cells on the front of mean x against mean y (sorted by x), and the knee among them."""
     x = np.array([_num(s[f"{x_metric}_mean"]) for s in summary])
     y = np.array([_num(s[f"{y_metric}_mean"]) for s in summary])
-    mask = non_dominated(x, y)
-    front = sorted((s for s, m in zip(summary, mask) if m), key=lambda s: (_num(s[f"{x_metric}_mean"]), _num(s[f"{y_metric}_mean"])))
-    k = knee_index(np.array([_num(s[f"{x_metric}_mean"]) for s in front]), np.array([_num(s[f"{y_metric}_mean"]) for s in front]))
-    rows = [{**s, "knee": i == k} for i, s in enumerate(front)]
+    on = np.flatnonzero(non_dominated(x, y))
+    on = on[np.lexsort((y[on], x[on]))]  # by x, then y (a stable sort: ties keep the summary's order)
+    k = knee_index(x[on], y[on])
+    rows = [{**summary[i], "knee": j == k} for j, i in enumerate(on.tolist())]
     return rows, (rows[k] if k is not None else None)

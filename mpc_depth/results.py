@@ -100,6 +100,19 @@ def csv_text(header: Sequence[str], rows: Iterable[Sequence], formatted: bool = 
     return buf.getvalue()
 
 
+def csv_lines(rows: Iterable[Sequence]) -> list[str]:
+    """Each row's `cells` as its own CSV line (newline included): lines to join into a file as
+    they are, or to extend (a Pareto row is its summary line and one more field)."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    ends = []
+    for row in rows:
+        writer.writerow(cells(row))
+        ends.append(buf.tell())
+    text = buf.getvalue()
+    return [text[a:b] for a, b in zip([0] + ends[:-1], ends)]
+
+
 def write_rows_csv(path: Path, rows: list[dict], timing: bool = False) -> None:
     """Rows of dicts with one header; timing columns blank unless `timing`."""
     if not rows:

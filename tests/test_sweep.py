@@ -293,6 +293,39 @@ def test_a_failing_cell_is_a_row_not_a_crash(tmp_path):
     assert result.summary[0]["runs_ok"] == 0 and np.isnan(result.summary[0]["energy_mean"])
 
 
+def test_the_summaries_from_the_chunks_equal_those_of_the_rows_read_back(tmp_path):
+    # a fresh sweep summarises each chunk's cells in its worker (sweep.tasks.digest) and does not
+    # read its rows back; finish_sweep on the same sweep.csv reads them back and summarises those:
+    # the files must be the same bytes, with failed, diverged and ok rows, two seeds, two workers
+    import math
+    import shutil
+
+    from mpc_depth.sweep import finish_sweep
+
+    sw = make_sweep(PAPER / "step.yaml", {"controller.solver_options.iter_limit": [1, 10000],
+                                           "plant.quadratic_damping": [-41.8985, -1e4]}, seeds=2,
+                    overrides=["controller.solver=daqp", "controller.on_failure=raise", "controller.u_max=1e5"])
+    fresh, again = tmp_path / "fresh", tmp_path / "again"
+    fresh.mkdir()
+    result = run_sweep(sw, fresh, workers=2)
+    assert result._rows is None  # summarised from the digests: nothing read back
+    shutil.copytree(fresh, again)
+    for name in ("sweep_summary.csv", "pareto.csv"):
+        (again / name).unlink()
+    reread = finish_sweep(sw, again)
+    assert reread._rows is not None
+    for name in ("sweep.csv", "sweep_summary.csv", "pareto.csv"):
+        assert (fresh / name).read_bytes() == (again / name).read_bytes(), name
+    assert set(result.statuses) == {"ok", "error", "diverged"}
+    assert (result.statuses, result.paths, result.n_rows, result.n_keys) == (
+        reread.statuses, reread.paths, reread.n_rows, reread.n_keys)
+    same = lambda a, b: a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))  # noqa: E731
+    for a, b in zip(result.summary, reread.summary, strict=True):
+        assert a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    assert [r["cell"] for r in result.front] == [r["cell"] for r in reread.front]
+    assert result.rows == reread.rows and len(result.rows) == 8
+
+
 def test_a_diverging_cell_is_flagged(tmp_path):
     # negative quadratic damping beyond what the thrust limit can hold: the plant runs away, and the
     # row says when the loop stopped

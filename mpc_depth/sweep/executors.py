@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 from ..errors import ScenarioError
 from .definition import Sweep
-from .tasks import batch_reason, chunk_output
+from .tasks import Digest, batch_reason, chunk_output
 
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
@@ -38,16 +38,19 @@ def _chunks(tasks: list[tuple[int, int]], size: int) -> list[list[tuple[int, int
     return [tasks[i:i + size] for i in range(0, len(tasks), size)]
 
 
-def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_chunk: Callable[[str, int, dict[str, int]], None], *,
+def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_chunk: Callable[[str, int, dict[str, int], Digest], None], *,
             workers: int = 1, scheduler: str | None = None, chunk_size: int | None = None, timing: bool = False) -> None:
     """Run `tasks` and hand each finished chunk (chunk_output: CSV text, row count, one-run
-    reasons) to `on_chunk`, in completion order."""
+    reasons, digest) to `on_chunk`, in completion order. Chunks hold whole cells (every seed of
+    a cell, when `tasks` has them together), so that their digests summarise whole cells."""
     if not tasks:
         return
     workers = useful_workers(sweep, len(tasks), workers)
     if chunk_size is None:  # a few chunks per worker; the batch path wants them large
         cap = 256 if sweep.fast else 16
         chunk_size = max(1, min(cap, len(tasks) // (4 * max(1, workers)) or 1))
+        seeds = len(sweep.seeds)
+        chunk_size = max(seeds, chunk_size // seeds * seeds)
     if scheduler is not None:
         _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size, timing)
     elif workers <= 1:

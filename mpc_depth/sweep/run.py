@@ -12,12 +12,11 @@ from ..errors import ScenarioError
 from .definition import SUMMARY_METRICS, Sweep
 from .executors import execute
 from .files import RowWriter, _row_lines, pending_tasks, read_rows
-from .tasks import ROW_STATUSES, row_columns
+from .tasks import ROW_STATUSES, Digest, row_columns
 from ..results import PARETO_CSV, SWEEP_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV
 
 @dataclass
 class SweepResult:
-    rows: list[dict]  # as read back from sweep.csv, sorted by (cell, seed_index)
     summary: list[dict]
     front: list[dict]
     knee: dict | None
@@ -25,6 +24,19 @@ class SweepResult:
     statuses: dict[str, int]
     paths: dict[str, int] = field(default_factory=dict)  # rows by the closed loop that ran them (`path`)
     single_reasons: dict[str, int] = field(default_factory=dict)  # why this call's one-run rows took that path
+    n_rows: int = 0  # rows in sweep.csv
+    n_keys: int = 0  # distinct (cell, seed_index) among them
+    _csv_path: Path | None = field(default=None, repr=False)
+    _columns: list[str] = field(default_factory=list, repr=False)
+    _rows: list[dict] | None = field(default=None, repr=False)
+
+    @property
+    def rows(self) -> list[dict]:
+        """The rows as read back from sweep.csv (text, as in the file), sorted by (cell, seed_index);
+        read when first asked for."""
+        if self._rows is None:
+            self._rows = read_rows(self._csv_path, self._columns) if self._csv_path is not None else []
+        return self._rows
 
 
 def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, resume: bool = False,
@@ -96,9 +108,11 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
         on_start(len(todo), len(done))
     writer = RowWriter(csv_path, columns, timing)
     reasons: dict[str, int] = {}
+    digests: list[Digest] = []
     try:
-        def record(text: str, n: int, single: dict[str, int]) -> None:
+        def record(text: str, n: int, single: dict[str, int], digest: Digest) -> None:
             writer.write_text(text)
+            digests.append(digest)
             for reason, count in single.items():
                 reasons[reason] = reasons.get(reason, 0) + count
             if on_progress is not None:
@@ -107,48 +121,93 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
         execute(sweep, todo, record, workers=workers, scheduler=scheduler, timing=timing)
     finally:
         writer.close()
-    result = finish_sweep(sweep, out_dir, ran=len(todo))
+    result = finish_sweep(sweep, out_dir, ran=len(todo), digests=None if done else digests)
     result.single_reasons = reasons
-    keys = {(int(r["cell"]), int(r["seed_index"])) for r in result.rows}
-    if len(result.rows) != sweep.n_runs or len(keys) != sweep.n_runs:
+    if result.n_rows != sweep.n_runs or result.n_keys != sweep.n_runs:
         from ..errors import IncompleteResultError
 
-        raise IncompleteResultError(f"{csv_path} holds {len(result.rows)} rows ({len(keys)} distinct) where the sweep has "
-                                    f"{sweep.n_runs} (cells × seeds); the summaries are of what is there. Complete it "
-                                    "with --resume")
+        raise IncompleteResultError(f"{csv_path} holds {result.n_rows} rows ({result.n_keys} distinct) where the sweep "
+                                    f"has {sweep.n_runs} (cells × seeds); the summaries are of what is there. Complete "
+                                    "it with --resume")
     return result
 
 
-def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0) -> SweepResult:
-    """Sort sweep.csv by (cell, seed) and write sweep_summary.csv, pareto.csv (and pareto.png)."""
+def _key(line: str) -> tuple[int, int]:
+    """(cell, seed_index) of a sweep.csv line: its first two fields, whole numbers never quoted."""
+    cell, seed_index, _ = line.split(",", 2)
+    return int(cell), int(seed_index)
+
+
+def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0, digests: list[Digest] | None = None) -> SweepResult:
+    """Sort sweep.csv by (cell, seed) and write sweep_summary.csv, pareto.csv (and pareto.png).
+
+    `digests` are the chunks' (tasks.digest) when this call wrote every row of sweep.csv: the
+    summaries then come from them, when they hold every cell once, and the rows are not read
+    back (SweepResult.rows reads them when asked); otherwise from the rows read back."""
     from ..pareto import pareto_rows, summarize
-    from ..results import atomic_write_text, cells, csv_text, write_rows_csv
+    from ..results import atomic_write_text, csv_lines, csv_text
 
     columns = row_columns(sweep)
     csv_path = Path(out_dir) / SWEEP_CSV
     lines = _row_lines(csv_path, columns)
-    parsed = [(r, line) for r, line in zip(csv.reader(lines), lines) if len(r) == len(columns)]
-    order = sorted(range(len(parsed)), key=lambda i: (int(parsed[i][0][0]), int(parsed[i][0][1])))
-    if order != list(range(len(parsed))) or len(parsed) != len(lines):  # rewritten only when needed
-        parsed = [parsed[i] for i in order]
-        atomic_write_text(csv_path, csv_text(columns, []) + "".join(line for _, line in parsed))
-    rows = [dict(zip(columns, r)) for r, _ in parsed]
-    summary = summarize(rows, sweep.cells, SUMMARY_METRICS)
+    summary = None
+    if digests is not None:
+        try:
+            keys = [_key(line) for line in lines]
+        except ValueError:  # not a line this call wrote: read back as a whole below
+            digests = None
+    if digests is not None:
+        order = sorted(range(len(lines)), key=keys.__getitem__)
+        if order != list(range(len(lines))):
+            lines = [lines[i] for i in order]
+            keys = [keys[i] for i in order]
+            atomic_write_text(csv_path, csv_text(columns, []) + "".join(lines))
+        parts = sorted(((s["cell"], s, line) for d in digests for s, line in zip(d.summary, d.lines)),
+                       key=lambda part: part[0])
+        if len(keys) == len(set(keys)) == sweep.n_runs and [c for c, _, _ in parts] == list(range(len(sweep.cells))):
+            summary = [s for _, s, _ in parts]
+            summary_lines = [line for _, _, line in parts]
+            statuses, paths = _counts([d.statuses for d in digests]), _counts([d.paths for d in digests])
+            rows = None
+            n_rows, n_keys = len(keys), len(set(keys))
+    if summary is None:
+        parsed = [(r, line) for r, line in zip(csv.reader(lines), lines) if len(r) == len(columns)]
+        order = sorted(range(len(parsed)), key=lambda i: (int(parsed[i][0][0]), int(parsed[i][0][1])))
+        if order != list(range(len(parsed))) or len(parsed) != len(lines):  # rewritten only when needed
+            parsed = [parsed[i] for i in order]
+            atomic_write_text(csv_path, csv_text(columns, []) + "".join(line for _, line in parsed))
+        rows = [dict(zip(columns, r)) for r, _ in parsed]
+        summary = summarize(rows, sweep.cells, SUMMARY_METRICS)
+        summary_lines = csv_lines(s.values() for s in summary)
+        statuses = _counts([{r["status"]: 1} for r in rows])
+        paths = _counts([{r["path"]: 1} for r in rows])
+        n_rows, n_keys = len(rows), len({(int(r["cell"]), int(r["seed_index"])) for r in rows})
     front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
-    if summary:  # (no timing columns here) a front row is its cell's summary row and `knee`: formatted once
-        header = list(summary[0])
-        lines = [cells(s[k] for k in header) for s in summary]
-        atomic_write_text(Path(out_dir) / SWEEP_SUMMARY_CSV, csv_text(header, lines, formatted=True))
-        line_of = {s["cell"]: line for s, line in zip(summary, lines)}
-        front_lines = [line_of[f["cell"]] + cells([f["knee"]]) for f in front]
-        atomic_write_text(Path(out_dir) / PARETO_CSV, csv_text(header + ["knee"], front_lines, formatted=True)
-                          if front else "")
-    else:
-        write_rows_csv(Path(out_dir) / SWEEP_SUMMARY_CSV, summary)
-        write_rows_csv(Path(out_dir) / PARETO_CSV, front)
-    statuses: dict[str, int] = {}
-    paths: dict[str, int] = {}
-    for r in rows:
-        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-        paths[r["path"]] = paths.get(r["path"], 0) + 1
-    return SweepResult(rows, summary, front, knee, ran, statuses, paths)
+    _write_summaries(Path(out_dir), summary, summary_lines, front)
+    return SweepResult(summary, front, knee, ran, statuses, paths, n_rows=n_rows, n_keys=n_keys,
+                       _csv_path=csv_path, _columns=columns, _rows=rows)
+
+
+def _counts(parts: list[dict[str, int]]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for part in parts:
+        for k, n in part.items():
+            out[k] = out.get(k, 0) + n
+    return out
+
+
+def _write_summaries(out_dir: Path, summary: list[dict], lines: list[str], front: list[dict]) -> None:
+    """sweep_summary.csv and pareto.csv from the summary rows' CSV lines: a front row is its cell's
+    summary line and `knee` (no timing columns here), so each line is formatted once."""
+    from ..results import atomic_write_text, csv_text, write_rows_csv
+
+    if not summary:
+        write_rows_csv(out_dir / SWEEP_SUMMARY_CSV, summary)
+        write_rows_csv(out_dir / PARETO_CSV, front)
+        return
+    header = list(summary[0])
+    atomic_write_text(out_dir / SWEEP_SUMMARY_CSV, csv_text(header, []) + "".join(lines))
+    line_of = {s["cell"]: line for s, line in zip(summary, lines)}
+    knee = {True: ",true\n", False: ",false\n"}
+    atomic_write_text(out_dir / PARETO_CSV, csv_text(header + ["knee"], []) + "".join(
+        line_of[f["cell"]][:-1] + knee[f["knee"]] for f in front) if front else "")

@@ -194,8 +194,39 @@ def format_rows(columns: list[str], rows: list[dict], timing: bool) -> str:
     return buf.getvalue()
 
 
-def chunk_output(sweep: Sweep, tasks: list[tuple[int, int]], timing: bool) -> tuple[str, int, dict[str, int]]:
-    """What a worker sends back for a chunk: its rows as CSV lines, their count, and the one-run
-    reasons (formatting in the worker keeps the main process's share of the work small)."""
+@dataclass(frozen=True)
+class Digest:
+    """What the main process needs of a chunk's rows to finish a sweep without reading them back:
+    the summary of each cell whose every seed is in the chunk (pareto.summarize of those rows, the
+    same numbers it gives on the rows read back from sweep.csv) with its formatted line, and the
+    rows' statuses and paths."""
+
+    summary: list[dict]
+    lines: list[str]  # each summary row as its sweep_summary.csv line (results.csv_lines)
+    statuses: dict[str, int]
+    paths: dict[str, int]
+
+
+def digest(sweep: Sweep, rows: list[dict]) -> Digest:
+    from ..pareto import summarize
+    from ..results import csv_lines
+    from .definition import SUMMARY_METRICS
+
+    count: dict[int, int] = {}
+    statuses: dict[str, int] = {}
+    paths: dict[str, int] = {}
+    for r in rows:
+        count[r["cell"]] = count.get(r["cell"], 0) + 1
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+        paths[r["path"]] = paths.get(r["path"], 0) + 1
+    whole = {c for c, n in count.items() if n == len(sweep.seeds)}
+    summary = summarize([r for r in rows if r["cell"] in whole], sweep.cells, SUMMARY_METRICS)
+    return Digest(summary, csv_lines(s.values() for s in summary), statuses, paths)
+
+
+def chunk_output(sweep: Sweep, tasks: list[tuple[int, int]], timing: bool) -> tuple[str, int, dict[str, int], Digest]:
+    """What a worker sends back for a chunk: its rows as CSV lines, their count, the one-run
+    reasons and the rows' digest (formatting and summarising in the worker keeps the main
+    process's share of the work small)."""
     rows, reasons = run_chunk(sweep, tasks)
-    return format_rows(row_columns(sweep), rows, timing), len(rows), reasons
+    return format_rows(row_columns(sweep), rows, timing), len(rows), reasons, digest(sweep, rows)
