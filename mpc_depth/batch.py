@@ -103,26 +103,56 @@ def _prediction(mass, d1, d2, ts, p, m):
     return model, prediction_matrices(model, p, m)
 
 
-@functools.lru_cache(maxsize=4096)
-def _controller_numbers(mass, d1, d2, ts, p, m, alpha, beta, u_max, exact):
-    from .qp import build_qp, plan_form
+# the controller numbers (gains, gain_R, model, plan form) by _numbers_key: the cells of a sweep
+# that share them find them here, and a chunk's new ones are worked out together (prepare_numbers)
+_NUMBERS: dict[tuple, tuple] = {}
+NUMBERS_KEPT = 16_384
 
-    model, pred = _prediction(mass, d1, d2, ts, p, m)
-    qp = build_qp(pred, alpha, beta, u_max)
-    g = qp.first_move_gain()
-    A, B = model.A.ravel(), model.B.ravel()
-    return ((float(g.x[0]), float(g.x[1]), float(g.y), float(g.u)), g.R.copy(),
-            tuple(float(a) for a in A) + (float(B[0]), float(B[1])), plan_form(qp) if exact else None)
+
+def _numbers_key(scenario, settings) -> tuple:
+    pl = scenario.plant
+    return (pl.mass, pl.linear_damping, pl.quadratic_damping, scenario.sample_time, settings.prediction_horizon,
+            settings.control_horizon, settings.alpha, settings.beta, settings.solver in EXACT_SOLVERS)
+
+
+def prepare_numbers(pairs) -> None:
+    """Work out the controller numbers of each (scenario, settings) not known yet: the QPs of one
+    prediction in one stacked solve (qp.first_move_gains, qp.plan_forms), whose numbers for a QP
+    do not depend on the others in its stack. make_case then finds them."""
+    from .qp import PlanForm, _products, first_move_gains, hessians, plan_forms
+
+    missing: dict[tuple, dict] = {}
+    for scenario, settings in pairs:
+        key = _numbers_key(scenario, settings)
+        if key not in _NUMBERS:
+            missing.setdefault(key[:6], {})[key] = None
+    if len(_NUMBERS) + sum(map(len, missing.values())) > NUMBERS_KEPT:
+        _NUMBERS.clear()
+    for prediction_key, keys in missing.items():
+        keys = list(keys)
+        model, pred = _prediction(*prediction_key)
+        _, _, Q_x, q_y, Q_r, _ = _products(pred)
+        H, q_u = hessians(pred, [k[6] for k in keys], [k[7] for k in keys])
+        x, y, u, R = first_move_gains(H, Q_x, q_y, q_u, Q_r)
+        exact = [i for i, k in enumerate(keys) if k[8]]
+        G, D, D_R = plan_forms(H[exact], Q_x, q_y, q_u[exact], Q_r) if exact else (None, None, None)
+        plans = dict(zip(exact, range(len(exact))))
+        A, B = model.A.ravel(), model.B.ravel()
+        numbers = tuple(float(a) for a in A) + (float(B[0]), float(B[1]))
+        for i, (key, (x0, x1), yi, ui) in enumerate(zip(keys, x.tolist(), y.tolist(), u.tolist())):
+            j = plans.get(i)
+            plan = None if j is None else PlanForm(G=G[j], D=D[j], D_R=D_R[j])
+            _NUMBERS[key] = ((x0, x1, yi, ui), R[i], numbers, plan)
 
 
 def make_case(scenario, settings, seed=None) -> Case:
     pl = scenario.plant
-    exact = settings.solver in EXACT_SOLVERS
-    gains, gain_R, model, plan = _controller_numbers(
-        pl.mass, pl.linear_damping, pl.quadratic_damping, scenario.sample_time, settings.prediction_horizon,
-        settings.control_horizon, settings.alpha, settings.beta, settings.u_max, exact)
+    key = _numbers_key(scenario, settings)
+    if key not in _NUMBERS:
+        prepare_numbers([(scenario, settings)])
+    gains, gain_R, model, plan = _NUMBERS[key]
     return Case(gains=gains, gain_R=gain_R, u_max=float(settings.u_max), u_trim=float(settings.u_trim),
-                preview=bool(settings.reference_preview), exact=exact, on_failure=settings.on_failure, plan=plan,
+                preview=bool(settings.reference_preview), exact=key[8], on_failure=settings.on_failure, plan=plan,
                 model=model, plant=(pl.mass / (1.0 - pl.uncertainty), pl.linear_damping, pl.quadratic_damping,
                                     scenario.sample_time, int(pl.substeps)),
                 inputs=loop_inputs(scenario, settings.state, settings.prediction_horizon, seed))

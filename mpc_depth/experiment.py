@@ -58,12 +58,14 @@ def metrics_key(scenario) -> tuple:
             scenario.power.model_dump_json())
 
 
-def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int, computed: dict[str, dict] | None = None) -> list[dict]:
+def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int, computed: dict[str, dict] | None = None,
+                settings: dict | None = None) -> list[dict]:
     """One row per variant with the columns of metrics.csv; reduction against the baseline.
 
     `computed` may hold a variant's `run_metrics` already (a sweep computes a batch's at once);
-    a variant with computed metrics needs only its `diverged_at` of the trajectory."""
-    settings = dict(scenario.variants())
+    a variant with computed metrics needs only its `diverged_at` of the trajectory. `settings`
+    are the variants' settings, when they are not the scenario's own (a sweep cell's)."""
+    settings = dict(scenario.variants()) if settings is None else settings
     baseline = scenario.baseline_name
     base_metrics = None
     rows = []

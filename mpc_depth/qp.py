@@ -121,13 +121,8 @@ class EnergyQP:
 
     def first_move_gain(self) -> FirstMoveGain:
         """The first row of −H⁻¹ applied to each part of q: the closed form as a handful of numbers."""
-        row = -_cho_solve(self._chol, np.eye(self.n_vars)[:, 0])  # −H⁻¹ e₁ (H symmetric)
-        return FirstMoveGain(
-            x=row @ self.Q_x,
-            y=float(row @ self.q_y),
-            u=float(row @ self.q_u),
-            R=row @ self.Q_r,
-        )
+        x, y, u, R = first_move_gains(self.H[None], self.Q_x, self.q_y, self.q_u[None], self.Q_r)
+        return FirstMoveGain(x=x[0], y=float(y[0]), u=float(u[0]), R=R[0])
 
     def kkt_residuals(self, dU: np.ndarray, q: np.ndarray, u_prev: float) -> dict[str, float]:
         """Stationarity, primal feasibility and complementarity of a candidate solution.
@@ -173,19 +168,56 @@ def _products(pred: Prediction) -> tuple:
     return cached
 
 
+def hessians(pred: Prediction, alpha, beta) -> tuple[np.ndarray, np.ndarray]:
+    """H of eq. 20 and q_u = 2β I_Δᵀ1 (eq. 21's part on u(k−1) − u_trim) for each (α, β): arrays of
+    one shape S give H of S + (m, m) and q_u of S + (m,) (scalars: one H and one q_u)."""
+    SuSu, IdId, _, _, _, Id_1 = _products(pred)
+    a = np.asarray(alpha, dtype=float)[..., None, None]
+    b = np.asarray(beta, dtype=float)[..., None, None]
+    H = 2.0 * (SuSu + a**2 * np.eye(SuSu.shape[0]) + b * IdId)
+    return 0.5 * (H + np.swapaxes(H, -1, -2)), 2.0 * b[..., 0] * Id_1
+
+
+def first_move_gains(H: np.ndarray, Q_x: np.ndarray, q_y: np.ndarray, q_u: np.ndarray, Q_r: np.ndarray) -> tuple:
+    """`EnergyQP.first_move_gain` of a stack of QPs on one prediction (H: N × m × m, q_u: N × m;
+    Q_x, q_y, Q_r shared): the first row of −H⁻¹ (H symmetric), applied to each part of q, as
+    arrays x (N × n), y (N), u (N), R (N × p). Each QP's numbers do not depend on its stack."""
+    e1 = np.zeros(H.shape[:-1] + (1,))
+    e1[..., 0, 0] = 1.0
+    row = -np.linalg.solve(H, e1)[..., 0]
+    # einsum, not BLAS: a product's sums then run in one order whatever the stack's size
+    return (np.einsum("ij,jk->ik", row, Q_x), np.einsum("ij,j->i", row, q_y), np.einsum("ij,ij->i", row, q_u),
+            np.einsum("ij,jk->ik", row, Q_r))
+
+
+def plan_forms(H: np.ndarray, Q_x: np.ndarray, q_y: np.ndarray, q_u: np.ndarray, Q_r: np.ndarray) -> tuple:
+    """`plan_form` of a stack of QPs on one prediction (as first_move_gains): G (N × m × m),
+    D (N × m × 4) and D_R (N × m × p)."""
+    N, m = q_u.shape
+    rhs = np.empty((N, m, 4 + Q_r.shape[1]))
+    rhs[:, :, :2] = Q_x
+    rhs[:, :, 2] = q_y
+    rhs[:, :, 3] = q_u
+    rhs[:, :, 4:] = Q_r
+    K = -np.linalg.solve(H, rhs)  # ΔU* = −H⁻¹q by the pieces of q
+    L_inv = _difference_matrix(m)  # I_Δ⁻¹ (I_Δ is the lower triangle of ones)
+    G = np.einsum("ji,njk,kl->nil", L_inv, H, L_inv)
+    D = np.cumsum(K, axis=1)  # accumulated by I_Δ
+    return (0.5 * (G + np.swapaxes(G, -1, -2)), np.ascontiguousarray(D[:, :, :4]),
+            np.ascontiguousarray(D[:, :, 4:]))
+
+
 def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: float = 0.0) -> EnergyQP:
     """Assemble H and the pieces of q once (eqs. 20-21); `u_trim` as in the module docstring."""
-    SuSu, IdId, Q_x, q_y, Q_r, Id_1 = _products(pred)
-    m = SuSu.shape[0]
-    H = 2.0 * (SuSu + alpha**2 * np.eye(m) + beta * IdId)
-    H = 0.5 * (H + H.T)
+    _, _, Q_x, q_y, Q_r, _ = _products(pred)
+    H, q_u = hessians(pred, alpha, beta)
     return EnergyQP(
         H=H,
         A=pred.I_delta.copy(),
         Q_x=Q_x,
         q_y=q_y,
         Q_r=Q_r,
-        q_u=2.0 * beta * Id_1,
+        q_u=q_u,
         u_max=float(u_max),
         alpha=float(alpha),
         beta=float(beta),
@@ -220,8 +252,5 @@ def _difference_matrix(m: int) -> np.ndarray:
 
 def plan_form(qp: EnergyQP) -> PlanForm:
     """`PlanForm` of a built QP: ΔU* = −H⁻¹q split by the pieces of q, accumulated by I_Δ."""
-    K = -_cho_solve(qp._chol, np.column_stack([qp.Q_x, qp.q_y, qp.q_u]))
-    K_R = -_cho_solve(qp._chol, np.ascontiguousarray(qp.Q_r))
-    L_inv = _difference_matrix(qp.n_vars)  # I_Δ⁻¹ (qp.A is I_Δ, the lower triangle of ones)
-    G = L_inv.T @ qp.H @ L_inv
-    return PlanForm(G=0.5 * (G + G.T), D=np.cumsum(K, axis=0), D_R=np.cumsum(K_R, axis=0))
+    G, D, D_R = plan_forms(qp.H[None], qp.Q_x, qp.q_y, qp.q_u[None], qp.Q_r)
+    return PlanForm(G=G[0], D=D[0], D_R=D_R[0])

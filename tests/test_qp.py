@@ -324,3 +324,25 @@ def test_a_qp_built_without_a_trim_pulls_towards_zero_thrust():
                   u_max=10.0, alpha=0.0, beta=0.0, _chol=_cho_factor(H))
     np.testing.assert_array_equal(qp.linear_term(np.zeros(2), 0.5, 0.5, 3.0), [3.0, 6.0])
     np.testing.assert_array_equal(qp.linear_term_held(0.0, 0.0, 0.5, 0.5, 3.0), [3.0, 6.0])
+
+
+def test_stacked_gains_and_plans_do_not_depend_on_their_stack(pred, rng):
+    """qp.first_move_gains and qp.plan_forms (the batch path works out a chunk's QPs in one stack)
+    give each QP bit for bit what it gets alone, in any order: a sweep's rows must not depend on
+    which cells shared a chunk. Alone, they are the built QP's own first_move_gain and plan_form."""
+    from mpc_depth.qp import _products, first_move_gains, hessians, plan_form, plan_forms
+
+    _, _, Q_x, q_y, Q_r, _ = _products(pred)
+    alpha = np.concatenate([[0.01, 0.0], rng.uniform(0, 0.5, 5)])
+    beta = np.concatenate([[1e-4, 0.0], 10 ** rng.uniform(-6, -1, 5)])
+    H, q_u = hessians(pred, alpha, beta)
+    stacked = first_move_gains(H, Q_x, q_y, q_u, Q_r) + plan_forms(H, Q_x, q_y, q_u, Q_r)
+    order = rng.permutation(len(alpha))
+    shuffled = first_move_gains(H[order], Q_x, q_y, q_u[order], Q_r) + plan_forms(H[order], Q_x, q_y, q_u[order], Q_r)
+    for i in range(len(alpha)):
+        qp = build_qp(pred, alpha[i], beta[i], 16.0)
+        g, plan = qp.first_move_gain(), plan_form(qp)
+        alone = (g.x[None], np.array([g.y]), np.array([g.u]), g.R[None], plan.G[None], plan.D[None], plan.D_R[None])
+        j = int(np.flatnonzero(order == i)[0])
+        for a, s, sh in zip(alone, stacked, shuffled):
+            assert np.array_equal(a[0], s[i]) and np.array_equal(a[0], sh[j])

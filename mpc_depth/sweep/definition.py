@@ -38,9 +38,10 @@ def alike_key(values: dict[str, Any], neutral: Callable[[str], bool]) -> tuple:
     return tuple((f, repr(v)) for f, v in values.items() if not neutral(f))
 
 
-def controller_cell(base, values: dict[str, Any], cache: dict):
-    """The base scenario with controller fields set, validated as the whole scenario would be, or
-    None when a value is refused (the caller then validates the whole scenario for its message).
+def controller_variants(base, values: dict[str, Any], cache: dict):
+    """The base scenario's controller with controller fields set, and its variants' resolved
+    settings [(name, settings)], validated as the whole scenario would be; or None when a value is
+    refused (the caller then validates the whole scenario for its message).
 
     Only the controller and the variants merged into it depend on controller fields, so
     validating the new controller and each variant's merged settings is the scenario's whole
@@ -70,10 +71,23 @@ def controller_cell(base, values: dict[str, Any], cache: dict):
             variants.append((name, cache[key]))
     except ValidationError:
         return None
+    return controller, variants
+
+
+def controller_cell(base, values: dict[str, Any], cache: dict):
+    """The base scenario with controller fields set (controller_variants), as a scenario; None
+    when a value is refused."""
+    parts = controller_variants(base, values, cache)
+    if parts is None:
+        return None
+    controller, variants = parts
     scenario = base.model_copy(update={"controller": controller})
     scenario._variants = variants
     scenario._source, scenario._base_dir = base._source, base._base_dir
     return scenario
+
+
+CELL_SETTINGS_KEPT = 65_536  # cells whose variants' settings a Sweep keeps (a few kB each)
 
 
 @dataclass(frozen=True)
@@ -98,6 +112,7 @@ class Sweep:
     _sets: dict = field(default_factory=dict, compare=False, repr=False)
     _base_scenario: Any = field(default=None, compare=False, repr=False)
     _cell_cache: dict = field(default_factory=dict, compare=False, repr=False)
+    _settings: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __getstate__(self):  # ship the definition to workers, not the caches
         state = dict(self.__dict__)
@@ -105,6 +120,7 @@ class Sweep:
         state["_sets"] = {}
         state["_base_scenario"] = None
         state["_cell_cache"] = {}
+        state["_settings"] = {}
         return state
 
     def __setstate__(self, state):
@@ -132,21 +148,57 @@ class Sweep:
             cache[cell] = self._resolve(cell)
         return cache[cell]
 
-    def _resolve(self, cell: int):
+    def cell_settings(self, cell: int):
+        """(a scenario, {variant: settings}): the cell's validated variants' settings, and a
+        scenario with the cell's other sections. For a grid over controller fields alone, that
+        is the base scenario, whose sections every cell shares: only the settings are worked out
+        per cell, and kept (for CELL_SETTINGS_KEPT cells). Raises ScenarioError for a bad cell."""
+        if self._controller_fields is None:
+            scenario = self.cell_scenario(cell)
+            return scenario, dict(scenario.variants())
+        kept = self._settings
+        if cell not in kept:
+            parts = controller_variants(self._base(), dict(zip(self._controller_fields, self.cells[cell].values())),
+                                        self._cell_cache)
+            if parts is None:  # refused: the whole scenario validated, whose error names the file and field
+                scenario = self._validated(cell)
+                return scenario, dict(scenario.variants())
+            if len(kept) >= CELL_SETTINGS_KEPT:
+                kept.clear()
+            kept[cell] = dict(parts[1])
+        return self._base(), kept[cell]
+
+    @property
+    def _controller_fields(self) -> list[str] | None:
+        """The controller fields of a grid over controller fields alone (`controller.X`), else None."""
+        names = self.__dict__.get("_controller_names", False)
+        if names is False:
+            names = [f.split(".", 1)[1] for f in self.axes if f.startswith("controller.") and f.count(".") == 1]
+            names = names if len(names) == len(self.axes) else None
+            object.__setattr__(self, "_controller_names", names)
+        return names
+
+    def _base(self):
+        if self._base_scenario is None:
+            from ..scenario import scenario_from_dict
+
+            object.__setattr__(self, "_base_scenario", scenario_from_dict(self.base, str(self.base_path)))
+        return self._base_scenario
+
+    def _validated(self, cell: int):
+        """The cell's whole scenario validated (its error names the file and the field)."""
         from ..scenario import scenario_from_dict
 
+        return scenario_from_dict(self.base, str(self.base_path), list(self.cells[cell].items()))
+
+    def _resolve(self, cell: int):
         values = self.cells[cell]
-        if self._base_scenario is None:
-            base = scenario_from_dict(self.base, str(self.base_path))
-            object.__setattr__(self, "_base_scenario", base)
-        fields = [f.split(".", 1)[1] for f in values if f.startswith("controller.") and f.count(".") == 1]
-        if len(fields) == len(values):
-            quick = controller_cell(self._base_scenario, dict(zip(fields, values.values())), self._cell_cache)
+        if self._controller_fields is not None:
+            quick = controller_cell(self._base(), dict(zip(self._controller_fields, values.values())), self._cell_cache)
             if quick is not None:
                 return quick
-        # any other field, or a value the quick check refuses: the whole scenario validated, whose
-        # error names the file and the field
-        return scenario_from_dict(self.base, str(self.base_path), list(values.items()))
+        # any other field, or a value the quick check refuses: the whole scenario validated
+        return self._validated(cell)
 
     def set_options(self, cell: int) -> str:
         """The `--set` options that make `cell` from the base scenario file, shell-quoted:
@@ -304,7 +356,7 @@ def _check_cells(sweep: Sweep, label: str) -> None:
     problems = []
     for i, cell in enumerate(sweep.cells):
         try:
-            sweep.cell_scenario(i)
+            sweep.cell_settings(i)  # kept: the runs (and forked workers) use them
         except ScenarioError as exc:
             values = ", ".join(f"{k}={v!r}" for k, v in cell.items())
             problems.append(f"{label}: grid cell {i} ({values}):\n  " + str(exc).replace("\n", "\n  "))

@@ -73,17 +73,34 @@ def useful_workers(sweep: Sweep, n_tasks: int, workers: int) -> int:
     return max(1, min(workers, n_tasks // FAST_ROWS_PER_WORKER))
 
 
+# what forked workers find in their copy of the main process: each sweep being run, with its
+# tasks, by a key (the work items then carry only the key and a range of tasks, and the workers
+# start with the main process's validated base scenario and caches)
+_INHERITED: dict[int, tuple[Sweep, list[tuple[int, int]]]] = {}
+
+
+def _inherited_chunk(key: int, start: int, stop: int, timing: bool):
+    sweep, tasks = _INHERITED[key]
+    return chunk_output(sweep, tasks[start:stop], timing)
+
+
 def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> None:
     import concurrent.futures as cf
     import multiprocessing as mp
 
     saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARS}
     _pin_blas_threads()  # inherited by the spawned workers: one BLAS thread each
+    key = id(sweep)
     try:
         ctx = mp.get_context(START_METHOD)
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
                                     initargs=(os.getpid(),)) as pool:
-            futures = [pool.submit(chunk_output, sweep, chunk, timing) for chunk in _chunks(tasks, chunk_size)]
+            if START_METHOD == "fork":  # set before the first submit, which forks the workers
+                _INHERITED[key] = (sweep, tasks)
+                futures = [pool.submit(_inherited_chunk, key, i, i + chunk_size, timing)
+                           for i in range(0, len(tasks), chunk_size)]
+            else:
+                futures = [pool.submit(chunk_output, sweep, chunk, timing) for chunk in _chunks(tasks, chunk_size)]
             try:
                 for fut in cf.as_completed(futures):
                     on_chunk(*fut.result())
@@ -97,6 +114,7 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> N
                     f.cancel()
                 raise
     finally:
+        _INHERITED.pop(key, None)
         for v, old in saved.items():
             if old is None:
                 os.environ.pop(v, None)

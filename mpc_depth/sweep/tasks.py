@@ -36,10 +36,10 @@ def _row(sweep: Sweep, cell: int, seed_index: int, path: str) -> dict[str, Any]:
             "variant": sweep.variant, "set": sweep.set_options(cell), "path": path, "sweep_id": sweep.fingerprint()}
 
 
-def _fill_row(row: dict, sweep: Sweep, scenario, trajectories, seed, computed=None) -> dict:
+def _fill_row(row: dict, sweep: Sweep, scenario, trajectories, seed, computed=None, settings=None) -> dict:
     from ..experiment import metric_rows
 
-    metrics = {r["controller"]: r for r in metric_rows(scenario, trajectories, seed, computed)}[sweep.variant]
+    metrics = {r["controller"]: r for r in metric_rows(scenario, trajectories, seed, computed, settings)}[sweep.variant]
     row["status"] = _row_status(trajectories[sweep.variant], metrics)
     metrics.pop("controller")
     row.update(metrics)
@@ -69,8 +69,7 @@ def batch_reason(sweep: Sweep, cell: int) -> str | None:
 
     if not sweep.fast:
         return "--no-fast"
-    scenario = sweep.cell_scenario(cell)
-    settings = dict(scenario.variants())
+    scenario, settings = sweep.cell_settings(cell)
     for name in sweep.run_names:
         reason = unsupported_reason(scenario, settings[name])
         if reason:
@@ -91,7 +90,7 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
     cells that differ only in the swept variant's settings, on common noise) run once, and the
     metrics of runs with the same metric settings are computed on the batch's blocks of stacked
     runs as they come (batch.run_blocks), so that no trajectory outlives its block."""
-    from ..batch import diverged_at, failure_message, make_case, run_blocks
+    from ..batch import diverged_at, failure_message, make_case, prepare_numbers, run_blocks
     from ..experiment import metrics_key, stacked_metrics
     from ..simulate import reference_text
 
@@ -104,9 +103,10 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
     shared: dict[tuple, int] = {}
     measured: dict[tuple, tuple] = {}  # metrics_key by the sections it reads
     cases, owners, plans = [], [], []
-    for cell, seed_index in tasks:
-        scenario = sweep.cell_scenario(cell)
-        settings = dict(scenario.variants())
+    cells = [sweep.cell_settings(cell) for cell, _ in tasks]
+    prepare_numbers({(id(settings[name]), id(scenario)): (scenario, settings[name])
+                     for scenario, settings in cells for name in sweep.run_names}.values())
+    for (cell, seed_index), (scenario, settings) in zip(tasks, cells):
         seed = sweep.seed_for(cell, seed_index)
         sections = (id(scenario.plant), id(scenario.reference), id(scenario.noise), id(scenario.initial),
                     id(scenario.disturbance), id(scenario.metrics), id(scenario.power), scenario.duration,
@@ -126,7 +126,7 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
                 cases.append(case)
                 owners.append((scenario, settings[name].u_max))
             plan[name] = shared[same] = unique[key]
-        plans.append((cell, seed_index, scenario, seed, plan))
+        plans.append((cell, seed_index, scenario, seed, plan, settings))
     groups: dict[tuple, list[int]] = {}
     for i, (scenario, _) in enumerate(owners):
         groups.setdefault(metrics_key(scenario), []).append(i)
@@ -141,10 +141,10 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
             for i, ok, divk in zip(members, block["ok"], block["divk"]):
                 outcomes[i] = _Outcome(diverged_at(cases[i], divk), failure_message(cases[i], ok))
     rows = []
-    for cell, seed_index, scenario, seed, plan in plans:
+    for cell, seed_index, scenario, seed, plan, settings in plans:
         row = _row(sweep, cell, seed_index, "batch")
         runs = {name: outcomes[i] for name, i in plan.items()}
-        _fill_row(row, sweep, scenario, runs, seed, {name: computed[i] for name, i in plan.items()})
+        _fill_row(row, sweep, scenario, runs, seed, {name: computed[i] for name, i in plan.items()}, settings)
         failed = [outcomes[i].failure for i in plan.values() if outcomes[i].failure]
         if failed:
             row["status"] = "error"
