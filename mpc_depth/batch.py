@@ -351,7 +351,8 @@ def run_blocks(cases: list[Case], method: str = "auto"):
     their signals) with the signals stacked, one contiguous row per case: t, r, z, v, y, u,
     active, ok, iterations, solve_time (NaN: the batch is not timed) and divk (the sample a run
     diverged at, −1 for none). `method` is auto (numba if installed), numba or numpy. Each block's
-    arrays are its own, so a caller that reduces a block and lets it go holds little memory."""
+    arrays are its own, so a caller that reduces a block and lets it go holds little memory; r
+    and solve_time may be read-only views (one reference shared by the block, NaN)."""
     kernel = compiled_kernel() if method in ("auto", "numba") else None
     if method == "numba" and kernel is None:
         raise ImportError("the numba kernel needs numba: pip install 'mpc-depth[fast]'")
@@ -371,9 +372,13 @@ def run_blocks(cases: list[Case], method: str = "auto"):
             start += len(Z)
             n = Z.shape[1]
             first = cases[members[0]].inputs
-            yield members, {"t": first.t, "r": np.array([cases[i].inputs.reference[:n] for i in members]), "z": Z,
-                            "v": V, "y": Y, "u": U, "active": ACT, "ok": OK, "iterations": ITERS,
-                            "solve_time": np.full(Z.shape, np.nan), "divk": DIVK}
+            refs = [cases[i].inputs.reference for i in members]
+            if all(ref is refs[0] for ref in refs):  # one reference (the cells of a sweep share it): not copied
+                r = np.broadcast_to(refs[0][:n], Z.shape)
+            else:
+                r = np.array([ref[:n] for ref in refs])
+            yield members, {"t": first.t, "r": r, "z": Z, "v": V, "y": Y, "u": U, "active": ACT, "ok": OK,
+                            "iterations": ITERS, "solve_time": np.broadcast_to(np.nan, Z.shape), "divk": DIVK}
 
 
 def run_cases(cases: list[Case], names: list[str] | None = None, method: str = "auto",

@@ -42,8 +42,10 @@ def thruster_power(u: np.ndarray, density: float, disc_area: float, efficiency: 
     """Electrical power (W) of the thrusters for each thrust in `u` (N); a negative thrust draws
     1/reverse_efficiency_ratio times the power of the same forward thrust."""
     u = np.asarray(u, dtype=float)
-    a = np.abs(u)
-    p = thrust_power_coefficient(density, disc_area, efficiency, count) * a * np.sqrt(a)
+    p = np.abs(u)
+    root = np.sqrt(p)
+    p *= thrust_power_coefficient(density, disc_area, efficiency, count)  # k·|u|·sqrt|u|, in place: a
+    p *= root  # sweep takes it of thousands of runs
     if reverse_efficiency_ratio != 1.0:
         p = np.where(u < 0, p / reverse_efficiency_ratio, p)
     return p

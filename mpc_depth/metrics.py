@@ -58,9 +58,14 @@ def abs_error_stats(error: np.ndarray, mask: np.ndarray):
 
 
 def _abs_stats(a: np.ndarray, mask: np.ndarray):
-    # C order: a boolean index on the last axis of a stack gives a strided result, whose row sums
-    # numpy would add in another order than one run's: a row's metrics must not depend on its stack
-    e = a if mask.all() and a.flags.c_contiguous else np.ascontiguousarray(a[..., mask])
+    # a row's metrics must not depend on its stack: numpy sums each row of a C-ordered stack, or of
+    # a slice of its last axis, as it sums one run (tested); a mask that is not one slice (several
+    # windows) is copied out in C order
+    on = np.flatnonzero(mask)
+    if on.size and on[-1] - on[0] + 1 == on.size and a.flags.c_contiguous:
+        e = a[..., on[0]:on[-1] + 1]  # one window: a view, no copy
+    else:
+        e = np.ascontiguousarray(a[..., mask])
     if e.shape[-1] == 0:
         nan = np.full(e.shape[:-1], math.nan)
         return _scalar(nan), _scalar(nan.copy())
@@ -90,14 +95,15 @@ def saturated_fraction(u: np.ndarray, u_max, rtol: float = 1e-6):
     if u.shape[-1] == 0:
         return _scalar(np.full(u.shape[:-1], math.nan))
     limit = np.asarray(u_max, dtype=float)[..., None] * (1.0 - rtol)
-    return _scalar(np.mean(np.abs(u) >= limit, axis=-1))
+    return _scalar(np.count_nonzero(np.abs(u) >= limit, axis=-1) / u.shape[-1])  # the mean, exactly
 
 
 def _solve_time_stats(solve_time: np.ndarray) -> tuple:
-    st_us = np.asarray(solve_time, dtype=float) * 1e6
-    if st_us.shape[-1] == 0 or np.isnan(st_us[..., 0]).all():  # not timed (the batch path)
-        nan = _scalar(np.full(st_us.shape[:-1], math.nan))
+    solve_time = np.asarray(solve_time, dtype=float)
+    if solve_time.shape[-1] == 0 or np.isnan(solve_time[..., 0]).all():  # not timed (the batch path)
+        nan = _scalar(np.full(solve_time.shape[:-1], math.nan))
         return nan, nan, nan
+    st_us = solve_time * 1e6
     import warnings
 
     with warnings.catch_warnings():  # a diverged run has NaN times after it stopped
@@ -106,13 +112,18 @@ def _solve_time_stats(solve_time: np.ndarray) -> tuple:
                 _scalar(np.nanmax(st_us, axis=-1)))
 
 
+def _abs_difference(a, b) -> np.ndarray:
+    out = np.subtract(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    return np.abs(out, out=out)
+
+
 def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window: tuple[float, float],
                   steady_windows: Sequence[tuple[float, float]], step: tuple[float, float, float] | None,
                   band: float, u_max) -> dict:
     """The metric columns (no reduction: that needs the baseline) of one run, or of a stack of runs
     of one length (arrays runs × samples, one u_max per run): floats, or one array entry per run."""
-    abs_meas = np.abs(np.asarray(r - y, dtype=float))  # each |error| once, for every window
-    abs_true = np.abs(np.asarray(r - z, dtype=float))
+    abs_meas = _abs_difference(r, y)  # each |error| once, for every window
+    abs_true = _abs_difference(r, z)
     win = window_mask(t, [error_window])
     mean_m, max_m = _abs_stats(abs_meas, win)
     mean_t, max_t = _abs_stats(abs_true, win)
@@ -136,7 +147,7 @@ def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window: tuple[
         "settling_time": settling_time(t, z, step, band),
         "saturated_fraction": saturated_fraction(u, u_max),
         "solver_failures": _scalar(np.count_nonzero(~np.asarray(ok, dtype=bool), axis=-1)) if n else 0,
-        "active_fraction": _scalar(np.mean(active, axis=-1)) if n else math.nan,
+        "active_fraction": _scalar(np.count_nonzero(active, axis=-1) / n) if n else math.nan,  # the mean, exactly
         "solve_time_median_us": median,
         "solve_time_p95_us": p95,
         "solve_time_max_us": worst,
