@@ -193,6 +193,35 @@ def test_a_stack_of_runs_has_each_runs_own_metrics(rng, steady):
             assert both[key][i] == pytest.approx(value, rel=1e-12, nan_ok=True), key
 
 
+@pytest.mark.parametrize("steady", [[], [(20.0, 200.0)], [(20.0, 200.0), (220.0, 390.0)]])
+def test_a_long_stack_gives_each_run_the_bits_it_gets_alone(rng, steady):
+    """As above on the batch path's shapes: 2400 samples (numpy sums in blocks, so the order of the
+    sums matters), an error window that is a slice of the run, one steady window (a slice) or two (a
+    mask), the block's one reference as a read-only broadcast and untimed NaN solve times. Each
+    run's metrics are bit for bit those it gets in a block of its own, so a sweep row does not depend
+    on its block. (One run as a 1-D array sums Σu² with BLAS, in another order: to 1e-15.)"""
+    from mpc_depth.metrics import stack_metrics
+
+    n, N = 2400, 5
+    t = np.arange(n) / 6.0
+    ref = 1.0 + np.sin(np.pi * t / 100.0)
+    z = ref + rng.normal(0.0, 0.05, (N, n))
+    y = z + rng.normal(0.0, 0.02, (N, n))
+    u = rng.normal(0.0, 8.0, (N, n))
+    active, ok = u > 10.0, rng.uniform(size=(N, n)) > 0.01
+    kw = dict(error_window=(100.0, 400.0), steady_windows=steady, step=(0.0, 0.0, 1.0), band=0.1)
+    both = stack_metrics(t, np.broadcast_to(ref, (N, n)), z, y, u, active, ok, np.broadcast_to(np.nan, (N, n)),
+                         u_max=np.full(N, 16.0), **kw)
+    for i in range(N):
+        one = slice(i, i + 1)
+        alone = stack_metrics(t, ref[None], z[one], y[one], u[one], active[one], ok[one], np.full((1, n), np.nan),
+                              u_max=np.array([16.0]), **kw)
+        single = stack_metrics(t, ref, z[i], y[i], u[i], active[i], ok[i], np.full(n, np.nan), u_max=16.0, **kw)
+        for key, value in alone.items():
+            assert both[key][i] == value[0] or (np.isnan(value[0]) and np.isnan(both[key][i])), key
+            assert both[key][i] == pytest.approx(single[key], rel=1e-14, nan_ok=True), key
+
+
 def test_metrics_of_a_run_without_samples_are_nan():
     """No samples: no errors, no fraction, no solve times (NaN), no energy and no failures (0)."""
     from mpc_depth.metrics import stack_metrics
