@@ -89,7 +89,7 @@ class EnergyQP:
 
     def linear_term_held(self, dx0: float, dx1: float, y: float, r: float, u_prev: float) -> np.ndarray:
         """`linear_term` for a held set-point r, as one matrix-vector product (the per-step path)."""
-        return self._M_held @ np.array((dx0, dx1, y - r, u_prev - self.u_trim))
+        return self._M_held.dot(np.array((dx0, dx1, y - r, u_prev - self.u_trim)))  # dot: the same gemv, less call overhead
 
     @property
     def _M_held(self) -> np.ndarray:
