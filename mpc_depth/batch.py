@@ -223,13 +223,14 @@ def _stack(cases: list[Case], plans: bool):
                 Z0=np.array([c.inputs.z0 for c in cases]), V0=np.array([c.inputs.v0 for c in cases]))
 
 
-def _compiled_batch(kernel, cases: list[Case]) -> list[tuple]:
+def _compiled_batch(kernel, cases: list[Case]):
     """The runs of one length, sub-step count and state kind through the compiled loop, BLOCK runs
-    per call: each call's arrays are small enough to stay in the cache, and the allocator reuses
-    them from one call to the next. Returns each block's outputs (a contiguous row per run)."""
+    per call: yields each block's outputs (a contiguous row per run) as it is computed, so that a
+    caller done with a block lets it go before the next is made, and the allocator hands the next
+    the same memory, still in the cache (holding every block's outputs at once cost about as much
+    as the loop itself, in fresh pages)."""
     n = len(cases[0].inputs.noise)
     entry = kernel[STATE_CODES[cases[0].inputs.state]]
-    blocks = []
     for s in range(0, len(cases), core.BLOCK):
         block = cases[s:s + core.BLOCK]
         N = len(block)
@@ -245,8 +246,7 @@ def _compiled_batch(kernel, cases: list[Case]) -> list[tuple]:
         entry(a["G4"], a["GR"], a["PRE"], a["UMAX"], a["UTRIM"], a["EXACT"], a["POLICY"], a["MM"], a["D"], a["DR"],
               a["GD"], a["PARAMS"], a["PLANT"], a["Z0"], a["V0"], REF, NOISE, *out,
               *core.scratch(N, a["GD"].shape[1], a["PARAMS"].shape[1]))
-        blocks.append(out)
-    return blocks
+        yield out
 
 
 # ---------------------------------------------------------------------------------------------
