@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 from ..errors import ScenarioError
 from .definition import Sweep
-from .tasks import Digest, batch_reason, chunk_output
+from .tasks import Digest, batch_reason, chunk_output, run_chunk
 
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
@@ -97,6 +97,10 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> N
                                     initargs=(os.getpid(),)) as pool:
             if START_METHOD == "fork":  # set before the first submit, which forks the workers
                 _INHERITED[key] = (sweep, tasks)
+                if batch_reason(sweep, tasks[0][0]) is None:
+                    # the first task's runs here, discarded: the workers inherit the compiled loop
+                    # loaded and warm (each would load it from numba's cache, about 0.3 s, at once)
+                    run_chunk(sweep, tasks[:1])
                 futures = [pool.submit(_inherited_chunk, key, i, i + chunk_size, timing)
                            for i in range(0, len(tasks), chunk_size)]
             else:
