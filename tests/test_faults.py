@@ -1,6 +1,7 @@
 """Faults reported as what they are: a diverging loop is a result with its time (exit 1), never
 a success, on every path and with every back-end, and no solver ever sees its NaN state."""
 
+import csv
 import shutil
 import subprocess
 import sys
@@ -314,6 +315,34 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     _, err = proc.communicate(timeout=TIMEOUT)
     assert proc.returncode == 130, err
     assert "interrupted after" in err and "--resume" in err
+
+
+@pytest.mark.slow  # a sweep of several seconds, interrupted: in make test-all and CI
+def test_ctrl_c_to_the_process_group_stops_every_process_at_once(tmp_path):
+    # a terminal's Ctrl-C reaches the main process and its workers together: the command ends with
+    # 130 within a couple of seconds (the chunks in flight are dropped, not run out: one-run chunks
+    # take seconds), keeps the finished rows, and leaves no worker behind
+    out = tmp_path / "s"
+    proc = subprocess.Popen([ENTRY, "sweep", str(PAPER / "step.yaml"), "--grid", "controller.beta=0:0.01:400",
+                             "--set", "controller.solver=daqp", "--no-fast", "--workers", "2", "--out", str(out),
+                             "--no-plot"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    kids = _workers_of(proc)
+    deadline = time.monotonic() + TIMEOUT
+    while time.monotonic() < deadline and len((out / "sweep.csv").read_text().splitlines()) < 2:
+        time.sleep(0.1)  # a chunk written
+    os.killpg(proc.pid, signal.SIGINT)
+    start = time.monotonic()
+    _, err = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 130, err
+    assert time.monotonic() - start < 2.0 * TIMEOUT_FACTOR  # about 0.1 s; running out the queued chunks takes 3 s
+    assert "interrupted after" in err and "--resume" in err and "Traceback" not in err
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(_alive(k) for k in kids):
+        time.sleep(0.1)
+    assert not any(_alive(k) for k in kids)
+    rows = list(csv.DictReader(open(out / "sweep.csv")))
+    assert rows and all(r["status"] == "ok" for r in rows)
 
 
 @pytest.mark.parametrize("bad, word", [("  solver: daqp\n  solver_options: {bogus_tol: 1}", "bogus_tol"),

@@ -20,10 +20,19 @@ def _pin_blas_threads() -> None:
 
 def _worker_init(parent: int) -> None:
     """A sweep worker: one BLAS thread, and it ends itself when the main process is gone (killed
-    with SIGKILL, say), so that no orphan keeps computing."""
+    with SIGKILL, say), so that no orphan keeps computing.
+
+    A forked worker would inherit the command's signal handlers, under which SIGTERM raises in
+    Python code: the pool, terminating its workers when one has died, sends SIGTERM, and a worker
+    in the middle of a chunk would report the exception and wait for the next chunk for ever. So
+    SIGTERM ends a worker. Ctrl-C (sent to the whole process group) stops a worker's chunk at once
+    (Python's KeyboardInterrupt); the main process stops taking rows, and the pool shuts down."""
+    import signal
     import threading
     import time
 
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     _pin_blas_threads()
 
     def watch() -> None:
@@ -113,9 +122,17 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> N
 
                 raise WorkerLostError("a sweep worker process died (killed, or out of memory); the rows it had "
                                       "finished are in sweep.csv") from None
-            except BaseException:
-                for f in futures:
-                    f.cancel()
+            except BaseException:  # Ctrl-C, a failed write: no more rows are taken
+                # the workers are stopped: the chunks already queued would otherwise run to their
+                # end (seconds each on a slow back-end) before the pool could shut down, and what
+                # they compute is not written; the pool then fails the futures left (cancelling
+                # them first would trip Python 3.11's pool, which sets an exception on each)
+                processes = list((getattr(pool, "_processes", None) or {}).values())
+                for process in processes:
+                    process.terminate()
+                if not processes:
+                    for f in futures:
+                        f.cancel()
                 raise
     finally:
         _INHERITED.pop(key, None)
