@@ -345,3 +345,21 @@ def test_pareto_on_electrical_energy(tmp_path):
     assert len(result.front) == 3
     with pytest.raises(ScenarioError, match="not a metric column"):
         make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0]}, pareto_x="joules")
+
+
+def test_a_grid_larger_than_the_kept_settings_gives_the_same_rows(tmp_path, monkeypatch):
+    # a controller grid keeps its cells' settings for CELL_SETTINGS_KEPT cells; past that they are
+    # worked out again when a run needs them: the rows must not change
+    from mpc_depth.sweep import definition
+
+    axes = {"controller.beta": [0.0, 1e-4, 1e-3, 3e-3, 1e-2], "controller.alpha": [0.01, 0.05]}
+    kept, small = tmp_path / "kept", tmp_path / "small"
+    kept.mkdir()
+    small.mkdir()
+    run_sweep(make_sweep(PAPER / "step.yaml", axes, seeds=1), kept, workers=1)
+    monkeypatch.setattr(definition, "CELL_SETTINGS_KEPT", 3)
+    sw = make_sweep(PAPER / "step.yaml", axes, seeds=1)
+    assert len(sw._settings) <= 3
+    run_sweep(sw, small, workers=1)
+    for name in ("sweep.csv", "sweep_summary.csv", "pareto.csv"):
+        assert (kept / name).read_bytes() == (small / name).read_bytes(), name

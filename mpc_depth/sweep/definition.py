@@ -87,7 +87,7 @@ def controller_cell(base, values: dict[str, Any], cache: dict):
     return scenario
 
 
-CELL_SETTINGS_KEPT = 65_536  # cells whose variants' settings a Sweep keeps (a few kB each)
+CELL_SETTINGS_KEPT = 32_768  # cells whose variants' settings a Sweep keeps (about 1.5 kB each)
 
 
 @dataclass(frozen=True)
