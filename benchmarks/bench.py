@@ -124,7 +124,7 @@ def _sweep_seconds(solver, n_cells, workers, fast=True):
             sw = replace(sw, fast=False)
         result = run_sweep(sw, Path(tmp), workers=workers)
         dt = time.perf_counter() - t0
-    assert len(result.rows) == n_cells and result.paths.get("batch" if fast else "single") == n_cells
+    assert result.n_rows == n_cells and result.paths.get("batch" if fast else "single") == n_cells
     return dt
 
 

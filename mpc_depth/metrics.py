@@ -28,7 +28,11 @@ def energy(u: np.ndarray):
     """Σ u_k² over the samples (the last axis), in N² (eq. 28): a float for one run, an array for a
     stack of runs."""
     u = np.asarray(u, dtype=float)
-    return float(u @ u) if u.ndim == 1 else np.einsum("ij,ij->i", u, u)
+    # numpy's pairwise sum of each row: the same bits for a run alone, as a 1-D array, or in a stack
+    # of any size (u @ u and einsum sum in other orders, and einsum's depends on the stack's size
+    # past 8,192 samples: a resumed sweep's rows would differ in the last bits)
+    total = (u * u).sum(axis=-1)
+    return float(total) if u.ndim == 1 else total
 
 
 def reduction_pct(baseline_energy: float, energy_value: float) -> float:

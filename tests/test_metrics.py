@@ -194,15 +194,17 @@ def test_a_stack_of_runs_has_each_runs_own_metrics(rng, steady):
 
 
 @pytest.mark.parametrize("steady", [[], [(20.0, 200.0)], [(20.0, 200.0), (220.0, 390.0)]])
-def test_a_long_stack_gives_each_run_the_bits_it_gets_alone(rng, steady):
-    """As above on the batch path's shapes: 2400 samples (numpy sums in blocks, so the order of the
-    sums matters), an error window that is a slice of the run, one steady window (a slice) or two (a
-    mask), the block's one reference as a read-only broadcast and untimed NaN solve times. Each
-    run's metrics are bit for bit those it gets in a block of its own, so a sweep row does not depend
-    on its block. (One run as a 1-D array sums Σu² with BLAS, in another order: to 1e-15.)"""
+@pytest.mark.parametrize("n", [2400, 9001])
+def test_a_long_stack_gives_each_run_the_bits_it_gets_alone(rng, steady, n):
+    """As above on the batch path's shapes: 2400 samples and more than 8,192 (numpy sums in blocks,
+    and einsum's order changed with the stack's size past 8,192), an error window that is a slice of
+    the run, one steady window (a slice) or two (a mask), the block's one reference as a read-only
+    broadcast and untimed NaN solve times. Each run's metrics are bit for bit those it gets in a
+    block of its own and as one 1-D run (the one-run path), so a sweep row does not depend on its
+    block, a resume, or the path that ran it."""
     from mpc_depth.metrics import stack_metrics
 
-    n, N = 2400, 5
+    N = 5
     t = np.arange(n) / 6.0
     ref = 1.0 + np.sin(np.pi * t / 100.0)
     z = ref + rng.normal(0.0, 0.05, (N, n))
@@ -218,8 +220,8 @@ def test_a_long_stack_gives_each_run_the_bits_it_gets_alone(rng, steady):
                               u_max=np.array([16.0]), **kw)
         single = stack_metrics(t, ref, z[i], y[i], u[i], active[i], ok[i], np.full(n, np.nan), u_max=16.0, **kw)
         for key, value in alone.items():
-            assert both[key][i] == value[0] or (np.isnan(value[0]) and np.isnan(both[key][i])), key
-            assert both[key][i] == pytest.approx(single[key], rel=1e-14, nan_ok=True), key
+            for other in (value[0], single[key]):
+                assert both[key][i] == other or (np.isnan(other) and np.isnan(both[key][i])), key
 
 
 def test_metrics_of_a_run_without_samples_are_nan():

@@ -293,21 +293,18 @@ def test_a_failing_cell_is_a_row_not_a_crash(tmp_path):
     assert result.summary[0]["runs_ok"] == 0 and np.isnan(result.summary[0]["energy_mean"])
 
 
-def test_the_summaries_from_the_chunks_equal_those_of_the_rows_read_back(tmp_path):
-    # a fresh sweep summarises each chunk's cells in its worker (sweep.tasks.digest) and does not
-    # read its rows back; finish_sweep on the same sweep.csv reads them back and summarises those:
-    # the files must be the same bytes, with failed, diverged and ok rows, two seeds, two workers
+def _fresh_and_read_back(sw, tmp_path, workers):
+    """A fresh sweep (summarised from its chunks' digests, rows not read back) and finish_sweep
+    on a copy of its sweep.csv (the rows read back and summarised): the files must be the same
+    bytes, and the results the same."""
     import math
     import shutil
 
     from mpc_depth.sweep import finish_sweep
 
-    sw = make_sweep(PAPER / "step.yaml", {"controller.solver_options.iter_limit": [1, 10000],
-                                           "plant.quadratic_damping": [-41.8985, -1e4]}, seeds=2,
-                    overrides=["controller.solver=daqp", "controller.on_failure=raise", "controller.u_max=1e5"])
     fresh, again = tmp_path / "fresh", tmp_path / "again"
     fresh.mkdir()
-    result = run_sweep(sw, fresh, workers=2)
+    result = run_sweep(sw, fresh, workers=workers)
     assert result._rows is None  # summarised from the digests: nothing read back
     shutil.copytree(fresh, again)
     for name in ("sweep_summary.csv", "pareto.csv"):
@@ -316,14 +313,52 @@ def test_the_summaries_from_the_chunks_equal_those_of_the_rows_read_back(tmp_pat
     assert reread._rows is not None
     for name in ("sweep.csv", "sweep_summary.csv", "pareto.csv"):
         assert (fresh / name).read_bytes() == (again / name).read_bytes(), name
-    assert set(result.statuses) == {"ok", "error", "diverged"}
     assert (result.statuses, result.paths, result.n_rows, result.n_keys) == (
         reread.statuses, reread.paths, reread.n_rows, reread.n_keys)
     same = lambda a, b: a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))  # noqa: E731
     for a, b in zip(result.summary, reread.summary, strict=True):
         assert a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
     assert [r["cell"] for r in result.front] == [r["cell"] for r in reread.front]
-    assert result.rows == reread.rows and len(result.rows) == 8
+    assert result.rows == reread.rows and len(result.rows) == sw.n_runs
+    return result, fresh
+
+
+def test_the_summaries_from_the_chunks_equal_those_of_the_rows_read_back(tmp_path):
+    # failed, diverged and ok rows, two seeds, two workers
+    sw = make_sweep(PAPER / "step.yaml", {"controller.solver_options.iter_limit": [1, 10000],
+                                           "plant.quadratic_damping": [-41.8985, -1e4]}, seeds=2,
+                    overrides=["controller.solver=daqp", "controller.on_failure=raise", "controller.u_max=1e5"])
+    result, _ = _fresh_and_read_back(sw, tmp_path, workers=2)
+    assert set(result.statuses) == {"ok", "error", "diverged"}
+
+
+def test_the_chunks_summaries_sum_seeds_in_the_files_order(tmp_path):
+    # seed indices given out of order: a cell's seeds are summed in sweep.csv's order (by seed_index),
+    # else the means differ in the last bits from the rows read back
+    sw = make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0, 1e-4, 1e-3]}, seeds=[4, 0, 2, 1, 3])
+    _fresh_and_read_back(sw, tmp_path, workers=1)
+
+
+def test_a_cell_with_more_seeds_than_a_chunk_is_summarised_whole(tmp_path):
+    # one cell's 40 seeds in chunks of 5 on two workers (both busy): the cell's rows from every
+    # chunk, summed together in the file's order
+    sw = make_sweep(PAPER / "step.yaml", {"controller.beta": [1e-4]}, seeds=40,
+                    overrides=["controller.solver=daqp", "controller.solver_options.iter_limit=1000"])
+    result, _ = _fresh_and_read_back(sw, tmp_path, workers=2)
+    assert result.summary[0]["runs"] == 40 and result.paths == {"single": 40}
+
+
+def test_rows_read_after_the_folder_is_gone_say_so(tmp_path):
+    import shutil
+
+    from mpc_depth.errors import OutputError
+
+    sw = make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0, 1e-4]}, seeds=1)
+    result = run_sweep(sw, tmp_path / "s" if (tmp_path / "s").mkdir() is None else None, workers=1)
+    shutil.rmtree(tmp_path / "s")
+    with pytest.raises(OutputError, match="sweep.csv: gone since the sweep finished"):
+        result.rows
+    assert result.n_rows == 2 and len(result.summary) == 2
 
 
 def test_a_diverging_cell_is_flagged(tmp_path):

@@ -135,7 +135,7 @@ def sweep(
         _plot_pareto(sw, out_dir, result)
     statuses = ", ".join(f"{n} {s}" for s, n in sorted(result.statuses.items()))
     paths = ", ".join(f"{result.paths.get(p, 0)} {p}" for p in ("batch", "single"))
-    out_console.print(f"{sw.name}: {plural(len(result.rows), 'row')} ({statuses}; path: {paths}); ran {result.ran} in "
+    out_console.print(f"{sw.name}: {plural(result.n_rows, 'row')} ({statuses}; path: {paths}); ran {result.ran} in "
                       f"{elapsed:.1f} s ({result.ran / max(elapsed, 1e-9):.1f} rows/s)", highlight=False)
     for reason, count in sorted(result.single_reasons.items(), key=lambda kv: -kv[1]):
         err_console.print(f"note: {plural(count, 'row')} took the one-run path: {reason}",

@@ -25,14 +25,15 @@ def _worker_init(parent: int) -> None:
     A forked worker would inherit the command's signal handlers, under which SIGTERM raises in
     Python code: the pool, terminating its workers when one has died, sends SIGTERM, and a worker
     in the middle of a chunk would report the exception and wait for the next chunk for ever. So
-    SIGTERM ends a worker. Ctrl-C (sent to the whole process group) stops a worker's chunk at once
-    (Python's KeyboardInterrupt); the main process stops taking rows, and the pool shuts down."""
+    SIGTERM ends a worker. Ctrl-C (sent to the whole process group) is the main process's: it stops
+    taking rows and ends the workers at once (a worker's own KeyboardInterrupt, idle, would print
+    a traceback)."""
     import signal
     import threading
     import time
 
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _pin_blas_threads()
 
     def watch() -> None:
@@ -50,8 +51,8 @@ def _chunks(tasks: list[tuple[int, int]], size: int) -> list[list[tuple[int, int
 def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_chunk: Callable[[str, int, dict[str, int], Digest], None], *,
             workers: int = 1, scheduler: str | None = None, chunk_size: int | None = None, timing: bool = False) -> None:
     """Run `tasks` and hand each finished chunk (chunk_output: CSV text, row count, one-run
-    reasons, digest) to `on_chunk`, in completion order. Chunks hold whole cells (every seed of
-    a cell, when `tasks` has them together), so that their digests summarise whole cells."""
+    reasons, digest) to `on_chunk`, in completion order. A chunk holds whole cells (every seed of
+    a cell, when `tasks` has them together) unless a cell has more seeds than a chunk holds."""
     if not tasks:
         return
     workers = useful_workers(sweep, len(tasks), workers)
@@ -59,7 +60,8 @@ def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_chunk: Callable[[str,
         cap = 256 if sweep.fast else 16
         chunk_size = max(1, min(cap, len(tasks) // (4 * max(1, workers)) or 1))
         seeds = len(sweep.seeds)
-        chunk_size = max(seeds, chunk_size // seeds * seeds)
+        if seeds <= chunk_size:  # whole cells, which a worker summarises itself (tasks.digest)
+            chunk_size = chunk_size // seeds * seeds
     if scheduler is not None:
         _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size, timing)
     elif workers <= 1:

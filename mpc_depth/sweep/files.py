@@ -41,7 +41,11 @@ class RowWriter:
 
     def __init__(self, path: Path, columns: list[str], timing: bool) -> None:
         new = not path.exists() or path.stat().st_size == 0
-        self._fh = open(path, "a", newline="", encoding="utf-8")
+        self._path = path
+        try:
+            self._fh = open(path, "a", newline="", encoding="utf-8")
+        except OSError as exc:
+            self._fail(exc)
         self._columns = columns
         self._timing = timing
         if new:
@@ -49,16 +53,28 @@ class RowWriter:
 
             self.write_text(csv_text(columns, []))
 
+    def _fail(self, exc: OSError):
+        from ..errors import OutputError
+
+        raise OutputError(f"cannot write {self._path}: {exc.strerror or exc}") from None
+
     def write(self, row: dict) -> None:
         self.write_text(format_rows(self._columns, [row], self._timing))
 
     def write_text(self, text: str) -> None:
-        """Whole CSV lines (format_rows'), in one write and one flush."""
-        self._fh.write(text)
-        self._fh.flush()
+        """Whole CSV lines (format_rows'), in one write and one flush (OutputError naming the file
+        when the disk is full, say)."""
+        try:
+            self._fh.write(text)
+            self._fh.flush()
+        except OSError as exc:
+            self._fail(exc)
 
     def close(self) -> None:
-        self._fh.close()
+        try:
+            self._fh.close()
+        except OSError as exc:  # the last flush, on a full disk
+            self._fail(exc)
 
 
 def pending_tasks(sweep: Sweep, done: Iterable[dict]) -> list[tuple[int, int]]:

@@ -29,13 +29,24 @@ class SweepResult:
     _csv_path: Path | None = field(default=None, repr=False)
     _columns: list[str] = field(default_factory=list, repr=False)
     _rows: list[dict] | None = field(default=None, repr=False)
+    _stamp: tuple | None = field(default=None, repr=False)  # sweep.csv's (size, mtime) when finished
 
     @property
     def rows(self) -> list[dict]:
         """The rows as read back from sweep.csv (text, as in the file), sorted by (cell, seed_index);
-        read when first asked for."""
+        read when first asked for (OutputError if the file has gone or changed since)."""
         if self._rows is None:
-            self._rows = read_rows(self._csv_path, self._columns) if self._csv_path is not None else []
+            from ..errors import OutputError
+
+            try:
+                stat = self._csv_path.stat()
+            except OSError:
+                stat = None
+            if stat is None or (stat.st_size, stat.st_mtime_ns) != self._stamp:
+                raise OutputError(f"{self._csv_path}: {'gone' if stat is None else 'changed'} since the sweep "
+                                  "finished; its rows are read from it when first asked for, so read "
+                                  "SweepResult.rows before moving or reusing the folder")
+            self._rows = read_rows(self._csv_path, self._columns)
         return self._rows
 
 
@@ -162,8 +173,12 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0, digests: list[Digest
             lines = [lines[i] for i in order]
             keys = [keys[i] for i in order]
             atomic_write_text(csv_path, csv_text(columns, []) + "".join(lines))
-        parts = sorted(((s["cell"], s, line) for d in digests for s, line in zip(d.summary, d.lines)),
-                       key=lambda part: part[0])
+        parts = [(s["cell"], s, line) for d in digests for s, line in zip(d.summary, d.lines)]
+        partial = sorted((r for d in digests for r in d.partial), key=lambda r: (r["cell"], r["seed_index"]))
+        if partial:  # cells whose seeds several chunks ran: summarised here, in sweep.csv's order
+            more = summarize(partial, sweep.cells, SUMMARY_METRICS)
+            parts += [(s["cell"], s, line) for s, line in zip(more, csv_lines(s.values() for s in more))]
+        parts.sort(key=lambda part: part[0])
         if len(keys) == len(set(keys)) == sweep.n_runs and [c for c, _, _ in parts] == list(range(len(sweep.cells))):
             summary = [s for _, s, _ in parts]
             summary_lines = [line for _, _, line in parts]
@@ -184,8 +199,10 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0, digests: list[Digest
         n_rows, n_keys = len(rows), len({(int(r["cell"]), int(r["seed_index"])) for r in rows})
     front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
     _write_summaries(Path(out_dir), summary, summary_lines, front)
+    stat = csv_path.stat() if csv_path.exists() else None
     return SweepResult(summary, front, knee, ran, statuses, paths, n_rows=n_rows, n_keys=n_keys,
-                       _csv_path=csv_path, _columns=columns, _rows=rows)
+                       _csv_path=csv_path, _columns=columns, _rows=rows,
+                       _stamp=None if stat is None else (stat.st_size, stat.st_mtime_ns))
 
 
 def _counts(parts: list[dict[str, int]]) -> dict[str, int]:

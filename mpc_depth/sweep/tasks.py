@@ -197,12 +197,14 @@ def format_rows(columns: list[str], rows: list[dict], timing: bool) -> str:
 @dataclass(frozen=True)
 class Digest:
     """What the main process needs of a chunk's rows to finish a sweep without reading them back:
-    the summary of each cell whose every seed is in the chunk (pareto.summarize of those rows, the
-    same numbers it gives on the rows read back from sweep.csv) with its formatted line, and the
-    rows' statuses and paths."""
+    the summary of each cell whose every seed is in the chunk (pareto.summarize of those rows, in
+    the order sweep.csv is sorted in, so the same numbers it gives on the rows read back) with its
+    formatted line, the summarised columns of the rows of the other cells (whose seeds other chunks
+    hold too), and the rows' statuses and paths."""
 
     summary: list[dict]
     lines: list[str]  # each summary row as its sweep_summary.csv line (results.csv_lines)
+    partial: list[dict]  # cell, seed_index, status and the summarised metrics of the other rows
     statuses: dict[str, int]
     paths: dict[str, int]
 
@@ -219,9 +221,12 @@ def digest(sweep: Sweep, rows: list[dict]) -> Digest:
         count[r["cell"]] = count.get(r["cell"], 0) + 1
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
         paths[r["path"]] = paths.get(r["path"], 0) + 1
+    rows = sorted(rows, key=lambda r: (r["cell"], r["seed_index"]))  # summed in sweep.csv's order
     whole = {c for c, n in count.items() if n == len(sweep.seeds)}
     summary = summarize([r for r in rows if r["cell"] in whole], sweep.cells, SUMMARY_METRICS)
-    return Digest(summary, csv_lines(s.values() for s in summary), statuses, paths)
+    keys = ("cell", "seed_index", "status", *SUMMARY_METRICS)
+    partial = [{k: r.get(k) for k in keys} for r in rows if r["cell"] not in whole]
+    return Digest(summary, csv_lines(s.values() for s in summary), partial, statuses, paths)
 
 
 def chunk_output(sweep: Sweep, tasks: list[tuple[int, int]], timing: bool) -> tuple[str, int, dict[str, int], Digest]:
