@@ -335,7 +335,8 @@ def test_the_summaries_from_the_chunks_equal_those_of_the_rows_read_back(tmp_pat
 def test_the_chunks_summaries_sum_seeds_in_the_files_order(tmp_path):
     # seed indices given out of order: a cell's seeds are summed in sweep.csv's order (by seed_index),
     # else the means differ in the last bits from the rows read back
-    sw = make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0, 1e-4, 1e-3]}, seeds=[4, 0, 2, 1, 3])
+    sw = make_sweep(PAPER / "sine.yaml", {"controller.alpha": parse_axis({"logspace": [-2, -0.30103, 6]}, "a"),
+                                           "controller.beta": [0.0, 1e-5, 1e-4, 1e-3]}, seeds=[4, 0, 2, 1, 3])
     _fresh_and_read_back(sw, tmp_path, workers=1)
 
 
