@@ -268,6 +268,19 @@ def _slow_sweep(out):
                              "--no-plot"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def _communicate(proc):
+    """proc.communicate within TIMEOUT; on a hang, the command and its workers are killed before
+    the test fails, so that a hung sweep does not outlive its test."""
+    try:
+        return proc.communicate(timeout=TIMEOUT)
+    except subprocess.TimeoutExpired:
+        for pid in _children(proc.pid):
+            os.kill(pid, signal.SIGKILL)
+        proc.kill()
+        proc.communicate()
+        raise
+
+
 def _cmdline(pid):
     try:
         return open(f"/proc/{pid}/cmdline").read()
@@ -290,7 +303,7 @@ def test_a_killed_worker_is_reported_with_the_resume_command(tmp_path):
     proc = _slow_sweep(tmp_path / "s")
     kids = _workers_of(proc)
     os.kill(kids[0], signal.SIGKILL)
-    _, err = proc.communicate(timeout=TIMEOUT)
+    _, err = _communicate(proc)
     assert proc.returncode == 2, err
     assert "worker process died" in err and "--resume" in err and "Traceback" not in err
 
@@ -312,7 +325,7 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     proc = _slow_sweep(tmp_path / "s")
     _workers_of(proc)
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=TIMEOUT)
+    _, err = _communicate(proc)
     assert proc.returncode == 130, err
     assert "interrupted after" in err and "--resume" in err
 
@@ -333,7 +346,7 @@ def test_ctrl_c_to_the_process_group_stops_every_process_at_once(tmp_path):
         time.sleep(0.1)  # a chunk written
     os.killpg(proc.pid, signal.SIGINT)
     start = time.monotonic()
-    _, err = proc.communicate(timeout=TIMEOUT)
+    _, err = _communicate(proc)
     assert proc.returncode == 130, err
     assert time.monotonic() - start < 2.0 * TIMEOUT_FACTOR  # about 0.1 s; running out the queued chunks takes 3 s
     assert "interrupted after" in err and "--resume" in err and "Traceback" not in err
@@ -457,7 +470,7 @@ def test_sigterm_on_run_says_what_is_left(tmp_path):
                              "--out", str(tmp_path / "r")], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     time.sleep(4.0)
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=TIMEOUT)
+    _, err = _communicate(proc)
     assert proc.returncode == 130 and "interrupted" in err
 
 
