@@ -399,3 +399,21 @@ def test_a_grid_larger_than_the_kept_settings_gives_the_same_rows(tmp_path, monk
     run_sweep(sw, small, workers=1)
     for name in ("sweep.csv", "sweep_summary.csv", "pareto.csv"):
         assert (kept / name).read_bytes() == (small / name).read_bytes(), name
+
+
+def test_spawned_workers_give_the_forked_workers_rows(tmp_path, monkeypatch):
+    # where the platform cannot fork, workers are spawned and get the sweep pickled with each chunk
+    # (no inherited caches, settings or compiled loop): the same files
+    from dataclasses import replace
+
+    from mpc_depth.sweep import executors
+
+    sw = replace(make_sweep(PAPER / "step.yaml", {"controller.beta": [0.0, 1e-4, 1e-3]}, seeds=2), fast=False)
+    forked, spawned = tmp_path / "forked", tmp_path / "spawned"
+    forked.mkdir()
+    spawned.mkdir()
+    run_sweep(sw, forked, workers=2)
+    monkeypatch.setattr(executors, "START_METHOD", "spawn")
+    run_sweep(replace(sw), spawned, workers=2)
+    for name in ("sweep.csv", "sweep_summary.csv", "pareto.csv"):
+        assert (forked / name).read_bytes() == (spawned / name).read_bytes(), name
