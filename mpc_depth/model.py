@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 
 @dataclass(frozen=True)
@@ -50,6 +49,8 @@ def zoh(a_c: np.ndarray, b_c: np.ndarray, sample_time: float) -> tuple[np.ndarra
     block = np.zeros((n + m, n + m))
     block[:n, :n] = a_c
     block[:n, n:] = b_c
+    from scipy.linalg import expm  # imported when first needed: scipy.linalg takes about 0.2 s
+
     phi = expm(block * sample_time)
     return phi[:n, :n], phi[:n, n:]
 

@@ -23,14 +23,22 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg.lapack import dpotrf, dpotrs
+
+
+@functools.cache
+def _lapack():
+    """scipy's LAPACK wrappers dpotrf and dpotrs, imported when first needed (scipy.linalg takes
+    about 0.2 s to import, which a command that solves nothing need not pay)."""
+    from scipy.linalg.lapack import dpotrf, dpotrs
+
+    return dpotrf, dpotrs
 
 
 def _cho_factor(H: np.ndarray) -> np.ndarray:
     """The upper Cholesky factor of the symmetric positive definite H (LAPACK's dpotrf, called
     directly: a sweep factors thousands of small H, and scipy.linalg's wrappers cost more than the
     factorisation)."""
-    c, info = dpotrf(H, lower=0, clean=1)
+    c, info = _lapack()[0](H, lower=0, clean=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"H is not positive definite (dpotrf info {info})")
     return c
@@ -38,7 +46,7 @@ def _cho_factor(H: np.ndarray) -> np.ndarray:
 
 def _cho_solve(c: np.ndarray, b: np.ndarray) -> np.ndarray:
     """H⁻¹ b from `_cho_factor`'s factor (dpotrs)."""
-    x, info = dpotrs(c, b, lower=0)
+    x, info = _lapack()[1](c, b, lower=0)
     if info != 0:
         raise ValueError(f"dpotrs info {info}")
     return x

@@ -81,3 +81,12 @@ def test_wheel_in_a_fresh_venv_outside_the_repository(tmp_path):
     code = "import mpc_depth; print(mpc_depth.run(mpc_depth.paper_scenario('step')).rows[1]['controller'])"
     assert run(str(python), "-c", code).stdout.strip() == "energy"
     assert not Path(python).resolve().is_relative_to(ROOT)
+
+
+def test_importing_the_package_and_its_command_line_loads_no_solver_nor_scipy():
+    # the package's docstring promises a quick import: `mpc-depth --help` should not pay for the QP
+    # back-ends, numba, matplotlib or scipy.linalg (each is imported when first used)
+    code = ("import sys, mpc_depth, mpc_depth.cli; heavy = ('scipy', 'osqp', 'clarabel', 'daqp', 'qpsolvers', "
+            "'numba', 'matplotlib', 'scs', 'cvxpy'); print(sorted(m for m in heavy if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]", out.stdout
