@@ -48,6 +48,11 @@ def save_figure(fig, path, **options) -> Path:
     try:
         fig.savefig(tmp, format="png", metadata={"Software": None}, **options)
         os.replace(tmp, path)
+    except OSError as exc:  # a full disk, a folder in the way: named by the file asked for, not the temporary one
+        from .errors import OutputError
+
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

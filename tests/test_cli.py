@@ -150,3 +150,9 @@ def test_version():
 
     res = cli("--version")
     assert res.returncode == 0 and res.stdout.strip() == f"mpc-depth {__version__}"
+
+
+def test_a_bare_command_shows_the_help_and_no_empty_error():
+    res = cli()
+    assert res.returncode == 2 and "Usage" in res.stdout and "Commands" in res.stdout
+    assert "error" not in res.stderr

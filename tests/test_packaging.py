@@ -37,6 +37,21 @@ def test_init_copies_the_configs_and_they_run_there(tmp_path):
     assert cli("validate", "D/sweeps/../paper/sine.yaml", cwd=tmp_path).returncode == 0
 
 
+@pytest.mark.parametrize("in_the_way", ["paper/step.yaml/", "sweeps"])
+def test_init_refuses_a_tree_in_the_way_before_writing_anything(tmp_path, in_the_way):
+    # a folder where a config file goes, or a file where a config folder goes: even with --force,
+    # init names it and writes nothing (it used to copy part of the tree, then fail)
+    dest = tmp_path / "D"
+    if in_the_way.endswith("/"):
+        (dest / in_the_way).mkdir(parents=True)
+    else:
+        dest.mkdir()
+        (dest / in_the_way).write_text("")
+    res = cli("init", dest, "--force", cwd=tmp_path)
+    assert res.returncode == 2 and "in the way" in res.stderr and str(dest / in_the_way.rstrip("/")) in res.stderr
+    assert not [p for p in dest.rglob("*") if p.is_file() and p.name != "sweeps"]
+
+
 def test_python_dash_m():
     from mpc_depth import __version__
 

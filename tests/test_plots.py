@@ -191,6 +191,20 @@ def test_plot_run_without_run_json(tmp_path, step_result, figures):
     assert fig._suptitle.get_text() == "bare"
 
 
+def test_a_figure_that_cannot_be_written_is_named_by_its_own_path(tmp_path, step_result):
+    # a folder where trajectory.png goes: the error names trajectory.png (not the temporary file
+    # the figure is first written to), and no temporary file is left
+    from mpc_depth.errors import OutputError
+    from mpc_depth.plots import plot_run
+
+    pytest.importorskip("matplotlib")
+    folder = write_run(tmp_path / "run", step_result, timing=False, meta=False)
+    (folder / "trajectory.png").mkdir()
+    with pytest.raises(OutputError, match=r"cannot write .*/trajectory\.png: Is a directory"):
+        plot_run(folder)
+    assert sorted(p.name for p in folder.iterdir() if p.name.startswith(".") and "tmp" in p.name) == []
+
+
 def test_plot_run_missing_pieces(tmp_path):
     from mpc_depth.plots import plot_run
 

@@ -173,6 +173,8 @@ def _usage_error(exc) -> int:
     else:
         message = exc.format_message()
         message = message[:1].lower() + message[1:]
+    if not message.strip():  # a bare `mpc-depth`: the help is shown already, and says it all
+        return exc.exit_code
     sys.stderr.write(f"error: {message.rstrip('.')}\n")
     if ctx is not None:
         usage = ctx.get_usage().strip()
