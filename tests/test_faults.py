@@ -506,3 +506,15 @@ def test_figures_are_written_whole(tmp_path, monkeypatch):
         save_figure(fig, path)
     assert path.read_bytes() == b"the figure from before"
     assert [p.name for p in tmp_path.iterdir()] == ["f.png"]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (a device that is always full)")
+def test_a_row_append_on_a_full_disk_names_the_file():
+    # sweep.csv's appends (RowWriter): a full disk is an OutputError that names the file, which the
+    # command reports as `error: cannot write …` with exit 2 (it said only "No space left on device")
+    from mpc_depth.errors import OutputError
+    from mpc_depth.sweep.files import RowWriter
+
+    with pytest.raises(OutputError, match=r"cannot write /dev/full: No space left on device"):
+        writer = RowWriter(Path("/dev/full"), ["cell", "seed_index"], timing=False)
+        writer.close()
