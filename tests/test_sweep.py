@@ -360,6 +360,14 @@ def test_rows_read_after_the_folder_is_gone_say_so(tmp_path):
     with pytest.raises(OutputError, match="sweep.csv: gone since the sweep finished"):
         result.rows
     assert result.n_rows == 2 and len(result.summary) == 2
+    # a folder reused by another sweep (--force): its rows are not this result's
+    (tmp_path / "t").mkdir()
+    result = run_sweep(sw, tmp_path / "t", workers=1)
+    other = make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0, 1e-3, 1e-2]}, seeds=1)
+    (tmp_path / "t" / "sweep.csv").unlink()
+    run_sweep(other, tmp_path / "t", workers=1)
+    with pytest.raises(OutputError, match="sweep.csv: changed since the sweep finished"):
+        result.rows
 
 
 def test_a_diverging_cell_is_flagged(tmp_path):
