@@ -21,6 +21,11 @@ class OutputError(MpcDepthError, OSError):
     """An output folder or file cannot be written (permissions, a full disk, a path that is a file);
     the message names the path."""
 
+    @classmethod
+    def cannot_write(cls, path, exc: OSError) -> "OutputError":
+        """`cannot write PATH: why`, from the OSError that stopped the write (raise it `from None`)."""
+        return cls(f"cannot write {path}: {exc.strerror or exc}")
+
 
 class OutputExistsError(OutputError, FileExistsError):
     """An output folder exists already and overwriting was not asked for."""

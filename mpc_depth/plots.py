@@ -52,7 +52,7 @@ def save_figure(fig, path, **options) -> Path:
         from .errors import OutputError
 
         tmp.unlink(missing_ok=True)
-        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+        raise OutputError.cannot_write(path, exc) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

@@ -79,7 +79,7 @@ def atomic_write_text(path: Path, text: str) -> None:
         os.replace(tmp, path)
     except OSError as exc:  # a full disk, a file-size limit, a folder gone: no temporary file left behind
         tmp.unlink(missing_ok=True)
-        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+        raise OutputError.cannot_write(path, exc) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

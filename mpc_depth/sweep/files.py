@@ -56,7 +56,7 @@ class RowWriter:
     def _fail(self, exc: OSError):
         from ..errors import OutputError
 
-        raise OutputError(f"cannot write {self._path}: {exc.strerror or exc}") from None
+        raise OutputError.cannot_write(self._path, exc) from None
 
     def write(self, row: dict) -> None:
         self.write_text(format_rows(self._columns, [row], self._timing))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -182,9 +183,10 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0, digests: list[Digest
         if len(keys) == len(set(keys)) == sweep.n_runs and [c for c, _, _ in parts] == list(range(len(sweep.cells))):
             summary = [s for _, s, _ in parts]
             summary_lines = [line for _, _, line in parts]
-            statuses, paths = _counts([d.statuses for d in digests]), _counts([d.paths for d in digests])
+            statuses = dict(sum((Counter(d.statuses) for d in digests), Counter()))
+            paths = dict(sum((Counter(d.paths) for d in digests), Counter()))
             rows = None
-            n_rows, n_keys = len(keys), len(set(keys))
+            n_rows = n_keys = len(keys)
     if summary is None:
         parsed = [(r, line) for r, line in zip(csv.reader(lines), lines) if len(r) == len(columns)]
         order = sorted(range(len(parsed)), key=lambda i: (int(parsed[i][0][0]), int(parsed[i][0][1])))
@@ -194,8 +196,8 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0, digests: list[Digest
         rows = [dict(zip(columns, r)) for r, _ in parsed]
         summary = summarize(rows, sweep.cells, SUMMARY_METRICS)
         summary_lines = csv_lines(s.values() for s in summary)
-        statuses = _counts([{r["status"]: 1} for r in rows])
-        paths = _counts([{r["path"]: 1} for r in rows])
+        statuses = dict(Counter(r["status"] for r in rows))
+        paths = dict(Counter(r["path"] for r in rows))
         n_rows, n_keys = len(rows), len({(int(r["cell"]), int(r["seed_index"])) for r in rows})
     front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
     _write_summaries(Path(out_dir), summary, summary_lines, front)
@@ -203,14 +205,6 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0, digests: list[Digest
     return SweepResult(summary, front, knee, ran, statuses, paths, n_rows=n_rows, n_keys=n_keys,
                        _csv_path=csv_path, _columns=columns, _rows=rows,
                        _stamp=None if stat is None else (stat.st_size, stat.st_mtime_ns))
-
-
-def _counts(parts: list[dict[str, int]]) -> dict[str, int]:
-    out: dict[str, int] = {}
-    for part in parts:
-        for k, n in part.items():
-            out[k] = out.get(k, 0) + n
-    return out
 
 
 def _write_summaries(out_dir: Path, summary: list[dict], lines: list[str], front: list[dict]) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
@@ -214,19 +215,14 @@ def digest(sweep: Sweep, rows: list[dict]) -> Digest:
     from ..results import csv_lines
     from .definition import SUMMARY_METRICS
 
-    count: dict[int, int] = {}
-    statuses: dict[str, int] = {}
-    paths: dict[str, int] = {}
-    for r in rows:
-        count[r["cell"]] = count.get(r["cell"], 0) + 1
-        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-        paths[r["path"]] = paths.get(r["path"], 0) + 1
+    count = Counter(r["cell"] for r in rows)
     rows = sorted(rows, key=lambda r: (r["cell"], r["seed_index"]))  # summed in sweep.csv's order
     whole = {c for c, n in count.items() if n == len(sweep.seeds)}
     summary = summarize([r for r in rows if r["cell"] in whole], sweep.cells, SUMMARY_METRICS)
     keys = ("cell", "seed_index", "status", *SUMMARY_METRICS)
     partial = [{k: r.get(k) for k in keys} for r in rows if r["cell"] not in whole]
-    return Digest(summary, csv_lines(s.values() for s in summary), partial, statuses, paths)
+    return Digest(summary, csv_lines(s.values() for s in summary), partial, dict(Counter(r["status"] for r in rows)),
+                  dict(Counter(r["path"] for r in rows)))
 
 
 def chunk_output(sweep: Sweep, tasks: list[tuple[int, int]], timing: bool) -> tuple[str, int, dict[str, int], Digest]:
