@@ -46,7 +46,7 @@ def fmt(med, lo, hi, unit):
 
 
 def energy_settings(name=STEP, overrides=()):
-    from mpc_depth.scenario import load_scenario
+    from mpc_depth.config import load_scenario
 
     sc = load_scenario(name, ["compare={energy: {}}", "baseline=energy", *overrides])
     return sc, sc.controller
@@ -54,7 +54,7 @@ def energy_settings(name=STEP, overrides=()):
 
 def per_step_times():
     """Controller time per step inside the library's closed loop, per back-end."""
-    from mpc_depth.simulate import simulate_variant
+    from mpc_depth.loop.simulate import simulate_variant
 
     rows = {}
     for solver in ("closed", "daqp", "osqp", "clarabel"):
@@ -67,7 +67,7 @@ def per_step_times():
 
 def whole_runs(repeats=15):
     """A whole 2400-sample run through the library (controller, plant, noise, recording)."""
-    from mpc_depth.simulate import simulate_variant
+    from mpc_depth.loop.simulate import simulate_variant
 
     rows = {}
     for solver, n in (("closed", repeats), ("daqp", max(3, repeats // 3)), ("osqp", 3), ("clarabel", 3)):
@@ -84,8 +84,8 @@ def whole_runs(repeats=15):
 
 def batch(n_cells=1000):
     """The closed-form batch path: runs per second on one core, numba and numpy lockstep."""
-    from mpc_depth.batch import compiled_kernel, make_case, run_cases
-    from mpc_depth.scenario import load_scenario_dict, scenario_from_dict
+    from mpc_depth.loop.batch import compiled_kernel, make_case, run_cases
+    from mpc_depth.config import load_scenario_dict, scenario_from_dict
 
     base = load_scenario_dict(SINE)
     alphas = np.geomspace(0.01, 0.5, 50)
@@ -114,7 +114,7 @@ def _sweep_seconds(solver, n_cells, workers, fast=True):
     import tempfile
     from dataclasses import replace
 
-    from mpc_depth.sweep import make_sweep, parse_axis, run_sweep
+    from mpc_depth.studies.sweep import make_sweep, parse_axis, run_sweep
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -144,8 +144,8 @@ def sweep_rates(workers, big=10_010, small=10, repeats=3):
 
 def kernel_alone(n_runs=2000):
     """The compiled kernel alone on the sweep's runs (one core): runs per second, median of 3."""
-    from mpc_depth.batch import compiled_kernel, make_case, run_cases
-    from mpc_depth.scenario import load_scenario
+    from mpc_depth.loop.batch import compiled_kernel, make_case, run_cases
+    from mpc_depth.config import load_scenario
 
     if compiled_kernel() is None:
         return None
@@ -168,8 +168,8 @@ def cvxpy_peer(steps=300):
         import cvxpy as cp
     except ImportError:
         return None
-    from mpc_depth.controller import EnergyMPC
-    from mpc_depth.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop
+    from mpc_depth.control.controller import EnergyMPC
+    from mpc_depth.loop.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop
 
     sc, s = energy_settings(overrides=["controller.solver=daqp"])
     ctrl = EnergyMPC.from_settings(design_from_scenario(sc), s)
@@ -205,8 +205,8 @@ def electrical_step_times(gamma=0.01):
     """The electrical cost's power-cone program per step inside the closed loop (Clarabel, with and
     without the active-set polish; SCS), symmetric and with reverse_efficiency_ratio 0.7, and the
     per-step first-move gap between Clarabel and SCS measured in shadow mode on the same states."""
-    from mpc_depth.controller import EnergyMPC
-    from mpc_depth.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
+    from mpc_depth.control.controller import EnergyMPC
+    from mpc_depth.loop.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
 
     rows = {}
     for rho in (1.0, 0.7):

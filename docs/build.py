@@ -29,7 +29,7 @@ def build(api_dir: Path) -> Path:
     import pdoc
     import pdoc.render
 
-    from mpc_depth.columns import outputs_markdown
+    from mpc_depth.output.columns import outputs_markdown
 
     (DOCS / "outputs.md").write_text(outputs_markdown(), encoding="utf-8")
     pdoc.render.configure(docformat="numpy", footer_text="mpc-depth")

@@ -6,8 +6,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter
 
-from mpc_depth.experiment import run_scenario
-from mpc_depth.scenario import load_scenario
+from mpc_depth.studies.experiment import run_scenario
+from mpc_depth.config import load_scenario
 
 BETAS = [0.0, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3]
 MARKERS = ["o", "s", "^", "D", "v", "P", "X"]  # one per β, shared by both curves

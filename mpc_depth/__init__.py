@@ -19,36 +19,24 @@ loads no solver and no plotting library (each is imported when first used), so i
 >>> [row["controller"] for row in result.rows]
 ['conventional', 'energy']
 
-The names `sweep`, `tune`, `frontier`, `stability` and `reproduce` are these functions, also after the modules
-of the same name have been imported: reach a module's contents with `from mpc_depth.sweep import …`.
+The package's layers, each a subpackage that imports only those below it (`make lint` checks this):
+`cli` → `api` → `plots` → `studies` → `output` → `analysis` → `loop` → `control` → `vehicle` →
+`config` → `kernel` and `errors`. The module paths of 0.1 (`mpc_depth.scenario`, `mpc_depth.qp`, …)
+import for one more release, with a DeprecationWarning (see `mpc_depth.moved`).
 """
 
-import sys
-import types
 from importlib.metadata import PackageNotFoundError, version
+
+from mpc_depth import moved
+from mpc_depth.api import (compare_solvers, frontier, init_configs, load_scenario, paper_scenario, plot_run,
+                           plot_sweep, reproduce, run, run_scenario, stability, sweep, tune)
 
 try:
     __version__ = version("mpc-depth")
 except PackageNotFoundError:  # running from a source tree without installing
     __version__ = "0+unknown"
 
-from .api import (compare_solvers, frontier, init_configs, load_scenario, paper_scenario, plot_run,  # noqa: E402
-                  plot_sweep, reproduce, run, run_scenario, stability, sweep, tune)
-
-_EXPORTS = ("run", "sweep", "tune", "frontier", "compare_solvers", "stability", "reproduce")
-
-
-class _Package(types.ModuleType):
-    """Keeps `mpc_depth.sweep` (and tune, frontier, stability, reproduce) the API functions: importing a
-    submodule of the same name would otherwise set the package's attribute to that module."""
-
-    def __setattr__(self, name, value):
-        if name in _EXPORTS and isinstance(value, types.ModuleType):
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
+moved.install()
 
 __all__ = ["run", "sweep", "tune", "frontier", "compare_solvers", "stability", "reproduce", "paper_scenario",
            "load_scenario", "run_scenario", "plot_run", "plot_sweep", "init_configs", "__version__"]

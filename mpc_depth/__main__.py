@@ -1,6 +1,6 @@
 """`python -m mpc_depth`: the same command line as `mpc-depth`."""
 
-from .cli import main
+from mpc_depth.cli import main
 
 if __name__ == "__main__":
     main()

@@ -57,3 +57,11 @@ class ProblemTooLargeError(MpcDepthError, ValueError):
 
 class OptionalDependencyError(SolverNotInstalledError):
     """An optional package a feature needs is not installed; the message gives the install line."""
+
+
+class RunFolderError(MpcDepthError, ValueError):
+    """A file of a run folder (trajectory.csv, run.json) is not what mpc-depth writes; the message names it."""
+
+
+class PlotUnavailableError(MpcDepthError, ImportError):
+    """Plotting was asked for but matplotlib is not installed; the message gives the install hint."""

@@ -36,7 +36,7 @@ def timeout(seconds: float) -> float:
 
 @pytest.fixture(scope="session")
 def paper_model():
-    from mpc_depth.model import Vehicle, design_model
+    from mpc_depth.vehicle.model import Vehicle, design_model
 
     return design_model(Vehicle(135.0727, 214.9528, -41.8985), 1.0 / 6.0)
 

@@ -2,6 +2,8 @@
 its command writes."""
 
 import doctest
+import subprocess
+import sys
 import importlib
 import math
 
@@ -10,27 +12,28 @@ import pytest
 from conftest import PAPER
 
 
-@pytest.mark.parametrize("module", ["mpc_depth", "mpc_depth.api", "mpc_depth.api_checks", "mpc_depth.api_sweeps", "mpc_depth.stability", "mpc_depth.shipped"])
+@pytest.mark.parametrize("module", ["mpc_depth", "mpc_depth.api", "mpc_depth.api.runs", "mpc_depth.api.checks", "mpc_depth.api.sweeps",
+                                    "mpc_depth.analysis.stability", "mpc_depth.output.shipped"])
 def test_docstring_examples(module):
     mod = importlib.import_module(module)
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE, verbose=False)
     assert result.failed == 0
-    if module in ("mpc_depth", "mpc_depth.api", "mpc_depth.api_checks", "mpc_depth.api_sweeps"):
+    if module in ("mpc_depth", "mpc_depth.api", "mpc_depth.api.runs", "mpc_depth.api.checks", "mpc_depth.api.sweeps"):
         assert result.attempted >= 3
 
 
 def test_exports():
     import mpc_depth
-    import mpc_depth.reproduce  # noqa: F401  importing the modules keeps the functions
-    import mpc_depth.stability  # noqa: F401
-    import mpc_depth.sweep  # noqa: F401
-    import mpc_depth.tune  # noqa: F401
+    import mpc_depth.analysis.stability  # noqa: F401  (the modules' names are not the functions')
+    import mpc_depth.studies.reproduce  # noqa: F401
+    import mpc_depth.studies.sweep  # noqa: F401
+    import mpc_depth.studies.tune  # noqa: F401
 
     for name in ("run", "sweep", "tune", "compare_solvers", "stability", "reproduce"):
         fn = getattr(mpc_depth, name)
-        assert callable(fn) and fn.__module__ in ("mpc_depth.api", "mpc_depth.api_checks", "mpc_depth.api_sweeps"), name
+        assert callable(fn) and fn.__module__ in ("mpc_depth.api.runs", "mpc_depth.api.checks", "mpc_depth.api.sweeps"), name
         assert "Examples" in fn.__doc__ and "Parameters" in fn.__doc__ and "Returns" in fn.__doc__
-    from mpc_depth.sweep import load_sweep  # the module is still there
+    from mpc_depth.studies.sweep import load_sweep  # the module is still there
     assert callable(load_sweep)
 
 
@@ -94,3 +97,37 @@ def test_library_inputs_are_checked_with_what_was_found():
             mpc_depth.run(step, seed=bad)
     with pytest.raises(TypeError, match="overrides: expected FIELD=VALUE texts; found 3 \\(int\\)"):
         mpc_depth.run(step, overrides=[3])
+
+
+OLD_PATHS = [("mpc_depth.scenario", "load_scenario", "mpc_depth.config"),
+             ("mpc_depth.loopcore", "plant_step", "mpc_depth.kernel"),
+             ("mpc_depth.qp", "build_qp", "mpc_depth.control.qp"),
+             ("mpc_depth.solvers", "make_backend", "mpc_depth.control.solvers"),
+             ("mpc_depth.solvers.daqp_", "DAQPBackend", "mpc_depth.control.solvers.daqp_"),
+             ("mpc_depth.simulate", "run_loop", "mpc_depth.loop.simulate"),
+             ("mpc_depth.results", "write_run", "mpc_depth.output.results"),
+             ("mpc_depth.api_sweeps", "sweep", "mpc_depth.api.sweeps")]
+
+
+@pytest.mark.parametrize("old,name,new", OLD_PATHS)
+def test_old_import_paths_work_for_one_release_with_a_warning(old, name, new):
+    """The 0.1 module paths give the module at its new path (the same object) and a DeprecationWarning."""
+    code = (f"import warnings, importlib; warnings.simplefilter('always')\n"
+            f"with warnings.catch_warnings(record=True) as seen:\n"
+            f"    from {old} import {name} as thing\n"
+            f"assert thing is getattr(importlib.import_module({new!r}), {name!r})\n"
+            f"assert importlib.import_module({old!r}) is importlib.import_module({new!r})\n"
+            f"print([str(w.message) for w in seen if w.category is DeprecationWarning])")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert f"{old} moved to {new}" in res.stdout
+
+
+def test_the_api_functions_are_not_modules():
+    """`mpc_depth.sweep` (and tune, frontier, stability, reproduce) is the function, whatever is imported."""
+    code = ("import mpc_depth, types, mpc_depth.studies.sweep, mpc_depth.studies.tune, mpc_depth.studies.frontier, "
+            "mpc_depth.analysis.stability, mpc_depth.studies.reproduce\n"
+            "print([n for n in ('sweep', 'tune', 'frontier', 'stability', 'reproduce') "
+            "if isinstance(getattr(mpc_depth, n), types.ModuleType) or not callable(getattr(mpc_depth, n))])")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and res.stdout.strip() == "[]", res.stderr + res.stdout

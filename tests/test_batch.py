@@ -9,14 +9,15 @@ import numpy as np
 import pytest
 
 from conftest import PAPER, ROOT
-from mpc_depth import batch, loopcore
-from mpc_depth.batch import compiled_kernel, make_case, run_cases, unsupported_reason
-from mpc_depth.controller import EnergyMPC
+from mpc_depth import kernel as loopcore
+from mpc_depth.loop import batch
+from mpc_depth.loop.batch import compiled_kernel, make_case, run_cases, unsupported_reason
+from mpc_depth.control.controller import EnergyMPC
 from mpc_depth.errors import SolverFailedError
-from mpc_depth.experiment import metric_rows
-from mpc_depth.scenario import load_scenario
-from mpc_depth.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
-from mpc_depth.sweep import batch_reason, load_sweep, make_sweep, run_sweep
+from mpc_depth.studies.experiment import metric_rows
+from mpc_depth.config import load_scenario
+from mpc_depth.loop.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
+from mpc_depth.studies.sweep import batch_reason, load_sweep, make_sweep, run_sweep
 
 PATHS = ["single", "numpy"] + (["numba"] if compiled_kernel() is not None else [])
 BATCH_PATHS = [p for p in PATHS if p != "single"]
@@ -97,7 +98,7 @@ def _replayed_steps(scenario, settings, seed):
 def test_box_qp_step_equals_daqp_at_every_step(name, overrides):
     """The batch path's QP step (loopcore.box_qp_step on the plan form) against the daqp back-end,
     on every step's QP of a closed loop: first moves equal to 1e-9 N."""
-    from mpc_depth.qp import plan_form
+    from mpc_depth.control.qp import plan_form
 
     sc = load_scenario(PAPER / name, overrides + ["controller.solver=daqp"])
     s = sc.variant(sc.baseline_name if "beta=0" in overrides else list(sc.compare)[-1])
@@ -268,7 +269,7 @@ def test_the_shipped_sweep_rows_say_batch(tmp_path):
 def test_a_rows_metrics_do_not_depend_on_its_batch():
     """The same run alone and among others gives the same bits (closed loop and metrics), so a
     sweep's rows do not depend on its chunks, its workers or what a resume leaves to run."""
-    from mpc_depth.experiment import run_metrics
+    from mpc_depth.studies.experiment import run_metrics
 
     sc = load_scenario(PAPER / "sine.yaml")
     cases = [make_case(sc, sc.controller.model_copy(update={"alpha": a, "beta": b}), seed=3)
@@ -284,7 +285,7 @@ def test_a_rows_metrics_do_not_depend_on_its_batch():
 def test_cells_that_differ_only_in_metric_settings_keep_their_own_metrics():
     """Two cells with one closed loop but another settling band, in one chunk: the loop may run
     once, but each row's settling time is its own band's (as on the one-run path)."""
-    from mpc_depth.sweep import run_chunk, run_task
+    from mpc_depth.studies.sweep import run_chunk, run_task
 
     sw = make_sweep(PAPER / "step.yaml", {"metrics.settling_band": [0.05, 0.3]}, seeds=1)
     rows, reasons = run_chunk(sw, [(0, 0), (1, 0)])
@@ -299,7 +300,7 @@ def test_cells_that_differ_only_in_metric_settings_keep_their_own_metrics():
 def test_a_grid_over_list_valued_fields_runs_on_the_batch_path():
     """Grid values that are lists (reference levels) do not hash: a chunk still groups its cells
     for the batch-path question, and each row is its own reference's."""
-    from mpc_depth.sweep import run_chunk, run_task
+    from mpc_depth.studies.sweep import run_chunk, run_task
 
     levels = [[[0.0, 0.0], [10.0, 1.0]], [[0.0, 0.0], [10.0, 2.0]]]
     sw = make_sweep(PAPER / "step.yaml", {"reference.levels": levels}, seeds=1)

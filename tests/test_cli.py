@@ -109,7 +109,7 @@ def test_run_warns_when_a_variant_is_unstable(tmp_path):
 
 
 def test_default_output_folders_never_collide(tmp_path):
-    from mpc_depth.results import new_output_dir
+    from mpc_depth.output.results import new_output_dir
 
     first = new_output_dir(tmp_path / "runs" / "x-20260101-000000")
     second = new_output_dir(tmp_path / "runs" / "x-20260101-000000")

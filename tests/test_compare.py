@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import PAPER
-from mpc_depth.compare import VariantComparison, ShadowRecord, summary_rows
+from mpc_depth.studies.compare import VariantComparison, ShadowRecord, summary_rows
 from test_cli import cli
 
 

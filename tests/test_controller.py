@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from conftest import EXACT_BACKENDS, PAPER
-from mpc_depth.controller import EnergyMPC
-from mpc_depth.experiment import run_scenario
-from mpc_depth.scenario import load_scenario
+from mpc_depth.control.controller import EnergyMPC
+from mpc_depth.studies.experiment import run_scenario
+from mpc_depth.config import load_scenario
 
 
 def controller(paper_model, solver="daqp", **kw):
@@ -146,7 +146,7 @@ def test_the_electrical_cost_is_symmetric_unless_told_otherwise(paper_model):
     (reverse thrust dearer) breaks the mirror."""
     import math
 
-    from mpc_depth.energy import thrust_power_coefficient
+    from mpc_depth.vehicle.energy import thrust_power_coefficient
 
     k = thrust_power_coefficient(1025.0, math.pi * 0.05**2, 0.5)
 

@@ -9,17 +9,17 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from conftest import EXACT_BACKENDS, FIRST_MOVE_ATOL, KKT_ATOL, PAPER
-from mpc_depth.controller import EnergyMPC
-from mpc_depth.disturbance import current_seed, gauss_markov, plant_disturbance
+from mpc_depth.control.controller import EnergyMPC
+from mpc_depth.vehicle.disturbance import current_seed, gauss_markov, plant_disturbance
 from mpc_depth.errors import ScenarioError
-from mpc_depth.experiment import run_scenario
-from mpc_depth.plant import HeavePlant, measurement_noise
-from mpc_depth.prediction import prediction_matrices
-from mpc_depth.qp import build_qp
-from mpc_depth.scenario import load_scenario
-from mpc_depth.simulate import (design_from_scenario, loop_inputs, plant_from_scenario, run_loop,
+from mpc_depth.studies.experiment import run_scenario
+from mpc_depth.vehicle.plant import HeavePlant, measurement_noise
+from mpc_depth.control.prediction import prediction_matrices
+from mpc_depth.control.qp import build_qp
+from mpc_depth.config import load_scenario
+from mpc_depth.loop.simulate import (design_from_scenario, loop_inputs, plant_from_scenario, run_loop,
                                 simulate_variant)
-from mpc_depth.solvers import make_backend
+from mpc_depth.control.solvers import make_backend
 
 M, D1, D2, TS = 135.0727, 214.9528, -41.8985, 1.0 / 6.0
 WAVES = "disturbance.waves=[{amplitude: 6.0, period: 7.0, phase: 0.4}, {amplitude: 2.5, period: 4.3}]"

@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 
 from conftest import PAPER
-from mpc_depth.controller import EnergyMPC
-from mpc_depth.cost import ElectricalProblem, build_electrical
-from mpc_depth.energy import scenario_power_coefficient, thrust_power_coefficient, thruster_power
+from mpc_depth.control.controller import EnergyMPC
+from mpc_depth.control.cost import ElectricalProblem, build_electrical
+from mpc_depth.vehicle.energy import scenario_power_coefficient, thrust_power_coefficient, thruster_power
 from mpc_depth.errors import ScenarioError, SolverNotInstalledError
-from mpc_depth.prediction import prediction_matrices
-from mpc_depth.qp import build_qp
-from mpc_depth.scenario import load_scenario
-from mpc_depth.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
+from mpc_depth.control.prediction import prediction_matrices
+from mpc_depth.control.qp import build_qp
+from mpc_depth.config import load_scenario
+from mpc_depth.loop.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
 
 # tolerances, stated: first move in N between two conic back-ends (issue: 1e-5 N), between the
 # electrical cost at γ = 0 and the quadratic cost (issue: 1e-6 N), and the J check's slack
@@ -103,7 +103,7 @@ def test_reverse_ratio_in_the_power_model():
 
 
 def test_joule_metrics_use_the_reverse_ratio():
-    from mpc_depth.energy import scenario_power_metrics
+    from mpc_depth.vehicle.energy import scenario_power_metrics
 
     u = np.array([-3.0, 2.0, -1.0])
     plain = scenario_power_metrics(u, scenario())["thruster_energy_j"]
@@ -131,7 +131,7 @@ def test_polish_never_raises_j(qp, rho):
 
 
 def conic_step(backend_name, prob, q, u_prev, options=None):
-    from mpc_depth.solvers import make_conic_backend
+    from mpc_depth.control.solvers import make_conic_backend
 
     b = make_conic_backend(backend_name, options)
     b.setup(prob)
@@ -142,7 +142,7 @@ def conic_step(backend_name, prob, q, u_prev, options=None):
 @pytest.mark.parametrize("rho", [1.0, 0.7])
 def test_clarabel_beats_the_quadratic_solution_and_perturbations(qp, rho):
     """The J check on single steps, and local optimality: no feasible nudge of the answer lowers J."""
-    from mpc_depth.solvers import make_backend, make_conic_backend
+    from mpc_depth.control.solvers import make_backend, make_conic_backend
 
     prob = problem(qp, 0.02, rho)
     b = make_conic_backend("clarabel")
@@ -176,7 +176,7 @@ def test_clarabel_and_scs_agree_on_single_steps(qp, rho):
 
 def test_no_cones_no_electrical_cost(paper_model):
     with pytest.raises(SolverNotInstalledError, match="power cones"):
-        from mpc_depth.solvers import make_conic_backend
+        from mpc_depth.control.solvers import make_conic_backend
 
         make_conic_backend("daqp")
     sc = scenario(*ELECTRICAL, "controller.gamma=0.01")
@@ -238,7 +238,7 @@ def test_j_check_at_every_step_of_a_short_loop(rho):
     traj, excess, _ = loop_with_checks(sc)
     assert traj.solver_failures == 0
     assert np.all(excess <= J_RTOL), excess.max()
-    from mpc_depth.energy import scenario_power_metrics
+    from mpc_depth.vehicle.energy import scenario_power_metrics
 
     quad = sc.model_copy(update={"controller": sc.controller.model_copy(update={"cost": "quadratic", "gamma": 0.0,
                                                                                  "solver": "daqp"})})
@@ -247,7 +247,7 @@ def test_j_check_at_every_step_of_a_short_loop(rho):
 
 
 def test_electrical_variants_take_the_one_run_path():
-    from mpc_depth.batch import unsupported_reason
+    from mpc_depth.loop.batch import unsupported_reason
 
     sc = scenario(*ELECTRICAL, "controller.gamma=0.01")
     reason = unsupported_reason(sc, sc.variant("energy"))

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from conftest import PAPER
-from mpc_depth.energy import energy_warnings, power_metrics, thruster_power
-from mpc_depth.experiment import metric_rows, run_scenario
-from mpc_depth.metrics import COLUMNS, EXTRA_COLUMNS
-from mpc_depth.scenario import load_scenario
-from mpc_depth.simulate import Trajectory
+from mpc_depth.vehicle.energy import energy_warnings, power_metrics, thruster_power
+from mpc_depth.studies.experiment import metric_rows, run_scenario
+from mpc_depth.analysis.metrics import COLUMNS, EXTRA_COLUMNS
+from mpc_depth.config import load_scenario
+from mpc_depth.loop.simulate import Trajectory
 
 
 def test_power_metrics_against_a_hand_computed_value():
@@ -90,7 +90,7 @@ def test_power_section_is_validated_like_the_rest(tmp_path):
 
 
 def test_one_thruster_by_default_and_endurance_at_low_power():
-    from mpc_depth.energy import thrust_power_coefficient
+    from mpc_depth.vehicle.energy import thrust_power_coefficient
 
     # one 0.01 m² disc, η = 0.5: k = 1 / (0.5 · sqrt(2 · 1025 · 0.01)) = 1 / (0.5 · 4.5276926) = 0.4417261
     assert thrust_power_coefficient(1025.0, 0.01, 0.5) == pytest.approx(0.4417261, rel=1e-6)

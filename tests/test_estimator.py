@@ -8,10 +8,10 @@ from scipy.linalg import solve_discrete_are
 
 from conftest import PAPER, ROOT
 from mpc_depth.errors import ScenarioError
-from mpc_depth.estimator import doubling_dare, kalman_filter
-from mpc_depth.experiment import run_scenario
-from mpc_depth.scenario import load_scenario
-from mpc_depth.simulate import design_from_scenario
+from mpc_depth.control.estimator import doubling_dare, kalman_filter
+from mpc_depth.studies.experiment import run_scenario
+from mpc_depth.config import load_scenario
+from mpc_depth.loop.simulate import design_from_scenario
 
 EXAMPLE = ROOT / "configs" / "examples" / "kalman.yaml"
 
@@ -76,7 +76,7 @@ def test_inline_filter_in_the_loop_equals_the_matrix_form(extra):
     """The loop's float-by-float filter against KalmanFilter.run on the recorded y and u: 1e-12. The
     filter starts from the initial state, x̂(0|−1) = (z(0), v(0)), and the disturbance estimate from 0
     (also when the run starts 2 m down, and when a noise-free run leaves the estimate at exactly 0)."""
-    from mpc_depth.controller import EnergyMPC
+    from mpc_depth.control.controller import EnergyMPC
 
     sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman"] + extra)
     res = run_scenario(sc, seed=4)
@@ -95,7 +95,7 @@ def test_the_controller_acts_on_the_filtered_depth(beta):
     filtered depth ẑ(k|k) in place of the measured y(k). The filter is run here by its textbook
     recursion on the recorded y and u (x̂⁻ = A x̂ + B u, x̂ = x̂⁻ + L (y − C x̂⁻)) and each step replayed
     on a fresh controller; the measured depth in its place gives other inputs."""
-    from mpc_depth.controller import EnergyMPC
+    from mpc_depth.control.controller import EnergyMPC
 
     # held at 0 first: the first moves are not saturated, so the first increments show
     sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman", "duration=60", "metrics.error_window=[0, 60]",
@@ -256,7 +256,7 @@ def test_a_disturbance_std_is_needed_only_with_the_disturbance_state(paper_model
     assert kalman_filter(paper_model, 0.5, 0.02512, False, 0.0).n_states == 2
     from types import SimpleNamespace
 
-    from mpc_depth.estimator import kalman_from_settings
+    from mpc_depth.control.estimator import kalman_from_settings
 
     with pytest.raises(ValueError, match="kalman_measurement_std is not set"):
         kalman_from_settings(paper_model, SimpleNamespace(kalman_measurement_std=None))

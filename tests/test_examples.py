@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from mpc_depth.experiment import run_scenario
-from mpc_depth.scenario import load_scenario
+from mpc_depth.studies.experiment import run_scenario
+from mpc_depth.config import load_scenario
 from test_cli import cli
 
 EXAMPLES = ROOT / "configs" / "examples"

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from conftest import PAPER
-from mpc_depth.batch import compiled_kernel, make_case, run_cases
-from mpc_depth.loopcore import RUNAWAY_SPEED, state_ok
-from mpc_depth.scenario import load_scenario
-from mpc_depth.simulate import simulate_variant
-from mpc_depth.sweep import make_sweep, run_sweep
+from mpc_depth.loop.batch import compiled_kernel, make_case, run_cases
+from mpc_depth.kernel import RUNAWAY_SPEED, state_ok
+from mpc_depth.config import load_scenario
+from mpc_depth.loop.simulate import simulate_variant
+from mpc_depth.studies.sweep import make_sweep, run_sweep
 
 ENTRY = shutil.which("mpc-depth", path=str(Path(sys.executable).parent)) or shutil.which("mpc-depth")
 BATCH_METHODS = ["numpy"] + (["numba"] if compiled_kernel() is not None else [])
@@ -50,7 +50,7 @@ def test_divergence_stops_the_one_run_loop(solver):
 
 def _state_after(sc, traj, k):
     """The state at sample k, integrated afresh from sample k − 1 with the recorded input."""
-    from mpc_depth.simulate import plant_from_scenario
+    from mpc_depth.loop.simulate import plant_from_scenario
 
     z, v = plant_from_scenario(sc).step(float(traj.z[k - 1]), float(traj.v[k - 1]), float(traj.u[k - 1]))
     return z, v, traj.r[k]
@@ -111,7 +111,7 @@ def small_sweep_args(out):
 
 
 def test_a_second_command_into_a_busy_folder_is_refused(tmp_path):
-    from mpc_depth.results import lock_output_dir
+    from mpc_depth.output.results import lock_output_dir
 
     out = tmp_path / "busy"
     out.mkdir()
@@ -131,7 +131,7 @@ def test_two_runs_started_into_one_new_folder_one_wins(tmp_path):
 
 
 def test_concurrent_resume_is_refused(tmp_path):
-    from mpc_depth.results import lock_output_dir
+    from mpc_depth.output.results import lock_output_dir
 
     out = tmp_path / "s"
     assert cli(*small_sweep_args(out)).returncode == 0
@@ -208,7 +208,7 @@ def test_oversized_problems_are_refused_with_the_estimate(tmp_path, args, words)
 
 def test_a_scheduler_that_is_not_dask_does_not_hang(tmp_path, monkeypatch):
     pytest.importorskip("distributed")
-    from mpc_depth.sweep import executors as sweep_module
+    from mpc_depth.studies.sweep import executors as sweep_module
     from mpc_depth.errors import ScenarioError
 
     listener = socket.socket()
@@ -239,7 +239,7 @@ def test_a_scheduler_that_is_not_dask_does_not_hang(tmp_path, monkeypatch):
 
 
 def test_tune_stops_bisecting_once_beta_converges(tmp_path):
-    from mpc_depth.tune import tune
+    from mpc_depth.studies.tune import tune
 
     result = tune(PAPER / "sine.yaml", 0.05, tmp_path, seeds=1, bisections=10_000)
     bisected = [p for p in result.points if p.stage == "bisect"]
@@ -513,7 +513,7 @@ def test_a_row_append_on_a_full_disk_names_the_file():
     # sweep.csv's appends (RowWriter): a full disk is an OutputError that names the file, which the
     # command reports as `error: cannot write …` with exit 2 (it said only "No space left on device")
     from mpc_depth.errors import OutputError
-    from mpc_depth.sweep.files import RowWriter
+    from mpc_depth.studies.sweep.files import RowWriter
 
     with pytest.raises(OutputError, match=r"cannot write /dev/full: No space left on device"):
         writer = RowWriter(Path("/dev/full"), ["cell", "seed_index"], timing=False)

@@ -38,7 +38,7 @@ def test_plot_sweep_dir_draws_the_heatmaps(ab_sweep):
 
 def test_plot_sweep_one_field_and_too_many(tmp_path):
     import mpc_depth
-    from mpc_depth.plots import RunFolderError
+    from mpc_depth.errors import RunFolderError
 
     one = tmp_path / "one"
     mpc_depth.sweep(PAPER / "step.yaml", grid={"controller.beta": "0,1e-5,1e-4,1e-3"}, out=one)
@@ -52,7 +52,7 @@ def test_plot_sweep_one_field_and_too_many(tmp_path):
 
 
 def test_stability_axis_is_log_when_beta_spans_decades():
-    from mpc_depth.plots_stability import _axis_scale, _edges
+    from mpc_depth.plots.stability import _axis_scale, _edges
 
     assert _axis_scale(np.linspace(0, 0.05, 51))[0] == "linear"
     assert _axis_scale(np.logspace(-5, -2, 10))[0] == "log"

@@ -12,7 +12,7 @@ import pytest
 
 from conftest import PAPER
 from mpc_depth.errors import ScenarioError
-from mpc_depth.frontier import (FAMILIES, SUMSQ_FAMILIES, FrontPoint, compare_fronts, default_levels, energy_at, front,
+from mpc_depth.studies.frontier import (FAMILIES, SUMSQ_FAMILIES, FrontPoint, compare_fronts, default_levels, energy_at, front,
                                 least_evaluated, run_frontier, summary_rows, write_frontier)
 from test_cli import cli
 
@@ -138,7 +138,10 @@ def test_the_electrical_family_holds_every_sumsq_familys_points(short_frontier):
 
 def test_files_and_resume(short_frontier, tmp_path):
     out, res, _ = short_frontier
-    write_frontier(out, res, plot=True)
+    write_frontier(out, res)
+    from mpc_depth.plots import plot_frontier
+
+    plot_frontier(res, out / "frontier.png")
     rows = list(csv.DictReader(open(out / "frontier.csv")))
     assert {"family", "alpha", "beta", "gamma", "seeds", "energy_j_mean", "energy_mean", "mean_abs_error_mean",
             "on_front"} <= set(rows[0])
@@ -204,10 +207,10 @@ def test_paper_step_electrical_front_never_needs_more_joules(tmp_path):
 
 
 def test_frontier_files_match_the_column_reference(short_frontier):
-    from mpc_depth.columns import expand
+    from mpc_depth.output.columns import expand
 
     out, res, _ = short_frontier
-    write_frontier(out, res, plot=False)
+    write_frontier(out, res)
     for name in ("frontier.csv", "frontier_summary.csv"):
         with open(out / name, newline="", encoding="utf-8") as fh:
             header = next(csv.reader(fh))

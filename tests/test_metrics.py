@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from mpc_depth.metrics import abs_error_stats, energy, reduction_pct, saturated_fraction, settling_time, window_mask
+from mpc_depth.analysis.metrics import abs_error_stats, energy, reduction_pct, saturated_fraction, settling_time, window_mask
 
 
 def test_energy_and_reduction_eq_28_29():
@@ -55,7 +55,7 @@ def test_settling_band_is_a_tenth_of_the_step_size_not_of_the_depth(before, afte
 def test_first_step_starts_from_the_initial_depth():
     from types import SimpleNamespace
 
-    from mpc_depth.reference import first_step
+    from mpc_depth.vehicle.reference import first_step
 
     step = lambda levels: SimpleNamespace(kind="step", levels=levels)  # noqa: E731
     assert first_step(step([(0.0, 3.0)]), 2.0) == (0.0, 2.0, 3.0)
@@ -69,8 +69,8 @@ def test_a_step_from_another_depth_settles_as_the_paper_step():
     moved 2 m down (start at 2 m, 3 m from t = 0, 2 m from 200 s) is the same run shifted, on the same
     noise: the same settling time, 76 samples (12.67 s) for conventional MPC, 77 for energy-aware."""
     from conftest import PAPER
-    from mpc_depth.experiment import run_scenario
-    from mpc_depth.scenario import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
+    from mpc_depth.config import load_scenario
 
     paper = {r["controller"]: r for r in run_scenario(load_scenario(PAPER / "step.yaml")).rows}
     moved = load_scenario(PAPER / "step.yaml", ["initial.depth=2.0", "reference.levels=[[0.0, 3.0], [200.0, 2.0]]"])
@@ -83,7 +83,7 @@ def test_a_step_from_another_depth_settles_as_the_paper_step():
 
 
 def hand_trajectory(solve_time_us):
-    from mpc_depth.simulate import Trajectory
+    from mpc_depth.loop.simulate import Trajectory
 
     t = np.arange(6.0)  # Tc = 1 s
     z = np.array([0.0, 0.5, 0.8, 0.95, 1.0, 1.02])
@@ -98,7 +98,7 @@ def hand_trajectory(solve_time_us):
 def test_trajectory_metrics_worked_by_hand():
     """Six samples, r = 1: r − y = 0.9, 0.6, 0.15, 0.05, 0.02, −0.05 and r − z = 1, 0.5, 0.2, 0.05, 0, −0.02.
     Error window [1, 5) holds samples 1-4, the steady window [3, 6) samples 3-5."""
-    from mpc_depth.metrics import trajectory_metrics
+    from mpc_depth.analysis.metrics import trajectory_metrics
 
     m = trajectory_metrics(hand_trajectory([1, 2, 3, 4, 100, 5]), error_window=(1.0, 5.0), steady_windows=[(3.0, 6.0)],
                            step=(0.0, 0.0, 1.0), band=0.1, u_max=16.0)
@@ -143,8 +143,8 @@ def test_the_saturation_threshold_itself_counts():
 
 
 def test_metrics_of_a_one_sample_run():
-    from mpc_depth.metrics import trajectory_metrics
-    from mpc_depth.simulate import Trajectory
+    from mpc_depth.analysis.metrics import trajectory_metrics
+    from mpc_depth.loop.simulate import Trajectory
 
     one = lambda v: np.array([v])  # noqa: E731
     for solve_time, median in ((2e-6, 2.0), (math.nan, math.nan)):
@@ -176,7 +176,7 @@ def test_a_stack_of_runs_has_each_runs_own_metrics(rng, steady):
     """stack_metrics on two runs at once (the batch path: untimed, NaN solve times) gives, entry by entry,
     what each run gives alone; every column is one value per run, NaN columns included (no steady
     window, or one after the run's end)."""
-    from mpc_depth.metrics import stack_metrics
+    from mpc_depth.analysis.metrics import stack_metrics
 
     t = np.arange(7) / 6.0
     r = np.ones((2, 7))
@@ -202,7 +202,7 @@ def test_a_long_stack_gives_each_run_the_bits_it_gets_alone(rng, steady, n):
     broadcast and untimed NaN solve times. Each run's metrics are bit for bit those it gets in a
     block of its own and as one 1-D run (the one-run path), so a sweep row does not depend on its
     block, a resume, or the path that ran it."""
-    from mpc_depth.metrics import stack_metrics
+    from mpc_depth.analysis.metrics import stack_metrics
 
     N = 5
     t = np.arange(n) / 6.0
@@ -226,7 +226,7 @@ def test_a_long_stack_gives_each_run_the_bits_it_gets_alone(rng, steady, n):
 
 def test_metrics_of_a_run_without_samples_are_nan():
     """No samples: no errors, no fraction, no solve times (NaN), no energy and no failures (0)."""
-    from mpc_depth.metrics import stack_metrics
+    from mpc_depth.analysis.metrics import stack_metrics
 
     e = np.array([])
     m = stack_metrics(e, e, e, e, e, e.astype(bool), e.astype(bool), e, error_window=(0.0, 1.0),

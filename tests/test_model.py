@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from mpc_depth.model import Vehicle, design_model, zoh
-from mpc_depth.plant import HeavePlant, noise_sigma_from_dbw
+from mpc_depth.vehicle.model import Vehicle, design_model, zoh
+from mpc_depth.vehicle.plant import HeavePlant, noise_sigma_from_dbw
 
 
 def test_design_model_matches_table_1(paper_model):
@@ -22,7 +22,7 @@ def test_design_model_matches_table_1(paper_model):
 def test_design_model_linearised_at_speed(paper_model):
     """At z' = 0.2 the damping is d1 + 2 d2 |z'| = 214.9528 − 16.7594 = 198.1934 N s/m: the same closed
     form with a = 198.1934 / M."""
-    from mpc_depth.model import design_model as dm
+    from mpc_depth.vehicle.model import design_model as dm
 
     M, T = 135.0727, 1.0 / 6.0
     a = (214.9528 + 2 * -41.8985 * 0.2) / M
@@ -92,8 +92,8 @@ def test_noise_28_dbw_in_mm():
 def test_default_substeps_are_converged():
     """The default RK4 sub-steps against 40 on the paper's step: the depth within 1e-8 m."""
     from conftest import PAPER
-    from mpc_depth.experiment import run_scenario
-    from mpc_depth.scenario import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
+    from mpc_depth.config import load_scenario
 
     default = run_scenario(load_scenario(PAPER / "step.yaml")).trajectories["energy"]
     fine = run_scenario(load_scenario(PAPER / "step.yaml", ["plant.substeps=40"])).trajectories["energy"]

@@ -8,7 +8,7 @@ import json
 import pytest
 
 from conftest import PAPER, ROOT
-from mpc_depth.columns import FILES, expand, outputs_markdown, reference
+from mpc_depth.output.columns import FILES, expand, outputs_markdown, reference
 
 
 def header(path) -> list[str]:
@@ -38,7 +38,7 @@ def sweep_dir(tmp_path_factory):
 
 def test_docs_outputs_md_is_generated_from_the_reference():
     assert (ROOT / "docs" / "outputs.md").read_text(encoding="utf-8") == outputs_markdown(), \
-        "docs/outputs.md is stale: run `make docs` (or python -m mpc_depth.columns > docs/outputs.md)"
+        "docs/outputs.md is stale: run `make docs` (or python -m mpc_depth.output.columns > docs/outputs.md)"
 
 
 def test_every_column_has_a_unit_and_a_description():
@@ -79,7 +79,7 @@ def test_run_json_carries_the_map(run_dir):
 
 
 def test_sweep_files(sweep_dir):
-    from mpc_depth.sweep import SUMMARY_METRICS
+    from mpc_depth.studies.sweep import SUMMARY_METRICS
 
     out, res = sweep_dir
     fields = list(res.definition.axes)
@@ -106,8 +106,8 @@ def test_solvers_csv(tmp_path):
 
 
 def test_tables_and_tune_columns():
-    from mpc_depth.reproduce import TableRow
-    from mpc_depth.tune import TunePoint
+    from mpc_depth.studies.reproduce import TableRow
+    from mpc_depth.studies.tune import TunePoint
 
     row = TableRow("table_3", "step", "energy", "energy", 1.0, 1.0, 0.0, 1)
     assert set(row.as_dict()) == set(FILES["tables.csv"].columns)

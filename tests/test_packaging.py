@@ -19,7 +19,7 @@ def repo_configs() -> dict[str, bytes]:
 
 
 def test_shipped_configs_are_the_repository_configs():
-    from mpc_depth.shipped import configs_dir, shipped_files
+    from mpc_depth.output.shipped import configs_dir, shipped_files
 
     shipped = {str(f): (configs_dir() / f).read_bytes() for f in shipped_files()}
     assert shipped == repo_configs()

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from mpc_depth.pareto import knee_index, non_dominated, pareto_rows, summarize
+from mpc_depth.analysis.pareto import knee_index, non_dominated, pareto_rows, summarize
 
 
 def row(cell, energy, status="ok", error=0.1):

@@ -59,14 +59,14 @@ def spans(ax):
 
 @pytest.fixture(scope="module")
 def step_result():
-    from mpc_depth.experiment import run_scenario
-    from mpc_depth.scenario import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
+    from mpc_depth.config import load_scenario
 
     return run_scenario(load_scenario(PAPER / "step.yaml", []))
 
 
 def write_run(folder: Path, result, timing=False, meta=True) -> Path:
-    from mpc_depth.results import write_json, write_trajectory_csv
+    from mpc_depth.output.results import write_json, write_trajectory_csv
 
     folder.mkdir(parents=True, exist_ok=True)
     write_trajectory_csv(folder / "trajectory.csv", result.trajectories, timing=timing)
@@ -83,7 +83,7 @@ def run_dir(tmp_path, step_result):
 
 @pytest.mark.parametrize("timing", [False, True])
 def test_read_trajectory_csv_round_trips(tmp_path, step_result, timing):
-    from mpc_depth.plots import read_trajectory_csv
+    from mpc_depth.output.results import read_trajectory_csv
 
     folder = write_run(tmp_path / "run", step_result, timing=timing, meta=False)
     t, r, variants = read_trajectory_csv(folder / "trajectory.csv")
@@ -110,7 +110,7 @@ def test_read_trajectory_csv_round_trips(tmp_path, step_result, timing):
 ])
 def test_read_trajectory_csv_rejects_other_files(tmp_path, text):
     from mpc_depth.errors import MpcDepthError
-    from mpc_depth.plots import read_trajectory_csv
+    from mpc_depth.output.results import read_trajectory_csv
 
     path = tmp_path / "metrics.csv"
     path.write_text(text)
@@ -120,7 +120,7 @@ def test_read_trajectory_csv_rejects_other_files(tmp_path, text):
 
 
 def test_read_trajectory_csv_names_a_bad_cell(tmp_path, step_result):
-    from mpc_depth.plots import read_trajectory_csv
+    from mpc_depth.output.results import read_trajectory_csv
 
     path = write_run(tmp_path / "run", step_result, meta=False) / "trajectory.csv"
     lines = path.read_text().splitlines()
@@ -270,7 +270,7 @@ def test_cli_plot_bad_folders_exit_2(tmp_path):
 
 
 def test_importing_plots_does_not_import_matplotlib():
-    code = ("import sys, mpc_depth.plots, mpc_depth.cli\n"
+    code = ("import sys, mpc_depth.plots.common, mpc_depth.cli\n"
             "loaded = [m for m in sys.modules if m == 'matplotlib' or m.startswith('matplotlib.')]\n"
             "assert not loaded, loaded\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout(60))
@@ -281,7 +281,7 @@ def test_missing_matplotlib_gives_the_install_hint(run_dir):
     code = ("import sys\n"
             "sys.modules['matplotlib'] = None  # as if it were not installed\n"
             "from mpc_depth.errors import MpcDepthError\n"
-            "from mpc_depth.plots import PlotUnavailableError, plot_run\n"
+            "from mpc_depth.errors import PlotUnavailableError\nfrom mpc_depth.plots import plot_run\n"
             "try:\n"
             f"    plot_run({str(run_dir)!r})\n"
             "except PlotUnavailableError as exc:\n"
@@ -310,7 +310,7 @@ def test_cli_plot_without_matplotlib_exits_2_with_the_hint(tmp_path, run_dir):
 def test_pareto_figure_plots_every_cell_and_the_front(tmp_path, figures):
     """pareto.png: every cell's means in one panel per swept field, coloured by that field; the front
     joined and ringed, the knee and the paper's point (α = 0.01, β = 1e-4, a cell here) marked."""
-    from mpc_depth.plots_sweep import plot_pareto
+    from mpc_depth.plots.sweep import plot_pareto
 
     cells = [(0.01, 0.0, 100.0, 0.02), (0.01, 1e-4, 70.0, 0.03), (0.01, 1e-3, 40.0, 0.06), (0.1, 1e-4, 80.0, 0.05)]
     summary = [{"cell": i, "controller.alpha": a, "controller.beta": b, "energy_mean": e, "mean_abs_error_mean": err,
@@ -344,8 +344,8 @@ def test_sweep_heatmap_holds_the_summary_means(tmp_path, figures):
     cell's mean from sweep_summary.csv, the knee of pareto.csv and the paper's point marked."""
     import csv
 
-    from mpc_depth.plots_sweep import plot_sweep
-    from mpc_depth.sweep import make_sweep, run_sweep
+    from mpc_depth.plots.sweep import plot_sweep
+    from mpc_depth.studies.sweep import make_sweep, run_sweep
 
     alphas, betas = [0.01, 0.1], [0.0, 1e-4, 1e-3]
     sw = make_sweep(PAPER / "sine.yaml", {"controller.alpha": alphas, "controller.beta": betas}, seeds=1)
@@ -372,8 +372,8 @@ def test_sweep_heatmap_holds_the_summary_means(tmp_path, figures):
 def test_stability_figure_maps_both_radii(tmp_path, paper_model, figures):
     """stability.png: the eq. 26 radius and the full loop's over α × β as colour meshes whose cells hold
     the grid's values, with the paper's point starred."""
-    from mpc_depth.plots_stability import plot_stability
-    from mpc_depth.stability import stability_grid
+    from mpc_depth.plots.stability import plot_stability
+    from mpc_depth.analysis.stability import stability_grid
 
     alphas, betas = np.linspace(0.01, 0.5, 4), np.linspace(0.0, 0.05, 3)
     grid = stability_grid(paper_model, 80, 8, alphas, betas)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from mpc_depth.prediction import prediction_matrices
+from mpc_depth.control.prediction import prediction_matrices
 
 
 @pytest.mark.parametrize("p,m", [(80, 8), (10, 3), (5, 5), (1, 1)])

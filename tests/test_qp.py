@@ -7,9 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import EXACT_BACKENDS, FIRST_MOVE_ATOL, KKT_ATOL, PAPER
-from mpc_depth.prediction import prediction_matrices
-from mpc_depth.qp import build_qp
-from mpc_depth.solvers import make_backend
+from mpc_depth.control.prediction import prediction_matrices
+from mpc_depth.control.qp import build_qp
+from mpc_depth.control.solvers import make_backend
 
 
 def direct_cost(pred, alpha, beta, dU, dx, y, R, u_prev):
@@ -87,8 +87,8 @@ def test_first_move_gain_is_the_first_row_of_the_closed_form(pred, rng):
 
 def closed_loop_states(name="step.yaml"):
     """(dx, y, r, u_prev) at every step of the paper's closed loop (closed form, energy variant)."""
-    from mpc_depth.scenario import load_scenario
-    from mpc_depth.simulate import simulate_variant
+    from mpc_depth.config import load_scenario
+    from mpc_depth.loop.simulate import simulate_variant
 
     sc = load_scenario(PAPER / name)
     settings_ = dict(sc.variants())["energy"]
@@ -257,7 +257,7 @@ def test_kkt_primal_residual_and_active_threshold_by_hand():
 def test_the_qp_and_its_gain_are_frozen(pred):
     import dataclasses
 
-    from mpc_depth.qp import plan_form
+    from mpc_depth.control.qp import plan_form
 
     qp = build_qp(pred, 0.01, 1e-4, 16.0)
     for obj, name in [(qp, "H"), (qp, "u_trim"), (qp.first_move_gain(), "y"), (plan_form(qp), "G")]:
@@ -286,7 +286,7 @@ def test_plan_form_is_the_qp_in_the_plans_increments(pred, rng, alpha, beta, u_t
     ½ dᵀ G d equals ½ ΔUᵀ H ΔU with ΔU the first differences of d (np.diff), for any d; the unconstrained
     plan D·(Δx0, Δx1, ey, u(k−1) − u_trim) is the running sum of the closed form's ΔU* = −H⁻¹q built from
     qp.linear_term, held (ey = y − r) and, with D_R·R, previewed (ey = y)."""
-    from mpc_depth.qp import plan_form
+    from mpc_depth.control.qp import plan_form
 
     qp = build_qp(pred, alpha, beta, 16.0, u_trim=u_trim)
     plan = plan_form(qp)
@@ -317,7 +317,7 @@ def test_qps_built_on_one_prediction_cannot_change_each_others_arrays(pred):
 def test_a_qp_built_without_a_trim_pulls_towards_zero_thrust():
     """EnergyQP's u_trim defaults to 0 (the paper's energy term β‖U‖²): with q_u = (1, 2) the linear term at
     rest (Δx = 0, y = r) is q_u · u(k−1) itself, here (3, 6) for u(k−1) = 3."""
-    from mpc_depth.qp import EnergyQP, _cho_factor
+    from mpc_depth.control.qp import EnergyQP, _cho_factor
 
     H = 2 * np.eye(2)
     qp = EnergyQP(H=H, A=np.eye(2), Q_x=np.zeros((2, 2)), q_y=np.zeros(2), Q_r=np.zeros((2, 1)), q_u=np.array([1.0, 2.0]),
@@ -330,9 +330,9 @@ def test_stacked_gains_and_plans_do_not_depend_on_their_stack(pred, rng):
     """qp.first_move_gains and qp.plan_forms (the batch path works out a chunk's QPs in one stack)
     give each QP bit for bit what it gets alone, in any order: a sweep's rows must not depend on
     which cells shared a chunk. Alone, they are the built QP's own first_move_gain and plan_form."""
-    from mpc_depth.qp import _products, first_move_gains, hessians, plan_form, plan_forms
+    from mpc_depth.control.qp import products, first_move_gains, hessians, plan_form, plan_forms
 
-    _, _, Q_x, q_y, Q_r, _ = _products(pred)
+    _, _, Q_x, q_y, Q_r, _ = products(pred)
     alpha = np.concatenate([[0.01, 0.0], rng.uniform(0, 0.5, 5)])
     beta = np.concatenate([[1e-4, 0.0], 10 ** rng.uniform(-6, -1, 5)])
     H, q_u = hessians(pred, alpha, beta)

@@ -6,7 +6,7 @@ import math
 import pytest
 
 from conftest import PAPER
-from mpc_depth.reproduce import PUBLISHED_ROUNDING, TableRow, load_published, reproduce_tables, tables_markdown
+from mpc_depth.studies.reproduce import PUBLISHED_ROUNDING, TableRow, load_published, reproduce_tables, tables_markdown
 from test_cli import cli
 
 

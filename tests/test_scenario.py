@@ -17,7 +17,7 @@ except ImportError:  # not installed: run from the source tree
     sys.path.insert(0, str(ROOT))
 
 from mpc_depth.errors import ScenarioError
-from mpc_depth.scenario import (
+from mpc_depth.config import (
     ControllerSettings,
     Scenario,
     StepReference,
@@ -255,7 +255,7 @@ def test_models_validate_without_the_loader():
 
 
 def test_copies_resolve_their_own_variants():
-    from mpc_depth.scenario import load_scenario
+    from mpc_depth.config import load_scenario
 
     sc = load_scenario(PAPER / "step.yaml")
     assert [n for n, _ in sc.variants()] == ["conventional", "energy"]  # resolved and kept

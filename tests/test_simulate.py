@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from conftest import PAPER
-from mpc_depth.experiment import run_scenario
-from mpc_depth.scenario import load_scenario
-from mpc_depth.simulate import simulate_variant
+from mpc_depth.studies.experiment import run_scenario
+from mpc_depth.config import load_scenario
+from mpc_depth.loop.simulate import simulate_variant
 
 # eq. 27: 135.0727 z'' + (214.9528 − 41.8985 |z'|) z' = u, sampled at Tc = 1/6 s
 MASS, D1, D2, TC = 135.0727, 214.9528, -41.8985, 1.0 / 6.0
@@ -200,8 +200,8 @@ def test_each_state_source_feeds_the_controller_its_documented_increment(state, 
     differenced; `measured` finite
     differences of the noisy depth, Δz = y(k) − y(k−1) and Δv = v̂(k) − v̂(k−1) with v̂(k) = Δz / Tc
     (v̂(0) the initial velocity, Δx(0) = 0; also when the first measured depth is exactly 0, noise-free)."""
-    from mpc_depth.controller import EnergyMPC
-    from mpc_depth.simulate import design_from_scenario
+    from mpc_depth.control.controller import EnergyMPC
+    from mpc_depth.loop.simulate import design_from_scenario
 
     sc = load_scenario(PAPER / "step.yaml", [f"controller.state={state}", "duration=40", "metrics.error_window=[0, 40]",
                                              "metrics.steady_windows=[[20, 40]]",

@@ -5,8 +5,8 @@ import pytest
 
 from conftest import EXACT_BACKENDS, PAPER
 from mpc_depth.errors import SolverFailedError, SolverNotInstalledError, SolverOptionError
-from mpc_depth.qp import EnergyQP
-from mpc_depth.solvers import make_backend
+from mpc_depth.control.qp import EnergyQP
+from mpc_depth.control.solvers import make_backend
 
 # back-end -> (atol, rtol) on the solution of the reference problems below
 SOLUTION_TOL = {"osqp": (1e-7, 1e-7), "clarabel": (1e-7, 1e-7), "daqp": (1e-9, 1e-9), "qpsolvers:daqp": (1e-9, 1e-9)}
@@ -14,7 +14,7 @@ SOLUTION_TOL = {"osqp": (1e-7, 1e-7), "clarabel": (1e-7, 1e-7), "daqp": (1e-9, 1
 
 def box_qp(H, A, u_max):
     """An EnergyQP holding only what a back-end's set-up reads: H, the constraint matrix, the limit."""
-    from mpc_depth.qp import _cho_factor
+    from mpc_depth.control.qp import _cho_factor
 
     n = H.shape[0]
     z = np.zeros(n)
@@ -63,8 +63,8 @@ def test_closed_form_ignores_the_bounds():
 
 
 def run(overrides):
-    from mpc_depth.experiment import run_scenario
-    from mpc_depth.scenario import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
+    from mpc_depth.config import load_scenario
 
     base = ["compare={energy: {}}", "baseline=energy"]
     return run_scenario(load_scenario(PAPER / "step.yaml", base + overrides)).trajectories["energy"]
@@ -92,8 +92,8 @@ def test_hold_keeps_the_previous_input():
 
 
 def failing_controller(policy, backend="osqp"):
-    from mpc_depth.controller import EnergyMPC
-    from mpc_depth.model import Vehicle, design_model
+    from mpc_depth.control.controller import EnergyMPC
+    from mpc_depth.vehicle.model import Vehicle, design_model
 
     options = {"osqp": {"max_iter": 1, "polishing": False}, "daqp": {"iter_limit": 1}}[backend]
     model = design_model(Vehicle(135.0727, 214.9528, -41.8985), 1.0 / 6.0)
@@ -119,7 +119,7 @@ def test_hold_keeps_a_non_zero_previous_input(backend, u_prev, held):
 @pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "scs"])
 def test_the_registry_makes_the_backend_it_names(name):
     """Each name builds its own back-end: its name and exactness, and its own status on a solved QP."""
-    from mpc_depth.solvers import REGISTRY
+    from mpc_depth.control.solvers import REGISTRY
 
     import dataclasses
     import time
@@ -149,7 +149,7 @@ def test_raise_names_the_step_and_the_status():
 
 
 def test_missing_backend_gives_the_install_hint(monkeypatch):
-    import mpc_depth.solvers as solvers
+    import mpc_depth.control.solvers as solvers
 
     real = solvers.package_version
     monkeypatch.setattr(solvers, "package_version", lambda name: None if name == "daqp" else real(name))
@@ -283,7 +283,7 @@ def test_qpsolvers_backend_passes_options_through_and_maps_its_answer(monkeypatc
     import time
     import types
 
-    from mpc_depth.solvers.qpsolvers_ import QpsolversBackend
+    from mpc_depth.control.solvers.qpsolvers_ import QpsolversBackend
 
     fake = StandInQpsolvers(None)
     fake.answer = fake.SolverError("no luck") if answer == "raise" else types.SimpleNamespace(**answer)
@@ -320,7 +320,7 @@ def test_only_the_backends_with_power_cones_take_the_electrical_cost(name):
     """make_conic_backend refuses a back-end without power cones (or an unknown one) in one sentence that
     names the ones that have them."""
     from mpc_depth.errors import SolverNotInstalledError
-    from mpc_depth.solvers import make_conic_backend
+    from mpc_depth.control.solvers import make_conic_backend
 
     with pytest.raises(SolverNotInstalledError, match=rf"back-end '{name}' cannot pose .* power cones; use one of: clarabel"):
         make_conic_backend(name)
@@ -342,8 +342,8 @@ def test_osqp_refusing_its_options_is_one_sentence(options, detail):
 def test_osqp_as_configured_is_polished_to_the_active_set(paper_model):
     """OSQP at eps 1e-12 with solution polishing (its defaults here) lands on DAQP's answer to 1e-10 N on
     the paper's QPs, bounds active or not (seen: 3e-12; unpolished ADMM stops about 3e-9 away)."""
-    from mpc_depth.prediction import prediction_matrices
-    from mpc_depth.qp import build_qp
+    from mpc_depth.control.prediction import prediction_matrices
+    from mpc_depth.control.qp import build_qp
 
     pred = prediction_matrices(paper_model, 80, 8)
     rng = np.random.default_rng(0)

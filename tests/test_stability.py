@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from conftest import PAPER, timeout
-from mpc_depth.controller import EnergyMPC
-from mpc_depth.prediction import prediction_matrices
-from mpc_depth.qp import build_qp
-from mpc_depth.simulate import LoopInputs, run_loop
-from mpc_depth.stability import (
+from mpc_depth.control.controller import EnergyMPC
+from mpc_depth.control.prediction import prediction_matrices
+from mpc_depth.control.qp import build_qp
+from mpc_depth.loop.simulate import LoopInputs, run_loop
+from mpc_depth.analysis.stability import (
     delta_form_matrix,
     eq26_matrix,
     eq26_radius,
@@ -286,7 +286,7 @@ def test_parse_range_errors(text, match):
 
 
 def test_import_does_not_load_matplotlib():
-    code = "import sys, mpc_depth, mpc_depth.stability, mpc_depth.cli; print('matplotlib' in sys.modules)"
+    code = "import sys, mpc_depth, mpc_depth.analysis.stability, mpc_depth.cli; print('matplotlib' in sys.modules)"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout(60))
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "False"

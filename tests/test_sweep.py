@@ -12,7 +12,7 @@ import pytest
 
 from conftest import PAPER, ROOT, timeout
 from mpc_depth.errors import ScenarioError
-from mpc_depth.sweep import load_sweep, make_sweep, noise_seed, parse_axis, run_sweep
+from mpc_depth.studies.sweep import load_sweep, make_sweep, noise_seed, parse_axis, run_sweep
 from test_cli import ENTRY, cli
 
 
@@ -94,7 +94,7 @@ def serial_run(tmp_path_factory):
 def test_rows_do_not_depend_on_workers_or_executor(serial_run, tmp_path):
     from dataclasses import replace
 
-    from mpc_depth.sweep import useful_workers
+    from mpc_depth.studies.sweep import useful_workers
 
     out1, result = serial_run
     assert len(result.rows) == 12 and result.statuses == {"ok": 12}
@@ -124,8 +124,8 @@ def test_rows_do_not_depend_on_workers_or_executor(serial_run, tmp_path):
 
 def test_rows_match_single_runs(serial_run):
     """A sweep row is the same closed loop as `run` with the cell's values and the row's seed."""
-    from mpc_depth.experiment import run_scenario
-    from mpc_depth.scenario import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
+    from mpc_depth.config import load_scenario
 
     _, result = serial_run
     row = result.rows[4]  # cell 2 (alpha 0.01, beta 1e-3), seed index 0
@@ -170,8 +170,8 @@ def test_common_and_per_cell_streams_give_the_rows_their_seeds(serial_run):
 def test_a_sweep_row_draws_its_noise_from_its_seed(serial_run):
     """The row's seed seeds numpy's default generator: the measured-depth noise is σ · standard normals
     (σ = 28 dB in mm²: 10^(28/20) mm), so the one-run path fed that noise gives the row's energy."""
-    from mpc_depth.scenario import load_scenario
-    from mpc_depth.simulate import simulate_variant
+    from mpc_depth.config import load_scenario
+    from mpc_depth.loop.simulate import simulate_variant
 
     _, result = serial_run
     row = result.rows[3]  # cell 1 (alpha 0.01, beta 1e-4), seed index 1
@@ -300,7 +300,7 @@ def _fresh_and_read_back(sw, tmp_path, workers):
     import math
     import shutil
 
-    from mpc_depth.sweep import finish_sweep
+    from mpc_depth.studies.sweep import finish_sweep
 
     fresh, again = tmp_path / "fresh", tmp_path / "again"
     fresh.mkdir()
@@ -394,7 +394,7 @@ def test_pareto_on_electrical_energy(tmp_path):
 def test_a_grid_larger_than_the_kept_settings_gives_the_same_rows(tmp_path, monkeypatch):
     # a controller grid keeps its cells' settings for CELL_SETTINGS_KEPT cells; past that they are
     # worked out again when a run needs them: the rows must not change
-    from mpc_depth.sweep import definition
+    from mpc_depth.studies.sweep import definition
 
     axes = {"controller.beta": [0.0, 1e-4, 1e-3, 3e-3, 1e-2], "controller.alpha": [0.01, 0.05]}
     kept, small = tmp_path / "kept", tmp_path / "small"
@@ -414,7 +414,7 @@ def test_spawned_workers_give_the_forked_workers_rows(tmp_path, monkeypatch):
     # (no inherited caches, settings or compiled loop): the same files
     from dataclasses import replace
 
-    from mpc_depth.sweep import executors
+    from mpc_depth.studies.sweep import executors
 
     sw = replace(make_sweep(PAPER / "step.yaml", {"controller.beta": [0.0, 1e-4, 1e-3]}, seeds=2), fast=False)
     forked, spawned = tmp_path / "forked", tmp_path / "spawned"

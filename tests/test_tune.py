@@ -7,9 +7,9 @@ import pytest
 
 from conftest import PAPER
 from mpc_depth.errors import ScenarioError
-from mpc_depth.experiment import run_scenario
-from mpc_depth.scenario import load_scenario
-from mpc_depth.tune import tune
+from mpc_depth.studies.experiment import run_scenario
+from mpc_depth.config import load_scenario
+from mpc_depth.studies.tune import tune
 from test_cli import cli
 
 

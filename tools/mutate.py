@@ -270,7 +270,7 @@ MUTANTS: list[Mutant] = [
       "torn line cut one character early"),
     m("sweep/files.py", 'if not text.endswith("\\n"):  # a row cut short', 'if False:  # a row cut short',
       "a torn last line kept"),
-    m("sweep/files.py", "_row_lines(path, columns)) if len(r) == len(columns)]", "_row_lines(path, columns)) if r]",
+    m("sweep/files.py", "row_lines(path, columns)) if len(r) == len(columns)]", "row_lines(path, columns)) if r]",
       "short rows kept"),
     m("sweep/files.py", "if (c, s) not in finished]", "if (c, s) in finished]", "resume reruns the finished rows"),
     m("sweep/run.py", "        done = read_rows(csv_path, columns)\n", "        done = read_rows(csv_path, columns)[:-1]\n",

@@ -16,9 +16,9 @@ import typer
 import typer.main
 from rich.console import Console
 
-from ..errors import (DivergedError, IncompleteResultError, MpcDepthError, OutputError, ProblemTooLargeError,
+from mpc_depth.errors import (DivergedError, IncompleteResultError, MpcDepthError, OutputError, ProblemTooLargeError,
                       ScenarioError, SolverFailedError, SolverNotInstalledError, SolverOptionError, WorkerLostError)
-from ..plots import PlotUnavailableError
+from mpc_depth.errors import PlotUnavailableError
 
 app = typer.Typer(
     name="mpc-depth",
@@ -49,7 +49,7 @@ def number_values(text: str | None, option: str) -> list[float] | None:
     """An option's numbers in the grid grammar (sweep/grid.py), or None when it is not given."""
     if text is None:
         return None
-    from ..sweep import parse_axis
+    from mpc_depth.studies.sweep import parse_axis
 
     values = parse_axis(text, option)
     if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
@@ -66,8 +66,8 @@ def default_out_dir(name: str, suffix: str = "") -> Path:
 def load_scenario_file(path: Path, overrides: list[str] | None, runs: int = 1):
     """The validated and fully checked scenario (check.check_scenario: every variant's back-end set
     up with its options, the size estimated), so that every command reports a bad input the same way."""
-    from ..check import check_scenario
-    from ..scenario import load_scenario
+    from mpc_depth.studies.check import check_scenario
+    from mpc_depth.config import load_scenario
 
     sc = load_scenario(path, overrides or [])
     check_scenario(sc, str(path), runs=runs)
@@ -76,7 +76,7 @@ def load_scenario_file(path: Path, overrides: list[str] | None, runs: int = 1):
 
 def _version(value: bool) -> None:
     if value:
-        from .. import __version__
+        from mpc_depth import __version__
 
         out_console.print(f"mpc-depth {__version__}", highlight=False)
         raise typer.Exit()
@@ -232,12 +232,12 @@ def main(argv: list[str] | None = None) -> None:
 
 
 # the commands register themselves on `app`
-from . import run as _run  # noqa: E402,F401
-from . import solvers as _solvers  # noqa: E402,F401
-from . import plot as _plot  # noqa: E402,F401
-from . import sweep as _sweep  # noqa: E402,F401
-from . import stability as _stability  # noqa: E402,F401
-from . import reproduce as _reproduce  # noqa: E402,F401
-from . import tune as _tune  # noqa: E402,F401
-from . import init as _init  # noqa: E402,F401
-from . import frontier as _frontier  # noqa: E402,F401
+from mpc_depth.cli import run as _run  # noqa: E402,F401
+from mpc_depth.cli import solvers as _solvers  # noqa: E402,F401
+from mpc_depth.cli import plot as _plot  # noqa: E402,F401
+from mpc_depth.cli import sweep as _sweep  # noqa: E402,F401
+from mpc_depth.cli import stability as _stability  # noqa: E402,F401
+from mpc_depth.cli import reproduce as _reproduce  # noqa: E402,F401
+from mpc_depth.cli import tune as _tune  # noqa: E402,F401
+from mpc_depth.cli import init as _init  # noqa: E402,F401
+from mpc_depth.cli import frontier as _frontier  # noqa: E402,F401

@@ -11,7 +11,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, default_out_dir, err_console, number_values, out_console
+from mpc_depth.cli import EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, default_out_dir, err_console, number_values, out_console
 
 
 @app.command()
@@ -44,9 +44,9 @@ def frontier(
 
     Families: alpha (β = 0, α varied), beta (the paper's knob, at the scenario's α), alpha_beta (both), and electrical (the thrusters' power in the cost: α × γ at β = 0, and α × β at γ = 0, where it is the quadratic cost, so that it holds every other family's points). Each family is a sweep in its own subfolder of --out (the electrical family's γ = 0 slice in electrical_gamma0; resumable, parallel, Dask). A front is the lower convex hull of the family's points. Writes frontier.csv (every point, its front marked), frontier_summary.csv (joules each family needs at the error levels, and the saving against the best Σu² family and against β), frontier.json and frontier.png.
     """
-    from ..frontier import FAMILIES, OUTPUTS, run_frontier, write_frontier
-    from ..results import output_dir
-    from ..scenario import load_scenario
+    from mpc_depth.studies.frontier import FAMILIES, OUTPUTS, run_frontier, write_frontier
+    from mpc_depth.output.results import output_dir
+    from mpc_depth.config import load_scenario
 
     if workers < 1:
         raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")
@@ -91,9 +91,10 @@ def frontier(
                           f"Complete it with --resume --out {out_dir}", highlight=False, soft_wrap=True)
         INTERRUPT_REPORTED.append(True)
         raise typer.Exit(EXIT_INTERRUPTED)
-    written = write_frontier(out_dir, result, plot=False)
+    written = write_frontier(out_dir, result)
     if plot:
-        from ..plots import PlotUnavailableError, plot_frontier
+        from mpc_depth.errors import PlotUnavailableError
+        from mpc_depth.plots import plot_frontier
 
         try:
             written.append(plot_frontier(result, out_dir / "frontier.png"))
@@ -122,7 +123,7 @@ def frontier(
 
 
 def _table(result) -> Table:
-    from ..frontier import FAMILIES
+    from mpc_depth.studies.frontier import FAMILIES
 
     fams = [f for f in FAMILIES if result.family(f)]
     table = Table(title=f"{result.scenario}: joules needed at each level of {result.metric} (mean over {result.seeds} seeds, "

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from . import app, err_console
+from mpc_depth.cli import app, err_console
 
 
 @app.command()
@@ -19,7 +19,7 @@ def init(
 
     Start your own scenario from a copy: mpc-depth init configs, then mpc-depth run configs/paper/step.yaml. Files that exist already are left alone (exit 2) unless --force is given.
     """
-    from ..shipped import init_configs
+    from mpc_depth.output.shipped import init_configs
 
     written = init_configs(directory, force=force)
     groups = sorted({p.relative_to(directory).parts[0] for p in written})

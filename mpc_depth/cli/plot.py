@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from . import EXIT_BAD_INPUT, app, err_console
+from mpc_depth.cli import EXIT_BAD_INPUT, app, err_console
 
 
 # typer's rich help keeps a docstring's line breaks and re-wraps them, so the paragraphs are single lines
@@ -37,8 +37,10 @@ def plot(
         "limits and energies) or sweep folders written by `mpc-depth sweep` (sweep.json, sweep_summary.csv).")],
 ) -> None:
     """Draw trajectory.png in each run folder, heatmap.png in each sweep folder (help text: HELP)."""
-    from ..plots import TRAJECTORY_CSV, PlotUnavailableError, RunFolderError, plot_run, plot_sweep
-    from ..plots_sweep import SWEEP_SUMMARY_CSV
+    from mpc_depth.errors import PlotUnavailableError, RunFolderError
+    from mpc_depth.output.results import TRAJECTORY_CSV
+    from mpc_depth.plots import plot_run, plot_sweep
+    from mpc_depth.plots.sweep import SWEEP_SUMMARY_CSV
 
     kinds = []
     for folder in folders:  # check them all before drawing any

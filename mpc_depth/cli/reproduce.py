@@ -9,9 +9,9 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import app, default_out_dir, err_console, load_scenario_file, out_console, plural
-from .progress import make_progress
-from ..results import STABILITY_PNG, TABLES_CSV, TABLES_MD
+from mpc_depth.cli import app, default_out_dir, err_console, load_scenario_file, out_console, plural
+from mpc_depth.cli.progress import make_progress
+from mpc_depth.output.results import STABILITY_PNG, TABLES_CSV, TABLES_MD
 
 PAPER_SCENARIOS = ("step.yaml", "sine.yaml", "triangle.yaml")
 
@@ -29,11 +29,11 @@ def reproduce(
 
     Writes tables.md and tables.csv (published value, reproduced mean ± std, and whether the published value lies within mean ± 2 std), the per-seed rows of every table under table_N/, and with --plot the figures of the step, sine and triangle runs (seed 0) under figures/.
     """
-    from ..experiment import run_scenario
-    from ..reproduce import METRIC_LABELS, _fmt, reproduce_tables, tables_markdown
-    from ..results import atomic_write_text, output_dir, write_rows_csv, write_run
-    from ..scenario import load_scenario
-    from ..sweep import noise_seed
+    from mpc_depth.studies.experiment import run_scenario
+    from mpc_depth.studies.reproduce import METRIC_LABELS, fmt_cell, reproduce_tables, tables_markdown
+    from mpc_depth.output.results import atomic_write_text, output_dir, write_rows_csv, write_run
+    from mpc_depth.config import load_scenario
+    from mpc_depth.studies.sweep import noise_seed
 
     if seeds < 1:
         raise typer.BadParameter(f"must be >= 1; found {seeds}", param_hint="--seeds")
@@ -43,7 +43,7 @@ def reproduce(
         err_console.print(f"[yellow]note:[/] with {plural(seeds, 'seed')} the std is {'zero' if seeds == 1 else 'rough'}: "
                           "the 'within' column means little; use --seeds 10 or more", highlight=False)
     if paper_dir is None:
-        from ..shipped import paper_dir as shipped_paper_dir
+        from mpc_depth.output.shipped import paper_dir as shipped_paper_dir
 
         paper_dir = shipped_paper_dir()
     missing = [n for n in PAPER_SCENARIOS if not (paper_dir / n).is_file()]
@@ -56,7 +56,7 @@ def reproduce(
 
     has_matplotlib = importlib.util.find_spec("matplotlib") is not None
     if plot and not has_matplotlib:
-        from ..plots import INSTALL_HINT
+        from mpc_depth.plots import INSTALL_HINT
 
         raise typer.BadParameter(f"needs matplotlib, which is not installed; {INSTALL_HINT}", param_hint="--plot")
     if plot is None:
@@ -65,7 +65,7 @@ def reproduce(
             err_console.print("[yellow]note:[/] matplotlib is not installed, so no figures (pip install "
                               "'mpc-depth\\[plot]')", highlight=False)
     out_dir = output_dir(out, default_out_dir("paper-reproduction"), force, (TABLES_MD, TABLES_CSV))
-    from ..reproduce import planned_runs
+    from mpc_depth.studies.reproduce import planned_runs
 
     progress = make_progress(err_console)
     with progress:
@@ -90,8 +90,8 @@ def reproduce(
             for col in ("metric", "controller", "published", f"reproduced ({plural(seeds, 'seed')})", "within"):
                 table.add_column(col, justify="left" if col in ("metric", "controller") else "right")
         within = {True: "[green]yes[/]", False: "[red]no[/]", None: "—"}[r.within]
-        table.add_row(METRIC_LABELS.get(r.metric, r.metric), r.column, _fmt(r.metric, r.published),
-                      f"{_fmt(r.metric, r.mean)} ± {_fmt(r.metric, r.std)}", within)
+        table.add_row(METRIC_LABELS.get(r.metric, r.metric), r.column, fmt_cell(r.metric, r.published),
+                      f"{fmt_cell(r.metric, r.mean)} ± {fmt_cell(r.metric, r.std)}", within)
     if table is not None:
         out_console.print(table)
     judged = [r for r in rows if r.within is not None]
@@ -100,7 +100,7 @@ def reproduce(
 
     written = [TABLES_MD, TABLES_CSV]
     if plot:
-        from ..plots import plot_run
+        from mpc_depth.plots import plot_run
 
         seed = noise_seed(0, 0)
         for name in PAPER_SCENARIOS:
@@ -118,10 +118,10 @@ def _figure_1(paper_dir: Path, out_dir: Path) -> str:
     """The paper's Figure 1: eq. 26 over α ∈ [0.01, 0.5] × β ∈ [0, 0.05], beside the full loop's radius."""
     import numpy as np
 
-    from ..plots_stability import plot_stability
-    from ..scenario import load_scenario
-    from ..simulate import design_from_scenario
-    from ..stability import eq26_radius, full_loop_radius, stability_grid
+    from mpc_depth.plots.stability import plot_stability
+    from mpc_depth.config import load_scenario
+    from mpc_depth.loop.simulate import design_from_scenario
+    from mpc_depth.analysis.stability import eq26_radius, full_loop_radius, stability_grid
 
     sc = load_scenario(paper_dir / "step.yaml")
     model, c = design_from_scenario(sc), sc.controller

@@ -9,8 +9,8 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
-from ..results import RUN_FILES
+from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
+from mpc_depth.output.results import RUN_FILES
 
 METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
     ("alpha", "α", "{:.4g}"), ("beta", "β", "{:.4g}"), ("solver", "solver", "{}"),
@@ -27,7 +27,7 @@ METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
 ]
 
 
-def _fmt(value, spec: str) -> str:
+def fmt_cell(value, spec: str) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "—"
     if spec == "{:.1%}":
@@ -51,7 +51,7 @@ def metrics_table(rows: list[dict], title: str) -> Table:
     for key, label, spec in METRIC_ROWS:
         if key in OPTIONAL_ROWS and not _has_value(rows, key):
             continue
-        table.add_row(label, *[_fmt(row[key], spec) for row in rows])
+        table.add_row(label, *[fmt_cell(row[key], spec) for row in rows])
     return table
 
 
@@ -71,8 +71,8 @@ def run(
 
     Prints a table of the variants and writes metrics.csv (one row per variant), trajectory.csv (t, r and z, y, u for each variant) and run.json (the resolved scenario, versions, seed); with --plot also trajectory.png.
     """
-    from ..experiment import run_scenario
-    from ..results import output_dir, write_run
+    from mpc_depth.studies.experiment import run_scenario
+    from mpc_depth.output.results import output_dir, write_run
 
     sc = load_scenario_file(scenario, set_)
     out_dir = output_dir(out, default_out_dir(sc.name), force, RUN_FILES)
@@ -81,7 +81,7 @@ def run(
     write_run(out_dir, result, source=str(scenario), overrides=set_ or [], timing=timing)
     out_console.print(metrics_table(result.rows, f"{sc.name} (seed {result.seed}, baseline {sc.baseline_name})"))
     _warn_unstable(sc)
-    from ..energy import energy_warnings
+    from mpc_depth.vehicle.energy import energy_warnings
 
     for message in energy_warnings(result.rows):
         err_console.print(f"[yellow]warning:[/] {message}", highlight=False)
@@ -91,13 +91,13 @@ def run(
                           "(see solver_failures and the status columns of trajectory.csv)")
     written = "metrics.csv, trajectory.csv, run.json"
     if plot:
-        from ..plots import plot_run
+        from mpc_depth.plots import plot_run
 
         plot_run(out_dir)
         written += ", trajectory.png"
     err_console.print(f"wrote {out_dir}/{written}", highlight=False)
-    from ..experiment import diverged
-    from ..loopcore import RUNAWAY_ERROR, RUNAWAY_SPEED
+    from mpc_depth.studies.experiment import diverged
+    from mpc_depth.kernel import RUNAWAY_ERROR, RUNAWAY_SPEED
 
     gone = diverged(result)
     if gone:
@@ -111,8 +111,8 @@ def run(
 
 def _warn_unstable(sc) -> None:
     """A warning for each variant whose unconstrained linear loop (full state) is not stable."""
-    from ..simulate import design_from_scenario
-    from ..stability import full_loop_radius
+    from mpc_depth.loop.simulate import design_from_scenario
+    from mpc_depth.analysis.stability import full_loop_radius
 
     model = design_from_scenario(sc)
     for name, s in sc.variants():

@@ -9,13 +9,13 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import EXIT_CHECK_FAILED, SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
-from ..results import SOLVERS_CSV
+from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
+from mpc_depth.output.results import SOLVERS_CSV
 
 @app.command()
 def solvers() -> None:
     """List the QP back-ends: which are installed, their versions, and how to install the rest."""
-    from ..solvers import REGISTRY, is_installed, package_version
+    from mpc_depth.control.solvers import REGISTRY, is_installed, package_version
 
     table = Table(title="QP back-ends (controller.solver)", title_justify="left")
     table.add_column("name", no_wrap=True)
@@ -39,7 +39,7 @@ def solvers() -> None:
 
 def _parse_solver_options(specs: list[str] | None) -> dict[str, dict]:
     """`NAME.KEY=VALUE` (VALUE read as YAML) -> {NAME: {KEY: VALUE}}."""
-    from ..scenario import parse_value
+    from mpc_depth.config import parse_value
 
     out: dict[str, dict] = {}
     for spec in specs or []:
@@ -68,9 +68,9 @@ def compare_solvers(
 
     Shadow mode: the reference back-end drives one closed loop; at every step each other back-end solves the same QP from the same state, and its first move is compared with the reference's, on steps with and without an active bound (the clipped closed form only on steps without). Then each back-end runs its own closed loop. A variant with the electrical cost is a power-cone program: the back-ends with cones are compared (to --conic-tol), and at every step each one's J must be no higher than that of the quadratic-cost solution evaluated under the electrical objective. Exits 1 when an exact back-end differs by more than the tolerance, fails the J check, or the closed form differs on a step with no active bound. Writes solvers.csv.
     """
-    from ..api import compare_solvers as run_comparison
-    from ..compare import choose_reference, is_known
-    from ..results import output_dir
+    from mpc_depth.api import compare_solvers as run_comparison
+    from mpc_depth.studies.compare import choose_reference, is_known
+    from mpc_depth.output.results import output_dir
 
     for value, hint in ((tol, "--tol"), (conic_tol, "--conic-tol")):
         if not (math.isfinite(value) and value >= 0):
@@ -80,7 +80,7 @@ def compare_solvers(
         if not is_known(name):
             choose_reference([name])  # the one sentence for an unknown back-end
     options = _parse_solver_options(option)
-    from ..solvers import SOLVERS
+    from mpc_depth.control.solvers import SOLVERS
 
     known = set(names) if names is not None else set(SOLVERS)
     stray = sorted(set(options) - known - ({reference} if reference else set()))

@@ -11,10 +11,10 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from ..config.sections import PAPER_ALPHA, PAPER_BETA
-from ..plots import INSTALL_HINT
-from . import SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
-from ..results import STABILITY_CSV, STABILITY_PNG
+from mpc_depth.config.sections import PAPER_ALPHA, PAPER_BETA
+from mpc_depth.plots import INSTALL_HINT
+from mpc_depth.cli import SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
+from mpc_depth.output.results import STABILITY_CSV, STABILITY_PNG
 
 DEFAULT_SCENARIO = Path("configs") / "paper" / "step.yaml"
 PAPER_POINT = (PAPER_ALPHA, PAPER_BETA)  # (α, β) of the paper's energy-aware controller
@@ -24,13 +24,13 @@ MAX_LISTED = 5  # unstable cells listed on the terminal
 
 def _default_scenario() -> Path:
     """The paper's step scenario as shipped with the package (configs/paper/step.yaml)."""
-    from ..shipped import paper_dir
+    from mpc_depth.output.shipped import paper_dir
 
     return paper_dir() / "step.yaml"
 
 
 def _grid_values(text: str, option: str, symbol: str) -> np.ndarray:
-    from ..stability import parse_range
+    from mpc_depth.analysis.stability import parse_range
 
     try:
         values = parse_range(text)
@@ -72,9 +72,9 @@ def stability(
 
     Prints the range of each radius, the values at each variant's α and β, and any unstable cell.
     """
-    from ..results import output_dir, write_rows_csv
-    from ..simulate import design_from_scenario
-    from ..stability import eq26_radius, full_loop_radius, stability_grid, stability_rows
+    from mpc_depth.output.results import output_dir, write_rows_csv
+    from mpc_depth.loop.simulate import design_from_scenario
+    from mpc_depth.analysis.stability import eq26_radius, full_loop_radius, stability_grid, stability_rows
 
     alphas = _grid_values(alpha, "--alpha", "α")
     betas = _grid_values(beta, "--beta", "β")
@@ -137,7 +137,7 @@ def stability(
         out_console.print(f"eq. 26 radius > 1 in {plural(eq26_over, 'cell')}", highlight=False)
     written = [STABILITY_CSV]
     if do_plot:
-        from ..plots_stability import plot_stability
+        from mpc_depth.plots.stability import plot_stability
 
         r_paper = radii(*PAPER_POINT)
         plot_stability(out_dir / STABILITY_PNG, grid,

@@ -9,10 +9,10 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..errors import IncompleteResultError, OutputBusyError, WorkerLostError
-from . import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, default_out_dir, err_console, out_console, plural
-from .progress import make_progress
-from ..results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES
+from mpc_depth.errors import IncompleteResultError, OutputBusyError, WorkerLostError
+from mpc_depth.cli import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, default_out_dir, err_console, out_console, plural
+from mpc_depth.cli.progress import make_progress
+from mpc_depth.output.results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES
 
 
 
@@ -39,9 +39,9 @@ def sweep(
 
     One row per (cell, seed) in sweep.csv, appended and flushed as each run finishes: Ctrl-C or a kill leaves a valid file, and --resume completes it. At the end: sweep.csv sorted by (cell, seed), sweep_summary.csv (mean and std over seeds per cell), pareto.csv (cells not dominated in energy and error, the knee marked) and pareto.png. Rows do not depend on --workers.
     """
-    from ..errors import ScenarioError
-    from ..results import output_dir
-    from ..sweep import load_sweep, make_sweep, parse_axis, run_sweep
+    from mpc_depth.errors import ScenarioError
+    from mpc_depth.output.results import output_dir
+    from mpc_depth.studies.sweep import load_sweep, make_sweep, parse_axis, run_sweep
 
     if grid:
         axes = {}
@@ -70,7 +70,7 @@ def sweep(
         from dataclasses import replace
 
         sw = replace(sw, fast=False)
-    from ..check import check_sweep
+    from mpc_depth.studies.check import check_sweep
 
     with err_console.status(f"setting up the back-ends of {plural(len(sw.cells), 'cell')} …"):
         check_sweep(sw)
@@ -84,13 +84,13 @@ def sweep(
         out_dir = Path(out)
         if not (out_dir / SWEEP_CSV).exists():
             raise ScenarioError(f"{out_dir}: no sweep.csv to resume")
-        from ..results import lock_output_dir
+        from mpc_depth.output.results import lock_output_dir
 
         lock_output_dir(out_dir)
     else:
         out_dir = output_dir(out, default_out_dir(sw.name), force, SWEEP_FILES)
 
-    from ..sweep import useful_workers
+    from mpc_depth.studies.sweep import useful_workers
 
     local = useful_workers(sw, sw.n_runs, workers)
     note = "" if local == workers else f" of {workers}: the batch path runs this many rows faster than more workers start"
@@ -172,7 +172,8 @@ def _resume_command(out_dir: Path) -> str:
 
 
 def _plot_pareto(sw, out_dir: Path, result) -> None:
-    from ..plots import PlotUnavailableError, plot_pareto
+    from mpc_depth.errors import PlotUnavailableError
+    from mpc_depth.plots import plot_pareto
 
     try:
         plot_pareto(result.summary, result.front, result.knee, x=sw.pareto_x, y=sw.pareto_y,

@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from . import (EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, number_values,
+from mpc_depth.cli import (EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, number_values,
                out_console, plural)
 
 
@@ -36,9 +36,9 @@ def tune(
 
     A coarse sweep over β (0 and a log grid), then bisection on β at the budget's boundary; the same noise seeds for every point. Prints the choice and the energy saved against β = 0, and writes tune.csv (every point), tune.json (the choice) and the sweeps' files. Exit 1 if no point meets the budget.
     """
-    from ..results import output_dir
-    from ..tune import tune as run_tune
-    from ..tune import write_tune
+    from mpc_depth.output.results import output_dir
+    from mpc_depth.studies.tune import tune as run_tune
+    from mpc_depth.studies.tune import write_tune
 
     if workers < 1:
         raise typer.BadParameter(f"must be >= 1; found {workers}", param_hint="--workers")

@@ -14,20 +14,20 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import BaseModel, ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-_RULE = "scenario_rule"  # pydantic error type of the cross-field rules below
+RULE = "scenario_rule"  # pydantic error type of the cross-field rules below
 
 
-def _problem(loc: tuple, message: str, value: Any) -> InitErrorDetails:
-    return InitErrorDetails(type=PydanticCustomError(_RULE, "{msg}", {"msg": message}), loc=loc, input=value)
+def make_problem(loc: tuple, message: str, value: Any) -> InitErrorDetails:
+    return InitErrorDetails(type=PydanticCustomError(RULE, "{msg}", {"msg": message}), loc=loc, input=value)
 
 
-def _raise(problems: list[InitErrorDetails], title: str = "Scenario") -> None:
+def raise_problems(problems: list[InitErrorDetails], title: str = "Scenario") -> None:
     """Raise the problems as a ValidationError; pydantic prefixes the locations with the field's."""
     if problems:
         raise ValidationError.from_exception_data(title, problems)
 
 
-def _relocate(exc: ValidationError, prefix: tuple) -> list[InitErrorDetails]:
+def relocate(exc: ValidationError, prefix: tuple) -> list[InitErrorDetails]:
     """The line errors of `exc` below `prefix`, keeping type, context and input."""
     out = []
     for err in exc.errors(include_url=False):
@@ -38,7 +38,7 @@ def _relocate(exc: ValidationError, prefix: tuple) -> list[InitErrorDetails]:
     return out
 
 
-def _fmt_num(x: float) -> str:
+def fmt_num(x: float) -> str:
     return f"{x:g}" if isinstance(x, float) else str(x)
 
 
@@ -47,18 +47,18 @@ def _fmt_num(x: float) -> str:
 # Error messages
 
 
-def _did_you_mean(word: Any, choices: Iterable[str]) -> str:
+def did_you_mean(word: Any, choices: Iterable[str]) -> str:
     close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.6)
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
-def _kind_of(value: Any) -> str:
+def kind_of(value: Any) -> str:
     names = {list: "a list", tuple: "a list", dict: "a mapping", str: "text", bool: "a boolean",
              int: "a number", float: "a number", type(None): "nothing (null)"}
     return names.get(type(value), f"a {type(value).__name__}")
 
 
-def _show(value: Any, limit: int = 60) -> str:
+def shown(value: Any, limit: int = 60) -> str:
     """A value as the user would write it in YAML, shortened."""
 
     budget = [limit + 1]  # characters still wanted: stop expanding (aliases can nest or loop) past it
@@ -105,7 +105,7 @@ def _show(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _display_path(segments: Iterable[Any]) -> str:
+def display_path(segments: Iterable[Any]) -> str:
     out = ""
     for s in segments:
         if isinstance(s, int):
@@ -158,7 +158,7 @@ class _Where:
     """What an error's loc points at: the display segments, the model holding the last named
     field, that field's annotation, and the reference kind on the way."""
 
-    def __init__(self, loc: tuple) -> None:
+    def __init__(self, loc: tuple, root: type[BaseModel], variant: type[BaseModel]) -> None:
         self.segments: list[Any] = []
         self.model: type[BaseModel] | None = None
         self.annotation: Any = None
@@ -166,9 +166,7 @@ class _Where:
         self.kind_of: str | None = None  # the field whose kind it is (reference, current)
         self.is_union = False
         self.key_error = False
-        from .schema import ControllerSettings, Scenario
-
-        tp: Any = Scenario
+        tp: Any = root
         for el in loc:
             tp = _unwrap(tp)
             tags = _tag_map(tp)
@@ -185,8 +183,8 @@ class _Where:
                 self.model = tp
                 field = tp.model_fields.get(el) if isinstance(el, str) else None
                 self.annotation = field.annotation if field else None
-                if tp is Scenario and el == "compare":  # variants are controller overrides
-                    tp = dict[str, ControllerSettings]
+                if tp is root and el == "compare":  # variants are controller overrides
+                    tp = dict[str, variant]
                 else:
                     tp = self.annotation if field else Any
             elif tags is not None:  # a rule's loc below the reference, without the tag
@@ -198,11 +196,11 @@ class _Where:
 
     @property
     def path(self) -> str:
-        return _display_path(self.segments)
+        return display_path(self.segments)
 
 
 def _bound(ctx: dict, key: str) -> str:
-    return _fmt_num(ctx.get(key)) if key in ctx else "?"
+    return fmt_num(ctx.get(key)) if key in ctx else "?"
 
 
 _TYPE_WORDS = {
@@ -217,32 +215,33 @@ _TYPE_WORDS = {
 }
 
 
-def _format_errors(exc: ValidationError) -> list[tuple[tuple, str]]:
-    """(segments, 'field.path: message (got VALUE)') for every line error of `exc`."""
+def format_errors(exc: ValidationError, root: type[BaseModel], variant: type[BaseModel]) -> list[tuple[tuple, str]]:
+    """(segments, 'field.path: message (got VALUE)') for every line error of `exc`, raised by validating
+    `root` (the Scenario), whose `compare` maps variant names to `variant` models (ControllerSettings)."""
     lines = []
     for err in exc.errors(include_url=False):
         etype, loc, ctx = err["type"], tuple(err["loc"]), dict(err.get("ctx") or {})
         value, show_value = err.get("input"), True
-        where = _Where(loc)
+        where = _Where(loc, root, variant)
         segments = list(where.segments)
         if etype == "extra_forbidden":
             name = loc[-1] if loc else "?"
             allowed = list(where.model.model_fields) if where.model else []
             of_kind = f" for {where.kind_of or 'the'} kind '{where.kind}'" if where.kind else ""
-            msg = f"unknown field '{name}'{of_kind}; allowed: {', '.join(allowed)}{_did_you_mean(name, allowed)}"
+            msg = f"unknown field '{name}'{of_kind}; allowed: {', '.join(allowed)}{did_you_mean(name, allowed)}"
         elif etype in ("union_tag_invalid", "union_tag_not_found"):
             tags = list(_tag_map(_unwrap(where.target)) or {})
             segments.append("kind")
             if etype == "union_tag_invalid":
                 value = value.get("kind") if isinstance(value, Mapping) else value
-                msg = f"unknown kind; allowed: {', '.join(tags)}{_did_you_mean(value, tags)}"
+                msg = f"unknown kind; allowed: {', '.join(tags)}{did_you_mean(value, tags)}"
             else:
                 msg, show_value = f"missing 'kind'; allowed: {', '.join(tags)}", False
         elif etype == "literal_error":
             lit = _unwrap(where.annotation) if where.annotation is not None else None
             allowed = list(typing.get_args(lit)) if typing.get_origin(lit) is Literal else []
             choices = ", ".join(map(str, allowed)) if allowed else ctx.get("expected", "?")
-            msg = f"must be one of: {choices}{_did_you_mean(value, map(str, allowed))}"
+            msg = f"must be one of: {choices}{did_you_mean(value, map(str, allowed))}"
         elif etype == "missing" and segments and isinstance(segments[-1], int):
             segments.pop()  # an item short in a (time, value) pair
             msg = "expected a pair of 2 numbers [a, b]"
@@ -271,12 +270,12 @@ def _format_errors(exc: ValidationError) -> list[tuple[tuple, str]]:
         elif etype == "string_too_short":
             msg = "must not be empty"
         else:
-            msg = ctx.get("msg", err["msg"]) if etype == _RULE else err["msg"]
+            msg = ctx.get("msg", err["msg"]) if etype == RULE else err["msg"]
             msg = re.sub(r"^(Value error|Assertion failed), ", "", msg)
             msg = msg.split("\n")[0].split(" For further information visit")[0]
         if where.key_error:
             msg = "key " + (msg.replace("expected", "must be", 1) if msg.startswith("expected") else msg)
-        got = f" (got {_show(value)})" if show_value else ""
-        path = _display_path(segments)
+        got = f" (got {shown(value)})" if show_value else ""
+        path = display_path(segments)
         lines.append((tuple(segments), f"{path}: {msg}{got}" if path else f"{msg}{got}"))
     return lines

@@ -7,14 +7,15 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 
-from ..errors import ScenarioError
-from .messages import _kind_of, _show
+from mpc_depth.errors import ScenarioError
+from mpc_depth.config.safe_yaml import parse_yaml
+from mpc_depth.config.messages import kind_of, shown
 
 # --------------------------------------------------------------------------------------------
 # Overrides
 
 
-def _as_list(overrides: Any) -> list[Any]:
+def as_list(overrides: Any) -> list[Any]:
     if overrides is None:
         return []
     if isinstance(overrides, str):
@@ -24,7 +25,7 @@ def _as_list(overrides: Any) -> list[Any]:
     return list(overrides)
 
 
-def _split_path(override: str) -> tuple[list[str], str]:
+def split_path(override: str) -> tuple[list[str], str]:
     if "=" not in override:
         raise ScenarioError(f"override '{override}': expected FIELD=VALUE, e.g. controller.beta=0.002")
     path, value = override.split("=", 1)
@@ -46,14 +47,12 @@ def apply_overrides(data: Mapping[str, Any], overrides: Iterable[Any]) -> dict[s
     (an unknown field is then reported by validation); digits index into lists. Setting `noise.std`
     drops `noise.dbw` and vice versa."""
     if not isinstance(data, Mapping):
-        raise ScenarioError(f"overrides apply to a mapping of fields, found {_kind_of(data)}")
-    from .yamlio import _parse_yaml
-
+        raise ScenarioError(f"overrides apply to a mapping of fields, found {kind_of(data)}")
     out = copy.deepcopy(dict(data))
-    for override in _as_list(overrides):
+    for override in as_list(overrides):
         if isinstance(override, str):
-            segments, text = _split_path(override)
-            value = _parse_yaml(text, f"override '{override}'", tuple(segments))
+            segments, text = split_path(override)
+            value = parse_yaml(text, f"override '{override}'", tuple(segments))
             name = override
         else:
             try:
@@ -61,7 +60,7 @@ def apply_overrides(data: Mapping[str, Any], overrides: Iterable[Any]) -> dict[s
             except (TypeError, ValueError):
                 raise ScenarioError(f"override {override!r}: expected 'FIELD=VALUE' or a (field, value) pair") from None
             name = f"{path}={value!r}"
-            segments, _ = _split_path(f"{path}=")
+            segments, _ = split_path(f"{path}=")
         _set_path(out, segments, value, name)
     return out
 
@@ -77,10 +76,10 @@ def _set_path(data: dict[str, Any], segments: list[str], value: Any, name: str) 
             node = node[int(seg)]
         else:
             raise ScenarioError(f"override '{name}': cannot go into '{'.'.join(segments[:i])}': "
-                                f"it is {_show(node)}, not a mapping")
+                                f"it is {shown(node)}, not a mapping")
         if not isinstance(node, (dict, list)):
             raise ScenarioError(f"override '{name}': cannot set a field inside '{'.'.join(segments[:i + 1])}': "
-                                f"it is {_show(node)}, not a mapping")
+                                f"it is {shown(node)}, not a mapping")
     last = segments[-1]
     if isinstance(node, dict):
         node[last] = value
@@ -93,7 +92,7 @@ def _set_path(data: dict[str, Any], segments: list[str], value: Any, name: str) 
                             f"use an index 0..{len(node) - 1} or set the whole list")
 
 
-def _override_hint(segments: tuple, hints: list[tuple[list[str], str]]) -> str:
+def override_hint(segments: tuple, hints: list[tuple[list[str], str]]) -> str:
     """' (from override X)' when an error is at, inside or above a field set by an override."""
     segs = [str(s) for s in segments]
     for path, text in reversed(hints):

@@ -9,13 +9,13 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator, Field, PrivateAttr, ValidationError, ValidationInfo, field_validator
 from pydantic_core import PydanticCustomError
 
-from .messages import _RULE, _did_you_mean, _fmt_num, _problem, _raise, _relocate
-from .sections import (
+from mpc_depth.config.messages import RULE, did_you_mean, fmt_num, make_problem, raise_problems, relocate
+from mpc_depth.config.sections import (
     KALMAN_MIN_MEASUREMENT_STD,
     Float,
     Int,
     Text,
-    _Frozen,
+    Frozen,
     ControllerSettings,
     DisturbanceSpec,
     InitialState,
@@ -26,10 +26,10 @@ from .sections import (
     Reference,
     StepReference,
     WaypointsReference,
-    _none_is_empty,
+    none_is_empty,
 )
 
-class Scenario(_Frozen):
+class Scenario(Frozen):
     name: Text = Field(min_length=1)
     description: Text = ""
     duration: Float = Field(gt=0)
@@ -40,7 +40,7 @@ class Scenario(_Frozen):
     noise: NoiseSpec = NoiseSpec(std=0.0)
     seed: Int = Field(0, ge=0)
     controller: ControllerSettings = ControllerSettings()
-    compare: Annotated[dict[Text, dict[Text, Any]], BeforeValidator(_none_is_empty)] = Field(
+    compare: Annotated[dict[Text, dict[Text, Any]], BeforeValidator(none_is_empty)] = Field(
         default_factory=lambda: {"mpc": {}})
     baseline: Text | None = None
     metrics: MetricsSpec = MetricsSpec()
@@ -73,12 +73,12 @@ class Scenario(_Frozen):
         ratio = duration / sample_time
         n = round(ratio)
         if n < 1:
-            raise PydanticCustomError(_RULE, "{msg}", {"msg": (
-                f"the run has no sample: duration ({_fmt_num(duration)} s) is shorter than one sample_time")})
+            raise PydanticCustomError(RULE, "{msg}", {"msg": (
+                f"the run has no sample: duration ({fmt_num(duration)} s) is shorter than one sample_time")})
         if abs(ratio - n) > 1e-6 * ratio:
-            raise PydanticCustomError(_RULE, "{msg}", {"msg": (
+            raise PydanticCustomError(RULE, "{msg}", {"msg": (
                 f"duration / sample_time must be a whole number of samples, but "
-                f"{_fmt_num(duration)} / {sample_time:.10g} = {ratio:.6g}")})
+                f"{fmt_num(duration)} / {sample_time:.10g} = {ratio:.6g}")})
         return sample_time
 
     @field_validator("reference")
@@ -91,21 +91,21 @@ class Scenario(_Frozen):
         if isinstance(ref, StepReference):
             for i, (t, _) in enumerate(ref.levels):
                 if not 0.0 <= t < duration:
-                    problems.append(_problem(("levels", i, 0), f"step time must be within the run "
-                                             f"[0, {_fmt_num(duration)})", t))
+                    problems.append(make_problem(("levels", i, 0), f"step time must be within the run "
+                                             f"[0, {fmt_num(duration)})", t))
         elif isinstance(ref, WaypointsReference):
             for i, (t, _) in enumerate(ref.points):
                 if not 0.0 <= t <= duration:
-                    problems.append(_problem(("points", i, 0), f"waypoint time must be within the run "
-                                             f"[0, {_fmt_num(duration)}]", t))
-        _raise(problems)
+                    problems.append(make_problem(("points", i, 0), f"waypoint time must be within the run "
+                                             f"[0, {fmt_num(duration)}]", t))
+        raise_problems(problems)
         return ref
 
     @field_validator("compare")
     @classmethod
     def _variants_valid(cls, compare: dict[str, dict[str, Any]], info: ValidationInfo) -> dict[str, dict[str, Any]]:
         if not compare:
-            raise PydanticCustomError(_RULE, "{msg}", {"msg": "needs at least one variant, e.g. {energy: {}}"})
+            raise PydanticCustomError(RULE, "{msg}", {"msg": "needs at least one variant, e.g. {energy: {}}"})
         base = info.data.get("controller")
         if base is None:  # the controller's own errors are reported; nothing to merge into
             return compare
@@ -113,15 +113,15 @@ class Scenario(_Frozen):
         problems, resolved = [], {}
         for name, override in compare.items():
             if not name.strip():
-                problems.append(_problem((name,), "a variant needs a non-empty name", name))
+                problems.append(make_problem((name,), "a variant needs a non-empty name", name))
                 continue
             try:
                 settings = ControllerSettings.model_validate({**base, **override})
             except ValidationError as exc:
-                problems += _relocate(exc, (name,))
+                problems += relocate(exc, (name,))
                 continue
             resolved[name] = {k: getattr(settings, k) for k in override}
-        _raise(problems)
+        raise_problems(problems)
         return resolved
 
     @field_validator("baseline")
@@ -129,8 +129,8 @@ class Scenario(_Frozen):
     def _baseline_known(cls, baseline: str | None, info: ValidationInfo) -> str | None:
         compare = info.data.get("compare")
         if baseline is not None and compare is not None and baseline not in compare:
-            raise PydanticCustomError(_RULE, "{msg}", {"msg": (
-                f"must name a variant of compare; allowed: {', '.join(compare)}{_did_you_mean(baseline, compare)}")})
+            raise PydanticCustomError(RULE, "{msg}", {"msg": (
+                f"must name a variant of compare; allowed: {', '.join(compare)}{did_you_mean(baseline, compare)}")})
         return baseline
 
     @field_validator("metrics")
@@ -141,11 +141,11 @@ class Scenario(_Frozen):
             return metrics
         tol = 1e-9 * duration
         problems = [
-            _problem(loc, f"window must lie within the run [0, {_fmt_num(duration)}]", [start, end])
+            make_problem(loc, f"window must lie within the run [0, {fmt_num(duration)}]", [start, end])
             for loc, (start, end) in metrics._windows()
             if start < -tol or end > duration + tol
         ]
-        _raise(problems)
+        raise_problems(problems)
         return metrics
 
     @field_validator("disturbance")
@@ -156,11 +156,11 @@ class Scenario(_Frozen):
             return dist
         h = sample_time / plant.substeps
         problems = [
-            _problem(("waves", i, "period"), f"too short for the plant's RK4 sub-steps of {h:.4g} s (needs >= 10 of "
+            make_problem(("waves", i, "period"), f"too short for the plant's RK4 sub-steps of {h:.4g} s (needs >= 10 of "
                      f"them per period, >= {10 * h:.4g} s); raise plant.substeps", w.period)
             for i, w in enumerate(dist.waves) if w.period < 10.0 * h
         ]
-        _raise(problems)
+        raise_problems(problems)
         return dist
 
     # -- derived values ----------------------------------------------------------------------

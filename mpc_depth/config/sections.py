@@ -11,7 +11,8 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, Strict, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError, PydanticKnownError
 
-from .messages import _RULE, _did_you_mean, _fmt_num, _problem, _raise
+from mpc_depth.config.backends import SOLVERS, cone_backends
+from mpc_depth.config.messages import RULE, did_you_mean, fmt_num, make_problem, raise_problems
 
 # --------------------------------------------------------------------------------------------
 # Number types: ints are accepted for floats, booleans and strings never pass as numbers.
@@ -32,8 +33,6 @@ Bool = Annotated[bool, Strict()]
 Text = Annotated[str, Strict()]
 Pair = tuple[Float, Float]
 
-from ..solvers import SOLVERS  # noqa: E402  (the built-in back-ends, named once in the registry)
-from ..solvers import cone_backends  # noqa: E402
 
 CONE_SOLVERS = tuple(cone_backends())  # back-ends that pose the electrical cost's power cones
 _QPSOLVERS_RE = re.compile(r"qpsolvers:[A-Za-z0-9_]+")
@@ -42,11 +41,11 @@ _QPSOLVERS_RE = re.compile(r"qpsolvers:[A-Za-z0-9_]+")
 # The models
 
 
-class _Frozen(BaseModel):
+class Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-class PlantSpec(_Frozen):
+class PlantSpec(Frozen):
     """Nonlinear heave plant: mass z'' + (linear_damping + quadratic_damping*|z'|) z' = u."""
 
     mass: Float = Field(135.0727, gt=0, description="kg")
@@ -56,7 +55,7 @@ class PlantSpec(_Frozen):
     substeps: Int = Field(4, ge=1, le=10000, description="RK4 sub-steps per sample (4: within 3e-9 m of 40 on the paper step)")
 
 
-class InitialState(_Frozen):
+class InitialState(Frozen):
     depth: Float = 0.0
     velocity: Float = 0.0
 
@@ -65,31 +64,31 @@ def _increasing(points: list[tuple[float, float]], field: str, what: str) -> lis
     problems = []
     for i in range(1, len(points)):
         if not points[i][0] > points[i - 1][0]:
-            problems.append(_problem(
+            problems.append(make_problem(
                 (field, i, 0),
-                f"{what} times must be strictly increasing: {_fmt_num(points[i][0])} follows "
-                f"{_fmt_num(points[i - 1][0])}", points[i][0]))
+                f"{what} times must be strictly increasing: {fmt_num(points[i][0])} follows "
+                f"{fmt_num(points[i - 1][0])}", points[i][0]))
     return problems
 
 
-class StepReference(_Frozen):
+class StepReference(Frozen):
     kind: Literal["step"]
     levels: list[Pair] = Field(min_length=1)
 
     @model_validator(mode="after")
     def _times_increase(self) -> StepReference:
-        _raise(_increasing(self.levels, "levels", "step"))
+        raise_problems(_increasing(self.levels, "levels", "step"))
         return self
 
 
-class SineReference(_Frozen):
+class SineReference(Frozen):
     kind: Literal["sine"]
     amplitude: Float = 1.0
     period: Float = Field(200.0, gt=0)
     offset: Float = 0.0
 
 
-class TriangleReference(_Frozen):
+class TriangleReference(Frozen):
     kind: Literal["triangle"]
     low: Float = 0.0
     high: Float = 2.0
@@ -98,17 +97,17 @@ class TriangleReference(_Frozen):
     @model_validator(mode="after")
     def _low_below_high(self) -> TriangleReference:
         if not self.low < self.high:
-            _raise([_problem(("high",), f"high must be greater than low ({_fmt_num(self.low)})", self.high)])
+            raise_problems([make_problem(("high",), f"high must be greater than low ({fmt_num(self.low)})", self.high)])
         return self
 
 
-class WaypointsReference(_Frozen):
+class WaypointsReference(Frozen):
     kind: Literal["waypoints"]
     points: list[Pair] = Field(min_length=1)
 
     @model_validator(mode="after")
     def _times_increase(self) -> WaypointsReference:
-        _raise(_increasing(self.points, "points", "waypoint"))
+        raise_problems(_increasing(self.points, "points", "waypoint"))
         return self
 
 
@@ -118,7 +117,7 @@ Reference = Annotated[
 ]
 
 
-class NoiseSpec(_Frozen):
+class NoiseSpec(Frozen):
     """White Gaussian noise on the measured depth: `dbw` (variance 10^(dbw/10) mm^2) or `std` in m."""
 
     dbw: Float | None = None
@@ -128,7 +127,7 @@ class NoiseSpec(_Frozen):
     def _exactly_one(self) -> NoiseSpec:
         if (self.dbw is None) == (self.std is None):
             found = "both" if self.dbw is not None else "neither"
-            _raise([_problem((), f"give exactly one of dbw (noise power, dB in mm^2) or std (metres), "
+            raise_problems([make_problem((), f"give exactly one of dbw (noise power, dB in mm^2) or std (metres), "
                                  f"found {found}", {"dbw": self.dbw, "std": self.std})])
         if self.dbw is not None:
             try:
@@ -136,7 +135,7 @@ class NoiseSpec(_Frozen):
             except OverflowError:
                 ok = False
             if not ok:
-                _raise([_problem(("dbw",), "too large: the noise's standard deviation overflows", self.dbw)])
+                raise_problems([make_problem(("dbw",), "too large: the noise's standard deviation overflows", self.dbw)])
         return self
 
     @property
@@ -149,7 +148,7 @@ class NoiseSpec(_Frozen):
 
 def _non_finite(value: Any, loc: tuple) -> list[InitErrorDetails]:
     if isinstance(value, float) and not math.isfinite(value):
-        return [_problem(loc, "must be a finite number, not NaN or infinity", value)]
+        return [make_problem(loc, "must be a finite number, not NaN or infinity", value)]
     if isinstance(value, Mapping):
         return [p for k, v in value.items() for p in _non_finite(v, loc + (k,))]
     if isinstance(value, (list, tuple)):
@@ -168,16 +167,16 @@ def _trim_value(value: Any) -> Any:
     if isinstance(value, str) and value == "auto":
         return value
     if isinstance(value, (bool, str, bytes)) or not isinstance(value, (int, float)):
-        raise PydanticCustomError(_RULE, "{msg}", {"msg": "expected a number (N) or auto"})
+        raise PydanticCustomError(RULE, "{msg}", {"msg": "expected a number (N) or auto"})
     if not math.isfinite(value):
-        raise PydanticCustomError(_RULE, "{msg}", {"msg": "must be a finite number, not NaN or infinity"})
+        raise PydanticCustomError(RULE, "{msg}", {"msg": "must be a finite number, not NaN or infinity"})
     return value
 
 
 PAPER_ALPHA, PAPER_BETA = 0.01, 1.0e-4  # the paper's energy-aware controller (its Tables 3-5): the defaults
 
 
-class ControllerSettings(_Frozen):
+class ControllerSettings(Frozen):
     alpha: Float = Field(PAPER_ALPHA, ge=0)
     beta: Float = Field(PAPER_BETA, ge=0)
     prediction_horizon: Int = Field(80, ge=1)
@@ -212,33 +211,33 @@ class ControllerSettings(_Frozen):
         if value in SOLVERS or _QPSOLVERS_RE.fullmatch(value):
             return value
         if value.startswith("qpsolvers:"):
-            raise PydanticCustomError(_RULE, "qpsolvers: needs a solver name after the colon, e.g. qpsolvers:proxqp")
-        hint = f"; did you mean '{value.lower()}'?" if value.lower() in SOLVERS else _did_you_mean(value, SOLVERS)
+            raise PydanticCustomError(RULE, "qpsolvers: needs a solver name after the colon, e.g. qpsolvers:proxqp")
+        hint = f"; did you mean '{value.lower()}'?" if value.lower() in SOLVERS else did_you_mean(value, SOLVERS)
         raise PydanticCustomError(
-            _RULE, "{msg}", {"msg": f"unknown solver '{value}'; allowed: {', '.join(SOLVERS)} or qpsolvers:NAME{hint}"})
+            RULE, "{msg}", {"msg": f"unknown solver '{value}'; allowed: {', '.join(SOLVERS)} or qpsolvers:NAME{hint}"})
 
     @field_validator("solver_options")
     @classmethod
     def _finite_options(cls, value: dict[str, Any]) -> dict[str, Any]:
-        _raise(_non_finite(value, ()), "solver_options")
+        raise_problems(_non_finite(value, ()), "solver_options")
         return value
 
     @model_validator(mode="after")
     def _horizons(self) -> ControllerSettings:
         if self.control_horizon > self.prediction_horizon:
-            _raise([_problem(("control_horizon",),
+            raise_problems([make_problem(("control_horizon",),
                              f"control_horizon (m) must not exceed prediction_horizon (p = "
                              f"{self.prediction_horizon})", self.control_horizon)])
         if self.gamma > 0 and self.cost != "electrical":
-            _raise([_problem(("gamma",), "gamma weighs the thrusters' energy in the electrical cost: set "
+            raise_problems([make_problem(("gamma",), "gamma weighs the thrusters' energy in the electrical cost: set "
                              "cost: electrical, or gamma: 0", self.gamma)])
         if self.cost == "electrical" and self.gamma > 0 and self.solver not in CONE_SOLVERS:
-            _raise([_problem(("solver",), f"the electrical cost with gamma > 0 is a power-cone program; "
+            raise_problems([make_problem(("solver",), f"the electrical cost with gamma > 0 is a power-cone program; "
                              f"back-end '{self.solver}' poses no cones: use {' or '.join(CONE_SOLVERS)}", self.solver)])
         return self
 
 
-class MetricsSpec(_Frozen):
+class MetricsSpec(Frozen):
     error_window: Pair | None = None
     steady_windows: list[Pair] = Field(default_factory=list)
     settling_band: Float = Field(0.1, gt=0, lt=1)
@@ -248,8 +247,8 @@ class MetricsSpec(_Frozen):
         problems = []
         for loc, (start, end) in self._windows():
             if not start < end:
-                problems.append(_problem(loc, "window start must be before its end", [start, end]))
-        _raise(problems)
+                problems.append(make_problem(loc, "window start must be before its end", [start, end]))
+        raise_problems(problems)
         return self
 
     def _windows(self) -> list[tuple[tuple, tuple[float, float]]]:
@@ -257,7 +256,7 @@ class MetricsSpec(_Frozen):
         return out + [(("steady_windows", i), w) for i, w in enumerate(self.steady_windows)]
 
 
-class ThrusterSpec(_Frozen):
+class ThrusterSpec(Frozen):
     """Momentum theory at zero advance speed: electrical power P = n (|T|/n)^1.5 / (η sqrt(2 ρ A)) for
     the heave thrust T shared by n thrusters (energy.py). Defaults: sea water, one 100 mm propeller,
     η = 0.5 (propeller figure of merit × motor × driver)."""
@@ -268,7 +267,7 @@ class ThrusterSpec(_Frozen):
     count: Int = Field(1, ge=1, le=64, description="thrusters sharing the heave thrust equally")
 
 
-class PowerSpec(_Frozen):
+class PowerSpec(Frozen):
     """Electrical energy of a run: every joule metric, and the electrical cost (controller.cost)."""
 
     thruster: ThrusterSpec = ThrusterSpec()
@@ -279,12 +278,12 @@ class PowerSpec(_Frozen):
         "P/ratio; 0.7: reverse thrust costs 1/0.7 as much power"))
 
 
-class ConstantCurrent(_Frozen):
+class ConstantCurrent(Frozen):
     kind: Literal["constant"]
     velocity: Float = 0.0  # m/s, positive downwards (towards greater depth)
 
 
-class GaussMarkovCurrent(_Frozen):
+class GaussMarkovCurrent(Frozen):
     """First-order Gauss-Markov: w = mean + x, dx = -x/τ dt + σ sqrt(2/τ) dW (stationary std σ)."""
 
     kind: Literal["gauss_markov"]
@@ -296,13 +295,13 @@ class GaussMarkovCurrent(_Frozen):
 Current = Annotated[Union[ConstantCurrent, GaussMarkovCurrent], Field(discriminator="kind")]
 
 
-class WaveComponent(_Frozen):
+class WaveComponent(Frozen):
     amplitude: Float  # N
     period: Float = Field(gt=0)  # s
     phase: Float = 0.0  # rad
 
 
-class DisturbanceSpec(_Frozen):
+class DisturbanceSpec(Frozen):
     """Forces and currents acting on the plant only (the controller's model does not know them):
 
         M z'' + (d1 + d2 |z' − w|)(z' − w) = u − buoyancy + Σ a_i sin(2π t / T_i + φ_i)
@@ -327,7 +326,7 @@ class DisturbanceSpec(_Frozen):
         return float(c.velocity if isinstance(c, ConstantCurrent) else c.mean)
 
 
-def _none_is_empty(value: Any) -> Any:
+def none_is_empty(value: Any) -> Any:
     """`compare: {energy: }` (a null variant) means a variant with no override."""
     if isinstance(value, Mapping):
         return {k: ({} if v is None else v) for k, v in value.items()}

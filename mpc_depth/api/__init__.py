@@ -1,0 +1,29 @@
+"""The Python API: what each command does, as a function that returns its results as data.
+
+Each function takes a scenario (a path, or a `Scenario` from `load_scenario`) and returns a result
+object holding what the command writes: rows as lists of dicts with the columns of the CSV files
+(docs/outputs.md), numbers as numbers. Give `out` to also write the command's files there (a new or
+empty folder; `force=True` writes into a used one); without it nothing is written, except the
+temporary files a sweep needs while it runs.
+
+- `runs`: `run`, `run_scenario`, `load_scenario`, `paper_scenario`, `plot_run`, `plot_sweep`, `init_configs`
+- `sweeps`: `sweep`, `tune`, `frontier`
+- `checks`: `compare_solvers`, `stability`, `reproduce`
+- `inputs`: what every function does to its arguments first (a leaf of this package)
+
+May import: every layer below it (plots, studies, output, analysis, loop, control, vehicle, config,
+kernel, errors); the command line (`mpc_depth.cli`) imports only this package.
+
+>>> import mpc_depth
+>>> result = mpc_depth.run(mpc_depth.paper_scenario("step"))
+>>> [row["controller"] for row in result.rows]
+['conventional', 'energy']
+"""
+
+from mpc_depth.api.checks import Reproduction, SolverComparison, StabilityMap, compare_solvers, reproduce, stability
+from mpc_depth.api.runs import init_configs, load_scenario, paper_scenario, plot_run, plot_sweep, run, run_scenario
+from mpc_depth.api.sweeps import SweepOutput, frontier, sweep, tune
+
+__all__ = ["run", "sweep", "tune", "frontier", "compare_solvers", "stability", "reproduce", "paper_scenario",
+           "load_scenario", "run_scenario", "plot_run", "plot_sweep", "init_configs", "SweepOutput",
+           "SolverComparison", "StabilityMap", "Reproduction"]

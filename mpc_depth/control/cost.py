@@ -1,0 +1,295 @@
+"""The electrical cost: the thruster's power in the MPC objective, posed as a conic program.
+
+With `controller.cost: electrical` the MPC minimises, over the increments ΔU of the control horizon,
+
+    J = ‖Y − R‖² + α²‖ΔU‖² + β‖U − u_trim‖² + γ·Tc·Σ_{i<m} P(u(k+i))
+
+where u(k+i) = u(k−1) + (I_Δ ΔU)_i is the total thrust (u_trim only moves the quadratic term) and
+P is the thruster's electrical power from the scenario's `power:` model (energy.py, no hotel load:
+it is constant):
+
+    P(T) = k·T^1.5 for T ≥ 0 (forward),   P(T) = k·|T|^1.5 / ρ for T < 0 (reverse)
+
+with ρ = power.reverse_efficiency_ratio (1: symmetric). The quadratic part is the QP of qp.py,
+½ΔUᵀHΔU + qᵀΔU up to a constant, so
+
+    J = ½ΔUᵀHΔU + qᵀΔU + w·Σ φ(u_i),   w = γ·Tc·k,   φ(u) = u₊^1.5 + u₋^1.5/ρ.
+
+φ is convex, and each step is an exact convex conic program. Its epigraph uses one 3-dimensional
+power cone K_pow(2/3) = {(x, y, z): x^(2/3) y^(1/3) ≥ |z|, x, y ≥ 0} per input of the horizon:
+
+* symmetric (ρ = 1): t_i ≥ |u_i|^1.5 is (t_i, 1, u_i) ∈ K_pow(2/3); the cost is w·Σ t_i;
+* asymmetric: φ(u) = g(u)^1.5 with the gauge g(u) = max(u, −ρ^(−2/3)·u) ≥ 0, so one cone on a new
+  variable v_i ≥ g(u_i) (two linear rows) does what a split T = T⁺ − T⁻ with two cones would, with
+  half the cones: (t_i, 1, v_i) ∈ K_pow(2/3), v_i ≥ u_i, v_i ≥ −ρ^(−2/3) u_i.
+
+The box −u_max ≤ u_i ≤ u_max stays on every input. Variables x = [ΔU, t (, v)]; the solver-neutral
+form is min ½xᵀPx + cᵀx s.t. Ax + s = b, s ∈ R₊^(n_nonneg) × K_pow(2/3)^m (nonnegative rows first,
+as Clarabel and SCS both order them). P and A are fixed; per step only c's ΔU block (= q) and
+b = b0 + b1·u(k−1) change, so a back-end is set up once and updated in place.
+
+With w = 0 the cones are left out and the conic program is the box QP itself.
+
+`objective` evaluates J (up to the constant) directly from ΔU, with no cone: the solver-independent
+optimality check compares it between the electrical solution and the quadratic-cost one. `polish`
+refines an interior-point answer on its active set with damped Newton steps on J itself (interior
+points stop a little inside; the condensed Hessian's condition number of ~6e3 turns a tiny
+objective gap into first moves 1e-4 N apart, see README).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mpc_depth.control.qp import EnergyQP
+
+POWER_CONE_ALPHA = 2.0 / 3.0  # x^(2/3) y^(1/3) ≥ |z|: with y = 1, x ≥ |z|^1.5
+
+
+@dataclass(frozen=True)
+class ConicForm:
+    """min ½xᵀPx + cᵀx  s.t.  Ax + s = b,  s ∈ R₊^n_nonneg × K_pow(2/3)^n_power.
+
+    P is the upper triangle (dense here, the back-ends convert); c = c0 with its first m entries
+    replaced by q at each step; b = b0 + b1·u(k−1)."""
+
+    P: np.ndarray
+    c0: np.ndarray
+    A: np.ndarray
+    b0: np.ndarray
+    b1: np.ndarray
+    n_nonneg: int
+    n_power: int
+    m: int  # the first m variables are ΔU
+
+    @property
+    def n_vars(self) -> int:
+        return self.A.shape[1]
+
+    def c(self, q: np.ndarray) -> np.ndarray:
+        out = self.c0.copy()
+        out[: self.m] = q
+        return out
+
+    def b(self, u_prev: float) -> np.ndarray:
+        return self.b0 + self.b1 * u_prev
+
+
+@dataclass(frozen=True)
+class ElectricalProblem:
+    """The electrical-cost MPC step: the box QP of qp.py plus w·Σ φ(u_i) (module docstring)."""
+
+    qp: EnergyQP
+    weight: float  # w = γ·Tc·k, in J-cost units per N^1.5 (m² per N^1.5)
+    reverse_ratio: float = 1.0  # ρ: reverse efficiency / forward efficiency
+    gamma: float = 0.0
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.weight) and self.weight >= 0):
+            raise ValueError(f"expected a power weight w >= 0, found {self.weight!r}")
+        if not (math.isfinite(self.reverse_ratio) and self.reverse_ratio > 0):
+            raise ValueError(f"expected a reverse efficiency ratio > 0, found {self.reverse_ratio!r}")
+
+    @property
+    def m(self) -> int:
+        return self.qp.n_vars
+
+    @property
+    def u_max(self) -> float:
+        return self.qp.u_max
+
+    @property
+    def symmetric(self) -> bool:
+        return self.reverse_ratio == 1.0
+
+    # -- the objective, evaluated directly ---------------------------------------------------
+
+    def phi(self, u: np.ndarray) -> np.ndarray:
+        """u₊^1.5 + u₋^1.5/ρ, elementwise (the power per unit k)."""
+        u = np.asarray(u, dtype=float)
+        a = np.abs(u) * np.sqrt(np.abs(u))
+        return a if self.symmetric else np.where(u >= 0, a, a / self.reverse_ratio)
+
+    def inputs(self, dU: np.ndarray, u_prev: float) -> np.ndarray:
+        """The planned inputs u(k+i) = u(k−1) + (I_Δ ΔU)_i."""
+        return u_prev + np.cumsum(dU)
+
+    def objective(self, dU: np.ndarray, q: np.ndarray, u_prev: float) -> float:
+        """J up to its constant: ½ΔUᵀHΔU + qᵀΔU + w·Σ φ(u_i); the same number whatever solved."""
+        dU = np.asarray(dU, dtype=float)
+        return float(0.5 * dU @ self.qp.H @ dU + q @ dU + self.weight * self.phi(self.inputs(dU, u_prev)).sum())
+
+    # -- the conic form ----------------------------------------------------------------------
+
+    def conic_form(self) -> ConicForm:
+        cached = self._cache.get("form")
+        if cached is not None:
+            return cached
+        m, qp, u_max = self.m, self.qp, self.u_max
+        L = qp.A  # I_Δ, lower triangular ones
+        with_cones = self.weight > 0.0
+        n = m if not with_cones else (2 * m if self.symmetric else 3 * m)
+        P = np.zeros((n, n))
+        P[:m, :m] = np.triu(qp.H)
+        c0 = np.zeros(n)
+        rows, b0, b1 = [], [], []
+
+        def row(du=None, t=None, v=None, const=0.0, per_u=0.0):
+            r = np.zeros(n)
+            if du is not None:
+                r[:m] = du
+            if t is not None:
+                r[m + t] = -1.0
+            if v is not None:
+                r[2 * m + v] = -1.0
+            rows.append(r)
+            b0.append(const)
+            b1.append(per_u)
+
+        for i in range(m):  # u_i ≤ u_max:  slack = u_max − u(k−1) − L_i ΔU
+            row(du=L[i], const=u_max, per_u=-1.0)
+        for i in range(m):  # u_i ≥ −u_max: slack = u_max + u(k−1) + L_i ΔU
+            row(du=-L[i], const=u_max, per_u=1.0)
+        n_cones = 0
+        if with_cones:
+            c0[m:2 * m] = self.weight
+            if not self.symmetric:
+                r = self.reverse_ratio ** (-2.0 / 3.0)
+                for i in range(m):  # v_i ≥ u_i:      slack = v_i − u(k−1) − L_i ΔU
+                    row(du=L[i], v=i, per_u=-1.0)
+                for i in range(m):  # v_i ≥ −r u_i:   slack = v_i + r u(k−1) + r L_i ΔU
+                    row(du=-r * L[i], v=i, per_u=r)
+            n_nonneg = len(rows)
+            for i in range(m):  # (t_i, 1, u_i or v_i) ∈ K_pow(2/3)
+                row(t=i)
+                row(const=1.0)
+                if self.symmetric:
+                    row(du=-L[i], per_u=1.0)  # slack = u(k−1) + L_i ΔU = u_i
+                else:
+                    row(v=i)  # slack = v_i
+                n_cones += 1
+        else:
+            n_nonneg = len(rows)
+        form = ConicForm(P=P, c0=c0, A=np.array(rows), b0=np.array(b0), b1=np.array(b1),
+                         n_nonneg=n_nonneg, n_power=n_cones, m=m)
+        self._cache["form"] = form
+        return form
+
+    # -- polishing ---------------------------------------------------------------------------
+
+    def _u_space(self):
+        cached = self._cache.get("u_space")
+        if cached is None:
+            D = np.linalg.inv(self.qp.A)  # ΔU = D (u − u(k−1)·1)
+            cached = (D, D.T @ self.qp.H @ D, D.T.copy())
+            self._cache["u_space"] = cached
+        return cached
+
+    def polish(self, dU: np.ndarray, q: np.ndarray, u_prev: float, *, max_newton: int = 8,
+               max_rounds: int = 4) -> tuple[np.ndarray, dict]:
+        """An answer no worse than `dU` (by `objective`), refined on its active set.
+
+        In the inputs u = u(k−1) + I_Δ ΔU: those within 1e-6·u_max of a bound are held there and
+        Newton steps on J move the others, until a step is below 1e-7·u_max (Newton converges
+        quadratically from an interior-point answer, so the point is then far closer than that).
+        An input a step would take past its bound is held at it; a held input whose multiplier has
+        the wrong sign is released and the round repeated. The refined point is returned only if
+        its J is no higher than the given one's, up to rounding (else the given point, with
+        polished False).
+        Returns (ΔU, info): info has `polished`, `converged` (polished, the last Newton step below
+        1e-7·u_max and every held input's multiplier of the right sign: a KKT point of this
+        strictly convex problem, so its optimum), `rounds`, `newton` (steps) and `step` (the size
+        of the last Newton step, N)."""
+        from scipy.linalg.lapack import dposv
+
+        D, Hu, Dt = self._u_space()
+        u_max, w, rho = self.u_max, self.weight, self.reverse_ratio
+        sym = rho == 1.0
+        lin = Dt @ q
+        sqrt, absolute, sign = np.sqrt, np.abs, np.sign
+        small = (1e-7 * u_max) ** 2
+        mult_tol = 1e-12 * (1.0 + float(absolute(lin).max()))
+
+        def gradient(u):
+            r = sqrt(absolute(u))
+            gphi = 1.5 * sign(u) * r
+            if not sym:
+                gphi[u < 0] /= rho
+            return Hu @ (u - u_prev) + lin + w * gphi, r
+
+        u0 = np.minimum(np.maximum(u_prev + np.cumsum(dU), -u_max), u_max)
+        u = u0.copy()
+        held = absolute(u) >= u_max * (1.0 - 1e-6)
+        any_held = bool(held.any())
+        if any_held:
+            u[held] = sign(u[held]) * u_max
+        steps, rounds, last = 0, 0, math.inf
+        for rounds in range(1, max_rounds + 1):
+            free = ~held
+            idx = np.flatnonzero(free) if any_held else None
+            Hff = Hu if idx is None else Hu[np.ix_(idx, idx)]
+            if idx is not None and idx.size == 0:
+                last = 0.0  # every input at a bound: nothing left to move
+            for _ in range(max_newton if (idx is None or idx.size) else 0):
+                g, r = gradient(u)
+                hphi = 0.75 / np.maximum(r, 1e-9)
+                if not sym:
+                    hphi[u < 0] /= rho
+                if idx is None:
+                    _, step, info = dposv(Hff + np.diag(w * hphi), -g)
+                else:
+                    _, step, info = dposv(Hff + np.diag(w * hphi[idx]), -g[idx])
+                if info != 0:
+                    break
+                if idx is None:
+                    u = u + step
+                else:
+                    u = u.copy()
+                    u[idx] += step
+                steps += 1
+                last = float(step @ step)
+                out = absolute(u) > u_max
+                if out.any():  # hold them at the bound and go on with the rest
+                    u[out] = sign(u[out]) * u_max
+                    held = held | out
+                    any_held = True
+                    break
+                if last <= small:
+                    break
+            if not any_held:
+                break
+            g, _ = gradient(u)
+            # the multipliers of the held inputs: at +u_max, ∂J/∂u ≤ 0 (J would fall going higher)
+            wrong = held & (sign(u) * g > mult_tol)
+            if not wrong.any() and last <= small:
+                break
+            held = held & ~wrong
+            any_held = bool(held.any())
+        converged = last <= small
+        if converged and any_held:
+            g, _ = gradient(u)
+            converged = not (held & (sign(u) * g > mult_tol)).any()
+        f0, f1 = self._objective_u(u0, u_prev, Hu, lin), self._objective_u(u, u_prev, Hu, lin)
+        # "no higher" up to the rounding of J's cancelling terms (½ΔUᵀHΔU ≈ −½qᵀΔU near the optimum)
+        polished = bool(math.isfinite(f1) and f1 <= f0 + 1e-13 * (1.0 + abs(f0)))
+        du = D @ ((u if polished else u0) - u_prev)
+        return du, {"polished": polished, "converged": polished and converged, "rounds": rounds, "newton": steps,
+                    "step": math.sqrt(last)}
+
+    def _objective_u(self, u: np.ndarray, u_prev: float, Hu: np.ndarray, lin: np.ndarray) -> float:
+        """`objective` in the inputs u (Hu = DᵀHD, lin = Dᵀq): the same J up to the constant."""
+        d = u - u_prev
+        return float(d @ (0.5 * (Hu @ d) + lin)) + self.weight * float(self.phi(u).sum())
+
+
+def build_electrical(qp: EnergyQP, *, gamma: float, sample_time: float, power_coefficient: float,
+                     reverse_ratio: float = 1.0) -> ElectricalProblem:
+    """The electrical-cost step for `qp`: w = γ·Tc·k with k from energy.thrust_power_coefficient."""
+    if not (math.isfinite(gamma) and gamma >= 0):
+        raise ValueError(f"expected gamma >= 0 (m² per joule), found {gamma!r}")
+    return ElectricalProblem(qp=qp, weight=float(gamma) * float(sample_time) * float(power_coefficient),
+                             reverse_ratio=float(reverse_ratio), gamma=float(gamma))

@@ -1,0 +1,297 @@
+"""Figures of a run: depth, tracking error and input against time (the layout of the paper's Figures 2-5).
+
+matplotlib is optional (`pip install 'mpc-depth[plot]'`). This is the only module that uses it, and it
+imports it inside the functions, so `import mpc_depth.plots.common` costs nothing and works without it.
+Figures are drawn on a bare `matplotlib.figure.Figure` (no pyplot): nothing global is touched, no GUI
+backend is needed (the PNG is rendered by Agg), and a caller's own pyplot state is left alone.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from mpc_depth.errors import MpcDepthError
+from mpc_depth.config.sections import PAPER_ALPHA, PAPER_BETA
+from mpc_depth.output.results import RUN_JSON, TRAJECTORY_CSV, TRAJECTORY_PNG
+
+INSTALL_HINT = "pip install 'mpc-depth[plot]'"
+
+# per-variant columns of trajectory.csv (see results.write_trajectory_csv); solve_time_us is optional
+PER_VARIANT = ("z", "v", "y", "u", "active", "ok", "iterations", "status")
+OPTIONAL_PER_VARIANT = ("solve_time_us",)
+_FLOAT = ("z", "v", "y", "u", "solve_time_us")
+_BOOL = ("active", "ok")
+
+COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
+DPI = 150
+FIGSIZE = (9.0, 8.5)  # inches
+
+
+from mpc_depth.errors import PlotUnavailableError
+from mpc_depth.output.results import read_run_json, read_trajectory_csv
+
+
+def save_figure(fig, path, **options) -> Path:
+    """A figure written whole: to a temporary name beside `path`, then renamed (a full disk or a
+    kill never leaves a truncated PNG under the final name, nor a temporary file behind)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        fig.savefig(tmp, format="png", metadata={"Software": None}, **options)
+        os.replace(tmp, path)
+    except OSError as exc:  # a full disk, a folder in the way: named by the file asked for, not the temporary one
+        from mpc_depth.errors import OutputError
+
+        tmp.unlink(missing_ok=True)
+        raise OutputError.cannot_write(path, exc) from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def figure_class():
+    """matplotlib's Figure, or a PlotUnavailableError with the install hint."""
+    try:
+        from matplotlib.figure import Figure
+    except ImportError as exc:
+        raise PlotUnavailableError(f"plotting needs matplotlib, which is not installed; {INSTALL_HINT}") from exc
+    return Figure
+
+
+# ---------------------------------------------------------------------------------------------------
+# drawing
+
+
+def _windows(error_window, steady_windows) -> list[tuple[float, float, str]]:
+    spans = []
+    if error_window is not None:
+        spans.append((float(error_window[0]), float(error_window[1]), "error window"))
+    for a, b in steady_windows or []:
+        spans.append((float(a), float(b), "steady window"))
+    return spans
+
+
+def _u_max_lines(u_max, names: Sequence[str]) -> list[tuple[float, str | None]]:
+    """[(u_max, variant name or None when shared)]"""
+    if u_max is None:
+        return []
+    if isinstance(u_max, Mapping):
+        values = {name: float(u_max[name]) for name in names if name in u_max and u_max[name] is not None}
+        if len(set(values.values())) == 1:
+            return [(next(iter(values.values())), None)]
+        return [(value, name) for name, value in values.items()]
+    return [(float(u_max), None)]
+
+
+def _error_zoom(t, r, variants, spans) -> tuple[float, float] | None:
+    with warnings.catch_warnings():  # all-NaN columns (e.g. a blank trajectory) give no zoom, not a warning
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _error_zoom_levels(t, r, variants, spans)
+
+
+def _error_zoom_levels(t, r, variants, spans) -> tuple[float, float] | None:
+    """(half-range, peak |error|) when the transients would flatten the steady-state error, else None.
+
+    The range comes from the shaded windows (steady windows first: that is where the errors are
+    measured), or without windows from 2.5 times the 90th percentile of |r − y| and |r − z| (the
+    transients are a few per cent of the samples); the axis is clipped only when the peak error is more
+    than three times that range.
+    """
+    errors = [np.abs(r - np.asarray(v[key], dtype=float)) for v in variants.values() for key in ("y", "z")]
+    if not errors or t.size < 2:
+        return None
+    peak = float(np.nanmax([np.nanmax(e) for e in errors]))
+    focus = [(a, b) for a, b, kind in spans if kind == "steady window"] or [(a, b) for a, b, _ in spans]
+    if focus:
+        mask = np.zeros(t.shape, dtype=bool)
+        for a, b in focus:
+            mask |= (t >= a) & (t < b)
+        if not mask.any():
+            return None
+        level = max(float(np.nanmax(e[mask])) for e in errors)
+    else:
+        level = 2.5 * max(float(np.nanpercentile(e, 90.0)) for e in errors)
+    if not (math.isfinite(peak) and math.isfinite(level)) or level <= 0 or peak <= 3.0 * level:
+        return None
+    return _nice_ceiling(1.15 * level), peak
+
+
+def _nice_ceiling(x: float) -> float:
+    """The next of 1, 1.5, 2, 2.5, 3, 4, 5, 6, 8 times a power of ten at or above x."""
+    base = 10.0 ** math.floor(math.log10(x))
+    for m in (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0):
+        if m * base >= x * (1 - 1e-12):
+            return m * base
+    return 10.0 * base
+
+
+def plot_trajectories(t, r, variants: Mapping[str, Mapping[str, np.ndarray]], *, title: str,
+                      u_max: float | Mapping[str, float] | None = None,
+                      error_window: Sequence[float] | None = None,
+                      steady_windows: Sequence[Sequence[float]] | None = None,
+                      path, subtitle: str | None = None, labels: Mapping[str, str] | None = None) -> Path:
+    """Three stacked panels on one time axis, written as a PNG at `path` (150 dpi); returns the path.
+
+    (a) depth: the reference r dashed black and each variant's true depth z; (b) tracking error:
+    r − y on the measured depth (the paper's convention, thin and light: the sensor noise) and r − z on
+    the true depth (darker), with the error window and steady windows shaded; (c) input u with dashed
+    lines at ±u_max (one value, or one per variant). `variants` maps a name to arrays "z", "y", "u"
+    (e.g. the third value of read_trajectory_csv); `labels` optionally renames them in the legend.
+    """
+    Figure = figure_class()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(r, dtype=float)
+    names = list(variants)
+    labels = dict(labels or {})
+    colour = {name: COLOURS[i % len(COLOURS)] for i, name in enumerate(names)}
+
+    fig = Figure(figsize=FIGSIZE, dpi=DPI, layout="constrained")
+    ax_z, ax_e, ax_u = fig.subplots(3, 1, sharex=True, height_ratios=[1.15, 1.0, 1.0])
+
+    # (a) depth
+    for name in names:
+        ax_z.plot(t, variants[name]["z"], color=colour[name], lw=1.2)
+    ax_z.plot(t, r, color="black", ls="--", lw=1.0, dashes=(5, 3))
+    ax_z.invert_yaxis()  # depth grows downward, as the vehicle dives
+    ax_z.set_ylabel("depth (m, down)")
+    ax_z.set_title("(a) depth: reference and true depth z (surface at the top)", loc="left", fontsize="medium")
+
+    # (b) tracking error: measured (light, thin) under true (dark, thin)
+    for name in names:
+        ax_e.plot(t, r - variants[name]["y"], color=colour[name], lw=0.5, alpha=0.35)
+    for name in names:
+        ax_e.plot(t, r - variants[name]["z"], color=colour[name], lw=1.1)
+    ax_e.axhline(0.0, color="black", lw=0.6)
+    spans = [s for s in _windows(error_window, steady_windows) if not (s[0] <= t[0] and s[1] >= t[-1])]
+    clipped = _error_zoom(t, r, variants, spans)
+    if clipped is not None:
+        lim, peak = clipped
+        ax_e.set_ylim(-lim, lim)
+        ax_e.annotate(f"axis clipped to ±{lim:.2g} m: the transients reach {peak:.2f} m (see (a))",
+                      xy=(1.0, 0.0), xycoords="axes fraction", xytext=(-3, 3), textcoords="offset points",
+                      ha="right", va="bottom", fontsize="x-small", color="0.3",
+                      bbox=dict(boxstyle="square,pad=0.2", fc="white", ec="none", alpha=0.8))
+    shaded = {"error window": ("0.5", 0.10), "steady window": ("tab:green", 0.08)}
+    for a, b, kind in spans:
+        fc, alpha = shaded[kind]
+        ax_e.axvspan(a, b, color=fc, alpha=alpha, lw=0, zorder=0)
+        ax_e.annotate(kind, xy=(a, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -3),
+                      textcoords="offset points", ha="left", va="top", fontsize="x-small", color="0.3")
+    ax_e.set_ylabel("error (m)")
+    ax_e.set_title("(b) tracking error: r − y on the measured depth (light), r − z on the true depth (dark)",
+                   loc="left", fontsize="medium")
+
+    # (c) input
+    for name in names:
+        ax_u.plot(t, variants[name]["u"], color=colour[name], lw=0.6, alpha=0.85)
+    limits = _u_max_lines(u_max, names)
+    for value, owner in limits:
+        c = "0.35" if owner is None else colour[owner]
+        for sign in (1.0, -1.0):
+            ax_u.axhline(sign * value, color=c, ls="--", lw=0.8)
+    if limits:
+        top = max(v for v, _ in limits)
+        ax_u.set_ylim(-1.15 * top, 1.15 * top)
+    ax_u.set_ylabel("input u (N)")
+    ax_u.set_xlabel("time (s)")
+    ax_u.set_title("(c) input u: heave thrust, positive down", loc="left", fontsize="medium")
+    if t.size > 1:
+        ax_u.set_xlim(t[0], t[-1])
+
+    for ax in (ax_z, ax_e, ax_u):
+        ax.grid(True, lw=0.4, alpha=0.5)
+        ax.margins(x=0)
+
+    # one legend below the panels, so none of it covers data
+    handles = [Line2D([], [], color="black", ls="--", dashes=(5, 3), lw=1.0, label="reference r")]
+    handles += [Line2D([], [], color=colour[n], lw=1.6, label=labels.get(n, n)) for n in names]
+    handles += [Line2D([], [], color="0.3", lw=0.6, alpha=0.5, label="error r − y (measured)"),
+                Line2D([], [], color="0.3", lw=1.1, label="error r − z (true)")]
+    for kind in dict.fromkeys(kind for _, _, kind in spans):
+        fc, alpha = shaded[kind]
+        handles.append(Patch(facecolor=fc, alpha=alpha * 2, label=kind))
+    if limits:
+        shared = f" = {limits[0][0]:g} N" if len(limits) == 1 else ""
+        handles.append(Line2D([], [], color="0.35", ls="--", lw=0.8, label=f"±u_max{shared}"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 4), fontsize="small",
+               frameon=False)
+    fig.suptitle(title if not subtitle else f"{title}\n{subtitle}", fontsize="medium")
+
+    return save_figure(fig, path, dpi=DPI)
+
+
+def _variant_u_max(meta: dict, names: Sequence[str]) -> float | dict[str, float] | None:
+    """u_max per variant from run.json's metrics rows, else the scenario's shared controller.u_max."""
+    rows = {row.get("controller"): row for row in meta.get("metrics") or [] if isinstance(row, dict)}
+    per = {name: rows[name]["u_max"] for name in names if name in rows and rows[name].get("u_max") is not None}
+    if per and len(per) == len(names):
+        return per
+    return (meta.get("scenario") or {}).get("controller", {}).get("u_max")
+
+
+def _legend_labels(meta: dict, names: Sequence[str]) -> dict[str, str]:
+    """'energy  (Σu² 45,771 N², −34.8 %)' from run.json's metrics rows, when they are there."""
+    rows = {row.get("controller"): row for row in meta.get("metrics") or [] if isinstance(row, dict)}
+    baseline = (meta.get("scenario") or {}).get("baseline")
+    out = {}
+    for name in names:
+        row = rows.get(name)
+        if not row or not isinstance(row.get("energy"), (int, float)):
+            continue
+        text = f"{name} (Σu² {row['energy']:,.0f} N²"
+        red = row.get("reduction_pct")
+        if name != baseline and isinstance(red, (int, float)) and math.isfinite(red):
+            text += f", {-red:+.1f} %".replace("-", "−")
+        out[name] = text + ")"
+    return out
+
+
+def plot_run(run_dir) -> list[Path]:
+    """Draw the figures of a run folder written by `mpc-depth run`; returns the paths written.
+
+    Reads trajectory.csv and, when present, run.json (scenario name and description for the title,
+    metrics.error_window / steady_windows for the shading, u_max for the limit lines, each variant's
+    energy for the legend); without run.json the figure has no windows or limits. Writes trajectory.png
+    into the folder. A missing folder or trajectory.csv raises FileNotFoundError; a malformed one
+    RunFolderError; no matplotlib PlotUnavailableError.
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise FileNotFoundError(f"{run_dir}: no such run folder")
+    traj_path = run_dir / TRAJECTORY_CSV
+    if not traj_path.is_file():
+        raise FileNotFoundError(f"{run_dir} holds no {TRAJECTORY_CSV} (is it a folder written by `mpc-depth run`?)")
+    figure_class()  # fail on a missing matplotlib before reading anything
+    t, r, variants = read_trajectory_csv(traj_path)
+    meta_path = run_dir / RUN_JSON
+    meta = read_run_json(meta_path) if meta_path.is_file() else {}
+    scenario = meta.get("scenario") or {}
+    windows = scenario.get("metrics") or {}
+    error_window = windows.get("error_window")
+    if error_window is None and scenario:
+        error_window = (0.0, scenario.get("duration", t[-1]))  # the library's default: the whole run
+    title = scenario.get("name") or run_dir.resolve().name
+    seed = meta.get("seed")
+    subtitle = scenario.get("description")
+    if seed is not None:
+        subtitle = f"{subtitle}  (seed {seed})" if subtitle else f"seed {seed}"
+    out = plot_trajectories(t, r, variants, title=title, subtitle=subtitle, u_max=_variant_u_max(meta, list(variants)),
+                            error_window=error_window, steady_windows=windows.get("steady_windows"),
+                            labels=_legend_labels(meta, list(variants)), path=run_dir / TRAJECTORY_PNG)
+    return [out]
+
+
+# ---------------------------------------------------------------------------------------------------
+# sweeps
+
+PAPER_POINT = {"controller.alpha": PAPER_ALPHA, "controller.beta": PAPER_BETA}

@@ -1,0 +1,85 @@
+"""frontier.png: the energy–error fronts of `mpc-depth frontier` (frontier.py).
+
+matplotlib is imported inside the function, on a bare Figure (no pyplot), as in plots.py.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from mpc_depth.plots.common import DPI, figure_class, save_figure
+from mpc_depth.plots.sweep import AXIS_LABELS
+
+FAMILY_STYLES = {"alpha": ("tab:blue", "o"), "beta": ("tab:orange", "s"), "alpha_beta": ("tab:green", "^"),
+                 "electrical": ("tab:red", "D")}
+
+
+def plot_frontier(result, path) -> Path:
+    """frontier.png: each family's evaluated points (faint) and front (its lower convex hull, joined), joules and Σu²
+    against the error metric side by side, the scenario's point starred, the error levels of
+    frontier_summary.csv dotted. The view is the error range where the fronts overlap and a
+    little beyond; points far off it are left outside the axes (they are all in frontier.csv)."""
+    from mpc_depth.studies.frontier import FAMILIES, FAMILY_LABELS, front, overlap
+
+    Figure = figure_class()
+    fig = Figure(figsize=(13.0, 5.8), layout="constrained")
+    axes = fig.subplots(1, 2)
+    fams = [f for f in FAMILIES if result.family(f)]
+    fronts_j = {f: front(result.family(f), "energy_j") for f in fams}
+    span = overlap(fronts_j)
+    all_err = [p.error_mean for f in fams for p in fronts_j[f] if math.isfinite(p.error_mean)]
+    if span is not None:
+        lo, hi = span
+        width = hi - lo
+        x_lo, x_hi = lo - 0.15 * width, hi + 0.35 * width
+        x_lo = max(x_lo, min(all_err) - 0.05 * width) if all_err else x_lo
+    elif all_err:
+        x_lo, x_hi = min(all_err), max(all_err)
+    else:
+        x_lo, x_hi = 0.0, 1.0
+    for ax, energy, label in ((axes[0], "energy_j", "electrical energy of the thrusters (J)"),
+                              (axes[1], "energy", "Σu² (N²), the paper's energy")):
+        y_in = []
+        for f in fams:
+            colour, marker = FAMILY_STYLES[f]
+            pts = [p for p in result.family(f) if p.runs_ok == p.seeds]
+            ax.scatter([p.error_mean for p in pts], [getattr(p, f"{energy}_mean") for p in pts], s=10, color=colour,
+                       alpha=0.25, marker=marker, linewidths=0)
+            fr = front(result.family(f), energy)
+            fx = [p.error_mean for p in fr]
+            fy = [getattr(p, f"{energy}_mean") for p in fr]
+            ax.plot(fx, fy, "-", marker=marker, color=colour, ms=4, lw=1.6, label=FAMILY_LABELS[f])
+            y_in += [y for x, y in zip(fx, fy) if x_lo <= x <= x_hi]
+        star = [p for p in result.points if p.scenario_point]
+        if star:
+            p = star[0]
+            ax.plot([p.error_mean], [getattr(p, f"{energy}_mean")], marker="*", ms=16, color="gold", mec="black",
+                    ls="none", zorder=5, label=f"the scenario's point (α = {p.alpha:g}, β = {p.beta:g})")
+            y_in.append(getattr(p, f"{energy}_mean"))
+        for level in result.levels:
+            ax.axvline(level, color="0.5", lw=0.8, ls=":", zorder=0)
+        ax.set_xlim(x_lo, x_hi)
+        if y_in:
+            y_lo, y_hi = min(y_in), max(y_in)
+            pad = 0.06 * (y_hi - y_lo or y_hi or 1.0)
+            ax.set_ylim(y_lo - pad, y_hi + pad)
+        ax.set_xlabel(AXIS_LABELS.get(result.metric, result.metric) + ", mean over seeds", fontsize=11)
+        ax.set_ylabel(label, fontsize=11)
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=10)
+    axes[0].set_title("joules: lower left is better; dotted: the error levels of frontier_summary.csv", fontsize=10)
+    axes[1].set_title("the same controllers by Σu²: the proxy the paper and the Σu² families minimise", fontsize=10)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(handles), 3), fontsize=10, frameon=False)
+    check = (result.check or {}).get("pairwise") or {}
+    verdict = ""
+    if check.get("compared"):
+        lo, hi = check["error_range"]
+        a, b = round(check["min_saving_pct"], 1) + 0.0, round(check["max_saving_pct"], 1) + 0.0  # no "-0.0"
+        verdict = (f"\nwherever it and a Σu² front are defined ({lo:.4g}–{hi:.4g} m) the electrical front needs "
+                   + (f"{a:.1f}–{b:.1f} % fewer joules than the best Σu² front" if a >= 0 else
+                      f"from {-a:.1f} % more to {b:.1f} % fewer joules than the best Σu² front"))
+    fig.suptitle(f"{result.scenario}: energy against {result.metric}, mean over {result.seeds} seeds per point "
+                 f"(Σu² families on {result.qp_solver}, electrical on {result.conic_solver}){verdict}", fontsize=11)
+    return save_figure(fig, path, dpi=DPI)

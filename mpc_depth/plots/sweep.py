@@ -1,0 +1,334 @@
+"""Figures of a sweep: the energy/error Pareto plot and the heatmaps of a sweep folder.
+
+pareto.png: every cell's mean error against its mean energy, one panel per swept field with the
+cells coloured by that field (so a two-field sweep shows both), the Pareto front drawn over them as
+hollow rings joined by a thin line (the colours stay visible), the knee and the paper's point.
+
+heatmap.png (`mpc-depth plot SWEEP_DIR`): for a sweep over two fields (α × β), one heatmap per
+metric (mean energy and mean error), cells laid out on the grid's own values (equal steps for a
+log-spaced axis), knee and paper's point marked; for one field, the metrics against it.
+
+matplotlib is imported inside the functions, on a bare Figure (no pyplot), as in plots.py.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from mpc_depth.errors import PlotUnavailableError, RunFolderError
+from mpc_depth.plots.common import DPI, PAPER_POINT, figure_class
+from mpc_depth.output.results import HEATMAP_PNG, PARETO_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV
+
+AXIS_LABELS = {"energy": "energy Σu² (N²)", "energy_j": "electrical energy (J)", "mean_abs_error": "mean |error|, measured depth (m)",
+               "max_abs_error": "max |error|, measured depth (m)", "mean_abs_error_true": "mean |error|, true depth (m)",
+               "max_abs_error_true": "max |error|, true depth (m)", "mean_abs_error_steady": "mean |error|, steady windows (m)",
+               "settling_time": "settling time (s)", "saturated_fraction": "fraction of samples at ±u_max",
+               "reduction_pct": "energy reduction (%)", "reduction_j_pct": "electrical energy reduction (%)",
+               "mean_power_w": "mean electrical power (W)"}
+FIELD_LABELS = {"controller.alpha": "α (ΔU weight, m/N)", "controller.beta": "β (energy weight, m²/N²)",
+                "plant.uncertainty": "model uncertainty x", "controller.prediction_horizon": "prediction horizon p",
+                "controller.control_horizon": "control horizon m", "controller.u_max": "u_max (N)"}
+SYMBOLS = {"controller.alpha": "α", "controller.beta": "β"}
+
+
+def field_label(name: str) -> str:
+    return FIELD_LABELS.get(name, name)
+
+
+def _short(name: str, value) -> str:
+    symbol = SYMBOLS.get(name, name.split(".")[-1])
+    try:
+        return f"{symbol} = {float(value):.3g}"
+    except (TypeError, ValueError):
+        return f"{symbol} = {value}"
+
+
+def _numbers(values: Sequence) -> np.ndarray | None:
+    try:
+        out = np.array([float(v) for v in values], dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return out if np.all(np.isfinite(out)) else None
+
+
+def spans_decades(values: np.ndarray, ratio: float = 100.0) -> bool:
+    """Positive values whose largest is at least `ratio` times their smallest."""
+    positive = values[values > 0]
+    return positive.size >= 2 and positive.max() / positive.min() >= ratio
+
+
+def colour_norm(values: np.ndarray, ratio: float = 10.0):
+    """Log colours for positive values at least `ratio` apart (symlog when 0 is among them and the
+    rest span two decades), else linear."""
+    from matplotlib.colors import LogNorm, Normalize, SymLogNorm
+
+    if values.min() > 0 and spans_decades(values, ratio):
+        return LogNorm(vmin=float(values.min()), vmax=float(values.max()))
+    if values.min() == 0 and spans_decades(values):
+        positive = values[values > 0]
+        return SymLogNorm(linthresh=float(positive.min()), linscale=0.3, vmin=0.0, vmax=float(values.max()))
+    lo, hi = float(values.min()), float(values.max())
+    return Normalize(vmin=lo, vmax=hi if hi > lo else lo + 1.0)
+
+
+def _is_paper_point(cell: Mapping, axes: Sequence[str]) -> bool:
+    """The paper's α = 0.01, β = 1e-4 among the swept fields (and nothing else swept)."""
+    if not axes or any(a not in PAPER_POINT for a in axes):
+        return False
+    try:
+        return all(math.isclose(float(cell[a]), PAPER_POINT[a], rel_tol=1e-6) for a in axes)
+    except (TypeError, ValueError):
+        return False
+
+
+def _save(fig, path) -> Path:
+    from mpc_depth.plots.common import save_figure
+
+    return save_figure(fig, path, dpi=DPI)
+
+
+# ---------------------------------------------------------------------------------------------------
+# the Pareto plot
+
+
+def plot_pareto(summary: Sequence[Mapping], front: Sequence[Mapping], knee: Mapping | None, *, x: str, y: str,
+                axes: Sequence[str], title: str, path) -> Path:
+    """pareto.png: mean `y` against mean `x` per cell, one panel per swept field (up to three)
+    coloured by it, the front as rings joined by a line, the knee and the paper's point marked."""
+    Figure = figure_class()
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import FuncFormatter
+
+    fields = list(axes)[:3] or [None]
+    fig = Figure(figsize=(6.4 * len(fields) + 0.6, 5.6), layout="constrained")
+    panels = fig.subplots(1, len(fields), sharey=True, squeeze=False)[0]
+    xs = np.array([float(s[f"{x}_mean"]) for s in summary], dtype=float)
+    ys = np.array([float(s[f"{y}_mean"]) for s in summary], dtype=float)
+    fx = [float(s[f"{x}_mean"]) for s in front]
+    fy = [float(s[f"{y}_mean"]) for s in front]
+    finite_y = ys[np.isfinite(ys)]
+    finite_x = xs[np.isfinite(xs)]
+    log_y = finite_y.size and finite_y.min() > 0 and finite_y.max() / finite_y.min() >= 10
+    log_x = finite_x.size and finite_x.min() > 0 and finite_x.max() / finite_x.min() >= 100
+    paper = [s for s in summary if _is_paper_point(s, axes)]
+    for ax, name in zip(panels, fields):
+        values = _numbers([s[name] for s in summary]) if name is not None else None
+        if values is not None:
+            sc = ax.scatter(xs, ys, c=values, cmap="viridis", norm=colour_norm(values), s=22, alpha=0.9,
+                            linewidths=0, zorder=2)
+            fig.colorbar(sc, ax=ax, label=field_label(name), pad=0.01)
+        elif name is not None:  # categories: one colour each
+            cats = list(dict.fromkeys(str(s[name]) for s in summary))
+            for i, cat in enumerate(cats):
+                mask = np.array([str(s[name]) == cat for s in summary])
+                ax.scatter(xs[mask], ys[mask], s=22, color=f"C{i % 10}", label=f"{_short(name, cat)}", zorder=2)
+        else:
+            ax.scatter(xs, ys, s=22, color="0.5", zorder=2)
+        ax.plot(fx, fy, "-", color="black", lw=0.8, alpha=0.7, zorder=3)
+        ax.plot(fx, fy, "o", ms=7, mfc="none", mec="black", mew=0.9, ls="none", zorder=4)
+        if knee is not None:
+            ax.plot([float(knee[f"{x}_mean"])], [float(knee[f"{y}_mean"])], marker="D", ms=11, mfc="none",
+                    mec="red", mew=2.0, ls="none", zorder=5)
+        if paper:
+            ax.plot([float(paper[0][f"{x}_mean"])], [float(paper[0][f"{y}_mean"])], marker="*", ms=16,
+                    color="gold", mec="black", ls="none", zorder=6)
+        if log_y:
+            ax.set_yscale("log")
+        if log_x:
+            ax.set_xscale("log")
+        for axis, is_log in ((ax.yaxis, log_y), (ax.xaxis, log_x)):
+            if is_log:  # 0.05, not 5×10⁻²
+                axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+                axis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
+        ax.set_xlabel(AXIS_LABELS.get(x, x))
+        ax.grid(True, which="both", alpha=0.25)
+        if name is not None:
+            ax.set_title(f"coloured by {field_label(name)}", fontsize="medium")
+    panels[0].set_ylabel(AXIS_LABELS.get(y, y) + (" (log)" if log_y else ""))
+
+    def describe(cell: Mapping) -> str:
+        return ", ".join(_short(a, cell[a]) for a in axes)
+
+    handles = [Line2D([], [], marker="o", color="0.45", ls="none", ms=5, label=f"grid cells ({len(summary)})"),
+               Line2D([], [], marker="o", mfc="none", mec="black", color="black", lw=0.8, ms=7,
+                      label=f"Pareto front ({len(front)} cells: none beats them in both)")]
+    if knee is not None:
+        handles.append(Line2D([], [], marker="D", mfc="none", mec="red", mew=2.0, ls="none", ms=10,
+                              label=f"knee: {describe(knee)}"))
+    if paper:
+        handles.append(Line2D([], [], marker="*", color="gold", mec="black", ls="none", ms=14,
+                              label="the paper's weights (α = 0.01, β = 1e-4)"))
+    panels[0].legend(handles=handles, fontsize="small", loc="upper right", framealpha=0.9)
+    runs = int(summary[0]["runs"]) if summary else 0
+    fig.suptitle(f"{title}: mean over {runs} seed{'s' if runs != 1 else ''} per cell (lower left is better)",
+                 fontsize="medium")
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------------------------
+# heatmaps of a sweep folder
+
+
+def _read_summary(path: Path) -> list[dict]:
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows or "cell" not in rows[0]:
+        raise RunFolderError(f"{path}: not a sweep summary (expected a header starting with cell)")
+    return rows
+
+
+def _value(text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return text
+
+
+def _ticks(ax, which: str, values: Sequence, name: str) -> None:
+    """Tick labels at the cells' values, thinned to about ten."""
+    n = len(values)
+    step = max(1, math.ceil(n / 10))
+    idx = list(range(0, n, step))
+    labels = [f"{v:.3g}" if isinstance(v, float) else str(v) for v in (values[i] for i in idx)]
+    if which == "x":
+        ax.set_xticks(idx, labels, rotation=45 if max(len(t) for t in labels) > 4 else 0, ha="right" if
+                      max(len(t) for t in labels) > 4 else "center")
+        ax.set_xlabel(field_label(name))
+    else:
+        ax.set_yticks(idx, labels)
+        ax.set_ylabel(field_label(name))
+
+
+def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
+    """Draw heatmap.png into a sweep folder written by `mpc-depth sweep`; returns the paths written.
+
+    Two swept fields: one heatmap per metric (default: the front's two, mean energy and mean
+    error), the first field across, the second up, each cell the mean over its ok seeds; one field:
+    the metrics against it. A missing or malformed folder raises RunFolderError (FileNotFoundError
+    for a missing one); no matplotlib PlotUnavailableError.
+    """
+    sweep_dir = Path(sweep_dir)
+    if not sweep_dir.is_dir():
+        raise FileNotFoundError(f"{sweep_dir}: no such sweep folder")
+    meta_path, summary_path = sweep_dir / SWEEP_JSON, sweep_dir / SWEEP_SUMMARY_CSV
+    for p in (meta_path, summary_path):
+        if not p.is_file():
+            raise RunFolderError(f"{sweep_dir} holds no {p.name}; is it a folder written by `mpc-depth sweep`?")
+    Figure = figure_class()
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RunFolderError(f"{meta_path}: not valid JSON ({exc})") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("axes") or {}, dict):
+        raise RunFolderError(f"{meta_path}: not a sweep.json this tool wrote (expected a mapping with axes)")
+    fields = list(meta.get("axes") or {})
+    if not 1 <= len(fields) <= 2:
+        raise RunFolderError(f"{sweep_dir}: heatmaps need a sweep over one or two fields; this one sweeps "
+                             f"{len(fields)} ({', '.join(fields) or 'none'})")
+    pareto = meta.get("pareto") or {}
+    metrics = list(metrics or [pareto.get("x", "energy"), pareto.get("y", "mean_abs_error")])
+    rows = _read_summary(summary_path)
+    for m in metrics:
+        if f"{m}_mean" not in rows[0]:
+            raise RunFolderError(f"{summary_path}: no column {m}_mean")
+    missing = [f for f in fields if f not in rows[0]]
+    if missing:
+        raise RunFolderError(f"{summary_path}: no column {', '.join(missing)}, which {meta_path.name} names as swept; "
+                             "the two files are not of one sweep")
+    knee = None
+    if (sweep_dir / PARETO_CSV).is_file():
+        with open(sweep_dir / PARETO_CSV, newline="", encoding="utf-8") as fh:
+            knee = next((r for r in csv.DictReader(fh) if r.get("knee") == "true"), None)
+    runs = max((int(r["runs"]) for r in rows), default=0)
+    axes_values = [list(dict.fromkeys(_value(v) for v in (meta["axes"][f]))) for f in fields]
+    name = meta.get("name") or sweep_dir.resolve().name
+    variant = meta.get("variant")
+    fig = Figure(figsize=(6.2 * len(metrics), 5.4), layout="constrained")
+    panels = fig.subplots(1, len(metrics), squeeze=False)[0]
+    for ax, m in zip(panels, metrics):
+        if len(fields) == 2:
+            _heatmap(fig, ax, rows, fields, axes_values, m, knee)
+        else:
+            _line(ax, rows, fields[0], axes_values[0], m, knee)
+        ax.set_title(AXIS_LABELS.get(m, m), fontsize="medium")
+    what = f"variant {variant!r}, " if variant else ""
+    fig.suptitle(f"{name}: {what}mean over {runs} seed{'s' if runs != 1 else ''} per cell"
+                 + ("  (◇ knee of the Pareto front, ★ the paper's weights α = 0.01, β = 1e-4)" if len(fields) == 2 else ""),
+                 fontsize="medium")
+    return [_save(fig, sweep_dir / HEATMAP_PNG)]
+
+
+def _index(values: list, value) -> int | None:
+    v = _value(value)
+    for i, w in enumerate(values):
+        if w == v or (isinstance(w, float) and isinstance(v, float) and math.isclose(w, v, rel_tol=1e-9, abs_tol=0.0)):
+            return i
+    return None
+
+
+def _heatmap(fig, ax, rows, fields, axes_values, metric, knee) -> None:
+    xs, ys = axes_values
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for r in rows:
+        i, j = _index(xs, r[fields[0]]), _index(ys, r[fields[1]])
+        if i is not None and j is not None and r[f"{metric}_mean"] != "":
+            grid[j, i] = float(r[f"{metric}_mean"])
+    finite = grid[np.isfinite(grid)]
+    if finite.size == 0:
+        raise RunFolderError(f"no finite {metric} in the summary: every cell failed?")
+    from matplotlib.colors import LogNorm
+    from matplotlib.ticker import FuncFormatter
+
+    # errors spread over a decade or more get log colours, so the low-error cells (the useful ones)
+    # are told apart; energies stay linear
+    log = "error" in metric and finite.min() > 0 and spans_decades(finite, 10.0)
+    norm = LogNorm(vmin=float(finite.min()), vmax=float(finite.max())) if log else None
+    mesh = ax.pcolormesh(np.arange(len(xs) + 1) - 0.5, np.arange(len(ys) + 1) - 0.5, np.ma.masked_invalid(grid),
+                         cmap="viridis", norm=norm, shading="flat")
+    bar = fig.colorbar(mesh, ax=ax, pad=0.01)
+    bar.set_label(AXIS_LABELS.get(metric, metric) + (" (log colours)" if log else ""))
+    if log:
+        bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        bar.ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
+    _ticks(ax, "x", xs, fields[0])
+    _ticks(ax, "y", ys, fields[1])
+    ax.set_xlim(-0.5, len(xs) - 0.5)
+    ax.set_ylim(-0.5, len(ys) - 0.5)
+    if knee is not None:
+        i, j = _index(xs, knee[fields[0]]), _index(ys, knee[fields[1]])
+        if i is not None and j is not None:
+            ax.plot([i], [j], marker="D", ms=11, mfc="none", mec="red", mew=2.0, ls="none")
+    if set(fields) == {"controller.alpha", "controller.beta"}:
+        paper = {f: PAPER_POINT[f] for f in fields}
+        i, j = _index(xs, paper[fields[0]]), _index(ys, paper[fields[1]])
+        if i is not None and j is not None:
+            ax.plot([i], [j], marker="*", ms=16, color="gold", mec="black", ls="none")
+
+
+def _line(ax, rows, fieldname, values, metric, knee) -> None:
+    pts = sorted((_index(values, r[fieldname]), r) for r in rows if _index(values, r[fieldname]) is not None)
+    xs = [values[i] for i, _ in pts]
+    mean = np.array([float(r[f"{metric}_mean"] or "nan") for _, r in pts])
+    std = np.array([float(r[f"{metric}_std"] or "nan") for _, r in pts])
+    numeric = all(isinstance(v, float) for v in xs)
+    pos = np.array(xs, dtype=float) if numeric else np.arange(len(xs), dtype=float)
+    ax.fill_between(pos, mean - std, mean + std, color="tab:blue", alpha=0.2, lw=0, label="± 1 std over seeds")
+    ax.plot(pos, mean, "o-", color="tab:blue", ms=4, label="mean over seeds")
+    if numeric and spans_decades(pos):
+        ax.set_xscale("symlog" if pos.min() == 0 else "log", **({"linthresh": float(pos[pos > 0].min())}
+                                                                 if pos.min() == 0 else {}))
+    if not numeric:
+        ax.set_xticks(pos, [str(v) for v in xs])
+    ax.set_xlabel(field_label(fieldname))
+    ax.set_ylabel(AXIS_LABELS.get(metric, metric))
+    ax.grid(True, which="both", alpha=0.25)
+    ax.legend(fontsize="small")
+
+
+__all__ = ["plot_pareto", "plot_sweep", "PlotUnavailableError"]
