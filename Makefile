@@ -7,12 +7,13 @@ OUT    ?= runs/paper-step
 # the fast suite's processes (pytest-xdist; each test file stays in one process)
 TEST_WORKERS ?= 2
 
-.PHONY: run test test-all bench docs install clean help
+.PHONY: run test test-all lint bench docs install clean help
 
 help:
 	@echo "make run        set up .venv, install, run the paper's step comparison (configs/paper/step.yaml)"
 	@echo "make test       set up, then the fast test suite (TEST_WORKERS=2 processes)"
 	@echo "make test-all   set up, then every test including the slow ones (many seeds)"
+	@echo "make lint       set up, then ruff (lint and format check), mypy and the layers' import contract"
 	@echo "make bench      set up with the benchmark extras, then print the speed table (a few minutes)"
 	@echo "make docs       set up, then write docs/outputs.md and the API reference in docs/api/ (pdoc)"
 	@echo "make clean      remove .venv and build artefacts"
@@ -33,6 +34,14 @@ test: $(STAMP)
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ""
+
+# the same checks as .pre-commit-config.yaml, on the whole tree
+LINT_PATHS := mpc_depth tests tools benchmarks docs
+lint: $(STAMP)
+	$(BIN)/ruff check $(LINT_PATHS)
+	$(BIN)/ruff format --check $(LINT_PATHS)
+	$(BIN)/mypy
+	$(BIN)/lint-imports
 
 docs: $(STAMP)
 	$(BIN)/python docs/build.py

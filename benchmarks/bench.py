@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import platform
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -32,8 +31,11 @@ def machine() -> str:
     except OSError:
         pass
     import numpy
-    return (f"{cpu}, {os.cpu_count()} cores; {platform.system()} {platform.release()}; "
-            f"Python {platform.python_version()}, numpy {numpy.__version__}")
+
+    return (
+        f"{cpu}, {os.cpu_count()} cores; {platform.system()} {platform.release()}; "
+        f"Python {platform.python_version()}, numpy {numpy.__version__}"
+    )
 
 
 def spread(values) -> tuple[float, float, float]:
@@ -83,9 +85,9 @@ def whole_runs(repeats=15):
 
 
 def batch(n_cells=1000):
-    """The closed-form batch path: runs per second on one core, numba and numpy lockstep."""
-    from mpc_depth.loop.batch import compiled_kernel, make_case, run_cases
+    """The closed-form batch path (the compiled kernel): runs per second on one core."""
     from mpc_depth.config import load_scenario_dict, scenario_from_dict
+    from mpc_depth.loop.batch import make_case, run_cases
 
     base = load_scenario_dict(SINE)
     alphas = np.geomspace(0.01, 0.5, 50)
@@ -96,7 +98,7 @@ def batch(n_cells=1000):
             sc = scenario_from_dict(base, str(SINE), [("controller.alpha", float(a)), ("controller.beta", float(b))])
             cases.append(make_case(sc, sc.controller, seed=1))
     out = {}
-    methods = ["numba", "numpy"] if compiled_kernel() is not None else ["numpy"]
+    methods = ["numba"]
     for method in methods:
         run_cases(cases[:4], method=method)  # compile / warm up
         t = []
@@ -118,8 +120,12 @@ def _sweep_seconds(solver, n_cells, workers, fast=True):
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        sw = make_sweep(SINE, {"controller.beta": parse_axis(f"0:0.01:{n_cells}", "grid")}, seeds=1,
-                        overrides=[f"controller.solver={solver}"])
+        sw = make_sweep(
+            SINE,
+            {"controller.beta": parse_axis(f"0:0.01:{n_cells}", "grid")},
+            seeds=1,
+            overrides=[f"controller.solver={solver}"],
+        )
         if not fast:
             sw = replace(sw, fast=False)
         result = run_sweep(sw, Path(tmp), workers=workers)
@@ -144,14 +150,14 @@ def sweep_rates(workers, big=10_010, small=10, repeats=3):
 
 def kernel_alone(n_runs=2000):
     """The compiled kernel alone on the sweep's runs (one core): runs per second, median of 3."""
-    from mpc_depth.loop.batch import compiled_kernel, make_case, run_cases
     from mpc_depth.config import load_scenario
+    from mpc_depth.loop.batch import make_case, run_cases
 
-    if compiled_kernel() is None:
-        return None
     sc = load_scenario(SINE)
-    cases = [make_case(sc, sc.controller.model_copy(update={"beta": float(b)}), seed=1)
-             for b in np.linspace(0.0, 0.01, n_runs)]
+    cases = [
+        make_case(sc, sc.controller.model_copy(update={"beta": float(b)}), seed=1)
+        for b in np.linspace(0.0, 0.01, n_runs)
+    ]
     run_cases(cases[:4])
     t = []
     for _ in range(3):
@@ -174,8 +180,12 @@ def cvxpy_peer(steps=300):
     sc, s = energy_settings(overrides=["controller.solver=daqp"])
     ctrl = EnergyMPC.from_settings(design_from_scenario(sc), s)
     states = []
-    run_loop(ctrl, plant_from_scenario(sc), loop_inputs(sc, s.state, s.prediction_horizon),
-             on_step=lambda k, d0, d1, y, r, up, res: states.append((d0, d1, y, r, up, res.u - up)))
+    run_loop(
+        ctrl,
+        plant_from_scenario(sc),
+        loop_inputs(sc, s.state, s.prediction_horizon),
+        on_step=lambda k, d0, d1, y, r, up, res: states.append((d0, d1, y, r, up, res.u - up)),
+    )
     pred = ctrl.prediction
     p, m = pred.S_u.shape
     dU = cp.Variable(m)
@@ -186,8 +196,10 @@ def cvxpy_peer(steps=300):
     problem = cp.Problem(cp.Minimize(cost), [U <= s.u_max, U >= -s.u_max])
     idx = np.linspace(0, len(states) - 1, steps).astype(int)
     out = {}
-    for solver, opts in (("OSQP", {"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 200000}),
-                         ("CLARABEL", {"tol_gap_abs": 1e-13, "tol_gap_rel": 1e-13, "tol_feas": 1e-13})):
+    for solver, opts in (
+        ("OSQP", {"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 200000}),
+        ("CLARABEL", {"tol_gap_abs": 1e-13, "tol_gap_rel": 1e-13, "tol_feas": 1e-13}),
+    ):
         worst, times = 0.0, []
         for i in idx:
             d0, d1, y, r, up, ref_move = states[i]
@@ -206,22 +218,41 @@ def electrical_step_times(gamma=0.01):
     without the active-set polish; SCS), symmetric and with reverse_efficiency_ratio 0.7, and the
     per-step first-move gap between Clarabel and SCS measured in shadow mode on the same states."""
     from mpc_depth.control.controller import EnergyMPC
-    from mpc_depth.loop.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
+    from mpc_depth.loop.simulate import (
+        design_from_scenario,
+        loop_inputs,
+        plant_from_scenario,
+        run_loop,
+        simulate_variant,
+    )
 
     rows = {}
     for rho in (1.0, 0.7):
-        base = ["controller.cost=electrical", f"controller.gamma={gamma}", "controller.beta=0",
-                f"power.reverse_efficiency_ratio={rho}"]
-        for label, extra in (("clarabel", []), ("clarabel, no polish", ["controller.solver_options={polish: false}"]),
-                             ("scs", ["controller.solver=scs"])):
+        base = [
+            "controller.cost=electrical",
+            f"controller.gamma={gamma}",
+            "controller.beta=0",
+            f"power.reverse_efficiency_ratio={rho}",
+        ]
+        for label, extra in (
+            ("clarabel", []),
+            ("clarabel, no polish", ["controller.solver_options={polish: false}"]),
+            ("scs", ["controller.solver=scs"]),
+        ):
             solver = ["controller.solver=clarabel"] if not label.startswith("scs") else []
             sc, s = energy_settings(overrides=base + solver + extra)
             t0 = time.perf_counter()
             traj = simulate_variant(sc, "energy", s)
             wall = time.perf_counter() - t0
             rows[(rho, label)] = (spread(traj.solve_time * 1e6), float(np.median(traj.iterations)), wall)
-    sc, s = energy_settings(overrides=["controller.cost=electrical", f"controller.gamma={gamma}", "controller.beta=0",
-                                       "controller.solver=clarabel"])
+    sc, s = energy_settings(
+        overrides=[
+            "controller.cost=electrical",
+            f"controller.gamma={gamma}",
+            "controller.beta=0",
+            "controller.solver=clarabel",
+        ]
+    )
     model = design_from_scenario(sc)
     ctrl = EnergyMPC.from_settings(model, s, power=sc.power)
     other = EnergyMPC.from_settings(model, s.model_copy(update={"solver": "scs"}), power=sc.power)
@@ -239,8 +270,10 @@ def electrical_step_times(gamma=0.01):
 
 def print_electrical() -> None:
     rows, gap = electrical_step_times()
-    print("electrical cost (power cones), paper step, γ = 0.01 m²/J, β = 0: time per step inside the closed loop "
-          "(median, p10-p90), median interior-point iterations, whole run")
+    print(
+        "electrical cost (power cones), paper step, γ = 0.01 m²/J, β = 0: time per step inside the closed loop "
+        "(median, p10-p90), median interior-point iterations, whole run"
+    )
     for (rho, label), ((med, lo, hi), iters, wall) in rows.items():
         print(f"  ratio {rho:3.1f}  {label:20s} {fmt(med, lo, hi, 'µs'):36s} {iters:5.0f} it   {wall:6.2f} s")
     print(f"  Clarabel against SCS in shadow mode, 2400 steps: max |Δu − Δu_scs| {gap:.1e} N (target 1e-5 N)")
@@ -265,19 +298,27 @@ def main() -> int:
     rates, n = batch()
     print(f"\nclosed-form batch path, {n} cells of the sine, one core (runs/s, median of 3)")
     for name, (med, lo, hi) in rates.items():
-        print(f"  {name:10s} {med:10,.0f} runs/s ({lo:,.0f}–{hi:,.0f})   {med * closed_run / 1e3:6.1f}× the one-run path")
+        print(
+            f"  {name:10s} {med:10,.0f} runs/s ({lo:,.0f}–{hi:,.0f})   {med * closed_run / 1e3:6.1f}× the one-run path"
+        )
     workers = os.cpu_count() or 1
     kernel = kernel_alone()
     rates = sweep_rates(workers)
-    print(f"\nsweeps end to end, the sine, --grid controller.beta=0:0.01:N --seeds 1 --workers {workers}: rows/s at "
-          "the margin, (T(10,010 cells) − T(10 cells)) / 10,000 (one-run: 210 cells), median of 3")
+    print(
+        f"\nsweeps end to end, the sine, --grid controller.beta=0:0.01:N --seeds 1 --workers {workers}: rows/s at "
+        "the margin, (T(10,010 cells) − T(10 cells)) / 10,000 (one-run: 210 cells), median of 3"
+    )
     for (solver, path), (med, lo, hi) in rates.items():
         print(f"  {solver:7s} {path:8s} {med:10,.0f} rows/s ({lo:,.0f}–{hi:,.0f})")
     closed_rate = rates[("closed", "batch")][0]
-    print(f"  ratios: constrained (daqp) batch / one-run {rates[('daqp', 'batch')][0] / rates[('daqp', 'one-run')][0]:,.0f}×")
+    print(
+        f"  ratios: constrained (daqp) batch / one-run {rates[('daqp', 'batch')][0] / rates[('daqp', 'one-run')][0]:,.0f}×"
+    )
     if kernel is not None:
-        print(f"  the kernel alone, one core: {kernel[0]:,.0f} runs/s; closed-form sweep end to end / "
-              f"({workers} × kernel alone) = {closed_rate / (workers * kernel[0]):.2f}")
+        print(
+            f"  the kernel alone, one core: {kernel[0]:,.0f} runs/s; closed-form sweep end to end / "
+            f"({workers} × kernel alone) = {closed_rate / (workers * kernel[0]):.2f}"
+        )
     peers = cvxpy_peer()
     print("\npeers: the same QP, shadow mode on our DAQP loop's states (per step, median, p10-p90)")
     if peers is None:
@@ -285,10 +326,14 @@ def main() -> int:
     else:
         for name, ((med, lo, hi), worst) in peers.items():
             ok = "agrees" if worst <= 1e-6 else "DIFFERS"
-            print(f"  {name:16s} {fmt(med, lo, hi, 'µs'):34s} {med / steps['daqp'][0]:6.0f}× our daqp, "
-                  f"{med / steps['osqp'][0]:5.1f}× our osqp; first move {ok} (max |Δ| {worst:.1e} N)")
-    print("  qpmpc, do-mpc: not timed — neither can pose this cost (a weight on y alone, α² on ΔU and β on U "
-          "over a control horizon shorter than the prediction horizon), so their first moves cannot match ours")
+            print(
+                f"  {name:16s} {fmt(med, lo, hi, 'µs'):34s} {med / steps['daqp'][0]:6.0f}× our daqp, "
+                f"{med / steps['osqp'][0]:5.1f}× our osqp; first move {ok} (max |Δ| {worst:.1e} N)"
+            )
+    print(
+        "  qpmpc, do-mpc: not timed — neither can pose this cost (a weight on y alone, α² on ΔU and β on U "
+        "over a control horizon shorter than the prediction horizon), so their first moves cannot match ours"
+    )
     print()
     print_electrical()
     return 0

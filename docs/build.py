@@ -1,6 +1,6 @@
 """`make docs`: docs/outputs.md from the column reference, and the API reference (HTML, pdoc) in docs/api/.
 
-    python docs/build.py [--api-dir DIR]
+python docs/build.py [--api-dir DIR]
 """
 
 from __future__ import annotations

@@ -28,8 +28,21 @@ import for one more release, with a DeprecationWarning (see `mpc_depth.moved`).
 from importlib.metadata import PackageNotFoundError, version
 
 from mpc_depth import moved
-from mpc_depth.api import (compare_solvers, frontier, init_configs, load_scenario, paper_scenario, plot_run,
-                           plot_sweep, reproduce, run, run_scenario, stability, sweep, tune)
+from mpc_depth.api import (
+    compare_solvers,
+    frontier,
+    init_configs,
+    load_scenario,
+    paper_scenario,
+    plot_run,
+    plot_sweep,
+    reproduce,
+    run,
+    run_scenario,
+    stability,
+    sweep,
+    tune,
+)
 
 try:
     __version__ = version("mpc-depth")
@@ -38,5 +51,19 @@ except PackageNotFoundError:  # running from a source tree without installing
 
 moved.install()
 
-__all__ = ["run", "sweep", "tune", "frontier", "compare_solvers", "stability", "reproduce", "paper_scenario",
-           "load_scenario", "run_scenario", "plot_run", "plot_sweep", "init_configs", "__version__"]
+__all__ = [
+    "run",
+    "sweep",
+    "tune",
+    "frontier",
+    "compare_solvers",
+    "stability",
+    "reproduce",
+    "paper_scenario",
+    "load_scenario",
+    "run_scenario",
+    "plot_run",
+    "plot_sweep",
+    "init_configs",
+    "__version__",
+]

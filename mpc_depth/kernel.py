@@ -1,13 +1,15 @@
 """The closed loop's pieces, each written once: the plant step, the state increment of each `state`
-kind, the first-move law with its clipping, and the box-constrained QP step.
+kind, the first-move law, the failure policy with the clipping, the box-constrained QP step and
+the runaway check; and the compiled batch's loop (`block_loop`), which strings them together.
 
-The one-run path (`simulate.run_loop`: back-ends, records, disturbances, the Kalman filter) calls
-them as plain Python on floats, the compiled batch (`batch.py`) as numba functions, the numpy
-lockstep (`batch.py`) on arrays with one run an element: so they take a float, a numba scalar or
-an array alike (arithmetic only; branches only on flags the same for every element). The QP step
-takes numpy arrays; numba compiles it and the lockstep calls it per run.
+One sample, on either path: check for runaway (`state_ok`), measure, estimate (`state_increment`),
+plan (`first_move`, and the QP), apply the failure policy and clip (`applied_input`), record, step
+the plant (`plant_step`). The one-run path (`simulate.run_loop`: back-ends, records, disturbances,
+the Kalman filter) calls the pieces as plain Python on floats (the plan and the policy through
+`EnergyMPC.step`), the compiled batch (`batch.py`) as numba functions. The QP step takes numpy
+arrays.
 
-The increment's state (a list in Python, an array row in numba, a 2-D array in the lockstep):
+The increment's state (a list in Python, an array row in numba):
 
     0, 1  z(k−1), v(k−1)           previous true state (`true`)
     2, 3  x̂0, x̂1                   the internal model's state (`model`), or the Kalman estimate
@@ -23,6 +25,7 @@ the sample time, the Kalman gains l0 l1 l2 and 1.0 when the filter estimates a d
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -35,6 +38,9 @@ RUNAWAY_ERROR = 1e3  # m, |z − r|
 RUNAWAY_SPEED = 1e2  # m/s, |v| (the paper's damping d1 + d2|v| turns negative above 5.1 m/s)
 # the box-QP step's exits
 QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1
+# the failure policies (`on_failure`), as the compiled loop takes them
+POLICY_FALLBACK, POLICY_HOLD, POLICY_RAISE = 0, 1, 2
+POLICY_CODES = {"fallback": POLICY_FALLBACK, "hold": POLICY_HOLD, "raise": POLICY_RAISE}
 BLOCK = 32  # runs per call of the compiled batch: their rows of every signal stay in the cache
 
 
@@ -154,6 +160,22 @@ def clip_input(u, u_max):
     return u * (1 - clipped) + u_max * high - u_max * low, clipped
 
 
+def applied_input(ok, policy, u_plan, u_prev, u_closed, u_max):
+    """(u(k), whether clipping changed it): the input the plant gets, the failure policy written
+    once. A solved step applies its plan's first move u_plan; a failed one (ok false) applies, by
+    `policy`, u(k−1) (POLICY_HOLD) or the closed form u_closed (POLICY_FALLBACK, and POLICY_RAISE,
+    whose caller raises: EnergyMPC.step before it gets here, the batch once the run is done), and
+    u(k−1) in place of a non-finite input, so that a NaN never reaches the plant. Then clipped to
+    ±u_max (`clip_input`)."""
+    if ok:
+        u = u_plan
+    else:
+        u = u_prev if policy == POLICY_HOLD else u_closed
+        if not math.isfinite(u):
+            u = u_prev
+    return clip_input(u, u_max)
+
+
 def plan_active(d, u_prev, u_max) -> bool:
     """Whether a planned input U = u(k−1) + d touches ±u_max (within ACTIVE_MARGIN); d holds the
     plan's cumulative increments I_Δ ΔU (an array, or a list: Python loops over a list faster)."""
@@ -198,9 +220,9 @@ def box_qp(G, g, lo, hi, W, x, work, free, max_iter):
     same numbers."""
     m = g.shape[0]
     L = work[: m * m].reshape((m, m))
-    rhs = work[m * m: m * m + m]
-    xn = work[m * m + m: m * m + 2 * m]
-    factored = work[m * m + 3 * m: m * m + 4 * m]  # 1.0 where the factor's variable is free
+    rhs = work[m * m : m * m + m]
+    xn = work[m * m + m : m * m + 2 * m]
+    factored = work[m * m + 3 * m : m * m + 4 * m]  # 1.0 where the factor's variable is free
     valid = m * (m + 4)  # work[valid] is 1.0 once the factor is of the free set `factored`
     scale = 0.0  # max |g_i| and max |G_ij|·(|lo| + |hi|) (a product with one factor commutes with max)
     for i in range(m):
@@ -327,7 +349,7 @@ def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
         for i in range(m):
             W[i] = 0
         return QP_INTERIOR, 0
-    g = work[m * (m + 2): m * (m + 3)]  # box_qp's layout leaves this slice to its caller
+    g = work[m * (m + 2) : m * (m + 3)]  # box_qp's layout leaves this slice to its caller
     for i in range(m):
         s = 0.0
         for j in range(m):
@@ -340,46 +362,226 @@ def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
 # the compiled batch driver's loop (batch.py compiles it): here, since numba's cache follows the
 # file of the function it compiles, so that it is renewed whenever any piece of the loop changes
 
-JITTED = ("initial_state", "state_ok", "plant_step", "state_increment", "move_increment", "first_move",
-          "qp_max_iter", "qp_work_size", "clip_input", "plan_active", "plan_feasible", "box_qp", "box_qp_step",
-          "block_loop")
-INLINED = ("block_loop",)  # compiled into each entry point, where its `kind` is a constant
+# ---------------------------------------------------------------------------------------------
+# the compiled batch driver's loop (batch.py compiles it): here, since numba's cache follows the
+# file of the function it compiles, so that it is renewed whenever any piece of the loop changes
+
+
+class RunParams(NamedTuple):
+    """The compiled loop's per-run parameters: row i of each array is run i (N runs; M the largest
+    control horizon, p the largest prediction horizon, K the increment's parameters)."""
+
+    gains: np.ndarray  # N × 4: the first-move gains g_x (two), g_y, g_u of eq. 23
+    preview_gains: np.ndarray  # N × p: g_R, on R(k+1) with reference preview
+    preview: np.ndarray  # N bool: reference preview
+    u_max: np.ndarray  # N: the input limit
+    u_trim: np.ndarray  # N: the trim input
+    exact: np.ndarray  # N bool: the run solves the box QP (else the clipped closed form)
+    policy: np.ndarray  # N int: its failure policy (POLICY_CODES; the caller raises on POLICY_RAISE)
+    plan_size: np.ndarray  # N int: m, the rows of its plan form used (the control horizon)
+    plan_state: np.ndarray  # N × M × 4: D of the plan form d* = D (Δx, e_y, u(k−1) − u_trim) + D_R R
+    plan_preview: np.ndarray  # N × M × p (or × 1 without preview): D_R
+    plan_hessian: np.ndarray  # N × M × M: G, the Hessian of the QP in d = I_Δ ΔU
+    max_iter: np.ndarray  # N int: the box-QP step's iteration limit (qp_max_iter(m))
+    increment: np.ndarray  # N × K: the state increment's parameters (the module docstring)
+    plant: np.ndarray  # N × 5: mass (with uncertainty), d1, d2, sample time, sub-steps (all runs the same)
+    z0: np.ndarray  # N: initial depth
+    v0: np.ndarray  # N: initial heave velocity
+
+
+class Signals(NamedTuple):
+    """The runs' input signals, [i, k], a contiguous row per run."""
+
+    reference: np.ndarray  # N × (n + p + 1): r(k), extended past the end for preview
+    noise: np.ndarray  # N × n: the depth sensor's noise
+
+
+class Outputs(NamedTuple):
+    """The compiled loop's outputs, [i, k]: a diverged run's samples from `diverged` on are NaN."""
+
+    z: np.ndarray
+    v: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    active: np.ndarray  # bool
+    ok: np.ndarray  # bool
+    iterations: np.ndarray  # int
+    diverged: np.ndarray  # N int: the sample a run diverged at, −1 for none
+
+
+class Scratch(NamedTuple):
+    """The compiled loop's working arrays (`scratch`): the loop allocates nothing, so that numba
+    compiles it without reference counting (counting the arrays handed to the QP step cost more
+    than the step)."""
+
+    z: np.ndarray  # N: the plant's depth
+    v: np.ndarray  # N: the plant's heave velocity
+    c1: np.ndarray  # N: d1/M
+    c2: np.ndarray  # N: d2/M
+    h: np.ndarray  # N: the RK4 sub-step
+    inv_m: np.ndarray  # N: 1/M
+    u_prev: np.ndarray  # N: u(k−1)
+    state: np.ndarray  # N × N_STATE: the increment's state
+    working_set: np.ndarray  # N × M int: the QP's working set W
+    plan: np.ndarray  # N × M: the QP's plan x
+    unconstrained: np.ndarray  # N × M: the unconstrained plan d*
+    free: np.ndarray  # N × M int: box_qp's free list
+    work: np.ndarray  # N × qp_work_size(M): box_qp's `work`
+    state_row: np.ndarray  # N_STATE: one run's increment state
+    param_row: np.ndarray  # K: one run's increment parameters
+
+
+JITTED = (
+    "initial_state",
+    "state_ok",
+    "plant_step",
+    "state_increment",
+    "move_increment",
+    "first_move",
+    "qp_max_iter",
+    "qp_work_size",
+    "clip_input",
+    "applied_input",
+    "plan_active",
+    "plan_feasible",
+    "box_qp",
+    "box_qp_step",
+    "unpacked",
+    "block_loop",
+)
+INLINED = ("block_loop", "unpacked")  # compiled into each entry point, where its `kind` is a constant
 
 # The compiled batch's entry points, one per state kind the batch runs: the kind is a constant in
 # each, so that its loop holds only that kind's increment (behind a run-time branch on the kind the
 # loop runs at half the speed). Each is its own function for numba's cache.
 
 
-def kernel_true(*args):
-    block_loop(STATE_TRUE, *args)
+def unpacked(kind, P, sig, out, s):
+    """block_loop on the records' fields."""
+    block_loop(
+        kind,
+        P.gains,
+        P.preview_gains,
+        P.preview,
+        P.u_max,
+        P.u_trim,
+        P.exact,
+        P.policy,
+        P.plan_size,
+        P.plan_state,
+        P.plan_preview,
+        P.plan_hessian,
+        P.max_iter,
+        P.increment,
+        P.plant,
+        P.z0,
+        P.v0,
+        sig.reference,
+        sig.noise,
+        out.z,
+        out.v,
+        out.y,
+        out.u,
+        out.active,
+        out.ok,
+        out.iterations,
+        out.diverged,
+        s.z,
+        s.v,
+        s.c1,
+        s.c2,
+        s.h,
+        s.inv_m,
+        s.u_prev,
+        s.state,
+        s.working_set,
+        s.plan,
+        s.unconstrained,
+        s.free,
+        s.work,
+        s.state_row,
+        s.param_row,
+    )
 
 
-def kernel_model(*args):
-    block_loop(STATE_MODEL, *args)
+def kernel_true(params, signals, out, work):
+    unpacked(STATE_TRUE, params, signals, out, work)
 
 
-def kernel_measured(*args):
-    block_loop(STATE_MEASURED, *args)
+def kernel_model(params, signals, out, work):
+    unpacked(STATE_MODEL, params, signals, out, work)
+
+
+def kernel_measured(params, signals, out, work):
+    unpacked(STATE_MEASURED, params, signals, out, work)
 
 
 KERNELS = {STATE_TRUE: "kernel_true", STATE_MODEL: "kernel_model", STATE_MEASURED: "kernel_measured"}
 
 
-def scratch(N, M, K) -> tuple:
-    """block_loop's working arrays, in its argument order, for N runs, M the largest control
-    horizon, K the increment's parameters. The loop allocates nothing, so that numba compiles it
-    without reference counting (counting the arrays handed to the QP step cost more than the step):
-    z v c1 c2 h inv_m u_prev (one value per run), the increment's state S, the QP's working
-    set W, plan X, unconstrained plan DS, free list FREE and `work`, and one run's state and
-    parameters (srow, prow)."""
+def scratch(N, M, K) -> Scratch:
+    """block_loop's working arrays for N runs, M the largest control horizon, K the increment's
+    parameters (`Scratch`)."""
     runs = tuple(np.zeros(N) for _ in range(7))
-    return runs + (np.zeros((N, N_STATE)), np.zeros((N, M), dtype=np.int64), np.zeros((N, M)), np.zeros((N, M)),
-                   np.zeros((N, M), dtype=np.int64), np.zeros((N, qp_work_size(M))), np.zeros(N_STATE), np.zeros(K))
+    return Scratch._make(
+        (
+            *runs,
+            np.zeros((N, N_STATE)),
+            np.zeros((N, M), dtype=np.int64),
+            np.zeros((N, M)),
+            np.zeros((N, M)),
+            np.zeros((N, M), dtype=np.int64),
+            np.zeros((N, qp_work_size(M))),
+            np.zeros(N_STATE),
+            np.zeros(K),
+        )
+    )
 
 
-def block_loop(kind, G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PARAMS, PLANT, Z0, V0, REF, NOISE,
-               Z, V, Y, U, ACT, OK, ITERS, DIVK, z, v, c1, c2, h, inv_m, u_prev, S, W, X, DS, FREE, WORK,
-               srow, prow):
+def block_loop(
+    kind,
+    G4,
+    GR,
+    PRE,
+    UMAX,
+    UTRIM,
+    EXACT,
+    POLICY,
+    MM,
+    D,
+    DR,
+    GD,
+    MAXIT,
+    PARAMS,
+    PLANT,
+    Z0,
+    V0,
+    REF,
+    NOISE,
+    Z,
+    V,
+    Y,
+    U,
+    ACT,
+    OK,
+    ITERS,
+    DIVK,
+    z,
+    v,
+    c1,
+    c2,
+    h,
+    inv_m,
+    u_prev,
+    S,
+    W,
+    X,
+    DS,
+    FREE,
+    WORK,
+    srow,
+    prow,
+):
     """N runs of the state kind `kind` stepped together: the sample loop outside, the runs inside.
     Each sample first sets every run's input (the branches: preview, exact QP, divergence), then
     steps every run's plant one RK4 sub-step at a time in a loop over the runs that has no branch,
@@ -388,11 +590,16 @@ def block_loop(kind, G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PAR
 
     Row i of a parameter array is run i: first-move gains G4 and GR (on R(k+1), with preview
     PRE[i]), limit, trim, whether the run solves the box QP (EXACT[i], with its plan form in the
-    first MM[i] rows of D, DR, GD) and its failure policy (POLICY: 0 fallback, 1 hold, 2 raise,
-    which the caller raises on). Every run has the sub-step count PLANT[0, 4] (the caller groups
+    first MM[i] rows of D, DR, GD, iteration limit MAXIT[i]) and its failure policy (POLICY_CODES,
+    which `applied_input` applies; the caller raises on POLICY_RAISE). Every run has the sub-step count PLANT[0, 4] (the caller groups
     them so). Signals are [i, k] (REF, NOISE, outputs), a contiguous row per run. A run whose state
     leaves the runaway bounds stops: DIVK[i] is that sample (−1 for none), its samples from there
-    on NaN. The arguments after DIVK are working arrays (`scratch`)."""
+    on NaN. The arguments after DIVK are working arrays (`scratch`).
+
+    The entry points (kernel_true, ...) take the records RunParams, Signals, Outputs and Scratch and
+    hand their fields on here, one array an argument. A split of this loop into per-sample functions
+    taking the records timed 25–50 % slower on the closed form (on a loaded machine, not confirmed),
+    so it stays one function with plain array arguments (the 60-line rule's exception)."""
     N, n = NOISE.shape
     p = GR.shape[1]
     substeps = int(PLANT[0, 4]) if N > 0 else 1
@@ -436,7 +643,8 @@ def block_loop(kind, G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PAR
             else:
                 ey = yc - REF[i, k]
             um = UMAX[i]
-            u = first_move(G4[i, 0], G4[i, 1], G4[i, 2], G4[i, 3], dx0, dx1, ey, acc, up, UTRIM[i])
+            u_closed = first_move(G4[i, 0], G4[i, 1], G4[i, 2], G4[i, 3], dx0, dx1, ey, acc, up, UTRIM[i])
+            u = u_closed
             ok = True
             iters = 0
             active = False
@@ -449,17 +657,15 @@ def block_loop(kind, G4, GR, PRE, UMAX, UTRIM, EXACT, POLICY, MM, D, DR, GD, PAR
                         for j in range(p):
                             s += DR[i, r, j] * REF[i, k + 1 + j]
                     DS[i, r] = s
-                exit_, iters = box_qp_step(GD[i, :m, :m], DS[i, :m], -um - up, um - up, W[i, :m], X[i, :m],
-                                           WORK[i], FREE[i, :m], qp_max_iter(m))
+                exit_, iters = box_qp_step(
+                    GD[i, :m, :m], DS[i, :m], -um - up, um - up, W[i, :m], X[i, :m], WORK[i], FREE[i, :m], MAXIT[i]
+                )
                 if exit_ == QP_SOLVED:
                     u = up + X[i, 0]
-                elif exit_ == QP_ITERATION_LIMIT:
-                    ok = False
-                    if POLICY[i] == 1:
-                        u = up
+                ok = exit_ != QP_ITERATION_LIMIT
                 if ok:
                     active = plan_active(X[i, :m], up, um)
-            u, clipped = clip_input(u, um)
+            u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, um)  # the failure policy, and clipping
             if not (EXACT[i] and ok):
                 active = clipped
             Z[i, k] = zi

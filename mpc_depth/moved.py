@@ -52,7 +52,7 @@ def new_path(old: str) -> str | None:
     """The new module path of an old one (a moved module or a module inside a moved package), or None."""
     for prefix, target in MOVED.items():
         if old == prefix or old.startswith(prefix + "."):
-            return target + old[len(prefix):]
+            return target + old[len(prefix) :]
     return None
 
 
@@ -74,8 +74,9 @@ class MovedFinder(importlib.abc.MetaPathFinder):
         new = new_path(fullname)
         if new is None:
             return None
-        warnings.warn(f"{fullname} moved to {new}; the old path goes in the next release",
-                      DeprecationWarning, stacklevel=2)
+        warnings.warn(
+            f"{fullname} moved to {new}; the old path goes in the next release", DeprecationWarning, stacklevel=2
+        )
         return importlib.machinery.ModuleSpec(fullname, _Alias(new))
 
 

@@ -2,18 +2,27 @@
 its command writes."""
 
 import doctest
-import subprocess
-import sys
 import importlib
 import math
+import subprocess
+import sys
 
 import pytest
-
 from conftest import PAPER
 
 
-@pytest.mark.parametrize("module", ["mpc_depth", "mpc_depth.api", "mpc_depth.api.runs", "mpc_depth.api.checks", "mpc_depth.api.sweeps",
-                                    "mpc_depth.analysis.stability", "mpc_depth.output.shipped"])
+@pytest.mark.parametrize(
+    "module",
+    [
+        "mpc_depth",
+        "mpc_depth.api",
+        "mpc_depth.api.runs",
+        "mpc_depth.api.checks",
+        "mpc_depth.api.sweeps",
+        "mpc_depth.analysis.stability",
+        "mpc_depth.output.shipped",
+    ],
+)
 def test_docstring_examples(module):
     mod = importlib.import_module(module)
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE, verbose=False)
@@ -24,16 +33,21 @@ def test_docstring_examples(module):
 
 def test_exports():
     import mpc_depth
-    import mpc_depth.analysis.stability  # noqa: F401  (the modules' names are not the functions')
-    import mpc_depth.studies.reproduce  # noqa: F401
-    import mpc_depth.studies.sweep  # noqa: F401
-    import mpc_depth.studies.tune  # noqa: F401
+    import mpc_depth.analysis.stability  # noqa: F401  # the modules' names are not the functions'
+    import mpc_depth.studies.reproduce  # noqa: F401  # imported for its side effect on the package
+    import mpc_depth.studies.sweep  # noqa: F401  # imported for its side effect on the package
+    import mpc_depth.studies.tune  # noqa: F401  # imported for its side effect on the package
 
     for name in ("run", "sweep", "tune", "compare_solvers", "stability", "reproduce"):
         fn = getattr(mpc_depth, name)
-        assert callable(fn) and fn.__module__ in ("mpc_depth.api.runs", "mpc_depth.api.checks", "mpc_depth.api.sweeps"), name
+        assert callable(fn) and fn.__module__ in (
+            "mpc_depth.api.runs",
+            "mpc_depth.api.checks",
+            "mpc_depth.api.sweeps",
+        ), name
         assert "Examples" in fn.__doc__ and "Parameters" in fn.__doc__ and "Returns" in fn.__doc__
     from mpc_depth.studies.sweep import load_sweep  # the module is still there
+
     assert callable(load_sweep)
 
 
@@ -66,9 +80,9 @@ def test_sweep_takes_a_scenario_object_and_writes_nothing_without_out(tmp_path, 
 
 def test_sweep_of_a_sweep_file_refuses_grid_options():
     import mpc_depth
-    from mpc_depth.errors import ScenarioError
+    from mpc_depth.errors import ArgumentError
 
-    with pytest.raises(ScenarioError, match="sweep file"):
+    with pytest.raises(ArgumentError, match="sweep file"):
         mpc_depth.sweep(PAPER.parent / "sweeps" / "alpha_beta.yaml", seeds=2)
 
 
@@ -77,8 +91,9 @@ def test_stability_and_compare_results():
 
     grid = mpc_depth.stability(alphas="0.01:0.5:3", betas="0,log:-5:-2:4")
     assert grid.full_loop_radius.shape == (3, 5) and len(grid.rows) == 15 and grid.stable
-    cmp = mpc_depth.compare_solvers(PAPER / "step.yaml", ["closed", "daqp"], tol=1e-6,
-                                    overrides=["compare={energy: {}}", "baseline=energy"])
+    cmp = mpc_depth.compare_solvers(
+        PAPER / "step.yaml", ["closed", "daqp"], tol=1e-6, overrides=["compare={energy: {}}", "baseline=energy"]
+    )
     assert cmp.agree and [r["solver"] for r in cmp.rows] == ["daqp", "closed"]
 
 
@@ -99,25 +114,29 @@ def test_library_inputs_are_checked_with_what_was_found():
         mpc_depth.run(step, overrides=[3])
 
 
-OLD_PATHS = [("mpc_depth.scenario", "load_scenario", "mpc_depth.config"),
-             ("mpc_depth.loopcore", "plant_step", "mpc_depth.kernel"),
-             ("mpc_depth.qp", "build_qp", "mpc_depth.control.qp"),
-             ("mpc_depth.solvers", "make_backend", "mpc_depth.control.solvers"),
-             ("mpc_depth.solvers.daqp_", "DAQPBackend", "mpc_depth.control.solvers.daqp_"),
-             ("mpc_depth.simulate", "run_loop", "mpc_depth.loop.simulate"),
-             ("mpc_depth.results", "write_run", "mpc_depth.output.results"),
-             ("mpc_depth.api_sweeps", "sweep", "mpc_depth.api.sweeps")]
+OLD_PATHS = [
+    ("mpc_depth.scenario", "load_scenario", "mpc_depth.config"),
+    ("mpc_depth.loopcore", "plant_step", "mpc_depth.kernel"),
+    ("mpc_depth.qp", "build_qp", "mpc_depth.control.qp"),
+    ("mpc_depth.solvers", "make_backend", "mpc_depth.control.solvers"),
+    ("mpc_depth.solvers.daqp_", "DAQPBackend", "mpc_depth.control.solvers.daqp_"),
+    ("mpc_depth.simulate", "run_loop", "mpc_depth.loop.simulate"),
+    ("mpc_depth.results", "write_run", "mpc_depth.output.results"),
+    ("mpc_depth.api_sweeps", "sweep", "mpc_depth.api.sweeps"),
+]
 
 
 @pytest.mark.parametrize("old,name,new", OLD_PATHS)
 def test_old_import_paths_work_for_one_release_with_a_warning(old, name, new):
     """The 0.1 module paths give the module at its new path (the same object) and a DeprecationWarning."""
-    code = (f"import warnings, importlib; warnings.simplefilter('always')\n"
-            f"with warnings.catch_warnings(record=True) as seen:\n"
-            f"    from {old} import {name} as thing\n"
-            f"assert thing is getattr(importlib.import_module({new!r}), {name!r})\n"
-            f"assert importlib.import_module({old!r}) is importlib.import_module({new!r})\n"
-            f"print([str(w.message) for w in seen if w.category is DeprecationWarning])")
+    code = (
+        f"import warnings, importlib; warnings.simplefilter('always')\n"
+        f"with warnings.catch_warnings(record=True) as seen:\n"
+        f"    from {old} import {name} as thing\n"
+        f"assert thing is getattr(importlib.import_module({new!r}), {name!r})\n"
+        f"assert importlib.import_module({old!r}) is importlib.import_module({new!r})\n"
+        f"print([str(w.message) for w in seen if w.category is DeprecationWarning])"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     assert f"{old} moved to {new}" in res.stdout
@@ -125,9 +144,11 @@ def test_old_import_paths_work_for_one_release_with_a_warning(old, name, new):
 
 def test_the_api_functions_are_not_modules():
     """`mpc_depth.sweep` (and tune, frontier, stability, reproduce) is the function, whatever is imported."""
-    code = ("import mpc_depth, types, mpc_depth.studies.sweep, mpc_depth.studies.tune, mpc_depth.studies.frontier, "
-            "mpc_depth.analysis.stability, mpc_depth.studies.reproduce\n"
-            "print([n for n in ('sweep', 'tune', 'frontier', 'stability', 'reproduce') "
-            "if isinstance(getattr(mpc_depth, n), types.ModuleType) or not callable(getattr(mpc_depth, n))])")
+    code = (
+        "import mpc_depth, types, mpc_depth.studies.sweep, mpc_depth.studies.tune, mpc_depth.studies.frontier, "
+        "mpc_depth.analysis.stability, mpc_depth.studies.reproduce\n"
+        "print([n for n in ('sweep', 'tune', 'frontier', 'stability', 'reproduce') "
+        "if isinstance(getattr(mpc_depth, n), types.ModuleType) or not callable(getattr(mpc_depth, n))])"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and res.stdout.strip() == "[]", res.stderr + res.stdout

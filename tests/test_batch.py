@@ -1,5 +1,5 @@
-"""One closed loop on every path: the one-run path (simulate.run_loop with a back-end), the
-compiled batch (numba) and the numpy lockstep all call loopcore's pieces; here every loop test
+"""One closed loop on every path: the one-run path (simulate.run_loop with a back-end) and the
+compiled batch (numba) both call the kernel's pieces; here every loop test
 runs on every path (the `loop_path` parameter, as osqp-python runs each test on each algebra),
 and the batch path's box-QP step is held to the DAQP back-end step by step."""
 
@@ -7,19 +7,19 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from conftest import PAPER, ROOT
+
 from mpc_depth import kernel as loopcore
-from mpc_depth.loop import batch
-from mpc_depth.loop.batch import compiled_kernel, make_case, run_cases, unsupported_reason
+from mpc_depth.config import load_scenario
 from mpc_depth.control.controller import EnergyMPC
 from mpc_depth.errors import SolverFailedError
-from mpc_depth.studies.experiment import metric_rows
-from mpc_depth.config import load_scenario
+from mpc_depth.loop import batch
+from mpc_depth.loop.batch import make_case, run_cases, unsupported_reason
 from mpc_depth.loop.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
+from mpc_depth.studies.experiment import metric_rows
 from mpc_depth.studies.sweep import batch_reason, load_sweep, make_sweep, run_sweep
 
-PATHS = ["single", "numpy"] + (["numba"] if compiled_kernel() is not None else [])
+PATHS = ["single", "numba"]  # (the numpy lockstep is retired: the batch path is always the compiled kernel)
 BATCH_PATHS = [p for p in PATHS if p != "single"]
 # |difference| between paths on every sample: the same arithmetic in another order (closed form),
 # or the exact QP solved by DAQP and by loopcore.box_qp (daqp)
@@ -33,12 +33,32 @@ CASES = [
     ("sine.yaml", ["controller.reference_preview=true"]),
     ("step.yaml", ["controller.state=model", "plant.uncertainty=0.3", "controller.beta=0.002"]),
     ("triangle.yaml", ["controller.state=measured"]),
-    ("sine.yaml", ["plant.substeps=7", "controller.u_max=4", "controller.prediction_horizon=20",
-                   "controller.control_horizon=3", "controller.alpha=0.3"]),
-    ("step.yaml", ["controller.u_max=2", "controller.control_horizon=15", "controller.alpha=0.001",
-                   "controller.beta=0"]),
-    ("step.yaml", ["noise.std=0", "initial.velocity=0.1", "duration=50", "metrics.error_window=[0, 50]",
-                   "metrics.steady_windows=[[20, 50]]", "reference.levels=[[0, 1]]", "controller.u_trim=0.5"]),
+    (
+        "sine.yaml",
+        [
+            "plant.substeps=7",
+            "controller.u_max=4",
+            "controller.prediction_horizon=20",
+            "controller.control_horizon=3",
+            "controller.alpha=0.3",
+        ],
+    ),
+    (
+        "step.yaml",
+        ["controller.u_max=2", "controller.control_horizon=15", "controller.alpha=0.001", "controller.beta=0"],
+    ),
+    (
+        "step.yaml",
+        [
+            "noise.std=0",
+            "initial.velocity=0.1",
+            "duration=50",
+            "metrics.error_window=[0, 50]",
+            "metrics.steady_windows=[[20, 50]]",
+            "reference.levels=[[0, 1]]",
+            "controller.u_trim=0.5",
+        ],
+    ),
 ]
 
 
@@ -86,15 +106,28 @@ def _replayed_steps(scenario, settings, seed):
     ctrl = EnergyMPC.from_settings(design_from_scenario(scenario), settings)
     steps = []
     inputs = loop_inputs(scenario, settings.state, settings.prediction_horizon, seed)
-    run_loop(ctrl, plant_from_scenario(scenario), inputs,
-             on_step=lambda k, dx0, dx1, y, ref, up, res: steps.append((dx0, dx1, y, ref, up, res.u)))
+    run_loop(
+        ctrl,
+        plant_from_scenario(scenario),
+        inputs,
+        on_step=lambda k, dx0, dx1, y, ref, up, res: steps.append((dx0, dx1, y, ref, up, res.u)),
+    )
     return ctrl, steps
 
 
-@pytest.mark.parametrize("name, overrides", [("step.yaml", []), ("sine.yaml", []), ("triangle.yaml", []),
-                                             ("step.yaml", ["controller.u_max=2", "controller.control_horizon=15",
-                                                            "controller.alpha=0.001", "controller.beta=0"]),
-                                             ("sine.yaml", ["controller.reference_preview=true", "controller.u_max=6"])])
+@pytest.mark.parametrize(
+    "name, overrides",
+    [
+        ("step.yaml", []),
+        ("sine.yaml", []),
+        ("triangle.yaml", []),
+        (
+            "step.yaml",
+            ["controller.u_max=2", "controller.control_horizon=15", "controller.alpha=0.001", "controller.beta=0"],
+        ),
+        ("sine.yaml", ["controller.reference_preview=true", "controller.u_max=6"]),
+    ],
+)
 def test_box_qp_step_equals_daqp_at_every_step(name, overrides):
     """The batch path's QP step (loopcore.box_qp_step on the plan form) against the daqp back-end,
     on every step's QP of a closed loop: first moves equal to 1e-9 N."""
@@ -113,8 +146,9 @@ def test_box_qp_step_equals_daqp_at_every_step(name, overrides):
         dstar = plan.D @ np.array([dx0, dx1, ey, up])
         if s.reference_preview:
             dstar = dstar + plan.D_R @ ref
-        exit_, _ = loopcore.box_qp_step(plan.G, dstar, -s.u_max - up, s.u_max - up, W, x, work, free,
-                                        loopcore.qp_max_iter(m))
+        exit_, _ = loopcore.box_qp_step(
+            plan.G, dstar, -s.u_max - up, s.u_max - up, W, x, work, free, loopcore.qp_max_iter(m)
+        )
         assert exit_ in (loopcore.QP_INTERIOR, loopcore.QP_SOLVED)
         bound += exit_ == loopcore.QP_SOLVED
         worst = max(worst, abs(min(max(up + x[0], -s.u_max), s.u_max) - u_daqp))
@@ -137,7 +171,7 @@ def test_box_qp_against_daqp_on_random_boxes():
         W = (rng.integers(-1, 2, size=m) if trial % 2 else np.zeros(m)).astype(np.int64)
         x = rng.normal(size=m)
         work = np.zeros(loopcore.qp_work_size(m))
-        for call in range(3):
+        for _call in range(3):
             g = rng.normal(size=m) * 10.0 ** rng.uniform(-2, 2)
             exit_, _ = loopcore.box_qp(G, g, lo, hi, W, x, work, np.zeros(m, dtype=np.int64), loopcore.qp_max_iter(m))
             assert exit_ == loopcore.QP_SOLVED
@@ -145,8 +179,17 @@ def test_box_qp_against_daqp_on_random_boxes():
             assert flag == 1
             np.testing.assert_allclose(x, ref, rtol=0, atol=1e-9 * max(1.0, np.abs(ref).max()))
             fresh = x.copy()
-            loopcore.box_qp(G, g, lo, hi, W.copy(), fresh, np.zeros(loopcore.qp_work_size(m)),
-                            np.zeros(m, dtype=np.int64), loopcore.qp_max_iter(m))
+            loopcore.box_qp(
+                G,
+                g,
+                lo,
+                hi,
+                W.copy(),
+                fresh,
+                np.zeros(loopcore.qp_work_size(m)),
+                np.zeros(m, dtype=np.int64),
+                loopcore.qp_max_iter(m),
+            )
             assert np.array_equal(fresh, x)  # a kept factor is the same numbers as a new one
 
 
@@ -175,26 +218,27 @@ def test_exact_qp_differs_from_clipping_when_bounds_bind(loop_path):
 
 
 @pytest.mark.parametrize("policy", ["hold", "fallback", "raise"])
-def test_failure_policies_on_the_lockstep(policy, monkeypatch):
+def test_failure_policies_on_the_compiled_batch(policy, monkeypatch):
     """A box-QP step that fails (its iteration limit forced to 0) is handled by on_failure, as the
     one-run path handles a back-end's failure: hold keeps u(k−1), fallback applies the clipped
     closed form, raise stops naming the step."""
     monkeypatch.setattr(loopcore, "qp_max_iter", lambda m: 0)
-    sc = load_scenario(PAPER / "step.yaml", ["controller.solver=daqp", f"controller.on_failure={policy}",
-                                             "controller.u_max=4"])
+    sc = load_scenario(
+        PAPER / "step.yaml", ["controller.solver=daqp", f"controller.on_failure={policy}", "controller.u_max=4"]
+    )
     s = sc.variant("energy")
     case = make_case(sc, s, 0)
     if policy == "raise":
         with pytest.raises(SolverFailedError, match="step"):
-            run_cases([case], method="numpy")
+            run_cases([case], method="numba")
         return
-    [traj] = run_cases([case], method="numpy")
+    [traj] = run_cases([case], method="numba")
     failed = np.flatnonzero(~traj.ok)
     assert failed.size > 0 and all(traj.status[k] == "iteration_limit" for k in failed)
     if policy == "hold":
         np.testing.assert_array_equal(traj.u[failed], np.concatenate([[0.0], traj.u])[failed])  # u(−1) = 0
     else:
-        [closed] = run_cases([make_case(sc, s.model_copy(update={"solver": "closed"}), 0)], method="numpy")
+        [closed] = run_cases([make_case(sc, s.model_copy(update={"solver": "closed"}), 0)], method="numba")
         k = failed[0]  # the loops agree up to the first failure, where the fallback is the closed form
         assert traj.u[k] == closed.u[k]
 
@@ -213,9 +257,16 @@ def test_unsupported_variants_are_named():
 
 @pytest.mark.parametrize("solver", ["closed", "daqp"])
 def test_a_sweep_gives_the_same_rows_with_and_without_the_batch_path(tmp_path, solver):
-    sw = make_sweep(PAPER / "sine.yaml", {"controller.alpha": [0.01, 0.2], "controller.beta": [0.0, 1e-4, 1e-3],
-                                          "controller.reference_preview": [False, True]}, seeds=2,
-                    overrides=[f"controller.solver={solver}", "controller.u_max=8"])
+    sw = make_sweep(
+        PAPER / "sine.yaml",
+        {
+            "controller.alpha": [0.01, 0.2],
+            "controller.beta": [0.0, 1e-4, 1e-3],
+            "controller.reference_preview": [False, True],
+        },
+        seeds=2,
+        overrides=[f"controller.solver={solver}", "controller.u_max=8"],
+    )
     fast, slow = tmp_path / "fast", tmp_path / "slow"
     fast.mkdir()
     slow.mkdir()
@@ -241,6 +292,7 @@ def test_a_mixed_sweep_routes_and_says_why(tmp_path):
 
 def test_a_broken_batch_path_fails_loudly(tmp_path, monkeypatch):
     """No silent fallback: an error inside the batch path stops the sweep."""
+
     def broken(*args, **kwargs):
         raise RuntimeError("batch path broken on purpose")
 
@@ -272,8 +324,11 @@ def test_a_rows_metrics_do_not_depend_on_its_batch():
     from mpc_depth.studies.experiment import run_metrics
 
     sc = load_scenario(PAPER / "sine.yaml")
-    cases = [make_case(sc, sc.controller.model_copy(update={"alpha": a, "beta": b}), seed=3)
-             for a in (0.01, 0.1) for b in (0.0, 2e-4, 6e-4, 1e-3)]
+    cases = [
+        make_case(sc, sc.controller.model_copy(update={"alpha": a, "beta": b}), seed=3)
+        for a in (0.01, 0.1)
+        for b in (0.0, 2e-4, 6e-4, 1e-3)
+    ]
     together = run_cases(cases)
     stacked = run_metrics(sc, together, [16.0] * len(cases))
     for i, case in enumerate(cases):

@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conftest import PAPER, timeout
 
 ENTRY = shutil.which("mpc-depth", path=str(Path(sys.executable).parent)) or shutil.which("mpc-depth")
@@ -17,8 +16,9 @@ ENTRY = shutil.which("mpc-depth", path=str(Path(sys.executable).parent)) or shut
 def cli(*args, cwd=None, env=None):
     """`mpc-depth ARGS` through the installed entry point; the timeout only stops a hung command."""
     assert ENTRY, "the mpc-depth entry point is not installed"
-    return subprocess.run([ENTRY, *map(str, args)], capture_output=True, text=True, cwd=cwd, env=env,
-                          timeout=timeout(300))
+    return subprocess.run(
+        [ENTRY, *map(str, args)], capture_output=True, text=True, cwd=cwd, env=env, timeout=timeout(300)
+    )
 
 
 def test_run_end_to_end(tmp_path):
@@ -101,8 +101,18 @@ def test_help_explains_every_command():
 
 def test_run_warns_when_a_variant_is_unstable(tmp_path):
     # p = 2, m = 1, α = 0.001: the conventional loop's full spectral radius is 1.04
-    res = cli("run", PAPER / "step.yaml", "--set", "controller.prediction_horizon=2", "--set", "controller.control_horizon=1",
-              "--set", "controller.alpha=0.001", "--out", tmp_path)
+    res = cli(
+        "run",
+        PAPER / "step.yaml",
+        "--set",
+        "controller.prediction_horizon=2",
+        "--set",
+        "controller.control_horizon=1",
+        "--set",
+        "controller.alpha=0.001",
+        "--out",
+        tmp_path,
+    )
     assert res.returncode == 0
     assert "variant 'conventional'" in res.stderr and ">= 1" in res.stderr
     assert "warning" not in cli("run", PAPER / "step.yaml", "--out", tmp_path / "ok").stderr
@@ -124,14 +134,27 @@ def test_run_json_is_standard_json(tmp_path):
     json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
 
 
-@pytest.mark.parametrize("args,message", [
-    (["compare-solvers", PAPER / "step.yaml", "--tol", "nan"], "finite"),
-    (["compare-solvers", PAPER / "step.yaml", "-O", "nosuch.eps=1"], "not compared"),
-    (["validate", PAPER / "step.yaml", "--set", "controller.solver=osqp", "--set", "controller.solver_options.epsabs=1"], "epsabs"),
-    (["validate", PAPER / "step.yaml", "--set", "name=../../evil"], "folder name"),
-    (["run", PAPER / "step.yaml", "--out", PAPER / "step.yaml"], "is a file"),
-    (["sweep", PAPER / "step.yaml", "--grid", "controller.beta=0,1", "--grid", "controller.beta=2"], "twice"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["compare-solvers", PAPER / "step.yaml", "--tol", "nan"], "finite"),
+        (["compare-solvers", PAPER / "step.yaml", "-O", "nosuch.eps=1"], "not compared"),
+        (
+            [
+                "validate",
+                PAPER / "step.yaml",
+                "--set",
+                "controller.solver=osqp",
+                "--set",
+                "controller.solver_options.epsabs=1",
+            ],
+            "epsabs",
+        ),
+        (["validate", PAPER / "step.yaml", "--set", "name=../../evil"], "folder name"),
+        (["run", PAPER / "step.yaml", "--out", PAPER / "step.yaml"], "is a file"),
+        (["sweep", PAPER / "step.yaml", "--grid", "controller.beta=0,1", "--grid", "controller.beta=2"], "twice"),
+    ],
+)
 def test_more_bad_input_exits_2(tmp_path, args, message):
     res = cli(*args, cwd=tmp_path)
     assert res.returncode == 2, (res.stdout, res.stderr)

@@ -3,11 +3,11 @@ closed loop against the closed form where no bound binds, and the checks of its 
 
 import numpy as np
 import pytest
-
 from conftest import EXACT_BACKENDS, PAPER
+
+from mpc_depth.config import load_scenario
 from mpc_depth.control.controller import EnergyMPC
 from mpc_depth.studies.experiment import run_scenario
-from mpc_depth.config import load_scenario
 
 
 def controller(paper_model, solver="daqp", **kw):
@@ -73,17 +73,22 @@ def test_qp_loop_equals_the_closed_form_loop_where_no_bound_binds(backend):
     ±16 N, so every QP back-end's loop is the closed form's (the box is inactive at every step)."""
     base = ["reference.levels=[[0.0, 0.1], [200.0, 0.0]]", "compare={energy: {}}", "baseline=energy"]
     closed = run_scenario(load_scenario(PAPER / "step.yaml", base)).trajectories["energy"]
-    qp = run_scenario(load_scenario(PAPER / "step.yaml", base + [f"controller.solver={backend}"])).trajectories["energy"]
+    qp = run_scenario(load_scenario(PAPER / "step.yaml", base + [f"controller.solver={backend}"])).trajectories[
+        "energy"
+    ]
     assert not closed.active.any() and not qp.active.any() and qp.solver_failures == 0
     assert np.abs(closed.u).max() > 8.0  # the loop does work
     np.testing.assert_allclose(qp.u, closed.u, rtol=0, atol=1e-6)
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"on_failure": "retry"}, "on_failure fallback | hold | raise"),
-    ({"u_trim": "auto"}, "u_trim as a finite number"),
-    ({"u_trim": float("nan")}, "u_trim as a finite number"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"on_failure": "retry"}, "on_failure fallback | hold | raise"),
+        ({"u_trim": "auto"}, "u_trim as a finite number"),
+        ({"u_trim": float("nan")}, "u_trim as a finite number"),
+    ],
+)
 def test_bad_settings_are_refused(paper_model, kwargs, message):
     with pytest.raises(ValueError, match=message):
         controller(paper_model, **kwargs)
@@ -131,8 +136,17 @@ def test_from_settings_takes_any_object_with_the_fields(paper_model):
     trim, no filter."""
     from types import SimpleNamespace
 
-    settings = SimpleNamespace(alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0,
-                               solver="closed", solver_options={}, reference_preview=False, on_failure="fallback")
+    settings = SimpleNamespace(
+        alpha=0.01,
+        beta=1e-4,
+        prediction_horizon=80,
+        control_horizon=8,
+        u_max=16.0,
+        solver="closed",
+        solver_options={},
+        reference_preview=False,
+        on_failure="fallback",
+    )
     ctrl = EnergyMPC.from_settings(paper_model, settings)
     assert ctrl.u_trim == 0.0 and ctrl.estimator is None and ctrl.horizon == (80, 8)
     same = controller(paper_model, solver="closed")
@@ -151,8 +165,9 @@ def test_the_electrical_cost_is_symmetric_unless_told_otherwise(paper_model):
     k = thrust_power_coefficient(1025.0, math.pi * 0.05**2, 0.5)
 
     def pair(**kw):
-        ctrl = controller(paper_model, solver="clarabel", beta=0.0, cost="electrical", gamma=0.05,
-                          power_coefficient=k, **kw)
+        ctrl = controller(
+            paper_model, solver="clarabel", beta=0.0, cost="electrical", gamma=0.05, power_coefficient=k, **kw
+        )
         return ctrl.step(0, 0.002, 0.01, 0.7, 1.0, 3.0).u, ctrl.step(0, -0.002, -0.01, -0.7, -1.0, -3.0).u
 
     ahead, mirrored = pair()
@@ -173,10 +188,10 @@ def test_the_electrical_cost_without_gamma_is_the_box_qp(paper_model):
 def test_the_electrical_cost_needs_power_cones_once_gamma_is_positive(paper_model):
     """γ > 0 (even a small one) makes the step a power-cone program, which DAQP cannot pose: refused, in a
     sentence naming the back-ends that can."""
-    from mpc_depth.errors import SolverNotInstalledError
+    from mpc_depth.errors import BackendCapabilityError
 
     for gamma in (0.01, 2.0):
-        with pytest.raises(SolverNotInstalledError, match="needs a back-end with power cones"):
+        with pytest.raises(BackendCapabilityError, match="needs a back-end with power cones"):
             controller(paper_model, cost="electrical", gamma=gamma, power_coefficient=0.5)
 
 
@@ -185,8 +200,18 @@ def test_settings_without_a_gamma_build_the_box_qp(paper_model):
     but has no `gamma` gets γ = 0, the box QP itself (which DAQP poses), not a power-cone program."""
     from types import SimpleNamespace
 
-    s = SimpleNamespace(alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0, solver="daqp",
-                        solver_options={}, reference_preview=False, on_failure="fallback", cost="electrical")
+    s = SimpleNamespace(
+        alpha=0.01,
+        beta=1e-4,
+        prediction_horizon=80,
+        control_horizon=8,
+        u_max=16.0,
+        solver="daqp",
+        solver_options={},
+        reference_preview=False,
+        on_failure="fallback",
+        cost="electrical",
+    )
     ctrl = EnergyMPC.from_settings(paper_model, s)
     assert ctrl.electrical is None
     assert ctrl.step(0, 0.0, 0.0, 0.8, 1.0, 8.0).u == controller(paper_model).step(0, 0.0, 0.0, 0.8, 1.0, 8.0).u

@@ -6,20 +6,18 @@ import math
 
 import numpy as np
 import pytest
+from conftest import EXACT_BACKENDS, FIRST_MOVE_ATOL, KKT_ATOL, PAPER
 from scipy.integrate import solve_ivp
 
-from conftest import EXACT_BACKENDS, FIRST_MOVE_ATOL, KKT_ATOL, PAPER
+from mpc_depth.config import load_scenario
 from mpc_depth.control.controller import EnergyMPC
-from mpc_depth.vehicle.disturbance import current_seed, gauss_markov, plant_disturbance
-from mpc_depth.errors import ScenarioError
-from mpc_depth.studies.experiment import run_scenario
-from mpc_depth.vehicle.plant import HeavePlant, measurement_noise
 from mpc_depth.control.prediction import prediction_matrices
 from mpc_depth.control.qp import build_qp
-from mpc_depth.config import load_scenario
-from mpc_depth.loop.simulate import (design_from_scenario, loop_inputs, plant_from_scenario, run_loop,
-                                simulate_variant)
-from mpc_depth.control.solvers import make_backend
+from mpc_depth.errors import ScenarioError
+from mpc_depth.loop.simulate import design_from_scenario, loop_inputs, plant_from_scenario, simulate_variant
+from mpc_depth.studies.experiment import run_scenario
+from mpc_depth.vehicle.disturbance import current_seed, gauss_markov, plant_disturbance
+from mpc_depth.vehicle.plant import HeavePlant, measurement_noise
 
 M, D1, D2, TS = 135.0727, 214.9528, -41.8985, 1.0 / 6.0
 WAVES = "disturbance.waves=[{amplitude: 6.0, period: 7.0, phase: 0.4}, {amplitude: 2.5, period: 4.3}]"
@@ -38,8 +36,15 @@ def test_forced_plant_against_solve_ivp():
     """Waves, buoyancy and a current on the nonlinear plant (x = 0.2), piecewise-constant input:
     RK4 with 4 sub-steps against DOP853 at rtol 1e-11 over 100 s: 2.2e-9 m and 2.0e-9 m/s apart
     (measured), held to 2e-8."""
-    sc = load_scenario(PAPER / "step.yaml", ["plant.uncertainty=0.2", "disturbance.buoyancy=3.0",
-                                             "disturbance.current={kind: constant, velocity: 0.01}", WAVES])
+    sc = load_scenario(
+        PAPER / "step.yaml",
+        [
+            "plant.uncertainty=0.2",
+            "disturbance.buoyancy=3.0",
+            "disturbance.current={kind: constant, velocity: 0.01}",
+            WAVES,
+        ],
+    )
     n = 600
     dist = plant_disturbance(sc.disturbance, n, TS, 4, 0)
     plant = plant_from_scenario(sc)
@@ -81,8 +86,9 @@ def test_terminal_states_without_thrust():
         z, v = plant.step_forced(z, v, 0.0, forces, 0.0)
     assert v == pytest.approx(v_root, abs=1e-12)
     assert v_root == pytest.approx(-0.0233674, abs=1e-7)
-    sc = load_scenario(PAPER / "step.yaml", ["disturbance.buoyancy=4.0",
-                                             "disturbance.current={kind: constant, velocity: -0.02}"])
+    sc = load_scenario(
+        PAPER / "step.yaml", ["disturbance.buoyancy=4.0", "disturbance.current={kind: constant, velocity: -0.02}"]
+    )
     u_hold = sc.trim_force()  # by hand: 4 + (214.9528 − 41.8985 · 0.02) · 0.02 = 4 + 214.11483 · 0.02
     assert u_hold == pytest.approx(8.2822966, abs=1e-7)
     z = v = 0.0
@@ -110,7 +116,9 @@ def test_the_current_has_its_own_seed_stream():
     a = loop_inputs(plain, "true", 80, seed=5)
     b = loop_inputs(with_current, "true", 80, seed=5)
     np.testing.assert_array_equal(a.noise, b.noise)  # adding a current leaves the sensor noise alone
-    np.testing.assert_array_equal(b.disturbance.current, loop_inputs(with_current, "true", 80, seed=5).disturbance.current)
+    np.testing.assert_array_equal(
+        b.disturbance.current, loop_inputs(with_current, "true", 80, seed=5).disturbance.current
+    )
     assert not np.array_equal(b.disturbance.current, loop_inputs(with_current, "true", 80, seed=6).disturbance.current)
     # the stream is SeedSequence(seed, spawn_key=(1,)), not the noise's
     assert current_seed(5).spawn_key == (1,) and current_seed(5).entropy == 5
@@ -140,7 +148,7 @@ def test_energy_term_pulls_the_depth_off_unless_trimmed():
     offset, u_ss, sc = steady_offset([], "energy")
     gain = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant("energy")).qp.first_move_gain()
     assert u_ss == pytest.approx(5.0, rel=1e-9)  # the thrust holds the buoyancy in both cases
-    assert offset == pytest.approx(-gain.u * u_ss / gain.y, rel=1e-9)
+    assert offset == pytest.approx(-gain.input_gain * u_ss / gain.error_gain, rel=1e-9)
     assert offset == pytest.approx(-0.02565, abs=1e-5)
     trimmed, u_trimmed, _ = steady_offset(["compare.energy.u_trim=auto"], "energy")
     assert abs(trimmed) < 1e-9 and u_trimmed == pytest.approx(5.0, rel=1e-9)
@@ -167,7 +175,7 @@ def test_trimmed_linear_term_equals_eq_14_with_the_trim(paper_model, rng):
         dU = rng.normal(size=8)
         assert qp.cost(dU, q) + direct(np.zeros(8)) == pytest.approx(direct(dU), rel=1e-11)
     g = qp.first_move_gain()
-    assert g.x @ dx + g.y * (y - r) + g.u * (u_prev - 4.0) == pytest.approx(qp.unconstrained(q)[0], rel=1e-10)
+    assert g.state_gain @ dx + g.error_gain * (y - r) + g.input_gain * (u_prev - 4.0) == pytest.approx(qp.unconstrained(q)[0], rel=1e-10)
 
 
 @pytest.fixture(scope="module")
@@ -185,8 +193,16 @@ def trimmed_states():
 def test_backends_get_the_trimmed_linear_term(paper_model, trimmed_states, backend_name):
     """The back-ends solve the QP the controller builds with u_trim = 5 N: they match its closed form
     where no bound is active, and satisfy the KKT conditions where one is (tolerances of conftest)."""
-    ctrl = EnergyMPC(paper_model, alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0,
-                     solver=backend_name, u_trim=5.0)
+    ctrl = EnergyMPC(
+        paper_model,
+        alpha=0.01,
+        beta=1e-4,
+        prediction_horizon=80,
+        control_horizon=8,
+        u_max=16.0,
+        solver=backend_name,
+        u_trim=5.0,
+    )
     qp = ctrl.qp
     n_inactive = n_active = 0
     for dx, y, r, u_prev in trimmed_states:
@@ -207,13 +223,23 @@ def test_backends_get_the_trimmed_linear_term(paper_model, trimmed_states, backe
     # and the trim really is in q: without it the move differs by g_u·u_trim
     untrimmed = build_qp(ctrl.prediction, 0.01, 1e-4, 16.0)
     dx, y, r, u_prev = trimmed_states[300]
-    diff = untrimmed.unconstrained(untrimmed.linear_term(dx, y, r, u_prev))[0] - qp.unconstrained(qp.linear_term(dx, y, r, u_prev))[0]
+    diff = (
+        untrimmed.unconstrained(untrimmed.linear_term(dx, y, r, u_prev))[0]
+        - qp.unconstrained(qp.linear_term(dx, y, r, u_prev))[0]
+    )
     assert diff == pytest.approx(qp.first_move_gain().u * 5.0, rel=1e-9)
 
 
 @pytest.mark.parametrize("backend", ["osqp", "clarabel"])
 def test_trimmed_closed_loops_agree_across_qp_backends(backend):
-    base = ["noise.std=0", "compare={energy: {}}", "baseline=energy", "disturbance.buoyancy=5.0", "controller.u_trim=auto", WAVES]
+    base = [
+        "noise.std=0",
+        "compare={energy: {}}",
+        "baseline=energy",
+        "disturbance.buoyancy=5.0",
+        "controller.u_trim=auto",
+        WAVES,
+    ]
     ref = run_scenario(load_scenario(PAPER / "step.yaml", base + ["controller.solver=daqp"]))
     other = run_scenario(load_scenario(PAPER / "step.yaml", base + [f"controller.solver={backend}"]))
     np.testing.assert_allclose(other.trajectories["energy"].u, ref.trajectories["energy"].u, rtol=0, atol=1e-5)
@@ -221,14 +247,23 @@ def test_trimmed_closed_loops_agree_across_qp_backends(backend):
 
 INVALID = [
     ("disturbance.current={kind: tide}", "disturbance.current.kind: unknown kind; allowed: constant, gauss_markov"),
-    ("disturbance.current={kind: constant, speed: 0.1}",
-     "disturbance.current.speed: unknown field 'speed' for current kind 'constant'; allowed: kind, velocity"),
-    ("disturbance.current={kind: gauss_markov, std: 0.01}", "disturbance.current.time_constant: required field missing"),
+    (
+        "disturbance.current={kind: constant, speed: 0.1}",
+        "disturbance.current.speed: unknown field 'speed' for current kind 'constant'; allowed: kind, velocity",
+    ),
+    (
+        "disturbance.current={kind: gauss_markov, std: 0.01}",
+        "disturbance.current.time_constant: required field missing",
+    ),
     ("disturbance.current={kind: gauss_markov, std: -0.01, time_constant: 5}", "disturbance.current.std: must be >= 0"),
-    ("disturbance.waves=[{amplitude: 1.0, perod: 5.0}]",
-     "disturbance.waves[0].perod: unknown field 'perod'; allowed: amplitude, period, phase; did you mean 'period'?"),
-    ("disturbance.waves=[{amplitude: 1.0, period: 0.2}]",
-     "disturbance.waves[0].period: too short for the plant's RK4 sub-steps of 0.04167 s"),
+    (
+        "disturbance.waves=[{amplitude: 1.0, perod: 5.0}]",
+        "disturbance.waves[0].perod: unknown field 'perod'; allowed: amplitude, period, phase; did you mean 'period'?",
+    ),
+    (
+        "disturbance.waves=[{amplitude: 1.0, period: 0.2}]",
+        "disturbance.waves[0].period: too short for the plant's RK4 sub-steps of 0.04167 s",
+    ),
     ("disturbance.buoyancy=heavy", "disturbance.buoyancy: expected a number (got 'heavy')"),
     ("disturbance.bouyancy=1", "disturbance.bouyancy: unknown field 'bouyancy'; allowed: buoyancy, current, waves"),
     ("controller.u_trim=hold", "controller.u_trim: expected a number (N) or auto (got 'hold')"),
@@ -245,8 +280,14 @@ def test_invalid_disturbance_and_trim_fields(override, message):
 
 
 def test_auto_trim_resolves_from_buoyancy_and_mean_current():
-    sc = load_scenario(PAPER / "step.yaml", ["compare.energy.u_trim=auto", "disturbance.buoyancy=2.0",
-                                             "disturbance.current={kind: gauss_markov, mean: 0.01, std: 0.005, time_constant: 20}"])
+    sc = load_scenario(
+        PAPER / "step.yaml",
+        [
+            "compare.energy.u_trim=auto",
+            "disturbance.buoyancy=2.0",
+            "disturbance.current={kind: gauss_markov, mean: 0.01, std: 0.005, time_constant: 20}",
+        ],
+    )
     # by hand: 2 − (214.9528 − 41.8985 · 0.01) · 0.01 = 2 − 214.533815 · 0.01 = −0.14533815 N
     trim = sc.variant("energy").u_trim
     assert trim == pytest.approx(-0.14533815, abs=1e-9)
@@ -264,7 +305,9 @@ def test_auto_trim_resolves_from_buoyancy_and_mean_current():
 
 def test_trimmed_closed_form_step_is_the_clipped_closed_form_move(paper_model, rng):
     """The closed form's inlined hot path in `step`, trimmed, against closed_form_move."""
-    ctrl = EnergyMPC(paper_model, alpha=0.01, beta=1e-3, prediction_horizon=80, control_horizon=8, u_max=16.0, u_trim=-3.5)
+    ctrl = EnergyMPC(
+        paper_model, alpha=0.01, beta=1e-3, prediction_horizon=80, control_horizon=8, u_max=16.0, u_trim=-3.5
+    )
     for _ in range(200):
         dx0, dx1, y, r, u_prev = rng.normal() * 0.01, rng.normal() * 0.01, rng.normal(), rng.normal(), rng.normal() * 8
         expected = float(np.clip(u_prev + ctrl.closed_form_move(dx0, dx1, y, r, u_prev), -16.0, 16.0))

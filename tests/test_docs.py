@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-
 from conftest import ROOT
 
 DOCS = ["README.md", "docs/tutorial.md"]
@@ -68,13 +67,13 @@ def blocks(doc: str) -> list[Block]:
         marks, file = [], None
         k = start - 1
         while k >= 0 and lines[k].startswith("<!-- test:"):
-            word = lines[k][len("<!-- test:"):].removesuffix("-->").strip()
+            word = lines[k][len("<!-- test:") :].removesuffix("-->").strip()
             if word.startswith("file "):
                 file = word[5:].strip()
             else:
                 marks.extend(w.strip() for w in word.split(","))
             k -= 1
-        out.append(Block(doc, start + 1, m.group(1), "\n".join(lines[start + 1:j]), tuple(marks), file))
+        out.append(Block(doc, start + 1, m.group(1), "\n".join(lines[start + 1 : j]), tuple(marks), file))
         i = j + 1
     return out
 
@@ -153,7 +152,9 @@ def run_block(block: Block, cwd: Path, env: dict) -> None:
                 continue
             command, code = expected_exit(line)
             res = shell(command, cwd, env)
-            assert res.returncode == code, f"{block}: `{command}` exited {res.returncode}, not {code}:\n{res.stdout}\n{res.stderr}"
+            assert res.returncode == code, (
+                f"{block}: `{command}` exited {res.returncode}, not {code}:\n{res.stdout}\n{res.stderr}"
+            )
         return
     if block.lang == "console":
         chunks: list[tuple[str, list[str]]] = []
@@ -168,12 +169,16 @@ def run_block(block: Block, cwd: Path, env: dict) -> None:
             res = shell(command, cwd, env)
             assert res.returncode == code, f"{block}: `{command}` exited {res.returncode}, not {code}:\n{res.stderr}"
             printed = "\n".join(line.rstrip() for line in (res.stdout + res.stderr).splitlines()) + "\n"
-            assert output_pattern(expected).search(printed), f"{block}: `{command}` printed\n{printed}\nnot\n" + "\n".join(expected)
+            assert output_pattern(expected).search(printed), (
+                f"{block}: `{command}` printed\n{printed}\nnot\n" + "\n".join(expected)
+            )
         return
     if block.lang == "python":
         script = cwd / f".block-{Path(block.doc).stem}-{block.line}.py"
         script.write_text(block.text + "\n", encoding="utf-8")
-        res = subprocess.run([sys.executable, script.name], cwd=cwd, env=env, capture_output=True, text=True, timeout=1800)
+        res = subprocess.run(
+            [sys.executable, script.name], cwd=cwd, env=env, capture_output=True, text=True, timeout=1800
+        )
         assert res.returncode == 0, f"{block} failed:\n{res.stdout}\n{res.stderr}"
         return
     if block.lang == "yaml":

@@ -11,16 +11,16 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import PAPER
+
+from mpc_depth.config import load_scenario
 from mpc_depth.control.controller import EnergyMPC
 from mpc_depth.control.cost import ElectricalProblem, build_electrical
-from mpc_depth.vehicle.energy import scenario_power_coefficient, thrust_power_coefficient, thruster_power
-from mpc_depth.errors import ScenarioError, SolverNotInstalledError
 from mpc_depth.control.prediction import prediction_matrices
 from mpc_depth.control.qp import build_qp
-from mpc_depth.config import load_scenario
+from mpc_depth.errors import BackendCapabilityError, ScenarioError
 from mpc_depth.loop.simulate import design_from_scenario, loop_inputs, plant_from_scenario, run_loop, simulate_variant
+from mpc_depth.vehicle.energy import scenario_power_coefficient, thrust_power_coefficient, thruster_power
 
 # tolerances, stated: first move in N between two conic back-ends (issue: 1e-5 N), between the
 # electrical cost at γ = 0 and the quadratic cost (issue: 1e-6 N), and the J check's slack
@@ -29,8 +29,12 @@ CONIC_FIRST_MOVE_ATOL = 1e-5
 GAMMA0_ATOL = 1e-6
 J_RTOL = 1e-10
 
-SHORT = ["duration=40.0", "reference.levels=[[0.0, 1.0], [20.0, 0.0]]", "metrics.error_window=[0.0, 40.0]",
-         "metrics.steady_windows=[[5.0, 20.0], [25.0, 40.0]]"]
+SHORT = [
+    "duration=40.0",
+    "reference.levels=[[0.0, 1.0], [20.0, 0.0]]",
+    "metrics.error_window=[0.0, 40.0]",
+    "metrics.steady_windows=[[5.0, 20.0], [25.0, 40.0]]",
+]
 ELECTRICAL = ["controller.cost=electrical", "controller.solver=clarabel", "controller.beta=0"]
 
 
@@ -61,11 +65,14 @@ def states(n, seed=3):
 # the problem
 
 
-@pytest.mark.parametrize("rho, gamma, n_vars, n_nonneg, n_power", [
-    (1.0, 0.01, 16, 16, 8),  # [ΔU, t]; the box; (t_i, 1, u_i)
-    (0.7, 0.01, 24, 32, 8),  # [ΔU, t, v]; the box and v ≥ u, v ≥ −ρ^(−2/3) u; (t_i, 1, v_i)
-    (0.7, 0.0, 8, 16, 0),  # γ = 0: the box QP itself
-])
+@pytest.mark.parametrize(
+    "rho, gamma, n_vars, n_nonneg, n_power",
+    [
+        (1.0, 0.01, 16, 16, 8),  # [ΔU, t]; the box; (t_i, 1, u_i)
+        (0.7, 0.01, 24, 32, 8),  # [ΔU, t, v]; the box and v ≥ u, v ≥ −ρ^(−2/3) u; (t_i, 1, v_i)
+        (0.7, 0.0, 8, 16, 0),  # γ = 0: the box QP itself
+    ],
+)
 def test_conic_form_shapes(qp, rho, gamma, n_vars, n_nonneg, n_power):
     form = problem(qp, gamma, rho).conic_form()
     assert (form.n_vars, form.n_nonneg, form.n_power) == (n_vars, n_nonneg, n_power)
@@ -86,12 +93,13 @@ def test_objective_is_the_issue_cost_up_to_a_constant(paper_model):
     def direct(dU):
         u = u_prev + pred.I_delta @ dU
         power = np.where(u >= 0, K * np.abs(u) ** 1.5, K * np.abs(u) ** 1.5 / 0.7)
-        return (np.sum((pred.S_u @ dU - e) ** 2) + 0.02**2 * dU @ dU + 3e-4 * u @ u
-                + 0.02 * (1.0 / 6.0) * power.sum())
+        return np.sum((pred.S_u @ dU - e) ** 2) + 0.02**2 * dU @ dU + 3e-4 * u @ u + 0.02 * (1.0 / 6.0) * power.sum()
 
     rng = np.random.default_rng(0)
     a, b = rng.normal(0, 2, 8), rng.normal(0, 2, 8)
-    assert direct(a) - direct(b) == pytest.approx(prob.objective(a, q, u_prev) - prob.objective(b, q, u_prev), rel=1e-10)
+    assert direct(a) - direct(b) == pytest.approx(
+        prob.objective(a, q, u_prev) - prob.objective(b, q, u_prev), rel=1e-10
+    )
 
 
 def test_reverse_ratio_in_the_power_model():
@@ -122,7 +130,9 @@ def test_polish_never_raises_j(qp, rho):
         q = qp.linear_term(dx, y, r, u_prev)
         dU = np.diff(np.concatenate([[u_prev], np.clip(u_prev + np.cumsum(rng.normal(0, 3, 8)), -16, 16)]))
         out, info = prob.polish(dU, q, u_prev)
-        assert prob.objective(out, q, u_prev) <= prob.objective(dU, q, u_prev) + 1e-13 * (1 + abs(prob.objective(dU, q, u_prev)))
+        assert prob.objective(out, q, u_prev) <= prob.objective(dU, q, u_prev) + 1e-13 * (
+            1 + abs(prob.objective(dU, q, u_prev))
+        )
         assert np.abs(u_prev + np.cumsum(out)).max() <= 16.0 + 1e-12
 
 
@@ -175,7 +185,7 @@ def test_clarabel_and_scs_agree_on_single_steps(qp, rho):
 
 
 def test_no_cones_no_electrical_cost(paper_model):
-    with pytest.raises(SolverNotInstalledError, match="power cones"):
+    with pytest.raises(BackendCapabilityError, match="power cones"):
         from mpc_depth.control.solvers import make_conic_backend
 
         make_conic_backend("daqp")
@@ -194,10 +204,14 @@ def loop_with_checks(sc, name="energy", scs=False):
     s = sc.variant(name)
     model = design_from_scenario(sc)
     ctrl = EnergyMPC.from_settings(model, s, power=sc.power)
-    quad = EnergyMPC.from_settings(model, s.model_copy(update={"solver": "daqp", "solver_options": {}, "cost": "quadratic",
-                                                                "gamma": 0.0}))
-    other = (EnergyMPC.from_settings(model, s.model_copy(update={"solver": "scs", "solver_options": {}}), power=sc.power)
-             if scs else None)
+    quad = EnergyMPC.from_settings(
+        model, s.model_copy(update={"solver": "daqp", "solver_options": {}, "cost": "quadratic", "gamma": 0.0})
+    )
+    other = (
+        EnergyMPC.from_settings(model, s.model_copy(update={"solver": "scs", "solver_options": {}}), power=sc.power)
+        if scs
+        else None
+    )
     prob = ctrl.electrical
     excess, diff = [], []
 
@@ -240,8 +254,9 @@ def test_j_check_at_every_step_of_a_short_loop(rho):
     assert np.all(excess <= J_RTOL), excess.max()
     from mpc_depth.vehicle.energy import scenario_power_metrics
 
-    quad = sc.model_copy(update={"controller": sc.controller.model_copy(update={"cost": "quadratic", "gamma": 0.0,
-                                                                                 "solver": "daqp"})})
+    quad = sc.model_copy(
+        update={"controller": sc.controller.model_copy(update={"cost": "quadratic", "gamma": 0.0, "solver": "daqp"})}
+    )
     tq = simulate_variant(quad, "energy", quad.variant("energy"))
     assert scenario_power_metrics(traj.u, sc)["energy_j"] < scenario_power_metrics(tq.u, sc)["energy_j"]
 
@@ -283,15 +298,20 @@ def test_paper_step_gamma_zero_is_the_quadratic_loop(noise):
 # the schema
 
 
-@pytest.mark.parametrize("overrides, message", [
-    (["controller.gamma=0.01"], "controller.gamma: gamma weighs the thrusters' energy in the electrical cost"),
-    (["controller.cost=electrical", "controller.gamma=0.01", "controller.solver=daqp"],
-     "controller.solver: the electrical cost with gamma > 0 is a power-cone program; back-end 'daqp' poses no cones"),
-    (["controller.cost=electrical", "controller.gamma=-1"], "controller.gamma: must be >= 0"),
-    (["controller.cost=joules"], "controller.cost: must be one of: quadratic, electrical"),
-    (["power.reverse_efficiency_ratio=0"], "power.reverse_efficiency_ratio: must be > 0"),
-    (["compare.energy.cost=electrical", "compare.energy.gamma=0.1"], "compare.energy.solver: the electrical cost"),
-])
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["controller.gamma=0.01"], "controller.gamma: gamma weighs the thrusters' energy in the electrical cost"),
+        (
+            ["controller.cost=electrical", "controller.gamma=0.01", "controller.solver=daqp"],
+            "controller.solver: the electrical cost with gamma > 0 is a power-cone program; back-end 'daqp' poses no cones",
+        ),
+        (["controller.cost=electrical", "controller.gamma=-1"], "controller.gamma: must be >= 0"),
+        (["controller.cost=joules"], "controller.cost: must be one of: quadratic, electrical"),
+        (["power.reverse_efficiency_ratio=0"], "power.reverse_efficiency_ratio: must be > 0"),
+        (["compare.energy.cost=electrical", "compare.energy.gamma=0.1"], "compare.energy.solver: the electrical cost"),
+    ],
+)
 def test_schema_rules(overrides, message):
     with pytest.raises(ScenarioError) as exc:
         scenario(*overrides)
@@ -322,7 +342,16 @@ def test_compare_solvers_gates_the_conic_problem(tmp_path):
     assert set(rows) == {"clarabel", "scs"} and rows["clarabel"]["role"] == "reference"
     assert all(r["cost"] == "electrical" and r["j_check_failed_steps"] == "0" for r in rows.values())
     assert float(rows["scs"]["max_diff_inactive"]) <= CONIC_FIRST_MOVE_ATOL
-    loose = cli(*args, "--solvers", "clarabel,scs,daqp", "-O", "scs.eps_abs=1e-3", "-O", "scs.eps_rel=1e-3",
-                "--out", tmp_path / "loose")
+    loose = cli(
+        *args,
+        "--solvers",
+        "clarabel,scs,daqp",
+        "-O",
+        "scs.eps_abs=1e-3",
+        "-O",
+        "scs.eps_rel=1e-3",
+        "--out",
+        tmp_path / "loose",
+    )
     assert loose.returncode == 1 and "disagreement" in loose.stderr
     assert "daqp skipped" in loose.stderr

@@ -4,13 +4,13 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import PAPER
-from mpc_depth.vehicle.energy import energy_warnings, power_metrics, thruster_power
-from mpc_depth.studies.experiment import metric_rows, run_scenario
+
 from mpc_depth.analysis.metrics import COLUMNS, EXTRA_COLUMNS
 from mpc_depth.config import load_scenario
 from mpc_depth.loop.simulate import Trajectory
+from mpc_depth.studies.experiment import metric_rows, run_scenario
+from mpc_depth.vehicle.energy import energy_warnings, power_metrics, thruster_power
 
 
 def test_power_metrics_against_a_hand_computed_value():
@@ -18,8 +18,15 @@ def test_power_metrics_against_a_hand_computed_value():
     # sqrt(2ρA) = sqrt(20.5) = 4.5276926; |3|^1.5 + |4|^1.5 = 5.1961524 + 8 = 13.1961524
     # thrusters: 13.1961524 / (0.5 · 4.5276926) = 5.8290850 W summed over the samples, · 0.5 s = 2.9145425 J;
     # hotel: 10 W · 1.5 s = 15 J
-    m = power_metrics(np.array([3.0, -4.0, 0.0]), 0.5, density=1025.0, disc_area=0.01, efficiency=0.5,
-                      hotel_load_w=10.0, battery_wh=2.0)
+    m = power_metrics(
+        np.array([3.0, -4.0, 0.0]),
+        0.5,
+        density=1025.0,
+        disc_area=0.01,
+        efficiency=0.5,
+        hotel_load_w=10.0,
+        battery_wh=2.0,
+    )
     assert m["thruster_energy_j"] == pytest.approx(2.9145425, rel=1e-7)
     assert m["energy_j"] == pytest.approx(17.9145425, rel=1e-7)
     assert m["energy_wh"] == pytest.approx(17.9145425 / 3600, rel=1e-7)
@@ -40,8 +47,17 @@ def test_sharing_the_thrust_between_n_thrusters_divides_the_power_by_sqrt_n():
 def test_rows_have_the_design_columns_first_and_the_energy_columns_after():
     res = run_scenario(load_scenario(PAPER / "step.yaml"))
     assert list(res.rows[0]) == COLUMNS + EXTRA_COLUMNS
-    assert COLUMNS[:9] == ["scenario", "controller", "alpha", "beta", "prediction_horizon", "control_horizon",
-                           "solver", "seed", "energy"]
+    assert COLUMNS[:9] == [
+        "scenario",
+        "controller",
+        "alpha",
+        "beta",
+        "prediction_horizon",
+        "control_horizon",
+        "solver",
+        "seed",
+        "energy",
+    ]
     for row, tr in zip(res.rows, res.trajectories.values()):
         # default power model: one 100 mm propeller, η = 0.5, no hotel load
         k = 1.0 / (0.5 * math.sqrt(2 * 1025.0 * math.pi * 0.05**2))
@@ -58,14 +74,28 @@ def _traj(u):
     n = len(u)
     t = np.arange(n) / 6.0
     zeros = np.zeros(n)
-    return Trajectory("x", t, zeros, zeros, zeros, zeros, np.asarray(u, dtype=float), zeros, np.ones(n, dtype=bool),
-                      np.zeros(n, dtype=int), np.zeros(n, dtype=bool), [""] * n)
+    return Trajectory(
+        "x",
+        t,
+        zeros,
+        zeros,
+        zeros,
+        zeros,
+        np.asarray(u, dtype=float),
+        zeros,
+        np.ones(n, dtype=bool),
+        np.zeros(n, dtype=int),
+        np.zeros(n, dtype=bool),
+        [""] * n,
+    )
 
 
 def test_warning_when_sigma_u2_falls_but_the_joules_rise():
     """Spreading thrust thinly: [4, 0, 0, 0] against [1.9] * 4 — Σu² 16 → 14.44, Σ|u|^1.5 8 → 10.476."""
-    sc = load_scenario(PAPER / "step.yaml", ["duration=0.6666666666666666",
-                                             "metrics={error_window: [0.0, 0.6]}", "reference.levels=[[0.0, 1.0]]"])
+    sc = load_scenario(
+        PAPER / "step.yaml",
+        ["duration=0.6666666666666666", "metrics={error_window: [0.0, 0.6]}", "reference.levels=[[0.0, 1.0]]"],
+    )
     rows = metric_rows(sc, {"conventional": _traj([4.0, 0.0, 0.0, 0.0]), "energy": _traj([1.9] * 4)}, 0)
     by = {r["controller"]: r for r in rows}
     assert by["energy"]["energy"] == pytest.approx(14.44) and by["conventional"]["energy"] == pytest.approx(16.0)
@@ -80,8 +110,11 @@ def test_warning_when_sigma_u2_falls_but_the_joules_rise():
 def test_power_section_is_validated_like_the_rest(tmp_path):
     from mpc_depth.errors import ScenarioError
 
-    with pytest.raises(ScenarioError, match=r"power\.thruster\.efficency: unknown field 'efficency'; allowed: density, "
-                                            r"disc_area, efficiency, count; did you mean 'efficiency'"):
+    with pytest.raises(
+        ScenarioError,
+        match=r"power\.thruster\.efficency: unknown field 'efficency'; allowed: density, "
+        r"disc_area, efficiency, count; did you mean 'efficiency'",
+    ):
         load_scenario(PAPER / "step.yaml", ["power.thruster.efficency=0.4"])
     with pytest.raises(ScenarioError, match=r"power\.thruster\.efficiency: must be <= 1 \(got 1.5\)"):
         load_scenario(PAPER / "step.yaml", ["power.thruster.efficiency=1.5"])
@@ -102,8 +135,14 @@ def test_one_thruster_by_default_and_endurance_at_low_power():
 
 
 def test_no_warning_when_the_joules_stay_the_same():
-    row = {"controller": "energy", "baseline": "conventional", "energy": 10.0, "baseline_energy": 16.0,
-           "energy_j": 5.0, "baseline_energy_j": 5.0}
+    row = {
+        "controller": "energy",
+        "baseline": "conventional",
+        "energy": 10.0,
+        "baseline_energy": 16.0,
+        "energy_j": 5.0,
+        "baseline_energy_j": 5.0,
+    }
     assert energy_warnings([row]) == []
     assert len(energy_warnings([{**row, "energy_j": 5.5}])) == 1
     assert energy_warnings([{**row, "energy": 16.0, "energy_j": 5.5}]) == []  # Σu² not lower

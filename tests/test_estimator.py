@@ -4,22 +4,30 @@ step against true-state and finite-difference feedback over seeds."""
 
 import numpy as np
 import pytest
+from conftest import PAPER, ROOT
 from scipy.linalg import solve_discrete_are
 
-from conftest import PAPER, ROOT
-from mpc_depth.errors import ScenarioError
-from mpc_depth.control.estimator import doubling_dare, kalman_filter
-from mpc_depth.studies.experiment import run_scenario
 from mpc_depth.config import load_scenario
+from mpc_depth.control.estimator import doubling_dare, kalman_filter
+from mpc_depth.errors import ScenarioError
 from mpc_depth.loop.simulate import design_from_scenario
+from mpc_depth.studies.experiment import run_scenario
 
 EXAMPLE = ROOT / "configs" / "examples" / "kalman.yaml"
 
 
-@pytest.mark.parametrize("process_std, measurement_std, disturbance, disturbance_std", [
-    (0.5, 0.02512, False, 0.05), (0.05, 0.02512, False, 0.05), (5.0, 0.001, False, 0.05), (0.5, 1e-4, False, 0.05),
-    (0.5, 0.02512, True, 0.05), (2.0, 0.01, True, 0.5), (0.1, 0.05, True, 0.001),
-])
+@pytest.mark.parametrize(
+    "process_std, measurement_std, disturbance, disturbance_std",
+    [
+        (0.5, 0.02512, False, 0.05),
+        (0.05, 0.02512, False, 0.05),
+        (5.0, 0.001, False, 0.05),
+        (0.5, 1e-4, False, 0.05),
+        (0.5, 0.02512, True, 0.05),
+        (2.0, 0.01, True, 0.5),
+        (0.1, 0.05, True, 0.001),
+    ],
+)
 def test_steady_state_gain_matches_scipy_dare(paper_model, process_std, measurement_std, disturbance, disturbance_std):
     """Doubling algorithm against scipy.linalg.solve_discrete_are (generalised Schur): P to 1e-9 of its
     largest entry, the gain L to 1e-8 relative; P also satisfies the filter Riccati equation."""
@@ -36,9 +44,15 @@ def test_steady_state_gain_matches_scipy_dare(paper_model, process_std, measurem
     assert np.abs(np.linalg.eigvals((np.eye(kf.n_states) - np.outer(kf.L, C)) @ A)).max() < 1.0
 
 
-@pytest.mark.parametrize("process_std, measurement_std, disturbance", [
-    (0.5, 0.02512, False), (5.0, 0.001, False), (0.5, 0.02512, True), (2.0, 0.01, True),
-])
+@pytest.mark.parametrize(
+    "process_std, measurement_std, disturbance",
+    [
+        (0.5, 0.02512, False),
+        (5.0, 0.001, False),
+        (0.5, 0.02512, True),
+        (2.0, 0.01, True),
+    ],
+)
 def test_posterior_covariance_is_the_textbook_update(paper_model, process_std, measurement_std, disturbance):
     """The filtered estimate's covariance after one measurement of the a-priori P: the textbook
     P − P Cᵀ (C P Cᵀ + R)⁻¹ C P, which equals the Joseph form (I − L C) P (I − L C)ᵀ + L R Lᵀ and the
@@ -69,9 +83,15 @@ def test_doubling_on_a_control_dare_too(rng):
     np.testing.assert_allclose(doubling_dare(F, G, Q, R), solve_discrete_are(F, G, Q, R), rtol=1e-9, atol=1e-9)
 
 
-@pytest.mark.parametrize("extra", [[], ["controller.kalman_disturbance=true", "disturbance.buoyancy=3.0"],
-                                   ["controller.kalman_disturbance=true", "initial.depth=2.0", "initial.velocity=0.05"],
-                                   ["noise.std=0"]])
+@pytest.mark.parametrize(
+    "extra",
+    [
+        [],
+        ["controller.kalman_disturbance=true", "disturbance.buoyancy=3.0"],
+        ["controller.kalman_disturbance=true", "initial.depth=2.0", "initial.velocity=0.05"],
+        ["noise.std=0"],
+    ],
+)
 def test_inline_filter_in_the_loop_equals_the_matrix_form(extra):
     """The loop's float-by-float filter against KalmanFilter.run on the recorded y and u: 1e-12. The
     filter starts from the initial state, x̂(0|−1) = (z(0), v(0)), and the disturbance estimate from 0
@@ -98,9 +118,17 @@ def test_the_controller_acts_on_the_filtered_depth(beta):
     from mpc_depth.control.controller import EnergyMPC
 
     # held at 0 first: the first moves are not saturated, so the first increments show
-    sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman", "duration=60", "metrics.error_window=[0, 60]",
-                                             "metrics.steady_windows=[[20, 60]]",
-                                             "reference.levels=[[0, 0], [5, 1], [30, 0.5]]", f"compare.energy.beta={beta}"])
+    sc = load_scenario(
+        PAPER / "step.yaml",
+        [
+            "controller.state=kalman",
+            "duration=60",
+            "metrics.error_window=[0, 60]",
+            "metrics.steady_windows=[[20, 60]]",
+            "reference.levels=[[0, 0], [5, 1], [30, 0.5]]",
+            f"compare.energy.beta={beta}",
+        ],
+    )
     name = "energy"
     tr = run_scenario(sc, seed=3).trajectories[name]
     ctrl = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant(name))
@@ -214,8 +242,15 @@ def test_kalman_on_the_paper_step_beats_finite_differences_and_keeps_the_true_er
 def test_the_disturbance_state_removes_the_bias_of_a_buoyancy_offset():
     """5 N buoyancy, trimmed: the plain filter sits ~0.25 m off in depth (it explains the unmodelled force
     by a wrong state); with the disturbance state, d̂ → −5 N (force positive down) and the bias is gone."""
-    sc = load_scenario(EXAMPLE, ["disturbance.buoyancy=5.0", "controller.u_trim=auto",
-                                 "compare={plain: {state: kalman}, with_d: {state: kalman, kalman_disturbance: true}}", "baseline=plain"])
+    sc = load_scenario(
+        EXAMPLE,
+        [
+            "disturbance.buoyancy=5.0",
+            "controller.u_trim=auto",
+            "compare={plain: {state: kalman}, with_d: {state: kalman, kalman_disturbance: true}}",
+            "baseline=plain",
+        ],
+    )
     res = run_scenario(sc, seed=1)
     bias = {}
     for name, tr in res.trajectories.items():
@@ -232,21 +267,28 @@ def test_kalman_settings_are_validated_and_resolved():
     assert sc.variant("energy").kalman_measurement_std == 1e-4  # the floor for a noise-free scenario
     sc = load_scenario(PAPER / "step.yaml", ["controller.state=kalman"])
     assert sc.variant("energy").kalman_measurement_std == pytest.approx(0.0251188643, rel=1e-9)
-    assert load_scenario(PAPER / "step.yaml").variant("energy").kalman_measurement_std is None  # other states: untouched
+    assert (
+        load_scenario(PAPER / "step.yaml").variant("energy").kalman_measurement_std is None
+    )  # other states: untouched
     for override, message in [
         ("controller.kalman_process_std=0", "controller.kalman_process_std: must be > 0 (got 0)"),
         ("controller.kalman_disturbance=maybe", "controller.kalman_disturbance: expected true or false"),
         ("compare.energy.kalman_measurement_std=-1", "compare.energy.kalman_measurement_std: must be > 0"),
         ("controller.kalman_gain=1", "controller.kalman_gain: unknown field 'kalman_gain'; allowed: alpha, beta,"),
-        ("controller.state=kalmann", "controller.state: must be one of: true, model, measured, kalman; did you mean 'kalman'?"),
+        (
+            "controller.state=kalmann",
+            "controller.state: must be one of: true, model, measured, kalman; did you mean 'kalman'?",
+        ),
     ]:
         with pytest.raises(ScenarioError) as info:
             load_scenario(PAPER / "step.yaml", [override])
         assert message in str(info.value), str(info.value)
 
 
-@pytest.mark.parametrize("args", [(0.0, 0.02512, False, 0.05), (0.5, 0.0, False, 0.05), (0.5, 0.02512, True, 0.0),
-                                  (-0.5, 0.02512, False, 0.05)])
+@pytest.mark.parametrize(
+    "args",
+    [(0.0, 0.02512, False, 0.05), (0.5, 0.0, False, 0.05), (0.5, 0.02512, True, 0.0), (-0.5, 0.02512, False, 0.05)],
+)
 def test_noise_levels_must_be_positive(paper_model, args):
     with pytest.raises(ValueError, match="expected positive noise standard deviations"):
         kalman_filter(paper_model, *args)

@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import ROOT
-from mpc_depth.studies.experiment import run_scenario
-from mpc_depth.config import load_scenario
 from test_cli import cli
+
+from mpc_depth.config import load_scenario
+from mpc_depth.studies.experiment import run_scenario
 
 EXAMPLES = ROOT / "configs" / "examples"
 
@@ -27,9 +27,20 @@ def rows_of(name, seeds=(0, 1)):
     for seed in seeds:
         for r in run_scenario(sc, seed=seed).rows:
             out.setdefault(r["controller"], []).append(r)
-    return {k: {key: float(np.mean([r[key] for r in v])) for key in ("energy", "energy_j", "mean_power_w", "endurance_h",
-                                                                       "reduction_j_pct", "mean_abs_error_steady_true")}
-            for k, v in out.items()}
+    return {
+        k: {
+            key: float(np.mean([r[key] for r in v]))
+            for key in (
+                "energy",
+                "energy_j",
+                "mean_power_w",
+                "endurance_h",
+                "reduction_j_pct",
+                "mean_abs_error_steady_true",
+            )
+        }
+        for k, v in out.items()
+    }
 
 
 def test_power_example_endurance():

@@ -2,23 +2,28 @@
 a success, on every path and with every back-end, and no solver ever sees its NaN state."""
 
 import csv
+import os
 import shutil
+import signal
+import socket
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import PAPER, TIMEOUT_FACTOR
 
-from conftest import PAPER
-from mpc_depth.loop.batch import compiled_kernel, make_case, run_cases
-from mpc_depth.kernel import RUNAWAY_SPEED, state_ok
 from mpc_depth.config import load_scenario
+from mpc_depth.kernel import RUNAWAY_SPEED, state_ok
+from mpc_depth.loop.batch import make_case, run_cases
 from mpc_depth.loop.simulate import simulate_variant
 from mpc_depth.studies.sweep import make_sweep, run_sweep
 
 ENTRY = shutil.which("mpc-depth", path=str(Path(sys.executable).parent)) or shutil.which("mpc-depth")
-BATCH_METHODS = ["numpy"] + (["numba"] if compiled_kernel() is not None else [])
+BATCH_METHODS = ["numba"]  # the batch path is the compiled kernel (numba is a dependency)
 # above 5.13 m/s the paper's damping d1 + d2|v| (214.9528 − 41.8985|v|) is negative: the vehicle runs away
 RUNAWAY = ["initial.velocity=6"]
 
@@ -70,8 +75,9 @@ def test_divergence_on_the_batch_paths_matches_the_one_run_path(method, solver):
 
 
 def test_a_diverging_row_beside_a_healthy_one(tmp_path):
-    sw = make_sweep(PAPER / "step.yaml", {"initial.velocity": [0.0, 6.0]}, seeds=1,
-                    overrides=["controller.solver=daqp"])
+    sw = make_sweep(
+        PAPER / "step.yaml", {"initial.velocity": [0.0, 6.0]}, seeds=1, overrides=["controller.solver=daqp"]
+    )
     result = run_sweep(sw, tmp_path, workers=1)
     assert [r["status"] for r in result.rows] == ["ok", "diverged"]
     assert [r["path"] for r in result.rows] == ["batch", "batch"]
@@ -79,9 +85,22 @@ def test_a_diverging_row_beside_a_healthy_one(tmp_path):
 
 @pytest.mark.parametrize("solver", ["closed", "osqp"])
 def test_run_exits_1_naming_the_diverged_variant(tmp_path, solver):
-    res = subprocess.run([ENTRY, "run", str(PAPER / "step.yaml"), "--set", RUNAWAY[0], "--set",
-                          f"controller.solver={solver}", "--out", str(tmp_path / "r")],
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [
+            ENTRY,
+            "run",
+            str(PAPER / "step.yaml"),
+            "--set",
+            RUNAWAY[0],
+            "--set",
+            f"controller.solver={solver}",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 1, res.stderr
     assert "variant 'energy' diverged at t = " in res.stderr and "Traceback" not in res.stderr
     assert (tmp_path / "r" / "metrics.csv").exists()  # the results are written, and said to be what they are
@@ -89,14 +108,6 @@ def test_run_exits_1_naming_the_diverged_variant(tmp_path, solver):
 
 # ---------------------------------------------------------------------------------------------
 # the command line under faults: every one a clear exit, nothing lost, nothing left running
-
-import os
-import signal
-import socket
-import threading
-import time
-
-from conftest import TIMEOUT_FACTOR  # noqa: E402
 
 TIMEOUT = 120 * TIMEOUT_FACTOR
 
@@ -106,8 +117,17 @@ def cli(*args, **kw):
 
 
 def small_sweep_args(out):
-    return ["sweep", PAPER / "sine.yaml", "--grid", "controller.beta=0,1e-4,1e-3", "--out", out, "--workers", "1",
-            "--no-plot"]
+    return [
+        "sweep",
+        PAPER / "sine.yaml",
+        "--grid",
+        "controller.beta=0,1e-4,1e-3",
+        "--out",
+        out,
+        "--workers",
+        "1",
+        "--no-plot",
+    ]
 
 
 def test_a_second_command_into_a_busy_folder_is_refused(tmp_path):
@@ -124,8 +144,15 @@ def test_a_second_command_into_a_busy_folder_is_refused(tmp_path):
 
 def test_two_runs_started_into_one_new_folder_one_wins(tmp_path):
     out = tmp_path / "same"
-    procs = [subprocess.Popen([ENTRY, "run", str(PAPER / "step.yaml"), "--out", str(out)], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    procs = [
+        subprocess.Popen(
+            [ENTRY, "run", str(PAPER / "step.yaml"), "--out", str(out)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(2)
+    ]
     codes = sorted(p.wait(timeout=TIMEOUT) for p in procs)
     assert codes == [0, 2]  # the other is refused: the folder is busy or already holds a run
 
@@ -144,7 +171,9 @@ def test_resume_without_sweep_json_still_refuses_a_changed_sweep(tmp_path):
     out = tmp_path / "s"
     assert cli(*small_sweep_args(out)).returncode == 0
     (out / "sweep.json").unlink()
-    changed = [a if a != "controller.beta=0,1e-4,1e-3" else "controller.beta=0,2e-4,1e-3" for a in small_sweep_args(out)]
+    changed = [
+        a if a != "controller.beta=0,1e-4,1e-3" else "controller.beta=0,2e-4,1e-3" for a in small_sweep_args(out)
+    ]
     res = cli(*changed, "--resume")
     assert res.returncode == 2 and "belong to a different sweep" in res.stderr
     res = cli(*small_sweep_args(out), "--resume")  # the same sweep resumes (nothing left to run)
@@ -183,8 +212,11 @@ def test_an_unwritable_output_folder(tmp_path):
 
 
 def test_control_characters_and_deep_nesting_are_errors(tmp_path):
-    cases = {"ctrl.yaml": 'name: "a\x01b"\nduration: 10\n', "deep.yaml": "a: " + "[" * 5000 + "]" * 5000 + "\n",
-             "deepmap.yaml": "a: " + "{b: " * 3000 + "1" + "}" * 3000 + "\n"}
+    cases = {
+        "ctrl.yaml": 'name: "a\x01b"\nduration: 10\n',
+        "deep.yaml": "a: " + "[" * 5000 + "]" * 5000 + "\n",
+        "deepmap.yaml": "a: " + "{b: " * 3000 + "1" + "}" * 3000 + "\n",
+    }
     for name, text in cases.items():
         (tmp_path / name).write_text(text)
         res = cli("validate", tmp_path / name)
@@ -192,14 +224,38 @@ def test_control_characters_and_deep_nesting_are_errors(tmp_path):
         assert f"{tmp_path / name}:" in res.stderr and "Traceback" not in res.stderr
 
 
-@pytest.mark.parametrize("args, words", [
-    (["run", PAPER / "step.yaml", "--set", "duration=1e12", "--set", "metrics.error_window=[0, 1e12]"], "far beyond"),
-    (["run", PAPER / "step.yaml", "--set", "controller.prediction_horizon=200000", "--set",
-      "controller.control_horizon=20000"], "far beyond"),
-    (["sweep", PAPER / "sine.yaml", "--grid", "controller.beta=0:1:100000000"], "at most"),
-    (["sweep", PAPER / "sine.yaml", "--grid", "controller.beta=0:1:3000", "--grid", "controller.alpha=0.01:0.5:3000"],
-     "at most"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (
+            ["run", PAPER / "step.yaml", "--set", "duration=1e12", "--set", "metrics.error_window=[0, 1e12]"],
+            "far beyond",
+        ),
+        (
+            [
+                "run",
+                PAPER / "step.yaml",
+                "--set",
+                "controller.prediction_horizon=200000",
+                "--set",
+                "controller.control_horizon=20000",
+            ],
+            "far beyond",
+        ),
+        (["sweep", PAPER / "sine.yaml", "--grid", "controller.beta=0:1:100000000"], "at most"),
+        (
+            [
+                "sweep",
+                PAPER / "sine.yaml",
+                "--grid",
+                "controller.beta=0:1:3000",
+                "--grid",
+                "controller.alpha=0.01:0.5:3000",
+            ],
+            "at most",
+        ),
+    ],
+)
 def test_oversized_problems_are_refused_with_the_estimate(tmp_path, args, words):
     res = cli(*args, "--out", tmp_path / "o")
     assert res.returncode == 2, res.stderr
@@ -208,8 +264,8 @@ def test_oversized_problems_are_refused_with_the_estimate(tmp_path, args, words)
 
 def test_a_scheduler_that_is_not_dask_does_not_hang(tmp_path, monkeypatch):
     pytest.importorskip("distributed")
+    from mpc_depth.errors import ArgumentError
     from mpc_depth.studies.sweep import executors as sweep_module
-    from mpc_depth.errors import ScenarioError
 
     listener = socket.socket()
     listener.bind(("127.0.0.1", 0))
@@ -230,7 +286,7 @@ def test_a_scheduler_that_is_not_dask_does_not_hang(tmp_path, monkeypatch):
     sw = make_sweep(PAPER / "sine.yaml", {"controller.beta": [0.0, 1e-4]}, seeds=1)
     t0 = time.monotonic()
     try:
-        with pytest.raises(ScenarioError, match="cannot reach a Dask scheduler"):
+        with pytest.raises(ArgumentError, match="cannot reach a Dask scheduler"):
             run_sweep(sw, tmp_path, scheduler=f"tcp://127.0.0.1:{listener.getsockname()[1]}")
     finally:
         stop.set()
@@ -263,9 +319,26 @@ def _alive(pid):
 
 def _slow_sweep(out):
     """A sweep on the one-run path with two workers, long enough to be interrupted."""
-    return subprocess.Popen([ENTRY, "sweep", str(PAPER / "step.yaml"), "--grid", "controller.beta=0:0.01:400",
-                             "--set", "controller.solver=daqp", "--no-fast", "--workers", "2", "--out", str(out),
-                             "--no-plot"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [
+            ENTRY,
+            "sweep",
+            str(PAPER / "step.yaml"),
+            "--grid",
+            "controller.beta=0:0.01:400",
+            "--set",
+            "controller.solver=daqp",
+            "--no-fast",
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+            "--no-plot",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _communicate(proc):
@@ -336,10 +409,28 @@ def test_ctrl_c_to_the_process_group_stops_every_process_at_once(tmp_path):
     # 130 within a couple of seconds (the chunks in flight are dropped, not run out: one-run chunks
     # take seconds), keeps the finished rows, and leaves no worker behind
     out = tmp_path / "s"
-    proc = subprocess.Popen([ENTRY, "sweep", str(PAPER / "step.yaml"), "--grid", "controller.beta=0:0.01:400",
-                             "--set", "controller.solver=daqp", "--no-fast", "--workers", "2", "--out", str(out),
-                             "--no-plot"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [
+            ENTRY,
+            "sweep",
+            str(PAPER / "step.yaml"),
+            "--grid",
+            "controller.beta=0:0.01:400",
+            "--set",
+            "controller.solver=daqp",
+            "--no-fast",
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+            "--no-plot",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     kids = _workers_of(proc)
     deadline = time.monotonic() + TIMEOUT
     while time.monotonic() < deadline and len((out / "sweep.csv").read_text().splitlines()) < 2:
@@ -358,8 +449,10 @@ def test_ctrl_c_to_the_process_group_stops_every_process_at_once(tmp_path):
     assert rows and all(r["status"] == "ok" for r in rows)
 
 
-@pytest.mark.parametrize("bad, word", [("  solver: daqp\n  solver_options: {bogus_tol: 1}", "bogus_tol"),
-                                       ("  solver: qpsolvers:proxqp", "proxqp")])
+@pytest.mark.parametrize(
+    "bad, word",
+    [("  solver: daqp\n  solver_options: {bogus_tol: 1}", "bogus_tol"), ("  solver: qpsolvers:proxqp", "proxqp")],
+)
 def test_one_bad_input_one_sentence_from_every_command(tmp_path, bad, word):
     """A misspelt solver option gives the same exit code and the same error line from every
     command that takes the scenario (check.check_scenario, before any work)."""
@@ -395,21 +488,51 @@ def test_one_bad_input_one_sentence_from_every_command(tmp_path, bad, word):
 
 
 def test_compare_solvers_on_a_diverging_loop_never_agrees(tmp_path):
-    res = cli("compare-solvers", PAPER / "step.yaml", "--set", RUNAWAY[0], "--solvers", "closed,clarabel,daqp",
-              "--out", tmp_path / "c")
+    res = cli(
+        "compare-solvers",
+        PAPER / "step.yaml",
+        "--set",
+        RUNAWAY[0],
+        "--solvers",
+        "closed,clarabel,daqp",
+        "--out",
+        tmp_path / "c",
+    )
     assert res.returncode == 1, res.stderr
     assert "diverged at t = " in res.stderr and "no agreement" in res.stderr
 
 
-@pytest.mark.parametrize("extra, words", [
-    ([], "no row is ok"),
-    (["--set", "controller.solver=osqp", "--set", "controller.solver_options={max_iter: 1}", "--set",
-      "controller.on_failure=raise"], "ended in an error"),
-])
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        ([], "no row is ok"),
+        (
+            [
+                "--set",
+                "controller.solver=osqp",
+                "--set",
+                "controller.solver_options={max_iter: 1}",
+                "--set",
+                "controller.on_failure=raise",
+            ],
+            "ended in an error",
+        ),
+    ],
+)
 def test_a_sweep_with_no_good_row_exits_1(tmp_path, extra, words):
     args = ["--set", RUNAWAY[0]] if not extra else extra
-    res = cli("sweep", PAPER / "step.yaml", "--grid", "controller.beta=0,1e-4", *args, "--out", tmp_path / "s",
-              "--no-plot", "--workers", "1")
+    res = cli(
+        "sweep",
+        PAPER / "step.yaml",
+        "--grid",
+        "controller.beta=0,1e-4",
+        *args,
+        "--out",
+        tmp_path / "s",
+        "--no-plot",
+        "--workers",
+        "1",
+    )
     assert res.returncode == 1, res.stderr
     assert words in res.stderr
 
@@ -420,7 +543,10 @@ def test_resume_refuses_tampered_rows(tmp_path):
     text = (out / "sweep.csv").read_text()
     header, first, *rest = text.splitlines()
     cols = header.split(",")
-    for col, value, words in (("energy", "NOTANUMBER", "is not a number"), ("status", "weird", "not one this tool writes")):
+    for col, value, words in (
+        ("energy", "NOTANUMBER", "is not a number"),
+        ("status", "weird", "not one this tool writes"),
+    ):
         cells = first.split(",")
         cells[cols.index(col)] = value
         (out / "sweep.csv").write_text("\n".join([header, ",".join(cells), *rest]) + "\n")
@@ -431,9 +557,15 @@ def test_resume_refuses_tampered_rows(tmp_path):
     assert res.returncode == 2 and "not UTF-8" in res.stderr and "Traceback" not in res.stderr
 
 
-@pytest.mark.parametrize("sets", [["controller.solver=osqp", "controller.solver_options={eps_abs: -1}"],
-                                  ["controller.solver=osqp", "controller.solver_options={max_iter: 0}"],
-                                  ["plant.mass=1e-300"], ["plant.linear_damping=1e300"]])
+@pytest.mark.parametrize(
+    "sets",
+    [
+        ["controller.solver=osqp", "controller.solver_options={eps_abs: -1}"],
+        ["controller.solver=osqp", "controller.solver_options={max_iter: 0}"],
+        ["plant.mass=1e-300"],
+        ["plant.linear_damping=1e300"],
+    ],
+)
 def test_values_a_back_end_or_the_model_refuses_are_bad_input(sets):
     res = cli("validate", PAPER / "step.yaml", *[a for s in sets for a in ("--set", s)])
     assert res.returncode == 2 and res.stderr.startswith("error:") and "Traceback" not in res.stderr, res.stderr
@@ -452,8 +584,12 @@ def test_plot_on_damaged_folders(tmp_path):
 
 def test_a_failed_write_leaves_no_temporary_file_and_a_refused_folder_no_lock(tmp_path):
     out = tmp_path / "small"
-    res = subprocess.run(["bash", "-c", f"ulimit -f 200; exec {ENTRY} run {PAPER / 'step.yaml'} --out {out}"],
-                         capture_output=True, text=True, timeout=TIMEOUT)
+    res = subprocess.run(
+        ["bash", "-c", f"ulimit -f 200; exec {ENTRY} run {PAPER / 'step.yaml'} --out {out}"],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+    )
     assert res.returncode == 2 and "cannot write" in res.stderr, res.stderr
     assert not [p for p in out.iterdir() if ".tmp" in p.name]
     mine = tmp_path / "mine"
@@ -465,9 +601,24 @@ def test_a_failed_write_leaves_no_temporary_file_and_a_refused_folder_no_lock(tm
 
 @pytest.mark.slow  # a sweep of several seconds, killed: in make test-all and CI
 def test_sigterm_on_run_says_what_is_left(tmp_path):
-    proc = subprocess.Popen([ENTRY, "run", str(PAPER / "step.yaml"), "--set", "controller.solver=clarabel",
-                             "--set", "duration=40000", "--set", "metrics.error_window=[0, 40000]",
-                             "--out", str(tmp_path / "r")], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            ENTRY,
+            "run",
+            str(PAPER / "step.yaml"),
+            "--set",
+            "controller.solver=clarabel",
+            "--set",
+            "duration=40000",
+            "--set",
+            "metrics.error_window=[0, 40000]",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(4.0)
     proc.send_signal(signal.SIGTERM)
     _, err = _communicate(proc)

@@ -5,7 +5,6 @@ import json
 
 import numpy as np
 import pytest
-
 from conftest import PAPER
 from test_cli import cli
 
@@ -18,8 +17,12 @@ def ab_sweep(tmp_path_factory):
     import mpc_depth
 
     out = tmp_path_factory.mktemp("ab") / "sweep"
-    mpc_depth.sweep(PAPER / "sine.yaml", grid={"controller.alpha": [0.01, 0.05, 0.2], "controller.beta": [0.0, 1e-4, 1e-3]},
-                    out=out, plot=True)
+    mpc_depth.sweep(
+        PAPER / "sine.yaml",
+        grid={"controller.alpha": [0.01, 0.05, 0.2], "controller.beta": [0.0, 1e-4, 1e-3]},
+        out=out,
+        plot=True,
+    )
     return out
 
 
@@ -45,8 +48,11 @@ def test_plot_sweep_one_field_and_too_many(tmp_path):
     (png,) = mpc_depth.plot_sweep(one)
     assert png.read_bytes()[:8] == PNG
     three = tmp_path / "three"
-    mpc_depth.sweep(PAPER / "step.yaml", grid={"controller.beta": [0.0, 1e-4], "controller.alpha": [0.01],
-                                               "plant.uncertainty": [0.0]}, out=three)
+    mpc_depth.sweep(
+        PAPER / "step.yaml",
+        grid={"controller.beta": [0.0, 1e-4], "controller.alpha": [0.01], "plant.uncertainty": [0.0]},
+        out=three,
+    )
     with pytest.raises(RunFolderError, match="one or two fields"):
         mpc_depth.plot_sweep(three)
 
@@ -65,5 +71,7 @@ def test_stability_axis_is_log_when_beta_spans_decades():
 def test_stability_command_default_grid_spans_decades(tmp_path):
     res = cli("stability", "--alpha", "0.01,0.1", "--out", tmp_path / "s")
     assert res.returncode == 0, res.stderr
-    betas = sorted({float(line.split(",")[1]) for line in (tmp_path / "s" / "stability.csv").read_text().splitlines()[1:]})
+    betas = sorted(
+        {float(line.split(",")[1]) for line in (tmp_path / "s" / "stability.csv").read_text().splitlines()[1:]}
+    )
     assert betas[0] == 0.0 and betas[1] == pytest.approx(1e-5) and betas[-1] == pytest.approx(0.05)

@@ -9,25 +9,56 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import PAPER
-from mpc_depth.errors import ScenarioError
-from mpc_depth.studies.frontier import (FAMILIES, SUMSQ_FAMILIES, FrontPoint, compare_fronts, default_levels, energy_at, front,
-                                least_evaluated, run_frontier, summary_rows, write_frontier)
 from test_cli import cli
 
-SHORT = ["duration=40.0", "reference.levels=[[0.0, 1.0], [20.0, 0.0]]", "metrics.error_window=[0.0, 40.0]",
-         "metrics.steady_windows=[[5.0, 20.0], [25.0, 40.0]]"]
+from mpc_depth.errors import ArgumentError
+from mpc_depth.studies.frontier import (
+    FAMILIES,
+    SUMSQ_FAMILIES,
+    FrontPoint,
+    compare_fronts,
+    default_levels,
+    energy_at,
+    front,
+    least_evaluated,
+    run_frontier,
+    summary_rows,
+    write_frontier,
+)
+
+SHORT = [
+    "duration=40.0",
+    "reference.levels=[[0.0, 1.0], [20.0, 0.0]]",
+    "metrics.error_window=[0.0, 40.0]",
+    "metrics.steady_windows=[[5.0, 20.0], [25.0, 40.0]]",
+]
 
 
 def pt(family, error, joules, sumsq=None, **kw):
-    return FrontPoint(family, kw.get("alpha", 0.01), kw.get("beta", 0.0), kw.get("gamma", 0.0), 3, kw.get("ok", 3),
-                      joules, 0.0, joules * 40 if sumsq is None else sumsq, 0.0, error, 0.0)
+    return FrontPoint(
+        family,
+        kw.get("alpha", 0.01),
+        kw.get("beta", 0.0),
+        kw.get("gamma", 0.0),
+        3,
+        kw.get("ok", 3),
+        joules,
+        0.0,
+        joules * 40 if sumsq is None else sumsq,
+        0.0,
+        error,
+        0.0,
+    )
 
 
 def test_front_interpolation_and_budget():
-    pts = [pt("alpha", 0.06, 900), pt("alpha", 0.07, 700), pt("alpha", 0.065, 950),  # dominated
-           pt("alpha", 0.05, 500, ok=2)]  # a point with a failed run is never on the front
+    pts = [
+        pt("alpha", 0.06, 900),
+        pt("alpha", 0.07, 700),
+        pt("alpha", 0.065, 950),  # dominated
+        pt("alpha", 0.05, 500, ok=2),
+    ]  # a point with a failed run is never on the front
     fr = front(pts)
     assert [(p.error_mean, p.energy_j_mean) for p in fr] == [(0.06, 900), (0.07, 700)]
     assert energy_at(fr, 0.065) == pytest.approx(800)
@@ -40,13 +71,22 @@ def test_front_is_the_lower_convex_hull():
     # 866.7 at 0.06, so it is a vertex; (0.07, 760) and (0.075, 725) lie above the chord
     # (0.06, 850)–(0.08, 600), 725 and 662.5 there, so mixes of those two controllers beat them;
     # (0.07, 725) is on that chord (not a vertex); a duplicate point counts once
-    pts = [pt("alpha", 0.05, 1000), pt("alpha", 0.06, 850), pt("alpha", 0.07, 760), pt("alpha", 0.075, 725),
-           pt("alpha", 0.08, 600), pt("alpha", 0.08, 600)]
+    pts = [
+        pt("alpha", 0.05, 1000),
+        pt("alpha", 0.06, 850),
+        pt("alpha", 0.07, 760),
+        pt("alpha", 0.075, 725),
+        pt("alpha", 0.08, 600),
+        pt("alpha", 0.08, 600),
+    ]
     fr = front(pts)
     assert [(p.error_mean, p.energy_j_mean) for p in fr] == [(0.05, 1000), (0.06, 850), (0.08, 600)]
     assert energy_at(fr, 0.07) == pytest.approx(725) and energy_at(fr, 0.075) == pytest.approx(662.5)
-    assert [(p.error_mean, p.energy_j_mean) for p in front(pts + [pt("alpha", 0.07, 725)])] == \
-        [(0.05, 1000), (0.06, 850), (0.08, 600)]
+    assert [(p.error_mean, p.energy_j_mean) for p in front(pts + [pt("alpha", 0.07, 725)])] == [
+        (0.05, 1000),
+        (0.06, 850),
+        (0.08, 600),
+    ]
 
 
 def test_a_family_holding_anothers_points_never_needs_more_joules():
@@ -72,9 +112,11 @@ def test_a_family_holding_anothers_points_never_needs_more_joules():
 
 
 def test_compare_fronts_and_levels():
-    fronts = {"alpha": [pt("alpha", 0.05, 1000), pt("alpha", 0.07, 600)],
-              "alpha_beta": [pt("alpha_beta", 0.05, 950), pt("alpha_beta", 0.07, 640)],
-              "electrical": [pt("electrical", 0.05, 900), pt("electrical", 0.06, 790), pt("electrical", 0.07, 590)]}
+    fronts = {
+        "alpha": [pt("alpha", 0.05, 1000), pt("alpha", 0.07, 600)],
+        "alpha_beta": [pt("alpha_beta", 0.05, 950), pt("alpha_beta", 0.07, 640)],
+        "electrical": [pt("electrical", 0.05, 900), pt("electrical", 0.06, 790), pt("electrical", 0.07, 590)],
+    }
     c = compare_fronts(fronts)["common"]
     # envelope at 0.05: 950 (α×β); at 0.06: min(800, 795) = 795; at 0.07: 600 (α)
     assert c["compared"] == 3 and c["never_worse"] is True
@@ -99,8 +141,9 @@ def test_compare_fronts_and_levels():
 def short_frontier(tmp_path_factory):
     out = tmp_path_factory.mktemp("frontier")
     rows = []
-    res = run_frontier(PAPER / "step.yaml", out, seeds=2, points=2, overrides=SHORT, gammas=[0.0, 0.01],
-                       on_progress=rows.append)
+    res = run_frontier(
+        PAPER / "step.yaml", out, seeds=2, points=2, overrides=SHORT, gammas=[0.0, 0.01], on_progress=rows.append
+    )
     return out, res, sum(rows)
 
 
@@ -143,36 +186,71 @@ def test_files_and_resume(short_frontier, tmp_path):
 
     plot_frontier(res, out / "frontier.png")
     rows = list(csv.DictReader(open(out / "frontier.csv")))
-    assert {"family", "alpha", "beta", "gamma", "seeds", "energy_j_mean", "energy_mean", "mean_abs_error_mean",
-            "on_front"} <= set(rows[0])
+    assert {
+        "family",
+        "alpha",
+        "beta",
+        "gamma",
+        "seeds",
+        "energy_j_mean",
+        "energy_mean",
+        "mean_abs_error_mean",
+        "on_front",
+    } <= set(rows[0])
     assert len(rows) == len(res.points)
     summary = list(csv.DictReader(open(out / "frontier_summary.csv")))
     assert {r["family"] for r in summary} <= set(FAMILIES)
     assert json.load(open(out / "frontier.json"))["metric"] == "mean_abs_error"
     assert (out / "frontier.png").stat().st_size > 10_000
     again = []
-    res2 = run_frontier(PAPER / "step.yaml", out, seeds=2, points=2, overrides=SHORT, gammas=[0.0, 0.01],
-                        resume=True, on_progress=again.append)
+    res2 = run_frontier(
+        PAPER / "step.yaml",
+        out,
+        seeds=2,
+        points=2,
+        overrides=SHORT,
+        gammas=[0.0, 0.01],
+        resume=True,
+        on_progress=again.append,
+    )
     assert sum(again) == 0  # every sweep was complete
     assert [(p.family, p.energy_j_mean) for p in res2.points] == [(p.family, p.energy_j_mean) for p in res.points]
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"metric": "energy"}, "--error-metric: 'energy' is not an error metric"),
-    ({"families": ["alpha", "gamma"]}, "--families: unknown 'gamma'"),
-    ({"conic_solver": "daqp"}, "--conic-solver: 'daqp' poses no power cones"),
-    ({"points": 1}, "--points: expected a whole number >= 2"),
-    ({"gammas": [-1.0]}, "--gammas: expected numbers >= 0"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"metric": "energy"}, "--error-metric: 'energy' is not an error metric"),
+        ({"families": ["alpha", "gamma"]}, "--families: unknown 'gamma'"),
+        ({"conic_solver": "daqp"}, "--conic-solver: 'daqp' poses no power cones"),
+        ({"points": 1}, "--points: expected a whole number >= 2"),
+        ({"gammas": [-1.0]}, "--gammas: expected numbers >= 0"),
+    ],
+)
 def test_bad_input(tmp_path, kwargs, message):
-    with pytest.raises(ScenarioError, match=message.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(ArgumentError, match=message.replace("(", r"\(").replace(")", r"\)")):
         run_frontier(PAPER / "step.yaml", tmp_path, overrides=SHORT, **kwargs)
 
 
 def test_cli_end_to_end(tmp_path):
     out = tmp_path / "fr"
-    args = ["frontier", PAPER / "step.yaml", "--seeds", "1", "--points", "2", "--families", "alpha,electrical",
-            "--gammas", "0,0.01", "--workers", "1", "--out", out, "--no-plot"]
+    args = [
+        "frontier",
+        PAPER / "step.yaml",
+        "--seeds",
+        "1",
+        "--points",
+        "2",
+        "--families",
+        "alpha,electrical",
+        "--gammas",
+        "0,0.01",
+        "--workers",
+        "1",
+        "--out",
+        out,
+        "--no-plot",
+    ]
     for o in SHORT:
         args += ["--set", o]
     res = cli(*args)

@@ -3,7 +3,14 @@ import math
 import numpy as np
 import pytest
 
-from mpc_depth.analysis.metrics import abs_error_stats, energy, reduction_pct, saturated_fraction, settling_time, window_mask
+from mpc_depth.analysis.metrics import (
+    abs_error_stats,
+    energy,
+    reduction_pct,
+    saturated_fraction,
+    settling_time,
+    window_mask,
+)
 
 
 def test_energy_and_reduction_eq_28_29():
@@ -57,7 +64,7 @@ def test_first_step_starts_from_the_initial_depth():
 
     from mpc_depth.vehicle.reference import first_step
 
-    step = lambda levels: SimpleNamespace(kind="step", levels=levels)  # noqa: E731
+    step = lambda levels: SimpleNamespace(kind="step", levels=levels)  # noqa: E731  # a one-line helper reads best as a lambda here
     assert first_step(step([(0.0, 3.0)]), 2.0) == (0.0, 2.0, 3.0)
     assert first_step(step([(0.0, 2.0), (50.0, 3.0)]), 2.0) == (50.0, 2.0, 3.0)  # no step at t = 0
     assert first_step(step([(0.0, 2.0)]), 2.0) is None
@@ -69,8 +76,9 @@ def test_a_step_from_another_depth_settles_as_the_paper_step():
     moved 2 m down (start at 2 m, 3 m from t = 0, 2 m from 200 s) is the same run shifted, on the same
     noise: the same settling time, 76 samples (12.67 s) for conventional MPC, 77 for energy-aware."""
     from conftest import PAPER
-    from mpc_depth.studies.experiment import run_scenario
+
     from mpc_depth.config import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
 
     paper = {r["controller"]: r for r in run_scenario(load_scenario(PAPER / "step.yaml")).rows}
     moved = load_scenario(PAPER / "step.yaml", ["initial.depth=2.0", "reference.levels=[[0.0, 3.0], [200.0, 2.0]]"])
@@ -91,8 +99,20 @@ def hand_trajectory(solve_time_us):
     u = np.array([16.0, 16.0, 4.0, -2.0, 0.0, -16.0])
     ok = np.array([True, True, False, True, True, True])
     active = np.array([True, False, False, False, False, True])
-    return Trajectory("x", t, np.ones(6), z, np.zeros(6), y, u, np.asarray(solve_time_us, dtype=float) * 1e-6, ok,
-                      np.zeros(6, dtype=int), active, [""] * 6)
+    return Trajectory(
+        "x",
+        t,
+        np.ones(6),
+        z,
+        np.zeros(6),
+        y,
+        u,
+        np.asarray(solve_time_us, dtype=float) * 1e-6,
+        ok,
+        np.zeros(6, dtype=int),
+        active,
+        [""] * 6,
+    )
 
 
 def test_trajectory_metrics_worked_by_hand():
@@ -100,26 +120,46 @@ def test_trajectory_metrics_worked_by_hand():
     Error window [1, 5) holds samples 1-4, the steady window [3, 6) samples 3-5."""
     from mpc_depth.analysis.metrics import trajectory_metrics
 
-    m = trajectory_metrics(hand_trajectory([1, 2, 3, 4, 100, 5]), error_window=(1.0, 5.0), steady_windows=[(3.0, 6.0)],
-                           step=(0.0, 0.0, 1.0), band=0.1, u_max=16.0)
+    m = trajectory_metrics(
+        hand_trajectory([1, 2, 3, 4, 100, 5]),
+        error_window=(1.0, 5.0),
+        steady_windows=[(3.0, 6.0)],
+        step=(0.0, 0.0, 1.0),
+        band=0.1,
+        u_max=16.0,
+    )
     expected = {
         "energy": 788.0,  # 3 · 256 + 16 + 4
-        "mean_abs_error": 0.82 / 4, "max_abs_error": 0.6,  # 0.6 + 0.15 + 0.05 + 0.02
-        "mean_abs_error_true": 0.75 / 4, "max_abs_error_true": 0.5,  # 0.5 + 0.2 + 0.05 + 0
-        "mean_abs_error_steady": 0.12 / 3, "mean_abs_error_steady_true": 0.07 / 3,
+        "mean_abs_error": 0.82 / 4,
+        "max_abs_error": 0.6,  # 0.6 + 0.15 + 0.05 + 0.02
+        "mean_abs_error_true": 0.75 / 4,
+        "max_abs_error_true": 0.5,  # 0.5 + 0.2 + 0.05 + 0
+        "mean_abs_error_steady": 0.12 / 3,
+        "mean_abs_error_steady_true": 0.07 / 3,
         "settling_time": 3.0,  # z = 0.95 is the first within 0.1 of 1
-        "saturated_fraction": 0.5, "active_fraction": 2 / 6, "solver_failures": 1,
+        "saturated_fraction": 0.5,
+        "active_fraction": 2 / 6,
+        "solver_failures": 1,
         # solve times sorted 1, 2, 3, 4, 5, 100 µs: median (3 + 4)/2, p95 at rank 0.95 · 5 = 4.75: 5 + 0.75 · 95
-        "solve_time_median_us": 3.5, "solve_time_p95_us": 76.25, "solve_time_max_us": 100.0,
+        "solve_time_median_us": 3.5,
+        "solve_time_p95_us": 76.25,
+        "solve_time_max_us": 100.0,
     }
     assert set(m) == set(expected)
     for key, value in expected.items():
         assert m[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
     # untimed runs (the batch path records NaN): no percentiles of NaN
-    m = trajectory_metrics(hand_trajectory([math.nan] * 6), error_window=(1.0, 5.0), steady_windows=[],
-                           step=None, band=0.1, u_max=16.0)
-    for key in ("solve_time_median_us", "solve_time_p95_us", "solve_time_max_us", "mean_abs_error_steady",
-                "mean_abs_error_steady_true", "settling_time"):
+    m = trajectory_metrics(
+        hand_trajectory([math.nan] * 6), error_window=(1.0, 5.0), steady_windows=[], step=None, band=0.1, u_max=16.0
+    )
+    for key in (
+        "solve_time_median_us",
+        "solve_time_p95_us",
+        "solve_time_max_us",
+        "mean_abs_error_steady",
+        "mean_abs_error_steady_true",
+        "settling_time",
+    ):
         assert math.isnan(m[key]), key
     assert m["mean_abs_error"] == pytest.approx(0.205, rel=1e-12)
 
@@ -146,10 +186,22 @@ def test_metrics_of_a_one_sample_run():
     from mpc_depth.analysis.metrics import trajectory_metrics
     from mpc_depth.loop.simulate import Trajectory
 
-    one = lambda v: np.array([v])  # noqa: E731
+    one = lambda v: np.array([v])  # noqa: E731  # a one-line helper reads best as a lambda here
     for solve_time, median in ((2e-6, 2.0), (math.nan, math.nan)):
-        tr = Trajectory("x", one(0.0), one(1.0), one(0.5), one(0.0), one(0.6), one(3.0), one(solve_time),
-                        one(True), one(0), one(False), [""])
+        tr = Trajectory(
+            "x",
+            one(0.0),
+            one(1.0),
+            one(0.5),
+            one(0.0),
+            one(0.6),
+            one(3.0),
+            one(solve_time),
+            one(True),
+            one(0),
+            one(False),
+            [""],
+        )
         m = trajectory_metrics(tr, error_window=(0.0, 1.0), steady_windows=[], step=None, band=0.1, u_max=16.0)
         assert m["energy"] == 9.0 and m["mean_abs_error"] == pytest.approx(0.4) and m["max_abs_error_true"] == 0.5
         assert m["solve_time_median_us"] == pytest.approx(median, nan_ok=True)
@@ -212,12 +264,32 @@ def test_a_long_stack_gives_each_run_the_bits_it_gets_alone(rng, steady, n):
     u = rng.normal(0.0, 8.0, (N, n))
     active, ok = u > 10.0, rng.uniform(size=(N, n)) > 0.01
     kw = dict(error_window=(100.0, 400.0), steady_windows=steady, step=(0.0, 0.0, 1.0), band=0.1)
-    both = stack_metrics(t, np.broadcast_to(ref, (N, n)), z, y, u, active, ok, np.broadcast_to(np.nan, (N, n)),
-                         u_max=np.full(N, 16.0), **kw)
+    both = stack_metrics(
+        t,
+        np.broadcast_to(ref, (N, n)),
+        z,
+        y,
+        u,
+        active,
+        ok,
+        np.broadcast_to(np.nan, (N, n)),
+        u_max=np.full(N, 16.0),
+        **kw,
+    )
     for i in range(N):
         one = slice(i, i + 1)
-        alone = stack_metrics(t, ref[None], z[one], y[one], u[one], active[one], ok[one], np.full((1, n), np.nan),
-                              u_max=np.array([16.0]), **kw)
+        alone = stack_metrics(
+            t,
+            ref[None],
+            z[one],
+            y[one],
+            u[one],
+            active[one],
+            ok[one],
+            np.full((1, n), np.nan),
+            u_max=np.array([16.0]),
+            **kw,
+        )
         single = stack_metrics(t, ref, z[i], y[i], u[i], active[i], ok[i], np.full(n, np.nan), u_max=16.0, **kw)
         for key, value in alone.items():
             for other in (value[0], single[key]):
@@ -229,11 +301,32 @@ def test_metrics_of_a_run_without_samples_are_nan():
     from mpc_depth.analysis.metrics import stack_metrics
 
     e = np.array([])
-    m = stack_metrics(e, e, e, e, e, e.astype(bool), e.astype(bool), e, error_window=(0.0, 1.0),
-                      steady_windows=[(0.0, 1.0)], step=None, band=0.1, u_max=16.0)
+    m = stack_metrics(
+        e,
+        e,
+        e,
+        e,
+        e,
+        e.astype(bool),
+        e.astype(bool),
+        e,
+        error_window=(0.0, 1.0),
+        steady_windows=[(0.0, 1.0)],
+        step=None,
+        band=0.1,
+        u_max=16.0,
+    )
     assert m["energy"] == 0.0 and m["solver_failures"] == 0
-    for key in ("mean_abs_error", "max_abs_error_true", "mean_abs_error_steady", "saturated_fraction",
-                "active_fraction", "solve_time_median_us", "solve_time_p95_us", "solve_time_max_us"):
+    for key in (
+        "mean_abs_error",
+        "max_abs_error_true",
+        "mean_abs_error_steady",
+        "saturated_fraction",
+        "active_fraction",
+        "solve_time_median_us",
+        "solve_time_p95_us",
+        "solve_time_max_us",
+    ):
         assert isinstance(m[key], float) and math.isnan(m[key]), key
 
 

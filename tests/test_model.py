@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from mpc_depth.vehicle.model import Vehicle, design_model, zoh
+from mpc_depth.vehicle.model import Vehicle, zoh
 from mpc_depth.vehicle.plant import HeavePlant, noise_sigma_from_dbw
 
 
@@ -92,8 +92,9 @@ def test_noise_28_dbw_in_mm():
 def test_default_substeps_are_converged():
     """The default RK4 sub-steps against 40 on the paper's step: the depth within 1e-8 m."""
     from conftest import PAPER
-    from mpc_depth.studies.experiment import run_scenario
+
     from mpc_depth.config import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
 
     default = run_scenario(load_scenario(PAPER / "step.yaml")).trajectories["energy"]
     fine = run_scenario(load_scenario(PAPER / "step.yaml", ["plant.substeps=40"])).trajectories["energy"]
@@ -115,6 +116,7 @@ def test_uncertainty_of_one_or_more_is_refused(x):
 
 def independent_rk4(z, v, u, mass, d1, d2, h, n):
     """Classic RK4 on (z, v)' = (v, (u − (d1 + d2 |v|) v) / mass), n steps of h."""
+
     def f(x):
         return np.array([x[1], (u - (d1 + d2 * abs(x[1])) * x[1]) / mass])
 

@@ -6,8 +6,8 @@ import dataclasses
 import json
 
 import pytest
-
 from conftest import PAPER, ROOT
+
 from mpc_depth.output.columns import FILES, expand, outputs_markdown, reference
 
 
@@ -31,14 +31,20 @@ def sweep_dir(tmp_path_factory):
     import mpc_depth
 
     out = tmp_path_factory.mktemp("sweep") / "sw"
-    res = mpc_depth.sweep(PAPER / "step.yaml", grid={"controller.alpha": [0.01, 0.05], "controller.beta": [0.0, 1e-4]},
-                          seeds=2, overrides=["noise.dbw=30"], out=out)
+    res = mpc_depth.sweep(
+        PAPER / "step.yaml",
+        grid={"controller.alpha": [0.01, 0.05], "controller.beta": [0.0, 1e-4]},
+        seeds=2,
+        overrides=["noise.dbw=30"],
+        out=out,
+    )
     return out, res
 
 
 def test_docs_outputs_md_is_generated_from_the_reference():
-    assert (ROOT / "docs" / "outputs.md").read_text(encoding="utf-8") == outputs_markdown(), \
+    assert (ROOT / "docs" / "outputs.md").read_text(encoding="utf-8") == outputs_markdown(), (
         "docs/outputs.md is stale: run `make docs` (or python -m mpc_depth.output.columns > docs/outputs.md)"
+    )
 
 
 def test_every_column_has_a_unit_and_a_description():
@@ -75,7 +81,10 @@ def test_run_json_carries_the_map(run_dir):
     out, _ = run_dir
     meta = json.loads((out / "run.json").read_text())
     assert meta["columns"] == {"metrics.csv": reference("metrics.csv"), "trajectory.csv": reference("trajectory.csv")}
-    assert meta["columns"]["metrics.csv"]["energy"] == {"unit": "N²", "description": FILES["metrics.csv"].columns["energy"].description}
+    assert meta["columns"]["metrics.csv"]["energy"] == {
+        "unit": "N²",
+        "description": FILES["metrics.csv"].columns["energy"].description,
+    }
 
 
 def test_sweep_files(sweep_dir):
@@ -84,7 +93,9 @@ def test_sweep_files(sweep_dir):
     out, res = sweep_dir
     fields = list(res.definition.axes)
     assert set(header(out / "sweep.csv")) == set(expand("sweep.csv", fields=fields))
-    assert set(header(out / "sweep_summary.csv")) == set(expand("sweep_summary.csv", fields=fields, metrics=SUMMARY_METRICS))
+    assert set(header(out / "sweep_summary.csv")) == set(
+        expand("sweep_summary.csv", fields=fields, metrics=SUMMARY_METRICS)
+    )
     assert set(header(out / "pareto.csv")) == set(expand("pareto.csv", fields=fields, metrics=SUMMARY_METRICS))
     meta = json.loads((out / "sweep.json").read_text())
     assert meta["columns"]["sweep.csv"] == reference("sweep.csv") and meta["set"] == ["noise.dbw=30"]
@@ -100,8 +111,12 @@ def test_stability_csv(tmp_path):
 def test_solvers_csv(tmp_path):
     import mpc_depth
 
-    mpc_depth.compare_solvers(PAPER / "step.yaml", ["closed", "daqp"], overrides=["compare={energy: {}}", "baseline=energy"],
-                              out=tmp_path / "c")
+    mpc_depth.compare_solvers(
+        PAPER / "step.yaml",
+        ["closed", "daqp"],
+        overrides=["compare={energy: {}}", "baseline=energy"],
+        out=tmp_path / "c",
+    )
     assert set(header(tmp_path / "c" / "solvers.csv")) == set(FILES["solvers.csv"].columns)
 
 
@@ -121,8 +136,18 @@ def test_a_sweep_row_repeats_with_run(sweep_dir, tmp_path):
     from test_cli import cli
 
     out, res = sweep_dir
-    row = next(r for r in res.rows if r["controller.alpha"] == 0.05 and r["controller.beta"] == 1e-4 and r["seed_index"] == 1)
-    args = ["run", str(PAPER / "step.yaml"), *shlex.split(row["set"]), "--seed", str(row["seed"]), "--out", tmp_path / "again"]
+    row = next(
+        r for r in res.rows if r["controller.alpha"] == 0.05 and r["controller.beta"] == 1e-4 and r["seed_index"] == 1
+    )
+    args = [
+        "run",
+        str(PAPER / "step.yaml"),
+        *shlex.split(row["set"]),
+        "--seed",
+        str(row["seed"]),
+        "--out",
+        tmp_path / "again",
+    ]
     done = cli(*args)
     assert done.returncode == 0, done.stderr
     again = {r["controller"]: r for r in csv.DictReader(open(tmp_path / "again" / "metrics.csv"))}[row["variant"]]

@@ -8,7 +8,6 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
 from conftest import ROOT
 from test_cli import cli
 
@@ -29,7 +28,9 @@ def test_shipped_configs_are_the_repository_configs():
 def test_init_copies_the_configs_and_they_run_there(tmp_path):
     res = cli("init", tmp_path / "D", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
-    copied = {str(p.relative_to(tmp_path / "D")): p.read_bytes() for p in sorted((tmp_path / "D").rglob("*")) if p.is_file()}
+    copied = {
+        str(p.relative_to(tmp_path / "D")): p.read_bytes() for p in sorted((tmp_path / "D").rglob("*")) if p.is_file()
+    }
     assert copied == repo_configs()
     again = cli("init", tmp_path / "D", cwd=tmp_path)
     assert again.returncode == 2 and "--force" in again.stderr
@@ -68,8 +69,12 @@ def test_license_and_changelog():
 def test_wheel_in_a_fresh_venv_outside_the_repository(tmp_path):
     """pip wheel . ; a new venv in a temporary folder; the acceptance commands in an empty folder."""
     dist = tmp_path / "dist"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT)],
-                   check=True, timeout=600, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT)],
+        check=True,
+        timeout=600,
+        capture_output=True,
+    )
     (wheel,) = dist.glob("mpc_depth-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     assert "mpc_depth/configs/paper/step.yaml" in names and "mpc_depth/data/paper.yaml" in names
@@ -77,7 +82,9 @@ def test_wheel_in_a_fresh_venv_outside_the_repository(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     python = venv / "bin" / "python"
-    subprocess.run([str(python), "-m", "pip", "install", "-q", str(wheel)], check=True, timeout=1200, capture_output=True)
+    subprocess.run(
+        [str(python), "-m", "pip", "install", "-q", str(wheel)], check=True, timeout=1200, capture_output=True
+    )
     work = tmp_path / "work"
     work.mkdir()
     tool = str(venv / "bin" / "mpc-depth")
@@ -101,7 +108,9 @@ def test_wheel_in_a_fresh_venv_outside_the_repository(tmp_path):
 def test_importing_the_package_and_its_command_line_loads_no_solver_nor_scipy():
     # the package's docstring promises a quick import: `mpc-depth --help` should not pay for the QP
     # back-ends, numba, matplotlib or scipy.linalg (each is imported when first used)
-    code = ("import sys, mpc_depth, mpc_depth.cli; heavy = ('scipy', 'osqp', 'clarabel', 'daqp', 'qpsolvers', "
-            "'numba', 'matplotlib', 'scs', 'cvxpy'); print(sorted(m for m in heavy if m in sys.modules))")
+    code = (
+        "import sys, mpc_depth, mpc_depth.cli; heavy = ('scipy', 'osqp', 'clarabel', 'daqp', 'qpsolvers', "
+        "'numba', 'matplotlib', 'scs', 'cvxpy'); print(sorted(m for m in heavy if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]", out.stdout

@@ -16,9 +16,15 @@ def test_summary_is_the_mean_and_the_sample_std_over_the_ok_seeds():
     """Cell 0: energies 1, 2, 4 → mean 7/3, deviations −4/3, −1/3, 5/3, squares summing to 42/9, so the
     sample std (n − 1 = 2) is sqrt(7/3) = 1.5275 (the population std would be sqrt(14/9) = 1.2472).
     Cell 1: one ok seed (std 0), a failed one and a NaN left out. Cell 2: no ok seed (NaN)."""
-    rows = [row(0, 1.0), row(0, 2.0), row(0, 4.0),
-            row(1, 10.0), row(1, 99.0, status="error"), row(1, "nan"),
-            row(2, 5.0, status="unstable")]
+    rows = [
+        row(0, 1.0),
+        row(0, 2.0),
+        row(0, 4.0),
+        row(1, 10.0),
+        row(1, 99.0, status="error"),
+        row(1, "nan"),
+        row(2, 5.0, status="unstable"),
+    ]
     cells = [{"controller.beta": 0.0}, {"controller.beta": 1e-4}, {"controller.beta": 1e-3}]
     s = summarize(rows, cells, ["energy"])
     assert [x["cell"] for x in s] == [0, 1, 2]
@@ -51,7 +57,9 @@ def test_non_dominated_against_brute_force(rng):
             if not np.isfinite(x[i]):
                 assert not mask[i]
                 continue
-            dominated = any(np.isfinite(x[j]) and x[j] <= x[i] and y[j] <= y[i] and (x[j] < x[i] or y[j] < y[i]) for j in range(30))
+            dominated = any(
+                np.isfinite(x[j]) and x[j] <= x[i] and y[j] <= y[i] and (x[j] < x[i] or y[j] < y[i]) for j in range(30)
+            )
             assert mask[i] == (not dominated)
 
 
@@ -78,8 +86,10 @@ def test_knee_of_a_two_point_front_is_its_end_of_least_energy():
         x = np.sort(rng.uniform(1e4, 1e5, 2))
         y = np.sort(rng.uniform(0.01, 0.1, 2))[::-1]
         assert knee_index(x, y) == 0 and knee_index(x[::-1], y[::-1]) == 1
-    summary = [{"cell": 0, "energy_mean": 80.0, "mean_abs_error_mean": 0.03},
-               {"cell": 1, "energy_mean": 70.0, "mean_abs_error_mean": 0.05}]
+    summary = [
+        {"cell": 0, "energy_mean": 80.0, "mean_abs_error_mean": 0.03},
+        {"cell": 1, "energy_mean": 70.0, "mean_abs_error_mean": 0.05},
+    ]
     front, knee = pareto_rows(summary, "energy", "mean_abs_error")
     assert [r["cell"] for r in front] == [1, 0] and knee["cell"] == 1 and [r["knee"] for r in front] == [True, False]
 
@@ -90,8 +100,10 @@ def test_knee_of_two_points_of_equal_energy_is_the_more_accurate():
 
 
 def test_a_summary_without_finite_values_has_no_front():
-    summary = [{"cell": 0, "energy_mean": math.nan, "mean_abs_error_mean": 0.1},
-               {"cell": 1, "energy_mean": "", "mean_abs_error_mean": None}]
+    summary = [
+        {"cell": 0, "energy_mean": math.nan, "mean_abs_error_mean": 0.1},
+        {"cell": 1, "energy_mean": "", "mean_abs_error_mean": None},
+    ]
     assert pareto_rows(summary, "energy", "mean_abs_error") == ([], None)
 
 

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import PAPER, timeout
 from test_cli import cli
 
@@ -59,8 +58,8 @@ def spans(ax):
 
 @pytest.fixture(scope="module")
 def step_result():
-    from mpc_depth.studies.experiment import run_scenario
     from mpc_depth.config import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
 
     return run_scenario(load_scenario(PAPER / "step.yaml", []))
 
@@ -71,8 +70,9 @@ def write_run(folder: Path, result, timing=False, meta=True) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     write_trajectory_csv(folder / "trajectory.csv", result.trajectories, timing=timing)
     if meta:
-        write_json(folder / "run.json", {"scenario": result.scenario.to_dict(), "seed": result.seed,
-                                         "metrics": result.rows})
+        write_json(
+            folder / "run.json", {"scenario": result.scenario.to_dict(), "seed": result.seed, "metrics": result.rows}
+        )
     return folder
 
 
@@ -102,12 +102,15 @@ def test_read_trajectory_csv_round_trips(tmp_path, step_result, timing):
             np.testing.assert_allclose(got["solve_time_us"], tr.solve_time * 1e6, rtol=1e-12)
 
 
-@pytest.mark.parametrize("text", [
-    "",
-    "scenario,controller,energy\npaper-step,energy,1.0\n",
-    "t,r\n0.0,1.0\n",
-    "t,r,z_a,y_a,u_a\n0.0,1.0,0.0,0.0,0.0\n",  # not every per-variant column
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "",
+        "scenario,controller,energy\npaper-step,energy,1.0\n",
+        "t,r\n0.0,1.0\n",
+        "t,r,z_a,y_a,u_a\n0.0,1.0,0.0,0.0,0.0\n",  # not every per-variant column
+    ],
+)
 def test_read_trajectory_csv_rejects_other_files(tmp_path, text):
     from mpc_depth.errors import MpcDepthError
     from mpc_depth.output.results import read_trajectory_csv
@@ -173,8 +176,11 @@ def test_plot_run_draws_the_run(run_dir, step_result, figures):
     assert fig._suptitle.get_text().startswith("paper-step\n") and "(seed 0)" in fig._suptitle.get_text()
     legend = [x.get_text() for x in fig.legends[0].get_texts()]
     rows = {row["controller"]: row for row in step_result.rows}
-    assert legend[:3] == ["reference r", f"conventional (Σu² {rows['conventional']['energy']:,.0f} N²)",
-                          f"energy (Σu² {rows['energy']['energy']:,.0f} N², −{rows['energy']['reduction_pct']:.1f} %)"]
+    assert legend[:3] == [
+        "reference r",
+        f"conventional (Σu² {rows['conventional']['energy']:,.0f} N²)",
+        f"energy (Σu² {rows['energy']['energy']:,.0f} N², −{rows['energy']['reduction_pct']:.1f} %)",
+    ]
     assert "±u_max = 16 N" in legend and "steady window" in legend
     assert_png(written[0])
 
@@ -219,10 +225,20 @@ def test_plot_trajectories_with_per_variant_limits(tmp_path, figures):
 
     t = np.linspace(0.0, 10.0, 61)
     r = np.where(t < 5.0, 1.0, 0.0)
-    variants = {"a": {"z": r * 0.9, "y": r * 0.9 + 0.01, "u": np.sin(t)},
-                "b": {"z": r * 0.8, "y": r * 0.8 - 0.01, "u": 2 * np.cos(t)}}
-    out = plot_trajectories(t, r, variants, title="synthetic", u_max={"a": 1.0, "b": 2.0},
-                            error_window=(2.0, 10.0), steady_windows=[(2.0, 5.0)], path=tmp_path / "f.png")
+    variants = {
+        "a": {"z": r * 0.9, "y": r * 0.9 + 0.01, "u": np.sin(t)},
+        "b": {"z": r * 0.8, "y": r * 0.8 - 0.01, "u": 2 * np.cos(t)},
+    }
+    out = plot_trajectories(
+        t,
+        r,
+        variants,
+        title="synthetic",
+        u_max={"a": 1.0, "b": 2.0},
+        error_window=(2.0, 10.0),
+        steady_windows=[(2.0, 5.0)],
+        path=tmp_path / "f.png",
+    )
     assert out == tmp_path / "f.png"
     assert_png(out)
     (fig,) = figures
@@ -270,25 +286,29 @@ def test_cli_plot_bad_folders_exit_2(tmp_path):
 
 
 def test_importing_plots_does_not_import_matplotlib():
-    code = ("import sys, mpc_depth.plots.common, mpc_depth.cli\n"
-            "loaded = [m for m in sys.modules if m == 'matplotlib' or m.startswith('matplotlib.')]\n"
-            "assert not loaded, loaded\n")
+    code = (
+        "import sys, mpc_depth.plots.common, mpc_depth.cli\n"
+        "loaded = [m for m in sys.modules if m == 'matplotlib' or m.startswith('matplotlib.')]\n"
+        "assert not loaded, loaded\n"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout(60))
     assert res.returncode == 0, res.stderr
 
 
 def test_missing_matplotlib_gives_the_install_hint(run_dir):
-    code = ("import sys\n"
-            "sys.modules['matplotlib'] = None  # as if it were not installed\n"
-            "from mpc_depth.errors import MpcDepthError\n"
-            "from mpc_depth.errors import PlotUnavailableError\nfrom mpc_depth.plots import plot_run\n"
-            "try:\n"
-            f"    plot_run({str(run_dir)!r})\n"
-            "except PlotUnavailableError as exc:\n"
-            "    assert isinstance(exc, ImportError) and isinstance(exc, MpcDepthError)\n"
-            "    print(exc)\n"
-            "else:\n"
-            "    raise SystemExit('no error')\n")
+    code = (
+        "import sys\n"
+        "sys.modules['matplotlib'] = None  # as if it were not installed\n"
+        "from mpc_depth.errors import MpcDepthError\n"
+        "from mpc_depth.errors import PlotUnavailableError\nfrom mpc_depth.plots import plot_run\n"
+        "try:\n"
+        f"    plot_run({str(run_dir)!r})\n"
+        "except PlotUnavailableError as exc:\n"
+        "    assert isinstance(exc, ImportError) and isinstance(exc, MpcDepthError)\n"
+        "    print(exc)\n"
+        "else:\n"
+        "    raise SystemExit('no error')\n"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout(60))
     assert res.returncode == 0, res.stderr
     assert "pip install 'mpc-depth[plot]'" in res.stdout
@@ -313,11 +333,28 @@ def test_pareto_figure_plots_every_cell_and_the_front(tmp_path, figures):
     from mpc_depth.plots.sweep import plot_pareto
 
     cells = [(0.01, 0.0, 100.0, 0.02), (0.01, 1e-4, 70.0, 0.03), (0.01, 1e-3, 40.0, 0.06), (0.1, 1e-4, 80.0, 0.05)]
-    summary = [{"cell": i, "controller.alpha": a, "controller.beta": b, "energy_mean": e, "mean_abs_error_mean": err,
-                "runs": 3} for i, (a, b, e, err) in enumerate(cells)]
+    summary = [
+        {
+            "cell": i,
+            "controller.alpha": a,
+            "controller.beta": b,
+            "energy_mean": e,
+            "mean_abs_error_mean": err,
+            "runs": 3,
+        }
+        for i, (a, b, e, err) in enumerate(cells)
+    ]
     front = [summary[2], summary[1], summary[0]]
-    out = plot_pareto(summary, front, summary[1], x="energy", y="mean_abs_error",
-                      axes=["controller.alpha", "controller.beta"], title="t", path=tmp_path / "p.png")
+    out = plot_pareto(
+        summary,
+        front,
+        summary[1],
+        x="energy",
+        y="mean_abs_error",
+        axes=["controller.alpha", "controller.beta"],
+        title="t",
+        path=tmp_path / "p.png",
+    )
     assert out == tmp_path / "p.png"
     (fig,) = figures
     panels = [ax for ax in fig.axes if ax.get_xlabel() == "energy Σu² (N²)"]
@@ -335,7 +372,11 @@ def test_pareto_figure_plots_every_cell_and_the_front(tmp_path, figures):
     assert panels[0].get_ylabel() == "mean |error|, measured depth (m)"
     assert "mean over 3 seeds" in fig._suptitle.get_text()
     labels = [x.get_text() for x in panels[0].get_legend().get_texts()]
-    assert labels[:3] == ["grid cells (4)", "Pareto front (3 cells: none beats them in both)", "knee: α = 0.01, β = 0.0001"]
+    assert labels[:3] == [
+        "grid cells (4)",
+        "Pareto front (3 cells: none beats them in both)",
+        "knee: α = 0.01, β = 0.0001",
+    ]
     assert_png(out, size=(840, 2010), colours=[(1.0, 0.84, 0.0)])  # 13.4 × 5.6 in at 150 dpi; the gold star
 
 
@@ -360,7 +401,9 @@ def test_sweep_heatmap_holds_the_summary_means(tmp_path, figures):
     for ax, metric in zip(panels, ("energy", "mean_abs_error")):
         expected = np.full((3, 2), np.nan)
         for r in summary:
-            expected[betas.index(float(r["controller.beta"])), alphas.index(float(r["controller.alpha"]))] = float(r[f"{metric}_mean"])
+            expected[betas.index(float(r["controller.beta"])), alphas.index(float(r["controller.alpha"]))] = float(
+                r[f"{metric}_mean"]
+            )
         np.testing.assert_allclose(np.asarray(ax.collections[0].get_array()).reshape(3, 2), expected, rtol=1e-12)
         knee_marker, paper = ax.lines
         i, j = alphas.index(float(knee["controller.alpha"])), betas.index(float(knee["controller.beta"]))
@@ -372,8 +415,8 @@ def test_sweep_heatmap_holds_the_summary_means(tmp_path, figures):
 def test_stability_figure_maps_both_radii(tmp_path, paper_model, figures):
     """stability.png: the eq. 26 radius and the full loop's over α × β as colour meshes whose cells hold
     the grid's values, with the paper's point starred."""
-    from mpc_depth.plots.stability import plot_stability
     from mpc_depth.analysis.stability import stability_grid
+    from mpc_depth.plots.stability import plot_stability
 
     alphas, betas = np.linspace(0.01, 0.5, 4), np.linspace(0.0, 0.05, 3)
     grid = stability_grid(paper_model, 80, 8, alphas, betas)

@@ -3,10 +3,10 @@ against the closed form (no active bound) or the KKT conditions (active bound)."
 
 import numpy as np
 import pytest
+from conftest import EXACT_BACKENDS, FIRST_MOVE_ATOL, KKT_ATOL, PAPER
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import EXACT_BACKENDS, FIRST_MOVE_ATOL, KKT_ATOL, PAPER
 from mpc_depth.control.prediction import prediction_matrices
 from mpc_depth.control.qp import build_qp
 from mpc_depth.control.solvers import make_backend
@@ -30,7 +30,7 @@ def paper_S_u(model, p, m):
     S = np.zeros((p, m))
     for i in range(p):
         for j in range(min(i + 1, m)):
-            S[i, j] = sum(C @ np.linalg.matrix_power(A, l) @ B for l in range(i - j + 1))
+            S[i, j] = sum(C @ np.linalg.matrix_power(A, ell) @ B for ell in range(i - j + 1))
     return S
 
 
@@ -79,10 +79,14 @@ def test_first_move_gain_is_the_first_row_of_the_closed_form(pred, rng):
     for _ in range(5):
         dx, y, r, u_prev = rng.normal(size=2) * 0.05, rng.normal(), rng.normal(), rng.normal() * 5
         expected = qp.unconstrained(qp.linear_term(dx, y, r, u_prev))[0]
-        assert g.x @ dx + g.y * (y - r) + g.u * u_prev == pytest.approx(expected, rel=1e-10, abs=1e-12)
+        assert g.state_gain @ dx + g.error_gain * (y - r) + g.input_gain * u_prev == pytest.approx(
+            expected, rel=1e-10, abs=1e-12
+        )
         R = rng.normal(size=80)
         expected = qp.unconstrained(qp.linear_term(dx, y, R, u_prev))[0]
-        assert g.x @ dx + g.y * y + g.R @ R + g.u * u_prev == pytest.approx(expected, rel=1e-10, abs=1e-12)
+        assert g.state_gain @ dx + g.error_gain * y + g.preview_gain @ R + g.input_gain * u_prev == pytest.approx(
+            expected, rel=1e-10, abs=1e-12
+        )
 
 
 def closed_loop_states(name="step.yaml"):
@@ -101,7 +105,7 @@ def closed_loop_states(name="step.yaml"):
 
 @pytest.fixture(scope="module")
 def states():
-    return closed_loop_states()[:: 4]  # 600 steps spread over the run
+    return closed_loop_states()[::4]  # 600 steps spread over the run
 
 
 @pytest.mark.parametrize("backend_name", EXACT_BACKENDS)
@@ -260,7 +264,7 @@ def test_the_qp_and_its_gain_are_frozen(pred):
     from mpc_depth.control.qp import plan_form
 
     qp = build_qp(pred, 0.01, 1e-4, 16.0)
-    for obj, name in [(qp, "H"), (qp, "u_trim"), (qp.first_move_gain(), "y"), (plan_form(qp), "G")]:
+    for obj, name in [(qp, "H"), (qp, "u_trim"), (qp.first_move_gain(), "error_gain"), (plan_form(qp), "G")]:
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(obj, name, None)
 
@@ -300,8 +304,9 @@ def test_plan_form_is_the_qp_in_the_plans_increments(pred, rng, alpha, beta, u_t
         np.testing.assert_allclose(plan.D @ [dx[0], dx[1], y - r, u_prev - u_trim], held, rtol=1e-9, atol=1e-9)
         R = rng.normal(size=80)
         ahead = np.cumsum(qp.unconstrained(qp.linear_term(dx, y, R, u_prev)))
-        np.testing.assert_allclose(plan.D @ [dx[0], dx[1], y, u_prev - u_trim] + plan.D_R @ R, ahead, rtol=1e-9,
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            plan.D @ [dx[0], dx[1], y, u_prev - u_trim] + plan.D_R @ R, ahead, rtol=1e-9, atol=1e-9
+        )
 
 
 def test_qps_built_on_one_prediction_cannot_change_each_others_arrays(pred):
@@ -320,8 +325,18 @@ def test_a_qp_built_without_a_trim_pulls_towards_zero_thrust():
     from mpc_depth.control.qp import EnergyQP, _cho_factor
 
     H = 2 * np.eye(2)
-    qp = EnergyQP(H=H, A=np.eye(2), Q_x=np.zeros((2, 2)), q_y=np.zeros(2), Q_r=np.zeros((2, 1)), q_u=np.array([1.0, 2.0]),
-                  u_max=10.0, alpha=0.0, beta=0.0, _chol=_cho_factor(H))
+    qp = EnergyQP(
+        H=H,
+        A=np.eye(2),
+        Q_x=np.zeros((2, 2)),
+        q_y=np.zeros(2),
+        Q_r=np.zeros((2, 1)),
+        q_u=np.array([1.0, 2.0]),
+        u_max=10.0,
+        alpha=0.0,
+        beta=0.0,
+        _chol=_cho_factor(H),
+    )
     np.testing.assert_array_equal(qp.linear_term(np.zeros(2), 0.5, 0.5, 3.0), [3.0, 6.0])
     np.testing.assert_array_equal(qp.linear_term_held(0.0, 0.0, 0.5, 0.5, 3.0), [3.0, 6.0])
 
@@ -330,7 +345,7 @@ def test_stacked_gains_and_plans_do_not_depend_on_their_stack(pred, rng):
     """qp.first_move_gains and qp.plan_forms (the batch path works out a chunk's QPs in one stack)
     give each QP bit for bit what it gets alone, in any order: a sweep's rows must not depend on
     which cells shared a chunk. Alone, they are the built QP's own first_move_gain and plan_form."""
-    from mpc_depth.control.qp import products, first_move_gains, hessians, plan_form, plan_forms
+    from mpc_depth.control.qp import first_move_gains, hessians, plan_form, plan_forms, products
 
     _, _, Q_x, q_y, Q_r, _ = products(pred)
     alpha = np.concatenate([[0.01, 0.0], rng.uniform(0, 0.5, 5)])
@@ -342,7 +357,15 @@ def test_stacked_gains_and_plans_do_not_depend_on_their_stack(pred, rng):
     for i in range(len(alpha)):
         qp = build_qp(pred, alpha[i], beta[i], 16.0)
         g, plan = qp.first_move_gain(), plan_form(qp)
-        alone = (g.x[None], np.array([g.y]), np.array([g.u]), g.R[None], plan.G[None], plan.D[None], plan.D_R[None])
+        alone = (
+            g.state_gain[None],
+            np.array([g.error_gain]),
+            np.array([g.input_gain]),
+            g.preview_gain[None],
+            plan.G[None],
+            plan.D[None],
+            plan.D_R[None],
+        )
         j = int(np.flatnonzero(order == i)[0])
         for a, s, sh in zip(alone, stacked, shuffled):
             assert np.array_equal(a[0], s[i]) and np.array_equal(a[0], sh[j])

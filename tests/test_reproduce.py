@@ -4,10 +4,10 @@ import csv
 import math
 
 import pytest
-
 from conftest import PAPER
-from mpc_depth.studies.reproduce import PUBLISHED_ROUNDING, TableRow, load_published, reproduce_tables, tables_markdown
 from test_cli import cli
+
+from mpc_depth.studies.reproduce import PUBLISHED_ROUNDING, TableRow, load_published, reproduce_tables, tables_markdown
 
 
 def test_every_table_is_present_and_consistent():

@@ -12,12 +12,11 @@ from hypothesis import strategies as st
 
 ROOT = Path(__file__).resolve().parents[1]
 try:
-    import mpc_depth  # noqa: F401
+    import mpc_depth  # noqa: F401  # installed: take it as it is
 except ImportError:  # not installed: run from the source tree
     sys.path.insert(0, str(ROOT))
 
-from mpc_depth.errors import ScenarioError
-from mpc_depth.config import (
+from mpc_depth.config import (  # noqa: E402  # after the path is set
     ControllerSettings,
     Scenario,
     StepReference,
@@ -26,6 +25,7 @@ from mpc_depth.config import (
     load_scenario_dict,
     scenario_from_dict,
 )
+from mpc_depth.errors import ScenarioError  # noqa: E402  # after the path is set
 
 PAPER = ROOT / "configs" / "paper"
 
@@ -107,11 +107,18 @@ def test_ints_for_floats_and_unquoted_true_state(tmp_path):
 
 
 def test_overrides_types_and_nesting():
-    s = load_scenario(PAPER / "step.yaml", [
-        "controller.beta=0.002", "controller.reference_preview=true", "controller.solver=osqp",
-        "controller.solver_options.eps_abs=1e-3", "compare.energy.beta=1e-3",
-        "reference.levels=[[0,1],[100,2]]", "seed=7",
-    ])
+    s = load_scenario(
+        PAPER / "step.yaml",
+        [
+            "controller.beta=0.002",
+            "controller.reference_preview=true",
+            "controller.solver=osqp",
+            "controller.solver_options.eps_abs=1e-3",
+            "compare.energy.beta=1e-3",
+            "reference.levels=[[0,1],[100,2]]",
+            "seed=7",
+        ],
+    )
     c = s.controller
     assert c.beta == 0.002 and c.reference_preview is True and c.solver == "osqp"
     assert c.solver_options == {"eps_abs": 1e-3}
@@ -139,9 +146,15 @@ def test_apply_overrides_copies_and_accepts_pairs():
 @given(alpha=st.floats(0, 10), beta=st.floats(0, 1), m=st.integers(1, 20), extra=st.integers(0, 20))
 def test_override_round_trip(alpha, beta, m, extra):
     data = load_scenario_dict(PAPER / "step.yaml")
-    s = scenario_from_dict(data, overrides=[f"controller.alpha={alpha!r}", f"controller.beta={beta!r}",
-                                            f"controller.control_horizon={m}",
-                                            f"controller.prediction_horizon={m + extra}"])
+    s = scenario_from_dict(
+        data,
+        overrides=[
+            f"controller.alpha={alpha!r}",
+            f"controller.beta={beta!r}",
+            f"controller.control_horizon={m}",
+            f"controller.prediction_horizon={m + extra}",
+        ],
+    )
     assert (s.controller.alpha, s.controller.beta) == (alpha, beta)
     assert scenario_from_dict(s.to_dict()).to_dict() == s.to_dict()
 
@@ -151,45 +164,93 @@ def test_override_round_trip(alpha, beta, m, extra):
 INVALID = [
     # (yaml text, or "--set OVERRIDE" on MINIMAL, error type, message substrings)
     (MINIMAL + "colour: red\n", ScenarioError, ["colour: unknown field 'colour'; allowed: name,"]),
-    (MINIMAL.replace("beta: 1.0e-4", "betaa: 1.0e-4"), ScenarioError,
-     ["controller.betaa: unknown field 'betaa'; allowed: alpha, beta, prediction_horizon", "did you mean 'beta'"]),
-    (MINIMAL.replace("prediction_horizon: 10", "prediction_horizon: ten"), ScenarioError,
-     ["controller.prediction_horizon: expected a whole number (got 'ten')"]),
+    (
+        MINIMAL.replace("beta: 1.0e-4", "betaa: 1.0e-4"),
+        ScenarioError,
+        ["controller.betaa: unknown field 'betaa'; allowed: alpha, beta, prediction_horizon", "did you mean 'beta'"],
+    ),
+    (
+        MINIMAL.replace("prediction_horizon: 10", "prediction_horizon: ten"),
+        ScenarioError,
+        ["controller.prediction_horizon: expected a whole number (got 'ten')"],
+    ),
     (MINIMAL.replace("alpha: 0.01", "alpha: true"), ScenarioError, ["controller.alpha: expected a number (got true)"]),
     (MINIMAL.replace("alpha: 0.01", "alpha: -0.1"), ScenarioError, ["controller.alpha: must be >= 0 (got -0.1)"]),
     ("--set controller.beta=-1", ScenarioError, ["controller.beta: must be >= 0 (got -1)", "override"]),
-    (MINIMAL.replace("control_horizon: 2", "control_horizon: 20"), ScenarioError,
-     ["controller.control_horizon: control_horizon (m) must not exceed prediction_horizon (p = 10) (got 20)"]),
-    (MINIMAL.replace("control_horizon: 2", "control_horizon: 0"), ScenarioError,
-     ["controller.control_horizon: must be >= 1 (got 0)"]),
+    (
+        MINIMAL.replace("control_horizon: 2", "control_horizon: 20"),
+        ScenarioError,
+        ["controller.control_horizon: control_horizon (m) must not exceed prediction_horizon (p = 10) (got 20)"],
+    ),
+    (
+        MINIMAL.replace("control_horizon: 2", "control_horizon: 0"),
+        ScenarioError,
+        ["controller.control_horizon: must be >= 1 (got 0)"],
+    ),
     (MINIMAL.replace("sample_time: 0.5", "sample_time: 0"), ScenarioError, ["sample_time: must be > 0 (got 0)"]),
-    (MINIMAL.replace("sample_time: 0.5", "sample_time: 0.3"), ScenarioError,
-     ["sample_time: duration / sample_time must be a whole number of samples"]),
+    (
+        MINIMAL.replace("sample_time: 0.5", "sample_time: 0.3"),
+        ScenarioError,
+        ["sample_time: duration / sample_time must be a whole number of samples"],
+    ),
     (MINIMAL.replace("u_max: 16.0", "u_max: 0"), ScenarioError, ["controller.u_max: must be > 0 (got 0)"]),
-    (MINIMAL.replace("u_max: 16.0", "u_max: .nan"), ScenarioError,
-     ["controller.u_max: must be a finite number, not NaN or infinity (got .nan)"]),
+    (
+        MINIMAL.replace("u_max: 16.0", "u_max: .nan"),
+        ScenarioError,
+        ["controller.u_max: must be a finite number, not NaN or infinity (got .nan)"],
+    ),
     (MINIMAL.replace("duration: 10.0", "duration: .inf"), ScenarioError, ["duration: must be a finite number"]),
-    (MINIMAL.replace("[5.0, 0.0]", "[12.0, 0.0]"), ScenarioError,
-     ["reference.levels[1][0]: step time must be within the run [0, 10) (got 12.0)"]),
-    (MINIMAL.replace("kind: step", "kind: stair"), ScenarioError,
-     ["reference.kind: unknown kind; allowed: step, sine, triangle, waypoints (got 'stair')"]),
-    ("--set reference.amplitude=2", ScenarioError,
-     ["reference.amplitude: unknown field 'amplitude' for reference kind 'step'; allowed: kind, levels"]),
-    (MINIMAL.replace("baseline: conventional", "baseline: classic"), ScenarioError,
-     ["baseline: must name a variant of compare; allowed: conventional, energy (got 'classic')"]),
-    (MINIMAL.replace("{beta: 0.0}", "{bta: 0.0}"), ScenarioError,
-     ["compare.conventional.bta: unknown field 'bta'; allowed: alpha, beta,"]),
-    ("--set compare.energy.control_horizon=11", ScenarioError,
-     ["compare.energy.control_horizon: control_horizon (m) must not exceed prediction_horizon (p = 10)"]),
-    ("--set compare.energy.state=exact", ScenarioError,
-     ["compare.energy.state: must be one of: true, model, measured, kalman (got 'exact')"]),
+    (
+        MINIMAL.replace("[5.0, 0.0]", "[12.0, 0.0]"),
+        ScenarioError,
+        ["reference.levels[1][0]: step time must be within the run [0, 10) (got 12.0)"],
+    ),
+    (
+        MINIMAL.replace("kind: step", "kind: stair"),
+        ScenarioError,
+        ["reference.kind: unknown kind; allowed: step, sine, triangle, waypoints (got 'stair')"],
+    ),
+    (
+        "--set reference.amplitude=2",
+        ScenarioError,
+        ["reference.amplitude: unknown field 'amplitude' for reference kind 'step'; allowed: kind, levels"],
+    ),
+    (
+        MINIMAL.replace("baseline: conventional", "baseline: classic"),
+        ScenarioError,
+        ["baseline: must name a variant of compare; allowed: conventional, energy (got 'classic')"],
+    ),
+    (
+        MINIMAL.replace("{beta: 0.0}", "{bta: 0.0}"),
+        ScenarioError,
+        ["compare.conventional.bta: unknown field 'bta'; allowed: alpha, beta,"],
+    ),
+    (
+        "--set compare.energy.control_horizon=11",
+        ScenarioError,
+        ["compare.energy.control_horizon: control_horizon (m) must not exceed prediction_horizon (p = 10)"],
+    ),
+    (
+        "--set compare.energy.state=exact",
+        ScenarioError,
+        ["compare.energy.state: must be one of: true, model, measured, kalman (got 'exact')"],
+    ),
     (MINIMAL.replace("{dbw: 28}", "{dbw: 28, std: 0.1}"), ScenarioError, ["noise: give exactly one of dbw"]),
-    (MINIMAL.replace("u_max: 16.0", "u_max: 16.0, solver: gurobi"), ScenarioError,
-     ["controller.solver: unknown solver 'gurobi'; allowed: closed, osqp, clarabel, daqp, scs or qpsolvers:NAME"]),
-    (MINIMAL.replace("[[1.0, 5.0]]", "[[5.0, 11.0]]"), ScenarioError,
-     ["metrics.steady_windows[0]: window must lie within the run [0, 10] (got [5.0, 11.0])"]),
-    (MINIMAL.replace("noise: {dbw: 28}", "noise: !!python/object/apply:os.system ['echo hacked']"), ScenarioError,
-     ["noise: YAML tag '!!python/object/apply:os.system' is not allowed", "line 5"]),
+    (
+        MINIMAL.replace("u_max: 16.0", "u_max: 16.0, solver: gurobi"),
+        ScenarioError,
+        ["controller.solver: unknown solver 'gurobi'; allowed: closed, osqp, clarabel, daqp, scs or qpsolvers:NAME"],
+    ),
+    (
+        MINIMAL.replace("[[1.0, 5.0]]", "[[5.0, 11.0]]"),
+        ScenarioError,
+        ["metrics.steady_windows[0]: window must lie within the run [0, 10] (got [5.0, 11.0])"],
+    ),
+    (
+        MINIMAL.replace("noise: {dbw: 28}", "noise: !!python/object/apply:os.system ['echo hacked']"),
+        ScenarioError,
+        ["noise: YAML tag '!!python/object/apply:os.system' is not allowed", "line 5"],
+    ),
     (MINIMAL.replace("alpha: 0.01,", "alpha: 0.01: x,"), ScenarioError, ["YAML syntax error at line 6, column"]),
     (MINIMAL + "seed: 1\nseed: 2\n", ScenarioError, ["seed: duplicate key (line 13, column 1; first at line 12"]),
     ("- name: t\n- duration: 10\n", ScenarioError, ["the top level must be a mapping", "found a list"]),
@@ -206,7 +267,7 @@ def test_invalid_input_is_one_clear_error(tmp_path, source, error, parts):
     if source is None:
         path = tmp_path / "missing.yaml"
     elif source.startswith("--set "):
-        path, overrides = write(tmp_path, MINIMAL), [source[len("--set "):]]
+        path, overrides = write(tmp_path, MINIMAL), [source[len("--set ") :]]
     else:
         path = write(tmp_path, source)
     with pytest.raises(error) as info:
@@ -220,14 +281,22 @@ def test_invalid_input_is_one_clear_error(tmp_path, source, error, parts):
 
 
 def test_every_problem_is_listed_one_per_line(tmp_path):
-    text = (MINIMAL.replace("alpha: 0.01", "alpha: -1").replace("u_max: 16.0", "u_max: .inf")
-            .replace("[5.0, 0.0]", "[50.0, 0.0]") + "colour: red\n")
+    text = (
+        MINIMAL.replace("alpha: 0.01", "alpha: -1")
+        .replace("u_max: 16.0", "u_max: .inf")
+        .replace("[5.0, 0.0]", "[50.0, 0.0]")
+        + "colour: red\n"
+    )
     with pytest.raises(ScenarioError) as info:
         load_scenario(write(tmp_path, text))
     lines = str(info.value).splitlines()
     assert lines == info.value.problems
-    assert {line.split(": ")[1] for line in lines} == {"controller.alpha", "controller.u_max",
-                                                        "reference.levels[1][0]", "colour"}
+    assert {line.split(": ")[1] for line in lines} == {
+        "controller.alpha",
+        "controller.u_max",
+        "reference.levels[1][0]",
+        "colour",
+    }
 
 
 def test_tags_are_never_constructed(tmp_path):
@@ -250,8 +319,12 @@ def test_scenario_from_dict_names_its_source():
 def test_models_validate_without_the_loader():
     with pytest.raises(ValueError):
         ControllerSettings(prediction_horizon=4, control_horizon=8)
-    assert Scenario.model_validate({"name": "x", "duration": 1, "sample_time": 0.5,
-                                    "reference": {"kind": "sine"}}).baseline_name == "mpc"
+    assert (
+        Scenario.model_validate(
+            {"name": "x", "duration": 1, "sample_time": 0.5, "reference": {"kind": "sine"}}
+        ).baseline_name
+        == "mpc"
+    )
 
 
 def test_copies_resolve_their_own_variants():

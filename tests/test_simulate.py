@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import PAPER
-from mpc_depth.studies.experiment import run_scenario
+
 from mpc_depth.config import load_scenario
 from mpc_depth.loop.simulate import simulate_variant
+from mpc_depth.studies.experiment import run_scenario
 
 # eq. 27: 135.0727 z'' + (214.9528 − 41.8985 |z'|) z' = u, sampled at Tc = 1/6 s
 MASS, D1, D2, TC = 135.0727, 214.9528, -41.8985, 1.0 / 6.0
@@ -30,6 +30,7 @@ def independent_design_model():
 
 def rk4_plant_step(z, v, u, substeps=4):
     """Eq. 27 over one sample with u held: classic RK4 on the state (z, v), written out here."""
+
     def f(state):
         vz = state[1]
         return np.array([vz, (u - (D1 + D2 * abs(vz)) * vz) / MASS])
@@ -62,7 +63,7 @@ def test_the_loop_equals_an_independent_mpc_of_eqs_10_and_22(variant, beta):
     for i in range(p):
         for j in range(min(i + 1, m)):
             S_u[i, j] = sum(CAB[: i - j + 1])  # Σ_{l=1}^{i−j+1} C A^{l−1} B
-    S_x = np.array([sum(C @ np.linalg.matrix_power(A, l) for l in range(1, i + 2)) for i in range(p)])
+    S_x = np.array([sum(C @ np.linalg.matrix_power(A, ell) for ell in range(1, i + 2)) for i in range(p)])
     I_delta = np.tril(np.ones((m, m)))
     E = 2 * (S_u.T @ S_u + alpha**2 * np.eye(m) + beta * I_delta.T @ I_delta)
     first_row = np.linalg.solve(E, np.eye(m))[0]  # first row of E⁻¹ (E is symmetric)
@@ -101,24 +102,32 @@ def test_paper_step_seed_0():
 # noise and error conventions): (mean, 3 per-seed std) over 20 noise seeds, per (variant, metric)
 READING = {
     "step.yaml": {
-        ("conventional", "energy"): (70900, 950 * 3), ("energy", "energy"): (45900, 200 * 3),
+        ("conventional", "energy"): (70900, 950 * 3),
+        ("energy", "energy"): (45900, 200 * 3),
         ("energy", "reduction_pct"): (35.3, 0.7 * 3),
-        ("conventional", "mean_abs_error"): (0.0562, 0.0003 * 3), ("energy", "mean_abs_error"): (0.0561, 0.0003 * 3),
+        ("conventional", "mean_abs_error"): (0.0562, 0.0003 * 3),
+        ("energy", "mean_abs_error"): (0.0561, 0.0003 * 3),
         ("conventional", "mean_abs_error_steady"): (0.0208, 0.0003 * 3),
         ("energy", "mean_abs_error_steady"): (0.0204, 0.0003 * 3),
         ("energy", "settling_time"): (12.82, 0.05 * 3),
     },
     "sine.yaml": {
-        ("conventional", "energy"): (112300, 1100 * 3), ("energy", "energy"): (87800, 300 * 3),
+        ("conventional", "energy"): (112300, 1100 * 3),
+        ("energy", "energy"): (87800, 300 * 3),
         ("energy", "reduction_pct"): (21.8, 0.6 * 3),
-        ("conventional", "max_abs_error"): (0.122, 0.008 * 3), ("energy", "max_abs_error"): (0.158, 0.008 * 3),
-        ("conventional", "mean_abs_error"): (0.0319, 0.0002 * 3), ("energy", "mean_abs_error"): (0.0546, 0.0002 * 3),
+        ("conventional", "max_abs_error"): (0.122, 0.008 * 3),
+        ("energy", "max_abs_error"): (0.158, 0.008 * 3),
+        ("conventional", "mean_abs_error"): (0.0319, 0.0002 * 3),
+        ("energy", "mean_abs_error"): (0.0546, 0.0002 * 3),
     },
     "triangle.yaml": {
-        ("conventional", "energy"): (90400, 800 * 3), ("energy", "energy"): (64300, 200 * 3),
+        ("conventional", "energy"): (90400, 800 * 3),
+        ("energy", "energy"): (64300, 200 * 3),
         ("energy", "reduction_pct"): (28.8, 0.6 * 3),
-        ("conventional", "max_abs_error"): (0.116, 0.008 * 3), ("energy", "max_abs_error"): (0.139, 0.008 * 3),
-        ("conventional", "mean_abs_error"): (0.0302, 0.0001 * 3), ("energy", "mean_abs_error"): (0.0514, 0.0001 * 3),
+        ("conventional", "max_abs_error"): (0.116, 0.008 * 3),
+        ("energy", "max_abs_error"): (0.139, 0.008 * 3),
+        ("conventional", "mean_abs_error"): (0.0302, 0.0001 * 3),
+        ("energy", "mean_abs_error"): (0.0514, 0.0001 * 3),
     },
 }
 
@@ -128,7 +137,14 @@ def seed_means(name, seeds):
     per = {}
     for seed in seeds:
         for row in run_scenario(sc, seed=seed).rows:
-            for key in ("energy", "reduction_pct", "mean_abs_error", "mean_abs_error_steady", "max_abs_error", "settling_time"):
+            for key in (
+                "energy",
+                "reduction_pct",
+                "mean_abs_error",
+                "mean_abs_error_steady",
+                "max_abs_error",
+                "settling_time",
+            ):
                 per.setdefault((row["controller"], key), []).append(row[key])
     return {k: float(np.mean(v)) for k, v in per.items()}
 
@@ -169,7 +185,9 @@ def test_finite_difference_state_costs_several_times_the_energy():
 
 def test_reference_preview_halves_the_sine_error():
     held = by_controller(run_scenario(load_scenario(PAPER / "sine.yaml")).rows)
-    preview = by_controller(run_scenario(load_scenario(PAPER / "sine.yaml", ["controller.reference_preview=true"])).rows)
+    preview = by_controller(
+        run_scenario(load_scenario(PAPER / "sine.yaml", ["controller.reference_preview=true"])).rows
+    )
     assert preview["energy"]["mean_abs_error"] < 0.7 * held["energy"]["mean_abs_error"]
 
 
@@ -191,8 +209,16 @@ def test_noise_comes_from_the_seed():
     assert np.std(a.y[1800:] - a.z[1800:]) == pytest.approx(0.02512, rel=0.1)
 
 
-@pytest.mark.parametrize("state, noise", [("measured", []), ("model", []), ("true", []),
-                                          ("measured", ["noise.std=0"]), ("model", ["initial.velocity=0.05"])])
+@pytest.mark.parametrize(
+    "state, noise",
+    [
+        ("measured", []),
+        ("model", []),
+        ("true", []),
+        ("measured", ["noise.std=0"]),
+        ("model", ["initial.velocity=0.05"]),
+    ],
+)
 def test_each_state_source_feeds_the_controller_its_documented_increment(state, noise):
     """Every u(k) of the loop replayed on a fresh controller from the recorded run, with Δx(k) worked out
     by the state source's own rule: `true` the plant's (z, v) differenced; `model` the design model run on
@@ -203,10 +229,18 @@ def test_each_state_source_feeds_the_controller_its_documented_increment(state, 
     from mpc_depth.control.controller import EnergyMPC
     from mpc_depth.loop.simulate import design_from_scenario
 
-    sc = load_scenario(PAPER / "step.yaml", [f"controller.state={state}", "duration=40", "metrics.error_window=[0, 40]",
-                                             "metrics.steady_windows=[[20, 40]]",
-                                             # held at 0 first: the first moves are not saturated, so Δx(0) shows
-                                             "reference.levels=[[0, 0], [5, 1], [20, 0.5]]", *noise])
+    sc = load_scenario(
+        PAPER / "step.yaml",
+        [
+            f"controller.state={state}",
+            "duration=40",
+            "metrics.error_window=[0, 40]",
+            "metrics.steady_windows=[[20, 40]]",
+            # held at 0 first: the first moves are not saturated, so Δx(0) shows
+            "reference.levels=[[0, 0], [5, 1], [20, 0.5]]",
+            *noise,
+        ],
+    )
     tr = simulate_variant(sc, "energy", sc.variant("energy"), seed=2)
     assert np.isfinite(tr.u).all()
     ctrl = EnergyMPC.from_settings(design_from_scenario(sc), sc.variant("energy"))

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-
 from conftest import EXACT_BACKENDS, PAPER
-from mpc_depth.errors import SolverFailedError, SolverNotInstalledError, SolverOptionError
+
 from mpc_depth.control.qp import EnergyQP
 from mpc_depth.control.solvers import make_backend
+from mpc_depth.errors import SolverFailedError, SolverNotInstalledError, SolverOptionError
 
 # back-end -> (atol, rtol) on the solution of the reference problems below
 SOLUTION_TOL = {"osqp": (1e-7, 1e-7), "clarabel": (1e-7, 1e-7), "daqp": (1e-9, 1e-9), "qpsolvers:daqp": (1e-9, 1e-9)}
@@ -18,26 +18,64 @@ def box_qp(H, A, u_max):
 
     n = H.shape[0]
     z = np.zeros(n)
-    return EnergyQP(H=np.asarray(H, float), A=np.asarray(A, float), Q_x=np.zeros((n, 2)), q_y=z, Q_r=np.zeros((n, 1)),
-                    q_u=z, u_max=u_max, alpha=0.0, beta=0.0, _chol=_cho_factor(np.asarray(H, float)))
+    return EnergyQP(
+        H=np.asarray(H, float),
+        A=np.asarray(A, float),
+        Q_x=np.zeros((n, 2)),
+        q_y=z,
+        Q_r=np.zeros((n, 1)),
+        q_u=z,
+        u_max=u_max,
+        alpha=0.0,
+        beta=0.0,
+        _chol=_cho_factor(np.asarray(H, float)),
+    )
 
 
 # (name, H, A, q, lower, upper, solution): solutions worked out by hand
 REFERENCE_QPS = [
     # min (x - c)^2 per coordinate with a box: the clipped c
-    ("separable box", 2 * np.eye(3), np.eye(3), -2 * np.array([0.5, 3.0, -4.0]), -np.ones(3), np.ones(3),
-     np.array([0.5, 1.0, -1.0])),
+    (
+        "separable box",
+        2 * np.eye(3),
+        np.eye(3),
+        -2 * np.array([0.5, 3.0, -4.0]),
+        -np.ones(3),
+        np.ones(3),
+        np.array([0.5, 1.0, -1.0]),
+    ),
     # unconstrained optimum inside: x = -H^-1 q
-    ("inactive", np.array([[4.0, 1.0], [1.0, 3.0]]), np.eye(2), np.array([1.0, 2.0]), -10 * np.ones(2), 10 * np.ones(2),
-     -np.linalg.solve([[4.0, 1.0], [1.0, 3.0]], [1.0, 2.0])),
+    (
+        "inactive",
+        np.array([[4.0, 1.0], [1.0, 3.0]]),
+        np.eye(2),
+        np.array([1.0, 2.0]),
+        -10 * np.ones(2),
+        10 * np.ones(2),
+        -np.linalg.solve([[4.0, 1.0], [1.0, 3.0]], [1.0, 2.0]),
+    ),
     # cumulative constraint I_Δ: x1 <= 1 and x1 + x2 <= 1 with target (2, 2): x = (1, 0) ... see below
     # min (x1-2)^2 + (x2-2)^2 s.t. x1 <= 1, x1 + x2 <= 1 -> KKT: x1 = 1 - x2 and on the line
     # x1 + x2 = 1 the nearest point to (2,2) is (0.5, 0.5), which satisfies x1 <= 1
-    ("cumulative", 2 * np.eye(2), np.tril(np.ones((2, 2))), np.array([-4.0, -4.0]), -5 * np.ones(2), np.ones(2),
-     np.array([0.5, 0.5])),
+    (
+        "cumulative",
+        2 * np.eye(2),
+        np.tril(np.ones((2, 2))),
+        np.array([-4.0, -4.0]),
+        -5 * np.ones(2),
+        np.ones(2),
+        np.array([0.5, 0.5]),
+    ),
     # both bounds of a coordinate pinned: lower = upper
-    ("pinned", 2 * np.eye(2), np.eye(2), np.array([-2.0, 0.0]), np.array([0.3, -1.0]), np.array([0.3, 1.0]),
-     np.array([0.3, 0.0])),
+    (
+        "pinned",
+        2 * np.eye(2),
+        np.eye(2),
+        np.array([-2.0, 0.0]),
+        np.array([0.3, -1.0]),
+        np.array([0.3, 1.0]),
+        np.array([0.3, 0.0]),
+    ),
 ]
 
 
@@ -63,15 +101,17 @@ def test_closed_form_ignores_the_bounds():
 
 
 def run(overrides):
-    from mpc_depth.studies.experiment import run_scenario
     from mpc_depth.config import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
 
     base = ["compare={energy: {}}", "baseline=energy"]
     return run_scenario(load_scenario(PAPER / "step.yaml", base + overrides)).trajectories["energy"]
 
 
-FORCED_FAILURE = {"osqp": "controller.solver_options={max_iter: 1, polishing: false}",
-                  "daqp": "controller.solver_options={iter_limit: 1}"}
+FORCED_FAILURE = {
+    "osqp": "controller.solver_options={max_iter: 1, polishing: false}",
+    "daqp": "controller.solver_options={iter_limit: 1}",
+}
 
 
 @pytest.mark.parametrize("backend", sorted(FORCED_FAILURE))
@@ -97,12 +137,23 @@ def failing_controller(policy, backend="osqp"):
 
     options = {"osqp": {"max_iter": 1, "polishing": False}, "daqp": {"iter_limit": 1}}[backend]
     model = design_model(Vehicle(135.0727, 214.9528, -41.8985), 1.0 / 6.0)
-    return EnergyMPC(model, alpha=0.01, beta=1e-4, prediction_horizon=80, control_horizon=8, u_max=16.0,
-                     solver=backend, solver_options=options, on_failure=policy)
+    return EnergyMPC(
+        model,
+        alpha=0.01,
+        beta=1e-4,
+        prediction_horizon=80,
+        control_horizon=8,
+        u_max=16.0,
+        solver=backend,
+        solver_options=options,
+        on_failure=policy,
+    )
 
 
 @pytest.mark.parametrize("backend", sorted(FORCED_FAILURE))
-@pytest.mark.parametrize("u_prev, held", [(7.25, 7.25), (-3.5, -3.5), (16.0, 16.0), (-16.0, -16.0), (20.0, 16.0), (-18.0, -16.0)])
+@pytest.mark.parametrize(
+    "u_prev, held", [(7.25, 7.25), (-3.5, -3.5), (16.0, 16.0), (-16.0, -16.0), (20.0, 16.0), (-18.0, -16.0)]
+)
 def test_hold_keeps_a_non_zero_previous_input(backend, u_prev, held):
     """`hold` applies u(k−1) itself (clipped to ±u_max), where `fallback` applies u(k−1) plus the
     closed-form move: on a 2 cm error that move is 1.6 to 11 N here, so the two cannot be confused."""
@@ -119,10 +170,10 @@ def test_hold_keeps_a_non_zero_previous_input(backend, u_prev, held):
 @pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "scs"])
 def test_the_registry_makes_the_backend_it_names(name):
     """Each name builds its own back-end: its name and exactness, and its own status on a solved QP."""
-    from mpc_depth.control.solvers import REGISTRY
-
     import dataclasses
     import time
+
+    from mpc_depth.control.solvers import REGISTRY
 
     if name == "scs":
         pytest.importorskip("scs")
@@ -170,8 +221,12 @@ def test_unknown_solver_option_is_an_error(backend):
         b = make_backend(backend, {"not_an_option": 1})
         b.setup(box_qp(2 * np.eye(2), np.eye(2), 1.0))
     # the message lists the options the back-end does take
-    known = {"osqp": ["eps_abs", "max_iter"], "clarabel": ["max_iter", "tol_gap_abs"], "daqp": ["iter_limit", "primal_tol"],
-             "closed": ["none (the closed form takes no options)"]}[backend]
+    known = {
+        "osqp": ["eps_abs", "max_iter"],
+        "clarabel": ["max_iter", "tol_gap_abs"],
+        "daqp": ["iter_limit", "primal_tol"],
+        "closed": ["none (the closed form takes no options)"],
+    }[backend]
     allowed = str(info.value).split("allowed: ", 1)[1]
     assert all(k in allowed for k in known), allowed
     assert "default" not in allowed.split(", ")
@@ -197,12 +252,20 @@ def test_a_failed_solve_hands_on_no_solution(backend):
 
 # DAQP's exit flags (its constants.h): 1 optimal, 2 soft optimal, -1 infeasible, -2 cycling, -3 unbounded,
 # -4 iteration limit, -5 nonconvex, -6 overdetermined initial active set
-@pytest.mark.parametrize("exitflag, ok, status", [(1, True, "optimal"), (2, False, "soft_optimal"),
-                                                  (-1, False, "infeasible"), (-2, False, "cycling"),
-                                                  (-3, False, "unbounded"), (-4, False, "iteration_limit"),
-                                                  (-5, False, "nonconvex"),
-                                                  (-6, False, "overdetermined_initial_active_set"),
-                                                  (-9, False, "exitflag_-9")])
+@pytest.mark.parametrize(
+    "exitflag, ok, status",
+    [
+        (1, True, "optimal"),
+        (2, False, "soft_optimal"),
+        (-1, False, "infeasible"),
+        (-2, False, "cycling"),
+        (-3, False, "unbounded"),
+        (-4, False, "iteration_limit"),
+        (-5, False, "nonconvex"),
+        (-6, False, "overdetermined_initial_active_set"),
+        (-9, False, "exitflag_-9"),
+    ],
+)
 def test_daqp_exit_flags_map_to_their_status(monkeypatch, exitflag, ok, status):
     """DAQP's exit flag through a stand-in for the library (the real one cannot be made to cycle on
     demand): only `optimal` hands on a solution; every other flag is a failed solve under its own name."""
@@ -254,7 +317,7 @@ class StandInQpsolvers:
     def __init__(self, answer):
         self.answer, self.calls = answer, []
 
-    def Problem(self, *args):  # noqa: N802 (qpsolvers' name)
+    def Problem(self, *args):  # noqa: N802  # qpsolvers' name
         return args
 
     def solve_problem(self, problem, **kwargs):
@@ -268,13 +331,16 @@ class StandInQpsolvers:
         return self.answer
 
 
-@pytest.mark.parametrize("answer, ok", [
-    ("raise", False),
-    ({"found": False, "x": [0.5, -0.5]}, False),  # not found, although an x came back
-    ({"found": True, "x": None}, False),
-    ({"found": True, "x": [np.nan, 0.0]}, False),
-    ({"found": True, "x": [0.5, -0.5]}, True),
-])
+@pytest.mark.parametrize(
+    "answer, ok",
+    [
+        ("raise", False),
+        ({"found": False, "x": [0.5, -0.5]}, False),  # not found, although an x came back
+        ({"found": True, "x": None}, False),
+        ({"found": True, "x": [np.nan, 0.0]}, False),
+        ({"found": True, "x": [0.5, -0.5]}, True),
+    ],
+)
 def test_qpsolvers_backend_passes_options_through_and_maps_its_answer(monkeypatch, answer, ok):
     """Through a stand-in for qpsolvers: the options reach solve_problem unchanged, next to the solver's
     name (at set-up, where they are checked, and at each solve); a SolverError, a solution not found, a
@@ -319,15 +385,19 @@ def test_a_backend_prints_nothing_of_its_own(name, capfd):
 def test_only_the_backends_with_power_cones_take_the_electrical_cost(name):
     """make_conic_backend refuses a back-end without power cones (or an unknown one) in one sentence that
     names the ones that have them."""
-    from mpc_depth.errors import SolverNotInstalledError
     from mpc_depth.control.solvers import make_conic_backend
+    from mpc_depth.errors import BackendCapabilityError
 
-    with pytest.raises(SolverNotInstalledError, match=rf"back-end '{name}' cannot pose .* power cones; use one of: clarabel"):
+    with pytest.raises(
+        BackendCapabilityError, match=rf"back-end '{name}' cannot pose .* power cones; use one of: clarabel"
+    ):
         make_conic_backend(name)
 
 
-@pytest.mark.parametrize("options, detail", [({"eps_abs": -1.0}, "OSQPException: 2"),
-                                             ({"max_iter": "many"}, "TypeError: (): incompatible function arguments")])
+@pytest.mark.parametrize(
+    "options, detail",
+    [({"eps_abs": -1.0}, "OSQPException: 2"), ({"max_iter": "many"}, "TypeError: (): incompatible function arguments")],
+)
 def test_osqp_refusing_its_options_is_one_sentence(options, detail):
     """An option value OSQP refuses at set-up (a negative tolerance; a string for a count) is a
     SolverOptionError naming the options and OSQP's own first words, without pybind's argument dump."""

@@ -9,12 +9,9 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import PAPER, timeout
-from mpc_depth.control.controller import EnergyMPC
-from mpc_depth.control.prediction import prediction_matrices
-from mpc_depth.control.qp import build_qp
-from mpc_depth.loop.simulate import LoopInputs, run_loop
+from test_cli import cli
+
 from mpc_depth.analysis.stability import (
     delta_form_matrix,
     eq26_matrix,
@@ -24,7 +21,10 @@ from mpc_depth.analysis.stability import (
     parse_range,
     stability_grid,
 )
-from test_cli import cli
+from mpc_depth.control.controller import EnergyMPC
+from mpc_depth.control.prediction import prediction_matrices
+from mpc_depth.control.qp import build_qp
+from mpc_depth.loop.simulate import LoopInputs, run_loop
 
 P, M = 80, 8
 PAPER_POINT = (0.01, 1e-4)
@@ -33,7 +33,7 @@ WEIGHTS = [(0.01, 1e-4), (0.01, 0.0), (0.5, 0.0), (0.2, 0.01), (0.01, 0.05), (0.
 
 def gains(model, alpha, beta):
     g = build_qp(prediction_matrices(model, P, M), alpha, beta, math.inf).first_move_gain()
-    return g.x.reshape(1, -1), g.y, g.u
+    return g.state_gain.reshape(1, -1), g.error_gain, g.input_gain
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -85,8 +85,9 @@ def test_grid_agrees_with_the_single_cell_functions(paper_model):
             assert grid["full_loop_radius"][i, j] == pytest.approx(full_loop_radius(paper_model, P, M, a, b), abs=tol)
 
 
-@pytest.mark.parametrize("bad", [{"alphas": [-0.1], "betas": [0.0]}, {"alphas": [0.01], "betas": [math.nan]},
-                                 {"alphas": [], "betas": [0.0]}])
+@pytest.mark.parametrize(
+    "bad", [{"alphas": [-0.1], "betas": [0.0]}, {"alphas": [0.01], "betas": [math.nan]}, {"alphas": [], "betas": [0.0]}]
+)
 def test_grid_rejects_bad_weights(paper_model, bad):
     with pytest.raises(ValueError):
         stability_grid(paper_model, P, M, **bad)
@@ -120,7 +121,7 @@ def test_full_loop_spectrum_structure(paper_model, alpha, beta):
     k1 = np.argmin(np.abs(ev_d - 1))
     assert abs(ev_d[k1] - 1) < 1e-12
     rest = np.delete(ev_d, k1)
-    key = lambda z: (round(z.real, 9), round(z.imag, 9))  # noqa: E731
+    key = lambda z: (round(z.real, 9), round(z.imag, 9))  # noqa: E731  # a one-line helper reads best as a lambda here
     np.testing.assert_allclose(sorted(rest, key=key), sorted(proper, key=key), atol=1e-9)
 
 
@@ -130,7 +131,7 @@ def test_consistency_residual_is_wiped_in_one_step(paper_model, rng):
     phi = full_loop_matrix(paper_model, P, M, *PAPER_POINT)
     for _ in range(5):
         xi = phi @ rng.normal(size=2 * n + 1)  # any state, one step on
-        x, x_prev, u_prev = xi[:n], xi[n:2 * n], xi[2 * n]
+        x, x_prev, u_prev = xi[:n], xi[n : 2 * n], xi[2 * n]
         np.testing.assert_allclose(x, A @ x_prev + B.ravel() * u_prev, rtol=0, atol=1e-12 * np.abs(xi).max())
 
 
@@ -177,7 +178,7 @@ def simulate_linear_loop(model, alpha, beta, xi0, steps):
     g_x, g_y, g_u = gains(model, alpha, beta)
     A, B, C = model.A, model.B.ravel(), model.C.ravel()
     n = model.n_states
-    x, x_prev, u_prev = xi0[:n].copy(), xi0[n:2 * n].copy(), float(xi0[2 * n])
+    x, x_prev, u_prev = xi0[:n].copy(), xi0[n : 2 * n].copy(), float(xi0[2 * n])
     states = [np.asarray(xi0, dtype=float)]
     for _ in range(steps):
         u = u_prev + float(g_x.ravel() @ (x - x_prev)) + g_y * float(C @ x) + g_u * u_prev
@@ -186,8 +187,10 @@ def simulate_linear_loop(model, alpha, beta, xi0, steps):
     return np.array(states)
 
 
-@pytest.mark.parametrize("alpha, beta, window", [(0.01, 1e-4, (150, 400)), (0.5, 0.0, (200, 400)),
-                                                 (0.01, 0.05, (100, 400)), (0.01, 0.0, (50, 400))])
+@pytest.mark.parametrize(
+    "alpha, beta, window",
+    [(0.01, 1e-4, (150, 400)), (0.5, 0.0, (200, 400)), (0.01, 0.05, (100, 400)), (0.01, 0.0, (50, 400))],
+)
 def test_decay_rate_matches_full_loop_radius(paper_model, alpha, beta, window):
     xi0 = np.array([1.0, 0.0, 0.8, -0.3, 2.0])  # inconsistent on purpose: excites every mode
     states = simulate_linear_loop(paper_model, alpha, beta, xi0, window[1])
@@ -222,11 +225,18 @@ class LinearPlant:
 def test_library_loop_is_the_full_loop(paper_model, alpha, beta):
     """EnergyMPC's closed form (u_max huge) in run_loop on the linear model == iterating Φ, to 1e-9."""
     n_steps = 300
-    ctrl = EnergyMPC(paper_model, alpha=alpha, beta=beta, prediction_horizon=P, control_horizon=M,
-                     u_max=1e12, solver="closed")
+    ctrl = EnergyMPC(
+        paper_model, alpha=alpha, beta=beta, prediction_horizon=P, control_horizon=M, u_max=1e12, solver="closed"
+    )
     ts = paper_model.sample_time
-    inputs = LoopInputs(t=np.arange(n_steps) * ts, reference=np.zeros(n_steps + P + 1), noise=np.zeros(n_steps),
-                        z0=1.0, v0=-0.2, state="true")
+    inputs = LoopInputs(
+        t=np.arange(n_steps) * ts,
+        reference=np.zeros(n_steps + P + 1),
+        noise=np.zeros(n_steps),
+        z0=1.0,
+        v0=-0.2,
+        state="true",
+    )
     traj = run_loop(ctrl, LinearPlant(paper_model), inputs)
     assert not traj.active.any()
     phi = full_loop_matrix(paper_model, P, M, alpha, beta)
@@ -245,8 +255,9 @@ def test_library_loop_is_the_full_loop(paper_model, alpha, beta):
 
 def test_library_step_from_an_inconsistent_state(paper_model):
     """EnergyMPC.step with arbitrary Δx(0), u(−1): one step of Φ from any ξ."""
-    ctrl = EnergyMPC(paper_model, alpha=0.01, beta=1e-4, prediction_horizon=P, control_horizon=M,
-                     u_max=1e12, solver="closed")
+    ctrl = EnergyMPC(
+        paper_model, alpha=0.01, beta=1e-4, prediction_horizon=P, control_horizon=M, u_max=1e12, solver="closed"
+    )
     phi = full_loop_matrix(paper_model, P, M, 0.01, 1e-4)
     xi = np.array([0.4, 0.1, -0.3, 0.05, 3.0])
     dx = xi[:2] - xi[2:4]
@@ -258,27 +269,44 @@ def test_library_step_from_an_inconsistent_state(paper_model):
 # parse_range
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("0.01:0.5:50", np.linspace(0.01, 0.5, 50)),
-    ("0:0.05:51", np.linspace(0.0, 0.05, 51)),
-    (" 0 : 1 : 3 ", [0.0, 0.5, 1.0]),
-    ("1:1:1", [1.0]),
-    ("0.01", [0.01]),
-    ("1e-4", [1e-4]),
-    ("0,1e-4,0.05", [0.0, 1e-4, 0.05]),
-    ("0.5, 0.1", [0.5, 0.1]),
-    ("-1:1:3", [-1.0, 0.0, 1.0]),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("0.01:0.5:50", np.linspace(0.01, 0.5, 50)),
+        ("0:0.05:51", np.linspace(0.0, 0.05, 51)),
+        (" 0 : 1 : 3 ", [0.0, 0.5, 1.0]),
+        ("1:1:1", [1.0]),
+        ("0.01", [0.01]),
+        ("1e-4", [1e-4]),
+        ("0,1e-4,0.05", [0.0, 1e-4, 0.05]),
+        ("0.5, 0.1", [0.5, 0.1]),
+        ("-1:1:3", [-1.0, 0.0, 1.0]),
+    ],
+)
 def test_parse_range(text, expected):
     np.testing.assert_array_equal(parse_range(text), np.asarray(expected, dtype=float))
 
 
-@pytest.mark.parametrize("text, match", [
-    ("", "empty"), ("   ", "empty"), ("abc", "not a number"), ("0:1", "not 3"), ("0:1:2:3", "not 3"),
-    ("0:1:2.5", "whole number"), ("0:1:x", "whole number"), ("0:1:0", "at least 1"), ("0:1:-3", "whole number"),
-    ("0:1:1", "ambiguous"), ("nan", "finite"), ("0:inf:3", "finite"), ("1,,2", "empty item"), ("1,", "empty item"),
-    ("a:1:3", "not a number"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("", "empty"),
+        ("   ", "empty"),
+        ("abc", "not a number"),
+        ("0:1", "not 3"),
+        ("0:1:2:3", "not 3"),
+        ("0:1:2.5", "whole number"),
+        ("0:1:x", "whole number"),
+        ("0:1:0", "at least 1"),
+        ("0:1:-3", "whole number"),
+        ("0:1:1", "ambiguous"),
+        ("nan", "finite"),
+        ("0:inf:3", "finite"),
+        ("1,,2", "empty item"),
+        ("1,", "empty item"),
+        ("a:1:3", "not a number"),
+    ],
+)
 def test_parse_range_errors(text, match):
     with pytest.raises(ValueError, match=match) as info:
         parse_range(text)
@@ -317,17 +345,31 @@ def test_cli_small_grid_default_scenario(tmp_path, paper_model):
 
 def test_cli_scenario_overrides_and_no_plot(tmp_path, paper_model):
     out = tmp_path / "m4"
-    res = cli("stability", PAPER / "step.yaml", "--set", "controller.control_horizon=4", "--alpha", "0.01,0.2",
-              "--beta", "1e-4", "--no-plot", "--out", out)
+    res = cli(
+        "stability",
+        PAPER / "step.yaml",
+        "--set",
+        "controller.control_horizon=4",
+        "--alpha",
+        "0.01,0.2",
+        "--beta",
+        "1e-4",
+        "--no-plot",
+        "--out",
+        out,
+    )
     assert res.returncode == 0, res.stderr
     assert not (out / "stability.png").exists()
     rows = list(csv.DictReader(open(out / "stability.csv")))
     assert [float(r["alpha"]) for r in rows] == [0.01, 0.2]
-    assert float(rows[0]["full_loop_radius"]) == pytest.approx(full_loop_radius(paper_model, P, 4, 0.01, 1e-4), rel=1e-12)
+    assert float(rows[0]["full_loop_radius"]) == pytest.approx(
+        full_loop_radius(paper_model, P, 4, 0.01, 1e-4), rel=1e-12
+    )
 
 
-@pytest.mark.parametrize("args, hint", [(("--alpha", "0.01:0.5"), "--alpha"), (("--beta", "x"), "--beta"),
-                                        (("--beta", "-0.1"), "--beta")])
+@pytest.mark.parametrize(
+    "args, hint", [(("--alpha", "0.01:0.5"), "--alpha"), (("--beta", "x"), "--beta"), (("--beta", "-0.1"), "--beta")]
+)
 def test_cli_bad_range_is_exit_2(tmp_path, args, hint):
     res = cli("stability", PAPER / "step.yaml", *args, "--no-plot", "--out", tmp_path / "bad")
     assert res.returncode == 2

@@ -9,23 +9,26 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import PAPER, ROOT, timeout
-from mpc_depth.errors import ScenarioError
-from mpc_depth.studies.sweep import load_sweep, make_sweep, noise_seed, parse_axis, run_sweep
 from test_cli import ENTRY, cli
 
+from mpc_depth.errors import ScenarioError
+from mpc_depth.studies.sweep import load_sweep, make_sweep, noise_seed, parse_axis, run_sweep
 
-@pytest.mark.parametrize("spec,expected", [
-    ([0, 1e-4, 1e-3], [0, 1e-4, 1e-3]),
-    ({"linspace": [0, 1, 3]}, [0.0, 0.5, 1.0]),
-    ({"logspace": [-2, 0, 3]}, [0.01, 0.1, 1.0]),
-    ([0, {"logspace": [-1, 0, 2]}], [0, 0.1, 1.0]),
-    ("0:0.01:3", [0.0, 0.005, 0.01]),
-    ("log:-2:0:3", [0.01, 0.1, 1.0]),
-    ("1,2,osqp", [1, 2, "osqp"]),
-    (0.5, [0.5]),
-])
+
+@pytest.mark.parametrize(
+    "spec,expected",
+    [
+        ([0, 1e-4, 1e-3], [0, 1e-4, 1e-3]),
+        ({"linspace": [0, 1, 3]}, [0.0, 0.5, 1.0]),
+        ({"logspace": [-2, 0, 3]}, [0.01, 0.1, 1.0]),
+        ([0, {"logspace": [-1, 0, 2]}], [0, 0.1, 1.0]),
+        ("0:0.01:3", [0.0, 0.005, 0.01]),
+        ("log:-2:0:3", [0.01, 0.1, 1.0]),
+        ("1,2,osqp", [1, 2, "osqp"]),
+        (0.5, [0.5]),
+    ],
+)
 def test_parse_axis(spec, expected):
     got = parse_axis(spec, "grid.x")
     assert len(got) == len(expected)
@@ -33,10 +36,16 @@ def test_parse_axis(spec, expected):
         assert g == pytest.approx(e) if isinstance(e, float) else g == e
 
 
-@pytest.mark.parametrize("spec,message", [
-    ([], "empty list"), ({"linspace": [0, 1, 0]}, "count must be"), ("0:1", "START:STOP:COUNT"),
-    ({"range": [0, 1]}, "linspace"), ({"linspace": [0, ".nan", 2]}, "finite"),
-])
+@pytest.mark.parametrize(
+    "spec,message",
+    [
+        ([], "empty list"),
+        ({"linspace": [0, 1, 0]}, "count must be"),
+        ("0:1", "START:STOP:COUNT"),
+        ({"range": [0, 1]}, "linspace"),
+        ({"linspace": [0, ".nan", 2]}, "finite"),
+    ],
+)
 def test_parse_axis_errors(spec, message):
     with pytest.raises(ScenarioError, match=message):
         parse_axis(spec, "grid.x")
@@ -56,17 +65,20 @@ def write(tmp_path, text, name="sweep.yaml"):
     return path
 
 
-@pytest.mark.parametrize("body,message", [
-    ("base: BASE\ngrid: {controller.beta: [0, 1]}\nseedz: 2\n", "unknown field(s) 'seedz'"),
-    ("base: BASE\ngrid: {controller.betaa: [0, 1]}\n", "betaa"),
-    ("base: BASE\ngrid: {controller.beta: []}\n", "empty list"),
-    ("base: BASE\ngrid: {controller.beta: {linspace: [0, 1, 0]}}\n", "count must be"),
-    ("base: BASE\ngrid: {controller.beta: [0, 1]}\nseeds: 0\n", "zero seeds"),
-    ("base: nope.yaml\ngrid: {controller.beta: [0]}\n", "no scenario file"),
-    ("base: BASE\ngrid: {controller.beta: [-1]}\n", "controller.beta"),
-    ("base: BASE\ngrid: {}\n", "grid"),
-    ("base: BASE\ngrid: {controller.beta: [0]}\nvariant: nope\n", "allowed: conventional, energy"),
-])
+@pytest.mark.parametrize(
+    "body,message",
+    [
+        ("base: BASE\ngrid: {controller.beta: [0, 1]}\nseedz: 2\n", "unknown field(s) 'seedz'"),
+        ("base: BASE\ngrid: {controller.betaa: [0, 1]}\n", "betaa"),
+        ("base: BASE\ngrid: {controller.beta: []}\n", "empty list"),
+        ("base: BASE\ngrid: {controller.beta: {linspace: [0, 1, 0]}}\n", "count must be"),
+        ("base: BASE\ngrid: {controller.beta: [0, 1]}\nseeds: 0\n", "zero seeds"),
+        ("base: nope.yaml\ngrid: {controller.beta: [0]}\n", "no scenario file"),
+        ("base: BASE\ngrid: {controller.beta: [-1]}\n", "controller.beta"),
+        ("base: BASE\ngrid: {}\n", "grid"),
+        ("base: BASE\ngrid: {controller.beta: [0]}\nvariant: nope\n", "allowed: conventional, energy"),
+    ],
+)
 def test_bad_sweep_files(tmp_path, body, message):
     path = write(tmp_path, body)
     with pytest.raises(ScenarioError, match=message.replace("(", r"\(").replace(")", r"\)")):
@@ -76,8 +88,9 @@ def test_bad_sweep_files(tmp_path, body, message):
 
 
 def small_sweep(**kw):
-    return make_sweep(PAPER / "sine.yaml", {"controller.alpha": [0.01, 0.1], "controller.beta": [0.0, 1e-4, 1e-3]},
-                      seeds=2, **kw)
+    return make_sweep(
+        PAPER / "sine.yaml", {"controller.alpha": [0.01, 0.1], "controller.beta": [0.0, 1e-4, 1e-3]}, seeds=2, **kw
+    )
 
 
 def sweep_text(out):
@@ -124,12 +137,15 @@ def test_rows_do_not_depend_on_workers_or_executor(serial_run, tmp_path):
 
 def test_rows_match_single_runs(serial_run):
     """A sweep row is the same closed loop as `run` with the cell's values and the row's seed."""
-    from mpc_depth.studies.experiment import run_scenario
     from mpc_depth.config import load_scenario
+    from mpc_depth.studies.experiment import run_scenario
 
     _, result = serial_run
     row = result.rows[4]  # cell 2 (alpha 0.01, beta 1e-3), seed index 0
-    sc = load_scenario(PAPER / "sine.yaml", [f"controller.alpha={row['controller.alpha']}", f"controller.beta={row['controller.beta']}"])
+    sc = load_scenario(
+        PAPER / "sine.yaml",
+        [f"controller.alpha={row['controller.alpha']}", f"controller.beta={row['controller.beta']}"],
+    )
     single = {r["controller"]: r for r in run_scenario(sc, seed=int(row["seed"])).rows}
     assert float(row["energy"]) == single["energy"]["energy"]
     assert float(row["baseline_energy"]) == single["conventional"]["energy"]
@@ -186,8 +202,9 @@ def test_a_sweep_row_draws_its_noise_from_its_seed(serial_run):
 SWEEP_FILE = "base: BASE\ngrid:\n  controller.alpha: [0.01, 0.1]\n  controller.beta: [0.0, 1.0e-4, 1.0e-3]\nseeds: 2\n"
 
 
-@pytest.mark.parametrize("kept, torn", [(0, ""), (0, "first"), (1, ""), (5, "last"), (6, "first"), (11, "last"), (12, ""),
-                                        (3, "ended")])
+@pytest.mark.parametrize(
+    "kept, torn", [(0, ""), (0, "first"), (1, ""), (5, "last"), (6, "first"), (11, "last"), (12, ""), (3, "ended")]
+)
 def test_resume_after_any_partial_file_gives_the_same_rows(serial_run, tmp_path, kept, torn):
     """An interrupted sweep leaves its header, the first `kept` rows (in the order the one-worker run
     writes them: (cell, seed) order) and perhaps a torn line: cut early, cut in its last value (the
@@ -209,7 +226,9 @@ def test_resume_after_any_partial_file_gives_the_same_rows(serial_run, tmp_path,
         text += rows[kept].rstrip("\n").rstrip(",")[:-1]  # ",false," -> ",fals": the last value cut short
     (out / "sweep.csv").write_text(text)
     started = []
-    result = run_sweep(small_sweep(), out, workers=1, resume=True, on_start=lambda todo, done: started.append((todo, done)))
+    result = run_sweep(
+        small_sweep(), out, workers=1, resume=True, on_start=lambda todo, done: started.append((todo, done))
+    )
     assert started == [(12 - kept, kept)]
     assert result.ran == 12 - kept
     assert sweep_text(out) == sweep_text(out1)
@@ -218,8 +237,9 @@ def test_resume_after_any_partial_file_gives_the_same_rows(serial_run, tmp_path,
 def test_a_torn_row_with_every_field_is_run_again(tmp_path):
     """A diverged row ends in a value (when it diverged), so a kill can leave a last line with every field
     and that value cut short: it is no row, and resuming runs it again."""
-    sw = make_sweep(PAPER / "step.yaml", {"plant.quadratic_damping": [-41.8985, -1e4]}, seeds=1,
-                    overrides=["controller.u_max=1e5"])
+    sw = make_sweep(
+        PAPER / "step.yaml", {"plant.quadratic_damping": [-41.8985, -1e4]}, seeds=1, overrides=["controller.u_max=1e5"]
+    )
     whole = tmp_path / "whole"
     whole.mkdir()
     assert run_sweep(sw, whole, workers=1).statuses == {"ok": 1, "diverged": 1}
@@ -241,8 +261,11 @@ def test_killed_and_resumed_sweep_gives_the_same_rows(serial_run, tmp_path):
     out1, _ = serial_run
     sweep_file = write(tmp_path, SWEEP_FILE)
     out = tmp_path / "killed"
-    proc = subprocess.Popen([ENTRY, "sweep", str(sweep_file), "--out", str(out), "--workers", "1", "--no-plot"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [ENTRY, "sweep", str(sweep_file), "--out", str(out), "--workers", "1", "--no-plot"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     csv_path = out / "sweep.csv"
     try:
         deadline = time.monotonic() + timeout(120)
@@ -284,8 +307,12 @@ def test_pareto_csv_holds_exactly_the_non_dominated_cells(serial_run):
 
 
 def test_a_failing_cell_is_a_row_not_a_crash(tmp_path):
-    sw = make_sweep(PAPER / "step.yaml", {"controller.solver_options.iter_limit": [1, 10000]}, seeds=1,
-                    overrides=["controller.solver=daqp", "controller.on_failure=raise"])
+    sw = make_sweep(
+        PAPER / "step.yaml",
+        {"controller.solver_options.iter_limit": [1, 10000]},
+        seeds=1,
+        overrides=["controller.solver=daqp", "controller.on_failure=raise"],
+    )
     result = run_sweep(sw, tmp_path, workers=1)
     statuses = [r["status"] for r in result.rows]
     assert statuses == ["error", "ok"]
@@ -314,8 +341,12 @@ def _fresh_and_read_back(sw, tmp_path, workers):
     for name in ("sweep.csv", "sweep_summary.csv", "pareto.csv"):
         assert (fresh / name).read_bytes() == (again / name).read_bytes(), name
     assert (result.statuses, result.paths, result.n_rows, result.n_keys) == (
-        reread.statuses, reread.paths, reread.n_rows, reread.n_keys)
-    same = lambda a, b: a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))  # noqa: E731
+        reread.statuses,
+        reread.paths,
+        reread.n_rows,
+        reread.n_keys,
+    )
+    same = lambda a, b: a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))  # noqa: E731  # a one-line helper reads best as a lambda
     for a, b in zip(result.summary, reread.summary, strict=True):
         assert a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
     assert [r["cell"] for r in result.front] == [r["cell"] for r in reread.front]
@@ -325,9 +356,12 @@ def _fresh_and_read_back(sw, tmp_path, workers):
 
 def test_the_summaries_from_the_chunks_equal_those_of_the_rows_read_back(tmp_path):
     # failed, diverged and ok rows, two seeds, two workers
-    sw = make_sweep(PAPER / "step.yaml", {"controller.solver_options.iter_limit": [1, 10000],
-                                           "plant.quadratic_damping": [-41.8985, -1e4]}, seeds=2,
-                    overrides=["controller.solver=daqp", "controller.on_failure=raise", "controller.u_max=1e5"])
+    sw = make_sweep(
+        PAPER / "step.yaml",
+        {"controller.solver_options.iter_limit": [1, 10000], "plant.quadratic_damping": [-41.8985, -1e4]},
+        seeds=2,
+        overrides=["controller.solver=daqp", "controller.on_failure=raise", "controller.u_max=1e5"],
+    )
     result, _ = _fresh_and_read_back(sw, tmp_path, workers=2)
     assert set(result.statuses) == {"ok", "error", "diverged"}
 
@@ -335,16 +369,26 @@ def test_the_summaries_from_the_chunks_equal_those_of_the_rows_read_back(tmp_pat
 def test_the_chunks_summaries_sum_seeds_in_the_files_order(tmp_path):
     # seed indices given out of order: a cell's seeds are summed in sweep.csv's order (by seed_index),
     # else the means differ in the last bits from the rows read back
-    sw = make_sweep(PAPER / "sine.yaml", {"controller.alpha": parse_axis({"logspace": [-2, -0.30103, 6]}, "a"),
-                                           "controller.beta": [0.0, 1e-5, 1e-4, 1e-3]}, seeds=[4, 0, 2, 1, 3])
+    sw = make_sweep(
+        PAPER / "sine.yaml",
+        {
+            "controller.alpha": parse_axis({"logspace": [-2, -0.30103, 6]}, "a"),
+            "controller.beta": [0.0, 1e-5, 1e-4, 1e-3],
+        },
+        seeds=[4, 0, 2, 1, 3],
+    )
     _fresh_and_read_back(sw, tmp_path, workers=1)
 
 
 def test_a_cell_with_more_seeds_than_a_chunk_is_summarised_whole(tmp_path):
     # one cell's 40 seeds in chunks of 5 on two workers (both busy): the cell's rows from every
     # chunk, summed together in the file's order
-    sw = make_sweep(PAPER / "step.yaml", {"controller.beta": [1e-4]}, seeds=40,
-                    overrides=["controller.solver=daqp", "controller.solver_options.iter_limit=1000"])
+    sw = make_sweep(
+        PAPER / "step.yaml",
+        {"controller.beta": [1e-4]},
+        seeds=40,
+        overrides=["controller.solver=daqp", "controller.solver_options.iter_limit=1000"],
+    )
     result, _ = _fresh_and_read_back(sw, tmp_path, workers=2)
     assert result.summary[0]["runs"] == 40 and result.paths == {"single": 40}
 
@@ -373,8 +417,9 @@ def test_rows_read_after_the_folder_is_gone_say_so(tmp_path):
 def test_a_diverging_cell_is_flagged(tmp_path):
     # negative quadratic damping beyond what the thrust limit can hold: the plant runs away, and the
     # row says when the loop stopped
-    sw = make_sweep(PAPER / "step.yaml", {"plant.quadratic_damping": [-41.8985, -1e4]}, seeds=1,
-                    overrides=["controller.u_max=1e5"])
+    sw = make_sweep(
+        PAPER / "step.yaml", {"plant.quadratic_damping": [-41.8985, -1e4]}, seeds=1, overrides=["controller.u_max=1e5"]
+    )
     result = run_sweep(sw, tmp_path, workers=1)
     assert [r["status"] for r in result.rows] == ["ok", "diverged"]
     assert result.rows[0]["diverged_at"] == "" and 0.0 < float(result.rows[1]["diverged_at"]) < 400.0

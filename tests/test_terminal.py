@@ -5,7 +5,6 @@ import re
 import subprocess
 
 import pytest
-
 from conftest import PAPER
 from test_cli import ENTRY, cli
 
@@ -42,8 +41,9 @@ def helps() -> dict[str, str]:
 
     env = {**os.environ, "COLUMNS": "100", "TERM": "dumb"}
     names = [""] + commands()
-    res = subprocess.run([sys.executable, "-c", RENDER, json.dumps(names)], capture_output=True, text=True, env=env,
-                         timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-c", RENDER, json.dumps(names)], capture_output=True, text=True, env=env, timeout=120
+    )
     assert res.returncode == 0, res.stderr
     return json.loads(res.stdout)
 
@@ -62,7 +62,18 @@ BRACED_METAVAR = re.compile(r"\{[A-Z][A-Z_]*\}")
 
 def test_every_command_is_listed(helps):
     names = commands()
-    for expected in ("run", "sweep", "plot", "init", "reproduce", "stability", "tune", "compare-solvers", "validate", "solvers"):
+    for expected in (
+        "run",
+        "sweep",
+        "plot",
+        "init",
+        "reproduce",
+        "stability",
+        "tune",
+        "compare-solvers",
+        "validate",
+        "solvers",
+    ):
         assert expected in names
     assert all(name in helps[""] for name in names)
 
@@ -84,21 +95,32 @@ def test_help_has_no_emoji_type_placeholders_or_braces(helps, command):
 
 def test_metavars_are_capitals(helps):
     text = helps["sweep"]
-    for option, metavar in (("--out", "DIR"), ("--seeds", "N"), ("--workers", "N"), ("--grid", "FIELD=VALUES"),
-                            ("--scheduler", "ADDRESS")):
+    for option, metavar in (
+        ("--out", "DIR"),
+        ("--seeds", "N"),
+        ("--workers", "N"),
+        ("--grid", "FIELD=VALUES"),
+        ("--scheduler", "ADDRESS"),
+    ):
         assert re.search(rf"{option}\b.*\b{re.escape(metavar)}\b", text), option
     assert "log:START:STOP:COUNT" in text
     assert "Usage: mpc-depth sweep [OPTIONS] SWEEP" in text
 
 
-@pytest.mark.parametrize("args,message", [
-    (["run"], "error: missing argument 'SCENARIO'"),
-    (["sweep", PAPER / "step.yaml", "--grid", "controller.beta=0,1", "--workers", "0"], "error: --workers: must be >= 1"),
-    (["run", PAPER / "step.yaml", "--seed", "-1"], "error: --seed: "),
-    (["run", PAPER / "step.yaml", "--nosuch"], "error: no such option: --nosuch"),
-    (["nosuchcommand"], "error: no such command 'nosuchcommand'"),
-    (["run", "missing.yaml"], "error: missing.yaml"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["run"], "error: missing argument 'SCENARIO'"),
+        (
+            ["sweep", PAPER / "step.yaml", "--grid", "controller.beta=0,1", "--workers", "0"],
+            "error: --workers: must be >= 1",
+        ),
+        (["run", PAPER / "step.yaml", "--seed", "-1"], "error: --seed: "),
+        (["run", PAPER / "step.yaml", "--nosuch"], "error: no such option: --nosuch"),
+        (["nosuchcommand"], "error: no such command 'nosuchcommand'"),
+        (["run", "missing.yaml"], "error: missing.yaml"),
+    ],
+)
 def test_one_error_style(tmp_path, args, message):
     res = cli(*args, cwd=tmp_path)
     assert res.returncode == 2, res.stderr
@@ -112,8 +134,17 @@ def test_usage_errors_name_the_help(tmp_path):
 
 
 def test_plurals_in_the_sweep_lines(tmp_path):
-    res = cli("sweep", PAPER / "step.yaml", "--grid", "controller.beta=0", "--out", tmp_path / "one", "--no-plot",
-              "--workers", "1")
+    res = cli(
+        "sweep",
+        PAPER / "step.yaml",
+        "--grid",
+        "controller.beta=0",
+        "--out",
+        tmp_path / "one",
+        "--no-plot",
+        "--workers",
+        "1",
+    )
     assert res.returncode == 0, res.stderr
     out, err = " ".join(res.stdout.split()), " ".join(res.stderr.split())  # as one line, whatever the width
     assert "1 cell × 1 seed = 1 run (1 worker)" in err

@@ -4,13 +4,13 @@ import json
 
 import numpy as np
 import pytest
-
 from conftest import PAPER
-from mpc_depth.errors import ScenarioError
-from mpc_depth.studies.experiment import run_scenario
-from mpc_depth.config import load_scenario
-from mpc_depth.studies.tune import tune
 from test_cli import cli
+
+from mpc_depth.config import load_scenario
+from mpc_depth.errors import ArgumentError, ScenarioError
+from mpc_depth.studies.experiment import run_scenario
+from mpc_depth.studies.tune import tune
 
 
 @pytest.fixture(scope="module")
@@ -58,20 +58,34 @@ def test_the_choice_has_the_least_energy_of_the_points_in_budget(sine_tuned):
 
 
 def test_tune_checks_its_input(tmp_path):
-    with pytest.raises(ScenarioError, match="--metric: 'energy' is not an error metric; allowed: mean_abs_error"):
+    with pytest.raises(ArgumentError, match="--metric: 'energy' is not an error metric; allowed: mean_abs_error"):
         tune(PAPER / "sine.yaml", 0.05, tmp_path, metric="energy")
-    with pytest.raises(ScenarioError, match="--max-error: expected a positive number"):
+    with pytest.raises(ArgumentError, match="--max-error: expected a positive number"):
         tune(PAPER / "sine.yaml", -1.0, tmp_path)
-    with pytest.raises(ScenarioError, match="--variant: 'fast' is not a variant of sine.yaml; allowed: conventional, energy"):
+    with pytest.raises(
+        ScenarioError, match="--variant: 'fast' is not a variant of sine.yaml; allowed: conventional, energy"
+    ):
         tune(PAPER / "sine.yaml", 0.05, tmp_path, variant="fast")
-    with pytest.raises(ScenarioError, match="--energy-metric"):
+    with pytest.raises(ArgumentError, match="--energy-metric"):
         tune(PAPER / "sine.yaml", 0.05, tmp_path, energy_metric="watts")
 
 
 def test_tune_command_end_to_end(tmp_path):
     out = tmp_path / "t"
-    res = cli("tune", PAPER / "sine.yaml", "--max-error", "0.05", "--seeds", "1", "--bisections", "3",
-              "--betas", "log:-5:-3:5", "--out", out)
+    res = cli(
+        "tune",
+        PAPER / "sine.yaml",
+        "--max-error",
+        "0.05",
+        "--seeds",
+        "1",
+        "--bisections",
+        "3",
+        "--betas",
+        "log:-5:-3:5",
+        "--out",
+        out,
+    )
     assert res.returncode == 0, res.stderr
     assert "choice: α = 0.01, β = " in res.stdout and "energy saved against β = 0" in res.stdout
     meta = json.loads((out / "tune.json").read_text())
@@ -79,7 +93,18 @@ def test_tune_command_end_to_end(tmp_path):
     assert (out / "tune.csv").exists() and (out / "coarse" / "sweep.csv").exists()
     assert "--set compare.energy.beta=" in res.stdout
     # an impossible budget: exit 1 and say so
-    res = cli("tune", PAPER / "sine.yaml", "--max-error", "0.001", "--seeds", "1", "--betas", "0,1e-4", "--out", tmp_path / "x")
+    res = cli(
+        "tune",
+        PAPER / "sine.yaml",
+        "--max-error",
+        "0.001",
+        "--seeds",
+        "1",
+        "--betas",
+        "0,1e-4",
+        "--out",
+        tmp_path / "x",
+    )
     assert res.returncode == 1 and "no β meets mean_abs_error <= 0.001" in res.stderr
     res = cli("tune", PAPER / "sine.yaml", "--max-error", "0.05", "--metric", "nope", "--out", tmp_path / "y")
     assert res.returncode == 2 and "not an error metric" in res.stderr and "Traceback" not in res.stderr

@@ -14,9 +14,11 @@ Usage:
     python tools/golden.py write DIR          # run the commands, one sub-folder each, in DIR
     python tools/golden.py compare OLD NEW    # exit 1 if any file differs (or is missing on one side)
 
-The comparison masks only what names the version or the time of a run: the provenance fields of the
-JSON files ("versions", "platform", "command") and the PNG files' text chunks (matplotlib writes its
-version there). Everything else, every CSV, JSON value, Markdown table and pixel, must be the same bytes.
+The comparison masks only what names the version, the place or the time of a run: the provenance
+fields of the JSON files ("versions", "platform", "command"), the wall-clock solve times that run.json
+keeps (solve_time_*), the checkout's own path (each set records it in root.txt, so two checkouts in
+different folders compare), and the PNG files' text chunks (matplotlib writes its version there).
+Everything else, every CSV, JSON value, Markdown table and pixel, must be the same bytes.
 """
 
 from __future__ import annotations
@@ -34,8 +36,11 @@ PROVENANCE_KEYS = ("versions", "platform", "command")
 
 
 def commands() -> dict[str, list[str]]:
-    runs = {f"run-{p.parent.name}-{p.stem}": ["run", str(p)]
-            for p in sorted((ROOT / "configs" / "paper").glob("*.yaml")) + sorted((ROOT / "configs" / "examples").glob("*.yaml"))}
+    runs = {
+        f"run-{p.parent.name}-{p.stem}": ["run", str(p)]
+        for p in sorted((ROOT / "configs" / "paper").glob("*.yaml"))
+        + sorted((ROOT / "configs" / "examples").glob("*.yaml"))
+    }
     return {
         **runs,
         "sweep-alpha_beta": ["sweep", str(ROOT / "configs" / "sweeps" / "alpha_beta.yaml"), "--workers", "2"],
@@ -48,6 +53,7 @@ def commands() -> dict[str, list[str]]:
 def write(out: Path) -> int:
     exe = shutil.which("mpc-depth") or str(Path(sys.executable).parent / "mpc-depth")
     out.mkdir(parents=True, exist_ok=True)
+    (out / "root.txt").write_text(f"{ROOT}\n")
     failed = 0
     for name, args in commands().items():
         target = out / name
@@ -62,7 +68,10 @@ def write(out: Path) -> int:
 
 def _masked_json(data):
     if isinstance(data, dict):
-        return {k: ("<masked>" if k in PROVENANCE_KEYS else _masked_json(v)) for k, v in data.items()}
+        return {
+            k: ("<masked>" if k in PROVENANCE_KEYS or k.startswith("solve_time_") else _masked_json(v))
+            for k, v in data.items()
+        }
     if isinstance(data, list):
         return [_masked_json(v) for v in data]
     return data
@@ -72,16 +81,18 @@ def _png_pixels(raw: bytes) -> bytes:
     """The PNG's chunks without its text chunks (tEXt, iTXt, zTXt: software, version)."""
     chunks, pos = [], 8
     while pos < len(raw):
-        length = int.from_bytes(raw[pos:pos + 4], "big")
-        kind = raw[pos + 4:pos + 8]
+        length = int.from_bytes(raw[pos : pos + 4], "big")
+        kind = raw[pos + 4 : pos + 8]
         if kind not in (b"tEXt", b"iTXt", b"zTXt"):
-            chunks.append(raw[pos:pos + 12 + length])
+            chunks.append(raw[pos : pos + 12 + length])
         pos += 12 + length
     return b"".join(chunks)
 
 
-def normalised(path: Path) -> bytes:
+def normalised(path: Path, root: str = "") -> bytes:
     raw = path.read_bytes()
+    if root and path.suffix != ".png":
+        raw = raw.replace(root.encode(), b"<root>")
     if path.suffix == ".json":
         return json.dumps(_masked_json(json.loads(raw)), indent=1).encode()
     if path.suffix == ".png":
@@ -90,22 +101,31 @@ def normalised(path: Path) -> bytes:
 
 
 def files(folder: Path) -> dict[str, Path]:
-    return {str(p.relative_to(folder)): p for p in sorted(folder.rglob("*"))
-            if p.is_file() and not p.name.startswith(".mpc-depth.lock")}
+    return {
+        str(p.relative_to(folder)): p
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and not p.name.startswith(".mpc-depth.lock") and p.name != "root.txt"
+    }
+
+
+def _root(folder: Path) -> str:
+    path = folder / "root.txt"
+    return path.read_text().strip() if path.is_file() else ""
 
 
 def compare(old: Path, new: Path) -> int:
     a, b = files(old), files(new)
+    root_a, root_b = _root(old), _root(new)
     bad = 0
     for rel in sorted(set(a) | set(b)):
         if rel not in a or rel not in b:
             print(f"only in {'new' if rel in b else 'old'}: {rel}")
             bad += 1
             continue
-        if normalised(a[rel]) != normalised(b[rel]):
+        if normalised(a[rel], root_a) != normalised(b[rel], root_b):
             print(f"differs: {rel}")
             bad += 1
-    digest = hashlib.sha256(b"".join(zlib.compress(normalised(a[r])) for r in sorted(a))).hexdigest()[:16]
+    digest = hashlib.sha256(b"".join(zlib.compress(normalised(a[r], root_a)) for r in sorted(a))).hexdigest()[:16]
     print(f"{len(set(a) | set(b))} files compared, {bad} differ (old set {digest})")
     return 1 if bad else 0
 

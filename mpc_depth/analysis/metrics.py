@@ -10,18 +10,51 @@ import numpy as np
 
 # the columns of metrics.csv, in order (DESIGN.md); more follow them
 COLUMNS = [
-    "scenario", "controller", "alpha", "beta", "prediction_horizon", "control_horizon", "solver", "seed",
-    "energy", "reduction_pct", "mean_abs_error", "max_abs_error", "mean_abs_error_steady",
-    "mean_abs_error_true", "max_abs_error_true", "settling_time", "saturated_fraction",
-    "solver_failures", "solve_time_median_us",
+    "scenario",
+    "controller",
+    "alpha",
+    "beta",
+    "prediction_horizon",
+    "control_horizon",
+    "solver",
+    "seed",
+    "energy",
+    "reduction_pct",
+    "mean_abs_error",
+    "max_abs_error",
+    "mean_abs_error_steady",
+    "mean_abs_error_true",
+    "max_abs_error_true",
+    "settling_time",
+    "saturated_fraction",
+    "solver_failures",
+    "solve_time_median_us",
 ]
-EXTRA_COLUMNS = ["u_max", "state", "reference_preview", "uncertainty", "noise_std", "baseline",
-                 "baseline_energy", "active_fraction", "solve_time_p95_us", "solve_time_max_us",
-                 # issue 7: electrical energy (energy.py), the true-depth steady error, trim and disturbances
-                 "mean_abs_error_steady_true", "thruster_energy_j", "energy_j", "energy_wh", "mean_power_w",
-                 "endurance_h", "baseline_energy_j", "reduction_j_pct", "u_trim", "disturbed",
-                 # the time the loop stopped on a runaway or non-finite state (loopcore.state_ok), else empty
-                 "diverged_at"]
+EXTRA_COLUMNS = [
+    "u_max",
+    "state",
+    "reference_preview",
+    "uncertainty",
+    "noise_std",
+    "baseline",
+    "baseline_energy",
+    "active_fraction",
+    "solve_time_p95_us",
+    "solve_time_max_us",
+    # issue 7: electrical energy (energy.py), the true-depth steady error, trim and disturbances
+    "mean_abs_error_steady_true",
+    "thruster_energy_j",
+    "energy_j",
+    "energy_wh",
+    "mean_power_w",
+    "endurance_h",
+    "baseline_energy_j",
+    "reduction_j_pct",
+    "u_trim",
+    "disturbed",
+    # the time the loop stopped on a runaway or non-finite state (loopcore.state_ok), else empty
+    "diverged_at",
+]
 
 
 def energy(u: np.ndarray):
@@ -67,7 +100,7 @@ def _abs_stats(a: np.ndarray, mask: np.ndarray):
     # windows) is copied out in C order
     on = np.flatnonzero(mask)
     if on.size and on[-1] - on[0] + 1 == on.size and a.flags.c_contiguous:
-        e = a[..., on[0]:on[-1] + 1]  # one window: a view, no copy
+        e = a[..., on[0] : on[-1] + 1]  # one window: a view, no copy
     else:
         e = np.ascontiguousarray(a[..., mask])
     if e.shape[-1] == 0:
@@ -112,8 +145,11 @@ def _solve_time_stats(solve_time: np.ndarray) -> tuple:
 
     with warnings.catch_warnings():  # a diverged run has NaN times after it stopped
         warnings.simplefilter("ignore", RuntimeWarning)
-        return (_scalar(np.nanmedian(st_us, axis=-1)), _scalar(np.nanpercentile(st_us, 95, axis=-1)),
-                _scalar(np.nanmax(st_us, axis=-1)))
+        return (
+            _scalar(np.nanmedian(st_us, axis=-1)),
+            _scalar(np.nanpercentile(st_us, 95, axis=-1)),
+            _scalar(np.nanmax(st_us, axis=-1)),
+        )
 
 
 def _abs_difference(a, b) -> np.ndarray:
@@ -121,9 +157,22 @@ def _abs_difference(a, b) -> np.ndarray:
     return np.abs(out, out=out)
 
 
-def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window: tuple[float, float],
-                  steady_windows: Sequence[tuple[float, float]], step: tuple[float, float, float] | None,
-                  band: float, u_max) -> dict:
+def stack_metrics(
+    t,
+    r,
+    z,
+    y,
+    u,
+    active,
+    ok,
+    solve_time,
+    *,
+    error_window: tuple[float, float],
+    steady_windows: Sequence[tuple[float, float]],
+    step: tuple[float, float, float] | None,
+    band: float,
+    u_max,
+) -> dict:
     """The metric columns (no reduction: that needs the baseline) of one run, or of a stack of runs
     of one length (arrays runs × samples, one u_max per run): floats, or one array entry per run."""
     abs_meas = _abs_difference(r, y)  # each |error| once, for every window
@@ -158,10 +207,30 @@ def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window: tuple[
     }
 
 
-def trajectory_metrics(traj, *, error_window: tuple[float, float], steady_windows: Sequence[tuple[float, float]],
-                       step: tuple[float, float, float] | None, band: float, u_max: float) -> dict[str, float]:
+def trajectory_metrics(
+    traj,
+    *,
+    error_window: tuple[float, float],
+    steady_windows: Sequence[tuple[float, float]],
+    step: tuple[float, float, float] | None,
+    band: float,
+    u_max: float,
+) -> dict[str, float]:
     """The metric columns of one run (no reduction: that needs the baseline)."""
-    m = stack_metrics(traj.t, traj.r, traj.z, traj.y, traj.u, traj.active, traj.ok, traj.solve_time,
-                      error_window=error_window, steady_windows=steady_windows, step=step, band=band, u_max=u_max)
+    m = stack_metrics(
+        traj.t,
+        traj.r,
+        traj.z,
+        traj.y,
+        traj.u,
+        traj.active,
+        traj.ok,
+        traj.solve_time,
+        error_window=error_window,
+        steady_windows=steady_windows,
+        step=step,
+        band=band,
+        u_max=u_max,
+    )
     m["solver_failures"] = int(m["solver_failures"])
     return m

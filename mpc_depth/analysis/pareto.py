@@ -28,7 +28,9 @@ def summarize(rows: Sequence[dict], cells: Sequence[dict], metrics: Sequence[str
     present, index = np.unique(cell_of, return_inverse=True)
     runs = np.bincount(index, minlength=len(present))
     runs_ok = np.bincount(index, weights=ok, minlength=len(present)).astype(int)
-    out = [{"cell": int(c), **cells[int(c)], "runs": int(n), "runs_ok": int(k)} for c, n, k in zip(present, runs, runs_ok)]
+    out = [
+        {"cell": int(c), **cells[int(c)], "runs": int(n), "runs_ok": int(k)} for c, n, k in zip(present, runs, runs_ok)
+    ]
     for m in metrics:
         values = np.array([_num(r.get(m)) for r in rows], dtype=float)  # a failed run's row may lack them
         use = ok & np.isfinite(values)

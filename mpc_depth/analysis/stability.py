@@ -9,7 +9,7 @@ weight is α²), Θ = βI, K_{U→u} = [1 0 … 0], I_c = 1_p and C = [1, 0], th
     M   = S_uᵀS_u + α² I + β I_ΔᵀI_Δ                        (= H/2 of `qp.build_qp`, eq. 20)
     g_x = −e₁ᵀ M⁻¹ S_uᵀ S_x,   g_y = −e₁ᵀ M⁻¹ S_uᵀ I_c,   g_u = −e₁ᵀ M⁻¹ β I_Δᵀ 1_m
 
-(the numbers `EnergyQP.first_move_gain()` returns as x, y, u).
+(the numbers `EnergyQP.first_move_gain()` returns as state_gain, error_gain, input_gain).
 
 **Eq. 26.** Substituting y(k) = C x(k−1) + C Δx(k) into Δx(k+1) = A Δx(k) + B Δu(k) gives eq. 25,
 
@@ -62,9 +62,10 @@ import math
 
 import numpy as np
 
-from mpc_depth.vehicle.model import DiscreteModel
+from mpc_depth.config.grid import parse_range  # the one range grammar, shared with sweep --grid
 from mpc_depth.control.prediction import Prediction, prediction_matrices
 from mpc_depth.control.qp import build_qp
+from mpc_depth.vehicle.model import DiscreteModel
 
 __all__ = [
     "eq26_matrix",
@@ -80,8 +81,10 @@ __all__ = [
 def _check_siso(model: DiscreteModel) -> None:
     n = model.A.shape[0]
     if model.A.shape != (n, n) or model.B.shape != (n, 1) or model.C.shape != (1, n):
-        raise ValueError(f"expected a single-input single-output model (A n×n, B n×1, C 1×n), found "
-                         f"A {model.A.shape}, B {model.B.shape}, C {model.C.shape}")
+        raise ValueError(
+            f"expected a single-input single-output model (A n×n, B n×1, C 1×n), found "
+            f"A {model.A.shape}, B {model.B.shape}, C {model.C.shape}"
+        )
 
 
 def _check_weight(name: str, value) -> float:
@@ -104,7 +107,7 @@ def _gains(model: DiscreteModel, p: int, m: int, alpha: float, beta: float) -> t
     """(g_x as 1 × n, g_y, g_u) from the library's own QP (`EnergyQP.first_move_gain`)."""
     alpha, beta = _weights(alpha, beta)
     gain = build_qp(_prediction(model, p, m), alpha, beta, math.inf).first_move_gain()
-    return np.asarray(gain.x, dtype=float).reshape(1, -1), float(gain.y), float(gain.u)
+    return np.asarray(gain.state_gain, dtype=float).reshape(1, -1), float(gain.error_gain), float(gain.input_gain)
 
 
 def _spectral_radius(matrix: np.ndarray) -> float:
@@ -138,18 +141,19 @@ def eq26_radius(model: DiscreteModel, p: int, m: int, alpha: float, beta: float)
 # the full loop
 
 
-def _full_loop_from_gains(A: np.ndarray, B: np.ndarray, C: np.ndarray, g_x: np.ndarray, g_y: float,
-                          g_u: float) -> np.ndarray:
+def _full_loop_from_gains(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, g_x: np.ndarray, g_y: float, g_u: float
+) -> np.ndarray:
     n = A.shape[0]
     u_row = np.zeros((1, 2 * n + 1))  # u(k) as a function of ξ(k) = [x(k), x(k−1), u(k−1)]
     u_row[:, :n] = g_x + g_y * C
-    u_row[:, n:2 * n] = -g_x
+    u_row[:, n : 2 * n] = -g_x
     u_row[0, 2 * n] = 1.0 + g_u
     phi = np.zeros((2 * n + 1, 2 * n + 1))
     phi[:n, :n] = A
     phi[:n] += B @ u_row  # x(k+1) = A x(k) + B u(k)
-    phi[n:2 * n, :n] = np.eye(n)  # x(k) becomes the previous state
-    phi[2 * n:] = u_row  # u(k) becomes the previous input
+    phi[n : 2 * n, :n] = np.eye(n)  # x(k) becomes the previous state
+    phi[2 * n :] = u_row  # u(k) becomes the previous input
     return phi
 
 
@@ -241,7 +245,7 @@ def stability_grid(model: DiscreteModel, p: int, m: int, alphas, betas) -> dict[
     phi = np.zeros(u_row.shape[:-1] + (2 * n + 1, 2 * n + 1))
     phi[..., :n, :n] = A
     phi[..., :n, :] += B.ravel()[:, None] * u_row[..., None, :]
-    phi[..., n:2 * n, :n] = np.eye(n)
+    phi[..., n : 2 * n, :n] = np.eye(n)
     phi[..., 2 * n, :] = u_row
     return {
         "alpha": alphas.copy(),
@@ -254,12 +258,14 @@ def stability_grid(model: DiscreteModel, p: int, m: int, alphas, betas) -> dict[
 def stability_rows(grid: dict[str, np.ndarray]) -> list[dict]:
     """The rows of stability.csv from a `stability_grid` result: one per (α, β), α varying slowest."""
     eq26, full = grid["eq26_radius"], grid["full_loop_radius"]
-    return [{"alpha": float(a), "beta": float(b), "eq26_radius": float(eq26[i, j]),
-             "full_loop_radius": float(full[i, j]), "stable": bool(full[i, j] < 1.0)}
-            for i, a in enumerate(grid["alpha"]) for j, b in enumerate(grid["beta"])]
-
-
-# ---------------------------------------------------------------------------------------------------
-# ranges as text
-
-from mpc_depth.config.grid import parse_range  # noqa: E402  (the one range grammar, shared with sweep --grid)
+    return [
+        {
+            "alpha": float(a),
+            "beta": float(b),
+            "eq26_radius": float(eq26[i, j]),
+            "full_loop_radius": float(full[i, j]),
+            "stable": bool(full[i, j] < 1.0),
+        }
+        for i, a in enumerate(grid["alpha"])
+        for j, b in enumerate(grid["beta"])
+    ]

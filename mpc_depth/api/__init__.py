@@ -6,10 +6,17 @@ object holding what the command writes: rows as lists of dicts with the columns 
 empty folder; `force=True` writes into a used one); without it nothing is written, except the
 temporary files a sweep needs while it runs.
 
-- `runs`: `run`, `run_scenario`, `load_scenario`, `paper_scenario`, `plot_run`, `plot_sweep`, `init_configs`
+- `runs`: `run`, `validate`, `run_scenario`, `run_warnings`, `diverged`, `load_scenario`, `paper_scenario`,
+  `plot_run`, `plot_sweep`, `plot_folder`, `plot_kind`, `init_configs`
 - `sweeps`: `sweep`, `tune`, `frontier`
 - `checks`: `compare_solvers`, `stability`, `reproduce`
+- `support`: what a front end parses and prints with (option grammars, file names, the runaway
+  bounds, the paper's α and β, the back-ends, `NewFolder`)
 - `inputs`: what every function does to its arguments first (a leaf of this package)
+
+Every function that runs something checks its scenario first as the command line does
+(studies/check.py: back-ends set up with their options, the size estimated), so a bad input gives
+the same error, with the same message, from both.
 
 May import: every layer below it (plots, studies, output, analysis, loop, control, vehicle, config,
 kernel, errors); the command line (`mpc_depth.cli`) imports only this package.
@@ -21,9 +28,43 @@ kernel, errors); the command line (`mpc_depth.cli`) imports only this package.
 """
 
 from mpc_depth.api.checks import Reproduction, SolverComparison, StabilityMap, compare_solvers, reproduce, stability
-from mpc_depth.api.runs import init_configs, load_scenario, paper_scenario, plot_run, plot_sweep, run, run_scenario
+from mpc_depth.api.runs import (
+    diverged,
+    init_configs,
+    load_scenario,
+    paper_scenario,
+    plot_folder,
+    plot_kind,
+    plot_run,
+    plot_sweep,
+    run,
+    run_scenario,
+    run_warnings,
+    validate,
+)
 from mpc_depth.api.sweeps import SweepOutput, frontier, sweep, tune
 
-__all__ = ["run", "sweep", "tune", "frontier", "compare_solvers", "stability", "reproduce", "paper_scenario",
-           "load_scenario", "run_scenario", "plot_run", "plot_sweep", "init_configs", "SweepOutput",
-           "SolverComparison", "StabilityMap", "Reproduction"]
+__all__ = [
+    "run",
+    "sweep",
+    "tune",
+    "frontier",
+    "compare_solvers",
+    "stability",
+    "reproduce",
+    "paper_scenario",
+    "load_scenario",
+    "validate",
+    "run_scenario",
+    "run_warnings",
+    "diverged",
+    "plot_run",
+    "plot_sweep",
+    "plot_folder",
+    "plot_kind",
+    "init_configs",
+    "SweepOutput",
+    "SolverComparison",
+    "StabilityMap",
+    "Reproduction",
+]

@@ -13,12 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mpc_depth.errors import ScenarioError
-from mpc_depth.control.solvers import SOLVERS
-from mpc_depth.output.results import SOLVERS_CSV, STABILITY_CSV, STABILITY_PNG, TABLES_CSV, TABLES_MD
-
-from mpc_depth.api.inputs import PathLike, as_scenario, prepared_out
+from mpc_depth.api.inputs import OutLike, PathLike, as_scenario, made_out, prepared_out
 from mpc_depth.api.runs import paper_scenario
+from mpc_depth.control.solvers import SOLVERS
+from mpc_depth.errors import ArgumentError, BackendCapabilityError
+from mpc_depth.output.results import SOLVERS_CSV, STABILITY_CSV, STABILITY_PNG, TABLES_CSV, TABLES_MD
 
 __all__ = ["compare_solvers", "stability", "reproduce", "SolverComparison", "StabilityMap", "Reproduction"]
 
@@ -45,6 +44,10 @@ class SolverComparison:
         The tolerance in N for a variant with the electrical cost (a power-cone program).
     skipped : dict
         Variant -> back-ends left out because they pose no power cones.
+    scenario : str
+        The scenario's name.
+    out_dir : pathlib.Path or None
+        The folder written, when `out` was given.
     """
 
     rows: list[dict]
@@ -52,6 +55,8 @@ class SolverComparison:
     tol: float
     conic_tol: float = 1e-5
     skipped: dict = field(default_factory=dict)
+    scenario: str = ""
+    out_dir: Path | None = None
 
     @property
     def agree(self) -> bool:
@@ -66,41 +71,41 @@ DEFAULT_SOLVERS = tuple(name for name in SOLVERS if name != "scs")
 DEFAULT_CONE_SOLVERS = ("clarabel", "scs")
 
 
-def compare_solvers(scenario, solvers: Sequence[str] | None = None, *,
-                    reference: str | None = None, tol: float = 1e-6, conic_tol: float = 1e-5,
-                    options: Mapping[str, Mapping[str, Any]] | None = None, variants: Sequence[str] | None = None,
-                    overrides: Iterable[str] = (), out: PathLike | None = None, force: bool = False,
-                    progress=None) -> SolverComparison:
+def compare_solvers(
+    scenario,
+    solvers: Sequence[str] | None = None,
+    *,
+    reference: str | None = None,
+    tol: float = 1e-6,
+    conic_tol: float = 1e-5,
+    options: Mapping[str, Mapping[str, Any]] | None = None,
+    variants: Sequence[str] | None = None,
+    overrides: Iterable[str] = (),
+    out: OutLike | None = None,
+    force: bool = False,
+    progress=None,
+) -> SolverComparison:
     """Run the same closed loop with several QP back-ends, as `mpc-depth compare-solvers` does.
 
     Parameters
     ----------
     scenario : str, pathlib.Path or Scenario
-        The scenario.
-    solvers : sequence of str, optional
-        Back-ends to compare (closed, osqp, clarabel, daqp, scs, qpsolvers:NAME); default
-        closed, osqp, clarabel, daqp, and for a variant with the electrical cost the installed
-        ones of clarabel and scs (only back-ends with power cones take part in such a variant).
-    reference : str, optional
-        The exact back-end that drives the loop (default: daqp if listed, else the first exact one;
-        for the electrical cost, the first with cones).
-    tol : float
-        The largest first-move difference (N) an exact back-end may show.
-    conic_tol : float
-        The same for a variant with the electrical cost; its back-ends must also pass the J check
-        (no step's J above that of the quadratic-cost solution under the electrical objective).
-    options : mapping, optional
-        Solver options per back-end, e.g. ``{"osqp": {"eps_abs": 1e-3}}``.
-    variants : sequence of str, optional
-        Only these variants (default: all).
-    overrides : iterable of str
-        ``FIELD=VALUE`` texts applied to the scenario.
-    out : str or pathlib.Path, optional
-        Write solvers.csv there.
-    force : bool
-        Write into an `out` folder that holds files already.
-    progress : callable, optional
-        Called with a line of text as each loop finishes.
+        The scenario (checked first, as every command checks it).
+    solvers, reference : optional
+        Back-ends to compare (default closed, osqp, clarabel, daqp; for a variant with the
+        electrical cost the installed ones of clarabel and scs: only back-ends with power cones
+        take part there); the exact one that drives the loop (default: daqp if listed, else the
+        first exact one; for the electrical cost, the first with cones).
+    tol, conic_tol : float
+        The largest first-move difference (N) an exact back-end may show; the same for a variant
+        with the electrical cost, whose back-ends must also pass the J check (no step's J above
+        that of the quadratic-cost solution under the electrical objective).
+    options, variants, overrides : optional
+        Solver options per back-end, e.g. ``{"osqp": {"eps_abs": 1e-3}}`` (only for back-ends
+        compared); only these variants (default: all); ``FIELD=VALUE`` texts for the scenario.
+    out, force, progress : optional
+        Write solvers.csv there (a function of the scenario's name: a new folder where it says);
+        write into a used `out`; called with a line of text as each loop finishes.
 
     Returns
     -------
@@ -115,53 +120,90 @@ def compare_solvers(scenario, solvers: Sequence[str] | None = None, *,
     >>> sorted({row["solver"] for row in cmp.rows})
     ['closed', 'daqp']
     """
-    from mpc_depth.studies.compare import choose_reference, compare_variant, has_cones, is_electrical, is_known, summary_rows
     from mpc_depth.output.results import write_rows_csv
-    from mpc_depth.control.solvers import is_installed
+    from mpc_depth.studies.compare import compare_variant, summary_rows
 
-    for value, name in ((tol, "tol"), (conic_tol, "conic_tol")):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-            raise ScenarioError(f"{name}: expected a finite number >= 0; found {value!r}")
-    given = list(dict.fromkeys(solvers)) if solvers is not None else None
-    from mpc_depth.control.solvers import REGISTRY
-
-    for name in given or []:
-        if not is_known(name):
-            raise ScenarioError(f"unknown back-end {name!r}; known: {', '.join(REGISTRY)}, qpsolvers:NAME")
-    sc = as_scenario(scenario, overrides)
+    given = checked_backends(solvers, reference, tol, conic_tol, options)
+    sc = as_scenario(scenario, overrides, check=True)
     settings = dict(sc.variants())
     chosen = list(variants or settings)
-    for v in chosen:
-        if v not in settings:
-            raise ScenarioError(f"no variant {v!r} in the scenario; variants: {', '.join(settings)}")
-    plans, skipped = {}, {}
-    for v in chosen:
-        if is_electrical(settings[v]):
-            names = given if given is not None else [n for n in DEFAULT_CONE_SOLVERS if is_installed(n)]
-            skipped[v] = [n for n in names if not has_cones(n)]
-            names = [n for n in names if has_cones(n)]
-            if not names:
-                raise ScenarioError(f"variant {v!r} has the electrical cost (a power-cone program); none of "
-                                    f"{', '.join(given or [])} poses cones: compare clarabel or scs")
-            ref = reference if reference is not None and has_cones(reference) else names[0]
-            plans[v] = (names if ref in names else [ref, *names], ref, conic_tol)
-        else:
-            names = given if given is not None else list(DEFAULT_SOLVERS)
-            ref = choose_reference(names, reference)
-            plans[v] = (names if ref in names else [ref, *names], ref, tol)
-    opts = {k: dict(v) for k, v in (options or {}).items()}
-    compared = {n for names, _, _ in plans.values() for n in names}
-    if sc.controller.solver_options and sc.controller.solver in compared:
-        opts.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
-    folder = prepared_out(out, force, (SOLVERS_CSV,))
-    rows = []
-    for v in chosen:
-        names, ref, v_tol = plans[v]
-        rows += summary_rows(compare_variant(sc, v, settings[v], names, ref, opts, progress=progress), v_tol)
+    missing = [v for v in chosen if v not in settings]
+    if missing:
+        raise ArgumentError(f"no variant {missing[0]!r} in the scenario; variants: {', '.join(settings)}")
+    plans = {v: comparison_plan(v, settings[v], given, reference, tol, conic_tol) for v in chosen}
+    opts = solver_options(sc, options, {n for names, _, _, _ in plans.values() for n in names})
+    folder = prepared_out(out, force, (SOLVERS_CSV,), sc.name)
+    rows = [
+        row
+        for v in chosen
+        for row in summary_rows(
+            compare_variant(sc, v, settings[v], plans[v][0], plans[v][1], opts, progress=progress), plans[v][2]
+        )
+    ]
     if folder is not None:
         write_rows_csv(folder / SOLVERS_CSV, rows, timing=True)
     first = plans[chosen[0]][1] if chosen else (reference or "daqp")
-    return SolverComparison(rows, first, float(tol), float(conic_tol), {v: n for v, n in skipped.items() if n})
+    skipped = {v: plan[3] for v, plan in plans.items() if plan[3]}
+    return SolverComparison(rows, first, float(tol), float(conic_tol), skipped, sc.name, folder)
+
+
+def solver_options(sc, options: Mapping[str, Any] | None, compared: set[str]) -> dict[str, dict]:
+    """The options per back-end: those given, and the scenario's own for its back-end when compared."""
+    opts = {k: dict(v) for k, v in (options or {}).items()}
+    if sc.controller.solver_options and sc.controller.solver in compared:
+        opts.setdefault(sc.controller.solver, {}).update(sc.controller.solver_options)
+    return opts
+
+
+def checked_backends(
+    solvers: Sequence[str] | None,
+    reference: str | None,
+    tol: float,
+    conic_tol: float,
+    options: Mapping[str, Any] | None,
+) -> list[str] | None:
+    """`compare_solvers`'s arguments checked before any work: the tolerances, every back-end's name
+    (UnknownBackendError), the options only for back-ends that take part; the names without repeats."""
+    from mpc_depth.studies.compare import choose_reference, is_known
+
+    for value, name in ((tol, "tol"), (conic_tol, "conic_tol")):
+        if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            raise ArgumentError(f"{name}: expected a finite number >= 0; found {value!r}")
+    given = list(dict.fromkeys(solvers)) if solvers is not None else None
+    for name in given or []:
+        if not is_known(name):
+            choose_reference([name])  # the one sentence for an unknown back-end
+    known = set(given) if given is not None else set(SOLVERS)
+    stray = sorted(set(options or {}) - known - ({reference} if reference else set()))
+    if stray:
+        raise ArgumentError(
+            f"options for {', '.join(stray)}, which is not compared (solvers {','.join(sorted(known))})"
+        )
+    return given
+
+
+def comparison_plan(
+    variant: str, settings, given: list[str] | None, reference: str | None, tol: float, conic_tol: float
+) -> tuple[list[str], str, float, list[str]]:
+    """(back-ends, reference, tolerance, back-ends left out) of one variant's comparison: for the
+    electrical cost the back-ends with power cones (BackendCapabilityError when none is given)."""
+    from mpc_depth.control.solvers import is_installed
+    from mpc_depth.studies.compare import choose_reference, has_cones, is_electrical
+
+    if is_electrical(settings):
+        names = given if given is not None else [n for n in DEFAULT_CONE_SOLVERS if is_installed(n)]
+        skipped = [n for n in names if not has_cones(n)]
+        names = [n for n in names if has_cones(n)]
+        if not names:
+            raise BackendCapabilityError(
+                f"variant {variant!r} has the electrical cost (a power-cone program); none of "
+                f"{', '.join(given or [])} poses cones: compare clarabel or scs"
+            )
+        ref = reference if reference is not None and has_cones(reference) else names[0]
+        return (names if ref in names else [ref, *names]), ref, conic_tol, skipped
+    names = given if given is not None else list(DEFAULT_SOLVERS)
+    ref = choose_reference(names, reference)
+    return (names if ref in names else [ref, *names]), ref, tol, []
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -180,6 +222,17 @@ class StabilityMap:
         (len(alphas), len(betas)) spectral radii; cell [i, j] is alphas[i], betas[j].
     rows : list of dict
         stability.csv: alpha, beta, eq26_radius, full_loop_radius, stable.
+    scenario : str
+        The scenario's name.
+    prediction_horizon, control_horizon : int
+        p and m of the scenario's controller.
+    points : list of (str, float, float, float, float)
+        (label, α, β, eq. 26 radius, full-loop radius) at each variant's α and β, the controller's
+        (when no variant has them) and the paper's (when no variant has them).
+    elapsed : float
+        Seconds the grid took.
+    out_dir : pathlib.Path or None
+        The folder written, when `out` was given; ``written``: the files written there.
     """
 
     alphas: Any
@@ -187,6 +240,13 @@ class StabilityMap:
     eq26_radius: Any
     full_loop_radius: Any
     rows: list[dict] = field(default_factory=list)
+    scenario: str = ""
+    prediction_horizon: int = 0
+    control_horizon: int = 0
+    points: list[tuple] = field(default_factory=list)
+    elapsed: float = 0.0
+    out_dir: Path | None = None
+    written: list[str] = field(default_factory=list)
 
     @property
     def stable(self) -> bool:
@@ -194,8 +254,16 @@ class StabilityMap:
         return bool((self.full_loop_radius < 1.0).all())
 
 
-def stability(scenario=None, *, alphas="0.01:0.5:50", betas="0,log:-5:-1.30103:38", overrides: Iterable[str] = (),
-              out: PathLike | None = None, force: bool = False, plot: bool = False) -> StabilityMap:
+def stability(
+    scenario=None,
+    *,
+    alphas="0.01:0.5:50",
+    betas="0,log:-5:-1.30103:38",
+    overrides: Iterable[str] = (),
+    out: OutLike | None = None,
+    force: bool = False,
+    plot: bool = False,
+) -> StabilityMap:
     """Spectral radius of eq. 26 and of the full unconstrained loop over an α × β grid,
     as `mpc-depth stability` computes it.
 
@@ -204,11 +272,12 @@ def stability(scenario=None, *, alphas="0.01:0.5:50", betas="0,log:-5:-1.30103:3
     scenario : str, pathlib.Path or Scenario, optional
         Its design model, p and m are used (default: the paper's step).
     alphas, betas : str or sequence of float
-        The grid: values, or text ``START:STOP:COUNT``, ``log:A:B:N`` or ``v1,v2,…``.
+        The grid (values >= 0): values, or text ``START:STOP:COUNT``, ``log:A:B:N`` or ``v1,v2,…``.
     overrides : iterable of str
         ``FIELD=VALUE`` texts applied to the scenario.
-    out : str or pathlib.Path, optional
-        Write stability.csv there (and stability.png with `plot`).
+    out : str, pathlib.Path or callable, optional
+        Write stability.csv there (and stability.png with `plot`); a function of the scenario's
+        name: a new folder where it says.
     force : bool
         Write into an `out` folder that holds files already.
     plot : bool
@@ -227,38 +296,100 @@ def stability(scenario=None, *, alphas="0.01:0.5:50", betas="0,log:-5:-1.30103:3
     >>> round(float(grid.eq26_radius[0, 1]), 3)
     0.739
     """
-    import numpy as np
+    import time
 
-    from mpc_depth.output.results import write_rows_csv
+    from mpc_depth.analysis.stability import stability_grid, stability_rows
     from mpc_depth.loop.simulate import design_from_scenario
-    from mpc_depth.analysis.stability import parse_range, stability_grid, stability_rows
+    from mpc_depth.output.results import write_rows_csv
 
-    def axis(values, name):
-        try:
-            arr = parse_range(values) if isinstance(values, str) else np.asarray(values, dtype=float)
-        except ValueError as exc:
-            raise ScenarioError(f"{name}: {exc}") from None
-        return np.unique(arr)
-
-
-    sc = as_scenario(paper_scenario("step") if scenario is None else scenario, overrides)
-    a, b = axis(alphas, "alphas"), axis(betas, "betas")
-    c = sc.controller
+    a, b = stability_axis(alphas, "alphas", "α"), stability_axis(betas, "betas", "β")
+    sc = as_scenario(paper_scenario("step") if scenario is None else scenario, overrides, check=True)
+    model, c = design_from_scenario(sc), sc.controller
+    folder = prepared_out(out, force, (STABILITY_CSV, STABILITY_PNG), sc.name)
+    t0 = time.perf_counter()
     try:
-        grid = stability_grid(design_from_scenario(sc), c.prediction_horizon, c.control_horizon, a, b)
+        grid = stability_grid(model, c.prediction_horizon, c.control_horizon, a, b)
     except ValueError as exc:
-        raise ScenarioError(str(exc)) from None
-    result = StabilityMap(grid["alpha"], grid["beta"], grid["eq26_radius"], grid["full_loop_radius"],
-                          stability_rows(grid))
-    folder = prepared_out(out, force, (STABILITY_CSV, STABILITY_PNG))
+        raise ArgumentError(str(exc)) from None
+    result = StabilityMap(
+        grid["alpha"],
+        grid["beta"],
+        grid["eq26_radius"],
+        grid["full_loop_radius"],
+        stability_rows(grid),
+        sc.name,
+        c.prediction_horizon,
+        c.control_horizon,
+        stability_points(sc, model),
+        time.perf_counter() - t0,
+        folder,
+    )
     if folder is not None:
         write_rows_csv(folder / STABILITY_CSV, result.rows)
+        result.written.append(STABILITY_CSV)
         if plot:
-            from mpc_depth.plots.stability import plot_stability
-
-            plot_stability(folder / STABILITY_PNG, grid, title=f"{sc.name}: spectral radius over α × β "
-                           f"(p = {c.prediction_horizon}, m = {c.control_horizon})", own=(c.alpha, c.beta))
+            plot_stability_map(folder / STABILITY_PNG, grid, sc, model)
+            result.written.append(STABILITY_PNG)
     return result
+
+
+def stability_axis(values, name: str, symbol: str):
+    """One axis of the stability grid: text in the range grammar or numbers, >= 0, sorted, without
+    repeats. Raises ArgumentError naming `name`."""
+    import numpy as np
+
+    from mpc_depth.analysis.stability import parse_range
+
+    try:
+        arr = parse_range(values) if isinstance(values, str) else np.asarray(values, dtype=float)
+    except ValueError as exc:
+        raise ArgumentError(f"{name}: {exc}") from None
+    bad = arr[arr < 0]
+    if bad.size:
+        raise ArgumentError(f"{name}: {symbol} must be >= 0, found {bad[0]:g} in {values!r}")
+    return np.unique(arr)
+
+
+def stability_points(sc, model) -> list[tuple]:
+    """(label, α, β, eq. 26 radius, full-loop radius) at each variant's α and β, the controller's
+    and the paper's (each unless a variant has them)."""
+    import numpy as np
+
+    from mpc_depth.analysis.stability import eq26_radius, full_loop_radius
+    from mpc_depth.config.sections import PAPER_ALPHA, PAPER_BETA
+
+    p, m = sc.controller.prediction_horizon, sc.controller.control_horizon
+    own = (sc.controller.alpha, sc.controller.beta)
+    points = [(name, (s.alpha, s.beta)) for name, s in sc.variants()]
+    if not any(np.allclose(pt, own) for _, pt in points):
+        points.insert(0, ("controller", own))
+    if not any(np.allclose(pt, (PAPER_ALPHA, PAPER_BETA)) for _, pt in points):
+        points.append(("paper", (PAPER_ALPHA, PAPER_BETA)))
+    return [
+        (label, a, b, eq26_radius(model, p, m, a, b), full_loop_radius(model, p, m, a, b)) for label, (a, b) in points
+    ]
+
+
+def plot_stability_map(path: Path, grid, sc, model) -> None:
+    """stability.png: the grid's radii, the controller's and the paper's point marked (needs matplotlib)."""
+    from mpc_depth.analysis.stability import eq26_radius, full_loop_radius
+    from mpc_depth.config.sections import PAPER_ALPHA, PAPER_BETA
+    from mpc_depth.plots.stability import plot_stability
+
+    c = sc.controller
+    p, m = c.prediction_horizon, c.control_horizon
+
+    def radii(a: float, b: float) -> tuple[float, float]:
+        return eq26_radius(model, p, m, a, b), full_loop_radius(model, p, m, a, b)
+
+    plot_stability(
+        path,
+        grid,
+        title=f"{sc.name}: spectral radius over α × β (p = {p}, m = {m}, Tc = {sc.sample_time:.4g} s)",
+        own=(c.alpha, c.beta),
+        own_radii=radii(c.alpha, c.beta),
+        paper_radii=radii(PAPER_ALPHA, PAPER_BETA),
+    )
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -275,10 +406,17 @@ class Reproduction:
         One per published value: ``table, metric, column, published, mean, std, within``.
     markdown : str
         tables.md.
+    seeds : int
+        Noise seeds per table entry.
+    out_dir : pathlib.Path or None
+        The folder written, when `out` was given; ``written``: what was written there.
     """
 
     tables: list
     markdown: str
+    seeds: int = 0
+    out_dir: Path | None = None
+    written: list[str] = field(default_factory=list)
 
     @property
     def rows(self) -> list[dict]:
@@ -291,10 +429,20 @@ class Reproduction:
         return sum(t.within is True for t in self.tables)
 
 
-def reproduce(seeds: int = 20, *, paper_dir: PathLike | None = None, workers: int = 1,
-              out: PathLike | None = None, force: bool = False) -> Reproduction:
+def reproduce(
+    seeds: int = 20,
+    *,
+    paper_dir: PathLike | None = None,
+    workers: int = 1,
+    out: OutLike | None = None,
+    force: bool = False,
+    plot: bool = False,
+    on_total=None,
+    on_start=None,
+    on_progress=None,
+) -> Reproduction:
     """The paper's Tables 3-7 over many noise seeds, beside the published numbers, as
-    `mpc-depth reproduce` runs them (without the figures).
+    `mpc-depth reproduce` runs them.
 
     Parameters
     ----------
@@ -304,10 +452,16 @@ def reproduce(seeds: int = 20, *, paper_dir: PathLike | None = None, workers: in
         A folder with step.yaml, sine.yaml and triangle.yaml (default: the shipped ones).
     workers : int
         Local worker processes.
-    out : str or pathlib.Path, optional
-        Write tables.md, tables.csv and each table's sweep rows there.
+    out : str, pathlib.Path or callable, optional
+        Write tables.md, tables.csv and each table's sweep rows there (a function of the name
+        "paper-reproduction": a new folder where it says).
     force : bool
         Write into an `out` folder that holds files already.
+    plot : bool
+        Also draw the paper's figures under `out`/figures (needs matplotlib).
+    on_total, on_start, on_progress : callable, optional
+        Called with the number of runs planned; with a table's label and its runs as it starts;
+        with the number of runs just finished.
 
     Returns
     -------
@@ -323,18 +477,81 @@ def reproduce(seeds: int = 20, *, paper_dir: PathLike | None = None, workers: in
     >>> step["settling_time", "conventional"].published, round(step["settling_time", "conventional"].mean, 2)
     (12.67, 12.67)
     """
-    from mpc_depth.studies.reproduce import reproduce_tables, tables_markdown
     from mpc_depth.output.results import atomic_write_text, write_rows_csv
-    from mpc_depth.output.shipped import paper_dir as shipped_paper_dir
+    from mpc_depth.studies.reproduce import planned_runs, reproduce_tables, tables_markdown
 
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ScenarioError(f"seeds: expected a whole number >= 1; found {seeds!r}")
-    where = Path(paper_dir) if paper_dir is not None else shipped_paper_dir()
+    where = checked_paper_dir(seeds, workers, paper_dir)
     with tempfile.TemporaryDirectory(prefix="mpc-depth-reproduce-") as tmp:
-        folder = prepared_out(out, force, (TABLES_MD, TABLES_CSV)) if out is not None else Path(tmp)
-        tables = reproduce_tables(where, seeds, folder, workers=workers)
-        result = Reproduction(tables, tables_markdown(tables, seeds))
+        folder = made_out(out, force, (TABLES_MD, TABLES_CSV), "paper-reproduction") if out is not None else Path(tmp)
+        if on_total is not None:
+            on_total(planned_runs(seeds))
+        tables = reproduce_tables(where, seeds, folder, workers=workers, on_progress=on_progress, on_start=on_start)
+        result = Reproduction(tables, tables_markdown(tables, seeds), seeds, None if out is None else folder)
         if out is not None:
             write_rows_csv(folder / TABLES_CSV, result.rows)
             atomic_write_text(folder / TABLES_MD, result.markdown)
+            result.written += [TABLES_MD, TABLES_CSV]
+            if plot:
+                result.written += paper_figures(where, folder)
     return result
+
+
+def checked_paper_dir(seeds: int, workers: int, paper_dir: PathLike | None) -> Path:
+    """`reproduce`'s arguments checked, and each paper scenario as every command checks it (for
+    `seeds` runs); the folder of the paper's scenarios."""
+    from mpc_depth.api.support import PAPER_SCENARIOS
+    from mpc_depth.output.shipped import paper_dir as shipped_paper_dir
+
+    for value, name in ((seeds, "seeds"), (workers, "workers")):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ArgumentError(f"{name}: expected a whole number >= 1; found {value!r}")
+    where = Path(paper_dir) if paper_dir is not None else shipped_paper_dir()
+    missing = [n for n in PAPER_SCENARIOS if not (where / n).is_file()]
+    if missing:
+        raise ArgumentError(f"paper_dir: {where} lacks {', '.join(missing)}")
+    for name in PAPER_SCENARIOS:  # every input checked before any work
+        as_scenario(where / name, check=True, runs=seeds)
+    return where
+
+
+def paper_figures(paper_dir: Path, out_dir: Path) -> list[str]:
+    """The paper's figures under `out_dir`/figures: the step, sine and triangle runs of seed 0 (each
+    in its run folder, trajectory.png) and Figure 1 (stability.png); what was written."""
+    from mpc_depth.api.support import PAPER_SCENARIOS
+    from mpc_depth.config import load_scenario
+    from mpc_depth.output.results import write_run
+    from mpc_depth.plots import plot_run
+    from mpc_depth.studies.experiment import run_scenario
+    from mpc_depth.studies.sweep import noise_seed
+
+    seed = noise_seed(0, 0)
+    for name in PAPER_SCENARIOS:
+        folder = out_dir / "figures" / name.removesuffix(".yaml")
+        folder.mkdir(parents=True, exist_ok=True)
+        result = run_scenario(load_scenario(paper_dir / name), seed=seed)
+        write_run(folder, result, source=str(paper_dir / name))
+        plot_run(folder)
+    return ["figures/*/trajectory.png", figure_1(paper_dir, out_dir)]
+
+
+def figure_1(paper_dir: Path, out_dir: Path) -> str:
+    """The paper's Figure 1: eq. 26 over α ∈ [0.01, 0.5] × β ∈ [0, 0.05], beside the full loop's radius."""
+    import numpy as np
+
+    from mpc_depth.analysis.stability import eq26_radius, full_loop_radius, stability_grid
+    from mpc_depth.config import load_scenario
+    from mpc_depth.loop.simulate import design_from_scenario
+    from mpc_depth.plots.stability import plot_stability
+
+    sc = load_scenario(paper_dir / "step.yaml")
+    model, c = design_from_scenario(sc), sc.controller
+    p, m = c.prediction_horizon, c.control_horizon
+    grid = stability_grid(model, p, m, np.linspace(0.01, 0.5, 50), np.linspace(0.0, 0.05, 51))
+    radii = (eq26_radius(model, p, m, 0.01, 1e-4), full_loop_radius(model, p, m, 0.01, 1e-4))
+    plot_stability(
+        out_dir / "figures" / STABILITY_PNG,
+        grid,
+        paper_radii=radii,
+        title=f"Figure 1: spectral radius over α × β (p = {p}, m = {m})",
+    )
+    return "figures/stability.png"

@@ -17,8 +17,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from mpc_depth.api.inputs import PathLike, prepared_out, as_scenario, check_seed, override_list
-from mpc_depth.errors import ScenarioError
+from mpc_depth.api.inputs import OutLike, PathLike, as_scenario, check_seed, override_list, prepared_out
+from mpc_depth.errors import ArgumentError
 from mpc_depth.output.results import RUN_FILES
 
 
@@ -45,7 +45,7 @@ def paper_scenario(name: str = "step") -> Path:
 
     path = paper_dir() / f"{name}.yaml"
     if not path.is_file():
-        raise ScenarioError(f"no paper scenario {name!r}; allowed: step, sine, triangle")
+        raise ArgumentError(f"no paper scenario {name!r}; allowed: step, sine, triangle")
     return path
 
 
@@ -81,6 +81,30 @@ def load_scenario(path: PathLike, overrides: Iterable[str] = ()):
     return load(path, override_list(overrides))
 
 
+def validate(path: PathLike, overrides: Iterable[str] = (), runs: int = 1):
+    """Read a scenario file and run the full check every command runs first (`mpc-depth validate`):
+    every variant's back-end set up with its options, the problem's size estimated for `runs`
+    closed loops of each variant.
+
+    Returns
+    -------
+    Scenario
+        The validated, frozen scenario.
+
+    Raises
+    ------
+    MpcDepthError
+        ScenarioError (the file), SolverOptionError, SolverNotInstalledError, ProblemTooLargeError.
+
+    Examples
+    --------
+    >>> import mpc_depth.api
+    >>> mpc_depth.api.validate(mpc_depth.api.paper_scenario("step")).n_samples
+    2400
+    """
+    return as_scenario(path if isinstance(path, (str, Path)) else path, overrides, check=True, runs=runs)
+
+
 def run_scenario(scenario, seed: int | None = None, progress=None):
     """Every variant of a loaded scenario on the same noise (`run` without files; see there).
 
@@ -105,6 +129,30 @@ def plot_run(run_dir: PathLike) -> list[Path]:
     from mpc_depth.plots import plot_run as draw
 
     return draw(run_dir)
+
+
+def plot_kind(folder: PathLike) -> str:
+    """What `plot_folder` draws for `folder`: "run" (it holds trajectory.csv) or "sweep" (it holds
+    sweep_summary.csv). Raises ArgumentError for a folder that is neither, or no folder."""
+    from mpc_depth.output.results import SWEEP_SUMMARY_CSV, TRAJECTORY_CSV
+
+    path = Path(folder)
+    if not path.is_dir():
+        raise ArgumentError(f"{folder}: no such folder")
+    if (path / TRAJECTORY_CSV).is_file():
+        return "run"
+    if (path / SWEEP_SUMMARY_CSV).is_file():
+        return "sweep"
+    raise ArgumentError(
+        f"{folder} holds neither {TRAJECTORY_CSV} nor {SWEEP_SUMMARY_CSV}; is it a folder "
+        "written by `mpc-depth run` or `mpc-depth sweep`?"
+    )
+
+
+def plot_folder(folder: PathLike) -> list[Path]:
+    """Draw the figure of a run folder (`plot_run`) or of a sweep folder (`plot_sweep`), as
+    `mpc-depth plot` does; returns the paths written. Raises ArgumentError for another folder."""
+    return plot_run(folder) if plot_kind(folder) == "run" else plot_sweep(folder)
 
 
 def plot_sweep(sweep_dir: PathLike, metrics: Sequence[str] | None = None) -> list[Path]:
@@ -134,32 +182,42 @@ def init_configs(dest: PathLike, force: bool = False) -> list[Path]:
     return copy(dest, force)
 
 
-def run(scenario, *, seed: int | None = None, overrides: Iterable[str] = (), out: PathLike | None = None,
-        force: bool = False, timing: bool = False, plot: bool = False):
+def run(
+    scenario,
+    *,
+    seed: int | None = None,
+    overrides: Iterable[str] = (),
+    out: OutLike | None = None,
+    force: bool = False,
+    timing: bool = False,
+    plot: bool = False,
+    progress=None,
+):
     """Run every controller variant of a scenario side by side, as `mpc-depth run` does.
 
     Parameters
     ----------
     scenario : str, pathlib.Path or Scenario
-        A scenario file, or a scenario from `load_scenario`.
+        A scenario file, or a scenario from `load_scenario`; checked as every command checks it.
     seed : int, optional
         The noise seed (default: the scenario's ``seed``); a ``seed`` of a sweep row as it is.
     overrides : iterable of str
         ``FIELD=VALUE`` texts, as ``--set`` takes them (e.g. ``"controller.beta=0.002"``).
-    out : str or pathlib.Path, optional
-        Also write metrics.csv, trajectory.csv and run.json into this folder.
-    force : bool
-        Write into an `out` folder that holds files already.
-    timing : bool
-        Keep the wall-clock solve times in the CSV files written to `out`.
-    plot : bool
-        Also draw trajectory.png into `out` (needs matplotlib).
+    out : str, pathlib.Path or callable, optional
+        Also write metrics.csv, trajectory.csv and run.json into this folder (a function of the
+        scenario's name: a new folder where it says, as the command line's default).
+    force, timing, plot : bool
+        Write into an `out` folder that holds files already; keep the wall-clock solve times in
+        the CSV files; also draw trajectory.png into `out` (needs matplotlib).
+    progress : callable, optional
+        Called with each variant's name as its loop finishes.
 
     Returns
     -------
     RunResult
         ``rows``: the rows of metrics.csv, one per variant; ``trajectories``: {variant: Trajectory}
-        with arrays ``t, r, z, v, y, u`` and per-step solver records; ``scenario``, ``seed``.
+        with arrays ``t, r, z, v, y, u`` and per-step solver records; ``scenario``, ``seed``;
+        ``out_dir``: the folder written (None without `out`).
 
     Examples
     --------
@@ -174,19 +232,53 @@ def run(scenario, *, seed: int | None = None, overrides: Iterable[str] = (), out
     >>> quieter.seed, round(quieter.rows[0]["mean_abs_error_steady"], 6)
     (3, 0.0)
     """
-    from mpc_depth.studies.experiment import run_scenario
     from mpc_depth.output.results import write_run
+    from mpc_depth.studies.experiment import run_scenario
 
     overrides = override_list(overrides)
     seed = check_seed(seed)
-    sc = as_scenario(scenario, overrides)
-    folder = prepared_out(out, force, RUN_FILES)
-    result = run_scenario(sc, seed=seed)
+    sc = as_scenario(scenario, overrides, check=True)
+    folder = prepared_out(out, force, RUN_FILES, sc.name)
+    result = run_scenario(sc, seed=seed, progress=progress)
+    result.out_dir = folder
     if folder is not None:
-        write_run(folder, result, source=str(scenario) if isinstance(scenario, (str, Path)) else None,
-                  overrides=list(overrides), timing=timing)
+        write_run(
+            folder,
+            result,
+            source=str(scenario) if isinstance(scenario, (str, Path)) else None,
+            overrides=list(overrides),
+            timing=timing,
+        )
         if plot:
             from mpc_depth.plots import plot_run
 
             plot_run(folder)
     return result
+
+
+def run_warnings(result) -> list[str]:
+    """What a run's results warn of, as `mpc-depth run` prints it: each variant whose unconstrained
+    linear loop (full state) is not stable, then what the energy metrics say (vehicle/energy.py)."""
+    from mpc_depth.analysis.stability import full_loop_radius
+    from mpc_depth.loop.simulate import design_from_scenario
+    from mpc_depth.vehicle.energy import energy_warnings
+
+    sc = result.scenario
+    model = design_from_scenario(sc)
+    out = []
+    for name, s in sc.variants():
+        radius = full_loop_radius(model, s.prediction_horizon, s.control_horizon, s.alpha, s.beta)
+        if radius >= 1.0:
+            out.append(
+                f"variant {name!r}: the full closed loop's spectral radius is {radius:.4f} >= 1 (unstable "
+                "without the input limit); see `mpc-depth stability`"
+            )
+    return out + list(energy_warnings(result.rows))
+
+
+def diverged(result) -> list[tuple[str, float]]:
+    """(variant, time in s) of each variant of a `run` result whose loop stopped on a runaway
+    (|z − r| > RUNAWAY_ERROR or |v| > RUNAWAY_SPEED) or a non-finite state."""
+    from mpc_depth.studies.experiment import diverged as gone
+
+    return gone(result)

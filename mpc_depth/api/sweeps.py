@@ -5,14 +5,15 @@ the API of `mpc_depth.api` (and `mpc_depth`)."""
 
 from __future__ import annotations
 
+import math
 import tempfile
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from mpc_depth.api.inputs import PathLike, prepared_out, as_scenario_file, override_list, typed
-from mpc_depth.errors import ScenarioError
+from mpc_depth.api.inputs import OutLike, as_scenario, as_scenario_file, made_out, override_list, typed
+from mpc_depth.errors import ArgumentError, OutputError
 from mpc_depth.output.results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES
 
 __all__ = ["sweep", "tune", "frontier", "SweepOutput"]
@@ -40,6 +41,11 @@ class SweepOutput:
         The front's knee (a row of `front`).
     out_dir : pathlib.Path or None
         The folder written, when `out` was given.
+    run : SweepResult or None
+        How the rows came about: ``statuses`` (rows per status), ``paths`` (rows per path: batch,
+        single), ``ran`` (rows run now, not resumed), ``n_rows``, ``single_reasons``.
+    notes : list of str
+        What was left undone and why (no pareto.png without matplotlib).
     """
 
     definition: Any
@@ -48,40 +54,55 @@ class SweepOutput:
     front: list[dict]
     knee: dict | None
     out_dir: Path | None = None
+    run: Any = None
+    notes: list[str] = field(default_factory=list)
 
 
-def sweep(file, *, grid: Mapping[str, Any] | None = None, seeds: int | list[int] | None = None,
-          root_seed: int = 0, overrides: Iterable[str] = (), variant: str | None = None,
-          out: PathLike | None = None, force: bool = False, resume: bool = False, workers: int = 1,
-          fast: bool = True, plot: bool = False) -> SweepOutput:
+def sweep(
+    file,
+    *,
+    grid: Mapping[str, Any] | None = None,
+    seeds: int | list[int] | None = None,
+    root_seed: int | None = None,
+    overrides: Iterable[str] = (),
+    variant: str | None = None,
+    out: OutLike | None = None,
+    force: bool = False,
+    resume: bool = False,
+    workers: int = 1,
+    scheduler=None,
+    timing: bool = False,
+    fast: bool = True,
+    plot: bool = False,
+    on_stage=None,
+    on_plan=None,
+    on_start=None,
+    on_progress=None,
+) -> SweepOutput:
     """Run a grid over scenario fields × noise seeds, as `mpc-depth sweep` does.
 
     Parameters
     ----------
-    file : str, pathlib.Path or Scenario
-        A sweep file (configs/sweeps/*.yaml), or with `grid` a scenario file or Scenario.
-    grid : mapping of str to values, optional
-        ``{field: values}``; values as a list, or text as ``--grid`` takes it
-        (``"0:0.01:11"``, ``"log:-5:-2:4"``, ``"0,1e-4"``). Makes `file` the base scenario.
-    seeds : int or list of int, optional
-        With `grid`: the number of noise seeds per cell (default 1), or a list of seed indices.
-    root_seed : int
-        With `grid`: the root of the seed sequence.
-    overrides : iterable of str
-        With `grid`: ``FIELD=VALUE`` texts applied to the base scenario.
-    variant : str, optional
-        With `grid`: the variant whose metrics fill a row (default: the last non-baseline one).
-    out : str or pathlib.Path, optional
-        Write sweep.csv, sweep.json, sweep_summary.csv and pareto.csv there (without it, they are
-        written to a temporary folder and removed).
+    file, grid : optional
+        A sweep file (configs/sweeps/*.yaml), or with `grid` (``{field: values}``, values as a list
+        or as ``--grid`` text: ``"0:0.01:11"``, ``"log:-5:-2:4"``, ``"0,1e-4"``) a base scenario.
+    seeds, root_seed, overrides, variant : optional
+        With `grid`: the number of noise seeds per cell (default 1) or a list of seed indices; the
+        root of the seed sequence (default 0); ``FIELD=VALUE`` texts applied to the base scenario;
+        the variant whose metrics fill a row (default: the last non-baseline one).
+    out : str, pathlib.Path or callable, optional
+        Write sweep.csv, sweep.json, sweep_summary.csv and pareto.csv there (a function of the
+        sweep's name: a new folder where it says); without it, a temporary folder is used.
     force, resume : bool
         As ``--force`` (start again in a used `out`) and ``--resume`` (complete the sweep in `out`).
-    workers : int
-        Local worker processes (1: in this process).
-    fast : bool
-        Run closed-form cells through the batch path.
-    plot : bool
-        Also draw pareto.png into `out` (needs matplotlib).
+    workers, scheduler : optional
+        Local worker processes (1: in this process); a Dask scheduler address or Client.
+    timing, fast, plot : bool
+        Keep wall-clock solve times in sweep.csv; run closed-form cells through the batch path;
+        draw pareto.png into `out` (without matplotlib: a note in ``notes``).
+    on_stage, on_plan, on_start, on_progress : callable, optional
+        Called with a line of text as each check starts; with (definition, folder, local workers)
+        before the runs; with (rows to run, rows resumed); with the number of rows just finished.
 
     Returns
     -------
@@ -98,56 +119,148 @@ def sweep(file, *, grid: Mapping[str, Any] | None = None, seeds: int | list[int]
     >>> result.rows[1]["set"]
     '--set controller.beta=0.0001'
     """
-    from dataclasses import replace
+    from mpc_depth.studies.sweep import run_sweep, useful_workers
 
-    from mpc_depth.studies.sweep import load_sweep, make_sweep, parse_axis, run_sweep
+    with tempfile.TemporaryDirectory(prefix="mpc-depth-sweep-") as tmp:
+        definition = sweep_definition(file, grid, seeds, root_seed, overrides, variant, Path(tmp), on_stage)
+        definition = definition if fast else replace(definition, fast=False)
+        checked_sweep(definition, on_stage)
+        folder = sweep_folder(definition.name, out, force, resume, workers, Path(tmp))
+        if on_plan is not None:
+            on_plan(definition, folder, useful_workers(definition, definition.n_runs, workers))
+        res = run_sweep(
+            definition,
+            folder,
+            workers=workers,
+            scheduler=scheduler,
+            resume=resume,
+            timing=timing,
+            on_progress=on_progress,
+            on_start=on_start,
+        )
+        notes = draw_pareto(definition, folder, res) if plot and out is not None and res.front else []
+        return SweepOutput(
+            definition,
+            [typed(r) for r in res.rows],
+            res.summary,
+            res.front,
+            res.knee,
+            None if out is None else folder,
+            res,
+            notes,
+        )
 
-    tmp = tempfile.TemporaryDirectory(prefix="mpc-depth-sweep-")
+
+def checked_sweep(definition, on_stage=None) -> None:
+    """The one full check of a sweep (studies/check.py), as every command runs it before any work."""
+    from mpc_depth.studies.check import check_sweep
+
+    if on_stage is not None:
+        on_stage(
+            f"setting up the back-ends of {len(definition.cells)} cell{'' if len(definition.cells) == 1 else 's'} …"
+        )
+    check_sweep(definition)
+
+
+def sweep_definition(file, grid, seeds, root_seed, overrides, variant, tmp: Path, on_stage=None):
+    """`sweep`'s Sweep: from a sweep file, or from a base scenario and a grid (every cell validated)."""
+    from mpc_depth.studies.sweep import load_sweep, make_sweep, parse_axis
+
+    if grid is None:
+        if seeds is not None or root_seed is not None or variant is not None or override_list(overrides):
+            raise ArgumentError(
+                f"{file}: a sweep file holds its seeds, root_seed, variant and set; give `grid` to "
+                "sweep a scenario file with these"
+            )
+        if on_stage is not None:
+            on_stage(f"checking {file} and its grid cells …")
+        return load_sweep(file)
+    axes = {str(k): parse_axis(v, f"grid {k}") for k, v in grid.items()}
+    if on_stage is not None:
+        cells = math.prod(len(v) for v in axes.values())
+        on_stage(f"checking {cells} grid cell{'' if cells == 1 else 's'} …")
+    return make_sweep(
+        as_scenario_file(file, tmp),
+        axes,
+        seeds=1 if seeds is None else seeds,
+        root_seed=root_seed or 0,
+        overrides=override_list(overrides),
+        variant=variant,
+        label="grid",
+    )
+
+
+def sweep_folder(name: str, out: OutLike | None, force: bool, resume: bool, workers: int, tmp: Path) -> Path:
+    """The folder a sweep writes into: `out` prepared (or, to resume, the sweep folder there, locked);
+    without `out`, a folder in `tmp`. Raises ArgumentError for arguments that do not go together."""
+    from mpc_depth.output.results import lock_output_dir
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ArgumentError(f"workers: expected a whole number >= 1; found {workers!r}")
+    if resume and (out is None or callable(out)):
+        raise ArgumentError("resume: needs the `out` folder of the sweep to complete")
+    if resume and force:
+        raise ArgumentError("resume keeps the rows already written and force discards them: choose one")
+    if out is None:
+        folder = tmp / "sweep"
+        folder.mkdir()
+        return folder
+    if not resume:
+        return made_out(out, force, SWEEP_FILES, name)
+    assert not callable(out)
+    folder = Path(out)
+    if not (folder / SWEEP_CSV).exists():
+        raise OutputError(f"{folder}: no sweep.csv to resume")
+    lock_output_dir(folder)
+    return folder
+
+
+def draw_pareto(definition, folder: Path, res) -> list[str]:
+    """pareto.png of a finished sweep; without matplotlib, the note that says why there is none."""
+    from mpc_depth.errors import PlotUnavailableError
+    from mpc_depth.plots import plot_pareto
+
     try:
-        if grid is not None:
-            axes = {str(k): parse_axis(v, f"grid {k}") for k, v in grid.items()}
-            base = as_scenario_file(file, Path(tmp.name))
-            definition = make_sweep(base, axes, seeds=1 if seeds is None else seeds, root_seed=root_seed,
-                                    overrides=override_list(overrides), variant=variant, label="grid")
-        else:
-            if seeds is not None or variant is not None or override_list(overrides):
-                raise ScenarioError(f"{file}: a sweep file holds its seeds, variant and set; give `grid` to "
-                                    "sweep a scenario file with these")
-            definition = load_sweep(file)
-        if not fast:
-            definition = replace(definition, fast=False)
-        if out is None:
-            folder = Path(tmp.name) / "sweep"
-            folder.mkdir()
-        elif resume:
-            folder = Path(out)
-            if not (folder / SWEEP_CSV).exists():
-                raise ScenarioError(f"{folder}: no sweep.csv to resume")
-        else:
-            folder = prepared_out(out, force, SWEEP_FILES)
-        res = run_sweep(definition, folder, workers=workers, resume=resume)
-        if plot and out is not None and res.front:
-            from mpc_depth.plots import plot_pareto
-
-            plot_pareto(res.summary, res.front, res.knee, x=definition.pareto_x, y=definition.pareto_y,
-                        axes=list(definition.axes), title=definition.name, path=folder / PARETO_PNG)
-        return SweepOutput(definition, [typed(r) for r in res.rows], res.summary, res.front, res.knee,
-                           None if out is None else folder)
-    finally:
-        tmp.cleanup()
+        plot_pareto(
+            res.summary,
+            res.front,
+            res.knee,
+            x=definition.pareto_x,
+            y=definition.pareto_y,
+            axes=list(definition.axes),
+            title=definition.name,
+            path=folder / PARETO_PNG,
+        )
+    except PlotUnavailableError as exc:
+        return [f"no pareto.png: {exc}"]
+    return []
 
 
 # ---------------------------------------------------------------------------------------------------
 # tune
 
 
-def tune(scenario, max_error: float, *, seeds: int = 3, metric: str = "mean_abs_error",
-         energy_metric: str = "energy", tune_alpha: bool = False, betas: Iterable[float] | None = None,
-         alphas: Iterable[float] | None = None, bisections: int = 6, overrides: Iterable[str] = (),
-         variant: str | None = None, root_seed: int = 0, workers: int = 1, out: PathLike | None = None,
-         force: bool = False):
+def tune(
+    scenario,
+    max_error: float,
+    *,
+    seeds: int = 3,
+    metric: str = "mean_abs_error",
+    energy_metric: str = "energy",
+    tune_alpha: bool = False,
+    betas: Iterable[float] | None = None,
+    alphas: Iterable[float] | None = None,
+    bisections: int = 6,
+    overrides: Iterable[str] = (),
+    variant: str | None = None,
+    root_seed: int = 0,
+    workers: int = 1,
+    out: OutLike | None = None,
+    force: bool = False,
+    progress=None,
+):
     """The β (and with `tune_alpha` α) of least energy whose mean error stays within a budget,
-    as `mpc-depth tune` finds it.
+    as `mpc-depth tune` finds it (the scenario checked first, as every command checks it).
 
     Parameters
     ----------
@@ -155,37 +268,27 @@ def tune(scenario, max_error: float, *, seeds: int = 3, metric: str = "mean_abs_
         The scenario to tune.
     max_error : float
         The budget E in metres: the mean over seeds of `metric` must stay ≤ E.
-    seeds : int
-        Noise seeds per evaluated point (the same for every point).
-    metric : str
-        The error column held to the budget (mean_abs_error, mean_abs_error_true, max_abs_error, …).
-    energy_metric : {"energy", "energy_j", "thruster_energy_j"}
-        The energy column minimised.
-    tune_alpha : bool
-        Also search α (β is bisected for each α of `alphas`).
-    betas, alphas : iterable of float, optional
-        The coarse grids (default: 0 and 1e-6 … 1e-2, three per decade; α 0.01 … 0.5).
-    bisections : int
-        Bisection steps on β at the budget's boundary.
-    overrides : iterable of str
-        ``FIELD=VALUE`` texts applied to the scenario.
-    variant : str, optional
-        The variant to tune (default: the last non-baseline one).
-    root_seed : int
-        The root of the noise seed sequence.
-    workers : int
-        Local worker processes per sweep.
-    out : str or pathlib.Path, optional
-        Write tune.csv, tune.json and the sweeps' folders there.
-    force : bool
-        Write into an `out` folder that holds files already.
+    seeds, root_seed : int
+        Noise seeds per evaluated point (the same for every point); the root of their sequence.
+    metric, energy_metric : str
+        The error column held to the budget (mean_abs_error, mean_abs_error_true, max_abs_error, …);
+        the energy column minimised (energy, energy_j or thruster_energy_j).
+    tune_alpha, betas, alphas, bisections : optional
+        Also search α (β is bisected for each α of `alphas`); the coarse grids (default: 0 and
+        1e-6 … 1e-2, three per decade; α 0.01 … 0.5); bisection steps on β at the budget's boundary.
+    overrides, variant, workers : optional
+        ``FIELD=VALUE`` texts applied to the scenario; the variant to tune (default: the last
+        non-baseline one); local worker processes per sweep.
+    out, force, progress : optional
+        Write tune.csv, tune.json and the sweeps' folders there (a function of the scenario's name:
+        a new folder); write into a used one; called with a line of text as each stage starts.
 
     Returns
     -------
     TuneResult
         ``choice`` (a TunePoint with ``alpha, beta, error_mean, energy_mean``; None when no point
         meets the budget), ``reference`` (β = 0), ``saved_pct``, ``overrides`` (the --set texts
-        that select the choice) and ``points`` (the rows of tune.csv).
+        that select the choice), ``points`` (tune.csv's rows), ``out_dir`` (the folder written).
 
     Examples
     --------
@@ -196,82 +299,95 @@ def tune(scenario, max_error: float, *, seeds: int = 3, metric: str = "mean_abs_
     >>> result.overrides[0].startswith("compare.energy.beta=")
     True
     """
-    from mpc_depth.studies.tune import tune as _tune
+    from mpc_depth.studies.tune import tune as find
     from mpc_depth.studies.tune import write_tune
 
+    sc = as_scenario(scenario, overrides, check=True)
     with tempfile.TemporaryDirectory(prefix="mpc-depth-tune-") as tmp:
-        path = as_scenario_file(scenario, Path(tmp))
-        folder = prepared_out(out, force) if out is not None else Path(tmp) / "tune"
+        folder = made_out(out, force, (), sc.name) if out is not None else Path(tmp) / "tune"
         folder.mkdir(parents=True, exist_ok=True)
-        result = _tune(path, max_error, folder, seeds=seeds, root_seed=root_seed, metric=metric,
-                       energy_metric=energy_metric, tune_alpha=tune_alpha, betas=betas, alphas=alphas,
-                       bisections=bisections, overrides=override_list(overrides), variant=variant, workers=workers)
+        result = find(
+            as_scenario_file(scenario, Path(tmp)),
+            max_error,
+            folder,
+            seeds=seeds,
+            root_seed=root_seed,
+            metric=metric,
+            energy_metric=energy_metric,
+            tune_alpha=tune_alpha,
+            betas=betas,
+            alphas=alphas,
+            bisections=bisections,
+            overrides=override_list(overrides),
+            variant=variant,
+            workers=workers,
+            progress=progress,
+        )
         if out is not None:
             write_tune(folder, result)
+    result.out_dir = None if out is None else folder
     return result
-
-
 
 
 # ---------------------------------------------------------------------------------------------------
 # frontier
 
 
-def frontier(scenario, *, seeds: int = 3, points: int = 8, error_metric: str = "mean_abs_error",
-             families: Iterable[str] = ("alpha", "beta", "alpha_beta", "electrical"),
-             alphas: Iterable[float] | None = None, betas: Iterable[float] | None = None,
-             gammas: Iterable[float] | None = None, levels: Iterable[float] | None = None,
-             qp_solver: str | None = None, conic_solver: str = "clarabel", overrides: Iterable[str] = (),
-             variant: str | None = None, root_seed: int = 0, workers: int = 1, scheduler=None,
-             out: PathLike | None = None, force: bool = False, resume: bool = False, plot: bool = False):
+def frontier(
+    scenario,
+    *,
+    seeds: int = 3,
+    points: int = 8,
+    error_metric: str = "mean_abs_error",
+    families: Iterable[str] = ("alpha", "beta", "alpha_beta", "electrical"),
+    alphas: Iterable[float] | None = None,
+    betas: Iterable[float] | None = None,
+    gammas: Iterable[float] | None = None,
+    levels: Iterable[float] | None = None,
+    qp_solver: str | None = None,
+    conic_solver: str = "clarabel",
+    overrides: Iterable[str] = (),
+    variant: str | None = None,
+    root_seed: int = 0,
+    workers: int = 1,
+    scheduler=None,
+    out: OutLike | None = None,
+    force: bool = False,
+    resume: bool = False,
+    plot: bool = False,
+    progress=None,
+    on_progress=None,
+):
     """The energy–error fronts of the knobs α, β, α × β and the electrical cost, as
-    `mpc-depth frontier` traces them.
+    `mpc-depth frontier` traces them (the scenario checked first, as every command checks it).
 
     Parameters
     ----------
     scenario : str, pathlib.Path or Scenario
         The scenario.
-    seeds : int
-        Noise seeds per point (common to every point and family).
-    points : int
-        Values per swept knob (K α, K β with 0, K γ with 0; alpha_beta is K × K, electrical K α ×
-        the K−1 γ > 0 at β = 0 and α × β at γ = 0, where it is the quadratic cost).
-    error_metric : str
-        The error on the fronts' axis (mean_abs_error, mean_abs_error_true, …).
-    families : iterable of str
-        Among alpha, beta, alpha_beta, electrical.
-    alphas, betas, gammas : iterable of float, optional
-        The grids (default: α 0.01 … 0.5, β 0 and 1e-6 … 3e-3, γ 0 and 1e-4 … 0.03; the scenario's
-        α and β, and β = 0, are always added).
-    levels : iterable of float, optional
-        Error levels (m) of the summary (default: five inside the range every front covers).
-    qp_solver, conic_solver : str
+    seeds, points : int
+        Noise seeds per point (common to every point and family); values per swept knob (K α, K β
+        with 0, K γ with 0; alpha_beta is K × K, electrical K α × the K−1 γ > 0 at β = 0 and α × β
+        at γ = 0, where it is the quadratic cost).
+    error_metric, families, alphas, betas, gammas, levels : optional
+        The error on the fronts' axis (mean_abs_error, …); the families (alpha, beta, alpha_beta,
+        electrical); the grids (default: α 0.01 … 0.5, β 0 and 1e-6 … 3e-3, γ 0 and 1e-4 … 0.03;
+        the scenario's α and β, and β = 0, always added); the summary's error levels (m).
+    qp_solver, conic_solver, overrides, variant, root_seed, workers, scheduler : optional
         Back-ends of the Σu² families (default: the scenario's exact one, else daqp) and of the
-        electrical family (clarabel or scs).
-    overrides : iterable of str
-        ``FIELD=VALUE`` texts applied to the scenario.
-    variant : str, optional
-        The variant the families start from (default: the last non-baseline one).
-    root_seed : int
-        The root of the noise seed sequence.
-    workers : int
-        Local worker processes per family's sweep.
-    scheduler : str or dask.distributed.Client, optional
-        Run the sweeps on Dask.
-    out : str or pathlib.Path, optional
-        Write frontier.csv, frontier_summary.csv, frontier.json (and with `plot` frontier.png) and
-        one sweep folder per family there.
-    force, resume : bool
-        Write into an `out` folder that holds files already; complete the sweeps in it.
-    plot : bool
-        Draw frontier.png (needs matplotlib and `out`).
+        electrical family (clarabel or scs); ``FIELD=VALUE`` texts; the variant the families start
+        from; the root of the seed sequence; local workers per sweep; a Dask scheduler or Client.
+    out, force, resume, plot, progress, on_progress : optional
+        Write frontier.csv, frontier_summary.csv, frontier.json and a sweep folder per family into
+        `out` (a function of the scenario's name: a new folder); write into a used one; complete
+        the sweeps in it; draw frontier.png (without matplotlib: a note in ``notes``); callables
+        given a line of text as each family starts, and the number of runs just finished.
 
     Returns
     -------
     frontier.FrontierResult
-        ``points`` (the rows of frontier.csv), ``summary`` (frontier_summary.csv), ``levels`` and
-        ``check`` (the electrical front against the best Σu² front, where all fronts overlap and
-        pairwise).
+        ``points`` (frontier.csv), ``summary`` (frontier_summary.csv), ``levels``, ``check`` (the
+        electrical front against the best Σu² front), ``notes``, ``out_dir`` and ``written``.
 
     Examples
     --------
@@ -282,25 +398,67 @@ def frontier(scenario, *, seeds: int = 3, points: int = 8, error_metric: str = "
     >>> sorted({p.family for p in res.points}), len(res.points)
     (['alpha', 'electrical'], 10)
     """
-    from mpc_depth.studies.frontier import OUTPUTS, run_frontier, write_frontier
+    from mpc_depth.studies.frontier import OUTPUTS, run_frontier
 
+    sc = as_scenario(scenario, overrides, check=True)
     with tempfile.TemporaryDirectory(prefix="mpc-depth-frontier-") as tmp:
-        path = as_scenario_file(scenario, Path(tmp))
-        if out is None:
-            folder = Path(tmp) / "frontier"
-        elif resume:
-            folder = Path(out)
-            folder.mkdir(parents=True, exist_ok=True)
-        else:
-            folder = prepared_out(out, force, OUTPUTS)
-        result = run_frontier(path, folder, seeds=seeds, points=points, metric=error_metric, root_seed=root_seed,
-                              families=families, alphas=alphas, betas=betas, gammas=gammas, levels=levels,
-                              qp_solver=qp_solver, conic_solver=conic_solver, overrides=override_list(overrides),
-                              variant=variant, workers=workers, scheduler=scheduler, resume=resume)
-        if out is not None:
-            write_frontier(folder, result)
-            if plot:
-                from mpc_depth.plots import plot_frontier
-
-                plot_frontier(result, folder / "frontier.png")
+        folder = frontier_folder(sc.name, out, force, resume, Path(tmp), OUTPUTS)
+        result = run_frontier(
+            as_scenario_file(scenario, Path(tmp)),
+            folder,
+            seeds=seeds,
+            points=points,
+            metric=error_metric,
+            root_seed=root_seed,
+            families=families,
+            alphas=alphas,
+            betas=betas,
+            gammas=gammas,
+            levels=levels,
+            qp_solver=qp_solver,
+            conic_solver=conic_solver,
+            overrides=override_list(overrides),
+            variant=variant,
+            workers=workers,
+            scheduler=scheduler,
+            resume=resume,
+            progress=progress,
+            on_progress=on_progress,
+        )
+        result.out_dir, result.written = (
+            (None, []) if out is None else (folder, write_frontier_files(result, folder, plot))
+        )
     return result
+
+
+def frontier_folder(name: str, out: OutLike | None, force: bool, resume: bool, tmp: Path, stale) -> Path:
+    """The folder `frontier` writes into: `out` prepared (to resume: as it is), else one in `tmp`."""
+    if resume and (out is None or callable(out)):
+        raise ArgumentError("resume: needs the `out` folder of the frontier to complete")
+    if resume and force:
+        raise ArgumentError("resume keeps the rows already written and force discards them: choose one")
+    if out is None:
+        return tmp / "frontier"
+    if not resume:
+        return made_out(out, force, stale, name)
+    assert not callable(out)
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def write_frontier_files(result, folder: Path, plot: bool) -> list[Path]:
+    """frontier.csv, frontier_summary.csv, frontier.json and with `plot` frontier.png (without
+    matplotlib: a note in ``result.notes``); the paths written."""
+    from mpc_depth.errors import PlotUnavailableError
+    from mpc_depth.studies.frontier import write_frontier
+
+    written = write_frontier(folder, result)
+    if plot:
+        from mpc_depth.plots import plot_frontier
+
+        try:
+            written.append(plot_frontier(result, folder / "frontier.png"))
+        except PlotUnavailableError as exc:
+            result.notes.insert(0, f"no frontier.png: {exc}")
+    return written

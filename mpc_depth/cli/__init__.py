@@ -8,17 +8,14 @@ with `on_failure: raise`; 130 interrupted (Ctrl-C). Messages go to stderr, table
 from __future__ import annotations
 
 import sys
-from datetime import datetime
-from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 import typer.main
 from rich.console import Console
 
-from mpc_depth.errors import (DivergedError, IncompleteResultError, MpcDepthError, OutputError, ProblemTooLargeError,
-                      ScenarioError, SolverFailedError, SolverNotInstalledError, SolverOptionError, WorkerLostError)
-from mpc_depth.errors import PlotUnavailableError
+from mpc_depth.api.support import parse_axis
+from mpc_depth.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED, EXIT_SOLVER_FAILED, MpcDepthError
 
 app = typer.Typer(
     name="mpc-depth",
@@ -31,47 +28,29 @@ app = typer.Typer(
 out_console = Console()
 err_console = Console(stderr=True)
 
-EXIT_CHECK_FAILED = 1
-EXIT_BAD_INPUT = 2
-EXIT_SOLVER_FAILED = 3
-EXIT_INTERRUPTED = 130
+__all__ = ["EXIT_BAD_INPUT", "EXIT_CHECK_FAILED", "EXIT_INTERRUPTED", "EXIT_SOLVER_FAILED", "app", "main"]
 INTERRUPT_REPORTED: list = []  # a command that said what an interruption left appends to it
 
 SetOption = Annotated[
-    Optional[list[str]],
-    typer.Option("--set", "-s", metavar="FIELD=VALUE",
-                 help="Override a scenario field, e.g. --set controller.beta=0.002 --set noise.std=0 "
-                 "(repeatable; VALUE is read as YAML)."),
+    list[str] | None,
+    typer.Option(
+        "--set",
+        "-s",
+        metavar="FIELD=VALUE",
+        help="Override a scenario field, e.g. --set controller.beta=0.002 --set noise.std=0 "
+        "(repeatable; VALUE is read as YAML).",
+    ),
 ]
 
 
 def number_values(text: str | None, option: str) -> list[float] | None:
-    """An option's numbers in the grid grammar (sweep/grid.py), or None when it is not given."""
+    """An option's numbers in the grid grammar (config/grid.py), or None when it is not given."""
     if text is None:
         return None
-    from mpc_depth.studies.sweep import parse_axis
-
     values = parse_axis(text, option)
     if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
         raise typer.BadParameter(f"expected numbers, found {values!r}", param_hint=option)
     return [float(v) for v in values]
-
-
-def default_out_dir(name: str, suffix: str = "") -> Path:
-    """runs/<name>[-suffix]-<timestamp>"""
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    return Path("runs") / f"{name}{'-' + suffix if suffix else ''}-{stamp}"
-
-
-def load_scenario_file(path: Path, overrides: list[str] | None, runs: int = 1):
-    """The validated and fully checked scenario (check.check_scenario: every variant's back-end set
-    up with its options, the size estimated), so that every command reports a bad input the same way."""
-    from mpc_depth.studies.check import check_scenario
-    from mpc_depth.config import load_scenario
-
-    sc = load_scenario(path, overrides or [])
-    check_scenario(sc, str(path), runs=runs)
-    return sc
 
 
 def _version(value: bool) -> None:
@@ -84,23 +63,39 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _options(
-    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
-                                          help="Print the version and exit.")] = False,
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
 ) -> None:
     """Energy-aware model predictive control of an AUV's depth (Yao et al., Sensors 2019): run YAML scenarios, compare conventional and energy-aware MPC, compare QP back-ends, sweep α and β."""
 
 
 def _terminate(signum, frame) -> None:
     raise KeyboardInterrupt  # SIGTERM ends a command as Ctrl-C does: finished files kept, the same message
+
+
 def plural(n: int, word: str, words: str | None = None) -> str:
     """'1 seed', '3 seeds', '1 cell', '0 rows' (words: the plural when it is not word + 's')."""
     return f"{n} {word if n == 1 else (words or word + 's')}"
 
 
 # metavars of options that give none: by option name, else by the kind of value
-_METAVARS = {"out": "DIR", "paper_dir": "DIR", "scheduler": "ADDRESS", "variant": "NAME", "reference": "NAME",
-             "solvers": "NAMES", "metric": "COLUMN", "energy_metric": "COLUMN", "alpha": "VALUES", "beta": "VALUES",
-             "betas": "VALUES", "alphas": "VALUES", "tol": "NEWTONS", "max_error": "METRES"}
+_METAVARS = {
+    "out": "DIR",
+    "paper_dir": "DIR",
+    "scheduler": "ADDRESS",
+    "variant": "NAME",
+    "reference": "NAME",
+    "solvers": "NAMES",
+    "metric": "COLUMN",
+    "energy_metric": "COLUMN",
+    "alpha": "VALUES",
+    "beta": "VALUES",
+    "betas": "VALUES",
+    "alphas": "VALUES",
+    "tol": "NEWTONS",
+    "max_error": "METRES",
+}
 _TYPE_METAVARS = {"integer": "N", "float": "NUMBER", "path": "PATH", "file": "FILE", "directory": "DIR"}
 
 
@@ -111,7 +106,7 @@ def _kind(param) -> str:
         if getattr(descriptor, "is_path", False):
             return "path"
         annotation = getattr(descriptor, "annotation", None)
-        return {int: "integer", float: "float"}.get(annotation, "")
+        return "integer" if annotation is int else "float" if annotation is float else ""
     return getattr(getattr(param, "type", None), "name", "")
 
 
@@ -147,11 +142,13 @@ def _tidy(command) -> None:
 
 def _flag_help_option(get_help_option):
     """--help as a flag without a `<bool>` placeholder."""
+
     def wrapped(self, ctx):
         option = get_help_option(ctx)
         if option is not None:
             option.metavar = ""
         return option
+
     return wrapped
 
 
@@ -197,25 +194,17 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(code or 0)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
-    except (ScenarioError, SolverNotInstalledError, SolverOptionError, OutputError, PlotUnavailableError,
-            ProblemTooLargeError, WorkerLostError) as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        sys.exit(EXIT_BAD_INPUT)
-    except (DivergedError, IncompleteResultError) as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        sys.exit(EXIT_CHECK_FAILED)
-    except SolverFailedError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        sys.exit(EXIT_SOLVER_FAILED)
     except KeyboardInterrupt:
         sys.stderr.write("interrupted; files already written are complete\n")
         sys.exit(EXIT_INTERRUPTED)
-    except MpcDepthError as exc:
+    except MpcDepthError as exc:  # each error's exit code is in mpc_depth/errors.py
         sys.stderr.write(f"error: {exc}\n")
-        sys.exit(1)
+        sys.exit(exc.exit_code)
     except MemoryError:
-        sys.stderr.write("error: out of memory: the problem is too large for this machine (fewer cells, "
-                         "samples or a shorter horizon)\n")
+        sys.stderr.write(
+            "error: out of memory: the problem is too large for this machine (fewer cells, "
+            "samples or a shorter horizon)\n"
+        )
         sys.exit(EXIT_BAD_INPUT)
     except OSError as exc:  # a full disk, a folder that cannot be written, a broken worker pool
         where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
@@ -231,13 +220,15 @@ def main(argv: list[str] | None = None) -> None:
         raise
 
 
-# the commands register themselves on `app`
-from mpc_depth.cli import run as _run  # noqa: E402,F401
-from mpc_depth.cli import solvers as _solvers  # noqa: E402,F401
-from mpc_depth.cli import plot as _plot  # noqa: E402,F401
-from mpc_depth.cli import sweep as _sweep  # noqa: E402,F401
-from mpc_depth.cli import stability as _stability  # noqa: E402,F401
-from mpc_depth.cli import reproduce as _reproduce  # noqa: E402,F401
-from mpc_depth.cli import tune as _tune  # noqa: E402,F401
-from mpc_depth.cli import init as _init  # noqa: E402,F401
-from mpc_depth.cli import frontier as _frontier  # noqa: E402,F401
+# the commands register themselves on `app`, in this order (the order of the help's list)
+# isort: off
+from mpc_depth.cli import run as _run  # noqa: E402,F401  # registers its commands, after `app`
+from mpc_depth.cli import solvers as _solvers  # noqa: E402,F401  # registers its commands, after `app`
+from mpc_depth.cli import plot as _plot  # noqa: E402,F401  # registers its commands, after `app`
+from mpc_depth.cli import sweep as _sweep  # noqa: E402,F401  # registers its commands, after `app`
+from mpc_depth.cli import stability as _stability  # noqa: E402,F401  # registers its commands, after `app`
+from mpc_depth.cli import reproduce as _reproduce  # noqa: E402,F401  # registers its commands, after `app`
+from mpc_depth.cli import tune as _tune  # noqa: E402,F401  # registers its commands, after `app`
+from mpc_depth.cli import init as _init  # noqa: E402,F401  # registers its commands, after `app`
+from mpc_depth.cli import frontier as _frontier  # noqa: E402,F401  # registers its commands, after `app`
+# isort: on

@@ -8,55 +8,49 @@ from typing import Annotated
 
 import typer
 
+from mpc_depth import api
 from mpc_depth.cli import EXIT_BAD_INPUT, app, err_console
-
+from mpc_depth.errors import PlotUnavailableError, RunFolderError
 
 # typer's rich help keeps a docstring's line breaks and re-wraps them, so the paragraphs are single lines
-HELP = "\n\n".join([
-    "Draw the figures of each FOLDER: trajectory.png for a run folder, heatmap.png for a sweep folder, "
-    "written into the folder.",
-    "A run folder (mpc-depth run): three stacked panels on one time axis, as the paper's Figures 2-5: (a) the "
-    "reference and each variant's true depth, drawn downward; (b) the tracking error, r − y on the measured depth "
-    "(light) and r − z on the true depth (dark), with the scenario's error and steady windows shaded (the axis "
-    "zooms onto the steady-state error when the transients would flatten it, and says so); (c) the input u with "
-    "dashed lines at ±u_max. The legend gives each variant's energy Σu² and its reduction against the baseline, "
-    "from run.json.",
-    "A sweep folder (mpc-depth sweep): for a grid over two fields (α × β), heatmaps of the mean energy and the "
-    "mean error per cell, the knee of the Pareto front and the paper's point marked; for one field, both "
-    "against it.",
-    "Needs matplotlib: pip install 'mpc-depth\\[plot]'. Exit 2 when a folder or its files are missing or "
-    "malformed.",
-])
+HELP = "\n\n".join(
+    [
+        "Draw the figures of each FOLDER: trajectory.png for a run folder, heatmap.png for a sweep folder, "
+        "written into the folder.",
+        "A run folder (mpc-depth run): three stacked panels on one time axis, as the paper's Figures 2-5: (a) the "
+        "reference and each variant's true depth, drawn downward; (b) the tracking error, r − y on the measured depth "
+        "(light) and r − z on the true depth (dark), with the scenario's error and steady windows shaded (the axis "
+        "zooms onto the steady-state error when the transients would flatten it, and says so); (c) the input u with "
+        "dashed lines at ±u_max. The legend gives each variant's energy Σu² and its reduction against the baseline, "
+        "from run.json.",
+        "A sweep folder (mpc-depth sweep): for a grid over two fields (α × β), heatmaps of the mean energy and the "
+        "mean error per cell, the knee of the Pareto front and the paper's point marked; for one field, both "
+        "against it.",
+        "Needs matplotlib: pip install 'mpc-depth\\[plot]'. Exit 2 when a folder or its files are missing or "
+        "malformed.",
+    ]
+)
 
 
 @app.command(help=HELP)
 def plot(
-    folders: Annotated[list[Path], typer.Argument(
-        metavar="FOLDER", show_default=False,
-        help="Run folders written by `mpc-depth run` (trajectory.csv, and run.json for the title, windows, "
-        "limits and energies) or sweep folders written by `mpc-depth sweep` (sweep.json, sweep_summary.csv).")],
+    folders: Annotated[
+        list[Path],
+        typer.Argument(
+            metavar="FOLDER",
+            show_default=False,
+            help="Run folders written by `mpc-depth run` (trajectory.csv, and run.json for the title, windows, "
+            "limits and energies) or sweep folders written by `mpc-depth sweep` (sweep.json, sweep_summary.csv).",
+        ),
+    ],
 ) -> None:
     """Draw trajectory.png in each run folder, heatmap.png in each sweep folder (help text: HELP)."""
-    from mpc_depth.errors import PlotUnavailableError, RunFolderError
-    from mpc_depth.output.results import TRAJECTORY_CSV
-    from mpc_depth.plots import plot_run, plot_sweep
-    from mpc_depth.plots.sweep import SWEEP_SUMMARY_CSV
-
-    kinds = []
     for folder in folders:  # check them all before drawing any
-        if not folder.is_dir():
-            raise typer.BadParameter(f"{folder}: no such folder", param_hint="FOLDER")
-        if (folder / TRAJECTORY_CSV).is_file():
-            kinds.append(plot_run)
-        elif (folder / SWEEP_SUMMARY_CSV).is_file():
-            kinds.append(plot_sweep)
-        else:
-            raise typer.BadParameter(f"{folder} holds neither {TRAJECTORY_CSV} nor {SWEEP_SUMMARY_CSV}; is it a folder "
-                                     "written by `mpc-depth run` or `mpc-depth sweep`?", param_hint="FOLDER")
-    for folder, draw in zip(folders, kinds):
+        api.plot_kind(folder)
+    for folder in folders:
         try:
             with err_console.status(f"plotting {folder} …"):
-                written = draw(folder)
+                written = api.plot_folder(folder)
         except PlotUnavailableError as exc:
             sys.stderr.write(f"error: {exc}\n")  # unwrapped, as main() writes errors
             raise typer.Exit(EXIT_BAD_INPUT) from None

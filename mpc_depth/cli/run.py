@@ -4,25 +4,34 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 from rich.table import Table
 
-from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, app, default_out_dir, err_console, load_scenario_file, out_console, plural
-from mpc_depth.output.results import RUN_FILES
+from mpc_depth import api
+from mpc_depth.api.support import RUNAWAY_ERROR, RUNAWAY_SPEED, NewFolder
+from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, app, err_console, out_console, plural
 
 METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
-    ("alpha", "α", "{:.4g}"), ("beta", "β", "{:.4g}"), ("solver", "solver", "{}"),
-    ("energy", "energy Σu² (N²)", "{:,.0f}"), ("reduction_pct", "reduction vs baseline (%)", "{:.2f}"),
+    ("alpha", "α", "{:.4g}"),
+    ("beta", "β", "{:.4g}"),
+    ("solver", "solver", "{}"),
+    ("energy", "energy Σu² (N²)", "{:,.0f}"),
+    ("reduction_pct", "reduction vs baseline (%)", "{:.2f}"),
     ("settling_time", "settling time (s)", "{:.2f}"),
-    ("mean_abs_error", "mean |error| (m)", "{:.5f}"), ("mean_abs_error_steady", "mean |error|, steady windows (m)", "{:.5f}"),
+    ("mean_abs_error", "mean |error| (m)", "{:.5f}"),
+    ("mean_abs_error_steady", "mean |error|, steady windows (m)", "{:.5f}"),
     ("max_abs_error", "max |error| (m)", "{:.5f}"),
-    ("mean_abs_error_true", "mean |error|, true depth (m)", "{:.5f}"), ("max_abs_error_true", "max |error|, true depth (m)", "{:.5f}"),
+    ("mean_abs_error_true", "mean |error|, true depth (m)", "{:.5f}"),
+    ("max_abs_error_true", "max |error|, true depth (m)", "{:.5f}"),
     ("mean_abs_error_steady_true", "mean |error|, steady, true depth (m)", "{:.5f}"),
-    ("energy_wh", "electrical energy (Wh)", "{:.4f}"), ("reduction_j_pct", "electrical reduction (%)", "{:.2f}"),
-    ("mean_power_w", "mean electrical power (W)", "{:.3f}"), ("endurance_h", "endurance on the battery (h)", "{:.1f}"),
-    ("saturated_fraction", "samples at ±u_max (%)", "{:.1%}"), ("solver_failures", "solver failures", "{}"),
+    ("energy_wh", "electrical energy (Wh)", "{:.4f}"),
+    ("reduction_j_pct", "electrical reduction (%)", "{:.2f}"),
+    ("mean_power_w", "mean electrical power (W)", "{:.3f}"),
+    ("endurance_h", "endurance on the battery (h)", "{:.1f}"),
+    ("saturated_fraction", "samples at ±u_max (%)", "{:.1%}"),
+    ("solver_failures", "solver failures", "{}"),
     ("solve_time_median_us", "solve time, median (µs)", "{:.1f}"),
 ]
 
@@ -55,72 +64,74 @@ def metrics_table(rows: list[dict], title: str) -> Table:
     return table
 
 
-
-
 @app.command()
 def run(
-    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file, e.g. configs/paper/step.yaml.")],
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-<timestamp>).")] = None,
+    scenario: Annotated[
+        Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file, e.g. configs/paper/step.yaml.")
+    ],
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Output folder (default: runs/<name>-<timestamp>).")
+    ] = None,
     set_: SetOption = None,
-    seed: Annotated[Optional[int], typer.Option(min=0, help="Noise seed (overrides the scenario's `seed`).")] = None,
+    seed: Annotated[int | None, typer.Option(min=0, help="Noise seed (overrides the scenario's `seed`).")] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
-    timing: Annotated[bool, typer.Option("--timing/--no-timing", help="Also write wall-clock solve times to the CSV files (they differ run to run, so they are left blank by default and the files are byte-identical across runs).")] = False,
-    plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Also draw trajectory.png: depth, error and input against time (needs matplotlib).")] = False,
+    timing: Annotated[
+        bool,
+        typer.Option(
+            "--timing/--no-timing",
+            help="Also write wall-clock solve times to the CSV files (they differ run to run, so they are left blank by default and the files are byte-identical across runs).",
+        ),
+    ] = False,
+    plot: Annotated[
+        bool,
+        typer.Option(
+            "--plot/--no-plot", help="Also draw trajectory.png: depth, error and input against time (needs matplotlib)."
+        ),
+    ] = False,
 ) -> None:
     """Run every controller variant of SCENARIO side by side on the nonlinear plant.
 
     Prints a table of the variants and writes metrics.csv (one row per variant), trajectory.csv (t, r and z, y, u for each variant) and run.json (the resolved scenario, versions, seed); with --plot also trajectory.png.
     """
-    from mpc_depth.studies.experiment import run_scenario
-    from mpc_depth.output.results import output_dir, write_run
-
-    sc = load_scenario_file(scenario, set_)
-    out_dir = output_dir(out, default_out_dir(sc.name), force, RUN_FILES)
-    with err_console.status(f"running {sc.name} …") as status:
-        result = run_scenario(sc, seed=seed, progress=lambda name: status.update(f"{sc.name}: {name} done"))
-    write_run(out_dir, result, source=str(scenario), overrides=set_ or [], timing=timing)
+    with err_console.status(f"running {scenario} …") as status:
+        result = api.run(
+            scenario,
+            seed=seed,
+            overrides=set_ or [],
+            out=out or NewFolder(),
+            force=force,
+            timing=timing,
+            plot=plot,
+            progress=lambda name: status.update(f"{scenario.stem}: {name} done"),
+        )
+    sc, out_dir = result.scenario, result.out_dir
     out_console.print(metrics_table(result.rows, f"{sc.name} (seed {result.seed}, baseline {sc.baseline_name})"))
-    _warn_unstable(sc)
-    from mpc_depth.vehicle.energy import energy_warnings
-
-    for message in energy_warnings(result.rows):
+    for message in api.run_warnings(result):
         err_console.print(f"[yellow]warning:[/] {message}", highlight=False)
     failures = sum(r["solver_failures"] for r in result.rows)
     if failures:
-        err_console.print(f"[yellow]warning:[/] {plural(failures, 'failed solve was', 'failed solves were')} handled by the failure policy "
-                          "(see solver_failures and the status columns of trajectory.csv)")
-    written = "metrics.csv, trajectory.csv, run.json"
-    if plot:
-        from mpc_depth.plots import plot_run
-
-        plot_run(out_dir)
-        written += ", trajectory.png"
+        err_console.print(
+            f"[yellow]warning:[/] {plural(failures, 'failed solve was', 'failed solves were')} handled by the failure policy "
+            "(see solver_failures and the status columns of trajectory.csv)"
+        )
+    written = "metrics.csv, trajectory.csv, run.json" + (", trajectory.png" if plot else "")
     err_console.print(f"wrote {out_dir}/{written}", highlight=False)
-    from mpc_depth.studies.experiment import diverged
-    from mpc_depth.kernel import RUNAWAY_ERROR, RUNAWAY_SPEED
+    _report_diverged(api.diverged(result))
 
-    gone = diverged(result)
+
+def _report_diverged(gone: list[tuple[str, float]]) -> None:
+    """An error line for each variant that diverged, and exit 1 if one did."""
+    for name, t in gone:
+        err_console.print(
+            f"error: variant {name!r} diverged at t = {t:.3f} s: its state left |z − r| ≤ "
+            f"{RUNAWAY_ERROR:g} m, |v| ≤ {RUNAWAY_SPEED:g} m/s or was not finite, so the loop stopped "
+            "there (its metrics are NaN; trajectory.csv says 'diverged' from that sample on)",
+            highlight=False,
+            markup=False,
+            soft_wrap=True,
+        )
     if gone:
-        for name, t in gone:
-            err_console.print(f"error: variant {name!r} diverged at t = {t:.3f} s: its state left |z − r| ≤ "
-                              f"{RUNAWAY_ERROR:g} m, |v| ≤ {RUNAWAY_SPEED:g} m/s or was not finite, so the loop stopped "
-                              "there (its metrics are NaN; trajectory.csv says 'diverged' from that sample on)",
-                              highlight=False, markup=False, soft_wrap=True)
         raise typer.Exit(EXIT_CHECK_FAILED)
-
-
-def _warn_unstable(sc) -> None:
-    """A warning for each variant whose unconstrained linear loop (full state) is not stable."""
-    from mpc_depth.loop.simulate import design_from_scenario
-    from mpc_depth.analysis.stability import full_loop_radius
-
-    model = design_from_scenario(sc)
-    for name, s in sc.variants():
-        radius = full_loop_radius(model, s.prediction_horizon, s.control_horizon, s.alpha, s.beta)
-        if radius >= 1.0:
-            err_console.print(f"[yellow]warning:[/] variant {name!r}: the full closed loop's spectral radius is "
-                              f"{radius:.4f} >= 1 (unstable without the input limit); see `mpc-depth stability`",
-                              highlight=False)
 
 
 @app.command()
@@ -129,8 +140,6 @@ def validate(
     set_: SetOption = None,
 ) -> None:
     """Check a scenario file and name every problem (exit 2 if there is one)."""
-    sc = load_scenario_file(file, set_)
+    sc = api.validate(file, set_ or [])
     names = ", ".join(name for name, _ in sc.variants())
     out_console.print(f"{file}: ok — scenario {sc.name!r}, {sc.n_samples} samples, variants: {names}", highlight=False)
-
-

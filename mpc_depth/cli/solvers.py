@@ -4,63 +4,65 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 from rich.table import Table
 
-from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, load_scenario_file, app, default_out_dir, err_console, out_console
-from mpc_depth.output.results import SOLVERS_CSV
+from mpc_depth import api
+from mpc_depth.api.support import NewFolder, backends, parse_solver_options
+from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, app, err_console, out_console
+
 
 @app.command()
 def solvers() -> None:
     """List the QP back-ends: which are installed, their versions, and how to install the rest."""
-    from mpc_depth.control.solvers import REGISTRY, is_installed, package_version
-
     table = Table(title="QP back-ends (controller.solver)", title_justify="left")
     table.add_column("name", no_wrap=True)
     table.add_column("installed", no_wrap=True)
     table.add_column("exact QP", no_wrap=True)
     table.add_column("notes")
-    for name, info in REGISTRY.items():
-        version = "built in" if info.package == "numpy" else package_version(info.package)
-        note = info.summary if is_installed(name) else f"{info.summary}; install: {info.install_hint}"
-        table.add_row(name, version or "no", "yes" if info.exact else "no (u clipped)", note)
-    version = package_version("qpsolvers")
-    if version:
-        import qpsolvers
-
-        note = f"any solver qpsolvers knows; installed: {', '.join(sorted(qpsolvers.available_solvers))}; more: pip install 'qpsolvers[NAME]'"
-    else:
-        note = "any solver qpsolvers knows; install: pip install qpsolvers"
-    table.add_row("qpsolvers:NAME", version or "no", "yes", note)
+    for row in backends():
+        exact = "yes" if row.exact else "no (u clipped)"
+        table.add_row(row.name, row.version or "no", exact, row.note)
     out_console.print(table)
-
-
-def _parse_solver_options(specs: list[str] | None) -> dict[str, dict]:
-    """`NAME.KEY=VALUE` (VALUE read as YAML) -> {NAME: {KEY: VALUE}}."""
-    from mpc_depth.config import parse_value
-
-    out: dict[str, dict] = {}
-    for spec in specs or []:
-        key, sep, value = spec.partition("=")
-        name, dot, option = key.rpartition(".")
-        if not sep or not dot or not name or not option:
-            raise typer.BadParameter(f"expected NAME.KEY=VALUE, e.g. osqp.eps_abs=1e-3; found {spec!r}", param_hint="--option")
-        out.setdefault(name, {})[option] = parse_value(value, f"--option {spec!r}")
-    return out
 
 
 @app.command("compare-solvers")
 def compare_solvers(
     scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file.")],
-    solvers_: Annotated[Optional[str], typer.Option("--solvers", help="Comma-separated back-ends to compare (default: closed,osqp,clarabel,daqp; for a variant with the electrical cost, the installed ones of clarabel, scs).")] = None,
-    reference: Annotated[Optional[str], typer.Option(help="Exact back-end that drives the loop (default: daqp if listed, else the first exact one; for the electrical cost, the first with cones).")] = None,
+    solvers_: Annotated[
+        str | None,
+        typer.Option(
+            "--solvers",
+            help="Comma-separated back-ends to compare (default: closed,osqp,clarabel,daqp; for a variant with the electrical cost, the installed ones of clarabel, scs).",
+        ),
+    ] = None,
+    reference: Annotated[
+        str | None,
+        typer.Option(
+            help="Exact back-end that drives the loop (default: daqp if listed, else the first exact one; for the electrical cost, the first with cones)."
+        ),
+    ] = None,
     tol: Annotated[float, typer.Option(help="Largest first-move difference (N) an exact back-end may show.")] = 1e-6,
-    conic_tol: Annotated[float, typer.Option(help="The same for a variant with the electrical cost (a power-cone program).")] = 1e-5,
-    option: Annotated[Optional[list[str]], typer.Option("--option", "-O", metavar="NAME.KEY=VALUE", help="A solver option for one back-end, e.g. -O osqp.eps_abs=1e-3 (repeatable).")] = None,
-    variant: Annotated[Optional[list[str]], typer.Option(help="Only these variants of the scenario (default: all).")] = None,
-    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Output folder (default: runs/<name>-solvers-<timestamp>).")] = None,
+    conic_tol: Annotated[
+        float, typer.Option(help="The same for a variant with the electrical cost (a power-cone program).")
+    ] = 1e-5,
+    option: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--option",
+            "-O",
+            metavar="NAME.KEY=VALUE",
+            help="A solver option for one back-end, e.g. -O osqp.eps_abs=1e-3 (repeatable).",
+        ),
+    ] = None,
+    variant: Annotated[
+        list[str] | None, typer.Option(help="Only these variants of the scenario (default: all).")
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Output folder (default: runs/<name>-solvers-<timestamp>).")
+    ] = None,
     set_: SetOption = None,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing output folder.")] = False,
 ) -> None:
@@ -68,63 +70,97 @@ def compare_solvers(
 
     Shadow mode: the reference back-end drives one closed loop; at every step each other back-end solves the same QP from the same state, and its first move is compared with the reference's, on steps with and without an active bound (the clipped closed form only on steps without). Then each back-end runs its own closed loop. A variant with the electrical cost is a power-cone program: the back-ends with cones are compared (to --conic-tol), and at every step each one's J must be no higher than that of the quadratic-cost solution evaluated under the electrical objective. Exits 1 when an exact back-end differs by more than the tolerance, fails the J check, or the closed form differs on a step with no active bound. Writes solvers.csv.
     """
-    from mpc_depth.api import compare_solvers as run_comparison
-    from mpc_depth.studies.compare import choose_reference, is_known
-    from mpc_depth.output.results import output_dir
-
     for value, hint in ((tol, "--tol"), (conic_tol, "--conic-tol")):
         if not (math.isfinite(value) and value >= 0):
             raise typer.BadParameter(f"must be a finite number >= 0; found {value}", param_hint=hint)
     names = list(dict.fromkeys(s.strip() for s in solvers_.split(",") if s.strip())) if solvers_ is not None else None
-    for name in names or []:
-        if not is_known(name):
-            choose_reference([name])  # the one sentence for an unknown back-end
-    options = _parse_solver_options(option)
-    from mpc_depth.control.solvers import SOLVERS
-
-    known = set(names) if names is not None else set(SOLVERS)
-    stray = sorted(set(options) - known - ({reference} if reference else set()))
-    if stray:
-        raise typer.BadParameter(f"options for {', '.join(stray)}, which is not compared (--solvers {','.join(sorted(known))})",
-                                 param_hint="--option")
-    sc = load_scenario_file(scenario, set_)
-    out_dir = output_dir(out, default_out_dir(sc.name, "solvers"), force, (SOLVERS_CSV,))
     with err_console.status("comparing back-ends …") as status:
-        cmp = run_comparison(sc, names, reference=reference, tol=tol, conic_tol=conic_tol, options=options,
-                             variants=variant, out=out_dir, force=True, progress=status.update)
-    rows = cmp.rows
+        cmp = api.compare_solvers(
+            scenario,
+            names,
+            reference=reference,
+            tol=tol,
+            conic_tol=conic_tol,
+            options=parse_solver_options(option),
+            variants=variant,
+            overrides=set_ or [],
+            out=out or NewFolder("solvers"),
+            force=force,
+            progress=status.update,
+        )
+    out_console.print(_table(cmp, tol, conic_tol))
+    for v, skipped in cmp.skipped.items():
+        err_console.print(
+            f"note: {v}: {', '.join(skipped)} skipped (no power cones for the electrical cost)", highlight=False
+        )
+    err_console.print(f"wrote {cmp.out_dir}/solvers.csv", highlight=False)
+    _report(cmp.rows)
 
+
+def _table(cmp, tol: float, conic_tol: float) -> Table:
+    """solvers.csv's rows as the terminal shows them."""
+    rows = cmp.rows
     electrical = any(r["cost"] == "electrical" for r in rows)
     tols = f"tol {tol:g} N" + (f" ({conic_tol:g} N for the electrical cost)" if electrical else "")
-    table = Table(title=f"{sc.name}: max |Δu − Δu_ref| in N on steps with no active bound (free) and "
-                  f"with one (bound); {tols}; * drives the loop", title_justify="left")
-    cols = ["variant", "solver", "free N", "bound N", "fail"] + (["J check"] if electrical else []) + ["ok", "med µs", "p95 µs"]
+    table = Table(
+        title=f"{cmp.scenario}: max |Δu − Δu_ref| in N on steps with no active bound (free) and "
+        f"with one (bound); {tols}; * drives the loop",
+        title_justify="left",
+    )
+    cols = (
+        ["variant", "solver", "free N", "bound N", "fail"]
+        + (["J check"] if electrical else [])
+        + ["ok", "med µs", "p95 µs"]
+    )
     for col in cols:
         table.add_column(col, justify="left" if col in ("variant", "solver") else "right", no_wrap=True)
     for r in rows:
-        cells = [r["variant"], r["solver"] + ("*" if r["role"] == "reference" else ""),
-                 f"{r['max_diff_inactive']:.1e}", "—" if math.isnan(r["max_diff_active"]) else f"{r['max_diff_active']:.1e}",
-                 str(r["failed_steps"])]
+        cells = [
+            r["variant"],
+            r["solver"] + ("*" if r["role"] == "reference" else ""),
+            f"{r['max_diff_inactive']:.1e}",
+            "—" if math.isnan(r["max_diff_active"]) else f"{r['max_diff_active']:.1e}",
+            str(r["failed_steps"]),
+        ]
         if electrical:
-            cells.append("—" if r["cost"] != "electrical" else
-                         ("[green]pass[/]" if r["j_check_failed_steps"] == 0 else f"[red]{r['j_check_failed_steps']} steps[/]"))
-        cells += ["[green]yes[/]" if r["agrees"] else "[red]NO[/]", f"{r['solve_time_median_us']:.1f}",
-                  f"{r['solve_time_p95_us']:.1f}"]
+            cells.append(
+                "—"
+                if r["cost"] != "electrical"
+                else (
+                    "[green]pass[/]" if r["j_check_failed_steps"] == 0 else f"[red]{r['j_check_failed_steps']} steps[/]"
+                )
+            )
+        cells += [
+            "[green]yes[/]" if r["agrees"] else "[red]NO[/]",
+            f"{r['solve_time_median_us']:.1f}",
+            f"{r['solve_time_p95_us']:.1f}",
+        ]
         table.add_row(*cells)
-    out_console.print(table)
-    for v, skipped in cmp.skipped.items():
-        err_console.print(f"note: {v}: {', '.join(skipped)} skipped (no power cones for the electrical cost)", highlight=False)
-    err_console.print(f"wrote {out_dir}/solvers.csv", highlight=False)
+    return table
+
+
+def _report(rows: list[dict]) -> None:
+    """The diverged loops and the disagreements, on stderr; exit 1 if any back-end disagrees."""
     bad = [r for r in rows if not r["agrees"]]
     for r in rows:
         if not math.isnan(r["loop_diverged_at"]):
-            err_console.print(f"error: {r['variant']}/{r['solver']}: its closed loop diverged at t = "
-                              f"{r['loop_diverged_at']:.3f} s, so there is nothing to compare past that; no agreement",
-                              highlight=False, markup=False, soft_wrap=True)
+            err_console.print(
+                f"error: {r['variant']}/{r['solver']}: its closed loop diverged at t = "
+                f"{r['loop_diverged_at']:.3f} s, so there is nothing to compare past that; no agreement",
+                highlight=False,
+                markup=False,
+                soft_wrap=True,
+            )
     for r in bad:
-        j = (f"; J above the quadratic-cost solution's on {r['j_check_failed_steps']} steps"
-             if r["cost"] == "electrical" and r["j_check_failed_steps"] else "")
-        err_console.print(f"[red]disagreement:[/] {r['variant']}/{r['solver']}: {r['steps_over_tol']} steps over {r['tol']:g} N "
-                          f"(or failed){j}; first steps k = {r['first_bad_steps']}", highlight=False)
+        j = (
+            f"; J above the quadratic-cost solution's on {r['j_check_failed_steps']} steps"
+            if r["cost"] == "electrical" and r["j_check_failed_steps"]
+            else ""
+        )
+        err_console.print(
+            f"[red]disagreement:[/] {r['variant']}/{r['solver']}: {r['steps_over_tol']} steps over {r['tol']:g} N "
+            f"(or failed){j}; first steps k = {r['first_bad_steps']}",
+            highlight=False,
+        )
     if bad:
         raise typer.Exit(EXIT_CHECK_FAILED)

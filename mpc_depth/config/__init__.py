@@ -23,14 +23,13 @@ Every problem is raised as one `ScenarioError` whose message has one line per pr
 ``FILE: field.path: what was expected (got VALUE)``; the lines are also in its `problems`.
 """
 
-
 from mpc_depth.config.overrides import apply_overrides
 from mpc_depth.config.schema import Scenario
 from mpc_depth.config.sections import (
+    CONE_SOLVERS,
     KALMAN_DISTURBANCE_STD,
     KALMAN_MIN_MEASUREMENT_STD,
     KALMAN_PROCESS_STD,
-    CONE_SOLVERS,
     SOLVERS,
     ControllerSettings,
     DisturbanceSpec,
@@ -47,7 +46,28 @@ from mpc_depth.config.sections import (
 )
 from mpc_depth.config.yamlio import load_scenario, load_scenario_dict, parse_value, scenario_from_dict
 
-__all__ = ["CONE_SOLVERS", "KALMAN_DISTURBANCE_STD", "KALMAN_MIN_MEASUREMENT_STD", "KALMAN_PROCESS_STD", "SOLVERS", "ControllerSettings",
-           "DisturbanceSpec", "InitialState", "MetricsSpec", "NoiseSpec", "PlantSpec", "PowerSpec", "Scenario",
-           "SineReference", "StepReference", "ThrusterSpec", "TriangleReference", "WaypointsReference",
-           "apply_overrides", "load_scenario", "load_scenario_dict", "parse_value", "scenario_from_dict"]
+__all__ = [
+    "CONE_SOLVERS",
+    "KALMAN_DISTURBANCE_STD",
+    "KALMAN_MIN_MEASUREMENT_STD",
+    "KALMAN_PROCESS_STD",
+    "SOLVERS",
+    "ControllerSettings",
+    "DisturbanceSpec",
+    "InitialState",
+    "MetricsSpec",
+    "NoiseSpec",
+    "PlantSpec",
+    "PowerSpec",
+    "Scenario",
+    "SineReference",
+    "StepReference",
+    "ThrusterSpec",
+    "TriangleReference",
+    "WaypointsReference",
+    "apply_overrides",
+    "load_scenario",
+    "load_scenario_dict",
+    "parse_value",
+    "scenario_from_dict",
+]

@@ -28,13 +28,33 @@ class BackendInfo:
 
 
 REGISTRY: dict[str, BackendInfo] = {
-    "closed": BackendInfo("closed", ".closed", "ClosedForm", "numpy", False, "unconstrained closed form (eq. 22), u clipped"),
-    "osqp": BackendInfo("osqp", ".osqp_", "OSQPBackend", "osqp", True, "operator splitting (ADMM), tight tolerances, polished"),
-    "clarabel": BackendInfo("clarabel", ".clarabel_", "ClarabelBackend", "clarabel", True,
-                            "interior point; power cones for the electrical cost", "ClarabelConicBackend"),
-    "daqp": BackendInfo("daqp", ".daqp_", "DAQPBackend", "daqp", True, "dual active set, the fastest exact back-end here"),
-    "scs": BackendInfo("scs", ".scs_", "SCSBackend", "scs", True,
-                       "splitting conic solver (slow, tight tolerances): cross-checks the electrical cost", "SCSConicBackend"),
+    "closed": BackendInfo(
+        "closed", ".closed", "ClosedForm", "numpy", False, "unconstrained closed form (eq. 22), u clipped"
+    ),
+    "osqp": BackendInfo(
+        "osqp", ".osqp_", "OSQPBackend", "osqp", True, "operator splitting (ADMM), tight tolerances, polished"
+    ),
+    "clarabel": BackendInfo(
+        "clarabel",
+        ".clarabel_",
+        "ClarabelBackend",
+        "clarabel",
+        True,
+        "interior point; power cones for the electrical cost",
+        "ClarabelConicBackend",
+    ),
+    "daqp": BackendInfo(
+        "daqp", ".daqp_", "DAQPBackend", "daqp", True, "dual active set, the fastest exact back-end here"
+    ),
+    "scs": BackendInfo(
+        "scs",
+        ".scs_",
+        "SCSBackend",
+        "scs",
+        True,
+        "splitting conic solver (slow, tight tolerances): cross-checks the electrical cost",
+        "SCSConicBackend",
+    ),
 }
 CONIC_MODULES = {"clarabel": ".clarabel_conic", "scs": ".scs_"}
 

@@ -23,11 +23,13 @@ def parse_axis(spec: Any, where: str) -> list:
         return _parse_axis_text(spec, where)
     if isinstance(spec, dict):
         if len(spec) != 1 or next(iter(spec)) not in ("linspace", "logspace"):
-            raise ScenarioError(f"{where}: expected a list of values, {{linspace: [a, b, n]}} or {{logspace: [a, b, n]}}; found {spec!r}")
+            raise ScenarioError(
+                f"{where}: expected a list of values, {{linspace: [a, b, n]}} or {{logspace: [a, b, n]}}; found {spec!r}"
+            )
         kind, args = next(iter(spec.items()))
         if not (isinstance(args, list) and len(args) == 3):
             raise ScenarioError(f"{where}.{kind}: expected [start, stop, count]; found {args!r}")
-        return _space(kind, *args, where=f"{where}.{kind}")
+        return _space(kind, args[0], args[1], args[2], where=f"{where}.{kind}")
     if isinstance(spec, list):
         if not spec:
             raise ScenarioError(f"{where}: empty list of values; give at least one")
@@ -52,8 +54,10 @@ def _space(kind: str, a, b, n, where: str) -> list[float]:
     return [float(v) for v in values]
 
 
-RANGE_HELP = ("expected START:STOP:COUNT (e.g. 0.01:0.5:50), log:START:STOP:COUNT (10^START … 10^STOP), "
-              "a single number, or a comma list of these (e.g. 0,1e-4,0.05 or 0,log:-5:-2:10)")
+RANGE_HELP = (
+    "expected START:STOP:COUNT (e.g. 0.01:0.5:50), log:START:STOP:COUNT (10^START … 10^STOP), "
+    "a single number, or a comma list of these (e.g. 0,1e-4,0.05 or 0,log:-5:-2:10)"
+)
 
 
 def _number(text: str, whole: str) -> float:

@@ -6,10 +6,9 @@ import copy
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-
-from mpc_depth.errors import ScenarioError
-from mpc_depth.config.safe_yaml import parse_yaml
 from mpc_depth.config.messages import kind_of, shown
+from mpc_depth.config.safe_yaml import parse_yaml
+from mpc_depth.errors import ScenarioError
 
 # --------------------------------------------------------------------------------------------
 # Overrides
@@ -31,8 +30,9 @@ def split_path(override: str) -> tuple[list[str], str]:
     path, value = override.split("=", 1)
     segments = path.strip().split(".")
     if not path.strip():
-        raise ScenarioError(f"override '{override}': the field before '=' is empty; expected FIELD=VALUE, "
-                            f"e.g. controller.beta=0.002")
+        raise ScenarioError(
+            f"override '{override}': the field before '=' is empty; expected FIELD=VALUE, e.g. controller.beta=0.002"
+        )
     if any(not s.strip() for s in segments):
         raise ScenarioError(f"override '{override}': empty name in the field path '{path.strip()}'")
     return [s.strip() for s in segments], value
@@ -75,11 +75,14 @@ def _set_path(data: dict[str, Any], segments: list[str], value: Any, name: str) 
         elif isinstance(node, list) and seg.isdigit() and int(seg) < len(node):
             node = node[int(seg)]
         else:
-            raise ScenarioError(f"override '{name}': cannot go into '{'.'.join(segments[:i])}': "
-                                f"it is {shown(node)}, not a mapping")
+            raise ScenarioError(
+                f"override '{name}': cannot go into '{'.'.join(segments[:i])}': it is {shown(node)}, not a mapping"
+            )
         if not isinstance(node, (dict, list)):
-            raise ScenarioError(f"override '{name}': cannot set a field inside '{'.'.join(segments[:i + 1])}': "
-                                f"it is {shown(node)}, not a mapping")
+            raise ScenarioError(
+                f"override '{name}': cannot set a field inside '{'.'.join(segments[: i + 1])}': "
+                f"it is {shown(node)}, not a mapping"
+            )
     last = segments[-1]
     if isinstance(node, dict):
         node[last] = value
@@ -88,8 +91,10 @@ def _set_path(data: dict[str, Any], segments: list[str], value: Any, name: str) 
     elif isinstance(node, list) and last.isdigit() and int(last) < len(node):
         node[int(last)] = value
     else:
-        raise ScenarioError(f"override '{name}': '{'.'.join(segments[:-1])}' is a list of {len(node)} items; "
-                            f"use an index 0..{len(node) - 1} or set the whole list")
+        raise ScenarioError(
+            f"override '{name}': '{'.'.join(segments[:-1])}' is a list of {len(node)} items; "
+            f"use an index 0..{len(node) - 1} or set the whole list"
+        )
 
 
 def override_hint(segments: tuple, hints: list[tuple[list[str], str]]) -> str:

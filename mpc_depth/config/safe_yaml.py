@@ -15,7 +15,7 @@ from mpc_depth.errors import ScenarioError
 
 
 def _yaml_tag(tag: str) -> str:
-    return "!!" + tag[len("tag:yaml.org,2002:"):] if tag.startswith("tag:yaml.org,2002:") else tag
+    return "!!" + tag[len("tag:yaml.org,2002:") :] if tag.startswith("tag:yaml.org,2002:") else tag
 
 
 def _where(mark: Any) -> str:
@@ -45,8 +45,10 @@ def _check_nodes(node: yaml.Node, path: tuple, seen: set[int]) -> list[str]:
     problems = []
     where = display_path(path) or "(top level)"
     if node.tag not in _SAFE_TAGS:
-        problems.append(f"{where}: YAML tag '{_yaml_tag(node.tag)}' is not allowed: a scenario holds plain "
-                        f"data only ({_where(node.start_mark)})")
+        problems.append(
+            f"{where}: YAML tag '{_yaml_tag(node.tag)}' is not allowed: a scenario holds plain "
+            f"data only ({_where(node.start_mark)})"
+        )
         return problems
     if isinstance(node, yaml.MappingNode):
         first: dict[Any, Any] = {}
@@ -55,8 +57,10 @@ def _check_nodes(node: yaml.Node, path: tuple, seen: set[int]) -> list[str]:
             key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
             if key is not None and key_node.tag != "tag:yaml.org,2002:merge":
                 if key in first:
-                    problems.append(f"{display_path(path + (key,))}: duplicate key ({_where(key_node.start_mark)}; "
-                                    f"first at {_where(first[key])})")
+                    problems.append(
+                        f"{display_path(path + (key,))}: duplicate key ({_where(key_node.start_mark)}; "
+                        f"first at {_where(first[key])})"
+                    )
                 else:
                     first[key] = key_node.start_mark
             problems += _check_nodes(value_node, path + (key if key is not None else "(key)",), seen)
@@ -73,8 +77,9 @@ def parse_yaml(text: str, label: str, path: tuple = ()) -> Any:
     """Safe-load one YAML document; refused tags and duplicate keys are reported with their field
     path (`path` is where the text goes) before anything is constructed."""
     if len(text) > MAX_FILE_CHARS:
-        raise ScenarioError(f"{label}: {len(text):,} characters; a scenario or sweep file is at most "
-                            f"{MAX_FILE_CHARS:,}")
+        raise ScenarioError(
+            f"{label}: {len(text):,} characters; a scenario or sweep file is at most {MAX_FILE_CHARS:,}"
+        )
     loader = None
     try:
         loader = _Loader(text)  # refuses control characters (YAML's printable set)

@@ -12,22 +12,23 @@ from pydantic_core import PydanticCustomError
 from mpc_depth.config.messages import RULE, did_you_mean, fmt_num, make_problem, raise_problems, relocate
 from mpc_depth.config.sections import (
     KALMAN_MIN_MEASUREMENT_STD,
-    Float,
-    Int,
-    Text,
-    Frozen,
     ControllerSettings,
     DisturbanceSpec,
+    Float,
+    Frozen,
     InitialState,
+    Int,
     MetricsSpec,
     NoiseSpec,
     PlantSpec,
     PowerSpec,
     Reference,
     StepReference,
+    Text,
     WaypointsReference,
     none_is_empty,
 )
+
 
 class Scenario(Frozen):
     name: Text = Field(min_length=1)
@@ -41,7 +42,8 @@ class Scenario(Frozen):
     seed: Int = Field(0, ge=0)
     controller: ControllerSettings = ControllerSettings()
     compare: Annotated[dict[Text, dict[Text, Any]], BeforeValidator(none_is_empty)] = Field(
-        default_factory=lambda: {"mpc": {}})
+        default_factory=lambda: {"mpc": dict[str, Any]()}
+    )
     baseline: Text | None = None
     metrics: MetricsSpec = MetricsSpec()
     disturbance: DisturbanceSpec = DisturbanceSpec()
@@ -73,12 +75,22 @@ class Scenario(Frozen):
         ratio = duration / sample_time
         n = round(ratio)
         if n < 1:
-            raise PydanticCustomError(RULE, "{msg}", {"msg": (
-                f"the run has no sample: duration ({fmt_num(duration)} s) is shorter than one sample_time")})
+            raise PydanticCustomError(
+                RULE,
+                "{msg}",
+                {"msg": (f"the run has no sample: duration ({fmt_num(duration)} s) is shorter than one sample_time")},
+            )
         if abs(ratio - n) > 1e-6 * ratio:
-            raise PydanticCustomError(RULE, "{msg}", {"msg": (
-                f"duration / sample_time must be a whole number of samples, but "
-                f"{fmt_num(duration)} / {sample_time:.10g} = {ratio:.6g}")})
+            raise PydanticCustomError(
+                RULE,
+                "{msg}",
+                {
+                    "msg": (
+                        f"duration / sample_time must be a whole number of samples, but "
+                        f"{fmt_num(duration)} / {sample_time:.10g} = {ratio:.6g}"
+                    )
+                },
+            )
         return sample_time
 
     @field_validator("reference")
@@ -91,13 +103,17 @@ class Scenario(Frozen):
         if isinstance(ref, StepReference):
             for i, (t, _) in enumerate(ref.levels):
                 if not 0.0 <= t < duration:
-                    problems.append(make_problem(("levels", i, 0), f"step time must be within the run "
-                                             f"[0, {fmt_num(duration)})", t))
+                    problems.append(
+                        make_problem(("levels", i, 0), f"step time must be within the run [0, {fmt_num(duration)})", t)
+                    )
         elif isinstance(ref, WaypointsReference):
             for i, (t, _) in enumerate(ref.points):
                 if not 0.0 <= t <= duration:
-                    problems.append(make_problem(("points", i, 0), f"waypoint time must be within the run "
-                                             f"[0, {fmt_num(duration)}]", t))
+                    problems.append(
+                        make_problem(
+                            ("points", i, 0), f"waypoint time must be within the run [0, {fmt_num(duration)}]", t
+                        )
+                    )
         raise_problems(problems)
         return ref
 
@@ -129,8 +145,15 @@ class Scenario(Frozen):
     def _baseline_known(cls, baseline: str | None, info: ValidationInfo) -> str | None:
         compare = info.data.get("compare")
         if baseline is not None and compare is not None and baseline not in compare:
-            raise PydanticCustomError(RULE, "{msg}", {"msg": (
-                f"must name a variant of compare; allowed: {', '.join(compare)}{did_you_mean(baseline, compare)}")})
+            raise PydanticCustomError(
+                RULE,
+                "{msg}",
+                {
+                    "msg": (
+                        f"must name a variant of compare; allowed: {', '.join(compare)}{did_you_mean(baseline, compare)}"
+                    )
+                },
+            )
         return baseline
 
     @field_validator("metrics")
@@ -156,9 +179,14 @@ class Scenario(Frozen):
             return dist
         h = sample_time / plant.substeps
         problems = [
-            make_problem(("waves", i, "period"), f"too short for the plant's RK4 sub-steps of {h:.4g} s (needs >= 10 of "
-                     f"them per period, >= {10 * h:.4g} s); raise plant.substeps", w.period)
-            for i, w in enumerate(dist.waves) if w.period < 10.0 * h
+            make_problem(
+                ("waves", i, "period"),
+                f"too short for the plant's RK4 sub-steps of {h:.4g} s (needs >= 10 of "
+                f"them per period, >= {10 * h:.4g} s); raise plant.substeps",
+                w.period,
+            )
+            for i, w in enumerate(dist.waves)
+            if w.period < 10.0 * h
         ]
         raise_problems(problems)
         return dist
@@ -181,7 +209,6 @@ class Scenario(Frozen):
             update["kalman_measurement_std"] = max(self.noise.sigma, KALMAN_MIN_MEASUREMENT_STD)
         return settings.model_copy(update=update) if update else settings
 
-
     def model_copy(self, *, update=None, deep: bool = False):
         """A copy with `update` applied; the resolved variants are worked out anew for it."""
         copy = super().model_copy(update=update, deep=deep)
@@ -197,8 +224,10 @@ class Scenario(Frozen):
         replaced by its force and, for `state: kalman`, a missing kalman_measurement_std by the noise sigma."""
         if self._variants is None:
             base = self.controller.model_dump()
-            self._variants = [(name, self._resolved(ControllerSettings.model_validate({**base, **ov})))
-                              for name, ov in self.compare.items()]
+            self._variants = [
+                (name, self._resolved(ControllerSettings.model_validate({**base, **ov})))
+                for name, ov in self.compare.items()
+            ]
         return list(self._variants)
 
     def variant(self, name: str) -> ControllerSettings:

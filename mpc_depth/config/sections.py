@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, Strict, field_validator, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError, PydanticKnownError
@@ -21,7 +21,7 @@ from mpc_depth.config.messages import RULE, did_you_mean, fmt_num, make_problem,
 def _not_bool_or_text(kind: str):
     def check(value: Any) -> Any:
         if isinstance(value, (bool, str, bytes)):
-            raise PydanticKnownError(kind)
+            raise PydanticKnownError(kind)  # type: ignore[arg-type]  # kind: one of pydantic's error types
         return value
 
     return check
@@ -52,7 +52,9 @@ class PlantSpec(Frozen):
     linear_damping: Float = Field(214.9528, gt=0, description="N s/m")
     quadratic_damping: Float = Field(-41.8985, description="N s^2/m^2 (the paper's sign)")
     uncertainty: Float = Field(0.0, lt=1, gt=-1, description="x: plant A_c = (1 - x) design A_c")
-    substeps: Int = Field(4, ge=1, le=10000, description="RK4 sub-steps per sample (4: within 3e-9 m of 40 on the paper step)")
+    substeps: Int = Field(
+        4, ge=1, le=10000, description="RK4 sub-steps per sample (4: within 3e-9 m of 40 on the paper step)"
+    )
 
 
 class InitialState(Frozen):
@@ -64,10 +66,14 @@ def _increasing(points: list[tuple[float, float]], field: str, what: str) -> lis
     problems = []
     for i in range(1, len(points)):
         if not points[i][0] > points[i - 1][0]:
-            problems.append(make_problem(
-                (field, i, 0),
-                f"{what} times must be strictly increasing: {fmt_num(points[i][0])} follows "
-                f"{fmt_num(points[i - 1][0])}", points[i][0]))
+            problems.append(
+                make_problem(
+                    (field, i, 0),
+                    f"{what} times must be strictly increasing: {fmt_num(points[i][0])} follows "
+                    f"{fmt_num(points[i - 1][0])}",
+                    points[i][0],
+                )
+            )
     return problems
 
 
@@ -112,7 +118,7 @@ class WaypointsReference(Frozen):
 
 
 Reference = Annotated[
-    Union[StepReference, SineReference, TriangleReference, WaypointsReference],
+    StepReference | SineReference | TriangleReference | WaypointsReference,
     Field(discriminator="kind"),
 ]
 
@@ -127,15 +133,24 @@ class NoiseSpec(Frozen):
     def _exactly_one(self) -> NoiseSpec:
         if (self.dbw is None) == (self.std is None):
             found = "both" if self.dbw is not None else "neither"
-            raise_problems([make_problem((), f"give exactly one of dbw (noise power, dB in mm^2) or std (metres), "
-                                 f"found {found}", {"dbw": self.dbw, "std": self.std})])
+            raise_problems(
+                [
+                    make_problem(
+                        (),
+                        f"give exactly one of dbw (noise power, dB in mm^2) or std (metres), found {found}",
+                        {"dbw": self.dbw, "std": self.std},
+                    )
+                ]
+            )
         if self.dbw is not None:
             try:
                 ok = math.isfinite(self.sigma)
             except OverflowError:
                 ok = False
             if not ok:
-                raise_problems([make_problem(("dbw",), "too large: the noise's standard deviation overflows", self.dbw)])
+                raise_problems(
+                    [make_problem(("dbw",), "too large: the noise's standard deviation overflows", self.dbw)]
+                )
         return self
 
     @property
@@ -189,7 +204,7 @@ class ControllerSettings(Frozen):
     on_failure: Literal["fallback", "hold", "raise"] = "fallback"
     # β‖U − u_trim‖²: the input the energy term pulls towards (N), or `auto`: the thrust that holds a
     # depth against the scenario's buoyancy offset and mean current (resolved by Scenario.variants)
-    u_trim: Annotated[Union[Float, Literal["auto"]], BeforeValidator(_trim_value)] = 0.0
+    u_trim: Annotated[Float | Literal["auto"], BeforeValidator(_trim_value)] = 0.0
     # the Kalman filter of `state: kalman` (estimator.py); ignored by the other states
     kalman_process_std: Float = Field(KALMAN_PROCESS_STD, gt=0, description="N, force noise per sample through B")
     kalman_measurement_std: Float | None = Field(None, gt=0, description="m; null: the scenario's noise sigma")
@@ -214,7 +229,8 @@ class ControllerSettings(Frozen):
             raise PydanticCustomError(RULE, "qpsolvers: needs a solver name after the colon, e.g. qpsolvers:proxqp")
         hint = f"; did you mean '{value.lower()}'?" if value.lower() in SOLVERS else did_you_mean(value, SOLVERS)
         raise PydanticCustomError(
-            RULE, "{msg}", {"msg": f"unknown solver '{value}'; allowed: {', '.join(SOLVERS)} or qpsolvers:NAME{hint}"})
+            RULE, "{msg}", {"msg": f"unknown solver '{value}'; allowed: {', '.join(SOLVERS)} or qpsolvers:NAME{hint}"}
+        )
 
     @field_validator("solver_options")
     @classmethod
@@ -225,15 +241,36 @@ class ControllerSettings(Frozen):
     @model_validator(mode="after")
     def _horizons(self) -> ControllerSettings:
         if self.control_horizon > self.prediction_horizon:
-            raise_problems([make_problem(("control_horizon",),
-                             f"control_horizon (m) must not exceed prediction_horizon (p = "
-                             f"{self.prediction_horizon})", self.control_horizon)])
+            raise_problems(
+                [
+                    make_problem(
+                        ("control_horizon",),
+                        f"control_horizon (m) must not exceed prediction_horizon (p = {self.prediction_horizon})",
+                        self.control_horizon,
+                    )
+                ]
+            )
         if self.gamma > 0 and self.cost != "electrical":
-            raise_problems([make_problem(("gamma",), "gamma weighs the thrusters' energy in the electrical cost: set "
-                             "cost: electrical, or gamma: 0", self.gamma)])
+            raise_problems(
+                [
+                    make_problem(
+                        ("gamma",),
+                        "gamma weighs the thrusters' energy in the electrical cost: set cost: electrical, or gamma: 0",
+                        self.gamma,
+                    )
+                ]
+            )
         if self.cost == "electrical" and self.gamma > 0 and self.solver not in CONE_SOLVERS:
-            raise_problems([make_problem(("solver",), f"the electrical cost with gamma > 0 is a power-cone program; "
-                             f"back-end '{self.solver}' poses no cones: use {' or '.join(CONE_SOLVERS)}", self.solver)])
+            raise_problems(
+                [
+                    make_problem(
+                        ("solver",),
+                        f"the electrical cost with gamma > 0 is a power-cone program; "
+                        f"back-end '{self.solver}' poses no cones: use {' or '.join(CONE_SOLVERS)}",
+                        self.solver,
+                    )
+                ]
+            )
         return self
 
 
@@ -273,9 +310,15 @@ class PowerSpec(Frozen):
     thruster: ThrusterSpec = ThrusterSpec()
     hotel_load_w: Float = Field(0.0, ge=0, description="W drawn all the time (sensors, computer)")
     battery_wh: Float | None = Field(None, gt=0, description="Wh; with it, endurance_h")
-    reverse_efficiency_ratio: Float = Field(1.0, gt=0, le=10, description=(
-        "efficiency in reverse (negative thrust, towards smaller depth) over forward: reverse power is "
-        "P/ratio; 0.7: reverse thrust costs 1/0.7 as much power"))
+    reverse_efficiency_ratio: Float = Field(
+        1.0,
+        gt=0,
+        le=10,
+        description=(
+            "efficiency in reverse (negative thrust, towards smaller depth) over forward: reverse power is "
+            "P/ratio; 0.7: reverse thrust costs 1/0.7 as much power"
+        ),
+    )
 
 
 class ConstantCurrent(Frozen):
@@ -292,7 +335,7 @@ class GaussMarkovCurrent(Frozen):
     time_constant: Float = Field(gt=0)  # s
 
 
-Current = Annotated[Union[ConstantCurrent, GaussMarkovCurrent], Field(discriminator="kind")]
+Current = Annotated[ConstantCurrent | GaussMarkovCurrent, Field(discriminator="kind")]
 
 
 class WaveComponent(Frozen):

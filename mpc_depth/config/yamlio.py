@@ -3,20 +3,17 @@ no control characters, bounded size and nesting), then validation into a `Scenar
 
 from __future__ import annotations
 
-import re
-import typing
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import ValidationError
 
-from mpc_depth.errors import ScenarioError
-from mpc_depth.config.messages import display_path, format_errors, kind_of
-from mpc_depth.config.overrides import as_list, override_hint, split_path, apply_overrides
+from mpc_depth.config.messages import format_errors, kind_of
+from mpc_depth.config.overrides import apply_overrides, as_list, override_hint, split_path
 from mpc_depth.config.safe_yaml import parse_yaml, scenario_error
 from mpc_depth.config.schema import ControllerSettings, Scenario
+from mpc_depth.errors import ScenarioError
 
 # --------------------------------------------------------------------------------------------
 # Reading files
@@ -57,8 +54,9 @@ def load_scenario_dict(path: str | Path) -> dict[str, Any]:
     if data is None:
         raise ScenarioError(f"{label}: the file is empty; a scenario is a mapping of fields (name, duration, ...)")
     if not isinstance(data, dict):
-        raise ScenarioError(f"{label}: the top level must be a mapping of fields (name: ..., duration: ...), "
-                            f"found {kind_of(data)}")
+        raise ScenarioError(
+            f"{label}: the top level must be a mapping of fields (name: ..., duration: ...), found {kind_of(data)}"
+        )
     return data
 
 
@@ -76,8 +74,9 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<dict>", override
     as the path of the file the data came from (the scenario's `source`, and the directory that
     relative paths are resolved against). `overrides` as for `apply_overrides`."""
     if not isinstance(data, Mapping):
-        raise ScenarioError(f"{source}: the top level must be a mapping of fields (name: ..., duration: ...), "
-                            f"found {kind_of(data)}")
+        raise ScenarioError(
+            f"{source}: the top level must be a mapping of fields (name: ..., duration: ...), found {kind_of(data)}"
+        )
     overrides = as_list(overrides)
     path = None if (source.startswith("<") and source.endswith(">")) else Path(source)
     return _validate(apply_overrides(dict(data), overrides), source, path, overrides)
@@ -90,10 +89,13 @@ def _validate(data: dict[str, Any], label: str, path: Path | None, overrides: li
         raise ScenarioError(f"{label}: nested too deeply (a scenario is a few levels deep)") from None
     except ValidationError as exc:
         hints = [(split_path(o)[0], o) for o in overrides if isinstance(o, str)]
-        scenario_error([f"{label}: {line}{override_hint(segs, hints)}" for segs, line in format_errors(exc, Scenario, ControllerSettings)])
+        scenario_error(
+            [
+                f"{label}: {line}{override_hint(segs, hints)}"
+                for segs, line in format_errors(exc, Scenario, ControllerSettings)
+            ]
+        )
     if path is not None:
         scenario._source = str(path)
         scenario._base_dir = path.expanduser().resolve().parent
     return scenario
-
-

@@ -6,7 +6,8 @@ first move is a precomputed gain applied to a handful of floats.
 
 Saturation: the applied input is always clipped to ±u_max. Failure policy when a QP back-end does
 not solve: `fallback` applies the clipped closed form, `hold` keeps u(k−1), `raise` stops with
-`SolverFailedError`. A NaN never reaches the plant.
+`SolverFailedError`. A NaN never reaches the plant. The policy and the clipping are
+`kernel.applied_input`, which the compiled batch applies too.
 
 With `u_trim` the energy term is β‖U − u_trim‖² (qp.py); with `state: kalman` the controller owns
 its Kalman filter (`estimator`), which the closed loop (simulate.py) runs on the noisy depth.
@@ -23,13 +24,12 @@ from itertools import accumulate
 from time import perf_counter
 from typing import NamedTuple
 
-
-from mpc_depth.errors import SolverFailedError
-from mpc_depth.kernel import clip_input, first_move, move_increment, plan_active
-from mpc_depth.vehicle.model import DiscreteModel
 from mpc_depth.control.prediction import prediction_matrices
 from mpc_depth.control.qp import EnergyQP, build_qp
 from mpc_depth.control.solvers import REGISTRY, make_backend
+from mpc_depth.errors import SolverFailedError
+from mpc_depth.kernel import POLICY_CODES, applied_input, clip_input, first_move, move_increment, plan_active
+from mpc_depth.vehicle.model import DiscreteModel
 
 
 class StepResult(NamedTuple):  # a tuple: made at every sample, so cheaper than a dataclass
@@ -44,16 +44,33 @@ class StepResult(NamedTuple):  # a tuple: made at every sample, so cheaper than 
 class EnergyMPC:
     """Velocity-form MPC with the quadratic energy term β‖U − u_trim‖² (Γ_y = I, Γ_u = αI, Θ = βI)."""
 
-    def __init__(self, model: DiscreteModel, *, alpha: float, beta: float, prediction_horizon: int,
-                 control_horizon: int, u_max: float, solver: str = "closed", solver_options: dict | None = None,
-                 reference_preview: bool = False, on_failure: str = "fallback", u_trim: float = 0.0,
-                 estimator=None, cost: str = "quadratic", gamma: float = 0.0, power_coefficient: float | None = None,
-                 reverse_efficiency_ratio: float = 1.0) -> None:
+    def __init__(
+        self,
+        model: DiscreteModel,
+        *,
+        alpha: float,
+        beta: float,
+        prediction_horizon: int,
+        control_horizon: int,
+        u_max: float,
+        solver: str = "closed",
+        solver_options: dict | None = None,
+        reference_preview: bool = False,
+        on_failure: str = "fallback",
+        u_trim: float = 0.0,
+        estimator=None,
+        cost: str = "quadratic",
+        gamma: float = 0.0,
+        power_coefficient: float | None = None,
+        reverse_efficiency_ratio: float = 1.0,
+    ) -> None:
         if on_failure not in ("fallback", "hold", "raise"):
             raise ValueError(f"expected on_failure fallback | hold | raise, found {on_failure!r}")
         if isinstance(u_trim, str) or not math.isfinite(u_trim):
-            raise ValueError(f"expected u_trim as a finite number of newtons, found {u_trim!r} "
-                             "(`auto` is resolved by Scenario.variants())")
+            raise ValueError(
+                f"expected u_trim as a finite number of newtons, found {u_trim!r} "
+                "(`auto` is resolved by Scenario.variants())"
+            )
         self.model = model
         self.prediction = prediction_matrices(model, prediction_horizon, control_horizon)
         self.qp: EnergyQP = build_qp(self.prediction, alpha, beta, u_max, u_trim)
@@ -63,31 +80,40 @@ class EnergyMPC:
         self.solver = solver
         self.reference_preview = bool(reference_preview)
         self.on_failure = on_failure
+        self._policy = POLICY_CODES[on_failure]
         gain = self.qp.first_move_gain()
-        self._gx0, self._gx1 = (float(g) for g in gain.x)
-        self._gy = gain.y
-        self._gu = gain.u
-        self._gR = gain.R
+        self._gx0, self._gx1 = (float(g) for g in gain.state_gain)
+        self._gy = gain.error_gain
+        self._gu = gain.input_gain
+        self._gR = gain.preview_gain
         self.electrical = None  # cost.ElectricalProblem when the step is a conic program
         if cost not in ("quadratic", "electrical"):
             raise ValueError(f"expected cost quadratic | electrical, found {cost!r}")
         cones = solver in REGISTRY and REGISTRY[solver].cones
         if cost == "electrical" and (gamma > 0 or cones):
             if not cones:
-                from mpc_depth.errors import SolverNotInstalledError
                 from mpc_depth.control.solvers import cone_backends
+                from mpc_depth.errors import BackendCapabilityError
 
-                raise SolverNotInstalledError(f"the electrical cost with gamma > 0 needs a back-end with power cones "
-                                              f"({', '.join(cone_backends())}); {solver!r} has none")
+                raise BackendCapabilityError(
+                    f"the electrical cost with gamma > 0 needs a back-end with power cones "
+                    f"({', '.join(cone_backends())}); {solver!r} has none"
+                )
             if power_coefficient is None:
-                raise ValueError("the electrical cost needs the thruster's power coefficient: "
-                                 "EnergyMPC.from_settings(model, settings, power=scenario.power)")
+                raise ValueError(
+                    "the electrical cost needs the thruster's power coefficient: "
+                    "EnergyMPC.from_settings(model, settings, power=scenario.power)"
+                )
             from mpc_depth.control.cost import build_electrical
             from mpc_depth.control.solvers import make_conic_backend
 
-            self.electrical = build_electrical(self.qp, gamma=gamma, sample_time=model.sample_time,
-                                               power_coefficient=power_coefficient,
-                                               reverse_ratio=reverse_efficiency_ratio)
+            self.electrical = build_electrical(
+                self.qp,
+                gamma=gamma,
+                sample_time=model.sample_time,
+                power_coefficient=power_coefficient,
+                reverse_ratio=reverse_efficiency_ratio,
+            )
             self.backend = make_conic_backend(solver, solver_options)
             self.backend.setup(self.electrical)
         else:
@@ -96,7 +122,7 @@ class EnergyMPC:
         self.closed_form = solver == "closed"
 
     @classmethod
-    def from_settings(cls, model: DiscreteModel, settings, power=None) -> "EnergyMPC":
+    def from_settings(cls, model: DiscreteModel, settings, power=None) -> EnergyMPC:
         """From a scenario's resolved ControllerSettings (`Scenario.variants()`), or anything with the
         same attributes; `state: kalman` builds the Kalman filter on `model`. `power` is the
         scenario's `power:` section, which `cost: electrical` needs."""
@@ -105,11 +131,21 @@ class EnergyMPC:
             from mpc_depth.control.estimator import kalman_from_settings
 
             estimator = kalman_from_settings(model, settings)
-        return cls(model, alpha=settings.alpha, beta=settings.beta,
-                   prediction_horizon=settings.prediction_horizon, control_horizon=settings.control_horizon,
-                   u_max=settings.u_max, solver=settings.solver, solver_options=dict(settings.solver_options),
-                   reference_preview=settings.reference_preview, on_failure=settings.on_failure,
-                   u_trim=getattr(settings, "u_trim", 0.0), estimator=estimator, **_cost_kwargs(settings, power))
+        return cls(
+            model,
+            alpha=settings.alpha,
+            beta=settings.beta,
+            prediction_horizon=settings.prediction_horizon,
+            control_horizon=settings.control_horizon,
+            u_max=settings.u_max,
+            solver=settings.solver,
+            solver_options=dict(settings.solver_options),
+            reference_preview=settings.reference_preview,
+            on_failure=settings.on_failure,
+            u_trim=getattr(settings, "u_trim", 0.0),
+            estimator=estimator,
+            **_cost_kwargs(settings, power),
+        )
 
     @property
     def horizon(self) -> tuple[int, int]:
@@ -151,14 +187,13 @@ class EnergyMPC:
             sol = self.backend.solve(q, lower, upper, u_prev)
         if sol.ok:
             x = sol.x
-            u_max = self.u_max
-            active = plan_active(list(accumulate(x.tolist())), u_prev, u_max)  # the plan I_Δ ΔU (cumsum's sums)
-            u, _ = clip_input(u_prev + float(x[0]), u_max)
+            u, _ = applied_input(True, self._policy, u_prev + float(x[0]), u_prev, math.nan, self.u_max)
+            active = plan_active(list(accumulate(x.tolist())), u_prev, self.u_max)  # the plan I_Δ ΔU (cumsum's sums)
             return StepResult(u, sol.solve_time, True, sol.iterations, active, sol.status)
         if self.on_failure == "raise":
             raise SolverFailedError(f"{self.solver} failed at step {k} with status {sol.status!r} (on_failure: raise)")
-        u = u_prev if self.on_failure == "hold" else self._closed_form_input(dx0, dx1, y, reference, u_prev)
-        u, clipped = clip_input(u if math.isfinite(u) else u_prev, self.u_max)
+        u_closed = u_prev if self.on_failure == "hold" else self._closed_form_input(dx0, dx1, y, reference, u_prev)
+        u, clipped = applied_input(False, self._policy, math.nan, u_prev, u_closed, self.u_max)  # the failure policy
         return StepResult(u, sol.solve_time, False, sol.iterations, clipped, sol.status)
 
 

@@ -156,7 +156,7 @@ class ElectricalProblem:
             row(du=-L[i], const=u_max, per_u=1.0)
         n_cones = 0
         if with_cones:
-            c0[m:2 * m] = self.weight
+            c0[m : 2 * m] = self.weight
             if not self.symmetric:
                 r = self.reverse_ratio ** (-2.0 / 3.0)
                 for i in range(m):  # v_i ≥ u_i:      slack = v_i − u(k−1) − L_i ΔU
@@ -174,8 +174,9 @@ class ElectricalProblem:
                 n_cones += 1
         else:
             n_nonneg = len(rows)
-        form = ConicForm(P=P, c0=c0, A=np.array(rows), b0=np.array(b0), b1=np.array(b1),
-                         n_nonneg=n_nonneg, n_power=n_cones, m=m)
+        form = ConicForm(
+            P=P, c0=c0, A=np.array(rows), b0=np.array(b0), b1=np.array(b1), n_nonneg=n_nonneg, n_power=n_cones, m=m
+        )
         self._cache["form"] = form
         return form
 
@@ -189,8 +190,9 @@ class ElectricalProblem:
             self._cache["u_space"] = cached
         return cached
 
-    def polish(self, dU: np.ndarray, q: np.ndarray, u_prev: float, *, max_newton: int = 8,
-               max_rounds: int = 4) -> tuple[np.ndarray, dict]:
+    def polish(
+        self, dU: np.ndarray, q: np.ndarray, u_prev: float, *, max_newton: int = 8, max_rounds: int = 4
+    ) -> tuple[np.ndarray, dict]:
         """An answer no worse than `dU` (by `objective`), refined on its active set.
 
         In the inputs u = u(k−1) + I_Δ ΔU: those within 1e-6·u_max of a bound are held there and
@@ -204,81 +206,42 @@ class ElectricalProblem:
         1e-7·u_max and every held input's multiplier of the right sign: a KKT point of this
         strictly convex problem, so its optimum), `rounds`, `newton` (steps) and `step` (the size
         of the last Newton step, N)."""
-        from scipy.linalg.lapack import dposv
-
         D, Hu, Dt = self._u_space()
-        u_max, w, rho = self.u_max, self.weight, self.reverse_ratio
-        sym = rho == 1.0
+        u_max = self.u_max
         lin = Dt @ q
-        sqrt, absolute, sign = np.sqrt, np.abs, np.sign
-        small = (1e-7 * u_max) ** 2
-        mult_tol = 1e-12 * (1.0 + float(absolute(lin).max()))
-
-        def gradient(u):
-            r = sqrt(absolute(u))
-            gphi = 1.5 * sign(u) * r
-            if not sym:
-                gphi[u < 0] /= rho
-            return Hu @ (u - u_prev) + lin + w * gphi, r
-
+        newton = _HeldNewton(Hu, lin, u_prev, u_max, self.weight, self.reverse_ratio)
         u0 = np.minimum(np.maximum(u_prev + np.cumsum(dU), -u_max), u_max)
         u = u0.copy()
-        held = absolute(u) >= u_max * (1.0 - 1e-6)
+        held = np.abs(u) >= u_max * (1.0 - 1e-6)
         any_held = bool(held.any())
         if any_held:
-            u[held] = sign(u[held]) * u_max
+            u[held] = np.sign(u[held]) * u_max
         steps, rounds, last = 0, 0, math.inf
-        for rounds in range(1, max_rounds + 1):
-            free = ~held
-            idx = np.flatnonzero(free) if any_held else None
-            Hff = Hu if idx is None else Hu[np.ix_(idx, idx)]
-            if idx is not None and idx.size == 0:
-                last = 0.0  # every input at a bound: nothing left to move
-            for _ in range(max_newton if (idx is None or idx.size) else 0):
-                g, r = gradient(u)
-                hphi = 0.75 / np.maximum(r, 1e-9)
-                if not sym:
-                    hphi[u < 0] /= rho
-                if idx is None:
-                    _, step, info = dposv(Hff + np.diag(w * hphi), -g)
-                else:
-                    _, step, info = dposv(Hff + np.diag(w * hphi[idx]), -g[idx])
-                if info != 0:
-                    break
-                if idx is None:
-                    u = u + step
-                else:
-                    u = u.copy()
-                    u[idx] += step
-                steps += 1
-                last = float(step @ step)
-                out = absolute(u) > u_max
-                if out.any():  # hold them at the bound and go on with the rest
-                    u[out] = sign(u[out]) * u_max
-                    held = held | out
-                    any_held = True
-                    break
-                if last <= small:
-                    break
+        while rounds < max_rounds:
+            rounds += 1
+            u, held, any_held, taken, last = newton.round(u, held, any_held, max_newton, last)
+            steps += taken
             if not any_held:
                 break
-            g, _ = gradient(u)
-            # the multipliers of the held inputs: at +u_max, ∂J/∂u ≤ 0 (J would fall going higher)
-            wrong = held & (sign(u) * g > mult_tol)
-            if not wrong.any() and last <= small:
+            wrong = newton.wrong_sign(u, held)
+            if not wrong.any() and last <= newton.small:
                 break
             held = held & ~wrong
             any_held = bool(held.any())
-        converged = last <= small
+        converged = last <= newton.small
         if converged and any_held:
-            g, _ = gradient(u)
-            converged = not (held & (sign(u) * g > mult_tol)).any()
+            converged = not newton.wrong_sign(u, held).any()
         f0, f1 = self._objective_u(u0, u_prev, Hu, lin), self._objective_u(u, u_prev, Hu, lin)
         # "no higher" up to the rounding of J's cancelling terms (½ΔUᵀHΔU ≈ −½qᵀΔU near the optimum)
         polished = bool(math.isfinite(f1) and f1 <= f0 + 1e-13 * (1.0 + abs(f0)))
         du = D @ ((u if polished else u0) - u_prev)
-        return du, {"polished": polished, "converged": polished and converged, "rounds": rounds, "newton": steps,
-                    "step": math.sqrt(last)}
+        return du, {
+            "polished": polished,
+            "converged": polished and converged,
+            "rounds": rounds,
+            "newton": steps,
+            "step": math.sqrt(last),
+        }
 
     def _objective_u(self, u: np.ndarray, u_prev: float, Hu: np.ndarray, lin: np.ndarray) -> float:
         """`objective` in the inputs u (Hu = DᵀHD, lin = Dᵀq): the same J up to the constant."""
@@ -286,10 +249,82 @@ class ElectricalProblem:
         return float(d @ (0.5 * (Hu @ d) + lin)) + self.weight * float(self.phi(u).sum())
 
 
-def build_electrical(qp: EnergyQP, *, gamma: float, sample_time: float, power_coefficient: float,
-                     reverse_ratio: float = 1.0) -> ElectricalProblem:
+def build_electrical(
+    qp: EnergyQP, *, gamma: float, sample_time: float, power_coefficient: float, reverse_ratio: float = 1.0
+) -> ElectricalProblem:
     """The electrical-cost step for `qp`: w = γ·Tc·k with k from energy.thrust_power_coefficient."""
     if not (math.isfinite(gamma) and gamma >= 0):
         raise ValueError(f"expected gamma >= 0 (m² per joule), found {gamma!r}")
-    return ElectricalProblem(qp=qp, weight=float(gamma) * float(sample_time) * float(power_coefficient),
-                             reverse_ratio=float(reverse_ratio), gamma=float(gamma))
+    return ElectricalProblem(
+        qp=qp,
+        weight=float(gamma) * float(sample_time) * float(power_coefficient),
+        reverse_ratio=float(reverse_ratio),
+        gamma=float(gamma),
+    )
+
+
+class _HeldNewton:
+    """Newton steps on J in the inputs u (Hu = DᵀHD, lin = Dᵀq) with some inputs held at their bounds:
+    the rounds of `ElectricalProblem.polish`."""
+
+    def __init__(
+        self, Hu: np.ndarray, lin: np.ndarray, u_prev: float, u_max: float, weight: float, reverse_ratio: float
+    ):
+        self.Hu, self.lin, self.u_prev, self.u_max = Hu, lin, u_prev, u_max
+        self.weight, self.reverse_ratio = weight, reverse_ratio
+        self.sym = reverse_ratio == 1.0
+        self.small = (1e-7 * u_max) ** 2  # a step below 1e-7·u_max, squared
+        self.mult_tol = 1e-12 * (1.0 + float(np.abs(lin).max()))
+
+    def gradient(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """∂J/∂u, and sqrt|u| (the Hessian's power term reuses it)."""
+        r = np.sqrt(np.abs(u))
+        gphi = 1.5 * np.sign(u) * r
+        if not self.sym:
+            gphi[u < 0] /= self.reverse_ratio
+        return self.Hu @ (u - self.u_prev) + self.lin + self.weight * gphi, r
+
+    def wrong_sign(self, u: np.ndarray, held: np.ndarray) -> np.ndarray:
+        """The held inputs whose multiplier has the wrong sign: at +u_max, ∂J/∂u ≤ 0 (J would fall
+        going higher)."""
+        g, _ = self.gradient(u)
+        return held & (np.sign(u) * g > self.mult_tol)
+
+    def round(self, u: np.ndarray, held: np.ndarray, any_held: bool, max_newton: int, last: float):
+        """Newton steps on the free inputs until a step is small, an input would pass its bound (it is
+        then held there), or `max_newton` steps. Returns (u, held, any_held, steps, last: the last
+        step's squared size)."""
+        from scipy.linalg.lapack import dposv
+
+        idx = np.flatnonzero(~held) if any_held else None
+        Hff = self.Hu if idx is None else self.Hu[np.ix_(idx, idx)]
+        if idx is not None and idx.size == 0:
+            last = 0.0  # every input at a bound: nothing left to move
+        steps = 0
+        for _ in range(max_newton if (idx is None or idx.size) else 0):
+            g, r = self.gradient(u)
+            hphi = 0.75 / np.maximum(r, 1e-9)
+            if not self.sym:
+                hphi[u < 0] /= self.reverse_ratio
+            if idx is None:
+                _, step, info = dposv(Hff + np.diag(self.weight * hphi), -g)
+            else:
+                _, step, info = dposv(Hff + np.diag(self.weight * hphi[idx]), -g[idx])
+            if info != 0:
+                break
+            if idx is None:
+                u = u + step
+            else:
+                u = u.copy()
+                u[idx] += step
+            steps += 1
+            last = float(step @ step)
+            out = np.abs(u) > self.u_max
+            if out.any():  # hold them at the bound and go on with the rest
+                u[out] = np.sign(u[out]) * self.u_max
+                held = held | out
+                any_held = True
+                break
+            if last <= self.small:
+                break
+        return u, held, any_held, steps, last

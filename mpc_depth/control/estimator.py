@@ -77,8 +77,9 @@ class KalmanFilter:
         return out
 
 
-def doubling_dare(F: np.ndarray, G: np.ndarray, Q: np.ndarray, R: np.ndarray, tol: float = 1e-13,
-                  max_iter: int = 200) -> np.ndarray:
+def doubling_dare(
+    F: np.ndarray, G: np.ndarray, Q: np.ndarray, R: np.ndarray, tol: float = 1e-13, max_iter: int = 200
+) -> np.ndarray:
     """X = Fᵀ X F − Fᵀ X G (R + Gᵀ X G)⁻¹ Gᵀ X F + Q by the structure-preserving doubling algorithm
     (Chu, Fan & Lin 2005): A₀ = F, G₀ = G R⁻¹ Gᵀ, H₀ = Q, W = I + G_k H_k,
     A_{k+1} = A_k W⁻¹ A_k, G_{k+1} = G_k + A_k W⁻¹ G_k A_kᵀ, H_{k+1} = H_k + A_kᵀ H_k W⁻¹ A_k → X."""
@@ -101,12 +102,19 @@ def doubling_dare(F: np.ndarray, G: np.ndarray, Q: np.ndarray, R: np.ndarray, to
     raise ArithmeticError(f"the doubling iteration for the Riccati equation did not converge in {max_iter} steps")
 
 
-def kalman_filter(model: DiscreteModel, process_std: float, measurement_std: float, disturbance: bool = False,
-                  disturbance_std: float = 0.05) -> KalmanFilter:
+def kalman_filter(
+    model: DiscreteModel,
+    process_std: float,
+    measurement_std: float,
+    disturbance: bool = False,
+    disturbance_std: float = 0.05,
+) -> KalmanFilter:
     """The steady-state filter of the module docstring on the (z, v) design model."""
     if not (process_std > 0 and measurement_std > 0 and (not disturbance or disturbance_std > 0)):
-        raise ValueError(f"expected positive noise standard deviations, found process {process_std!r}, "
-                         f"measurement {measurement_std!r}, disturbance {disturbance_std!r}")
+        raise ValueError(
+            f"expected positive noise standard deviations, found process {process_std!r}, "
+            f"measurement {measurement_std!r}, disturbance {disturbance_std!r}"
+        )
     A, B, C = model.A, model.B.ravel(), model.C.ravel()
     n = A.shape[0]
     if disturbance:
@@ -131,7 +139,14 @@ def kalman_filter(model: DiscreteModel, process_std: float, measurement_std: flo
 def kalman_from_settings(model: DiscreteModel, settings) -> KalmanFilter:
     """The filter of a resolved variant (`Scenario.variants()` fills in the measurement std)."""
     if settings.kalman_measurement_std is None:
-        raise ValueError("kalman_measurement_std is not set: take the settings from Scenario.variants(), "
-                         "which fills it in from the scenario's noise")
-    return kalman_filter(model, settings.kalman_process_std, settings.kalman_measurement_std,
-                         settings.kalman_disturbance, settings.kalman_disturbance_std)
+        raise ValueError(
+            "kalman_measurement_std is not set: take the settings from Scenario.variants(), "
+            "which fills it in from the scenario's noise"
+        )
+    return kalman_filter(
+        model,
+        settings.kalman_process_std,
+        settings.kalman_measurement_std,
+        settings.kalman_disturbance,
+        settings.kalman_disturbance_std,
+    )

@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mpc_depth.control.prediction import Prediction
+
 
 @functools.cache
 def _lapack():
@@ -51,21 +53,50 @@ def _cho_solve(c: np.ndarray, b: np.ndarray) -> np.ndarray:
         raise ValueError(f"dpotrs info {info}")
     return x
 
-from mpc_depth.control.prediction import Prediction
-
 
 @dataclass(frozen=True)
 class FirstMoveGain:
-    """Unconstrained first move as a handful of numbers.
+    """Unconstrained first move as a handful of numbers: the gains g_x, g_y, g_u, g_R of the closed
+    form (eq. 23), the first row of −H⁻¹ applied to each part of q.
 
-    Held set-point: Δu(k) = x·Δx(k) + y·(y(k) − r(k)) + u·(u(k−1) − u_trim).
-    With preview:   Δu(k) = x·Δx(k) + y·y(k) + R·R(k+1) + u·(u(k−1) − u_trim)   (and R.sum() == −y).
+    Held set-point: Δu(k) = g_x·Δx(k) + g_y·(y(k) − r(k)) + g_u·(u(k−1) − u_trim).
+    With preview:   Δu(k) = g_x·Δx(k) + g_y·y(k) + g_R·R(k+1) + g_u·(u(k−1) − u_trim)   (and Σ g_R == −g_y).
+
+    x, y, u and R are the 0.1 names of the four gains (read-only, deprecated: a DeprecationWarning).
     """
 
-    x: np.ndarray  # n
-    y: float
-    u: float
-    R: np.ndarray  # p
+    state_gain: np.ndarray  # g_x, n: on Δx(k)
+    error_gain: float  # g_y: on y(k) − r(k) (on y(k) with preview)
+    input_gain: float  # g_u: on u(k−1) − u_trim
+    preview_gain: np.ndarray  # g_R, p: on R(k+1) with preview
+
+    @property
+    def x(self) -> np.ndarray:
+        return _renamed("x", "state_gain", self.state_gain)
+
+    @property
+    def y(self) -> float:
+        return _renamed("y", "error_gain", self.error_gain)
+
+    @property
+    def u(self) -> float:
+        return _renamed("u", "input_gain", self.input_gain)
+
+    @property
+    def R(self) -> np.ndarray:
+        return _renamed("R", "preview_gain", self.preview_gain)
+
+
+def _renamed(old: str, new: str, value):
+    """A 0.1 field name of FirstMoveGain: its value, with a DeprecationWarning naming the new one."""
+    import warnings
+
+    warnings.warn(
+        f"FirstMoveGain.{old} is FirstMoveGain.{new}; the old name goes in the next release",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+    return value
 
 
 @dataclass(frozen=True)
@@ -82,13 +113,15 @@ class EnergyQP:
     alpha: float
     beta: float
     u_trim: float = 0.0  # N: the energy term is β‖U − u_trim·1‖²
-    _chol: tuple = field(repr=False, compare=False, default=None)
+    _chol: np.ndarray | None = field(repr=False, compare=False, default=None)  # H's Cholesky factor
 
     @property
     def n_vars(self) -> int:
         return self.H.shape[0]
 
-    def linear_term(self, dx: np.ndarray, y: float, reference: float | np.ndarray, u_prev: float) -> np.ndarray:
+    def linear_term(
+        self, dx: np.ndarray | tuple[float, ...], y: float, reference: float | np.ndarray, u_prev: float
+    ) -> np.ndarray:
         """q for the state increment `dx`, measured output `y`, reference (a scalar is held over p)."""
         q = self.Q_x @ np.asarray(dx, dtype=float) + self.q_y * y + self.q_u * (u_prev - self.u_trim)
         if np.ndim(reference) == 0:
@@ -97,7 +130,9 @@ class EnergyQP:
 
     def linear_term_held(self, dx0: float, dx1: float, y: float, r: float, u_prev: float) -> np.ndarray:
         """`linear_term` for a held set-point r, as one matrix-vector product (the per-step path)."""
-        return self._M_held.dot(np.array((dx0, dx1, y - r, u_prev - self.u_trim)))  # dot: the same gemv, less call overhead
+        return self._M_held.dot(
+            np.array((dx0, dx1, y - r, u_prev - self.u_trim))
+        )  # dot: the same gemv, less call overhead
 
     @property
     def _M_held(self) -> np.ndarray:
@@ -122,7 +157,7 @@ class EnergyQP:
 
     def unconstrained(self, q: np.ndarray) -> np.ndarray:
         """The minimiser without bounds, −H⁻¹ q (eq. 22)."""
-        return -_cho_solve(self._chol, np.asarray(q, dtype=float))
+        return -_cho_solve(self._chol, np.asarray(q, dtype=float))  # type: ignore[arg-type]  # build_qp sets _chol
 
     def cost(self, dU: np.ndarray, q: np.ndarray) -> float:
         return float(0.5 * dU @ self.H @ dU + q @ dU)
@@ -130,7 +165,7 @@ class EnergyQP:
     def first_move_gain(self) -> FirstMoveGain:
         """The first row of −H⁻¹ applied to each part of q: the closed form as a handful of numbers."""
         x, y, u, R = first_move_gains(self.H[None], self.Q_x, self.q_y, self.q_u[None], self.Q_r)
-        return FirstMoveGain(x=x[0], y=float(y[0]), u=float(u[0]), R=R[0])
+        return FirstMoveGain(state_gain=x[0], error_gain=float(y[0]), input_gain=float(u[0]), preview_gain=R[0])
 
     def kkt_residuals(self, dU: np.ndarray, q: np.ndarray, u_prev: float) -> dict[str, float]:
         """Stationarity, primal feasibility and complementarity of a candidate solution.
@@ -153,7 +188,9 @@ class EnergyQP:
             lam[active] = lam_act
         stationarity = np.abs(grad + self.A.T @ lam).max()
         primal = max(0.0, float((Ax - upper).max()), float((lower - Ax).max()))
-        wrong_sign = np.where(at_upper, np.minimum(lam, 0.0), 0.0) + np.where(at_lower & ~at_upper, np.maximum(lam, 0.0), 0.0)
+        wrong_sign = np.where(at_upper, np.minimum(lam, 0.0), 0.0) + np.where(
+            at_lower & ~at_upper, np.maximum(lam, 0.0), 0.0
+        )
         return {
             "stationarity": float(stationarity),
             "primal": primal,
@@ -168,8 +205,14 @@ def products(pred: Prediction) -> tuple:
     cached = pred.__dict__.get("products")
     if cached is None:
         S_u, I_d = pred.S_u, pred.I_delta
-        cached = (S_u.T @ S_u, I_d.T @ I_d, 2.0 * S_u.T @ pred.S_x, 2.0 * S_u.T @ pred.I_c.ravel(), -2.0 * S_u.T,
-                  I_d.T @ np.ones(I_d.shape[0]))
+        cached = (
+            S_u.T @ S_u,
+            I_d.T @ I_d,
+            2.0 * S_u.T @ pred.S_x,
+            2.0 * S_u.T @ pred.I_c.ravel(),
+            -2.0 * S_u.T,
+            I_d.T @ np.ones(I_d.shape[0]),
+        )
         for a in cached:
             a.flags.writeable = False
         object.__setattr__(pred, "products", cached)
@@ -194,8 +237,12 @@ def first_move_gains(H: np.ndarray, Q_x: np.ndarray, q_y: np.ndarray, q_u: np.nd
     e1[..., 0, 0] = 1.0
     row = -np.linalg.solve(H, e1)[..., 0]
     # einsum, not BLAS: a product's sums then run in one order whatever the stack's size
-    return (np.einsum("ij,jk->ik", row, Q_x), np.einsum("ij,j->i", row, q_y), np.einsum("ij,ij->i", row, q_u),
-            np.einsum("ij,jk->ik", row, Q_r))
+    return (
+        np.einsum("ij,jk->ik", row, Q_x),
+        np.einsum("ij,j->i", row, q_y),
+        np.einsum("ij,ij->i", row, q_u),
+        np.einsum("ij,jk->ik", row, Q_r),
+    )
 
 
 def plan_forms(H: np.ndarray, Q_x: np.ndarray, q_y: np.ndarray, q_u: np.ndarray, Q_r: np.ndarray) -> tuple:
@@ -211,8 +258,7 @@ def plan_forms(H: np.ndarray, Q_x: np.ndarray, q_y: np.ndarray, q_u: np.ndarray,
     L_inv = _difference_matrix(m)  # I_Δ⁻¹ (I_Δ is the lower triangle of ones)
     G = np.einsum("ji,njk,kl->nil", L_inv, H, L_inv)
     D = np.cumsum(K, axis=1)  # accumulated by I_Δ
-    return (0.5 * (G + np.swapaxes(G, -1, -2)), np.ascontiguousarray(D[:, :, :4]),
-            np.ascontiguousarray(D[:, :, 4:]))
+    return (0.5 * (G + np.swapaxes(G, -1, -2)), np.ascontiguousarray(D[:, :, :4]), np.ascontiguousarray(D[:, :, 4:]))
 
 
 def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: float = 0.0) -> EnergyQP:

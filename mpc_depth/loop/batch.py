@@ -1,73 +1,132 @@
-"""Many closed loops at once: a compiled kernel (numba, optional) or the runs stepped in lockstep
-with numpy arrays, each run with its own gains, limits, plant and QP.
+"""Many closed loops at once: the compiled kernel (numba, `kernel.block_loop`), each run with its
+own gains, limits, plant and QP.
 
-Both drivers call the pieces of `loopcore` (the plant step, the state increment, the first-move law
-and clipping, the box-QP step), which the one-run path (`simulate.run_loop`) calls too, so the
-three paths are one closed loop; the tests hold them equal on every sample. A run is either the
-closed form (u clipped; the `closed` back-end) or the exact box-constrained QP (the `daqp`, `osqp`
-and `clarabel` back-ends all solve that QP; here loopcore.box_qp solves it, on the steps where the
-unconstrained plan leaves the box). What the batch path does not implement, `unsupported_reason`
-names, and callers take the one-run path and say so.
+The compiled loop calls the pieces of `kernel` (the runaway check, the plant step, the state
+increment, the first-move law, the failure policy and clipping, the box-QP step), which the
+one-run path (`simulate.run_loop`) calls too, so the two paths are one closed loop; the tests hold
+them equal on every sample. A run is either the closed form (u clipped; the `closed` back-end) or
+the exact box-constrained QP (the `daqp`, `osqp` and `clarabel` back-ends all solve that QP; here
+kernel.box_qp solves it, on the steps where the unconstrained plan leaves the box). What the batch
+path does not implement, `unsupported_reason` names, and callers take the one-run path and say so.
 
-numba is an optional extra (`pip install 'mpc-depth[fast]'`); without it the numpy lockstep runs.
+numba is a dependency: the batch path is always the compiled kernel (the numpy lockstep that ran
+without numba, a second copy of the loop, is retired).
 """
 
 from __future__ import annotations
 
 import functools
-import os
 from dataclasses import dataclass
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 
 from mpc_depth import kernel as core
-from mpc_depth.kernel import QP_ITERATION_LIMIT, QP_SOLVED, STATE_CODES
+from mpc_depth.control.solvers import EXACT_SOLVERS  # the back-ends that solve the box-constrained QP exactly
+from mpc_depth.kernel import POLICY_CODES, STATE_CODES
 from mpc_depth.loop.simulate import LoopInputs, Trajectory, loop_inputs
 
 BATCH_STATES = ("true", "model", "measured")
-from mpc_depth.control.solvers import EXACT_SOLVERS  # noqa: E402  (the back-ends that solve the box-constrained QP exactly)
-POLICY_CODES = {"fallback": 0, "hold": 1, "raise": 2}
 # the fields the batch path implements; any other field of the plant, controller or scenario that is
 # not at its default (one added later, say) sends the run to the one-run path
 PLANT_FIELDS = {"mass", "linear_damping", "quadratic_damping", "uncertainty", "substeps"}
 # (the Kalman filter's settings matter only with state: kalman, which the state check refuses; the
 # power model only feeds the metrics, computed afterwards from u)
-CONTROLLER_FIELDS = {"alpha", "beta", "prediction_horizon", "control_horizon", "u_max", "solver", "solver_options",
-                     "state", "reference_preview", "on_failure", "u_trim", "kalman_process_std",
-                     "kalman_measurement_std", "kalman_disturbance", "kalman_disturbance_std"}
+CONTROLLER_FIELDS = {
+    "alpha",
+    "beta",
+    "prediction_horizon",
+    "control_horizon",
+    "u_max",
+    "solver",
+    "solver_options",
+    "state",
+    "reference_preview",
+    "on_failure",
+    "u_trim",
+    "kalman_process_std",
+    "kalman_measurement_std",
+    "kalman_disturbance",
+    "kalman_disturbance_std",
+}
 # grid fields whose values never decide whether the batch path runs a cell: numbers it takes as they are
-NEUTRAL_FIELDS = frozenset({f"controller.{n}" for n in CONTROLLER_FIELDS - {"solver", "solver_options", "state"}}
-                           | {f"plant.{n}" for n in PLANT_FIELDS})
-SCENARIO_FIELDS = {"name", "description", "duration", "sample_time", "plant", "initial", "reference", "noise", "seed",
-                   "controller", "compare", "baseline", "metrics", "power"}
+NEUTRAL_FIELDS = frozenset(
+    {f"controller.{n}" for n in CONTROLLER_FIELDS - {"solver", "solver_options", "state"}}
+    | {f"plant.{n}" for n in PLANT_FIELDS}
+)
+SCENARIO_FIELDS = {
+    "name",
+    "description",
+    "duration",
+    "sample_time",
+    "plant",
+    "initial",
+    "reference",
+    "noise",
+    "seed",
+    "controller",
+    "compare",
+    "baseline",
+    "metrics",
+    "power",
+}
 
 
 @functools.lru_cache(maxsize=32)
-def _defaults(model_class, known: frozenset) -> tuple:
-    return tuple((name, info.get_default(call_default_factory=True))
-                 for name, info in model_class.model_fields.items() if name not in known)
+def _defaults(model_class: Any, known: frozenset) -> tuple:
+    return tuple(
+        (name, info.get_default(call_default_factory=True))
+        for name, info in model_class.model_fields.items()
+        if name not in known
+    )
 
 
 def _non_default(model, known: set[str]) -> list[str]:
-    return [name for name, default in _defaults(type(model), frozenset(known)) if getattr(model, name) != default]
+    defaults = _defaults(type(model), frozenset(known))  # type: ignore[arg-type]  # a class is hashable
+    return [name for name, default in defaults if getattr(model, name) != default]
 
 
 def unsupported_reason(scenario, settings) -> str | None:
     """Why the batch path cannot run this variant, or None when it can."""
     if settings.solver in EXACT_SOLVERS:
         if settings.solver_options:
-            return (f"controller.solver_options for {settings.solver} (the batch path solves the QP exactly, "
-                    "without a back-end's settings)")
+            return (
+                f"controller.solver_options for {settings.solver} (the batch path solves the QP exactly, "
+                "without a back-end's settings)"
+            )
     elif settings.solver != "closed":
         return f"solver {settings.solver!r} (the batch path runs closed, daqp, osqp and clarabel)"
     if settings.state not in BATCH_STATES:
         return f"controller.state {settings.state!r}"
-    extra = ([f"controller.{n}" for n in _non_default(settings, CONTROLLER_FIELDS)]
-             + [f"plant.{n}" for n in _non_default(scenario.plant, PLANT_FIELDS)]
-             + _non_default(scenario, SCENARIO_FIELDS))
+    extra = (
+        [f"controller.{n}" for n in _non_default(settings, CONTROLLER_FIELDS)]
+        + [f"plant.{n}" for n in _non_default(scenario.plant, PLANT_FIELDS)]
+        + _non_default(scenario, SCENARIO_FIELDS)
+    )
     if extra:
         return "fields the batch path does not implement: " + ", ".join(extra)
     return None
+
+
+class DesignModel(NamedTuple):
+    """The controller's design model x(k+1) = A x(k) + B u(k) (eq. 2), A and B by element."""
+
+    a00: float
+    a01: float
+    a10: float
+    a11: float
+    b0: float
+    b1: float
+
+
+class PlantNumbers(NamedTuple):
+    """The simulated plant's numbers, as the compiled loop takes them."""
+
+    mass: float  # kg, the nominal mass with the plant's uncertainty: M / (1 − uncertainty)
+    linear_damping: float  # d1
+    quadratic_damping: float  # d2
+    sample_time: float  # s, Tc
+    substeps: int  # RK4 sub-steps per sample
 
 
 @dataclass(frozen=True)
@@ -81,23 +140,38 @@ class Case:
     preview: bool
     exact: bool  # the box-constrained QP (else the clipped closed form)
     on_failure: str
-    plan: object  # qp.PlanForm for an exact case, else None
-    model: tuple[float, float, float, float, float, float]  # a00 a01 a10 a11 b0 b1
-    plant: tuple[float, float, float, float, int]  # mass (with uncertainty), d1, d2, sample time, substeps
+    plan: Any  # qp.PlanForm for an exact case, else None
+    model: DesignModel
+    plant: PlantNumbers
     inputs: LoopInputs
 
     def key(self, reference: str, sigma: float, seed) -> tuple:
         """Equal keys: the same closed loop (given the reference spec, noise sigma and seed)."""
         i = self.inputs
-        return (self.gains, self.gain_R.tobytes() if self.preview else b"", self.u_max, self.u_trim, self.preview,
-                self.exact, self.on_failure if self.exact else "", self.model, self.plant, i.state, i.z0, i.v0,
-                len(i.noise), reference, sigma, str(seed))
+        return (
+            self.gains,
+            self.gain_R.tobytes() if self.preview else b"",
+            self.u_max,
+            self.u_trim,
+            self.preview,
+            self.exact,
+            self.on_failure if self.exact else "",
+            self.model,
+            self.plant,
+            i.state,
+            i.z0,
+            i.v0,
+            len(i.noise),
+            reference,
+            sigma,
+            str(seed),
+        )
 
 
 @functools.lru_cache(maxsize=256)
 def _prediction(mass, d1, d2, ts, p, m):
-    from mpc_depth.vehicle.model import Vehicle, design_model
     from mpc_depth.control.prediction import prediction_matrices
+    from mpc_depth.vehicle.model import Vehicle, design_model
 
     model = design_model(Vehicle(mass, d1, d2), ts)
     return model, prediction_matrices(model, p, m)
@@ -111,15 +185,24 @@ NUMBERS_KEPT = 16_384
 
 def _numbers_key(scenario, settings) -> tuple:
     pl = scenario.plant
-    return (pl.mass, pl.linear_damping, pl.quadratic_damping, scenario.sample_time, settings.prediction_horizon,
-            settings.control_horizon, settings.alpha, settings.beta, settings.solver in EXACT_SOLVERS)
+    return (
+        pl.mass,
+        pl.linear_damping,
+        pl.quadratic_damping,
+        scenario.sample_time,
+        settings.prediction_horizon,
+        settings.control_horizon,
+        settings.alpha,
+        settings.beta,
+        settings.solver in EXACT_SOLVERS,
+    )
 
 
 def prepare_numbers(pairs) -> None:
     """Work out the controller numbers of each (scenario, settings) not known yet: the QPs of one
     prediction in one stacked solve (qp.first_move_gains, qp.plan_forms), whose numbers for a QP
     do not depend on the others in its stack. make_case then finds them."""
-    from mpc_depth.control.qp import PlanForm, products, first_move_gains, hessians, plan_forms
+    from mpc_depth.control.qp import PlanForm, first_move_gains, hessians, plan_forms, products
 
     missing: dict[tuple, dict] = {}
     for scenario, settings in pairs:
@@ -128,8 +211,8 @@ def prepare_numbers(pairs) -> None:
             missing.setdefault(key[:6], {})[key] = None
     if len(_NUMBERS) + sum(map(len, missing.values())) > NUMBERS_KEPT:
         _NUMBERS.clear()
-    for prediction_key, keys in missing.items():
-        keys = list(keys)
+    for prediction_key, wanted in missing.items():
+        keys = list(wanted)
         model, pred = _prediction(*prediction_key)
         _, _, Q_x, q_y, Q_r, _ = products(pred)
         H, q_u = hessians(pred, [k[6] for k in keys], [k[7] for k in keys])
@@ -138,7 +221,7 @@ def prepare_numbers(pairs) -> None:
         G, D, D_R = plan_forms(H[exact], Q_x, q_y, q_u[exact], Q_r) if exact else (None, None, None)
         plans = dict(zip(exact, range(len(exact))))
         A, B = model.A.ravel(), model.B.ravel()
-        numbers = tuple(float(a) for a in A) + (float(B[0]), float(B[1]))
+        numbers = DesignModel(float(A[0]), float(A[1]), float(A[2]), float(A[3]), float(B[0]), float(B[1]))
         for i, (key, (x0, x1), yi, ui) in enumerate(zip(keys, x.tolist(), y.tolist(), u.tolist())):
             j = plans.get(i)
             plan = None if j is None else PlanForm(G=G[j], D=D[j], D_R=D_R[j])
@@ -151,238 +234,193 @@ def make_case(scenario, settings, seed=None) -> Case:
     if key not in _NUMBERS:
         prepare_numbers([(scenario, settings)])
     gains, gain_R, model, plan = _NUMBERS[key]
-    return Case(gains=gains, gain_R=gain_R, u_max=float(settings.u_max), u_trim=float(settings.u_trim),
-                preview=bool(settings.reference_preview), exact=key[8], on_failure=settings.on_failure, plan=plan,
-                model=model, plant=(pl.mass / (1.0 - pl.uncertainty), pl.linear_damping, pl.quadratic_damping,
-                                    scenario.sample_time, int(pl.substeps)),
-                inputs=loop_inputs(scenario, settings.state, settings.prediction_horizon, seed))
+    return Case(
+        gains=gains,
+        gain_R=gain_R,
+        u_max=float(settings.u_max),
+        u_trim=float(settings.u_trim),
+        preview=bool(settings.reference_preview),
+        exact=key[8],
+        on_failure=settings.on_failure,
+        plan=plan,
+        model=model,
+        plant=PlantNumbers(
+            pl.mass / (1.0 - pl.uncertainty),
+            pl.linear_damping,
+            pl.quadratic_damping,
+            scenario.sample_time,
+            int(pl.substeps),
+        ),
+        inputs=loop_inputs(scenario, settings.state, settings.prediction_horizon, seed),
+    )
 
 
 def _params(case: Case) -> tuple:
-    """The state increment's parameters (loopcore's module docstring); no Kalman gains here."""
-    return case.model + (case.plant[3], 0.0, 0.0, 0.0, 0.0)
-
+    """The state increment's parameters (kernel's module docstring); no Kalman gains here."""
+    return tuple(case.model) + (case.plant.sample_time, 0.0, 0.0, 0.0, 0.0)
 
 
 # ---------------------------------------------------------------------------------------------
-# the compiled driver: loopcore.batch_kernel through numba
+# the compiled driver: kernel.block_loop through numba
 
 
 @functools.lru_cache(maxsize=1)
 def compiled_kernel():
-    """The compiled batch by state kind: loopcore's kernel_true, kernel_model and kernel_measured
+    """The compiled batch by state kind: kernel's kernel_true, kernel_model and kernel_measured
     compiled by numba (their pieces registered as jitable, so the compiled loop calls the same
-    functions the Python paths call), or None without numba (or with MPC_DEPTH_NO_NUMBA set).
+    functions the Python path calls). numba is imported here, not with the package.
 
     The loop allocates nothing, so it is compiled without numba's reference counting (`_nrt`),
     which otherwise counts every array handed to a function at every step; a numba that does not
     know the option compiles the same loop with counting (slower, the same numbers)."""
-    if os.environ.get("MPC_DEPTH_NO_NUMBA"):
-        return None
-    try:
-        import numba
-        from numba.extending import register_jitable
-    except ImportError:
-        return None
+    import numba
     from numba.core import options as numba_options
+    from numba.extending import register_jitable
 
     options = {"_nrt": False} if hasattr(getattr(numba_options, "DefaultOptions", None), "_nrt") else {}
     for name in core.JITTED:  # the loop inlined into each kernel, where its state kind is a constant
         register_jitable(forceinline=name in core.INLINED, **options)(getattr(core, name))
-    return {kind: numba.njit(cache=True, nogil=True, **options)(getattr(core, name))
-            for kind, name in core.KERNELS.items()}
+    return {
+        kind: numba.njit(cache=True, nogil=True, **options)(getattr(core, name)) for kind, name in core.KERNELS.items()
+    }
 
 
-def _stack(cases: list[Case], plans: bool):
-    """The kernel's per-run parameter arrays."""
+def _plan_arrays(cases: list[Case]) -> dict:
+    """The runs' preview gains and plan forms, zero-padded to the largest horizons."""
     N = len(cases)
     p = max(len(c.gain_R) for c in cases)
     exact = [c for c in cases if c.exact]
     M = max((c.plan.G.shape[0] for c in exact), default=1)
     preview_exact = any(c.preview for c in exact)
-    GR = np.zeros((N, p))
-    D = np.zeros((N, M, 4))
-    DR = np.zeros((N, M, p if preview_exact else 1))
-    GD = np.zeros((N, M, M))
-    MM = np.zeros(N, dtype=np.int64)
+    a = dict(
+        preview_gains=np.zeros((N, p)),
+        plan_size=np.zeros(N, dtype=np.int64),
+        plan_state=np.zeros((N, M, 4)),
+        plan_preview=np.zeros((N, M, p if preview_exact else 1)),
+        plan_hessian=np.zeros((N, M, M)),
+        max_iter=np.zeros(N, dtype=np.int64),
+    )
     for i, c in enumerate(cases):
-        GR[i, : len(c.gain_R)] = c.gain_R
-        if c.exact and plans:
+        a["preview_gains"][i, : len(c.gain_R)] = c.gain_R
+        if c.exact:
             m, pc = c.plan.D_R.shape
-            MM[i] = m
-            D[i, :m] = c.plan.D
-            GD[i, :m, :m] = c.plan.G
+            a["plan_size"][i] = m
+            a["max_iter"][i] = core.qp_max_iter(m)
+            a["plan_state"][i, :m] = c.plan.D
+            a["plan_hessian"][i, :m, :m] = c.plan.G
             if c.preview:
-                DR[i, :m, :pc] = c.plan.D_R
-    return dict(G4=np.array([c.gains for c in cases]), GR=GR, PRE=np.array([c.preview for c in cases]),
-                UMAX=np.array([c.u_max for c in cases]), UTRIM=np.array([c.u_trim for c in cases]),
-                EXACT=np.array([c.exact for c in cases]),
-                POLICY=np.array([POLICY_CODES[c.on_failure] for c in cases], dtype=np.int64), MM=MM, D=D, DR=DR,
-                GD=GD, PARAMS=np.array([_params(c) for c in cases]), PLANT=np.array([c.plant for c in cases], dtype=float),
-                STATE=np.array([STATE_CODES[c.inputs.state] for c in cases], dtype=np.int64),
-                Z0=np.array([c.inputs.z0 for c in cases]), V0=np.array([c.inputs.v0 for c in cases]))
+                a["plan_preview"][i, :m, :pc] = c.plan.D_R
+    return a
+
+
+def _stack(cases: list[Case]) -> core.RunParams:
+    """The kernel's per-run parameters (`kernel.RunParams`)."""
+    return core.RunParams(
+        gains=np.array([c.gains for c in cases]),
+        preview=np.array([c.preview for c in cases]),
+        u_max=np.array([c.u_max for c in cases]),
+        u_trim=np.array([c.u_trim for c in cases]),
+        exact=np.array([c.exact for c in cases]),
+        policy=np.array([POLICY_CODES[c.on_failure] for c in cases], dtype=np.int64),
+        increment=np.array([_params(c) for c in cases]),
+        plant=np.array([c.plant for c in cases], dtype=float),
+        z0=np.array([c.inputs.z0 for c in cases]),
+        v0=np.array([c.inputs.v0 for c in cases]),
+        **_plan_arrays(cases),
+    )
+
+
+def _signals(block: list[Case], n: int, p: int) -> core.Signals:
+    N = len(block)
+    reference = np.zeros((N, n + p + 1))
+    for i, c in enumerate(block):
+        m = min(len(c.inputs.reference), n + p + 1)
+        reference[i, :m] = c.inputs.reference[:m]
+    return core.Signals(reference=reference, noise=np.array([c.inputs.noise for c in block]))
+
+
+def _outputs(N: int, n: int) -> core.Outputs:
+    return core.Outputs(
+        z=np.empty((N, n)),
+        v=np.empty((N, n)),
+        y=np.empty((N, n)),
+        u=np.empty((N, n)),
+        active=np.empty((N, n), dtype=np.bool_),
+        ok=np.empty((N, n), dtype=np.bool_),
+        iterations=np.empty((N, n), dtype=np.int64),
+        diverged=np.empty(N, dtype=np.int64),
+    )
 
 
 def _compiled_batch(kernel, cases: list[Case]):
     """The runs of one length, sub-step count and state kind through the compiled loop, BLOCK runs
-    per call: yields each block's outputs (a contiguous row per run) as it is computed, so that a
-    caller done with a block lets it go before the next is made, and the allocator hands the next
-    the same memory, still in the cache (holding every block's outputs at once cost about as much
-    as the loop itself, in fresh pages)."""
+    per call: yields each block's outputs (`kernel.Outputs`, a contiguous row per run) as it is
+    computed, so that a caller done with a block lets it go before the next is made, and the
+    allocator hands the next the same memory, still in the cache (holding every block's outputs at
+    once cost about as much as the loop itself, in fresh pages)."""
     n = len(cases[0].inputs.noise)
     entry = kernel[STATE_CODES[cases[0].inputs.state]]
     for s in range(0, len(cases), core.BLOCK):
-        block = cases[s:s + core.BLOCK]
-        N = len(block)
-        a = _stack(block, plans=True)
-        p = a["GR"].shape[1]
-        REF = np.zeros((N, n + p + 1))
-        for i, c in enumerate(block):
-            m = min(len(c.inputs.reference), n + p + 1)
-            REF[i, :m] = c.inputs.reference[:m]
-        NOISE = np.array([c.inputs.noise for c in block])
-        out = (np.empty((N, n)), np.empty((N, n)), np.empty((N, n)), np.empty((N, n)), np.empty((N, n), dtype=np.bool_),
-               np.empty((N, n), dtype=np.bool_), np.empty((N, n), dtype=np.int64), np.empty(N, dtype=np.int64))
-        entry(a["G4"], a["GR"], a["PRE"], a["UMAX"], a["UTRIM"], a["EXACT"], a["POLICY"], a["MM"], a["D"], a["DR"],
-              a["GD"], a["PARAMS"], a["PLANT"], a["Z0"], a["V0"], REF, NOISE, *out,
-              *core.scratch(N, a["GD"].shape[1], a["PARAMS"].shape[1]))
+        block = cases[s : s + core.BLOCK]
+        params = _stack(block)
+        out = _outputs(len(block), n)
+        entry(
+            params,
+            _signals(block, n, params.preview_gains.shape[1]),
+            out,
+            core.scratch(len(block), params.plan_hessian.shape[1], params.increment.shape[1]),
+        )
         yield out
-
-
-# ---------------------------------------------------------------------------------------------
-# the numpy lockstep: every run of a group one element of the arrays
-
-
-def _lockstep(cases: list[Case]):
-    with np.errstate(over="ignore", invalid="ignore"):  # a run on its way to divergence overflows
-        return _lockstep_steps(cases)
-
-
-def _lockstep_steps(cases: list[Case]):
-    """Runs of one length, sub-step count, state kind and preview setting, stepped together with
-    the loopcore pieces on arrays; an exact run's box-QP step is called on it alone."""
-    n = len(cases[0].inputs.noise)
-    N = len(cases)
-    a = _stack(cases, plans=False)
-    g = a["G4"].T
-    u_max, u_trim = a["UMAX"], a["UTRIM"]
-    plant = a["PLANT"].T
-    kind = int(a["STATE"][0])
-    preview = bool(cases[0].preview)
-    substeps = int(plant[4][0])
-    inv_m = 1.0 / plant[0]
-    c1, c2, h = plant[1] * inv_m, plant[2] * inv_m, plant[3] / substeps
-    P = a["PARAMS"].T
-    noise = np.array([c.inputs.noise for c in cases])
-    ref = np.array([c.inputs.reference[:n] for c in cases])
-    pre_term = np.zeros((N, n))
-    if preview:  # g_R·R(k+1) for every k, up front
-        for i, c in enumerate(cases):
-            p = len(c.gain_R)
-            R = np.lib.stride_tricks.sliding_window_view(c.inputs.reference[1:n + p], p)[:n]
-            pre_term[i] = R @ c.gain_R
-    exact = [i for i, c in enumerate(cases) if c.exact]
-    qp = {i: _qp_work(cases[i]) for i in exact}
-    z = a["Z0"].copy()
-    v = a["V0"].copy()
-    S = np.array(core.initial_state(z, v))
-    u_prev = np.zeros(N)
-    Z, V, Y, U = (np.empty((N, n)) for _ in range(4))
-    ACT, OK = np.empty((N, n), dtype=bool), np.ones((N, n), dtype=bool)
-    ITERS = np.zeros((N, n), dtype=np.int64)
-    DIVK = np.full(N, -1, dtype=np.int64)
-    no_forces = np.zeros(1)
-    for k in range(n):
-        newly = (DIVK < 0) & ~core.state_ok(z, v, ref[:, k])
-        DIVK[newly] = k
-        dead = DIVK >= 0
-        if dead.any():  # a diverged run stops: NaN from there on, and its QP is never posed
-            z, v = np.where(dead, np.nan, z), np.where(dead, np.nan, v)
-        y = z + noise[:, k]
-        dx0, dx1, yc = core.state_increment(kind, k, z, v, y, u_prev, S, P)
-        ey = yc if preview else yc - ref[:, k]
-        u = core.first_move(g[0], g[1], g[2], g[3], dx0, dx1, ey, pre_term[:, k], u_prev, u_trim)
-        active = np.zeros(N, dtype=bool)
-        for i in exact:
-            if dead[i]:
-                continue
-            w = qp[i]
-            up = u_prev[i]
-            R = cases[i].inputs.reference[k + 1:k + 1 + w["DR"].shape[1]] if preview else None
-            dstar = w["D"] @ np.array((dx0[i], dx1[i], ey[i], up - u_trim[i]))
-            if preview:
-                dstar = dstar + w["DR"] @ R
-            exit_, ITERS[i, k] = core.box_qp_step(w["G"], dstar, -u_max[i] - up, u_max[i] - up, w["W"], w["x"],
-                                                  w["work"], w["free"], w["max_iter"])
-            if exit_ == QP_SOLVED:
-                u[i] = up + w["x"][0]
-            elif exit_ == QP_ITERATION_LIMIT:
-                OK[i, k] = False
-                if cases[i].on_failure == "hold":
-                    u[i] = up
-            if OK[i, k]:
-                active[i] = core.plan_active(w["x"], up, u_max[i])
-        u, clipped = core.clip_input(u, u_max)
-        for i in range(N):
-            if not (cases[i].exact and OK[i, k]):
-                active[i] = clipped[i]
-        if dead.any():
-            u = np.where(dead, np.nan, u)
-            active = active & ~dead
-        Z[:, k], V[:, k], Y[:, k], U[:, k], ACT[:, k] = z, v, y, u, active
-        z, v = core.plant_step(z, v, u, inv_m, c1, c2, h, substeps, False, no_forces, 0.0)
-        u_prev = u
-    return Z, V, Y, U, ACT, OK, ITERS, DIVK
-
-
-def _qp_work(case: Case) -> dict:
-    plan = case.plan
-    m = plan.G.shape[0]
-    return {"G": plan.G, "D": plan.D, "DR": plan.D_R, "W": np.zeros(m, dtype=np.int64), "x": np.zeros(m),
-            "work": np.zeros(core.qp_work_size(m)), "free": np.zeros(m, dtype=np.int64), "max_iter": core.qp_max_iter(m)}
-
-
-def _lockstep_key(case: Case) -> tuple:
-    return (len(case.inputs.noise), case.plant[4], case.inputs.state, case.preview)
 
 
 def run_blocks(cases: list[Case], method: str = "auto"):
     """Every case through the closed loop, a block of cases at a time: yields (the cases' indices,
     their signals) with the signals stacked, one contiguous row per case: t, r, z, v, y, u,
     active, ok, iterations, solve_time (NaN: the batch is not timed) and divk (the sample a run
-    diverged at, −1 for none). `method` is auto (numba if installed), numba or numpy. Each block's
-    arrays are its own, so a caller that reduces a block and lets it go holds little memory; r
-    and solve_time may be read-only views (one reference shared by the block, NaN)."""
-    kernel = compiled_kernel() if method in ("auto", "numba") else None
-    if method == "numba" and kernel is None:
-        raise ImportError("the numba kernel needs numba: pip install 'mpc-depth[fast]'")
+    diverged at, −1 for none). `method` is auto or numba, both the compiled kernel (numpy, the
+    retired lockstep, is refused). Each block's arrays are its own, so a caller that reduces a
+    block and lets it go holds little memory; r and solve_time may be read-only views (one
+    reference shared by the block, NaN)."""
+    if method not in ("auto", "numba"):
+        raise ValueError(f"expected method auto | numba (the numpy lockstep is retired), found {method!r}")
+    kernel = compiled_kernel()
     groups: dict[tuple, list[int]] = {}
     for i, c in enumerate(cases):
-        key = (len(c.inputs.noise), c.plant[4], c.inputs.state) if kernel is not None else _lockstep_key(c)
-        groups.setdefault(key, []).append(i)
+        groups.setdefault((len(c.inputs.noise), c.plant.substeps, c.inputs.state), []).append(i)
     for idx in groups.values():
-        group = [cases[i] for i in idx]
-        if kernel is not None:
-            outs = _compiled_batch(kernel, group)
-        else:
-            outs = [_lockstep(group)]
         start = 0
-        for Z, V, Y, U, ACT, OK, ITERS, DIVK in outs:
-            members = idx[start:start + len(Z)]
-            start += len(Z)
-            n = Z.shape[1]
-            first = cases[members[0]].inputs
-            refs = [cases[i].inputs.reference for i in members]
-            if all(ref is refs[0] for ref in refs):  # one reference (the cells of a sweep share it): not copied
-                r = np.broadcast_to(refs[0][:n], Z.shape)
-            else:
-                r = np.array([ref[:n] for ref in refs])
-            yield members, {"t": first.t, "r": r, "z": Z, "v": V, "y": Y, "u": U, "active": ACT, "ok": OK,
-                            "iterations": ITERS, "solve_time": np.broadcast_to(np.nan, Z.shape), "divk": DIVK}
+        for out in _compiled_batch(kernel, [cases[i] for i in idx]):
+            members = idx[start : start + len(out.z)]
+            start += len(out.z)
+            yield members, _block_signals(cases, members, out)
 
 
-def run_cases(cases: list[Case], names: list[str] | None = None, method: str = "auto",
-              raise_failures: bool = True) -> list[Trajectory]:
+def _block_signals(cases: list[Case], members: list[int], out: core.Outputs) -> dict:
+    Z = out.z
+    n = Z.shape[1]
+    refs = [cases[i].inputs.reference for i in members]
+    if all(ref is refs[0] for ref in refs):  # one reference (the cells of a sweep share it): not copied
+        r = np.broadcast_to(refs[0][:n], Z.shape)
+    else:
+        r = np.array([ref[:n] for ref in refs])
+    return {
+        "t": cases[members[0]].inputs.t,
+        "r": r,
+        "z": Z,
+        "v": out.v,
+        "y": out.y,
+        "u": out.u,
+        "active": out.active,
+        "ok": out.ok,
+        "iterations": out.iterations,
+        "solve_time": np.broadcast_to(np.nan, Z.shape),
+        "divk": out.diverged,
+    }
+
+
+def run_cases(
+    cases: list[Case], names: list[str] | None = None, method: str = "auto", raise_failures: bool = True
+) -> list[Trajectory]:
     """Every case through the closed loop (run_blocks), as trajectories.
 
     A failed box-QP step (its iteration limit) is handled by the case's on_failure policy; under
@@ -393,14 +431,15 @@ def run_cases(cases: list[Case], names: list[str] | None = None, method: str = "
     for members, block in run_blocks(cases, method):
         for row, i in enumerate(members):
             result[i] = _trajectory(names[i], cases[i], block, row)
+    trajectories = cast(list[Trajectory], result)  # every slot is filled: run_blocks yields each case once
     if raise_failures:
-        for case, traj in zip(cases, result):
+        for case, traj in zip(cases, trajectories):
             message = failure_message(case, traj.ok)
             if message:
                 from mpc_depth.errors import SolverFailedError
 
                 raise SolverFailedError(message)
-    return result  # type: ignore[return-value]
+    return trajectories
 
 
 def failure_message(case: Case, ok: np.ndarray) -> str | None:
@@ -431,7 +470,18 @@ def _trajectory(name, case, block: dict, row: int) -> Trajectory:
     divk = int(block["divk"][row])
     if divk >= 0:
         status[divk:] = ["diverged"] * (n - divk)
-    return Trajectory(name=name, t=case.inputs.t, r=case.inputs.reference[:n], z=block["z"][row], v=block["v"][row],
-                      y=block["y"][row], u=block["u"][row], solve_time=np.full(n, np.nan), ok=ok,
-                      iterations=block["iterations"][row], active=block["active"][row], status=status,
-                      diverged_at=diverged_at(case, divk))
+    return Trajectory(
+        name=name,
+        t=case.inputs.t,
+        r=case.inputs.reference[:n],
+        z=block["z"][row],
+        v=block["v"][row],
+        y=block["y"][row],
+        u=block["u"][row],
+        solve_time=np.full(n, np.nan),
+        ok=ok,
+        iterations=block["iterations"][row],
+        active=block["active"][row],
+        status=status,
+        diverged_at=diverged_at(case, divk),
+    )

@@ -8,18 +8,18 @@ sequence (drawn from the scenario's seed), so differences between variants are t
 from __future__ import annotations
 
 import functools
-import math
 import json
+import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 
 import numpy as np
 
 from mpc_depth.control.controller import EnergyMPC
+from mpc_depth.kernel import STATE_CODES, initial_state, state_increment, state_ok
 from mpc_depth.vehicle.disturbance import PlantDisturbance, plant_disturbance
 from mpc_depth.vehicle.model import DiscreteModel, Vehicle, design_model
 from mpc_depth.vehicle.plant import HeavePlant, measurement_noise
-from mpc_depth.kernel import STATE_CODES, initial_state, state_increment, state_ok
 from mpc_depth.vehicle.reference import reference_signal
 
 
@@ -73,8 +73,14 @@ def design_from_scenario(scenario) -> DiscreteModel:
 
 def plant_from_scenario(scenario) -> HeavePlant:
     p = scenario.plant
-    return HeavePlant(p.mass, p.linear_damping, p.quadratic_damping, scenario.sample_time,
-                      uncertainty=p.uncertainty, substeps=p.substeps)
+    return HeavePlant(
+        p.mass,
+        p.linear_damping,
+        p.quadratic_damping,
+        scenario.sample_time,
+        uncertainty=p.uncertainty,
+        substeps=p.substeps,
+    )
 
 
 @functools.lru_cache(maxsize=64)
@@ -123,12 +129,41 @@ def loop_inputs(scenario, state: str, horizon: int, seed=None) -> LoopInputs:
     sigma = float(scenario.noise.sigma)
     noise = _noise(sigma, n, seed) if isinstance(seed, int) else measurement_noise(sigma, n, seed)
     dist = plant_disturbance(scenario.disturbance, n, ts, scenario.plant.substeps, seed)
-    return LoopInputs(t=_times(n, ts), reference=ref, noise=noise, z0=float(scenario.initial.depth),
-                      v0=float(scenario.initial.velocity), state=state, disturbance=dist)
+    return LoopInputs(
+        t=_times(n, ts),
+        reference=ref,
+        noise=noise,
+        z0=float(scenario.initial.depth),
+        v0=float(scenario.initial.velocity),
+        state=state,
+        disturbance=dist,
+    )
 
 
-def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name: str = "mpc",
-             on_step=None) -> Trajectory:
+def _increment_params(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs) -> tuple:
+    """The state increment's parameters (kernel's module docstring), with the Kalman gains of
+    `state: kalman`."""
+    kf = controller.estimator if inputs.state == "kalman" else None
+    gains = (0.0, 0.0, 0.0, 0.0)
+    if inputs.state == "kalman":
+        if kf is None:
+            raise ValueError(
+                "state 'kalman' needs a controller with its Kalman filter (EnergyMPC.from_settings with state: kalman)"
+            )
+        gains = (
+            float(kf.L[0]),
+            float(kf.L[1]),
+            float(kf.L[2]) if kf.disturbance else 0.0,
+            1.0 if kf.disturbance else 0.0,
+        )
+    A = controller.model.A
+    B = controller.model.B.ravel()
+    return tuple(float(a) for a in A.ravel()) + (float(B[0]), float(B[1]), plant.sample_time) + gains
+
+
+def run_loop(
+    controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name: str = "mpc", on_step=None
+) -> Trajectory:
     """Step the closed loop over all samples. Plain floats in the loop; arrays only to record.
 
     The controller's state increment comes from the vehicle (`true`), an internal model (`model`),
@@ -137,7 +172,9 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
     y(k); the trajectory's `y` stays the measured depth. The plant is disturbed by
     `inputs.disturbance` when there is one. `on_step(k, dx0, dx1, y, reference, u_prev, result)`,
     when given, sees every controller call with the y the controller saw (the solver comparison
-    replays each step's QP on other back-ends from it).
+    replays each step's QP on other back-ends from it). One sample is the compiled loop's
+    (kernel.block_loop): runaway check, measure, estimate, plan with the failure policy and
+    clipping (EnergyMPC.step), record, plant step.
     """
     n = len(inputs.t)
     p = controller.horizon[0]
@@ -146,71 +183,92 @@ def run_loop(controller: EnergyMPC, plant: HeavePlant, inputs: LoopInputs, name:
     noise = inputs.noise.tolist()
     preview = controller.reference_preview
     kind = STATE_CODES[inputs.state]
-    A = controller.model.A
-    B = controller.model.B.ravel()
-    kf = controller.estimator if inputs.state == "kalman" else None
-    gains = (0.0, 0.0, 0.0, 0.0)
-    if inputs.state == "kalman":
-        if kf is None:
-            raise ValueError("state 'kalman' needs a controller with its Kalman filter (EnergyMPC.from_settings "
-                             "with state: kalman)")
-        gains = (float(kf.L[0]), float(kf.L[1]), float(kf.L[2]) if kf.disturbance else 0.0,
-                 1.0 if kf.disturbance else 0.0)
-    params = tuple(float(a) for a in A.ravel()) + (float(B[0]), float(B[1]), plant.sample_time) + gains
+    kalman = inputs.state == "kalman"
+    params = _increment_params(controller, plant, inputs)
     dist = inputs.disturbance
     if dist is not None:
-        forces = dist.forces.tolist()
-        currents = dist.current.tolist()
-
+        forces, currents = dist.forces.tolist(), dist.current.tolist()
     z, v = inputs.z0, inputs.v0
     state = list(initial_state(z, v))
     u_prev = 0.0
-    zs, vs, ys, us = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
-    times, oks, iters, actives, statuses = [0.0] * n, [True] * n, [0] * n, [False] * n, [""] * n
-    zh, vh, dh = ([0.0] * n, [0.0] * n, [0.0] * n) if kf is not None else (None, None, None)
-    stopped = n
+    rec = _Record(n, kalman)
     step, plant_step = controller.step, plant.step  # bound once: the loop runs thousands of samples
     for k in range(n):
         if not state_ok(z, v, ref_list[k]):  # diverged: stop before any solver sees the state
-            stopped = k
+            rec.stop(k)
             break
         y = z + noise[k]
         dx0, dx1, y_ctrl = state_increment(kind, k, z, v, y, u_prev, state, params)
-        if kf is not None:
-            zh[k], vh[k], dh[k] = state[2], state[3], state[8]
-        reference = ref[k + 1:k + 1 + p] if preview else ref_list[k]
+        if kalman:
+            rec.zh[k], rec.vh[k], rec.dh[k] = state[2], state[3], state[8]
+        reference = ref[k + 1 : k + 1 + p] if preview else ref_list[k]
         res = step(k, dx0, dx1, y_ctrl, reference, u_prev)
         if on_step is not None:
             on_step(k, dx0, dx1, y_ctrl, reference, u_prev, res)
         u = res.u
-        zs[k], vs[k], ys[k], us[k] = z, v, y, u
-        times[k], oks[k], iters[k], actives[k], statuses[k] = res.solve_time, res.ok, res.iterations, res.active, res.status
+        rec.zs[k], rec.vs[k], rec.ys[k], rec.us[k] = z, v, y, u
+        rec.times[k], rec.oks[k], rec.iters[k], rec.actives[k], rec.statuses[k] = (
+            res.solve_time,
+            res.ok,
+            res.iterations,
+            res.active,
+            res.status,
+        )
         if dist is None:
             z, v = plant_step(z, v, u)
         else:
             z, v = plant.step_forced(z, v, u, forces[k], currents[k])
         u_prev = u
-    diverged_at = None
-    if stopped < n:
+    return rec.trajectory(name, inputs, controller, n)
+
+
+class _Record:
+    """run_loop's per-sample records, as lists (a list's item assignment is faster than an array's)."""
+
+    def __init__(self, n: int, kalman: bool) -> None:
+        self.zs, self.vs, self.ys, self.us = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+        self.times, self.oks, self.iters = [0.0] * n, [True] * n, [0] * n
+        self.actives, self.statuses = [False] * n, [""] * n
+        self.kalman = kalman
+        self.zh, self.vh, self.dh = ([0.0] * n, [0.0] * n, [0.0] * n) if kalman else ([], [], [])
+        self.stopped = n
+
+    def stop(self, k: int) -> None:
+        """The run diverged at sample k: NaN from there on."""
+        self.stopped = k
         nan = math.nan
-        for k in range(stopped, n):
-            zs[k] = vs[k] = ys[k] = us[k] = times[k] = nan
-            statuses[k] = "diverged"
-            if kf is not None:
-                zh[k] = vh[k] = dh[k] = nan
-        diverged_at = float(inputs.t[stopped])
-    extras: dict[str, np.ndarray] = {}
-    if kf is not None:
-        extras.update(zhat=np.array(zh), vhat=np.array(vh))
-        if kf.disturbance:
-            extras["dhat"] = np.array(dh)
-    if dist is not None:
-        extras.update(force=dist.forces[:, 0].copy(), current=dist.current.copy())
-    return Trajectory(
-        name=name, t=inputs.t.copy(), r=ref[:n].copy(), z=np.array(zs), v=np.array(vs), y=np.array(ys),
-        u=np.array(us), solve_time=np.array(times), ok=np.array(oks, dtype=bool), iterations=np.array(iters),
-        active=np.array(actives, dtype=bool), status=statuses, extras=extras, diverged_at=diverged_at,
-    )
+        for j in range(k, len(self.zs)):
+            self.zs[j] = self.vs[j] = self.ys[j] = self.us[j] = self.times[j] = nan
+            self.statuses[j] = "diverged"
+            if self.kalman:
+                self.zh[j] = self.vh[j] = self.dh[j] = nan
+
+    def trajectory(self, name: str, inputs: LoopInputs, controller: EnergyMPC, n: int) -> Trajectory:
+        diverged_at = float(inputs.t[self.stopped]) if self.stopped < n else None
+        extras: dict[str, np.ndarray] = {}
+        if self.kalman:
+            extras.update(zhat=np.array(self.zh), vhat=np.array(self.vh))
+            if controller.estimator.disturbance:
+                extras["dhat"] = np.array(self.dh)
+        dist = inputs.disturbance
+        if dist is not None:
+            extras.update(force=dist.forces[:, 0].copy(), current=dist.current.copy())
+        return Trajectory(
+            name=name,
+            t=inputs.t.copy(),
+            r=inputs.reference[:n].copy(),
+            z=np.array(self.zs),
+            v=np.array(self.vs),
+            y=np.array(self.ys),
+            u=np.array(self.us),
+            solve_time=np.array(self.times),
+            ok=np.array(self.oks, dtype=bool),
+            iterations=np.array(self.iters),
+            active=np.array(self.actives, dtype=bool),
+            status=self.statuses,
+            extras=extras,
+            diverged_at=diverged_at,
+        )
 
 
 def simulate_variant(scenario, name: str, settings, seed=None, on_step=None) -> Trajectory:
@@ -218,4 +276,3 @@ def simulate_variant(scenario, name: str, settings, seed=None, on_step=None) -> 
     controller = EnergyMPC.from_settings(design_from_scenario(scenario), settings, power=scenario.power)
     inputs = loop_inputs(scenario, settings.state, settings.prediction_horizon, seed)
     return run_loop(controller, plant_from_scenario(scenario), inputs, name, on_step)
-

@@ -35,197 +35,284 @@ def _group(entries: Mapping[str, tuple]) -> dict[str, Column]:
 
 
 # --- one row per controller variant: metrics.csv, run.json's "metrics", and (less `controller`) sweep.csv
-METRICS = _group({
-    "scenario": ("", "the scenario's `name`"),
-    "controller": ("", "the variant's name, a key of the scenario's `compare`"),
-    "alpha": ("m/N", "α: Γ_u = αI, so the weight on the input increments ΔU is α² (eq. 14)"),
-    "beta": ("m²/N²", "β: Θ = βI, the weight on the energy term ‖U‖² (eq. 14); 0 is conventional MPC"),
-    "prediction_horizon": ("samples", "p, the prediction horizon"),
-    "control_horizon": ("samples", "m, the control horizon (moves planned)"),
-    "solver": ("", "the QP back-end: closed, osqp, clarabel, daqp or qpsolvers:NAME"),
-    "seed": ("", "the noise seed of the run; `mpc-depth run SCENARIO --seed SEED` repeats it"),
-    "energy": ("N²", "Σ u_k² over all samples (eq. 28), the paper's energy"),
-    "reduction_pct": ("%", "energy saved against the baseline variant on the same noise, 100·(E_base − E)/E_base (eq. 29)"),
-    "mean_abs_error": ("m", "mean |r − y| on the measured (noisy) depth over metrics.error_window (the paper's convention)"),
-    "max_abs_error": ("m", "max |r − y| on the measured depth over metrics.error_window"),
-    "mean_abs_error_steady": ("m", "mean |r − y| on the measured depth over metrics.steady_windows; empty without them"),
-    "mean_abs_error_true": ("m", "mean |r − z| on the true depth over metrics.error_window"),
-    "max_abs_error_true": ("m", "max |r − z| on the true depth over metrics.error_window"),
-    "settling_time": ("s", "time from the reference's first step until the true depth first lies within "
-                           "±metrics.settling_band (10 %) of the step size of the target; empty without a step"),
-    "saturated_fraction": ("0–1", "share of samples with the input at ±u_max"),
-    "solver_failures": ("", "number of solves that failed and were handled by controller.on_failure"),
-    "solve_time_median_us": ("µs", "median wall-clock solve time per step; blank unless --timing (compare-solvers: always)"),
-    "u_max": ("N", "the input limit, |u| ≤ u_max"),
-    "state": ("", "what the controller is fed: true (the vehicle's state), model, measured or kalman"),
-    "reference_preview": ("", "true: the future reference over the horizon; false: r(k) held over it (the paper)"),
-    "uncertainty": ("", "x: the plant's A_c is (1 − x) times the design model's"),
-    "noise_std": ("m", "σ of the depth sensor's white noise"),
-    "baseline": ("", "the variant that reduction_pct and reduction_j_pct are taken against"),
-    "baseline_energy": ("N²", "the baseline variant's energy on the same noise"),
-    "active_fraction": ("0–1", "share of steps whose plan touches the input bound"),
-    "solve_time_p95_us": ("µs", "95th percentile of the solve time per step; blank unless --timing"),
-    "solve_time_max_us": ("µs", "largest solve time of a step; blank unless --timing"),
-    "mean_abs_error_steady_true": ("m", "mean |r − z| on the true depth over metrics.steady_windows; empty without them"),
-    "thruster_energy_j": ("J", "electrical energy of the thrusters, Σ P(u_k)·Tc with P from `power:`"),
-    "energy_j": ("J", "thruster energy plus the hotel load over the run"),
-    "energy_wh": ("Wh", "energy_j in watt-hours"),
-    "mean_power_w": ("W", "energy_j divided by the duration"),
-    "endurance_h": ("h", "power.battery_wh divided by mean_power_w; empty without a battery"),
-    "baseline_energy_j": ("J", "the baseline variant's energy_j on the same noise"),
-    "reduction_j_pct": ("%", "electrical energy saved against the baseline variant"),
-    "u_trim": ("N", "the thrust the energy term is centred on, β‖U − u_trim‖² (0 unless controller.u_trim)"),
-    "disturbed": ("", "true when `disturbance:` adds forces the controller's model does not know"),
-    "diverged_at": ("s", "when the loop stopped because the state left |z − r| ≤ 1000 m, |v| ≤ 100 m/s or was not "
-                         "finite (its metrics are then empty); empty when it ran to the end"),
-})
+METRICS = _group(
+    {
+        "scenario": ("", "the scenario's `name`"),
+        "controller": ("", "the variant's name, a key of the scenario's `compare`"),
+        "alpha": ("m/N", "α: Γ_u = αI, so the weight on the input increments ΔU is α² (eq. 14)"),
+        "beta": ("m²/N²", "β: Θ = βI, the weight on the energy term ‖U‖² (eq. 14); 0 is conventional MPC"),
+        "prediction_horizon": ("samples", "p, the prediction horizon"),
+        "control_horizon": ("samples", "m, the control horizon (moves planned)"),
+        "solver": ("", "the QP back-end: closed, osqp, clarabel, daqp or qpsolvers:NAME"),
+        "seed": ("", "the noise seed of the run; `mpc-depth run SCENARIO --seed SEED` repeats it"),
+        "energy": ("N²", "Σ u_k² over all samples (eq. 28), the paper's energy"),
+        "reduction_pct": (
+            "%",
+            "energy saved against the baseline variant on the same noise, 100·(E_base − E)/E_base (eq. 29)",
+        ),
+        "mean_abs_error": (
+            "m",
+            "mean |r − y| on the measured (noisy) depth over metrics.error_window (the paper's convention)",
+        ),
+        "max_abs_error": ("m", "max |r − y| on the measured depth over metrics.error_window"),
+        "mean_abs_error_steady": (
+            "m",
+            "mean |r − y| on the measured depth over metrics.steady_windows; empty without them",
+        ),
+        "mean_abs_error_true": ("m", "mean |r − z| on the true depth over metrics.error_window"),
+        "max_abs_error_true": ("m", "max |r − z| on the true depth over metrics.error_window"),
+        "settling_time": (
+            "s",
+            "time from the reference's first step until the true depth first lies within "
+            "±metrics.settling_band (10 %) of the step size of the target; empty without a step",
+        ),
+        "saturated_fraction": ("0–1", "share of samples with the input at ±u_max"),
+        "solver_failures": ("", "number of solves that failed and were handled by controller.on_failure"),
+        "solve_time_median_us": (
+            "µs",
+            "median wall-clock solve time per step; blank unless --timing (compare-solvers: always)",
+        ),
+        "u_max": ("N", "the input limit, |u| ≤ u_max"),
+        "state": ("", "what the controller is fed: true (the vehicle's state), model, measured or kalman"),
+        "reference_preview": ("", "true: the future reference over the horizon; false: r(k) held over it (the paper)"),
+        "uncertainty": ("", "x: the plant's A_c is (1 − x) times the design model's"),
+        "noise_std": ("m", "σ of the depth sensor's white noise"),
+        "baseline": ("", "the variant that reduction_pct and reduction_j_pct are taken against"),
+        "baseline_energy": ("N²", "the baseline variant's energy on the same noise"),
+        "active_fraction": ("0–1", "share of steps whose plan touches the input bound"),
+        "solve_time_p95_us": ("µs", "95th percentile of the solve time per step; blank unless --timing"),
+        "solve_time_max_us": ("µs", "largest solve time of a step; blank unless --timing"),
+        "mean_abs_error_steady_true": (
+            "m",
+            "mean |r − z| on the true depth over metrics.steady_windows; empty without them",
+        ),
+        "thruster_energy_j": ("J", "electrical energy of the thrusters, Σ P(u_k)·Tc with P from `power:`"),
+        "energy_j": ("J", "thruster energy plus the hotel load over the run"),
+        "energy_wh": ("Wh", "energy_j in watt-hours"),
+        "mean_power_w": ("W", "energy_j divided by the duration"),
+        "endurance_h": ("h", "power.battery_wh divided by mean_power_w; empty without a battery"),
+        "baseline_energy_j": ("J", "the baseline variant's energy_j on the same noise"),
+        "reduction_j_pct": ("%", "electrical energy saved against the baseline variant"),
+        "u_trim": ("N", "the thrust the energy term is centred on, β‖U − u_trim‖² (0 unless controller.u_trim)"),
+        "disturbed": ("", "true when `disturbance:` adds forces the controller's model does not know"),
+        "diverged_at": (
+            "s",
+            "when the loop stopped because the state left |z − r| ≤ 1000 m, |v| ≤ 100 m/s or was not "
+            "finite (its metrics are then empty); empty when it ran to the end",
+        ),
+    }
+)
 
 # --- trajectory.csv: one row per sample, the columns after t and r repeated for each variant
-TRAJECTORY = _group({
-    "t": ("s", "sample time t_k; u(k) is applied over [t_k, t_k + Tc)"),
-    "r": ("m", "reference depth r(k)"),
-    "z_<variant>": ("m", "true depth (positive down)"),
-    "v_<variant>": ("m/s", "true heave velocity (positive down)"),
-    "y_<variant>": ("m", "measured depth: the true depth plus the sensor noise"),
-    "u_<variant>": ("N", "the input (heave thrust) applied from t_k on"),
-    "active_<variant>": ("", "true when the step's plan touches ±u_max"),
-    "ok_<variant>": ("", "false when the step's solve failed (the failure policy chose u)"),
-    "iterations_<variant>": ("", "the back-end's iterations for the step (0 for the closed form)"),
-    "status_<variant>": ("", "the back-end's status for the step; diverged from the sample the loop stopped at"),
-    "solve_time_us_<variant>": ("µs", "wall-clock solve time of the step", "with --timing"),
-    "zhat_<variant>": ("m", "the Kalman filter's depth estimate", "with controller.state: kalman"),
-    "vhat_<variant>": ("m/s", "the Kalman filter's velocity estimate", "with controller.state: kalman"),
-    "dhat_<variant>": ("N", "the Kalman filter's constant-force estimate", "with controller.kalman_disturbance: true"),
-    "force_<variant>": ("N", "the disturbance force on the vehicle (buoyancy, waves; positive up)", "with a disturbance"),
-    "current_<variant>": ("m/s", "the vertical water current", "with a disturbance"),
-})
+TRAJECTORY = _group(
+    {
+        "t": ("s", "sample time t_k; u(k) is applied over [t_k, t_k + Tc)"),
+        "r": ("m", "reference depth r(k)"),
+        "z_<variant>": ("m", "true depth (positive down)"),
+        "v_<variant>": ("m/s", "true heave velocity (positive down)"),
+        "y_<variant>": ("m", "measured depth: the true depth plus the sensor noise"),
+        "u_<variant>": ("N", "the input (heave thrust) applied from t_k on"),
+        "active_<variant>": ("", "true when the step's plan touches ±u_max"),
+        "ok_<variant>": ("", "false when the step's solve failed (the failure policy chose u)"),
+        "iterations_<variant>": ("", "the back-end's iterations for the step (0 for the closed form)"),
+        "status_<variant>": ("", "the back-end's status for the step; diverged from the sample the loop stopped at"),
+        "solve_time_us_<variant>": ("µs", "wall-clock solve time of the step", "with --timing"),
+        "zhat_<variant>": ("m", "the Kalman filter's depth estimate", "with controller.state: kalman"),
+        "vhat_<variant>": ("m/s", "the Kalman filter's velocity estimate", "with controller.state: kalman"),
+        "dhat_<variant>": (
+            "N",
+            "the Kalman filter's constant-force estimate",
+            "with controller.kalman_disturbance: true",
+        ),
+        "force_<variant>": (
+            "N",
+            "the disturbance force on the vehicle (buoyancy, waves; positive up)",
+            "with a disturbance",
+        ),
+        "current_<variant>": ("m/s", "the vertical water current", "with a disturbance"),
+    }
+)
 
 # --- sweep.csv: one row per (cell, seed); the metrics of METRICS (less `controller`) follow these
-SWEEP_ROW = _group({
-    "cell": ("", "the grid cell's index, the first grid field varying slowest"),
-    "seed_index": ("", "the seed's index j; noise seed `seed` derives from SeedSequence(root_seed)"),
-    "<field>": ("as the field", "the cell's value of a swept field, e.g. controller.beta"),
-    "status": ("", "ok, diverged (see diverged_at), solver_failures, or error (see `error`)"),
-    "error": ("", "what went wrong, when status is error"),
-    "variant": ("", "the variant whose metrics fill the row (sweep.json: variant)"),
-    "set": ("", "the --set options that make this cell from the sweep's base scenario (sweep.json: base); "
-                "`mpc-depth run BASE <set> --seed <seed>` repeats the row"),
-    "path": ("", "the closed loop that ran the row: batch (the compiled or numpy batch path) or single (one run "
-                 "at a time through the back-end); the end-of-sweep line says why rows took the single path"),
-    "sweep_id": ("", "the fingerprint of the sweep the row belongs to (sweep.json: fingerprint): --resume refuses "
-                     "rows of another sweep"),
-})
+SWEEP_ROW = _group(
+    {
+        "cell": ("", "the grid cell's index, the first grid field varying slowest"),
+        "seed_index": ("", "the seed's index j; noise seed `seed` derives from SeedSequence(root_seed)"),
+        "<field>": ("as the field", "the cell's value of a swept field, e.g. controller.beta"),
+        "status": ("", "ok, diverged (see diverged_at), solver_failures, or error (see `error`)"),
+        "error": ("", "what went wrong, when status is error"),
+        "variant": ("", "the variant whose metrics fill the row (sweep.json: variant)"),
+        "set": (
+            "",
+            "the --set options that make this cell from the sweep's base scenario (sweep.json: base); "
+            "`mpc-depth run BASE <set> --seed <seed>` repeats the row",
+        ),
+        "path": (
+            "",
+            "the closed loop that ran the row: batch (the compiled or numpy batch path) or single (one run "
+            "at a time through the back-end); the end-of-sweep line says why rows took the single path",
+        ),
+        "sweep_id": (
+            "",
+            "the fingerprint of the sweep the row belongs to (sweep.json: fingerprint): --resume refuses "
+            "rows of another sweep",
+        ),
+    }
+)
 
 # --- sweep_summary.csv: one row per cell; pareto.csv: the cells on the front, and `knee`
-SUMMARY = _group({
-    "cell": ("", "the grid cell's index"),
-    "<field>": ("as the field", "the cell's value of a swept field"),
-    "runs": ("", "rows of the cell (seeds)"),
-    "runs_ok": ("", "rows of the cell whose status is ok; the means and stds are over these"),
-    "<metric>_mean": ("as <metric>", "mean over the cell's ok seeds of a metric column of sweep.csv"),
-    "<metric>_std": ("as <metric>", "sample standard deviation over the cell's ok seeds (0 for one seed)"),
-})
-PARETO = {**SUMMARY, **_group({
-    "knee": ("", "true for the front's knee: the point farthest from the chord between its ends, axes scaled to [0, 1]; of two points, the one of less energy"),
-})}
+SUMMARY = _group(
+    {
+        "cell": ("", "the grid cell's index"),
+        "<field>": ("as the field", "the cell's value of a swept field"),
+        "runs": ("", "rows of the cell (seeds)"),
+        "runs_ok": ("", "rows of the cell whose status is ok; the means and stds are over these"),
+        "<metric>_mean": ("as <metric>", "mean over the cell's ok seeds of a metric column of sweep.csv"),
+        "<metric>_std": ("as <metric>", "sample standard deviation over the cell's ok seeds (0 for one seed)"),
+    }
+)
+PARETO = {
+    **SUMMARY,
+    **_group(
+        {
+            "knee": (
+                "",
+                "true for the front's knee: the point farthest from the chord between its ends, axes scaled to [0, 1]; of two points, the one of less energy",
+            ),
+        }
+    ),
+}
 
 # --- stability.csv: one row per (α, β)
-STABILITY = _group({
-    "alpha": ("m/N", "α of the cell"),
-    "beta": ("m²/N²", "β of the cell"),
-    "eq26_radius": ("", "max |eig K_Δx| of eq. 26 (the paper's Figure 1)"),
-    "full_loop_radius": ("", "spectral radius of the full unconstrained linear loop, state [x(k), x(k−1), u(k−1)]"),
-    "stable": ("", "true when full_loop_radius < 1"),
-})
+STABILITY = _group(
+    {
+        "alpha": ("m/N", "α of the cell"),
+        "beta": ("m²/N²", "β of the cell"),
+        "eq26_radius": ("", "max |eig K_Δx| of eq. 26 (the paper's Figure 1)"),
+        "full_loop_radius": ("", "spectral radius of the full unconstrained linear loop, state [x(k), x(k−1), u(k−1)]"),
+        "stable": ("", "true when full_loop_radius < 1"),
+    }
+)
 
 # --- solvers.csv: one row per (variant, back-end)
-SOLVERS = _group({
-    "variant": ("", "the scenario's variant"),
-    "solver": ("", "the back-end"),
-    "role": ("", "reference (drives the shadow loop) or shadow"),
-    "exact": ("", "true for a back-end that solves the box-constrained QP (not the clipped closed form)"),
-    "steps": ("", "steps compared"),
-    "active_steps": ("", "steps whose reference plan touches a bound"),
-    "max_diff_inactive": ("N", "max |Δu − Δu_ref| of the first move on steps with no active bound"),
-    "max_diff_active": ("N", "max |Δu − Δu_ref| on steps with an active bound (empty for the closed form)"),
-    "failed_steps": ("", "steps whose solve failed"),
-    "steps_over_tol": ("", "steps over --tol or failed"),
-    "tol": ("N", "the --tol the back-end is judged by"),
-    "agrees": ("", "true when no step is over --tol"),
-    "first_bad_steps": ("", "the first (up to 10) step indices k over --tol, space-separated"),
-    "solve_time_median_us": ("µs", "median solve time per step in shadow mode"),
-    "solve_time_p95_us": ("µs", "95th percentile of the solve time per step in shadow mode"),
-    "loop_energy": ("N²", "energy of the back-end's own closed loop"),
-    "loop_mean_abs_error": ("m", "mean_abs_error of its own closed loop"),
-    "loop_max_abs_error": ("m", "max_abs_error of its own closed loop"),
-    "loop_settling_time": ("s", "settling_time of its own closed loop"),
-    "loop_solver_failures": ("", "solver_failures of its own closed loop"),
-    "loop_diverged_at": ("s", "when its own closed loop (or the reference's) diverged; such a back-end never agrees; empty when none did"),
-    "loop_max_u_diff": ("N", "max |u − u_ref| between its own closed loop and the reference's"),
-    "cost": ("", "quadratic, or electrical (a power-cone program: --conic-tol and the J check apply)"),
-    "j_excess_max": ("", "electrical cost: max over steps of (J − J_quadratic)/(1 + |J_quadratic|), J_quadratic the "
-                         "electrical objective at the quadratic-cost solution; ≤ 1e-10 passes (empty otherwise)"),
-    "j_check_failed_steps": ("", "electrical cost: steps whose J is above J_quadratic (or failed); 0 passes"),
-})
+SOLVERS = _group(
+    {
+        "variant": ("", "the scenario's variant"),
+        "solver": ("", "the back-end"),
+        "role": ("", "reference (drives the shadow loop) or shadow"),
+        "exact": ("", "true for a back-end that solves the box-constrained QP (not the clipped closed form)"),
+        "steps": ("", "steps compared"),
+        "active_steps": ("", "steps whose reference plan touches a bound"),
+        "max_diff_inactive": ("N", "max |Δu − Δu_ref| of the first move on steps with no active bound"),
+        "max_diff_active": ("N", "max |Δu − Δu_ref| on steps with an active bound (empty for the closed form)"),
+        "failed_steps": ("", "steps whose solve failed"),
+        "steps_over_tol": ("", "steps over --tol or failed"),
+        "tol": ("N", "the --tol the back-end is judged by"),
+        "agrees": ("", "true when no step is over --tol"),
+        "first_bad_steps": ("", "the first (up to 10) step indices k over --tol, space-separated"),
+        "solve_time_median_us": ("µs", "median solve time per step in shadow mode"),
+        "solve_time_p95_us": ("µs", "95th percentile of the solve time per step in shadow mode"),
+        "loop_energy": ("N²", "energy of the back-end's own closed loop"),
+        "loop_mean_abs_error": ("m", "mean_abs_error of its own closed loop"),
+        "loop_max_abs_error": ("m", "max_abs_error of its own closed loop"),
+        "loop_settling_time": ("s", "settling_time of its own closed loop"),
+        "loop_solver_failures": ("", "solver_failures of its own closed loop"),
+        "loop_diverged_at": (
+            "s",
+            "when its own closed loop (or the reference's) diverged; such a back-end never agrees; empty when none did",
+        ),
+        "loop_max_u_diff": ("N", "max |u − u_ref| between its own closed loop and the reference's"),
+        "cost": ("", "quadratic, or electrical (a power-cone program: --conic-tol and the J check apply)"),
+        "j_excess_max": (
+            "",
+            "electrical cost: max over steps of (J − J_quadratic)/(1 + |J_quadratic|), J_quadratic the "
+            "electrical objective at the quadratic-cost solution; ≤ 1e-10 passes (empty otherwise)",
+        ),
+        "j_check_failed_steps": ("", "electrical cost: steps whose J is above J_quadratic (or failed); 0 passes"),
+    }
+)
 
 # --- frontier.csv of `frontier`: one row per evaluated point of a family
-FRONTIER = _group({
-    "family": ("", "alpha, beta, alpha_beta or electrical"),
-    "alpha": ("m/N", "α of the point"),
-    "beta": ("m²/N²", "β of the point"),
-    "gamma": ("m²/J", "γ of the point (electrical cost; 0 for the Σu² families and the electrical family's quadratic slice)"),
-    "seeds": ("", "noise seeds run (common to every point)"),
-    "runs_ok": ("", "seeds whose status is ok; a point with fewer is left off the fronts"),
-    "energy_j_mean": ("J", "mean over seeds of energy_j"),
-    "energy_j_std": ("J", "its standard deviation over seeds"),
-    "energy_mean": ("N²", "mean over seeds of Σu²"),
-    "energy_std": ("N²", "its standard deviation over seeds"),
-    "<metric>_mean": ("m", "mean over seeds of the error metric (frontier.json: metric)"),
-    "<metric>_std": ("m", "its standard deviation over seeds"),
-    "on_front": ("", "true on the family's front of mean joules against mean error (a vertex of its lower convex hull)"),
-    "on_front_energy": ("", "true on the family's front of mean Σu² against mean error (a vertex of its lower convex hull)"),
-    "scenario_point": ("", "true for the scenario's own α and β (in the beta family)"),
-})
+FRONTIER = _group(
+    {
+        "family": ("", "alpha, beta, alpha_beta or electrical"),
+        "alpha": ("m/N", "α of the point"),
+        "beta": ("m²/N²", "β of the point"),
+        "gamma": (
+            "m²/J",
+            "γ of the point (electrical cost; 0 for the Σu² families and the electrical family's quadratic slice)",
+        ),
+        "seeds": ("", "noise seeds run (common to every point)"),
+        "runs_ok": ("", "seeds whose status is ok; a point with fewer is left off the fronts"),
+        "energy_j_mean": ("J", "mean over seeds of energy_j"),
+        "energy_j_std": ("J", "its standard deviation over seeds"),
+        "energy_mean": ("N²", "mean over seeds of Σu²"),
+        "energy_std": ("N²", "its standard deviation over seeds"),
+        "<metric>_mean": ("m", "mean over seeds of the error metric (frontier.json: metric)"),
+        "<metric>_std": ("m", "its standard deviation over seeds"),
+        "on_front": (
+            "",
+            "true on the family's front of mean joules against mean error (a vertex of its lower convex hull)",
+        ),
+        "on_front_energy": (
+            "",
+            "true on the family's front of mean Σu² against mean error (a vertex of its lower convex hull)",
+        ),
+        "scenario_point": ("", "true for the scenario's own α and β (in the beta family)"),
+    }
+)
 
 # --- frontier_summary.csv of `frontier`: one row per (error level, family)
-FRONTIER_SUMMARY = _group({
-    "error_level": ("m", "the error level"),
-    "family": ("", "the family"),
-    "energy_j": ("J", "joules along the family's front at the level (linear between its vertices; empty outside them)"),
-    "energy_j_evaluated": ("J", "the least mean joules among the family's points whose mean error is within the level"),
-    "energy": ("N²", "Σu² along the family's Σu² front at the level"),
-    "best_sumsq_family": ("", "the Σu² family (alpha, beta, alpha_beta) needing the fewest joules at the level"),
-    "saving_vs_best_sumsq_pct": ("%", "joules saved by this family against best_sumsq_family"),
-    "saving_vs_beta_pct": ("%", "joules saved by this family against the beta family (the paper's knob)"),
-})
+FRONTIER_SUMMARY = _group(
+    {
+        "error_level": ("m", "the error level"),
+        "family": ("", "the family"),
+        "energy_j": (
+            "J",
+            "joules along the family's front at the level (linear between its vertices; empty outside them)",
+        ),
+        "energy_j_evaluated": (
+            "J",
+            "the least mean joules among the family's points whose mean error is within the level",
+        ),
+        "energy": ("N²", "Σu² along the family's Σu² front at the level"),
+        "best_sumsq_family": ("", "the Σu² family (alpha, beta, alpha_beta) needing the fewest joules at the level"),
+        "saving_vs_best_sumsq_pct": ("%", "joules saved by this family against best_sumsq_family"),
+        "saving_vs_beta_pct": ("%", "joules saved by this family against the beta family (the paper's knob)"),
+    }
+)
 
 # --- tables.csv of `reproduce`: one row per published value
-TABLES = _group({
-    "table": ("", "the paper's table, e.g. table_3"),
-    "title": ("", "the table's title"),
-    "metric": ("", "the metric column (as in metrics.csv)"),
-    "column": ("", "the table's column: conventional, energy, or an uncertainty x"),
-    "published": ("as metric", "the paper's value"),
-    "mean": ("as metric", "mean over the seeds"),
-    "std": ("as metric", "sample standard deviation over the seeds"),
-    "seeds": ("", "seeds with a finite value"),
-    "tolerance": ("as metric", "2·std plus half a unit of the published value's last digit"),
-    "within_2std": ("", "true when |published − mean| ≤ tolerance"),
-})
+TABLES = _group(
+    {
+        "table": ("", "the paper's table, e.g. table_3"),
+        "title": ("", "the table's title"),
+        "metric": ("", "the metric column (as in metrics.csv)"),
+        "column": ("", "the table's column: conventional, energy, or an uncertainty x"),
+        "published": ("as metric", "the paper's value"),
+        "mean": ("as metric", "mean over the seeds"),
+        "std": ("as metric", "sample standard deviation over the seeds"),
+        "seeds": ("", "seeds with a finite value"),
+        "tolerance": ("as metric", "2·std plus half a unit of the published value's last digit"),
+        "within_2std": ("", "true when |published − mean| ≤ tolerance"),
+    }
+)
 
 # --- tune.csv: one row per evaluated (α, β)
-TUNE = _group({
-    "alpha": ("m/N", "α of the point"),
-    "beta": ("m²/N²", "β of the point"),
-    "stage": ("", "coarse (the grid) or bisect"),
-    "runs": ("", "seeds run"),
-    "runs_ok": ("", "seeds whose status is ok"),
-    "error_mean": ("m", "mean over seeds of the error metric held to the budget (tune.json: metric)"),
-    "error_std": ("m", "its standard deviation over seeds"),
-    "energy_mean": ("N² or J", "mean over seeds of the energy metric minimised (tune.json: energy_metric)"),
-    "energy_std": ("N² or J", "its standard deviation over seeds"),
-    "feasible": ("", "true when every seed ran ok and error_mean ≤ the budget"),
-})
+TUNE = _group(
+    {
+        "alpha": ("m/N", "α of the point"),
+        "beta": ("m²/N²", "β of the point"),
+        "stage": ("", "coarse (the grid) or bisect"),
+        "runs": ("", "seeds run"),
+        "runs_ok": ("", "seeds whose status is ok"),
+        "error_mean": ("m", "mean over seeds of the error metric held to the budget (tune.json: metric)"),
+        "error_std": ("m", "its standard deviation over seeds"),
+        "energy_mean": ("N² or J", "mean over seeds of the energy metric minimised (tune.json: energy_metric)"),
+        "energy_std": ("N² or J", "its standard deviation over seeds"),
+        "feasible": ("", "true when every seed ran ok and error_mean ≤ the budget"),
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -246,21 +333,35 @@ class FileRef:
 FILES: dict[str, FileRef] = {
     "metrics.csv": FileRef("run", "one row per controller variant, the metrics of its closed loop", (METRICS,)),
     "trajectory.csv": FileRef("run", "one row per sample: t and r, then the columns of each variant", (TRAJECTORY,)),
-    "sweep.csv": FileRef("sweep", "one row per (cell, seed): the grid values and the swept variant's metrics",
-                         (SWEEP_ROW, METRICS), drop=("controller",)),
-    "sweep_summary.csv": FileRef("sweep", "one row per cell: mean and std over the ok seeds of each summarised metric",
-                                 (SUMMARY,)),
-    "pareto.csv": FileRef("sweep", "the cells that no other cell beats in both mean energy and mean error, "
-                                   "sorted by the energy axis; columns of sweep_summary.csv, and `knee`", (PARETO,)),
+    "sweep.csv": FileRef(
+        "sweep",
+        "one row per (cell, seed): the grid values and the swept variant's metrics",
+        (SWEEP_ROW, METRICS),
+        drop=("controller",),
+    ),
+    "sweep_summary.csv": FileRef(
+        "sweep", "one row per cell: mean and std over the ok seeds of each summarised metric", (SUMMARY,)
+    ),
+    "pareto.csv": FileRef(
+        "sweep",
+        "the cells that no other cell beats in both mean energy and mean error, "
+        "sorted by the energy axis; columns of sweep_summary.csv, and `knee`",
+        (PARETO,),
+    ),
     "stability.csv": FileRef("stability", "one row per (α, β) of the grid", (STABILITY,)),
-    "solvers.csv": FileRef("compare-solvers", "one row per (variant, back-end): agreement in shadow mode, "
-                                              "timing, and the back-end's own closed loop", (SOLVERS,)),
-    "tables.csv": FileRef("reproduce", "one row per published value of Tables 3-7, beside the reproduced mean ± std",
-                          (TABLES,)),
+    "solvers.csv": FileRef(
+        "compare-solvers",
+        "one row per (variant, back-end): agreement in shadow mode, timing, and the back-end's own closed loop",
+        (SOLVERS,),
+    ),
+    "tables.csv": FileRef(
+        "reproduce", "one row per published value of Tables 3-7, beside the reproduced mean ± std", (TABLES,)
+    ),
     "tune.csv": FileRef("tune", "one row per evaluated (α, β) point", (TUNE,)),
     "frontier.csv": FileRef("frontier", "one row per evaluated point of the four families", (FRONTIER,)),
-    "frontier_summary.csv": FileRef("frontier", "one row per (error level, family): the joules each family needs",
-                                    (FRONTIER_SUMMARY,)),
+    "frontier_summary.csv": FileRef(
+        "frontier", "one row per (error level, family): the joules each family needs", (FRONTIER_SUMMARY,)
+    ),
 }
 
 
@@ -269,8 +370,9 @@ def reference(file: str) -> dict[str, dict[str, str]]:
     return {name: col.as_dict() for name, col in FILES[file].columns.items()}
 
 
-def expand(file: str, *, variants: Iterable[str] = (), fields: Iterable[str] = (),
-           metrics: Iterable[str] = ()) -> dict[str, Column]:
+def expand(
+    file: str, *, variants: Iterable[str] = (), fields: Iterable[str] = (), metrics: Iterable[str] = ()
+) -> dict[str, Column]:
     """The reference of `file` with its placeholders filled in: `<variant>`, `<field>`, `<metric>`."""
     fill = {"variant": list(variants), "field": list(fields), "metric": list(metrics)}
     out: dict[str, Column] = {}
@@ -292,33 +394,49 @@ def describe(file: str, column: str, **fill) -> Column | None:
 
 def outputs_markdown() -> str:
     """docs/outputs.md: every file and its columns, grouped by command."""
-    lines = ["# What mpc-depth writes", "",
-             "Generated from `mpc_depth/columns.py` by `make docs`; edit that file, not this one. "
-             "Every column of every file, with its unit. `run.json` and `sweep.json` carry the same map "
-             "(`columns`: `{name: {unit, description}}`).", "",
-             "A name in angle brackets is filled in per file: `z_<variant>` is `z_energy`, `z_conventional`, …; "
-             "`<field>` a swept field such as `controller.beta`; `<metric>_mean` one per summarised metric. "
-             "CSV files are UTF-8 with a header row; floats are written as the shortest text that reads back "
-             "to the same number, an empty cell is a missing value (NaN), and true/false are flags.", ""]
+    lines = [
+        "# What mpc-depth writes",
+        "",
+        "Generated from `mpc_depth/columns.py` by `make docs`; edit that file, not this one. "
+        "Every column of every file, with its unit. `run.json` and `sweep.json` carry the same map "
+        "(`columns`: `{name: {unit, description}}`).",
+        "",
+        "A name in angle brackets is filled in per file: `z_<variant>` is `z_energy`, `z_conventional`, …; "
+        "`<field>` a swept field such as `controller.beta`; `<metric>_mean` one per summarised metric. "
+        "CSV files are UTF-8 with a header row; floats are written as the shortest text that reads back "
+        "to the same number, an empty cell is a missing value (NaN), and true/false are flags.",
+        "",
+    ]
     for file, ref in FILES.items():
-        lines += [f"## {file}", "", f"Written by `mpc-depth {ref.command}`: {ref.description}.", "",
-                  "| column | unit | description |", "|---|---|---|"]
+        lines += [
+            f"## {file}",
+            "",
+            f"Written by `mpc-depth {ref.command}`: {ref.description}.",
+            "",
+            "| column | unit | description |",
+            "|---|---|---|",
+        ]
         for name, col in ref.columns.items():
             when = f" ({col.when})" if col.when else ""
             text = f"{col.description}{when}".replace("|", "\\|")
             lines.append(f"| `{name}` | {col.unit or '—'} | {text} |")
         lines.append("")
-    lines += ["## run.json", "",
-              "Written by `mpc-depth run`: `scenario` (the resolved scenario, every field), `source` (the file), "
-              "`overrides` (the --set values), `seed`, `metrics` (the rows of metrics.csv), `columns` (the "
-              "reference of metrics.csv and trajectory.csv), and provenance: `versions` (mpc-depth, Python and "
-              "the numerical packages), `platform`, `command`.", "",
-              "## sweep.json", "",
-              "Written by `mpc-depth sweep`: `name`, `source`, `base` (the base scenario's path), `set` (the "
-              "sweep's own --set values, part of every row's `set`), `axes` (field: values), `seeds` (indices), "
-              "`root_seed`, `noise_streams`, `variant`, `baseline`, `pareto` (the metrics of the front's axes), `fingerprint` (a hash that --resume checks), "
-              "`columns` (the reference of sweep.csv, sweep_summary.csv and pareto.csv) and the provenance of run.json.",
-              ""]
+    lines += [
+        "## run.json",
+        "",
+        "Written by `mpc-depth run`: `scenario` (the resolved scenario, every field), `source` (the file), "
+        "`overrides` (the --set values), `seed`, `metrics` (the rows of metrics.csv), `columns` (the "
+        "reference of metrics.csv and trajectory.csv), and provenance: `versions` (mpc-depth, Python and "
+        "the numerical packages), `platform`, `command`.",
+        "",
+        "## sweep.json",
+        "",
+        "Written by `mpc-depth sweep`: `name`, `source`, `base` (the base scenario's path), `set` (the "
+        "sweep's own --set values, part of every row's `set`), `axes` (field: values), `seeds` (indices), "
+        "`root_seed`, `noise_streams`, `variant`, `baseline`, `pareto` (the metrics of the front's axes), `fingerprint` (a hash that --resume checks), "
+        "`columns` (the reference of sweep.csv, sweep_summary.csv and pareto.csv) and the provenance of run.json.",
+        "",
+    ]
     return "\n".join(lines)
 
 

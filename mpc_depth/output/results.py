@@ -14,6 +14,7 @@ import math
 import os
 import platform
 import sys
+import typing
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -100,7 +101,7 @@ def csv_text(header: Sequence[str], rows: Iterable[Sequence], formatted: bool = 
     return buf.getvalue()
 
 
-def csv_lines(rows: Iterable[Sequence]) -> list[str]:
+def csv_lines(rows: Iterable[Iterable]) -> list[str]:
     """Each row's `cells` as its own CSV line (newline included): lines to join into a file as
     they are, or to extend (a Pareto row is its summary line and one more field)."""
     buf = io.StringIO()
@@ -134,8 +135,16 @@ def write_trajectory_csv(path: Path, trajectories: dict, timing: bool = False) -
     columns = [first.t.tolist(), first.r.tolist()]
     for name in names:
         tr = trajectories[name]
-        columns += [tr.z.tolist(), tr.v.tolist(), tr.y.tolist(), tr.u.tolist(), tr.active.tolist(), tr.ok.tolist(),
-                    tr.iterations.tolist(), list(tr.status)]
+        columns += [
+            tr.z.tolist(),
+            tr.v.tolist(),
+            tr.y.tolist(),
+            tr.u.tolist(),
+            tr.active.tolist(),
+            tr.ok.tolist(),
+            tr.iterations.tolist(),
+            list(tr.status),
+        ]
         if timing:
             columns.append((tr.solve_time * 1e6).tolist())
     for name in names:  # the extended loop's series (Kalman estimates, disturbances), when there are any
@@ -187,8 +196,10 @@ def read_trajectory_csv(path) -> tuple[np.ndarray, np.ndarray, dict[str, dict[st
     index = {name: i for i, name in enumerate(header)}
     names = [col[2:] for col in header if col.startswith("z_") and len(col) > 2]
     if header[:2] != ["t", "r"] or not names:
-        raise RunFolderError(f"{path}: not a trajectory file: the header must start t,r and hold z_NAME, y_NAME, "
-                             f"u_NAME, ... per variant; it starts {','.join(header[:4])!r}")
+        raise RunFolderError(
+            f"{path}: not a trajectory file: the header must start t,r and hold z_NAME, y_NAME, "
+            f"u_NAME, ... per variant; it starts {','.join(header[:4])!r}"
+        )
     missing = [f"{col}_{name}" for name in names for col in PER_VARIANT if f"{col}_{name}" not in index]
     if missing:
         raise RunFolderError(f"{path}: not a trajectory file: missing column(s) {', '.join(missing)}")
@@ -233,7 +244,9 @@ def read_run_json(path: Path) -> dict:
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise RunFolderError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(data, dict):
-        raise RunFolderError(f"{path}: not a run.json this tool wrote (expected a mapping, found {type(data).__name__})")
+        raise RunFolderError(
+            f"{path}: not a run.json this tool wrote (expected a mapping, found {type(data).__name__})"
+        )
     return data
 
 
@@ -247,8 +260,9 @@ def versions() -> dict[str, str | None]:
 
 def write_json(path: Path, data: dict) -> None:
     """Standard JSON: NaN and infinities become null."""
-    atomic_write_text(path, json.dumps(json_safe(data), indent=2, sort_keys=False, default=_json_default,
-                                       allow_nan=False) + "\n")
+    atomic_write_text(
+        path, json.dumps(json_safe(data), indent=2, sort_keys=False, default=_json_default, allow_nan=False) + "\n"
+    )
 
 
 def json_safe(obj):
@@ -272,26 +286,38 @@ def _json_default(obj):
 
 
 def provenance(command: Sequence[str] | None = None) -> dict:
-    return {"versions": versions(), "platform": platform.platform(),
-            "command": list(command) if command is not None else list(sys.argv)}
+    return {
+        "versions": versions(),
+        "platform": platform.platform(),
+        "command": list(command) if command is not None else list(sys.argv),
+    }
 
 
-def write_run(out_dir: Path, result, *, source: str | None = None, overrides: Sequence[str] = (),
-              timing: bool = False) -> None:
+def write_run(
+    out_dir: Path, result, *, source: str | None = None, overrides: Sequence[str] = (), timing: bool = False
+) -> None:
     """The files of one scenario run (an experiment.RunResult): metrics.csv, trajectory.csv, run.json."""
     from mpc_depth.output.columns import reference
 
     out_dir = Path(out_dir)
     write_rows_csv(out_dir / METRICS_CSV, result.rows, timing=timing)
     write_trajectory_csv(out_dir / TRAJECTORY_CSV, result.trajectories, timing=timing)
-    write_json(out_dir / RUN_JSON, {
-        "scenario": result.scenario.to_dict(), "source": source, "overrides": list(overrides), "seed": result.seed,
-        "metrics": result.rows, "columns": {f: reference(f) for f in (METRICS_CSV, TRAJECTORY_CSV)}, **provenance(),
-    })
+    write_json(
+        out_dir / RUN_JSON,
+        {
+            "scenario": result.scenario.to_dict(),
+            "source": source,
+            "overrides": list(overrides),
+            "seed": result.seed,
+            "metrics": result.rows,
+            "columns": {f: reference(f) for f in (METRICS_CSV, TRAJECTORY_CSV)},
+            **provenance(),
+        },
+    )
 
 
 LOCK_NAME = ".mpc-depth.lock"  # in every output folder: held (flock) by the command writing into it
-_HELD: dict[str, object] = {}  # this process's locks, released when it exits (or is killed)
+_HELD: dict[str, typing.IO] = {}  # this process's locks, released when it exits (or is killed)
 
 
 def lock_output_dir(path: Path) -> None:
@@ -312,8 +338,10 @@ def lock_output_dir(path: Path) -> None:
         fh.seek(0)
         who = fh.read().strip() or "another process"
         fh.close()
-        raise OutputBusyError(f"output folder {path} is in use by another mpc-depth command ({who}); wait for it "
-                              "to finish, or give another --out") from None
+        raise OutputBusyError(
+            f"output folder {path} is in use by another mpc-depth command ({who}); wait for it "
+            "to finish, or give another --out"
+        ) from None
     fh.seek(0)
     fh.truncate()
     fh.write(f"pid {os.getpid()}\n")
@@ -340,7 +368,9 @@ def prepare_output_dir(path: Path, force: bool, stale: Sequence[str] = ()) -> Pa
             if not had_lock:  # leave the user's folder as it was
                 _HELD.pop(str(path.resolve())).close()
                 (path / LOCK_NAME).unlink(missing_ok=True)
-            raise OutputExistsError(f"output folder {path} exists already; pass --force to write into it, or --out another")
+            raise OutputExistsError(
+                f"output folder {path} exists already; pass --force to write into it, or --out another"
+            )
         for name in stale:
             (path / name).unlink(missing_ok=True)
     except OSError as exc:

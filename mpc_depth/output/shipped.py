@@ -36,8 +36,9 @@ def paper_dir() -> Path:
 def shipped_files() -> list[Path]:
     """Every shipped config file, relative to configs_dir(), sorted."""
     root = configs_dir()
-    return sorted(p.relative_to(root) for g in GROUPS for p in (root / g).rglob("*") if p.is_file()
-                  and not p.name.startswith("."))
+    return sorted(
+        p.relative_to(root) for g in GROUPS for p in (root / g).rglob("*") if p.is_file() and not p.name.startswith(".")
+    )
 
 
 def init_configs(dest: str | Path, force: bool = False) -> list[Path]:
@@ -53,13 +54,21 @@ def init_configs(dest: str | Path, force: bool = False) -> list[Path]:
     files = shipped_files()
     # a folder where a file goes (or a file where a folder goes) would stop the copy half way: refused
     # before anything is written, --force or not
-    blocked = sorted({str(dest / f) for f in files if (dest / f).is_dir()}
-                     | {str(dest / q) for f in files for q in Path(f).parents if q != Path(".")
-                        and (dest / q).exists() and not (dest / q).is_dir()})
+    blocked = sorted(
+        {str(dest / f) for f in files if (dest / f).is_dir()}
+        | {
+            str(dest / q)
+            for f in files
+            for q in Path(f).parents
+            if q != Path(".") and (dest / q).exists() and not (dest / q).is_dir()
+        }
+    )
     if blocked:
-        raise OutputExistsError(f"{', '.join(blocked[:3])}{' and more' if len(blocked) > 3 else ''}: in the way of "
-                                "the configs (a folder where a file goes, or a file where a folder goes); move it, "
-                                "or choose another folder. Nothing was written")
+        raise OutputExistsError(
+            f"{', '.join(blocked[:3])}{' and more' if len(blocked) > 3 else ''}: in the way of "
+            "the configs (a folder where a file goes, or a file where a folder goes); move it, "
+            "or choose another folder. Nothing was written"
+        )
     clash = [f for f in files if (dest / f).exists()]
     if clash and not force:
         shown = ", ".join(str(dest / f) for f in clash[:3]) + (f" and {len(clash) - 3} more" if len(clash) > 3 else "")

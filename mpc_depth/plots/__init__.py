@@ -13,5 +13,15 @@ from mpc_depth.plots.frontier import plot_frontier
 from mpc_depth.plots.stability import plot_stability
 from mpc_depth.plots.sweep import plot_pareto, plot_sweep
 
-__all__ = ["DPI", "INSTALL_HINT", "PAPER_POINT", "plot_frontier", "plot_pareto", "plot_run", "plot_stability",
-           "plot_sweep", "plot_trajectories", "save_figure"]
+__all__ = [
+    "DPI",
+    "INSTALL_HINT",
+    "PAPER_POINT",
+    "plot_frontier",
+    "plot_pareto",
+    "plot_run",
+    "plot_stability",
+    "plot_sweep",
+    "plot_trajectories",
+    "save_figure",
+]

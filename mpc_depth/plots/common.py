@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mpc_depth.errors import MpcDepthError
 from mpc_depth.config.sections import PAPER_ALPHA, PAPER_BETA
-from mpc_depth.output.results import RUN_JSON, TRAJECTORY_CSV, TRAJECTORY_PNG
+from mpc_depth.errors import PlotUnavailableError
+from mpc_depth.output.results import RUN_JSON, TRAJECTORY_CSV, TRAJECTORY_PNG, read_run_json, read_trajectory_csv
 
 INSTALL_HINT = "pip install 'mpc-depth[plot]'"
 
@@ -31,10 +31,7 @@ _BOOL = ("active", "ok")
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 DPI = 150
 FIGSIZE = (9.0, 8.5)  # inches
-
-
-from mpc_depth.errors import PlotUnavailableError
-from mpc_depth.output.results import read_run_json, read_trajectory_csv
+SHADED = {"error window": ("0.5", 0.10), "steady window": ("tab:green", 0.08)}  # colour, alpha of the windows
 
 
 def save_figure(fig, path, **options) -> Path:
@@ -132,11 +129,19 @@ def _nice_ceiling(x: float) -> float:
     return 10.0 * base
 
 
-def plot_trajectories(t, r, variants: Mapping[str, Mapping[str, np.ndarray]], *, title: str,
-                      u_max: float | Mapping[str, float] | None = None,
-                      error_window: Sequence[float] | None = None,
-                      steady_windows: Sequence[Sequence[float]] | None = None,
-                      path, subtitle: str | None = None, labels: Mapping[str, str] | None = None) -> Path:
+def plot_trajectories(
+    t,
+    r,
+    variants: Mapping[str, Mapping[str, np.ndarray]],
+    *,
+    title: str,
+    u_max: float | Mapping[str, float] | None = None,
+    error_window: Sequence[float] | None = None,
+    steady_windows: Sequence[Sequence[float]] | None = None,
+    path,
+    subtitle: str | None = None,
+    labels: Mapping[str, str] | None = None,
+) -> Path:
     """Three stacked panels on one time axis, written as a PNG at `path` (150 dpi); returns the path.
 
     (a) depth: the reference r dashed black and each variant's true depth z; (b) tracking error:
@@ -146,88 +151,130 @@ def plot_trajectories(t, r, variants: Mapping[str, Mapping[str, np.ndarray]], *,
     (e.g. the third value of read_trajectory_csv); `labels` optionally renames them in the legend.
     """
     Figure = figure_class()
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
     t = np.asarray(t, dtype=float)
     r = np.asarray(r, dtype=float)
     names = list(variants)
-    labels = dict(labels or {})
     colour = {name: COLOURS[i % len(COLOURS)] for i, name in enumerate(names)}
 
     fig = Figure(figsize=FIGSIZE, dpi=DPI, layout="constrained")
     ax_z, ax_e, ax_u = fig.subplots(3, 1, sharex=True, height_ratios=[1.15, 1.0, 1.0])
-
-    # (a) depth
-    for name in names:
-        ax_z.plot(t, variants[name]["z"], color=colour[name], lw=1.2)
-    ax_z.plot(t, r, color="black", ls="--", lw=1.0, dashes=(5, 3))
-    ax_z.invert_yaxis()  # depth grows downward, as the vehicle dives
-    ax_z.set_ylabel("depth (m, down)")
-    ax_z.set_title("(a) depth: reference and true depth z (surface at the top)", loc="left", fontsize="medium")
-
-    # (b) tracking error: measured (light, thin) under true (dark, thin)
-    for name in names:
-        ax_e.plot(t, r - variants[name]["y"], color=colour[name], lw=0.5, alpha=0.35)
-    for name in names:
-        ax_e.plot(t, r - variants[name]["z"], color=colour[name], lw=1.1)
-    ax_e.axhline(0.0, color="black", lw=0.6)
-    spans = [s for s in _windows(error_window, steady_windows) if not (s[0] <= t[0] and s[1] >= t[-1])]
-    clipped = _error_zoom(t, r, variants, spans)
-    if clipped is not None:
-        lim, peak = clipped
-        ax_e.set_ylim(-lim, lim)
-        ax_e.annotate(f"axis clipped to ±{lim:.2g} m: the transients reach {peak:.2f} m (see (a))",
-                      xy=(1.0, 0.0), xycoords="axes fraction", xytext=(-3, 3), textcoords="offset points",
-                      ha="right", va="bottom", fontsize="x-small", color="0.3",
-                      bbox=dict(boxstyle="square,pad=0.2", fc="white", ec="none", alpha=0.8))
-    shaded = {"error window": ("0.5", 0.10), "steady window": ("tab:green", 0.08)}
-    for a, b, kind in spans:
-        fc, alpha = shaded[kind]
-        ax_e.axvspan(a, b, color=fc, alpha=alpha, lw=0, zorder=0)
-        ax_e.annotate(kind, xy=(a, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -3),
-                      textcoords="offset points", ha="left", va="top", fontsize="x-small", color="0.3")
-    ax_e.set_ylabel("error (m)")
-    ax_e.set_title("(b) tracking error: r − y on the measured depth (light), r − z on the true depth (dark)",
-                   loc="left", fontsize="medium")
-
-    # (c) input
-    for name in names:
-        ax_u.plot(t, variants[name]["u"], color=colour[name], lw=0.6, alpha=0.85)
+    _depth_panel(ax_z, t, r, variants, colour)
+    spans = _error_panel(ax_e, t, r, variants, colour, _windows(error_window, steady_windows))
     limits = _u_max_lines(u_max, names)
-    for value, owner in limits:
-        c = "0.35" if owner is None else colour[owner]
-        for sign in (1.0, -1.0):
-            ax_u.axhline(sign * value, color=c, ls="--", lw=0.8)
-    if limits:
-        top = max(v for v, _ in limits)
-        ax_u.set_ylim(-1.15 * top, 1.15 * top)
-    ax_u.set_ylabel("input u (N)")
-    ax_u.set_xlabel("time (s)")
-    ax_u.set_title("(c) input u: heave thrust, positive down", loc="left", fontsize="medium")
-    if t.size > 1:
-        ax_u.set_xlim(t[0], t[-1])
-
+    _input_panel(ax_u, t, variants, colour, limits)
     for ax in (ax_z, ax_e, ax_u):
         ax.grid(True, lw=0.4, alpha=0.5)
         ax.margins(x=0)
+    _trajectory_legend(fig, colour, dict(labels or {}), spans, limits)
+    fig.suptitle(title if not subtitle else f"{title}\n{subtitle}", fontsize="medium")
+    return save_figure(fig, path, dpi=DPI)
 
-    # one legend below the panels, so none of it covers data
-    handles = [Line2D([], [], color="black", ls="--", dashes=(5, 3), lw=1.0, label="reference r")]
-    handles += [Line2D([], [], color=colour[n], lw=1.6, label=labels.get(n, n)) for n in names]
-    handles += [Line2D([], [], color="0.3", lw=0.6, alpha=0.5, label="error r − y (measured)"),
-                Line2D([], [], color="0.3", lw=1.1, label="error r − z (true)")]
+
+def _depth_panel(ax, t, r, variants, colour: Mapping[str, str]) -> None:
+    """Panel (a): each variant's true depth z under the dashed reference, depth growing downward."""
+    for name, c in colour.items():
+        ax.plot(t, variants[name]["z"], color=c, lw=1.2)
+    ax.plot(t, r, color="black", ls="--", lw=1.0, dashes=(5, 3))
+    ax.invert_yaxis()  # depth grows downward, as the vehicle dives
+    ax.set_ylabel("depth (m, down)")
+    ax.set_title("(a) depth: reference and true depth z (surface at the top)", loc="left", fontsize="medium")
+
+
+def _error_panel(ax, t, r, variants, colour: Mapping[str, str], windows) -> list[tuple[float, float, str]]:
+    """Panel (b): r − y (light, thin) under r − z (dark), the axis zoomed on the steady error when the
+    transients would flatten it, the windows shaded; returns the windows shown (not the whole run)."""
+    for name, c in colour.items():
+        ax.plot(t, r - variants[name]["y"], color=c, lw=0.5, alpha=0.35)
+    for name, c in colour.items():
+        ax.plot(t, r - variants[name]["z"], color=c, lw=1.1)
+    ax.axhline(0.0, color="black", lw=0.6)
+    spans = [s for s in windows if not (s[0] <= t[0] and s[1] >= t[-1])]
+    clipped = _error_zoom(t, r, variants, spans)
+    if clipped is not None:
+        _clip_error_axis(ax, *clipped)
+    _shade_windows(ax, spans)
+    ax.set_ylabel("error (m)")
+    ax.set_title(
+        "(b) tracking error: r − y on the measured depth (light), r − z on the true depth (dark)",
+        loc="left",
+        fontsize="medium",
+    )
+    return spans
+
+
+def _clip_error_axis(ax, lim: float, peak: float) -> None:
+    """The error axis clipped to ±lim, with a note in the lower right corner of the peak left out."""
+    ax.set_ylim(-lim, lim)
+    ax.annotate(
+        f"axis clipped to ±{lim:.2g} m: the transients reach {peak:.2f} m (see (a))",
+        xy=(1.0, 0.0),
+        xycoords="axes fraction",
+        xytext=(-3, 3),
+        textcoords="offset points",
+        ha="right",
+        va="bottom",
+        fontsize="x-small",
+        color="0.3",
+        bbox=dict(boxstyle="square,pad=0.2", fc="white", ec="none", alpha=0.8),
+    )
+
+
+def _shade_windows(ax, spans: Sequence[tuple[float, float, str]]) -> None:
+    """Each error or steady window shaded across the axis, its kind written in its top left corner."""
+    for a, b, kind in spans:
+        fc, alpha = SHADED[kind]
+        ax.axvspan(a, b, color=fc, alpha=alpha, lw=0, zorder=0)
+        ax.annotate(
+            kind,
+            xy=(a, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(3, -3),
+            textcoords="offset points",
+            ha="left",
+            va="top",
+            fontsize="x-small",
+            color="0.3",
+        )
+
+
+def _input_panel(ax, t, variants, colour: Mapping[str, str], limits: Sequence[tuple[float, str | None]]) -> None:
+    """Panel (c): each variant's input u, dashed lines at ±u_max (in the owner's colour when not
+    shared), the time axis's label and range."""
+    for name, c in colour.items():
+        ax.plot(t, variants[name]["u"], color=c, lw=0.6, alpha=0.85)
+    for value, owner in limits:
+        c = "0.35" if owner is None else colour[owner]
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * value, color=c, ls="--", lw=0.8)
+    if limits:
+        top = max(v for v, _ in limits)
+        ax.set_ylim(-1.15 * top, 1.15 * top)
+    ax.set_ylabel("input u (N)")
+    ax.set_xlabel("time (s)")
+    ax.set_title("(c) input u: heave thrust, positive down", loc="left", fontsize="medium")
+    if t.size > 1:
+        ax.set_xlim(t[0], t[-1])
+
+
+def _trajectory_legend(fig, colour: Mapping[str, str], labels: Mapping[str, str], spans, limits) -> None:
+    """One legend below the panels, so none of it covers data: the reference, the variants, the two
+    errors, the windows shown and ±u_max."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles: list = [Line2D([], [], color="black", ls="--", dashes=(5, 3), lw=1.0, label="reference r")]
+    handles += [Line2D([], [], color=c, lw=1.6, label=labels.get(n, n)) for n, c in colour.items()]
+    handles += [
+        Line2D([], [], color="0.3", lw=0.6, alpha=0.5, label="error r − y (measured)"),
+        Line2D([], [], color="0.3", lw=1.1, label="error r − z (true)"),
+    ]
     for kind in dict.fromkeys(kind for _, _, kind in spans):
-        fc, alpha = shaded[kind]
+        fc, alpha = SHADED[kind]
         handles.append(Patch(facecolor=fc, alpha=alpha * 2, label=kind))
     if limits:
         shared = f" = {limits[0][0]:g} N" if len(limits) == 1 else ""
         handles.append(Line2D([], [], color="0.35", ls="--", lw=0.8, label=f"±u_max{shared}"))
-    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 4), fontsize="small",
-               frameon=False)
-    fig.suptitle(title if not subtitle else f"{title}\n{subtitle}", fontsize="medium")
-
-    return save_figure(fig, path, dpi=DPI)
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 4), fontsize="small", frameon=False)
 
 
 def _variant_u_max(meta: dict, names: Sequence[str]) -> float | dict[str, float] | None:
@@ -285,9 +332,18 @@ def plot_run(run_dir) -> list[Path]:
     subtitle = scenario.get("description")
     if seed is not None:
         subtitle = f"{subtitle}  (seed {seed})" if subtitle else f"seed {seed}"
-    out = plot_trajectories(t, r, variants, title=title, subtitle=subtitle, u_max=_variant_u_max(meta, list(variants)),
-                            error_window=error_window, steady_windows=windows.get("steady_windows"),
-                            labels=_legend_labels(meta, list(variants)), path=run_dir / TRAJECTORY_PNG)
+    out = plot_trajectories(
+        t,
+        r,
+        variants,
+        title=title,
+        subtitle=subtitle,
+        u_max=_variant_u_max(meta, list(variants)),
+        error_window=error_window,
+        steady_windows=windows.get("steady_windows"),
+        labels=_legend_labels(meta, list(variants)),
+        path=run_dir / TRAJECTORY_PNG,
+    )
     return [out]
 
 

@@ -11,8 +11,19 @@ from pathlib import Path
 from mpc_depth.plots.common import DPI, figure_class, save_figure
 from mpc_depth.plots.sweep import AXIS_LABELS
 
-FAMILY_STYLES = {"alpha": ("tab:blue", "o"), "beta": ("tab:orange", "s"), "alpha_beta": ("tab:green", "^"),
-                 "electrical": ("tab:red", "D")}
+FAMILY_STYLES = {
+    "alpha": ("tab:blue", "o"),
+    "beta": ("tab:orange", "s"),
+    "alpha_beta": ("tab:green", "^"),
+    "electrical": ("tab:red", "D"),
+}
+
+
+# the two panels: (energy field of a point, y label)
+ENERGY_PANELS = (
+    ("energy_j", "electrical energy of the thrusters (J)"),
+    ("energy", "Σu² (N²), the paper's energy"),
+)
 
 
 def plot_frontier(result, path) -> Path:
@@ -20,12 +31,34 @@ def plot_frontier(result, path) -> Path:
     against the error metric side by side, the scenario's point starred, the error levels of
     frontier_summary.csv dotted. The view is the error range where the fronts overlap and a
     little beyond; points far off it are left outside the axes (they are all in frontier.csv)."""
-    from mpc_depth.studies.frontier import FAMILIES, FAMILY_LABELS, front, overlap
+    from mpc_depth.studies.frontier import FAMILIES
 
     Figure = figure_class()
     fig = Figure(figsize=(13.0, 5.8), layout="constrained")
     axes = fig.subplots(1, 2)
     fams = [f for f in FAMILIES if result.family(f)]
+    view = _error_view(result, fams)
+    for ax, (energy, label) in zip(axes, ENERGY_PANELS):
+        y_in = _family_curves(ax, result, fams, energy, view)
+        y_in += _scenario_star(ax, result, energy)
+        _frontier_axes(ax, result, view, y_in, label)
+    axes[0].set_title("joules: lower left is better; dotted: the error levels of frontier_summary.csv", fontsize=10)
+    axes[1].set_title("the same controllers by Σu²: the proxy the paper and the Σu² families minimise", fontsize=10)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(handles), 3), fontsize=10, frameon=False)
+    fig.suptitle(
+        f"{result.scenario}: energy against {result.metric}, mean over {result.seeds} seeds per point "
+        f"(Σu² families on {result.qp_solver}, electrical on {result.conic_solver}){_verdict(result)}",
+        fontsize=11,
+    )
+    return save_figure(fig, path, dpi=DPI)
+
+
+def _error_view(result, fams: list[str]) -> tuple[float, float]:
+    """The error range shown: where the joule fronts overlap, 15 % wider below (not past the lowest
+    front error by more than 5 %) and 35 % above; without an overlap all the fronts' errors."""
+    from mpc_depth.studies.frontier import front, overlap
+
     fronts_j = {f: front(result.family(f), "energy_j") for f in fams}
     span = overlap(fronts_j)
     all_err = [p.error_mean for f in fams for p in fronts_j[f] if math.isfinite(p.error_mean)]
@@ -38,48 +71,82 @@ def plot_frontier(result, path) -> Path:
         x_lo, x_hi = min(all_err), max(all_err)
     else:
         x_lo, x_hi = 0.0, 1.0
-    for ax, energy, label in ((axes[0], "energy_j", "electrical energy of the thrusters (J)"),
-                              (axes[1], "energy", "Σu² (N²), the paper's energy")):
-        y_in = []
-        for f in fams:
-            colour, marker = FAMILY_STYLES[f]
-            pts = [p for p in result.family(f) if p.runs_ok == p.seeds]
-            ax.scatter([p.error_mean for p in pts], [getattr(p, f"{energy}_mean") for p in pts], s=10, color=colour,
-                       alpha=0.25, marker=marker, linewidths=0)
-            fr = front(result.family(f), energy)
-            fx = [p.error_mean for p in fr]
-            fy = [getattr(p, f"{energy}_mean") for p in fr]
-            ax.plot(fx, fy, "-", marker=marker, color=colour, ms=4, lw=1.6, label=FAMILY_LABELS[f])
-            y_in += [y for x, y in zip(fx, fy) if x_lo <= x <= x_hi]
-        star = [p for p in result.points if p.scenario_point]
-        if star:
-            p = star[0]
-            ax.plot([p.error_mean], [getattr(p, f"{energy}_mean")], marker="*", ms=16, color="gold", mec="black",
-                    ls="none", zorder=5, label=f"the scenario's point (α = {p.alpha:g}, β = {p.beta:g})")
-            y_in.append(getattr(p, f"{energy}_mean"))
-        for level in result.levels:
-            ax.axvline(level, color="0.5", lw=0.8, ls=":", zorder=0)
-        ax.set_xlim(x_lo, x_hi)
-        if y_in:
-            y_lo, y_hi = min(y_in), max(y_in)
-            pad = 0.06 * (y_hi - y_lo or y_hi or 1.0)
-            ax.set_ylim(y_lo - pad, y_hi + pad)
-        ax.set_xlabel(AXIS_LABELS.get(result.metric, result.metric) + ", mean over seeds", fontsize=11)
-        ax.set_ylabel(label, fontsize=11)
-        ax.grid(True, alpha=0.3)
-        ax.tick_params(labelsize=10)
-    axes[0].set_title("joules: lower left is better; dotted: the error levels of frontier_summary.csv", fontsize=10)
-    axes[1].set_title("the same controllers by Σu²: the proxy the paper and the Σu² families minimise", fontsize=10)
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(handles), 3), fontsize=10, frameon=False)
+    return x_lo, x_hi
+
+
+def _family_curves(ax, result, fams: list[str], energy: str, view: tuple[float, float]) -> list[float]:
+    """Each family's fully run points (faint) and its front (joined, labelled); returns the front's
+    energies inside the error view (they set the y range)."""
+    from mpc_depth.studies.frontier import FAMILY_LABELS, front
+
+    x_lo, x_hi = view
+    y_in = []
+    for f in fams:
+        colour, marker = FAMILY_STYLES[f]
+        pts = [p for p in result.family(f) if p.runs_ok == p.seeds]
+        ax.scatter(
+            [p.error_mean for p in pts],
+            [getattr(p, f"{energy}_mean") for p in pts],
+            s=10,
+            color=colour,
+            alpha=0.25,
+            marker=marker,
+            linewidths=0,
+        )
+        fr = front(result.family(f), energy)
+        fx = [p.error_mean for p in fr]
+        fy = [getattr(p, f"{energy}_mean") for p in fr]
+        ax.plot(fx, fy, "-", marker=marker, color=colour, ms=4, lw=1.6, label=FAMILY_LABELS[f])
+        y_in += [y for x, y in zip(fx, fy) if x_lo <= x <= x_hi]
+    return y_in
+
+
+def _scenario_star(ax, result, energy: str) -> list[float]:
+    """The scenario's own point as a gold star (labelled with its weights); returns its energy, or []."""
+    star = [p for p in result.points if p.scenario_point]
+    if not star:
+        return []
+    p = star[0]
+    ax.plot(
+        [p.error_mean],
+        [getattr(p, f"{energy}_mean")],
+        marker="*",
+        ms=16,
+        color="gold",
+        mec="black",
+        ls="none",
+        zorder=5,
+        label=f"the scenario's point (α = {p.alpha:g}, β = {p.beta:g})",
+    )
+    return [getattr(p, f"{energy}_mean")]
+
+
+def _frontier_axes(ax, result, view: tuple[float, float], y_in: list[float], label: str) -> None:
+    """A panel's dotted error levels, its view (the error range; the energies in it, padded 6 %),
+    labels, grid and ticks."""
+    for level in result.levels:
+        ax.axvline(level, color="0.5", lw=0.8, ls=":", zorder=0)
+    ax.set_xlim(*view)
+    if y_in:
+        y_lo, y_hi = min(y_in), max(y_in)
+        pad = 0.06 * (y_hi - y_lo or y_hi or 1.0)
+        ax.set_ylim(y_lo - pad, y_hi + pad)
+    ax.set_xlabel(AXIS_LABELS.get(result.metric, result.metric) + ", mean over seeds", fontsize=11)
+    ax.set_ylabel(label, fontsize=11)
+    ax.grid(True, alpha=0.3)
+    ax.tick_params(labelsize=10)
+
+
+def _verdict(result) -> str:
+    """The title's second line: how many fewer joules the electrical front needs than the best Σu²
+    front where both are defined, or "" when the check compared none."""
     check = (result.check or {}).get("pairwise") or {}
-    verdict = ""
-    if check.get("compared"):
-        lo, hi = check["error_range"]
-        a, b = round(check["min_saving_pct"], 1) + 0.0, round(check["max_saving_pct"], 1) + 0.0  # no "-0.0"
-        verdict = (f"\nwherever it and a Σu² front are defined ({lo:.4g}–{hi:.4g} m) the electrical front needs "
-                   + (f"{a:.1f}–{b:.1f} % fewer joules than the best Σu² front" if a >= 0 else
-                      f"from {-a:.1f} % more to {b:.1f} % fewer joules than the best Σu² front"))
-    fig.suptitle(f"{result.scenario}: energy against {result.metric}, mean over {result.seeds} seeds per point "
-                 f"(Σu² families on {result.qp_solver}, electrical on {result.conic_solver}){verdict}", fontsize=11)
-    return save_figure(fig, path, dpi=DPI)
+    if not check.get("compared"):
+        return ""
+    lo, hi = check["error_range"]
+    a, b = round(check["min_saving_pct"], 1) + 0.0, round(check["max_saving_pct"], 1) + 0.0  # no "-0.0"
+    return f"\nwherever it and a Σu² front are defined ({lo:.4g}–{hi:.4g} m) the electrical front needs " + (
+        f"{a:.1f}–{b:.1f} % fewer joules than the best Σu² front"
+        if a >= 0
+        else f"from {-a:.1f} % more to {b:.1f} % fewer joules than the best Σu² front"
+    )

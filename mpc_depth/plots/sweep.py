@@ -22,18 +22,31 @@ from pathlib import Path
 import numpy as np
 
 from mpc_depth.errors import PlotUnavailableError, RunFolderError
-from mpc_depth.plots.common import DPI, PAPER_POINT, figure_class
 from mpc_depth.output.results import HEATMAP_PNG, PARETO_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV
+from mpc_depth.plots.common import DPI, PAPER_POINT, figure_class
 
-AXIS_LABELS = {"energy": "energy Σu² (N²)", "energy_j": "electrical energy (J)", "mean_abs_error": "mean |error|, measured depth (m)",
-               "max_abs_error": "max |error|, measured depth (m)", "mean_abs_error_true": "mean |error|, true depth (m)",
-               "max_abs_error_true": "max |error|, true depth (m)", "mean_abs_error_steady": "mean |error|, steady windows (m)",
-               "settling_time": "settling time (s)", "saturated_fraction": "fraction of samples at ±u_max",
-               "reduction_pct": "energy reduction (%)", "reduction_j_pct": "electrical energy reduction (%)",
-               "mean_power_w": "mean electrical power (W)"}
-FIELD_LABELS = {"controller.alpha": "α (ΔU weight, m/N)", "controller.beta": "β (energy weight, m²/N²)",
-                "plant.uncertainty": "model uncertainty x", "controller.prediction_horizon": "prediction horizon p",
-                "controller.control_horizon": "control horizon m", "controller.u_max": "u_max (N)"}
+AXIS_LABELS = {
+    "energy": "energy Σu² (N²)",
+    "energy_j": "electrical energy (J)",
+    "mean_abs_error": "mean |error|, measured depth (m)",
+    "max_abs_error": "max |error|, measured depth (m)",
+    "mean_abs_error_true": "mean |error|, true depth (m)",
+    "max_abs_error_true": "max |error|, true depth (m)",
+    "mean_abs_error_steady": "mean |error|, steady windows (m)",
+    "settling_time": "settling time (s)",
+    "saturated_fraction": "fraction of samples at ±u_max",
+    "reduction_pct": "energy reduction (%)",
+    "reduction_j_pct": "electrical energy reduction (%)",
+    "mean_power_w": "mean electrical power (W)",
+}
+FIELD_LABELS = {
+    "controller.alpha": "α (ΔU weight, m/N)",
+    "controller.beta": "β (energy weight, m²/N²)",
+    "plant.uncertainty": "model uncertainty x",
+    "controller.prediction_horizon": "prediction horizon p",
+    "controller.control_horizon": "control horizon m",
+    "controller.u_max": "u_max (N)",
+}
 SYMBOLS = {"controller.alpha": "α", "controller.beta": "β"}
 
 
@@ -97,78 +110,159 @@ def _save(fig, path) -> Path:
 # the Pareto plot
 
 
-def plot_pareto(summary: Sequence[Mapping], front: Sequence[Mapping], knee: Mapping | None, *, x: str, y: str,
-                axes: Sequence[str], title: str, path) -> Path:
+def plot_pareto(
+    summary: Sequence[Mapping],
+    front: Sequence[Mapping],
+    knee: Mapping | None,
+    *,
+    x: str,
+    y: str,
+    axes: Sequence[str],
+    title: str,
+    path,
+) -> Path:
     """pareto.png: mean `y` against mean `x` per cell, one panel per swept field (up to three)
     coloured by it, the front as rings joined by a line, the knee and the paper's point marked."""
     Figure = figure_class()
-    from matplotlib.lines import Line2D
-    from matplotlib.ticker import FuncFormatter
-
-    fields = list(axes)[:3] or [None]
+    fields: list[str | None] = [*list(axes)[:3]] or [None]
     fig = Figure(figsize=(6.4 * len(fields) + 0.6, 5.6), layout="constrained")
     panels = fig.subplots(1, len(fields), sharey=True, squeeze=False)[0]
     xs = np.array([float(s[f"{x}_mean"]) for s in summary], dtype=float)
     ys = np.array([float(s[f"{y}_mean"]) for s in summary], dtype=float)
-    fx = [float(s[f"{x}_mean"]) for s in front]
-    fy = [float(s[f"{y}_mean"]) for s in front]
+    log_x, log_y = _log_scales(xs, ys)
+    paper = next((s for s in summary if _is_paper_point(s, axes)), None)
+    for ax, name in zip(panels, fields):
+        _pareto_cells(fig, ax, summary, xs, ys, name)
+        _pareto_marks(ax, front, knee, paper, x, y)
+        _pareto_axes(ax, log_x, log_y, x, name)
+    panels[0].set_ylabel(AXIS_LABELS.get(y, y) + (" (log)" if log_y else ""))
+    _pareto_legend(panels[0], summary, front, knee, paper, axes)
+    runs = int(summary[0]["runs"]) if summary else 0
+    fig.suptitle(
+        f"{title}: mean over {runs} seed{'s' if runs != 1 else ''} per cell (lower left is better)", fontsize="medium"
+    )
+    return _save(fig, path)
+
+
+def _log_scales(xs: np.ndarray, ys: np.ndarray) -> tuple[bool, bool]:
+    """(log x, log y): log axes for positive values spanning two decades of x, one of y."""
     finite_y = ys[np.isfinite(ys)]
     finite_x = xs[np.isfinite(xs)]
     log_y = finite_y.size and finite_y.min() > 0 and finite_y.max() / finite_y.min() >= 10
     log_x = finite_x.size and finite_x.min() > 0 and finite_x.max() / finite_x.min() >= 100
-    paper = [s for s in summary if _is_paper_point(s, axes)]
-    for ax, name in zip(panels, fields):
-        values = _numbers([s[name] for s in summary]) if name is not None else None
-        if values is not None:
-            sc = ax.scatter(xs, ys, c=values, cmap="viridis", norm=colour_norm(values), s=22, alpha=0.9,
-                            linewidths=0, zorder=2)
-            fig.colorbar(sc, ax=ax, label=field_label(name), pad=0.01)
-        elif name is not None:  # categories: one colour each
-            cats = list(dict.fromkeys(str(s[name]) for s in summary))
-            for i, cat in enumerate(cats):
-                mask = np.array([str(s[name]) == cat for s in summary])
-                ax.scatter(xs[mask], ys[mask], s=22, color=f"C{i % 10}", label=f"{_short(name, cat)}", zorder=2)
-        else:
-            ax.scatter(xs, ys, s=22, color="0.5", zorder=2)
-        ax.plot(fx, fy, "-", color="black", lw=0.8, alpha=0.7, zorder=3)
-        ax.plot(fx, fy, "o", ms=7, mfc="none", mec="black", mew=0.9, ls="none", zorder=4)
-        if knee is not None:
-            ax.plot([float(knee[f"{x}_mean"])], [float(knee[f"{y}_mean"])], marker="D", ms=11, mfc="none",
-                    mec="red", mew=2.0, ls="none", zorder=5)
-        if paper:
-            ax.plot([float(paper[0][f"{x}_mean"])], [float(paper[0][f"{y}_mean"])], marker="*", ms=16,
-                    color="gold", mec="black", ls="none", zorder=6)
-        if log_y:
-            ax.set_yscale("log")
-        if log_x:
-            ax.set_xscale("log")
-        for axis, is_log in ((ax.yaxis, log_y), (ax.xaxis, log_x)):
-            if is_log:  # 0.05, not 5×10⁻²
-                axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-                axis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
-        ax.set_xlabel(AXIS_LABELS.get(x, x))
-        ax.grid(True, which="both", alpha=0.25)
-        if name is not None:
-            ax.set_title(f"coloured by {field_label(name)}", fontsize="medium")
-    panels[0].set_ylabel(AXIS_LABELS.get(y, y) + (" (log)" if log_y else ""))
+    return bool(log_x), bool(log_y)
 
-    def describe(cell: Mapping) -> str:
-        return ", ".join(_short(a, cell[a]) for a in axes)
 
-    handles = [Line2D([], [], marker="o", color="0.45", ls="none", ms=5, label=f"grid cells ({len(summary)})"),
-               Line2D([], [], marker="o", mfc="none", mec="black", color="black", lw=0.8, ms=7,
-                      label=f"Pareto front ({len(front)} cells: none beats them in both)")]
+def _pareto_cells(fig, ax, summary: Sequence[Mapping], xs: np.ndarray, ys: np.ndarray, name: str | None) -> None:
+    """Every cell as a dot, coloured by the field `name` (a colour bar for numbers, a colour per
+    category otherwise), grey without a field."""
+    values = _numbers([s[name] for s in summary]) if name is not None else None
+    if values is not None and name is not None:
+        sc = ax.scatter(
+            xs, ys, c=values, cmap="viridis", norm=colour_norm(values), s=22, alpha=0.9, linewidths=0, zorder=2
+        )
+        fig.colorbar(sc, ax=ax, label=field_label(name), pad=0.01)
+    elif name is not None:  # categories: one colour each
+        cats = list(dict.fromkeys(str(s[name]) for s in summary))
+        for i, cat in enumerate(cats):
+            mask = np.array([str(s[name]) == cat for s in summary])
+            ax.scatter(xs[mask], ys[mask], s=22, color=f"C{i % 10}", label=f"{_short(name, cat)}", zorder=2)
+    else:
+        ax.scatter(xs, ys, s=22, color="0.5", zorder=2)
+
+
+def _pareto_marks(ax, front: Sequence[Mapping], knee: Mapping | None, paper: Mapping | None, x: str, y: str) -> None:
+    """Over the cells: the front as hollow rings joined by a thin line, the knee a red diamond, the
+    paper's point a gold star."""
+    fx = [float(s[f"{x}_mean"]) for s in front]
+    fy = [float(s[f"{y}_mean"]) for s in front]
+    ax.plot(fx, fy, "-", color="black", lw=0.8, alpha=0.7, zorder=3)
+    ax.plot(fx, fy, "o", ms=7, mfc="none", mec="black", mew=0.9, ls="none", zorder=4)
     if knee is not None:
-        handles.append(Line2D([], [], marker="D", mfc="none", mec="red", mew=2.0, ls="none", ms=10,
-                              label=f"knee: {describe(knee)}"))
-    if paper:
-        handles.append(Line2D([], [], marker="*", color="gold", mec="black", ls="none", ms=14,
-                              label="the paper's weights (α = 0.01, β = 1e-4)"))
-    panels[0].legend(handles=handles, fontsize="small", loc="upper right", framealpha=0.9)
-    runs = int(summary[0]["runs"]) if summary else 0
-    fig.suptitle(f"{title}: mean over {runs} seed{'s' if runs != 1 else ''} per cell (lower left is better)",
-                 fontsize="medium")
-    return _save(fig, path)
+        ax.plot(
+            [float(knee[f"{x}_mean"])],
+            [float(knee[f"{y}_mean"])],
+            marker="D",
+            ms=11,
+            mfc="none",
+            mec="red",
+            mew=2.0,
+            ls="none",
+            zorder=5,
+        )
+    if paper is not None:
+        ax.plot(
+            [float(paper[f"{x}_mean"])],
+            [float(paper[f"{y}_mean"])],
+            marker="*",
+            ms=16,
+            color="gold",
+            mec="black",
+            ls="none",
+            zorder=6,
+        )
+
+
+def _pareto_axes(ax, log_x: bool, log_y: bool, x: str, name: str | None) -> None:
+    """A panel's scales (log ones with plain tick labels), x label, grid and title."""
+    if log_y:
+        ax.set_yscale("log")
+    if log_x:
+        ax.set_xscale("log")
+    for axis, is_log in ((ax.yaxis, log_y), (ax.xaxis, log_x)):
+        if is_log:
+            _plain_log_ticks(axis)
+    ax.set_xlabel(AXIS_LABELS.get(x, x))
+    ax.grid(True, which="both", alpha=0.25)
+    if name is not None:
+        ax.set_title(f"coloured by {field_label(name)}", fontsize="medium")
+
+
+def _plain_log_ticks(axis) -> None:
+    """Tick labels of a log axis as plain numbers (0.05, not 5×10⁻²), minor ones at 2 and 5 only."""
+    from matplotlib.ticker import FuncFormatter
+
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
+
+
+def _pareto_legend(ax, summary, front, knee: Mapping | None, paper: Mapping | None, axes: Sequence[str]) -> None:
+    """The legend of the first panel: the cells, the front, the knee (its weights) and the paper's point."""
+    from matplotlib.lines import Line2D
+
+    handles = [
+        Line2D([], [], marker="o", color="0.45", ls="none", ms=5, label=f"grid cells ({len(summary)})"),
+        Line2D(
+            [],
+            [],
+            marker="o",
+            mfc="none",
+            mec="black",
+            color="black",
+            lw=0.8,
+            ms=7,
+            label=f"Pareto front ({len(front)} cells: none beats them in both)",
+        ),
+    ]
+    if knee is not None:
+        knee_text = ", ".join(_short(a, knee[a]) for a in axes)
+        handles.append(
+            Line2D([], [], marker="D", mfc="none", mec="red", mew=2.0, ls="none", ms=10, label=f"knee: {knee_text}")
+        )
+    if paper is not None:
+        handles.append(
+            Line2D(
+                [],
+                [],
+                marker="*",
+                color="gold",
+                mec="black",
+                ls="none",
+                ms=14,
+                label="the paper's weights (α = 0.01, β = 1e-4)",
+            )
+        )
+    ax.legend(handles=handles, fontsize="small", loc="upper right", framealpha=0.9)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -197,8 +291,12 @@ def _ticks(ax, which: str, values: Sequence, name: str) -> None:
     idx = list(range(0, n, step))
     labels = [f"{v:.3g}" if isinstance(v, float) else str(v) for v in (values[i] for i in idx)]
     if which == "x":
-        ax.set_xticks(idx, labels, rotation=45 if max(len(t) for t in labels) > 4 else 0, ha="right" if
-                      max(len(t) for t in labels) > 4 else "center")
+        ax.set_xticks(
+            idx,
+            labels,
+            rotation=45 if max(len(t) for t in labels) > 4 else 0,
+            ha="right" if max(len(t) for t in labels) > 4 else "center",
+        )
         ax.set_xlabel(field_label(name))
     else:
         ax.set_yticks(idx, labels)
@@ -214,41 +312,17 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
     for a missing one); no matplotlib PlotUnavailableError.
     """
     sweep_dir = Path(sweep_dir)
-    if not sweep_dir.is_dir():
-        raise FileNotFoundError(f"{sweep_dir}: no such sweep folder")
-    meta_path, summary_path = sweep_dir / SWEEP_JSON, sweep_dir / SWEEP_SUMMARY_CSV
-    for p in (meta_path, summary_path):
-        if not p.is_file():
-            raise RunFolderError(f"{sweep_dir} holds no {p.name}; is it a folder written by `mpc-depth sweep`?")
+    meta_path, summary_path = _sweep_files(sweep_dir)
     Figure = figure_class()
-    try:
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise RunFolderError(f"{meta_path}: not valid JSON ({exc})") from None
-    if not isinstance(meta, dict) or not isinstance(meta.get("axes") or {}, dict):
-        raise RunFolderError(f"{meta_path}: not a sweep.json this tool wrote (expected a mapping with axes)")
-    fields = list(meta.get("axes") or {})
-    if not 1 <= len(fields) <= 2:
-        raise RunFolderError(f"{sweep_dir}: heatmaps need a sweep over one or two fields; this one sweeps "
-                             f"{len(fields)} ({', '.join(fields) or 'none'})")
+    meta = _read_sweep_meta(meta_path)
+    fields = _swept_fields(sweep_dir, meta)
     pareto = meta.get("pareto") or {}
     metrics = list(metrics or [pareto.get("x", "energy"), pareto.get("y", "mean_abs_error")])
     rows = _read_summary(summary_path)
-    for m in metrics:
-        if f"{m}_mean" not in rows[0]:
-            raise RunFolderError(f"{summary_path}: no column {m}_mean")
-    missing = [f for f in fields if f not in rows[0]]
-    if missing:
-        raise RunFolderError(f"{summary_path}: no column {', '.join(missing)}, which {meta_path.name} names as swept; "
-                             "the two files are not of one sweep")
-    knee = None
-    if (sweep_dir / PARETO_CSV).is_file():
-        with open(sweep_dir / PARETO_CSV, newline="", encoding="utf-8") as fh:
-            knee = next((r for r in csv.DictReader(fh) if r.get("knee") == "true"), None)
+    _check_columns(rows, metrics, fields, summary_path, meta_path)
+    knee = _read_knee(sweep_dir / PARETO_CSV)
     runs = max((int(r["runs"]) for r in rows), default=0)
     axes_values = [list(dict.fromkeys(_value(v) for v in (meta["axes"][f]))) for f in fields]
-    name = meta.get("name") or sweep_dir.resolve().name
-    variant = meta.get("variant")
     fig = Figure(figsize=(6.2 * len(metrics), 5.4), layout="constrained")
     panels = fig.subplots(1, len(metrics), squeeze=False)[0]
     for ax, m in zip(panels, metrics):
@@ -257,11 +331,72 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
         else:
             _line(ax, rows, fields[0], axes_values[0], m, knee)
         ax.set_title(AXIS_LABELS.get(m, m), fontsize="medium")
-    what = f"variant {variant!r}, " if variant else ""
-    fig.suptitle(f"{name}: {what}mean over {runs} seed{'s' if runs != 1 else ''} per cell"
-                 + ("  (◇ knee of the Pareto front, ★ the paper's weights α = 0.01, β = 1e-4)" if len(fields) == 2 else ""),
-                 fontsize="medium")
+    fig.suptitle(_sweep_title(meta, sweep_dir, runs, len(fields)), fontsize="medium")
     return [_save(fig, sweep_dir / HEATMAP_PNG)]
+
+
+def _sweep_files(sweep_dir: Path) -> tuple[Path, Path]:
+    """The folder's sweep.json and sweep_summary.csv, or FileNotFoundError / RunFolderError."""
+    if not sweep_dir.is_dir():
+        raise FileNotFoundError(f"{sweep_dir}: no such sweep folder")
+    meta_path, summary_path = sweep_dir / SWEEP_JSON, sweep_dir / SWEEP_SUMMARY_CSV
+    for p in (meta_path, summary_path):
+        if not p.is_file():
+            raise RunFolderError(f"{sweep_dir} holds no {p.name}; is it a folder written by `mpc-depth sweep`?")
+    return meta_path, summary_path
+
+
+def _read_sweep_meta(meta_path: Path) -> dict:
+    """sweep.json as a mapping with a mapping of axes, or RunFolderError."""
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RunFolderError(f"{meta_path}: not valid JSON ({exc})") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("axes") or {}, dict):
+        raise RunFolderError(f"{meta_path}: not a sweep.json this tool wrote (expected a mapping with axes)")
+    return meta
+
+
+def _swept_fields(sweep_dir: Path, meta: dict) -> list[str]:
+    """The one or two swept fields, or RunFolderError for none or more."""
+    fields = list(meta.get("axes") or {})
+    if not 1 <= len(fields) <= 2:
+        raise RunFolderError(
+            f"{sweep_dir}: heatmaps need a sweep over one or two fields; this one sweeps "
+            f"{len(fields)} ({', '.join(fields) or 'none'})"
+        )
+    return fields
+
+
+def _check_columns(rows: list[dict], metrics: Sequence[str], fields: Sequence[str], summary_path, meta_path) -> None:
+    """RunFolderError unless the summary has each metric's mean and each swept field."""
+    for m in metrics:
+        if f"{m}_mean" not in rows[0]:
+            raise RunFolderError(f"{summary_path}: no column {m}_mean")
+    missing = [f for f in fields if f not in rows[0]]
+    if missing:
+        raise RunFolderError(
+            f"{summary_path}: no column {', '.join(missing)}, which {meta_path.name} names as swept; "
+            "the two files are not of one sweep"
+        )
+
+
+def _read_knee(pareto_path: Path) -> dict | None:
+    """The knee's row of pareto.csv, or None without the file or a knee."""
+    if not pareto_path.is_file():
+        return None
+    with open(pareto_path, newline="", encoding="utf-8") as fh:
+        return next((r for r in csv.DictReader(fh) if r.get("knee") == "true"), None)
+
+
+def _sweep_title(meta: dict, sweep_dir: Path, runs: int, n_fields: int) -> str:
+    """The heatmap figure's title: the sweep's name, its variant, the seeds per cell (and the marks' key)."""
+    name = meta.get("name") or sweep_dir.resolve().name
+    variant = meta.get("variant")
+    what = f"variant {variant!r}, " if variant else ""
+    return f"{name}: {what}mean over {runs} seed{'s' if runs != 1 else ''} per cell" + (
+        "  (◇ knee of the Pareto front, ★ the paper's weights α = 0.01, β = 1e-4)" if n_fields == 2 else ""
+    )
 
 
 def _index(values: list, value) -> int | None:
@@ -283,19 +418,23 @@ def _heatmap(fig, ax, rows, fields, axes_values, metric, knee) -> None:
     if finite.size == 0:
         raise RunFolderError(f"no finite {metric} in the summary: every cell failed?")
     from matplotlib.colors import LogNorm
-    from matplotlib.ticker import FuncFormatter
 
     # errors spread over a decade or more get log colours, so the low-error cells (the useful ones)
     # are told apart; energies stay linear
     log = "error" in metric and finite.min() > 0 and spans_decades(finite, 10.0)
     norm = LogNorm(vmin=float(finite.min()), vmax=float(finite.max())) if log else None
-    mesh = ax.pcolormesh(np.arange(len(xs) + 1) - 0.5, np.arange(len(ys) + 1) - 0.5, np.ma.masked_invalid(grid),
-                         cmap="viridis", norm=norm, shading="flat")
+    mesh = ax.pcolormesh(
+        np.arange(len(xs) + 1) - 0.5,
+        np.arange(len(ys) + 1) - 0.5,
+        np.ma.masked_invalid(grid),
+        cmap="viridis",
+        norm=norm,
+        shading="flat",
+    )
     bar = fig.colorbar(mesh, ax=ax, pad=0.01)
     bar.set_label(AXIS_LABELS.get(metric, metric) + (" (log colours)" if log else ""))
     if log:
-        bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        bar.ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
+        _plain_log_ticks(bar.ax.yaxis)
     _ticks(ax, "x", xs, fields[0])
     _ticks(ax, "y", ys, fields[1])
     ax.set_xlim(-0.5, len(xs) - 0.5)
@@ -321,8 +460,10 @@ def _line(ax, rows, fieldname, values, metric, knee) -> None:
     ax.fill_between(pos, mean - std, mean + std, color="tab:blue", alpha=0.2, lw=0, label="± 1 std over seeds")
     ax.plot(pos, mean, "o-", color="tab:blue", ms=4, label="mean over seeds")
     if numeric and spans_decades(pos):
-        ax.set_xscale("symlog" if pos.min() == 0 else "log", **({"linthresh": float(pos[pos > 0].min())}
-                                                                 if pos.min() == 0 else {}))
+        ax.set_xscale(
+            "symlog" if pos.min() == 0 else "log",
+            **({"linthresh": float(pos[pos > 0].min())} if pos.min() == 0 else {}),
+        )
     if not numeric:
         ax.set_xticks(pos, [str(v) for v in xs])
     ax.set_xlabel(field_label(fieldname))

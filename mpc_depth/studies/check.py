@@ -36,7 +36,7 @@ def estimate(n_samples: int, p: int, m: int, runs: int = 1, held: int = 1) -> tu
     `held` runs are in memory at once (a scenario's variants)."""
     matrices = 8.0 * (4 * p * m + 4 * m * m + 2 * p)
     record = RECORD_BYTES * n_samples  # per run: the loop's records, the trajectory, its share of trajectory.csv
-    flops = 4.0 * p * m + 2.0 * m * m + (m ** 3) / 3.0
+    flops = 4.0 * p * m + 2.0 * m * m + (m**3) / 3.0
     return matrices + held * record, runs * n_samples * (STEP_SECONDS + FLOP_SECONDS * flops)
 
 
@@ -48,7 +48,8 @@ def _size(label: str, what: str, n_samples: int, p: int, m: int, runs: int, held
             f"{label}: {what} is far beyond this machine: {n_samples:,} samples, p = {p:,}, m = {m:,}, {runs:,} "
             f"run{'s' if runs != 1 else ''} need about {nbytes / 2**30:,.1f} GiB (this machine: "
             f"{memory_bytes() / 2**30:,.0f} GiB) and {seconds / 3600:,.1f} h of computing (the limit: "
-            f"{MAX_SECONDS / 3600:,.0f} h); shorten the run, the horizons or the grid")
+            f"{MAX_SECONDS / 3600:,.0f} h); shorten the run, the horizons or the grid"
+        )
 
 
 def check_backend(settings, model, label: str, variant: str, power=None) -> None:
@@ -69,17 +70,26 @@ def check_scenario(scenario, label: str | None = None, runs: int = 1) -> None:
     label = label or scenario.source or scenario.name
     variants = scenario.variants()
     for name, s in variants:
-        _size(label, f"variant {name!r}", scenario.n_samples, s.prediction_horizon, s.control_horizon,
-              runs * len(variants), held=len(variants))
+        _size(
+            label,
+            f"variant {name!r}",
+            scenario.n_samples,
+            s.prediction_horizon,
+            s.control_horizon,
+            runs * len(variants),
+            held=len(variants),
+        )
     model = design_from_scenario(scenario)
     import numpy as np
 
     if not (np.all(np.isfinite(model.A)) and np.all(np.isfinite(model.B)) and np.abs(model.B).max() > 0):
         from mpc_depth.errors import ScenarioError
 
-        raise ScenarioError(f"{label}: plant: mass {scenario.plant.mass:g} kg and damping {scenario.plant.linear_damping:g} "
-                            f"N s/m give a design model with non-finite or zero entries over sample_time "
-                            f"{scenario.sample_time:g} s; use physical values")
+        raise ScenarioError(
+            f"{label}: plant: mass {scenario.plant.mass:g} kg and damping {scenario.plant.linear_damping:g} "
+            f"N s/m give a design model with non-finite or zero entries over sample_time "
+            f"{scenario.sample_time:g} s; use physical values"
+        )
     for name, s in variants:
         check_backend(s, model, label, name, scenario.power)
 
@@ -99,7 +109,7 @@ def check_sweep(sweep) -> None:
     from mpc_depth.studies.sweep.definition import alike_key
 
     first = sweep.cell_scenario(0)
-    base = sweep._base_scenario or first
+    base = sweep.parsed_base or first
     check_scenario(base, str(sweep.base_path))  # what every cell shares, in the words `run` uses
     seen: set = set()
     groups: set = set()
@@ -114,13 +124,20 @@ def check_sweep(sweep) -> None:
         settings = dict(sc.variants())
         for name in sweep.run_names:
             s = settings[name]
-            key = (s.solver, json.dumps(s.solver_options, sort_keys=True, default=str), s.prediction_horizon,
-                   s.control_horizon, s.state, s.cost)
+            key = (
+                s.solver,
+                json.dumps(s.solver_options, sort_keys=True, default=str),
+                s.prediction_horizon,
+                s.control_horizon,
+                s.state,
+                s.cost,
+            )
             if key in seen:
                 continue
             seen.add(key)
-            _size(sweep.source, f"cell {cell}, variant {name!r}", sc.n_samples, s.prediction_horizon,
-                  s.control_horizon, 1)
+            _size(
+                sweep.source, f"cell {cell}, variant {name!r}", sc.n_samples, s.prediction_horizon, s.control_horizon, 1
+            )
             check_backend(s, design_from_scenario(sc), f"{sweep.source}: grid cell {cell}", name, sc.power)
     s = first.variant(sweep.variant)
     _, per_run = estimate(first.n_samples, s.prediction_horizon, s.control_horizon, 1)
@@ -129,4 +146,5 @@ def check_sweep(sweep) -> None:
         raise ProblemTooLargeError(
             f"{sweep.source}: {sweep.n_runs:,} runs × {len(sweep.run_names)} variants of {first.n_samples:,} samples "
             f"need about {total_seconds / 3600:,.0f} h of computing on the one-run path; the limit is "
-            f"{MAX_SECONDS / 3600:,.0f} h per core: shrink the grid or the seeds")
+            f"{MAX_SECONDS / 3600:,.0f} h per core: shrink the grid or the seeds"
+        )

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
-from mpc_depth.vehicle.energy import scenario_power_metrics
 import numpy as np
 
 from mpc_depth.analysis.metrics import COLUMNS, EXTRA_COLUMNS, reduction_pct, stack_metrics
-from mpc_depth.vehicle.reference import first_step
 from mpc_depth.loop.simulate import Trajectory, simulate_variant
+from mpc_depth.vehicle.energy import scenario_power_metrics
+from mpc_depth.vehicle.reference import first_step
 
 
 @dataclass
@@ -19,6 +20,7 @@ class RunResult:
     seed: int
     trajectories: dict[str, Trajectory]
     rows: list[dict]  # one per variant, keys COLUMNS + EXTRA_COLUMNS
+    out_dir: Path | None = None  # where the API wrote the run's files, if it did
 
 
 STACKED = ("r", "z", "y", "u", "active", "ok", "solve_time")  # the signals stacked_metrics reads
@@ -36,11 +38,21 @@ def run_metrics(scenario, trajectories: list[Trajectory], u_max: list[float]) ->
 def stacked_metrics(scenario, t, stack: dict, u_max: list[float]) -> list[dict]:
     """run_metrics on runs already stacked: `stack` holds the STACKED signals, runs × samples
     (the batch path's blocks come so), one contiguous row per run."""
-    m = stack_metrics(t, stack["r"], stack["z"], stack["y"], stack["u"], stack["active"], stack["ok"],
-                      stack["solve_time"], error_window=scenario.error_window,
-                      steady_windows=scenario.metrics.steady_windows,
-                      step=first_step(scenario.reference, scenario.initial.depth),
-                      band=scenario.metrics.settling_band, u_max=np.asarray(u_max, dtype=float))
+    m = stack_metrics(
+        t,
+        stack["r"],
+        stack["z"],
+        stack["y"],
+        stack["u"],
+        stack["active"],
+        stack["ok"],
+        stack["solve_time"],
+        error_window=scenario.error_window,
+        steady_windows=scenario.metrics.steady_windows,
+        step=first_step(scenario.reference, scenario.initial.depth),
+        band=scenario.metrics.settling_band,
+        u_max=np.asarray(u_max, dtype=float),
+    )
     m.update(scenario_power_metrics(stack["u"], scenario))
     keys = list(m)
     columns = [np.asarray(m[k]).tolist() for k in keys]
@@ -53,13 +65,25 @@ def stacked_metrics(scenario, t, stack: dict, u_max: list[float]) -> list[dict]:
 def metrics_key(scenario) -> tuple:
     """Runs of scenarios with equal keys can share one `run_metrics` call."""
     mt = scenario.metrics
-    return (scenario.n_samples, scenario.sample_time, scenario.error_window, tuple(map(tuple, mt.steady_windows)),
-            first_step(scenario.reference, scenario.initial.depth), mt.settling_band, scenario.initial.depth,
-            scenario.power.model_dump_json())
+    return (
+        scenario.n_samples,
+        scenario.sample_time,
+        scenario.error_window,
+        tuple(map(tuple, mt.steady_windows)),
+        first_step(scenario.reference, scenario.initial.depth),
+        mt.settling_band,
+        scenario.initial.depth,
+        scenario.power.model_dump_json(),
+    )
 
 
-def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int, computed: dict[str, dict] | None = None,
-                settings: dict | None = None) -> list[dict]:
+def metric_rows(
+    scenario,
+    trajectories: dict[str, Trajectory],
+    seed: int,
+    computed: dict[str, dict] | None = None,
+    settings: dict | None = None,
+) -> list[dict]:
     """One row per variant with the columns of metrics.csv; reduction against the baseline.
 
     `computed` may hold a variant's `run_metrics` already (a sweep computes a batch's at once);
@@ -74,14 +98,28 @@ def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int, comput
         m = dict(computed[name]) if computed and name in computed else run_metrics(scenario, [traj], [s.u_max])[0]
         if name == baseline:
             base_metrics = m
-        rows.append({
-            "scenario": scenario.name, "controller": name, "alpha": s.alpha, "beta": s.beta,
-            "prediction_horizon": s.prediction_horizon, "control_horizon": s.control_horizon, "solver": s.solver,
-            "seed": seed, **m, "u_max": s.u_max, "state": s.state, "reference_preview": s.reference_preview,
-            "uncertainty": scenario.plant.uncertainty, "noise_std": scenario.noise.sigma, "baseline": baseline,
-            "u_trim": s.u_trim, "disturbed": scenario.disturbance.active,
-            "diverged_at": math.nan if traj.diverged_at is None else traj.diverged_at,
-        })
+        rows.append(
+            {
+                "scenario": scenario.name,
+                "controller": name,
+                "alpha": s.alpha,
+                "beta": s.beta,
+                "prediction_horizon": s.prediction_horizon,
+                "control_horizon": s.control_horizon,
+                "solver": s.solver,
+                "seed": seed,
+                **m,
+                "u_max": s.u_max,
+                "state": s.state,
+                "reference_preview": s.reference_preview,
+                "uncertainty": scenario.plant.uncertainty,
+                "noise_std": scenario.noise.sigma,
+                "baseline": baseline,
+                "u_trim": s.u_trim,
+                "disturbed": scenario.disturbance.active,
+                "diverged_at": math.nan if traj.diverged_at is None else traj.diverged_at,
+            }
+        )
     base_energy = base_metrics["energy"] if base_metrics is not None else math.nan
     base_j = base_metrics["energy_j"] if base_metrics is not None else math.nan
     for row in rows:
@@ -93,7 +131,7 @@ def metric_rows(scenario, trajectories: dict[str, Trajectory], seed: int, comput
     return [{key: row[key] for key in order} for row in rows]
 
 
-def diverged(result: "RunResult") -> list[tuple[str, float]]:
+def diverged(result: RunResult) -> list[tuple[str, float]]:
     """(variant, time) of each variant whose loop stopped on a runaway or non-finite state."""
     return [(name, tr.diverged_at) for name, tr in result.trajectories.items() if tr.diverged_at is not None]
 

@@ -41,15 +41,20 @@ import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from mpc_depth.errors import ScenarioError
+from mpc_depth.errors import ArgumentError
 
 FAMILIES = ("alpha", "beta", "alpha_beta", "electrical")
 SUMSQ_FAMILIES = ("alpha", "beta", "alpha_beta")
-FAMILY_LABELS = {"alpha": "α alone (β = 0)", "beta": "β at the scenario's α (the paper's knob)",
-                 "alpha_beta": "α × β", "electrical": "electrical cost, α × γ and α × β at γ = 0"}
+FAMILY_LABELS = {
+    "alpha": "α alone (β = 0)",
+    "beta": "β at the scenario's α (the paper's knob)",
+    "alpha_beta": "α × β",
+    "electrical": "electrical cost, α × γ and α × β at γ = 0",
+}
 GAMMA0 = "electrical_gamma0"  # the subfolder of the electrical family's γ = 0 slice
 SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
 OUTPUTS = ("frontier.csv", "frontier_summary.csv", "frontier.png", "frontier.json")
@@ -104,6 +109,8 @@ class FrontierResult:
     summary: list[dict]
     check: dict  # compare_fronts: the electrical front against the Σu² envelope
     notes: list[str] = field(default_factory=list)
+    out_dir: Path | None = None  # where the API wrote the frontier's files, if it did
+    written: list[Path] = field(default_factory=list)  # those files
 
     def family(self, name: str) -> list[FrontPoint]:
         return [p for p in self.points if p.family == name]
@@ -186,7 +193,7 @@ def compare_fronts(fronts: dict[str, list[FrontPoint]], energy: str = "energy_j"
     elec = fronts.get("electrical") or []
     others = {f: pts for f, pts in fronts.items() if f in SUMSQ_FAMILIES and pts}
     errors = sorted({p.error_mean for pts in [elec, *others.values()] for p in pts})
-    rows = []
+    rows: list[dict[str, Any]] = []
     for e in errors:
         je = energy_at(elec, e, energy)
         at = {f: energy_at(pts, e, energy) for f, pts in others.items()}
@@ -194,18 +201,31 @@ def compare_fronts(fronts: dict[str, list[FrontPoint]], energy: str = "energy_j"
         if not math.isfinite(je) or not best:
             continue
         jb, fb = best[0]
-        rows.append({"error": e, "electrical": je, "best_sumsq": jb, "best_family": fb,
-                     "saving_pct": 100.0 * (jb - je) / jb, "all": len(best) == len(others)})
+        rows.append(
+            {
+                "error": e,
+                "electrical": je,
+                "best_sumsq": jb,
+                "best_family": fb,
+                "saving_pct": 100.0 * (jb - je) / jb,
+                "all": len(best) == len(others),
+            }
+        )
 
     def verdict(sel: list[dict]) -> dict:
         if not sel:
             return {"compared": 0, "never_worse": None}
         worst = min(sel, key=lambda r: r["saving_pct"])
         best = max(sel, key=lambda r: r["saving_pct"])
-        return {"compared": len(sel), "error_range": [sel[0]["error"], sel[-1]["error"]],
-                "max_saving_pct": best["saving_pct"], "max_saving_at": best["error"],
-                "min_saving_pct": worst["saving_pct"], "min_saving_at": worst["error"],
-                "never_worse": bool(worst["saving_pct"] >= -1e-9)}
+        return {
+            "compared": len(sel),
+            "error_range": [sel[0]["error"], sel[-1]["error"]],
+            "max_saving_pct": best["saving_pct"],
+            "max_saving_at": best["error"],
+            "min_saving_pct": worst["saving_pct"],
+            "min_saving_at": worst["error"],
+            "never_worse": bool(worst["saving_pct"] >= -1e-9),
+        }
 
     span = overlap({f: pts for f, pts in fronts.items() if pts})
     common = [r for r in rows if span is not None and span[0] <= r["error"] <= span[1]]
@@ -223,19 +243,25 @@ def summary_rows(points: Sequence[FrontPoint], levels: Sequence[float]) -> list[
     for level in levels:
         at = {f: energy_at(fronts_j[f], level) for f in fams}
         sumsq = {f: at[f] for f in SUMSQ_FAMILIES if f in at and math.isfinite(at[f])}
-        best_f = min(sumsq, key=sumsq.get) if sumsq else None
+        best_f = min(sumsq, key=lambda f: sumsq[f]) if sumsq else None
         for f in fams:
             j = at[f]
             jb = sumsq[best_f] if best_f is not None else math.nan
             jbeta = at.get("beta", math.nan)
-            rows.append({
-                "error_level": level, "family": f, "energy_j": j,
-                "energy_j_evaluated": least_evaluated([p for p in points if p.family == f], level),
-                "energy": energy_at(fronts_e[f], level, "energy"),
-                "best_sumsq_family": best_f or "",
-                "saving_vs_best_sumsq_pct": 100.0 * (jb - j) / jb if best_f and math.isfinite(j) else math.nan,
-                "saving_vs_beta_pct": 100.0 * (jbeta - j) / jbeta if math.isfinite(jbeta) and math.isfinite(j) else math.nan,
-            })
+            rows.append(
+                {
+                    "error_level": level,
+                    "family": f,
+                    "energy_j": j,
+                    "energy_j_evaluated": least_evaluated([p for p in points if p.family == f], level),
+                    "energy": energy_at(fronts_e[f], level, "energy"),
+                    "best_sumsq_family": best_f or "",
+                    "saving_vs_best_sumsq_pct": 100.0 * (jb - j) / jb if best_f and math.isfinite(j) else math.nan,
+                    "saving_vs_beta_pct": 100.0 * (jbeta - j) / jbeta
+                    if math.isfinite(jbeta) and math.isfinite(j)
+                    else math.nan,
+                }
+            )
     return rows
 
 
@@ -257,61 +283,79 @@ def _family_plan(family: str, variant: str, alphas, betas, gammas, qp_solver: st
         return [(family, {f"{v}.alpha": alphas, f"{v}.beta": betas}, quadratic)]
     if family == "electrical":
         positive = [g for g in gammas if g > 0]
-        conic = [(family, {f"{v}.alpha": alphas, f"{v}.gamma": positive},
-                  [(f"{v}.cost", "electrical"), (f"{v}.beta", 0.0), (f"{v}.solver", conic_solver)])] if positive else []
+        conic = (
+            [
+                (
+                    family,
+                    {f"{v}.alpha": alphas, f"{v}.gamma": positive},
+                    [(f"{v}.cost", "electrical"), (f"{v}.beta", 0.0), (f"{v}.solver", conic_solver)],
+                )
+            ]
+            if positive
+            else []
+        )
         return conic + [(GAMMA0, {f"{v}.alpha": alphas, f"{v}.beta": betas}, quadratic)]
-    raise ScenarioError(f"unknown family {family!r}; allowed: {', '.join(FAMILIES)}")
+    raise ArgumentError(f"unknown family {family!r}; allowed: {', '.join(FAMILIES)}")
 
 
 def _grid(values, name: str) -> list[float]:
     out = sorted({float(v) for v in values})
     if not out or any(not math.isfinite(v) or v < 0 for v in out):
-        raise ScenarioError(f"--{name}: expected numbers >= 0, found {list(values)!r}")
+        raise ArgumentError(f"--{name}: expected numbers >= 0, found {list(values)!r}")
     return out
 
 
-def run_frontier(base_path: str | Path, out_dir: str | Path, *, seeds: int = 3, points: int = 8,
-                 metric: str = "mean_abs_error", root_seed: int = 0, families: Iterable[str] = FAMILIES,
-                 alphas: Iterable[float] | None = None, betas: Iterable[float] | None = None,
-                 gammas: Iterable[float] | None = None, levels: Iterable[float] | None = None,
-                 qp_solver: str | None = None, conic_solver: str = "clarabel", overrides: Iterable = (),
-                 variant: str | None = None, workers: int = 1, scheduler=None, resume: bool = False,
-                 progress: Callable[[str], None] | None = None,
-                 on_progress: Callable[[int], None] | None = None) -> FrontierResult:
+def run_frontier(
+    base_path: str | Path,
+    out_dir: str | Path,
+    *,
+    seeds: int = 3,
+    points: int = 8,
+    metric: str = "mean_abs_error",
+    root_seed: int = 0,
+    families: Iterable[str] = FAMILIES,
+    alphas: Iterable[float] | None = None,
+    betas: Iterable[float] | None = None,
+    gammas: Iterable[float] | None = None,
+    levels: Iterable[float] | None = None,
+    qp_solver: str | None = None,
+    conic_solver: str = "clarabel",
+    overrides: Iterable = (),
+    variant: str | None = None,
+    workers: int = 1,
+    scheduler=None,
+    resume: bool = False,
+    progress: Callable[[str], None] | None = None,
+    on_progress: Callable[[int], None] | None = None,
+) -> FrontierResult:
     """Every family's sweep below `out_dir/<family>/` (which is created), then the fronts.
 
     `resume` completes the sweeps already there (a finished one costs nothing); without it a
     family's old sweep files are replaced. `progress(text)` hears of each family as it starts,
-    `on_progress(n)` of each n new rows. Raises ScenarioError for bad input."""
+    `on_progress(n)` of each n new rows. Raises ArgumentError for a bad option, ScenarioError for a bad file."""
     from mpc_depth.config import CONE_SOLVERS, load_scenario
-    from mpc_depth.studies.sweep import make_sweep, run_sweep
     from mpc_depth.studies.sweep.definition import swept_variant
-    from mpc_depth.studies.tune import ERROR_METRICS
 
     base_path = Path(base_path)
     overrides = list(overrides)
-    if metric not in ERROR_METRICS:
-        raise ScenarioError(f"--error-metric: {metric!r} is not an error metric; allowed: {', '.join(ERROR_METRICS)}")
-    for name, value, low in (("seeds", seeds, 1), ("points", points, 2)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ScenarioError(f"--{name}: expected a whole number >= {low}, found {value!r}")
-    families = list(dict.fromkeys(families))
-    unknown = [f for f in families if f not in FAMILIES]
-    if unknown or not families:
-        raise ScenarioError(f"--families: unknown {', '.join(map(repr, unknown)) or 'none given'}; allowed: {', '.join(FAMILIES)}")
+    families = _checked_options(metric, seeds, points, families)
     scenario = load_scenario(base_path, overrides)
     variant = swept_variant(scenario, variant, "--variant", base_path.name)
     if "." in variant:
-        raise ScenarioError(f"--variant: a variant whose name has a dot ({variant!r}) cannot be swept")
+        raise ArgumentError(f"--variant: a variant whose name has a dot ({variant!r}) cannot be swept")
     own = scenario.variant(variant)
     notes: list[str] = []
     if qp_solver is None:
         qp_solver = own.solver if own.solver not in ("closed",) and not own.solver.startswith("qpsolvers:") else "daqp"
         if own.solver == "closed":
-            notes.append("the Σu² families run the box-constrained QP (daqp), not the scenario's clipped closed form, "
-                         "so that every family has the same box on the horizon; --qp-solver closed runs the closed form")
+            notes.append(
+                "the Σu² families run the box-constrained QP (daqp), not the scenario's clipped closed form, "
+                "so that every family has the same box on the horizon; --qp-solver closed runs the closed form"
+            )
     if conic_solver not in CONE_SOLVERS:
-        raise ScenarioError(f"--conic-solver: {conic_solver!r} poses no power cones; allowed: {', '.join(CONE_SOLVERS)}")
+        raise ArgumentError(
+            f"--conic-solver: {conic_solver!r} poses no power cones; allowed: {', '.join(CONE_SOLVERS)}"
+        )
     # the scenario's α and β, and β = 0, are always in the grids: α × β then holds the points of the
     # alpha and beta families, and the electrical family (α × β at γ = 0) those of all three
     alpha_grid = _grid((default_alphas(points) if alphas is None else list(alphas)) + [own.alpha], "alphas")
@@ -319,31 +363,116 @@ def run_frontier(base_path: str | Path, out_dir: str | Path, *, seeds: int = 3, 
     gamma_grid = _grid(default_gammas(points) if gammas is None else gammas, "gammas")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    run_overrides = overrides + [f"baseline={variant}"]
+    run = _FamilyRun(
+        base_path,
+        out_dir,
+        overrides + [f"baseline={variant}"],
+        variant,
+        scenario.name,
+        seeds,
+        root_seed,
+        workers,
+        scheduler,
+        resume,
+        progress,
+        on_progress,
+    )
     all_points: list[FrontPoint] = []
     for family in families:
-        for folder, axes, fixed in _family_plan(family, variant, alpha_grid, beta_grid, gamma_grid, qp_solver,
-                                                conic_solver):
-            sw = make_sweep(base_path, axes, seeds=seeds, root_seed=root_seed, overrides=run_overrides + fixed,
-                            variant=variant, name=f"{scenario.name}-frontier-{folder}", label=f"frontier {folder}")
-            where = out_dir / folder
-            where.mkdir(exist_ok=True)
-            if not resume:
-                for old in SWEEP_FILES:
-                    (where / old).unlink(missing_ok=True)
-            if progress:
-                what = " (γ = 0: the quadratic cost, α × β)" if folder == GAMMA0 else ""
-                progress(f"{folder}{what}: {len(sw.cells)} points × {seeds} seeds = {sw.n_runs} runs")
-            res = run_sweep(sw, where, workers=workers, scheduler=scheduler,
-                            resume=resume and (where / "sweep.csv").exists(), on_progress=on_progress)
-            all_points += _points(family, sw, res.summary, metric, variant, own)
+        for folder, axes, fixed in _family_plan(
+            family, variant, alpha_grid, beta_grid, gamma_grid, qp_solver, conic_solver
+        ):
+            sw, summary = run.sweep(folder, axes, fixed)
+            all_points += _points(family, sw, summary, metric, variant, own)
     _mark_fronts(all_points)
     fronts = {f: front([p for p in all_points if p.family == f]) for f in families}
     level_list = sorted(float(x) for x in levels) if levels is not None else default_levels(fronts)
     if not level_list:
         notes.append("the families' fronts do not overlap in error: no error levels to compare at")
-    return FrontierResult(scenario.name, variant, metric, seeds, root_seed, qp_solver, conic_solver, own.alpha, own.beta,
-                          all_points, level_list, summary_rows(all_points, level_list), compare_fronts(fronts), notes)
+    return FrontierResult(
+        scenario.name,
+        variant,
+        metric,
+        seeds,
+        root_seed,
+        qp_solver,
+        conic_solver,
+        own.alpha,
+        own.beta,
+        all_points,
+        level_list,
+        summary_rows(all_points, level_list),
+        compare_fronts(fronts),
+        notes,
+    )
+
+
+def _checked_options(metric: str, seeds, points, families: Iterable[str]) -> list[str]:
+    """The error metric, the counts and the families checked; the families without repeats."""
+    from mpc_depth.studies.tune import ERROR_METRICS
+
+    if metric not in ERROR_METRICS:
+        raise ArgumentError(f"--error-metric: {metric!r} is not an error metric; allowed: {', '.join(ERROR_METRICS)}")
+    for name, value, low in (("seeds", seeds, 1), ("points", points, 2)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ArgumentError(f"--{name}: expected a whole number >= {low}, found {value!r}")
+    families = list(dict.fromkeys(families))
+    unknown = [f for f in families if f not in FAMILIES]
+    if unknown or not families:
+        raise ArgumentError(
+            f"--families: unknown {', '.join(map(repr, unknown)) or 'none given'}; allowed: {', '.join(FAMILIES)}"
+        )
+    return families
+
+
+@dataclass(frozen=True)
+class _FamilyRun:
+    """How each of a frontier's sweeps runs: below `out_dir/<folder>/`, on the same base, seeds and workers."""
+
+    base_path: Path
+    out_dir: Path
+    overrides: list
+    variant: str
+    name: str
+    seeds: int
+    root_seed: int
+    workers: int
+    scheduler: object
+    resume: bool
+    progress: Callable[[str], None] | None
+    on_progress: Callable[[int], None] | None
+
+    def sweep(self, folder: str, axes: dict, fixed: list) -> tuple:
+        """One family's sweep (its old files replaced unless resuming): (the Sweep, its summary rows)."""
+        from mpc_depth.studies.sweep import make_sweep, run_sweep
+
+        sw = make_sweep(
+            self.base_path,
+            axes,
+            seeds=self.seeds,
+            root_seed=self.root_seed,
+            overrides=self.overrides + fixed,
+            variant=self.variant,
+            name=f"{self.name}-frontier-{folder}",
+            label=f"frontier {folder}",
+        )
+        where = self.out_dir / folder
+        where.mkdir(exist_ok=True)
+        if not self.resume:
+            for old in SWEEP_FILES:
+                (where / old).unlink(missing_ok=True)
+        if self.progress:
+            what = " (γ = 0: the quadratic cost, α × β)" if folder == GAMMA0 else ""
+            self.progress(f"{folder}{what}: {len(sw.cells)} points × {self.seeds} seeds = {sw.n_runs} runs")
+        res = run_sweep(
+            sw,
+            where,
+            workers=self.workers,
+            scheduler=self.scheduler,
+            resume=self.resume and (where / "sweep.csv").exists(),
+            on_progress=self.on_progress,
+        )
+        return sw, res.summary
 
 
 def _points(family: str, sw, summary: list[dict], metric: str, variant: str, own) -> list[FrontPoint]:
@@ -353,8 +482,20 @@ def _points(family: str, sw, summary: list[dict], metric: str, variant: str, own
         alpha = float(s.get(f"{v}.alpha", own.alpha))  # every family but beta sweeps α
         beta = float(s.get(f"{v}.beta", 0.0))  # alpha and electrical at γ > 0 run at β = 0
         gamma = float(s.get(f"{v}.gamma", 0.0))
-        p = FrontPoint(family, alpha, beta, gamma, len(sw.seeds), int(s["runs_ok"]), s["energy_j_mean"], s["energy_j_std"],
-                       s["energy_mean"], s["energy_std"], s[f"{metric}_mean"], s[f"{metric}_std"])
+        p = FrontPoint(
+            family,
+            alpha,
+            beta,
+            gamma,
+            len(sw.seeds),
+            int(s["runs_ok"]),
+            s["energy_j_mean"],
+            s["energy_j_std"],
+            s["energy_mean"],
+            s["energy_std"],
+            s[f"{metric}_mean"],
+            s[f"{metric}_std"],
+        )
         p.scenario_point = family == "beta" and alpha == own.alpha and beta == own.beta
         out.append(p)
     return out
@@ -376,11 +517,26 @@ def _mark_fronts(points: list[FrontPoint]) -> None:
 def point_rows(result: FrontierResult) -> list[dict]:
     """frontier.csv: one row per evaluated point."""
     m = result.metric
-    return [{"family": p.family, "alpha": p.alpha, "beta": p.beta, "gamma": p.gamma, "seeds": p.seeds,
-             "runs_ok": p.runs_ok, "energy_j_mean": p.energy_j_mean, "energy_j_std": p.energy_j_std,
-             "energy_mean": p.energy_mean, "energy_std": p.energy_std, f"{m}_mean": p.error_mean, f"{m}_std": p.error_std,
-             "on_front": p.on_front, "on_front_energy": p.on_front_energy, "scenario_point": p.scenario_point}
-            for p in result.points]
+    return [
+        {
+            "family": p.family,
+            "alpha": p.alpha,
+            "beta": p.beta,
+            "gamma": p.gamma,
+            "seeds": p.seeds,
+            "runs_ok": p.runs_ok,
+            "energy_j_mean": p.energy_j_mean,
+            "energy_j_std": p.energy_j_std,
+            "energy_mean": p.energy_mean,
+            "energy_std": p.energy_std,
+            f"{m}_mean": p.error_mean,
+            f"{m}_std": p.error_std,
+            "on_front": p.on_front,
+            "on_front_energy": p.on_front_energy,
+            "scenario_point": p.scenario_point,
+        }
+        for p in result.points
+    ]
 
 
 def write_frontier(out_dir: str | Path, result: FrontierResult) -> list[Path]:
@@ -390,9 +546,22 @@ def write_frontier(out_dir: str | Path, result: FrontierResult) -> list[Path]:
     out_dir = Path(out_dir)
     write_rows_csv(out_dir / "frontier.csv", point_rows(result))
     write_rows_csv(out_dir / "frontier_summary.csv", result.summary)
-    write_json(out_dir / "frontier.json", {
-        "scenario": result.scenario, "variant": result.variant, "metric": result.metric, "seeds": result.seeds,
-        "root_seed": result.root_seed, "qp_solver": result.qp_solver, "conic_solver": result.conic_solver,
-        "scenario_alpha": result.scenario_alpha, "scenario_beta": result.scenario_beta, "levels": result.levels,
-        "electrical_against_sumsq": result.check, "notes": result.notes, **provenance()})
+    write_json(
+        out_dir / "frontier.json",
+        {
+            "scenario": result.scenario,
+            "variant": result.variant,
+            "metric": result.metric,
+            "seeds": result.seeds,
+            "root_seed": result.root_seed,
+            "qp_solver": result.qp_solver,
+            "conic_solver": result.conic_solver,
+            "scenario_alpha": result.scenario_alpha,
+            "scenario_beta": result.scenario_beta,
+            "levels": result.levels,
+            "electrical_against_sumsq": result.check,
+            "notes": result.notes,
+            **provenance(),
+        },
+    )
     return [out_dir / n for n in ("frontier.csv", "frontier_summary.csv", "frontier.json")]

@@ -17,14 +17,26 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+
 from mpc_depth.output.results import SWEEP_CSV, SWEEP_JSON
 
 # half a unit of the last digit the paper prints, per metric
-PUBLISHED_ROUNDING = {"settling_time": 0.005, "mean_abs_error": 5e-6, "mean_abs_error_steady": 5e-6,
-                      "max_abs_error": 5e-6, "energy": 0.5, "reduction_pct": 0.005}
-METRIC_LABELS = {"settling_time": "settling time (s)", "mean_abs_error": "mean |error| (m)",
-                 "mean_abs_error_steady": "mean |error|, steady windows (m)", "max_abs_error": "max |error| (m)",
-                 "energy": "energy Σu² (N²)", "reduction_pct": "energy reduction (%)"}
+PUBLISHED_ROUNDING = {
+    "settling_time": 0.005,
+    "mean_abs_error": 5e-6,
+    "mean_abs_error_steady": 5e-6,
+    "max_abs_error": 5e-6,
+    "energy": 0.5,
+    "reduction_pct": 0.005,
+}
+METRIC_LABELS = {
+    "settling_time": "settling time (s)",
+    "mean_abs_error": "mean |error| (m)",
+    "mean_abs_error_steady": "mean |error|, steady windows (m)",
+    "max_abs_error": "max |error| (m)",
+    "energy": "energy Σu² (N²)",
+    "reduction_pct": "energy reduction (%)",
+}
 
 
 def load_published() -> dict:
@@ -55,10 +67,18 @@ class TableRow:
         return abs(self.published - self.mean) <= self.tolerance
 
     def as_dict(self) -> dict:
-        return {"table": self.table, "title": self.title, "metric": self.metric, "column": self.column,
-                "published": math.nan if self.published is None else float(self.published), "mean": self.mean,
-                "std": self.std, "seeds": self.n, "tolerance": self.tolerance,
-                "within_2std": "" if self.within is None else self.within}
+        return {
+            "table": self.table,
+            "title": self.title,
+            "metric": self.metric,
+            "column": self.column,
+            "published": math.nan if self.published is None else float(self.published),
+            "mean": self.mean,
+            "std": self.std,
+            "seeds": self.n,
+            "tolerance": self.tolerance,
+            "within_2std": "" if self.within is None else self.within,
+        }
 
 
 def planned_runs(seeds: int) -> int:
@@ -73,8 +93,16 @@ def _per_seed(rows: list[dict], metric: str) -> dict[tuple[int, int], float]:
     return {(int(r["cell"]), int(r["seed_index"])): float(r[metric]) if r[metric] != "" else math.nan for r in rows}
 
 
-def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int = 1, scheduler=None,
-                     on_progress: Callable[[int], None] | None = None, on_start=None) -> list[TableRow]:
+def reproduce_tables(
+    paper_dir: Path,
+    seeds: int,
+    out_dir: Path,
+    *,
+    workers: int = 1,
+    scheduler=None,
+    on_progress: Callable[[int], None] | None = None,
+    on_start=None,
+) -> list[TableRow]:
     """Run every table over `seeds` seeds (rows in out_dir/<table>/...) and compare with the paper."""
     from mpc_depth.output.results import prepare_output_dir
     from mpc_depth.studies.sweep import make_sweep, run_sweep
@@ -82,40 +110,66 @@ def reproduce_tables(paper_dir: Path, seeds: int, out_dir: Path, *, workers: int
     published = load_published()["tables"]
     results: list[TableRow] = []
     for table, spec in published.items():
-        uncertainties = spec.get("uncertainty", [0.0, 0.0])[1:]
         runs = {}
-        for variant, grid in (("conventional", [0.0]), ("energy", sorted(set(uncertainties)))):
-            sweep = make_sweep(Path(paper_dir) / spec["scenario"], {"plant.uncertainty": grid}, seeds=seeds,
-                               variant=variant, name=f"{table}-{variant}")
+        for variant, grid in (
+            ("conventional", [0.0]),
+            ("energy", sorted(set(spec.get("uncertainty", [0.0, 0.0])[1:]))),
+        ):
+            sweep = make_sweep(
+                Path(paper_dir) / spec["scenario"],
+                {"plant.uncertainty": grid},
+                seeds=seeds,
+                variant=variant,
+                name=f"{table}-{variant}",
+            )
             folder = prepare_output_dir(Path(out_dir) / table / variant, True, (SWEEP_CSV, SWEEP_JSON))
             if on_start is not None:
                 on_start(f"{table} {variant}", sweep.n_runs)
-            runs[variant] = (sweep, run_sweep(sweep, folder, workers=workers, scheduler=scheduler, on_progress=on_progress).rows)
-        conv_rows = runs["conventional"][1]
-        energy_sweep, energy_rows = runs["energy"]
-        cell_of = {x: i for i, x in enumerate(energy_sweep.axes["plant.uncertainty"])}
-        for metric, values in spec["rows"].items():
-            for column, value, x in zip(spec["columns"], values, spec.get("uncertainty", [0.0, 0.0])):
-                if column == "conventional" and metric == "reduction_pct":
-                    continue  # the baseline's own reduction is 0 by definition
-                if column == "conventional":
-                    samples = _per_seed(conv_rows, metric)
-                elif metric == "reduction_pct":
-                    base = _per_seed(conv_rows, "energy")
-                    en = _per_seed(energy_rows, "energy")
-                    c = cell_of[x]
-                    samples = {k: 100.0 * (base[(0, k[1])] - e) / base[(0, k[1])] for k, e in en.items() if k[0] == c}
-                else:
-                    c = cell_of[x]
-                    samples = {k: v for k, v in _per_seed(energy_rows, metric).items() if k[0] == c}
-                arr = np.array([v for v in samples.values() if math.isfinite(v)])
-                results.append(TableRow(table, spec["title"], metric, column, value,
-                                        float(arr.mean()) if arr.size else math.nan,
-                                        float(arr.std(ddof=1)) if arr.size > 1 else 0.0, int(arr.size)))
+            runs[variant] = (
+                sweep,
+                run_sweep(sweep, folder, workers=workers, scheduler=scheduler, on_progress=on_progress).rows,
+            )
+        results += _table_rows(table, spec, runs)
     return results
 
 
-def fmt_cell(metric: str, value: float) -> str:
+def _table_rows(table: str, spec: dict, runs: dict) -> list[TableRow]:
+    """One table's published numbers beside the means and stds over seeds of its two sweeps' rows."""
+    conv_rows = runs["conventional"][1]
+    energy_sweep, energy_rows = runs["energy"]
+    cell_of = {x: i for i, x in enumerate(energy_sweep.axes["plant.uncertainty"])}
+    results = []
+    for metric, values in spec["rows"].items():
+        for column, value, x in zip(spec["columns"], values, spec.get("uncertainty", [0.0, 0.0])):
+            if column == "conventional" and metric == "reduction_pct":
+                continue  # the baseline's own reduction is 0 by definition
+            if column == "conventional":
+                samples = _per_seed(conv_rows, metric)
+            elif metric == "reduction_pct":
+                base = _per_seed(conv_rows, "energy")
+                en = _per_seed(energy_rows, "energy")
+                c = cell_of[x]
+                samples = {k: 100.0 * (base[(0, k[1])] - e) / base[(0, k[1])] for k, e in en.items() if k[0] == c}
+            else:
+                c = cell_of[x]
+                samples = {k: v for k, v in _per_seed(energy_rows, metric).items() if k[0] == c}
+            arr = np.array([v for v in samples.values() if math.isfinite(v)])
+            results.append(
+                TableRow(
+                    table,
+                    spec["title"],
+                    metric,
+                    column,
+                    value,
+                    float(arr.mean()) if arr.size else math.nan,
+                    float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
+                    int(arr.size),
+                )
+            )
+    return results
+
+
+def fmt_cell(metric: str, value: float | None) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "—"
     if metric == "energy":
@@ -127,20 +181,30 @@ def fmt_cell(metric: str, value: float) -> str:
 
 def tables_markdown(rows: list[TableRow], seeds: int) -> str:
     """tables.md: one Markdown table per paper table."""
-    lines = [f"# The paper's Tables 3-7, published beside reproduced ({seeds} noise seeds)", "",
-             "Reproduced: mean ± std over the seeds. *within*: the published value lies within mean ± 2 std "
-             "(widened by the published rounding).", ""]
+    lines = [
+        f"# The paper's Tables 3-7, published beside reproduced ({seeds} noise seeds)",
+        "",
+        "Reproduced: mean ± std over the seeds. *within*: the published value lies within mean ± 2 std "
+        "(widened by the published rounding).",
+        "",
+    ]
     tables: dict[str, list[TableRow]] = {}
     for r in rows:
         tables.setdefault(r.table, []).append(r)
     for table, group in tables.items():
-        lines += [f"## {table.replace('_', ' ').capitalize()}: {group[0].title}", "",
-                  "| metric | controller | published | reproduced | within |", "|---|---|---|---|---|"]
+        lines += [
+            f"## {table.replace('_', ' ').capitalize()}: {group[0].title}",
+            "",
+            "| metric | controller | published | reproduced | within |",
+            "|---|---|---|---|---|",
+        ]
         for r in group:
             within = {True: "yes", False: "**no**", None: "—"}[r.within]
             label = METRIC_LABELS.get(r.metric, r.metric).replace("|", "\\|")
-            lines.append(f"| {label} | {r.column} | {fmt_cell(r.metric, r.published)} | "
-                         f"{fmt_cell(r.metric, r.mean)} ± {fmt_cell(r.metric, r.std)} | {within} |")
+            lines.append(
+                f"| {label} | {r.column} | {fmt_cell(r.metric, r.published)} | "
+                f"{fmt_cell(r.metric, r.mean)} ± {fmt_cell(r.metric, r.std)} | {within} |"
+            )
         lines.append("")
     n_yes = sum(r.within is True for r in rows)
     n_judged = sum(r.within is not None for r in rows)

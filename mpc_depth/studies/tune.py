@@ -26,11 +26,17 @@ from pathlib import Path
 
 import numpy as np
 
-from mpc_depth.errors import ScenarioError
+from mpc_depth.errors import ArgumentError
 from mpc_depth.output.results import SWEEP_FILES, TUNE_CSV, TUNE_JSON
 
-ERROR_METRICS = ("mean_abs_error", "max_abs_error", "mean_abs_error_steady", "mean_abs_error_true",
-                 "max_abs_error_true", "mean_abs_error_steady_true")
+ERROR_METRICS = (
+    "mean_abs_error",
+    "max_abs_error",
+    "mean_abs_error_steady",
+    "mean_abs_error_true",
+    "max_abs_error_true",
+    "mean_abs_error_steady_true",
+)
 ENERGY_METRICS = ("energy", "energy_j", "thruster_energy_j")
 DEFAULT_BETAS = [0.0] + [float(b) for b in np.logspace(-6, -2, 13)]  # 0, 1e-6 … 1e-2, 3 per decade
 DEFAULT_ALPHAS = [float(a) for a in np.logspace(-2, math.log10(0.5), 6)]  # 0.01 … 0.5
@@ -65,6 +71,7 @@ class TuneResult:
     reference: TunePoint | None  # β = 0 at the scenario's α
     tuned_alpha: bool = False
     notes: list[str] = field(default_factory=list)
+    out_dir: Path | None = None  # where the API wrote tune.csv and tune.json, if it did
 
     @property
     def saved_pct(self) -> float:
@@ -82,8 +89,12 @@ class TuneResult:
         return ([f"compare.{self.variant}.alpha={self.choice.alpha!r}"] if self.tuned_alpha else []) + beta
 
     def to_dict(self) -> dict:
-        return {**{k: v for k, v in asdict(self).items() if k != "points"}, "saved_pct": self.saved_pct,
-                "overrides": self.overrides, "points": [asdict(p) for p in self.points]}
+        return {
+            **{k: v for k, v in asdict(self).items() if k != "points"},
+            "saved_pct": self.saved_pct,
+            "overrides": self.overrides,
+            "points": [asdict(p) for p in self.points],
+        }
 
 
 def _num(text) -> float:
@@ -100,8 +111,9 @@ def _stats(values: list[float]) -> tuple[float, float]:
     return float(a.mean()), float(a.std(ddof=1)) if a.size > 1 else 0.0
 
 
-def _point(rows: list[dict], alpha: float, beta: float, stage: str, metric: str, energy_metric: str,
-           max_error: float) -> TunePoint:
+def _point(
+    rows: list[dict], alpha: float, beta: float, stage: str, metric: str, energy_metric: str, max_error: float
+) -> TunePoint:
     ok = [r for r in rows if r["status"] == "ok"]
     err = _stats([_num(r[metric]) for r in ok])
     en = _stats([_num(r[energy_metric]) for r in ok])
@@ -109,100 +121,173 @@ def _point(rows: list[dict], alpha: float, beta: float, stage: str, metric: str,
     return TunePoint(alpha, beta, stage, len(rows), len(ok), err[0], err[1], en[0], en[1], feasible)
 
 
-def tune(base_path: str | Path, max_error: float, out_dir: str | Path, *, seeds: int = 3, root_seed: int = 0,
-         metric: str = "mean_abs_error", energy_metric: str = "energy", tune_alpha: bool = False,
-         betas: Iterable[float] | None = None, alphas: Iterable[float] | None = None, bisections: int = 6,
-         overrides: Iterable[str] = (), variant: str | None = None, workers: int = 1,
-         progress: Callable[[str], None] | None = None) -> TuneResult:
+def _check_options(metric: str, energy_metric: str, max_error, seeds, bisections) -> None:
+    """ArgumentError for a bad option of `tune`."""
+    if metric not in ERROR_METRICS:
+        raise ArgumentError(f"--metric: {metric!r} is not an error metric; allowed: {', '.join(ERROR_METRICS)}")
+    if energy_metric not in ENERGY_METRICS:
+        raise ArgumentError(f"--energy-metric: {energy_metric!r}; allowed: {', '.join(ENERGY_METRICS)}")
+    if not (isinstance(max_error, (int, float)) and math.isfinite(max_error) and max_error > 0):
+        raise ArgumentError(f"--max-error: expected a positive number of metres, found {max_error!r}")
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ArgumentError(f"--seeds: expected a whole number >= 1, found {seeds!r}")
+    if isinstance(bisections, bool) or not isinstance(bisections, int) or bisections < 0:
+        raise ArgumentError(f"--bisections: expected a whole number >= 0, found {bisections!r}")
+
+
+def _grids(alpha0: float, tune_alpha: bool, betas, alphas) -> tuple[list[float], list[float]]:
+    """The coarse sweep's β grid (with 0) and α grid (α0 alone unless tune_alpha)."""
+    beta_grid = sorted({float(b) for b in (DEFAULT_BETAS if betas is None else betas)} | {0.0})
+    alpha_grid = (
+        sorted({float(a) for a in (DEFAULT_ALPHAS if alphas is None else alphas)} | {alpha0})
+        if tune_alpha
+        else [alpha0]
+    )
+    for name, grid in (("beta", beta_grid), ("alpha", alpha_grid)):
+        if any(not math.isfinite(x) or x < 0 for x in grid):
+            raise ArgumentError(f"--{name}s: expected numbers >= 0, found {grid!r}")
+    return beta_grid, alpha_grid
+
+
+def _bisect(
+    alpha: float,
+    points: list[TunePoint],
+    evaluate,
+    out_dir: Path,
+    bisections: int,
+    n_probe: int,
+    notes: list[str],
+    progress,
+) -> int:
+    """Refine the budget's boundary in β on the coarse row of α: bisect (geometrically) between the
+    least-energy point in budget and the next larger β, appending each probe to `points` and what
+    stopped the search to `notes`; returns the probe count so far (the folders' numbering)."""
+    row = sorted((p for p in points if p.alpha == alpha and p.stage == "coarse"), key=lambda p: p.beta)
+    feasible = [p for p in row if p.feasible]
+    if not feasible:
+        return n_probe
+    best = min(feasible, key=lambda p: p.energy_mean)
+    above = [p for p in row if p.beta > best.beta]
+    if not above:
+        notes.append(
+            f"α = {alpha:.4g}: the largest β of the grid ({best.beta:.4g}) is within the budget; "
+            "give larger --betas to search further"
+        )
+        return n_probe
+    if above[0].feasible:
+        return n_probe  # a larger β in budget but with more energy: no boundary to refine here
+    lo, hi = best.beta, above[0].beta
+    for _ in range(bisections):
+        mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * hi
+        if not lo < mid < hi or (hi - lo) <= BETA_RTOL * hi:  # β has stopped changing: converged
+            notes.append(
+                f"α = {alpha:.4g}: β converged to {lo:.6g} (its bracket is within {BETA_RTOL:g} of β); "
+                "no more bisections"
+            )
+            break
+        n_probe += 1
+        if progress:
+            progress(f"bisection {n_probe}: α = {alpha:.4g}, β = {mid:.4g}")
+        (p,) = evaluate([alpha], [mid], out_dir / "bisect" / f"{n_probe:02d}", "bisect")
+        points.append(p)
+        if p.feasible:
+            lo = mid
+        else:
+            hi = mid
+    return n_probe
+
+
+def tune(
+    base_path: str | Path,
+    max_error: float,
+    out_dir: str | Path,
+    *,
+    seeds: int = 3,
+    root_seed: int = 0,
+    metric: str = "mean_abs_error",
+    energy_metric: str = "energy",
+    tune_alpha: bool = False,
+    betas: Iterable[float] | None = None,
+    alphas: Iterable[float] | None = None,
+    bisections: int = 6,
+    overrides: Iterable[str] = (),
+    variant: str | None = None,
+    workers: int = 1,
+    progress: Callable[[str], None] | None = None,
+) -> TuneResult:
     """The tuned point of the module docstring; sweep files go below `out_dir` (which must exist):
-    `coarse/` and `bisect/NN/`. Raises ScenarioError for bad input."""
+    `coarse/` and `bisect/NN/`. Raises ArgumentError for a bad option, ScenarioError for a bad file."""
     from mpc_depth.config import load_scenario
     from mpc_depth.studies.sweep import make_sweep, noise_seed, run_sweep
     from mpc_depth.studies.sweep.definition import swept_variant
 
     base_path = Path(base_path)
     overrides = list(overrides)
-    if metric not in ERROR_METRICS:
-        raise ScenarioError(f"--metric: {metric!r} is not an error metric; allowed: {', '.join(ERROR_METRICS)}")
-    if energy_metric not in ENERGY_METRICS:
-        raise ScenarioError(f"--energy-metric: {energy_metric!r}; allowed: {', '.join(ENERGY_METRICS)}")
-    if not (isinstance(max_error, (int, float)) and math.isfinite(max_error) and max_error > 0):
-        raise ScenarioError(f"--max-error: expected a positive number of metres, found {max_error!r}")
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ScenarioError(f"--seeds: expected a whole number >= 1, found {seeds!r}")
-    if isinstance(bisections, bool) or not isinstance(bisections, int) or bisections < 0:
-        raise ScenarioError(f"--bisections: expected a whole number >= 0, found {bisections!r}")
+    _check_options(metric, energy_metric, max_error, seeds, bisections)
     scenario = load_scenario(base_path, overrides)
     variant = swept_variant(scenario, variant, "--variant", base_path.name)
     if "." in variant:
-        raise ScenarioError(f"--variant: cannot tune a variant whose name has a dot ({variant!r})")
+        raise ArgumentError(f"--variant: cannot tune a variant whose name has a dot ({variant!r})")
     alpha0 = scenario.variant(variant).alpha
-    beta_grid = sorted({float(b) for b in (DEFAULT_BETAS if betas is None else betas)} | {0.0})
-    alpha_grid = sorted({float(a) for a in (DEFAULT_ALPHAS if alphas is None else alphas)} | {alpha0}) if tune_alpha else [alpha0]
-    for name, grid in (("beta", beta_grid), ("alpha", alpha_grid)):
-        if any(not math.isfinite(x) or x < 0 for x in grid):
-            raise ScenarioError(f"--{name}s: expected numbers >= 0, found {grid!r}")
+    beta_grid, alpha_grid = _grids(alpha0, tune_alpha, betas, alphas)
     a_field, b_field = f"compare.{variant}.alpha", f"compare.{variant}.beta"
     run_overrides = overrides + [f"baseline={variant}"]
     out_dir = Path(out_dir)
 
-    def evaluate(axes: dict, where: Path, stage: str) -> list[TunePoint]:
+    def evaluate(alpha_values: list[float], beta_values: list[float], where: Path, stage: str) -> list[TunePoint]:
         where.mkdir(parents=True, exist_ok=True)
         for old in SWEEP_FILES:  # a forced re-run replaces this folder's sweep
             (where / old).unlink(missing_ok=True)
-        sw = make_sweep(base_path, axes, seeds=seeds, root_seed=root_seed, overrides=run_overrides,
-                        variant=variant, name=f"{scenario.name}-tune-{stage}", label="tune")
+        sw = make_sweep(
+            base_path,
+            {a_field: alpha_values, b_field: beta_values},
+            seeds=seeds,
+            root_seed=root_seed,
+            overrides=run_overrides,
+            variant=variant,
+            name=f"{scenario.name}-tune-{stage}",
+            label="tune",
+        )
         res = run_sweep(sw, where, workers=workers)
         by_cell: dict[int, list[dict]] = {}
         for r in res.rows:
             by_cell.setdefault(int(r["cell"]), []).append(r)
-        return [_point(by_cell.get(i, []), float(c[a_field]), float(c[b_field]), stage, metric, energy_metric, max_error)
-                for i, c in enumerate(sw.cells)]
+        return [
+            _point(by_cell.get(i, []), float(c[a_field]), float(c[b_field]), stage, metric, energy_metric, max_error)
+            for i, c in enumerate(sw.cells)
+        ]
 
     if progress:
         progress(f"coarse sweep: {len(alpha_grid)} α × {len(beta_grid)} β × {seeds} seed{'' if seeds == 1 else 's'}")
-    points = evaluate({a_field: alpha_grid, b_field: beta_grid}, out_dir / "coarse", "coarse")
+    points = evaluate(alpha_grid, beta_grid, out_dir / "coarse", "coarse")
     notes: list[str] = []
     n_probe = 0
     for alpha in alpha_grid:
-        row = sorted((p for p in points if p.alpha == alpha and p.stage == "coarse"), key=lambda p: p.beta)
-        feasible = [p for p in row if p.feasible]
-        if not feasible:
-            continue
-        best = min(feasible, key=lambda p: p.energy_mean)
-        above = [p for p in row if p.beta > best.beta]
-        if not above:
-            notes.append(f"α = {alpha:.4g}: the largest β of the grid ({best.beta:.4g}) is within the budget; "
-                         "give larger --betas to search further")
-            continue
-        if above[0].feasible:
-            continue  # a larger β in budget but with more energy: no boundary to refine here
-        lo, hi = best.beta, above[0].beta
-        for _ in range(bisections):
-            mid = math.sqrt(lo * hi) if lo > 0 else 0.5 * hi
-            if not lo < mid < hi or (hi - lo) <= BETA_RTOL * hi:  # β has stopped changing: converged
-                notes.append(f"α = {alpha:.4g}: β converged to {lo:.6g} (its bracket is within {BETA_RTOL:g} of β); "
-                             "no more bisections")
-                break
-            n_probe += 1
-            if progress:
-                progress(f"bisection {n_probe}: α = {alpha:.4g}, β = {mid:.4g}")
-            (p,) = evaluate({a_field: [alpha], b_field: [mid]}, out_dir / "bisect" / f"{n_probe:02d}", "bisect")
-            points.append(p)
-            if p.feasible:
-                lo = mid
-            else:
-                hi = mid
+        n_probe = _bisect(alpha, points, evaluate, out_dir, bisections, n_probe, notes, progress)
     feasible = [p for p in points if p.feasible]
     choice = min(feasible, key=lambda p: (p.energy_mean, -p.beta)) if feasible else None
     reference = next((p for p in points if p.alpha == alpha0 and p.beta == 0.0 and p.stage == "coarse"), None)
     if choice is None:
-        notes.append(f"no point meets {metric} <= {max_error:g}" +
-                     (f" (β = 0 gives {reference.error_mean:.4g})" if reference is not None else ""))
+        notes.append(
+            f"no point meets {metric} <= {max_error:g}"
+            + (f" (β = 0 gives {reference.error_mean:.4g})" if reference is not None else "")
+        )
     seed_list = list(range(seeds))
-    return TuneResult(scenario.name, variant, metric, energy_metric, float(max_error), seed_list,
-                      [noise_seed(root_seed, j) for j in seed_list], root_seed, points, choice, reference,
-                      tune_alpha, notes)
+    return TuneResult(
+        scenario.name,
+        variant,
+        metric,
+        energy_metric,
+        float(max_error),
+        seed_list,
+        [noise_seed(root_seed, j) for j in seed_list],
+        root_seed,
+        points,
+        choice,
+        reference,
+        tune_alpha,
+        notes,
+    )
 
 
 BETA_RTOL = 1e-6  # bisection on β stops once its bracket is this narrow, relative to β

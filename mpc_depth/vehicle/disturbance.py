@@ -45,8 +45,9 @@ def current_seed(seed: int | np.random.SeedSequence) -> np.random.SeedSequence:
     return np.random.SeedSequence(int(seed), spawn_key=(CURRENT_STREAM,))
 
 
-def gauss_markov(n: int, sample_time: float, mean: float, std: float, time_constant: float,
-                 seed: int | np.random.SeedSequence) -> np.ndarray:
+def gauss_markov(
+    n: int, sample_time: float, mean: float, std: float, time_constant: float, seed: int | np.random.SeedSequence
+) -> np.ndarray:
     """n samples of a stationary first-order Gauss–Markov process (exact discretisation)."""
     rng = np.random.default_rng(current_seed(seed))
     xi = rng.standard_normal(n)

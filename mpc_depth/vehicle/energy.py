@@ -37,8 +37,14 @@ def thrust_power_coefficient(density: float, disc_area: float, efficiency: float
     return 1.0 / (efficiency * math.sqrt(2.0 * density * disc_area * count))
 
 
-def thruster_power(u: np.ndarray, density: float, disc_area: float, efficiency: float, count: int = 1,
-                   reverse_efficiency_ratio: float = 1.0) -> np.ndarray:
+def thruster_power(
+    u: np.ndarray,
+    density: float,
+    disc_area: float,
+    efficiency: float,
+    count: int = 1,
+    reverse_efficiency_ratio: float = 1.0,
+) -> np.ndarray:
     """Electrical power (W) of the thrusters for each thrust in `u` (N); a negative thrust draws
     1/reverse_efficiency_ratio times the power of the same forward thrust."""
     u = np.asarray(u, dtype=float)
@@ -51,25 +57,44 @@ def thruster_power(u: np.ndarray, density: float, disc_area: float, efficiency: 
     return p
 
 
-def power_metrics(u: np.ndarray, sample_time: float, *, density: float, disc_area: float, efficiency: float,
-                  count: int = 1, hotel_load_w: float = 0.0, battery_wh: float | None = None,
-                  reverse_efficiency_ratio: float = 1.0) -> dict:
+def power_metrics(
+    u: np.ndarray,
+    sample_time: float,
+    *,
+    density: float,
+    disc_area: float,
+    efficiency: float,
+    count: int = 1,
+    hotel_load_w: float = 0.0,
+    battery_wh: float | None = None,
+    reverse_efficiency_ratio: float = 1.0,
+) -> dict:
     """thruster_energy_j, energy_j (thrusters + hotel), energy_wh, mean_power_w and endurance_h
     (battery_wh / mean_power_w; NaN without a battery) of a run with input `u` held per sample:
     floats for one run, arrays for a stack of runs (samples on the last axis)."""
     u = np.asarray(u, dtype=float)
     duration = u.shape[-1] * float(sample_time)
-    thrust_j = thruster_power(u, density, disc_area, efficiency, count, reverse_efficiency_ratio).sum(axis=-1) * sample_time
+    thrust_j = (
+        thruster_power(u, density, disc_area, efficiency, count, reverse_efficiency_ratio).sum(axis=-1) * sample_time
+    )
     total_j = thrust_j + float(hotel_load_w) * duration
     with np.errstate(divide="ignore", invalid="ignore"):
         mean_w = total_j / duration if duration > 0 else np.full(np.shape(total_j), math.nan)
         if battery_wh is None:
             endurance = np.full(np.shape(total_j), math.nan)
         else:
-            endurance = np.where(mean_w > 0, float(battery_wh) / np.where(mean_w > 0, mean_w, 1.0),
-                                 np.where(np.isnan(mean_w), math.nan, math.inf))
-    out = {"thruster_energy_j": thrust_j, "energy_j": total_j, "energy_wh": total_j / J_PER_WH,
-           "mean_power_w": mean_w, "endurance_h": endurance}
+            endurance = np.where(
+                mean_w > 0,
+                float(battery_wh) / np.where(mean_w > 0, mean_w, 1.0),
+                np.where(np.isnan(mean_w), math.nan, math.inf),
+            )
+    out = {
+        "thruster_energy_j": thrust_j,
+        "energy_j": total_j,
+        "energy_wh": total_j / J_PER_WH,
+        "mean_power_w": mean_w,
+        "endurance_h": endurance,
+    }
     return {k: float(v) for k, v in out.items()} if u.ndim == 1 else out
 
 
@@ -77,9 +102,17 @@ def scenario_power_metrics(u: np.ndarray, scenario) -> dict[str, float]:
     """`power_metrics` with the scenario's `power:` section and sample time."""
     p = scenario.power
     t = p.thruster
-    return power_metrics(u, scenario.sample_time, density=t.density, disc_area=t.disc_area, efficiency=t.efficiency,
-                         count=t.count, hotel_load_w=p.hotel_load_w, battery_wh=p.battery_wh,
-                         reverse_efficiency_ratio=p.reverse_efficiency_ratio)
+    return power_metrics(
+        u,
+        scenario.sample_time,
+        density=t.density,
+        disc_area=t.disc_area,
+        efficiency=t.efficiency,
+        count=t.count,
+        hotel_load_w=p.hotel_load_w,
+        battery_wh=p.battery_wh,
+        reverse_efficiency_ratio=p.reverse_efficiency_ratio,
+    )
 
 
 def scenario_power_coefficient(scenario_power) -> float:
@@ -100,7 +133,9 @@ def energy_warnings(rows: Sequence[dict]) -> list[str]:
         if r["controller"] == r["baseline"] or any(isinstance(x, float) and math.isnan(x) for x in (e, e0, j, j0)):
             continue
         if e < e0 and j > j0:
-            out.append(f"variant {r['controller']!r} lowers Σu² by {100 * (e0 - e) / e0:.1f} % against "
-                       f"{r['baseline']!r} but raises the electrical energy by {100 * (j - j0) / j0:.1f} % "
-                       f"({j:.4g} J against {j0:.4g} J; thruster power grows as |T|^1.5, not T²)")
+            out.append(
+                f"variant {r['controller']!r} lowers Σu² by {100 * (e0 - e) / e0:.1f} % against "
+                f"{r['baseline']!r} but raises the electrical energy by {100 * (j - j0) / j0:.1f} % "
+                f"({j:.4g} J against {j0:.4g} J; thruster power grows as |T|^1.5, not T²)"
+            )
     return out

@@ -19,8 +19,15 @@ from mpc_depth.kernel import plant_step
 class HeavePlant:
     """(M / (1 − x)) z'' + (d1 + d2 |z'|) z' = u, integrated over one sample with u held."""
 
-    def __init__(self, mass: float, linear_damping: float, quadratic_damping: float, sample_time: float,
-                 uncertainty: float = 0.0, substeps: int = 4) -> None:
+    def __init__(
+        self,
+        mass: float,
+        linear_damping: float,
+        quadratic_damping: float,
+        sample_time: float,
+        uncertainty: float = 0.0,
+        substeps: int = 4,
+    ) -> None:
         if not uncertainty < 1.0:
             raise ValueError(f"expected uncertainty x < 1, found {uncertainty}")
         self.mass = float(mass) / (1.0 - float(uncertainty))
@@ -30,8 +37,13 @@ class HeavePlant:
         self.substeps = int(substeps)
         inv_m = 1.0 / self.mass
         # (1/M, d1/M, d2/M, h, substeps): the numbers loopcore.plant_step takes
-        self.coefficients = (inv_m, self.linear_damping * inv_m, self.quadratic_damping * inv_m,
-                             self.sample_time / self.substeps, self.substeps)
+        self.coefficients = (
+            inv_m,
+            self.linear_damping * inv_m,
+            self.quadratic_damping * inv_m,
+            self.sample_time / self.substeps,
+            self.substeps,
+        )
 
     def step(self, z: float, v: float, u: float) -> tuple[float, float]:
         """The state one sample later (loopcore.plant_step: RK4 with u held)."""

@@ -11,10 +11,17 @@ from __future__ import annotations
 
 import importlib
 
-from mpc_depth.errors import SolverNotInstalledError
-from mpc_depth.config.backends import (CONIC_MODULES, EXACT_SOLVERS, REGISTRY, SOLVERS, BackendInfo,
-                                       cone_backends, package_version)
+from mpc_depth.config.backends import (
+    CONIC_MODULES,
+    EXACT_SOLVERS,
+    REGISTRY,
+    SOLVERS,
+    BackendInfo,
+    cone_backends,
+    package_version,
+)
 from mpc_depth.control.solvers.base import Backend, Solution
+from mpc_depth.errors import BackendCapabilityError, SolverNotInstalledError, UnknownBackendError
 
 
 def is_installed(name: str) -> bool:
@@ -32,9 +39,7 @@ def make_backend(name: str, options: dict | None = None) -> Backend:
 
         return QpsolversBackend(name.split(":", 1)[1], options)
     if name not in REGISTRY:
-        raise SolverNotInstalledError(
-            f"unknown back-end {name!r}; known: {', '.join(REGISTRY)} or qpsolvers:NAME"
-        )
+        raise UnknownBackendError(f"unknown back-end {name!r}; known: {', '.join(REGISTRY)} or qpsolvers:NAME")
     info = REGISTRY[name]
     if package_version(info.package) is None:
         installed = [n for n in REGISTRY if is_installed(n)]
@@ -48,10 +53,11 @@ def make_backend(name: str, options: dict | None = None) -> Backend:
 
 def make_conic_backend(name: str, options: dict | None = None):
     """A fresh conic back-end for the electrical cost: `clarabel` or `scs`."""
-    if name.startswith("qpsolvers:") or name not in REGISTRY or not REGISTRY[name].cones:
-        raise SolverNotInstalledError(
-            f"back-end {name!r} cannot pose the electrical cost's power cones; use one of: {', '.join(cone_backends())}")
-    info = REGISTRY[name]
+    info = REGISTRY.get(name)
+    if info is None or info.conic_cls is None:  # qpsolvers:NAME and unknown names have no entry
+        raise BackendCapabilityError(
+            f"back-end {name!r} cannot pose the electrical cost's power cones; use one of: {', '.join(cone_backends())}"
+        )
     if package_version(info.package) is None:
         raise SolverNotInstalledError(
             f"back-end {name!r} needs the package {info.package!r}, which is not installed "
@@ -62,5 +68,17 @@ def make_conic_backend(name: str, options: dict | None = None):
     return getattr(module, info.conic_cls)(options)
 
 
-__all__ = ["Backend", "Solution", "REGISTRY", "BackendInfo", "CONIC_MODULES", "EXACT_SOLVERS", "SOLVERS", "make_backend", "make_conic_backend", "cone_backends",
-           "is_installed", "package_version"]
+__all__ = [
+    "Backend",
+    "Solution",
+    "REGISTRY",
+    "BackendInfo",
+    "CONIC_MODULES",
+    "EXACT_SOLVERS",
+    "SOLVERS",
+    "make_backend",
+    "make_conic_backend",
+    "cone_backends",
+    "is_installed",
+    "package_version",
+]

@@ -32,7 +32,9 @@ class Backend(Protocol):
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Solution: ...
 
 
-def merge_options(name: str, defaults: dict[str, Any], options: dict[str, Any], allowed: set[str] | None) -> dict[str, Any]:
+def merge_options(
+    name: str, defaults: dict[str, Any], options: dict[str, Any], allowed: set[str] | None
+) -> dict[str, Any]:
     """Defaults overridden by the user's options, passed through unchanged; unknown names rejected."""
     from mpc_depth.errors import SolverOptionError
 

@@ -7,6 +7,7 @@ updates). Interior-point methods do not warm start, so none is attempted.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +31,7 @@ class ClarabelBackend:
 
     def __init__(self, options: dict | None = None) -> None:
         self._options = merge_options(self.name, DEFAULTS, dict(options or {}), allowed=None)
-        self._solver = None
+        self._solver: Any = None  # the library's solver object, made by setup()
 
     def setup(self, qp: EnergyQP) -> None:
         import clarabel
@@ -42,7 +43,9 @@ class ClarabelBackend:
         for key, value in self._options.items():
             if not hasattr(settings, key):
                 allowed = sorted(k for k in dir(settings) if not k.startswith("_") and k != "default")
-                raise SolverOptionError(f"controller.solver_options: unknown clarabel option {key!r}; allowed: {', '.join(allowed)}")
+                raise SolverOptionError(
+                    f"controller.solver_options: unknown clarabel option {key!r}; allowed: {', '.join(allowed)}"
+                )
             try:
                 setattr(settings, key, value)
             except (TypeError, ValueError, OverflowError) as exc:
@@ -69,4 +72,6 @@ class ClarabelBackend:
         dt = time.perf_counter() - t0
         x = np.array(sol.x)
         ok = sol.status in self._status_ok and np.all(np.isfinite(x))
-        return Solution(x=x if ok else None, ok=bool(ok), status=str(sol.status), iterations=int(sol.iterations), solve_time=dt)
+        return Solution(
+            x=x if ok else None, ok=bool(ok), status=str(sol.status), iterations=int(sol.iterations), solve_time=dt
+        )

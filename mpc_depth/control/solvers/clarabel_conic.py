@@ -19,6 +19,7 @@ the optimum), else the step fails and the controller's failure policy applies.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -50,8 +51,8 @@ class ClarabelConicBackend:
 
     def __init__(self, options: dict | None = None) -> None:
         self._options = merge_options(self.name, DEFAULTS, dict(options or {}), allowed=None)
-        self._solver = None
-        self._problem: ElectricalProblem | None = None
+        self._solver: Any = None  # the library's solver object, made by setup()
+        self._problem: ElectricalProblem = None  # type: ignore[assignment]  # set by setup() before a solve
 
     def setup(self, problem: ElectricalProblem) -> None:
         import clarabel
@@ -64,15 +65,21 @@ class ClarabelConicBackend:
             if key in OWN_OPTIONS:
                 continue
             if not hasattr(settings, key):
-                allowed = sorted([k for k in dir(settings) if not k.startswith("_") and k != "default"] + list(OWN_OPTIONS))
-                raise SolverOptionError(f"controller.solver_options: unknown clarabel option {key!r}; allowed: {', '.join(allowed)}")
+                allowed = sorted(
+                    [k for k in dir(settings) if not k.startswith("_") and k != "default"] + list(OWN_OPTIONS)
+                )
+                raise SolverOptionError(
+                    f"controller.solver_options: unknown clarabel option {key!r}; allowed: {', '.join(allowed)}"
+                )
             try:
                 setattr(settings, key, value)
             except (TypeError, ValueError, OverflowError) as exc:
                 raise SolverOptionError(f"controller.solver_options: clarabel option {key}={value!r}: {exc}") from None
         if settings.presolve_enable:
-            raise SolverOptionError("controller.solver_options: clarabel's presolve_enable must stay false for the "
-                                    "electrical cost (the data are updated in place at every step)")
+            raise SolverOptionError(
+                "controller.solver_options: clarabel's presolve_enable must stay false for the "
+                "electrical cost (the data are updated in place at every step)"
+            )
         self._polish = bool(self._options["polish"])
         form = problem.conic_form()
         self._form = form
@@ -84,8 +91,9 @@ class ClarabelConicBackend:
         # near the cones' tip (inputs near 0 N with reverse_efficiency_ratio < 1) Clarabel can stop
         # with InsufficientProgress at a point the polish takes to a KKT point: accepted only then
         self._status_rescue = {clarabel.SolverStatus.InsufficientProgress}
-        self._solver = clarabel.DefaultSolver(sp.csc_matrix(form.P), self._c, sp.csc_matrix(form.A),
-                                              form.b(0.0), cones, settings)
+        self._solver = clarabel.DefaultSolver(
+            sp.csc_matrix(form.P), self._c, sp.csc_matrix(form.A), form.b(0.0), cones, settings
+        )
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, u_prev: float) -> Solution:
         """ΔU for the linear term q and u(k−1); `lower`/`upper` (the box on I_Δ ΔU) are implied by

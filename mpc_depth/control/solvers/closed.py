@@ -20,7 +20,7 @@ class ClosedForm:
 
     def __init__(self, options: dict | None = None) -> None:
         merge_options(self.name, {}, dict(options or {}), allowed=set())
-        self._qp: EnergyQP | None = None
+        self._qp: EnergyQP = None  # type: ignore[assignment]  # set by setup() before a solve
 
     def setup(self, qp: EnergyQP) -> None:
         self._qp = qp

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 import numpy as np
 
@@ -32,7 +33,7 @@ class DAQPBackend:
 
     def __init__(self, options: dict | None = None) -> None:
         self._options = merge_options(self.name, DEFAULTS, dict(options or {}), allowed=None)
-        self._model = None
+        self._model: Any = None  # the library's solver object, made by setup()
 
     def setup(self, qp: EnergyQP) -> None:
         import daqp
@@ -45,7 +46,9 @@ class DAQPBackend:
         settings = model.settings
         unknown = sorted(set(self._options) - set(settings))
         if unknown:
-            raise SolverOptionError(f"controller.solver_options: unknown daqp option(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(settings))}")
+            raise SolverOptionError(
+                f"controller.solver_options: unknown daqp option(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(settings))}"
+            )
         try:
             model.settings = {**settings, **self._options}
         except (TypeError, ValueError, OverflowError) as exc:

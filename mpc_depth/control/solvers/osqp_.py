@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,7 @@ class OSQPBackend:
 
     def __init__(self, options: dict | None = None) -> None:
         self._settings = merge_options(self.name, DEFAULTS, dict(options or {}), allowed=None)
-        self._solver = None
+        self._solver: Any = None  # the library's solver object, made by setup()
 
     def setup(self, qp: EnergyQP) -> None:
         import osqp
@@ -60,8 +61,10 @@ class OSQPBackend:
             allowed = {k for k in vars(settings_cls) if not k.startswith("_")}
             unknown = sorted(set(self._settings) - allowed)
             if unknown:
-                raise SolverOptionError(f"controller.solver_options: unknown osqp option(s) {', '.join(map(repr, unknown))}; "
-                                        f"allowed: {', '.join(sorted(allowed))}")
+                raise SolverOptionError(
+                    f"controller.solver_options: unknown osqp option(s) {', '.join(map(repr, unknown))}; "
+                    f"allowed: {', '.join(sorted(allowed))}"
+                )
         m = qp.n_vars
         lower, upper = qp.bounds(0.0)
         self._solver = osqp.OSQP()
@@ -71,8 +74,10 @@ class OSQPBackend:
             )
         except Exception as exc:  # osqp raises its own OSQPException (a data or settings error code)
             first = " ".join(str(exc).split("Invoked with")[0].split())  # pybind's argument dump left out
-            raise SolverOptionError(f"controller.solver_options: osqp refused its options {self._settings} "
-                                    f"({type(exc).__name__}: {first or 'no detail'}); see the osqp settings") from None
+            raise SolverOptionError(
+                f"controller.solver_options: osqp refused its options {self._settings} "
+                f"({type(exc).__name__}: {first or 'no detail'}); see the osqp settings"
+            ) from None
         self._solved = {osqp.SolverStatus.OSQP_SOLVED}
         self._sigint = osqp.SolverStatus.OSQP_SIGINT
 

@@ -44,8 +44,10 @@ class QpsolversBackend:
             try:
                 qpsolvers.solve_problem(problem, solver=self._solver, **self._options)
             except Exception as exc:  # each solver raises its own kind for a bad option
-                raise SolverOptionError(f"controller.solver_options: {self.name} refused {self._options}: "
-                                        f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None
+                raise SolverOptionError(
+                    f"controller.solver_options: {self.name} refused {self._options}: "
+                    f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+                ) from None
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Solution:
         qps = self._qpsolvers
@@ -56,5 +58,7 @@ class QpsolversBackend:
         except qps.SolverError as exc:
             return Solution(x=None, ok=False, status=f"error: {exc}", iterations=0, solve_time=time.perf_counter() - t0)
         dt = time.perf_counter() - t0
-        ok = bool(sol.found) and sol.x is not None and np.all(np.isfinite(sol.x))
-        return Solution(x=np.array(sol.x) if ok else None, ok=ok, status="found" if ok else "not_found", iterations=0, solve_time=dt)
+        ok = bool(sol.found) and sol.x is not None and bool(np.all(np.isfinite(sol.x)))
+        return Solution(
+            x=np.array(sol.x) if ok else None, ok=ok, status="found" if ok else "not_found", iterations=0, solve_time=dt
+        )

@@ -15,6 +15,7 @@ if the polish reaches a KKT point from it, and says so in its status.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -42,8 +43,8 @@ class _SCS:
 
     def __init__(self, options: dict | None = None) -> None:
         self._options = merge_options(self.name, DEFAULTS, dict(options or {}), allowed=None)
-        self._solver = None
-        self._problem: ElectricalProblem | None = None
+        self._solver: Any = None  # the library's solver object, made by setup()
+        self._problem: ElectricalProblem = None  # type: ignore[assignment]  # set by setup() before a solve
 
     def _setup(self, problem: ElectricalProblem) -> None:
         import scipy.sparse as sp
@@ -55,7 +56,7 @@ class _SCS:
         self._form, self._problem, self._m = form, problem, form.m
         self._c = form.c0.copy()
         self._polish = bool(self._options["polish"])
-        cone = {"l": form.n_nonneg}
+        cone: dict[str, int | list[float]] = {"l": form.n_nonneg}
         if form.n_power:
             cone["p"] = [POWER_CONE_ALPHA] * form.n_power
         settings = {k: v for k, v in self._options.items() if k not in OWN_OPTIONS}

@@ -14,14 +14,38 @@ from typing import Any
 
 import numpy as np
 
-from mpc_depth.errors import ScenarioError
 from mpc_depth.config.grid import MAX_ROWS, parse_axis
+from mpc_depth.errors import ScenarioError
 
-SWEEP_FIELDS = {"name", "description", "base", "set", "grid", "seeds", "root_seed", "variant", "noise_streams", "pareto"}
+SWEEP_FIELDS = {
+    "name",
+    "description",
+    "base",
+    "set",
+    "grid",
+    "seeds",
+    "root_seed",
+    "variant",
+    "noise_streams",
+    "pareto",
+}
 PARETO_FIELDS = {"x", "y"}
-SUMMARY_METRICS = ["energy", "reduction_pct", "energy_j", "reduction_j_pct", "mean_power_w", "mean_abs_error",
-                   "max_abs_error", "mean_abs_error_steady", "mean_abs_error_true", "max_abs_error_true",
-                   "mean_abs_error_steady_true", "settling_time", "saturated_fraction", "solver_failures"]
+SUMMARY_METRICS = [
+    "energy",
+    "reduction_pct",
+    "energy_j",
+    "reduction_j_pct",
+    "mean_power_w",
+    "mean_abs_error",
+    "max_abs_error",
+    "mean_abs_error_steady",
+    "mean_abs_error_true",
+    "max_abs_error_true",
+    "mean_abs_error_steady_true",
+    "settling_time",
+    "saturated_fraction",
+    "solver_failures",
+]
 
 
 @functools.lru_cache(maxsize=4096)  # every cell of a sweep on common noise asks for the same few
@@ -66,8 +90,7 @@ def controller_variants(base, values: dict[str, Any], cache: dict):
                 if len(cache) > 4096:
                     cache.clear()
                     cache["dump"] = base.controller.model_dump()
-                cache[key] = base._resolved(ControllerSettings.model_validate(
-                    {**cache["dump"], **values, **override}))
+                cache[key] = base._resolved(ControllerSettings.model_validate({**cache["dump"], **values, **override}))
             variants.append((name, cache[key]))
     except ValidationError:
         return None
@@ -110,7 +133,7 @@ class Sweep:
     _cells: list = field(default_factory=list, compare=False, repr=False)
     _scenarios: dict = field(default_factory=dict, compare=False, repr=False)
     _sets: dict = field(default_factory=dict, compare=False, repr=False)
-    _base_scenario: Any = field(default=None, compare=False, repr=False)
+    parsed_base: Any = field(default=None, compare=False, repr=False)
     _cell_cache: dict = field(default_factory=dict, compare=False, repr=False)
     _settings: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -118,7 +141,7 @@ class Sweep:
         state = dict(self.__dict__)
         state["_scenarios"] = {}
         state["_sets"] = {}
-        state["_base_scenario"] = None
+        state["parsed_base"] = None
         state["_cell_cache"] = {}
         state["_settings"] = {}
         return state
@@ -158,8 +181,9 @@ class Sweep:
             return scenario, dict(scenario.variants())
         kept = self._settings
         if cell not in kept:
-            parts = controller_variants(self._base(), dict(zip(self._controller_fields, self.cells[cell].values())),
-                                        self._cell_cache)
+            parts = controller_variants(
+                self._base(), dict(zip(self._controller_fields, self.cells[cell].values())), self._cell_cache
+            )
             if parts is None:  # refused: the whole scenario validated, whose error names the file and field
                 scenario = self._validated(cell)
                 return scenario, dict(scenario.variants())
@@ -179,11 +203,11 @@ class Sweep:
         return names
 
     def _base(self):
-        if self._base_scenario is None:
+        if self.parsed_base is None:
             from mpc_depth.config import scenario_from_dict
 
-            object.__setattr__(self, "_base_scenario", scenario_from_dict(self.base, str(self.base_path)))
-        return self._base_scenario
+            object.__setattr__(self, "parsed_base", scenario_from_dict(self.base, str(self.base_path)))
+        return self.parsed_base
 
     def _validated(self, cell: int):
         """The cell's whole scenario validated (its error names the file and the field)."""
@@ -217,9 +241,19 @@ class Sweep:
         cached = self.__dict__.get("_fingerprint")
         if cached is not None:
             return cached
-        blob = json.dumps({"base": self.base, "axes": self.axes, "seeds": self.seeds, "root": self.root_seed,
-                           "variant": self.variant, "baseline": self.baseline, "noise": self.noise_streams},
-                          sort_keys=True, default=str)
+        blob = json.dumps(
+            {
+                "base": self.base,
+                "axes": self.axes,
+                "seeds": self.seeds,
+                "root": self.root_seed,
+                "variant": self.variant,
+                "baseline": self.baseline,
+                "noise": self.noise_streams,
+            },
+            sort_keys=True,
+            default=str,
+        )
         value = hashlib.sha256(blob.encode()).hexdigest()[:16]
         object.__setattr__(self, "_fingerprint", value)
         return value
@@ -276,7 +310,9 @@ def load_sweep(path: str | Path) -> Sweep:
     label = str(path)
     unknown = sorted(set(data) - SWEEP_FIELDS)
     if unknown:
-        raise ScenarioError(f"{label}: unknown field(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(SWEEP_FIELDS))}")
+        raise ScenarioError(
+            f"{label}: unknown field(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(SWEEP_FIELDS))}"
+        )
     for required in ("base", "grid"):
         if required not in data:
             raise ScenarioError(f"{label}: {required}: missing; a sweep needs a base scenario and a grid")
@@ -287,30 +323,81 @@ def load_sweep(path: str | Path) -> Sweep:
         raise ScenarioError(f"{label}: base: no scenario file {data['base']!r} (looked for {base_path})")
     grid = data["grid"]
     if not isinstance(grid, dict) or not grid:
-        raise ScenarioError(f"{label}: grid: expected a mapping of dotted fields to values, e.g. controller.beta: [0, 1.0e-4]")
+        raise ScenarioError(
+            f"{label}: grid: expected a mapping of dotted fields to values, e.g. controller.beta: [0, 1.0e-4]"
+        )
     axes = {str(k): parse_axis(v, f"{label}: grid.{k}") for k, v in grid.items()}
     pareto = data.get("pareto") or {}
     if not isinstance(pareto, dict) or set(pareto) - PARETO_FIELDS:
         raise ScenarioError(f"{label}: pareto: allowed fields: x, y (metric columns); found {pareto!r}")
-    return make_sweep(base_path, axes, seeds=data.get("seeds", 1), root_seed=data.get("root_seed", 0),
-                      overrides=data.get("set") or [], variant=data.get("variant"),
-                      noise_streams=data.get("noise_streams", "common"), name=data.get("name"),
-                      pareto_x=pareto.get("x", "energy"), pareto_y=pareto.get("y", "mean_abs_error"),
-                      label=label, description=str(data.get("description", "")))
+    return make_sweep(
+        base_path,
+        axes,
+        seeds=data.get("seeds", 1),
+        root_seed=data.get("root_seed", 0),
+        overrides=data.get("set") or [],
+        variant=data.get("variant"),
+        noise_streams=data.get("noise_streams", "common"),
+        name=data.get("name"),
+        pareto_x=pareto.get("x", "energy"),
+        pareto_y=pareto.get("y", "mean_abs_error"),
+        label=label,
+        description=str(data.get("description", "")),
+    )
 
 
-def make_sweep(base_path: str | Path, axes: dict[str, list], *, seeds: int | list[int] = 1, root_seed: int = 0,
-               overrides: Iterable[str] = (), variant: str | None = None, noise_streams: str = "common",
-               name: str | None = None, pareto_x: str = "energy", pareto_y: str = "mean_abs_error",
-               label: str = "<command line>", description: str = "") -> Sweep:
+def make_sweep(
+    base_path: str | Path,
+    axes: dict[str, list],
+    *,
+    seeds: int | list[int] = 1,
+    root_seed: int = 0,
+    overrides: Iterable[str] = (),
+    variant: str | None = None,
+    noise_streams: str = "common",
+    name: str | None = None,
+    pareto_x: str = "energy",
+    pareto_y: str = "mean_abs_error",
+    label: str = "<command line>",
+    description: str = "",
+) -> Sweep:
     """A checked Sweep from its parts (the sweep file's fields, or the command line's)."""
     from mpc_depth.config import apply_overrides, load_scenario_dict, scenario_from_dict
 
     base_path = Path(base_path)
     base = apply_overrides(load_scenario_dict(base_path), list(overrides))
     scenario = scenario_from_dict(base, str(base_path))  # the base itself must be valid
+    seeds = _seed_indices(seeds, label)
+    _check_settings(root_seed, noise_streams, label)
+    baseline = scenario.baseline_name
+    variant = swept_variant(scenario, variant, f"{label}: variant", base_path.name)
+    _check_grid(axes, len(seeds), (pareto_x, pareto_y), label)
+    sweep = Sweep(
+        name=name or f"{scenario.name}-sweep",
+        base_path=base_path,
+        base=base,
+        axes=axes,
+        seeds=list(seeds),
+        root_seed=root_seed,
+        variant=variant,
+        baseline=baseline,
+        noise_streams=noise_streams,
+        pareto_x=pareto_x,
+        pareto_y=pareto_y,
+        source=label,
+        description=description,
+        overrides=_override_texts(overrides),
+    )
+    _check_cells(sweep, label)
+    return sweep
+
+
+def _seed_indices(seeds, label: str) -> list[int]:
+    """`seeds` (a count, or a list of distinct indices) as the list of seed indices."""
     if isinstance(seeds, bool) or not (isinstance(seeds, int) or (isinstance(seeds, list) and seeds)):
-        raise ScenarioError(f"{label}: seeds: expected a number of seeds >= 1 or a non-empty list of seed indices; found {seeds!r}")
+        raise ScenarioError(
+            f"{label}: seeds: expected a number of seeds >= 1 or a non-empty list of seed indices; found {seeds!r}"
+        )
     if isinstance(seeds, int):
         if seeds < 1:
             raise ScenarioError(f"{label}: seeds: must be >= 1 (zero seeds runs nothing); found {seeds}")
@@ -321,34 +408,41 @@ def make_sweep(base_path: str | Path, axes: dict[str, list], *, seeds: int | lis
         seeds = list(range(seeds))
     if any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         raise ScenarioError(f"{label}: seeds: seed indices must be distinct whole numbers >= 0; found {seeds!r}")
+    return list(seeds)
+
+
+def _check_settings(root_seed, noise_streams, label: str) -> None:
+    """The root seed and the noise streams."""
     if isinstance(root_seed, bool) or not isinstance(root_seed, int) or root_seed < 0:
         raise ScenarioError(f"{label}: root_seed: expected a whole number >= 0; found {root_seed!r}")
     if noise_streams not in ("common", "per_cell"):
         raise ScenarioError(f"{label}: noise_streams: allowed: common, per_cell; found {noise_streams!r}")
-    baseline = scenario.baseline_name
-    variant = swept_variant(scenario, variant, f"{label}: variant", base_path.name)
-    for metric in (pareto_x, pareto_y):
+
+
+def _check_grid(axes: dict[str, list], n_seeds: int, pareto: tuple[str, str], label: str) -> None:
+    """The Pareto axes' metrics; at least one field, not the seed, and no more rows than a sweep holds."""
+    for metric in pareto:
         if metric not in SUMMARY_METRICS:
-            raise ScenarioError(f"{label}: pareto: {metric!r} is not a metric column; allowed: {', '.join(SUMMARY_METRICS)}")
+            raise ScenarioError(
+                f"{label}: pareto: {metric!r} is not a metric column; allowed: {', '.join(SUMMARY_METRICS)}"
+            )
     if not axes:
         raise ScenarioError(f"{label}: grid: give at least one field to sweep")
-    n_rows = math.prod(len(v) for v in axes.values()) * len(seeds)
+    n_rows = math.prod(len(v) for v in axes.values()) * n_seeds
     if n_rows > MAX_ROWS:
         from mpc_depth.errors import ProblemTooLargeError
 
-        raise ProblemTooLargeError(f"{label}: {' × '.join(f'{len(v):,}' for v in axes.values())} cells × {len(seeds):,} "
-                                   f"seeds = {n_rows:,} rows; a sweep holds at most {MAX_ROWS:,} (its rows and "
-                                   "summaries are kept in memory): split it, or use fewer values")
+        raise ProblemTooLargeError(
+            f"{label}: {' × '.join(f'{len(v):,}' for v in axes.values())} cells × {n_seeds:,} "
+            f"seeds = {n_rows:,} rows; a sweep holds at most {MAX_ROWS:,} (its rows and "
+            "summaries are kept in memory): split it, or use fewer values"
+        )
     if "seed" in axes:
-        raise ScenarioError(f"{label}: grid: seed cannot be a grid field: a sweep's noise seeds come from its seeds "
-                            "and root_seed (every row's seed column holds the one it ran); sweep seeds with "
-                            "seeds: N (--seeds N) or seeds: [indices]")
-    sweep = Sweep(name=name or f"{scenario.name}-sweep", base_path=base_path, base=base, axes=axes, seeds=list(seeds),
-                  root_seed=root_seed, variant=variant, baseline=baseline, noise_streams=noise_streams,
-                  pareto_x=pareto_x, pareto_y=pareto_y, source=label, description=description,
-                  overrides=_override_texts(overrides))
-    _check_cells(sweep, label)
-    return sweep
+        raise ScenarioError(
+            f"{label}: grid: seed cannot be a grid field: a sweep's noise seeds come from its seeds "
+            "and root_seed (every row's seed column holds the one it ran); sweep seeds with "
+            "seeds: N (--seeds N) or seeds: [indices]"
+        )
 
 
 def _check_cells(sweep: Sweep, label: str) -> None:

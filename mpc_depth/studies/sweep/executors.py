@@ -5,12 +5,18 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 
-from mpc_depth.errors import ScenarioError
+from mpc_depth.errors import ArgumentError
 from mpc_depth.studies.sweep.definition import Sweep
 from mpc_depth.studies.sweep.tasks import Digest, batch_reason, chunk_output, run_chunk
 
-BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
-                    "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+BLAS_THREAD_VARS = (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "BLIS_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+)
 
 
 def _pin_blas_threads() -> None:
@@ -45,11 +51,19 @@ def _worker_init(parent: int) -> None:
 
 
 def _chunks(tasks: list[tuple[int, int]], size: int) -> list[list[tuple[int, int]]]:
-    return [tasks[i:i + size] for i in range(0, len(tasks), size)]
+    return [tasks[i : i + size] for i in range(0, len(tasks), size)]
 
 
-def execute(sweep: Sweep, tasks: list[tuple[int, int]], on_chunk: Callable[[str, int, dict[str, int], Digest], None], *,
-            workers: int = 1, scheduler: str | None = None, chunk_size: int | None = None, timing: bool = False) -> None:
+def execute(
+    sweep: Sweep,
+    tasks: list[tuple[int, int]],
+    on_chunk: Callable[[str, int, dict[str, int], Digest], None],
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    chunk_size: int | None = None,
+    timing: bool = False,
+) -> None:
     """Run `tasks` and hand each finished chunk (chunk_output: CSV text, row count, one-run
     reasons, digest) to `on_chunk`, in completion order. A chunk holds whole cells (every seed of
     a cell, when `tasks` has them together) unless a cell has more seeds than a chunk holds."""
@@ -104,16 +118,19 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> N
     key = id(sweep)
     try:
         ctx = mp.get_context(START_METHOD)
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                                    initargs=(os.getpid(),)) as pool:
+        with cf.ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+        ) as pool:
             if START_METHOD == "fork":  # set before the first submit, which forks the workers
                 _INHERITED[key] = (sweep, tasks)
                 if batch_reason(sweep, tasks[0][0]) is None:
                     # the first task's runs here, discarded: the workers inherit the compiled loop
                     # loaded and warm (each would load it from numba's cache, about 0.3 s, at once)
                     run_chunk(sweep, tasks[:1])
-                futures = [pool.submit(_inherited_chunk, key, i, i + chunk_size, timing)
-                           for i in range(0, len(tasks), chunk_size)]
+                futures = [
+                    pool.submit(_inherited_chunk, key, i, i + chunk_size, timing)
+                    for i in range(0, len(tasks), chunk_size)
+                ]
             else:
                 futures = [pool.submit(chunk_output, sweep, chunk, timing) for chunk in _chunks(tasks, chunk_size)]
             try:
@@ -122,8 +139,9 @@ def _execute_processes(sweep, tasks, on_chunk, workers, chunk_size, timing) -> N
             except cf.process.BrokenProcessPool:
                 from mpc_depth.errors import WorkerLostError
 
-                raise WorkerLostError("a sweep worker process died (killed, or out of memory); the rows it had "
-                                      "finished are in sweep.csv") from None
+                raise WorkerLostError(
+                    "a sweep worker process died (killed, or out of memory); the rows it had finished are in sweep.csv"
+                ) from None
             except BaseException:  # Ctrl-C, a failed write: no more rows are taken
                 # the workers are stopped: the chunks already queued would otherwise run to their
                 # end (seconds each on a slow back-end) before the pool could shut down, and what
@@ -153,7 +171,7 @@ SCHEDULER_TIMEOUT = 15.0  # s for a Dask scheduler to answer, handshake included
 
 
 def _connect(Client, address: str):
-    """A Dask client of the scheduler at `address`, or ScenarioError within SCHEDULER_TIMEOUT: a
+    """A Dask client of the scheduler at `address`, or ArgumentError within SCHEDULER_TIMEOUT: a
     listener that is not Dask (which never completes the handshake) must not hang the sweep."""
     import threading
 
@@ -170,26 +188,33 @@ def _connect(Client, address: str):
     thread.join(SCHEDULER_TIMEOUT + 2.0)
     if "client" in box:
         return box["client"]
-    why = f"{type(box['error']).__name__}: {box['error']}" if "error" in box else f"no answer within {SCHEDULER_TIMEOUT:g} s"
-    raise ScenarioError(f"--scheduler {address}: cannot reach a Dask scheduler there ({' '.join(why.split())}); "
-                        "give the address of a running dask scheduler as tcp://HOST:PORT")
+    why = (
+        f"{type(box['error']).__name__}: {box['error']}"
+        if "error" in box
+        else f"no answer within {SCHEDULER_TIMEOUT:g} s"
+    )
+    raise ArgumentError(
+        f"--scheduler {address}: cannot reach a Dask scheduler there ({' '.join(why.split())}); "
+        "give the address of a running dask scheduler as tcp://HOST:PORT"
+    )
 
 
 def _execute_dask(sweep, tasks, on_chunk, scheduler, chunk_size, timing) -> None:
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
-        from mpc_depth.errors import SolverNotInstalledError
+        from mpc_depth.errors import OptionalDependencyError
 
-        raise SolverNotInstalledError("--scheduler needs dask.distributed: pip install 'mpc-depth[dask]'") from None
+        raise OptionalDependencyError("--scheduler needs dask.distributed: pip install 'mpc-depth[dask]'") from None
     if isinstance(scheduler, str):
         client = _connect(Client, scheduler)
     else:
         client = scheduler
     try:
         [remote_sweep] = client.scatter([sweep], broadcast=True)
-        futures = [client.submit(chunk_output, remote_sweep, chunk, timing, pure=False)
-                   for chunk in _chunks(tasks, chunk_size)]
+        futures = [
+            client.submit(chunk_output, remote_sweep, chunk, timing, pure=False) for chunk in _chunks(tasks, chunk_size)
+        ]
         try:
             for fut in as_completed(futures):
                 on_chunk(*fut.result())

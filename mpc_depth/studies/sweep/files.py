@@ -10,6 +10,7 @@ from mpc_depth.errors import ScenarioError
 from mpc_depth.studies.sweep.definition import Sweep
 from mpc_depth.studies.sweep.tasks import format_rows
 
+
 def row_lines(path: Path, columns: list[str]) -> list[str]:
     """The whole row lines of a sweep.csv, header checked (a last line cut short by a kill is dropped)."""
     if not path.exists():
@@ -18,8 +19,9 @@ def row_lines(path: Path, columns: list[str]) -> list[str]:
         with open(path, newline="", encoding="utf-8") as fh:
             text = fh.read()
     except UnicodeDecodeError:
-        raise ScenarioError(f"{path}: not a sweep.csv this tool wrote (not UTF-8 text); use another --out, or "
-                            "--force to start again") from None
+        raise ScenarioError(
+            f"{path}: not a sweep.csv this tool wrote (not UTF-8 text); use another --out, or --force to start again"
+        ) from None
     if not text:
         return []
     if not text.endswith("\n"):  # a row cut short
@@ -27,7 +29,9 @@ def row_lines(path: Path, columns: list[str]) -> list[str]:
     lines = text.splitlines(keepends=True)
     header = next(csv.reader(lines[:1]), None)
     if header != columns:
-        raise ScenarioError(f"{path}: its columns do not match this sweep's; use another --out, or --force to start again")
+        raise ScenarioError(
+            f"{path}: its columns do not match this sweep's; use another --out, or --force to start again"
+        )
     return lines[1:]
 
 

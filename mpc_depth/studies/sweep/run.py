@@ -9,12 +9,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mpc_depth.errors import ScenarioError
+from mpc_depth.errors import OutputExistsError, ScenarioError
+from mpc_depth.output.results import PARETO_CSV, SWEEP_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV
 from mpc_depth.studies.sweep.definition import SUMMARY_METRICS, Sweep
 from mpc_depth.studies.sweep.executors import execute
-from mpc_depth.studies.sweep.files import RowWriter, row_lines, pending_tasks, read_rows
+from mpc_depth.studies.sweep.files import RowWriter, pending_tasks, read_rows, row_lines
 from mpc_depth.studies.sweep.tasks import ROW_STATUSES, Digest, row_columns
-from mpc_depth.output.results import PARETO_CSV, SWEEP_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV
+
 
 @dataclass
 class SweepResult:
@@ -39,89 +40,111 @@ class SweepResult:
         if self._rows is None:
             from mpc_depth.errors import OutputError
 
+            path = self._csv_path
             try:
-                stat = self._csv_path.stat()
+                stat = path.stat() if path is not None else None
             except OSError:
                 stat = None
-            if stat is None or (stat.st_size, stat.st_mtime_ns) != self._stamp:
-                raise OutputError(f"{self._csv_path}: {'gone' if stat is None else 'changed'} since the sweep "
-                                  "finished; its rows are read from it when first asked for, so read "
-                                  "SweepResult.rows before moving or reusing the folder")
-            self._rows = read_rows(self._csv_path, self._columns)
+            if path is None or stat is None or (stat.st_size, stat.st_mtime_ns) != self._stamp:
+                raise OutputError(
+                    f"{self._csv_path}: {'gone' if stat is None else 'changed'} since the sweep "
+                    "finished; its rows are read from it when first asked for, so read "
+                    "SweepResult.rows before moving or reusing the folder"
+                )
+            self._rows = read_rows(path, self._columns)
         return self._rows
 
 
-def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, resume: bool = False,
-              timing: bool = False, on_start: Callable[[int, int], None] | None = None,
-              on_progress: Callable[[int], None] | None = None) -> SweepResult:
-    """Run every (cell, seed) not yet in `out_dir/sweep.csv`, then write the summaries.
+def _previous_rows(sweep: Sweep, csv_path: Path, meta_path: Path, columns) -> list[dict]:
+    """The rows already in sweep.csv of a sweep being resumed, checked to be this sweep's and whole
+    (ScenarioError otherwise)."""
+    if meta_path.exists():
+        try:
+            previous = json.loads(meta_path.read_text(encoding="utf-8"))
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise ScenarioError(
+                f"{meta_path}: not a sweep.json this tool wrote ({exc}); the rows of sweep.csv "
+                "carry the sweep's fingerprint, so delete sweep.json to resume from them"
+            ) from None
+        if not isinstance(previous, dict) or previous.get("fingerprint") != sweep.fingerprint():
+            raise ScenarioError(
+                f"{meta_path}: this folder holds a different sweep (the base, grid or seeds "
+                "changed); resume it with the same sweep, or use another --out"
+            )
+    done = read_rows(csv_path, columns)
+    other = {r["sweep_id"] for r in done} - {sweep.fingerprint()}
+    if other:
+        raise ScenarioError(
+            f"{csv_path}: its rows belong to a different sweep (sweep_id {', '.join(sorted(other))}, "
+            f"this one is {sweep.fingerprint()}); resume it with the same sweep, or use another --out"
+        )
+    for r in done:
+        _check_row(sweep, csv_path, r)
+    return done
 
-    `out_dir` must exist. Without `resume`, sweep.csv must not exist yet. `on_start(todo, done)`
-    is called once the pending work is known, `on_progress(n)` after each n new rows are written.
-    """
+
+def _check_row(sweep: Sweep, csv_path: Path, r: dict) -> None:
+    """ScenarioError for a damaged row of sweep.csv, or one of another sweep."""
+    try:
+        cell, seed_index = int(r["cell"]), int(r["seed_index"])
+    except ValueError:
+        raise ScenarioError(
+            f"{csv_path}: a row's cell or seed_index is not a number "
+            f"({r['cell']!r}, {r['seed_index']!r}); the file is damaged"
+        ) from None
+    if not (0 <= cell < len(sweep.cells) and seed_index in sweep.seeds):
+        raise ScenarioError(
+            f"{csv_path}: a row names cell {cell}, seed {seed_index}, which this sweep does "
+            "not have; the file is damaged or from another sweep"
+        )
+    if r["status"] not in ROW_STATUSES:
+        raise ScenarioError(
+            f"{csv_path}: cell {cell}, seed {seed_index}: status {r['status']!r} is not one "
+            f"this tool writes ({', '.join(ROW_STATUSES)}); the file is damaged"
+        )
+    for metric in SUMMARY_METRICS:
+        try:
+            float(r[metric] or "nan")
+        except ValueError:
+            raise ScenarioError(
+                f"{csv_path}: cell {cell}, seed {seed_index}: {metric} {r[metric]!r} is not a "
+                "number; the file is damaged (delete the row to run it again)"
+            ) from None
+
+
+def _write_meta(sweep: Sweep, meta_path: Path) -> None:
     from mpc_depth.output.columns import reference
-    from mpc_depth.output.results import atomic_write_text, csv_text, lock_output_dir, provenance, write_json
+    from mpc_depth.output.results import provenance, write_json
 
-    out_dir = Path(out_dir)
-    csv_path = out_dir / SWEEP_CSV
-    meta_path = out_dir / SWEEP_JSON
-    columns = row_columns(sweep)
-    lock_output_dir(out_dir)  # one command at a time in a sweep folder (a second --resume is refused)
-    if not resume and csv_path.exists():
-        raise ScenarioError(f"{csv_path} exists; pass --resume to complete it, or --force to start again")
-    done = []
-    if resume:
-        if meta_path.exists():
-            try:
-                previous = json.loads(meta_path.read_text(encoding="utf-8"))
-            except (ValueError, UnicodeDecodeError) as exc:
-                raise ScenarioError(f"{meta_path}: not a sweep.json this tool wrote ({exc}); the rows of sweep.csv "
-                                    "carry the sweep's fingerprint, so delete sweep.json to resume from them") from None
-            if not isinstance(previous, dict) or previous.get("fingerprint") != sweep.fingerprint():
-                raise ScenarioError(f"{meta_path}: this folder holds a different sweep (the base, grid or seeds "
-                                    "changed); resume it with the same sweep, or use another --out")
-        done = read_rows(csv_path, columns)
-        other = {r["sweep_id"] for r in done} - {sweep.fingerprint()}
-        if other:
-            raise ScenarioError(f"{csv_path}: its rows belong to a different sweep (sweep_id {', '.join(sorted(other))}, "
-                                f"this one is {sweep.fingerprint()}); resume it with the same sweep, or use another --out")
-        for r in done:
-            try:
-                cell, seed_index = int(r["cell"]), int(r["seed_index"])
-            except ValueError:
-                raise ScenarioError(f"{csv_path}: a row's cell or seed_index is not a number "
-                                    f"({r['cell']!r}, {r['seed_index']!r}); the file is damaged") from None
-            if not (0 <= cell < len(sweep.cells) and seed_index in sweep.seeds):
-                raise ScenarioError(f"{csv_path}: a row names cell {cell}, seed {seed_index}, which this sweep does "
-                                    "not have; the file is damaged or from another sweep")
-            if r["status"] not in ROW_STATUSES:
-                raise ScenarioError(f"{csv_path}: cell {cell}, seed {seed_index}: status {r['status']!r} is not one "
-                                    f"this tool writes ({', '.join(ROW_STATUSES)}); the file is damaged")
-            for metric in SUMMARY_METRICS:
-                try:
-                    float(r[metric] or "nan")
-                except ValueError:
-                    raise ScenarioError(f"{csv_path}: cell {cell}, seed {seed_index}: {metric} {r[metric]!r} is not a "
-                                        "number; the file is damaged (delete the row to run it again)") from None
-    write_json(meta_path, {"name": sweep.name, "source": sweep.source, "base": str(sweep.base_path),
-                           "axes": sweep.axes, "seeds": sweep.seeds, "root_seed": sweep.root_seed,
-                           "noise_streams": sweep.noise_streams, "variant": sweep.variant, "baseline": sweep.baseline,
-                           "set": list(sweep.overrides), "pareto": {"x": sweep.pareto_x, "y": sweep.pareto_y},
-                           "fingerprint": sweep.fingerprint(),
-                           "columns": {f: reference(f) for f in (SWEEP_CSV, SWEEP_SUMMARY_CSV, PARETO_CSV)},
-                           **provenance()})
-    if resume and csv_path.exists():
-        # drop a torn last line (and any duplicate) for good before appending after it
-        unique = {(r["cell"], r["seed_index"]): r for r in done}
-        done = list(unique.values())
-        atomic_write_text(csv_path, csv_text(columns, ([r[c] for c in columns] for r in done)))
-    todo = pending_tasks(sweep, done)
-    if on_start is not None:
-        on_start(len(todo), len(done))
+    write_json(
+        meta_path,
+        {
+            "name": sweep.name,
+            "source": sweep.source,
+            "base": str(sweep.base_path),
+            "axes": sweep.axes,
+            "seeds": sweep.seeds,
+            "root_seed": sweep.root_seed,
+            "noise_streams": sweep.noise_streams,
+            "variant": sweep.variant,
+            "baseline": sweep.baseline,
+            "set": list(sweep.overrides),
+            "pareto": {"x": sweep.pareto_x, "y": sweep.pareto_y},
+            "fingerprint": sweep.fingerprint(),
+            "columns": {f: reference(f) for f in (SWEEP_CSV, SWEEP_SUMMARY_CSV, PARETO_CSV)},
+            **provenance(),
+        },
+    )
+
+
+def _execute(sweep: Sweep, todo, csv_path: Path, columns, workers, scheduler, timing, on_progress):
+    """Run the pending tasks, appending their rows to sweep.csv; returns (the one-run path's
+    reasons with their counts, the rows' digests)."""
     writer = RowWriter(csv_path, columns, timing)
     reasons: dict[str, int] = {}
     digests: list[Digest] = []
     try:
+
         def record(text: str, n: int, single: dict[str, int], digest: Digest) -> None:
             writer.write_text(text)
             digests.append(digest)
@@ -133,14 +156,55 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int = 1, scheduler=None, 
         execute(sweep, todo, record, workers=workers, scheduler=scheduler, timing=timing)
     finally:
         writer.close()
+    return reasons, digests
+
+
+def run_sweep(
+    sweep: Sweep,
+    out_dir: Path,
+    *,
+    workers: int = 1,
+    scheduler=None,
+    resume: bool = False,
+    timing: bool = False,
+    on_start: Callable[[int, int], None] | None = None,
+    on_progress: Callable[[int], None] | None = None,
+) -> SweepResult:
+    """Run every (cell, seed) not yet in `out_dir/sweep.csv`, then write the summaries.
+
+    `out_dir` must exist. Without `resume`, sweep.csv must not exist yet. `on_start(todo, done)`
+    is called once the pending work is known, `on_progress(n)` after each n new rows are written.
+    """
+    from mpc_depth.output.results import atomic_write_text, csv_text, lock_output_dir
+
+    out_dir = Path(out_dir)
+    csv_path = out_dir / SWEEP_CSV
+    meta_path = out_dir / SWEEP_JSON
+    columns = row_columns(sweep)
+    lock_output_dir(out_dir)  # one command at a time in a sweep folder (a second --resume is refused)
+    if not resume and csv_path.exists():
+        raise OutputExistsError(f"{csv_path} exists; pass --resume to complete it, or --force to start again")
+    done = _previous_rows(sweep, csv_path, meta_path, columns) if resume else []
+    _write_meta(sweep, meta_path)
+    if resume and csv_path.exists():
+        # drop a torn last line (and any duplicate) for good before appending after it
+        unique = {(r["cell"], r["seed_index"]): r for r in done}
+        done = list(unique.values())
+        atomic_write_text(csv_path, csv_text(columns, ([r[c] for c in columns] for r in done)))
+    todo = pending_tasks(sweep, done)
+    if on_start is not None:
+        on_start(len(todo), len(done))
+    reasons, digests = _execute(sweep, todo, csv_path, columns, workers, scheduler, timing, on_progress)
     result = finish_sweep(sweep, out_dir, ran=len(todo), digests=None if done else digests)
     result.single_reasons = reasons
     if result.n_rows != sweep.n_runs or result.n_keys != sweep.n_runs:
         from mpc_depth.errors import IncompleteResultError
 
-        raise IncompleteResultError(f"{csv_path} holds {result.n_rows} rows ({result.n_keys} distinct) where the sweep "
-                                    f"has {sweep.n_runs} (cells × seeds); the summaries are of what is there. Complete "
-                                    "it with --resume")
+        raise IncompleteResultError(
+            f"{csv_path} holds {result.n_rows} rows ({result.n_keys} distinct) where the sweep "
+            f"has {sweep.n_runs} (cells × seeds); the summaries are of what is there. Complete "
+            "it with --resume"
+        )
     return result
 
 
@@ -202,9 +266,20 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0, digests: list[Digest
     front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
     _write_summaries(Path(out_dir), summary, summary_lines, front)
     stat = csv_path.stat() if csv_path.exists() else None
-    return SweepResult(summary, front, knee, ran, statuses, paths, n_rows=n_rows, n_keys=n_keys,
-                       _csv_path=csv_path, _columns=columns, _rows=rows,
-                       _stamp=None if stat is None else (stat.st_size, stat.st_mtime_ns))
+    return SweepResult(
+        summary,
+        front,
+        knee,
+        ran,
+        statuses,
+        paths,
+        n_rows=n_rows,
+        n_keys=n_keys,
+        _csv_path=csv_path,
+        _columns=columns,
+        _rows=rows,
+        _stamp=None if stat is None else (stat.st_size, stat.st_mtime_ns),
+    )
 
 
 def _write_summaries(out_dir: Path, summary: list[dict], lines: list[str], front: list[dict]) -> None:
@@ -220,5 +295,9 @@ def _write_summaries(out_dir: Path, summary: list[dict], lines: list[str], front
     atomic_write_text(out_dir / SWEEP_SUMMARY_CSV, csv_text(header, []) + "".join(lines))
     line_of = {s["cell"]: line for s, line in zip(summary, lines)}
     knee = {True: ",true\n", False: ",false\n"}
-    atomic_write_text(out_dir / PARETO_CSV, csv_text(header + ["knee"], []) + "".join(
-        line_of[f["cell"]][:-1] + knee[f["knee"]] for f in front) if front else "")
+    atomic_write_text(
+        out_dir / PARETO_CSV,
+        csv_text(header + ["knee"], []) + "".join(line_of[f["cell"]][:-1] + knee[f["knee"]] for f in front)
+        if front
+        else "",
+    )

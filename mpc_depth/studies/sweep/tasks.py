@@ -11,9 +11,14 @@ from typing import Any
 from mpc_depth.analysis.metrics import COLUMNS, EXTRA_COLUMNS
 from mpc_depth.studies.sweep.definition import Sweep
 
+
 def row_columns(sweep: Sweep) -> list[str]:
-    return (["cell", "seed_index"] + list(sweep.axes) + ["status", "error", "variant", "set", "path", "sweep_id"]
-            + [c for c in COLUMNS + EXTRA_COLUMNS if c != "controller"])
+    return (
+        ["cell", "seed_index"]
+        + list(sweep.axes)
+        + ["status", "error", "variant", "set", "path", "sweep_id"]
+        + [c for c in COLUMNS + EXTRA_COLUMNS if c != "controller"]
+    )
 
 
 ROW_STATUSES = ("ok", "diverged", "solver_failures", "error")  # the `status` column
@@ -33,8 +38,17 @@ def _row_status(traj, metrics) -> str:
 
 
 def _row(sweep: Sweep, cell: int, seed_index: int, path: str) -> dict[str, Any]:
-    return {"cell": cell, "seed_index": seed_index, **sweep.cells[cell], "status": "ok", "error": "",
-            "variant": sweep.variant, "set": sweep.set_options(cell), "path": path, "sweep_id": sweep.fingerprint()}
+    return {
+        "cell": cell,
+        "seed_index": seed_index,
+        **sweep.cells[cell],
+        "status": "ok",
+        "error": "",
+        "variant": sweep.variant,
+        "set": sweep.set_options(cell),
+        "path": path,
+        "sweep_id": sweep.fingerprint(),
+    }
 
 
 def _fill_row(row: dict, sweep: Sweep, scenario, trajectories, seed, computed=None, settings=None) -> dict:
@@ -91,9 +105,43 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
     cells that differ only in the swept variant's settings, on common noise) run once, and the
     metrics of runs with the same metric settings are computed on the batch's blocks of stacked
     runs as they come (batch.run_blocks), so that no trajectory outlives its block."""
-    from mpc_depth.loop.batch import diverged_at, failure_message, make_case, prepare_numbers, run_blocks
-    from mpc_depth.studies.experiment import metrics_key, stacked_metrics
+    cases, owners, plans = _plan_runs(sweep, tasks)
+    computed, outcomes = _run_cases(cases, owners)
+    rows = []
+    for cell, seed_index, scenario, seed, plan, settings in plans:
+        row = _row(sweep, cell, seed_index, "batch")
+        runs = {name: outcomes[i] for name, i in plan.items()}
+        _fill_row(row, sweep, scenario, runs, seed, {name: computed[i] for name, i in plan.items()}, settings)
+        failed = [o.failure for o in runs.values() if o is not None and o.failure]
+        if failed:
+            row["status"] = "error"
+            row["error"] = "SolverFailedError: " + failed[0]
+        rows.append(row)
+    return rows
+
+
+def _sections(scenario) -> tuple:
+    """What a run reads of its scenario besides the controller, by identity (cells of a controller
+    grid share these objects)."""
+    return (
+        id(scenario.plant),
+        id(scenario.reference),
+        id(scenario.noise),
+        id(scenario.initial),
+        id(scenario.disturbance),
+        id(scenario.metrics),
+        id(scenario.power),
+        scenario.duration,
+        scenario.sample_time,
+    )
+
+
+def _plan_runs(sweep: Sweep, tasks: list[tuple[int, int]]) -> tuple[list, list, list]:
+    """The distinct closed loops of `tasks` (batch cases), each with its (scenario, u_max), and per
+    task the plan {run name: index of its case}."""
+    from mpc_depth.loop.batch import make_case, prepare_numbers
     from mpc_depth.loop.simulate import reference_text
+    from mpc_depth.studies.experiment import metrics_key
 
     # a run and its metrics once for cells that ask for the same: the same closed loop (case.key)
     # under the same metric settings (metrics_key; a grid over metrics.* gives each cell its own)
@@ -103,15 +151,20 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
     # case, found without building it again; every object in the key lives as long as `plans`
     shared: dict[tuple, int] = {}
     measured: dict[tuple, tuple] = {}  # metrics_key by the sections it reads
-    cases, owners, plans = [], [], []
+    cases: list = []
+    owners: list = []
+    plans: list = []
     cells = [sweep.cell_settings(cell) for cell, _ in tasks]
-    prepare_numbers({(id(settings[name]), id(scenario)): (scenario, settings[name])
-                     for scenario, settings in cells for name in sweep.run_names}.values())
+    prepare_numbers(
+        {
+            (id(settings[name]), id(scenario)): (scenario, settings[name])
+            for scenario, settings in cells
+            for name in sweep.run_names
+        }.values()
+    )
     for (cell, seed_index), (scenario, settings) in zip(tasks, cells):
         seed = sweep.seed_for(cell, seed_index)
-        sections = (id(scenario.plant), id(scenario.reference), id(scenario.noise), id(scenario.initial),
-                    id(scenario.disturbance), id(scenario.metrics), id(scenario.power), scenario.duration,
-                    scenario.sample_time)
+        sections = _sections(scenario)
         if sections not in measured:
             measured[sections] = metrics_key(scenario)
         plan = {}
@@ -128,6 +181,14 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
                 owners.append((scenario, settings[name].u_max))
             plan[name] = shared[same] = unique[key]
         plans.append((cell, seed_index, scenario, seed, plan, settings))
+    return cases, owners, plans
+
+
+def _run_cases(cases: list, owners: list) -> tuple[list[dict | None], list[_Outcome | None]]:
+    """Each case's metrics and outcome, the cases of one metric setting run in stacked blocks."""
+    from mpc_depth.loop.batch import diverged_at, failure_message, run_blocks
+    from mpc_depth.studies.experiment import metrics_key, stacked_metrics
+
     groups: dict[tuple, list[int]] = {}
     for i, (scenario, _) in enumerate(owners):
         groups.setdefault(metrics_key(scenario), []).append(i)
@@ -141,17 +202,7 @@ def _batch_rows(sweep: Sweep, tasks: list[tuple[int, int]]) -> list[dict]:
                 computed[i] = m
             for i, ok, divk in zip(members, block["ok"], block["divk"]):
                 outcomes[i] = _Outcome(diverged_at(cases[i], divk), failure_message(cases[i], ok))
-    rows = []
-    for cell, seed_index, scenario, seed, plan, settings in plans:
-        row = _row(sweep, cell, seed_index, "batch")
-        runs = {name: outcomes[i] for name, i in plan.items()}
-        _fill_row(row, sweep, scenario, runs, seed, {name: computed[i] for name, i in plan.items()}, settings)
-        failed = [outcomes[i].failure for i in plan.values() if outcomes[i].failure]
-        if failed:
-            row["status"] = "error"
-            row["error"] = "SolverFailedError: " + failed[0]
-        rows.append(row)
-    return rows
+    return computed, outcomes
 
 
 def run_chunk(sweep: Sweep, tasks: list[tuple[int, int]]) -> tuple[list[dict], dict[str, int]]:
@@ -160,7 +211,9 @@ def run_chunk(sweep: Sweep, tasks: list[tuple[int, int]]) -> tuple[list[dict], d
     from mpc_depth.loop.batch import NEUTRAL_FIELDS
     from mpc_depth.studies.sweep.definition import alike_key
 
-    batch, single, reasons = [], [], {}
+    batch: list = []
+    single: list = []
+    reasons: dict[str, int] = {}
     known: dict[tuple, str | None] = {}  # cells equal but in neutral fields have one reason
     for task in tasks:
         key = alike_key(sweep.cells[task[0]], NEUTRAL_FIELDS.__contains__)
@@ -221,8 +274,13 @@ def digest(sweep: Sweep, rows: list[dict]) -> Digest:
     summary = summarize([r for r in rows if r["cell"] in whole], sweep.cells, SUMMARY_METRICS)
     keys = ("cell", "seed_index", "status", *SUMMARY_METRICS)
     partial = [{k: r.get(k) for k in keys} for r in rows if r["cell"] not in whole]
-    return Digest(summary, csv_lines(s.values() for s in summary), partial, dict(Counter(r["status"] for r in rows)),
-                  dict(Counter(r["path"] for r in rows)))
+    return Digest(
+        summary,
+        csv_lines(list(s.values()) for s in summary),
+        partial,
+        dict(Counter(r["status"] for r in rows)),
+        dict(Counter(r["path"] for r in rows)),
+    )
 
 
 def chunk_output(sweep: Sweep, tasks: list[tuple[int, int]], timing: bool) -> tuple[str, int, dict[str, int], Digest]:
