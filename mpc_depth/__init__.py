@@ -51,6 +51,17 @@ except PackageNotFoundError:  # running from a source tree without installing
 
 moved.install()
 
+
+def __getattr__(name: str):
+    """`mpc_depth.qp` and the other 0.1 modules as attributes of the package: the module at its new
+    path, with the DeprecationWarning of `mpc_depth.moved`."""
+    if moved.new_path(f"{__name__}.{name}") is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    return importlib.import_module(f"{__name__}.{name}")
+
+
 __all__ = [
     "run",
     "sweep",

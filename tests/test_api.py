@@ -152,3 +152,21 @@ def test_the_api_functions_are_not_modules():
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and res.stdout.strip() == "[]", res.stderr + res.stdout
+
+
+def test_old_modules_as_attributes_of_the_package():
+    """`mpc_depth.qp` (a 0.1 module, loaded with the package then) is the module at its new path."""
+    code = (
+        "import warnings, mpc_depth, mpc_depth.control.qp as new\n"
+        "with warnings.catch_warnings(record=True) as seen:\n"
+        "    warnings.simplefilter('always')\n"
+        "    assert mpc_depth.qp is new\n"
+        "print(any('mpc_depth.qp moved to mpc_depth.control.qp' in str(w.message) for w in seen))\n"
+        "try:\n"
+        "    mpc_depth.nosuch\n"
+        "except AttributeError as exc:\n"
+        "    print(exc)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split("\n")[:2] == ["True", "module 'mpc_depth' has no attribute 'nosuch'"]

@@ -175,7 +175,9 @@ def test_trimmed_linear_term_equals_eq_14_with_the_trim(paper_model, rng):
         dU = rng.normal(size=8)
         assert qp.cost(dU, q) + direct(np.zeros(8)) == pytest.approx(direct(dU), rel=1e-11)
     g = qp.first_move_gain()
-    assert g.state_gain @ dx + g.error_gain * (y - r) + g.input_gain * (u_prev - 4.0) == pytest.approx(qp.unconstrained(q)[0], rel=1e-10)
+    assert g.state_gain @ dx + g.error_gain * (y - r) + g.input_gain * (u_prev - 4.0) == pytest.approx(
+        qp.unconstrained(q)[0], rel=1e-10
+    )
 
 
 @pytest.fixture(scope="module")
@@ -227,7 +229,7 @@ def test_backends_get_the_trimmed_linear_term(paper_model, trimmed_states, backe
         untrimmed.unconstrained(untrimmed.linear_term(dx, y, r, u_prev))[0]
         - qp.unconstrained(qp.linear_term(dx, y, r, u_prev))[0]
     )
-    assert diff == pytest.approx(qp.first_move_gain().u * 5.0, rel=1e-9)
+    assert diff == pytest.approx(qp.first_move_gain().input_gain * 5.0, rel=1e-9)
 
 
 @pytest.mark.parametrize("backend", ["osqp", "clarabel"])

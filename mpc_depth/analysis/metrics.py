@@ -52,7 +52,7 @@ EXTRA_COLUMNS = [
     "reduction_j_pct",
     "u_trim",
     "disturbed",
-    # the time the loop stopped on a runaway or non-finite state (loopcore.state_ok), else empty
+    # the time the loop stopped on a runaway or non-finite state (kernel.state_ok), else empty
     "diverged_at",
 ]
 

@@ -49,13 +49,21 @@ class SweepOutput:
     """
 
     definition: Any
-    rows: list[dict]
     summary: list[dict]
     front: list[dict]
     knee: dict | None
     out_dir: Path | None = None
     run: Any = None
     notes: list[str] = field(default_factory=list)
+    read_rows: list[dict] | None = field(default=None, repr=False)  # the rows, once read
+
+    @property
+    def rows(self) -> list[dict]:
+        """sweep.csv's rows, numbers as numbers: read from `out_dir`/sweep.csv when first asked for
+        (a sweep of thousands of rows returns without reading them back)."""
+        if self.read_rows is None:
+            self.read_rows = [typed(r) for r in self.run.rows]
+        return self.read_rows
 
 
 def sweep(
@@ -139,15 +147,10 @@ def sweep(
             on_start=on_start,
         )
         notes = draw_pareto(definition, folder, res) if plot and out is not None and res.front else []
+        # without `out` the folder is temporary: its rows are read before it goes
+        rows = [typed(r) for r in res.rows] if out is None else None
         return SweepOutput(
-            definition,
-            [typed(r) for r in res.rows],
-            res.summary,
-            res.front,
-            res.knee,
-            None if out is None else folder,
-            res,
-            notes,
+            definition, res.summary, res.front, res.knee, None if out is None else folder, res, notes, rows
         )
 
 

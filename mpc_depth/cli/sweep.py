@@ -77,7 +77,7 @@ def sweep(
         bool,
         typer.Option(
             "--fast/--no-fast",
-            help="Run cells through the batch path (compiled with numba when installed): the closed form, and the exact box QP for daqp, osqp and clarabel. The rows equal the one-run path's to 1e-9; --no-fast runs every cell one at a time through its back-end.",
+            help="Run cells through the batch path (the loop compiled by numba): the closed form, and the exact box QP for daqp, osqp and clarabel. The rows equal the one-run path's to 1e-9; --no-fast runs every cell one at a time through its back-end.",
         ),
     ] = True,
 ) -> None:

@@ -283,7 +283,7 @@ def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: 
 @dataclass(frozen=True)
 class PlanForm:
     """The QP in the plan's cumulative increments d = I_Δ ΔU = U − u(k−1)·1, where the box on U is
-    a simple bound on each d_i (the form loopcore.box_qp solves):
+    a simple bound on each d_i (the form kernel.box_qp solves):
 
         min ½ dᵀ G d + gᵀ d,   −u_max − u(k−1) ≤ d_i ≤ u_max − u(k−1),   G = I_Δ⁻ᵀ H I_Δ⁻¹
 

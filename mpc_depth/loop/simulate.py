@@ -42,7 +42,7 @@ class Trajectory:
     # per-sample series of the extended loop, by name: zhat, vhat (and dhat) of the Kalman
     # filter; force (N, the external force at t_k) and current (m/s) of a disturbed plant
     extras: dict[str, np.ndarray] = field(default_factory=dict)
-    # the time (s) of the first sample whose state left loopcore's runaway bounds or was not
+    # the time (s) of the first sample whose state left the kernel's runaway bounds or was not
     # finite: the loop stopped there (NaN samples from there on); None when it did not diverge
     diverged_at: float | None = None
 

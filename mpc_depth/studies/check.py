@@ -1,6 +1,6 @@
 """The one full check of a scenario that every command runs before any work.
 
-Validation (scenario.py) says a file is well formed; this says it can run here: every variant's QP
+Validation (mpc_depth.config) says a file is well formed; this says it can run here: every variant's QP
 back-end is set up with its options (a misspelt option, a value the solver refuses, a back-end
 that is not installed), and the problem's size is estimated and refused when it is far beyond
 this machine. Commands call `check_scenario` (run, validate, compare-solvers, stability, tune,

@@ -36,7 +36,7 @@ class HeavePlant:
         self.sample_time = float(sample_time)
         self.substeps = int(substeps)
         inv_m = 1.0 / self.mass
-        # (1/M, d1/M, d2/M, h, substeps): the numbers loopcore.plant_step takes
+        # (1/M, d1/M, d2/M, h, substeps): the numbers kernel.plant_step takes
         self.coefficients = (
             inv_m,
             self.linear_damping * inv_m,
@@ -46,7 +46,7 @@ class HeavePlant:
         )
 
     def step(self, z: float, v: float, u: float) -> tuple[float, float]:
-        """The state one sample later (loopcore.plant_step: RK4 with u held)."""
+        """The state one sample later (kernel.plant_step: RK4 with u held)."""
         return plant_step(z, v, u, *self.coefficients, False, (), 0.0)
 
     def step_forced(self, z: float, v: float, u: float, forces, current: float = 0.0) -> tuple[float, float]:
