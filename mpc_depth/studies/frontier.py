@@ -345,22 +345,12 @@ def run_frontier(
         raise ArgumentError(f"--variant: a variant whose name has a dot ({variant!r}) cannot be swept")
     own = scenario.variant(variant)
     notes: list[str] = []
-    if qp_solver is None:
-        qp_solver = own.solver if own.solver not in ("closed",) and not own.solver.startswith("qpsolvers:") else "daqp"
-        if own.solver == "closed":
-            notes.append(
-                "the Σu² families run the box-constrained QP (daqp), not the scenario's clipped closed form, "
-                "so that every family has the same box on the horizon; --qp-solver closed runs the closed form"
-            )
+    qp_solver = _qp_solver(own, qp_solver, notes)
     if conic_solver not in CONE_SOLVERS:
         raise ArgumentError(
             f"--conic-solver: {conic_solver!r} poses no power cones; allowed: {', '.join(CONE_SOLVERS)}"
         )
-    # the scenario's α and β, and β = 0, are always in the grids: α × β then holds the points of the
-    # alpha and beta families, and the electrical family (α × β at γ = 0) those of all three
-    alpha_grid = _grid((default_alphas(points) if alphas is None else list(alphas)) + [own.alpha], "alphas")
-    beta_grid = _grid((default_betas(points) if betas is None else list(betas)) + [0.0, own.beta], "betas")
-    gamma_grid = _grid(default_gammas(points) if gammas is None else gammas, "gammas")
+    grids = _grids(points, own, alphas, betas, gammas)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     run = _FamilyRun(
@@ -379,9 +369,7 @@ def run_frontier(
     )
     all_points: list[FrontPoint] = []
     for family in families:
-        for folder, axes, fixed in _family_plan(
-            family, variant, alpha_grid, beta_grid, gamma_grid, qp_solver, conic_solver
-        ):
+        for folder, axes, fixed in _family_plan(family, variant, *grids, qp_solver, conic_solver):
             sw, summary = run.sweep(folder, axes, fixed)
             all_points += _points(family, sw, summary, metric, variant, own)
     _mark_fronts(all_points)
@@ -405,6 +393,28 @@ def run_frontier(
         compare_fronts(fronts),
         notes,
     )
+
+
+def _qp_solver(own, qp_solver: str | None, notes: list[str]) -> str:
+    """The back-end of the Σu² families: as given, else the scenario's (daqp for its closed form or a
+    qpsolvers back-end, with a note)."""
+    if qp_solver is not None:
+        return qp_solver
+    if own.solver == "closed":
+        notes.append(
+            "the Σu² families run the box-constrained QP (daqp), not the scenario's clipped closed form, "
+            "so that every family has the same box on the horizon; --qp-solver closed runs the closed form"
+        )
+    return own.solver if own.solver not in ("closed",) and not own.solver.startswith("qpsolvers:") else "daqp"
+
+
+def _grids(points: int, own, alphas, betas, gammas) -> tuple[list[float], list[float], list[float]]:
+    """The α, β and γ grids. The scenario's α and β, and β = 0, are always in them: α × β then holds
+    the points of the alpha and beta families, and the electrical family (α × β at γ = 0) those of all three."""
+    alpha_grid = _grid((default_alphas(points) if alphas is None else list(alphas)) + [own.alpha], "alphas")
+    beta_grid = _grid((default_betas(points) if betas is None else list(betas)) + [0.0, own.beta], "betas")
+    gamma_grid = _grid(default_gammas(points) if gammas is None else gammas, "gammas")
+    return alpha_grid, beta_grid, gamma_grid
 
 
 def _checked_options(metric: str, seeds, points, families: Iterable[str]) -> list[str]:

@@ -218,7 +218,7 @@ def tune(
     """The tuned point of the module docstring; sweep files go below `out_dir` (which must exist):
     `coarse/` and `bisect/NN/`. Raises ArgumentError for a bad option, ScenarioError for a bad file."""
     from mpc_depth.config import load_scenario
-    from mpc_depth.studies.sweep import make_sweep, noise_seed, run_sweep
+    from mpc_depth.studies.sweep import noise_seed
     from mpc_depth.studies.sweep.definition import swept_variant
 
     base_path = Path(base_path)
@@ -230,32 +230,17 @@ def tune(
         raise ArgumentError(f"--variant: cannot tune a variant whose name has a dot ({variant!r})")
     alpha0 = scenario.variant(variant).alpha
     beta_grid, alpha_grid = _grids(alpha0, tune_alpha, betas, alphas)
-    a_field, b_field = f"compare.{variant}.alpha", f"compare.{variant}.beta"
-    run_overrides = overrides + [f"baseline={variant}"]
+    evaluate = _Evaluator(
+        base_path,
+        scenario.name,
+        variant,
+        overrides + [f"baseline={variant}"],
+        seeds,
+        root_seed,
+        workers,
+        (metric, energy_metric, max_error),
+    )
     out_dir = Path(out_dir)
-
-    def evaluate(alpha_values: list[float], beta_values: list[float], where: Path, stage: str) -> list[TunePoint]:
-        where.mkdir(parents=True, exist_ok=True)
-        for old in SWEEP_FILES:  # a forced re-run replaces this folder's sweep
-            (where / old).unlink(missing_ok=True)
-        sw = make_sweep(
-            base_path,
-            {a_field: alpha_values, b_field: beta_values},
-            seeds=seeds,
-            root_seed=root_seed,
-            overrides=run_overrides,
-            variant=variant,
-            name=f"{scenario.name}-tune-{stage}",
-            label="tune",
-        )
-        res = run_sweep(sw, where, workers=workers)
-        by_cell: dict[int, list[dict]] = {}
-        for r in res.rows:
-            by_cell.setdefault(int(r["cell"]), []).append(r)
-        return [
-            _point(by_cell.get(i, []), float(c[a_field]), float(c[b_field]), stage, metric, energy_metric, max_error)
-            for i, c in enumerate(sw.cells)
-        ]
 
     if progress:
         progress(f"coarse sweep: {len(alpha_grid)} α × {len(beta_grid)} β × {seeds} seed{'' if seeds == 1 else 's'}")
@@ -288,6 +273,46 @@ def tune(
         tune_alpha,
         notes,
     )
+
+
+@dataclass(frozen=True)
+class _Evaluator:
+    """The tuned points of an α × β grid: a sweep below a folder of its own, one point per cell."""
+
+    base_path: Path
+    name: str
+    variant: str
+    overrides: list
+    seeds: int
+    root_seed: int
+    workers: int
+    judged: tuple  # (error metric, energy metric, max_error): how a cell becomes a TunePoint
+
+    def __call__(self, alpha_values: list[float], beta_values: list[float], where: Path, stage: str) -> list[TunePoint]:
+        from mpc_depth.studies.sweep import make_sweep, run_sweep
+
+        a_field, b_field = f"compare.{self.variant}.alpha", f"compare.{self.variant}.beta"
+        where.mkdir(parents=True, exist_ok=True)
+        for old in SWEEP_FILES:  # a forced re-run replaces this folder's sweep
+            (where / old).unlink(missing_ok=True)
+        sw = make_sweep(
+            self.base_path,
+            {a_field: alpha_values, b_field: beta_values},
+            seeds=self.seeds,
+            root_seed=self.root_seed,
+            overrides=self.overrides,
+            variant=self.variant,
+            name=f"{self.name}-tune-{stage}",
+            label="tune",
+        )
+        res = run_sweep(sw, where, workers=self.workers)
+        by_cell: dict[int, list[dict]] = {}
+        for r in res.rows:
+            by_cell.setdefault(int(r["cell"]), []).append(r)
+        return [
+            _point(by_cell.get(i, []), float(c[a_field]), float(c[b_field]), stage, *self.judged)
+            for i, c in enumerate(sw.cells)
+        ]
 
 
 BETA_RTOL = 1e-6  # bisection on β stops once its bracket is this narrow, relative to β
