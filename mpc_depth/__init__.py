@@ -55,11 +55,18 @@ moved.install()
 def __getattr__(name: str):
     """`mpc_depth.qp` and the other 0.1 modules as attributes of the package: the module at its new
     path, with the DeprecationWarning of `mpc_depth.moved`."""
-    if moved.new_path(f"{__name__}.{name}") is None:
+    new = moved.new_path(f"{__name__}.{name}")
+    if new is None:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     import importlib
+    import warnings
 
-    return importlib.import_module(f"{__name__}.{name}")
+    warnings.warn(
+        f"{__name__}.{name} moved to {new}; the old path goes in the next release", DeprecationWarning, stacklevel=2
+    )
+    with warnings.catch_warnings():  # the finder's own warning would name importlib as the caller
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return importlib.import_module(f"{__name__}.{name}")
 
 
 __all__ = [

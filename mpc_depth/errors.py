@@ -50,6 +50,13 @@ class OptionalDependencyError(MpcDepthError, ImportError):
     exit_code = EXIT_BAD_INPUT
 
 
+class MissingDependencyError(MpcDepthError, ImportError):
+    """A package mpc-depth depends on (numba) cannot be imported: a broken install; the message
+    gives the reinstall line and what still works without it."""
+
+    exit_code = EXIT_BAD_INPUT
+
+
 class UnknownBackendError(MpcDepthError, ValueError):
     """A back-end name that is not one of the registry's (or qpsolvers:NAME); the message lists them."""
 

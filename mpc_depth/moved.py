@@ -61,10 +61,14 @@ class _Alias(importlib.abc.Loader):
         self.target = target
 
     def create_module(self, spec):
-        return importlib.import_module(self.target)
+        module = importlib.import_module(self.target)
+        self.spec = module.__spec__  # the import system sets the old path's next: put back in exec_module
+        return module
 
     def exec_module(self, module) -> None:
-        """The module is the one at its new path, run already."""
+        """The module is the one at its new path, run already: only its own `__spec__` is put back
+        (so that importlib.reload reloads it)."""
+        module.__spec__ = self.spec
 
 
 class MovedFinder(importlib.abc.MetaPathFinder):

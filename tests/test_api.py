@@ -170,3 +170,36 @@ def test_old_modules_as_attributes_of_the_package():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split("\n")[:2] == ["True", "module 'mpc_depth' has no attribute 'nosuch'"]
+
+
+def test_an_old_path_leaves_the_module_reloadable():
+    """Importing a 0.1 path gives the module at its new path without taking over its spec."""
+    code = (
+        "import importlib, warnings; warnings.simplefilter('ignore')\n"
+        "import mpc_depth.loop.batch as batch\n"
+        "import mpc_depth.batch\n"
+        "batch.Case = None\n"
+        "importlib.reload(batch)\n"
+        "print(batch.__spec__.name, batch.Case.__name__)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "mpc_depth.loop.batch Case"
+
+
+def test_sweep_rows_are_read_before_the_call_returns(tmp_path, monkeypatch):
+    """The rows survive moving the out folder or changing the working directory after the call."""
+    import mpc_depth
+
+    monkeypatch.chdir(tmp_path)
+    over = [
+        "duration=2.0",
+        "reference.levels=[[0.0, 1.0]]",
+        "metrics.error_window=[0.0, 2.0]",
+        "metrics.steady_windows=[]",
+    ]
+    res = mpc_depth.sweep(PAPER / "step.yaml", grid={"controller.beta": [0.0, 1e-4]}, overrides=over, out="o1")
+    (tmp_path / "o1").rename(tmp_path / "moved")
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    assert [r["controller.beta"] for r in res.rows] == [0.0, 1e-4]

@@ -2,6 +2,7 @@
 its name says."""
 
 import ast
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -84,3 +85,38 @@ def test_an_existing_sweep_csv_is_an_output_in_the_way(tmp_path):
     again = make_sweep(PAPER / "step.yaml", grid, overrides=over)
     with pytest.raises(errors.OutputExistsError, match="sweep.csv exists; pass --resume"):
         run_sweep(again, tmp_path / "s")
+
+
+def test_a_broken_numba_is_one_error_line_not_a_traceback(tmp_path):
+    """numba is a dependency: when it cannot be imported, the batch path says so (exit 2)."""
+    stub = tmp_path / "stub" / "numba"
+    stub.mkdir(parents=True)
+    (stub / "__init__.py").write_text("raise ImportError('numba is broken here')\n")
+    over = [
+        "duration=2.0",
+        "reference.levels=[[0.0, 1.0]]",
+        "metrics.error_window=[0.0, 2.0]",
+        "metrics.steady_windows=[]",
+    ]
+    args = [a for o in over for a in ("--set", o)]
+    exe = Path(sys.executable).parent / "mpc-depth"
+    res = subprocess.run(
+        [
+            str(exe),
+            "sweep",
+            str(PAPER / "step.yaml"),
+            "--grid",
+            "controller.beta=0,1e-4",
+            *args,
+            "--out",
+            str(tmp_path / "s"),
+            "--no-plot",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(tmp_path / "stub")},
+    )
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr
+    assert "error: the batch path needs numba, which cannot be imported (numba is broken here)" in res.stderr

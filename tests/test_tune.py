@@ -90,6 +90,7 @@ def test_tune_command_end_to_end(tmp_path):
     assert "choice: α = 0.01, β = " in res.stdout and "energy saved against β = 0" in res.stdout
     meta = json.loads((out / "tune.json").read_text())
     assert meta["choice"]["error_mean"] <= 0.05 and meta["choice"]["beta"] > 0
+    assert "out_dir" not in meta  # where the API wrote it is not part of the file
     assert (out / "tune.csv").exists() and (out / "coarse" / "sweep.csv").exists()
     assert "--set compare.energy.beta=" in res.stdout
     # an impossible budget: exit 1 and say so

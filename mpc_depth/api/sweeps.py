@@ -86,6 +86,8 @@ def sweep(
     on_plan=None,
     on_start=None,
     on_progress=None,
+    on_done=None,
+    read_rows: bool = True,
 ) -> SweepOutput:
     """Run a grid over scenario fields × noise seeds, as `mpc-depth sweep` does.
 
@@ -111,6 +113,11 @@ def sweep(
     on_stage, on_plan, on_start, on_progress : callable, optional
         Called with a line of text as each check starts; with (definition, folder, local workers)
         before the runs; with (rows to run, rows resumed); with the number of rows just finished.
+    on_done : callable, optional
+        Called with the `SweepResult` once the files are written, before pareto.png is drawn.
+    read_rows : bool
+        Read sweep.csv's rows back before returning (default); False leaves them to be read from
+        `out` when ``rows`` is first asked for (a front end that does not print them).
 
     Returns
     -------
@@ -146,9 +153,11 @@ def sweep(
             on_progress=on_progress,
             on_start=on_start,
         )
+        if on_done is not None:
+            on_done(res)
         notes = draw_pareto(definition, folder, res) if plot and out is not None and res.front else []
         # without `out` the folder is temporary: its rows are read before it goes
-        rows = [typed(r) for r in res.rows] if out is None else None
+        rows = [typed(r) for r in res.rows] if read_rows or out is None else None
         return SweepOutput(
             definition, res.summary, res.front, res.knee, None if out is None else folder, res, notes, rows
         )

@@ -122,12 +122,14 @@ def sweep(
                 on_plan=view.plan,
                 on_start=view.start,
                 on_progress=view.advance,
+                on_done=view.done_at,
+                read_rows=False,
             )
         finally:
             view.close()
     except (KeyboardInterrupt, IncompleteResultError, WorkerLostError, OSError) as exc:
         _stopped(exc, view)
-    _report(output, time.perf_counter() - view.t0)
+    _report(output, view.elapsed)
 
 
 def _grid_axes(grid: list[str] | None) -> dict[str, str] | None:
@@ -161,6 +163,7 @@ class _SweepView:
         self.done = 0
         self.out_dir: Path | None = None
         self.t0 = time.perf_counter()
+        self.elapsed = 0.0
 
     def stage(self, text: str) -> None:
         self.status.update(text)
@@ -200,6 +203,10 @@ class _SweepView:
         self.task = self.progress.add_task("sweep", total=todo + done, completed=done, rate="—", resumed=done)
         if done:
             err_console.print(f"resuming: {plural(done, 'row')} already in sweep.csv, {todo} to run", highlight=False)
+
+    def done_at(self, result) -> None:
+        """The time the sweep's files were written (its rate leaves out the drawing of pareto.png)."""
+        self.elapsed = time.perf_counter() - self.t0
 
     def advance(self, n: int) -> None:
         self.done += n

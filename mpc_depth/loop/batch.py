@@ -273,9 +273,17 @@ def compiled_kernel():
     The loop allocates nothing, so it is compiled without numba's reference counting (`_nrt`),
     which otherwise counts every array handed to a function at every step; a numba that does not
     know the option compiles the same loop with counting (slower, the same numbers)."""
-    import numba
-    from numba.core import options as numba_options
-    from numba.extending import register_jitable
+    try:
+        import numba
+        from numba.core import options as numba_options
+        from numba.extending import register_jitable
+    except ImportError as exc:  # a dependency, so a broken install: say so, not a traceback
+        from mpc_depth.errors import MissingDependencyError
+
+        raise MissingDependencyError(
+            f"the batch path needs numba, which cannot be imported ({exc}): reinstall mpc-depth "
+            "(pip install --force-reinstall numba), or run the sweep with --no-fast (one run at a time)"
+        ) from None
 
     options = {"_nrt": False} if hasattr(getattr(numba_options, "DefaultOptions", None), "_nrt") else {}
     for name in core.JITTED:  # the loop inlined into each kernel, where its state kind is a constant

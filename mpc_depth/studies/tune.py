@@ -90,7 +90,7 @@ class TuneResult:
 
     def to_dict(self) -> dict:
         return {
-            **{k: v for k, v in asdict(self).items() if k != "points"},
+            **{k: v for k, v in asdict(self).items() if k not in ("points", "out_dir")},
             "saved_pct": self.saved_pct,
             "overrides": self.overrides,
             "points": [asdict(p) for p in self.points],
