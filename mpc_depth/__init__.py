@@ -61,9 +61,7 @@ def __getattr__(name: str):
     import importlib
     import warnings
 
-    warnings.warn(
-        f"{__name__}.{name} moved to {new}; the old path goes in the next release", DeprecationWarning, stacklevel=2
-    )
+    moved.warn(f"{__name__}.{name}", new, stacklevel=2)
     with warnings.catch_warnings():  # the finder's own warning would name importlib as the caller
         warnings.simplefilter("ignore", DeprecationWarning)
         return importlib.import_module(f"{__name__}.{name}")

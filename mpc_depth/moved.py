@@ -56,6 +56,13 @@ def new_path(old: str) -> str | None:
     return None
 
 
+def warn(old: str, new: str, stacklevel: int) -> None:
+    """The DeprecationWarning of an old path, attributed `stacklevel` frames up from the caller."""
+    warnings.warn(
+        f"{old} moved to {new}; the old path goes in the next release", DeprecationWarning, stacklevel=stacklevel + 1
+    )
+
+
 class _Alias(importlib.abc.Loader):
     def __init__(self, target: str):
         self.target = target
@@ -78,9 +85,7 @@ class MovedFinder(importlib.abc.MetaPathFinder):
         new = new_path(fullname)
         if new is None:
             return None
-        warnings.warn(
-            f"{fullname} moved to {new}; the old path goes in the next release", DeprecationWarning, stacklevel=2
-        )
+        warn(fullname, new, stacklevel=2)
         return importlib.machinery.ModuleSpec(fullname, _Alias(new))
 
 

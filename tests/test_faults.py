@@ -317,8 +317,9 @@ def _alive(pid):
     return stat not in ("Z", "X")
 
 
-def _slow_sweep(out):
-    """A sweep on the one-run path with two workers, long enough to be interrupted."""
+def _slow_sweep(out, **popen):
+    """A sweep on the one-run path with two workers, long enough to be interrupted (`popen`: more
+    arguments of subprocess.Popen)."""
     return subprocess.Popen(
         [
             ENTRY,
@@ -338,6 +339,7 @@ def _slow_sweep(out):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        **popen,
     )
 
 
@@ -409,28 +411,7 @@ def test_ctrl_c_to_the_process_group_stops_every_process_at_once(tmp_path):
     # 130 within a couple of seconds (the chunks in flight are dropped, not run out: one-run chunks
     # take seconds), keeps the finished rows, and leaves no worker behind
     out = tmp_path / "s"
-    proc = subprocess.Popen(
-        [
-            ENTRY,
-            "sweep",
-            str(PAPER / "step.yaml"),
-            "--grid",
-            "controller.beta=0:0.01:400",
-            "--set",
-            "controller.solver=daqp",
-            "--no-fast",
-            "--workers",
-            "2",
-            "--out",
-            str(out),
-            "--no-plot",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
+    proc = _slow_sweep(out, start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     kids = _workers_of(proc)
     deadline = time.monotonic() + TIMEOUT
     while time.monotonic() < deadline and len((out / "sweep.csv").read_text().splitlines()) < 2:

@@ -31,6 +31,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from mpc_depth.moved import MOVED
+
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 
@@ -44,20 +46,10 @@ class Mutant:
     at: tuple[int, int] | None = None  # (line, column) of the token, for the generated mutants
 
 
-# where each module the mutants name lives in the layered package (the short names key TESTS)
-HOME = {
-    "model": "vehicle/model",
-    "plant": "vehicle/plant",
-    "energy": "vehicle/energy",
-    "prediction": "control/prediction",
-    "qp": "control/qp",
-    "controller": "control/controller",
-    "estimator": "control/estimator",
-    "solvers": "control/solvers",
-    "metrics": "analysis/metrics",
-    "pareto": "analysis/pareto",
-    "loopcore": "kernel",
-    "sweep": "studies/sweep",
+# where each module the mutants name (by its 0.1 name, the keys of TESTS) lives in the layered package:
+# the package's own map of moved modules, and the sweep package (whose 0.1 name is the API's function)
+HOME = {old.split(".", 1)[1]: new.split(".", 1)[1].replace(".", "/") for old, new in MOVED.items()} | {
+    "sweep": "studies/sweep"
 }
 
 

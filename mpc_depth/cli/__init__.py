@@ -7,6 +7,7 @@ with `on_failure: raise`; 130 interrupted (Ctrl-C). Messages go to stderr, table
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Annotated
 
@@ -31,6 +32,11 @@ err_console = Console(stderr=True)
 __all__ = ["EXIT_BAD_INPUT", "EXIT_CHECK_FAILED", "EXIT_INTERRUPTED", "EXIT_SOLVER_FAILED", "app", "main"]
 INTERRUPT_REPORTED: list = []  # a command that said what an interruption left appends to it
 
+WorkersOption = Annotated[int, typer.Option(help="Local worker processes (one per core by default).")]
+SchedulerOption = Annotated[
+    str | None, typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786 (needs mpc-depth\\[dask]).")
+]
+DEFAULT_WORKERS = os.cpu_count() or 1
 SetOption = Annotated[
     list[str] | None,
     typer.Option(

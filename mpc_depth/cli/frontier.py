@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import time
 from pathlib import Path
 from typing import Annotated
@@ -13,7 +12,18 @@ from rich.table import Table
 
 from mpc_depth import api
 from mpc_depth.api.support import NewFolder, frontier_families
-from mpc_depth.cli import EXIT_INTERRUPTED, INTERRUPT_REPORTED, SetOption, app, err_console, number_values, out_console
+from mpc_depth.cli import (
+    DEFAULT_WORKERS,
+    EXIT_INTERRUPTED,
+    INTERRUPT_REPORTED,
+    SchedulerOption,
+    SetOption,
+    WorkersOption,
+    app,
+    err_console,
+    number_values,
+    out_console,
+)
 
 
 @app.command()
@@ -79,11 +89,8 @@ def frontier(
             help="Output folder (default: runs/<name>-frontier-<timestamp>); one subfolder per family holds its sweep.",
         ),
     ] = None,
-    workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count()
-    or 1,
-    scheduler: Annotated[
-        str | None, typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786 (needs mpc-depth\\[dask]).")
-    ] = None,
+    workers: WorkersOption = DEFAULT_WORKERS,
+    scheduler: SchedulerOption = None,
     resume: Annotated[
         bool, typer.Option("--resume", help="Complete the sweeps in --out: finished rows are kept, the rest run.")
     ] = False,

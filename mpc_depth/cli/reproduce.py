@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Annotated
 
@@ -18,7 +17,7 @@ from mpc_depth.api.support import (
     matplotlib_available,
     table_metric_label,
 )
-from mpc_depth.cli import app, err_console, out_console, plural
+from mpc_depth.cli import DEFAULT_WORKERS, WorkersOption, app, err_console, out_console, plural
 from mpc_depth.cli.progress import make_progress
 
 
@@ -28,8 +27,7 @@ def reproduce(
     out: Annotated[
         Path | None, typer.Option("--out", "-o", help="Output folder (default: runs/paper-reproduction-<timestamp>).")
     ] = None,
-    workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count()
-    or 1,
+    workers: WorkersOption = DEFAULT_WORKERS,
     paper_dir: Annotated[
         Path | None,
         typer.Option(

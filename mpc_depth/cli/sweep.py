@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 from typing import Annotated
@@ -13,11 +12,14 @@ from rich.progress import TaskID
 from mpc_depth import api
 from mpc_depth.api.support import SWEEP_FILES, NewFolder
 from mpc_depth.cli import (
+    DEFAULT_WORKERS,
     EXIT_BAD_INPUT,
     EXIT_CHECK_FAILED,
     EXIT_INTERRUPTED,
     INTERRUPT_REPORTED,
+    SchedulerOption,
     SetOption,
+    WorkersOption,
     app,
     err_console,
     out_console,
@@ -54,11 +56,8 @@ def sweep(
     out: Annotated[
         Path | None, typer.Option("--out", "-o", help="Output folder (default: runs/<name>-<timestamp>).")
     ] = None,
-    workers: Annotated[int, typer.Option(help="Local worker processes (one per core by default).")] = os.cpu_count()
-    or 1,
-    scheduler: Annotated[
-        str | None, typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786 (needs mpc-depth\\[dask]).")
-    ] = None,
+    workers: WorkersOption = DEFAULT_WORKERS,
+    scheduler: SchedulerOption = None,
     resume: Annotated[
         bool, typer.Option("--resume", help="Complete the sweep in --out: skip finished rows, run the rest.")
     ] = False,

@@ -276,7 +276,7 @@ def digest(sweep: Sweep, rows: list[dict]) -> Digest:
     partial = [{k: r.get(k) for k in keys} for r in rows if r["cell"] not in whole]
     return Digest(
         summary,
-        csv_lines(list(s.values()) for s in summary),
+        csv_lines(s.values() for s in summary),
         partial,
         dict(Counter(r["status"] for r in rows)),
         dict(Counter(r["path"] for r in rows)),
