@@ -10,6 +10,7 @@ results as data (the rows of the CSV files it writes, see docs/outputs.md):
 - `compare_solvers(scenario)`: QP back-ends on the same closed loop (`mpc-depth compare-solvers`)
 - `stability(scenario)`: eq. 26 and full-loop spectral radii over α × β (`mpc-depth stability`)
 - `reproduce(seeds)`: the paper's Tables 3-7 over noise seeds (`mpc-depth reproduce`)
+- `export(scenario)`: a controller variant as dependency-free C, checked in the closed loop (`mpc-depth export`)
 
 and `load_scenario`, `paper_scenario`, `plot_run`, `plot_sweep`, `init_configs`. Importing the package
 loads no solver and no plotting library (each is imported when first used), so it is quick.
@@ -20,7 +21,7 @@ loads no solver and no plotting library (each is imported when first used), so i
 ['conventional', 'energy']
 
 The package's layers, each a subpackage that imports only those below it (`make lint` checks this):
-`cli` → `api` → `plots` → `studies` → `output` → `analysis` → `loop` → `control` → `vehicle` →
+`cli` → `api` → `plots` → `studies` → `export` → `output` → `analysis` → `loop` → `control` → `vehicle` →
 `config` → `kernel` and `errors`. The module paths of 0.1 (`mpc_depth.scenario`, `mpc_depth.qp`, …)
 import for one more release, with a DeprecationWarning (see `mpc_depth.moved`).
 """
@@ -30,6 +31,7 @@ from importlib.metadata import PackageNotFoundError, version
 from mpc_depth import moved
 from mpc_depth.api import (
     compare_solvers,
+    export,
     frontier,
     init_configs,
     load_scenario,
@@ -77,6 +79,7 @@ __all__ = [
     "compare_solvers",
     "stability",
     "reproduce",
+    "export",
     "paper_scenario",
     "load_scenario",
     "run_scenario",

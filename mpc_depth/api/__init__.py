@@ -11,6 +11,7 @@ temporary files a sweep needs while it runs.
 - `sweeps`: `sweep`, `tune`, `frontier`
 - `checks`: `compare_solvers`, `stability`, `reproduce`
 - `vehicles`: `vehicles`, `vehicle` (the shipped vehicle presets)
+- `export`: `export` (a controller variant as C, with its check in the closed loop)
 - `support`: what a front end parses and prints with (option grammars, file names, the runaway
   bounds, the paper's α and β, the back-ends, `NewFolder`)
 - `inputs`: what every function does to its arguments first (a leaf of this package)
@@ -19,7 +20,7 @@ Every function that runs something checks its scenario first as the command line
 (studies/check.py: back-ends set up with their options, the size estimated), so a bad input gives
 the same error, with the same message, from both.
 
-May import: every layer below it (plots, studies, output, analysis, loop, control, vehicle, config,
+May import: every layer below it (plots, studies, export, output, analysis, loop, control, vehicle, config,
 kernel, errors); the command line (`mpc_depth.cli`) imports only this package.
 
 >>> import mpc_depth
@@ -29,6 +30,7 @@ kernel, errors); the command line (`mpc_depth.cli`) imports only this package.
 """
 
 from mpc_depth.api.checks import Reproduction, SolverComparison, StabilityMap, compare_solvers, reproduce, stability
+from mpc_depth.api.export import ExportResult, export
 from mpc_depth.api.runs import (
     diverged,
     init_configs,
@@ -56,6 +58,7 @@ __all__ = [
     "compare_solvers",
     "stability",
     "reproduce",
+    "export",
     "paper_scenario",
     "load_scenario",
     "validate",
@@ -71,4 +74,5 @@ __all__ = [
     "SolverComparison",
     "StabilityMap",
     "Reproduction",
+    "ExportResult",
 ]

@@ -238,4 +238,5 @@ from mpc_depth.cli import tune as _tune  # noqa: E402,F401  # registers its comm
 from mpc_depth.cli import init as _init  # noqa: E402,F401  # registers its commands, after `app`
 from mpc_depth.cli import frontier as _frontier  # noqa: E402,F401  # registers its commands, after `app`
 from mpc_depth.cli import vehicles as _vehicles  # noqa: E402,F401  # registers its commands, after `app`
+from mpc_depth.cli import export as _export  # noqa: E402,F401  # registers its commands, after `app`
 # isort: on
