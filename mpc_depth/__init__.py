@@ -28,6 +28,7 @@ import for one more release, with a DeprecationWarning (see `mpc_depth.moved`).
 
 from importlib.metadata import PackageNotFoundError, version
 
+import mpc_depth.export  # noqa: F401  # the subpackage first: `export` below is then the API's function, not it
 from mpc_depth import moved
 from mpc_depth.api import (
     compare_solvers,

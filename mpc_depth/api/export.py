@@ -6,9 +6,14 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mpc_depth.api.inputs import OutLike, as_scenario, prepared_out, whole_number
 from mpc_depth.output.results import atomic_write_files, releases_outputs
+
+if TYPE_CHECKING:
+    from mpc_depth.export import ControllerSpec, IterationBound
+    from mpc_depth.export.check import CheckResult
 
 __all__ = ["export", "ExportResult"]
 
@@ -35,9 +40,9 @@ class ExportResult:
     """
 
     files: dict[str, str]
-    spec: object
-    bound: object | None
-    check: object | None = None
+    spec: ControllerSpec
+    bound: IterationBound | None
+    check: CheckResult | None = None
     out_dir: Path | None = None
     written: list[str] = field(default_factory=list)
 

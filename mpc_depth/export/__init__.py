@@ -10,17 +10,23 @@
 
 May import: output, analysis, loop, control, vehicle, config, kernel, errors (it writes files and
 runs loops); studies and api may call it. It calls no study.
+
+This module imports nothing of its own at first (`import mpc_depth` imports it, so that the
+package's attribute `mpc_depth.export` stays the API's function: a subpackage imported later would
+take its name). Import its modules with `from mpc_depth.export import check` or `from
+mpc_depth.export.check import …`; `import mpc_depth.export.check as c` finds the function first.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from mpc_depth.export.bound import IterationBound, sample_bound
-from mpc_depth.export.emit import files
-from mpc_depth.export.spec import ControllerSpec, controller_spec, with_cap
+if TYPE_CHECKING:
+    from mpc_depth.export.bound import IterationBound
+    from mpc_depth.export.spec import ControllerSpec
 
-__all__ = ["Export", "build_export", "ControllerSpec", "IterationBound"]
+__all__ = ["Export", "build_export"]
 
 
 @dataclass
@@ -45,7 +51,9 @@ def build_export(
 ) -> Export:
     """The variant's C: its spec (refused when the C cannot be it), the iteration bound sampled
     and the cap set from it (unless `max_iter` is given), and the files' text."""
-    from mpc_depth.export.spec import finite_spec
+    from mpc_depth.export.bound import sample_bound
+    from mpc_depth.export.emit import files
+    from mpc_depth.export.spec import controller_spec, finite_spec, with_cap
 
     spec, mpc = controller_spec(scenario, variant, precision=precision, prefix=prefix, on_cap=on_cap, max_iter=max_iter)
     finite_spec(spec)

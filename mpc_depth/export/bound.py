@@ -84,7 +84,7 @@ def sample_bound(scenario, spec, mpc, seeds: int | None = None) -> IterationBoun
 
         for seed in seed_list:
             inputs = loop_inputs(scenario, spec.state, spec.prediction_horizon, seed)
-            t = run_loop(KernelController(wide, mpc), plant_from_scenario(scenario), inputs)
+            t = run_loop(KernelController(wide, mpc), plant_from_scenario(scenario), inputs)  # type: ignore[arg-type]  # EnergyMPC's step interface
             iterations.append(t.iterations[~np.isnan(t.u)])
     every = np.concatenate(iterations) if iterations else np.zeros(0, dtype=int)
     sampled = int(every.max()) if every.size else 0

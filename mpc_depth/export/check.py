@@ -23,6 +23,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -100,7 +101,7 @@ class Compiled:
     """The exported C as a loaded library, with its folder (kept while it is loaded)."""
 
     lib: ctypes.CDLL
-    real: type
+    real: Any  # ctypes.c_double or ctypes.c_float
     folder: tempfile.TemporaryDirectory
     workspace: ctypes.Array = field(init=False)
 
@@ -109,7 +110,7 @@ class Compiled:
         lib.check_workspace_size.restype = ctypes.c_size_t
         size = lib.check_workspace_size()
         self.workspace = (ctypes.c_double * (size // 8 + 2))()  # 8-byte aligned
-        R = ctypes.POINTER(self.real)
+        R: Any = ctypes.POINTER(self.real)
         I32 = ctypes.POINTER(ctypes.c_int32)
         lib.check_init.argtypes = [ctypes.c_void_p]
         lib.check_step.argtypes = [ctypes.c_void_p, R, R, R, I32, I32]
@@ -153,8 +154,6 @@ class LoopRun:
 
 def c_loop(compiled: Compiled, spec: ControllerSpec, plant, inputs) -> LoopRun:
     """The closed loop with the C step in the controller's place (the module docstring)."""
-    from mpc_depth.kernel import RUNAWAY_ERROR  # noqa: F401  (the plant's `within` applies it)
-
     lib, real = compiled.lib, compiled.real
     n = len(inputs.t)
     p = spec.prediction_horizon
@@ -206,7 +205,7 @@ def python_loop(spec: ControllerSpec, mpc, plant, inputs):
     from mpc_depth.loop.simulate import run_loop
 
     controller = KernelController(spec, mpc) if spec.exact else mpc
-    return run_loop(controller, plant, inputs, spec.variant)
+    return run_loop(controller, plant, inputs, spec.variant)  # type: ignore[arg-type]  # EnergyMPC's step interface
 
 
 def c_replay_seconds(compiled: Compiled, run: LoopRun) -> tuple[float, np.ndarray]:
@@ -218,7 +217,7 @@ def c_replay_seconds(compiled: Compiled, run: LoopRun) -> tuple[float, np.ndarra
     Y = np.ascontiguousarray(run.measured[:n], dtype=dtype)
     R = np.ascontiguousarray(run.reference[:n], dtype=dtype)
     U = np.zeros(n, dtype=dtype)
-    ptr = ctypes.POINTER(real)
+    ptr: Any = ctypes.POINTER(real)
     times = []
     for _ in range(TIMING_REPEATS):
         ns = compiled.lib.check_replay(

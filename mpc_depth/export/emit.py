@@ -338,30 +338,30 @@ def _increment_code(spec: ControllerSpec, c, nn: int, jz: int, jv: int) -> str:
     first_move and applied_input."""
     n = spec.n
     kind = spec.state
-    predict = f"""static void model_predict(real *S, real u, real *dx)
-{{
+    predict = """static void model_predict(real *S, real u, real *dx)
+{
     int i, j;
     real s;
-    for (i = 0; i < N; ++i) {{
+    for (i = 0; i < N; ++i) {
         s = MODEL_A[i * N] * S[N];
-        for (j = 1; j < N; ++j) {{
+        for (j = 1; j < N; ++j) {
             s += MODEL_A[i * N + j] * S[N + j];
-        }}
+        }
         dx[i] = s + MODEL_B[i] * u;
-    }}
-    for (i = 0; i < N; ++i) {{
+    }
+    for (i = 0; i < N; ++i) {
         S[N + i] = dx[i];
-    }}
-}}
+    }
+}
 
 static void estimate_increment(real *S, real *dx)
-{{
+{
     int j;
-    for (j = 0; j < N; ++j) {{
+    for (j = 0; j < N; ++j) {
         dx[j] = S[N + j] - S[2 * N + j];
         S[2 * N + j] = S[N + j];
-    }}
-}}
+    }
+}
 """
     output_of = f"""static real output_of(const real *S)
 {{
@@ -379,13 +379,13 @@ static void estimate_increment(real *S, real *dx)
 }}
 """
     if kind == "true":
-        body = f"""    int j;
+        body = """    int j;
     (void)k;
     (void)u_prev;
-    for (j = 0; j < N; ++j) {{
+    for (j = 0; j < N; ++j) {
         dx[j] = y[1 + j] - S[j];
         S[j] = y[1 + j];
-    }}
+    }
     return y[0];
 """
         helpers = ""

@@ -200,7 +200,8 @@ def controller_spec(
     plant = plant_from_scenario(scenario)
     x0 = design_initial(model, plant, plant.initial(float(scenario.initial.depth), float(scenario.initial.velocity)))
     u_max = float(settings.u_max)
-    u_min = float(getattr(settings, "u_min", None) if getattr(settings, "u_min", None) is not None else -u_max)
+    given_min = getattr(settings, "u_min", None)  # the asymmetric box, where the settings have it
+    u_min = -u_max if given_min is None else float(given_min)
     empty = np.zeros((0, 0))
     spec = ControllerSpec(
         scenario=scenario.name,
@@ -304,7 +305,8 @@ class KernelController:
                 u = u_prev + float(self._x[0])
             ok = exit_ != core.QP_ITERATION_LIMIT
         u, clipped = core.applied_input(ok, s.policy, u, u_prev, u_closed, s.u_max)
-        return StepResult(float(u), 0.0, bool(ok), int(iters), bool(clipped), "optimal" if ok else "iteration_limit")
+        active = core.plan_active(self._x, u_prev, s.u_max) if s.exact and ok else clipped  # as the batch records it
+        return StepResult(float(u), 0.0, bool(ok), int(iters), bool(active), "optimal" if ok else "iteration_limit")
 
 
 def finite_spec(spec: ControllerSpec) -> None:
