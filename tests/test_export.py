@@ -448,3 +448,12 @@ def test_cli_check_beyond_tolerance_exits_1(tmp_path, monkeypatch, capsys):
         main(["export", str(STEP), "--out", str(tmp_path / "c"), "--check"])
     assert exc.value.code == 1
     assert "check failed" in capsys.readouterr().err
+
+
+def test_docstring_example():
+    import doctest
+    import importlib
+
+    module = importlib.import_module("mpc_depth.api.export")
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE, verbose=False)
+    assert result.failed == 0 and result.attempted >= 2

@@ -20,7 +20,6 @@ import os
 import shutil
 import subprocess
 import tempfile
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -277,7 +276,6 @@ def check_export(
 ) -> CheckResult:
     """Compile, load, run both closed loops and compare (the module docstring). `bound_max`, the
     sampled iteration bound, must hold on every step of the C loop."""
-    from mpc_depth.analysis.metrics import abs_error_stats, energy, window_mask
     from mpc_depth.loop.simulate import loop_inputs
     from mpc_depth.vehicle.build import plant_from_scenario
 
@@ -289,75 +287,73 @@ def check_export(
         inputs = loop_inputs(scenario, spec.state, spec.prediction_horizon)
         run = c_loop(compiled, spec, plant_from_scenario(scenario), inputs)
         ref = python_loop(spec, mpc, plant_from_scenario(scenario), inputs)
+        figures = compared(spec, scenario, inputs, run, ref)
         n = len(inputs.t)
-        diff = np.abs(run.u - ref.u)
-        both_nan = np.isnan(run.u) & np.isnan(ref.u)
-        diff[both_nan] = 0.0
-        max_diff = float(np.max(diff)) if n else 0.0  # NaN when one loop diverged and the other did not
-        mask = window_mask(inputs.t, [scenario.error_window])
-        e_c = float(abs_error_stats(inputs.reference[:n] - run.z, mask)[0])
-        e_py = float(abs_error_stats(inputs.reference[:n] - ref.z, mask)[0])
-        energy_rel = relative(float(energy(run.u)), float(energy(ref.u)))
-        error_rel = relative(e_c, e_py)
-        diverged = run.diverged >= 0 or ref.diverged_at is not None
-        if spec.precision == "double":
-            tol = DOUBLE_TOL
-            passed = bool(max_diff <= tol)
-        else:
-            tol = FLOAT_RTOL
-            passed = bool(energy_rel < tol and error_rel < tol)
         done = run.step_ns[: run.diverged if run.diverged >= 0 else n]
-        c_step = kernel_step = math_nan = float("nan")
-        replay_diff = math_nan
+        nan = float("nan")
+        c_step = kernel_step = replay_diff = nan
         if timing and done.size:
             from mpc_depth.export.replay import kernel_replay_seconds
 
             c_step, u_replay = c_replay_seconds(compiled, run)
             kernel_step, u_kernel = kernel_replay_seconds(spec, run)
-            replay_diff = (
-                float(np.max(np.abs(u_replay - run.u[: len(u_replay)]))) if spec.precision == "double" else math_nan
-            )
-            if spec.precision == "double":
-                replay_diff = max(replay_diff, float(np.max(np.abs(u_kernel - run.u[: len(u_kernel)]))))
-        problem = ""
-        if not passed:
-            problem = (
-                f"max |u_C − u_Python| = {max_diff:.3g} N > {tol:g} N"
-                if spec.precision == "double"
-                else f"energy changes by {energy_rel:.3g}, mean error by {error_rel:.3g} (relative; at most {tol:g})"
-            )
-        if diverged:
-            problem = (problem + "; " if problem else "") + "a closed loop diverged"
-            passed = False
+            if spec.precision == "double":  # the replays give the loop's moves, or the timing is of other QPs
+                replay_diff = max(float(np.max(np.abs(u - run.u[: len(u)]))) for u in (u_replay, u_kernel))
         most = int(run.iterations.max()) if n else 0
+        problems = [figures.pop("problem")] if figures["problem"] else []
         if bound_max is not None and most > bound_max:
-            problem = (
-                problem + "; " if problem else ""
-            ) + f"a step used {most} iterations, past the sampled bound {bound_max}"
-            passed = False
+            problems.append(f"a step used {most} iterations, past the sampled bound {bound_max}")
         return CheckResult(
             precision=spec.precision,
             samples=n,
-            max_abs_diff=max_diff,
-            tolerance=tol,
-            passed=passed,
-            step_median_us=float(np.median(done)) * 1e-3 if done.size else math_nan,
-            step_p99_us=float(np.percentile(done, 99)) * 1e-3 if done.size else math_nan,
-            max_iterations=int(run.iterations.max()) if n else 0,
+            passed=not problems,
+            step_median_us=float(np.median(done)) * 1e-3 if done.size else nan,
+            step_p99_us=float(np.percentile(done, 99)) * 1e-3 if done.size else nan,
+            max_iterations=most,
             capped_steps=int(np.count_nonzero(run.status == 1)),
             c_per_step_us=c_step * 1e6,
             kernel_per_step_us=kernel_step * 1e6,
             replay_diff=replay_diff,
-            energy_rel=energy_rel,
-            mean_error_rel=error_rel,
-            diverged=diverged,
-            problem=problem,
+            problem="; ".join(problems),
+            **{k: v for k, v in figures.items() if k != "problem"},
         )
     finally:
         compiled.folder.cleanup()
 
 
-def timed(func, *args):
-    t0 = time.perf_counter()
-    out = func(*args)
-    return time.perf_counter() - t0, out
+def compared(spec: ControllerSpec, scenario, inputs, run: LoopRun, ref) -> dict:
+    """The C loop against the Python loop: max |Δu|, the relative change of the energy (Σu², eq. 28)
+    and of the mean |r − z| over the error window, the tolerance, and what failed ('' for nothing)."""
+    from mpc_depth.analysis.metrics import abs_error_stats, energy, window_mask
+
+    n = len(inputs.t)
+    diff = np.abs(run.u - ref.u)
+    diff[np.isnan(run.u) & np.isnan(ref.u)] = 0.0
+    max_diff = float(np.max(diff)) if n else 0.0  # NaN when one loop diverged and the other did not
+    mask = window_mask(inputs.t, [scenario.error_window])
+    e_c = float(abs_error_stats(inputs.reference[:n] - run.z, mask)[0])
+    e_py = float(abs_error_stats(inputs.reference[:n] - ref.z, mask)[0])
+    energy_rel = relative(float(energy(run.u)), float(energy(ref.u)))
+    error_rel = relative(e_c, e_py)
+    diverged = run.diverged >= 0 or ref.diverged_at is not None
+    problems = []
+    if spec.precision == "double":
+        tol = DOUBLE_TOL
+        if not max_diff <= tol:
+            problems.append(f"max |u_C − u_Python| = {max_diff:.3g} N > {tol:g} N")
+    else:
+        tol = FLOAT_RTOL
+        if not (energy_rel < tol and error_rel < tol):
+            problems.append(
+                f"energy changes by {energy_rel:.3g}, mean error by {error_rel:.3g} (relative; at most {tol:g})"
+            )
+    if diverged:
+        problems.append("a closed loop diverged")
+    return {
+        "max_abs_diff": max_diff,
+        "tolerance": tol,
+        "energy_rel": energy_rel,
+        "mean_error_rel": error_rel,
+        "diverged": diverged,
+        "problem": "; ".join(problems),
+    }

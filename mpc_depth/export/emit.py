@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from mpc_depth import kernel as core
+from mpc_depth.export import ctext
 from mpc_depth.export.spec import ControllerSpec
 
 C_FLAGS = "-std=c99 -Wall -Wextra -Wpedantic -Werror -O2 -ffp-contract=off"
@@ -60,66 +61,42 @@ def _upper(spec: ControllerSpec) -> str:
 
 
 def header(spec: ControllerSpec) -> str:
-    p, P = spec.prefix, _upper(spec)
-    n, m = spec.n, spec.plan_size
-    real = "double" if spec.precision == "double" else "float"
-    qp_members = (
-        f"""    /* the box QP's warm start and scratch (kernel.box_qp's layout) */
-    int32_t working_set[{m}];               /* 0 free, -1 at the lower bound, +1 at the upper */
-    int32_t free_list[{m}];
-    {p}_real plan[{m}];                     /* the plan's cumulative increments d = U - u(k-1) */
-    {p}_real unconstrained[{m}];            /* d*, the unconstrained plan */
-    {p}_real qp_work[{m * (m + 4) + 2}];    /* its Cholesky factor (kept), vectors, flags */
-"""
-        if spec.exact
-        else ""
+    p, m = spec.prefix, spec.plan_size
+    qp = ctext.QP_MEMBERS.substitute(m=m, p=p, work=core.qp_work_size(m)) if spec.exact else ""
+    return ctext.HEADER.substitute(
+        _names(spec),
+        states=", ".join(spec.states),
+        n_measured=spec.measured_size,
+        measured_note=", then the vehicle's state" if spec.state == "true" else "",
+        n_reference=spec.reference_size,
+        reference_note="R(k+1) ... R(k+p), the depth set-points (m)"
+        if spec.preview
+        else "r(k), the depth set-point (m)",
+        m=m,
+        max_iter=spec.max_iter,
+        sample_time=number(spec.sample_time, "double"),
+        u_min=number(spec.u_min, "double"),
+        u_max=number(spec.u_max, "double"),
+        unit=_unit(spec),
+        real="double" if spec.precision == "double" else "float",
+        fallback=_fallback(spec),
+        state_size=core.state_size(spec.n),
+        qp_members=qp,
     )
-    return f"""/* {p}.h: depth MPC of {spec.scenario} (variant {spec.variant}), exported by mpc-depth.
- * Scenario fingerprint {spec.fingerprint}. See README.md for the interface and units. */
-#ifndef {P}_H
-#define {P}_H
 
-#include <stddef.h>
-#include <stdint.h>
 
-#define {P}_N_STATES {n}          /* the design model's states: {", ".join(spec.states)} */
-#define {P}_N_MEASURED {spec.measured_size}        /* numbers in y: the measured depth (m){", then the vehicle's state" if spec.state == "true" else ""} */
-#define {P}_N_REFERENCE {spec.reference_size}       /* numbers in r: {"R(k+1) ... R(k+p), the depth set-points (m)" if spec.preview else "r(k), the depth set-point (m)"} */
-#define {P}_PLAN {m}              /* moves of the box QP's plan (0: the clipped closed form) */
-#define {P}_MAX_ITER {spec.max_iter}          /* the box QP's iteration cap */
-#define {P}_SAMPLE_TIME {number(spec.sample_time, "double")} /* s: call {p}_step once per sample */
-#define {P}_U_MIN {number(spec.u_min, "double")}   /* {_unit(spec)}: the input box */
-#define {P}_U_MAX {number(spec.u_max, "double")}
-
-typedef {real} {p}_real;
-
-typedef enum {{
-    {P}_OK = 0,              /* u is the controller's move */
-    {P}_ITERATION_LIMIT = 1, /* the box QP reached {P}_MAX_ITER: u is the {_fallback(spec)} */
-    {P}_NONFINITE_INPUT = 2  /* y or r held a NaN or an infinity: u is u(k-1), the workspace unchanged */
-}} {p}_status;
-
-/* The caller-owned workspace: everything the controller remembers from one sample to the next. */
-typedef struct {{
-    {p}_real increment_state[{core.state_size(n)}]; /* x(k-1), the estimate, its previous value, y(k-1), v(k-1), d */
-    {p}_real u_prev;                /* u(k-1), the input applied last */
-    int32_t k;                      /* samples since the last reset */
-    int32_t iterations;             /* the box QP's iterations at the last step (0: not needed) */
-{qp_members}}} {p}_workspace;
-
-/* Reset to the scenario's initial state (u(-1) = 0); call once before the first step. */
-void {p}_init({p}_workspace *ws);
-
-/* Reset to the design-model state x0 ({P}_N_STATES numbers) and u(-1) = u_prev. */
-void {p}_reset({p}_workspace *ws, const {p}_real x0[{P}_N_STATES], {p}_real u_prev);
-
-/* One sample: from y ({P}_N_MEASURED) and r ({P}_N_REFERENCE), the input u(k) ({_unit(spec)}),
- * clipped to [{P}_U_MIN, {P}_U_MAX]. Returns {P}_OK, {P}_ITERATION_LIMIT or {P}_NONFINITE_INPUT. */
-{p}_status {p}_step({p}_workspace *ws, const {p}_real y[{P}_N_MEASURED], const {p}_real r[{P}_N_REFERENCE],
-                      {p}_real *u);
-
-#endif /* {P}_H */
-"""
+def _names(spec: ControllerSpec) -> dict:
+    """The substitutions every file shares."""
+    return {
+        "p": spec.prefix,
+        "P": _upper(spec),
+        "n": spec.n,
+        "scenario": spec.scenario,
+        "variant": spec.variant,
+        "fingerprint": spec.fingerprint,
+        "zero": number(0, spec.precision),
+        "one": number(1, spec.precision),
+    }
 
 
 def _unit(spec: ControllerSpec) -> str:
@@ -179,636 +156,124 @@ def _data(spec: ControllerSpec) -> str:
 
 
 def source(spec: ControllerSpec) -> str:
-    p, P = spec.prefix, _upper(spec)
-    pr = spec.precision
-    n, m = spec.n, spec.plan_size
-    c = lambda v: number(v, pr)  # noqa: E731
-    sqrt = "sqrt" if pr == "double" else "sqrtf"
-    Pm = spec.increment
-    nn = n * n
-    jz, jv = int(Pm[-2]), int(Pm[-1])
-    return f"""/* {p}.c: depth MPC of {spec.scenario} (variant {spec.variant}), exported by mpc-depth.
- * Scenario fingerprint {spec.fingerprint}. The arithmetic is mpc_depth/kernel.py's, statement for
- * statement; compile without fused multiply-add (-ffp-contract=off) to get its numbers. */
-#include <math.h>
-#include <stddef.h>
-#include <stdint.h>
-
-#include "{p}.h"
-
-#if defined(__clang__)
-#pragma STDC FP_CONTRACT OFF
-#endif
-
-typedef {p}_real real;
-
-#define N {n}
-#define SAMPLE_TIME {c(spec.sample_time)}
-#define U_MIN {c(spec.u_min)}
-#define U_MAX {c(spec.u_max)}
-#define U_TRIM {c(spec.u_trim)}
-
-{_data(spec)}
-static real clip(real u)
-{{
-    if (u > U_MAX) {{
-        return U_MAX;
-    }}
-    if (u < U_MIN) {{
-        return U_MIN;
-    }}
-    return u; /* a NaN passes, as kernel.clip_input; the step never hands one on */
-}}
-
-{_increment_code(spec, c, nn, jz, jv)}
-{_qp_code(spec, c, sqrt) if spec.exact else ""}
-void {p}_reset({p}_workspace *ws, const real x0[N], real u_prev)
-{{
-    int j;
-    for (j = 0; j < N; ++j) {{
-        ws->increment_state[j] = x0[j];
-        ws->increment_state[N + j] = x0[j];
-        ws->increment_state[2 * N + j] = x0[j];
-    }}
-    ws->increment_state[3 * N] = {c(0)} * x0[{max(jz, 0)}];
-    ws->increment_state[3 * N + 1] = {f"x0[{jv}]" if jv >= 0 else f"{c(0)} * x0[{max(jz, 0)}]"};
-    ws->increment_state[3 * N + 2] = {c(0)} * x0[{max(jz, 0)}];
-    ws->u_prev = u_prev;
-    ws->k = 0;
-    ws->iterations = 0;
-{_reset_qp(m) if spec.exact else ""}}}
-
-void {p}_init({p}_workspace *ws)
-{{
-    {p}_reset(ws, X0, {c(0)});
-}}
-
-{p}_status {p}_step({p}_workspace *ws, const real y[{P}_N_MEASURED], const real r[{P}_N_REFERENCE], real *u)
-{{
-    real dx[N];
-    real yc, ey, acc, up, u_closed, un;
-    int j, ok = 1;
-    for (j = 0; j < {P}_N_MEASURED; ++j) {{
-        if (!isfinite(y[j])) {{
-            *u = ws->u_prev;
-            return {P}_NONFINITE_INPUT;
-        }}
-    }}
-    for (j = 0; j < {P}_N_REFERENCE; ++j) {{
-        if (!isfinite(r[j])) {{
-            *u = ws->u_prev;
-            return {P}_NONFINITE_INPUT;
-        }}
-    }}
-    up = ws->u_prev;
-    yc = state_increment(ws->k, y, up, ws->increment_state, dx);
-{_reference_code(spec)}    u_closed = first_move(dx, ey, acc, up);
-    un = u_closed;
-    ws->iterations = 0;
-{_exact_step(spec) if spec.exact else ""}    un = applied_input(ok, un, up, u_closed);
-    ws->u_prev = un;
-    if (ws->k < INT32_MAX) {{
-        ws->k += 1;
-    }}
-    *u = un;
-    return ok ? {P}_OK : {P}_ITERATION_LIMIT;
-}}
-"""
-
-
-def _reference_code(spec: ControllerSpec) -> str:
-    if spec.preview:
-        return f"""    acc = {number(0, spec.precision)};
-    for (j = 0; j < {spec.prediction_horizon}; ++j) {{
-        acc += PREVIEW_GAIN[j] * r[j];
-    }}
-    ey = yc;
-"""
-    return f"""    acc = {number(0, spec.precision)};
-    ey = yc - r[0];
-"""
+    names = _names(spec)
+    c = lambda v: number(v, spec.precision)  # noqa: E731
+    m = spec.plan_size
+    jz, jv = int(spec.increment[-2]), int(spec.increment[-1])
+    z = max(jz, 0)
+    reference = (
+        ctext.REFERENCE_PREVIEW.substitute(names, p=spec.prediction_horizon)
+        if spec.preview
+        else ctext.REFERENCE_HELD.substitute(names)
+    )
+    return ctext.SOURCE.substitute(
+        names,
+        sample_time=c(spec.sample_time),
+        u_min=c(spec.u_min),
+        u_max=c(spec.u_max),
+        u_trim=c(spec.u_trim),
+        data=_data(spec),
+        law=_law(spec, names, jz, jv),
+        qp=_qp_code(spec, names) if spec.exact else "",
+        jz=z,
+        rate0=f"x0[{jv}]" if jv >= 0 else f"{names['zero']} * x0[{z}]",
+        reset_qp=ctext.RESET_QP.substitute(m=m, work=core.qp_work_size(m)) if spec.exact else "",
+        reference=reference,
+        exact=_exact_step(spec) if spec.exact else "",
+    )
 
 
 def _exact_step(spec: ControllerSpec) -> str:
-    n, m = spec.n, spec.plan_size
-    preview = (
-        f"""        for (j = 0; j < {spec.prediction_horizon}; ++j) {{
-            s += PLAN_DR[row * {spec.prediction_horizon} + j] * r[j];
-        }}
-"""
-        if spec.preview
-        else ""
-    )
-    return f"""    {{
-        int row, exit_;
-        real s, ut = up - U_TRIM;
-        for (row = 0; row < {m}; ++row) {{
-            s = PLAN_D[row * {n + 2}] * dx[0];
-            for (j = 1; j < N; ++j) {{
-                s += PLAN_D[row * {n + 2} + j] * dx[j];
-            }}
-            s = s + PLAN_D[row * {n + 2} + {n}] * ey + PLAN_D[row * {n + 2} + {n + 1}] * ut;
-{preview}            ws->unconstrained[row] = s;
-        }}
-        exit_ = box_qp_step(ws->unconstrained, U_MIN - up, U_MAX - up, ws->working_set, ws->plan, ws->qp_work,
-                            ws->free_list, &ws->iterations);
-        if (exit_ == QP_SOLVED) {{
-            un = up + ws->plan[0];
-        }}
-        ok = exit_ != QP_ITERATION_LIMIT;
-    }}
-"""
+    n, pr = spec.n, spec.prediction_horizon
+    preview = ctext.EXACT_PREVIEW.substitute(p=pr) if spec.preview else ""
+    return ctext.EXACT_STEP.substitute(m=spec.plan_size, width=n + 2, n=n, n1=n + 1, preview=preview)
 
 
-def _reset_qp(m: int) -> str:
-    return f"""    for (j = 0; j < {m}; ++j) {{
-        ws->working_set[j] = 0;
-        ws->free_list[j] = 0;
-        ws->plan[j] = 0;
-        ws->unconstrained[j] = 0;
-    }}
-    for (j = 0; j < {m * (m + 4) + 2}; ++j) {{
-        ws->qp_work[j] = 0; /* no factor yet, max |G_ij| not yet known */
-    }}
-"""
-
-
-def _increment_code(spec: ControllerSpec, c, nn: int, jz: int, jv: int) -> str:
-    """state_increment of the spec's kind (kernel.state_increment), with its helpers, and
+def _law(spec: ControllerSpec, names: dict, jz: int, jv: int) -> str:
+    """state_increment of the spec's kind (kernel.state_increment) with its helpers, the clipping,
     first_move and applied_input."""
-    n = spec.n
     kind = spec.state
-    predict = """static void model_predict(real *S, real u, real *dx)
-{
-    int i, j;
-    real s;
-    for (i = 0; i < N; ++i) {
-        s = MODEL_A[i * N] * S[N];
-        for (j = 1; j < N; ++j) {
-            s += MODEL_A[i * N + j] * S[N + j];
-        }
-        dx[i] = s + MODEL_B[i] * u;
-    }
-    for (i = 0; i < N; ++i) {
-        S[N + i] = dx[i];
-    }
-}
-
-static void estimate_increment(real *S, real *dx)
-{
-    int j;
-    for (j = 0; j < N; ++j) {
-        dx[j] = S[N + j] - S[2 * N + j];
-        S[2 * N + j] = S[N + j];
-    }
-}
-"""
-    output_of = f"""static real output_of(const real *S)
-{{
-    /* C x over C's non-zero entries (kernel.output_of) */
-    real s = {c(0)}, t;
-    int j, first = 1;
-    for (j = 0; j < N; ++j) {{
-        if (MODEL_C[j] != {c(0)}) {{
-            t = MODEL_C[j] * S[N + j];
-            s = first ? t : s + t;
-            first = 0;
-        }}
-    }}
-    return s;
-}}
-"""
+    helpers = ""
     if kind == "true":
-        body = """    int j;
-    (void)k;
-    (void)u_prev;
-    for (j = 0; j < N; ++j) {
-        dx[j] = y[1 + j] - S[j];
-        S[j] = y[1 + j];
-    }
-    return y[0];
-"""
-        helpers = ""
+        body = ctext.TRUE_BODY
     elif kind == "model":
-        body = """    if (k > 0) {
-        model_predict(S, u_prev, dx);
-    }
-    estimate_increment(S, dx);
-    return y[0];
-"""
-        helpers = predict
+        body, helpers = ctext.MODEL_BODY, ctext.PREDICT
     elif kind == "measured":
-        from_model = n > 2 or jv < 0
-        body = (
-            """    if (k > 0) {
-        model_predict(S, u_prev, dx);
-    }
-    estimate_increment(S, dx);
-"""
-            if from_model
-            else "    (void)u_prev;\n"
-        )
-        body += f"""    real dz, dv, vm;
-    if (k == 0) {{
-        dz = dv = {c(0)} * y[0];
-    }} else {{
-        vm = (y[0] - S[3 * N]) / SAMPLE_TIME;
-        dz = y[0] - S[3 * N];
-        dv = vm - S[3 * N + 1];
-        S[3 * N + 1] = vm;
-    }}
-    S[3 * N] = y[0];
-    dx[{jz}] = dz;
-"""
-        body += f"    dx[{jv}] = dv;\n" if jv >= 0 else "    (void)dv;\n"
-        body += "    return y[0];\n"
-        helpers = predict if from_model else ""
-        if from_model:  # C99: declarations first
-            body = "    real dz, dv, vm;\n" + body.replace("    real dz, dv, vm;\n", "")
-    else:  # kalman
-        body = """    int j;
-    real innovation;
-    if (k > 0) {
-        model_predict(S, u_prev + KALMAN_D[1] * S[3 * N + 2], dx);
-    }
-    innovation = y[0] - output_of(S);
-    for (j = 0; j < N; ++j) {
-        S[N + j] = S[N + j] + KALMAN_L[j] * innovation;
-    }
-    S[3 * N + 2] = S[3 * N + 2] + KALMAN_D[0] * innovation;
-    if (k == 0) {
-        for (j = 0; j < N; ++j) {
-            S[2 * N + j] = S[N + j];
-        }
-    }
-    estimate_increment(S, dx);
-    return output_of(S);
-"""
-        helpers = predict + "\n" + output_of
-    return f"""{helpers}
-/* Δx(k) into dx, the increment state S updated; returns the depth the controller sees */
-static real state_increment(int32_t k, const real *y, real u_prev, real *S, real *dx)
-{{
-{body}}}
-
-static real first_move(const real *dx, real ey, real ref_term, real u_prev)
-{{
-    /* u(k-1) + Δu(k) of eq. 23: g_x dx + g_y e_y + ref_term + g_u (u(k-1) - u_trim) */
-    int j;
-    real s = GAIN[0] * dx[0];
-    for (j = 1; j < N; ++j) {{
-        s += GAIN[j] * dx[j];
-    }}
-    return u_prev + (s + GAIN[N] * ey + ref_term + GAIN[N + 1] * (u_prev - U_TRIM));
-}}
-
-static real applied_input(int ok, real u_plan, real u_prev, real u_closed)
-{{
-    /* kernel.applied_input: the plan when solved, else the {_fallback(spec)}; never a NaN */
-    real u;
-    if (ok) {{
-        u = u_plan;
-    }} else {{
-        u = {"u_prev" if spec.on_cap == "hold" else "u_closed"};
-        (void)u_{"closed" if spec.on_cap == "hold" else "prev"};
-        if (!isfinite(u)) {{
-            u = u_prev;
-        }}
-    }}
-    return clip(u);
-}}
-"""
+        from_model = spec.n > 2 or jv < 0
+        body = "    real dz, dv, vm;\n" + (ctext.MEASURED_MODEL if from_model else "    (void)u_prev;\n")
+        body += ctext.MEASURED_BODY.substitute(names, jz=jz)
+        body += (f"    dx[{jv}] = dv;\n" if jv >= 0 else "    (void)dv;\n") + "    return y[0];\n"
+        helpers = ctext.PREDICT if from_model else ""
+    else:
+        body, helpers = ctext.KALMAN_BODY, ctext.PREDICT + "\n" + ctext.OUTPUT_OF.substitute(names)
+    hold = spec.on_cap == "hold"
+    return ctext.LAW.substitute(
+        helpers=helpers,
+        body=body,
+        fallback=_fallback(spec),
+        fallback_value="u_prev" if hold else "u_closed",
+        unused="u_closed" if hold else "u_prev",
+    )
 
 
-def _qp_code(spec: ControllerSpec, c, sqrt: str) -> str:
-    m = spec.plan_size
-    tol = number(QP_TOLERANCE[spec.precision], spec.precision)
-    return f"""#define M {m}
-#define QP_INTERIOR {core.QP_INTERIOR}
-#define QP_SOLVED {core.QP_SOLVED}
-#define QP_ITERATION_LIMIT ({core.QP_ITERATION_LIMIT})
-
-static real absval(real v)
-{{
-    return v < 0 ? -v : v;
-}}
-
-/* kernel.box_qp: min 1/2 d'G d + g'd, lo <= d_i <= hi, by a primal active-set method warm-started
- * from W; x holds the start and receives the solution; returns QP_SOLVED or QP_ITERATION_LIMIT. */
-static int box_qp(const real *g, real lo, real hi, int32_t *W, real *x, real *work, int32_t *free_, int32_t *iters)
-{{
-    real *L = work;
-    real *rhs = work + M * M;
-    real *xn = work + M * M + M;
-    real *factored = work + M * M + 3 * M;
-    const int valid = M * (M + 4);
-    real scale = {c(0)}, gmax, tol, s, step, t, p, worst, grad, lam;
-    int i, j, a, b, cc, nf, same, it, block, side, leave;
-    for (i = 0; i < M; ++i) {{
-        if (absval(g[i]) > scale) {{
-            scale = absval(g[i]);
-        }}
-    }}
-    gmax = work[valid + 1];
-    if (gmax == {c(0)}) {{
-        for (i = 0; i < M; ++i) {{
-            for (j = 0; j < M; ++j) {{
-                if (absval(PLAN_G[i * M + j]) > gmax) {{
-                    gmax = absval(PLAN_G[i * M + j]);
-                }}
-            }}
-        }}
-        work[valid + 1] = gmax;
-    }}
-    if (gmax * (absval(lo) + absval(hi)) > scale) {{
-        scale = gmax * (absval(lo) + absval(hi));
-    }}
-    tol = {tol} * scale;
-    for (i = 0; i < M; ++i) {{
-        if (W[i] < 0) {{
-            x[i] = lo;
-        }} else if (W[i] > 0) {{
-            x[i] = hi;
-        }} else if (x[i] < lo) {{
-            x[i] = lo;
-        }} else if (x[i] > hi) {{
-            x[i] = hi;
-        }}
-    }}
-    for (it = 0; it < {spec.prefix.upper()}_MAX_ITER; ++it) {{
-        nf = 0;
-        same = work[valid] == {c(1)};
-        for (i = 0; i < M; ++i) {{
-            if (W[i] == 0) {{
-                free_[nf] = i;
-                nf += 1;
-            }}
-            if ((W[i] == 0) != (factored[i] == {c(1)})) {{
-                same = 0;
-            }}
-        }}
-        /* the minimiser over the free variables: G_FF x_F = -(g_F + G_FB x_B) */
-        for (a = 0; a < nf; ++a) {{
-            i = free_[a];
-            s = -g[i];
-            for (j = 0; j < M; ++j) {{
-                if (W[j] != 0) {{
-                    s -= PLAN_G[i * M + j] * x[j];
-                }}
-            }}
-            rhs[a] = s;
-        }}
-        if (!same) {{ /* G_FF = L L', in place (lower triangle) */
-            for (a = 0; a < nf; ++a) {{
-                for (b = 0; b <= a; ++b) {{
-                    L[a * M + b] = PLAN_G[free_[a] * M + free_[b]];
-                }}
-            }}
-            for (a = 0; a < nf; ++a) {{
-                for (b = 0; b <= a; ++b) {{
-                    s = L[a * M + b];
-                    for (cc = 0; cc < b; ++cc) {{
-                        s -= L[a * M + cc] * L[b * M + cc];
-                    }}
-                    if (a == b) {{
-                        L[a * M + a] = {sqrt}(s);
-                    }} else {{
-                        L[a * M + b] = s / L[b * M + b];
-                    }}
-                }}
-            }}
-            for (i = 0; i < M; ++i) {{
-                factored[i] = W[i] == 0 ? {c(1)} : {c(0)};
-            }}
-            work[valid] = {c(1)};
-        }}
-        for (a = 0; a < nf; ++a) {{
-            s = rhs[a];
-            for (cc = 0; cc < a; ++cc) {{
-                s -= L[a * M + cc] * rhs[cc];
-            }}
-            rhs[a] = s / L[a * M + a];
-        }}
-        for (a = nf - 1; a >= 0; --a) {{
-            s = rhs[a];
-            for (cc = a + 1; cc < nf; ++cc) {{
-                s -= L[cc * M + a] * rhs[cc];
-            }}
-            rhs[a] = s / L[a * M + a];
-        }}
-        for (i = 0; i < M; ++i) {{
-            xn[i] = x[i];
-        }}
-        for (a = 0; a < nf; ++a) {{
-            xn[free_[a]] = rhs[a];
-        }}
-        /* the longest feasible step towards it */
-        step = {c(1)};
-        block = -1;
-        side = 0;
-        for (a = 0; a < nf; ++a) {{
-            i = free_[a];
-            p = xn[i] - x[i];
-            if (xn[i] < lo && p < {c(0)}) {{
-                t = (lo - x[i]) / p;
-                if (t < step) {{
-                    step = t;
-                    block = i;
-                    side = -1;
-                }}
-            }} else if (xn[i] > hi && p > {c(0)}) {{
-                t = (hi - x[i]) / p;
-                if (t < step) {{
-                    step = t;
-                    block = i;
-                    side = 1;
-                }}
-            }}
-        }}
-        if (block >= 0) {{
-            for (a = 0; a < nf; ++a) {{
-                i = free_[a];
-                x[i] = x[i] + step * (xn[i] - x[i]);
-            }}
-            x[block] = side < 0 ? lo : hi;
-            W[block] = side;
-            continue;
-        }}
-        for (i = 0; i < M; ++i) {{
-            x[i] = xn[i];
-        }}
-        /* multipliers of the bound variables: lambda = +-(G x + g), positive when the bound holds x back */
-        worst = -tol;
-        leave = -1;
-        for (i = 0; i < M; ++i) {{
-            if (W[i] != 0) {{
-                grad = g[i];
-                for (j = 0; j < M; ++j) {{
-                    grad += PLAN_G[i * M + j] * x[j];
-                }}
-                lam = W[i] < 0 ? grad : -grad;
-                if (lam < worst) {{
-                    worst = lam;
-                    leave = i;
-                }}
-            }}
-        }}
-        if (leave < 0) {{
-            *iters = it + 1;
-            return QP_SOLVED;
-        }}
-        W[leave] = 0;
-    }}
-    *iters = {spec.prefix.upper()}_MAX_ITER;
-    return QP_ITERATION_LIMIT;
-}}
-
-/* kernel.box_qp_step: the active-set solve only when the unconstrained plan d* leaves the box */
-static int box_qp_step(const real *dstar, real lo, real hi, int32_t *W, real *x, real *work, int32_t *free_,
-                       int32_t *iters)
-{{
-    real *g = work + M * (M + 2);
-    real s;
-    int i, j, feasible = 1;
-    for (i = 0; i < M; ++i) {{
-        x[i] = dstar[i];
-    }}
-    for (i = 0; i < M; ++i) {{
-        if (dstar[i] < lo || dstar[i] > hi) {{
-            feasible = 0;
-            break;
-        }}
-    }}
-    if (feasible) {{
-        for (i = 0; i < M; ++i) {{
-            W[i] = 0;
-        }}
-        *iters = 0;
-        return QP_INTERIOR;
-    }}
-    for (i = 0; i < M; ++i) {{
-        s = {c(0)};
-        for (j = 0; j < M; ++j) {{
-            s -= PLAN_G[i * M + j] * dstar[j];
-        }}
-        g[i] = s;
-    }}
-    return box_qp(g, lo, hi, W, x, work, free_, iters);
-}}
-"""
+def _qp_code(spec: ControllerSpec, names: dict) -> str:
+    return ctext.BOX_QP.substitute(
+        names,
+        m=spec.plan_size,
+        interior=core.QP_INTERIOR,
+        solved=core.QP_SOLVED,
+        limit=core.QP_ITERATION_LIMIT,
+        tol=number(QP_TOLERANCE[spec.precision], spec.precision),
+        cap=f"{_upper(spec)}_MAX_ITER",
+        sqrt="sqrt" if spec.precision == "double" else "sqrtf",
+    )
 
 
 def example(spec: ControllerSpec) -> str:
     """main.c: a step response on the design model (the only file that prints)."""
-    p, P = spec.prefix, _upper(spec)
     A, B, C = spec.design
-    n = spec.n
-    pr = spec.precision
+    n, pr = spec.n, spec.precision
     depth0 = float(np.dot(C, spec.x0))
     target = depth0 + 1.0
     measured = "    y[0] = depth + noise;\n"
     if spec.state == "true":
         measured += f"    for (j = 0; j < {n}; ++j) {{\n        y[1 + j] = x[j];\n    }}\n"
-    reference = f"    for (j = 0; j < {P}_N_REFERENCE; ++j) {{\n        r[j] = {number(target, pr)};\n    }}\n"
-    return f"""/* main.c: a step response of the exported controller, {number(depth0, "double")} m to
- * {number(target, "double")} m, on its own design model (a linear plant), printed as CSV. The only file
- * of the folder that prints; the controller itself ({p}.c) has no I/O. */
-#include <stdio.h>
-
-#include "{p}.h"
-
-#define SAMPLES 600
-
-static const {p}_real A[{n * n}] = {{{", ".join(number(v, pr) for v in np.ravel(A))}}};
-static const {p}_real B[{n}] = {{{", ".join(number(v, pr) for v in B)}}};
-static const {p}_real C[{n}] = {{{", ".join(number(v, pr) for v in C)}}};
-static const {p}_real X0[{n}] = {{{", ".join(number(v, pr) for v in spec.x0)}}};
-
-int main(void)
-{{
-    {p}_workspace ws;
-    {p}_real x[{n}], next[{n}], y[{P}_N_MEASURED], r[{P}_N_REFERENCE], u = 0, depth, noise = 0;
-    int i, j, k, capped = 0;
-    {p}_status status;
-    for (j = 0; j < {n}; ++j) {{
-        x[j] = X0[j];
-    }}
-    {p}_init(&ws);
-    printf("t,r,depth,u,status,iterations\\n");
-    for (k = 0; k < SAMPLES; ++k) {{
-        depth = 0;
-        for (j = 0; j < {n}; ++j) {{
-            depth += C[j] * x[j];
-        }}
-{measured}{reference}        status = {p}_step(&ws, y, r, &u);
-        capped += status == {P}_ITERATION_LIMIT;
-        printf("%.4f,%.6g,%.9g,%.9g,%d,%d\\n", k * {P}_SAMPLE_TIME, (double)r[0], (double)depth, (double)u, (int)status,
-               (int)ws.iterations);
-        for (i = 0; i < {n}; ++i) {{
-            next[i] = B[i] * u;
-            for (j = 0; j < {n}; ++j) {{
-                next[i] += A[i * {n} + j] * x[j];
-            }}
-        }}
-        for (i = 0; i < {n}; ++i) {{
-            x[i] = next[i];
-        }}
-    }}
-    fprintf(stderr, "%d samples, %d at the iteration cap\\n", SAMPLES, capped);
-    return 0;
-}}
-"""
+    reference = (
+        f"    for (j = 0; j < {_upper(spec)}_N_REFERENCE; ++j) {{\n        r[j] = {number(target, pr)};\n    }}\n"
+    )
+    join = lambda values: ", ".join(number(v, pr) for v in np.ravel(values))  # noqa: E731
+    return ctext.EXAMPLE.substitute(
+        _names(spec),
+        depth0=number(depth0, "double"),
+        target=number(target, "double"),
+        nn=n * n,
+        A=join(A),
+        B=join(B),
+        C=join(C),
+        X0=join(spec.x0),
+        measured=measured,
+        reference=reference,
+    )
 
 
 def makefile(spec: ControllerSpec) -> str:
-    p = spec.prefix
-    return f"""# Builds the exported controller: `make` (the example, a step response), `make lib{p}.a`.
-CC ?= cc
-CFLAGS ?= {C_FLAGS}
-
-all: example
-
-example: main.c {p}.c {p}.h
-\t$(CC) $(CFLAGS) -o $@ main.c {p}.c -lm
-
-lib{p}.a: {p}.c {p}.h
-\t$(CC) $(CFLAGS) -c {p}.c -o {p}.o
-\tar rcs $@ {p}.o
-
-clean:
-\trm -f example {p}.o lib{p}.a
-
-.PHONY: all clean
-"""
+    return ctext.MAKEFILE.substitute(p=spec.prefix, flags=C_FLAGS)
 
 
 def cmake(spec: ControllerSpec) -> str:
-    p = spec.prefix
-    return f"""cmake_minimum_required(VERSION 3.10)
-project({p} C)
+    return ctext.CMAKE.substitute(p=spec.prefix)
 
-set(CMAKE_C_STANDARD 99)
-set(CMAKE_C_STANDARD_REQUIRED ON)
-set(CMAKE_C_EXTENSIONS OFF)
 
-add_library({p} STATIC {p}.c)
-target_include_directories({p} PUBLIC ${{CMAKE_CURRENT_SOURCE_DIR}})
-if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  # no fused multiply-add: the C then gives the Python controller's numbers
-  target_compile_options({p} PRIVATE -Wall -Wextra -Wpedantic -ffp-contract=off)
-endif()
-find_library(MATH_LIBRARY m)
-if(MATH_LIBRARY)
-  target_link_libraries({p} PUBLIC ${{MATH_LIBRARY}})
-endif()
-
-add_executable({p}_example main.c)
-target_link_libraries({p}_example {p})
-"""
+STATE_TEXT = {
+    "true": "the vehicle's state, as given in y (Δx from its previous value)",
+    "model": "the design model run on the applied inputs (an internal model)",
+    "measured": "finite differences of the measured depth (and the design model for any other state)",
+    "kalman": "a steady-state Kalman filter on the measured depth; the controller sees its filtered depth",
+}
 
 
 def readme(spec: ControllerSpec, bound_text: str = "") -> str:
-    p, P = spec.prefix, _upper(spec)
+    names = _names(spec)
     unit = _unit(spec)
     y_text = "y[0], the measured depth (m, positive down)" + (
         f"; y[1] … y[{spec.n}], the vehicle's state ({', '.join(spec.states)}), as the design model has it"
@@ -820,12 +285,6 @@ def readme(spec: ControllerSpec, bound_text: str = "") -> str:
         if spec.preview
         else "r[0] = r(k), the depth set-point (m), held over the horizon"
     )
-    state_text = {
-        "true": "the vehicle's state, as given in y (Δx from its previous value)",
-        "model": "the design model run on the applied inputs (an internal model)",
-        "measured": "finite differences of the measured depth (and the design model for any other state)",
-        "kalman": "a steady-state Kalman filter on the measured depth; the controller sees its filtered depth",
-    }[spec.state]
     law = (
         f"the exact box-constrained QP of the plan's {spec.plan_size} moves (the kernel's active-set method, "
         "warm-started from the last sample's active set; solved only when the unconstrained plan leaves the box)"
@@ -833,48 +292,28 @@ def readme(spec: ControllerSpec, bound_text: str = "") -> str:
         else "the unconstrained closed form (eq. 23), clipped to the box"
     )
     cap = (
-        f"""
-## The iteration cap
-
-The box QP stops after `{P}_MAX_ITER` = {spec.max_iter} iterations. On the cap `{p}_step` returns
-`{P}_ITERATION_LIMIT` and applies the {_fallback(spec)} (chosen at export: `--on-cap`).
-{bound_text}
-"""
+        ctext.README_CAP.substitute(names, max_iter=spec.max_iter, fallback=_fallback(spec), bound=bound_text)
         if spec.exact
         else ""
     )
-    return f"""# {p}: the depth controller of `{spec.scenario}`, variant `{spec.variant}`
-
-Exported by `mpc-depth export` from `{spec.source}` (scenario fingerprint `{spec.fingerprint}`, solver
-`{spec.solver}`, {spec.precision} precision). C99, no dynamic memory, no global mutable state, only
-`<math.h>`, `<stddef.h>` and `<stdint.h>`; the caller owns the workspace.
-
-## Interface
-
-```c
-#include "{p}.h"
-
-{p}_workspace ws;                 /* caller-owned: static, on the stack, anywhere */
-{p}_init(&ws);                    /* the scenario's initial state, u(-1) = 0 */
-/* every {spec.sample_time:g} s (`{P}_SAMPLE_TIME`): */
-{p}_status s = {p}_step(&ws, y, r, &u);
-```
-
-- `y` ({spec.measured_size} numbers, `{P}_N_MEASURED`): {y_text}.
-- `r` ({spec.reference_size} numbers, `{P}_N_REFERENCE`): {r_text}.
-- `u`: the input to apply until the next sample ({unit}: {"thrust, positive down" if unit == "N" else "fin angle"}),
-  within [`{P}_U_MIN`, `{P}_U_MAX`] = [{spec.u_min:g}, {spec.u_max:g}] {unit}.
-- `{p}_reset(&ws, x0, u_prev)` starts again from the design-model state `x0` ({spec.n} numbers:
-  {", ".join(spec.states)}) with u(-1) = u_prev.
-- The status: `{P}_OK`; `{P}_ITERATION_LIMIT` (the box QP's cap, below); `{P}_NONFINITE_INPUT`
-  (a NaN or an infinity in y or r: u is u(k-1) and the workspace is left as it was).
-
-The state increment comes from {state_text}. The move is {law}. u_trim = {spec.u_trim:g} {unit}.
-{cap}
-## Building
-
-`make` builds the example (`main.c`, a 1 m step on the design model, printed as CSV) with
-`{C_FLAGS}`; `make lib{p}.a` the library alone; CMake: `add_subdirectory` this folder and link `{p}`.
-Keep `-ffp-contract=off` (and no `-ffast-math`): the C then gives the Python controller's numbers.
-`mpc-depth export … --check` compiles this code and runs the scenario's closed loop with it.
-"""
+    return ctext.README.substitute(
+        names,
+        source=spec.source,
+        solver=spec.solver,
+        precision=spec.precision,
+        sample_time=f"{spec.sample_time:g}",
+        n_measured=spec.measured_size,
+        n_reference=spec.reference_size,
+        y_text=y_text,
+        r_text=r_text,
+        unit=unit,
+        u_text="thrust, positive down" if unit == "N" else "fin angle",
+        u_min=f"{spec.u_min:g}",
+        u_max=f"{spec.u_max:g}",
+        states=", ".join(spec.states),
+        state_text=STATE_TEXT[spec.state],
+        law=law,
+        u_trim=f"{spec.u_trim:g}",
+        cap=cap,
+        flags=C_FLAGS,
+    )
