@@ -133,7 +133,7 @@ def check_exportable(where: str, settings) -> None:
         raise ArgumentError(
             f"{where}.cost: electrical cannot be exported yet: the C holds the quadratic cost's controllers "
             "(the closed form and the box QP), and the electrical cost's compiled solver is not written; "
-            "export a quadratic variant (--set controller.cost=quadratic, or gamma: 0)"
+            "export a variant with the quadratic cost (--variant NAME, or cost: quadratic)"
         )
     solver = settings.solver
     if solver != "closed" and solver not in EXACT_EXPORTED:
