@@ -339,6 +339,8 @@ REFUSED = [
     ({"precision": "half"}, ArgumentError, "precision"),
     ({"prefix": "int"}, ArgumentError, "C identifier"),
     ({"prefix": "9lives"}, ArgumentError, "C identifier"),
+    ({"prefix": "_reserved"}, ArgumentError, "C identifier"),
+    ({"overrides": ["controller.solver=qpsolvers:proxqp"]}, ArgumentError, "qpsolvers back-end"),
     ({"on_cap": "raise"}, ArgumentError, "on_cap"),
     ({"max_iter": 0}, ArgumentError, "max_iter"),
 ]

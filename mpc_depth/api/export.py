@@ -123,7 +123,12 @@ def export(
         bound_seeds = whole_number(bound_seeds, "bound_seeds")
     if not isinstance(check, bool):
         raise ArgumentError(f"check: expected True or False, found {check!r}")
-    sc = as_scenario(scenario, overrides, check=True)
+    from mpc_depth.api.inputs import check_scenario
+    from mpc_depth.export.spec import check_request
+
+    sc = as_scenario(scenario, overrides)
+    check_request(sc, variant, precision, prefix, on_cap)  # what the C cannot be, before the scenario's full check
+    check_scenario(sc, str(scenario) if isinstance(scenario, (str, Path)) else None)
     built = build_export(
         sc, variant, precision=precision, prefix=prefix, on_cap=on_cap, max_iter=max_iter, bound_seeds=bound_seeds
     )

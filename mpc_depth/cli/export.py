@@ -119,7 +119,16 @@ def export(
         if not result.check.passed:
             err_console.print(f"[red]check failed:[/] {result.check.problem}", highlight=False)
             raise typer.Exit(EXIT_CHECK_FAILED)
-        out_console.print("check passed: the C is the Python controller over the whole closed loop", highlight=False)
+        if result.check.precision == "double":
+            out_console.print(
+                "check passed: the C is the Python controller over the whole closed loop", highlight=False
+            )
+        else:
+            out_console.print(
+                "check passed: the float C's energy and mean error are within "
+                f"{result.check.tolerance:g} (relative) of the Python controller's",
+                highlight=False,
+            )
 
 
 def _figure(value: float, spec: str) -> str:

@@ -44,7 +44,7 @@ C_KEYWORDS = frozenset(
     "long register restrict return short signed sizeof static struct switch typedef union unsigned void "
     "volatile while _Bool _Complex _Imaginary main".split()
 )
-PREFIX_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,30}")
+PREFIX_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}")  # (a leading _ is the C library's)
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ def check_prefix(prefix) -> str:
     """A C identifier of at most 31 characters that is not a keyword: the names' prefix."""
     if not isinstance(prefix, str) or not PREFIX_PATTERN.fullmatch(prefix) or prefix in C_KEYWORDS:
         raise ArgumentError(
-            f"prefix: expected a C identifier (a letter or _, then letters, digits or _; at most 31; not a C keyword), found {prefix!r}"
+            f"prefix: expected a C identifier (a letter, then letters, digits or _; at most 31; not a C keyword), found {prefix!r}"
         )
     return prefix
 
@@ -155,6 +155,19 @@ def check_exportable(where: str, settings) -> None:
         )
 
 
+def check_request(scenario, variant, precision: str, prefix, on_cap) -> str:
+    """Every refusal that needs no computing, before any (the variant's back-end and cost, the
+    precision, the prefix, on_cap): the variant's name."""
+    if precision not in PRECISIONS:
+        raise ArgumentError(f"precision: expected {' | '.join(PRECISIONS)}, found {precision!r}")
+    check_prefix(prefix)
+    if on_cap is not None and on_cap not in ON_CAP:
+        raise ArgumentError(f"on_cap: expected {' | '.join(ON_CAP)}, found {on_cap!r}")
+    name = choose_variant(scenario, variant)
+    check_exportable(f"compare.{name}" if scenario.compare[name] else "controller", scenario.variant(name))
+    return name
+
+
 def scenario_fingerprint(scenario, variant: str) -> str:
     """The scenario's resolved settings and the variant, hashed: the same scenario, the same text."""
     blob = json.dumps({"scenario": scenario.to_dict(), "variant": variant}, sort_keys=True, default=str)
@@ -173,17 +186,10 @@ def controller_spec(
     """The variant's numbers (`ControllerSpec`) and its Python controller, after the refusals.
     `on_cap` defaults to the variant's on_failure (raise: fallback, with the status saying so);
     `max_iter` to kernel.qp_max_iter(m) (the export's iteration bound replaces it)."""
-    if precision not in PRECISIONS:
-        raise ArgumentError(f"precision: expected {' | '.join(PRECISIONS)}, found {precision!r}")
-    prefix = check_prefix(prefix)
-    name = choose_variant(scenario, variant)
+    name = check_request(scenario, variant, precision, prefix, on_cap)
     settings = scenario.variant(name)
-    where = f"compare.{name}" if scenario.compare[name] else "controller"
-    check_exportable(where, settings)
     if on_cap is None:
         on_cap = "hold" if settings.on_failure == "hold" else "fallback"
-    if on_cap not in ON_CAP:
-        raise ArgumentError(f"on_cap: expected {' | '.join(ON_CAP)}, found {on_cap!r}")
     model = design_from_scenario(scenario)
     mpc = EnergyMPC.from_settings(model, settings, power=scenario.power)
     exact = settings.solver != "closed"
