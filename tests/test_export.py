@@ -149,6 +149,27 @@ def test_makefile_builds(tmp_path, step_qp):
     assert done.returncode == 0 and (tmp_path / "example").exists(), done.stderr
 
 
+@needs_cc
+def test_cmake_builds(tmp_path, step_qp):
+    import shutil
+
+    if shutil.which("cmake") is None:
+        pytest.skip("no cmake")
+    _, ex = step_qp
+    src = tmp_path / "src"
+    src.mkdir()
+    for name, text in ex.files.items():
+        (src / name).write_text(text)
+    env = {**os.environ, "CC": find_compiler()}
+    for command in (
+        ["cmake", "-S", str(src), "-B", str(tmp_path / "build")],
+        ["cmake", "--build", str(tmp_path / "build")],
+    ):
+        done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=300)
+        assert done.returncode == 0, done.stdout + done.stderr
+    assert (tmp_path / "build" / "depth_mpc_example").exists()
+
+
 # ---------------------------------------------------------------------------------------------
 # the closed loop: C against Python
 

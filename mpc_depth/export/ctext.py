@@ -650,8 +650,8 @@ ${p}_init(&ws);                    /* the scenario's initial state, u(-1) = 0 */
 ${p}_status s = ${p}_step(&ws, y, r, &u);
 ```
 
-- `y` ($n_measured numbers, `${P}_N_MEASURED`): $y_text.
-- `r` ($n_reference numbers, `${P}_N_REFERENCE`): $r_text.
+- `y` ($n_measured, `${P}_N_MEASURED`): $y_text.
+- `r` ($n_reference, `${P}_N_REFERENCE`): $r_text.
 - `u`: the input to apply until the next sample ($unit: $u_text),
   within [`${P}_U_MIN`, `${P}_U_MAX`] = [$u_min, $u_max] $unit.
 - `${p}_reset(&ws, x0, u_prev)` starts again from the design-model state `x0` ($n numbers:

@@ -272,6 +272,10 @@ STATE_TEXT = {
 }
 
 
+def _numbers(k: int) -> str:
+    return f"{k} number" if k == 1 else f"{k} numbers"
+
+
 def readme(spec: ControllerSpec, bound_text: str = "") -> str:
     names = _names(spec)
     unit = _unit(spec)
@@ -302,8 +306,8 @@ def readme(spec: ControllerSpec, bound_text: str = "") -> str:
         solver=spec.solver,
         precision=spec.precision,
         sample_time=f"{spec.sample_time:g}",
-        n_measured=spec.measured_size,
-        n_reference=spec.reference_size,
+        n_measured=_numbers(spec.measured_size),
+        n_reference=_numbers(spec.reference_size),
         y_text=y_text,
         r_text=r_text,
         unit=unit,
