@@ -13,6 +13,7 @@ from __future__ import annotations
 import ctypes
 import os
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -123,7 +124,7 @@ def test_example_clean_under_sanitizers(tmp_path, step_qp):
             (folder / name).write_text(text)
         flags = [*C_FLAGS.split(), "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
         built = subprocess.run(
-            [find_compiler(), *flags, "-o", "example", "main.c", "depth_mpc.c", "-lm"],
+            [*shlex.split(find_compiler()), *flags, "-o", "example", "main.c", "depth_mpc.c", "-lm"],
             cwd=folder,
             capture_output=True,
             text=True,

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -42,12 +43,17 @@ TIMING_REPEATS = 3  # replays of the recorded loop per implementation: the media
 def find_compiler() -> str:
     """The C compiler: $CC, else cc, gcc or clang on PATH; OptionalDependencyError (exit 2) with how
     to install one when there is none."""
-    named = os.environ.get("CC")
-    candidates = [named] if named else ["cc", "gcc", "clang"]
-    for name in candidates:
-        path = shutil.which(name) if name else None
+    named = os.environ.get("CC", "").strip()
+    if named:  # CC may carry options ("gcc -m32"): the program is its first word
+        words = shlex.split(named)
+        path = shutil.which(words[0]) if words else None
         if path:
-            return path
+            return shlex.join([path, *words[1:]])
+    else:
+        for name in ("cc", "gcc", "clang"):
+            path = shutil.which(name)
+            if path:
+                return shlex.join([path])
     where = f"CC={named!r} is not a program on PATH" if named else "none of cc, gcc, clang is on PATH"
     raise OptionalDependencyError(f"--check needs a C compiler, and {where}: {COMPILER_HINT}")
 
@@ -128,7 +134,17 @@ def compile_export(sources: dict[str, str], spec: ControllerSpec, compiler: str 
         (root / name).write_text(text, encoding="utf-8")
     (root / "check.c").write_text(harness(spec), encoding="utf-8")
     lib_path = root / f"lib{spec.prefix}_check.so"
-    command = [compiler, *flags.split(), "-fPIC", "-shared", "-o", str(lib_path), "check.c", f"{spec.prefix}.c", "-lm"]
+    command = [
+        *shlex.split(compiler),
+        *flags.split(),
+        "-fPIC",
+        "-shared",
+        "-o",
+        str(lib_path),
+        "check.c",
+        f"{spec.prefix}.c",
+        "-lm",
+    ]
     done = subprocess.run(command, cwd=root, capture_output=True, text=True)
     if done.returncode != 0 or done.stderr.strip():
         folder.cleanup()
