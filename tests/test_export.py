@@ -211,6 +211,7 @@ def test_vehicle_preset_box_active_u_trim():
     assert ex.spec.u_trim != 0.0 and ref.active.sum() > 0 and ref.iterations.max() > 0
     r = check_export(ex.spec, ex.mpc, sc, ex.files, timing=False)
     assert r.max_abs_diff <= DOUBLE_TOL and r.passed
+    assert r.backend_diff < 1e-6  # DAQP's own loop: its tolerance, as compare-solvers allows
 
 
 def _inputs(sc, spec):

@@ -115,7 +115,7 @@ def export(
         out_console.print(result.bound.text(), highlight=False)
     err_console.print(f"wrote {result.out_dir}/{', '.join(result.written)}", highlight=False)
     if result.check is not None:
-        out_console.print(_check_table(result.check))
+        out_console.print(_check_table(result.check, spec.solver))
         if not result.check.passed:
             err_console.print(f"[red]check failed:[/] {result.check.problem}", highlight=False)
             raise typer.Exit(EXIT_CHECK_FAILED)
@@ -135,16 +135,21 @@ def _figure(value: float, spec: str) -> str:
     return "—" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
 
 
-def _check_table(c) -> Table:
+def _check_table(c, solver: str) -> Table:
     """The check's figures, one a row."""
     table = Table(title=f"--check: C ({c.precision}) against Python, {c.samples:,} samples", title_justify="left")
     table.add_column("", no_wrap=True)
     table.add_column("value", justify="right", no_wrap=True)
     tol = f"<= {c.tolerance:g} N" if c.precision == "double" else "reported"
-    table.add_row(f"max |u_C − u_Python| ({tol})", _figure(c.max_abs_diff, ".3g") + " N")
+    which = "the kernel's box QP; " if not math.isnan(c.backend_diff) else ""
+    table.add_row(f"max |u_C − u_Python| ({which}{tol})", _figure(c.max_abs_diff, ".3g") + " N")
     if c.precision == "float":
         table.add_row(f"energy, relative change (< {c.tolerance:g})", _figure(c.energy_rel, ".3g"))
         table.add_row(f"mean error, relative change (< {c.tolerance:g})", _figure(c.mean_error_rel, ".3g"))
+    if not math.isnan(c.backend_diff):
+        table.add_row(
+            f"max |u_C − u_{solver}| ({solver}'s own closed loop; reported)", _figure(c.backend_diff, ".3g") + " N"
+        )
     table.add_row(
         "C step in the loop, median / p99", f"{_figure(c.step_median_us, '.3f')} / {_figure(c.step_p99_us, '.3f')} µs"
     )

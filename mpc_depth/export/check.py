@@ -259,6 +259,7 @@ class CheckResult:
     c_per_step_us: float  # the C's replay of the recorded loop, per step (median of 3)
     kernel_per_step_us: float  # the compiled batch kernel's pieces on the same inputs, per step
     replay_diff: float  # max |u_C − u_kernel| on the replay
+    backend_diff: float  # box QP: max |u_C − u| of the closed loop on the variant's back-end (daqp, …), reported
     energy_rel: float  # |ΔΣu²| / Σu², C against Python
     mean_error_rel: float  # |Δ mean |r − z|| / mean |r − z|
     diverged: bool
@@ -278,7 +279,7 @@ def failed(spec: ControllerSpec, problem: str) -> CheckResult:
     """A check that could not run (the C did not compile): every figure NaN."""
     nan = float("nan")
     tol = DOUBLE_TOL if spec.precision == "double" else FLOAT_RTOL
-    return CheckResult(spec.precision, 0, nan, tol, False, nan, nan, 0, 0, nan, nan, nan, nan, nan, False, problem)
+    return CheckResult(spec.precision, 0, nan, tol, False, nan, nan, 0, 0, nan, nan, nan, nan, nan, nan, False, problem)
 
 
 def check_export(
@@ -304,6 +305,12 @@ def check_export(
         run = c_loop(compiled, spec, plant_from_scenario(scenario), inputs)
         ref = python_loop(spec, mpc, plant_from_scenario(scenario), inputs)
         figures = compared(spec, scenario, inputs, run, ref)
+        backend_diff = float("nan")
+        if spec.exact:  # the back-end `run` solves the QP with (the library's answer, not the kernel's)
+            from mpc_depth.loop.simulate import run_loop
+
+            own = run_loop(mpc, plant_from_scenario(scenario), inputs, spec.variant)
+            backend_diff = float(np.nanmax(np.abs(run.u - own.u))) if len(own.u) else 0.0
         n = len(inputs.t)
         done = run.step_ns[: run.diverged if run.diverged >= 0 else n]
         nan = float("nan")
@@ -330,6 +337,7 @@ def check_export(
             c_per_step_us=c_step * 1e6,
             kernel_per_step_us=kernel_step * 1e6,
             replay_diff=replay_diff,
+            backend_diff=backend_diff,
             problem="; ".join(problems),
             **{k: v for k, v in figures.items() if k != "problem"},
         )
