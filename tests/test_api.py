@@ -68,12 +68,12 @@ def test_sweep_takes_a_scenario_object_and_writes_nothing_without_out(tmp_path, 
     import mpc_depth
 
     monkeypatch.chdir(tmp_path)
-    sc = mpc_depth.load_scenario(PAPER / "sine.yaml", ["noise.std=0"])
+    sc = mpc_depth.load_scenario(PAPER / "sine.yaml")
     res = mpc_depth.sweep(sc, grid={"controller.beta": [0.0, 1e-3]}, seeds=2)
     assert list(tmp_path.iterdir()) == [] and res.out_dir is None
     assert [r["seed_index"] for r in res.rows] == [0, 1, 0, 1]
     assert all(isinstance(r["energy"], float) and r["status"] == "ok" for r in res.rows)
-    assert res.rows[0]["energy"] == res.rows[1]["energy"]  # no noise: the seeds agree
+    assert res.rows[0]["energy"] != res.rows[1]["energy"]  # two draws of the noise
     assert len(res.summary) == 2 and res.knee is not None and res.knee["knee"] is True
     assert math.isnan(res.rows[0]["solve_time_median_us"])
 

@@ -15,6 +15,7 @@ from mpc_depth.studies.sweep import make_sweep, parse_axis, run_sweep
 
 ELECTRICAL = ROOT / "configs" / "examples" / "electrical.yaml"
 STEP = ROOT / "configs" / "paper" / "step.yaml"
+CURRENT = ROOT / "configs" / "examples" / "current.yaml"
 SHORT = ["duration=20", "reference.levels=[[0,1]]", "metrics.error_window=[0,20]", "metrics.steady_windows=[]"]
 
 
@@ -32,6 +33,8 @@ def _sweep(path, grid: dict, **kw):
         (STEP, {"controller.beta": "0,1e-4"}, {"variant": "conventional"}, "compare.conventional.beta = 0.0"),
         (STEP, {"controller.u_trim": "0,1"}, {"variant": "conventional"}, "has β = 0"),
         (STEP, {"description": "a,b"}, {}, "only labels the runs"),
+        (STEP, {"baseline": "conventional,energy"}, {}, "the reductions are measured against"),
+        (STEP, {"controller.on_failure": "hold,fallback"}, {}, "(solver closed), which never fails a solve"),
     ],
 )
 def test_a_grid_that_changes_nothing_is_refused(path, grid, kw, expect):
@@ -39,6 +42,25 @@ def test_a_grid_that_changes_nothing_is_refused(path, grid, kw, expect):
         _sweep(path, grid, overrides=SHORT, **kw)
     message = str(caught.value)
     assert message.startswith(f"--grid {next(iter(grid))}: changes nothing in the rows") and expect in message
+
+
+def test_a_time_constant_of_a_current_without_a_random_part_is_refused():
+    still = SHORT + ["disturbance.current.std=0"]
+    with pytest.raises(ScenarioError, match="time_constant: changes nothing in the rows: .*current.std is 0"):
+        _sweep(CURRENT, {"disturbance.current.time_constant": "10,60"}, overrides=still)
+    assert len(_sweep(CURRENT, {"disturbance.current.time_constant": "10,60"}, overrides=SHORT).cells) == 2
+
+
+def test_seeds_that_draw_nothing_are_refused():
+    """Without measurement noise or a random current every seed of a cell is the same run: their
+    spread would be a false zero."""
+    quiet = SHORT + ["noise={std: 0.0}"]
+    with pytest.raises(ScenarioError, match="seeds: 3 seeds, but the seeds draw only"):
+        _sweep(STEP, {"controller.beta": "0,1e-4"}, overrides=quiet, seeds=3)
+    assert len(_sweep(STEP, {"controller.beta": "0,1e-4"}, overrides=quiet, seeds=1).cells) == 2
+    # one noisy cell is enough for the seeds to mean something
+    noisy = _sweep(STEP, {"noise.std": "0,0.01"}, overrides=quiet, seeds=3)
+    assert len(noisy.cells) == 2 and len(noisy.seeds) == 3
 
 
 def test_the_field_it_names_instead_changes_the_rows(tmp_path: Path):

@@ -6,7 +6,7 @@ object holding what the command writes: rows as lists of dicts with the columns 
 empty folder; `force=True` writes into a used one); without it nothing is written, except the
 temporary files a sweep needs while it runs.
 
-- `runs`: `run`, `validate`, `run_scenario`, `run_warnings`, `diverged`, `load_scenario`, `paper_scenario`,
+- `runs`: `run`, `validate`, `run_scenario`, `run_warnings`, `diverged`, `unsolved`, `load_scenario`, `paper_scenario`,
   `plot_run`, `plot_sweep`, `plot_folder`, `plot_kind`, `init_configs`
 - `sweeps`: `sweep`, `tune`, `frontier`
 - `checks`: `compare_solvers`, `stability`, `reproduce`
@@ -41,6 +41,7 @@ from mpc_depth.api.runs import (
     run,
     run_scenario,
     run_warnings,
+    unsolved,
     validate,
 )
 from mpc_depth.api.sweeps import SweepOutput, frontier, sweep, tune
@@ -62,6 +63,7 @@ __all__ = [
     "run_scenario",
     "run_warnings",
     "diverged",
+    "unsolved",
     "plot_run",
     "plot_sweep",
     "plot_folder",

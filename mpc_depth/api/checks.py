@@ -14,9 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from mpc_depth.api.inputs import (
+    DEFAULT_WORKERS,
     OutLike,
     PathLike,
     as_scenario,
+    entry_point,
     made_out,
     prepared_out,
     solver_options_arg,
@@ -25,7 +27,7 @@ from mpc_depth.api.inputs import (
 from mpc_depth.api.runs import paper_scenario
 from mpc_depth.control.solvers import SOLVERS
 from mpc_depth.errors import ArgumentError, BackendCapabilityError
-from mpc_depth.output.results import SOLVERS_CSV, STABILITY_CSV, STABILITY_PNG, TABLES_CSV, TABLES_MD, releases_outputs
+from mpc_depth.output.results import SOLVERS_CSV, STABILITY_CSV, STABILITY_PNG, TABLES_CSV, TABLES_MD
 
 __all__ = ["compare_solvers", "stability", "reproduce", "SolverComparison", "StabilityMap", "Reproduction"]
 
@@ -56,6 +58,8 @@ class SolverComparison:
         The scenario's name.
     out_dir : pathlib.Path or None
         The folder written, when `out` was given.
+    input_unit : str
+        The unit of the input and of the tolerances: N for a thrust, rad for a fin.
     """
 
     rows: list[dict]
@@ -65,6 +69,7 @@ class SolverComparison:
     skipped: dict = field(default_factory=dict)
     scenario: str = ""
     out_dir: Path | None = None
+    input_unit: str = "N"
 
     @property
     def agree(self) -> bool:
@@ -79,7 +84,7 @@ DEFAULT_SOLVERS = tuple(name for name in SOLVERS if name != "scs")
 DEFAULT_CONE_SOLVERS = ("clarabel", "scs")
 
 
-@releases_outputs  # the output folder's lock ends with the call
+@entry_point  # flags and folders checked; the output folder's lock ends with the call
 def compare_solvers(
     scenario,
     solvers: Sequence[str] | None = None,
@@ -165,7 +170,8 @@ def compare_solvers(
         write_rows_csv(folder / SOLVERS_CSV, rows, timing=True)
     first = plans[chosen[0]][1] if chosen else (reference or "daqp")
     skipped = {v: plan[3] for v, plan in plans.items() if plan[3]}
-    return SolverComparison(rows, first, float(tol), float(conic_tol), skipped, sc.name, folder)
+    unit = "rad" if sc.plant.input == "fin" else "N"
+    return SolverComparison(rows, first, float(tol), float(conic_tol), skipped, sc.name, folder, unit)
 
 
 def check_comparison(sc, settings: dict, names: dict[str, list[str]], opts: dict[str, dict]) -> None:
@@ -312,7 +318,7 @@ class StabilityMap:
         return bool((self.full_loop_radius < 1.0).all())
 
 
-@releases_outputs  # the output folder's lock ends with the call
+@entry_point  # flags and folders checked; the output folder's lock ends with the call
 def stability(
     scenario=None,
     *,
@@ -522,12 +528,12 @@ class Reproduction:
         return sum(t.within is True for t in self.tables)
 
 
-@releases_outputs  # the output folder's lock ends with the call
+@entry_point  # flags and folders checked; the output folder's lock ends with the call
 def reproduce(
     seeds: int = 20,
     *,
     paper_dir: PathLike | None = None,
-    workers: int = 1,
+    workers: int = DEFAULT_WORKERS,
     out: OutLike | None = None,
     force: bool = False,
     plot: bool = False,
@@ -545,7 +551,7 @@ def reproduce(
     paper_dir : str or pathlib.Path, optional
         A folder with step.yaml, sine.yaml and triangle.yaml (default: the shipped ones).
     workers : int
-        Local worker processes.
+        Local worker processes (default: one per core, as the command line).
     out : str, pathlib.Path or callable, optional
         Write tables.md, tables.csv and each table's sweep rows there (a function of the name
         "paper-reproduction": a new folder where it says).

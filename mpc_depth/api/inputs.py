@@ -10,17 +10,99 @@ as a list is."""
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
 import numbers
+import os
+import typing
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from mpc_depth.errors import ArgumentError
+from mpc_depth.output.results import releases_outputs
 
 PathLike = str | Path
 # an output folder, or a function of the scenario's (sweep's) name giving a folder to create anew
 OutLike = PathLike | Callable[[str], PathLike]
+
+
+# local worker processes by default, in every entry point and command: one per core (rows do not
+# depend on the number; 1 runs in the calling process)
+DEFAULT_WORKERS = os.cpu_count() or 1
+FLAGS = ("force", "resume", "timing", "plot", "fast", "check")  # the entry points' on/off arguments
+FOLDERS = ("out", "dest")  # the entry points' output folders
+
+_P = typing.ParamSpec("_P")
+_R = typing.TypeVar("_R")
+
+
+def flag(value, name: str) -> bool:
+    """An on/off argument as a bool: True or False (a numpy bool too). A text such as "no" or a
+    number is refused, since it would count as true (force="no" would overwrite a folder)."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ArgumentError(f"{name}: expected True or False; found {value!r} ({type(value).__name__})")
+
+
+def folder_arg(value, name: str) -> None:
+    """An output folder given as a text must name one: '' would be the current folder."""
+    if isinstance(value, str) and not value.strip():
+        raise ArgumentError(f"{name}: an empty folder name; give one ('.' names the current folder)")
+
+
+def _plain(value):
+    """A numpy scalar as the Python number it holds, and a list or tuple of them as a list of
+    numbers (a count of np.int64(3) is the count 3); anything else as it is."""
+    if isinstance(value, np.generic) and not isinstance(value, np.bool_):
+        return value.item()
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, np.generic) for v in value):
+        return [v.item() for v in value]
+    return value
+
+
+def entry_point(func: typing.Callable[_P, _R]) -> typing.Callable[_P, _R]:
+    """The decorator of the library's entry points: numpy scalars taken as the numbers they hold
+    (`_plain`), the on/off arguments (FLAGS) checked as bools and the output folders (FOLDERS) as
+    names before any work, and the folders' locks released when the call returns or raises
+    (`releases_outputs`)."""
+    signature = inspect.signature(func)
+    flags = [n for n in FLAGS if n in signature.parameters]
+    folders = [n for n in FOLDERS if n in signature.parameters]
+    released = releases_outputs(func)
+
+    @functools.wraps(func)
+    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        bound = signature.bind(*args, **kwargs)
+        given = bound.arguments
+        for name, value in given.items():
+            given[name] = _plain(value)
+        for name in flags:
+            if name in given:
+                flag(given[name], name)
+        for name in folders:
+            if name in given:
+                folder_arg(given[name], name)
+        return released(*bound.args, **bound.kwargs)
+
+    return wrapper
+
+
+def needs_matplotlib(option: str) -> None:
+    """Refuse `option` (a figure asked for) before any work when matplotlib is not installed, so
+    that a run is not simulated and written only to fail at its figure."""
+    from mpc_depth.errors import PlotUnavailableError
+    from mpc_depth.plots import INSTALL_HINT
+
+    try:
+        import matplotlib  # noqa: F401  # imported only when a figure is asked for
+    except ImportError:
+        raise PlotUnavailableError(
+            f"{option}: the figure needs matplotlib, which is not installed; {INSTALL_HINT}"
+        ) from None
 
 
 def override_list(overrides) -> list[str]:

@@ -17,9 +17,18 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from mpc_depth.api.inputs import OutLike, PathLike, as_scenario, check_seed, override_list, prepared_out
+from mpc_depth.api.inputs import (
+    OutLike,
+    PathLike,
+    as_scenario,
+    check_seed,
+    entry_point,
+    needs_matplotlib,
+    override_list,
+    prepared_out,
+)
 from mpc_depth.errors import ArgumentError
-from mpc_depth.output.results import RUN_FILES, releases_outputs
+from mpc_depth.output.results import RUN_FILES
 
 
 def paper_scenario(name: str = "step") -> Path:
@@ -166,6 +175,7 @@ def plot_sweep(sweep_dir: PathLike, metrics: Sequence[str] | None = None) -> lis
     return draw(sweep_dir, metrics)
 
 
+@entry_point  # force checked as a bool, dest as a name
 def init_configs(dest: PathLike, force: bool = False) -> list[Path]:
     """Copy the shipped configs (paper/, sweeps/, examples/) into `dest`, as `mpc-depth init` does.
 
@@ -182,7 +192,7 @@ def init_configs(dest: PathLike, force: bool = False) -> list[Path]:
     return copy(dest, force)
 
 
-@releases_outputs  # the output folder's lock ends with the call
+@entry_point  # flags and folders checked; the output folder's lock ends with the call
 def run(
     scenario,
     *,
@@ -238,6 +248,8 @@ def run(
 
     overrides = override_list(overrides)
     seed = check_seed(seed)
+    if plot and out is not None:
+        needs_matplotlib("plot")
     sc = as_scenario(scenario, overrides, check=True)
     folder = prepared_out(out, force, RUN_FILES, sc.name)
     result = run_scenario(sc, seed=seed, progress=progress)
@@ -283,3 +295,11 @@ def diverged(result) -> list[tuple[str, float]]:
     from mpc_depth.studies.experiment import diverged as gone
 
     return gone(result)
+
+
+def unsolved(result) -> list[tuple[str, int]]:
+    """(variant, samples) of each variant of a `run` result for which every solve failed: its
+    inputs came from the failure policy (`on_failure`), so its metrics are not its controller's."""
+    from mpc_depth.studies.experiment import unsolved as never
+
+    return never(result)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mpc_depth.api.inputs import NewFolder
+from mpc_depth.api.inputs import DEFAULT_WORKERS, NewFolder
 from mpc_depth.config.grid import parse_axis, parse_range
 from mpc_depth.config.sections import PAPER_ALPHA, PAPER_BETA
 from mpc_depth.config.yamlio import parse_value
@@ -60,6 +60,7 @@ __all__ = [
     "TRAJECTORY_CSV",
     "PAPER_SCENARIOS",
     "NewFolder",
+    "DEFAULT_WORKERS",
     "BackendRow",
     "backends",
     "backend_names",

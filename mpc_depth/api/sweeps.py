@@ -12,9 +12,19 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from mpc_depth.api.inputs import OutLike, as_scenario, as_scenario_file, made_out, override_list, typed
+from mpc_depth.api.inputs import (
+    DEFAULT_WORKERS,
+    OutLike,
+    as_scenario,
+    as_scenario_file,
+    entry_point,
+    grid_mapping,
+    made_out,
+    override_list,
+    typed,
+)
 from mpc_depth.errors import ArgumentError, OutputError
-from mpc_depth.output.results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES, releases_outputs
+from mpc_depth.output.results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES
 
 __all__ = ["sweep", "tune", "frontier", "SweepOutput"]
 
@@ -66,7 +76,7 @@ class SweepOutput:
         return self.read_rows
 
 
-@releases_outputs  # the output folder's lock ends with the call
+@entry_point  # flags and folders checked; the output folder's lock ends with the call
 def sweep(
     file,
     *,
@@ -78,7 +88,7 @@ def sweep(
     out: OutLike | None = None,
     force: bool = False,
     resume: bool = False,
-    workers: int = 1,
+    workers: int = DEFAULT_WORKERS,
     scheduler=None,
     timing: bool = False,
     fast: bool = True,
@@ -107,7 +117,8 @@ def sweep(
     force, resume : bool
         As ``--force`` (start again in a used `out`) and ``--resume`` (complete the sweep in `out`).
     workers, scheduler : optional
-        Local worker processes (1: in this process); a Dask scheduler address or Client.
+        Local worker processes (default: one per core, as the command line; 1: in this process); a
+        Dask scheduler address or Client.
     timing, fast, plot : bool
         Keep wall-clock solve times in sweep.csv; run closed-form cells through the batch path;
         draw pareto.png into `out` (without matplotlib: a note in ``notes``).
@@ -188,7 +199,7 @@ def sweep_definition(file, grid, seeds, root_seed, overrides, variant, tmp: Path
         if on_stage is not None:
             on_stage(f"checking {file} and its grid cells …")
         return load_sweep(file)
-    axes = {str(k): parse_axis(v, f"grid {k}") for k, v in grid.items()}
+    axes = {k: parse_axis(v, f"grid {k}") for k, v in grid_mapping(grid).items()}
     if on_stage is not None:
         cells = math.prod(len(v) for v in axes.values())
         on_stage(f"checking {cells} grid cell{'' if cells == 1 else 's'} …")
@@ -253,7 +264,7 @@ def draw_pareto(definition, folder: Path, res) -> list[str]:
 # tune
 
 
-@releases_outputs  # the output folder's lock ends with the call
+@entry_point  # flags and folders checked; the output folder's lock ends with the call
 def tune(
     scenario,
     max_error: float,
@@ -268,7 +279,7 @@ def tune(
     overrides: Iterable[str] = (),
     variant: str | None = None,
     root_seed: int = 0,
-    workers: int = 1,
+    workers: int = DEFAULT_WORKERS,
     out: OutLike | None = None,
     force: bool = False,
     progress=None,
@@ -292,7 +303,7 @@ def tune(
         1e-6 … 1e-2, three per decade; α 0.01 … 0.5); bisection steps on β at the budget's boundary.
     overrides, variant, workers : optional
         ``FIELD=VALUE`` texts applied to the scenario; the variant to tune (default: the last
-        non-baseline one); local worker processes per sweep.
+        non-baseline one); local worker processes per sweep (default: one per core).
     out, force, progress : optional
         Write tune.csv, tune.json and the sweeps' folders there (a function of the scenario's name:
         a new folder); write into a used one; called with a line of text as each stage starts.
@@ -347,7 +358,7 @@ def tune(
 # frontier
 
 
-@releases_outputs  # the output folder's lock ends with the call
+@entry_point  # flags and folders checked; the output folder's lock ends with the call
 def frontier(
     scenario,
     *,
@@ -364,7 +375,7 @@ def frontier(
     overrides: Iterable[str] = (),
     variant: str | None = None,
     root_seed: int = 0,
-    workers: int = 1,
+    workers: int = DEFAULT_WORKERS,
     scheduler=None,
     out: OutLike | None = None,
     force: bool = False,
@@ -391,7 +402,8 @@ def frontier(
     qp_solver, conic_solver, overrides, variant, root_seed, workers, scheduler : optional
         Back-ends of the Σu² families (default: the scenario's exact one, else daqp) and of the
         electrical family (clarabel or scs); ``FIELD=VALUE`` texts; the variant the families start
-        from; the root of the seed sequence; local workers per sweep; a Dask scheduler or Client.
+        from; the root of the seed sequence; local workers per sweep (default: one per core); a Dask
+        scheduler or Client.
     out, force, resume, plot, progress, on_progress : optional
         Write frontier.csv, frontier_summary.csv, frontier.json and a sweep folder per family into
         `out` (a function of the scenario's name: a new folder); write into a used one; complete

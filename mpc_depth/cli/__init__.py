@@ -7,7 +7,6 @@ with `on_failure: raise`; 130 interrupted (Ctrl-C). Messages go to stderr, table
 
 from __future__ import annotations
 
-import os
 import sys
 from typing import Annotated
 
@@ -15,7 +14,7 @@ import typer
 import typer.main
 from rich.console import Console
 
-from mpc_depth.api.support import parse_axis
+from mpc_depth.api.support import DEFAULT_WORKERS, parse_axis
 from mpc_depth.errors import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED, EXIT_SOLVER_FAILED, MpcDepthError
 
 app = typer.Typer(
@@ -24,19 +23,27 @@ app = typer.Typer(
     "run YAML scenarios, compare conventional and energy-aware MPC, compare QP back-ends.",
     no_args_is_help=True,
     add_completion=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
     pretty_exceptions_enable=False,
 )
 out_console = Console()
 err_console = Console(stderr=True)
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_CHECK_FAILED", "EXIT_INTERRUPTED", "EXIT_SOLVER_FAILED", "app", "main"]
+__all__ = [
+    "DEFAULT_WORKERS",
+    "EXIT_BAD_INPUT",
+    "EXIT_CHECK_FAILED",
+    "EXIT_INTERRUPTED",
+    "EXIT_SOLVER_FAILED",
+    "app",
+    "main",
+]
 INTERRUPT_REPORTED: list = []  # a command that said what an interruption left appends to it
 
 WorkersOption = Annotated[int, typer.Option(help="Local worker processes (one per core by default).")]
 SchedulerOption = Annotated[
     str | None, typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786 (needs mpc-depth\\[dask]).")
 ]
-DEFAULT_WORKERS = os.cpu_count() or 1
 SetOption = Annotated[
     list[str] | None,
     typer.Option(
@@ -186,11 +193,28 @@ def _usage_error(exc) -> int:
     return exc.exit_code
 
 
+def _empty_argument(args: list[str]) -> str | None:
+    """The message for the first empty argument of `args`, or None. Click turns an empty path into
+    `.`, so `--out ""` would write into the current folder: no option or argument takes ''."""
+    for i, arg in enumerate(args):
+        if arg.startswith("--") and arg.endswith("=") and len(arg) > 3:
+            return f"an empty value for {arg[:-1]}: give one ('.' names the current folder)"
+        if arg == "":
+            after = args[i - 1] if i and args[i - 1].startswith("-") else None
+            where = f"value for {after}" if after else f"argument (number {i + 1} after mpc-depth)"
+            return f"an empty {where}: give one ('.' names the current folder)"
+    return None
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: map the library's errors onto exit codes, never a traceback for bad input."""
     import signal
 
     signal.signal(signal.SIGTERM, _terminate)
+    empty = _empty_argument(sys.argv[1:] if argv is None else list(argv))
+    if empty:
+        sys.stderr.write(f"error: {empty}\n")
+        sys.exit(EXIT_BAD_INPUT)
     command = typer.main.get_command(app)
     _tidy(command)
     try:

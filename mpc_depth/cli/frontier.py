@@ -24,9 +24,10 @@ from mpc_depth.cli import (
     number_values,
     out_console,
 )
+from mpc_depth.cli.examples import epilog
 
 
-@app.command()
+@app.command(epilog=epilog("frontier"))
 def frontier(
     scenario: Annotated[
         Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file, e.g. configs/paper/step.yaml.")

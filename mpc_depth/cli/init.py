@@ -9,9 +9,10 @@ import typer
 
 from mpc_depth import api
 from mpc_depth.cli import app, err_console
+from mpc_depth.cli.examples import epilog
 
 
-@app.command()
+@app.command(epilog=epilog("init"))
 def init(
     directory: Annotated[
         Path, typer.Argument(metavar="DIR", help="Folder to copy the configs into (created if needed).")

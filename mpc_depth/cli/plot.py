@@ -10,6 +10,7 @@ import typer
 
 from mpc_depth import api
 from mpc_depth.cli import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, app, err_console
+from mpc_depth.cli.examples import epilog
 from mpc_depth.errors import IncompleteResultError, PlotUnavailableError, RunFolderError
 
 # typer's rich help keeps a docstring's line breaks and re-wraps them, so the paragraphs are single lines
@@ -33,7 +34,7 @@ HELP = "\n\n".join(
 )
 
 
-@app.command(help=HELP)
+@app.command(help=HELP, epilog=epilog("plot"))
 def plot(
     folders: Annotated[
         list[Path],

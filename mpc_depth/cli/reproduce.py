@@ -18,10 +18,11 @@ from mpc_depth.api.support import (
     table_metric_label,
 )
 from mpc_depth.cli import DEFAULT_WORKERS, WorkersOption, app, err_console, out_console, plural
+from mpc_depth.cli.examples import epilog
 from mpc_depth.cli.progress import make_progress
 
 
-@app.command()
+@app.command(epilog=epilog("reproduce"))
 def reproduce(
     seeds: Annotated[int, typer.Option(help="Noise seeds per table entry.")] = 20,
     out: Annotated[

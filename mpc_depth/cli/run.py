@@ -12,6 +12,7 @@ from rich.table import Table
 from mpc_depth import api
 from mpc_depth.api.support import RUNAWAY_ERROR, RUNAWAY_SPEED, NewFolder
 from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, app, err_console, out_console, plural
+from mpc_depth.cli.examples import epilog
 
 METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
     ("alpha", "α", "{:.4g}"),
@@ -68,7 +69,7 @@ def metrics_table(rows: list[dict], title: str, input_unit: str = "N") -> Table:
     return table
 
 
-@app.command()
+@app.command(epilog=epilog("run"))
 def run(
     scenario: Annotated[
         Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file, e.g. configs/paper/step.yaml.")
@@ -121,11 +122,20 @@ def run(
         )
     written = "metrics.csv, trajectory.csv, run.json" + (", trajectory.png" if plot else "")
     err_console.print(f"wrote {out_dir}/{written}", highlight=False)
-    _report_diverged(api.diverged(result))
+    _report_failed(api.diverged(result), api.unsolved(result), dict(sc.variants()))
 
 
-def _report_diverged(gone: list[tuple[str, float]]) -> None:
-    """An error line for each variant that diverged, and exit 1 if one did."""
+def _report_failed(gone: list[tuple[str, float]], unsolved: list[tuple[str, int]], settings: dict) -> None:
+    """An error line for each variant that diverged or never had a solve succeed, and exit 1 if one did."""
+    for name, n in unsolved:
+        err_console.print(
+            f"error: variant {name!r}: every one of its {n} solves failed, so its inputs are the failure "
+            f"policy's (on_failure: {settings[name].on_failure}) and its metrics describe no controller (see the ok and status "
+            "columns of trajectory.csv; loosen the back-end's options or choose another solver)",
+            highlight=False,
+            markup=False,
+            soft_wrap=True,
+        )
     for name, t in gone:
         err_console.print(
             f"error: variant {name!r} diverged at t = {t:.3f} s: its state left |z − r| ≤ "
@@ -135,11 +145,11 @@ def _report_diverged(gone: list[tuple[str, float]]) -> None:
             markup=False,
             soft_wrap=True,
         )
-    if gone:
+    if gone or unsolved:
         raise typer.Exit(EXIT_CHECK_FAILED)
 
 
-@app.command()
+@app.command(epilog=epilog("validate"))
 def validate(
     file: Annotated[Path, typer.Argument(metavar="FILE", help="Scenario YAML file to check.")],
     set_: SetOption = None,

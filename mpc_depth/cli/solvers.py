@@ -12,9 +12,10 @@ from rich.table import Table
 from mpc_depth import api
 from mpc_depth.api.support import NewFolder, backends, parse_solver_options
 from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, app, err_console, out_console
+from mpc_depth.cli.examples import epilog
 
 
-@app.command()
+@app.command(epilog=epilog("solvers"))
 def solvers() -> None:
     """List the QP back-ends: which are installed, their versions, and how to install the rest."""
     table = Table(title="QP back-ends (controller.solver)", title_justify="left")
@@ -28,7 +29,7 @@ def solvers() -> None:
     out_console.print(table)
 
 
-@app.command("compare-solvers")
+@app.command("compare-solvers", epilog=epilog("compare-solvers"))
 def compare_solvers(
     scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file.")],
     solvers_: Annotated[
@@ -94,21 +95,22 @@ def compare_solvers(
             f"note: {v}: {', '.join(skipped)} skipped (no power cones for the electrical cost)", highlight=False
         )
     err_console.print(f"wrote {cmp.out_dir}/solvers.csv", highlight=False)
-    _report(cmp.rows)
+    _report(cmp.rows, cmp.input_unit)
 
 
 def _table(cmp, tol: float, conic_tol: float) -> Table:
     """solvers.csv's rows as the terminal shows them."""
     rows = cmp.rows
     electrical = any(r["cost"] == "electrical" for r in rows)
-    tols = f"tol {tol:g} N" + (f" ({conic_tol:g} N for the electrical cost)" if electrical else "")
+    unit = cmp.input_unit
+    tols = f"tol {tol:g} {unit}" + (f" ({conic_tol:g} {unit} for the electrical cost)" if electrical else "")
     table = Table(
-        title=f"{cmp.scenario}: max |Δu − Δu_ref| in N on steps with no active bound (free) and "
+        title=f"{cmp.scenario}: max |Δu − Δu_ref| in {unit} on steps with no active bound (free) and "
         f"with one (bound); {tols}; * drives the loop",
         title_justify="left",
     )
     cols = (
-        ["variant", "solver", "free N", "bound N", "fail"]
+        ["variant", "solver", f"free {unit}", f"bound {unit}", "fail"]
         + (["J check"] if electrical else [])
         + ["ok", "med µs", "p95 µs"]
     )
@@ -139,7 +141,7 @@ def _table(cmp, tol: float, conic_tol: float) -> Table:
     return table
 
 
-def _report(rows: list[dict]) -> None:
+def _report(rows: list[dict], unit: str) -> None:
     """The diverged loops and the disagreements, on stderr; exit 1 if any back-end disagrees."""
     bad = [r for r in rows if not r["agrees"]]
     for r in rows:
@@ -158,7 +160,7 @@ def _report(rows: list[dict]) -> None:
             else ""
         )
         err_console.print(
-            f"[red]disagreement:[/] {r['variant']}/{r['solver']}: {r['steps_over_tol']} steps over {r['tol']:g} N "
+            f"[red]disagreement:[/] {r['variant']}/{r['solver']}: {r['steps_over_tol']} steps over {r['tol']:g} {unit} "
             f"(or failed){j}; first steps k = {r['first_bad_steps']}",
             highlight=False,
         )

@@ -12,6 +12,7 @@ from rich.table import Table
 from mpc_depth import api
 from mpc_depth.api.support import INSTALL_HINT, NewFolder, matplotlib_available, parse_range
 from mpc_depth.cli import SetOption, app, err_console, out_console, plural
+from mpc_depth.cli.examples import epilog
 
 DEFAULT_SCENARIO = Path("configs") / "paper" / "step.yaml"
 DEFAULT_BETAS = "0,log:-5:-1.30103:38"  # 0 and 1e-5 … 0.05, ten per decade
@@ -33,7 +34,7 @@ def _cell_text(alpha: float, beta: float) -> str:
     return f"α = {alpha:.4g}, β = {beta:.4g}"
 
 
-@app.command()
+@app.command(epilog=epilog("stability"))
 def stability(
     scenario: Annotated[
         Path | None,

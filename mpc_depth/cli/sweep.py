@@ -25,11 +25,12 @@ from mpc_depth.cli import (
     out_console,
     plural,
 )
+from mpc_depth.cli.examples import epilog
 from mpc_depth.cli.progress import make_progress
 from mpc_depth.errors import IncompleteResultError, OutputBusyError, WorkerLostError
 
 
-@app.command()
+@app.command(epilog=epilog("sweep"))
 def sweep(
     file: Annotated[
         Path,

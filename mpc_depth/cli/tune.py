@@ -11,10 +11,21 @@ from rich.table import Table
 
 from mpc_depth import api
 from mpc_depth.api.support import NewFolder
-from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, app, err_console, number_values, out_console, plural
+from mpc_depth.cli import (
+    DEFAULT_WORKERS,
+    EXIT_CHECK_FAILED,
+    SetOption,
+    WorkersOption,
+    app,
+    err_console,
+    number_values,
+    out_console,
+    plural,
+)
+from mpc_depth.cli.examples import epilog
 
 
-@app.command()
+@app.command(epilog=epilog("tune"))
 def tune(
     scenario: Annotated[
         Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file, e.g. configs/paper/sine.yaml.")
@@ -57,7 +68,7 @@ def tune(
     variant: Annotated[str | None, typer.Option(help="The variant to tune (the last non-baseline one).")] = None,
     root_seed: Annotated[int, typer.Option(help="Root of the noise seed sequence.")] = 0,
     set_: SetOption = None,
-    workers: Annotated[int, typer.Option(help="Local worker processes per sweep (1: in this process).")] = 1,
+    workers: WorkersOption = DEFAULT_WORKERS,
     out: Annotated[
         Path | None, typer.Option("--out", "-o", help="Output folder (default: runs/<name>-tune-<timestamp>).")
     ] = None,
@@ -129,7 +140,7 @@ def _check_choice(result) -> None:
 
 def _print_choice(result) -> None:
     """The choice, the energy it saves against β = 0, and the --set texts that select it."""
-    unit = "N²" if result.energy_metric == "energy" else "J"
+    unit = f"{result.input_unit}²" if result.energy_metric == "energy" else "J"
     c, ref = result.choice, result.reference
     out_console.print(
         f"choice: α = {c.alpha:.4g}, β = {c.beta:.4g}: {result.metric} {c.error_mean:.5f} ± {c.error_std:.5f} m "

@@ -10,9 +10,10 @@ from rich.table import Table
 
 from mpc_depth import api
 from mpc_depth.cli import app, out_console
+from mpc_depth.cli.examples import epilog
 
 
-@app.command()
+@app.command(epilog=epilog("vehicles"))
 def vehicles(
     name: Annotated[str | None, typer.Argument(metavar="[NAME]", help="One preset to show in full.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the data as JSON instead of a table.")] = False,

@@ -136,6 +136,16 @@ def diverged(result: RunResult) -> list[tuple[str, float]]:
     return [(name, tr.diverged_at) for name, tr in result.trajectories.items() if tr.diverged_at is not None]
 
 
+def unsolved(result: RunResult) -> list[tuple[str, int]]:
+    """(variant, samples) of each variant that ran but had no solve succeed: its inputs are the
+    failure policy's (`on_failure`), not its controller's, so its numbers describe no controller."""
+    return [
+        (row["controller"], row["solver_failures"])
+        for row, tr in zip(result.rows, result.trajectories.values())
+        if tr.diverged_at is None and len(tr.ok) and row["solver_failures"] >= len(tr.ok)
+    ]
+
+
 def run_scenario(scenario, seed: int | None = None, progress=None) -> RunResult:
     """Every variant of `scenario` on the same noise (seed: the scenario's unless given)."""
     seed = scenario.seed if seed is None else seed

@@ -73,6 +73,7 @@ class TuneResult:
     tuned_alpha: bool = False
     notes: list[str] = field(default_factory=list)
     out_dir: Path | None = None  # where the API wrote tune.csv and tune.json, if it did
+    input_unit: str = "N"  # the input's unit: N for a thrust, rad for a fin (Σu² is in its square)
 
     @property
     def saved_pct(self) -> float:
@@ -280,6 +281,7 @@ def tune(
         reference,
         tune_alpha,
         notes,
+        input_unit="rad" if scenario.plant.input == "fin" else "N",
     )
 
 

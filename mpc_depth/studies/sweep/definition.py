@@ -397,6 +397,7 @@ def make_sweep(
         overrides=_override_texts(overrides),
     )
     _check_cells(sweep, label)
+    _check_seeds(sweep, label)
     return sweep
 
 
@@ -477,6 +478,13 @@ def _check_effective(axes: dict[str, list], scenario, variant: str, baseline: st
         why = None
         if name in ("name", "description"):
             why = f"{name} only labels the runs"
+        elif name == "baseline":
+            why = (
+                "baseline names the variant the reductions are measured against; every cell runs the same "
+                "controllers (sweep a field of the variants, or compare the variants with `mpc-depth run`)"
+            )
+        elif name == "disturbance.current.time_constant" and _still_current(scenario, axes):
+            why = "the current's time constant shapes its random part, and disturbance.current.std is 0"
         elif section == "controller" and "." not in rest:
             if rest in own and f"compare.{variant}.{rest}" not in axes:
                 why = (
@@ -491,6 +499,8 @@ def _check_effective(axes: dict[str, list], scenario, variant: str, baseline: st
                 )
             elif rest.startswith("kalman_") and settings.state != "kalman" and "state" not in touched:
                 why = f"{rest} sets the Kalman filter, and the swept variant {variant!r} has state {settings.state}"
+            elif rest == "on_failure" and settings.solver == "closed" and "solver" not in touched:
+                why = f"the swept variant {variant!r} has the closed form (solver closed), which never fails a solve"
             elif rest == "u_trim" and settings.beta == 0.0 and "beta" not in touched:
                 why = (
                     f"u_trim is where the energy term β‖U − u_trim‖² pulls, and the swept variant {variant!r} has β = 0"
@@ -505,6 +515,28 @@ def _check_effective(axes: dict[str, list], scenario, variant: str, baseline: st
         if why is not None:
             where = "--grid" if label == "grid" else f"{label}: grid:"  # the command line's grid, or a file's
             raise ScenarioError(f"{where} {name}: changes nothing in the rows: {why}")
+
+
+def _still_current(scenario, axes: dict) -> bool:
+    """Whether the scenario's current has no random part in any cell (std 0, not swept)."""
+    current = scenario.disturbance.current
+    return getattr(current, "std", 0.0) == 0.0 and "disturbance.current.std" not in axes
+
+
+def _check_seeds(sweep: Sweep, label: str) -> None:
+    """Refuse several seeds when no cell draws anything from them: with no measurement noise and no
+    random current, each cell's seeds would be the same run, and their spread a false zero."""
+    if len(sweep.seeds) < 2:
+        return
+    for i in range(len(sweep.cells)):
+        sc = sweep.cell_scenario(i)
+        if sc.noise.sigma > 0 or getattr(sc.disturbance.current, "std", 0.0) > 0:
+            return
+    raise ScenarioError(
+        f"{label}: seeds: {len(sweep.seeds)} seeds, but the seeds draw only the measurement noise and a random "
+        "current, and no cell has either (noise.std is 0, no gauss_markov current with std > 0): every seed "
+        "of a cell would be the same run; give seeds: 1"
+    )
 
 
 def _repeated(values: list) -> tuple | None:
