@@ -366,6 +366,8 @@ REFUSED = [
     ({"overrides": ["controller.solver=qpsolvers:proxqp"]}, ArgumentError, "qpsolvers back-end"),
     ({"on_cap": "raise"}, ArgumentError, "on_cap"),
     ({"max_iter": 0}, ArgumentError, "max_iter"),
+    ({"force": "no"}, ArgumentError, "force"),
+    ({"check": "yes"}, ArgumentError, "check"),
 ]
 
 

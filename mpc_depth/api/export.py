@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mpc_depth.api.inputs import OutLike, as_scenario, prepared_out, whole_number
+from mpc_depth.api.inputs import OutLike, as_scenario, flag, prepared_out, whole_number
 from mpc_depth.output.results import atomic_write_files, releases_outputs
 
 if TYPE_CHECKING:
@@ -113,7 +113,6 @@ def export(
     >>> sorted(result.files)
     ['CMakeLists.txt', 'Makefile', 'README.md', 'depth.c', 'depth.h', 'main.c']
     """
-    from mpc_depth.errors import ArgumentError
     from mpc_depth.export import build_export
     from mpc_depth.export.check import check_export, find_compiler
 
@@ -121,8 +120,7 @@ def export(
         max_iter = whole_number(max_iter, "max_iter")
     if bound_seeds is not None:
         bound_seeds = whole_number(bound_seeds, "bound_seeds")
-    if not isinstance(check, bool):
-        raise ArgumentError(f"check: expected True or False, found {check!r}")
+    check, force = flag(check, "check"), flag(force, "force")
     from mpc_depth.api.inputs import check_scenario
     from mpc_depth.export.spec import check_request
 

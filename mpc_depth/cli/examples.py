@@ -66,6 +66,20 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
         ("mpc-depth vehicles", "the shipped vehicle presets"),
         ("mpc-depth vehicles bluerov2-heavy --json", "one preset's data and sources as JSON"),
     ],
+    "export": [
+        (
+            "mpc-depth export configs/paper/step.yaml --out c/step --check",
+            "the step's controller as C, checked in the loop",
+        ),
+        (
+            "mpc-depth export configs/paper/step.yaml --set controller.solver=daqp --out c/step-qp --check",
+            "the exact box QP, with its iteration bound",
+        ),
+        (
+            "mpc-depth export configs/vehicles/bluerov2-heavy_step.yaml --precision float --prefix rov --out c/rov",
+            "a vehicle preset in single precision",
+        ),
+    ],
 }
 
 

@@ -13,6 +13,7 @@ from rich.table import Table
 from mpc_depth import api
 from mpc_depth.api.support import NewFolder
 from mpc_depth.cli import EXIT_CHECK_FAILED, SetOption, app, err_console, out_console
+from mpc_depth.cli.examples import epilog
 
 
 class Precision(str, Enum):
@@ -25,7 +26,7 @@ class OnCap(str, Enum):
     hold = "hold"
 
 
-@app.command("export")
+@app.command("export", epilog=epilog("export"))
 def export(
     scenario: Annotated[Path, typer.Argument(metavar="SCENARIO", help="Scenario YAML file.")],
     variant: Annotated[str | None, typer.Option(help="The variant to export (the last non-baseline one).")] = None,
@@ -79,13 +80,6 @@ def export(
 
     --check compiles the folder, loads it through ctypes and runs the whole closed loop with the C in place of the Python controller, on the Python plant with the same noise: the largest |u_C − u_Python| (at most 1e-12 N in double; in float the energy and mean error within 1e-3 relative), the C step's time (median, p99) against the compiled kernel's per step on the same inputs, and the most iterations used.
 
-    Examples:
-
-      mpc-depth export configs/paper/step.yaml --out c/step --check
-
-      mpc-depth export configs/paper/step.yaml --set controller.solver=daqp --out c/step-qp --check
-
-      mpc-depth export configs/vehicles/bluerov2-heavy_step.yaml --precision float --prefix rov --out c/rov
     """
     result = api.export(
         scenario,
