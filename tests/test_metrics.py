@@ -144,6 +144,23 @@ def test_trajectory_metrics_worked_by_hand():
         "solve_time_median_us": 3.5,
         "solve_time_p95_us": 76.25,
         "solve_time_max_us": 100.0,
+        # the classical metrics; Tc = 1 s. The error window's r − y: 0.6, 0.15, 0.05, 0.02 at t − 1 = 0…3
+        "iae": 0.82,
+        "ise": 0.36 + 0.0225 + 0.0025 + 0.0004,
+        "itae": 1 * 0.15 + 2 * 0.05 + 3 * 0.02,
+        "iae_true": 0.75,  # r − z: 0.5, 0.2, 0.05, 0
+        "ise_true": 0.25 + 0.04 + 0.0025,
+        "itae_true": 1 * 0.2 + 2 * 0.05,
+        # the step 0 → 1: z reaches 0.1 at 0.2 s (0 → 0.5), 0.9 at 2 + 0.1/0.15 s (0.8 → 0.95), peaks at
+        # 1.02; it last leaves ±2 % between 3 s (0.95) and 4 s (1.0), meeting 0.98 at 3.6 s
+        "overshoot_pct": 2.0,
+        "rise_time": 2 + 0.1 / 0.15 - 0.2,
+        "settling_time_2pct": 3.6,
+        "steady_state_bias": (0.05 + 0.0 - 0.02) / 3,  # r − z over the steady window [3, 6)
+        "u_rms": math.sqrt(788.0 / 6),
+        "u_peak": 16.0,
+        "du_rms": math.sqrt((0 + 144 + 36 + 4 + 256) / 5),  # Δu: 0, −12, −6, 2, −16
+        "du_peak": 16.0,
     }
     assert set(m) == set(expected)
     for key, value in expected.items():
@@ -332,3 +349,227 @@ def test_metrics_of_a_run_without_samples_are_nan():
 
 def test_saturated_fraction_of_one_sample():
     assert saturated_fraction(np.array([16.0]), 16.0) == 1.0 and saturated_fraction(np.array([3.0]), 16.0) == 0.0
+
+
+# ---------------------------------------------------------------------------------------------------
+# classical metrics against closed-form responses
+#
+# The step metrics read crossing times on the straight line between samples, so on a response
+# sampled every dt they are exact to about dt²/8 · |x''/x'| at the crossing: dt = 1e-5 s puts that
+# under 1e-9 s for the responses below. The integrals are sums over samples (each error held over
+# its period Tc), so they are compared with the closed-form sums of a sampled first-order lag,
+# e_k = a^k with a = exp(−Tc/τ), and of a sampled critically damped second-order response,
+# e_k = (1 + k h) a^k with h = Tc/τ (the exact samples of 1 − z(t) of each).
+
+from mpc_depth.analysis.metrics import (  # noqa: E402  # the classical metrics' own block of tests
+    input_stats,
+    integral_errors,
+    stack_metrics,
+    step_metrics,
+)
+
+DT = 1e-5  # s, the fine sampling of the continuous closed-form responses
+
+
+def _first_order(t, tau=1.0):
+    return 1.0 - np.exp(-t / tau)
+
+
+def _second_order(t, zeta, wn):
+    """Unit step response of wn² / (s² + 2ζ wn s + wn²), 0 < ζ < 1."""
+    wd = wn * math.sqrt(1.0 - zeta**2)
+    return 1.0 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1.0 - zeta**2) * np.sin(wd * t))
+
+
+def _bisect(f, lo, hi, level):
+    """t in [lo, hi] with f(t) = level, f − level changing sign once there, to 1e-15 s."""
+    flo = f(np.array(lo)) - level
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        fm = f(np.array(mid)) - level
+        if (fm > 0) == (flo > 0):
+            lo, flo = mid, fm
+        else:
+            hi = mid
+        if hi - lo < 1e-15:
+            break
+    return 0.5 * (lo + hi)
+
+
+@pytest.mark.parametrize("before, after", [(0.0, 1.0), (3.0, 1.0), (-1.0, -1.5)])
+def test_first_order_step_rise_settling_overshoot_and_bias(before, after):
+    """z = before + (after − before)(1 − e^{−t/τ}), τ = 2 s: rise time (10–90 %) τ ln 9, settling
+    into ±2 % τ ln 50, no overshoot, and a bias r − z = (after − before) e^{−t/τ} whose mean over the
+    last quarter of the samples is a geometric sum."""
+    tau = 2.0
+    t = np.arange(int(round(12 * tau / DT)) + 1) * DT
+    z = before + (after - before) * _first_order(t, tau)
+    r = np.full_like(t, after)
+    m = step_metrics(t, r, z, (0.0, before, after))
+    assert m["rise_time"] == pytest.approx(tau * math.log(9.0), rel=0, abs=1e-9)
+    assert m["settling_time_2pct"] == pytest.approx(tau * math.log(50.0), rel=0, abs=1e-9)
+    assert m["overshoot_pct"] == 0.0
+    n = t.size
+    first = (3 * n) // 4
+    a = math.exp(-DT / tau)
+    count = n - first
+    bias = (after - before) * a**first * (1 - a**count) / (1 - a) / count
+    assert m["steady_state_bias"] == pytest.approx(bias, rel=1e-9, abs=0)
+
+
+def test_second_order_step_against_the_closed_form():
+    """ζ = 0.3 with ω_d = π rad/s: the peak is at t = 1 s (a sample), the overshoot
+    100·exp(−ζπ/√(1 − ζ²)) %; rise and 2 % settling times against the same response solved by
+    bisection on its exact formula (the last exit from the band found on a 1 ms scan first)."""
+    zeta = 0.3
+    wn = math.pi / math.sqrt(1 - zeta**2)
+    t = np.arange(1_200_001) / 1e5  # 0 … 12 s, t = 1 s exactly at sample 100 000
+    z = _second_order(t, zeta, wn)
+    m = step_metrics(t, np.ones_like(t), z, (0.0, 0.0, 1.0))
+    assert m["overshoot_pct"] == pytest.approx(100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)), rel=1e-12)
+    f = lambda s: _second_order(s, zeta, wn)  # noqa: E731
+    rise = _bisect(f, 0.0, 1.0, 0.9) - _bisect(f, 0.0, 1.0, 0.1)
+    assert m["rise_time"] == pytest.approx(rise, rel=0, abs=1e-9)
+    scan = np.arange(0.0, 12.0, 1e-3)
+    last = int(np.flatnonzero(np.abs(f(scan) - 1) > 0.02)[-1])
+    bound = 1.02 if f(scan[last]) > 1 else 0.98
+    settle = _bisect(f, scan[last], scan[last + 1], bound)
+    assert m["settling_time_2pct"] == pytest.approx(settle, rel=0, abs=1e-9)
+    assert 3.0 < settle < 5.0  # 4/(ζ ω_n) = 4.05 s, the textbook estimate
+
+
+def test_step_metrics_on_a_piecewise_linear_response_are_exact():
+    """A ramp from 0 to 1.1 over 11 s, then back to 1 by 12 s, sampled every 1/6 s: the crossings
+    lie between samples, where the metrics' straight line is the response itself."""
+    t = np.arange(0, 40 * 6 + 1) / 6.0
+    z = np.interp(t, [0.0, 11.0, 12.0], [0.0, 1.1, 1.0])
+    m = step_metrics(t, np.ones_like(t), z, (0.0, 0.0, 1.0))
+    assert m["rise_time"] == pytest.approx(9.0 - 1.0, abs=1e-12)  # 0.1 at 1 s, 0.9 at 9 s
+    assert m["overshoot_pct"] == pytest.approx(10.0, abs=1e-10)
+    assert m["settling_time_2pct"] == pytest.approx(11.8, abs=1e-12)  # 1.02 on the way down
+    assert m["steady_state_bias"] == 0.0
+
+
+def test_step_metrics_stop_at_the_next_reference_change_and_are_nan_without_a_step():
+    """The paper's step goes back to 0 m at 200 s: what follows (here a large swing) is not the first
+    step's overshoot. No step, a response that never reaches 90 %, one that is not settled at the end
+    and a diverged (non-finite) run give NaN."""
+    t = np.arange(2400) / 6.0
+    r = np.where(t < 200.0, 1.0, 0.0)
+    z = np.where(t < 200.0, _first_order(t, 2.0), -0.5)
+    m = step_metrics(t, r, z, (0.0, 0.0, 1.0))
+    assert m["overshoot_pct"] == 0.0 and m["settling_time_2pct"] < 10.0
+    assert all(math.isnan(v) for v in step_metrics(t, r, z, None).values())
+    slow = step_metrics(t, np.ones_like(t), 0.5 * _first_order(t, 2.0), (0.0, 0.0, 1.0))
+    assert math.isnan(slow["rise_time"]) and math.isnan(slow["settling_time_2pct"])
+    wobbly = np.ones_like(t)
+    wobbly[-1] = 1.5
+    assert math.isnan(step_metrics(t, np.ones_like(t), wobbly, (0.0, 0.0, 1.0))["settling_time_2pct"])
+    diverged = _first_order(t, 2.0)
+    diverged[100:] = np.nan
+    assert all(math.isnan(v) for v in step_metrics(t, np.ones_like(t), diverged, (0.0, 0.0, 1.0)).values())
+
+
+def test_steady_state_bias_over_the_steady_windows_inside_the_step_is_signed():
+    """r − z with the vehicle 3 mm short of the target from 50 s on: +0.003 m (shallower than a
+    downward step's target), over the steady window that lies in the step's segment only."""
+    t = np.arange(2400) / 6.0
+    r = np.where(t < 200.0, 1.0, 0.0)
+    z = np.where(t < 50.0, _first_order(t, 2.0), np.where(t < 200.0, 0.997, 0.01))
+    m = step_metrics(t, r, z, (0.0, 0.0, 1.0), [(100.0, 200.0), (220.0, 400.0)])
+    assert m["steady_state_bias"] == pytest.approx(0.003, abs=1e-15)
+
+
+def _geometric(a, n):
+    """Σ_{k<n} a^k, Σ k a^k, Σ k² a^k, closed form."""
+    s0 = (1 - a**n) / (1 - a)
+    s1 = a * (1 - n * a ** (n - 1) + (n - 1) * a**n) / (1 - a) ** 2
+    s2 = (
+        a
+        * (1 + a - (n**2) * a ** (n - 1) + (2 * n**2 - 2 * n - 1) * a**n - ((n - 1) ** 2) * a ** (n + 1))
+        / (1 - a) ** 3
+    )
+    return s0, s1, s2
+
+
+def test_integral_errors_of_a_sampled_first_order_lag():
+    """e_k = a^k (a = e^{−Tc/τ}, Tc = 1/6 s, τ = 5 s) over 2400 samples from t = 0:
+    IAE = Tc Σ a^k, ISE = Tc Σ a^{2k}, ITAE = Tc² Σ k a^k (geometric sums)."""
+    tc, tau, n = 1 / 6, 5.0, 2400
+    t = np.arange(n) * tc
+    a = math.exp(-tc / tau)
+    e = a ** np.arange(n)
+    got = integral_errors(t, e, (0.0, n * tc), tc)
+    s0, s1, _ = _geometric(a, n)
+    assert got["iae"] == pytest.approx(tc * s0, rel=1e-9, abs=0)
+    assert got["ise"] == pytest.approx(tc * _geometric(a * a, n)[0], rel=1e-9, abs=0)
+    assert got["itae"] == pytest.approx(tc * tc * s1, rel=1e-9, abs=0)
+    # the sign of the error does not matter, and a window in the middle counts time from its start
+    assert integral_errors(t, -e, (0.0, n * tc), tc) == got
+    late = integral_errors(t, e, (100 * tc, n * tc), tc)
+    assert late["iae"] == pytest.approx(tc * a**100 * _geometric(a, n - 100)[0], rel=1e-9, abs=0)
+    assert late["itae"] == pytest.approx(tc * tc * a**100 * _geometric(a, n - 100)[1], rel=1e-9, abs=0)
+
+
+def test_integral_errors_of_a_sampled_critically_damped_response():
+    """1 − z(t) = (1 + t/τ) e^{−t/τ} (two poles at −1/τ), sampled: e_k = (1 + k h) a^k, h = Tc/τ:
+    IAE = Tc (S0 + h S1), ISE = Tc (S0 + 2h S1 + h² S2) at a², ITAE = Tc² (S1 + h S2)."""
+    tc, tau, n = 1 / 6, 3.0, 2400
+    h, a = tc / tau, math.exp(-tc / tau)
+    k = np.arange(n)
+    t = k * tc
+    e = (1 + k * h) * a**k
+    got = integral_errors(t, e, (0.0, n * tc), tc)
+    s0, s1, s2 = _geometric(a, n)
+    q0, q1, q2 = _geometric(a * a, n)
+    assert got["iae"] == pytest.approx(tc * (s0 + h * s1), rel=1e-9, abs=0)
+    assert got["ise"] == pytest.approx(tc * (q0 + 2 * h * q1 + h * h * q2), rel=1e-9, abs=0)
+    assert got["itae"] == pytest.approx(tc * tc * (s1 + h * s2), rel=1e-9, abs=0)
+    # the closed-form sums themselves, against a plain loop (a check of the test's algebra)
+    assert s2 == pytest.approx(sum(j * j * a**j for j in range(n)), rel=1e-12)
+
+
+def test_input_stats_of_a_sampled_sine():
+    """u_k = A sin(2πk/P), P = 25 samples per period, N + 1 = 4P + 1 samples: over whole periods
+    Σ u² = N A²/2 (the last sample is sin 8π = 0 and adds nothing) and Σ Δu² = N · 2A² sin²(π/P);
+    the increment 2A sin(π/P) cos(2π(k − ½)/P) reaches its peak at k = 13 (cos π = −1)."""
+    amp, period, n = 7.5, 25, 100
+    k = np.arange(n + 1)
+    u = amp * np.sin(2 * np.pi * k / period)
+    got = input_stats(u)
+    assert got["u_rms"] == pytest.approx(math.sqrt(n * amp**2 / 2 / (n + 1)), rel=1e-12)
+    assert got["du_rms"] == pytest.approx(math.sqrt(2) * amp * math.sin(math.pi / period), rel=1e-12)
+    assert got["du_peak"] == pytest.approx(2 * amp * math.sin(math.pi / period), rel=1e-12)
+    assert input_stats(np.array([3.0, -5.0, 2.0]))["u_peak"] == 5.0
+    one = input_stats(np.array([4.0]))
+    assert one["u_rms"] == 4.0 and math.isnan(one["du_rms"]) and math.isnan(one["du_peak"])
+
+
+def test_stack_metrics_carries_the_classical_columns_row_by_row():
+    """Each run of a stack gets the same classical metrics as alone; the measured-depth integrals
+    read r − y and the true-depth ones r − z."""
+    rng = np.random.default_rng(3)
+    t = np.arange(600) / 6.0
+    r = np.ones_like(t)
+    z = np.stack([_first_order(t, 2.0), _first_order(t, 3.0)])
+    y = z + 0.02 * rng.standard_normal(z.shape)
+    u = rng.standard_normal(z.shape)
+    common = dict(error_window=(0.0, 100.0), steady_windows=[(20.0, 100.0)], step=(0.0, 0.0, 1.0), band=0.1)
+    flags = np.zeros(z.shape, dtype=bool)
+    times = np.full(z.shape, np.nan)
+    stacked = stack_metrics(t, np.stack([r, r]), z, y, u, flags, ~flags, times, u_max=np.array([16.0, 16.0]), **common)
+    for i in range(2):
+        alone = stack_metrics(t, r, z[i], y[i], u[i], flags[i], ~flags[i], times[i], u_max=16.0, **common)
+        for key in (
+            "overshoot_pct",
+            "rise_time",
+            "settling_time_2pct",
+            "steady_state_bias",
+            "iae",
+            "itae_true",
+            "du_rms",
+        ):
+            assert stacked[key][i] == alone[key], key
+        assert alone["iae"] == pytest.approx(np.abs(r - y[i]).sum() / 6.0, rel=1e-12)
+        assert alone["ise_true"] == pytest.approx(((r - z[i]) ** 2).sum() / 6.0, rel=1e-12)
+        assert alone["rise_time"] == pytest.approx((2.0, 3.0)[i] * math.log(9.0), abs=1e-3)

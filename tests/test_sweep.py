@@ -235,8 +235,9 @@ def test_resume_after_any_partial_file_gives_the_same_rows(serial_run, tmp_path,
 
 
 def test_a_torn_row_with_every_field_is_run_again(tmp_path):
-    """A diverged row ends in a value (when it diverged), so a kill can leave a last line with every field
-    and that value cut short: it is no row, and resuming runs it again."""
+    """A row that ran ends in a value (its du_peak), so a kill can leave a last line with every field
+    and that value cut short: it is no row, and resuming runs it again (here the ok row, written after
+    the diverged one, as a worker may finish them)."""
     sw = make_sweep(
         PAPER / "step.yaml", {"plant.quadratic_damping": [-41.8985, -1e4]}, seeds=1, overrides=["controller.u_max=1e5"]
     )
@@ -244,12 +245,12 @@ def test_a_torn_row_with_every_field_is_run_again(tmp_path):
     whole.mkdir()
     assert run_sweep(sw, whole, workers=1).statuses == {"ok": 1, "diverged": 1}
     header, first, last = sweep_text(whole).splitlines(keepends=True)
-    torn = last.rstrip("\n")[:-1]
-    assert torn.count(",") == header.count(",") and not last.rstrip("\n").endswith(",")
+    torn = first.rstrip("\n")[:-1]
+    assert torn.count(",") == header.count(",") and not first.rstrip("\n").endswith(",")
     out = tmp_path / "torn"
     out.mkdir()
     (out / "sweep.json").write_text((whole / "sweep.json").read_text())
-    (out / "sweep.csv").write_text(header + first + torn)
+    (out / "sweep.csv").write_text(header + last + torn)
     result = run_sweep(sw, out, workers=1, resume=True)
     assert result.ran == 1 and sweep_text(out) == sweep_text(whole)
 

@@ -1,5 +1,7 @@
 """Metrics of a closed-loop run: energy (eq. 28), reduction (eq. 29), errors over windows,
-settling time, saturation, solver failures and solve time. Pure functions of arrays."""
+settling time, saturation, solver failures and solve time, and the classical ones of a control
+engineer: overshoot, rise and 2 % settling time and the signed steady-state bias of a step; IAE, ISE
+and ITAE; RMS and peak of u and Δu. Pure functions of arrays."""
 
 from __future__ import annotations
 
@@ -55,6 +57,25 @@ EXTRA_COLUMNS = [
     # the time the loop stopped on a runaway or non-finite state (kernel.state_ok), else empty
     "diverged_at",
 ]
+
+# the classical loop metrics (step_metrics, integral_errors, input_stats), after every column above
+CLASSICAL_COLUMNS = [
+    "overshoot_pct",
+    "rise_time",
+    "settling_time_2pct",
+    "steady_state_bias",
+    "iae",
+    "ise",
+    "itae",
+    "iae_true",
+    "ise_true",
+    "itae_true",
+    "u_rms",
+    "u_peak",
+    "du_rms",
+    "du_peak",
+]
+EXTRA_COLUMNS = EXTRA_COLUMNS + CLASSICAL_COLUMNS
 
 
 def energy(u: np.ndarray):
@@ -135,6 +156,160 @@ def saturated_fraction(u: np.ndarray, u_max, rtol: float = 1e-6):
     return _scalar(np.count_nonzero(np.abs(u) >= limit, axis=-1) / u.shape[-1])  # the mean, exactly
 
 
+# ---------------------------------------------------------------------------------------------------
+# classical metrics: a step's overshoot, rise, 2 % settling and bias; integral errors; input sizes
+
+STEP_KEYS = ("overshoot_pct", "rise_time", "settling_time_2pct", "steady_state_bias")
+RISE_LEVELS = (0.1, 0.9)  # rise time: from 10 % to 90 % of the step
+SETTLING_BAND_2PCT = 0.02  # settling_time_2pct: the classical ±2 % band
+
+
+def step_segment(t: np.ndarray, r: np.ndarray, step: tuple[float, float, float]) -> tuple[int, int]:
+    """[start, end) of the samples that answer the step: from the first sample at or after the step
+    time until the reference first leaves the step's target (the next level), or the run's end."""
+    t_step, before, after = step
+    start = int(np.searchsorted(t, t_step - 1e-9 * max(1.0, abs(t_step))))
+    tol = 1e-12 * max(1.0, abs(after), abs(before))
+    off = np.flatnonzero(np.abs(r[start:] - after) > tol)
+    return start, start + int(off[0]) if off.size else t.size
+
+
+def _crossing(t: np.ndarray, x: np.ndarray, k: int, level: float) -> float:
+    """The time between samples k − 1 and k where the straight line through them meets `level`."""
+    x0, x1 = x[k - 1], x[k]
+    return float(t[k - 1] + (level - x0) / (x1 - x0) * (t[k] - t[k - 1]))
+
+
+def _first_reach(t: np.ndarray, x: np.ndarray, level: float) -> float:
+    """The first time x reaches `level` (from below), linear between samples; NaN if it never does."""
+    k = np.flatnonzero(x >= level)
+    if not k.size:
+        return math.nan
+    k0 = int(k[0])
+    return float(t[k0]) if k0 == 0 else _crossing(t, x, k0, level)
+
+
+def _settled_from(t: np.ndarray, x: np.ndarray, band: float) -> float:
+    """The time from which x stays within 1 ± band: the last exit from the band, linear between the
+    last sample outside and the next; NaN when the last sample is outside. The band's edge is inside
+    (to 1e-12 of the band: 1.02 − 1 is 0.020000000000000018 in floating point)."""
+    outside = np.flatnonzero(np.abs(x - 1.0) > band * (1.0 + 1e-12))
+    if not outside.size:
+        return float(t[0])
+    j = int(outside[-1])
+    if j == x.size - 1:
+        return math.nan
+    bound = 1.0 + band if x[j] > 1.0 else 1.0 - band
+    return _crossing(t, x, j + 1, bound)
+
+
+def step_metrics_1d(
+    t: np.ndarray,
+    r: np.ndarray,
+    z: np.ndarray,
+    step: tuple[float, float, float] | None,
+    steady_windows: Sequence[tuple[float, float]] = (),
+) -> dict[str, float]:
+    """The step response of one run, on the true depth z over the step's segment (`step_segment`),
+    with x = (z − before)/(after − before) the response scaled to go from 0 to 1:
+
+    overshoot_pct       100 · max(0, max x − 1)                                 (%)
+    rise_time           t(x first reaches 0.9) − t(x first reaches 0.1)         (s)
+    settling_time_2pct  t(x last enters 1 ± 0.02 for good) − t_step             (s)
+    steady_state_bias   mean(r − z) over the steady windows in the segment, or
+                        over the segment's last quarter without them            (m, signed)
+
+    Times are read between samples on the straight line through the two neighbours (exact for a
+    piecewise-linear response). NaN without a step, without a sample past it, or for a run with a
+    non-finite depth (a diverged loop); rise and settling NaN when never reached / never settled."""
+    nan = dict.fromkeys(STEP_KEYS, math.nan)
+    if step is None or not np.isfinite(z).all():
+        return nan
+    t_step, before, after = step
+    start, end = step_segment(t, r, step)
+    if end - start < 1 or after == before:
+        return nan
+    ts, zs, rs = t[start:end], z[start:end], r[start:end]
+    x = (zs - before) / (after - before)
+    t_lo, t_hi = (_first_reach(ts, x, level) for level in RISE_LEVELS)
+    steady = window_mask(ts, steady_windows) if steady_windows else np.zeros(ts.shape, dtype=bool)
+    if not steady.any():
+        steady = np.zeros(ts.shape, dtype=bool)
+        steady[(3 * ts.size) // 4 :] = True
+    return {
+        "overshoot_pct": 100.0 * max(0.0, float(x.max()) - 1.0),
+        "rise_time": t_hi - t_lo,
+        "settling_time_2pct": _settled_from(ts, x, SETTLING_BAND_2PCT) - t_step,
+        "steady_state_bias": float(np.ascontiguousarray((rs - zs)[steady]).mean()),
+    }
+
+
+def step_metrics(t, r, z, step, steady_windows: Sequence[tuple[float, float]] = ()) -> dict:
+    """`step_metrics_1d` of one run (floats) or of each run of a stack (runs × samples: arrays)."""
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(r, dtype=float)
+    z = np.asarray(z, dtype=float)
+    if z.ndim == 1:
+        return step_metrics_1d(t, np.broadcast_to(r, z.shape), z, step, steady_windows)
+    r = np.broadcast_to(r, z.shape)
+    rows = [step_metrics_1d(t, r[i], z[i], step, steady_windows) for i in range(z.shape[0])]
+    return {k: np.array([row[k] for row in rows], dtype=float) for k in STEP_KEYS}
+
+
+def sample_period(t: np.ndarray) -> float:
+    """Tc of evenly spaced sample times: (t_last − t_first)/(n − 1); NaN for fewer than 2 samples."""
+    t = np.asarray(t, dtype=float)
+    return float((t[-1] - t[0]) / (t.size - 1)) if t.size >= 2 else math.nan
+
+
+def integral_errors(t, error, window: tuple[float, float], sample_time: float | None = None) -> dict:
+    """IAE, ISE and ITAE of `error` (one run, or runs × samples) over the half-open window [a, b),
+    as sums over its samples (each sample's error held over its period Tc):
+
+    iae  = Tc Σ |e_k|             (m·s)
+    ise  = Tc Σ e_k²              (m²·s)
+    itae = Tc Σ (t_k − a) |e_k|   (m·s²; time from the window's start)
+
+    NaN for an empty window or a non-finite error (a diverged loop). Tc is `sample_time`, or
+    `sample_period(t)` when not given."""
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(error, dtype=float)
+    tc = sample_period(t) if sample_time is None else float(sample_time)
+    mask = window_mask(t, [window])
+    on = np.flatnonzero(mask)
+    if not on.size:
+        nan = _scalar(np.full(e.shape[:-1], math.nan))
+        return {"iae": nan, "ise": nan, "itae": nan}
+    a = np.ascontiguousarray(np.abs(e[..., mask]))
+    age = t[mask] - float(window[0])
+    return {
+        "iae": _scalar(tc * a.sum(axis=-1)),
+        "ise": _scalar(tc * (a * a).sum(axis=-1)),
+        "itae": _scalar(tc * (a * age).sum(axis=-1)),
+    }
+
+
+def input_stats(u) -> dict:
+    """RMS and peak of the input u and of its increments Δu_k = u_k − u_{k−1} between consecutive
+    samples (k = 1 … N − 1), over the whole run (one run, or runs × samples):
+
+    u_rms = √(Σ u_k² / N),  u_peak = max |u_k|,  du_rms = √(Σ Δu_k² / (N − 1)),  du_peak = max |Δu_k|
+
+    in the unit of u (N for thrust). NaN where there are no samples (no increments) or a non-finite u."""
+    u = np.asarray(u, dtype=float)
+    n = u.shape[-1]
+    nan = _scalar(np.full(u.shape[:-1], math.nan))
+    out = {"u_rms": nan, "u_peak": nan, "du_rms": nan, "du_peak": nan}
+    if n >= 1:
+        out["u_rms"] = _scalar(np.sqrt((u * u).sum(axis=-1) / n))
+        out["u_peak"] = _scalar(np.abs(u).max(axis=-1))
+    if n >= 2:
+        du = np.diff(u, axis=-1)
+        out["du_rms"] = _scalar(np.sqrt((du * du).sum(axis=-1) / (n - 1)))
+        out["du_peak"] = _scalar(np.abs(du).max(axis=-1))
+    return out
+
+
 def _solve_time_stats(solve_time: np.ndarray) -> tuple:
     solve_time = np.asarray(solve_time, dtype=float)
     if solve_time.shape[-1] == 0 or np.isnan(solve_time[..., 0]).all():  # not timed (the batch path)
@@ -189,6 +364,15 @@ def stack_metrics(
         mean_s = mean_s_true = _scalar(np.full(shape, math.nan))
     median, p95, worst = _solve_time_stats(solve_time)
     n = np.shape(u)[-1]
+    tc = sample_period(t)
+    meas = integral_errors(t, abs_meas, error_window, tc)
+    true = integral_errors(t, abs_true, error_window, tc)
+    classical = {
+        **step_metrics(t, r, z, step, steady_windows),
+        **meas,
+        **{f"{k}_true": v for k, v in true.items()},
+        **input_stats(u),
+    }
     return {
         "energy": energy(u),
         "mean_abs_error": mean_m,
@@ -204,6 +388,7 @@ def stack_metrics(
         "solve_time_median_us": median,
         "solve_time_p95_us": p95,
         "solve_time_max_us": worst,
+        **classical,
     }
 
 

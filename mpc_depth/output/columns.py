@@ -100,6 +100,41 @@ METRICS = _group(
             "when the loop stopped because the state left |z − r| ≤ 1000 m, |v| ≤ 100 m/s or was not "
             "finite (its metrics are then empty); empty when it ran to the end",
         ),
+        # the classical loop metrics (analysis.metrics: step_metrics, integral_errors, input_stats). Step
+        # ones read the true depth z over the first step's segment, from the step (t_s, z_0 → z_1) until
+        # the reference next changes, as x = (z − z_0)/(z_1 − z_0); times between samples on the straight
+        # line through the two neighbours. Integrals are sums over samples: each error held over Tc.
+        "overshoot_pct": (
+            "%",
+            "step: 100·max(0, max x − 1), the peak past the target in % of the step size; empty without a step",
+        ),
+        "rise_time": (
+            "s",
+            "step: t(x first reaches 0.9) − t(x first reaches 0.1); empty without a step or if never reached",
+        ),
+        "settling_time_2pct": (
+            "s",
+            "step: t − t_s from which |x − 1| ≤ 0.02 for the rest of the segment (the classical 2 % settling "
+            "time; settling_time is the paper's first entry into ±10 %); empty without a step or if never settled",
+        ),
+        "steady_state_bias": (
+            "m",
+            "step: mean of r − z (signed: positive when the vehicle stays shallower than the target) over the "
+            "samples of metrics.steady_windows inside the segment, or over its last quarter without them",
+        ),
+        "iae": ("m·s", "IAE = Tc·Σ |r − y| over metrics.error_window, on the measured depth"),
+        "ise": ("m²·s", "ISE = Tc·Σ (r − y)² over metrics.error_window, on the measured depth"),
+        "itae": (
+            "m·s²",
+            "ITAE = Tc·Σ (t_k − a)·|r − y| over metrics.error_window [a, b), on the measured depth",
+        ),
+        "iae_true": ("m·s", "IAE = Tc·Σ |r − z| over metrics.error_window, on the true depth"),
+        "ise_true": ("m²·s", "ISE = Tc·Σ (r − z)² over metrics.error_window, on the true depth"),
+        "itae_true": ("m·s²", "ITAE = Tc·Σ (t_k − a)·|r − z| over metrics.error_window [a, b), on the true depth"),
+        "u_rms": ("N", "RMS of the input over the run, √(Σ u_k² / N) (rad for a fin)"),
+        "u_peak": ("N", "largest |u_k| over the run (rad for a fin)"),
+        "du_rms": ("N", "RMS of the increments Δu_k = u_k − u_{k−1}, √(Σ Δu_k² / (N − 1)) (rad for a fin)"),
+        "du_peak": ("N", "largest |Δu_k| between consecutive samples (rad for a fin)"),
     }
 )
 
