@@ -104,8 +104,21 @@ def test_sweep_files(sweep_dir):
 def test_stability_csv(tmp_path):
     import mpc_depth
 
-    mpc_depth.stability(alphas=[0.01], betas=[0.0, 1e-4], out=tmp_path / "s")
+    grid = mpc_depth.stability(alphas=[0.01], betas=[0.0, 1e-4], out=tmp_path / "s")
     assert set(header(tmp_path / "s" / "stability.csv")) == set(FILES["stability.csv"].columns)
+    assert set(header(tmp_path / "s" / "margins.csv")) == set(FILES["margins.csv"].columns)
+    assert [row["point"] for row in grid.margins] == ["conventional", "energy"]  # the paper's point is `energy`
+    assert "margins.csv" in grid.written
+
+
+def test_run_json_carries_the_margins_of_each_variant(run_dir):
+    out, _ = run_dir
+    meta = json.loads((out / "run.json").read_text())
+    keys = set(FILES["margins.csv"].columns) - {"point", "alpha", "beta"}
+    assert set(meta["margins"]) == {row["controller"] for row in meta["metrics"]}
+    for margins in meta["margins"].values():
+        assert set(margins) == keys
+        assert margins["closed_loop_radius"] < 1.0 and margins["gain_margin"] > 1.0
 
 
 def test_solvers_csv(tmp_path):

@@ -25,7 +25,15 @@ from mpc_depth.api.inputs import (
 from mpc_depth.api.runs import paper_scenario
 from mpc_depth.control.solvers import SOLVERS
 from mpc_depth.errors import ArgumentError, BackendCapabilityError
-from mpc_depth.output.results import SOLVERS_CSV, STABILITY_CSV, STABILITY_PNG, TABLES_CSV, TABLES_MD, releases_outputs
+from mpc_depth.output.results import (
+    MARGINS_CSV,
+    SOLVERS_CSV,
+    STABILITY_CSV,
+    STABILITY_PNG,
+    TABLES_CSV,
+    TABLES_MD,
+    releases_outputs,
+)
 
 __all__ = ["compare_solvers", "stability", "reproduce", "SolverComparison", "StabilityMap", "Reproduction"]
 
@@ -287,6 +295,9 @@ class StabilityMap:
     points : list of (str, float, float, float, float)
         (label, α, β, eq. 26 radius, full-loop radius) at each variant's α and β, the controller's
         (when no variant has them) and the paper's (when no variant has them).
+    margins : list of dict
+        margins.csv: at each of `points`, its label, α and β and the unconstrained loop's gain, phase
+        and delay margins, sensitivity peaks and noise-to-thrust gains (`analysis.margins.LoopMargins`).
     elapsed : float
         Seconds the grid took.
     out_dir : pathlib.Path or None
@@ -305,6 +316,7 @@ class StabilityMap:
     elapsed: float = 0.0
     out_dir: Path | None = None
     written: list[str] = field(default_factory=list)
+    margins: list[dict] = field(default_factory=list)
 
     @property
     def stable(self) -> bool:
@@ -367,7 +379,7 @@ def stability(
     model, c = design_from_scenario(sc), sc.controller
     label = str(scenario) if isinstance(scenario, (str, Path)) else (sc.source or sc.name)
     check_stability_grid(label, model, c.prediction_horizon, c.control_horizon, a, b)
-    folder = prepared_out(out, force, (STABILITY_CSV, STABILITY_PNG), sc.name)
+    folder = prepared_out(out, force, (STABILITY_CSV, MARGINS_CSV, STABILITY_PNG), sc.name)
     t0 = time.perf_counter()
     try:
         grid = stability_grid(model, c.prediction_horizon, c.control_horizon, a, b)
@@ -386,9 +398,12 @@ def stability(
         time.perf_counter() - t0,
         folder,
     )
+    result.margins = point_margins(sc, model, result.points)
     if folder is not None:
         write_rows_csv(folder / STABILITY_CSV, result.rows)
         result.written.append(STABILITY_CSV)
+        write_rows_csv(folder / MARGINS_CSV, result.margins)
+        result.written.append(MARGINS_CSV)
         if plot:
             plot_stability_map(folder / STABILITY_PNG, grid, sc, model)
             result.written.append(STABILITY_PNG)
@@ -460,6 +475,17 @@ def stability_points(sc, model) -> list[tuple]:
         points.append(("paper", (PAPER_ALPHA, PAPER_BETA)))
     return [
         (label, a, b, eq26_radius(model, p, m, a, b), full_loop_radius(model, p, m, a, b)) for label, (a, b) in points
+    ]
+
+
+def point_margins(sc, model, points: list[tuple]) -> list[dict]:
+    """The rows of margins.csv: the loop margins at each point's α and β, with the grid's p and m."""
+    from mpc_depth.analysis.margins import loop_margins
+
+    p, m = sc.controller.prediction_horizon, sc.controller.control_horizon
+    return [
+        {"point": label, "alpha": a, "beta": b, **loop_margins(model, p, m, a, b, sc.sample_time).as_dict()}
+        for label, a, b, *_ in points
     ]
 
 

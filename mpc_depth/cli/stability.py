@@ -77,7 +77,9 @@ def stability(
 
     The full loop keeps it: state x(k), x(k−1), u(k−1); the design model as plant; no input limit.
 
-    Writes stability.csv (alpha, beta, eq26_radius, full_loop_radius, stable) and stability.png.
+    Writes stability.csv (alpha, beta, eq26_radius, full_loop_radius, stable), margins.csv and stability.png.
+
+    margins.csv: at each variant's α and β (and the paper's), the unconstrained loop's gain, phase and delay margins, sensitivity peaks and thrust per metre of sensor noise, broken at the plant's input.
 
     A cell is stable when its full-loop radius is below 1.
 
@@ -99,6 +101,7 @@ def stability(
         plot=matplotlib_available() if plot is None else plot,
     )
     out_console.print(_table(grid))
+    out_console.print(_margins_table(grid))
     _print_verdict(grid)
     err_console.print(
         f"grid of {plural(grid.full_loop_radius.size, 'cell')} in {grid.elapsed * 1e3:.0f} ms; "
@@ -130,6 +133,38 @@ def _table(grid) -> Table:
         table.add_row("  at (α, β)", *places, style="dim")
     for label, a, b, r26, rfull in grid.points:
         table.add_row(f"{label} ({_cell_text(a, b)})", f"{r26:.4f}", f"{rfull:.4f}")
+    return table
+
+
+def _number(value: float, fmt: str) -> str:
+    return "∞" if value == float("inf") else ("—" if value != value else fmt.format(value))
+
+
+def _margins_table(grid) -> Table:
+    """The classical margins of the unconstrained loop at each point (margins.csv)."""
+    table = Table(
+        title=f"{grid.scenario}: margins of the unconstrained loop, broken at the plant's input",
+        title_justify="left",
+        caption="GM gain, PM phase, DM delay margin; Ms = max |S|, Mt = max |T|; u/n: thrust per metre of "
+        "depth-sensor noise, RMS under white noise and peak over frequency (N/m)",
+        caption_justify="left",
+    )
+    for col in ("point", "GM dB", "PM °", "DM s", "Ms", "Mt", "u/n RMS", "u/n max"):
+        if col == "point":
+            table.add_column(col, justify="left", min_width=max(len(str(r["point"])) for r in grid.margins))
+        else:
+            table.add_column(col, justify="right", no_wrap=True)
+    for row in grid.margins:
+        table.add_row(
+            row["point"],
+            _number(row["gain_margin_db"], "{:.2f}"),
+            _number(row["phase_margin_deg"], "{:.1f}"),
+            _number(row["delay_margin_s"], "{:.3f}"),
+            _number(row["sensitivity_peak"], "{:.3f}"),
+            _number(row["complementary_peak"], "{:.3f}"),
+            _number(row["noise_to_thrust_rms"], "{:.4g}"),
+            _number(row["noise_to_thrust_peak"], "{:.4g}"),
+        )
     return table
 
 

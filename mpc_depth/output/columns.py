@@ -229,6 +229,43 @@ STABILITY = _group(
     }
 )
 
+# --- margins.csv of `stability` (one row per point), and run.json's "margins" (one entry per variant):
+# the unconstrained loop of eq. 26, the design model with the controller's linear law fed the model's
+# state, broken at the plant's input: L(z) = −(C_x(z) + C_y(z) C)(zI − A)⁻¹B with
+# C_x = g_x (z − 1)/(z − 1 − g_u), C_y = g_y z/(z − 1 − g_u) (analysis.margins); ω in (0, π/Tc]
+MARGINS = _group(
+    {
+        "point": ("", "a variant's name, controller (the scenario's own α, β) or paper (α = 0.01, β = 1e-4)"),
+        "alpha": ("m/N", "α of the point"),
+        "beta": ("m²/N²", "β of the point"),
+        "gain_margin": (
+            "",
+            "1/|L| where L crosses the negative real axis (the crossing closest to 1 on a log scale); empty (∞) without one",
+        ),
+        "gain_margin_db": ("dB", "20·log10(gain_margin)"),
+        "phase_crossover": ("rad/s", "ω where the gain margin is read (π/Tc: the Nyquist frequency)"),
+        "phase_margin_deg": ("°", "180° + ∠L where |L| = 1 (the smallest in size over the crossings)"),
+        "gain_crossover": ("rad/s", "ω where |L| = 1 and the phase margin is read"),
+        "delay_margin_s": (
+            "s",
+            "the smallest phase margin (rad) / ω over the gain crossovers: the extra input delay the loop stands",
+        ),
+        "delay_margin_samples": ("samples", "delay_margin_s / Tc"),
+        "sensitivity_peak": ("", "M_s = max |S|, S = 1/(1 + L); 1/M_s is the least distance of L from −1"),
+        "sensitivity_peak_frequency": ("rad/s", "ω of M_s"),
+        "complementary_peak": ("", "M_t = max |T|, T = L/(1 + L)"),
+        "noise_to_thrust_peak": (
+            "N/m",
+            "max |C_y S|: thrust per metre of depth-sensor noise at its worst frequency (rad/m for a fin)",
+        ),
+        "noise_to_thrust_rms": (
+            "N/m",
+            "‖C_y S‖₂: the thrust's standard deviation per metre of white sensor-noise standard deviation",
+        ),
+        "closed_loop_radius": ("", "max |eig| of the closed loop (full_loop_radius of stability.csv); < 1 is stable"),
+    }
+)
+
 # --- solvers.csv: one row per (variant, back-end)
 SOLVERS = _group(
     {
@@ -384,6 +421,12 @@ FILES: dict[str, FileRef] = {
         (PARETO,),
     ),
     "stability.csv": FileRef("stability", "one row per (α, β) of the grid", (STABILITY,)),
+    "margins.csv": FileRef(
+        "stability",
+        "one row per point (each variant's α and β, the controller's and the paper's, with the grid's p and "
+        "m): the classical margins of the unconstrained loop; run.json's `margins` holds the same per variant",
+        (MARGINS,),
+    ),
     "solvers.csv": FileRef(
         "compare-solvers",
         "one row per (variant, back-end): agreement in shadow mode, timing, and the back-end's own closed loop",
@@ -460,7 +503,9 @@ def outputs_markdown() -> str:
         "## run.json",
         "",
         "Written by `mpc-depth run`: `scenario` (the resolved scenario, every field), `source` (the file), "
-        "`overrides` (the --set values), `seed`, `metrics` (the rows of metrics.csv), `columns` (the "
+        "`overrides` (the --set values), `seed`, `metrics` (the rows of metrics.csv), `margins` (per variant, "
+        "the unconstrained loop's margins with the keys and units of margins.csv less point, alpha and beta; "
+        "a `note` instead for the electrical cost, whose law is not linear), `columns` (the "
         "reference of metrics.csv and trajectory.csv), and provenance: `versions` (mpc-depth, Python and "
         "the numerical packages), `platform`, `command`.",
         "",

@@ -46,6 +46,7 @@ HEATMAP_PNG = "heatmap.png"
 SOLVERS_CSV = "solvers.csv"
 STABILITY_CSV = "stability.csv"
 STABILITY_PNG = "stability.png"
+MARGINS_CSV = "margins.csv"  # stability: the loop margins at each variant's (α, β)
 TABLES_MD = "tables.md"
 TABLES_CSV = "tables.csv"
 TUNE_CSV = "tune.csv"
@@ -576,6 +577,7 @@ def write_run(
     out_dir: Path, result, *, source: str | None = None, overrides: Sequence[str] = (), timing: bool = False
 ) -> None:
     """The files of one scenario run (an experiment.RunResult): metrics.csv, trajectory.csv, run.json."""
+    from mpc_depth.analysis.margins import scenario_margins
     from mpc_depth.output.columns import reference
 
     out_dir = Path(out_dir)
@@ -589,6 +591,8 @@ def write_run(
             "overrides": list(overrides),
             "seed": result.seed,
             "metrics": result.rows,
+            # the unconstrained loop's margins per variant (analysis.margins; units in columns margins.csv)
+            "margins": scenario_margins(result.scenario),
             "columns": {f: reference(f) for f in (METRICS_CSV, TRAJECTORY_CSV)},
             **provenance(),
         },
