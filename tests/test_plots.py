@@ -32,7 +32,13 @@ def figures(monkeypatch):
     return saved
 
 
-def assert_png(path: Path, size=(1275, 1350), colours=VARIANT_RGB, ink=(0.03, 0.6)):
+# a run's figure of two variants, 150 dpi: 9 in wide, 8.5 in high plus 0.9 in for the second input panel
+# (each variant has its own), plus 2.2 in for the power panel when trajectory.csv has power_w columns
+TWO_VARIANTS = (1410, 1350)
+TWO_VARIANTS_POWER = (1740, 1350)
+
+
+def assert_png(path: Path, size=TWO_VARIANTS, colours=VARIANT_RGB, ink=(0.03, 0.6)):
     """A PNG of `size` pixels (rows, columns) that shows a figure: the fraction of its pixels that are
     not white lies within `ink` (a blank canvas has none, a flooded one most), and each of `colours`
     (a plotted line's) covers at least 200 pixels."""
@@ -143,10 +149,11 @@ def test_plot_run_draws_the_run(run_dir, step_result, figures):
     written = plot_run(run_dir)
     assert written == [run_dir / "trajectory.png"]
     (fig,) = figures
-    ax_z, ax_e, ax_u = fig.axes[:3]
-    assert [ax.get_ylabel() for ax in (ax_z, ax_e, ax_u)] == ["depth (m, down)", "error (m)", "input u (N)"]
+    ax_z, ax_e, *ax_us = fig.axes
+    assert len(ax_us) == 2  # one input panel per variant, and no power panel without power_w columns
+    assert [ax.get_ylabel() for ax in fig.axes] == ["depth (m, down)", "error (m)", "u (N)", "u (N)"]
     assert ax_z.yaxis_inverted()  # depth grows downward
-    assert ax_u.get_xlabel() == "time (s)"
+    assert ax_us[-1].get_xlabel() == "time (s)"
     trs = list(step_result.trajectories.values())
     t, r = trs[0].t, trs[0].r
     depth = line_data(ax_z)
@@ -156,10 +163,14 @@ def test_plot_run_draws_the_run(run_dir, step_result, figures):
         np.testing.assert_allclose(y, tr.z, atol=1e-12)
     np.testing.assert_allclose(depth[2][1], r, atol=1e-12)
     assert ax_z.lines[2].get_linestyle() == "--" and ax_z.lines[2].get_color() == "black"
+    # the variants are told apart by line style as well as colour
+    assert [line.get_linestyle() for line in ax_z.lines[:2]] == ["-", "--"]
+    assert [line.get_color() for line in ax_z.lines[:2]] == ["tab:blue", "tab:orange"]
     errors = line_data(ax_e)
     for i, tr in enumerate(trs):
         np.testing.assert_allclose(errors[i][1], r - tr.y, atol=1e-12)
         np.testing.assert_allclose(errors[2 + i][1], r - tr.z, atol=1e-12)
+    assert [ax_e.lines[2 + i].get_linestyle() for i in range(2)] == ["-", "--"]
     assert spans(ax_e) == [(20.0, 200.0), (220.0, 400.0)]  # the error window [0, 400) is the whole run
     # the transients (1 m) would flatten the steady errors: the axis holds the largest steady |error| with
     # 15 % room, rounded up on the 1-1.5-2-2.5-3-4-5-6-8 ladder (at most a factor 1.5 more)
@@ -167,12 +178,13 @@ def test_plot_run_draws_the_run(run_dir, step_result, figures):
     level = max(np.abs(r - getattr(tr, k))[steady].max() for tr in trs for k in ("y", "z"))
     low, high = ax_e.get_ylim()
     assert low == -high and 1.15 * level <= high <= 1.5 * 1.15 * level
-    inputs = line_data(ax_u)
-    for (_, u), tr in zip(inputs, trs):
+    for ax_u, tr in zip(ax_us, trs):  # each variant's input alone in its panel, with the ±16 N lines
+        (_, u), *bounds = line_data(ax_u)
         np.testing.assert_allclose(u, tr.u, atol=1e-12)
-    assert sorted(float(y[0]) for _, y in inputs[2:]) == [-16.0, 16.0]
-    assert ax_u.get_ylim() == pytest.approx((-18.4, 18.4))  # 1.15 u_max
-    assert ax_u.get_xlim() == pytest.approx((t[0], t[-1]))
+        assert sorted(float(y[0]) for _, y in bounds) == [-16.0, 16.0]
+        assert ax_u.get_ylim() == pytest.approx((-18.4, 18.4))  # 1.15 u_max
+        assert ax_u.get_xlim() == pytest.approx((t[0], t[-1]))
+    assert [a.get_text() for ax in ax_us for a in ax.texts] == ["conventional", "energy"]
     assert fig._suptitle.get_text().startswith("paper-step\n") and "(seed 0)" in fig._suptitle.get_text()
     legend = [x.get_text() for x in fig.legends[0].get_texts()]
     rows = {row["controller"]: row for row in step_result.rows}
@@ -192,8 +204,8 @@ def test_plot_run_without_run_json(tmp_path, step_result, figures):
     (png,) = plot_run(folder)
     assert_png(png)
     (fig,) = figures
-    ax_e, ax_u = fig.axes[1], fig.axes[2]
-    assert spans(ax_e) == [] and len(ax_u.lines) == 2  # no windows and no limit lines without run.json
+    ax_e = fig.axes[1]
+    assert spans(ax_e) == [] and [len(ax.lines) for ax in fig.axes[2:]] == [1, 1]  # no windows, no limit lines
     assert fig._suptitle.get_text() == "bare"
 
 
@@ -242,15 +254,50 @@ def test_plot_trajectories_with_per_variant_limits(tmp_path, figures):
     assert out == tmp_path / "f.png"
     assert_png(out)
     (fig,) = figures
-    ax_z, ax_e, ax_u = fig.axes[:3]
+    ax_z, ax_e, ax_a, ax_b = fig.axes
     np.testing.assert_allclose(ax_z.lines[0].get_ydata(), r * 0.9)
     np.testing.assert_allclose(ax_z.lines[1].get_ydata(), r * 0.8)
-    # one pair of limit lines per variant, in the variant's colour; the axis spans the larger with 15 % room
-    limits = sorted((float(line.get_ydata()[0]), line.get_color()) for line in ax_u.lines[2:])
-    assert limits == [(-2.0, "tab:orange"), (-1.0, "tab:blue"), (1.0, "tab:blue"), (2.0, "tab:orange")]
-    assert ax_u.get_ylim() == pytest.approx((-2.3, 2.3))
+    # each variant's panel has its own pair of limit lines, in its colour; both panels span the larger
+    # limit with 15 % room, so that their sizes compare
+    for ax, (value, colour) in ((ax_a, (1.0, "tab:blue")), (ax_b, (2.0, "tab:orange"))):
+        limits = sorted((float(line.get_ydata()[0]), line.get_color()) for line in ax.lines[1:])
+        assert limits == [(-value, colour), (value, colour)]
+        assert ax.get_ylim() == pytest.approx((-2.3, 2.3))
     assert spans(ax_e) == [(2.0, 5.0), (2.0, 10.0)]
     assert fig._suptitle.get_text() == "synthetic"
+
+
+def test_power_panel_draws_the_power_and_the_watt_hours_of_each_variant(tmp_path, step_result, figures):
+    """With trajectory.csv's power_w columns (written by `run`): panel (d) holds each variant's power as
+    a 5 s running mean (30 samples of 1/6 s) and, on its right axis, the cumulative Wh, whose last value
+    is the variant's energy_wh in metrics.csv."""
+    from mpc_depth.output.results import sample_power, write_json, write_trajectory_csv
+    from mpc_depth.plots import plot_run
+
+    folder = tmp_path / "power"
+    folder.mkdir()
+    power = sample_power(step_result)
+    write_trajectory_csv(folder / "trajectory.csv", step_result.trajectories, power=power)
+    write_json(
+        folder / "run.json", {"scenario": step_result.scenario.to_dict(), "seed": 0, "metrics": step_result.rows}
+    )
+    (png,) = plot_run(folder)
+    assert_png(png, size=TWO_VARIANTS_POWER)
+    (fig,) = figures
+    ax_p, twin = fig.axes[4], fig.axes[5]
+    assert ax_p.get_title(loc="left").startswith("(d) electrical power")
+    assert twin.get_ylabel() == "cumulative energy (Wh)" and ax_p.get_xlabel() == "time (s)"
+    rows = {row["controller"]: row for row in step_result.rows}
+    for i, (name, p) in enumerate(power.items()):
+        mean = ax_p.lines[i].get_ydata()
+        np.testing.assert_allclose(mean[29:], np.convolve(p, np.ones(30) / 30, mode="valid"), rtol=1e-9)
+        np.testing.assert_allclose(mean[:29], np.cumsum(p[:29]) / np.arange(1, 30), rtol=1e-12)
+        wh = twin.lines[i].get_ydata()
+        assert wh[-1] == pytest.approx(rows[name]["energy_wh"], rel=1e-9)
+        assert np.all(np.diff(wh) >= 0)
+        assert twin.lines[i].get_linestyle() == ("-", "--")[i]
+    labels = [t.get_text() for t in twin.texts]
+    assert labels == [f"{rows[n]['energy_wh']:.3g} Wh" for n in power]
 
 
 def test_cli_plot(run_dir):
@@ -265,7 +312,7 @@ def test_cli_run_then_plot(tmp_path):
     assert cli("run", PAPER / "sine.yaml", "--out", out).returncode == 0
     res = cli("plot", out)
     assert res.returncode == 0, res.stderr
-    assert_png(out / "trajectory.png")
+    assert_png(out / "trajectory.png", size=TWO_VARIANTS_POWER)  # run writes the power columns
 
 
 def test_cli_plot_bad_folders_exit_2(tmp_path):
@@ -414,7 +461,7 @@ def test_sweep_heatmap_holds_the_summary_means(tmp_path, figures):
 
 def test_stability_figure_maps_both_radii(tmp_path, paper_model, figures):
     """stability.png: the eq. 26 radius and the full loop's over α × β as colour meshes whose cells hold
-    the grid's values, with the paper's point starred."""
+    the margin 1 − ρ of the grid's values, with the paper's point starred."""
     from mpc_depth.analysis.stability import stability_grid
     from mpc_depth.plots.stability import plot_stability
 
@@ -426,7 +473,7 @@ def test_stability_figure_maps_both_radii(tmp_path, paper_model, figures):
     assert len(panels) == 2
     for ax, key in zip(panels, ("eq26_radius", "full_loop_radius")):
         mesh = ax.collections[0]
-        np.testing.assert_allclose(np.asarray(mesh.get_array()).reshape(3, 4), grid[key].T, rtol=1e-15)
+        np.testing.assert_allclose(np.asarray(mesh.get_array()).reshape(3, 4), 1.0 - grid[key].T, rtol=1e-15)
         assert ax.get_xlim() == pytest.approx((0.0, 0.5 + 0.5 * (0.5 - 0.01) / 3))
         star = ax.lines[0]
         assert (star.get_xdata()[0], star.get_ydata()[0]) == (0.01, 1e-4) and star.get_marker() == "*"

@@ -63,7 +63,7 @@ def test_reproduce_command(tmp_path):
     assert "Table 3" in res.stdout and "published values lie within" in res.stdout
     rows = list(csv.DictReader(open(tmp_path / "rep" / "tables.csv")))
     assert len(rows) == 61 and {"published", "mean", "std", "within_2std"} <= set(rows[0])
-    from test_plots import assert_png
+    from test_plots import TWO_VARIANTS_POWER, assert_png
 
-    for name in ("step", "sine", "triangle"):
-        assert_png(tmp_path / "rep" / "figures" / name / "trajectory.png")
+    for name in ("step", "sine", "triangle"):  # the run folders' figures, with the power panel
+        assert_png(tmp_path / "rep" / "figures" / name / "trajectory.png", size=TWO_VARIANTS_POWER)

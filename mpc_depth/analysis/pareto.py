@@ -92,12 +92,33 @@ def knee_index(x: np.ndarray, y: np.ndarray) -> int | None:
     return int(np.argmax(dist))
 
 
-def pareto_rows(summary: Sequence[dict], x_metric: str, y_metric: str) -> tuple[list[dict], dict | None]:
-    """The cells on the front of mean x against mean y (sorted by x), and the knee among them."""
+# the fields a designer chooses: the controller's settings (and a variant's) and the sample rate; a
+# grid over anything else (plant.uncertainty, noise.*, plant.*, disturbance.*, reference.*) varies the
+# world the controller meets, and a knee across it would recommend a plant or a noise level
+DESIGN_PREFIXES = ("controller.", "compare.")
+DESIGN_FIELDS = ("sample_time",)
+
+
+def is_design_field(name: str) -> bool:
+    """True for a field a designer chooses (controller.*, compare.*, sample_time)."""
+    return name.startswith(DESIGN_PREFIXES) or name in DESIGN_FIELDS
+
+
+def non_design_fields(axes: Sequence[str]) -> list[str]:
+    """The swept fields that are not design choices (see is_design_field), in order."""
+    return [a for a in axes if not is_design_field(a)]
+
+
+def pareto_rows(
+    summary: Sequence[dict], x_metric: str, y_metric: str, axes: Sequence[str] = ()
+) -> tuple[list[dict], dict | None]:
+    """The cells on the front of mean x against mean y (sorted by x), and the knee among them: none
+    (every `knee` false) when a swept field of `axes` is not a design choice (`non_design_fields`),
+    since the front then runs across plants or noise levels, which nobody picks."""
     x = np.array([_num(s[f"{x_metric}_mean"]) for s in summary])
     y = np.array([_num(s[f"{y_metric}_mean"]) for s in summary])
     on = np.flatnonzero(non_dominated(x, y))
     on = on[np.lexsort((y[on], x[on]))]  # by x, then y (a stable sort: ties keep the summary's order)
-    k = knee_index(x[on], y[on])
+    k = knee_index(x[on], y[on]) if not non_design_fields(axes) else None
     rows = [{**summary[i], "knee": j == k} for j, i in enumerate(on.tolist())]
     return rows, (rows[k] if k is not None else None)

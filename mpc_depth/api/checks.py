@@ -504,7 +504,7 @@ def plot_stability_map(path: Path, grid, sc, model) -> None:
     plot_stability(
         path,
         grid,
-        title=f"{sc.name}: spectral radius over α × β (p = {p}, m = {m}, Tc = {sc.sample_time:.4g} s)",
+        title=f"{sc.name}: stability margin 1 − ρ (ρ the spectral radius) over α × β (p = {p}, m = {m}, Tc = {sc.sample_time:.4g} s)",
         own=(c.alpha, c.beta),
         own_radii=radii(c.alpha, c.beta),
         paper_radii=radii(PAPER_ALPHA, PAPER_BETA),

@@ -156,7 +156,7 @@ def plot_folder(folder: PathLike) -> list[Path]:
 
 
 def plot_sweep(sweep_dir: PathLike, metrics: Sequence[str] | None = None) -> list[Path]:
-    """Draw heatmap.png into a folder written by `sweep` with `out` (or `mpc-depth sweep`); needs matplotlib.
+    """Draw heatmap.png (lineplot.png for one swept field) into a folder written by `sweep` with `out` (or `mpc-depth sweep`); needs matplotlib.
 
     For a sweep over two fields (α × β), one heatmap per metric (default: mean energy and mean
     error); for one field, the metrics against it. Returns the paths written.

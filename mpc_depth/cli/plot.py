@@ -1,4 +1,4 @@
-"""`mpc-depth plot`: the figures of run folders (depth, error and input against time) and sweep folders (heatmaps)."""
+"""`mpc-depth plot`: the figures of run folders (depth, error, input and power against time) and sweep folders (heatmaps, line plots)."""
 
 from __future__ import annotations
 
@@ -15,17 +15,18 @@ from mpc_depth.errors import IncompleteResultError, PlotUnavailableError, RunFol
 # typer's rich help keeps a docstring's line breaks and re-wraps them, so the paragraphs are single lines
 HELP = "\n\n".join(
     [
-        "Draw the figures of each FOLDER: trajectory.png for a run folder, heatmap.png for a sweep folder, "
+        "Draw the figures of each FOLDER: trajectory.png for a run folder, heatmap.png (lineplot.png for one swept field) for a sweep folder, "
         "written into the folder.",
-        "A run folder (mpc-depth run): three stacked panels on one time axis, as the paper's Figures 2-5: (a) the "
-        "reference and each variant's true depth, drawn downward; (b) the tracking error, r − y on the measured depth "
-        "(light) and r − z on the true depth (dark), with the scenario's error and steady windows shaded (the axis "
-        "zooms onto the steady-state error when the transients would flatten it, and says so); (c) the input u with "
-        "dashed lines at ±u_max. The legend gives each variant's energy Σu² and its reduction against the baseline, "
-        "from run.json.",
-        "A sweep folder (mpc-depth sweep): for a grid over two fields (α × β), heatmaps of the mean energy and the "
-        "mean error per cell, the knee of the Pareto front and the paper's point marked; for one field, both "
-        "against it.",
+        "A run folder (mpc-depth run): stacked panels on one time axis, as the paper's Figures 2-5, each variant in "
+        "its own colour and line style: (a) the reference and each variant's true depth, drawn downward; (b) the "
+        "tracking error, r − y on the measured depth (light grey) and r − z on the true depth, with the scenario's "
+        "error and steady windows shaded (the axis zooms onto the steady-state error when the transients would "
+        "flatten it, and says so); (c) the input u with dashed lines at ±u_max, one panel per variant; (d) for a "
+        "thrust input, the electrical power (a 5 s running mean) and the cumulative energy in Wh. The legend gives "
+        "each variant's energy Σu² and its reduction against the baseline, from run.json.",
+        "A sweep folder (mpc-depth sweep): for a grid over two fields (α × β), heatmap.png: the mean energy and the "
+        "mean error per cell, the knee of the Pareto front and the paper's point marked; for one field, "
+        "lineplot.png: both against it, mean ± 1 std over seeds.",
         "Needs matplotlib: pip install 'mpc-depth\\[plot]'. Exit 2 when a folder or its files are missing or "
         "malformed (the message names the file and the line); exit 1 when a folder has nothing to draw (every "
         "run of a sweep diverged), after drawing the others.",
@@ -45,7 +46,7 @@ def plot(
         ),
     ],
 ) -> None:
-    """Draw trajectory.png in each run folder, heatmap.png in each sweep folder (help text: HELP)."""
+    """Draw trajectory.png in each run folder, heatmap.png or lineplot.png in each sweep folder (help text: HELP)."""
     for folder in folders:  # check them all before drawing any
         api.plot_kind(folder)
     empty = 0

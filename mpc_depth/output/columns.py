@@ -165,6 +165,12 @@ TRAJECTORY = _group(
             "with a disturbance",
         ),
         "current_<variant>": ("m/s", "the vertical water current", "with a disturbance"),
+        "power_w_<variant>": (
+            "W",
+            "electrical power over the sample: the thrusters' P(u_k) by `power:` plus the hotel load "
+            "(Σ power_w·Tc is energy_j)",
+            "with a thrust input",
+        ),
     }
 )
 
@@ -212,7 +218,8 @@ PARETO = {
         {
             "knee": (
                 "",
-                "true for the front's knee: the point farthest from the chord between its ends, axes scaled to [0, 1]; of two points, the one of less energy",
+                "true for the front's knee: the point farthest from the chord between its ends, axes scaled to [0, 1]; of two points, the one of less energy; "
+                "no knee when the grid sweeps a field that is not a design choice (anything but controller.*, compare.* and sample_time)",
             ),
         }
     ),

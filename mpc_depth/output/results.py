@@ -43,6 +43,7 @@ SWEEP_SUMMARY_CSV = "sweep_summary.csv"
 PARETO_CSV = "pareto.csv"
 PARETO_PNG = "pareto.png"
 HEATMAP_PNG = "heatmap.png"
+LINEPLOT_PNG = "lineplot.png"  # `plot` of a sweep over one field: its metrics against the field
 SOLVERS_CSV = "solvers.csv"
 STABILITY_CSV = "stability.csv"
 STABILITY_PNG = "stability.png"
@@ -357,10 +358,11 @@ def reference_header(file: str, **fill: Iterable[str]) -> list[str]:
     return [name for name in expand(file, **fill) if "<" not in name]
 
 
-def write_trajectory_csv(path: Path, trajectories: dict, timing: bool = False) -> None:
+def write_trajectory_csv(path: Path, trajectories: dict, timing: bool = False, power: dict | None = None) -> None:
     """t, r, then z, y, u (and v, active, ok, iterations, status) for each variant, a row per sample;
     then the variants' extra series (zhat, vhat, dhat of a Kalman filter; force, current of a
-    disturbed plant) as `<series>_<variant>`, when a run has them."""
+    disturbed plant) as `<series>_<variant>`, when a run has them; then `power_w_<variant>`, the
+    electrical power per sample, for the variants `power` maps (`sample_power`)."""
     names = list(trajectories)
     first = trajectories[names[0]]
     per = ["z", "v", "y", "u", "active", "ok", "iterations", "status"] + (["solve_time_us"] if timing else [])
@@ -384,7 +386,26 @@ def write_trajectory_csv(path: Path, trajectories: dict, timing: bool = False) -
         for key, series in getattr(trajectories[name], "extras", {}).items():
             header.append(f"{key}_{name}")
             columns.append(series.tolist())
+    for name, series in (power or {}).items():
+        header.append(f"power_w_{name}")
+        columns.append(np.asarray(series, dtype=float).tolist())
     atomic_write_text(path, csv_text(header, zip(*columns)))
+
+
+def sample_power(result) -> dict[str, np.ndarray]:
+    """{variant: electrical power (W) over each sample}, thrusters plus hotel load, with the scenario's
+    `power:` model (the one behind energy_j: each sample priced as a run of one sample); empty for a
+    fin input (no thrust to price)."""
+    from mpc_depth.vehicle.energy import scenario_power_metrics
+
+    scenario = result.scenario
+    if scenario.plant.input != "thrust":
+        return {}
+    out = {}
+    for name, tr in result.trajectories.items():
+        per_sample = scenario_power_metrics(np.asarray(tr.u, dtype=float)[:, None], scenario)
+        out[name] = np.asarray(per_sample["energy_j"], dtype=float) / scenario.sample_time
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -392,8 +413,8 @@ def write_trajectory_csv(path: Path, trajectories: dict, timing: bool = False) -
 
 # per-variant columns of trajectory.csv (write_trajectory_csv); solve_time_us is optional
 PER_VARIANT = ("z", "v", "y", "u", "active", "ok", "iterations", "status")
-OPTIONAL_PER_VARIANT = ("solve_time_us",)
-_FLOAT = ("z", "v", "y", "u", "solve_time_us")
+OPTIONAL_PER_VARIANT = ("solve_time_us", "power_w")
+_FLOAT = ("z", "v", "y", "u", "solve_time_us", "power_w")
 _BOOL = ("active", "ok")
 
 
@@ -582,7 +603,7 @@ def write_run(
 
     out_dir = Path(out_dir)
     write_rows_csv(out_dir / METRICS_CSV, result.rows, timing=timing)
-    write_trajectory_csv(out_dir / TRAJECTORY_CSV, result.trajectories, timing=timing)
+    write_trajectory_csv(out_dir / TRAJECTORY_CSV, result.trajectories, timing=timing, power=sample_power(result))
     write_json(
         out_dir / RUN_JSON,
         {

@@ -1,4 +1,5 @@
-"""Figures of a run: depth, tracking error and input against time (the layout of the paper's Figures 2-5).
+"""Figures of a run: depth, tracking error, input and electrical power against time (the layout of the
+paper's Figures 2-5, with a panel of input per variant and the power and cumulative watt-hours below).
 
 matplotlib is optional (`pip install 'mpc-depth[plot]'`). This is the only module that uses it, and it
 imports it inside the functions, so `import mpc_depth.plots.common` costs nothing and works without it.
@@ -24,11 +25,13 @@ INSTALL_HINT = "pip install 'mpc-depth[plot]'"
 
 # per-variant columns of trajectory.csv (see results.write_trajectory_csv); solve_time_us is optional
 PER_VARIANT = ("z", "v", "y", "u", "active", "ok", "iterations", "status")
-OPTIONAL_PER_VARIANT = ("solve_time_us",)
-_FLOAT = ("z", "v", "y", "u", "solve_time_us")
+OPTIONAL_PER_VARIANT = ("solve_time_us", "power_w")
+_FLOAT = ("z", "v", "y", "u", "solve_time_us", "power_w")
 _BOOL = ("active", "ok")
 
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
+LINESTYLES = ("-", "--", "-.", ":")  # with COLOURS: each variant its own colour and line style
+POWER_MEAN_S = 5.0  # s: the power panel draws P over a running mean of this long (the raw P is as noisy as u)
 DPI = 150
 FIGSIZE = (9.0, 8.5)  # inches
 SHADED = {"error window": ("0.5", 0.10), "steady window": ("tab:green", 0.08)}  # colour, alpha of the windows
@@ -122,6 +125,11 @@ def _nice_ceiling(x: float) -> float:
     return 10.0 * base
 
 
+def variant_styles(names: Sequence[str]) -> dict[str, tuple[str, str]]:
+    """{variant: (colour, line style)}: distinct for up to 8 variants (colours), 4 styles repeating."""
+    return {name: (COLOURS[i % len(COLOURS)], LINESTYLES[i % len(LINESTYLES)]) for i, name in enumerate(names)}
+
+
 def plot_trajectories(
     t,
     r,
@@ -136,52 +144,126 @@ def plot_trajectories(
     labels: Mapping[str, str] | None = None,
     input_kind: str = "thrust",
 ) -> Path:
-    """Three stacked panels on one time axis, written as a PNG at `path` (150 dpi); returns the path.
+    """Stacked panels on one time axis, written as a PNG at `path` (150 dpi); returns the path.
 
     (a) depth: the reference r dashed black and each variant's true depth z; (b) tracking error:
     r − y on the measured depth (the paper's convention, thin and light: the sensor noise) and r − z on
     the true depth (darker), with the error window and steady windows shaded; (c) input u with dashed
-    lines at ±u_max (one value, or one per variant). `variants` maps a name to arrays "z", "y", "u"
-    (e.g. the third value of read_trajectory_csv); `labels` optionally renames them in the legend;
-    `input_kind` (plant.input: thrust or fin) says what u is.
+    lines at ±u_max (one value, or one per variant), one panel per variant so that no variant's noisy
+    input hides another's; (d) when the variants carry "power_w" (trajectory.csv's power_w_<variant>):
+    the electrical power as a running mean over POWER_MEAN_S seconds, and on the right axis the
+    cumulative energy in Wh (its last value is energy_wh). Each variant has its own colour and line
+    style. `variants` maps a name to arrays "z", "y", "u" (and "power_w"), e.g. the third value of
+    read_trajectory_csv; `labels` optionally renames them in the legend; `input_kind` (plant.input:
+    thrust or fin) says what u is.
     """
     Figure = figure_class()
     t = np.asarray(t, dtype=float)
     r = np.asarray(r, dtype=float)
     names = list(variants)
-    colour = {name: COLOURS[i % len(COLOURS)] for i, name in enumerate(names)}
-
-    fig = Figure(figsize=FIGSIZE, dpi=DPI, layout="constrained")
-    ax_z, ax_e, ax_u = fig.subplots(3, 1, sharex=True, height_ratios=[1.15, 1.0, 1.0])
-    _depth_panel(ax_z, t, r, variants, colour)
-    spans = _error_panel(ax_e, t, r, variants, colour, _windows(error_window, steady_windows))
+    styles = variant_styles(names)
+    power = {n: np.asarray(variants[n]["power_w"], dtype=float) for n in names if "power_w" in variants[n]}
+    n_u = len(names) if len(names) > 1 else 1
+    ratios = [1.15, 1.0] + [1.0 if n_u == 1 else max(0.45, 1.2 / n_u)] * n_u + ([0.95] if power else [])
+    height = FIGSIZE[1] + 0.9 * (n_u - 1) + (2.2 if power else 0.0)
+    fig = Figure(figsize=(FIGSIZE[0], height), dpi=DPI, layout="constrained")
+    axes = fig.subplots(len(ratios), 1, sharex=True, height_ratios=ratios)
+    ax_z, ax_e, ax_us = axes[0], axes[1], list(axes[2 : 2 + n_u])
+    _depth_panel(ax_z, t, r, variants, styles)
+    spans = _error_panel(ax_e, t, r, variants, styles, _windows(error_window, steady_windows))
     limits = _u_max_lines(u_max, names)
-    _input_panel(ax_u, t, variants, colour, limits, input_kind)
-    for ax in (ax_z, ax_e, ax_u):
+    groups = [names] if n_u == 1 else [[n] for n in names]
+    for i, (ax_u, group) in enumerate(zip(ax_us, groups)):
+        owned = [(v, o) for v, o in limits if o is None or o in group]
+        _input_panel(ax_u, t, variants, styles, group, owned, input_kind, first=i == 0, last=i == n_u - 1 and not power)
+    if n_u > 1:  # one range for every input panel: their sizes compare at a glance
+        top = max(abs(lim) for ax in ax_us for lim in ax.get_ylim())
+        for ax in ax_us:
+            ax.set_ylim(-top, top)
+    if power:
+        _power_panel(axes[-1], t, power, styles)
+    for ax in axes:
         ax.grid(True, lw=0.4, alpha=0.5)
         ax.margins(x=0)
-    _trajectory_legend(fig, colour, dict(labels or {}), spans, limits, input_kind)
+    _trajectory_legend(fig, styles, dict(labels or {}), spans, limits, input_kind, bool(power))
     fig.suptitle(title if not subtitle else f"{title}\n{subtitle}", fontsize="medium")
     return save_figure(fig, path, dpi=DPI)
 
 
-def _depth_panel(ax, t, r, variants, colour: Mapping[str, str]) -> None:
+def running_mean(x: np.ndarray, window: int) -> np.ndarray:
+    """The mean of the last `window` samples (fewer at the start): a causal running mean."""
+    x = np.asarray(x, dtype=float)
+    c = np.cumsum(x)
+    out = np.empty_like(c)
+    w = max(1, int(window))
+    out[:w] = c[:w] / np.arange(1, min(w, x.size) + 1)
+    out[w:] = (c[w:] - c[:-w]) / w
+    return out
+
+
+def cumulative_wh(power_w: np.ndarray, sample_time: float) -> np.ndarray:
+    """Energy drawn up to the end of each sample (P held over its period Tc), in Wh."""
+    return np.cumsum(np.asarray(power_w, dtype=float)) * float(sample_time) / 3600.0
+
+
+def _power_panel(ax, t, power: Mapping[str, np.ndarray], styles) -> None:
+    """Panel (d): each variant's power (a running mean, thin) and on a right axis its cumulative Wh
+    (thick), the last value written at the right end."""
+    from mpc_depth.analysis.metrics import sample_period
+
+    tc = sample_period(t)
+    window = max(1, int(round(POWER_MEAN_S / tc))) if math.isfinite(tc) and tc > 0 else 1
+    twin = ax.twinx()
+    for name, p in power.items():
+        c, ls = styles[name]
+        ax.plot(t, running_mean(p, window), color=c, ls=ls, lw=0.9, alpha=0.8)
+        wh = cumulative_wh(p, tc)
+        twin.plot(t, wh, color=c, ls=ls, lw=2.2)
+        if wh.size and math.isfinite(wh[-1]):
+            twin.annotate(
+                f"{wh[-1]:.3g} Wh",
+                xy=(t[-1], wh[-1]),
+                xytext=(-4, 3),
+                textcoords="offset points",
+                ha="right",
+                va="bottom",
+                fontsize="x-small",
+                color=c,
+            )
+    ax.set_ylabel(f"power (W), {POWER_MEAN_S:g} s mean")
+    twin.set_ylabel("cumulative energy (Wh)")
+    top = max((float(np.nanmax(cumulative_wh(p, tc))) for p in power.values() if np.isfinite(p).any()), default=0.0)
+    twin.set_ylim(0.0, 1.12 * top if top > 0 else 1.0)  # room for the last values' labels
+    ax.set_ylim(bottom=0.0)
+    ax.set_xlabel("time (s)")
+    ax.set_title(
+        "(d) electrical power (thin, left axis) and the energy drawn so far (thick, right axis)",
+        loc="left",
+        fontsize="medium",
+    )
+    if t.size > 1:
+        ax.set_xlim(t[0], t[-1])
+
+
+def _depth_panel(ax, t, r, variants, styles: Mapping[str, tuple[str, str]]) -> None:
     """Panel (a): each variant's true depth z under the dashed reference, depth growing downward."""
-    for name, c in colour.items():
-        ax.plot(t, variants[name]["z"], color=c, lw=1.2)
+    for name, (c, ls) in styles.items():
+        ax.plot(t, variants[name]["z"], color=c, ls=ls, lw=1.2)
     ax.plot(t, r, color="black", ls="--", lw=1.0, dashes=(5, 3))
     ax.invert_yaxis()  # depth grows downward, as the vehicle dives
     ax.set_ylabel("depth (m, down)")
     ax.set_title("(a) depth: reference and true depth z (surface at the top)", loc="left", fontsize="medium")
 
 
-def _error_panel(ax, t, r, variants, colour: Mapping[str, str], windows) -> list[tuple[float, float, str]]:
-    """Panel (b): r − y (light, thin) under r − z (dark), the axis zoomed on the steady error when the
+def _error_panel(ax, t, r, variants, styles: Mapping[str, tuple[str, str]], windows) -> list[tuple[float, float, str]]:
+    """Panel (b): r − y (light grey, thin) under each variant's r − z, the axis zoomed on the steady error when the
     transients would flatten it, the windows shaded; returns the windows shown (not the whole run)."""
-    for name, c in colour.items():
-        ax.plot(t, r - variants[name]["y"], color=c, lw=0.5, alpha=0.35)
-    for name, c in colour.items():
-        ax.plot(t, r - variants[name]["z"], color=c, lw=1.1)
+    for (
+        name
+    ) in styles:  # grey: on common noise the variants' r − y differ little, and a colour on top would hide the rest
+        ax.plot(t, r - variants[name]["y"], color="0.55", lw=0.5, alpha=0.35)
+    for name, (c, ls) in styles.items():
+        ax.plot(t, r - variants[name]["z"], color=c, ls=ls, lw=1.1)
     ax.axhline(0.0, color="black", lw=0.6)
     spans = [s for s in windows if not (s[0] <= t[0] and s[1] >= t[-1])]
     clipped = _error_zoom(t, r, variants, spans)
@@ -190,7 +272,7 @@ def _error_panel(ax, t, r, variants, colour: Mapping[str, str], windows) -> list
     _shade_windows(ax, spans)
     ax.set_ylabel("error (m)")
     ax.set_title(
-        "(b) tracking error: r − y on the measured depth (light), r − z on the true depth (dark)",
+        "(b) tracking error: r − y on the measured depth (light grey), r − z on the true depth",
         loc="left",
         fontsize="medium",
     )
@@ -237,39 +319,70 @@ INPUTS = {"thrust": ("N", "heave thrust, positive down"), "fin": ("rad", "fin (s
 
 
 def _input_panel(
-    ax, t, variants, colour: Mapping[str, str], limits: Sequence[tuple[float, str | None]], input_kind: str = "thrust"
+    ax,
+    t,
+    variants,
+    styles: Mapping[str, tuple[str, str]],
+    names: Sequence[str],
+    limits: Sequence[tuple[float, str | None]],
+    input_kind: str = "thrust",
+    *,
+    first: bool = True,
+    last: bool = True,
 ) -> None:
-    """Panel (c): each variant's input u, dashed lines at ±u_max (in the owner's colour when not
-    shared), the time axis's label and range."""
-    for name, c in colour.items():
+    """Panel (c): the input u of `names` (one variant, or all when there is one), dashed lines at
+    ±u_max (in the owner's colour when not shared); the time axis's label on the `last` panel."""
+    for name in names:
+        c, ls = styles[name]
         ax.plot(t, variants[name]["u"], color=c, lw=0.6, alpha=0.85)
     for value, owner in limits:
-        c = "0.35" if owner is None else colour[owner]
+        c = "0.35" if owner is None else styles[owner][0]
         for sign in (1.0, -1.0):
             ax.axhline(sign * value, color=c, ls="--", lw=0.8)
     if limits:
         top = max(v for v, _ in limits)
         ax.set_ylim(-1.15 * top, 1.15 * top)
     unit, what = INPUTS[input_kind]
-    ax.set_ylabel(f"input u ({unit})")
-    ax.set_xlabel("time (s)")
-    ax.set_title(f"(c) input u: {what}", loc="left", fontsize="medium")
+    ax.set_ylabel(f"input u ({unit})" if len(names) == len(styles) else f"u ({unit})")
+    if last:
+        ax.set_xlabel("time (s)")
+    if first:
+        ax.set_title(f"(c) input u: {what}", loc="left", fontsize="medium")
+    if len(names) < len(styles):  # one variant's panel: its name in the corner
+        ax.annotate(
+            names[0],
+            xy=(0.0, 1.0),
+            xycoords="axes fraction",
+            xytext=(4, -4),
+            textcoords="offset points",
+            ha="left",
+            va="top",
+            fontsize="small",
+            color=styles[names[0]][0],
+            bbox=dict(boxstyle="square,pad=0.15", fc="white", ec="none", alpha=0.8),
+        )
     if t.size > 1:
         ax.set_xlim(t[0], t[-1])
 
 
 def _trajectory_legend(
-    fig, colour: Mapping[str, str], labels: Mapping[str, str], spans, limits, input_kind: str = "thrust"
+    fig,
+    styles: Mapping[str, tuple[str, str]],
+    labels: Mapping[str, str],
+    spans,
+    limits,
+    input_kind: str = "thrust",
+    power: bool = False,
 ) -> None:
     """One legend below the panels, so none of it covers data: the reference, the variants, the two
-    errors, the windows shown and ±u_max."""
+    errors, the windows shown, ±u_max and the power panel's two kinds of line."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     handles: list = [Line2D([], [], color="black", ls="--", dashes=(5, 3), lw=1.0, label="reference r")]
-    handles += [Line2D([], [], color=c, lw=1.6, label=labels.get(n, n)) for n, c in colour.items()]
+    handles += [Line2D([], [], color=c, ls=ls, lw=1.6, label=labels.get(n, n)) for n, (c, ls) in styles.items()]
     handles += [
-        Line2D([], [], color="0.3", lw=0.6, alpha=0.5, label="error r − y (measured)"),
+        Line2D([], [], color="0.55", lw=0.6, alpha=0.5, label="error r − y (measured)"),
         Line2D([], [], color="0.3", lw=1.1, label="error r − z (true)"),
     ]
     for kind in dict.fromkeys(kind for _, _, kind in spans):
@@ -278,6 +391,11 @@ def _trajectory_legend(
     if limits:
         shared = f" = {limits[0][0]:g} {INPUTS[input_kind][0]}" if len(limits) == 1 else ""
         handles.append(Line2D([], [], color="0.35", ls="--", lw=0.8, label=f"±u_max{shared}"))
+    if power:
+        handles += [
+            Line2D([], [], color="0.3", lw=0.9, label=f"power, {POWER_MEAN_S:g} s mean (W)"),
+            Line2D([], [], color="0.3", lw=2.2, label="energy drawn (Wh, right)"),
+        ]
     fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 4), fontsize="small", frameon=False)
 
 

@@ -105,9 +105,25 @@ def _family_curves(ax, result, fams: list[str], energy: str, view: tuple[float, 
         fr = front(result.family(f), energy)
         fx = [p.error_mean for p in fr]
         fy = [getattr(p, f"{energy}_mean") for p in fr]
+        if result.seeds > 1 and fr:  # ± 1 std over seeds of both the error and the energy
+            ax.errorbar(
+                fx,
+                fy,
+                xerr=[_finite_or_zero(p.error_std) for p in fr],
+                yerr=[_finite_or_zero(getattr(p, f"{energy}_std")) for p in fr],
+                fmt="none",
+                ecolor=colour,
+                elinewidth=0.8,
+                alpha=0.6,
+                zorder=1,
+            )
         ax.plot(fx, fy, "-", marker=marker, color=colour, ms=4, lw=1.6, label=FAMILY_LABELS[f])
         y_in += [y for x, y in zip(fx, fy) if x_lo <= x <= x_hi]
     return y_in
+
+
+def _finite_or_zero(value: float) -> float:
+    return float(value) if math.isfinite(value) else 0.0
 
 
 def _scenario_star(ax, result, energy: str) -> list[float]:
@@ -153,14 +169,30 @@ def _frontier_axes(ax, result, view: tuple[float, float], y_in: list[float], lab
 
 def _verdict(result) -> str:
     """The title's second line: how many fewer joules the electrical front needs than the best Σu²
-    front where both are defined, or "" when the check compared none."""
+    front where both are defined, or "" when the check compared none (`saving_text`: never
+    "0.0–0.0 %")."""
     check = (result.check or {}).get("pairwise") or {}
     if not check.get("compared"):
         return ""
     lo, hi = check["error_range"]
-    a, b = round(check["min_saving_pct"], 1) + 0.0, round(check["max_saving_pct"], 1) + 0.0  # no "-0.0"
-    return f"\nwherever it and a Σu² front are defined ({lo:.4g}–{hi:.4g} m) the electrical front needs " + (
-        f"{a:.1f}–{b:.1f} % fewer joules than the best Σu² front"
-        if a >= 0
-        else f"from {-a:.1f} % more to {b:.1f} % fewer joules than the best Σu² front"
+    return f"\nwherever it and a Σu² front are defined ({lo:.4g}–{hi:.4g} m) the electrical front needs " + saving_text(
+        check["min_saving_pct"], check["max_saving_pct"], "the best Σu² front"
     )
+
+
+def _pct(value: float) -> str:
+    return f"{round(value, 1) + 0.0:.1f}"  # + 0.0: no "-0.0"
+
+
+def saving_text(low: float, high: float, other: str) -> str:
+    """The joules saved against `other`, from `low` to `high` % (negative: more joules), to 0.1 %:
+    '12.3–45.6 % fewer joules than …', '3.0 % fewer …' when both ends round alike, 'from 1.2 % more
+    to 3.4 % fewer …', and 'the same joules as … (within 0.05 %)' when both round to 0."""
+    a, b = round(low, 1) + 0.0, round(high, 1) + 0.0
+    if a == 0.0 and b == 0.0:
+        return f"the same joules as {other} (within 0.05 %)"
+    if a >= 0:
+        return (f"{_pct(a)} %" if a == b else f"{_pct(a)}–{_pct(b)} %") + f" fewer joules than {other}"
+    if b <= 0:
+        return (f"{_pct(-b)} %" if a == b else f"{_pct(-b)}–{_pct(-a)} %") + f" more joules than {other}"
+    return f"from {_pct(-a)} % more to {_pct(b)} % fewer joules than {other}"

@@ -1,4 +1,5 @@
 """The stability map as a figure: eq. 26's and the full loop's spectral radii over α × β (Figure 1),
+coloured by the margin 1 − ρ on a log scale (the radii crowd near 1, where a linear colour saturates),
 on a log β axis when β spans decades."""
 
 from __future__ import annotations
@@ -53,18 +54,25 @@ def _axis_scale(values: np.ndarray):
 PANELS = (
     (
         "eq26_radius",
-        "eq. 26: max |eig $K_{\\Delta x}$|\n(the paper's Figure 1; leaves out the u(k−1) feedback)",
-        "max |eig $K_{\\Delta x}$|",
+        "eq. 26: margin 1 − max |eig $K_{\\Delta x}$|\n(the paper's Figure 1; leaves out the u(k−1) feedback)",
+        "1 − max |eig $K_{\\Delta x}$|",
         0,
     ),
     (
         "full_loop_radius",
-        "full linear loop, state [x(k), x(k−1), u(k−1)]: max |eig Φ|\n"
-        "(unconstrained, design model as plant; < 1 is stable)",
-        "max |eig Φ|",
+        "full linear loop, state [x(k), x(k−1), u(k−1)]: margin 1 − max |eig Φ|\n"
+        "(unconstrained, design model as plant; > 0 is stable)",
+        "1 − max |eig Φ|",
         1,
     ),
 )
+MARGIN_LEVELS = (0.3, 0.2, 0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001, 1e-4)  # contours of 1 − ρ
+UNSTABLE = "crimson"  # cells with ρ ≥ 1 (no margin): off the log scale, drawn in this colour
+
+
+def margin(radius: np.ndarray) -> np.ndarray:
+    """1 − ρ: how far the loop is from instability per sample (below 0: unstable)."""
+    return 1.0 - np.asarray(radius, dtype=float)
 
 
 def plot_stability(
@@ -101,22 +109,37 @@ def plot_stability(
 
 
 def _radius_map(fig, ax, edges: tuple[np.ndarray, np.ndarray], z: np.ndarray, label: str) -> None:
-    """The radii as coloured cells between `edges` (α across, β up), with their colour bar."""
-    mesh = ax.pcolormesh(edges[0], edges[1], z.T, cmap="viridis", shading="flat")
+    """The margins 1 − ρ of the radii `z` as coloured cells between `edges` (α across, β up), on a log
+    colour scale with its colour bar; cells with no margin (ρ ≥ 1) in UNSTABLE."""
+    import matplotlib as mpl
+    from matplotlib.colors import LogNorm
+
+    m = margin(z)
+    positive = m[m > 0]
+    lo, hi = (float(positive.min()), float(positive.max())) if positive.size else (1e-3, 1.0)
+    if hi <= lo:
+        lo, hi = lo / 2.0, hi * 2.0
+    cmap = mpl.colormaps["viridis"].with_extremes(bad=UNSTABLE)
+    mesh = ax.pcolormesh(
+        edges[0], edges[1], np.ma.masked_less_equal(m, 0.0).T, cmap=cmap, norm=LogNorm(lo, hi), shading="flat"
+    )
     bar = fig.colorbar(mesh, ax=ax)
-    bar.set_label(label + " (–)", fontsize=11)
+    bar.set_label(label + " (log)", fontsize=11)
+    if not positive.size or positive.size < m.size:
+        bar.ax.set_title("red: ρ ≥ 1", fontsize=8, color=UNSTABLE)
 
 
 def _radius_contours(ax, alphas: np.ndarray, betas: np.ndarray, z: np.ndarray) -> None:
-    """White contours at the radii near 1 that the map crosses, labelled, and the radius 1 in red
-    (only on a grid of at least 2 × 2)."""
+    """White contours of the margin 1 − ρ at the levels the map crosses, labelled, and the radius 1 in
+    red (only on a grid of at least 2 × 2)."""
     if alphas.size >= 2 and betas.size >= 2:
-        lo, hi = float(z.min()), float(z.max())
-        levels = [v for v in (0.8, 0.9, 0.95, 0.98, 0.99, 0.999) if lo < v < hi]
+        m = margin(z)
+        lo, hi = float(m.min()), float(m.max())
+        levels = sorted(v for v in MARGIN_LEVELS if lo < v < hi)
         if levels:
-            cs = ax.contour(alphas, betas, z.T, levels=levels, colors="white", linewidths=0.8, alpha=0.8)
-            ax.clabel(cs, fmt="%.3g", fontsize=8)
-        if hi >= 1.0 > lo:
+            cs = ax.contour(alphas, betas, m.T, levels=levels, colors="white", linewidths=0.8, alpha=0.8)
+            ax.clabel(cs, fmt="%g", fontsize=8, inline_spacing=2)
+        if hi >= 0.0 > lo or lo <= 0.0 < hi:
             ax.contour(alphas, betas, z.T, levels=[1.0], colors="red", linewidths=1.6)
 
 
@@ -138,7 +161,7 @@ def _mark_paper(ax, radius: float | None) -> None:
     a0, b0 = PAPER_POINT["controller.alpha"], PAPER_POINT["controller.beta"]
     text = "paper: α = 0.01, β = 10⁻⁴"
     if radius is not None:
-        text += f"\nradius {radius:.3f}"
+        text += f"\nradius {radius:.3f}, margin 1 − ρ = {1 - radius:.3g}"
     ax.plot([a0], [b0], marker="*", markersize=15, color="red", markeredgecolor="white", zorder=5, clip_on=False)
     ax.annotate(
         text,
@@ -161,7 +184,7 @@ def _mark_scenario(ax, own: tuple[float, float] | None, radius: float | None) ->
         return
     text = f"scenario: α = {own[0]:g}, β = {own[1]:g}"
     if radius is not None:
-        text += f"\nradius {radius:.3f}"
+        text += f"\nradius {radius:.3f}, margin 1 − ρ = {1 - radius:.3g}"
     ax.plot(
         [own[0]],
         [own[1]],

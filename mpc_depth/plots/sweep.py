@@ -6,7 +6,8 @@ hollow rings joined by a thin line (the colours stay visible), the knee and the 
 
 heatmap.png (`mpc-depth plot SWEEP_DIR`): for a sweep over two fields (α × β), one heatmap per
 metric (mean energy and mean error), cells laid out on the grid's own values (equal steps for a
-log-spaced axis), knee and paper's point marked; for one field, the metrics against it.
+log-spaced axis), knee and paper's point marked. lineplot.png instead for a sweep over one field:
+the metrics against it, mean ± 1 std over seeds.
 
 matplotlib is imported inside the functions, on a bare Figure (no pyplot), as in plots.py.
 """
@@ -21,7 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from mpc_depth.errors import IncompleteResultError, PlotUnavailableError, RunFolderError
-from mpc_depth.output.results import HEATMAP_PNG, PARETO_CSV, SWEEP_JSON, SWEEP_SUMMARY_CSV, read_csv_table
+from mpc_depth.output.results import (
+    HEATMAP_PNG,
+    LINEPLOT_PNG,
+    PARETO_CSV,
+    SWEEP_JSON,
+    SWEEP_SUMMARY_CSV,
+    read_csv_table,
+)
 from mpc_depth.plots.common import DPI, PAPER_POINT, figure_class
 
 AXIS_LABELS = {
@@ -130,17 +138,52 @@ def plot_pareto(
     ys = np.array([float(s[f"{y}_mean"]) for s in summary], dtype=float)
     log_x, log_y = _log_scales(xs, ys)
     paper = next((s for s in summary if _is_paper_point(s, axes)), None)
+    x_err, y_err = _stds(summary, x), _stds(summary, y)
     for ax, name in zip(panels, fields):
+        bars = _error_bars(ax, xs, ys, x_err, y_err)
         _pareto_cells(fig, ax, summary, xs, ys, name)
         _pareto_marks(ax, front, knee, paper, x, y)
         _pareto_axes(ax, log_x, log_y, x, name)
     panels[0].set_ylabel(AXIS_LABELS.get(y, y) + (" (log)" if log_y else ""))
-    _pareto_legend(panels[0], summary, front, knee, paper, axes)
+    _pareto_legend(panels[0], summary, front, knee, paper, axes, bars)
     runs = int(summary[0]["runs"]) if summary else 0
+    spread = " ± 1 std (bars)" if bars else ""
     fig.suptitle(
-        f"{title}: mean over {runs} seed{'s' if runs != 1 else ''} per cell (lower left is better)", fontsize="medium"
+        f"{title}: mean{spread} over {runs} seed{'s' if runs != 1 else ''} per cell (lower left is better)",
+        fontsize="medium",
     )
     return _save(fig, path)
+
+
+def _stds(summary: Sequence[Mapping], metric: str) -> np.ndarray | None:
+    """Each cell's std over seeds of `metric` (NaN where missing), or None when no cell has one."""
+    values = []
+    for s in summary:
+        try:
+            values.append(float(s.get(f"{metric}_std", math.nan)))
+        except (TypeError, ValueError):
+            values.append(math.nan)
+    out = np.array(values, dtype=float)
+    return out if np.isfinite(out).any() and (out > 0).any() else None
+
+
+def _error_bars(ax, xs: np.ndarray, ys: np.ndarray, x_err: np.ndarray | None, y_err: np.ndarray | None) -> bool:
+    """± 1 std over seeds in both directions behind the cells (grey, thin); False when there is no
+    spread to show (one seed, or no std in the summary)."""
+    if x_err is None and y_err is None:
+        return False
+    ax.errorbar(
+        xs,
+        ys,
+        xerr=None if x_err is None else np.nan_to_num(x_err),
+        yerr=None if y_err is None else np.nan_to_num(y_err),
+        fmt="none",
+        ecolor="0.55",
+        elinewidth=0.7,
+        alpha=0.8,
+        zorder=1,
+    )
+    return True
 
 
 def _log_scales(xs: np.ndarray, ys: np.ndarray) -> tuple[bool, bool]:
@@ -225,9 +268,14 @@ def _plain_log_ticks(axis) -> None:
     axis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:.0e}"[0] in "25" else ""))
 
 
-def _pareto_legend(ax, summary, front, knee: Mapping | None, paper: Mapping | None, axes: Sequence[str]) -> None:
-    """The legend of the first panel: the cells, the front, the knee (its weights) and the paper's point."""
+def _pareto_legend(
+    ax, summary, front, knee: Mapping | None, paper: Mapping | None, axes: Sequence[str], bars: bool = False
+) -> None:
+    """The legend of the first panel: the cells (and their error bars), the front, the knee (its
+    weights) or why there is none, and the paper's point."""
     from matplotlib.lines import Line2D
+
+    from mpc_depth.analysis.pareto import non_design_fields
 
     handles = [
         Line2D([], [], marker="o", color="0.45", ls="none", ms=5, label=f"grid cells ({len(summary)})"),
@@ -243,10 +291,21 @@ def _pareto_legend(ax, summary, front, knee: Mapping | None, paper: Mapping | No
             label=f"Pareto front ({len(front)} cells: none beats them in both)",
         ),
     ]
+    if bars:
+        handles.append(Line2D([], [], color="0.55", lw=0.7, label="± 1 std over seeds"))
     if knee is not None:
         knee_text = ", ".join(_short(a, knee[a]) for a in axes)
         handles.append(
             Line2D([], [], marker="D", mfc="none", mec="red", mew=2.0, ls="none", ms=10, label=f"knee: {knee_text}")
+        )
+    elif front and non_design_fields(axes):
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls="none",
+                label=f"no knee: {', '.join(non_design_fields(axes))} is not a design choice",
+            )
         )
     if paper is not None:
         handles.append(
@@ -347,11 +406,12 @@ def _ticks(ax, which: str, values: Sequence, name: str) -> None:
 
 
 def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
-    """Draw heatmap.png into a sweep folder written by `mpc-depth sweep`; returns the paths written.
+    """Draw heatmap.png (two swept fields) or lineplot.png (one) into a sweep folder written by
+    `mpc-depth sweep`; returns the paths written.
 
     Two swept fields: one heatmap per metric (default: the front's two, mean energy and mean
     error), the first field across, the second up, each cell the mean over its ok seeds; one field:
-    the metrics against it. A missing or malformed folder raises RunFolderError naming the file and
+    the metrics against it, a line with a band of ± 1 std over seeds. A missing or malformed folder raises RunFolderError naming the file and
     the line (FileNotFoundError for a missing one); a sweep with nothing to draw (every row diverged
     or failed) IncompleteResultError, "nothing to plot"; no matplotlib PlotUnavailableError.
     """
@@ -380,7 +440,7 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
             _line(ax, rows, fields[0], axes_values[0], m, knee)
         ax.set_title(AXIS_LABELS.get(m, m), fontsize="medium")
     fig.suptitle(_sweep_title(meta, sweep_dir, runs, len(fields)), fontsize="medium")
-    return [_save(fig, sweep_dir / HEATMAP_PNG)]
+    return [_save(fig, sweep_dir / (HEATMAP_PNG if len(fields) == 2 else LINEPLOT_PNG))]
 
 
 def _sweep_files(sweep_dir: Path) -> tuple[Path, Path]:

@@ -263,7 +263,7 @@ def finish_sweep(sweep: Sweep, out_dir: Path, ran: int = 0, digests: list[Digest
         statuses = dict(Counter(r["status"] for r in rows))
         paths = dict(Counter(r["path"] for r in rows))
         n_rows, n_keys = len(rows), len({(int(r["cell"]), int(r["seed_index"])) for r in rows})
-    front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y)
+    front, knee = pareto_rows(summary, sweep.pareto_x, sweep.pareto_y, list(sweep.axes))
     _write_summaries(Path(out_dir), summary, summary_lines, front)
     stat = csv_path.stat() if csv_path.exists() else None
     return SweepResult(
