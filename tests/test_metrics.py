@@ -573,3 +573,27 @@ def test_stack_metrics_carries_the_classical_columns_row_by_row():
         assert alone["iae"] == pytest.approx(np.abs(r - y[i]).sum() / 6.0, rel=1e-12)
         assert alone["ise_true"] == pytest.approx(((r - z[i]) ** 2).sum() / 6.0, rel=1e-12)
         assert alone["rise_time"] == pytest.approx((2.0, 3.0)[i] * math.log(9.0), abs=1e-3)
+
+
+def test_a_sweep_summarises_the_classical_metrics_and_fronts_on_one(tmp_path):
+    """sweep_summary.csv carries mean and std of the classical metrics over seeds, and a sweep file's
+    pareto axis can be one of them (here ITAE on the true depth against Σu²)."""
+    import csv
+
+    from conftest import PAPER
+
+    import mpc_depth
+
+    sweep_file = tmp_path / "itae.yaml"
+    sweep_file.write_text(
+        f"name: itae\nbase: {PAPER / 'step.yaml'}\ngrid:\n  controller.beta: [0.0, 1.0e-4, 1.0e-3]\n"
+        "seeds: 2\npareto: {x: energy, y: itae_true}\n"
+    )
+    res = mpc_depth.sweep(sweep_file, out=tmp_path / "out")
+    rows = list(csv.DictReader(open(tmp_path / "out" / "sweep.csv")))
+    summary = list(csv.DictReader(open(tmp_path / "out" / "sweep_summary.csv")))
+    for cell in summary:
+        values = [float(r["itae_true"]) for r in rows if r["cell"] == cell["cell"]]
+        assert float(cell["itae_true_mean"]) == pytest.approx(np.mean(values), rel=1e-12)
+        assert float(cell["rise_time_std"]) >= 0.0
+    assert res.knee is not None and "itae_true_mean" in res.knee

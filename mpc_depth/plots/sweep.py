@@ -45,6 +45,16 @@ AXIS_LABELS = {
     "reduction_pct": "energy reduction (%)",
     "reduction_j_pct": "electrical energy reduction (%)",
     "mean_power_w": "mean electrical power (W)",
+    "overshoot_pct": "overshoot (%)",
+    "rise_time": "rise time 10–90 % (s)",
+    "settling_time_2pct": "settling time, ±2 % (s)",
+    "steady_state_bias": "steady-state bias r − z (m)",
+    "iae": "IAE, measured depth (m·s)",
+    "iae_true": "IAE, true depth (m·s)",
+    "ise_true": "ISE, true depth (m²·s)",
+    "itae_true": "ITAE, true depth (m·s²)",
+    "u_rms": "RMS input u (N)",
+    "du_rms": "RMS input increment Δu (N)",
 }
 FIELD_LABELS = {
     "controller.alpha": "α (ΔU weight, m/N)",

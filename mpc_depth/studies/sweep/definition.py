@@ -45,6 +45,17 @@ SUMMARY_METRICS = [
     "settling_time",
     "saturated_fraction",
     "solver_failures",
+    # the classical metrics (analysis.metrics), summarised after the paper's: a pareto axis can be one
+    "overshoot_pct",
+    "rise_time",
+    "settling_time_2pct",
+    "steady_state_bias",
+    "iae",
+    "iae_true",
+    "ise_true",
+    "itae_true",
+    "u_rms",
+    "du_rms",
 ]
 
 
