@@ -167,39 +167,41 @@ def _peak(f, theta: np.ndarray, values: np.ndarray) -> tuple[float, float]:
     return best, best_theta
 
 
-def margins_from_gains(model: DiscreteModel, gains: LoopGains, sample_time: float) -> LoopMargins:
-    """The margins of the loop of `model` with the linear law `gains`, sampled every `sample_time` s."""
-    from scipy.linalg import solve_discrete_lyapunov
-
-    tc = float(sample_time)
-    loop = _Loop(model, gains)
-    theta = _grid()
-    L, c_y = loop.parts(theta)
-
-    def mag(s):
-        return float(np.abs(loop.L(s))[0]) - 1.0
+def _gain_margin(loop: _Loop, theta: np.ndarray, L: np.ndarray) -> tuple[float, float]:
+    """(GM, θ of its crossing): L real and negative (θ = π, where L is real, counted when L(−1) < 0);
+    the crossing whose margin is closest to 1 on a log scale; (∞, NaN) without one."""
 
     def imag(s):
         return float(loop.L(s)[0].imag)
 
-    # phase crossovers: L real and negative (θ = π, where L is real, included when L(−1) < 0)
     crossings = [s for s in _roots(imag, theta, L.imag) if loop.L(s)[0].real < 0]
     if L[-1].real < 0 and all(abs(s - math.pi) > 1e-12 for s in crossings):
         crossings.append(math.pi)
-    gm, w_pc = math.inf, math.nan
-    if crossings:
-        gms = np.array([1.0 / abs(loop.L(s)[0]) for s in crossings])
-        k = int(np.argmin(np.abs(np.log(gms))))
-        gm, w_pc = float(gms[k]), crossings[k] / tc
-    # gain crossovers: |L| = 1
-    pm, w_gc, dm = math.inf, math.nan, math.inf
-    gains_at = _roots(mag, theta, np.abs(L) - 1.0)
-    if gains_at:
-        pms = np.array([math.degrees(float(np.angle(loop.L(s)[0]))) % 360.0 - 180.0 for s in gains_at])
-        k = int(np.argmin(np.abs(pms)))
-        pm, w_gc = float(pms[k]), gains_at[k] / tc
-        delays = [math.radians(p) / (s / tc) for p, s in zip(pms, gains_at) if p > 0]
-        dm = min(delays) if delays else 0.0
+    if not crossings:
+        return math.inf, math.nan
+    gms = np.array([1.0 / abs(loop.L(s)[0]) for s in crossings])
+    k = int(np.argmin(np.abs(np.log(gms))))
+    return float(gms[k]), crossings[k]
+
+
+def _phase_margin(loop: _Loop, theta: np.ndarray, L: np.ndarray, tc: float) -> tuple[float, float, float]:
+    """(PM in degrees, θ of its crossing, delay margin in s) over the crossings of |L| = 1; (∞, NaN, ∞)
+    without one; the delay margin is 0 when no crossing has a positive phase margin."""
+
+    def mag(s):
+        return float(np.abs(loop.L(s))[0]) - 1.0
+
+    at = _roots(mag, theta, np.abs(L) - 1.0)
+    if not at:
+        return math.inf, math.nan, math.inf
+    pms = np.array([math.degrees(float(np.angle(loop.L(s)[0]))) % 360.0 - 180.0 for s in at])
+    k = int(np.argmin(np.abs(pms)))
+    delays = [math.radians(p) / (s / tc) for p, s in zip(pms, at) if p > 0]
+    return float(pms[k]), at[k], min(delays) if delays else 0.0
+
+
+def _peaks(loop: _Loop, theta: np.ndarray, L: np.ndarray, c_y: np.ndarray) -> tuple[float, float, float, float]:
+    """(M_s, its θ, M_t, the noise-to-thrust peak)."""
 
     def s_mag(s):
         return float(np.abs(1.0 / (1.0 + loop.L(s)))[0])
@@ -215,19 +217,38 @@ def margins_from_gains(model: DiscreteModel, gains: LoopGains, sample_time: floa
     ms, ms_theta = _peak(s_mag, theta, np.abs(1.0 / (1.0 + L)))
     mt, _ = _peak(t_mag, theta, np.abs(L / (1.0 + L)))
     mn, _ = _peak(n_mag, theta, np.abs(c_y / (1.0 + L)))
+    return ms, ms_theta, mt, mn
+
+
+def _noise_rms(loop: _Loop) -> tuple[float, float]:
+    """(‖C_y S‖₂ from the closed loop's discrete Lyapunov equation, the closed loop's radius); the
+    norm is ∞ for an unstable loop."""
+    from scipy.linalg import solve_discrete_lyapunov
+
     phi, b, c, d = loop.closed_loop()
     radius = float(np.abs(np.linalg.eigvals(phi)).max())
-    if radius < 1.0:
-        gram = solve_discrete_lyapunov(phi, np.outer(b, b))
-        rms = math.sqrt(d * d + float(c @ gram @ c))
-    else:
-        rms = math.inf
+    if radius >= 1.0:
+        return math.inf, radius
+    gram = solve_discrete_lyapunov(phi, np.outer(b, b))
+    return math.sqrt(d * d + float(c @ gram @ c)), radius
+
+
+def margins_from_gains(model: DiscreteModel, gains: LoopGains, sample_time: float) -> LoopMargins:
+    """The margins of the loop of `model` with the linear law `gains`, sampled every `sample_time` s."""
+    tc = float(sample_time)
+    loop = _Loop(model, gains)
+    theta = _grid()
+    L, c_y = loop.parts(theta)
+    gm, pc = _gain_margin(loop, theta, L)
+    pm, gc, dm = _phase_margin(loop, theta, L, tc)
+    ms, ms_theta, mt, mn = _peaks(loop, theta, L, c_y)
+    rms, radius = _noise_rms(loop)
     return LoopMargins(
         gain_margin=gm,
         gain_margin_db=20.0 * math.log10(gm) if gm > 0 else -math.inf,
-        phase_crossover=w_pc,
+        phase_crossover=pc / tc,
         phase_margin_deg=pm,
-        gain_crossover=w_gc,
+        gain_crossover=gc / tc,
         delay_margin_s=dm,
         delay_margin_samples=dm / tc,
         sensitivity_peak=ms,
