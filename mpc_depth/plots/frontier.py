@@ -54,7 +54,8 @@ def plot_frontier(result, path) -> Path:
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(handles), 3), fontsize=10, frameon=False)
     fig.suptitle(
-        f"{result.scenario}: energy against {result.metric}, mean over {result.seeds} seeds per point "
+        f"{result.scenario}: energy against {result.metric}, mean{' ± 1 std (bars)' if result.seeds > 1 else ''} "
+        f"over {result.seeds} seed{'s' if result.seeds != 1 else ''} per point "
         f"(Σu² families on {result.qp_solver}, electrical on {result.conic_solver}){_verdict(result)}",
         fontsize=11,
     )
