@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mpc_depth.api.inputs import OutLike, as_scenario, flag, prepared_out, whole_number
-from mpc_depth.output.results import atomic_write_files, releases_outputs
+from mpc_depth.api.inputs import OutLike, as_scenario, entry_point, flag, prepared_out, whole_number
+from mpc_depth.output.results import atomic_write_files
 
 if TYPE_CHECKING:
     from mpc_depth.export import ControllerSpec, IterationBound
@@ -52,7 +52,7 @@ class ExportResult:
         return self.check is None or bool(self.check.passed)
 
 
-@releases_outputs
+@entry_point  # flags and folders checked; the output folder's lock ends with the call
 def export(
     scenario,
     *,

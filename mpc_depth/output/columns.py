@@ -100,6 +100,41 @@ METRICS = _group(
             "when the loop stopped because the state left |z − r| ≤ 1000 m, |v| ≤ 100 m/s or was not "
             "finite (its metrics are then empty); empty when it ran to the end",
         ),
+        # the classical loop metrics (analysis.metrics: step_metrics, integral_errors, input_stats). Step
+        # ones read the true depth z over the first step's segment, from the step (t_s, z_0 → z_1) until
+        # the reference next changes, as x = (z − z_0)/(z_1 − z_0); times between samples on the straight
+        # line through the two neighbours. Integrals are sums over samples: each error held over Tc.
+        "overshoot_pct": (
+            "%",
+            "step: 100·max(0, max x − 1), the peak past the target in % of the step size; empty without a step",
+        ),
+        "rise_time": (
+            "s",
+            "step: t(x first reaches 0.9) − t(x first reaches 0.1); empty without a step or if never reached",
+        ),
+        "settling_time_2pct": (
+            "s",
+            "step: t − t_s from which |x − 1| ≤ 0.02 for the rest of the segment (the classical 2 % settling "
+            "time; settling_time is the paper's first entry into ±10 %); empty without a step or if never settled",
+        ),
+        "steady_state_bias": (
+            "m",
+            "step: mean of r − z (signed: positive when the vehicle stays shallower than the target) over the "
+            "samples of metrics.steady_windows inside the segment, or over its last quarter without them",
+        ),
+        "iae": ("m·s", "IAE = Tc·Σ |r − y| over metrics.error_window, on the measured depth"),
+        "ise": ("m²·s", "ISE = Tc·Σ (r − y)² over metrics.error_window, on the measured depth"),
+        "itae": (
+            "m·s²",
+            "ITAE = Tc·Σ (t_k − a)·|r − y| over metrics.error_window [a, b), on the measured depth",
+        ),
+        "iae_true": ("m·s", "IAE = Tc·Σ |r − z| over metrics.error_window, on the true depth"),
+        "ise_true": ("m²·s", "ISE = Tc·Σ (r − z)² over metrics.error_window, on the true depth"),
+        "itae_true": ("m·s²", "ITAE = Tc·Σ (t_k − a)·|r − z| over metrics.error_window [a, b), on the true depth"),
+        "u_rms": ("N", "RMS of the input over the run, √(Σ u_k² / N) (rad for a fin)"),
+        "u_peak": ("N", "largest |u_k| over the run (rad for a fin)"),
+        "du_rms": ("N", "RMS of the increments Δu_k = u_k − u_{k−1}, √(Σ Δu_k² / (N − 1)) (rad for a fin)"),
+        "du_peak": ("N", "largest |Δu_k| between consecutive samples (rad for a fin)"),
     }
 )
 
@@ -130,6 +165,12 @@ TRAJECTORY = _group(
             "with a disturbance",
         ),
         "current_<variant>": ("m/s", "the vertical water current", "with a disturbance"),
+        "power_w_<variant>": (
+            "W",
+            "electrical power over the sample: the thrusters' P(u_k) by `power:` plus the hotel load "
+            "(Σ power_w·Tc is energy_j)",
+            "with a thrust input",
+        ),
     }
 )
 
@@ -177,7 +218,8 @@ PARETO = {
         {
             "knee": (
                 "",
-                "true for the front's knee: the point farthest from the chord between its ends, axes scaled to [0, 1]; of two points, the one of less energy",
+                "true for the front's knee: the point farthest from the chord between its ends, axes scaled to [0, 1]; of two points, the one of less energy; "
+                "no knee when the grid sweeps a field that is not a design choice (anything but controller.*, compare.* and sample_time)",
             ),
         }
     ),
@@ -191,6 +233,43 @@ STABILITY = _group(
         "eq26_radius": ("", "max |eig K_Δx| of eq. 26 (the paper's Figure 1)"),
         "full_loop_radius": ("", "spectral radius of the full unconstrained linear loop, state [x(k), x(k−1), u(k−1)]"),
         "stable": ("", "true when full_loop_radius < 1"),
+    }
+)
+
+# --- margins.csv of `stability` (one row per point), and run.json's "margins" (one entry per variant):
+# the unconstrained loop of eq. 26, the design model with the controller's linear law fed the model's
+# state, broken at the plant's input: L(z) = −(C_x(z) + C_y(z) C)(zI − A)⁻¹B with
+# C_x = g_x (z − 1)/(z − 1 − g_u), C_y = g_y z/(z − 1 − g_u) (analysis.margins); ω in (0, π/Tc]
+MARGINS = _group(
+    {
+        "point": ("", "a variant's name, controller (the scenario's own α, β) or paper (α = 0.01, β = 1e-4)"),
+        "alpha": ("m/N", "α of the point"),
+        "beta": ("m²/N²", "β of the point"),
+        "gain_margin": (
+            "",
+            "1/|L| where L crosses the negative real axis (the crossing closest to 1 on a log scale); empty (∞) without one",
+        ),
+        "gain_margin_db": ("dB", "20·log10(gain_margin)"),
+        "phase_crossover": ("rad/s", "ω where the gain margin is read (π/Tc: the Nyquist frequency)"),
+        "phase_margin_deg": ("°", "180° + ∠L where |L| = 1 (the smallest in size over the crossings)"),
+        "gain_crossover": ("rad/s", "ω where |L| = 1 and the phase margin is read"),
+        "delay_margin_s": (
+            "s",
+            "the smallest phase margin (rad) / ω over the gain crossovers: the extra input delay the loop stands",
+        ),
+        "delay_margin_samples": ("samples", "delay_margin_s / Tc"),
+        "sensitivity_peak": ("", "M_s = max |S|, S = 1/(1 + L); 1/M_s is the least distance of L from −1"),
+        "sensitivity_peak_frequency": ("rad/s", "ω of M_s"),
+        "complementary_peak": ("", "M_t = max |T|, T = L/(1 + L)"),
+        "noise_to_thrust_peak": (
+            "N/m",
+            "max |C_y S|: thrust per metre of depth-sensor noise at its worst frequency (rad/m for a fin)",
+        ),
+        "noise_to_thrust_rms": (
+            "N/m",
+            "‖C_y S‖₂: the thrust's standard deviation per metre of white sensor-noise standard deviation",
+        ),
+        "closed_loop_radius": ("", "max |eig| of the closed loop (full_loop_radius of stability.csv); < 1 is stable"),
     }
 )
 
@@ -349,6 +428,12 @@ FILES: dict[str, FileRef] = {
         (PARETO,),
     ),
     "stability.csv": FileRef("stability", "one row per (α, β) of the grid", (STABILITY,)),
+    "margins.csv": FileRef(
+        "stability",
+        "one row per point (each variant's α and β, the controller's and the paper's, with the grid's p and "
+        "m): the classical margins of the unconstrained loop; run.json's `margins` holds the same per variant",
+        (MARGINS,),
+    ),
     "solvers.csv": FileRef(
         "compare-solvers",
         "one row per (variant, back-end): agreement in shadow mode, timing, and the back-end's own closed loop",
@@ -425,7 +510,9 @@ def outputs_markdown() -> str:
         "## run.json",
         "",
         "Written by `mpc-depth run`: `scenario` (the resolved scenario, every field), `source` (the file), "
-        "`overrides` (the --set values), `seed`, `metrics` (the rows of metrics.csv), `columns` (the "
+        "`overrides` (the --set values), `seed`, `metrics` (the rows of metrics.csv), `margins` (per variant, "
+        "the unconstrained loop's margins with the keys and units of margins.csv less point, alpha and beta; "
+        "a `note` instead for the electrical cost, whose law is not linear), `columns` (the "
         "reference of metrics.csv and trajectory.csv), and provenance: `versions` (mpc-depth, Python and "
         "the numerical packages), `platform`, `command`.",
         "",
