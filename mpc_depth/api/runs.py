@@ -172,7 +172,7 @@ def plot_sweep(sweep_dir: PathLike, metrics: Sequence[str] | None = None) -> lis
     """
     from mpc_depth.plots import plot_sweep as draw
 
-    return draw(sweep_dir, metrics)
+    return draw(sweep_dir, [metrics] if isinstance(metrics, str) else metrics)
 
 
 @entry_point  # force checked as a bool, dest as a name

@@ -190,16 +190,25 @@ def _floats(x: Any, what: str, label: str) -> tuple[float, ...]:
 
 
 def _attributes(plant: Any, n_plant: int, n_design: int, label: str) -> None:
-    """The optional attributes: state_names, rate_index and input, checked."""
+    """The optional attributes: state_names, rate_index, depth_state and input, checked."""
     names = getattr(plant, "state_names", None)
-    if names is not None and (len(tuple(names)) != n_plant or not all(isinstance(s, str) for s in names)):
-        raise _fail(label, f"state_names must name the plant's {n_plant} states as text, found {names!r}")
+    if names is not None and (
+        not isinstance(names, (list, tuple)) or len(names) != n_plant or not all(isinstance(s, str) for s in names)
+    ):
+        raise _fail(label, f"state_names must be a list naming the plant's {n_plant} states as text, found {names!r}")
     rate = getattr(plant, "rate_index", -1)
     if isinstance(rate, bool) or not isinstance(rate, int) or not -1 <= rate < min(n_plant, n_design):
         raise _fail(
             label,
             f"rate_index must be the index of the state that is the depth's rate, 0 to {min(n_plant, n_design) - 1}, "
             f"or -1 for none; found {rate!r}",
+        )
+    depth = getattr(plant, "depth_state", -1)
+    if isinstance(depth, bool) or not isinstance(depth, int) or not -1 <= depth < n_plant:
+        raise _fail(
+            label,
+            f"depth_state must be the index of the state that is the depth, 0 to {n_plant - 1}, or -1 for none; "
+            f"found {depth!r}",
         )
     if getattr(plant, "input", "thrust") not in ("thrust", "fin"):
         raise _fail(label, f"input must be 'thrust' or 'fin', found {plant.input!r}")

@@ -50,8 +50,20 @@ def _space(kind: str, a, b, n, where: str) -> list[float]:
         from mpc_depth.errors import ProblemTooLargeError
 
         raise ProblemTooLargeError(f"{where}: {n:,} values; a sweep holds at most {MAX_ROWS:,} rows")
+    if kind == "logspace":
+        _log_bounds(a, b, f"{where}: {{logspace: [{a!r}, {b!r}, {n!r}]}}")
     values = np.linspace(a, b, n) if kind == "linspace" else np.logspace(a, b, n)
     return [float(v) for v in values]
+
+
+LOG_LIMIT = 300  # |exponent| of a logspace's ends: 10^±300 is inside a float's range, 10^400 is not
+
+
+def _log_bounds(start: float, stop: float, what: str) -> None:
+    """Refuse a logspace whose 10^end is not a finite (or is a vanishing) float, before numpy makes it."""
+    for v in (start, stop):
+        if abs(v) > LOG_LIMIT:
+            raise ScenarioError(f"{what}: 10^{v:g} is outside the numbers a float holds; ends within ±{LOG_LIMIT}")
 
 
 RANGE_HELP = (
@@ -116,7 +128,13 @@ def _range_item(text: str, whole: str) -> np.ndarray:
         from mpc_depth.errors import ProblemTooLargeError
 
         raise ProblemTooLargeError(f"{whole!r}: {count:,} values; a sweep holds at most {MAX_ROWS:,} rows")
-    return np.logspace(start, stop, count) if log else np.linspace(start, stop, count)
+    if log:
+        try:
+            _log_bounds(start, stop, repr(whole))
+        except ScenarioError as exc:
+            raise ValueError(str(exc)) from None
+        return np.logspace(start, stop, count)
+    return np.linspace(start, stop, count)
 
 
 def _is_range(item: str) -> bool:

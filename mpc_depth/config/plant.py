@@ -316,9 +316,34 @@ def _state_space_problems(spec: PlantSpec) -> list[InitErrorDetails]:
     if problems:
         return problems
     a, b, c = spec.matrices()
+    scale = _scale_problems(spec, a, b, c)
+    if scale:
+        return scale
     if not np.any(c):
         return [make_problem(("c",), "is all zero: the depth must be a combination of the states", spec.c)]
     return pbh_problems(a, b, c, spec.discrete, spec.b, spec.c) + _zv_problems(spec)
+
+
+MATRIX_LIMIT = 1e12  # |entry| of a, b, c: past it the rank tests (relative to the largest) see nothing else
+
+
+def _scale_problems(spec: PlantSpec, a, b, c) -> list[InitErrorDetails]:
+    """An entry of a, b or c beyond ±MATRIX_LIMIT, named: one such entry swamps the rest in every
+    rank and Riccati computation (a fine b would be called not stabilisable)."""
+    problems = []
+    for name, m, given in (("a", a, spec.a), ("b", b, spec.b), ("c", c, spec.c)):
+        big = np.argwhere(np.abs(m) > MATRIX_LIMIT)
+        if big.size:
+            where = ", ".join(f"[{i}][{j}]" for i, j in big[:3])
+            problems.append(
+                make_problem(
+                    (name,),
+                    f"entry {where} is beyond ±{MATRIX_LIMIT:.0e}: give the model in units where its entries are "
+                    "of physical size (s, m, N)",
+                    given,
+                )
+            )
+    return problems
 
 
 def _zv_problems(spec: PlantSpec) -> list[InitErrorDetails]:

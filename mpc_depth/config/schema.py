@@ -98,6 +98,15 @@ def vehicle_problems(scenario) -> list:
     return problems
 
 
+def folder_name_problem(name: str) -> str | None:
+    """Why `name` (a scenario's or a sweep's) cannot name a folder, runs/<name>-<timestamp>, or None."""
+    if any(c in name for c in "/\\\x00") or name.strip(".") == "":
+        return "the name becomes a folder name: no '/', '\\' or NUL, and not '.' or '..'"
+    if any(unicodedata.category(c) in ("Cc", "Cf") for c in name):  # terminal escapes, bells, bidi marks
+        return "the name becomes a folder name and is printed: no control or format characters"
+    return None
+
+
 class Scenario(Frozen):
     name: Text = Field(min_length=1)
     description: Text = ""
@@ -127,11 +136,9 @@ class Scenario(Frozen):
     @field_validator("name")
     @classmethod
     def _name_is_a_folder_name(cls, name: str) -> str:
-        # the name becomes a folder name (runs/<name>-<timestamp>)
-        if any(c in name for c in "/\\\x00") or name.strip(".") == "":
-            raise ValueError("the name becomes a folder name: no '/', '\\' or NUL, and not '.' or '..'")
-        if any(unicodedata.category(c) in ("Cc", "Cf") for c in name):  # terminal escapes, bells, bidi marks
-            raise ValueError("the name becomes a folder name and is printed: no control or format characters")
+        problem = folder_name_problem(name)
+        if problem:
+            raise ValueError(problem)
         return name
 
     @field_validator("sample_time")

@@ -367,6 +367,12 @@ def _check_numbers(rows: list[dict], metrics: Sequence[str], path: Path) -> None
                         float(r[col])
                     except ValueError:
                         raise RunFolderError(f"{where} {col}: expected a number, found {r[col]!r:.40}") from None
+    for i, r in enumerate(rows):  # the writer gives each cell one row, in order
+        if "cell" in r and int(r["cell"]) != i:
+            raise RunFolderError(
+                f"{path}, line {r['_line']}, column cell: cell {r['cell']} where cell {i} belongs; a summary holds "
+                f"each of its cells 0 to {len(rows) - 1} once, in order (the file was edited or mixed with another)"
+            )
 
 
 def _finite(rows: list[dict], column: str) -> bool:

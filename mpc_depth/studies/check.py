@@ -259,6 +259,51 @@ def _check_power(where: str, scenario, variant: str, s, trace: float) -> None:
         )
 
 
+def check_kalman(label: str, scenario, variant: str, s, model) -> None:
+    """A variant's Kalman filter (state: kalman), designed as its run will design it: the Riccati
+    equation must give a finite gain, else the standard deviations that set it are named (a std of
+    1e300 N or 1e-300 m overflows or makes the equation singular)."""
+    from mpc_depth.control.estimator import kalman_from_settings
+
+    try:
+        with np.errstate(all="ignore"):
+            kf = kalman_from_settings(model, s)
+        ok = bool(np.all(np.isfinite(kf.L)) and np.all(np.isfinite(kf.P)))
+    except (ArithmeticError, np.linalg.LinAlgError, ValueError):
+        ok = False
+    if ok:
+        return
+    keys = ["kalman_process_std"] + (["kalman_disturbance_std"] if s.kalman_disturbance else [])
+    given = [f"{_field(scenario, variant, k)} = {getattr(s, k):.6g}" for k in keys]
+    given.append(
+        f"{_field(scenario, variant, 'kalman_measurement_std')} = {s.kalman_measurement_std:.6g} m "
+        "(the scenario's noise sigma unless set)"
+    )
+    raise ScenarioError(
+        f"{label}: variant {variant!r}: the Kalman filter has no finite gain for {', '.join(given)}: its Riccati "
+        "equation overflows or is singular; give standard deviations on the vehicle's scale (N, m)"
+    )
+
+
+def check_power_model(label: str, scenario) -> None:
+    """The power model must price the run in finite numbers: at u_max for the whole run, its joules,
+    mean power and endurance are finite (a hotel load of 1e308 W made every joule column inf)."""
+    from mpc_depth.vehicle.energy import scenario_power_metrics
+
+    if scenario.plant.input == "fin":
+        return
+    u = np.full((1, scenario.n_samples), float(scenario.controller.u_max))
+    with np.errstate(all="ignore"):
+        m = scenario_power_metrics(u, scenario)
+    bad = [k for k in ("energy_j", "mean_power_w") if not np.all(np.isfinite(m[k]))]
+    if bad:
+        p = scenario.power
+        raise ScenarioError(
+            f"{label}: power: the model gives an {bad[0]} that is not a finite number over this run (hotel_load_w "
+            f"{p.hotel_load_w:g} W, thruster {p.thruster.model_dump()}); use the vehicle's physical values"
+        )
+
+
 # ---------------------------------------------------------------------------------------------------
 # the scenario, the sweep, the stability grid
 
@@ -300,6 +345,10 @@ def check_scenario(scenario, label: str | None = None, runs: int = 1) -> None:
     cache: dict = {}
     for name, s in variants:
         check_weights(label, scenario, name, s, model, cache)
+    for name, s in variants:
+        if s.state == "kalman":
+            check_kalman(label, scenario, name, s, model)
+    check_power_model(label, scenario)
     for name, s in variants:
         check_backend(s, model, label, name, scenario.power)
 
@@ -370,6 +419,33 @@ def _check_cells(sweep) -> None:
             if weights not in seen:  # cells that share a variant's weights share its Hessian
                 seen.add(weights)
                 check_weights(label, sc, name, st, model, cache)
+    _check_cell_filters(sweep)
+
+
+def _check_cell_filters(sweep) -> None:
+    """Each checked cell's Kalman filters (check_kalman), one per distinct design and std, and its
+    power model (check_power_model), one per distinct power section: the noise (a weight-free
+    field) sets a filter's measurement std when the filter has none of its own."""
+    from mpc_depth.loop.simulate import design_from_scenario
+
+    seen: set = set()
+    for cell in _cells_to_check(sweep):
+        sc, settings = sweep.cell_settings(cell)
+        label = f"{sweep.source}: grid cell {cell}"
+        power = ("power", repr(sc.power), sc.n_samples, sc.controller.u_max, sc.plant.input)
+        if power not in seen:
+            seen.add(power)
+            check_power_model(label, sc)
+        for name in sweep.run_names:
+            st = settings[name]
+            if st.state != "kalman":
+                continue
+            model = design_from_scenario(sc)
+            key = (id(model), st.kalman_process_std, st.kalman_measurement_std, st.kalman_disturbance)
+            key += (st.kalman_disturbance_std,)
+            if key not in seen:
+                seen.add(key)
+                check_kalman(label, sc, name, st, model)
 
 
 def _backend_setups(sweep) -> list[tuple[int, str, Any, Any]]:

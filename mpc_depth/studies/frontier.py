@@ -343,6 +343,8 @@ def run_frontier(
     qp_solver = _qp_solver(own, qp_solver, notes)
     _conic(conic_solver, CONE_SOLVERS)
     grids = _grids(points, own, alphas, betas, gammas, families)
+    _check_size(families, variant, grids, qp_solver, conic_solver, seeds)
+    level_list = _checked_levels(levels)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     run = _FamilyRun(
@@ -366,7 +368,8 @@ def run_frontier(
             all_points += _points(family, sw, summary, metric, variant, own)
     _mark_fronts(all_points)
     fronts = {f: front([p for p in all_points if p.family == f]) for f in families}
-    level_list = sorted(float(x) for x in levels) if levels is not None else default_levels(fronts)
+    if level_list is None:
+        level_list = default_levels(fronts)
     if not level_list:
         notes.append("the families' fronts do not overlap in error: no error levels to compare at")
     return FrontierResult(
@@ -385,6 +388,33 @@ def run_frontier(
         compare_fronts(fronts),
         notes,
     )
+
+
+def _checked_levels(levels) -> list[float] | None:
+    """The error levels given, sorted: finite numbers > 0 (m), at least one; None for the default."""
+    if levels is None:
+        return None
+    values = [levels] if isinstance(levels, (int, float)) else list(levels)
+    bad = [v for v in values if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < math.inf]
+    if bad or not values:
+        found = f"found {bad[0]!r}" if bad else "none given"
+        raise ArgumentError(f"--levels: expected error levels as finite numbers > 0 (m); {found}")
+    return sorted(float(v) for v in values)
+
+
+def _check_size(families, variant, grids, qp_solver, conic_solver, seeds) -> None:
+    """Refuse a frontier whose sweeps hold more rows than one sweep may (MAX_ROWS), before any grid
+    cell is built or checked, naming --points and the family that is too large."""
+    from mpc_depth.config.grid import MAX_ROWS
+
+    for family in families:
+        for _, axes, _ in _family_plan(family, variant, *grids, qp_solver, conic_solver):
+            rows = math.prod(len(v) for v in axes.values()) * seeds
+            if rows > MAX_ROWS:
+                raise ArgumentError(
+                    f"--points: the {family} family would run {rows:,} rows (its grids' product × {seeds} seeds); "
+                    f"a sweep holds at most {MAX_ROWS:,}: give fewer points or seeds"
+                )
 
 
 def _conic(conic_solver: str, cone_solvers) -> None:
@@ -412,11 +442,20 @@ def _grids(points: int, own, alphas, betas, gammas, families) -> tuple[list[floa
     scenario's α and β, and β = 0, are always in them: α × β then holds
     the points of the alpha and beta families, and the electrical family (α × β at γ = 0) those of all three."""
     _used_grids(families, alphas, betas, gammas)
+    if "electrical" in families and gammas is not None and not any(_positive(g) for g in gammas):
+        raise ArgumentError(
+            "--gammas: the electrical family needs a γ > 0 (its γ = 0 slice is the α × β family, the quadratic "
+            "cost); give one, or leave electrical out of --families"
+        )
     scale = input_scale(own.u_max)  # the defaults on the vehicle's scale (studies/grids.py)
     alpha_grid = _grid((frontier_alphas(points, scale) if alphas is None else list(alphas)) + [own.alpha], "alphas")
     beta_grid = _grid((frontier_betas(points, scale) if betas is None else list(betas)) + [0.0, own.beta], "betas")
     gamma_grid = _grid(default_gammas(points) if gammas is None else gammas, "gammas")
     return alpha_grid, beta_grid, gamma_grid
+
+
+def _positive(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
 
 
 def _used_grids(families: list[str], alphas, betas, gammas) -> None:
@@ -432,8 +471,12 @@ def _used_grids(families: list[str], alphas, betas, gammas) -> None:
             )
 
 
-def _checked_options(metric: str, seeds, points, families: Iterable[str]) -> list[str]:
-    """The error metric, the counts and the families checked; the families without repeats."""
+MAX_POINTS = 10_000  # values per swept knob: more is a typo, and its grid alone would take long to build
+
+
+def _checked_options(metric: str, seeds, points, families: Iterable[str] | str) -> list[str]:
+    """The error metric, the counts and the families checked (a text is comma-separated names, as
+    --families takes them); the families without repeats."""
     from mpc_depth.studies.tune import ERROR_METRICS
 
     if metric not in ERROR_METRICS:
@@ -441,6 +484,10 @@ def _checked_options(metric: str, seeds, points, families: Iterable[str]) -> lis
     for name, value, low in (("seeds", seeds, 1), ("points", points, 2)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ArgumentError(f"--{name}: expected a whole number >= {low}, found {value!r}")
+    if points > MAX_POINTS:
+        raise ArgumentError(f"--points: at most {MAX_POINTS:,} values per knob; found {points:,}")
+    if isinstance(families, str):
+        families = [f.strip() for f in families.split(",") if f.strip()]
     families = list(dict.fromkeys(families))
     unknown = [f for f in families if f not in FAMILIES]
     if unknown or not families:

@@ -143,6 +143,12 @@ def _grids(alpha0: float, tune_alpha: bool, betas, alphas, scale: float = 1.0) -
     (it would be ignored)."""
     if alphas is not None and not tune_alpha:
         raise ArgumentError("--alphas: the α grid is searched with --alpha only (without it α stays the variant's)")
+    betas = None if betas is None else list(betas)
+    alphas = None if alphas is None else list(alphas)
+    if betas is not None and all(isinstance(v, (int, float)) and v == 0 for v in betas):
+        raise ArgumentError(f"--betas: expected a β > 0 to search (β = 0 is always in the grid); found {betas!r}")
+    if alphas == []:
+        raise ArgumentError("--alphas: expected α values to search; found none")
     beta_grid = sorted({float(b) for b in (tune_betas(scale) if betas is None else betas)} | {0.0})
     alpha_grid = (
         sorted({float(a) for a in (tune_alphas(scale) if alphas is None else alphas)} | {alpha0})

@@ -134,15 +134,21 @@ class PythonPlant:
 
     def _call(self, what: str, func, *args, state: bool = False):
         """func(*args); with `state`, its result as a tuple of floats (the plant's state)."""
+        from mpc_depth.errors import ScenarioError
+
         try:
             out = func(*args)
-            return tuple(float(v) for v in out) if state else out
+            x = tuple(float(v) for v in out) if state else out
         except USER_ERRORS as exc:
-            from mpc_depth.errors import ScenarioError
-
             raise ScenarioError(
                 f"{self.label}: plant.factory: the plant's {what} raised {type(exc).__name__}: {exc}"
             ) from None
+        if state and len(x) != getattr(self, "n_states", len(x)):
+            raise ScenarioError(
+                f"{self.label}: plant.factory: the plant's {what} returned {len(x)} states, where its initial "
+                f"state has {self.n_states}: a plant keeps its number of states"
+            )
+        return x
 
     def initial(self, depth: float, velocity: float) -> tuple[float, ...]:
         return self._call("initial_state", self.plant.initial_state, depth, velocity, state=True)

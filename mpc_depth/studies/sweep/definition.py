@@ -390,6 +390,7 @@ def make_sweep(
     baseline = scenario.baseline_name
     variant = swept_variant(scenario, variant, f"{label}: variant", base_path.name)
     _check_grid(axes, len(seeds), (pareto_x, pareto_y), label)
+    _check_name(name, label)
     _check_effective(axes, scenario, variant, baseline, label)
     sweep = Sweep(
         name=name or f"{scenario.name}-sweep",
@@ -468,9 +469,10 @@ def _check_grid(axes: dict[str, list], n_seeds: int, pareto: tuple[str, str], la
 def _check_effective(axes: dict[str, list], scenario, variant: str, baseline: str, label: str) -> None:
     """Refuse a grid field that cannot change the swept variant's rows: a controller field the
     variant overrides in `compare` (every cell would run the variant's own value), a field of a
-    variant the sweep does not run, the electrical cost's weight under the quadratic cost, a Kalman
-    filter's setting without the filter. (Each cell would run the same controller, and the sweep
-    would report a knee of identical rows.)"""
+    variant the sweep does not run, and a controller field, as `controller.X` or as the swept or
+    baseline variant's `compare.V.X`, that the variant's other settings leave inert (`_inert`: the
+    electrical cost's weight under the quadratic cost, a Kalman setting without the filter, ...).
+    (Each cell would run the same controller, and the sweep would report a knee of identical rows.)"""
     own = dict(scenario.compare.get(variant) or {})
     settings = scenario.variant(variant)
     touched = {f.split(".")[-1] for f in axes}
@@ -503,29 +505,51 @@ def _check_effective(axes: dict[str, list], scenario, variant: str, baseline: st
                     f"which overrides the controller's in every cell; grid compare.{variant}.{rest} instead, or "
                     f"sweep another variant with --variant (variants: {variants})"
                 )
-            elif rest == "gamma" and settings.cost != "electrical" and "cost" not in touched:
-                why = (
-                    f"gamma weighs the electrical cost, and the swept variant {variant!r} has cost "
-                    f"{settings.cost}: set cost: electrical (or sweep a variant that has it)"
-                )
-            elif rest.startswith("kalman_") and settings.state != "kalman" and "state" not in touched:
-                why = f"{rest} sets the Kalman filter, and the swept variant {variant!r} has state {settings.state}"
-            elif rest == "on_failure" and settings.solver == "closed" and "solver" not in touched:
-                why = f"the swept variant {variant!r} has the closed form (solver closed), which never fails a solve"
-            elif rest == "u_trim" and settings.beta == 0.0 and "beta" not in touched:
-                why = (
-                    f"u_trim is where the energy term β‖U − u_trim‖² pulls, and the swept variant {variant!r} has β = 0"
-                )
+            else:
+                why = _inert(rest, settings, touched, f"the swept variant {variant!r}")
         elif section == "compare":
-            other = rest.partition(".")[0]
+            other, _, key = rest.partition(".")
             if other not in (variant, baseline):
                 why = (
                     f"the sweep's rows are the swept variant {variant!r} against the baseline {baseline!r}; "
                     f"variant {other!r} is not run (sweep it with --variant {other})"
                 )
+            elif "." not in key:
+                role = "the swept variant" if other == variant else "the baseline"
+                why = _inert(key, scenario.variant(other), touched, f"{role} {other!r}")
         if why is not None:
             where = "--grid" if label == "grid" else f"{label}: grid:"  # the command line's grid, or a file's
             raise ScenarioError(f"{where} {name}: changes nothing in the rows: {why}")
+
+
+def _inert(key: str, s, touched: set[str], who: str) -> str | None:
+    """Why the controller field `key` cannot change the runs of a variant with settings `s` (`who`
+    names it), or None; `touched` holds the last part of every grid field, which may switch the
+    field on in some cells (a grid over state and kalman_process_std together runs)."""
+    if key == "gamma" and s.cost != "electrical" and "cost" not in touched:
+        return f"gamma weighs the electrical cost, and {who} has cost {s.cost}: set cost: electrical (or sweep a variant that has it)"
+    if key == "cost" and s.gamma == 0.0 and "gamma" not in touched:
+        return f"{who} has gamma = 0, where the electrical cost is the quadratic one: set gamma > 0"
+    if key.startswith("kalman_") and s.state != "kalman" and "state" not in touched:
+        return f"{key} sets the Kalman filter, and {who} has state {s.state}"
+    if key == "kalman_disturbance_std" and not s.kalman_disturbance and "kalman_disturbance" not in touched:
+        return f"kalman_disturbance_std is the filter's disturbance state's, and {who} has kalman_disturbance false"
+    if key == "u_trim" and s.beta == 0.0 and "beta" not in touched:
+        return f"u_trim is where the energy term β‖U − u_trim‖² pulls, and {who} has β = 0"
+    if key == "on_failure" and s.solver == "closed" and "solver" not in touched:
+        return f"{who} has the closed form (solver closed), which never fails a solve"
+    return None
+
+
+def _check_name(name, label: str) -> None:
+    """A sweep's own name names its folder (runs/<name>-<timestamp>): the scenario name's rule."""
+    from mpc_depth.config.schema import folder_name_problem
+
+    if name is None:
+        return
+    problem = folder_name_problem(name) if isinstance(name, str) else "expected a text"
+    if problem:
+        raise ScenarioError(f"{label}: name: {problem} (got {name!r})")
 
 
 def _still_current(scenario, axes: dict) -> bool:
