@@ -15,7 +15,7 @@ help:
 	@echo "make test-all   set up, then every test including the slow ones (many seeds)"
 	@echo "make lint       set up, then ruff (lint and format check), mypy and the layers' import contract"
 	@echo "make bench      set up with the benchmark extras, then print the speed table (a few minutes)"
-	@echo "make docs       set up, then write docs/outputs.md and the API reference in docs/api/ (pdoc)"
+	@echo "make docs       set up with the docs extras, write docs/outputs.md and docs/reference/, build the site into site/ (mkdocs --strict)"
 	@echo "make clean      remove .venv and build artefacts"
 
 $(STAMP): pyproject.toml
@@ -43,8 +43,16 @@ lint: $(STAMP)
 	$(BIN)/mypy
 	$(BIN)/lint-imports
 
-docs: $(STAMP)
+DOCS_STAMP := $(VENV)/.installed-docs
+
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,docs]'
+	@touch $(DOCS_STAMP)
+
+# the generated pages (docs/outputs.md, docs/reference/), then the site; any warning fails it
+docs: $(DOCS_STAMP)
 	$(BIN)/python docs/build.py
+	$(BIN)/mkdocs build --strict
 
 BENCH_STAMP := $(VENV)/.installed-bench
 
@@ -56,4 +64,4 @@ bench: $(BENCH_STAMP)
 	$(BIN)/python benchmarks/bench.py
 
 clean:
-	rm -rf $(VENV) build dist *.egg-info mpc_depth.egg-info .pytest_cache docs/api
+	rm -rf $(VENV) build dist *.egg-info mpc_depth.egg-info .pytest_cache docs/reference site

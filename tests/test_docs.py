@@ -29,7 +29,17 @@ from pathlib import Path
 import pytest
 from conftest import ROOT
 
-DOCS = ["README.md", "docs/tutorial.md"]
+DOCS = [
+    "README.md",
+    "docs/tutorial.md",
+    "docs/commands.md",
+    "docs/scenarios.md",
+    "docs/vehicles.md",
+    "docs/findings.md",
+    "docs/speed.md",
+    "docs/python.md",
+    "docs/development.md",
+]
 LANGUAGES = {"sh", "console", "python", "yaml", "text"}
 BIN = Path(sys.executable).parent
 
