@@ -57,10 +57,23 @@ def public_modules():
 
 
 def members(module) -> tuple[list[str], list[str]]:
-    """The module's own public classes and functions (not what it imports), by path."""
+    """The module's public classes and functions, by path: its own, and those its `__all__` names
+    from elsewhere (the package's `run`, `sweep`, ...), by the path where they are defined."""
     own = [m for m in module.members.values() if not m.is_alias and m.is_public]
     classes = [m.path for m in own if m.is_class]
     functions = [m.path for m in own if m.is_function]
+    exported = module.exports or ()
+    for name in exported:
+        member = module.members.get(name) if isinstance(name, str) else None
+        if member is None or not member.is_alias:
+            continue
+        try:
+            target = member.final_target
+        except Exception:  # an alias to outside the package: not in this reference
+            continue
+        if not target.path.startswith("mpc_depth") or target.is_module:
+            continue
+        (classes if target.is_class else functions).append(target.path)
     return classes, functions
 
 
@@ -91,7 +104,7 @@ def index(modules) -> str:
         "",
         f"Every public module of mpc_depth ({len(modules)} of them), layer by layer from the top (each",
         "layer imports only those below it), with its public classes and functions. A module's page holds",
-        "its docstrings: every signature, parameter and return type, with the types linked. Start with",
+        "its docstrings: every signature, parameter and return value, with the annotated types linked. Start with",
         "[`mpc_depth`](mpc_depth.md) and [`mpc_depth.api`](mpc_depth.api.md), the functions the commands",
         "call; the [Python API](../python.md) page shows them at work. This page and the module pages are",
         "written by `make docs` (docs/build.py) from the source.",
@@ -106,8 +119,8 @@ def index(modules) -> str:
             classes, functions = members(module)
             link = f"[`{module.path}`]({module.path}.md)"
             about = summary(module)
-            cls = ", ".join(f"[`{p.rsplit('.', 1)[1]}`][{p}]" for p in classes)
-            fns = ", ".join(f"[`{p.rsplit('.', 1)[1]}`][{p}]" for p in functions)
+            cls = ", ".join(f"[`{p.rsplit('.', 1)[1]}`][{p}]" for p in dict.fromkeys(classes))
+            fns = ", ".join(f"[`{p.rsplit('.', 1)[1]}`][{p}]" for p in dict.fromkeys(functions))
             lines.append(f"| {link}<br>{about} | {cls} | {fns} |")
         lines.append("")
     return "\n".join(lines)
