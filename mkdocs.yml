@@ -20,12 +20,12 @@ nav:
   - The command line: commands.md
   - Scenario reference: scenarios.md
   - Vehicles: vehicles.md
+  - C export: export.md
   - Outputs reference: outputs.md
   - Findings and tables: findings.md
   - Speed: speed.md
   - Python API: python.md
   - API reference: reference/index.md
-  # - The controller on the vehicle (C export): export.md
   - Working on mpc-depth: development.md
 markdown_extensions:
   - toc:

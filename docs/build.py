@@ -28,6 +28,7 @@ LAYERS = [
     ("mpc_depth.api", "the public functions: a scenario in, the command's files as data out"),
     ("mpc_depth.plots", "figures (matplotlib, imported when first drawn)"),
     ("mpc_depth.studies", "what a command computes, as data"),
+    ("mpc_depth.export", "the controller as C for the vehicle, and its check in the loop"),
     ("mpc_depth.output", "files: CSV, JSON, run folders, the column reference"),
     ("mpc_depth.analysis", "pure functions: metrics, stability, Pareto fronts"),
     ("mpc_depth.loop", "the closed loop: one run, or many through the compiled kernel"),
