@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mpc_depth.api.inputs import (
     OutLike,
@@ -29,6 +30,10 @@ from mpc_depth.api.inputs import (
 )
 from mpc_depth.errors import ArgumentError
 from mpc_depth.output.results import RUN_FILES
+
+if TYPE_CHECKING:  # the return types, for the reader and the API reference's links
+    from mpc_depth.config.schema import Scenario
+    from mpc_depth.studies.experiment import RunResult
 
 
 def paper_scenario(name: str = "step") -> Path:
@@ -58,7 +63,7 @@ def paper_scenario(name: str = "step") -> Path:
     return path
 
 
-def load_scenario(path: PathLike, overrides: Iterable[str] = ()):
+def load_scenario(path: PathLike, overrides: Iterable[str] = ()) -> Scenario:
     """Read, check and freeze a scenario file.
 
     Parameters
@@ -90,7 +95,7 @@ def load_scenario(path: PathLike, overrides: Iterable[str] = ()):
     return load(path, override_list(overrides))
 
 
-def validate(path: PathLike, overrides: Iterable[str] = (), runs: int = 1):
+def validate(path: PathLike, overrides: Iterable[str] = (), runs: int = 1) -> Scenario:
     """Read a scenario file and run the full check every command runs first (`mpc-depth validate`):
     every variant's back-end set up with its options, the problem's size estimated for `runs`
     closed loops of each variant.
@@ -114,7 +119,7 @@ def validate(path: PathLike, overrides: Iterable[str] = (), runs: int = 1):
     return as_scenario(path if isinstance(path, (str, Path)) else path, overrides, check=True, runs=runs)
 
 
-def run_scenario(scenario, seed: int | None = None, progress=None):
+def run_scenario(scenario, seed: int | None = None, progress=None) -> RunResult:
     """Every variant of a loaded scenario on the same noise (`run` without files; see there).
 
     Examples
@@ -203,7 +208,7 @@ def run(
     timing: bool = False,
     plot: bool = False,
     progress=None,
-):
+) -> RunResult:
     """Run every controller variant of a scenario side by side, as `mpc-depth run` does.
 
     Parameters

@@ -10,7 +10,7 @@ import tempfile
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mpc_depth.api.inputs import (
     DEFAULT_WORKERS,
@@ -25,6 +25,10 @@ from mpc_depth.api.inputs import (
 )
 from mpc_depth.errors import ArgumentError, OutputError
 from mpc_depth.output.results import PARETO_PNG, SWEEP_CSV, SWEEP_FILES
+
+if TYPE_CHECKING:  # the return types, for the reader and the API reference's links
+    from mpc_depth.studies.frontier import FrontierResult
+    from mpc_depth.studies.tune import TuneResult
 
 __all__ = ["sweep", "tune", "frontier", "SweepOutput"]
 
@@ -283,7 +287,7 @@ def tune(
     out: OutLike | None = None,
     force: bool = False,
     progress=None,
-):
+) -> TuneResult:
     """The β (and with `tune_alpha` α) of least energy whose mean error stays within a budget,
     as `mpc-depth tune` finds it (the scenario checked first, as every command checks it).
 
@@ -383,7 +387,7 @@ def frontier(
     plot: bool = False,
     progress=None,
     on_progress=None,
-):
+) -> FrontierResult:
     """The energy–error fronts of the knobs α, β, α × β and the electrical cost, as
     `mpc-depth frontier` traces them (the scenario checked first, as every command checks it).
 

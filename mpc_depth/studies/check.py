@@ -441,8 +441,13 @@ def _check_cell_filters(sweep) -> None:
             if st.state != "kalman":
                 continue
             model = design_from_scenario(sc)
-            key = (id(model), st.kalman_process_std, st.kalman_measurement_std, st.kalman_disturbance)
-            key += (st.kalman_disturbance_std,)
+            key = (
+                id(model),
+                st.kalman_process_std,
+                st.kalman_measurement_std,
+                st.kalman_disturbance,
+                st.kalman_disturbance_std,
+            )
             if key not in seen:
                 seen.add(key)
                 check_kalman(label, sc, name, st, model)

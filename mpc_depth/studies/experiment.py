@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,10 +14,13 @@ from mpc_depth.loop.simulate import Trajectory, simulate_variant
 from mpc_depth.vehicle.energy import scenario_power_metrics
 from mpc_depth.vehicle.reference import first_step
 
+if TYPE_CHECKING:
+    from mpc_depth.config.schema import Scenario
+
 
 @dataclass
 class RunResult:
-    scenario: object
+    scenario: Scenario
     seed: int
     trajectories: dict[str, Trajectory]
     rows: list[dict]  # one per variant, keys COLUMNS + EXTRA_COLUMNS

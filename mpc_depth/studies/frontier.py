@@ -407,8 +407,9 @@ def _check_size(families, variant, grids, qp_solver, conic_solver, seeds) -> Non
     cell is built or checked, naming --points and the family that is too large."""
     from mpc_depth.config.grid import MAX_ROWS
 
+    alphas, betas, gammas = grids
     for family in families:
-        for _, axes, _ in _family_plan(family, variant, *grids, qp_solver, conic_solver):
+        for _, axes, _ in _family_plan(family, variant, alphas, betas, gammas, qp_solver, conic_solver):
             rows = math.prod(len(v) for v in axes.values()) * seeds
             if rows > MAX_ROWS:
                 raise ArgumentError(
