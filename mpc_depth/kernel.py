@@ -40,7 +40,7 @@ STATE_CODES = {"true": STATE_TRUE, "model": STATE_MODEL, "measured": STATE_MEASU
 # the simulated plant's kinds the compiled loop steps: the nonlinear heave model (RK4), or a linear
 # model stepped exactly by its zero-order-hold matrices
 PLANT_HEAVE, PLANT_LINEAR = 0, 1
-ACTIVE_MARGIN = 1e-7  # N: a planned input this close to ±u_max counts as at the bound
+ACTIVE_MARGIN = 1e-7  # N: a planned input this close to u_min or u_max counts as at the bound
 # a run has diverged once its state leaves these bounds (or is not finite): the loop stops there
 RUNAWAY_ERROR = 1e3  # m, |z − r|
 RUNAWAY_SPEED = 1e2  # m/s, |v| (the paper's damping d1 + d2|v| turns negative above 5.1 m/s)
@@ -241,38 +241,39 @@ def qp_max_iter(m):
     return 10 * m + 50
 
 
-def clip_input(u, u_max):
-    """(u clipped to ±u_max, whether it was clipped). Written as arithmetic on the flags so that
-    it takes arrays too; each term is exact (a product with 0 or 1), so the result is bitwise
-    u or ±u_max. A NaN passes through unclipped."""
+def clip_input(u, u_min, u_max):
+    """(u clipped to the box [u_min, u_max], whether it was clipped). Written as arithmetic on the
+    flags so that it takes arrays too; each term is exact (a product with 0 or 1), so the result is
+    bitwise u, u_min or u_max. A NaN passes through unclipped. The box need not be symmetric
+    (u_min ≠ −u_max: a thruster's reverse limit is not its forward one); with u_min = −u_max the
+    numbers are those of the symmetric clip (x + (−y)·z is x − y·z, bit for bit)."""
     high = u > u_max
-    low = u < -u_max
+    low = u < u_min
     clipped = high | low
-    return u * (1 - clipped) + u_max * high - u_max * low, clipped
+    return u * (1 - clipped) + u_max * high + u_min * low, clipped
 
 
-def applied_input(ok, policy, u_plan, u_prev, u_closed, u_max):
+def applied_input(ok, policy, u_plan, u_prev, u_closed, u_min, u_max):
     """(u(k), whether clipping changed it): the input the plant gets, the failure policy written
     once. A solved step applies its plan's first move u_plan; a failed one (ok false) applies, by
     `policy`, u(k−1) (POLICY_HOLD) or the closed form u_closed (POLICY_FALLBACK, and POLICY_RAISE,
     whose caller raises: EnergyMPC.step before it gets here, the batch once the run is done), and
     u(k−1) in place of a non-finite input, so that a NaN never reaches the plant. Then clipped to
-    ±u_max (`clip_input`)."""
+    [u_min, u_max] (`clip_input`)."""
     if ok:
         u = u_plan
     else:
         u = u_prev if policy == POLICY_HOLD else u_closed
         if not math.isfinite(u):
             u = u_prev
-    return clip_input(u, u_max)
+    return clip_input(u, u_min, u_max)
 
 
-def plan_active(d, u_prev, u_max) -> bool:
-    """Whether a planned input U = u(k−1) + d touches ±u_max (within ACTIVE_MARGIN); d holds the
-    plan's cumulative increments I_Δ ΔU (an array, or a list: Python loops over a list faster)."""
-    room = u_max - ACTIVE_MARGIN
-    high = room - u_prev
-    low = -room - u_prev
+def plan_active(d, u_prev, u_min, u_max) -> bool:
+    """Whether a planned input U = u(k−1) + d touches u_min or u_max (within ACTIVE_MARGIN); d holds
+    the plan's cumulative increments I_Δ ΔU (an array, or a list: Python loops over a list faster)."""
+    high = (u_max - ACTIVE_MARGIN) - u_prev
+    low = (u_min + ACTIVE_MARGIN) - u_prev
     for i in range(len(d)):
         if d[i] >= high or d[i] <= low:
             return True
@@ -462,7 +463,8 @@ class RunParams(NamedTuple):
     gains: np.ndarray  # N × (n + 2): the first-move gains g_x (n), g_y, g_u of eq. 23
     preview_gains: np.ndarray  # N × p: g_R, on R(k+1) with reference preview
     preview: np.ndarray  # N bool: reference preview
-    u_max: np.ndarray  # N: the input limit
+    u_min: np.ndarray  # N: the input box's lower limit (−u_max for a symmetric box)
+    u_max: np.ndarray  # N: its upper limit
     u_trim: np.ndarray  # N: the trim input
     exact: np.ndarray  # N bool: the run solves the box QP (else the clipped closed form)
     policy: np.ndarray  # N int: its failure policy (POLICY_CODES; the caller raises on POLICY_RAISE)
@@ -568,6 +570,7 @@ def unpacked(kind, dims, P, sig, out, s):
         P.gains,
         P.preview_gains,
         P.preview,
+        P.u_min,
         P.u_max,
         P.u_trim,
         P.exact,
@@ -659,6 +662,7 @@ def block_loop(
     G4,
     GR,
     PRE,
+    UMIN,
     UMAX,
     UTRIM,
     EXACT,
@@ -712,9 +716,10 @@ def block_loop(
     would otherwise be most of a run's time), a linear plant by its matrices.
 
     Row i of a parameter array is run i: first-move gains G4 (g_x of the n states, g_y, g_u) and GR
-    (on R(k+1), with preview PRE[i]), limit, trim, whether the run solves the box QP (EXACT[i], with
-    its plan form in the first MM[i] rows of D, DR, GD, iteration limit MAXIT[i]) and its failure
-    policy (POLICY_CODES, which `applied_input` applies; the caller raises on POLICY_RAISE). Every
+    (on R(k+1), with preview PRE[i]), the input box [UMIN[i], UMAX[i]], trim, whether the run
+    solves the box QP (EXACT[i], with its plan form in the first MM[i] rows of D, DR, GD, iteration
+    limit MAXIT[i]) and its failure policy (POLICY_CODES, which `applied_input` applies; the caller
+    raises on POLICY_RAISE). Every
     run has the plant kind PKIND[0] and (heave) the sub-step count PLANT[0, 4]: the caller groups
     them so. Signals are [i, k] (REF, NOISE, outputs), a contiguous row per run. A run whose state
     leaves the runaway bounds stops: DIVK[i] is that sample (−1 for none), its samples from there
@@ -779,7 +784,7 @@ def block_loop(
                 ey = yc
             else:
                 ey = yc - REF[i, k]
-            um = UMAX[i]
+            ul, um = UMIN[i], UMAX[i]
             u_closed = first_move(n, G4[i], dx, ey, acc, up, UTRIM[i])
             u = u_closed
             ok = True
@@ -798,14 +803,14 @@ def block_loop(
                             s += DR[i, r, j] * REF[i, k + 1 + j]
                     DS[i, r] = s
                 exit_, iters = box_qp_step(
-                    GD[i, :m, :m], DS[i, :m], -um - up, um - up, W[i, :m], X[i, :m], WORK[i], FREE[i, :m], MAXIT[i]
+                    GD[i, :m, :m], DS[i, :m], ul - up, um - up, W[i, :m], X[i, :m], WORK[i], FREE[i, :m], MAXIT[i]
                 )
                 if exit_ == QP_SOLVED:
                     u = up + X[i, 0]
                 ok = exit_ != QP_ITERATION_LIMIT
                 if ok:
-                    active = plan_active(X[i, :m], up, um)
-            u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, um)  # the failure policy, and clipping
+                    active = plan_active(X[i, :m], up, ul, um)
+            u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, ul, um)  # the failure policy, and clipping
             if not (EXACT[i] and ok):
                 active = clipped
             Z[i, k] = zi

@@ -125,14 +125,19 @@ def settling_time(t: np.ndarray, z: np.ndarray, step: tuple[float, float, float]
     return _scalar(out)
 
 
-def saturated_fraction(u: np.ndarray, u_max, rtol: float = 1e-6):
+def saturated_fraction(u: np.ndarray, u_max, rtol: float = 1e-6, u_min=None):
     """Fraction of samples with the input at its limit, within rtol·u_max (an interior-point
-    back-end stops a hair inside the bound). `u_max` is a number, or one per run of a stack."""
+    back-end stops a hair inside the bound). `u_max` is a number, or one per run of a stack;
+    `u_min` likewise, the lower limit of an asymmetric box (None: −u_max)."""
     u = np.asarray(u, dtype=float)
     if u.shape[-1] == 0:
         return _scalar(np.full(u.shape[:-1], math.nan))
     limit = np.asarray(u_max, dtype=float)[..., None] * (1.0 - rtol)
-    return _scalar(np.count_nonzero(np.abs(u) >= limit, axis=-1) / u.shape[-1])  # the mean, exactly
+    if u_min is None:
+        at = np.abs(u) >= limit
+    else:
+        at = (u >= limit) | (u <= np.asarray(u_min, dtype=float)[..., None] * (1.0 - rtol))
+    return _scalar(np.count_nonzero(at, axis=-1) / u.shape[-1])  # the mean, exactly
 
 
 def _solve_time_stats(solve_time: np.ndarray) -> tuple:
@@ -172,6 +177,7 @@ def stack_metrics(
     step: tuple[float, float, float] | None,
     band: float,
     u_max,
+    u_min=None,
 ) -> dict:
     """The metric columns (no reduction: that needs the baseline) of one run, or of a stack of runs
     of one length (arrays runs × samples, one u_max per run): floats, or one array entry per run."""
@@ -198,7 +204,7 @@ def stack_metrics(
         "mean_abs_error_true": mean_t,
         "max_abs_error_true": max_t,
         "settling_time": settling_time(t, z, step, band),
-        "saturated_fraction": saturated_fraction(u, u_max),
+        "saturated_fraction": saturated_fraction(u, u_max, u_min=u_min),
         "solver_failures": _scalar(np.count_nonzero(~np.asarray(ok, dtype=bool), axis=-1)) if n else 0,
         "active_fraction": _scalar(np.count_nonzero(active, axis=-1) / n) if n else math.nan,  # the mean, exactly
         "solve_time_median_us": median,

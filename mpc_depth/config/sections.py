@@ -8,7 +8,14 @@ import re
 from collections.abc import Mapping
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, Field, field_validator, model_validator
+from pydantic import (
+    BeforeValidator,
+    Field,
+    SerializerFunctionWrapHandler,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from mpc_depth.config.backends import SOLVERS, cone_backends
@@ -162,6 +169,10 @@ class ControllerSettings(Frozen):
     prediction_horizon: Int = Field(80, ge=1)
     control_horizon: Int = Field(8, ge=1)
     u_max: Float = Field(16.0, gt=0)
+    # the box's lower limit (N); null: −u_max, the symmetric box. A thruster's reverse limit is not
+    # its forward one, so u_min ≠ −u_max is allowed everywhere (every back-end, the batch path);
+    # u_min ≤ 0 < u_max keeps 0, the input before the run, inside the box
+    u_min: Float | None = Field(None, le=0, description="N, the input's lower limit; null: -u_max")
     solver: Text = "closed"
     solver_options: dict[Text, Any] = Field(default_factory=dict)
     state: Literal["true", "model", "measured", "kalman"] = "true"
@@ -202,6 +213,20 @@ class ControllerSettings(Frozen):
     def _finite_options(cls, value: dict[str, Any]) -> dict[str, Any]:
         raise_problems(_non_finite(value, ()), "solver_options")
         return value
+
+    @model_serializer(mode="wrap")
+    def _symmetric_box_unsaid(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """u_min is left out of the dump while it is null (the symmetric box): a scenario that does
+        not set it dumps as it did before the field existed."""
+        data = handler(self)
+        if data.get("u_min", 0.0) is None:
+            del data["u_min"]
+        return data
+
+    @property
+    def lower(self) -> float:
+        """The box's lower limit: u_min, or −u_max when it is null."""
+        return -self.u_max if self.u_min is None else float(self.u_min)
 
     @model_validator(mode="after")
     def _horizons(self) -> ControllerSettings:

@@ -4,7 +4,8 @@ The QP (H, the pieces of q, the bounds) is built once in the constructor and the
 once; `step` only forms the new linear term and bounds. The closed form takes a fast path: its
 first move is a precomputed gain applied to a handful of floats.
 
-Saturation: the applied input is always clipped to ±u_max. Failure policy when a QP back-end does
+Saturation: the applied input is always clipped to the box [u_min, u_max] (u_min = −u_max unless
+the box is asymmetric). Failure policy when a QP back-end does
 not solve: `fallback` applies the clipped closed form, `hold` keeps u(k−1), `raise` stops with
 `SolverFailedError`. A NaN never reaches the plant. The policy and the clipping are
 `kernel.applied_input`, which the compiled batch applies too.
@@ -53,6 +54,7 @@ class EnergyMPC:
         prediction_horizon: int,
         control_horizon: int,
         u_max: float,
+        u_min: float | None = None,
         solver: str = "closed",
         solver_options: dict | None = None,
         reference_preview: bool = False,
@@ -73,10 +75,13 @@ class EnergyMPC:
             )
         self.model = model
         self.prediction = prediction_matrices(model, prediction_horizon, control_horizon)
-        self.qp: EnergyQP = build_qp(self.prediction, alpha, beta, u_max, u_trim)
+        if u_min is not None and not (math.isfinite(u_min) and u_min < u_max):
+            raise ValueError(f"expected u_min a finite number below u_max ({u_max!r}), found {u_min!r}")
+        self.qp: EnergyQP = build_qp(self.prediction, alpha, beta, u_max, u_trim, u_min)
         self.u_trim = float(u_trim)
         self.estimator = estimator  # estimator.KalmanFilter for `state: kalman`, else None
         self.u_max = float(u_max)
+        self.u_min = self.qp.lower  # −u_max for a symmetric box
         self.solver = solver
         self.reference_preview = bool(reference_preview)
         self.on_failure = on_failure
@@ -138,6 +143,7 @@ class EnergyMPC:
             prediction_horizon=settings.prediction_horizon,
             control_horizon=settings.control_horizon,
             u_max=settings.u_max,
+            u_min=getattr(settings, "u_min", None),
             solver=settings.solver,
             solver_options=dict(settings.solver_options),
             reference_preview=settings.reference_preview,
@@ -180,7 +186,7 @@ class EnergyMPC:
             dx, y, reference, u_prev = _legacy("step", dx, y, reference, u_prev, *legacy)
         if self.closed_form:
             t0 = perf_counter()
-            u, clipped = clip_input(self._closed_form_input(dx, y, reference, u_prev), self.u_max)
+            u, clipped = clip_input(self._closed_form_input(dx, y, reference, u_prev), self.u_min, self.u_max)
             return StepResult(u, perf_counter() - t0, True, 0, clipped, "solved")
         qp = self.qp
         if self.reference_preview:
@@ -194,13 +200,17 @@ class EnergyMPC:
             sol = self.backend.solve(q, lower, upper, u_prev)
         if sol.ok:
             x = sol.x
-            u, _ = applied_input(True, self._policy, u_prev + float(x[0]), u_prev, math.nan, self.u_max)
-            active = plan_active(list(accumulate(x.tolist())), u_prev, self.u_max)  # the plan I_Δ ΔU (cumsum's sums)
+            u, _ = applied_input(True, self._policy, u_prev + float(x[0]), u_prev, math.nan, self.u_min, self.u_max)
+            active = plan_active(
+                list(accumulate(x.tolist())), u_prev, self.u_min, self.u_max
+            )  # the plan I_Δ ΔU (cumsum's sums)
             return StepResult(u, sol.solve_time, True, sol.iterations, active, sol.status)
         if self.on_failure == "raise":
             raise SolverFailedError(f"{self.solver} failed at step {k} with status {sol.status!r} (on_failure: raise)")
         u_closed = u_prev if self.on_failure == "hold" else self._closed_form_input(dx, y, reference, u_prev)
-        u, clipped = applied_input(False, self._policy, math.nan, u_prev, u_closed, self.u_max)  # the failure policy
+        u, clipped = applied_input(
+            False, self._policy, math.nan, u_prev, u_closed, self.u_min, self.u_max
+        )  # the failure policy
         return StepResult(u, sol.solve_time, False, sol.iterations, clipped, sol.status)
 
 

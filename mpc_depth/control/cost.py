@@ -23,7 +23,8 @@ power cone K_pow(2/3) = {(x, y, z): x^(2/3) y^(1/3) ≥ |z|, x, y ≥ 0} per inp
   variable v_i ≥ g(u_i) (two linear rows) does what a split T = T⁺ − T⁻ with two cones would, with
   half the cones: (t_i, 1, v_i) ∈ K_pow(2/3), v_i ≥ u_i, v_i ≥ −ρ^(−2/3) u_i.
 
-The box −u_max ≤ u_i ≤ u_max stays on every input. Variables x = [ΔU, t (, v)]; the solver-neutral
+The box u_min ≤ u_i ≤ u_max stays on every input (u_min = −u_max unless the box is asymmetric).
+Variables x = [ΔU, t (, v)]; the solver-neutral
 form is min ½xᵀPx + cᵀx s.t. Ax + s = b, s ∈ R₊^(n_nonneg) × K_pow(2/3)^m (nonnegative rows first,
 as Clarabel and SCS both order them). P and A are fixed; per step only c's ΔU block (= q) and
 b = b0 + b1·u(k−1) change, so a back-end is set up once and updated in place.
@@ -103,6 +104,10 @@ class ElectricalProblem:
         return self.qp.u_max
 
     @property
+    def u_min(self) -> float:
+        return self.qp.lower
+
+    @property
     def symmetric(self) -> bool:
         return self.reverse_ratio == 1.0
 
@@ -152,8 +157,8 @@ class ElectricalProblem:
 
         for i in range(m):  # u_i ≤ u_max:  slack = u_max − u(k−1) − L_i ΔU
             row(du=L[i], const=u_max, per_u=-1.0)
-        for i in range(m):  # u_i ≥ −u_max: slack = u_max + u(k−1) + L_i ΔU
-            row(du=-L[i], const=u_max, per_u=1.0)
+        for i in range(m):  # u_i ≥ u_min: slack = −u_min + u(k−1) + L_i ΔU
+            row(du=-L[i], const=-self.u_min, per_u=1.0)
         n_cones = 0
         if with_cones:
             c0[m : 2 * m] = self.weight
@@ -195,7 +200,7 @@ class ElectricalProblem:
     ) -> tuple[np.ndarray, dict]:
         """An answer no worse than `dU` (by `objective`), refined on its active set.
 
-        In the inputs u = u(k−1) + I_Δ ΔU: those within 1e-6·u_max of a bound are held there and
+        In the inputs u = u(k−1) + I_Δ ΔU: those within 1e-6 of a bound (relative) are held there and
         Newton steps on J move the others, until a step is below 1e-7·u_max (Newton converges
         quadratically from an interior-point answer, so the point is then far closer than that).
         An input a step would take past its bound is held at it; a held input whose multiplier has
@@ -209,13 +214,14 @@ class ElectricalProblem:
         D, Hu, Dt = self._u_space()
         u_max = self.u_max
         lin = Dt @ q
-        newton = _HeldNewton(Hu, lin, u_prev, u_max, self.weight, self.reverse_ratio)
-        u0 = np.minimum(np.maximum(u_prev + np.cumsum(dU), -u_max), u_max)
+        u_min = self.u_min
+        newton = _HeldNewton(Hu, lin, u_prev, u_max, self.weight, self.reverse_ratio, u_min)
+        u0 = np.minimum(np.maximum(u_prev + np.cumsum(dU), u_min), u_max)
         u = u0.copy()
-        held = np.abs(u) >= u_max * (1.0 - 1e-6)
+        held = (u >= u_max * (1.0 - 1e-6)) | (u <= u_min * (1.0 - 1e-6))
         any_held = bool(held.any())
         if any_held:
-            u[held] = np.sign(u[held]) * u_max
+            u[held] = newton.bound(u[held])
         steps, rounds, last = 0, 0, math.inf
         while rounds < max_rounds:
             rounds += 1
@@ -268,13 +274,30 @@ class _HeldNewton:
     the rounds of `ElectricalProblem.polish`."""
 
     def __init__(
-        self, Hu: np.ndarray, lin: np.ndarray, u_prev: float, u_max: float, weight: float, reverse_ratio: float
+        self,
+        Hu: np.ndarray,
+        lin: np.ndarray,
+        u_prev: float,
+        u_max: float,
+        weight: float,
+        reverse_ratio: float,
+        u_min: float | None = None,
     ):
         self.Hu, self.lin, self.u_prev, self.u_max = Hu, lin, u_prev, u_max
+        self.u_min = -u_max if u_min is None else u_min
+        self.middle = 0.5 * (self.u_min + u_max)  # 0 for a symmetric box
         self.weight, self.reverse_ratio = weight, reverse_ratio
         self.sym = reverse_ratio == 1.0
-        self.small = (1e-7 * u_max) ** 2  # a step below 1e-7·u_max, squared
+        self.small = (1e-7 * max(u_max, -self.u_min)) ** 2  # a step below 1e-7 of the larger limit, squared
         self.mult_tol = 1e-12 * (1.0 + float(np.abs(lin).max()))
+
+    def side(self, u: np.ndarray) -> np.ndarray:
+        """+1 for an input at (or towards) u_max, −1 at u_min (sign(u) for a symmetric box)."""
+        return np.where(u > self.middle, 1.0, np.where(u < self.middle, -1.0, 0.0))
+
+    def bound(self, u: np.ndarray) -> np.ndarray:
+        """The bound each input is held at: u_max above the box's middle, u_min below."""
+        return np.where(u > self.middle, self.u_max, self.u_min)
 
     def gradient(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """∂J/∂u, and sqrt|u| (the Hessian's power term reuses it)."""
@@ -288,7 +311,7 @@ class _HeldNewton:
         """The held inputs whose multiplier has the wrong sign: at +u_max, ∂J/∂u ≤ 0 (J would fall
         going higher)."""
         g, _ = self.gradient(u)
-        return held & (np.sign(u) * g > self.mult_tol)
+        return held & (self.side(u) * g > self.mult_tol)
 
     def round(self, u: np.ndarray, held: np.ndarray, any_held: bool, max_newton: int, last: float):
         """Newton steps on the free inputs until a step is small, an input would pass its bound (it is
@@ -319,9 +342,9 @@ class _HeldNewton:
                 u[idx] += step
             steps += 1
             last = float(step @ step)
-            out = np.abs(u) > self.u_max
+            out = (u > self.u_max) | (u < self.u_min)
             if out.any():  # hold them at the bound and go on with the rest
-                u[out] = np.sign(u[out]) * self.u_max
+                u[out] = self.bound(u[out])
                 held = held | out
                 any_held = True
                 break

@@ -13,8 +13,9 @@ u_trim is the input the energy term pulls towards: 0 in the paper, the holding t
 constant force (a buoyancy offset) must be held, so that the energy term does not trade depth error
 for thrust it cannot avoid.
 
-and the box −u_max ≤ u(k−1)·1 + I_Δ ΔU ≤ u_max on every input of the control horizon.
-H is fixed; only q and the bounds change from step to step.
+and the box u_min ≤ u(k−1)·1 + I_Δ ΔU ≤ u_max on every input of the control horizon (u_min = −u_max
+unless the box is asymmetric: a thruster's reverse limit is not its forward one). H is fixed; only q
+and the bounds change from step to step.
 """
 
 from __future__ import annotations
@@ -113,7 +114,17 @@ class EnergyQP:
     alpha: float
     beta: float
     u_trim: float = 0.0  # N: the energy term is β‖U − u_trim·1‖²
+    u_min: float | None = None  # N: the box's lower limit; None: −u_max (set so by __post_init__)
     _chol: np.ndarray | None = field(repr=False, compare=False, default=None)  # H's Cholesky factor
+
+    def __post_init__(self) -> None:
+        if self.u_min is None:
+            object.__setattr__(self, "u_min", -float(self.u_max))
+
+    @property
+    def lower(self) -> float:
+        """u_min as a float (the field is None only before __post_init__)."""
+        return float(self.u_min)  # type: ignore[arg-type]
 
     @property
     def n_vars(self) -> int:
@@ -144,7 +155,7 @@ class EnergyQP:
     def bounds(self, u_prev: float) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds on I_Δ ΔU."""
         ones = self._ones
-        return ones * (-self.u_max - u_prev), ones * (self.u_max - u_prev)
+        return ones * (self.lower - u_prev), ones * (self.u_max - u_prev)
 
     @property
     def _ones(self) -> np.ndarray:
@@ -174,7 +185,7 @@ class EnergyQP:
         """
         lower, upper = self.bounds(u_prev)
         Ax = self.A @ dU
-        scale = max(1.0, self.u_max)
+        scale = max(1.0, self.u_max, -self.lower)
         tol = 1e-7 * scale
         at_upper = Ax >= upper - tol
         at_lower = Ax <= lower + tol
@@ -265,8 +276,11 @@ def plan_forms(H: np.ndarray, Q_x: np.ndarray, q_y: np.ndarray, q_u: np.ndarray,
     )
 
 
-def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: float = 0.0) -> EnergyQP:
-    """Assemble H and the pieces of q once (eqs. 20-21); `u_trim` as in the module docstring."""
+def build_qp(
+    pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: float = 0.0, u_min: float | None = None
+) -> EnergyQP:
+    """Assemble H and the pieces of q once (eqs. 20-21); `u_trim` as in the module docstring; the box
+    [u_min, u_max] (u_min None: −u_max)."""
     _, _, Q_x, q_y, Q_r, _ = products(pred)
     H, q_u = hessians(pred, alpha, beta)
     return EnergyQP(
@@ -280,6 +294,7 @@ def build_qp(pred: Prediction, alpha: float, beta: float, u_max: float, u_trim: 
         alpha=float(alpha),
         beta=float(beta),
         u_trim=float(u_trim),
+        u_min=None if u_min is None else float(u_min),
         _chol=_cho_factor(H),  # finite by construction (validated weights)
     )
 
@@ -289,7 +304,7 @@ class PlanForm:
     """The QP in the plan's cumulative increments d = I_Δ ΔU = U − u(k−1)·1, where the box on U is
     a simple bound on each d_i (the form kernel.box_qp solves):
 
-        min ½ dᵀ G d + gᵀ d,   −u_max − u(k−1) ≤ d_i ≤ u_max − u(k−1),   G = I_Δ⁻ᵀ H I_Δ⁻¹
+        min ½ dᵀ G d + gᵀ d,   u_min − u(k−1) ≤ d_i ≤ u_max − u(k−1),   G = I_Δ⁻ᵀ H I_Δ⁻¹
 
     and the unconstrained plan d* = D·(Δx, ey, u(k−1) − u_trim) + D_R·R(k+1), with ey = y − r
     for a held set-point (D_R unused) or ey = y with preview; g = −G d*."""

@@ -63,6 +63,7 @@ CONTROLLER_FIELDS = {
     "prediction_horizon",
     "control_horizon",
     "u_max",
+    "u_min",
     "solver",
     "solver_options",
     "state",
@@ -166,6 +167,12 @@ class Case:
     x0: tuple  # the initial state
     recorded: tuple  # (index, name) of the plant's states recorded beside z and v (simulate.recorded_states)
     inputs: LoopInputs
+    u_min: float | None = None  # the box's lower limit; None: −u_max
+
+    @property
+    def lower(self) -> float:
+        """u_min as a number (−u_max for a symmetric box)."""
+        return -self.u_max if self.u_min is None else self.u_min
 
     @property
     def n_states(self) -> int:
@@ -178,6 +185,7 @@ class Case:
             self.gains,
             self.gain_R.tobytes() if self.preview else b"",
             self.u_max,
+            self.lower,
             self.u_trim,
             self.preview,
             self.exact,
@@ -285,6 +293,7 @@ def make_case(scenario, settings, seed=None) -> Case:
         gains=gains,
         gain_R=gain_R,
         u_max=float(settings.u_max),
+        u_min=None if getattr(settings, "u_min", None) is None else float(settings.u_min),
         u_trim=float(settings.u_trim),
         preview=bool(settings.reference_preview),
         exact=key[5],
@@ -364,6 +373,7 @@ def _stack(cases: list[Case]) -> core.RunParams:
     return core.RunParams(
         gains=np.array([c.gains for c in cases]),
         preview=np.array([c.preview for c in cases]),
+        u_min=np.array([c.lower for c in cases]),
         u_max=np.array([c.u_max for c in cases]),
         u_trim=np.array([c.u_trim for c in cases]),
         exact=np.array([c.exact for c in cases]),

@@ -13,6 +13,7 @@ import numbers
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -135,6 +136,7 @@ def plot_trajectories(
     subtitle: str | None = None,
     labels: Mapping[str, str] | None = None,
     input_kind: str = "thrust",
+    u_min: float | None = None,
 ) -> Path:
     """Three stacked panels on one time axis, written as a PNG at `path` (150 dpi); returns the path.
 
@@ -143,7 +145,8 @@ def plot_trajectories(
     the true depth (darker), with the error window and steady windows shaded; (c) input u with dashed
     lines at ±u_max (one value, or one per variant). `variants` maps a name to arrays "z", "y", "u"
     (e.g. the third value of read_trajectory_csv); `labels` optionally renames them in the legend;
-    `input_kind` (plant.input: thrust or fin) says what u is.
+    `input_kind` (plant.input: thrust or fin) says what u is; `u_min`, an asymmetric box's lower
+    limit, puts the lower dashed line there instead of at −u_max.
     """
     Figure = figure_class()
     t = np.asarray(t, dtype=float)
@@ -156,7 +159,7 @@ def plot_trajectories(
     _depth_panel(ax_z, t, r, variants, colour)
     spans = _error_panel(ax_e, t, r, variants, colour, _windows(error_window, steady_windows))
     limits = _u_max_lines(u_max, names)
-    _input_panel(ax_u, t, variants, colour, limits, input_kind)
+    _input_panel(ax_u, t, variants, colour, limits, input_kind, u_min)
     for ax in (ax_z, ax_e, ax_u):
         ax.grid(True, lw=0.4, alpha=0.5)
         ax.margins(x=0)
@@ -237,7 +240,13 @@ INPUTS = {"thrust": ("N", "heave thrust, positive down"), "fin": ("rad", "fin (s
 
 
 def _input_panel(
-    ax, t, variants, colour: Mapping[str, str], limits: Sequence[tuple[float, str | None]], input_kind: str = "thrust"
+    ax,
+    t,
+    variants,
+    colour: Mapping[str, str],
+    limits: Sequence[tuple[float, str | None]],
+    input_kind: str = "thrust",
+    u_min: float | None = None,
 ) -> None:
     """Panel (c): each variant's input u, dashed lines at ±u_max (in the owner's colour when not
     shared), the time axis's label and range."""
@@ -245,11 +254,11 @@ def _input_panel(
         ax.plot(t, variants[name]["u"], color=c, lw=0.6, alpha=0.85)
     for value, owner in limits:
         c = "0.35" if owner is None else colour[owner]
-        for sign in (1.0, -1.0):
-            ax.axhline(sign * value, color=c, ls="--", lw=0.8)
+        for level in (value, -value if u_min is None else u_min):
+            ax.axhline(level, color=c, ls="--", lw=0.8)
     if limits:
         top = max(v for v, _ in limits)
-        ax.set_ylim(-1.15 * top, 1.15 * top)
+        ax.set_ylim(-1.15 * (top if u_min is None else max(-u_min, 0.1 * top)), 1.15 * top)
     unit, what = INPUTS[input_kind]
     ax.set_ylabel(f"input u ({unit})")
     ax.set_xlabel("time (s)")
@@ -288,6 +297,12 @@ def _variant_u_max(meta: dict, names: Sequence[str]) -> float | dict[str, float]
     if per and len(per) == len(names):
         return per
     return ((meta.get("scenario") or {}).get("controller") or {}).get("u_max")
+
+
+def _box_lower(scenario: dict) -> float | None:
+    """The scenario's controller.u_min when it is a finite number ≤ 0 (an asymmetric box), else None."""
+    value: Any = (scenario.get("controller") or {}).get("u_min")
+    return float(value) if _is_number(value) and math.isfinite(value) and value <= 0 else None
 
 
 def _legend_labels(meta: dict, names: Sequence[str], input_kind: str = "thrust") -> dict[str, str]:
@@ -422,6 +437,7 @@ def plot_run(run_dir) -> list[Path]:
         title=title,
         subtitle=subtitle,
         u_max=_variant_u_max(meta, list(variants)),
+        u_min=_box_lower(scenario),
         error_window=error_window,
         steady_windows=windows.get("steady_windows"),
         labels=_legend_labels(meta, list(variants), input_kind),

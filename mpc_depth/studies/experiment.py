@@ -26,18 +26,22 @@ class RunResult:
 STACKED = ("r", "z", "y", "u", "active", "ok", "solve_time")  # the signals stacked_metrics reads
 
 
-def run_metrics(scenario, trajectories: list[Trajectory], u_max: list[float]) -> list[dict]:
+def run_metrics(
+    scenario, trajectories: list[Trajectory], u_max: list[float], u_min: list[float] | None = None
+) -> list[dict]:
     """The metric columns of runs of one scenario's length and metric settings (error windows,
-    settling band, power model), one dict each: computed on the stacked runs at once."""
+    settling band, power model), one dict each: computed on the stacked runs at once. `u_min`: each
+    run's lower input limit (None: every box symmetric, −u_max)."""
     if not trajectories:
         return []
     stack = {f: np.array([getattr(tr, f) for tr in trajectories]) for f in STACKED}
-    return stacked_metrics(scenario, trajectories[0].t, stack, u_max)
+    return stacked_metrics(scenario, trajectories[0].t, stack, u_max, u_min)
 
 
-def stacked_metrics(scenario, t, stack: dict, u_max: list[float]) -> list[dict]:
+def stacked_metrics(scenario, t, stack: dict, u_max: list[float], u_min: list[float] | None = None) -> list[dict]:
     """run_metrics on runs already stacked: `stack` holds the STACKED signals, runs × samples
     (the batch path's blocks come so), one contiguous row per run."""
+    symmetric = u_min is None or all(lo == -hi for lo, hi in zip(u_min, u_max))
     m = stack_metrics(
         t,
         stack["r"],
@@ -52,6 +56,7 @@ def stacked_metrics(scenario, t, stack: dict, u_max: list[float]) -> list[dict]:
         step=first_step(scenario.reference, scenario.initial.depth),
         band=scenario.metrics.settling_band,
         u_max=np.asarray(u_max, dtype=float),
+        u_min=None if symmetric else np.asarray(u_min, dtype=float),
     )
     m.update(scenario_power_metrics(stack["u"], scenario))
     keys = list(m)
@@ -95,7 +100,11 @@ def metric_rows(
     rows = []
     for name, traj in trajectories.items():
         s = settings[name]
-        m = dict(computed[name]) if computed and name in computed else run_metrics(scenario, [traj], [s.u_max])[0]
+        m = (
+            dict(computed[name])
+            if computed and name in computed
+            else run_metrics(scenario, [traj], [s.u_max], [s.lower])[0]
+        )
         if name == baseline:
             base_metrics = m
         rows.append(

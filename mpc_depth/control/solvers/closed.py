@@ -1,6 +1,6 @@
 """`closed`: the unconstrained closed form of eq. 22, −H⁻¹q with H factorised once.
 
-It ignores the bounds; the controller clips u(k) to ±u_max afterwards, which is the paper's
+It ignores the bounds; the controller clips u(k) to [u_min, u_max] afterwards, which is the paper's
 controller and not the same as the QP with the box on the horizon when a bound is active.
 """
 

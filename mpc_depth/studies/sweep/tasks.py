@@ -178,7 +178,7 @@ def _plan_runs(sweep: Sweep, tasks: list[tuple[int, int]]) -> tuple[list, list, 
             if key not in unique:
                 unique[key] = len(cases)
                 cases.append(case)
-                owners.append((scenario, settings[name].u_max))
+                owners.append((scenario, settings[name].u_max, settings[name].lower))
             plan[name] = shared[same] = unique[key]
         plans.append((cell, seed_index, scenario, seed, plan, settings))
     return cases, owners, plans
@@ -190,7 +190,7 @@ def _run_cases(cases: list, owners: list) -> tuple[list[dict | None], list[_Outc
     from mpc_depth.studies.experiment import metrics_key, stacked_metrics
 
     groups: dict[tuple, list[int]] = {}
-    for i, (scenario, _) in enumerate(owners):
+    for i, (scenario, *_) in enumerate(owners):
         groups.setdefault(metrics_key(scenario), []).append(i)
     computed: list[dict | None] = [None] * len(cases)
     outcomes: list[_Outcome | None] = [None] * len(cases)
@@ -198,7 +198,12 @@ def _run_cases(cases: list, owners: list) -> tuple[list[dict | None], list[_Outc
         scenario = owners[idx[0]][0]
         for members, block in run_blocks([cases[i] for i in idx]):
             members = [idx[j] for j in members]
-            for i, m in zip(members, stacked_metrics(scenario, block["t"], block, [owners[i][1] for i in members])):
+            for i, m in zip(
+                members,
+                stacked_metrics(
+                    scenario, block["t"], block, [owners[i][1] for i in members], [owners[i][2] for i in members]
+                ),
+            ):
                 computed[i] = m
             for i, ok, divk in zip(members, block["ok"], block["divk"]):
                 outcomes[i] = _Outcome(diverged_at(cases[i], divk), failure_message(cases[i], ok))
