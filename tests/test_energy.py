@@ -112,8 +112,8 @@ def test_power_section_is_validated_like_the_rest(tmp_path):
 
     with pytest.raises(
         ScenarioError,
-        match=r"power\.thruster\.efficency: unknown field 'efficency'; allowed: density, "
-        r"disc_area, efficiency, count; did you mean 'efficiency'",
+        match=r"power\.thruster\.efficency: unknown field 'efficency'; allowed: preset, model, density, "
+        r"disc_area, efficiency, count, c_forward, .*time_constant, orientation; did you mean 'efficiency'",
     ):
         load_scenario(PAPER / "step.yaml", ["power.thruster.efficency=0.4"])
     with pytest.raises(ScenarioError, match=r"power\.thruster\.efficiency: must be <= 1 \(got 1.5\)"):

@@ -98,6 +98,28 @@ def vehicle_problems(scenario) -> list:
     return problems
 
 
+def _beyond_table(scenario, lower: float, upper: float) -> list:
+    """An explicit u_max or u_min past the thrust a table's map prices (count × its last points)."""
+    problems, seen = [], set()
+    for name, settings in [("", scenario.controller)] + scenario.variants():
+        for field, value, limit in (("u_max", settings.u_max, upper), ("u_min", settings.lower, lower)):
+            if value <= limit * (1 + 1e-12) if field == "u_max" else value >= limit * (1 + 1e-12):
+                continue
+            loc = ("controller", field) if not name else _variant_field(scenario, name, field)
+            if loc in seen:
+                continue
+            seen.add(loc)
+            problems.append(
+                make_problem(
+                    loc,
+                    f"beyond the thruster table's range ({lower:g} to {upper:g} N for "
+                    f"{scenario.power.thruster.count} thrusters): the map cannot price it",
+                    value,
+                )
+            )
+    return problems
+
+
 class Scenario(Frozen):
     name: Text = Field(min_length=1)
     description: Text = ""
@@ -234,6 +256,26 @@ class Scenario(Frozen):
     def _vehicle_rules(self) -> Scenario:
         """What the plant's kind and input allow of the controller, disturbance and power sections."""
         raise_problems(vehicle_problems(self))
+        return self
+
+    @model_validator(mode="after")
+    def _thruster_box(self) -> Scenario:
+        """The input box from the thruster section (count × its limits), where the controller does not
+        give u_max or u_min itself; a table's map cannot price a thrust beyond its last point, so an
+        explicit limit past it is refused."""
+        thruster = self.power.thruster
+        lower, upper = thruster.box()
+        given = self.controller.model_fields_set
+        update = {}
+        if upper is not None and "u_max" not in given:
+            update["u_max"] = upper
+        if lower is not None and "u_min" not in given:
+            update["u_min"] = lower
+        if update:
+            object.__setattr__(self, "controller", self.controller.model_copy(update=update))
+            self._variants = None
+        if thruster.model == "table" and lower is not None and upper is not None:  # a table has both
+            raise_problems(_beyond_table(self, lower, upper))
         return self
 
     @field_validator("baseline")

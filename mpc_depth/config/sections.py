@@ -20,6 +20,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from mpc_depth.config.backends import SOLVERS, cone_backends
 from mpc_depth.config.messages import RULE, did_you_mean, fmt_num, make_problem, raise_problems
+from mpc_depth.config.thruster import ThrusterSpec
 from mpc_depth.config.types import Bool, Float, Frozen, Int, Pair, Text
 
 CONE_SOLVERS = tuple(cone_backends())  # back-ends that pose the electrical cost's power cones
@@ -283,17 +284,6 @@ class MetricsSpec(Frozen):
         return out + [(("steady_windows", i), w) for i, w in enumerate(self.steady_windows)]
 
 
-class ThrusterSpec(Frozen):
-    """Momentum theory at zero advance speed: electrical power P = n (|T|/n)^1.5 / (η sqrt(2 ρ A)) for
-    the heave thrust T shared by n thrusters (energy.py). Defaults: sea water, one 100 mm propeller,
-    η = 0.5 (propeller figure of merit × motor × driver)."""
-
-    density: Float = Field(1025.0, gt=0, description="kg/m^3 (sea water)")
-    disc_area: Float = Field(math.pi * 0.05**2, gt=0, description="m^2 per thruster (a 100 mm propeller)")
-    efficiency: Float = Field(0.5, gt=0, le=1, description="ideal induced power / electrical power")
-    count: Int = Field(1, ge=1, le=64, description="thrusters sharing the heave thrust equally")
-
-
 MIN_REVERSE_RATIO = 0.01  # power.reverse_efficiency_ratio: reverse thrust at most 100 times forward's power
 
 
@@ -327,6 +317,21 @@ class PowerSpec(Frozen):
                 },
             )
         return value
+
+    @model_validator(mode="after")
+    def _ratio_is_momentum_theory(self) -> PowerSpec:
+        if self.reverse_efficiency_ratio != 1.0 and self.thruster.model != "momentum":
+            raise_problems(
+                [
+                    make_problem(
+                        ("reverse_efficiency_ratio",),
+                        f"prices reverse thrust under model momentum; thruster model {self.thruster.model} "
+                        "has its own reverse side (c_reverse, or the reverse points): leave it 1",
+                        self.reverse_efficiency_ratio,
+                    )
+                ]
+            )
+        return self
 
 
 class ConstantCurrent(Frozen):

@@ -85,7 +85,9 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<dict>", override
 
 def _validate(data: dict[str, Any], label: str, path: Path | None, overrides: list[Any]) -> Scenario:
     try:
-        scenario = Scenario.model_validate(data)
+        # a table's CSV (power.thruster.csv) is read beside the file
+        context = {"base_dir": None if path is None else path.expanduser().resolve().parent}
+        scenario = Scenario.model_validate(data, context=context)
     except RecursionError:
         raise ScenarioError(f"{label}: nested too deeply (a scenario is a few levels deep)") from None
     except ValidationError as exc:

@@ -236,6 +236,13 @@ def _cost_kwargs(settings, power) -> dict:
     if power is not None:
         from mpc_depth.vehicle.energy import scenario_power_coefficient
 
+        t = power.thruster
+        if t.model == "table" or (t.model == "power_law" and t.exponent != 1.5):
+            raise ValueError(
+                f"the electrical cost takes thruster model momentum or power_law with exponent 1.5; found {t.model}"
+            )
         out["power_coefficient"] = scenario_power_coefficient(power)
-        out["reverse_efficiency_ratio"] = float(power.reverse_efficiency_ratio)
+        # a power law's reverse side: c_reverse = c_forward / ratio
+        ratio = float(t.c_forward) / float(t.c_reverse) if t.model == "power_law" else power.reverse_efficiency_ratio
+        out["reverse_efficiency_ratio"] = float(ratio)
     return out

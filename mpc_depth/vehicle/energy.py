@@ -73,10 +73,24 @@ def power_metrics(
     (battery_wh / mean_power_w; NaN without a battery) of a run with input `u` held per sample:
     floats for one run, arrays for a stack of runs (samples on the last axis)."""
     u = np.asarray(u, dtype=float)
-    duration = u.shape[-1] * float(sample_time)
     thrust_j = (
         thruster_power(u, density, disc_area, efficiency, count, reverse_efficiency_ratio).sum(axis=-1) * sample_time
     )
+    return _columns(thrust_j, u, sample_time, hotel_load_w, battery_wh)
+
+
+def map_power_metrics(
+    u: np.ndarray, sample_time: float, tmap, *, hotel_load_w: float = 0.0, battery_wh: float | None = None
+) -> dict:
+    """`power_metrics` with the thrusters' power from a ThrusterMap (vehicle/thruster.py: a power law
+    or a measured table), exact for the zero-order-hold input: Σ_k P(u_k)·Tc."""
+    u = np.asarray(u, dtype=float)
+    return _columns(tmap.energy_j(u, sample_time), u, sample_time, hotel_load_w, battery_wh)
+
+
+def _columns(thrust_j, u: np.ndarray, sample_time: float, hotel_load_w: float, battery_wh: float | None) -> dict:
+    """The POWER_COLUMNS from the thrusters' joules of each run (samples on u's last axis)."""
+    duration = u.shape[-1] * float(sample_time)
     total_j = thrust_j + float(hotel_load_w) * duration
     with np.errstate(divide="ignore", invalid="ignore"):
         mean_w = total_j / duration if duration > 0 else np.full(np.shape(total_j), math.nan)
@@ -109,6 +123,12 @@ def scenario_power_metrics(u: np.ndarray, scenario) -> dict:
         return {k: (math.nan if not shape else np.full(shape, math.nan)) for k in POWER_COLUMNS}
     p = scenario.power
     t = p.thruster
+    if t.model != "momentum":
+        from mpc_depth.vehicle.thruster import thruster_map
+
+        return map_power_metrics(
+            u, scenario.sample_time, thruster_map(t), hotel_load_w=p.hotel_load_w, battery_wh=p.battery_wh
+        )
     return power_metrics(
         u,
         scenario.sample_time,
@@ -123,8 +143,13 @@ def scenario_power_metrics(u: np.ndarray, scenario) -> dict:
 
 
 def scenario_power_coefficient(scenario_power) -> float:
-    """k in P = k |T|^1.5 (W per N^1.5) for a scenario's `power:` section (forward thrust)."""
+    """k in P = k |T|^1.5 (W per N^1.5) for a scenario's `power:` section (forward thrust, model
+    momentum; a power law's k = c_forward·count^(1−exponent) on |T|^exponent)."""
     t = scenario_power.thruster
+    if t.model == "power_law":
+        return float(t.c_forward) * float(t.count) ** (1.0 - float(t.exponent))
+    if t.model != "momentum":
+        raise ValueError(f"thruster model {t.model} has no power coefficient (its map is a table)")
     return thrust_power_coefficient(t.density, t.disc_area, t.efficiency, t.count)
 
 

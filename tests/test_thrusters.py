@@ -1,0 +1,316 @@
+"""Thrusters as measured (config/thruster.py, vehicle/thruster.py): the power maps (momentum,
+power_law, table), the T200 presets from Blue Robotics' bollard data, the input box from the
+thruster section, the joule metrics from the map, the convex envelope, and the bad maps refused.
+
+Figures checked against the source: Blue Robotics, "T200 Public Performance Data 10-20V (September
+2019)", 16 V sheet: full forward 5.25 kgf at 381.3 W, full reverse 4.07 kgf at 388.8 W (1900 and
+1100 µs), the smallest thrust 0.04 kgf; g = 9.80665 m/s²."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+from conftest import PAPER
+
+from mpc_depth.config import load_scenario, load_scenario_dict, scenario_from_dict
+from mpc_depth.config.thruster import ThrusterSpec, parse_table_csv
+from mpc_depth.errors import ScenarioError
+from mpc_depth.vehicle.energy import scenario_power_metrics, thruster_power
+from mpc_depth.vehicle.thruster import ThrusterMap, thruster_map
+
+G0 = 9.80665
+TC = 1.0 / 6.0
+
+
+def step(*overrides):
+    return load_scenario(PAPER / "step.yaml", list(overrides))
+
+
+def free_step(*overrides):
+    """The paper's step without its controller.u_max: the thruster section's limits give the box."""
+    data = load_scenario_dict(PAPER / "step.yaml")
+    del data["controller"]["u_max"]
+    return scenario_from_dict(data, str(PAPER / "step.yaml"), list(overrides))
+
+
+# ---------------------------------------------------------------------------------------------
+# the T200 presets
+
+
+@pytest.mark.parametrize(
+    "name, forward, forward_w, reverse, reverse_w",
+    [
+        ("t200-12v", 3.71, 201.9, 2.92, 205.0),
+        ("t200-16v", 5.25, 381.3, 4.07, 388.8),
+        ("t200-20v", 6.72, 624.2, 5.04, 643.5),
+    ],
+)
+def test_t200_presets_hold_the_published_full_throttle_figures(name, forward, forward_w, reverse, reverse_w):
+    """The table's last points are the sheet's full-throttle thrust (kgf → N) and power."""
+    spec = ThrusterSpec(preset=name)
+    assert spec.model == "table" and "Blue Robotics" in spec.source
+    assert spec.forward[-1] == pytest.approx((forward * G0, forward_w), rel=1e-12)
+    assert spec.reverse[-1] == pytest.approx((reverse * G0, reverse_w), rel=1e-12)
+    assert spec.deadband == pytest.approx(0.04 * G0, rel=1e-12)
+    assert spec.limits() == pytest.approx((forward * G0, reverse * G0), rel=1e-12)
+
+
+def test_four_t200_at_16v_give_the_vehicle_box_and_its_power():
+    """4 × T200 at 16 V: the box is [−4·39.91, 4·51.48] N; 40 N down is 10 N per thruster, 28 W each
+    at 16 V (the sheet between 1.00 and 1.04 kgf), reverse about 38 W each."""
+    sc = free_step("power.thruster={preset: t200-16v, count: 4}")
+    assert sc.controller.u_max == pytest.approx(4 * 5.25 * G0, rel=1e-12)
+    assert sc.controller.u_min == pytest.approx(-4 * 4.07 * G0, rel=1e-12)
+    tmap = thruster_map(sc.power.thruster)
+    assert tmap.power(40.0) / 4 == pytest.approx(28.0, abs=0.5)
+    assert tmap.power(-40.0) / 4 == pytest.approx(38.0, abs=0.6)
+    assert tmap.power(-40.0) / tmap.power(40.0) == pytest.approx(1.4, abs=0.05)  # reverse costs more
+
+
+def test_an_explicit_limit_overrides_the_thrusters_and_orientation_swaps_the_sides():
+    sc = free_step("power.thruster={preset: t200-16v, count: 4}", "controller.u_max=100")
+    assert sc.controller.u_max == 100.0 and sc.controller.u_min == pytest.approx(-4 * 4.07 * G0)
+    assert step("power.thruster={preset: t200-16v, count: 4}").controller.u_max == 16.0  # the file's own
+    up = free_step("power.thruster={preset: t200-16v, count: 2, orientation: up}")
+    assert (up.controller.u_min, up.controller.u_max) == pytest.approx((-2 * 5.25 * G0, 2 * 4.07 * G0))
+    tmap = thruster_map(up.power.thruster)
+    assert tmap.power(-20.0) == pytest.approx(thruster_map(ThrusterSpec(preset="t200-16v", count=2)).power(20.0))
+    law = free_step(
+        "power.thruster={model: power_law, c_forward: 1.0, c_reverse: 1.45, max_forward: 30, max_reverse: 20}"
+    )
+    assert (law.controller.u_min, law.controller.u_max) == (-20.0, 30.0)
+    assert free_step().controller.u_min is None  # no thruster limits: the symmetric ±u_max as before
+
+
+def test_the_dump_of_a_scenario_without_maps_is_unchanged():
+    """A power section without the new fields dumps the 0.1 fields only."""
+    assert ThrusterSpec().model_dump() == {
+        "density": 1025.0,
+        "disc_area": math.pi * 0.05**2,
+        "efficiency": 0.5,
+        "count": 1,
+    }
+    sc = step("power.thruster={preset: t200-12v, count: 2}")
+    again = load_scenario(PAPER / "step.yaml", [f"power.thruster={sc.to_dict()['power']['thruster']}"])
+    assert thruster_map(again.power.thruster).power(7.5) == thruster_map(sc.power.thruster).power(7.5)
+
+
+# ---------------------------------------------------------------------------------------------
+# the metrics from the map
+
+
+def table_scenario(tmp_path, csv_text=None, thruster=None):
+    body = textwrap.dedent(
+        """\
+        name: t
+        duration: 1.0
+        sample_time: 0.2
+        reference: {kind: step, levels: [[0.0, 1.0]]}
+        controller: {prediction_horizon: 4, control_horizon: 2}
+        """
+    )
+    if csv_text is not None:
+        (tmp_path / "map.csv").write_text(csv_text)
+        thruster = thruster or "{csv: map.csv, count: 2}"
+    (tmp_path / "s.yaml").write_text(body + f"power:\n  thruster: {thruster}\n  hotel_load_w: 3.0\n")
+    return load_scenario(tmp_path / "s.yaml")
+
+
+TABLE_CSV = "# a constructed map\nthrust_n,power_w\n-4,20\n-2,6\n0,0\n1,2\n3,10\n"
+
+
+def test_table_metrics_equal_the_hand_integral(tmp_path):
+    """A constructed table (forward (1 N, 2 W), (3 N, 10 W); reverse (2 N, 6 W), (4 N, 20 W)), two
+    thrusters, and a constructed input held for 0.2 s a sample: by hand, per thruster at u/2,
+    u = 2 → 1 N: 2 W; u = 4 → 2 N: 6 W; u = −2 → 1 N reverse: 3 W; u = −6 → 3 N reverse: 13 W;
+    u = 0: 0 W; twice each, so 2·(2 + 6 + 3 + 13 + 0)·0.2 = 9.6 J, and the hotel load 3 W·1 s."""
+    sc = table_scenario(tmp_path, TABLE_CSV)
+    assert sc.power.thruster.source == "map.csv"
+    u = np.array([2.0, 4.0, -2.0, -6.0, 0.0])
+    m = scenario_power_metrics(u, sc)
+    assert abs(m["thruster_energy_j"] - 9.6) <= 1e-12 * 9.6
+    assert abs(m["energy_j"] - 12.6) <= 1e-12 * 12.6
+    assert abs(m["mean_power_w"] - 12.6) <= 1e-12 * 12.6
+    assert abs(m["energy_wh"] - 12.6 / 3600) <= 1e-12
+
+
+def test_table_interpolation_is_monotone_between_points():
+    """Linear interpolation stays inside each interval's powers: no overshoot on a steep table."""
+    tmap = ThrusterMap(
+        model="table", forward=np.array([[0, 0], [1, 0.1], [2, 50], [3, 51.0]]), reverse=np.array([[0, 0], [1, 1.0]])
+    )
+    t = np.linspace(0, 3, 3001)
+    p = tmap.per_thruster(t)
+    assert np.all(np.diff(p) >= 0) and p.min() >= 0 and p.max() <= 51.0
+
+
+def test_power_law_metrics_equal_the_closed_form():
+    """P = c|T|^1.5 per thruster, four sharing T: 4·c·(T/4)^1.5 = 0.5·c·T^1.5 (c 1.00 forward, 1.45
+    reverse, the fit to the 16 V data); an exponent of 2 gives 4·c·(T/4)² = c·T²/4."""
+    u = np.array([10.0, -20.0, 0.0, 35.5, -0.3])
+    for exponent, total in ((1.5, lambda c, x: 0.5 * c * x**1.5), (2.0, lambda c, x: c * x**2 / 4)):
+        sc = step(
+            f"power.thruster={{model: power_law, c_forward: 1.0, c_reverse: 1.45, exponent: {exponent}, count: 4}}"
+        )
+        m = scenario_power_metrics(u, sc)
+        hand = sum(total(1.0 if x >= 0 else 1.45, abs(x)) for x in u) * TC
+        assert abs(m["thruster_energy_j"] - hand) <= 1e-12 * hand
+
+
+def test_a_power_law_of_momentum_theory_is_the_momentum_model():
+    k1 = 1.0 / (0.5 * math.sqrt(2.0 * 1025.0 * math.pi * 0.05**2))
+    tmap = ThrusterMap(model="power_law", count=3, c_forward=k1, c_reverse=k1 / 0.7)
+    u = np.linspace(-16, 16, 33)
+    np.testing.assert_allclose(
+        tmap.power(u), thruster_power(u, 1025.0, math.pi * 0.05**2, 0.5, 3, 0.7), rtol=1e-13, atol=1e-13
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# the convex envelope
+
+
+NON_CONVEX = ThrusterMap(
+    model="table",
+    forward=np.array([[0, 0], [1, 3.0], [2, 4.0], [3, 9.5], [4, 10.0]]),  # bumps above the chords
+    reverse=np.array([[0, 0], [1, 1.0], [2, 6.0], [3, 7.0]]),
+)
+
+
+def test_the_envelope_lies_under_every_point_and_touches_the_hull_vertices():
+    """By hand, the points (−3, 7), (−2, 6), (−1, 1), (0, 0), (1, 3), (2, 4), (3, 9.5), (4, 10) have the
+    lower hull (−3, 7), (−1, 1), (0, 0), (2, 4), (4, 10); the largest gap is at 3 N, 9.5 W over the
+    chord's 7 W: 2.5 W, a quarter of the largest power."""
+    env = NON_CONVEX.envelope()
+    np.testing.assert_array_equal(env.vertices, [[-3, 7], [-1, 1], [0, 0], [2, 4], [4, 10]])
+    pts = NON_CONVEX.points()
+    assert np.all(env(pts[:, 0]) <= pts[:, 1] + 1e-12)
+    np.testing.assert_allclose(env(env.vertices[:, 0]), env.vertices[:, 1], rtol=0, atol=1e-12)
+    assert np.all(np.diff(env.slope) > 0)  # convex
+    gap = NON_CONVEX.envelope_gap()
+    assert gap["envelope_gap_w"] == pytest.approx(2.5, abs=1e-12) and gap["envelope_gap_at_n"] == 3.0
+    assert gap["envelope_gap_share"] == pytest.approx(0.25, abs=1e-12)
+
+
+def test_the_t200_envelopes_are_close_to_the_data():
+    """The T200 tables are nearly convex: the envelope's largest gap is under 5 % of the largest power."""
+    for name in ("t200-12v", "t200-16v", "t200-20v"):
+        gap = thruster_map(ThrusterSpec(preset=name, count=4)).envelope_gap()
+        assert 0 < gap["envelope_gap_share"] < 0.05, (name, gap)
+
+
+# ---------------------------------------------------------------------------------------------
+# bad maps: (id, thruster section or CSV text, substrings of the message)
+
+BAD_YAML = [
+    (
+        "thrust-not-increasing",
+        "{model: table, forward: [[1, 2], [0.5, 3]], reverse: [[1, 1], [2, 4]]}",
+        ["forward[1][0]", "increase strictly"],
+    ),
+    (
+        "negative-power",
+        "{model: table, forward: [[1, 2], [2, -3]], reverse: [[1, 1], [2, 4]]}",
+        ["forward[1][1]", ">= 0 W"],
+    ),
+    (
+        "power-at-zero",
+        "{model: table, forward: [[0, 1], [1, 2], [2, 5]], reverse: [[1, 1], [2, 4]]}",
+        ["forward[0][1]", "zero thrust must be 0 W"],
+    ),
+    (
+        "one-point",
+        "{model: table, forward: [[1, 2]], reverse: [[1, 1], [2, 4]]}",
+        ["power.thruster.forward", "at least 2 points"],
+    ),
+    (
+        "no-reverse",
+        "{model: table, forward: [[1, 2], [2, 5]]}",
+        ["power.thruster.reverse", "needs forward and reverse"],
+    ),
+    (
+        "signed-reverse",
+        "{model: table, forward: [[1, 2], [2, 5]], reverse: [[-1, 1], [2, 4]]}",
+        ["reverse[0][0]", "magnitude"],
+    ),
+    (
+        "power-law-coefficients",
+        "{model: power_law, c_forward: 1.0}",
+        ["power.thruster.c_reverse", "needs c_forward and c_reverse"],
+    ),
+    (
+        "exponent-one",
+        "{model: power_law, c_forward: 1.0, c_reverse: 1.4, exponent: 1.0}",
+        ["power.thruster.exponent", "> 1"],
+    ),
+    (
+        "foreign-field",
+        "{model: power_law, c_forward: 1.0, c_reverse: 1.4, efficiency: 0.4}",
+        ["power.thruster.efficiency", "model momentum"],
+    ),
+    ("unknown-preset", "{preset: t200-15v}", ["power.thruster.preset", "t200-16v"]),
+    ("max-past-table", "{preset: t200-16v, max_forward: 60}", ["power.thruster.max_forward", "largest forward thrust"]),
+]
+
+
+@pytest.mark.parametrize("thruster, expected", [c[1:] for c in BAD_YAML], ids=[c[0] for c in BAD_YAML])
+def test_bad_maps_in_the_scenario_are_named(thruster, expected):
+    with pytest.raises(ScenarioError) as err:
+        step(f"power.thruster={thruster}")
+    for part in expected:
+        assert part in str(err.value), str(err.value)
+    assert "step.yaml" in str(err.value)
+
+
+BAD_CSV = [
+    ("no-units", "thrust,power\n1,2\n2,5\n-1,1\n-2,4\n", ["map.csv", "units cannot be told apart"]),
+    ("two-thrust-columns", "thrust_n,thrust_kgf,power_w\n1,0.1,2\n", ["units cannot be told apart"]),
+    ("watts-unsaid", "thrust_n,power\n1,2\n", ["units cannot be told apart"]),
+    (
+        "not-increasing",
+        "thrust_n,power_w\n-2,4\n-1,1\n2,5\n1,2\n",
+        ["map.csv: row 5", "increase strictly down the file"],
+    ),
+    ("negative-power", "thrust_n,power_w\n-2,4\n-1,1\n1,-2\n2,5\n", ["map.csv: row 4", "power must be >= 0 W"]),
+    ("power-at-zero", "thrust_n,power_w\n-2,4\n-1,1\n0,0.5\n1,2\n2,5\n", ["row 4", "zero thrust must be 0 W"]),
+    ("one-reverse-point", "thrust_n,power_w\n-1,1\n1,2\n2,5\n", ["reverse", "at least 2 points"]),
+    ("text-in-a-row", "thrust_n,power_w\n-2,4\n-1,x\n", ["row 3", "expected numbers"]),
+]
+
+
+@pytest.mark.parametrize("text, expected", [c[1:] for c in BAD_CSV], ids=[c[0] for c in BAD_CSV])
+def test_bad_csv_tables_are_named_by_file_and_row(tmp_path, text, expected):
+    with pytest.raises(ScenarioError) as err:
+        table_scenario(tmp_path, text)
+    message = str(err.value)
+    assert "power.thruster.csv" in message and "s.yaml" in message
+    for part in expected:
+        assert part in message, message
+
+
+def test_a_missing_csv_is_named_with_where_it_was_looked_for(tmp_path):
+    with pytest.raises(ScenarioError, match=r"power\.thruster\.csv: no such file: gone\.csv \(looked in "):
+        table_scenario(tmp_path, thruster="{csv: gone.csv}")
+
+
+def test_blue_robotics_headers_read_in_kgf():
+    """The sheet's own header, `Force (Kg f)` and `Power (W)`, reads: kgf converted to N."""
+    text = " PWM (µs), RPM, Current (A), Voltage (V), Power (W), Force (Kg f), Efficiency (g/W)\n"
+    text += "1100,3465,24.30,16,388.8,-4.07,10.5\n1200,1,1,16,200.0,-2.5,1\n1800,1,1,16,250.0,4.0,1\n1900,1,1,16,381.3,5.25,1\n"
+    forward, reverse, problems = parse_table_csv(text, "sheet.csv")
+    assert problems == []
+    assert forward == [[4.0 * G0, 250.0], [5.25 * G0, 381.3]]
+    assert reverse == [[2.5 * G0, 200.0], [4.07 * G0, 388.8]]
+
+
+def test_the_reverse_ratio_belongs_to_momentum_theory():
+    with pytest.raises(ScenarioError, match="reverse_efficiency_ratio.*its own reverse side"):
+        step("power.thruster={preset: t200-16v}", "power.reverse_efficiency_ratio=0.7")
+
+
+def test_an_explicit_limit_past_the_table_is_refused():
+    with pytest.raises(ScenarioError, match=r"controller\.u_max: beyond the thruster table's range"):
+        step("power.thruster={preset: t200-16v, count: 4}", "controller.u_max=300")
