@@ -18,11 +18,16 @@ def header(path) -> list[str]:
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    """A run with every optional trajectory column: Kalman filters, a disturbance, --timing."""
+    """A run with every optional trajectory column: Kalman filters, a disturbance, a thruster lag, --timing."""
     import mpc_depth
 
     out = tmp_path_factory.mktemp("run") / "current"
-    result = mpc_depth.run(ROOT / "configs" / "examples" / "current.yaml", out=out, timing=True)
+    result = mpc_depth.run(
+        ROOT / "configs" / "examples" / "current.yaml",
+        out=out,
+        timing=True,
+        overrides=["power.thruster.time_constant=0.08"],
+    )
     return out, list(result.trajectories)
 
 

@@ -314,3 +314,81 @@ def test_the_reverse_ratio_belongs_to_momentum_theory():
 def test_an_explicit_limit_past_the_table_is_refused():
     with pytest.raises(ScenarioError, match=r"controller\.u_max: beyond the thruster table's range"):
         step("power.thruster={preset: t200-16v, count: 4}", "controller.u_max=300")
+
+
+# ---------------------------------------------------------------------------------------------
+# the dead band and the lag, in the plant only
+
+
+def _exact_lagged_heave(mass, d1, tau, c, ts, n):
+    """z, v, f of M v' = f − d1 v, z' = v, τ f' = c − f from rest, c held: the augmented linear
+    system's exact zero-order hold (expm of the 4 × 4 block [[A, B], [0, 0]])."""
+    from scipy.linalg import expm
+
+    A = np.array([[0, 1, 0], [0, -d1 / mass, 1 / mass], [0, 0, -1 / tau]])
+    B = np.array([0, 0, 1 / tau])
+    M = np.zeros((4, 4))
+    M[:3, :3], M[:3, 3] = A * ts, B * ts
+    E = expm(M)
+    x, out = np.zeros(3), []
+    for _ in range(n):
+        out.append(x.copy())
+        x = E[:3, :3] @ x + E[:3, 3] * c
+    return np.array(out)
+
+
+def test_the_lag_in_a_heave_plant_is_the_exact_first_order_thrust():
+    """A linear-damping heave plant behind a 0.5 s lag, a held 10 N command: the depth equals the
+    exact solution of the augmented linear system (z, v, f) to 1e-9 m (RK4 with 40 sub-steps), and
+    each sample's recorded thrust is the lag's exact mean, c(1 − (τ/Tc)(1 − e^(−Tc/τ)) e^(−kTc/τ))."""
+    from mpc_depth.vehicle.plant import HeavePlant, ThrusterPlant
+
+    mass, d1, tau, ts, c = 30.0, 20.0, 0.5, 0.1, 10.0
+    plant = ThrusterPlant(
+        HeavePlant(mass, d1, 0.0, ts, substeps=40), ThrusterMap(model="momentum", time_constant=tau), ts
+    )
+    x = plant.initial(0.0, 0.0)
+    zs = []
+    for _ in range(60):
+        zs.append(x[0])
+        x = plant.advance(x, c)
+    exact = _exact_lagged_heave(mass, d1, tau, c, ts, 60)
+    np.testing.assert_allclose(zs, exact[:, 0], rtol=0, atol=1e-9)
+    k = np.arange(60)
+    mean = c * (1 - (tau / ts) * (1 - math.exp(-ts / tau)) * np.exp(-k * ts / tau))
+    np.testing.assert_allclose(plant.produced, mean, rtol=1e-12, atol=1e-12)
+
+
+def test_a_command_inside_the_dead_band_moves_nothing():
+    """Two thrusters with a 0.4 N dead band each: 0.7 N in total (0.35 N each) is not produced, 0.9 N is."""
+    from mpc_depth.vehicle.plant import HeavePlant, ThrusterPlant
+
+    plant = ThrusterPlant(HeavePlant(30.0, 20.0, 0.0, 0.1), ThrusterMap(model="momentum", count=2, deadband=0.4), 0.1)
+    x = plant.initial(0.0, 0.0)
+    assert plant.advance(x, 0.7) == (0.0, 0.0) and plant.advance(x, -0.7) == (0.0, 0.0)
+    assert plant.advance(x, 0.9)[1] > 0 and plant.produced == [0.0, 0.0, 0.9]
+
+
+def test_the_controller_meets_the_thrusters_as_mismatch():
+    """The paper step with a 0.3 s thruster lag and a dead band: the controller's QP is the same, the
+    run takes the one-run path (saying why), the trajectory records the produced thrust beside the
+    commanded one, and the produced thrust lags the command."""
+    from mpc_depth.loop.batch import unsupported_reason
+    from mpc_depth.studies.experiment import run_scenario
+
+    plain = step(
+        "noise.std=0",
+        "duration=40",
+        "reference.levels=[[0, 1]]",
+        "metrics.error_window=[0, 40]",
+        "metrics.steady_windows=[]",
+    )
+    lagged = plain.model_copy(
+        update={"power": plain.power.model_copy(update={"thruster": ThrusterSpec(time_constant=0.3, deadband=0.05)})}
+    )
+    assert "dead band and lag" in unsupported_reason(lagged, lagged.variant("energy"))
+    a, b = run_scenario(plain), run_scenario(lagged)
+    tr = b.trajectories["energy"]
+    assert "produced" in tr.extras and "produced" not in a.trajectories["energy"].extras
+    assert 0.0 < tr.extras["produced"][0] < tr.u[0] == 16.0  # the first sample's mean thrust lags the command
+    assert not np.array_equal(tr.z, a.trajectories["energy"].z)

@@ -37,7 +37,21 @@ COMMON_FIELDS = {"heave": ("uncertainty",), "state_space": ("input", "uncertaint
 Matrix = list[list[Float]]
 # names a state may not have: they are the trajectory's own columns (z and v only as the depth and
 # its rate state), or would collide with the Kalman filter's <state>hat series
-RESERVED_STATES = {"t", "r", "y", "u", "active", "ok", "iterations", "status", "solve_time_us", "force", "current", "d"}
+RESERVED_STATES = {
+    "t",
+    "r",
+    "y",
+    "u",
+    "active",
+    "ok",
+    "iterations",
+    "status",
+    "solve_time_us",
+    "force",
+    "current",
+    "d",
+    "produced",
+}
 
 
 def _column(value: Any) -> Any:

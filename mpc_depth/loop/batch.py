@@ -126,6 +126,8 @@ def unsupported_reason(scenario, settings) -> str | None:
         return f"solver {settings.solver!r} (the batch path runs closed, daqp, osqp and clarabel)"
     if settings.state not in BATCH_STATES:
         return f"controller.state {settings.state!r}"
+    if scenario.power.thruster.plant_effects:
+        return "power.thruster.deadband or time_constant (the thrusters' dead band and lag step one run at a time)"
     extra = (
         [f"controller.{n}" for n in _non_default(settings, CONTROLLER_FIELDS)]
         + [f"plant.{n}" for n in _non_default(scenario.plant, PLANT_FIELDS)]

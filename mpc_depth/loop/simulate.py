@@ -286,6 +286,11 @@ class _Record:
         dist = inputs.disturbance
         if dist is not None:
             extras.update(force=dist.forces[:, 0].copy(), current=dist.current.copy())
+        produced = getattr(self.plant, "produced", None)  # a ThrusterPlant's thrust, after dead band and lag
+        if produced is not None:
+            thrust = np.full(n, math.nan)
+            thrust[: len(produced)] = produced
+            extras["produced"] = thrust
         return Trajectory(
             name=name,
             t=inputs.t.copy(),

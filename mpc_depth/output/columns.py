@@ -130,6 +130,11 @@ TRAJECTORY = _group(
             "with a disturbance",
         ),
         "current_<variant>": ("m/s", "the vertical water current", "with a disturbance"),
+        "produced_<variant>": (
+            "N",
+            "the thrust the vehicle got over the sample (mean): u after the thrusters' dead band and lag",
+            "with power.thruster.deadband or time_constant",
+        ),
     }
 )
 

@@ -89,7 +89,19 @@ def design_from_scenario(scenario) -> DiscreteModel:
 
 
 def plant_from_scenario(scenario):
-    """The simulated plant of the scenario (HeavePlant, LinearPlant or PythonPlant)."""
+    """The simulated plant of the scenario (HeavePlant, LinearPlant or PythonPlant), behind its
+    thrusters (ThrusterPlant) when power.thruster gives a dead band or a lag."""
+    plant = _bare_plant(scenario)
+    thruster = scenario.power.thruster
+    if thruster.plant_effects:
+        from mpc_depth.vehicle.plant import ThrusterPlant
+        from mpc_depth.vehicle.thruster import thruster_map
+
+        return ThrusterPlant(plant, thruster_map(thruster), scenario.sample_time)
+    return plant
+
+
+def _bare_plant(scenario):
     p = scenario.plant
     ts = scenario.sample_time
     if p.kind == "heave":

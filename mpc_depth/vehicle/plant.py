@@ -134,6 +134,76 @@ class LinearPlant:
         raise NotImplementedError("a linear plant takes no disturbance (the scenario check refuses it)")
 
 
+class ThrusterPlant:
+    """A plant behind its thrusters: the commanded thrust u passes a dead band and a first-order lag
+    (vehicle/thruster.py's ThrusterMap: `deadband`, `time_constant`) before the vehicle feels it. The
+    controller is not told: it plans with its design model and meets them as model mismatch, as a
+    real controller would.
+
+    The dead band: c = 0 when one thruster's share |u|/count is below `deadband`, else c = u. The
+    lag: τ f' = c − f, so over a sample with c held f(s) = c + (f(t_k) − c) e^(−s/τ), exactly. A heave
+    plant feels f at each RK4 stage time (as an external force, disturbance.py's mechanism, beside any
+    disturbance of its own); a linear or Python plant, whose step holds its input, gets the sample's
+    mean thrust c + (f(t_k) − c)(τ/Tc)(1 − e^(−Tc/τ)). `produced` holds each sample's mean thrust (the
+    trajectory's `produced` column). The lag's state f lives here, reset by `initial` (one run per
+    `initial`, as the loop calls it)."""
+
+    def __init__(self, inner, tmap, sample_time: float) -> None:
+        self.inner = inner
+        self.tmap = tmap
+        self.kind = inner.kind
+        self.n_states = inner.n_states
+        self.state_names = inner.state_names
+        self.depth_state = inner.depth_state
+        self.rate_index = inner.rate_index
+        self.sample_time = float(sample_time)
+        self.tau = tmap.time_constant
+        self.heave = isinstance(inner, HeavePlant)
+        if self.tau is not None:
+            h = self.sample_time / inner.substeps if self.heave else self.sample_time
+            stages = 2 * inner.substeps + 1 if self.heave else 1
+            self._decay = np.exp(-np.arange(stages) * 0.5 * h / self.tau)  # e^(−s/τ) at the stage times
+            self._mean = self.tau / self.sample_time * (1.0 - math.exp(-self.sample_time / self.tau))
+            self._end = math.exp(-self.sample_time / self.tau)
+        self.thrust = 0.0
+        self.produced: list[float] = []
+
+    def __getattr__(self, name: str):  # the inner plant's other attributes (numbers, coefficients, ...)
+        return getattr(self.inner, name)
+
+    def initial(self, depth: float, velocity: float):
+        self.thrust = 0.0
+        self.produced = []
+        return self.inner.initial(depth, velocity)
+
+    def depth(self, x) -> float:
+        return self.inner.depth(x)
+
+    def within(self, x, depth: float, r: float) -> bool:
+        return self.inner.within(x, depth, r)
+
+    def advance(self, x, u: float):
+        return self._step(x, u, None, 0.0)
+
+    def advance_forced(self, x, u: float, forces, current: float):
+        return self._step(x, u, forces, current)
+
+    def _step(self, x, u: float, forces, current: float):
+        c = self.tmap.produced(u)
+        if self.tau is None:
+            self.produced.append(c)
+            return self.inner.advance(x, c) if forces is None else self.inner.advance_forced(x, c, forces, current)
+        f0 = self.thrust
+        self.thrust = c + (f0 - c) * self._end
+        self.produced.append(c + (f0 - c) * self._mean)
+        if self.heave:  # the lagged thrust at the RK4 stage times, as a force
+            lag = c + (f0 - c) * self._decay
+            total = lag if forces is None else lag + np.asarray(forces, dtype=float)
+            return self.inner.advance_forced(x, 0.0, total, current)
+        mean = self.produced[-1]
+        return self.inner.advance(x, mean) if forces is None else self.inner.advance_forced(x, mean, forces, current)
+
+
 def noise_sigma_from_dbw(dbw: float) -> float:
     """Standard deviation in metres of noise whose power is `dbw` dB in mm² (28 dBW -> 0.02512 m)."""
     return math.sqrt(10.0 ** (dbw / 10.0)) * 1e-3
