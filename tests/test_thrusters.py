@@ -392,3 +392,141 @@ def test_the_controller_meets_the_thrusters_as_mismatch():
     assert "produced" in tr.extras and "produced" not in a.trajectories["energy"].extras
     assert 0.0 < tr.extras["produced"][0] < tr.u[0] == 16.0  # the first sample's mean thrust lags the command
     assert not np.array_equal(tr.z, a.trajectories["energy"].z)
+
+
+# ---------------------------------------------------------------------------------------------
+# the electrical cost from the map
+
+# first moves of two back-ends on the table map's electrical cost (N): the QP back-ends' tolerance
+TABLE_FIRST_MOVE_ATOL = 1e-6
+TABLE_COST = [  # the paper's step and box (±16 N) on one T200 at 16 V (its table spans −39.9 … 51.5 N)
+    "power.thruster={preset: t200-16v}",
+    "controller.u_min=-16",
+    "controller.cost=electrical",
+    "controller.gamma=0.002",
+    "controller.beta=0",
+    "controller.solver=daqp",
+]
+SHORT = ["duration=40", "reference.levels=[[0, 1], [20, 0]]", "metrics.error_window=[0, 40]"]
+SHORT += ["metrics.steady_windows=[[5, 20], [25, 40]]"]
+
+
+def _table_controllers(sc, names=("daqp", "osqp", "clarabel")):
+    from mpc_depth.control.controller import EnergyMPC
+    from mpc_depth.loop.simulate import design_from_scenario
+
+    s, model = sc.variant("energy"), design_from_scenario(sc)
+    return {n: EnergyMPC.from_settings(model, s.model_copy(update={"solver": n}), power=sc.power) for n in names}
+
+
+def _states(n, seed=3):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield rng.normal(0, 0.01, 2), rng.normal(0.5, 0.5), float(rng.choice([0.0, 1.0])), float(rng.uniform(-12, 12))
+
+
+@pytest.mark.parametrize("table", ["t200-16v", "non-convex"])
+def test_the_table_cost_is_one_qp_for_daqp_osqp_and_clarabel(table):
+    """DAQP by segments, OSQP (polished) and Clarabel on the lifted epigraph QP: the same first move
+    to 1e-6 N and the same J, on states over the range the paper's loops visit, for the T200 table
+    and for a non-convex one (whose envelope the cost uses)."""
+    extra = (
+        []
+        if table == "t200-16v"
+        else [
+            "power.thruster={forward: [[4, 12], [8, 16], [12, 36], [16, 40], [20, 70]], "
+            "reverse: [[5, 5], [10, 40], [20, 60]]}"
+        ]
+    )
+    sc = step(*TABLE_COST, *extra)
+    ctrls = _table_controllers(sc)
+    qp, prob = ctrls["daqp"].qp, ctrls["daqp"].electrical
+    assert type(prob).__name__ == "EnvelopeProblem" and prob.slope.size >= 3
+    for dx, y, r, up in _states(25):
+        q = qp.linear_term_held(dx, y, r, up)
+        lo, hi = qp.bounds(up)
+        sols = {n: c.backend.solve(q, lo, hi, up) for n, c in ctrls.items()}
+        assert all(s.ok for s in sols.values()), {n: s.status for n, s in sols.items()}
+        j = {n: prob.objective(s.x, q, up) for n, s in sols.items()}
+        for n in ("osqp", "clarabel"):
+            assert abs(sols[n].x[0] - sols["daqp"].x[0]) <= TABLE_FIRST_MOVE_ATOL, (n, sols[n].x[0], sols["daqp"].x[0])
+            assert j["daqp"] <= j[n] + 1e-9 * (1 + abs(j[n]))
+        u = up + np.cumsum(sols["daqp"].x)
+        assert qp.lower - 1e-9 <= u.min() and u.max() <= qp.u_max + 1e-9
+
+
+def test_the_table_cost_saves_thruster_energy_on_the_paper_step():
+    """The electrical cost of the T200 table on the paper's step (40 s): DAQP's loop solves every step
+    and draws fewer joules (by the table) than the quadratic cost at the same α, β."""
+    from mpc_depth.studies.experiment import run_scenario
+
+    sc = step(*TABLE_COST, *SHORT, "controller.solver=daqp", "compare.conventional={cost: quadratic, gamma: 0}")
+    res = run_scenario(sc)
+    rows = {r["controller"]: r for r in res.rows}
+    assert res.trajectories["energy"].ok.all()
+    assert rows["energy"]["thruster_energy_j"] < 0.98 * rows["conventional"]["thruster_energy_j"]
+
+
+def test_gamma_zero_on_a_table_map_is_the_quadratic_cost():
+    sc = step(*TABLE_COST, "controller.gamma=0", *SHORT)
+    ctrl = _table_controllers(sc, ("daqp",))["daqp"]
+    assert ctrl.electrical is None  # the box QP itself
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["controller.solver=closed"], "controller.solver: the electrical cost of a table map is a QP"),
+        (
+            ["power.thruster={model: power_law, c_forward: 1.0, c_reverse: 1.45}", "controller.solver=daqp"],
+            "controller.solver: the electrical cost with gamma > 0 is a power-cone program",
+        ),
+    ],
+)
+def test_the_back_end_must_take_the_maps_cost(overrides, message):
+    with pytest.raises(ScenarioError, match=message):
+        step(*TABLE_COST, *overrides)
+
+
+def test_the_envelope_gap_is_in_run_json_and_warned_past_five_percent(tmp_path):
+    """run.json's `thruster` holds the envelope's largest gap; a table whose envelope misses a point by
+    more than 5 % of its largest power warns, naming the variants whose cost uses it."""
+    import json
+
+    import mpc_depth
+    from mpc_depth.api.runs import run_warnings
+
+    res = mpc_depth.run(
+        PAPER / "step.yaml", overrides=[*TABLE_COST, *SHORT, "controller.solver=daqp"], out=tmp_path / "r"
+    )
+    meta = json.loads((tmp_path / "r" / "run.json").read_text())["thruster"]
+    assert meta["model"] == "table" and 0 < meta["envelope_gap_share"] < 0.05
+    assert not any("envelope" in w for w in run_warnings(res))
+    bumpy = "power.thruster={forward: [[4, 12], [8, 16], [16, 40], [20, 70]], reverse: [[10, 40], [20, 60]]}"
+    res = mpc_depth.run(PAPER / "step.yaml", overrides=[*TABLE_COST, bumpy, *SHORT, "controller.solver=daqp"])
+    assert any("convex envelope" in w and "'energy'" in w for w in run_warnings(res))
+
+
+def test_a_power_law_of_any_exponent_takes_the_cones():
+    """Exponent 2 and 1.3 with two coefficients: Clarabel and SCS agree to the conic tolerance (1e-5 N),
+    and at exponent 1.5 the problem is momentum theory's with the same coefficient and ratio."""
+    pytest.importorskip("scs")
+    from mpc_depth.control.controller import EnergyMPC
+    from mpc_depth.loop.simulate import design_from_scenario
+
+    for exponent in (2.0, 1.3):
+        sc = step(
+            f"power.thruster={{model: power_law, c_forward: 0.1, c_reverse: 0.15, exponent: {exponent}}}",
+            "controller.cost=electrical",
+            "controller.gamma=0.01",
+            "controller.solver=clarabel",
+        )
+        model, s = design_from_scenario(sc), sc.variant("energy")
+        a = EnergyMPC.from_settings(model, s, power=sc.power)
+        b = EnergyMPC.from_settings(model, s.model_copy(update={"solver": "scs"}), power=sc.power)
+        assert a.electrical.exponent == exponent and a.electrical.reverse_ratio == pytest.approx(0.1 / 0.15)
+        for dx, y, r, up in _states(6, seed=5):
+            q = a.qp.linear_term_held(dx, y, r, up)
+            lo, hi = a.qp.bounds(up)
+            x, z = a.backend.solve(q, lo, hi, up), b.backend.solve(q, lo, hi, up)
+            assert x.ok and z.ok and abs(x.x[0] - z.x[0]) <= 1e-5

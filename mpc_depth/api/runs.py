@@ -274,7 +274,9 @@ def run_warnings(result) -> list[str]:
                 f"variant {name!r}: the full closed loop's spectral radius is {radius:.4f} >= 1 (unstable "
                 "without the input limit); see `mpc-depth stability`"
             )
-    return out + list(energy_warnings(result.rows))
+    from mpc_depth.vehicle.thruster import envelope_warnings
+
+    return out + list(energy_warnings(result.rows)) + envelope_warnings(sc)
 
 
 def diverged(result) -> list[tuple[str, float]]:

@@ -35,6 +35,7 @@ from mpc_depth.config.sections import (
     StepReference,
     Text,
     WaypointsReference,
+    cost_solver_problem,
     none_is_empty,
 )
 
@@ -276,6 +277,23 @@ class Scenario(Frozen):
             self._variants = None
         if thruster.model == "table" and lower is not None and upper is not None:  # a table has both
             raise_problems(_beyond_table(self, lower, upper))
+        return self
+
+    @model_validator(mode="after")
+    def _cost_solvers(self) -> Scenario:
+        """Each variant's electrical cost on a back-end that can solve it (sections.cost_solver_problem)."""
+        model = self.power.thruster.model
+        why = cost_solver_problem(self.controller, model)
+        if why is not None:  # the controller's own: every variant that keeps its solver has it too
+            raise_problems([make_problem(("controller", "solver"), why, self.controller.solver)])
+        problems = []
+        base = self.controller.model_dump()
+        for name, override in self.compare.items():
+            settings = ControllerSettings.model_validate({**base, **override})
+            why = cost_solver_problem(settings, model)
+            if why is not None:
+                problems.append(make_problem(("compare", name, "solver"), why, settings.solver))
+        raise_problems(problems)
         return self
 
     @field_validator("baseline")

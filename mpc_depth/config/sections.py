@@ -134,6 +134,28 @@ class NoiseSpec(Frozen):
         return float(self.std or 0.0)
 
 
+def cost_solver_problem(settings, thruster_model: str) -> str | None:
+    """Why the variant's back-end cannot solve its electrical cost (gamma > 0), or None: the power
+    cones of momentum theory and a power law need a cone back-end; a table map's envelope is a QP with
+    rows, which every back-end but the closed form takes."""
+    if settings.cost != "electrical" or not settings.gamma > 0:
+        return None
+    if thruster_model == "table":
+        if settings.solver == "closed":
+            return (
+                "the electrical cost of a table map is a QP with the envelope's rows; the closed form takes none: "
+                "use daqp, osqp or clarabel"
+            )
+        return None
+    if settings.solver not in CONE_SOLVERS:
+        return (
+            f"the electrical cost with gamma > 0 is a power-cone program; "
+            f"back-end '{settings.solver}' poses no cones: use {' or '.join(CONE_SOLVERS)} "
+            "(or a table map, power.thruster.model: table, whose envelope any QP back-end solves)"
+        )
+    return None
+
+
 def _non_finite(value: Any, loc: tuple) -> list[InitErrorDetails]:
     if isinstance(value, float) and not math.isfinite(value):
         return [make_problem(loc, "must be a finite number, not NaN or infinity", value)]
@@ -188,7 +210,8 @@ class ControllerSettings(Frozen):
     kalman_disturbance: Bool = False
     kalman_disturbance_std: Float = Field(KALMAN_DISTURBANCE_STD, gt=0, description="N per sample, random walk of d")
     # quadratic: the paper's cost; electrical: + gamma·Tc·Σ P(u) over the control horizon, P the
-    # thruster power of `power:` (cost.py), posed with power cones (clarabel or scs)
+    # thruster power of `power:` (cost.py), posed with power cones (clarabel or scs), or for a table
+    # map its convex envelope's epigraph, a QP (daqp, osqp, clarabel): Scenario checks the back-end
     cost: Literal["quadratic", "electrical"] = "quadratic"
     gamma: Float = Field(0.0, ge=0, description="m^2 per joule: the weight on the thrusters' energy (cost: electrical)")
 
@@ -248,17 +271,6 @@ class ControllerSettings(Frozen):
                         ("gamma",),
                         "gamma weighs the thrusters' energy in the electrical cost: set cost: electrical, or gamma: 0",
                         self.gamma,
-                    )
-                ]
-            )
-        if self.cost == "electrical" and self.gamma > 0 and self.solver not in CONE_SOLVERS:
-            raise_problems(
-                [
-                    make_problem(
-                        ("solver",),
-                        f"the electrical cost with gamma > 0 is a power-cone program; "
-                        f"back-end '{self.solver}' poses no cones: use {' or '.join(CONE_SOLVERS)}",
-                        self.solver,
                     )
                 ]
             )

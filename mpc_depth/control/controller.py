@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from itertools import accumulate
 from time import perf_counter
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from mpc_depth.control.prediction import prediction_matrices
 from mpc_depth.control.qp import EnergyQP, build_qp
@@ -65,6 +65,8 @@ class EnergyMPC:
         gamma: float = 0.0,
         power_coefficient: float | None = None,
         reverse_efficiency_ratio: float = 1.0,
+        power_exponent: float = 1.5,
+        thruster_map=None,
     ) -> None:
         if on_failure not in ("fallback", "hold", "raise"):
             raise ValueError(f"expected on_failure fallback | hold | raise, found {on_failure!r}")
@@ -91,11 +93,19 @@ class EnergyMPC:
         self._g = [float(g) for g in gain.state_gain] + [float(gain.error_gain), float(gain.input_gain)]
         self._n = model.n_states
         self._gR = gain.preview_gain
-        self.electrical = None  # cost.ElectricalProblem when the step is a conic program
+        self.electrical: Any = None  # cost.ElectricalProblem (power cones) or EnvelopeProblem (a table map)
         if cost not in ("quadratic", "electrical"):
             raise ValueError(f"expected cost quadratic | electrical, found {cost!r}")
         cones = solver in REGISTRY and REGISTRY[solver].cones
-        if cost == "electrical" and (gamma > 0 or cones):
+        table = thruster_map is not None and thruster_map.model == "table"
+        if cost == "electrical" and table and gamma > 0:  # the envelope's epigraph: a QP (cost.py)
+            from mpc_depth.control.cost import build_envelope
+            from mpc_depth.control.solvers.envelope import make_envelope_backend
+
+            self.electrical = build_envelope(self.qp, thruster_map, gamma=gamma, sample_time=model.sample_time)
+            self.backend = make_envelope_backend(solver, solver_options)
+            self.backend.setup(self.electrical)
+        elif cost == "electrical" and (gamma > 0 or (cones and not table)):
             if not cones:
                 from mpc_depth.control.solvers import cone_backends
                 from mpc_depth.errors import BackendCapabilityError
@@ -118,6 +128,7 @@ class EnergyMPC:
                 sample_time=model.sample_time,
                 power_coefficient=power_coefficient,
                 reverse_ratio=reverse_efficiency_ratio,
+                exponent=power_exponent,
             )
             self.backend = make_conic_backend(solver, solver_options)
             self.backend.setup(self.electrical)
@@ -237,12 +248,15 @@ def _cost_kwargs(settings, power) -> dict:
         from mpc_depth.vehicle.energy import scenario_power_coefficient
 
         t = power.thruster
-        if t.model == "table" or (t.model == "power_law" and t.exponent != 1.5):
-            raise ValueError(
-                f"the electrical cost takes thruster model momentum or power_law with exponent 1.5; found {t.model}"
-            )
+        if t.model == "table":  # the envelope of the measured points (cost.EnvelopeProblem)
+            from mpc_depth.vehicle.thruster import thruster_map
+
+            out["thruster_map"] = thruster_map(t)
+            return out
         out["power_coefficient"] = scenario_power_coefficient(power)
-        # a power law's reverse side: c_reverse = c_forward / ratio
-        ratio = float(t.c_forward) / float(t.c_reverse) if t.model == "power_law" else power.reverse_efficiency_ratio
-        out["reverse_efficiency_ratio"] = float(ratio)
+        if t.model == "power_law":  # k·|T|^e forward, the reverse side c_reverse = c_forward / ratio
+            out["reverse_efficiency_ratio"] = float(t.c_forward) / float(t.c_reverse)
+            out["power_exponent"] = float(t.exponent)
+        else:
+            out["reverse_efficiency_ratio"] = float(power.reverse_efficiency_ratio)
     return out

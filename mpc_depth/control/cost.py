@@ -65,6 +65,7 @@ class ConicForm:
     n_nonneg: int
     n_power: int
     m: int  # the first m variables are ΔU
+    alpha: float = POWER_CONE_ALPHA  # the cones' K_pow(α): α = 1/exponent, t ≥ |v|^exponent
 
     @property
     def n_vars(self) -> int:
@@ -87,11 +88,14 @@ class ElectricalProblem:
     weight: float  # w = γ·Tc·k, in J-cost units per N^1.5 (m² per N^1.5)
     reverse_ratio: float = 1.0  # ρ: reverse efficiency / forward efficiency
     gamma: float = 0.0
+    exponent: float = 1.5  # P = k|T|^exponent (momentum theory: 1.5; a power law: any > 1)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.weight) and self.weight >= 0):
             raise ValueError(f"expected a power weight w >= 0, found {self.weight!r}")
+        if not (math.isfinite(self.exponent) and self.exponent > 1):
+            raise ValueError(f"expected a power exponent > 1 (a power cone), found {self.exponent!r}")
         if not (math.isfinite(self.reverse_ratio) and self.reverse_ratio > 0):
             raise ValueError(f"expected a reverse efficiency ratio > 0, found {self.reverse_ratio!r}")
 
@@ -116,7 +120,7 @@ class ElectricalProblem:
     def phi(self, u: np.ndarray) -> np.ndarray:
         """u₊^1.5 + u₋^1.5/ρ, elementwise (the power per unit k)."""
         u = np.asarray(u, dtype=float)
-        a = np.abs(u) * np.sqrt(np.abs(u))
+        a = np.abs(u) * np.sqrt(np.abs(u)) if self.exponent == 1.5 else np.abs(u) ** self.exponent
         return a if self.symmetric else np.where(u >= 0, a, a / self.reverse_ratio)
 
     def inputs(self, dU: np.ndarray, u_prev: float) -> np.ndarray:
@@ -163,7 +167,7 @@ class ElectricalProblem:
         if with_cones:
             c0[m : 2 * m] = self.weight
             if not self.symmetric:
-                r = self.reverse_ratio ** (-2.0 / 3.0)
+                r = self.reverse_ratio ** (-2.0 / 3.0 if self.exponent == 1.5 else -1.0 / self.exponent)
                 for i in range(m):  # v_i ≥ u_i:      slack = v_i − u(k−1) − L_i ΔU
                     row(du=L[i], v=i, per_u=-1.0)
                 for i in range(m):  # v_i ≥ −r u_i:   slack = v_i + r u(k−1) + r L_i ΔU
@@ -180,7 +184,15 @@ class ElectricalProblem:
         else:
             n_nonneg = len(rows)
         form = ConicForm(
-            P=P, c0=c0, A=np.array(rows), b0=np.array(b0), b1=np.array(b1), n_nonneg=n_nonneg, n_power=n_cones, m=m
+            P=P,
+            c0=c0,
+            A=np.array(rows),
+            b0=np.array(b0),
+            b1=np.array(b1),
+            n_nonneg=n_nonneg,
+            n_power=n_cones,
+            m=m,
+            alpha=POWER_CONE_ALPHA if self.exponent == 1.5 else 1.0 / self.exponent,
         )
         self._cache["form"] = form
         return form
@@ -215,7 +227,7 @@ class ElectricalProblem:
         u_max = self.u_max
         lin = Dt @ q
         u_min = self.u_min
-        newton = _HeldNewton(Hu, lin, u_prev, u_max, self.weight, self.reverse_ratio, u_min)
+        newton = _HeldNewton(Hu, lin, u_prev, u_max, self.weight, self.reverse_ratio, u_min, self.exponent)
         u0 = np.minimum(np.maximum(u_prev + np.cumsum(dU), u_min), u_max)
         u = u0.copy()
         held = (u >= u_max * (1.0 - 1e-6)) | (u <= u_min * (1.0 - 1e-6))
@@ -256,7 +268,13 @@ class ElectricalProblem:
 
 
 def build_electrical(
-    qp: EnergyQP, *, gamma: float, sample_time: float, power_coefficient: float, reverse_ratio: float = 1.0
+    qp: EnergyQP,
+    *,
+    gamma: float,
+    sample_time: float,
+    power_coefficient: float,
+    reverse_ratio: float = 1.0,
+    exponent: float = 1.5,
 ) -> ElectricalProblem:
     """The electrical-cost step for `qp`: w = γ·Tc·k with k from energy.thrust_power_coefficient."""
     if not (math.isfinite(gamma) and gamma >= 0):
@@ -266,6 +284,7 @@ def build_electrical(
         weight=float(gamma) * float(sample_time) * float(power_coefficient),
         reverse_ratio=float(reverse_ratio),
         gamma=float(gamma),
+        exponent=float(exponent),
     )
 
 
@@ -282,6 +301,7 @@ class _HeldNewton:
         weight: float,
         reverse_ratio: float,
         u_min: float | None = None,
+        exponent: float = 1.5,
     ):
         self.Hu, self.lin, self.u_prev, self.u_max = Hu, lin, u_prev, u_max
         self.u_min = -u_max if u_min is None else u_min
@@ -290,6 +310,7 @@ class _HeldNewton:
         self.sym = reverse_ratio == 1.0
         self.small = (1e-7 * max(u_max, -self.u_min)) ** 2  # a step below 1e-7 of the larger limit, squared
         self.mult_tol = 1e-12 * (1.0 + float(np.abs(lin).max()))
+        self.exponent = exponent
 
     def side(self, u: np.ndarray) -> np.ndarray:
         """+1 for an input at (or towards) u_max, −1 at u_min (sign(u) for a symmetric box)."""
@@ -301,8 +322,9 @@ class _HeldNewton:
 
     def gradient(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """∂J/∂u, and sqrt|u| (the Hessian's power term reuses it)."""
-        r = np.sqrt(np.abs(u))
-        gphi = 1.5 * np.sign(u) * r
+        e = self.exponent
+        r = np.sqrt(np.abs(u)) if e == 1.5 else np.abs(u)
+        gphi = 1.5 * np.sign(u) * r if e == 1.5 else e * np.sign(u) * r ** (e - 1.0)
         if not self.sym:
             gphi[u < 0] /= self.reverse_ratio
         return self.Hu @ (u - self.u_prev) + self.lin + self.weight * gphi, r
@@ -326,7 +348,8 @@ class _HeldNewton:
         steps = 0
         for _ in range(max_newton if (idx is None or idx.size) else 0):
             g, r = self.gradient(u)
-            hphi = 0.75 / np.maximum(r, 1e-9)
+            e = self.exponent
+            hphi = 0.75 / np.maximum(r, 1e-9) if e == 1.5 else e * (e - 1.0) * np.maximum(r, 1e-18) ** (e - 2.0)
             if not self.sym:
                 hphi[u < 0] /= self.reverse_ratio
             if idx is None:
@@ -351,3 +374,127 @@ class _HeldNewton:
             if last <= self.small:
                 break
         return u, held, any_held, steps, last
+
+
+# ---------------------------------------------------------------------------------------------
+# the electrical cost of a measured table: its lower convex envelope as a piecewise-linear epigraph
+
+
+@dataclass(frozen=True)
+class LiftedQP:
+    """The envelope's epigraph QP in the variables x = [ΔU, t] (2m), in the form the QP back-ends
+    take (qp.EnergyQP's H, A, n_vars and bounds(u(k−1))), so that OSQP, Clarabel and qpsolvers solve
+    it with their box-QP adapters unchanged:
+
+        min ½ΔUᵀHΔU + qᵀΔU + Σ t'_i
+        s.t. u_min − u(k−1) ≤ (I_Δ ΔU)_i ≤ u_max − u(k−1)
+             w a_j (I_Δ ΔU)_i − t'_i ≤ −w b_j − w a_j u(k−1)     (every input i, every segment j)
+
+    (t' = w·t, the weighted power). H here is blkdiag(H, 0) (singular in t': positive semi-definite,
+    which OSQP and Clarabel take)."""
+
+    H: np.ndarray
+    A: np.ndarray
+    m: int
+    lo0: np.ndarray
+    hi0: np.ndarray
+    lo1: np.ndarray  # the bounds are lo0 + lo1·u(k−1), hi0 + hi1·u(k−1)
+    hi1: np.ndarray
+
+    @property
+    def n_vars(self) -> int:
+        return self.H.shape[0]
+
+    def bounds(self, u_prev: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.lo0 + self.lo1 * u_prev, self.hi0 + self.hi1 * u_prev
+
+
+@dataclass(frozen=True)
+class EnvelopeProblem:
+    """The electrical-cost step of a table map: the box QP of qp.py plus w·Σ P_env(u_i), with P_env
+    the table's lower convex envelope (vehicle/thruster.py) as the maximum of its lines
+    slope_j·u + intercept_j (W) and w = γ·Tc (m² per W per sample). Convex and piecewise linear, so the
+    step is a QP: `lifted` poses its epigraph for OSQP and Clarabel; the DAQP adapter
+    (solvers/envelope.py) solves it by segments instead, with the same optimum."""
+
+    qp: EnergyQP
+    weight: float  # w = γ·Tc
+    slope: np.ndarray  # W/N, increasing
+    intercept: np.ndarray  # W
+    vertices: np.ndarray  # the envelope's breakpoints (N), increasing: len(slope) + 1
+    gamma: float = 0.0
+    gap: dict = field(default_factory=dict, compare=False)  # ThrusterMap.envelope_gap of the table
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.weight) and self.weight >= 0):
+            raise ValueError(f"expected a power weight w >= 0, found {self.weight!r}")
+        if self.vertices[0] > self.qp.lower + 1e-9 or self.vertices[-1] < self.qp.u_max - 1e-9:
+            raise ValueError(
+                f"the table's envelope spans [{self.vertices[0]:g}, {self.vertices[-1]:g}] N, "
+                f"not the input box [{self.qp.lower:g}, {self.qp.u_max:g}] N"
+            )
+
+    @property
+    def m(self) -> int:
+        return self.qp.n_vars
+
+    def envelope(self, u: np.ndarray) -> np.ndarray:
+        u = np.asarray(u, dtype=float)
+        return np.max(self.slope * u[..., None] + self.intercept, axis=-1)
+
+    def objective(self, dU: np.ndarray, q: np.ndarray, u_prev: float) -> float:
+        """J up to its constant: ½ΔUᵀHΔU + qᵀΔU + w·Σ P_env(u_i); the same number whatever solved."""
+        dU = np.asarray(dU, dtype=float)
+        u = u_prev + np.cumsum(dU)
+        return float(0.5 * dU @ self.qp.H @ dU + q @ dU + self.weight * self.envelope(u).sum())
+
+    def lifted(self) -> LiftedQP:
+        """The epigraph QP in [ΔU, t'] with t' = w·t (the power term's weight folded into the rows, so
+        that t' is on the scale of the tracking cost: OSQP and Clarabel converge on it as on the box
+        QP). The rows' lower bounds are finite, far below anything they meet (−10 × the largest
+        weighted power and slope term, and more): Clarabel takes no infinite bound."""
+        cached = self._cache.get("lifted")
+        if cached is not None:
+            return cached
+        m, J, L, w = self.m, len(self.slope), self.qp.A, self.weight
+        H = np.zeros((2 * m, 2 * m))
+        H[:m, :m] = self.qp.H
+        epi = np.zeros((m * J, 2 * m))
+        for i in range(m):
+            epi[i * J : (i + 1) * J, :m] = (w * self.slope)[:, None] * L[i]
+            epi[i * J : (i + 1) * J, m + i] = -1.0
+        ones = np.ones(m)
+        reach = float(np.abs(self.vertices).max())
+        floor = -10.0 * w * (float(np.abs(self.intercept).max()) + 2.0 * float(np.abs(self.slope).max()) * reach) - 1.0
+        lifted = LiftedQP(
+            H=H,
+            A=np.vstack([np.hstack([L, np.zeros((m, m))]), epi]),
+            m=m,
+            lo0=np.concatenate([ones * self.qp.lower, np.full(m * J, floor)]),
+            hi0=np.concatenate([ones * self.qp.u_max, np.tile(-w * self.intercept, m)]),
+            lo1=np.concatenate([-ones, np.zeros(m * J)]),
+            hi1=np.concatenate([-ones, np.tile(-w * self.slope, m)]),
+        )
+        self._cache["lifted"] = lifted
+        return lifted
+
+    def lifted_linear(self, q: np.ndarray) -> np.ndarray:
+        """The lifted QP's linear term [q, 1] (t' = w·t carries the weight)."""
+        return np.concatenate([q, np.ones(self.m)])
+
+
+def build_envelope(qp: EnergyQP, tmap, *, gamma: float, sample_time: float) -> EnvelopeProblem:
+    """The table map's electrical-cost step for `qp` (tmap: vehicle/thruster.py's ThrusterMap)."""
+    if not (math.isfinite(gamma) and gamma >= 0):
+        raise ValueError(f"expected gamma >= 0 (m² per joule), found {gamma!r}")
+    env = tmap.envelope()
+    return EnvelopeProblem(
+        qp=qp,
+        weight=float(gamma) * float(sample_time),
+        slope=env.slope,
+        intercept=env.intercept,
+        vertices=env.vertices[:, 0].copy(),
+        gamma=float(gamma),
+        gap=tmap.envelope_gap(),
+    )

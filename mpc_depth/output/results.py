@@ -577,6 +577,7 @@ def write_run(
 ) -> None:
     """The files of one scenario run (an experiment.RunResult): metrics.csv, trajectory.csv, run.json."""
     from mpc_depth.output.columns import reference
+    from mpc_depth.vehicle.thruster import thruster_metadata
 
     out_dir = Path(out_dir)
     write_rows_csv(out_dir / METRICS_CSV, result.rows, timing=timing)
@@ -590,6 +591,7 @@ def write_run(
             "seed": result.seed,
             "metrics": result.rows,
             "columns": {f: reference(f) for f in (METRICS_CSV, TRAJECTORY_CSV)},
+            **thruster_metadata(result.scenario),  # a table map's convex envelope and its largest gap
             **provenance(),
         },
     )

@@ -230,7 +230,8 @@ def check_weights(label: str, scenario, variant: str, settings, model, cache: di
             f"α to at least {math.sqrt(lam / MAX_CONDITION):.3g}, or shorten "
             f"{_field(scenario, variant, 'prediction_horizon')} (p = {p:,})"
         )
-    if getattr(s, "cost", "quadratic") == "electrical" and s.gamma > 0 and scenario.power is not None:
+    electrical = getattr(s, "cost", "quadratic") == "electrical" and s.gamma > 0 and scenario.power is not None
+    if electrical and scenario.power.thruster.model != "table":  # (a table's envelope: linear rows, a QP)
         _check_power(where, scenario, variant, s, trace)
 
 

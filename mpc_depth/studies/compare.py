@@ -6,7 +6,8 @@ separately on steps where the reference's plan touches a bound and steps where i
 The clipped closed form is a different controller when a bound is active, so it is judged on
 inactive steps only. Each back-end then runs its own closed loop, for its metrics.
 
-A variant with the electrical cost (γ > 0) is a power-cone program: only the back-ends with cones
+A variant with the electrical cost (γ > 0) of a table map is a QP (the envelope's epigraph): every
+back-end but the closed form takes it. Otherwise it is a power-cone program: only the back-ends with cones
 (clarabel, scs) take part, the others are listed as skipped, and at every step each one's J is
 also checked against the J of the quadratic-cost solution (DAQP) evaluated under the electrical
 objective: the electrical optimum can never be worse than it, whatever solved it.
@@ -103,7 +104,11 @@ def compare_variant(
     options = options or {}
     electrical = is_electrical(settings)
     skipped: list[str] = []
-    if electrical:
+    if electrical and scenario.power.thruster.model == "table":  # the envelope's QP: any back-end but closed
+        skipped = [s for s in solvers if s == "closed"]
+        solvers = [s for s in solvers if s != "closed"]
+        reference = reference if reference in solvers else solvers[0]
+    elif electrical:
         solvers, skipped, reference = _cone_solvers(variant, solvers, reference)
     shadow = _Shadow(scenario, settings, reference, [s for s in solvers if s != reference], options, electrical)
     inputs = loop_inputs(scenario, settings.state, settings.prediction_horizon)

@@ -175,3 +175,29 @@ def _with_origin(points) -> np.ndarray:
     if a.shape[0] == 0 or a[0, 0] != 0.0:
         a = np.vstack([[0.0, 0.0], a])
     return a
+
+
+def thruster_metadata(scenario) -> dict:
+    """run.json's `thruster` entry for a table map: its model, count and the envelope's largest gap
+    (ThrusterMap.envelope_gap); {} for the other models (their maps are convex: no envelope)."""
+    spec = scenario.power.thruster
+    if spec.model != "table" or scenario.plant.input == "fin":
+        return {}
+    tmap = thruster_map(spec)
+    return {"thruster": {"model": "table", "count": int(spec.count), "source": spec.source, **tmap.envelope_gap()}}
+
+
+def envelope_warnings(scenario) -> list[str]:
+    """One message when a variant's electrical cost uses a table's envelope whose largest gap to the
+    data is over ENVELOPE_WARN of the table's largest power."""
+    meta = thruster_metadata(scenario).get("thruster")
+    if meta is None or meta["envelope_gap_share"] <= ENVELOPE_WARN:
+        return []
+    users = [n for n, s in scenario.variants() if s.cost == "electrical" and s.gamma > 0]
+    if not users:
+        return []
+    return [
+        f"the electrical cost of {', '.join(map(repr, users))} prices thrust by the table's convex envelope, "
+        f"which lies up to {meta['envelope_gap_w']:.4g} W ({100 * meta['envelope_gap_share']:.1f} % of the "
+        f"table's largest power) under the data at {meta['envelope_gap_at_n']:.4g} N; the joules use the data"
+    ]

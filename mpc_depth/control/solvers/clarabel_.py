@@ -66,7 +66,7 @@ class ClarabelBackend:
             np.zeros(m),
             sp.csc_matrix(G),
             np.concatenate([upper, -lower]),
-            [clarabel.NonnegativeConeT(2 * m)],
+            [clarabel.NonnegativeConeT(G.shape[0])],
             settings,
         )
 

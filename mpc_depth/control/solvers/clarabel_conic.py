@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from mpc_depth.control.cost import POWER_CONE_ALPHA, ElectricalProblem
+from mpc_depth.control.cost import ElectricalProblem
 from mpc_depth.control.solvers.base import CONIC_SOLVE_SECONDS, Solution, merge_options
 
 DEFAULTS = {
@@ -86,7 +86,7 @@ class ClarabelConicBackend:
         form = problem.conic_form()
         self._form = form
         self._problem = problem
-        cones = [clarabel.NonnegativeConeT(form.n_nonneg)] + [clarabel.PowerConeT(POWER_CONE_ALPHA)] * form.n_power
+        cones = [clarabel.NonnegativeConeT(form.n_nonneg)] + [clarabel.PowerConeT(form.alpha)] * form.n_power
         self._c = form.c0.copy()
         self._m = form.m
         self._status_ok = {clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved}

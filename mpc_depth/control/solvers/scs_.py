@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from mpc_depth.control.cost import POWER_CONE_ALPHA, ElectricalProblem
+from mpc_depth.control.cost import ElectricalProblem
 from mpc_depth.control.qp import EnergyQP
 from mpc_depth.control.solvers.base import CONIC_SOLVE_SECONDS, Solution, merge_options
 
@@ -60,7 +60,7 @@ class _SCS:
         self._polish = bool(self._options["polish"])
         cone: dict[str, int | list[float]] = {"l": form.n_nonneg}
         if form.n_power:
-            cone["p"] = [POWER_CONE_ALPHA] * form.n_power
+            cone["p"] = [form.alpha] * form.n_power
         settings = {k: v for k, v in self._options.items() if k not in OWN_OPTIONS}
         data = {"P": sp.csc_matrix(form.P), "A": sp.csc_matrix(form.A), "b": form.b(0.0), "c": self._c.copy()}
         try:

@@ -94,6 +94,10 @@ def controller_variants(base, values: dict[str, Any], cache: dict):
             variants.append((name, cache[key]))
     except ValidationError:
         return None
+    from mpc_depth.config.sections import cost_solver_problem
+
+    if any(cost_solver_problem(s, base.power.thruster.model) for _, s in variants):
+        return None  # a back-end that cannot solve the variant's electrical cost (the scenario's rule)
     return controller, variants
 
 
