@@ -144,7 +144,8 @@ def compare_solvers(
             if missing
             else f"variants: none given; the scenario's: {', '.join(settings)}"
         )
-    plans = {v: comparison_plan(v, settings[v], given, reference, tol, conic_tol) for v in chosen}
+    table = sc.power.thruster.model == "table"
+    plans = {v: comparison_plan(v, settings[v], given, reference, tol, conic_tol, table) for v in chosen}
     compared = {n for names, _, _, _ in plans.values() for n in names}
     stray = sorted(set(options) - compared)
     if stray:  # what the comparison does not run takes no options (the command line's -O alike)
@@ -241,13 +242,30 @@ def _names(values, name: str) -> list[str]:
 
 
 def comparison_plan(
-    variant: str, settings, given: list[str] | None, reference: str | None, tol: float, conic_tol: float
+    variant: str,
+    settings,
+    given: list[str] | None,
+    reference: str | None,
+    tol: float,
+    conic_tol: float,
+    table: bool = False,
 ) -> tuple[list[str], str, float, list[str]]:
     """(back-ends, reference, tolerance, back-ends left out) of one variant's comparison: for the
-    electrical cost the back-ends with power cones (BackendCapabilityError when none is given)."""
+    electrical cost the back-ends with power cones (BackendCapabilityError when none is given), or
+    for a table map's (`table`: its envelope's QP) every exact back-end, judged by `tol`."""
     from mpc_depth.control.solvers import is_installed
     from mpc_depth.studies.compare import choose_reference, has_cones, is_electrical
 
+    if is_electrical(settings) and table:
+        names = [n for n in (given if given is not None else list(DEFAULT_SOLVERS)) if n != "closed"]
+        skipped = [n for n in (given or []) if n == "closed"]
+        if not names:
+            raise BackendCapabilityError(
+                f"variant {variant!r} has the electrical cost of a table map (a QP with the envelope's rows), "
+                "which the closed form cannot take: compare daqp, osqp, clarabel"
+            )
+        ref = reference if reference in names else ("daqp" if "daqp" in names else names[0])
+        return (names if ref in names else [ref, *names]), ref, tol, skipped
     if is_electrical(settings):
         names = given if given is not None else [n for n in DEFAULT_CONE_SOLVERS if is_installed(n)]
         skipped = [n for n in names if not has_cones(n)]

@@ -42,8 +42,10 @@ from mpc_depth.control.solvers.daqp_ import EXIT_NAMES
 
 MAX_ROUNDS = 64  # segment rounds per step before the step is a failed solve
 # Clarabel on the lifted QP: its box-QP tolerances (1e-13) leave a step AlmostSolved about one time in
-# 25 (the epigraph's LP part); at 1e-11 every step solves, first moves within 1.5e-7 N of the segments'
-LIFTED_DEFAULTS = {"clarabel": {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11, "tol_ktratio": 1e-8}}
+# 25 (the epigraph's LP part); at 1e-12 first moves are within 1e-8 N of the segments', and a step
+# that 1e-12 leaves unsolved is tried again at 1e-13; one state in 25 of the paper's range stays
+# AlmostSolved at both, a failed step (the failure policy applies)
+LIFTED_DEFAULTS = {"clarabel": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12, "tol_ktratio": 1e-8}}
 
 
 class SegmentQP:
@@ -132,16 +134,29 @@ class LiftedBackend:
 
         self.name = name
         self._inner = make_backend(name, {**LIFTED_DEFAULTS.get(name, {}), **(options or {})})
+        # a second try, for a step the first leaves unsolved (AlmostSolved): the back-end's own box-QP
+        # tolerances (a looser third, 1e-10, would solve it but miss the first move by up to 3e-6 N)
+        tries = [options] if name in LIFTED_DEFAULTS and not options else []
+        self._again = [make_backend(name, o) for o in tries]
         self._problem: Any = None  # cost.EnvelopeProblem, set by setup()
 
     def setup(self, problem) -> None:
         self._problem = problem
         self._inner.setup(problem.lifted())
+        for backend in self._again:
+            backend.setup(problem.lifted())
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, u_prev: float) -> Solution:
         p = self._problem
         lo, hi = p.lifted().bounds(u_prev)
         sol = self._inner.solve(p.lifted_linear(q), lo, hi)
+        for backend in self._again:
+            if sol.ok:
+                break
+            again = backend.solve(p.lifted_linear(q), lo, hi)
+            sol = again._replace(
+                iterations=sol.iterations + again.iterations, solve_time=sol.solve_time + again.solve_time
+            )
         x = None if sol.x is None else np.array(sol.x[: p.m])
         ok = sol.ok and x is not None and bool(np.all(np.isfinite(x)))
         return Solution(x if ok else None, ok, sol.status, sol.iterations, sol.solve_time)
