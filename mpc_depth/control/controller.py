@@ -94,48 +94,61 @@ class EnergyMPC:
         self._n = model.n_states
         self._gR = gain.preview_gain
         self.electrical: Any = None  # cost.ElectricalProblem (power cones) or EnvelopeProblem (a table map)
+        self.backend: Any = None  # the step's back-end, set up below
         if cost not in ("quadratic", "electrical"):
             raise ValueError(f"expected cost quadratic | electrical, found {cost!r}")
         cones = solver in REGISTRY and REGISTRY[solver].cones
         table = thruster_map is not None and thruster_map.model == "table"
         if cost == "electrical" and table and gamma > 0:  # the envelope's epigraph: a QP (cost.py)
-            from mpc_depth.control.cost import build_envelope
-            from mpc_depth.control.solvers.envelope import make_envelope_backend
-
-            self.electrical = build_envelope(self.qp, thruster_map, gamma=gamma, sample_time=model.sample_time)
-            self.backend = make_envelope_backend(solver, solver_options)
-            self.backend.setup(self.electrical)
+            self._setup_envelope(thruster_map, gamma, solver, solver_options)
         elif cost == "electrical" and (gamma > 0 or (cones and not table)):
-            if not cones:
-                from mpc_depth.control.solvers import cone_backends
-                from mpc_depth.errors import BackendCapabilityError
-
-                raise BackendCapabilityError(
-                    f"the electrical cost with gamma > 0 needs a back-end with power cones "
-                    f"({', '.join(cone_backends())}); {solver!r} has none"
-                )
-            if power_coefficient is None:
-                raise ValueError(
-                    "the electrical cost needs the thruster's power coefficient: "
-                    "EnergyMPC.from_settings(model, settings, power=scenario.power)"
-                )
-            from mpc_depth.control.cost import build_electrical
-            from mpc_depth.control.solvers import make_conic_backend
-
-            self.electrical = build_electrical(
-                self.qp,
-                gamma=gamma,
-                sample_time=model.sample_time,
-                power_coefficient=power_coefficient,
-                reverse_ratio=reverse_efficiency_ratio,
-                exponent=power_exponent,
+            self._setup_cones(
+                cones, solver, solver_options, gamma, power_coefficient, reverse_efficiency_ratio, power_exponent
             )
-            self.backend = make_conic_backend(solver, solver_options)
-            self.backend.setup(self.electrical)
         else:
             self.backend = make_backend(solver, solver_options)
             self.backend.setup(self.qp)
         self.closed_form = solver == "closed"
+
+    def _setup_cones(
+        self, cones: bool, solver: str, solver_options, gamma: float, k, reverse_ratio: float, exponent: float
+    ) -> None:
+        """The power-cone electrical cost (cost.ElectricalProblem: momentum theory or a power law)."""
+        if not cones:
+            from mpc_depth.control.solvers import cone_backends
+            from mpc_depth.errors import BackendCapabilityError
+
+            raise BackendCapabilityError(
+                f"the electrical cost with gamma > 0 needs a back-end with power cones "
+                f"({', '.join(cone_backends())}); {solver!r} has none"
+            )
+        if k is None:
+            raise ValueError(
+                "the electrical cost needs the thruster's power coefficient: "
+                "EnergyMPC.from_settings(model, settings, power=scenario.power)"
+            )
+        from mpc_depth.control.cost import build_electrical
+        from mpc_depth.control.solvers import make_conic_backend
+
+        self.electrical = build_electrical(
+            self.qp,
+            gamma=gamma,
+            sample_time=self.model.sample_time,
+            power_coefficient=k,
+            reverse_ratio=reverse_ratio,
+            exponent=exponent,
+        )
+        self.backend = make_conic_backend(solver, solver_options)
+        self.backend.setup(self.electrical)
+
+    def _setup_envelope(self, thruster_map, gamma: float, solver: str, solver_options) -> None:
+        """The table map's electrical cost (cost.EnvelopeProblem) and its back-end (solvers/envelope.py)."""
+        from mpc_depth.control.cost import build_envelope
+        from mpc_depth.control.solvers.envelope import make_envelope_backend
+
+        self.electrical = build_envelope(self.qp, thruster_map, gamma=gamma, sample_time=self.model.sample_time)
+        self.backend = make_envelope_backend(solver, solver_options)
+        self.backend.setup(self.electrical)
 
     @classmethod
     def from_settings(cls, model: DiscreteModel, settings, power=None) -> EnergyMPC:

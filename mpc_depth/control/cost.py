@@ -183,17 +183,8 @@ class ElectricalProblem:
                 n_cones += 1
         else:
             n_nonneg = len(rows)
-        form = ConicForm(
-            P=P,
-            c0=c0,
-            A=np.array(rows),
-            b0=np.array(b0),
-            b1=np.array(b1),
-            n_nonneg=n_nonneg,
-            n_power=n_cones,
-            m=m,
-            alpha=POWER_CONE_ALPHA if self.exponent == 1.5 else 1.0 / self.exponent,
-        )
+        alpha = POWER_CONE_ALPHA if self.exponent == 1.5 else 1.0 / self.exponent
+        form = ConicForm(P, c0, np.array(rows), np.array(b0), np.array(b1), n_nonneg, n_cones, m, alpha)
         self._cache["form"] = form
         return form
 
