@@ -8,11 +8,19 @@ import re
 from collections.abc import Mapping
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, Field, field_validator, model_validator
+from pydantic import (
+    BeforeValidator,
+    Field,
+    SerializerFunctionWrapHandler,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from mpc_depth.config.backends import SOLVERS, cone_backends
 from mpc_depth.config.messages import RULE, did_you_mean, fmt_num, make_problem, raise_problems
+from mpc_depth.config.thruster import ThrusterSpec
 from mpc_depth.config.types import Bool, Float, Frozen, Int, Pair, Text
 
 CONE_SOLVERS = tuple(cone_backends())  # back-ends that pose the electrical cost's power cones
@@ -126,6 +134,28 @@ class NoiseSpec(Frozen):
         return float(self.std or 0.0)
 
 
+def cost_solver_problem(settings, thruster_model: str) -> str | None:
+    """Why the variant's back-end cannot solve its electrical cost (gamma > 0), or None: the power
+    cones of momentum theory and a power law need a cone back-end; a table map's envelope is a QP with
+    rows, which every back-end but the closed form takes."""
+    if settings.cost != "electrical" or not settings.gamma > 0:
+        return None
+    if thruster_model == "table":
+        if settings.solver == "closed":
+            return (
+                "the electrical cost of a table map is a QP with the envelope's rows; the closed form takes none: "
+                "use daqp, osqp or clarabel"
+            )
+        return None
+    if settings.solver not in CONE_SOLVERS:
+        return (
+            f"the electrical cost with gamma > 0 is a power-cone program; "
+            f"back-end '{settings.solver}' poses no cones: use {' or '.join(CONE_SOLVERS)} "
+            "(or a table map, power.thruster.model: table, whose envelope any QP back-end solves)"
+        )
+    return None
+
+
 def _non_finite(value: Any, loc: tuple) -> list[InitErrorDetails]:
     if isinstance(value, float) and not math.isfinite(value):
         return [make_problem(loc, "must be a finite number, not NaN or infinity", value)]
@@ -162,6 +192,10 @@ class ControllerSettings(Frozen):
     prediction_horizon: Int = Field(80, ge=1)
     control_horizon: Int = Field(8, ge=1)
     u_max: Float = Field(16.0, gt=0)
+    # the box's lower limit (N); null: −u_max, the symmetric box. A thruster's reverse limit is not
+    # its forward one, so u_min ≠ −u_max is allowed everywhere (every back-end, the batch path);
+    # u_min ≤ 0 < u_max keeps 0, the input before the run, inside the box
+    u_min: Float | None = Field(None, le=0, description="N, the input's lower limit; null: -u_max")
     solver: Text = "closed"
     solver_options: dict[Text, Any] = Field(default_factory=dict)
     state: Literal["true", "model", "measured", "kalman"] = "true"
@@ -176,7 +210,8 @@ class ControllerSettings(Frozen):
     kalman_disturbance: Bool = False
     kalman_disturbance_std: Float = Field(KALMAN_DISTURBANCE_STD, gt=0, description="N per sample, random walk of d")
     # quadratic: the paper's cost; electrical: + gamma·Tc·Σ P(u) over the control horizon, P the
-    # thruster power of `power:` (cost.py), posed with power cones (clarabel or scs)
+    # thruster power of `power:` (cost.py), posed with power cones (clarabel or scs), or for a table
+    # map its convex envelope's epigraph, a QP (daqp, osqp, clarabel): Scenario checks the back-end
     cost: Literal["quadratic", "electrical"] = "quadratic"
     gamma: Float = Field(0.0, ge=0, description="m^2 per joule: the weight on the thrusters' energy (cost: electrical)")
 
@@ -203,6 +238,20 @@ class ControllerSettings(Frozen):
         raise_problems(_non_finite(value, ()), "solver_options")
         return value
 
+    @model_serializer(mode="wrap")
+    def _symmetric_box_unsaid(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """u_min is left out of the dump while it is null (the symmetric box): a scenario that does
+        not set it dumps as it did before the field existed."""
+        data = handler(self)
+        if data.get("u_min", 0.0) is None:
+            del data["u_min"]
+        return data
+
+    @property
+    def lower(self) -> float:
+        """The box's lower limit: u_min, or −u_max when it is null."""
+        return -self.u_max if self.u_min is None else float(self.u_min)
+
     @model_validator(mode="after")
     def _horizons(self) -> ControllerSettings:
         if self.control_horizon > self.prediction_horizon:
@@ -222,17 +271,6 @@ class ControllerSettings(Frozen):
                         ("gamma",),
                         "gamma weighs the thrusters' energy in the electrical cost: set cost: electrical, or gamma: 0",
                         self.gamma,
-                    )
-                ]
-            )
-        if self.cost == "electrical" and self.gamma > 0 and self.solver not in CONE_SOLVERS:
-            raise_problems(
-                [
-                    make_problem(
-                        ("solver",),
-                        f"the electrical cost with gamma > 0 is a power-cone program; "
-                        f"back-end '{self.solver}' poses no cones: use {' or '.join(CONE_SOLVERS)}",
-                        self.solver,
                     )
                 ]
             )
@@ -256,17 +294,6 @@ class MetricsSpec(Frozen):
     def _windows(self) -> list[tuple[tuple, tuple[float, float]]]:
         out = [(("error_window",), self.error_window)] if self.error_window is not None else []
         return out + [(("steady_windows", i), w) for i, w in enumerate(self.steady_windows)]
-
-
-class ThrusterSpec(Frozen):
-    """Momentum theory at zero advance speed: electrical power P = n (|T|/n)^1.5 / (η sqrt(2 ρ A)) for
-    the heave thrust T shared by n thrusters (energy.py). Defaults: sea water, one 100 mm propeller,
-    η = 0.5 (propeller figure of merit × motor × driver)."""
-
-    density: Float = Field(1025.0, gt=0, description="kg/m^3 (sea water)")
-    disc_area: Float = Field(math.pi * 0.05**2, gt=0, description="m^2 per thruster (a 100 mm propeller)")
-    efficiency: Float = Field(0.5, gt=0, le=1, description="ideal induced power / electrical power")
-    count: Int = Field(1, ge=1, le=64, description="thrusters sharing the heave thrust equally")
 
 
 MIN_REVERSE_RATIO = 0.01  # power.reverse_efficiency_ratio: reverse thrust at most 100 times forward's power
@@ -302,6 +329,21 @@ class PowerSpec(Frozen):
                 },
             )
         return value
+
+    @model_validator(mode="after")
+    def _ratio_is_momentum_theory(self) -> PowerSpec:
+        if self.reverse_efficiency_ratio != 1.0 and self.thruster.model != "momentum":
+            raise_problems(
+                [
+                    make_problem(
+                        ("reverse_efficiency_ratio",),
+                        f"prices reverse thrust under model momentum; thruster model {self.thruster.model} "
+                        "has its own reverse side (c_reverse, or the reverse points): leave it 1",
+                        self.reverse_efficiency_ratio,
+                    )
+                ]
+            )
+        return self
 
 
 class ConstantCurrent(Frozen):

@@ -4,7 +4,8 @@ The QP (H, the pieces of q, the bounds) is built once in the constructor and the
 once; `step` only forms the new linear term and bounds. The closed form takes a fast path: its
 first move is a precomputed gain applied to a handful of floats.
 
-Saturation: the applied input is always clipped to ±u_max. Failure policy when a QP back-end does
+Saturation: the applied input is always clipped to the box [u_min, u_max] (u_min = −u_max unless
+the box is asymmetric). Failure policy when a QP back-end does
 not solve: `fallback` applies the clipped closed form, `hold` keeps u(k−1), `raise` stops with
 `SolverFailedError`. A NaN never reaches the plant. The policy and the clipping are
 `kernel.applied_input`, which the compiled batch applies too.
@@ -22,7 +23,7 @@ from __future__ import annotations
 import math
 from itertools import accumulate
 from time import perf_counter
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from mpc_depth.control.prediction import prediction_matrices
 from mpc_depth.control.qp import EnergyQP, build_qp
@@ -53,6 +54,7 @@ class EnergyMPC:
         prediction_horizon: int,
         control_horizon: int,
         u_max: float,
+        u_min: float | None = None,
         solver: str = "closed",
         solver_options: dict | None = None,
         reference_preview: bool = False,
@@ -63,6 +65,8 @@ class EnergyMPC:
         gamma: float = 0.0,
         power_coefficient: float | None = None,
         reverse_efficiency_ratio: float = 1.0,
+        power_exponent: float = 1.5,
+        thruster_map=None,
     ) -> None:
         if on_failure not in ("fallback", "hold", "raise"):
             raise ValueError(f"expected on_failure fallback | hold | raise, found {on_failure!r}")
@@ -73,10 +77,13 @@ class EnergyMPC:
             )
         self.model = model
         self.prediction = prediction_matrices(model, prediction_horizon, control_horizon)
-        self.qp: EnergyQP = build_qp(self.prediction, alpha, beta, u_max, u_trim)
+        if u_min is not None and not (math.isfinite(u_min) and u_min < u_max):
+            raise ValueError(f"expected u_min a finite number below u_max ({u_max!r}), found {u_min!r}")
+        self.qp: EnergyQP = build_qp(self.prediction, alpha, beta, u_max, u_trim, u_min)
         self.u_trim = float(u_trim)
         self.estimator = estimator  # estimator.KalmanFilter for `state: kalman`, else None
         self.u_max = float(u_max)
+        self.u_min = self.qp.lower  # −u_max for a symmetric box
         self.solver = solver
         self.reference_preview = bool(reference_preview)
         self.on_failure = on_failure
@@ -86,40 +93,62 @@ class EnergyMPC:
         self._g = [float(g) for g in gain.state_gain] + [float(gain.error_gain), float(gain.input_gain)]
         self._n = model.n_states
         self._gR = gain.preview_gain
-        self.electrical = None  # cost.ElectricalProblem when the step is a conic program
+        self.electrical: Any = None  # cost.ElectricalProblem (power cones) or EnvelopeProblem (a table map)
+        self.backend: Any = None  # the step's back-end, set up below
         if cost not in ("quadratic", "electrical"):
             raise ValueError(f"expected cost quadratic | electrical, found {cost!r}")
         cones = solver in REGISTRY and REGISTRY[solver].cones
-        if cost == "electrical" and (gamma > 0 or cones):
-            if not cones:
-                from mpc_depth.control.solvers import cone_backends
-                from mpc_depth.errors import BackendCapabilityError
-
-                raise BackendCapabilityError(
-                    f"the electrical cost with gamma > 0 needs a back-end with power cones "
-                    f"({', '.join(cone_backends())}); {solver!r} has none"
-                )
-            if power_coefficient is None:
-                raise ValueError(
-                    "the electrical cost needs the thruster's power coefficient: "
-                    "EnergyMPC.from_settings(model, settings, power=scenario.power)"
-                )
-            from mpc_depth.control.cost import build_electrical
-            from mpc_depth.control.solvers import make_conic_backend
-
-            self.electrical = build_electrical(
-                self.qp,
-                gamma=gamma,
-                sample_time=model.sample_time,
-                power_coefficient=power_coefficient,
-                reverse_ratio=reverse_efficiency_ratio,
+        table = thruster_map is not None and thruster_map.model == "table"
+        if cost == "electrical" and table and gamma > 0:  # the envelope's epigraph: a QP (cost.py)
+            self._setup_envelope(thruster_map, gamma, solver, solver_options)
+        elif cost == "electrical" and (gamma > 0 or (cones and not table)):
+            self._setup_cones(
+                cones, solver, solver_options, gamma, power_coefficient, reverse_efficiency_ratio, power_exponent
             )
-            self.backend = make_conic_backend(solver, solver_options)
-            self.backend.setup(self.electrical)
         else:
             self.backend = make_backend(solver, solver_options)
             self.backend.setup(self.qp)
         self.closed_form = solver == "closed"
+
+    def _setup_cones(
+        self, cones: bool, solver: str, solver_options, gamma: float, k, reverse_ratio: float, exponent: float
+    ) -> None:
+        """The power-cone electrical cost (cost.ElectricalProblem: momentum theory or a power law)."""
+        if not cones:
+            from mpc_depth.control.solvers import cone_backends
+            from mpc_depth.errors import BackendCapabilityError
+
+            raise BackendCapabilityError(
+                f"the electrical cost with gamma > 0 needs a back-end with power cones "
+                f"({', '.join(cone_backends())}); {solver!r} has none"
+            )
+        if k is None:
+            raise ValueError(
+                "the electrical cost needs the thruster's power coefficient: "
+                "EnergyMPC.from_settings(model, settings, power=scenario.power)"
+            )
+        from mpc_depth.control.cost import build_electrical
+        from mpc_depth.control.solvers import make_conic_backend
+
+        self.electrical = build_electrical(
+            self.qp,
+            gamma=gamma,
+            sample_time=self.model.sample_time,
+            power_coefficient=k,
+            reverse_ratio=reverse_ratio,
+            exponent=exponent,
+        )
+        self.backend = make_conic_backend(solver, solver_options)
+        self.backend.setup(self.electrical)
+
+    def _setup_envelope(self, thruster_map, gamma: float, solver: str, solver_options) -> None:
+        """The table map's electrical cost (cost.EnvelopeProblem) and its back-end (solvers/envelope.py)."""
+        from mpc_depth.control.cost import build_envelope
+        from mpc_depth.control.solvers.envelope import make_envelope_backend
+
+        self.electrical = build_envelope(self.qp, thruster_map, gamma=gamma, sample_time=self.model.sample_time)
+        self.backend = make_envelope_backend(solver, solver_options)
+        self.backend.setup(self.electrical)
 
     @classmethod
     def from_settings(cls, model: DiscreteModel, settings, power=None) -> EnergyMPC:
@@ -138,6 +167,7 @@ class EnergyMPC:
             prediction_horizon=settings.prediction_horizon,
             control_horizon=settings.control_horizon,
             u_max=settings.u_max,
+            u_min=getattr(settings, "u_min", None),
             solver=settings.solver,
             solver_options=dict(settings.solver_options),
             reference_preview=settings.reference_preview,
@@ -180,7 +210,7 @@ class EnergyMPC:
             dx, y, reference, u_prev = _legacy("step", dx, y, reference, u_prev, *legacy)
         if self.closed_form:
             t0 = perf_counter()
-            u, clipped = clip_input(self._closed_form_input(dx, y, reference, u_prev), self.u_max)
+            u, clipped = clip_input(self._closed_form_input(dx, y, reference, u_prev), self.u_min, self.u_max)
             return StepResult(u, perf_counter() - t0, True, 0, clipped, "solved")
         qp = self.qp
         if self.reference_preview:
@@ -194,13 +224,17 @@ class EnergyMPC:
             sol = self.backend.solve(q, lower, upper, u_prev)
         if sol.ok:
             x = sol.x
-            u, _ = applied_input(True, self._policy, u_prev + float(x[0]), u_prev, math.nan, self.u_max)
-            active = plan_active(list(accumulate(x.tolist())), u_prev, self.u_max)  # the plan I_Δ ΔU (cumsum's sums)
+            u, _ = applied_input(True, self._policy, u_prev + float(x[0]), u_prev, math.nan, self.u_min, self.u_max)
+            active = plan_active(
+                list(accumulate(x.tolist())), u_prev, self.u_min, self.u_max
+            )  # the plan I_Δ ΔU (cumsum's sums)
             return StepResult(u, sol.solve_time, True, sol.iterations, active, sol.status)
         if self.on_failure == "raise":
             raise SolverFailedError(f"{self.solver} failed at step {k} with status {sol.status!r} (on_failure: raise)")
         u_closed = u_prev if self.on_failure == "hold" else self._closed_form_input(dx, y, reference, u_prev)
-        u, clipped = applied_input(False, self._policy, math.nan, u_prev, u_closed, self.u_max)  # the failure policy
+        u, clipped = applied_input(
+            False, self._policy, math.nan, u_prev, u_closed, self.u_min, self.u_max
+        )  # the failure policy
         return StepResult(u, sol.solve_time, False, sol.iterations, clipped, sol.status)
 
 
@@ -226,6 +260,16 @@ def _cost_kwargs(settings, power) -> dict:
     if power is not None:
         from mpc_depth.vehicle.energy import scenario_power_coefficient
 
+        t = power.thruster
+        if t.model == "table":  # the envelope of the measured points (cost.EnvelopeProblem)
+            from mpc_depth.vehicle.thruster import thruster_map
+
+            out["thruster_map"] = thruster_map(t)
+            return out
         out["power_coefficient"] = scenario_power_coefficient(power)
-        out["reverse_efficiency_ratio"] = float(power.reverse_efficiency_ratio)
+        if t.model == "power_law":  # k·|T|^e forward, the reverse side c_reverse = c_forward / ratio
+            out["reverse_efficiency_ratio"] = float(t.c_forward) / float(t.c_reverse)
+            out["power_exponent"] = float(t.exponent)
+        else:
+            out["reverse_efficiency_ratio"] = float(power.reverse_efficiency_ratio)
     return out

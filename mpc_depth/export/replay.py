@@ -34,6 +34,7 @@ def replay_loop(
     GR,
     preview,
     u_trim,
+    ul,
     um,
     exact,
     policy,
@@ -92,11 +93,11 @@ def replay_loop(
                     for j in range(p):
                         s += DR[r, j] * REF[k, j]
                 DS[r] = s
-            exit_, iters = box_qp_step(GD, DS, -um - up, um - up, W, XQ, WORK, FREE, max_iter)
+            exit_, iters = box_qp_step(GD, DS, ul - up, um - up, W, XQ, WORK, FREE, max_iter)
             if exit_ == QP_SOLVED:
                 u = up + XQ[0]
             ok = exit_ != QP_ITERATION_LIMIT
-        u, clipped = applied_input(ok, policy, u, up, u_closed, um)
+        u, clipped = applied_input(ok, policy, u, up, u_closed, ul, um)
         U[k] = u
         up = u
 
@@ -158,6 +159,7 @@ def kernel_replay_seconds(spec, run, repeats: int = 3) -> tuple[float, np.ndarra
             GR,
             spec.preview,
             spec.u_trim,
+            spec.u_min,
             spec.u_max,
             spec.exact,
             spec.policy,

@@ -206,8 +206,7 @@ def controller_spec(
     plant = plant_from_scenario(scenario)
     x0 = design_initial(model, plant, plant.initial(float(scenario.initial.depth), float(scenario.initial.velocity)))
     u_max = float(settings.u_max)
-    given_min = getattr(settings, "u_min", None)  # the asymmetric box, where the settings have it
-    u_min = -u_max if given_min is None else float(given_min)
+    u_min = float(settings.lower)  # the box's lower limit: u_min, or −u_max for a symmetric box
     empty = np.zeros((0, 0))
     spec = ControllerSpec(
         scenario=scenario.name,
@@ -310,8 +309,10 @@ class KernelController:
             if exit_ == core.QP_SOLVED:
                 u = u_prev + float(self._x[0])
             ok = exit_ != core.QP_ITERATION_LIMIT
-        u, clipped = core.applied_input(ok, s.policy, u, u_prev, u_closed, s.u_max)
-        active = core.plan_active(self._x, u_prev, s.u_max) if s.exact and ok else clipped  # as the batch records it
+        u, clipped = core.applied_input(ok, s.policy, u, u_prev, u_closed, s.u_min, s.u_max)
+        active = (
+            core.plan_active(self._x, u_prev, s.u_min, s.u_max) if s.exact and ok else clipped
+        )  # as the batch records it
         return StepResult(float(u), 0.0, bool(ok), int(iters), bool(active), "optimal" if ok else "iteration_limit")
 
 

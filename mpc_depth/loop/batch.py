@@ -63,6 +63,7 @@ CONTROLLER_FIELDS = {
     "prediction_horizon",
     "control_horizon",
     "u_max",
+    "u_min",
     "solver",
     "solver_options",
     "state",
@@ -125,6 +126,8 @@ def unsupported_reason(scenario, settings) -> str | None:
         return f"solver {settings.solver!r} (the batch path runs closed, daqp, osqp and clarabel)"
     if settings.state not in BATCH_STATES:
         return f"controller.state {settings.state!r}"
+    if scenario.power.thruster.plant_effects:
+        return "power.thruster.deadband or time_constant (the thrusters' dead band and lag step one run at a time)"
     extra = (
         [f"controller.{n}" for n in _non_default(settings, CONTROLLER_FIELDS)]
         + [f"plant.{n}" for n in _non_default(scenario.plant, PLANT_FIELDS)]
@@ -166,6 +169,12 @@ class Case:
     x0: tuple  # the initial state
     recorded: tuple  # (index, name) of the plant's states recorded beside z and v (simulate.recorded_states)
     inputs: LoopInputs
+    u_min: float | None = None  # the box's lower limit; None: −u_max
+
+    @property
+    def lower(self) -> float:
+        """u_min as a number (−u_max for a symmetric box)."""
+        return -self.u_max if self.u_min is None else self.u_min
 
     @property
     def n_states(self) -> int:
@@ -178,6 +187,7 @@ class Case:
             self.gains,
             self.gain_R.tobytes() if self.preview else b"",
             self.u_max,
+            self.lower,
             self.u_trim,
             self.preview,
             self.exact,
@@ -285,6 +295,7 @@ def make_case(scenario, settings, seed=None) -> Case:
         gains=gains,
         gain_R=gain_R,
         u_max=float(settings.u_max),
+        u_min=None if getattr(settings, "u_min", None) is None else float(settings.u_min),
         u_trim=float(settings.u_trim),
         preview=bool(settings.reference_preview),
         exact=key[5],
@@ -364,6 +375,7 @@ def _stack(cases: list[Case]) -> core.RunParams:
     return core.RunParams(
         gains=np.array([c.gains for c in cases]),
         preview=np.array([c.preview for c in cases]),
+        u_min=np.array([c.lower for c in cases]),
         u_max=np.array([c.u_max for c in cases]),
         u_trim=np.array([c.u_trim for c in cases]),
         exact=np.array([c.exact for c in cases]),

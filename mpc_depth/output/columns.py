@@ -171,6 +171,11 @@ TRAJECTORY = _group(
             "(Σ power_w·Tc is energy_j)",
             "with a thrust input",
         ),
+        "produced_<variant>": (
+            "N",
+            "the thrust the vehicle got over the sample (mean): u after the thrusters' dead band and lag",
+            "with power.thruster.deadband or time_constant",
+        ),
     }
 )
 

@@ -600,6 +600,7 @@ def write_run(
     """The files of one scenario run (an experiment.RunResult): metrics.csv, trajectory.csv, run.json."""
     from mpc_depth.analysis.margins import scenario_margins
     from mpc_depth.output.columns import reference
+    from mpc_depth.vehicle.thruster import thruster_metadata
 
     out_dir = Path(out_dir)
     write_rows_csv(out_dir / METRICS_CSV, result.rows, timing=timing)
@@ -615,6 +616,7 @@ def write_run(
             # the unconstrained loop's margins per variant (analysis.margins; units in columns margins.csv)
             "margins": scenario_margins(result.scenario),
             "columns": {f: reference(f) for f in (METRICS_CSV, TRAJECTORY_CSV)},
+            **thruster_metadata(result.scenario),  # a table map's convex envelope and its largest gap
             **provenance(),
         },
     )

@@ -14,6 +14,7 @@ import numbers
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -143,19 +144,20 @@ def plot_trajectories(
     subtitle: str | None = None,
     labels: Mapping[str, str] | None = None,
     input_kind: str = "thrust",
+    u_min: float | None = None,
 ) -> Path:
     """Stacked panels on one time axis, written as a PNG at `path` (150 dpi); returns the path.
 
     (a) depth: the reference r dashed black and each variant's true depth z; (b) tracking error:
     r − y on the measured depth (the paper's convention, thin and light: the sensor noise) and r − z on
     the true depth (darker), with the error window and steady windows shaded; (c) input u with dashed
-    lines at ±u_max (one value, or one per variant), one panel per variant so that no variant's noisy
-    input hides another's; (d) when the variants carry "power_w" (trajectory.csv's power_w_<variant>):
-    the electrical power as a running mean over POWER_MEAN_S seconds, and on the right axis the
-    cumulative energy in Wh (its last value is energy_wh). Each variant has its own colour and line
-    style. `variants` maps a name to arrays "z", "y", "u" (and "power_w"), e.g. the third value of
-    read_trajectory_csv; `labels` optionally renames them in the legend; `input_kind` (plant.input:
-    thrust or fin) says what u is.
+    lines at ±u_max (one value, or one per variant; the lower line at `u_min` for an asymmetric box),
+    one panel per variant so that no variant's noisy input hides another's; (d) when the variants
+    carry "power_w" (trajectory.csv's power_w_<variant>): the electrical power as a running mean over
+    POWER_MEAN_S seconds, and on the right axis the cumulative energy in Wh (its last value is
+    energy_wh). Each variant has its own colour and line style. `variants` maps a name to arrays "z",
+    "y", "u" (and "power_w"), e.g. the third value of read_trajectory_csv; `labels` optionally renames
+    them in the legend; `input_kind` (plant.input: thrust or fin) says what u is.
     """
     Figure = figure_class()
     t = np.asarray(t, dtype=float)
@@ -175,7 +177,9 @@ def plot_trajectories(
     groups = [names] if n_u == 1 else [[n] for n in names]
     for i, (ax_u, group) in enumerate(zip(ax_us, groups)):
         owned = [(v, o) for v, o in limits if o is None or o in group]
-        _input_panel(ax_u, t, variants, styles, group, owned, input_kind, first=i == 0, last=i == n_u - 1 and not power)
+        _input_panel(
+            ax_u, t, variants, styles, group, owned, input_kind, u_min, first=i == 0, last=i == n_u - 1 and not power
+        )
     if n_u > 1:  # one range for every input panel: their sizes compare at a glance
         top = max(abs(lim) for ax in ax_us for lim in ax.get_ylim())
         for ax in ax_us:
@@ -326,6 +330,7 @@ def _input_panel(
     names: Sequence[str],
     limits: Sequence[tuple[float, str | None]],
     input_kind: str = "thrust",
+    u_min: float | None = None,
     *,
     first: bool = True,
     last: bool = True,
@@ -337,11 +342,11 @@ def _input_panel(
         ax.plot(t, variants[name]["u"], color=c, lw=0.6, alpha=0.85)
     for value, owner in limits:
         c = "0.35" if owner is None else styles[owner][0]
-        for sign in (1.0, -1.0):
-            ax.axhline(sign * value, color=c, ls="--", lw=0.8)
+        for level in (value, -value if u_min is None else u_min):
+            ax.axhline(level, color=c, ls="--", lw=0.8)
     if limits:
         top = max(v for v, _ in limits)
-        ax.set_ylim(-1.15 * top, 1.15 * top)
+        ax.set_ylim(-1.15 * (top if u_min is None else max(-u_min, 0.1 * top)), 1.15 * top)
     unit, what = INPUTS[input_kind]
     ax.set_ylabel(f"input u ({unit})" if len(names) == len(styles) else f"u ({unit})")
     if last:
@@ -406,6 +411,12 @@ def _variant_u_max(meta: dict, names: Sequence[str]) -> float | dict[str, float]
     if per and len(per) == len(names):
         return per
     return ((meta.get("scenario") or {}).get("controller") or {}).get("u_max")
+
+
+def _box_lower(scenario: dict) -> float | None:
+    """The scenario's controller.u_min when it is a finite number ≤ 0 (an asymmetric box), else None."""
+    value: Any = (scenario.get("controller") or {}).get("u_min")
+    return float(value) if _is_number(value) and math.isfinite(value) and value <= 0 else None
 
 
 def _legend_labels(meta: dict, names: Sequence[str], input_kind: str = "thrust") -> dict[str, str]:
@@ -540,6 +551,7 @@ def plot_run(run_dir) -> list[Path]:
         title=title,
         subtitle=subtitle,
         u_max=_variant_u_max(meta, list(variants)),
+        u_min=_box_lower(scenario),
         error_window=error_window,
         steady_windows=windows.get("steady_windows"),
         labels=_legend_labels(meta, list(variants), input_kind),
