@@ -47,9 +47,11 @@ class Mutant:
 
 
 # where each module the mutants name (by its 0.1 name, the keys of TESTS) lives in the layered package:
-# the package's own map of moved modules, and the sweep package (whose 0.1 name is the API's function)
+# the package's own map of moved modules, and the sweep package and the frontier module (whose 0.1 names are
+# the API's functions)
 HOME = {old.split(".", 1)[1]: new.split(".", 1)[1].replace(".", "/") for old, new in MOVED.items()} | {
-    "sweep": "studies/sweep"
+    "sweep": "studies/sweep",
+    "frontier": "studies/frontier",
 }
 
 
@@ -62,6 +64,11 @@ def path_of(module: str) -> str:
 
 def m(module: str, old: str, new: str, what: str) -> Mutant:
     return Mutant(path_of(module), old, new, what)
+
+
+def at_path(path: str, old: str, new: str, what: str) -> Mutant:
+    """A mutant of a module by its path (one without a 0.1 name, as config/backends.py)."""
+    return Mutant(path, old, new, what)
 
 
 MUTANTS: list[Mutant] = [
@@ -110,14 +117,54 @@ MUTANTS: list[Mutant] = [
     ),
     # --- qp.py: H, q, bounds, closed form (eqs. 19-23) ----------------------------------------------------
     m("qp", "u_trim=float(u_trim),", "u_trim=0.0,", "build_qp drops the trim"),
-    m("qp", "alpha**2 * np.eye(m)", "alpha * np.eye(m)", "ΔU weighted by α instead of α²"),
-    m("qp", "beta * I_d.T @ I_d)", "beta * I_d @ I_d.T)", "energy term of H transposed"),
-    m("qp", "H = 0.5 * (H + H.T)", "H = 0.5 * (H + H)", "symmetrisation dropped"),
-    m("qp", "Q_x=2.0 * S_u.T @ S_x,", "Q_x=-2.0 * S_u.T @ S_x,", "sign of the Δx term of q"),
-    m("qp", "q_y=2.0 * S_u.T @ I_c.ravel(),", "q_y=S_u.T @ I_c.ravel(),", "factor 2 lost in the y term"),
-    m("qp", "Q_r=-2.0 * S_u.T,", "Q_r=2.0 * S_u.T,", "sign of the reference term"),
-    m("qp", "q_u=2.0 * beta * I_d.T @ ones_m,", "q_u=2.0 * beta * I_d @ ones_m,", "I_Δ instead of I_Δᵀ in F (eq. 21)"),
-    m("qp", "q_u=2.0 * beta * I_d.T @ ones_m,", "q_u=2.0 * alpha * I_d.T @ ones_m,", "α instead of β in F"),
+    m(
+        "qp",
+        "a**2 * np.eye(SuSu.shape[0])",
+        "a * np.eye(SuSu.shape[0])",
+        "ΔU weighted by α instead of α²",
+    ),
+    m(
+        "qp",
+        "            I_d.T @ I_d,\n",
+        "            I_d @ I_d.T,\n",
+        "energy term of H transposed",
+    ),
+    m(
+        "qp",
+        "return 0.5 * (H + np.swapaxes(H, -1, -2)), 2.0",
+        "return 0.5 * (H + H), 2.0",
+        "symmetrisation dropped",
+    ),
+    m(
+        "qp",
+        "            2.0 * S_u.T @ pred.S_x,",
+        "            -2.0 * S_u.T @ pred.S_x,",
+        "sign of the Δx term of q",
+    ),
+    m(
+        "qp",
+        "2.0 * S_u.T @ pred.I_c.ravel(),",
+        "S_u.T @ pred.I_c.ravel(),",
+        "factor 2 lost in the y term",
+    ),
+    m(
+        "qp",
+        "            -2.0 * S_u.T,\n",
+        "            2.0 * S_u.T,\n",
+        "sign of the reference term",
+    ),
+    m(
+        "qp",
+        "I_d.T @ np.ones(I_d.shape[0]),",
+        "I_d @ np.ones(I_d.shape[0]),",
+        "I_Δ instead of I_Δᵀ in F (eq. 21)",
+    ),
+    m(
+        "qp",
+        "2.0 * b[..., 0] * Id_1",
+        "2.0 * a[..., 0] * Id_1",
+        "α instead of β in F",
+    ),
     m(
         "qp",
         "self.q_u * (u_prev - self.u_trim)\n        if",
@@ -132,28 +179,48 @@ MUTANTS: list[Mutant] = [
     ),
     m(
         "qp",
-        "np.array((dx0, dx1, y - r, u_prev - self.u_trim))",
-        "np.array((dx0, dx1, r - y, u_prev - self.u_trim))",
+        "np.array((*dx, y - r, u_prev - self.u_trim))",
+        "np.array((*dx, r - y, u_prev - self.u_trim))",
         "held error with the wrong sign on the per-step path",
     ),
     m(
         "qp",
-        "np.array((dx0, dx1, y - r, u_prev - self.u_trim))",
-        "np.array((dx1, dx0, y - r, u_prev - self.u_trim))",
+        "np.array((*dx, y - r, u_prev - self.u_trim))",
+        "np.array((*dx[::-1], y - r, u_prev - self.u_trim))",
         "Δz and Δv swapped on the per-step path",
     ),
     m("qp", "ones * (-self.u_max - u_prev)", "ones * (-self.u_max + u_prev)", "lower bound shifted the wrong way"),
     m("qp", "ones * (self.u_max - u_prev)", "ones * (self.u_max + u_prev)", "upper bound shifted the wrong way"),
-    m("qp", "return -cho_solve(self._chol, q)", "return cho_solve(self._chol, q)", "closed form without the minus"),
+    m(
+        "qp",
+        "return -_cho_solve(self._chol,",
+        "return _cho_solve(self._chol,",
+        "closed form without the minus",
+    ),
     m(
         "qp",
         "return float(0.5 * dU @ self.H @ dU + q @ dU)",
         "return float(dU @ self.H @ dU + q @ dU)",
         "cost without the ½",
     ),
-    m("qp", "np.eye(self.n_vars)[:, 0])", "np.eye(self.n_vars)[:, 1])", "second move taken as the first"),
-    m("qp", "u=float(row @ self.q_u),", "u=float(row @ self.q_y),", "u(k−1) gain from the y column"),
-    m("qp", "R=row @ self.Q_r,", "R=-row @ self.Q_r,", "preview gain with the wrong sign"),
+    m(
+        "qp",
+        "e1[..., 0, 0] = 1.0",
+        "e1[..., 1, 0] = 1.0",
+        "second move taken as the first",
+    ),
+    m(
+        "qp",
+        'np.einsum("ij,ij->i", row, q_u),',
+        'np.einsum("ij,j->i", row, q_y),',
+        "u(k−1) gain from the y column",
+    ),
+    m(
+        "qp",
+        '        np.einsum("ij,jk->ik", row, Q_r),',
+        '        -np.einsum("ij,jk->ik", row, Q_r),',
+        "preview gain with the wrong sign",
+    ),
     m(
         "qp",
         "stationarity = np.abs(grad + self.A.T @ lam).max()",
@@ -163,22 +230,22 @@ MUTANTS: list[Mutant] = [
     m("qp", "at_lower = Ax <= lower + tol", "at_lower = Ax <= lower - tol", "lower bound never seen active"),
     m("qp", "float((Ax - upper).max())", "float((upper - Ax).max())", "primal residual of the upper bound inverted"),
     # --- solvers/ ------------------------------------------------------------------------------------------
-    m(
-        "solvers/__init__.py",
-        '"daqp": BackendInfo("daqp", ".daqp_", "DAQPBackend"',
-        '"daqp": BackendInfo("daqp", ".osqp_", "OSQPBackend"',
+    at_path(
+        "mpc_depth/config/backends.py",
+        '"daqp", ".daqp_", "DAQPBackend", "daqp"',
+        '"daqp", ".osqp_", "OSQPBackend", "daqp"',
         "the registry builds OSQP for daqp",
     ),
-    m(
-        "solvers/__init__.py",
-        '"closed": BackendInfo("closed", ".closed", "ClosedForm", "numpy", False',
-        '"closed": BackendInfo("closed", ".closed", "ClosedForm", "numpy", True',
+    at_path(
+        "mpc_depth/config/backends.py",
+        '"closed", ".closed", "ClosedForm", "numpy", False,',
+        '"closed", ".closed", "ClosedForm", "numpy", True,',
         "the closed form listed as exact",
     ),
     m(
         "solvers/__init__.py",
-        "if package_version(info.package) is None:",
-        "if package_version(info.package) is not None:",
+        "    info = REGISTRY[name]\n    if package_version(info.package) is None:",
+        "    info = REGISTRY[name]\n    if package_version(info.package) is not None:",
         "installed back-ends refused",
     ),
     m("solvers/osqp_.py", '"eps_abs": 1e-12,', '"eps_abs": 1e-3,', "OSQP at its loose default tolerance"),
@@ -192,8 +259,8 @@ MUTANTS: list[Mutant] = [
     m("solvers/osqp_.py", "x=np.array(res.x) if ok else None,", "x=np.array(res.x),", "a failed OSQP solve hands on x"),
     m(
         "solvers/clarabel_.py",
-        "s.update(q=q, b=np.concatenate([upper, -lower]))",
-        "s.update(q=q, b=np.concatenate([upper, lower]))",
+        "b=np.concatenate([upper, -lower]))",
+        "b=np.concatenate([upper, lower]))",
         "Clarabel's lower bound without its sign",
     ),
     m("solvers/clarabel_.py", "G = np.vstack([qp.A, -qp.A])", "G = np.vstack([qp.A, qp.A])", "Clarabel's cone rows"),
@@ -218,35 +285,65 @@ MUTANTS: list[Mutant] = [
         "unknown options computed backwards",
     ),
     # --- controller.py ------------------------------------------------------------------------------------
-    m("controller", "            u = u_prev\n", "            u = 0.0\n", "hold applies 0 instead of u(k−1)"),
     m(
-        "controller",
-        "u = self.closed_form_move(dx0, dx1, y, reference, u_prev) + u_prev",
-        "u = self.closed_form_move(dx0, dx1, y, reference, u_prev)",
+        "kernel",
+        "u = u_prev if policy == POLICY_HOLD else u_closed",
+        "u = 0.0 if policy == POLICY_HOLD else u_closed",
+        "hold applies 0 instead of u(k−1)",
+    ),
+    m(
+        "kernel",
+        "    return u_prev + move_increment(n, g, dx, ey, ref_term, u_prev, u_trim)",
+        "    return move_increment(n, g, dx, ey, ref_term, u_prev, u_trim)",
         "fallback applies Δu instead of u",
     ),
     m(
-        "controller",
-        "+ self._gu * (u_prev - self.u_trim))\n            u_max",
-        "+ self._gu * u_prev)\n            u_max",
+        "kernel",
+        "g[n + 1] * (u_prev - u_trim)",
+        "g[n + 1] * u_prev",
         "the hot path ignores u_trim",
     ),
-    m("controller", "u = u_max if u > 0 else -u_max", "u = u_max", "clipping a negative input to +u_max"),
-    m("controller", "clipped = u > u_max or u < -u_max", "clipped = u > u_max", "negative saturation not clipped"),
-    m("controller", "return -self.u_max, True", "return self.u_max, True", "QP path clips negatives to +u_max"),
+    m(
+        "kernel",
+        "u_max * high - u_max * low, clipped",
+        "u_max * high + u_max * low, clipped",
+        "clipping a negative input to +u_max",
+    ),
+    m(
+        "kernel",
+        "clipped = high | low",
+        "clipped = high",
+        "negative saturation not clipped",
+    ),
+    m(
+        "kernel",
+        "        if not math.isfinite(u):\n            u = u_prev",
+        "        if not math.isfinite(u):\n            u = 0.0",
+        "QP path clips negatives to +u_max",
+    ),
     m(
         "controller",
-        "u, _ = self._clip(u_prev + float(sol.x[0]))",
-        "u, _ = self._clip(float(sol.x[0]))",
+        "applied_input(True, self._policy, u_prev + float(x[0]),",
+        "applied_input(True, self._policy, float(x[0]),",
         "QP path applies Δu instead of u",
     ),
-    m("controller", "room = self.u_max - 1e-7", "room = self.u_max + 1e-7", "the plan is never seen on the box"),
-    m("controller", "plan_du = np.cumsum(sol.x)", "plan_du = sol.x", "the plan's inputs without the running sum"),
+    m(
+        "kernel",
+        "room = u_max - ACTIVE_MARGIN",
+        "room = u_max + ACTIVE_MARGIN",
+        "the plan is never seen on the box",
+    ),
+    m(
+        "controller",
+        "plan_active(list(accumulate(x.tolist())), u_prev",
+        "plan_active(x.tolist(), u_prev",
+        "the plan's inputs without the running sum",
+    ),
     m("controller", "float(self._gR @ reference)", "float(self._gR @ reference[::-1])", "preview reversed"),
     m(
         "controller",
-        "self._gy * (y - reference) + self._gu * (u_prev - self.u_trim)",
-        "self._gy * (reference - y) + self._gu * (u_prev - self.u_trim)",
+        "return y - reference, 0.0",
+        "return reference - y, 0.0",
         "closed_form_move error with the wrong sign",
     ),
     m("controller", "lower, upper = qp.bounds(u_prev)", "lower, upper = qp.bounds(0.0)", "QP bounds as if u(k−1) = 0"),
@@ -254,14 +351,14 @@ MUTANTS: list[Mutant] = [
     m("controller", 'u_trim=getattr(settings, "u_trim", 0.0)', "u_trim=0.0", "the scenario's u_trim dropped"),
     m(
         "controller",
-        "u = u_prev + self.closed_form_move(dx0, dx1, y, reference, u_prev)",
-        "u = self.closed_form_move(dx0, dx1, y, reference, u_prev)",
+        "        return first_move(self._n, self._g, dx, ey, ref_term, u_prev, self.u_trim)",
+        "        return move_increment(self._n, self._g, dx, ey, ref_term, u_prev, self.u_trim)",
         "preview path applies Δu instead of u",
     ),
     m(
-        "controller",
-        "self._gx0 * dx0 + self._gx1 * dx1 + self._gy * (y - reference)\n",
-        "self._gx0 * dx1 + self._gx1 * dx0 + self._gy * (y - reference)\n",
+        "kernel",
+        "    s = g[0] * dx[0]\n    for j in range(1, n):\n        s += g[j] * dx[j]\n    return s + g[n]",
+        "    s = g[0] * dx[1]\n    for j in range(1, n):\n        s += g[j] * dx[j - 1]\n    return s + g[n]",
         "hot path swaps Δz and Δv",
     ),
     # --- plant.py: RK4 on eq. 27, noise ----------------------------------------------------------------------
@@ -273,58 +370,78 @@ MUTANTS: list[Mutant] = [
     ),
     m("plant", "if not uncertainty < 1.0:", "if not uncertainty <= 1.0:", "x = 1 accepted (infinite mass)"),
     m(
-        "plant",
-        "        h2 = 0.5 * h\n        h6 = h / 6.0\n        f = float(u) * inv_m",
-        "        h2 = h\n        h6 = h / 6.0\n        f = float(u) * inv_m",
+        "kernel",
+        "    h2 = 0.5 * h\n    h6 = h / 6.0",
+        "    h2 = h\n    h6 = h / 6.0",
         "RK4 half step as a full step",
     ),
     m(
-        "plant",
-        "        h6 = h / 6.0\n        f = float(u) * inv_m",
-        "        h6 = h / 3.0\n        f = float(u) * inv_m",
+        "kernel",
+        "    h6 = h / 6.0\n",
+        "    h6 = h / 3.0\n",
         "RK4 weights over 3 instead of 6",
     ),
     m(
-        "plant",
-        "a2 = f - (c1 + c2 * (v2 if v2 >= 0.0 else -v2)) * v2",
-        "a2 = f - (c1 + c2 * (v2 if v2 >= 0.0 else v2)) * v2",
+        "kernel",
+        "a2 = fm - (c1 + c2 * abs(r)) * r",
+        "a2 = fm - (c1 + c2 * r) * r",
         "|v| lost in one RK4 stage",
     ),
     m(
-        "plant",
-        "v4 = v + h * a3\n            a4 = f -",
-        "v4 = v + h2 * a3\n            a4 = f -",
+        "kernel",
+        "v4 = v + h * a3",
+        "v4 = v + h2 * a3",
         "last RK4 stage at h/2",
     ),
     m(
-        "plant",
-        "z += h6 * (v + 2.0 * (v2 + v3) + v4)\n            v += h6 * (a1 + 2.0 * (a2 + a3) + a4)\n        return z, v\n\n\n    def",
-        "z += h6 * (v + 2.0 * (v2 + v3) + v3)\n            v += h6 * (a1 + 2.0 * (a2 + a3) + a4)\n        return z, v\n\n\n    def",
+        "kernel",
+        "z = z + h6 * (v + 2.0 * (v2 + v3) + v4)",
+        "z = z + h6 * (v + 2.0 * (v2 + v3) + v3)",
         "RK4 depth update with a stage repeated",
     ),
     m(
-        "plant",
-        "v += h6 * (a1 + 2.0 * (a2 + a3) + a4)\n        return z, v\n\n\n    def",
-        "v += h6 * (a1 + 2.0 * (a2 + a3) + a3)\n        return z, v\n\n\n    def",
+        "kernel",
+        "v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)",
+        "v = v + h6 * (a1 + 2.0 * (a2 + a3) + a3)",
         "RK4 velocity update with a stage repeated",
     ),
     m(
         "plant",
-        "        c2 = self.quadratic_damping * inv_m\n        h = self.sample_time / self.substeps\n        h2 = 0.5 * h\n        h6 = h / 6.0\n        f =",
-        "        c2 = self.quadratic_damping\n        h = self.sample_time / self.substeps\n        h2 = 0.5 * h\n        h6 = h / 6.0\n        f =",
+        "            self.quadratic_damping * inv_m,\n",
+        "            self.quadratic_damping,\n",
         "quadratic damping not divided by the mass",
     ),
     m("plant", "self.substeps = int(substeps)", "self.substeps = 4", "sub-steps fixed at 4"),
-    m("plant", "f = float(u) * inv_m", "f = float(u)", "thrust not divided by the mass"),
-    m("plant", "for _ in range(self.substeps):", "for _ in range(self.substeps - 1):", "one RK4 sub-step short"),
     m(
-        "plant",
-        "fm = (fu + forces[2 * i + 1]) * inv_m",
-        "fm = (fu + forces[2 * i]) * inv_m",
+        "kernel",
+        "f0 = fm = f1 = u * inv_m",
+        "f0 = fm = f1 = u",
+        "thrust not divided by the mass",
+    ),
+    m(
+        "kernel",
+        "    for i in range(substeps):\n        if forced:",
+        "    for i in range(substeps - 1):\n        if forced:",
+        "one RK4 sub-step short",
+    ),
+    m(
+        "kernel",
+        "(u + forces[2 * i + 1]) * inv_m",
+        "(u + forces[2 * i]) * inv_m",
         "mid-step force from the start",
     ),
-    m("plant", "            r = v2 - w\n", "            r = v2 + w\n", "current with the wrong sign in a stage"),
-    m("plant", "a4 = f1 - (c1", "a4 = fm - (c1", "end-of-step force from the middle"),
+    m(
+        "kernel",
+        "        r = v2 - w\n",
+        "        r = v2 + w\n",
+        "current with the wrong sign in a stage",
+    ),
+    m(
+        "kernel",
+        "a4 = f1 - (c1",
+        "a4 = fm - (c1",
+        "end-of-step force from the middle",
+    ),
     m(
         "plant",
         "return math.sqrt(10.0 ** (dbw / 10.0)) * 1e-3",
@@ -452,8 +569,8 @@ MUTANTS: list[Mutant] = [
     ),
     m(
         "estimator",
-        "return kalman_filter(model, settings.kalman_process_std, settings.kalman_measurement_std,",
-        "return kalman_filter(model, settings.kalman_measurement_std, settings.kalman_process_std,",
+        "        settings.kalman_process_std,\n        settings.kalman_measurement_std,\n",
+        "        settings.kalman_measurement_std,\n        settings.kalman_process_std,\n",
         "process and measurement std swapped",
     ),
     m("estimator", "tol: float = 1e-13", "tol: float = 1e-3", "Riccati iteration stopped early"),
@@ -560,8 +677,8 @@ MUTANTS: list[Mutant] = [
     m("sweep/files.py", "if (c, s) not in finished]", "if (c, s) in finished]", "resume reruns the finished rows"),
     m(
         "sweep/run.py",
-        "        done = read_rows(csv_path, columns)\n",
-        "        done = read_rows(csv_path, columns)[:-1]\n",
+        "    done = read_rows(csv_path, columns)\n    other",
+        "    done = read_rows(csv_path, columns)[:-1]\n    other",
         "resume forgets the last row it read",
     ),
     m(
@@ -582,6 +699,123 @@ MUTANTS: list[Mutant] = [
         "!= self._stamp:",
         "!= self._stamp and False:",
         "rows read back from a changed or missing sweep.csv",
+    ),
+    # --- the failure policies on the compiled batch (kernel.block_loop, batch.py) ------------------------------------
+    m(
+        "loopcore",
+        "u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, um)",
+        "u, clipped = applied_input(ok, POLICY[i], u, 0.0, u_closed, um)",
+        "the batch's hold keeps 0, not u(k−1)",
+    ),
+    m(
+        "loopcore",
+        "u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, um)",
+        "u, clipped = applied_input(ok, POLICY_FALLBACK, u, up, u_closed, um)",
+        "the batch falls back whatever the run's policy",
+    ),
+    m(
+        "loopcore",
+        "ok = exit_ != QP_ITERATION_LIMIT",
+        "ok = True",
+        "the batch never sees a failed box-QP step",
+    ),
+    m(
+        "loopcore",
+        "            if not (EXACT[i] and ok):\n                active = clipped",
+        "            if not EXACT[i]:\n                active = clipped",
+        "a failed step of the batch never marked active by its clipping",
+    ),
+    m(
+        "loopcore",
+        "u = u_prev if policy == POLICY_HOLD else u_closed",
+        "u = u_closed",
+        "hold applies the closed form (the one-run path hands it u(k−1) as that)",
+    ),
+    m(
+        "batch",
+        'self.on_failure if self.exact else "",',
+        '"",',
+        "two cases that differ only in on_failure share one closed loop",
+    ),
+    m(
+        "batch",
+        "policy=np.array([POLICY_CODES[c.on_failure] for c in cases], dtype=np.int64),",
+        'policy=np.array([POLICY_CODES["fallback"] for c in cases], dtype=np.int64),',
+        "every batch case handed the fallback policy",
+    ),
+    m(
+        "batch",
+        "k = int(np.flatnonzero(~ok)[0])",
+        "k = int(np.flatnonzero(~ok)[-1])",
+        "raise names the last failed step",
+    ),
+    m(
+        "batch",
+        'if case.on_failure != "raise" or ok.all():',
+        "if ok.all():",
+        "every policy raises on the batch path",
+    ),
+    # --- the front (studies/frontier.py) ------------------------------------------------------------------------------
+    m(
+        "frontier",
+        "return (jb - ja) * (c.error_mean - a.error_mean) >= (jc - ja) * (b.error_mean - a.error_mean)",
+        "return (jb - ja) * (c.error_mean - a.error_mean) > (jc - ja) * (b.error_mean - a.error_mean)",
+        "a point exactly on a chord kept as a vertex",
+    ),
+    m(
+        "frontier",
+        "        if hull and hull[-1].error_mean == p.error_mean:\n            continue",
+        "        if False:\n            continue",
+        "a duplicate of the first vertex kept twice",
+    ),
+    m(
+        "frontier",
+        "ok = np.array([p.runs_ok == p.seeds for p in points], dtype=bool)",
+        "ok = np.array([p.runs_ok > 0 for p in points], dtype=bool)",
+        "a point with a failed run on the front",
+    ),
+    m(
+        "frontier",
+        '        for p in front(fam, "energy"):\n            p.on_front_energy = True',
+        '        for p in front(fam, "energy_j"):\n            p.on_front_energy = True',
+        "the Σu² flag set from the joules front",
+    ),
+    m(
+        "frontier",
+        '"on_front_energy": p.on_front_energy,',
+        '"on_front_energy": p.on_front,',
+        "frontier.csv's Σu² flag written from the joules flag",
+    ),
+    # --- the sweep's check per cell (studies/check.py) ----------------------------------------------------------------
+    m(
+        "check",
+        'return field.startswith("controller.") and field.count(".") == 1 and field[11:] not in BACKEND_FIELDS',
+        'return field.startswith("controller.")',
+        "every controller field taken as back-end-neutral",
+    ),
+    m(
+        "check",
+        'return field.startswith("controller.") and field.count(".") == 1 and field[11:] not in BACKEND_FIELDS',
+        'return field.startswith("controller.") and field[11:] not in BACKEND_FIELDS',
+        "a controller field's sub-field (solver_options.X) taken as back-end-neutral",
+    ),
+    m(
+        "check",
+        "key = alike_key(sweep.cells[cell], _weight_free)",
+        "key = alike_key(sweep.cells[cell], lambda field: True)",
+        "one cell's weights checked for the whole grid",
+    ),
+    m(
+        "check",
+        "json.dumps(s.solver_options, sort_keys=True, default=str),",
+        '"",',
+        "back-end settings that differ only in their options set up once",
+    ),
+    m(
+        "check",
+        'grid cell {cell}", name, sc.power)',
+        'grid cell 0", name, sc.power)',
+        "a cell's refused set-up named as the first cell's",
     ),
 ]
 
@@ -723,23 +957,16 @@ EQUIVALENT = {
 # generated mutants that cannot change what any caller sees: (a piece of the line, the swap, the reason).
 # Only mutants that survived and were read are listed; the swap is "old -> new" as in the description.
 AUTO_EQUIVALENT_RULES = [
-    ("if v2 >= 0.0 else -v2", ">= -> >", "|x| written as a comparison: both branches give 0 at x = 0"),
-    ("if v3 >= 0.0 else -v3", ">= -> >", "|x| written as a comparison: both branches give 0 at x = 0"),
-    ("if v4 >= 0.0 else -v4", ">= -> >", "|x| written as a comparison: both branches give 0 at x = 0"),
-    ("(v if v >= 0.0 else -v)", ">= -> >", "|x| written as a comparison: both branches give 0 at x = 0"),
-    ("(r if r >= 0.0 else -r)", ">= -> >", "|x| written as a comparison: both branches give 0 at x = 0"),
     ("mask |= (t >= a - eps) & (t < b - eps)", ">= -> >", "differs only for a sample at exactly a − eps"),
     (
         "eps = 1e-9 * max(1.0,",
         "* -> /",
         "eps only has to absorb the rounding of k·Tc (about 1e-14 s here), far below 1e-9·max|t| and 1e-9/max|t| alike",
     ),
-    ("st_us = st_us[:0]", "0 -> 1", "an untimed run's one kept NaN gives NaN median, p95 and max, as no sample does"),
     (
         "if np.max(np.abs(h_next - h)) <= tol * max(1.0, np.max(np.abs(h_next))):",
         "max -> min #3",
-        "the doubling iteration converges quadratically: a stopping test a factor tighter stops one iterate "
-        "later, where successive iterates agree to rounding",
+        "the doubling iteration converges quadratically: a stopping test a factor tighter stops one iterate later, where successive iterates agree to rounding",
     ),
     (
         "if np.max(np.abs(h_next - h)) <= tol * max(1.0, np.max(np.abs(h_next))):",
@@ -752,11 +979,7 @@ AUTO_EQUIVALENT_RULES = [
         "as above: a tighter stopping test (tol / max(1, |X|)) stops an iterate later, at the same X",
     ),
     ("at_lower = Ax <= lower + tol", "<= -> <", "differs only for a solution at exactly lower + tol"),
-    (
-        "active = bool(plan_du.max() >= room - u_prev or plan_du.min() <= -room - u_prev)",
-        "<= -> <",
-        "differs only for a plan at exactly 1e-7 N inside the lower limit",
-    ),
+    ("if d[i] >= high or d[i] <= low:", "<= -> <", "differs only for a plan at exactly 1e-7 N inside the lower limit"),
     ("np.concatenate([upper, -lower]),", "- -> +", "the set-up's right-hand side is replaced by every solve's update"),
     (
         '"presolve_enable": False,',
@@ -764,14 +987,9 @@ AUTO_EQUIVALENT_RULES = [
         "presolve changes how Clarabel reaches the optimum, not the optimum (the tests hold it to 1e-6 N)",
     ),
     (
-        "_chol: tuple = field(repr=False, compare=False, default=None)",
+        "_chol: np.ndarray | None = field(repr=False, compare=False, default=None)",
         "False -> True #1",
         "only the repr of the QP changes",
-    ),
-    (
-        "def __init__(self, model: DiscreteModel, *, alpha: float",
-        "* -> /",
-        "the parameters after the marker stay keywords-allowed; every caller passes them by keyword",
     ),
     ("norm = np.hypot(*d) or 1.0", "1.0 -> 2.0", "used only when the front's ends coincide, where every distance is 0"),
     (
@@ -800,18 +1018,16 @@ AUTO_EQUIVALENT_RULES = [
         "max -> min",
         "eps only has to absorb the rounding of k·Tc (about 1e-14 s here); 1e-9 does that as well as 1e-9·max|t|",
     ),
-    ("after_step = t >= t_step - 1e-9", ">= -> >", "differs only for a sample at exactly t_step − 1e-9"),
     ("n = A.shape[0]", "0 -> 1", "A is square"),
     ("return self.H.shape[0]", "0 -> 1", "H is square"),
     ("return self.A.shape[0]", "0 -> 1", "A is square"),
     (
         '"polish_refine_iter": 10,',
         "10 -> 11",
-        "one more refinement pass of an already polished solution: the "
-        "answer stays within the 1e-6 N the tests hold OSQP to",
+        "one more refinement pass of an already polished solution: the answer stays within the 1e-6 N the tests hold OSQP to",
     ),
     ('"max_iter": 200000,', "200000 -> 200001", "an iteration limit the tight problems here never reach"),
-    ("max_iter: int = 200) -> np.ndarray:", "200 -> 201", "the doubling iteration converges in about 10 steps"),
+    ("tol: float = 1e-13, max_iter: int = 200", "200 -> 201", "the doubling iteration converges in about 10 steps"),
     ("lower, upper = qp.bounds(0.0)", "0.0 -> 1.0", "the set-up's bounds are replaced by every solve's update"),
     (
         'if r["controller"] == r["baseline"] or any(',
@@ -819,12 +1035,7 @@ AUTO_EQUIVALENT_RULES = [
         "the skip is redundant: the baseline has e == e0 and a NaN compares false, so neither warns",
     ),
     (
-        "def power_metrics(u: np.ndarray, sample_time: float, *, density",
-        "* -> /",
-        "the parameters after the marker stay keywords-allowed; every caller passes them by keyword",
-    ),
-    (
-        "_chol: tuple = field(repr=False, compare=False, default=None)",
+        "_chol: np.ndarray | None = field(repr=False, compare=False, default=None)",
         "False -> True #2",
         "the QP's equality compares its arrays, which is ambiguous with or without the factor",
     ),
@@ -833,59 +1044,30 @@ AUTO_EQUIVALENT_RULES = [
         "1 -> 2",
         "exit flag 1 is named before the table is read; the duplicate key 2 keeps the later 'soft_optimal'",
     ),
-    ("I_d.T @ np.ones(I_d.shape[0]))", "0 -> 1", "I_Δ is square"),
-    ("m = SuSu.shape[0]", "0 -> 1", "S_uᵀS_u is square"),
+    ("I_d.T @ np.ones(I_d.shape[0]),", "0 -> 1", "I_Δ is square"),
+    ("H = 2.0 * (SuSu + a**2 * np.eye(SuSu.shape[0]) + b * IdId)", "0 -> 1", "S_uᵀS_u is square"),
     (
         "if np.max(np.abs(h_next - h)) <= tol * max(1.0, np.max(np.abs(h_next))):",
         "max -> min #2",
-        "a tighter stopping test (tol · min(1, |X|)) stops the quadratically converging doubling an iterate "
-        "later, where successive iterates agree to rounding",
+        "a tighter stopping test (tol · min(1, |X|)) stops the quadratically converging doubling an iterate later, where successive iterates agree to rounding",
     ),
     (
         "norm = np.hypot(*d) or 1.0",
         "or -> and",
-        "a chord of positive length gets norm 1, a common positive "
-        "factor that does not move the farthest point; a chord of length "
-        "0 gives NaN distances, whose argmax is 0 as the zero distances' is",
-    ),
-    (
-        "def trajectory_metrics(traj, *, error_window",
-        "* -> /",
-        "the parameters after the marker stay keywords-allowed; every caller passes them by keyword",
-    ),
-    (
-        "endurance = np.where(mean_w > 0, float(battery_wh) / np.where(mean_w > 0, mean_w, 1.0),",
-        "> -> >= #2",
-        "the inner guard only spares the division by 0 (ignored under np.errstate); the outer np.where picks inf "
-        "for mean_w = 0 either way",
+        "a chord of positive length gets norm 1, a common positive factor that does not move the farthest point; a chord of length 0 gives NaN distances, whose argmax is 0 as the zero distances' is",
     ),
     (
         'if value is None or value == "":',
         "or -> and",
         'None and "" then reach float(), whose TypeError and ValueError give NaN, as the early return does',
     ),
-    (
-        "if d[i] >= room - u_prev or d[i] <= -room - u_prev:",
-        "<= -> <",
-        "differs only for a plan at exactly 1e-7 N inside the lower limit",
-    ),
-    (
-        "if d[i] >= room - u_prev or d[i] <= -room - u_prev:",
-        ">= -> >",
-        "differs only for a plan at exactly 1e-7 N inside the upper limit",
-    ),
+    ("if d[i] >= high or d[i] <= low:", ">= -> >", "differs only for a plan at exactly 1e-7 N inside the upper limit"),
     ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "min -> max", "the distance from the chord is translation invariant"),
     ("ys = (y - y.min()) / (np.ptp(y) or 1.0)", "min -> max", "the distance from the chord is translation invariant"),
     (
         "STATE_TRUE, STATE_MODEL, STATE_MEASURED, STATE_KALMAN = 0, 1, 2, 3",
         "3 -> 4",
-        "kalman is state_increment's fall-through (any code but the other three's), and the codes are only "
-        "compared with each other",
-    ),
-    (
-        "return [z0, v0, z0, v0, z0, v0, 0.0 * z0, v0, 0.0 * z0]",
-        "0.0 -> 1.0 #1",
-        "y(k−1) of `measured` is written at k = 0 before it is first read",
+        "kalman is state_increment's fall-through (any code but the other three's), and the codes are only compared with each other",
     ),
     (
         "inside = (t >= t_step - 1e-9) & (np.abs(z - after) <= tol)",
@@ -893,15 +1075,9 @@ AUTO_EQUIVALENT_RULES = [
         "differs only for a sample at exactly t_step − 1e-9",
     ),
     (
-        "endurance = np.where(mean_w > 0, float(battery_wh) / np.where(mean_w > 0, mean_w, 1.0),",
-        "1.0 -> 2.0",
-        "the inner fallback divisor is used only where mean_w <= 0, where the outer np.where picks inf or NaN",
-    ),
-    (
         "mean_w = total_j / duration if duration > 0 else np.full(np.shape(total_j), math.nan)",
         "> -> >=",
-        "at duration 0 the division gives NaN (0 J over 0 s, warnings ignored under np.errstate), as the "
-        "else branch does",
+        "at duration 0 the division gives NaN (0 J over 0 s, warnings ignored under np.errstate), as the else branch does",
     ),
     (
         "QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1",
@@ -909,11 +1085,6 @@ AUTO_EQUIVALENT_RULES = [
         "the box-QP step's exits are only compared with each other's names, and 0, 2, −1 or 0, 1, −2 stay distinct",
     ),
     ("p = np.where(u < 0, p / reverse_efficiency_ratio, p)", "< -> <=", "at u = 0 the power is 0, divided or not"),
-    (
-        "def stack_metrics(t, r, z, y, u, active, ok, solve_time, *, error_window",
-        "* -> /",
-        "the parameters after the marker stay keywords-allowed; every caller passes them by keyword",
-    ),
     ("n = F.shape[0]", "0 -> 1", "F (A or Aᵀ) is square"),
     (
         "eps = 1e-9 * max(1.0, float(np.abs(t).max()) if t.size else 1.0)",
@@ -923,9 +1094,7 @@ AUTO_EQUIVALENT_RULES = [
     (
         "ys = (y - y.min()) / (np.ptp(y) or 1.0)",
         "or -> and",
-        "a positive span gives the scale 1 (the knee does not "
-        "depend on an axis's scale); a zero span on a front of three or more points means identical points, "
-        "whose distances (0, or NaN) give argmax 0 alike",
+        "a positive span gives the scale 1 (the knee does not depend on an axis's scale); a zero span on a front of three or more points means identical points, whose distances (0, or NaN) give argmax 0 alike",
     ),
     ("xs = (x - x.min()) / (np.ptp(x) or 1.0)", "or -> and", "as for the error axis: a scale, or identical points"),
     ("at_upper = Ax >= upper - tol", ">= -> >", "differs only for a solution at exactly upper − tol"),
@@ -937,13 +1106,7 @@ AUTO_EQUIVALENT_RULES = [
     (
         "QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1",
         "0 -> 1",
-        "an interior exit leaves the unconstrained plan d* in x, so taking it for a solved one applies "
-        "u(k−1) + d*[0], the closed-form move the input already holds (tests/test_batch.py too cannot tell)",
-    ),
-    (
-        "S[3] = P[2] * S[2] + P[3] * S[3] + P[5] *",
-        "2 -> 3 #2",
-        "P[2] is a10 of the design model, 0 for every heave model (depth does not drive velocity): 0·x̂0 = 0·x̂1",
+        "an interior exit leaves the unconstrained plan d* in x, so taking it for a solved one applies u(k−1) + d*[0], the closed-form move the input already holds (tests/test_batch.py too cannot tell)",
     ),
     (
         "mean = np.where(count > 0, mean, math.nan)",
@@ -953,8 +1116,7 @@ AUTO_EQUIVALENT_RULES = [
     (
         "if np.max(np.abs(h_next - h)) <= tol * max(1.0, np.max(np.abs(h_next))):",
         "1.0 -> 2.0",
-        "a stopping test a factor looser on small iterates: the quadratically converging doubling stops at the "
-        "same iterate, or one earlier that already agrees to about 1e-13",
+        "a stopping test a factor looser on small iterates: the quadratically converging doubling stops at the same iterate, or one earlier that already agrees to about 1e-13",
     ),
     (
         "eps = 1e-9 * max(1.0, float(np.abs(t).max()) if t.size else 1.0)",
@@ -966,23 +1128,20 @@ AUTO_EQUIVALENT_RULES = [
         "1 -> 2 #1",
         "the first word of SeedSequence.generate_state(n) does not depend on n",
     ),
-    ("N_STATE = 9", "9 -> 10", "a tenth slot in the increment's state that nothing reads or writes"),
     (
-        "wrong_sign = np.where(at_upper, np.minimum(lam, 0.0), 0.0) + np.where(at_lower & ~at_upper,",
+        "wrong_sign = np.where(at_upper, np.minimum(lam, 0.0), 0.0) + np.where(",
         "+ -> - #1",
         "the two terms are non-zero on disjoint entries (upper, or lower and not upper), and only |·| is read",
     ),
     (
         '"warm_starting": True,',
         "True -> False",
-        "warm starting changes where OSQP starts, not the optimum it "
-        "reaches at eps 1e-12 (the tests hold it to 1e-6 N)",
+        "warm starting changes where OSQP starts, not the optimum it reaches at eps 1e-12 (the tests hold it to 1e-6 N)",
     ),
     (
         "problem = qpsolvers.Problem(self._H, np.zeros(qp.n_vars), self._G, np.concatenate([upper, -lower]))",
         "- -> +",
-        "the set-up solves this problem only to see whether the solver takes the options; its answer is "
-        "discarded, and every step hands over its own bounds",
+        "the set-up solves this problem only to see whether the solver takes the options; its answer is discarded, and every step hands over its own bounds",
     ),
 ]
 
@@ -1038,7 +1197,16 @@ TESTS = {
         "not validates and not compare_solvers",
     ],
     "estimator": ["tests/test_estimator.py"],
-    "pareto": ["tests/test_pareto.py", "tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
+    "pareto": [
+        "tests/test_pareto.py",
+        "tests/test_front_exact.py",
+        "tests/test_sweep.py",
+        "-k",
+        "not bad_sweep and not killed",
+    ],
+    "frontier": ["tests/test_front_exact.py", "tests/test_frontier.py", "-k", "not cli_end_to_end"],
+    "check": ["tests/test_check_cells.py", "tests/test_absurd_inputs.py", "tests/test_grid_effect.py"],
+    "batch": ["tests/test_failure_policies.py", "tests/test_batch.py"],
     "sweep": ["tests/test_sweep.py", "-k", "not bad_sweep and not killed"],
     "loopcore": [
         "tests/test_controller.py",
@@ -1049,18 +1217,51 @@ TESTS = {
         "tests/test_estimator.py",
         "tests/test_faults.py::test_state_ok_bounds",
         "tests/test_batch.py",
+        "tests/test_failure_policies.py",
         *STABILITY,
     ],
 }
 
 
+# modules whose tests are another module's (config/backends.py holds the back-ends' registry)
+TESTS_OF = {"mpc_depth/config/backends.py": "solvers"}
+
+
 def module_of(path: str) -> str:
     """The short name (a key of TESTS) of the module at `path`."""
+    if path in TESTS_OF:
+        return TESTS_OF[path]
     rel = Path(path).relative_to("mpc_depth").as_posix()
     for short, home in HOME.items():
         if rel == f"{home}.py" or rel.startswith(f"{home}/"):
             return short
     return Path(rel).stem
+
+
+def stale() -> list[str]:
+    """What no longer fits today's code, each a line: a hand-written mutant whose snippet is gone
+    (or occurs more than once, or whose file is gone), an EQUIVALENT reason or a test selection
+    for no mutant's module, and an AUTO_EQUIVALENT_RULES piece found on no line of the generated
+    mutants' modules. Any of these is a failure of the tool: its list would shrink unseen."""
+    out = []
+    whats = [mu.what for mu in MUTANTS]
+    out += [f"duplicate description {w!r}" for w in sorted({w for w in whats if whats.count(w) > 1})]
+    for mu in MUTANTS:
+        path = ROOT / mu.path
+        if not path.exists():
+            out.append(f"gone: {mu.path}: no such file ({mu.what!r})")
+            continue
+        count = path.read_text().count(mu.old)
+        if count != 1:
+            out.append(f"{'gone' if count == 0 else 'ambiguous'}: {mu.path}: {mu.what!r}: snippet occurs {count} times")
+        if module_of(mu.path) not in TESTS:
+            out.append(f"no tests: {mu.path}: {mu.what!r}: add {module_of(mu.path)!r} to TESTS")
+    out += [f"stale: EQUIVALENT names no mutant: {w!r}" for w in EQUIVALENT if w not in whats]
+    lines = [line.strip() for mod in AUTO_MODULES for line in (ROOT / path_of(mod)).read_text().splitlines()]
+    for piece, swap, _ in AUTO_EQUIVALENT_RULES:
+        if not any(piece in line for line in lines):
+            out.append(f"stale: AUTO_EQUIVALENT_RULES: {piece!r} [{swap}] is on no line of {', '.join(AUTO_MODULES)}")
+    return out
 
 
 def apply(mutant: Mutant) -> str:
@@ -1125,6 +1326,14 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0, help="the draw of --auto")
     opts = ap.parse_args()
 
+    broken = stale()
+    if broken:  # the list is what the score is of: it may not shrink as the code moves on
+        print("\n".join(broken), file=sys.stderr)
+        print(
+            f"{len(broken)} gone or stale entries: re-aim each at today's code (or drop its rule); no mutant was run",
+            file=sys.stderr,
+        )
+        return 1
     if opts.auto:
         import random
 
@@ -1132,18 +1341,13 @@ def main() -> int:
         chosen = random.Random(opts.seed).sample(pool, min(opts.auto, len(pool)))
         print(f"{len(chosen)} of {len(pool)} generated mutants (seed {opts.seed})", flush=True)
     else:
-        assert len({mu.what for mu in MUTANTS}) == len(MUTANTS), "descriptions must be unique"
-        assert set(EQUIVALENT) <= {mu.what for mu in MUTANTS}
-        chosen = [mu for mu in MUTANTS if (ROOT / mu.path).exists() and (ROOT / mu.path).read_text().count(mu.old) == 1]
-        if len(chosen) < len(MUTANTS) and not opts.check:
-            print(
-                f"{len(MUTANTS) - len(chosen)} of the {len(MUTANTS)} hand-written mutants do not apply to this tree "
-                "(their line moved or changed; --check lists them)",
-                flush=True,
-            )
-        if opts.check:
-            chosen = MUTANTS
+        chosen = MUTANTS
     mutants = [mu for mu in chosen if not opts.k or any(k in module_of(mu.path) or k in mu.what for k in opts.k)]
+    if opts.check:
+        print(
+            f"{len(MUTANTS)} hand-written mutants apply, each once; {len(AUTO_EQUIVALENT_RULES)} rules name live lines"
+        )
+        return 0
     dirty = subprocess.run(
         ["git", "status", "--porcelain", "--", *sorted({mu.path for mu in mutants})],
         cwd=ROOT,
@@ -1151,21 +1355,8 @@ def main() -> int:
         text=True,
         check=True,
     ).stdout.strip()
-    if dirty and not opts.check:
+    if dirty:
         raise SystemExit(f"uncommitted changes in target modules (they are restored from git):\n{dirty}")
-    if opts.check:
-        bad = []
-        for mu in mutants:
-            path = ROOT / mu.path
-            count = path.read_text().count(mu.old) if path.exists() else -1
-            if mu.at is None and count != 1:
-                bad.append(
-                    f"{mu.path}: {mu.what!r}: snippet occurs {count} times"
-                    if count >= 0
-                    else f"{mu.path}: no such file ({mu.what!r})"
-                )
-        print("\n".join(bad) + ("\n" if bad else "") + f"{len(mutants) - len(bad)} of {len(mutants)} mutants apply")
-        return 1 if bad else 0
 
     results = []
     for i, mu in enumerate(mutants, 1):
