@@ -5,7 +5,8 @@ What a block is, by its fence's language:
   give (0 otherwise).
 - `console`: `$ COMMAND` lines, each followed by what it prints (stdout and stderr); a line `...`
   stands for any lines, and `...` inside a line for any text.
-- `python`: a script, run with the project's Python.
+- `python`: a script, run with the project's Python in the copy's folder (the package it imports is
+  the one under test, as for the commands).
 - `yaml`: a scenario (checked with `mpc-depth validate`), or with `<!-- test: file PATH -->` before it,
   a file written there for the blocks after it.
 - `text`: a listing or a tree, not run.
@@ -174,10 +175,14 @@ def run_block(block: Block, cwd: Path, env: dict) -> None:
             )
         return
     if block.lang == "python":
-        script = cwd / f".block-{Path(block.doc).stem}-{block.line}.py"
+        # beside the copy, not in it: the script's folder comes first on sys.path, so from there it
+        # imports the package under test, as the `mpc-depth` commands do, and every block shares its
+        # compiled batch kernel (numba's cache is kept beside the module it compiles: a copy of the
+        # package in the copy would compile it afresh, about 20 s, in each document)
+        script = cwd.parent / f"block-{Path(block.doc).stem}-{block.line}.py"
         script.write_text(block.text + "\n", encoding="utf-8")
         res = subprocess.run(
-            [sys.executable, script.name], cwd=cwd, env=env, capture_output=True, text=True, timeout=1800
+            [sys.executable, str(script)], cwd=cwd, env=env, capture_output=True, text=True, timeout=1800
         )
         assert res.returncode == 0, f"{block} failed:\n{res.stdout}\n{res.stderr}"
         return

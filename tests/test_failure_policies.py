@@ -135,9 +135,11 @@ def test_raise_stops_at_the_first_failed_step(path, forced):
 @pytest.mark.parametrize("path", PATHS)
 def test_a_sweep_over_the_policy_keeps_each_cells_own(path, forced, tmp_path: Path):
     """A sweep over on_failure, its failures forced on either path: each cell runs its own policy
-    (the batch path does not take two cells that differ only in it for one closed loop), the failed
-    steps counted; raise's cell is an error row naming the step, the others' rows are kept."""
+    (the batch path does not take two cells that differ only in it for one closed loop, in one chunk
+    or apart), the failed steps counted; raise's cell is an error row naming the step, the others'
+    rows are kept."""
     from mpc_depth.studies.sweep import make_sweep, run_sweep
+    from mpc_depth.studies.sweep.tasks import run_chunk
 
     extra = [f"controller.solver_options={{iter_limit: {DAQP_LIMIT}}}"] if path == "single" else []
     sw = make_sweep(
@@ -154,3 +156,9 @@ def test_a_sweep_over_the_policy_keeps_each_cells_own(path, forced, tmp_path: Pa
     assert int(fallback["solver_failures"]) > 0 and int(hold["solver_failures"]) > 0
     assert float(fallback["energy"]) != float(hold["energy"])
     assert raised["error"].startswith("SolverFailedError: ") and RAISED.search(raised["error"]), raised["error"]
+    # one chunk holding the three cells (the batch plans their runs together, and shares the runs of
+    # cells that are one closed loop) gives the same rows as a chunk each
+    together, _ = run_chunk(sw, [(cell, 0) for cell in range(3)])
+    for alone, joint in zip(result.rows, together):
+        for column in ("status", "solver_failures", "energy", "mean_abs_error", "error"):
+            assert str(joint.get(column, "")) == str(alone[column]), (column, joint.get(column), alone[column])
