@@ -1324,6 +1324,9 @@ def main() -> int:
     )
     ap.add_argument("--auto", type=int, metavar="N", help="N generated mutants drawn at random instead of the list")
     ap.add_argument("--seed", type=int, default=0, help="the draw of --auto")
+    ap.add_argument(
+        "--skip-equivalent", action="store_true", help="do not run the mutants EQUIVALENT lists (they are not scored)"
+    )
     opts = ap.parse_args()
 
     broken = stale()
@@ -1343,6 +1346,8 @@ def main() -> int:
     else:
         chosen = MUTANTS
     mutants = [mu for mu in chosen if not opts.k or any(k in module_of(mu.path) or k in mu.what for k in opts.k)]
+    if opts.skip_equivalent:
+        mutants = [mu for mu in mutants if mu.what not in EQUIVALENT]
     if opts.check:
         print(
             f"{len(MUTANTS)} hand-written mutants apply, each once; {len(AUTO_EQUIVALENT_RULES)} rules name live lines"
@@ -1381,7 +1386,7 @@ def main() -> int:
     scored = [r for r in results if r["verdict"] != "equivalent"]
     caught = sum(r["verdict"] == "caught" for r in scored)
     print(
-        f"\n{len(results)} mutants: {caught} caught, {len(scored) - caught} survived, "
+        f"\n{len(results)} mutants (0 gone): {caught} caught, {len(scored) - caught} survived, "
         f"{len(results) - len(scored)} equivalent; score {100 * caught / max(1, len(scored)):.1f} % of the "
         f"non-equivalent ones"
     )
