@@ -20,6 +20,7 @@ on the state, measurement and u(k−1) it recorded.
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -162,3 +163,23 @@ def test_a_sweep_over_the_policy_keeps_each_cells_own(path, forced, tmp_path: Pa
     for alone, joint in zip(result.rows, together):
         for column in ("status", "solver_failures", "energy", "mean_abs_error", "error"):
             assert str(joint.get(column, "")) == str(alone[column]), (column, joint.get(column), alone[column])
+
+
+@pytest.mark.parametrize("policy", ["fallback", "hold", "raise"])
+def test_the_kernels_policy_on_one_step(policy):
+    """kernel.applied_input, which both paths call, on one step by the table (raise's caller raises;
+    the function itself falls back): a solved step applies its plan, clipped, whatever the policy; a
+    failed one the table's input; a closed form that is not finite (a NaN measurement) u(k−1), so that
+    no NaN reaches the plant."""
+    code = loopcore.POLICY_CODES[policy]
+    row = EXPECTED["hold" if policy == "hold" else "fallback"]
+    for u_prev, move in [(2.5, 1.25), (-3.0, -2.0), (3.5, 1.0), (-0.75, 0.5)]:
+        u, clipped = loopcore.applied_input(False, code, math.nan, u_prev, u_prev + move, U_MAX)
+        assert u == row(u_prev, move)
+        assert clipped == (policy != "hold" and abs(u_prev + move) > U_MAX)
+        for bad in (math.nan, math.inf, -math.inf):
+            assert loopcore.applied_input(False, code, math.nan, u_prev, bad, U_MAX) == (u_prev, False)
+        assert loopcore.applied_input(True, code, u_prev + move, u_prev, math.nan, U_MAX) == (
+            np.clip(u_prev + move, -U_MAX, U_MAX),
+            abs(u_prev + move) > U_MAX,
+        )

@@ -319,7 +319,7 @@ MUTANTS: list[Mutant] = [
         "kernel",
         "        if not math.isfinite(u):\n            u = u_prev",
         "        if not math.isfinite(u):\n            u = 0.0",
-        "QP path clips negatives to +u_max",
+        "a non-finite fallback applies 0 instead of u(k−1)",
     ),
     m(
         "controller",
