@@ -9,7 +9,7 @@ What a block is, by its fence's language:
   the one under test, as for the commands).
 - `yaml`: a scenario (checked with `mpc-depth validate`), or with `<!-- test: file PATH -->` before it,
   a file written there for the blocks after it.
-- `text`: a listing or a tree, not run.
+- `text`: a listing or a tree, not run; `c`: C code the reader compiles (not run here: tests/test_export.py builds the exported C).
 
 `<!-- test: slow -->` before a block runs it only with the slow tests (`make test-all`); `<!-- test:
 venv -->` runs it (slow) in a fresh virtual environment, for the install lines. The default test runs
@@ -40,8 +40,9 @@ DOCS = [
     "docs/speed.md",
     "docs/python.md",
     "docs/development.md",
+    "docs/export.md",
 ]
-LANGUAGES = {"sh", "console", "python", "yaml", "text"}
+LANGUAGES = {"sh", "console", "python", "yaml", "text", "c"}
 BIN = Path(sys.executable).parent
 
 
@@ -154,7 +155,7 @@ def output_pattern(expected: list[str]) -> re.Pattern:
 
 
 def run_block(block: Block, cwd: Path, env: dict) -> None:
-    if block.lang == "text":
+    if block.lang in ("text", "c"):  # a listing, or C the reader compiles (tests/test_export.py builds it)
         return
     if block.lang == "sh":
         for raw in block.text.splitlines():
