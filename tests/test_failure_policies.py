@@ -174,12 +174,12 @@ def test_the_kernels_policy_on_one_step(policy):
     code = loopcore.POLICY_CODES[policy]
     row = EXPECTED["hold" if policy == "hold" else "fallback"]
     for u_prev, move in [(2.5, 1.25), (-3.0, -2.0), (3.5, 1.0), (-0.75, 0.5)]:
-        u, clipped = loopcore.applied_input(False, code, math.nan, u_prev, u_prev + move, U_MAX)
+        u, clipped = loopcore.applied_input(False, code, math.nan, u_prev, u_prev + move, -U_MAX, U_MAX)
         assert u == row(u_prev, move)
         assert clipped == (policy != "hold" and abs(u_prev + move) > U_MAX)
         for bad in (math.nan, math.inf, -math.inf):
-            assert loopcore.applied_input(False, code, math.nan, u_prev, bad, U_MAX) == (u_prev, False)
-        assert loopcore.applied_input(True, code, u_prev + move, u_prev, math.nan, U_MAX) == (
+            assert loopcore.applied_input(False, code, math.nan, u_prev, bad, -U_MAX, U_MAX) == (u_prev, False)
+        assert loopcore.applied_input(True, code, u_prev + move, u_prev, math.nan, -U_MAX, U_MAX) == (
             np.clip(u_prev + move, -U_MAX, U_MAX),
             abs(u_prev + move) > U_MAX,
         )

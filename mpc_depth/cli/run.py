@@ -31,7 +31,7 @@ METRIC_ROWS = [  # (column, label, format) in the order of the paper's tables
     ("reduction_j_pct", "electrical reduction (%)", "{:.2f}"),
     ("mean_power_w", "mean electrical power (W)", "{:.3f}"),
     ("endurance_h", "endurance on the battery (h)", "{:.1f}"),
-    ("saturated_fraction", "samples at the input's limits (%)", "{:.1%}"),
+    ("saturated_fraction", "samples at a limit (%)", "{:.1%}"),
     ("solver_failures", "solver failures", "{}"),
     ("solve_time_median_us", "solve time, median (µs)", "{:.1f}"),
 ]

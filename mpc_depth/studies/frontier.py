@@ -343,8 +343,7 @@ def run_frontier(
     qp_solver = _qp_solver(own, qp_solver, notes)
     _conic(conic_solver, CONE_SOLVERS)
     grids = _grids(points, own, alphas, betas, gammas, families)
-    _check_size(families, variant, grids, qp_solver, conic_solver, seeds)
-    level_list = _checked_levels(levels)
+    level_list = _checked_size_and_levels(families, variant, grids, qp_solver, conic_solver, seeds, levels)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     run = _FamilyRun(
@@ -388,6 +387,12 @@ def run_frontier(
         compare_fronts(fronts),
         notes,
     )
+
+
+def _checked_size_and_levels(families, variant, grids, qp_solver, conic_solver, seeds, levels) -> list[float] | None:
+    """`_check_size`, then the levels given (`_checked_levels`), before any sweep runs."""
+    _check_size(families, variant, grids, qp_solver, conic_solver, seeds)
+    return _checked_levels(levels)
 
 
 def _checked_levels(levels) -> list[float] | None:
@@ -443,20 +448,16 @@ def _grids(points: int, own, alphas, betas, gammas, families) -> tuple[list[floa
     scenario's α and β, and β = 0, are always in them: α × β then holds
     the points of the alpha and beta families, and the electrical family (α × β at γ = 0) those of all three."""
     _used_grids(families, alphas, betas, gammas)
-    if "electrical" in families and gammas is not None and not any(_positive(g) for g in gammas):
-        raise ArgumentError(
-            "--gammas: the electrical family needs a γ > 0 (its γ = 0 slice is the α × β family, the quadratic "
-            "cost); give one, or leave electrical out of --families"
-        )
     scale = input_scale(own.u_max)  # the defaults on the vehicle's scale (studies/grids.py)
     alpha_grid = _grid((frontier_alphas(points, scale) if alphas is None else list(alphas)) + [own.alpha], "alphas")
     beta_grid = _grid((frontier_betas(points, scale) if betas is None else list(betas)) + [0.0, own.beta], "betas")
     gamma_grid = _grid(default_gammas(points) if gammas is None else gammas, "gammas")
+    if "electrical" in families and not any(g > 0 for g in gamma_grid):
+        raise ArgumentError(
+            "--gammas: the electrical family needs a γ > 0 (its γ = 0 slice is the α × β family, the quadratic "
+            "cost); give one, or leave electrical out of --families"
+        )
     return alpha_grid, beta_grid, gamma_grid
-
-
-def _positive(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
 
 
 def _used_grids(families: list[str], alphas, betas, gammas) -> None:
