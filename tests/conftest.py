@@ -45,3 +45,19 @@ def paper_model():
 def rng():
     """A generator of the test's own: the same inputs whatever runs before it, or with -k."""
     return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every matplotlib Figure saved during the test, captured as it is saved (the plotted objects)."""
+    from matplotlib.figure import Figure
+
+    saved = []
+    original = Figure.savefig
+
+    def capture(self, *args, **kwargs):
+        saved.append(self)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", capture)
+    return saved

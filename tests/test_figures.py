@@ -82,22 +82,6 @@ def test_stability_command_default_grid_spans_decades(tmp_path):
 # what each figure shows, read from matplotlib's objects
 
 
-@pytest.fixture
-def figures(monkeypatch):
-    """Every matplotlib Figure saved during the test (the plotted objects)."""
-    from matplotlib.figure import Figure
-
-    saved = []
-    original = Figure.savefig
-
-    def capture(self, *args, **kwargs):
-        saved.append(self)
-        return original(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", capture)
-    return saved
-
-
 def _bars(ax):
     """(x half-widths, y half-heights) of the error bars of each ErrorbarContainer of `ax`."""
     from matplotlib.container import ErrorbarContainer

@@ -16,22 +16,6 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 VARIANT_RGB = [(0x1F / 255, 0x77 / 255, 0xB4 / 255), (0xFF / 255, 0x7F / 255, 0x0E / 255)]
 
 
-@pytest.fixture
-def figures(monkeypatch):
-    """Every matplotlib Figure saved during the test, captured as it is saved (the plotted objects)."""
-    from matplotlib.figure import Figure
-
-    saved = []
-    original = Figure.savefig
-
-    def capture(self, *args, **kwargs):
-        saved.append(self)
-        return original(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", capture)
-    return saved
-
-
 # a run's figure of two variants, 150 dpi: 9 in wide, 8.5 in high plus 0.9 in for the second input panel
 # (each variant has its own), plus 2.2 in for the power panel when trajectory.csv has power_w columns
 TWO_VARIANTS = (1410, 1350)
