@@ -240,3 +240,25 @@ def test_frontier_figure_draws_one_std_bars_on_each_front(tmp_path, figures):
     title = fig._suptitle.get_text()
     assert "0.0–0.0" not in title and "the same joules as the best Σu² front (within 0.05 %)" in title
     assert "mean ± 1 std (bars) over 3 seeds per point" in title
+
+
+def test_frontier_draws_the_electrical_front_dashed_over_a_wide_alpha_beta_front(tmp_path, figures):
+    """The electrical family holds the α × β points, so where no γ > 0 point wins its front is the α × β
+    front: drawn dashed and thin on top of a wider solid α × β line, both stay visible."""
+    from mpc_depth.plots.frontier import plot_frontier
+    from mpc_depth.studies.frontier import FrontierResult, FrontPoint
+
+    def point(family, beta, error, joules):
+        return FrontPoint(family, 0.01, beta, 0.0, 1, 1, joules, 0.0, 10 * joules, 0.0, error, 0.0)
+
+    shared = [(0.0, 0.020, 50.0), (1e-4, 0.021, 40.0), (1e-3, 0.03, 30.0)]
+    points = [point(f, *p) for f in ("alpha_beta", "electrical") for p in shared]
+    result = FrontierResult("s", "energy", "mean_abs_error", 1, 0, "daqp", "clarabel", 0.01, 1e-4, points, [], [], {})
+    plot_frontier(result, tmp_path / "f.png")
+    ax_j = figures[0].axes[0]
+    lines = {line.get_label(): line for line in ax_j.get_lines() if not line.get_label().startswith("_")}
+    ab = next(v for k, v in lines.items() if "α × β" in k or "alpha_beta" in k)
+    el = next(v for k, v in lines.items() if "electrical" in k.lower() or "γ" in k)
+    np.testing.assert_array_equal(ab.get_xydata(), el.get_xydata())  # the same front
+    assert el.get_linestyle() == "--" and ab.get_linestyle() == "-"
+    assert ab.get_linewidth() > 2 * el.get_linewidth() and el.get_zorder() > ab.get_zorder()

@@ -18,6 +18,14 @@ FAMILY_STYLES = {
     "alpha_beta": ("tab:green", "^"),
     "electrical": ("tab:red", "D"),
 }
+# (line style, width, z-order) of each family's front: the electrical family holds the α × β points,
+# so where its front is theirs it is drawn dashed and thin on top of a wide α × β line, and both show
+FAMILY_LINES = {
+    "alpha": ("-", 1.6, 3),
+    "beta": ("-", 1.6, 3),
+    "alpha_beta": ("-", 3.4, 2),
+    "electrical": ("--", 1.4, 4),
+}
 
 
 # the two panels: (energy field of a point, y label)
@@ -118,7 +126,8 @@ def _family_curves(ax, result, fams: list[str], energy: str, view: tuple[float, 
                 alpha=0.6,
                 zorder=1,
             )
-        ax.plot(fx, fy, "-", marker=marker, color=colour, ms=4, lw=1.6, label=FAMILY_LABELS[f])
+        ls, lw, z = FAMILY_LINES[f]
+        ax.plot(fx, fy, ls=ls, marker=marker, color=colour, ms=4, lw=lw, zorder=z, label=FAMILY_LABELS[f])
         y_in += [y for x, y in zip(fx, fy) if x_lo <= x <= x_hi]
     return y_in
 
