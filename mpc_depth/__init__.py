@@ -44,6 +44,8 @@ from mpc_depth.api import (
     run_scenario,
     stability,
     sweep,
+    thruster,
+    thrusters,
     tune,
     vehicle,
     vehicles,
@@ -89,5 +91,7 @@ __all__ = [
     "init_configs",
     "vehicles",
     "vehicle",
+    "thrusters",
+    "thruster",
     "__version__",
 ]

@@ -32,7 +32,21 @@ PATH_ATOL = {"closed": 1e-9, "daqp": 1e-9}
 # a back-end's first move on one step's QP against kernel.box_qp's exact one (N): the tolerance
 # table of conftest, and qpsolvers' DAQP at DAQP's (qpsolvers passes its other solvers their default
 # tolerances, 1e-3 for OSQP, which miss the exact first move on any box, symmetric or not)
-STEP_ATOL = {**FIRST_MOVE_ATOL, "qpsolvers:daqp": 1e-6}
+STEP_ATOL = {**FIRST_MOVE_ATOL, "qpsolvers:daqp": 1e-6, "qpsolvers:osqp": 1e-6, "qpsolvers:clarabel": 1e-6}
+# qpsolvers' OSQP at 1e-9, polished (it has no warm start between steps: 1e-10 is not reached in
+# 200,000 iterations on some steps, and 1e-8 leaves 4.5e-6 N) and Clarabel at tight gap tolerances
+# (their defaults stop at 1e-3 or 1e-8 of the gap, which misses the exact first move on any box,
+# symmetric or not): what a user gives as `controller.solver_options`
+QPSOLVERS_OPTIONS = {
+    "qpsolvers:osqp": {
+        "eps_abs": 1e-9,
+        "eps_rel": 1e-9,
+        "polishing": True,
+        "polish_refine_iter": 10,
+        "max_iter": 400000,
+    },
+    "qpsolvers:clarabel": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
+}
 
 # boxes that bind on one side: the reverse limit only (−2 N: the step back up to the surface needs
 # reverse thrust), the forward limit only (5 N), both moved, and a reverse limit of zero
@@ -125,7 +139,9 @@ def _replay(sc, variant):
 
 
 @pytest.mark.parametrize("box", [b for b in BOXES if b[0] != "both"], ids=lambda b: b[0])
-@pytest.mark.parametrize("backend", ["osqp", "clarabel", "daqp", "qpsolvers:daqp"])
+@pytest.mark.parametrize(
+    "backend", ["osqp", "clarabel", "daqp", "qpsolvers:daqp", "qpsolvers:osqp", "qpsolvers:clarabel"]
+)
 def test_every_backend_solves_the_asymmetric_box(backend, box):
     """Each step's QP of a closed loop with an asymmetric box, solved by the back-end and by the batch
     path's kernel.box_qp: first moves within the back-end's tolerance, on steps where the moved
@@ -135,7 +151,7 @@ def test_every_backend_solves_the_asymmetric_box(backend, box):
     sc = scenario(box[1] + SHORT)
     ctrl, steps = _replay(sc, "energy")
     qp = ctrl.qp
-    b = make_backend(backend)
+    b = make_backend(backend, QPSOLVERS_OPTIONS.get(backend))
     b.setup(qp)
     plan = plan_form(qp)
     m = plan.G.shape[0]

@@ -462,6 +462,53 @@ def test_the_table_cost_is_one_qp_for_daqp_osqp_and_clarabel(table):
     assert unsolved <= 1
 
 
+NON_CONVEX_TABLE = (
+    "power.thruster={forward: [[4, 12], [8, 16], [12, 36], [16, 40], [20, 70]], reverse: [[5, 5], [10, 40], [20, 60]]}"
+)
+
+
+@pytest.mark.parametrize("table", ["t200-16v", "non-convex"])
+@pytest.mark.parametrize("start", ["perturbed", "rest"])
+def test_the_envelope_polish_lands_on_the_segments_optimum(table, start):
+    """EnvelopeProblem.polish (a primal active-set method on the envelope's pieces) from a point near
+    the optimum (DAQP's by segments, moved 1e-4 N per input: what an interior point leaves, and
+    more) and from ΔU = 0: the same first move as DAQP's to 1e-9 N, a J no higher, polished."""
+    sc = step(*TABLE_COST, *([] if table == "t200-16v" else [NON_CONVEX_TABLE]))
+    ctrl = _table_controllers(sc, ("daqp",))["daqp"]
+    qp, prob = ctrl.qp, ctrl.electrical
+    rng = np.random.default_rng(7)
+    worst, rounds = 0.0, []
+    for dx, y, r, up in _states(25):
+        q = qp.linear_term_held(dx, y, r, up)
+        exact = ctrl.backend.solve(q, *qp.bounds(up), up)
+        assert exact.ok
+        seed = exact.x + rng.normal(0, 1e-4, qp.n_vars) if start == "perturbed" else np.zeros(qp.n_vars)
+        dU, info = prob.polish(seed, q, up)
+        assert info["polished"], info
+        rounds.append(info["rounds"])
+        worst = max(worst, abs(dU[0] - exact.x[0]))
+        assert prob.objective(dU, q, up) <= prob.objective(exact.x, q, up) + 1e-12 * (
+            1 + abs(prob.objective(exact.x, q, up))
+        )
+    assert worst <= 1e-9, worst
+
+
+def test_the_lifted_back_end_polishes_unless_told_not_to():
+    from mpc_depth.control.solvers.envelope import LiftedBackend
+
+    assert LiftedBackend("clarabel")._polish and not LiftedBackend("clarabel", {"polish": False})._polish
+    sc = step(*TABLE_COST)
+    ctrls = _table_controllers(sc, ("daqp", "clarabel"))
+    raw = LiftedBackend("clarabel", {"polish": False})
+    raw.setup(ctrls["clarabel"].electrical)
+    qp = ctrls["daqp"].qp
+    for dx, y, r, up in _states(10, seed=11):
+        q = qp.linear_term_held(dx, y, r, up)
+        a, b = ctrls["clarabel"].backend.solve(q, *qp.bounds(up), up), raw.solve(q, *qp.bounds(up), up)
+        if a.ok and b.ok:  # the polish moves the raw answer by no more than the interior point's own error
+            assert abs(a.x[0] - b.x[0]) <= 1e-5
+
+
 def test_the_table_cost_saves_thruster_energy_on_the_paper_step():
     """The electrical cost of the T200 table on the paper's step (40 s): DAQP's loop solves every step
     and draws fewer joules (by the table) than the quadratic cost at the same α, β."""
@@ -558,3 +605,72 @@ def test_compare_solvers_gates_the_table_cost(tmp_path):
         assert float(rows[name]["max_diff_inactive"]) <= TABLE_FIRST_MOVE_ATOL
         assert float(rows[name]["max_diff_active"]) <= TABLE_FIRST_MOVE_ATOL
     assert "closed skipped" in res.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# the presets as data (mpc-depth vehicles, api.thrusters): the power law through a table
+
+
+def test_the_power_law_fit_recovers_a_table_made_from_a_power_law():
+    """Points of P = 2·T^1.5 forward and 3·|T|^1.5 reverse: the least-squares fit is c = 2 and 3
+    exactly (c = Σ P·T^e / Σ T^2e), with a residual of 0."""
+    t = np.array([0.0, 1.0, 2.5, 4.0, 9.0])
+    tmap = ThrusterMap(
+        model="table", forward=np.column_stack([t, 2.0 * t**1.5]), reverse=np.column_stack([t, 3.0 * t**1.5])
+    )
+    fit = tmap.power_law_fit()
+    assert fit["c_forward"] == pytest.approx(2.0, rel=1e-14) and fit["c_reverse"] == pytest.approx(3.0, rel=1e-14)
+    assert fit["rms_share_forward"] < 1e-14 and fit["rms_share_reverse"] < 1e-14
+    cubic = tmap.power_law_fit(exponent=3.0)  # another exponent fits worse: the residual says so
+    assert cubic["rms_share_forward"] > 0.05
+    with pytest.raises(ValueError, match="no table points"):
+        ThrusterMap(model="power_law", c_forward=1.0, c_reverse=1.0).power_law_fit()
+
+
+def test_the_t200_rows_carry_the_sheets_figures_and_the_fit():
+    """api.thrusters(): the 16 V row's limits are the sheet's full throttle (5.25 kgf at 381.3 W,
+    4.07 kgf at 388.8 W), its power at 10 N is the table interpolated, and the least-squares
+    P = c|T|^1.5 gives about 1.00 W/N^1.5 forward and 1.45 reverse at 16 V, growing with the bus
+    voltage (Blue Robotics' data)."""
+    import mpc_depth
+
+    rows = {r["name"]: r for r in mpc_depth.thrusters()}
+    assert sorted(rows) == ["t200-12v", "t200-16v", "t200-20v"]
+    r16 = rows["t200-16v"]
+    assert r16["max_forward"] == pytest.approx(5.25 * G0, abs=1e-9) and r16["power_max_forward_w"] == 381.3
+    assert r16["max_reverse"] == pytest.approx(4.07 * G0, abs=1e-9) and r16["power_max_reverse_w"] == 388.8
+    full = mpc_depth.thruster("t200-16v")
+    fwd, rev = np.array(full["forward"]), np.array(full["reverse"])
+    assert r16["power_10n_forward_w"] == pytest.approx(np.interp(10.0, fwd[:, 0], fwd[:, 1]), rel=1e-15)
+    assert r16["power_10n_reverse_w"] == pytest.approx(np.interp(10.0, rev[:, 0], rev[:, 1]), rel=1e-15)
+    fit = r16["power_law_fit"]
+    assert 0.95 < fit["c_forward"] < 1.05 and 1.40 < fit["c_reverse"] < 1.50
+    assert fit["rms_share_forward"] < 0.06 and fit["rms_share_reverse"] < 0.06
+    for side in ("c_forward", "c_reverse"):  # the coefficient grows with the bus voltage
+        assert rows["t200-12v"]["power_law_fit"][side] < fit[side] < rows["t200-20v"]["power_law_fit"][side]
+    assert r16["envelope_gap_share"] == pytest.approx(
+        thruster_map(step("power.thruster={preset: t200-16v}").power.thruster).envelope_gap()["envelope_gap_share"]
+    )
+    with pytest.raises(KeyError, match="did you mean 't200-20v'"):
+        mpc_depth.thruster("t200-20")
+
+
+def test_mpc_depth_vehicles_lists_and_shows_the_thruster_presets():
+    import json
+    import subprocess
+    import sys
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "mpc_depth", "vehicles", *args], capture_output=True, text=True)
+
+    listing = cli()
+    assert listing.returncode == 0 and "bluerov2-heavy" in listing.stdout
+    assert all(f"t200-{v}v" in listing.stdout for v in (12, 16, 20))
+    shown = cli("t200-16v")
+    assert shown.returncode == 0 and "51.48 N at 381.3 W" in shown.stdout and "c_reverse 1.4496" in shown.stdout
+    rows = json.loads(cli("--thrusters", "--json").stdout)
+    assert [r["name"] for r in rows] == ["t200-12v", "t200-16v", "t200-20v"]
+    one = json.loads(cli("t200-12v", "--json").stdout)
+    assert one["forward"][0] == [0.392266, 0.6] and len(one["forward"]) + len(one["reverse"]) == one["points"]
+    unknown = cli("t200-15v")
+    assert unknown.returncode == 2 and "thruster presets are: t200-12v, t200-16v, t200-20v" in unknown.stderr

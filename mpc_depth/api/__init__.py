@@ -10,7 +10,7 @@ temporary files a sweep needs while it runs.
   `plot_run`, `plot_sweep`, `plot_folder`, `plot_kind`, `init_configs`
 - `sweeps`: `sweep`, `tune`, `frontier`
 - `checks`: `compare_solvers`, `stability`, `reproduce`
-- `vehicles`: `vehicles`, `vehicle` (the shipped vehicle presets)
+- `vehicles`: `vehicles`, `vehicle`, `thrusters`, `thruster` (the shipped vehicle and thruster presets)
 - `export`: `export` (a controller variant as C, with its check in the closed loop)
 - `support`: what a front end parses and prints with (option grammars, file names, the runaway
   bounds, the paper's α and β, the back-ends, `NewFolder`)
@@ -47,11 +47,13 @@ from mpc_depth.api.runs import (
     validate,
 )
 from mpc_depth.api.sweeps import SweepOutput, frontier, sweep, tune
-from mpc_depth.api.vehicles import vehicle, vehicles
+from mpc_depth.api.vehicles import thruster, thrusters, vehicle, vehicles
 
 __all__ = [
     "vehicles",
     "vehicle",
+    "thrusters",
+    "thruster",
     "run",
     "sweep",
     "tune",

@@ -65,6 +65,7 @@ EXAMPLES: dict[str, list[tuple[str, str]]] = {
     "vehicles": [
         ("mpc-depth vehicles", "the shipped vehicle presets"),
         ("mpc-depth vehicles bluerov2-heavy --json", "one preset's data and sources as JSON"),
+        ("mpc-depth vehicles t200-16v", "a thruster preset: limits, power at 10 N, the power law that fits it"),
     ],
     "export": [
         (

@@ -440,6 +440,114 @@ class EnvelopeProblem:
         u = u_prev + np.cumsum(dU)
         return float(0.5 * dU @ self.qp.H @ dU + q @ dU + self.weight * self.envelope(u).sum())
 
+    def polish(
+        self, dU: np.ndarray, q: np.ndarray, u_prev: float, *, max_rounds: int | None = None
+    ) -> tuple[np.ndarray, dict]:
+        """The step's exact optimum from an interior-point answer `dU` (Clarabel's, SCS's on the lifted
+        QP), by a primal active-set method in the inputs u on the envelope's pieces.
+
+        Each input is either free inside one segment (where w·P_env is linear, slope a_j) or fixed: at a
+        limit of the box or at an interior vertex of the envelope (a kink). Inputs within 1e-6 of a
+        limit or a vertex (relative to the box) start fixed there; the others free in their segment.
+        A round solves the free inputs' stationarity, H_U,ff d_f = −(lin + w a + H_U,fx d_x)_f with
+        d = u − u(k−1) (H_U = DᵀHD, lin = Dᵀq), and moves towards that point as far as every free input
+        stays in its segment: one that would leave is fixed at the boundary it meets. When no input
+        blocks, the fixed inputs' multipliers are checked against the subgradient of w·P_env there
+        (at a vertex v_k: −w a_k ≤ g_i ≤ −w a_(k−1); at u_max: g_i + w a ≤ 0; at u_min: g_i + w a ≥ 0,
+        g the smooth part's derivative); the most violated one is released into the segment on its
+        side. J falls at every move and no assignment repeats (H_U is positive definite): the rounds
+        end at the KKT point, the optimum of this strictly convex problem, in at most a few rounds
+        from a good start. Returns (ΔU, info): info has `polished` (the KKT point was reached within
+        `max_rounds`, 4m + 8 by default, and its J is no higher than the given point's, up to rounding;
+        else the given ΔU) and `rounds`."""
+        m = self.m
+        max_rounds = 2 * m * (len(self.slope) + 2) if max_rounds is None else max_rounds
+        D = self._cache.get("D")
+        if D is None:
+            D = self._cache["D"] = np.linalg.inv(self.qp.A)
+            self._cache["Hu"] = D.T @ self.qp.H @ D
+        Hu, lin = self._cache["Hu"], D.T @ q
+        lo, hi, v, wa = self.qp.lower, self.qp.u_max, self.vertices, self.weight * self.slope
+        tol = 1e-6 * max(1.0, abs(lo), abs(hi))
+        kinks = [k for k in range(1, len(v) - 1) if lo + tol < v[k] < hi - tol]  # vertices inside the box
+        u0 = np.minimum(np.maximum(u_prev + np.cumsum(np.asarray(dU, dtype=float)), lo), hi)
+        u = u0.copy()
+        # per input: the segment it is in (free) or −1, and where it is fixed: 'lo', 'hi' or a vertex index
+        seg = np.full(m, -1)
+        fixed: list = [None] * m
+        for i in range(m):
+            near = [k for k in kinks if abs(u[i] - v[k]) <= tol]
+            if u[i] <= lo + tol:
+                fixed[i], u[i] = "lo", lo
+            elif u[i] >= hi - tol:
+                fixed[i], u[i] = "hi", hi
+            elif near:
+                fixed[i], u[i] = near[0], v[near[0]]
+            else:
+                seg[i] = min(max(int(np.searchsorted(v, u[i], side="right")) - 1, 0), len(wa) - 1)
+
+        def side_slope(i: int, up: bool) -> float:
+            """w·a of the segment on one side of fixed input i (up: towards u_max)."""
+            f = fixed[i]
+            x = lo if f == "lo" else hi if f == "hi" else v[f]
+            j = int(np.searchsorted(v, x, side="right")) - 1 if up else int(np.searchsorted(v, x, side="left")) - 1
+            return float(wa[min(max(j, 0), len(wa) - 1)])
+
+        rounds = 0
+        done = False
+        while rounds < max_rounds:
+            rounds += 1
+            free = np.flatnonzero(seg >= 0)
+            d = u - u_prev
+            if free.size:
+                fx = np.flatnonzero(seg < 0)
+                rhs = -(lin[free] + wa[seg[free]] + Hu[np.ix_(free, fx)] @ d[fx])
+                target = u_prev + np.linalg.solve(Hu[np.ix_(free, free)], rhs)
+                step = target - u[free]
+                top = np.minimum(v[seg[free] + 1], hi)
+                bottom = np.maximum(v[seg[free]], lo)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    reach = np.where(
+                        step > 0, (top - u[free]) / step, np.where(step < 0, (bottom - u[free]) / step, np.inf)
+                    )
+                t = float(np.min(reach)) if reach.size else np.inf
+                if t < 1.0:  # a free input meets its segment's end: fixed there
+                    b = int(np.argmin(reach))
+                    u[free] = u[free] + max(t, 0.0) * step
+                    i = int(free[b])
+                    end = top[b] if step[b] > 0 else bottom[b]
+                    u[i] = end
+                    fixed[i] = "hi" if end >= hi else "lo" if end <= lo else int(np.argmin(np.abs(v - end)))
+                    seg[i] = -1
+                    continue
+                u[free] = target
+            g = Hu @ (u - u_prev) + lin  # the smooth part's derivative in u
+            worst, release = 0.0, None
+            for i in map(int, np.flatnonzero(seg < 0)):
+                f = fixed[i]
+                up = g[i] + side_slope(i, True) if f != "hi" else np.inf  # < 0: J falls going up
+                down = g[i] + side_slope(i, False) if f != "lo" else -np.inf  # > 0: J falls going down
+                if up < -worst:
+                    worst, release = -up, (i, True)
+                if down > worst:
+                    worst, release = down, (i, False)
+            if release is None or worst <= 1e-12 * (1.0 + float(np.abs(lin).max())):
+                done = True
+                break
+            i, up = release
+            f = fixed[i]
+            x = lo if f == "lo" else hi if f == "hi" else v[f]
+            j = int(np.searchsorted(v, x, side="right")) - 1 if up else int(np.searchsorted(v, x, side="left")) - 1
+            seg[i], fixed[i] = min(max(j, 0), len(wa) - 1), None
+        f0 = self._objective_u(u0, u_prev, Hu, lin)
+        f1 = self._objective_u(u, u_prev, Hu, lin)
+        polished = bool(done and math.isfinite(f1) and f1 <= f0 + 1e-13 * (1.0 + abs(f0)))
+        return D @ ((u if polished else u0) - u_prev), {"polished": polished, "rounds": rounds}
+
+    def _objective_u(self, u: np.ndarray, u_prev: float, Hu: np.ndarray, lin: np.ndarray) -> float:
+        d = u - u_prev
+        return float(d @ (0.5 * (Hu @ d) + lin)) + self.weight * float(self.envelope(u).sum())
+
     def lifted(self) -> LiftedQP:
         """The epigraph QP in [ΔU, t'] with t' = w·t (the power term's weight folded into the rows, so
         that t' is on the scale of the tracking cost: OSQP and Clarabel converge on it as on the box

@@ -131,6 +131,22 @@ class ThrusterMap:
         intercept = v[:-1, 1] - slope * v[:-1, 0]
         return Envelope(slope=slope, intercept=intercept, vertices=v, u_low=float(v[0, 0]), u_high=float(v[-1, 0]))
 
+    def power_law_fit(self, exponent: float = 1.5) -> dict:
+        """The least-squares power law through a table's points, one thruster, each side:
+        c = Σ P·T^e / Σ T^(2e) minimises Σ (P − c·T^e)² over the points with T > 0, so the fit is the
+        table's `model: power_law` (`c_forward`, `c_reverse`, `exponent`). With each side's RMS
+        residual as a share of its RMS power."""
+        if self.model != "table":
+            raise ValueError(f"model {self.model} has no table points to fit")
+        out: dict = {"exponent": float(exponent)}
+        for side, pts in (("forward", self.forward), ("reverse", self.reverse)):
+            t, p = pts[pts[:, 0] > 0, 0], pts[pts[:, 0] > 0, 1]
+            basis = t**exponent
+            c = float(p @ basis / (basis @ basis))
+            out[f"c_{side}"] = c
+            out[f"rms_share_{side}"] = float(np.sqrt(np.mean((p - c * basis) ** 2) / np.mean(p**2)))
+        return out
+
     def envelope_gap(self) -> dict:
         """The envelope's largest gap to the table: W, as a share of the table's largest power, and where."""
         pts = self.points()
@@ -167,10 +183,11 @@ def thruster_map(spec, reverse_efficiency_ratio: float = 1.0) -> ThrusterMap:
             exponent=float(spec.exponent),
             **common,
         )
-    return ThrusterMap(model="table", forward=_with_origin(spec.forward), reverse=_with_origin(spec.reverse), **common)
+    return ThrusterMap(model="table", forward=with_origin(spec.forward), reverse=with_origin(spec.reverse), **common)
 
 
-def _with_origin(points) -> np.ndarray:
+def with_origin(points) -> np.ndarray:
+    """A side's (T, P) points as an array with (0, 0) first (added unless the table has it)."""
     a = np.asarray(points, dtype=float).reshape(-1, 2)
     if a.shape[0] == 0 or a[0, 0] != 0.0:
         a = np.vstack([[0.0, 0.0], a])

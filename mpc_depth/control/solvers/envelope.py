@@ -23,7 +23,13 @@ tolerance from 1e-8 down, while on the segments' box QPs it converges as on the 
 
 **Clarabel, SCS, qpsolvers.** The lifted QP (cost.LiftedQP: [ΔU, t'], one row per input and
 segment) through the back-end's own box-QP adapter: an interior point on the epigraph, a check of
-the segments' answer by another formulation.
+the segments' answer by another formulation. An interior point stops a little inside, and on the
+envelope's kinks (where many inputs sit: the cost is piecewise linear) its first move can be a few
+1e-6 N from the optimum at any tolerance Clarabel reaches (2.7e-6 N on 2 steps of the paper step
+with a T200 table). Its answer is then polished to the exact optimum on its active set
+(cost.EnvelopeProblem.polish: a primal active-set method on the envelope's pieces, seeded by the
+interior point, checked by its KKT conditions; the raw answer is kept when the polish does not reach
+them); `polish: false` in the solver options turns it off.
 
 Both take `solve(q, lower, upper, u_prev)` as the conic adapters do (lower and upper, the plain box,
 are not needed: the problem holds it).
@@ -133,7 +139,9 @@ class LiftedBackend:
         from mpc_depth.control.solvers import make_backend
 
         self.name = name
-        self._inner = make_backend(name, {**LIFTED_DEFAULTS.get(name, {}), **(options or {})})
+        options = dict(options or {})
+        self._polish = bool(options.pop("polish", True))  # ours (cost.EnvelopeProblem.polish), not the back-end's
+        self._inner = make_backend(name, {**LIFTED_DEFAULTS.get(name, {}), **options})
         # a second try, for a step the first leaves unsolved (AlmostSolved): the back-end's own box-QP
         # tolerances (a looser third, 1e-10, would solve it but miss the first move by up to 3e-6 N)
         tries = [options] if name in LIFTED_DEFAULTS and not options else []
@@ -159,6 +167,10 @@ class LiftedBackend:
             )
         x = None if sol.x is None else np.array(sol.x[: p.m])
         ok = sol.ok and x is not None and bool(np.all(np.isfinite(x)))
+        if ok and self._polish:  # the interior point's answer to the exact optimum (EnvelopeProblem.polish)
+            t0 = time.perf_counter()
+            x, _info = p.polish(x, q, u_prev)
+            sol = sol._replace(solve_time=sol.solve_time + time.perf_counter() - t0)
         return Solution(x if ok else None, ok, sol.status, sol.iterations, sol.solve_time)
 
 

@@ -42,7 +42,7 @@ class _Discard:
         pass
 
 
-_DISCARD = _Discard()
+DISCARD = _Discard()
 
 
 @contextlib.contextmanager
@@ -171,7 +171,7 @@ class OSQPBackend:
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Solution:
         s = self._solver
         stdout = sys.stdout
-        sys.stdout = _DISCARD
+        sys.stdout = DISCARD
         try:
             t0 = time.perf_counter()
             s.update(q=q, l=lower, u=upper)

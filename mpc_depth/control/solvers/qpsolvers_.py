@@ -1,11 +1,14 @@
 """`qpsolvers:NAME`: any solver that qpsolvers knows, through `qpsolvers.solve_problem`.
 
 qpsolvers has no set-up/update life cycle, so the problem is handed over whole at every step;
-options are passed through to the named solver unchanged.
+options are passed through to the named solver unchanged. What a solver prints through Python's
+stdout during a step is discarded unless the options ask for `verbose` (OSQP 1.x prints a line on
+every solve without an active set, whatever `verbose` says: osqp issue #785).
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -52,11 +55,18 @@ class QpsolversBackend:
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> Solution:
         qps = self._qpsolvers
         problem = qps.Problem(self._H, q, self._G, np.concatenate([upper, -lower]))
+        stdout = sys.stdout
+        if not self._options.get("verbose"):
+            from mpc_depth.control.solvers.osqp_ import DISCARD
+
+            sys.stdout = DISCARD
         t0 = time.perf_counter()
         try:
             sol = qps.solve_problem(problem, solver=self._solver, **self._options)
         except qps.SolverError as exc:
             return Solution(x=None, ok=False, status=f"error: {exc}", iterations=0, solve_time=time.perf_counter() - t0)
+        finally:
+            sys.stdout = stdout
         dt = time.perf_counter() - t0
         ok = bool(sol.found) and sol.x is not None and bool(np.all(np.isfinite(sol.x)))
         return Solution(
