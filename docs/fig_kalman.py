@@ -1,5 +1,5 @@
 """docs/energy_error_kalman.png: energy against steady true-depth error over β, true-state feedback
-against the Kalman filter (the paper's step, means over 5 seeds). Run from the project folder:
+against the Kalman filter (the paper's step, means over 10 seeds, as the numbers beside it). Run from the project folder:
 `.venv/bin/python docs/fig_kalman.py`."""
 
 import numpy as np
@@ -13,7 +13,7 @@ from mpc_depth.studies.experiment import run_scenario
 BETAS = [0.0, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3]
 MARKERS = ["o", "s", "^", "D", "v", "P", "X"]  # one per β, shared by both curves
 NAMES = {"true_state": ("true-state feedback (the paper)", "C0"), "kalman": ("Kalman filter on the noisy depth", "C1")}
-SEEDS = range(5)
+SEEDS = range(10)
 
 out = {}
 for b in BETAS:
@@ -53,7 +53,7 @@ betas = [
 axes[0].legend(handles=curves, fontsize="small", loc="lower left")
 fig.legend(handles=betas, loc="outside right center", fontsize="small", title="energy weight", frameon=False)
 fig.suptitle(
-    "The paper's step, means over 5 noise seeds: energy against steady error as β grows (lower left is better)",
+    "The paper's step, means over 10 noise seeds: energy against steady error as β grows (lower left is better)",
     fontsize="medium",
 )
 fig.savefig("docs/energy_error_kalman.png", dpi=120, metadata={"Software": None})

@@ -262,3 +262,33 @@ def test_frontier_draws_the_electrical_front_dashed_over_a_wide_alpha_beta_front
     np.testing.assert_array_equal(ab.get_xydata(), el.get_xydata())  # the same front
     assert el.get_linestyle() == "--" and ab.get_linestyle() == "-"
     assert ab.get_linewidth() > 2 * el.get_linewidth() and el.get_zorder() > ab.get_zorder()
+
+
+def test_stability_contour_labels_sit_on_their_lines_inside_the_frame(tmp_path, figures):
+    """Each labelled level is labelled once, on its own line, inside the frame (LABEL_INSET of the
+    axes from every edge); a level whose line only grazes a corner is left unlabelled rather than
+    cut by the frame. The margin here is 1 − ρ = 0.3·(1 − y) in the panel's height share y, so the
+    level v lies on the horizontal line y = 1 − v/0.3, and 0.001 (y = 0.9967) is in the inset."""
+    from mpc_depth.plots.stability import LABEL_INSET, plot_stability
+
+    alphas, betas = np.linspace(0.01, 0.5, 12), np.linspace(0.0, 1e-3, 31)
+    share = (betas - betas[0]) / (betas[-1] - betas[0])
+    radius = np.tile(1.0 - 0.3 * (1.0 - share), (alphas.size, 1))
+    grid = {"alpha": alphas, "beta": betas, "eq26_radius": radius, "full_loop_radius": radius}
+    plot_stability(tmp_path / "s.png", grid, title="map")
+    (fig,) = figures
+    for ax in [ax for ax in fig.axes if ax.collections and ax.get_xlabel()]:
+        texts = [t for t in ax.texts if t.get_text().replace(".", "", 1).isdigit()]
+        labelled = sorted(float(t.get_text()) for t in texts)
+        to_axes = ax.transData + ax.transAxes.inverted()
+        # where each level's line lies in the frame (the limits are the cells' outer edges)
+        height = {
+            v: to_axes.transform((0.1, betas[-1] * (1.0 - v / 0.3)))[1]
+            for v in (0.2, 0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001)
+        }
+        inside = sorted(v for v, y in height.items() if LABEL_INSET < y < 1.0 - LABEL_INSET)
+        assert labelled == inside and len(inside) >= 5 and 0.001 not in inside  # 0.001 grazes the top edge
+        for t in texts:
+            x, y = to_axes.transform(t.get_position())
+            assert LABEL_INSET <= x <= 1 - LABEL_INSET and LABEL_INSET <= y <= 1 - LABEL_INSET
+            assert y == pytest.approx(1.0 - float(t.get_text()) / 0.3, abs=0.02)  # on its own line

@@ -100,8 +100,10 @@ def plot_stability(
     axes = fig.subplots(1, 2)
     for ax, (key, panel_title, label, which) in zip(axes, PANELS):
         _radius_map(fig, ax, edges, grid[key], label)
+        _map_axes(
+            ax, edges, (x_scale, x_kw), (y_scale, y_kw), panel_title
+        )  # the scales first: labels are placed on them
         _radius_contours(ax, alphas, betas, grid[key])
-        _map_axes(ax, edges, (x_scale, x_kw), (y_scale, y_kw), panel_title)
         _mark_paper(ax, None if paper_radii is None else paper_radii[which])
         _mark_scenario(ax, own, None if own_radii is None else own_radii[which])
     fig.suptitle(title, fontsize=12)
@@ -138,9 +140,51 @@ def _radius_contours(ax, alphas: np.ndarray, betas: np.ndarray, z: np.ndarray) -
         levels = sorted(v for v in MARGIN_LEVELS if lo < v < hi)
         if levels:
             cs = ax.contour(alphas, betas, m.T, levels=levels, colors="white", linewidths=0.8, alpha=0.8)
-            ax.clabel(cs, fmt="%g", fontsize=8, inline_spacing=2)
+            places = label_places(ax, cs)
+            if places:
+                ax.clabel(
+                    cs,
+                    [level for level, _ in places],
+                    fmt="%g",
+                    fontsize=8,
+                    inline_spacing=2,
+                    manual=[xy for _, xy in places],
+                )
         if hi >= 0.0 > lo or lo <= 0.0 < hi:
             ax.contour(alphas, betas, z.T, levels=[1.0], colors="red", linewidths=1.6)
+
+
+LABEL_INSET = 0.03  # a contour label sits at least this far (share of the axes) inside every edge
+LABEL_MIN_RUN = 0.08  # and only on a run of its line at least this long inside that inset (share of the axes)
+
+
+def label_places(ax, cs) -> list[tuple[float, tuple[float, float]]]:
+    """Where to label each level of the contour set `cs`: (level, (α, β)) at the middle of the longest
+    run of its line that stays LABEL_INSET inside the axes, if that run is at least LABEL_MIN_RUN
+    long. Automatic placement puts a label anywhere on a line, also on a fragment at the very edge,
+    where it is cut by the frame or floats away from a line too short to hold it; a level with no
+    such run is left unlabelled. In the axes' own coordinates, so on any scale (set the scales first)."""
+    to_axes = ax.transData + ax.transAxes.inverted()
+    places = []
+    for level, path in zip(cs.levels, cs.get_paths()):
+        best: tuple[float, tuple[float, float]] | None = None
+        for line in path.to_polygons(closed_only=False):
+            if len(line) < 2:
+                continue
+            xy = to_axes.transform(line)
+            inside = np.all((xy > LABEL_INSET) & (xy < 1.0 - LABEL_INSET), axis=1)
+            # the runs of consecutive inside vertices, and each run's length in axes units
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], inside.astype(int), [0]])))
+            for start, stop in zip(edges[::2], edges[1::2]):
+                run = xy[start:stop]
+                steps = np.hypot(*np.diff(run, axis=0).T)
+                length = float(steps.sum())
+                if length >= LABEL_MIN_RUN and (best is None or length > best[0]):
+                    middle = start + int(np.searchsorted(np.cumsum(steps), length / 2.0))
+                    best = (length, (float(line[middle, 0]), float(line[middle, 1])))
+        if best is not None:
+            places.append((float(level), best[1]))
+    return places
 
 
 def _map_axes(ax, edges, x_axis: tuple[str, dict], y_axis: tuple[str, dict], panel_title: str) -> None:
