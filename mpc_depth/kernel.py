@@ -30,6 +30,7 @@ rate (−1: none). For n = 2 the first 11 are the 0.1 layout (a00 a01 a10 a11 b0
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -45,8 +46,10 @@ ACTIVE_MARGIN = 1e-7  # N: a planned input this close to u_min or u_max counts a
 RUNAWAY_ERROR = 1e3  # m, |z − r|
 RUNAWAY_SPEED = 1e2  # m/s, |v| (the paper's damping d1 + d2|v| turns negative above 5.1 m/s)
 RUNAWAY_STATE = 1e6  # any state of a linear plant, in its own units
-# the box-QP step's exits
-QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1
+# the box-QP step's exits (and the electrical cost's step's: power_qp); a negative exit is a failed step
+QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT, QP_NON_FINITE = 0, 1, -1, -2
+QP_STATUS = {QP_INTERIOR: "optimal", QP_SOLVED: "optimal", QP_ITERATION_LIMIT: "iteration_limit", QP_NON_FINITE: "non_finite"}
+POWER_TOL = 1e-10  # power_qp's KKT residual in its scaled problem
 # the failure policies (`on_failure`), as the compiled loop takes them
 POLICY_FALLBACK, POLICY_HOLD, POLICY_RAISE = 0, 1, 2
 POLICY_CODES = {"fallback": POLICY_FALLBACK, "hold": POLICY_HOLD, "raise": POLICY_RAISE}
@@ -451,6 +454,313 @@ def box_qp_step(G, dstar, lo, hi, W, x, work, free, max_iter):
 
 
 # ---------------------------------------------------------------------------------------------
+# the electrical cost's step (cost.py's ElectricalProblem) in the absolute inputs U
+
+
+def power_qp_max_iter(m):
+    """power_qp's iteration limit for m variables (its Newton steps and fallback sweeps together)."""
+    return 10 * m + 50
+
+
+def power_work_size(m):
+    """The floats of power_qp_step's `work` for m variables: the Newton matrix's factor and five
+    vectors (power_qp's), and g_U."""
+    return m * (m + 6)
+
+
+def power_term(t, c_rev, e):
+    """φ(t) = c(t)|t|^e with c = 1 for t ≥ 0 and c_rev for t < 0 (c_rev = 1/ρ)."""
+    a = abs(t)
+    p = a * math.sqrt(a) if e == 1.5 else a**e
+    return p if t >= 0.0 else c_rev * p
+
+
+def power_slope(t, c_rev, e):
+    """φ'(t), continuous, 0 at t = 0 (e > 1)."""
+    a = abs(t)
+    d = 1.5 * math.sqrt(a) if e == 1.5 else e * a ** (e - 1.0)
+    return d if t >= 0.0 else -c_rev * d
+
+
+def power_curvature(t, c_rev, e):
+    """φ''(t) for t ≠ 0 (unbounded at 0 when e < 2)."""
+    a = abs(t)
+    h = 0.75 / math.sqrt(a) if e == 1.5 else e * (e - 1.0) * a ** (e - 2.0)
+    return h if t >= 0.0 else c_rev * h
+
+
+def power_change(a, b, c_rev, e):
+    """φ(a) − φ(b) without the cancellation of the difference of two near powers: for a and b of one
+    sign, |a|^e − |b|^e = |b|^e·expm1(e·log1p((|a| − |b|)/|b|)) (for e = 1.5 the exact algebraic
+    form (x³ − y³)/(x^1.5 + y^1.5) with x = |a|, y = |b|, as (x − y)(x² + xy + y²)/(x√x + y√y))."""
+    if (a >= 0.0) != (b >= 0.0) or a == 0.0 or b == 0.0:
+        return power_term(a, c_rev, e) - power_term(b, c_rev, e)
+    x, y = abs(a), abs(b)
+    if e == 1.5:
+        d = (x - y) * (x * x + x * y + y * y) / (x * math.sqrt(x) + y * math.sqrt(y))
+    else:
+        d = y**e * math.expm1(e * math.log1p((x - y) / y))
+    return d if a > 0.0 else c_rev * d
+
+
+def power_prox(v, lam, c_rev, e):
+    """argmin over t of ½(t − v)² + lam·φ(t) (lam ≥ 0): the closed-form update of one coordinate.
+
+    t has v's sign, and |t| solves |t| + e·c·lam·|t|^(e−1) = |v| (c of that side). For e = 1.5, with
+    s = √|t|: s² + a·s − |v| = 0, a = 1.5·c·lam, so s = 2|v|/(a + √(a² + 4|v|)) (the root without
+    cancellation). For another e > 1, a safeguarded Newton iteration on [0, |v|]."""
+    if v == 0.0 or lam == 0.0:
+        return v
+    x = abs(v)
+    c = lam if v > 0.0 else lam * c_rev
+    if e == 1.5:
+        a = 1.5 * c
+        s = 2.0 * x / (a + math.sqrt(a * a + 4.0 * x))
+        t = s * s
+    else:
+        lo, hi = 0.0, x
+        t = min(x, (x / (e * c)) ** (1.0 / (e - 1.0)))
+        for _ in range(200):
+            f = t + e * c * t ** (e - 1.0) - x
+            if f > 0.0:
+                hi = t
+            else:
+                lo = t
+            step = f / (1.0 + e * (e - 1.0) * c * t ** (e - 2.0)) if t > 0.0 else 0.0
+            tn = t - step
+            if not (lo < tn < hi):
+                tn = 0.5 * (lo + hi)
+            if abs(tn - t) <= 1e-16 * t or hi - lo <= 1e-16 * hi:
+                t = tn
+                break
+            t = tn
+    return t if v > 0.0 else -t
+
+
+def power_sweep(H, G, lo, hi, w, c_rev, e, x):
+    """One coordinate-descent sweep on ½xᵀHx + gᵀx + w·Σφ(x_i) over lo ≤ x_i ≤ hi: each x_i moves to
+    its exact minimiser with the others held (power_prox, then the clip: the 1-D problem is convex).
+    G = Hx + g is kept up to date. J never rises."""
+    m = x.shape[0]
+    for i in range(m):
+        h = H[i, i]
+        t = power_prox(x[i] - G[i] / h, w / h, c_rev, e)
+        if t < lo:
+            t = lo
+        elif t > hi:
+            t = hi
+        delta = t - x[i]
+        if delta != 0.0:
+            x[i] = t
+            for j in range(m):
+                G[j] += H[j, i] * delta
+
+
+def power_residual(G, lo, hi, w, c_rev, e, x, scale):
+    """The KKT residual of x: the largest violation of stationarity with the bounds' multipliers,
+    ∇J_i = μ_i (μ_i ≥ 0 at lo, ≤ 0 at hi, 0 inside), times `scale` (NaN propagates)."""
+    worst = 0.0
+    for i in range(x.shape[0]):
+        grad = G[i] + w * power_slope(x[i], c_rev, e)
+        if x[i] <= lo:
+            r = -grad if grad < 0.0 else 0.0
+        elif x[i] >= hi:
+            r = grad if grad > 0.0 else 0.0
+        else:
+            r = abs(grad)
+        r = r * scale
+        if not r <= worst:  # (a NaN is kept)
+            worst = r
+    return worst
+
+
+def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
+    """min ½xᵀHx + gᵀx + w·Σ φ(x_i) subject to lo ≤ x_i ≤ hi, φ(t) = t^e for t ≥ 0 and c_rev·|t|^e
+    below (w ≥ 0, e > 1, c_rev = 1/ρ > 0; H positive definite): the electrical cost's step in the
+    absolute inputs U. x holds the start (clipped into the box; a non-finite entry starts at 0) and
+    receives the solution; `work` has m·(m + 5) floats, `free` m integers.
+
+    Semismooth Newton on the prox-gradient residual F(x) = x − P(x − λ(Hx + g)), P the prox of λwφ
+    followed by the clip (power_prox), λ = 1/max H_ii: where P clips or returns 0 its derivative is
+    0 and the variable moves straight to P's value; on the others the step solves
+    (H + w·diag φ''(P))_II d_I = −(1 + λwφ'')F_I/λ − H_IA d_A. φ'' (unbounded at 0 for e < 2) is
+    read at P's value, never at 0. A step is taken whole if J does not rise (J's change computed
+    from the step, not as a difference of two J), else halved up to four times, else one
+    coordinate-descent sweep (power_sweep), which never raises J, is taken instead: the iteration
+    converges from anywhere, superlinearly near the optimum. The iteration starts with one sweep.
+
+    It stops one step after the KKT residual (power_residual) of the problem scaled to x ∈ [−1, 1]-sized
+    inputs (x/s, s = max(|lo|, |hi|)) and a unit largest curvature (J/(s²·max H_ii)) is at most
+    `tol` (the residual bounds the distance to the optimum only through H's condition number,
+    ~6e3 here: a residual of 1e-10 alone left first moves up to 7e-8 N off; the step after it,
+    superlinear, leaves them at rounding). Returns (QP_SOLVED, iterations), (QP_ITERATION_LIMIT, max_iter) or (QP_NON_FINITE,
+    iterations) when the data or an iterate is not finite."""
+    m = x.shape[0]
+    L = work[: m * m].reshape((m, m))
+    G = work[m * m : m * m + m]
+    d = work[m * m + m : m * m + 2 * m]
+    xt = work[m * m + 2 * m : m * m + 3 * m]
+    rhs = work[m * m + 3 * m : m * m + 4 * m]
+    curv = work[m * m + 4 * m : m * m + 5 * m]
+    hmax = 0.0
+    for i in range(m):
+        if H[i, i] > hmax:
+            hmax = H[i, i]
+    s = max(abs(lo), abs(hi))
+    if not (math.isfinite(hmax) and hmax > 0.0 and math.isfinite(w) and math.isfinite(s)):
+        return QP_NON_FINITE, 0
+    lam = 1.0 / hmax
+    scale = 1.0 / (s * hmax)
+    for i in range(m):  # the start, in the box
+        if not math.isfinite(x[i]):
+            x[i] = 0.0
+        if x[i] < lo:
+            x[i] = lo
+        elif x[i] > hi:
+            x[i] = hi
+    for i in range(m):
+        acc = g[i]
+        for j in range(m):
+            acc += H[i, j] * x[j]
+        G[i] = acc
+    power_sweep(H, G, lo, hi, w, c_rev, e, x)
+    done = False
+    for it in range(max_iter):
+        res = power_residual(G, lo, hi, w, c_rev, e, x, scale)
+        if not math.isfinite(res):
+            return QP_NON_FINITE, it
+        if done or res == 0.0:
+            return QP_SOLVED, it
+        done = res <= tol  # then one more step: Newton's next is far closer than the tolerance
+        # the semismooth Newton direction d
+        nf = 0
+        for i in range(m):
+            p = power_prox(x[i] - lam * G[i], lam * w, c_rev, e)
+            if p <= lo or p >= hi or p == 0.0:  # P' = 0: straight to P's value
+                d[i] = (lo if p <= lo else (hi if p >= hi else 0.0)) - x[i]
+                curv[i] = -1.0
+            else:
+                d[i] = 0.0
+                curv[i] = w * power_curvature(p, c_rev, e)
+                rhs[nf] = -(1.0 + lam * curv[i]) * (x[i] - p) / lam
+                free[nf] = i
+                nf += 1
+        for a in range(nf):
+            i = free[a]
+            acc = rhs[a]
+            for j in range(m):
+                if curv[j] < 0.0:
+                    acc -= H[i, j] * d[j]
+            rhs[a] = acc
+        factored = True
+        for a in range(nf):  # (H + diag w φ'')_II = L Lᵀ
+            for b in range(a + 1):
+                acc = H[free[a], free[b]] + (curv[free[a]] if a == b else 0.0)
+                for c in range(b):
+                    acc -= L[a, c] * L[b, c]
+                if a == b:
+                    if not acc > 0.0:
+                        factored = False
+                        break
+                    L[a, a] = math.sqrt(acc)
+                else:
+                    L[a, b] = acc / L[b, b]
+            if not factored:
+                break
+        taken = False
+        if factored:
+            for a in range(nf):
+                acc = rhs[a]
+                for c in range(a):
+                    acc -= L[a, c] * rhs[c]
+                rhs[a] = acc / L[a, a]
+            for a in range(nf - 1, -1, -1):
+                acc = rhs[a]
+                for c in range(a + 1, nf):
+                    acc -= L[c, a] * rhs[c]
+                rhs[a] = acc / L[a, a]
+            for a in range(nf):
+                d[free[a]] = rhs[a]
+            alpha = 1.0
+            for _ in range(5):  # the whole step, then halved up to four times, while J rises
+                for i in range(m):
+                    t = x[i] + alpha * d[i]
+                    xt[i] = lo if t < lo else (hi if t > hi else t)
+                change = 0.0  # J(xt) − J(x) = δ·(G + ½Hδ) + w·Σ(φ(xt) − φ(x)), δ = xt − x
+                for i in range(m):
+                    di = xt[i] - x[i]
+                    if di != 0.0:
+                        acc = 0.0
+                        for j in range(m):
+                            acc += H[i, j] * (xt[j] - x[j])
+                        change += di * (G[i] + 0.5 * acc) + w * power_change(xt[i], x[i], c_rev, e)
+                if not math.isfinite(change):
+                    return QP_NON_FINITE, it + 1
+                if change <= 0.0:
+                    taken = True
+                    break
+                alpha *= 0.5
+        if taken:
+            for i in range(m):
+                di = xt[i] - x[i]
+                if di != 0.0:
+                    x[i] = xt[i]
+                    for j in range(m):
+                        G[j] += H[j, i] * di
+        else:
+            power_sweep(H, G, lo, hi, w, c_rev, e, x)
+    return (QP_SOLVED if done else QP_ITERATION_LIMIT), max_iter
+
+
+def power_qp_step(G, dstar, u_prev, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
+    """The electrical cost's step from the MPC's unconstrained plan d* (= I_Δ ΔU*, kernel's plan
+    form, with G = I_Δ⁻ᵀ H I_Δ⁻¹): in the inputs U = u(k−1) + d, the quadratic part is
+    ½UᵀGU + g_Uᵀ U with g_U = −G (d* + u(k−1)·1), and the box lo ≤ U_i ≤ hi (u_min, u_max). x holds
+    the warm start in U (the last sample's plan, shifted: `power_shift`) and receives the plan.
+    Returns power_qp's (exit, iterations); `work` has power_work_size(m) floats (power_qp's, and
+    g_U in its last m)."""
+    m = dstar.shape[0]
+    g = work[m * (m + 5) : m * (m + 6)]
+    for i in range(m):
+        acc = 0.0
+        for j in range(m):
+            acc -= G[i, j] * (dstar[j] + u_prev)
+        g[i] = acc
+    return power_qp(G, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
+
+
+def power_shift(x):
+    """The last sample's plan U as this sample's start: moved one place forward, the last input held."""
+    m = x.shape[0]
+    for i in range(m - 1):
+        x[i] = x[i + 1]
+
+
+def plan_target(n, m, D, DR, dx, ey, ut, preview, R, start, out):
+    """The unconstrained plan d* = D (Δx, e_y, u(k−1) − u_trim) + D_R R(k+1) into out[:m] (D is
+    m × (n + 2), D_R m × p, R(k+1) = R[start : start + p] with preview, else not read)."""
+    for r in range(m):
+        s = D[r, 0] * dx[0]
+        for j in range(1, n):
+            s += D[r, j] * dx[j]
+        s = s + D[r, n] * ey + D[r, n + 1] * ut
+        if preview:
+            for j in range(DR.shape[1]):
+                s += DR[r, j] * R[start + j]
+        out[r] = s
+
+
+def native_step(n, G, D, DR, dx, ey, ut, preview, R, up, lo, hi, w, c_rev, e, x, dstar, work, free, max_iter, tol):
+    """The `native` back-end's sample on the one-run path, as the compiled batch takes it: the plan
+    d* (plan_target, R = R(k+1)), the warm start shifted (power_shift), the electrical step
+    (power_qp_step); x receives the plan U. Returns power_qp's (exit, iterations)."""
+    m = dstar.shape[0]
+    plan_target(n, m, D, DR, dx, ey, ut, preview, R, 0, dstar)
+    power_shift(x)
+    return power_qp_step(G, dstar, up, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
+
+
+# ---------------------------------------------------------------------------------------------
 # the compiled batch driver's loop (batch.py compiles it): here, since numba's cache follows the
 # file of the function it compiles, so that it is renewed whenever any piece of the loop changes
 
@@ -472,7 +782,12 @@ class RunParams(NamedTuple):
     plan_state: np.ndarray  # N × M × (n + 2): D of the plan form d* = D (Δx, e_y, u(k−1) − u_trim) + D_R R
     plan_preview: np.ndarray  # N × M × p (or × 1 without preview): D_R
     plan_hessian: np.ndarray  # N × M × M: G, the Hessian of the QP in d = I_Δ ΔU
-    max_iter: np.ndarray  # N int: the box-QP step's iteration limit (qp_max_iter(m))
+    max_iter: np.ndarray  # N int: the box-QP (or electrical) step's iteration limit (qp_max_iter(m))
+    electrical: np.ndarray  # N bool: an exact run with the electrical cost (power_qp_step, plan in U)
+    power_weight: np.ndarray  # N: w = γ·Tc·k
+    power_reverse: np.ndarray  # N: the reverse coefficient 1/ρ
+    power_exponent: np.ndarray  # N: the power law's exponent e (1.5: momentum theory)
+    power_tol: np.ndarray  # N: power_qp's KKT tolerance (POWER_TOL)
     increment: np.ndarray  # N × K: the state increment's parameters (the module docstring)
     plant_kind: np.ndarray  # N int: PLANT_HEAVE or PLANT_LINEAR (all runs the same)
     plant: np.ndarray  # N × 6 (heave): mass (with uncertainty), d1, d2, sample time, sub-steps, force
@@ -497,6 +812,7 @@ class Outputs(NamedTuple):
     active: np.ndarray  # bool
     ok: np.ndarray  # bool
     iterations: np.ndarray  # int
+    exits: np.ndarray  # int: the QP step's exit (QP_STATUS), QP_INTERIOR where none ran
     diverged: np.ndarray  # N int: the sample a run diverged at, −1 for none
     states: np.ndarray  # N × samples × n of a linear plant (N × samples × 0 for heave: z and v are its states)
 
@@ -520,7 +836,7 @@ class Scratch(NamedTuple):
     plan: np.ndarray  # N × M: the QP's plan x
     unconstrained: np.ndarray  # N × M: the unconstrained plan d*
     free: np.ndarray  # N × M int: box_qp's free list
-    work: np.ndarray  # N × qp_work_size(M): box_qp's `work`
+    work: np.ndarray  # N × max(qp_work_size(M), power_work_size(M)): box_qp's or power_qp_step's `work`
     state_row: np.ndarray  # state_size(n): one run's increment state
     plant_state: np.ndarray  # N × n: a linear plant's state
     x_row: np.ndarray  # n: one run's true state
@@ -542,6 +858,7 @@ INLINED = (
     "state_increment",
     "move_increment",
     "first_move",
+    "plan_target",
 )
 # every piece the compiled loop calls: the inlined ones and the rest
 JITTED = INLINED + (
@@ -555,7 +872,21 @@ JITTED = INLINED + (
     "plan_feasible",
     "box_qp",
     "box_qp_step",
+    "power_qp_max_iter",
+    "power_work_size",
+    "power_term",
+    "power_slope",
+    "power_curvature",
+    "power_change",
+    "power_prox",
+    "power_sweep",
+    "power_residual",
+    "power_qp",
+    "power_qp_step",
+    "power_shift",
 )
+# compiled on their own too (`compiled`): the one-run path's calls into the kernel
+STANDALONE = ("native_step", "power_qp")
 
 # The compiled batch's entry points, one per state kind the batch runs: the kind is a constant in
 # each, so that its loop holds only that kind's increment (behind a run-time branch on the kind the
@@ -580,6 +911,11 @@ def unpacked(kind, dims, P, sig, out, s):
         P.plan_preview,
         P.plan_hessian,
         P.max_iter,
+        P.electrical,
+        P.power_weight,
+        P.power_reverse,
+        P.power_exponent,
+        P.power_tol,
         P.increment,
         P.plant_kind,
         P.plant,
@@ -594,6 +930,7 @@ def unpacked(kind, dims, P, sig, out, s):
         out.active,
         out.ok,
         out.iterations,
+        out.exits,
         out.diverged,
         out.states,
         s.z,
@@ -634,6 +971,33 @@ def kernel_measured(params, signals, out, work, dims):
 KERNELS = {STATE_TRUE: "kernel_true", STATE_MODEL: "kernel_model", STATE_MEASURED: "kernel_measured"}
 
 
+@functools.lru_cache(maxsize=1)
+def jit_options() -> dict:
+    """numba's options for the kernel, with every piece of JITTED registered as jitable (once, here,
+    for the batch's kernels and the one-run path's calls alike). numba is imported here, not with
+    the package (an ImportError is the caller's to report).
+
+    The loop allocates nothing, so it is compiled without numba's reference counting (`_nrt`),
+    which otherwise counts every array handed to a function at every step; a numba that does not
+    know the option compiles the same loop with counting (slower, the same numbers)."""
+    from numba.core import options as numba_options
+    from numba.extending import register_jitable
+
+    options = {"_nrt": False} if hasattr(getattr(numba_options, "DefaultOptions", None), "_nrt") else {}
+    for name in JITTED:  # the loop inlined into each kernel, where its state kind is a constant
+        register_jitable(forceinline=name in INLINED, **options)(globals()[name])
+    return options
+
+
+@functools.lru_cache(maxsize=None)
+def compiled(name: str):
+    """The kernel's function `name` (a KERNELS entry point or a STANDALONE one) compiled by numba,
+    cached on disk beside this file."""
+    import numba
+
+    return numba.njit(cache=True, nogil=True, **jit_options())(globals()[name])
+
+
 def scratch(N, n, M) -> Scratch:
     """block_loop's working arrays for N runs of n design states, M the largest control horizon
     (`Scratch`)."""
@@ -646,7 +1010,7 @@ def scratch(N, n, M) -> Scratch:
             np.zeros((N, M)),
             np.zeros((N, M)),
             np.zeros((N, M), dtype=np.int64),
-            np.zeros((N, qp_work_size(M))),
+            np.zeros((N, max(qp_work_size(M), power_work_size(M)))),
             np.zeros(state_size(n)),
             np.zeros((N, n)),
             np.zeros(n),
@@ -672,6 +1036,11 @@ def block_loop(
     DR,
     GD,
     MAXIT,
+    POWER,
+    PW,
+    PC,
+    PE,
+    PTOL,
     PARAMS,
     PKIND,
     PLANT,
@@ -686,6 +1055,7 @@ def block_loop(
     ACT,
     OK,
     ITERS,
+    EXIT,
     DIVK,
     XS,
     z,
@@ -718,7 +1088,9 @@ def block_loop(
     Row i of a parameter array is run i: first-move gains G4 (g_x of the n states, g_y, g_u) and GR
     (on R(k+1), with preview PRE[i]), the input box [UMIN[i], UMAX[i]], trim, whether the run
     solves the box QP (EXACT[i], with its plan form in the first MM[i] rows of D, DR, GD, iteration
-    limit MAXIT[i]) and its failure policy (POLICY_CODES, which `applied_input` applies; the caller
+    limit MAXIT[i]) or, with POWER[i], the electrical cost's step (power_qp_step: weight PW[i],
+    reverse coefficient PC[i], exponent PE[i], tolerance PTOL[i]; its plan X[i] is in the inputs U,
+    warm-started from the last sample's) and its failure policy (POLICY_CODES, which `applied_input` applies; the caller
     raises on POLICY_RAISE). Every
     run has the plant kind PKIND[0] and (heave) the sub-step count PLANT[0, 4]: the caller groups
     them so. Signals are [i, k] (REF, NOISE, outputs), a contiguous row per run. A run whose state
@@ -771,7 +1143,7 @@ def block_loop(
                 Z[i, k] = V[i, k] = Y[i, k] = U[i, k] = np.nan
                 for j in range(XS.shape[2]):
                     XS[i, k, j] = np.nan
-                ACT[i, k], OK[i, k], ITERS[i, k] = False, True, 0
+                ACT[i, k], OK[i, k], ITERS[i, k], EXIT[i, k] = False, True, 0, QP_INTERIOR
                 u_prev[i] = 0.0
                 continue
             up = u_prev[i]
@@ -790,26 +1162,27 @@ def block_loop(
             ok = True
             iters = 0
             active = False
+            exit_ = QP_INTERIOR
             if EXACT[i]:
                 m = MM[i]
-                ut = up - UTRIM[i]
-                for r in range(m):
-                    s = D[i, r, 0] * dx[0]
-                    for j in range(1, n):
-                        s += D[i, r, j] * dx[j]
-                    s = s + D[i, r, n] * ey + D[i, r, n + 1] * ut
-                    if PRE[i]:
-                        for j in range(p):
-                            s += DR[i, r, j] * REF[i, k + 1 + j]
-                    DS[i, r] = s
-                exit_, iters = box_qp_step(
-                    GD[i, :m, :m], DS[i, :m], ul - up, um - up, W[i, :m], X[i, :m], WORK[i], FREE[i, :m], MAXIT[i]
-                )
-                if exit_ == QP_SOLVED:
-                    u = up + X[i, 0]
-                ok = exit_ != QP_ITERATION_LIMIT
-                if ok:
-                    active = plan_active(X[i, :m], up, ul, um)
+                plan_target(n, m, D[i], DR[i], dx, ey, up - UTRIM[i], PRE[i], REF[i], k + 1, DS[i])
+                if POWER[i]:  # the electrical cost (the `native` back-end): the plan in U
+                    power_shift(X[i, :m])
+                    exit_, iters = power_qp_step(
+                        GD[i, :m, :m], DS[i, :m], up, ul, um, PW[i], PC[i], PE[i], X[i, :m], WORK[i], FREE[i, :m], MAXIT[i], PTOL[i]
+                    )
+                    if exit_ >= 0:
+                        u = X[i, 0]
+                        active = plan_active(X[i, :m], 0.0, ul, um)
+                else:
+                    exit_, iters = box_qp_step(
+                        GD[i, :m, :m], DS[i, :m], ul - up, um - up, W[i, :m], X[i, :m], WORK[i], FREE[i, :m], MAXIT[i]
+                    )
+                    if exit_ == QP_SOLVED:
+                        u = up + X[i, 0]
+                    if exit_ >= 0:
+                        active = plan_active(X[i, :m], up, ul, um)
+                ok = exit_ >= 0
             u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, ul, um)  # the failure policy, and clipping
             if not (EXACT[i] and ok):
                 active = clipped
@@ -822,6 +1195,7 @@ def block_loop(
             ACT[i, k] = active
             OK[i, k] = ok
             ITERS[i, k] = iters
+            EXIT[i, k] = exit_
             u_prev[i] = u
             if linear:  # a linear plant steps here, from the state it has in hand
                 linear_step(n, xrow, u, PMAT[i], xnext)

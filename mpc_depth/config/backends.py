@@ -16,10 +16,12 @@ class BackendInfo:
     package: str  # the distribution it needs
     exact: bool
     summary: str
-    conic_cls: str | None = None  # the adapter for the electrical cost's power cones, if it has one
+    conic_cls: str | None = None  # the adapter for the electrical cost's power term, if it has one
+    quadratic: bool = True  # it solves the quadratic cost's QP (native: the electrical cost only)
 
     @property
     def cones(self) -> bool:
+        """It solves the electrical cost's power term (by power cones, or natively)."""
         return self.conic_cls is not None
 
     @property
@@ -55,16 +57,28 @@ REGISTRY: dict[str, BackendInfo] = {
         "splitting conic solver (slow, tight tolerances): cross-checks the electrical cost",
         "SCSConicBackend",
     ),
+    "native": BackendInfo(
+        "native",
+        ".native",
+        "NativeBackend",
+        "numba",
+        True,
+        "compiled semismooth Newton for the electrical cost (power law, momentum theory), as the batch path runs it",
+        "NativeBackend",
+        quadratic=False,
+    ),
 }
-CONIC_MODULES = {"clarabel": ".clarabel_conic", "scs": ".scs_"}
+CONIC_MODULES = {"clarabel": ".clarabel_conic", "scs": ".scs_", "native": ".native"}
 
 
 def cone_backends() -> list[str]:
-    """The back-ends that can pose the electrical cost's power cones."""
+    """The back-ends that can solve the electrical cost's power term: clarabel and scs by power cones,
+    native by its own compiled solver."""
     return [n for n, info in REGISTRY.items() if info.cones]
 
 
 SOLVERS = tuple(REGISTRY)  # the built-in back-ends (and qpsolvers:NAME)
+QUADRATIC_SOLVERS = tuple(name for name, info in REGISTRY.items() if info.quadratic)  # they take the quadratic cost
 EXACT_SOLVERS = tuple(name for name, info in REGISTRY.items() if info.exact)  # they solve the box QP exactly
 
 

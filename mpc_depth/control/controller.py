@@ -14,7 +14,8 @@ With `u_trim` the energy term is β‖U − u_trim‖² (qp.py); with `state: ka
 its Kalman filter (`estimator`), which the closed loop (simulate.py) runs on the noisy depth.
 
 With `cost: electrical` the cost gains γ·Tc·Σ P(u) (cost.py): the step is a power-cone program,
-solved by a conic back-end (clarabel or scs) set up once; `electrical` holds the problem. With
+solved by a conic back-end (clarabel or scs) set up once, or by the kernel's compiled solver
+(`native`, the batch path's: `_native_step`); `electrical` holds the problem. With
 γ = 0 on a back-end without cones it is the quadratic cost's QP.
 """
 
@@ -25,11 +26,21 @@ from itertools import accumulate
 from time import perf_counter
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from mpc_depth.control.prediction import prediction_matrices
 from mpc_depth.control.qp import EnergyQP, build_qp
 from mpc_depth.control.solvers import REGISTRY, make_backend
 from mpc_depth.errors import SolverFailedError
-from mpc_depth.kernel import POLICY_CODES, applied_input, clip_input, first_move, move_increment, plan_active
+from mpc_depth.kernel import (
+    POLICY_CODES,
+    QP_STATUS,
+    applied_input,
+    clip_input,
+    first_move,
+    move_increment,
+    plan_active,
+)
 from mpc_depth.vehicle.model import DiscreteModel
 
 
@@ -99,6 +110,14 @@ class EnergyMPC:
             raise ValueError(f"expected cost quadratic | electrical, found {cost!r}")
         cones = solver in REGISTRY and REGISTRY[solver].cones
         table = thruster_map is not None and thruster_map.model == "table"
+        if solver == "native" and (cost != "electrical" or table):
+            from mpc_depth.errors import BackendCapabilityError
+
+            what = "a table map's electrical cost (its envelope's QP)" if cost == "electrical" else "the quadratic cost"
+            raise BackendCapabilityError(
+                f"the native back-end solves the electrical cost of momentum theory or a power law; "
+                f"for {what} use daqp, osqp or clarabel"
+            )
         if cost == "electrical" and table and gamma > 0:  # the envelope's epigraph: a QP (cost.py)
             self._setup_envelope(thruster_map, gamma, solver, solver_options)
         elif cost == "electrical" and (gamma > 0 or (cones and not table)):
@@ -109,6 +128,7 @@ class EnergyMPC:
             self.backend = make_backend(solver, solver_options)
             self.backend.setup(self.qp)
         self.closed_form = solver == "closed"
+        self._native = solver == "native"  # the kernel's electrical step, from the state increment
 
     def _setup_cones(
         self, cones: bool, solver: str, solver_options, gamma: float, k, reverse_ratio: float, exponent: float
@@ -174,7 +194,7 @@ class EnergyMPC:
             on_failure=settings.on_failure,
             u_trim=getattr(settings, "u_trim", 0.0),
             estimator=estimator,
-            **_cost_kwargs(settings, power),
+            **cost_kwargs(settings, power),
         )
 
     @property
@@ -212,6 +232,8 @@ class EnergyMPC:
             t0 = perf_counter()
             u, clipped = clip_input(self._closed_form_input(dx, y, reference, u_prev), self.u_min, self.u_max)
             return StepResult(u, perf_counter() - t0, True, 0, clipped, "solved")
+        if self._native:
+            return self._native_step(k, dx, y, reference, u_prev)
         qp = self.qp
         if self.reference_preview:
             q = qp.linear_term(dx, y, reference, u_prev)
@@ -237,6 +259,29 @@ class EnergyMPC:
         )  # the failure policy
         return StepResult(u, sol.solve_time, False, sol.iterations, clipped, sol.status)
 
+    def _native_step(self, k: int, dx, y: float, reference, u_prev: float) -> StepResult:
+        """The `native` back-end's sample: kernel.native_step from the state increment, as the
+        compiled batch takes it (the plan in the inputs U, its first move applied as it is), then
+        the failure policy on a failed step (an iteration cap, a non-finite value)."""
+        t0 = perf_counter()
+        backend = self.backend
+        if self.reference_preview:
+            ey, R = y, reference
+        else:
+            ey, R = y - reference, None
+        exit_, iterations = backend.plan(np.array(dx, dtype=float), ey, u_prev - self.u_trim, R, u_prev)
+        if exit_ >= 0:
+            U = backend.U
+            u, _ = applied_input(True, self._policy, float(U[0]), u_prev, math.nan, self.u_min, self.u_max)
+            active = plan_active(U.tolist(), 0.0, self.u_min, self.u_max)
+            return StepResult(u, perf_counter() - t0, True, iterations, active, QP_STATUS[exit_])
+        status = QP_STATUS[exit_]
+        if self.on_failure == "raise":
+            raise SolverFailedError(f"native failed at step {k} with status {status!r} (on_failure: raise)")
+        u_closed = u_prev if self.on_failure == "hold" else self._closed_form_input(dx, y, reference, u_prev)
+        u, clipped = applied_input(False, self._policy, math.nan, u_prev, u_closed, self.u_min, self.u_max)
+        return StepResult(u, perf_counter() - t0, False, iterations, clipped, status)
+
 
 def _legacy(method: str, dx0, dx1, y, reference, u_prev) -> tuple:
     """The 0.1 arguments (dx0, dx1, y, reference, u_prev) as (dx, y, reference, u_prev), warned."""
@@ -251,7 +296,7 @@ def _legacy(method: str, dx0, dx1, y, reference, u_prev) -> tuple:
     return (dx0, dx1), y, reference, u_prev
 
 
-def _cost_kwargs(settings, power) -> dict:
+def cost_kwargs(settings, power) -> dict:
     """The electrical cost's arguments of EnergyMPC from the settings and the `power:` section."""
     cost = getattr(settings, "cost", "quadratic")
     if cost == "quadratic":

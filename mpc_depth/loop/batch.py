@@ -74,6 +74,8 @@ CONTROLLER_FIELDS = {
     "kalman_measurement_std",
     "kalman_disturbance",
     "kalman_disturbance_std",
+    "cost",  # electrical only with solver native (unsupported_reason)
+    "gamma",
 }
 # grid fields whose values never decide whether the batch path runs a cell: numbers it takes as they are
 NEUTRAL_FIELDS = frozenset(
@@ -116,14 +118,25 @@ def unsupported_reason(scenario, settings) -> str | None:
     """Why the batch path cannot run this variant, or None when it can."""
     if scenario.plant.kind == "python":
         return "plant.kind python (a Python plant steps one run at a time)"
-    if settings.solver in EXACT_SOLVERS:
+    electrical = getattr(settings, "cost", "quadratic") == "electrical"
+    if electrical and settings.solver != "native":
+        return (
+            f"controller.cost electrical on {settings.solver!r} (the batch path solves the electrical cost "
+            "with the native back-end: controller.solver native)"
+        )
+    if settings.solver == "native":
+        if not electrical:
+            return "solver 'native' with the quadratic cost (native solves the electrical cost)"
+        if scenario.power.thruster.model == "table":
+            return "solver 'native' with a table map (its envelope is a QP for daqp, osqp or clarabel)"
+    elif settings.solver in EXACT_SOLVERS:
         if settings.solver_options:
             return (
                 f"controller.solver_options for {settings.solver} (the batch path solves the QP exactly, "
                 "without a back-end's settings)"
             )
     elif settings.solver != "closed":
-        return f"solver {settings.solver!r} (the batch path runs closed, daqp, osqp and clarabel)"
+        return f"solver {settings.solver!r} (the batch path runs closed, daqp, osqp, clarabel and native)"
     if settings.state not in BATCH_STATES:
         return f"controller.state {settings.state!r}"
     if scenario.power.thruster.plant_effects:
@@ -170,6 +183,7 @@ class Case:
     recorded: tuple  # (index, name) of the plant's states recorded beside z and v (simulate.recorded_states)
     inputs: LoopInputs
     u_min: float | None = None  # the box's lower limit; None: −u_max
+    power: tuple = ()  # the electrical cost on native: (w, 1/ρ, exponent, tol, max_iter); () for none
 
     @property
     def lower(self) -> float:
@@ -192,6 +206,7 @@ class Case:
             self.preview,
             self.exact,
             self.on_failure if self.exact else "",
+            self.power,
             self.increment,
             self.plant,
             self.x0,
@@ -306,7 +321,21 @@ def make_case(scenario, settings, seed=None) -> Case:
         x0=design_initial(model, plant, plant.initial(inputs.z0, inputs.v0)),
         recorded=recorded_states(plant),
         inputs=inputs,
+        power=_power_numbers(scenario, settings) if settings.solver == "native" else (),
     )
+
+
+def _power_numbers(scenario, settings) -> tuple:
+    """The electrical cost's numbers as the native back-end takes them (cost.build_electrical's w,
+    the reverse coefficient 1/ρ, the exponent) and its options' tolerance and iteration cap."""
+    from mpc_depth.control.controller import cost_kwargs
+    from mpc_depth.control.solvers.native import native_options
+
+    kw = cost_kwargs(settings, scenario.power)
+    weight = float(kw["gamma"]) * float(scenario.sample_time) * float(kw["power_coefficient"])
+    max_iter, tol = native_options(dict(settings.solver_options), settings.control_horizon)
+    reverse = float(kw.get("reverse_efficiency_ratio", 1.0))
+    return (weight, 1.0 / reverse, float(kw.get("power_exponent", 1.5)), tol, max_iter)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -316,16 +345,10 @@ def make_case(scenario, settings, seed=None) -> Case:
 @functools.lru_cache(maxsize=1)
 def compiled_kernel():
     """The compiled batch by state kind: kernel's kernel_true, kernel_model and kernel_measured
-    compiled by numba (their pieces registered as jitable, so the compiled loop calls the same
-    functions the Python path calls). numba is imported here, not with the package.
-
-    The loop allocates nothing, so it is compiled without numba's reference counting (`_nrt`),
-    which otherwise counts every array handed to a function at every step; a numba that does not
-    know the option compiles the same loop with counting (slower, the same numbers)."""
+    compiled by numba (kernel.compiled: their pieces registered as jitable, so the compiled loop
+    calls the same functions the Python path calls). numba is imported there, not with the package."""
     try:
-        import numba
-        from numba.core import options as numba_options
-        from numba.extending import register_jitable
+        return {kind: core.compiled(name) for kind, name in core.KERNELS.items()}
     except ImportError as exc:  # a dependency, so a broken install: say so, not a traceback
         from mpc_depth.errors import MissingDependencyError
 
@@ -333,13 +356,6 @@ def compiled_kernel():
             f"the batch path needs numba, which cannot be imported ({exc}): reinstall mpc-depth "
             "(pip install --force-reinstall numba), or run the sweep with --no-fast (one run at a time)"
         ) from None
-
-    options = {"_nrt": False} if hasattr(getattr(numba_options, "DefaultOptions", None), "_nrt") else {}
-    for name in core.JITTED:  # the loop inlined into each kernel, where its state kind is a constant
-        register_jitable(forceinline=name in core.INLINED, **options)(getattr(core, name))
-    return {
-        kind: numba.njit(cache=True, nogil=True, **options)(getattr(core, name)) for kind, name in core.KERNELS.items()
-    }
 
 
 def _plan_arrays(cases: list[Case]) -> dict:
@@ -356,6 +372,11 @@ def _plan_arrays(cases: list[Case]) -> dict:
         plan_preview=np.zeros((N, M, p if preview_exact else 1)),
         plan_hessian=np.zeros((N, M, M)),
         max_iter=np.zeros(N, dtype=np.int64),
+        electrical=np.zeros(N, dtype=np.bool_),
+        power_weight=np.zeros(N),
+        power_reverse=np.ones(N),
+        power_exponent=np.full(N, 1.5),
+        power_tol=np.zeros(N),
     )
     for i, c in enumerate(cases):
         a["preview_gains"][i, : len(c.gain_R)] = c.gain_R
@@ -363,6 +384,10 @@ def _plan_arrays(cases: list[Case]) -> dict:
             m, pc = c.plan.D_R.shape
             a["plan_size"][i] = m
             a["max_iter"][i] = core.qp_max_iter(m)
+            if c.power:
+                a["electrical"][i] = True
+                a["power_weight"][i], a["power_reverse"][i], a["power_exponent"][i], a["power_tol"][i] = c.power[:4]
+                a["max_iter"][i] = c.power[4]
             a["plan_state"][i, :m] = c.plan.D
             a["plan_hessian"][i, :m, :m] = c.plan.G
             if c.preview:
@@ -407,6 +432,7 @@ def _outputs(N: int, n: int, states: int) -> core.Outputs:
         active=np.empty((N, n), dtype=np.bool_),
         ok=np.empty((N, n), dtype=np.bool_),
         iterations=np.empty((N, n), dtype=np.int64),
+        exits=np.empty((N, n), dtype=np.int64),
         diverged=np.empty(N, dtype=np.int64),
         states=np.empty((N, n, states)),
     )
@@ -477,6 +503,7 @@ def _block_signals(cases: list[Case], members: list[int], out: core.Outputs) -> 
         "active": out.active,
         "ok": out.ok,
         "iterations": out.iterations,
+        "exits": out.exits,
         "solve_time": np.broadcast_to(np.nan, Z.shape),
         "divk": out.diverged,
         "states": out.states,
@@ -499,7 +526,7 @@ def run_cases(
     trajectories = cast(list[Trajectory], result)  # every slot is filled: run_blocks yields each case once
     if raise_failures:
         for case, traj in zip(cases, trajectories):
-            message = failure_message(case, traj.ok)
+            message = failure_message(case, traj.ok, traj.status)
             if message:
                 from mpc_depth.errors import SolverFailedError
 
@@ -507,13 +534,17 @@ def run_cases(
     return trajectories
 
 
-def failure_message(case: Case, ok: np.ndarray) -> str | None:
-    """What `on_failure: raise` reports for a run whose box-QP step failed (`ok`: the run's steps
-    that did not), else None."""
+def failure_message(case: Case, ok: np.ndarray, status=None) -> str | None:
+    """What `on_failure: raise` reports for a run whose QP step failed (`ok`: the run's steps
+    that did not; `status`, the steps' statuses or exit codes), else None."""
     if case.on_failure != "raise" or ok.all():
         return None
     k = int(np.flatnonzero(~ok)[0])
-    return f"the batch path's box QP failed at step {k} with status 'iteration_limit' (on_failure: raise)"
+    what = "electrical step (native)" if case.power else "box QP"
+    name = "iteration_limit" if status is None else status[k]
+    if not isinstance(name, str):  # an exit code (the batch's `exits`)
+        name = core.QP_STATUS[int(name)]
+    return f"the batch path's {what} failed at step {k} with status {name!r} (on_failure: raise)"
 
 
 def diverged_at(case: Case, divk: int) -> float | None:
@@ -528,8 +559,9 @@ def _trajectory(name, case, block: dict, row: int) -> Trajectory:
     n = len(ok)
     if case.exact:
         status = ["optimal"] * n
+        exits = block["exits"][row]
         for k in np.flatnonzero(~ok):
-            status[k] = "iteration_limit"
+            status[k] = core.QP_STATUS[int(exits[k])]
     else:
         status = ["solved"] * n
     divk = int(block["divk"][row])

@@ -205,8 +205,8 @@ def _run_cases(cases: list, owners: list) -> tuple[list[dict | None], list[_Outc
                 ),
             ):
                 computed[i] = m
-            for i, ok, divk in zip(members, block["ok"], block["divk"]):
-                outcomes[i] = _Outcome(diverged_at(cases[i], divk), failure_message(cases[i], ok))
+            for i, ok, divk, exits in zip(members, block["ok"], block["divk"], block["exits"]):
+                outcomes[i] = _Outcome(diverged_at(cases[i], divk), failure_message(cases[i], ok, exits))
     return computed, outcomes
 
 
