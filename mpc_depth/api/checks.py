@@ -25,7 +25,7 @@ from mpc_depth.api.inputs import (
     whole_number,
 )
 from mpc_depth.api.runs import paper_scenario
-from mpc_depth.control.solvers import SOLVERS
+from mpc_depth.control.solvers import QUADRATIC_SOLVERS, SOLVERS
 from mpc_depth.errors import ArgumentError, BackendCapabilityError
 from mpc_depth.output.results import (
     MARGINS_CSV,
@@ -87,8 +87,8 @@ class SolverComparison:
 
 # the default comparison of the quadratic cost: every back-end but scs, the power cones' cross-check
 # (slow on the QP); a variant with the electrical cost compares the back-ends with cones
-DEFAULT_SOLVERS = tuple(name for name in SOLVERS if name != "scs")
-DEFAULT_CONE_SOLVERS = ("clarabel", "scs")
+DEFAULT_SOLVERS = tuple(name for name in QUADRATIC_SOLVERS if name != "scs")
+DEFAULT_CONE_SOLVERS = ("clarabel", "native", "scs")
 
 
 @entry_point  # flags and folders checked; the output folder's lock ends with the call
@@ -270,8 +270,8 @@ def comparison_plan(
     from mpc_depth.studies.compare import choose_reference, has_cones, is_electrical
 
     if is_electrical(settings) and table:
-        names = [n for n in (given if given is not None else list(DEFAULT_SOLVERS)) if n != "closed"]
-        skipped = [n for n in (given or []) if n == "closed"]
+        names = [n for n in (given if given is not None else list(DEFAULT_SOLVERS)) if n not in ("closed", "native")]
+        skipped = [n for n in (given or []) if n not in names]
         if not names:
             raise BackendCapabilityError(
                 f"variant {variant!r} has the electrical cost of a table map (a QP with the envelope's rows), "
@@ -286,7 +286,7 @@ def comparison_plan(
         if not names:
             raise BackendCapabilityError(
                 f"variant {variant!r} has the electrical cost (a power-cone program); none of "
-                f"{', '.join(given or [])} poses cones: compare clarabel or scs"
+                f"{', '.join(given or [])} solves its power term: compare clarabel, native or scs"
             )
         ref = reference if reference is not None and has_cones(reference) else names[0]
         return (names if ref in names else [ref, *names]), ref, conic_tol, skipped

@@ -18,7 +18,7 @@ from pydantic import (
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from mpc_depth.config.backends import SOLVERS, cone_backends
+from mpc_depth.config.backends import QUADRATIC_SOLVERS, SOLVERS, cone_backends
 from mpc_depth.config.messages import RULE, did_you_mean, fmt_num, make_problem, raise_problems
 from mpc_depth.config.thruster import ThrusterSpec
 from mpc_depth.config.types import Bool, Float, Frozen, Int, Pair, Text
@@ -136,8 +136,15 @@ class NoiseSpec(Frozen):
 
 def cost_solver_problem(settings, thruster_model: str) -> str | None:
     """Why the variant's back-end cannot solve its electrical cost (gamma > 0), or None: the power
-    cones of momentum theory and a power law need a cone back-end; a table map's envelope is a QP with
-    rows, which every back-end but the closed form takes."""
+    term of momentum theory and a power law needs a cone back-end or native; a table map's envelope
+    is a QP with rows, which every back-end but the closed form and native takes; native takes only
+    the electrical cost."""
+    if settings.solver == "native" and (settings.cost != "electrical" or thruster_model == "table"):
+        what = "a table map's envelope (a QP)" if settings.cost == "electrical" else "the quadratic cost"
+        return (
+            "back-end 'native' solves the electrical cost of momentum theory or a power law; "
+            f"for {what} use {', '.join(n for n in QUADRATIC_SOLVERS if n != 'closed')}"
+        )
     if settings.cost != "electrical" or not settings.gamma > 0:
         return None
     if thruster_model == "table":

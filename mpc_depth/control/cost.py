@@ -199,19 +199,21 @@ class ElectricalProblem:
         return cached
 
     def polish(
-        self, dU: np.ndarray, q: np.ndarray, u_prev: float, *, max_newton: int = 8, max_rounds: int = 4
+        self, dU: np.ndarray, q: np.ndarray, u_prev: float, *, max_newton: int = 40, max_rounds: int = 4
     ) -> tuple[np.ndarray, dict]:
         """An answer no worse than `dU` (by `objective`), refined on its active set.
 
         In the inputs u = u(k−1) + I_Δ ΔU: those within 1e-6 of a bound (relative) are held there and
-        Newton steps on J move the others, until a step is below 1e-7·u_max (Newton converges
-        quadratically from an interior-point answer, so the point is then far closer than that).
+        Newton steps on J move the others, until a step is below 1e-12·u_max (Newton converges
+        quadratically from an interior-point answer, but slowly where an input is near 0 N, where
+        φ'' is unbounded: with a stop at 1e-7·u_max and 8 steps a first move was left 1.5e-7 N off,
+        with a KKT residual of 6.5e-8; these take up to 40 steps).
         An input a step would take past its bound is held at it; a held input whose multiplier has
         the wrong sign is released and the round repeated. The refined point is returned only if
         its J is no higher than the given one's, up to rounding (else the given point, with
         polished False).
         Returns (ΔU, info): info has `polished`, `converged` (polished, the last Newton step below
-        1e-7·u_max and every held input's multiplier of the right sign: a KKT point of this
+        1e-12·u_max and every held input's multiplier of the right sign: a KKT point of this
         strictly convex problem, so its optimum), `rounds`, `newton` (steps) and `step` (the size
         of the last Newton step, N)."""
         D, Hu, Dt = self._u_space()
@@ -299,7 +301,7 @@ class _HeldNewton:
         self.middle = 0.5 * (self.u_min + u_max)  # 0 for a symmetric box
         self.weight, self.reverse_ratio = weight, reverse_ratio
         self.sym = reverse_ratio == 1.0
-        self.small = (1e-7 * max(u_max, -self.u_min)) ** 2  # a step below 1e-7 of the larger limit, squared
+        self.small = (1e-12 * max(u_max, -self.u_min)) ** 2  # a step below 1e-12 of the larger limit, squared
         self.mult_tol = 1e-12 * (1.0 + float(np.abs(lin).max()))
         self.exponent = exponent
 

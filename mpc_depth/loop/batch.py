@@ -129,6 +129,13 @@ def unsupported_reason(scenario, settings) -> str | None:
             return "solver 'native' with the quadratic cost (native solves the electrical cost)"
         if scenario.power.thruster.model == "table":
             return "solver 'native' with a table map (its envelope is a QP for daqp, osqp or clarabel)"
+        from mpc_depth.control.solvers.native import native_options
+        from mpc_depth.errors import SolverOptionError
+
+        try:
+            native_options(dict(settings.solver_options), settings.control_horizon)
+        except SolverOptionError as exc:  # the one-run path reports it in the row
+            return str(exc)
     elif settings.solver in EXACT_SOLVERS:
         if settings.solver_options:
             return (

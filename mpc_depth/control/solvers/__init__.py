@@ -1,7 +1,8 @@
 """QP back-ends behind one interface (`base.Backend`), and the registry that makes them by name.
 
 Back-ends that can pose power cones (clarabel, scs) also have a conic adapter for the electrical
-cost (cost.py): `make_conic_backend` makes it; its `solve` takes u(k−1) as well.
+cost (cost.py), and `native` solves it with the kernel's compiled solver: `make_conic_backend`
+makes them; their `solve` takes u(k−1) as well.
 
 Each back-end lives in its own module and imports its library only when it is set up, so
 `import mpc_depth` imports no solver.
@@ -14,6 +15,7 @@ import importlib
 from mpc_depth.config.backends import (
     CONIC_MODULES,
     EXACT_SOLVERS,
+    QUADRATIC_SOLVERS,
     REGISTRY,
     SOLVERS,
     BackendInfo,
@@ -52,7 +54,8 @@ def make_backend(name: str, options: dict | None = None) -> Backend:
 
 
 def make_conic_backend(name: str, options: dict | None = None):
-    """A fresh conic back-end for the electrical cost: `clarabel` or `scs`."""
+    """A fresh back-end for the electrical cost's power term: `clarabel` or `scs` (power cones), or
+    `native` (the kernel's compiled solver)."""
     info = REGISTRY.get(name)
     if info is None or info.conic_cls is None:  # qpsolvers:NAME and unknown names have no entry
         raise BackendCapabilityError(
@@ -75,6 +78,7 @@ __all__ = [
     "BackendInfo",
     "CONIC_MODULES",
     "EXACT_SOLVERS",
+    "QUADRATIC_SOLVERS",
     "SOLVERS",
     "make_backend",
     "make_conic_backend",
