@@ -3,8 +3,9 @@ against a CVXPY formulation of the same QP, with the machine named. `make bench`
 
 Every figure is measured in this one run; ratios compare figures of this run only. Medians with the
 10th-90th percentile spread. Timing is wall-clock (time.perf_counter) on an otherwise idle machine.
-`python benchmarks/bench.py electrical` prints only the electrical cost's figures, `... states` only
-the batch path by state count.
+`python benchmarks/bench.py electrical` prints only the electrical cost's figures, `... native` only
+the native back-end's (step, run and sweep against Clarabel and the quadratic batch path),
+`... states` only the batch path by state count.
 """
 
 from __future__ import annotations
@@ -335,10 +336,123 @@ def print_electrical() -> None:
     print(f"  Clarabel against SCS in shadow mode, 2400 steps: max |Δu − Δu_scs| {gap:.1e} N (target 1e-5 N)")
 
 
+ELECTRICAL = ["controller.cost=electrical", "controller.beta=0", "controller.alpha=0.0535"]
+
+
+def _grid_sweep_seconds(grid: str, values: str, overrides, path=SINE, workers=1) -> tuple[float, dict]:
+    """Wall time of a sweep over `grid` in the library, and its rows by path."""
+    import tempfile
+
+    from mpc_depth.studies.sweep import make_sweep, parse_axis, run_sweep
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        sw = make_sweep(path, {grid: parse_axis(values, "grid")}, seeds=1, overrides=list(overrides))
+        result = run_sweep(sw, Path(tmp), workers=workers)
+        return time.perf_counter() - t0, dict(result.paths)
+
+
+def _median3(fn) -> float:
+    return float(np.median([fn() for _ in range(3)]))
+
+
+def native_figures(gamma=0.0017, cells=410, small=10):
+    """The electrical cost on `native` against Clarabel and against the quadratic batch path, each
+    figure the median of 3 in this run: the step (µs inside the loop), one whole run (one-run path
+    and batch path), and a sweep at the margin (T(cells) − T(small)) / (cells − small): the sine with
+    a γ grid on native against the same sweep with a β grid on the closed form, one worker."""
+    from mpc_depth.loop.batch import make_case, run_cases
+    from mpc_depth.loop.simulate import simulate_variant
+
+    out: dict = {}
+    el = [*ELECTRICAL, f"controller.gamma={gamma}"]
+    settings = {
+        "native": energy_settings(overrides=[*el, "controller.solver=native"]),
+        "clarabel": energy_settings(overrides=[*el, "controller.solver=clarabel"]),
+        "daqp": energy_settings(overrides=["controller.solver=daqp"]),
+        "closed": energy_settings(overrides=["controller.solver=closed"]),
+    }
+    for name, (sc, st) in settings.items():
+        traj = simulate_variant(sc, "energy", st)  # warm up (numba's cache)
+        out[("step", name)] = float(np.median(traj.solve_time * 1e6))
+        out[("iterations", name)] = (float(np.median(traj.iterations)), int(traj.iterations.max()))
+
+        def one_run(sc=sc, st=st):
+            t0 = time.perf_counter()
+            simulate_variant(sc, "energy", st)
+            return time.perf_counter() - t0
+
+        out[("run", name)] = _median3(one_run)
+        if name != "clarabel":
+            case = make_case(sc, st, seed=0)
+            run_cases([case])
+
+            def batch_run(case=case):
+                t0 = time.perf_counter()
+                run_cases([case])
+                return time.perf_counter() - t0
+
+            out[("batch run", name)] = _median3(batch_run)
+    for label, grid, values, over in (
+        ("native", "controller.gamma", "0.0001:0.03:{}", [*ELECTRICAL, "controller.solver=native"]),
+        ("closed", "controller.beta", "0:0.01:{}", ["controller.solver=closed"]),
+        ("daqp", "controller.beta", "0:0.01:{}", ["controller.solver=daqp"]),
+    ):
+        rates = []
+        for _ in range(3):
+            t_small, _ = _grid_sweep_seconds(grid, values.format(small), over)
+            t_big, paths = _grid_sweep_seconds(grid, values.format(cells), over)
+            assert paths == {"batch": cells}, paths
+            rates.append((cells - small) / max(t_big - t_small, 1e-9))
+        out[("sweep", label)] = float(np.median(rates))
+    t_el, paths = _grid_sweep_seconds(
+        "controller.gamma", "0.0001:0.03:4", [*ELECTRICAL, "controller.solver=clarabel"], workers=1
+    )
+    out[("sweep", "clarabel")] = 4 / t_el  # (4 cells on the one-run path, start-up included)
+    return out
+
+
+def print_native() -> None:
+    f = native_figures()
+    print(
+        "\nthe electrical cost on native (γ = 0.0017 m²/J, β = 0, α = 0.0535): against Clarabel and the quadratic "
+        "batch path, medians of 3 in this run"
+    )
+    it, worst = f[("iterations", "native")]
+    print(
+        f"  step inside the loop: native {f[('step', 'native')]:.1f} µs ({it:.0f} iterations median, {worst} worst), "
+        f"clarabel {f[('step', 'clarabel')]:.0f} µs: {f[('step', 'clarabel')] / f[('step', 'native')]:.0f}×; "
+        f"daqp {f[('step', 'daqp')]:.1f} µs, closed {f[('step', 'closed')]:.1f} µs"
+    )
+    print(
+        f"  one run, one-run path: native {f[('run', 'native')] * 1e3:.1f} ms, clarabel {f[('run', 'clarabel')] * 1e3:.0f} ms: "
+        f"{f[('run', 'clarabel')] / f[('run', 'native')]:.1f}× (target 30×); daqp {f[('run', 'daqp')] * 1e3:.1f} ms, "
+        f"closed {f[('run', 'closed')] * 1e3:.1f} ms"
+    )
+    print(
+        f"  one run, batch path: native {f[('batch run', 'native')] * 1e3:.1f} ms "
+        f"({f[('run', 'clarabel')] / f[('batch run', 'native')]:.0f}× clarabel's one-run), "
+        f"daqp {f[('batch run', 'daqp')] * 1e3:.1f} ms, closed {f[('batch run', 'closed')] * 1e3:.1f} ms: "
+        f"native / daqp {f[('batch run', 'native')] / f[('batch run', 'daqp')]:.2f}×"
+    )
+    print(
+        f"  sweep of the sine at the margin, one worker: native γ grid {f[('sweep', 'native')]:,.0f} rows/s, "
+        f"closed β grid {f[('sweep', 'closed')]:,.0f}, daqp β grid {f[('sweep', 'daqp')]:,.0f}, "
+        f"clarabel γ grid (one-run path) {f[('sweep', 'clarabel')]:.1f}: native / closed "
+        f"{f[('sweep', 'native')] / f[('sweep', 'closed')]:.2f} (target ≥ 0.25), native / daqp "
+        f"{f[('sweep', 'native')] / f[('sweep', 'daqp')]:.2f}, native / clarabel "
+        f"{f[('sweep', 'native')] / f[('sweep', 'clarabel')]:,.0f}×"
+    )
+
+
 def main() -> int:
     print(f"machine: {machine()}")
     if sys.argv[1:] == ["electrical"]:
         print_electrical()
+        print_native()
+        return 0
+    if sys.argv[1:] == ["native"]:
+        print_native()
         return 0
     if sys.argv[1:] == ["states"]:
         print_state_counts()
@@ -396,6 +510,7 @@ def main() -> int:
     )
     print()
     print_electrical()
+    print_native()
     return 0
 
 

@@ -48,7 +48,12 @@ RUNAWAY_SPEED = 1e2  # m/s, |v| (the paper's damping d1 + d2|v| turns negative a
 RUNAWAY_STATE = 1e6  # any state of a linear plant, in its own units
 # the box-QP step's exits (and the electrical cost's step's: power_qp); a negative exit is a failed step
 QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT, QP_NON_FINITE = 0, 1, -1, -2
-QP_STATUS = {QP_INTERIOR: "optimal", QP_SOLVED: "optimal", QP_ITERATION_LIMIT: "iteration_limit", QP_NON_FINITE: "non_finite"}
+QP_STATUS = {
+    QP_INTERIOR: "optimal",
+    QP_SOLVED: "optimal",
+    QP_ITERATION_LIMIT: "iteration_limit",
+    QP_NON_FINITE: "non_finite",
+}
 POWER_TOL = 1e-10  # power_qp's KKT residual in its scaled problem
 # the failure policies (`on_failure`), as the compiled loop takes them
 POLICY_FALLBACK, POLICY_HOLD, POLICY_RAISE = 0, 1, 2
@@ -587,13 +592,13 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     read at P's value, never at 0. A step is taken whole if J does not rise (J's change computed
     from the step, not as a difference of two J), else halved up to four times, else one
     coordinate-descent sweep (power_sweep), which never raises J, is taken instead: the iteration
-    converges from anywhere, superlinearly near the optimum. The iteration starts with one sweep.
+    converges from anywhere, superlinearly near the optimum.
 
     It stops one step after the KKT residual (power_residual) of the problem scaled to x ∈ [−1, 1]-sized
     inputs (x/s, s = max(|lo|, |hi|)) and a unit largest curvature (J/(s²·max H_ii)) is at most
     `tol` (the residual bounds the distance to the optimum only through H's condition number,
     ~6e3 here: a residual of 1e-10 alone left first moves up to 7e-8 N off; the step after it,
-    superlinear, leaves them at rounding). Returns (QP_SOLVED, iterations), (QP_ITERATION_LIMIT, max_iter) or (QP_NON_FINITE,
+    superlinear, leaves them at rounding), or at once below tol/1000. Returns (QP_SOLVED, iterations), (QP_ITERATION_LIMIT, max_iter) or (QP_NON_FINITE,
     iterations) when the data or an iterate is not finite."""
     m = x.shape[0]
     L = work[: m * m].reshape((m, m))
@@ -623,13 +628,12 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
         for j in range(m):
             acc += H[i, j] * x[j]
         G[i] = acc
-    power_sweep(H, G, lo, hi, w, c_rev, e, x)
     done = False
     for it in range(max_iter):
         res = power_residual(G, lo, hi, w, c_rev, e, x, scale)
         if not math.isfinite(res):
             return QP_NON_FINITE, it
-        if done or res == 0.0:
+        if done or res <= 1e-3 * tol:
             return QP_SOLVED, it
         done = res <= tol  # then one more step: Newton's next is far closer than the tolerance
         # the semismooth Newton direction d
@@ -989,7 +993,7 @@ def jit_options() -> dict:
     return options
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def compiled(name: str):
     """The kernel's function `name` (a KERNELS entry point or a STANDALONE one) compiled by numba,
     cached on disk beside this file."""
@@ -1169,7 +1173,19 @@ def block_loop(
                 if POWER[i]:  # the electrical cost (the `native` back-end): the plan in U
                     power_shift(X[i, :m])
                     exit_, iters = power_qp_step(
-                        GD[i, :m, :m], DS[i, :m], up, ul, um, PW[i], PC[i], PE[i], X[i, :m], WORK[i], FREE[i, :m], MAXIT[i], PTOL[i]
+                        GD[i, :m, :m],
+                        DS[i, :m],
+                        up,
+                        ul,
+                        um,
+                        PW[i],
+                        PC[i],
+                        PE[i],
+                        X[i, :m],
+                        WORK[i],
+                        FREE[i, :m],
+                        MAXIT[i],
+                        PTOL[i],
                     )
                     if exit_ >= 0:
                         u = X[i, 0]

@@ -81,7 +81,10 @@ def test_prox_is_the_one_dimensional_minimiser(e, c_rev):
         v, lam = rng.normal(0, 5), 10.0 ** rng.uniform(-3, 2)
         t = core.power_prox(v, lam, c_rev, e)
         c = 1.0 if v > 0 else c_rev
-        f = lambda s: 0.5 * (s - v) ** 2 + lam * c * abs(s) ** e  # noqa: E731
+
+        def f(s, v=v, lam=lam, c=c):
+            return 0.5 * (s - v) ** 2 + lam * c * abs(s) ** e
+
         assert np.sign(t) == np.sign(v)
         assert t - v + lam * c * e * np.sign(t) * abs(t) ** (e - 1) == pytest.approx(0.0, abs=1e-12 * (1 + abs(v)))
         for dt in (1e-6, -1e-6):
