@@ -579,6 +579,88 @@ def power_residual(G, lo, hi, w, c_rev, e, x, scale):
     return worst
 
 
+def power_factor_solve(H, curv, free, nf, L, rhs):
+    """(H + diag curv)_II d_I = rhs on the free list I (nf entries), by a Cholesky factor into L, in
+    place in rhs. False when the matrix is not numerically positive definite."""
+    factored = True
+    for a in range(nf):  # (H + diag w φ'')_II = L Lᵀ
+        for b in range(a + 1):
+            acc = H[free[a], free[b]] + (curv[free[a]] if a == b else 0.0)
+            for c in range(b):
+                acc -= L[a, c] * L[b, c]
+            if a == b:
+                if not acc > 0.0:
+                    factored = False
+                    break
+                L[a, a] = math.sqrt(acc)
+            else:
+                L[a, b] = acc / L[b, b]
+        if not factored:
+            return False
+    for a in range(nf):
+        acc = rhs[a]
+        for c in range(a):
+            acc -= L[a, c] * rhs[c]
+        rhs[a] = acc / L[a, a]
+    for a in range(nf - 1, -1, -1):
+        acc = rhs[a]
+        for c in range(a + 1, nf):
+            acc -= L[c, a] * rhs[c]
+        rhs[a] = acc / L[a, a]
+    return True
+
+
+def power_newton(H, G, lo, hi, w, c_rev, e, x, lam, L, d, xt, rhs, curv, free):
+    """power_qp's semismooth Newton step from x (G = Hx + g): the direction d, then the point xt =
+    clip(x + α d) for α = 1, ½, … ⅟16, the first at which J does not rise. Returns 1 with xt, 0
+    when none (or the factorisation fails: power_qp sweeps instead), −1 on a non-finite J change.
+    L, d, xt, rhs and curv are m-float work vectors (L m × m), `free` m integers."""
+    m = x.shape[0]
+    nf = 0
+    for i in range(m):
+        p = power_prox(x[i] - lam * G[i], lam * w, c_rev, e)
+        if p <= lo or p >= hi or p == 0.0:  # P' = 0: straight to P's value
+            d[i] = (lo if p <= lo else (hi if p >= hi else 0.0)) - x[i]
+            curv[i] = -1.0
+        else:
+            d[i] = 0.0
+            curv[i] = w * power_curvature(p, c_rev, e)
+            rhs[nf] = -(1.0 + lam * curv[i]) * (x[i] - p) / lam
+            free[nf] = i
+            nf += 1
+    for a in range(nf):
+        i = free[a]
+        acc = rhs[a]
+        for j in range(m):
+            if curv[j] < 0.0:
+                acc -= H[i, j] * d[j]
+        rhs[a] = acc
+    taken = False
+    if power_factor_solve(H, curv, free, nf, L, rhs):
+        for a in range(nf):
+            d[free[a]] = rhs[a]
+        alpha = 1.0
+        for _ in range(5):  # the whole step, then halved up to four times, while J rises
+            for i in range(m):
+                t = x[i] + alpha * d[i]
+                xt[i] = lo if t < lo else (hi if t > hi else t)
+            change = 0.0  # J(xt) − J(x) = δ·(G + ½Hδ) + w·Σ(φ(xt) − φ(x)), δ = xt − x
+            for i in range(m):
+                di = xt[i] - x[i]
+                if di != 0.0:
+                    acc = 0.0
+                    for j in range(m):
+                        acc += H[i, j] * (xt[j] - x[j])
+                    change += di * (G[i] + 0.5 * acc) + w * power_change(xt[i], x[i], c_rev, e)
+            if not math.isfinite(change):
+                return -1
+            if change <= 0.0:
+                taken = True
+                break
+            alpha *= 0.5
+    return 1 if taken else 0
+
+
 def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     """min ½xᵀHx + gᵀx + w·Σ φ(x_i) subject to lo ≤ x_i ≤ hi, φ(t) = t^e for t ≥ 0 and c_rev·|t|^e
     below (w ≥ 0, e > 1, c_rev = 1/ρ > 0; H positive definite): the electrical cost's step in the
@@ -636,75 +718,10 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
         if done or res <= 1e-3 * tol:
             return QP_SOLVED, it
         done = res <= tol  # then one more step: Newton's next is far closer than the tolerance
-        # the semismooth Newton direction d
-        nf = 0
-        for i in range(m):
-            p = power_prox(x[i] - lam * G[i], lam * w, c_rev, e)
-            if p <= lo or p >= hi or p == 0.0:  # P' = 0: straight to P's value
-                d[i] = (lo if p <= lo else (hi if p >= hi else 0.0)) - x[i]
-                curv[i] = -1.0
-            else:
-                d[i] = 0.0
-                curv[i] = w * power_curvature(p, c_rev, e)
-                rhs[nf] = -(1.0 + lam * curv[i]) * (x[i] - p) / lam
-                free[nf] = i
-                nf += 1
-        for a in range(nf):
-            i = free[a]
-            acc = rhs[a]
-            for j in range(m):
-                if curv[j] < 0.0:
-                    acc -= H[i, j] * d[j]
-            rhs[a] = acc
-        factored = True
-        for a in range(nf):  # (H + diag w φ'')_II = L Lᵀ
-            for b in range(a + 1):
-                acc = H[free[a], free[b]] + (curv[free[a]] if a == b else 0.0)
-                for c in range(b):
-                    acc -= L[a, c] * L[b, c]
-                if a == b:
-                    if not acc > 0.0:
-                        factored = False
-                        break
-                    L[a, a] = math.sqrt(acc)
-                else:
-                    L[a, b] = acc / L[b, b]
-            if not factored:
-                break
-        taken = False
-        if factored:
-            for a in range(nf):
-                acc = rhs[a]
-                for c in range(a):
-                    acc -= L[a, c] * rhs[c]
-                rhs[a] = acc / L[a, a]
-            for a in range(nf - 1, -1, -1):
-                acc = rhs[a]
-                for c in range(a + 1, nf):
-                    acc -= L[c, a] * rhs[c]
-                rhs[a] = acc / L[a, a]
-            for a in range(nf):
-                d[free[a]] = rhs[a]
-            alpha = 1.0
-            for _ in range(5):  # the whole step, then halved up to four times, while J rises
-                for i in range(m):
-                    t = x[i] + alpha * d[i]
-                    xt[i] = lo if t < lo else (hi if t > hi else t)
-                change = 0.0  # J(xt) − J(x) = δ·(G + ½Hδ) + w·Σ(φ(xt) − φ(x)), δ = xt − x
-                for i in range(m):
-                    di = xt[i] - x[i]
-                    if di != 0.0:
-                        acc = 0.0
-                        for j in range(m):
-                            acc += H[i, j] * (xt[j] - x[j])
-                        change += di * (G[i] + 0.5 * acc) + w * power_change(xt[i], x[i], c_rev, e)
-                if not math.isfinite(change):
-                    return QP_NON_FINITE, it + 1
-                if change <= 0.0:
-                    taken = True
-                    break
-                alpha *= 0.5
-        if taken:
+        taken = power_newton(H, G, lo, hi, w, c_rev, e, x, lam, L, d, xt, rhs, curv, free)
+        if taken < 0:
+            return QP_NON_FINITE, it + 1
+        if taken > 0:
             for i in range(m):
                 di = xt[i] - x[i]
                 if di != 0.0:
@@ -885,6 +902,8 @@ JITTED = INLINED + (
     "power_prox",
     "power_sweep",
     "power_residual",
+    "power_factor_solve",
+    "power_newton",
     "power_qp",
     "power_qp_step",
     "power_shift",

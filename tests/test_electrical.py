@@ -339,7 +339,7 @@ def test_compare_solvers_gates_the_conic_problem(tmp_path):
     res = cli(*args, "--out", tmp_path / "ok")
     assert res.returncode == 0, res.stderr + res.stdout
     rows = {r["solver"]: r for r in csv.DictReader(open(tmp_path / "ok" / "solvers.csv"))}
-    assert set(rows) == {"clarabel", "scs"} and rows["clarabel"]["role"] == "reference"
+    assert set(rows) == {"clarabel", "native", "scs"} and rows["clarabel"]["role"] == "reference"
     assert all(r["cost"] == "electrical" and r["j_check_failed_steps"] == "0" for r in rows.values())
     assert float(rows["scs"]["max_diff_inactive"]) <= CONIC_FIRST_MOVE_ATOL
     loose = cli(

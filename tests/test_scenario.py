@@ -239,7 +239,9 @@ INVALID = [
     (
         MINIMAL.replace("u_max: 16.0", "u_max: 16.0, solver: gurobi"),
         ScenarioError,
-        ["controller.solver: unknown solver 'gurobi'; allowed: closed, osqp, clarabel, daqp, scs or qpsolvers:NAME"],
+        [
+            "controller.solver: unknown solver 'gurobi'; allowed: closed, osqp, clarabel, daqp, scs, native or qpsolvers:NAME"
+        ],
     ),
     (
         MINIMAL.replace("[[1.0, 5.0]]", "[[5.0, 11.0]]"),
