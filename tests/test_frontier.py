@@ -23,6 +23,7 @@ from mpc_depth.studies.frontier import (
     front,
     least_evaluated,
     run_frontier,
+    single_front,
     summary_rows,
     write_frontier,
 )
@@ -102,8 +103,10 @@ def test_a_family_holding_anothers_points_never_needs_more_joules():
         # family's front, at its least joules, before the smaller one's: nothing to compare there)
         extra = [pt("electrical", a, b) for a, b in zip(rng.uniform(0.04, 0.16, 6), rng.uniform(j.min(), 1500, 6))]
         big = [pt("electrical", p.error_mean, p.energy_j_mean) for p in small] + extra
-        c = compare_fronts({"alpha_beta": front(small), "electrical": front(big)})["pairwise"]
+        c = compare_fronts({"alpha_beta": front(small), "electrical": front(big)}, reading="hull")["pairwise"]
         assert c["compared"] > 0 and c["never_worse"] is True, c
+        s = compare_fronts({"alpha_beta": single_front(small), "electrical": single_front(big)})["pairwise"]
+        assert s["compared"] > 0 and s["never_worse"] is True, s
     # the counterexample for straight lines between non-dominated points: (0.06, 820) is not
     # dominated by (0.05, 1000) or (0.07, 600), but lies above their chord (800 at 0.06)
     small = [pt("alpha_beta", 0.05, 1000), pt("alpha_beta", 0.07, 600)]
@@ -117,24 +120,36 @@ def test_compare_fronts_and_levels():
         "alpha_beta": [pt("alpha_beta", 0.05, 950), pt("alpha_beta", 0.07, 640)],
         "electrical": [pt("electrical", 0.05, 900), pt("electrical", 0.06, 790), pt("electrical", 0.07, 590)],
     }
-    c = compare_fronts(fronts)["common"]
+    c = compare_fronts(fronts, reading="hull")["common"]
     # envelope at 0.05: 950 (α×β); at 0.06: min(800, 795) = 795; at 0.07: 600 (α)
     assert c["compared"] == 3 and c["never_worse"] is True
     assert c["max_saving_pct"] == pytest.approx(100 * 50 / 950)
     assert c["min_saving_pct"] == pytest.approx(100 * (795 - 790) / 795)
     fronts["electrical"][1] = pt("electrical", 0.06, 800)
-    assert compare_fronts(fronts)["common"]["never_worse"] is False  # 800 > 795
-    fronts["electrical"].append(pt("electrical", 0.08, 500))  # beyond the Σu² fronts: not compared
-    assert compare_fronts(fronts)["pairwise"]["compared"] == 3
+    assert compare_fronts(fronts, reading="hull")["common"]["never_worse"] is False  # 800 > 795
+    fronts["electrical"].append(pt("electrical", 0.08, 500))  # beyond the Σu² hulls: not compared
+    assert compare_fronts(fronts, reading="hull")["pairwise"]["compared"] == 3
     assert default_levels(fronts, 3) == pytest.approx([0.055, 0.06, 0.065])
     rows = summary_rows([p for f in fronts.values() for p in f], [0.06])
     by = {r["family"]: r for r in rows}
     assert by["electrical"]["best_sumsq_family"] == "alpha_beta"
-    # summary_rows takes each family's front itself: (0.06, 800) lies above the electrical chord
-    # (0.05, 900)–(0.07, 590), 745 at 0.06, so the front reads 745 there
-    assert by["electrical"]["energy_j"] == pytest.approx(745)
-    assert by["electrical"]["saving_vs_best_sumsq_pct"] == pytest.approx(100 * (795 - 745) / 795)
-    assert by["electrical"]["energy_j_evaluated"] == 800  # the one evaluated point within 0.06
+    # summary_rows takes each family's hull itself: (0.06, 800) lies above the electrical chord
+    # (0.05, 900)–(0.07, 590), 745 at 0.06, so the hull reads 745 there, a mix of two controllers
+    assert by["electrical"]["energy_j_hull"] == pytest.approx(745)
+    assert by["electrical"]["saving_vs_best_sumsq_hull_pct"] == pytest.approx(100 * (795 - 745) / 795)
+    assert by["electrical"]["best_sumsq_family_hull"] == "alpha_beta"
+    # the single-controller reading: the best evaluated controller within 0.06, named
+    e = by["electrical"]
+    assert e["energy_j"] == e["energy_j_evaluated"] == 800 and e["controller_error"] == 0.06
+    assert (e["controller_alpha"], e["controller_beta"], e["controller_gamma"]) == (0.01, 0.0, 0.0)
+    # within 0.06 the Σu² families' best single controllers are α's 1000 and α × β's 950
+    assert by["alpha_beta"]["energy_j"] == 950 and e["best_sumsq_family"] == "alpha_beta"
+    assert e["saving_vs_best_sumsq_pct"] == pytest.approx(100 * (950 - 800) / 950)
+    # and on single fronts the comparison names the controllers at its largest saving
+    single = {f: single_front(v) for f, v in fronts.items()}
+    s = compare_fronts(single)["pairwise"]
+    assert s["never_worse"] is True and s["max_saving_controller"]["family"] == "electrical"
+    assert s["max_saving_against"]["family"] in SUMSQ_FAMILIES
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +157,14 @@ def short_frontier(tmp_path_factory):
     out = tmp_path_factory.mktemp("frontier")
     rows = []
     res = run_frontier(
-        PAPER / "step.yaml", out, seeds=2, points=2, overrides=SHORT, gammas=[0.0, 0.01], on_progress=rows.append
+        PAPER / "step.yaml",
+        out,
+        seeds=2,
+        points=2,
+        overrides=SHORT,
+        gammas=[0.0, 0.01],
+        refine_budget=0,
+        on_progress=rows.append,
     )
     return out, res, sum(rows)
 
@@ -173,10 +195,11 @@ def test_the_electrical_family_holds_every_sumsq_familys_points(short_frontier):
             e = at_zero[(p.alpha, p.beta)]
             assert (e.error_mean, e.energy_j_mean, e.energy_mean) == (p.error_mean, p.energy_j_mean, p.energy_mean)
     for energy in ("energy_j", "energy"):
-        fronts = {f: front(res.family(f), energy) for f in FAMILIES}
-        c = compare_fronts(fronts, energy)["pairwise"]
-        assert c["compared"] > 0 and c["never_worse"] is True, (energy, c)
-    assert res.check["pairwise"]["never_worse"] is True
+        for reading, of in (("hull", front), ("single", single_front)):
+            fronts = {f: of(res.family(f), energy) for f in FAMILIES}
+            c = compare_fronts(fronts, energy, reading)["pairwise"]
+            assert c["compared"] > 0 and c["never_worse"] is True, (energy, reading, c)
+    assert res.check["pairwise"]["never_worse"] is True and res.check_hull["pairwise"]["never_worse"] is True
 
 
 def test_files_and_resume(short_frontier, tmp_path):
@@ -210,6 +233,7 @@ def test_files_and_resume(short_frontier, tmp_path):
         points=2,
         overrides=SHORT,
         gammas=[0.0, 0.01],
+        refine_budget=0,
         resume=True,
         on_progress=again.append,
     )

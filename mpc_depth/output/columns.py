@@ -336,13 +336,26 @@ FRONTIER = _group(
         "<metric>_std": ("m", "its standard deviation over seeds"),
         "on_front": (
             "",
-            "true on the family's front of mean joules against mean error (a vertex of its lower convex hull)",
+            "true on the family's hull of mean joules against mean error (a vertex of its lower convex hull: "
+            "a mix of controllers across missions between vertices)",
         ),
         "on_front_energy": (
             "",
-            "true on the family's front of mean Σu² against mean error (a vertex of its lower convex hull)",
+            "true on the family's hull of mean Σu² against mean error (a vertex of its lower convex hull)",
         ),
         "scenario_point": ("", "true for the scenario's own α and β (in the beta family)"),
+        "on_single_front": (
+            "",
+            "true on the family's single-controller front of mean joules against mean error (no evaluated "
+            "controller of the family has both fewer joules and less error): the front the figure draws",
+        ),
+        "on_single_front_energy": ("", "the same for mean Σu² against mean error"),
+        "round": ("", "the refinement round that ran the point (0: the grid; frontier.json: refinement)"),
+        "source": (
+            "",
+            "the sweep folder that ran it, e.g. alpha_beta/refine-2 (another family's for a point copied from "
+            "a family this one holds)",
+        ),
     }
 )
 
@@ -353,16 +366,36 @@ FRONTIER_SUMMARY = _group(
         "family": ("", "the family"),
         "energy_j": (
             "J",
-            "joules along the family's front at the level (linear between its vertices; empty outside them)",
+            "the least mean joules of a single evaluated controller of the family whose mean error is within "
+            "the level (the controller_* columns name it; empty when none is)",
         ),
-        "energy_j_evaluated": (
+        "energy_j_evaluated": ("J", "the same as energy_j (its name before the single-controller reading)"),
+        "energy": ("N²", "the least mean Σu² of a single evaluated controller within the level"),
+        "best_sumsq_family": (
+            "",
+            "the Σu² family (alpha, beta, alpha_beta) whose best single controller within the level needs "
+            "the fewest joules",
+        ),
+        "saving_vs_best_sumsq_pct": (
+            "%",
+            "joules saved by this family's controller against best_sumsq_family's (both single controllers)",
+        ),
+        "saving_vs_beta_pct": ("%", "joules saved by this family's controller against the beta family's"),
+        "controller_alpha": ("m/N", "α of the controller energy_j reads"),
+        "controller_beta": ("m²/N²", "β of that controller"),
+        "controller_gamma": ("m²/J", "γ of that controller (0: the quadratic cost)"),
+        "controller_error": ("m", "its mean error over the seeds (at most the level)"),
+        "controller_error_std": ("m", "the standard deviation of its error over the seeds"),
+        "controller_energy_j_std": ("J", "the standard deviation of its joules over the seeds"),
+        "energy_j_hull": (
             "J",
-            "the least mean joules among the family's points whose mean error is within the level",
+            "joules along the family's hull at the level: a mix of two controllers across missions, not one "
+            "controller (linear between its vertices; empty outside them)",
         ),
-        "energy": ("N²", "Σu² along the family's Σu² front at the level"),
-        "best_sumsq_family": ("", "the Σu² family (alpha, beta, alpha_beta) needing the fewest joules at the level"),
-        "saving_vs_best_sumsq_pct": ("%", "joules saved by this family against best_sumsq_family"),
-        "saving_vs_beta_pct": ("%", "joules saved by this family against the beta family (the paper's knob)"),
+        "energy_hull": ("N²", "Σu² along the family's Σu² hull at the level"),
+        "best_sumsq_family_hull": ("", "the Σu² family whose hull needs the fewest joules at the level"),
+        "saving_vs_best_sumsq_hull_pct": ("%", "joules saved by this family's hull against best_sumsq_family_hull's"),
+        "saving_vs_beta_hull_pct": ("%", "joules saved by this family's hull against the beta family's hull"),
     }
 )
 

@@ -1,5 +1,5 @@
 """Energy–error frontiers of the knobs: how many joules each way of tuning the MPC needs for a
-tracking error.
+tracking error, read as single controllers an engineer can pick.
 
 Four families of controllers, each a sweep (sweep.make_sweep / run_sweep, one subfolder of the
 output each, so resumable, parallel and Dask-able) over the same noise seeds (the sweeps' common
@@ -10,29 +10,50 @@ streams, SeedSequence(root_seed)):
 * `alpha_beta`: α × β (the α grid holds the scenario's α and the β grid 0, so this family holds
   the points of `alpha` and `beta`);
 * `electrical`: `cost: electrical`, α × β × γ in two sweeps: α × γ for γ > 0 at β = 0
-  (`electrical/`), and its γ = 0 slice, α × β (`electrical_gamma0/`). At γ = 0 the electrical
-  cost is the quadratic cost (the same loop to 1e-6 N, tests/test_electrical.py), so that slice
-  runs as the quadratic cost on the QP back-end (the batch path): it is the `alpha_beta` family's
-  points, on the same seeds. The family therefore holds every Σu² family's points.
+  (`electrical/`; α × β × γ when ELECTRICAL_WITH_BETA), and its γ = 0 slice, α × β
+  (`electrical_gamma0/`). At γ = 0 the electrical cost is the quadratic cost (the same loop to
+  1e-6 N, tests/test_electrical.py), so that slice runs as the quadratic cost on the QP back-end
+  (the batch path): it is the `alpha_beta` family's points, on the same seeds. The family therefore
+  holds every Σu² family's points.
 
 The Σu² families (and the γ = 0 slice) run the box-constrained QP (`--qp-solver`, DAQP by default,
-or the scenario's back-end when it is an exact one), the electrical family's γ > 0 points the
-power-cone program (`--conic-solver`, Clarabel), so that every family puts the same box on the
-inputs of the horizon. The clipped closed form is a different controller when the bound is active
-(a few per cent of energy on the paper step), so it is used only if asked for.
+or the scenario's back-end when it is an exact one), the electrical family's γ > 0 points
+ELECTRICAL_SOLVER (`--conic-solver`; Clarabel's power-cone program today), so that every family
+puts the same box on the inputs of the horizon. The clipped closed form is a different controller
+when the bound is active (a few per cent of energy on the paper step), so it is used only if asked
+for.
 
-A family's front is the lower convex hull of its points' mean joules against mean error, from its
-least error to its least joules: the least mean joules its controllers reach at a mean error when
-each mission may run any of them (one controller on a fraction of the missions and another on the
-rest mixes both means linearly), so the points it leaves out are beaten at their error by such a
-mix. Joules at an error level are read along it (NaN outside its range). The hull of more points is
-nowhere higher, so a family that holds another's points needs no more joules at any error both
-reach; straight lines between the merely non-dominated points would not keep that order (a point
-of the larger family above a chord of the smaller one's front pulls its front up).
+Two readings of a family's points (mean joules against mean error over the seeds):
+
+* **the single-controller front** (`single_front`): the non-dominated evaluated controllers, each
+  with its α, β, γ. At an error level it reads the least mean joules of an evaluated controller
+  whose mean error is within the level (`best_within`), and names it. This is the front the figure
+  draws first, `frontier_summary.csv` reads (`energy_j`, `controller_*`) and the refinement fills
+  in; every saving this module states is between two such controllers.
+* **the hull** (`front`): the lower convex hull of the points, the least mean joules at a mean error
+  when each mission may run any of the family's controllers (one controller on a fraction of the
+  missions and another on the rest mixes both means linearly). It is a mix of controllers across
+  missions, not a controller; its readings are the `*_hull` columns.
+
+A family that holds another's points needs no more joules at any level under either reading (a
+minimum over more points; a hull of more points).
+
+**Adaptive refinement** (`refine_family`): where two neighbouring points of a family's
+single-controller front are more than `gap_error` (default 0.5 mm) apart in mean error *and* more
+than `gap_joules_pct` (default 2 %, of the larger) apart in mean joules, the knobs between them are
+bisected (each knob in log space when both ends are > 0, else linearly: 0 and β give β/2) and the new
+controllers run on the same seeds, round after round, until no such gap remains or the budget of
+new points per family is spent. A gap whose segment yields no front point after REFINE_DEPTH levels
+of bisection stays, and is recorded as such. So every reading of a refined front is within 0.5 mm of
+error, or 2 % of joules, of its neighbour. The new points of `alpha` and `beta` are also points of
+`alpha_beta`, and those of the three Σu² families points of `electrical` (its γ = 0 slice): they are
+copied there (the same loop on the same seeds), so the order between the families holds after
+refinement. Each round is one sweep, `<family>/refine-<round>/` (resumable like the others).
+
 `frontier_summary.csv` gives the joules at the levels, with the saving of each family against the
-best Σu² family and against `beta`, and the least joules of a single evaluated point within the
-level; `compare_fronts` checks the electrical front against the lower envelope of the Σu² fronts at
-every front point, where all fronts overlap and wherever the electrical front and a Σu² front do.
+best Σu² family and against `beta`, on both readings; `compare_fronts` checks the electrical front
+against the lower envelope of the Σu² fronts at every front point, where all fronts overlap and
+wherever the electrical front and a Σu² front do, and names the controllers at the largest saving.
 """
 
 from __future__ import annotations
@@ -61,6 +82,23 @@ GAMMA0 = "electrical_gamma0"  # the subfolder of the electrical family's γ = 0 
 SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
 OUTPUTS = ("frontier.csv", "frontier_summary.csv", "frontier.png", "frontier.json")
 
+# The back-end of the electrical family's γ > 0 points (the power term), the one place it is named:
+# "clarabel" (the one-run path) until a compiled solver for it takes the batch path.
+ELECTRICAL_SOLVER = "clarabel"
+# The default electrical grid: False sweeps γ > 0 at β = 0 only (α × γ), True α × β × γ (γ > 0 with
+# β > 0 too; on the one-run path that is K times the γ > 0 runs, about 15 more minutes on the paper
+# step with 3 seeds, so it waits for the compiled solver). The refinement reaches β > 0 with γ > 0
+# either way, between a γ > 0 and a β > 0 neighbour.
+ELECTRICAL_WITH_BETA = False
+
+# Adaptive refinement's defaults (module docstring): a gap is more than GAP_ERROR (m) of mean error
+# and more than GAP_JOULES_PCT (%) of mean joules between neighbours of a single-controller front
+GAP_ERROR = 5e-4
+GAP_JOULES_PCT = 2.0
+REFINE_BUDGET = 60  # new points per family
+REFINE_DEPTH = 4  # bisection levels tried per gap (1/2; 1/4, 3/4; …: 15 points) before it is left as found
+SUPERSETS = {"alpha": ("alpha_beta", "electrical"), "beta": ("alpha_beta", "electrical"), "alpha_beta": ("electrical",)}
+
 
 def default_gammas(points: int) -> list[float]:
     return [0.0] + [float(g) for g in np.geomspace(1e-4, 0.03, max(points - 1, 1))]
@@ -83,8 +121,20 @@ class FrontPoint:
     error_mean: float
     error_std: float
     scenario_point: bool = False  # the scenario's own α and β (the paper's point on its scenarios)
-    on_front: bool = False  # on its family's front of joules against error
-    on_front_energy: bool = False  # on its family's front of Σu² against error
+    on_front: bool = False  # a vertex of its family's hull of joules against error
+    on_front_energy: bool = False  # a vertex of its family's hull of Σu² against error
+    on_single_front: bool = False  # on its family's single-controller front of joules against error
+    on_single_front_energy: bool = False  # on its family's single-controller front of Σu² against error
+    round: int = 0  # the refinement round that ran it (0: the grid)
+    source: str = ""  # the sweep folder that ran it, relative to the frontier's (a copy: another family's)
+
+    @property
+    def knobs(self) -> tuple[float, float, float]:
+        return (self.alpha, self.beta, self.gamma)
+
+    @property
+    def ok(self) -> bool:
+        return self.runs_ok == self.seeds
 
 
 @dataclass
@@ -101,38 +151,86 @@ class FrontierResult:
     points: list[FrontPoint]
     levels: list[float]
     summary: list[dict]
-    check: dict  # compare_fronts: the electrical front against the Σu² envelope
+    check: dict  # compare_fronts on the single-controller fronts: the electrical against the Σu² envelope
     notes: list[str] = field(default_factory=list)
     out_dir: Path | None = None  # where the API wrote the frontier's files, if it did
     written: list[Path] = field(default_factory=list)  # those files
+    check_hull: dict = field(default_factory=dict)  # the same on the hulls (mixes of controllers)
+    refinement: dict = field(default_factory=dict)  # refinement_record: tolerances, budget, rounds, gaps left
 
     def family(self, name: str) -> list[FrontPoint]:
         return [p for p in self.points if p.family == name]
 
 
+def describe(p: FrontPoint | None, metric: str = "error") -> dict | None:
+    """A controller as frontier.json names it: its knobs, and mean ± std over seeds of error and joules."""
+    if p is None:
+        return None
+    return {
+        "family": p.family,
+        "alpha": p.alpha,
+        "beta": p.beta,
+        "gamma": p.gamma,
+        f"{metric}_mean": p.error_mean,
+        f"{metric}_std": p.error_std,
+        "energy_j_mean": p.energy_j_mean,
+        "energy_j_std": p.energy_j_std,
+    }
+
+
+def controller_text(p: FrontPoint) -> str:
+    """α, β, γ of a controller, e.g. 'α 0.0535, β 0, γ 0.00173'."""
+    return f"α {p.alpha:.3g}, β {p.beta:.3g}, γ {p.gamma:.3g}"
+
+
 # ---------------------------------------------------------------------------------------------
-# fronts and interpolation
+# fronts and readings
 
 
-def front(points: Sequence[FrontPoint], energy: str = "energy_j") -> list[FrontPoint]:
-    """A family's front, by error: the vertices of the lower convex hull of its points (mean energy
-    against mean error, both minimised) from the least error to the least energy. Points with a
-    failed run are left out; of points with equal values one is kept; points on a segment are not
-    vertices."""
+def _ok_finite(p: FrontPoint, energy: str) -> bool:
+    return p.ok and math.isfinite(p.error_mean) and math.isfinite(getattr(p, f"{energy}_mean"))
+
+
+def single_front(points: Sequence[FrontPoint], energy: str = "energy_j") -> list[FrontPoint]:
+    """A family's single-controller front, by error up (so energy down): its evaluated points that no
+    other beats in both mean energy and mean error. Points with a failed run are left out; of points
+    with equal values one is kept (the first)."""
     from mpc_depth.analysis.pareto import non_dominated
 
     x = np.array([getattr(p, f"{energy}_mean") for p in points], dtype=float)
     y = np.array([p.error_mean for p in points], dtype=float)
-    ok = np.array([p.runs_ok == p.seeds for p in points], dtype=bool)
-    x = np.where(ok, x, np.nan)
+    x = np.where(np.array([p.ok for p in points], dtype=bool), x, np.nan)
     mask = non_dominated(x, y)
-    pareto = sorted((p for p, m in zip(points, mask) if m), key=lambda p: (p.error_mean, getattr(p, f"{energy}_mean")))
+    out: list[FrontPoint] = []
+    for p in sorted((p for p, m in zip(points, mask) if m), key=lambda p: (p.error_mean, getattr(p, f"{energy}_mean"))):
+        if out and out[-1].error_mean == p.error_mean:
+            continue  # the same values as the last one (a tie kept by non_dominated)
+        out.append(p)
+    return out
+
+
+def best_within(points: Sequence[FrontPoint], level: float, energy: str = "energy_j") -> FrontPoint | None:
+    """The evaluated controller of least mean energy among those whose mean error is within `level`
+    (an error budget), the lesser error on a tie; None when there is none."""
+    ok = [p for p in points if _ok_finite(p, energy) and p.error_mean <= level]
+    return min(ok, key=lambda p: (getattr(p, f"{energy}_mean"), p.error_mean)) if ok else None
+
+
+def least_evaluated(points: Sequence[FrontPoint], level: float, energy: str = "energy_j") -> float:
+    """The least mean energy among evaluated points whose mean error is within `level` (a budget)."""
+    p = best_within(points, level, energy)
+    return math.nan if p is None else float(getattr(p, f"{energy}_mean"))
+
+
+def front(points: Sequence[FrontPoint], energy: str = "energy_j") -> list[FrontPoint]:
+    """A family's hull, by error: the vertices of the lower convex hull of its points (mean energy
+    against mean error, both minimised) from the least error to the least energy, a mix of
+    controllers across missions between them. Points with a failed run are left out; of points with
+    equal values one is kept; points on a segment are not vertices."""
     hull: list[FrontPoint] = []
-    for p in pareto:  # by error up, energy down: keep the turns to the left (Andrew's monotone chain)
+    for p in single_front(points, energy):  # by error up, energy down: keep the left turns (Andrew's monotone chain)
         while len(hull) >= 2 and _not_below(hull[-2], hull[-1], p, energy):
             hull.pop()
-        if hull and hull[-1].error_mean == p.error_mean:
-            continue  # the same values as the last vertex (a tie kept by non_dominated)
         hull.append(p)
     return hull
 
@@ -144,7 +242,7 @@ def _not_below(a: FrontPoint, b: FrontPoint, c: FrontPoint, energy: str) -> bool
 
 
 def energy_at(front_points: Sequence[FrontPoint], level: float, energy: str = "energy_j") -> float:
-    """The energy a front needs at error `level`: linear between its points, NaN outside them."""
+    """The energy a hull needs at error `level`: linear between its vertices, NaN outside them."""
     if not front_points:
         return math.nan
     e = np.array([p.error_mean for p in front_points])
@@ -154,14 +252,9 @@ def energy_at(front_points: Sequence[FrontPoint], level: float, energy: str = "e
     return float(np.interp(level, e, j))
 
 
-def least_evaluated(points: Sequence[FrontPoint], level: float, energy: str = "energy_j") -> float:
-    """The least mean energy among evaluated points whose mean error is within `level` (a budget)."""
-    ok = [getattr(p, f"{energy}_mean") for p in points if p.runs_ok == p.seeds and p.error_mean <= level]
-    return float(min(ok)) if ok else math.nan
-
-
 def overlap(fronts: dict[str, list[FrontPoint]]) -> tuple[float, float] | None:
-    """The error range every non-empty front covers, or None."""
+    """The error range every non-empty front covers, or None. (A family's single-controller front
+    and its hull start and end at the same points.)"""
     ranges = [(f[0].error_mean, f[-1].error_mean) for f in fronts.values() if f]
     if not ranges:
         return None
@@ -178,20 +271,31 @@ def default_levels(fronts: dict[str, list[FrontPoint]], count: int = 5) -> list[
     return [float(lo + (hi - lo) * (i + 1) / (count + 1)) for i in range(count)]
 
 
-def compare_fronts(fronts: dict[str, list[FrontPoint]], energy: str = "energy_j") -> dict:
-    """The electrical front against the lower envelope of the Σu² fronts, at every front point
-    (of either) where both are defined: both are piecewise linear, so the largest excess is at one
-    of these. Two ranges: `common`, where every front is defined (the range of the error levels),
-    and `pairwise`, wherever the electrical front and at least one Σu² front are. In each,
-    `max_saving_pct` and `min_saving_pct` (negative: more joules somewhere) and `never_worse`."""
+def compare_fronts(fronts: dict[str, list[FrontPoint]], energy: str = "energy_j", reading: str = "single") -> dict:
+    """The electrical front against the lower envelope of the Σu² fronts, at every front point (of
+    either) where both are defined. `reading` "single": the fronts are single-controller fronts,
+    read as the best controller within each error (defined from a front's least error on; a step
+    function, so its extremes are at these points); "hull": hulls, read linearly between vertices
+    (defined between a hull's ends; piecewise linear, so the same holds). Two ranges: `common`, where
+    every front is defined (the range of the error levels), and `pairwise`, wherever the electrical
+    front and at least one Σu² front are. In each, `max_saving_pct` and `min_saving_pct` (negative:
+    more joules somewhere) and `never_worse`; on single fronts also the controllers at the largest
+    saving (`max_saving_controller`, and `max_saving_against` of the best Σu² family)."""
     elec = fronts.get("electrical") or []
     others = {f: pts for f, pts in fronts.items() if f in SUMSQ_FAMILIES and pts}
     errors = sorted({p.error_mean for pts in [elec, *others.values()] for p in pts})
+
+    def read(pts, e) -> tuple[float, FrontPoint | None]:
+        if reading == "hull":
+            return energy_at(pts, e, energy), None
+        p = best_within(pts, e, energy)
+        return (math.nan, None) if p is None else (float(getattr(p, f"{energy}_mean")), p)
+
     rows: list[dict[str, Any]] = []
     for e in errors:
-        je = energy_at(elec, e, energy)
-        at = {f: energy_at(pts, e, energy) for f, pts in others.items()}
-        best = sorted((j, f) for f, j in at.items() if math.isfinite(j))
+        je, pe = read(elec, e)
+        at = {f: read(pts, e) for f, pts in others.items()}
+        best = sorted((j, f) for f, (j, _) in at.items() if math.isfinite(j))
         if not math.isfinite(je) or not best:
             continue
         jb, fb = best[0]
@@ -202,7 +306,8 @@ def compare_fronts(fronts: dict[str, list[FrontPoint]], energy: str = "energy_j"
                 "best_sumsq": jb,
                 "best_family": fb,
                 "saving_pct": 100.0 * (jb - je) / jb,
-                "all": len(best) == len(others),
+                "controller": pe,
+                "against": at[fb][1],
             }
         )
 
@@ -211,7 +316,7 @@ def compare_fronts(fronts: dict[str, list[FrontPoint]], energy: str = "energy_j"
             return {"compared": 0, "never_worse": None}
         worst = min(sel, key=lambda r: r["saving_pct"])
         best = max(sel, key=lambda r: r["saving_pct"])
-        return {
+        out = {
             "compared": len(sel),
             "error_range": [sel[0]["error"], sel[-1]["error"]],
             "max_saving_pct": best["saving_pct"],
@@ -220,53 +325,267 @@ def compare_fronts(fronts: dict[str, list[FrontPoint]], energy: str = "energy_j"
             "min_saving_at": worst["error"],
             "never_worse": bool(worst["saving_pct"] >= -1e-9),
         }
+        if reading == "single":
+            out["max_saving_controller"] = describe(best["controller"])
+            out["max_saving_against"] = describe(best["against"])
+        return out
 
     span = overlap({f: pts for f, pts in fronts.items() if pts})
     common = [r for r in rows if span is not None and span[0] <= r["error"] <= span[1]]
-    return {"common": verdict(common), "pairwise": verdict(rows)}
+    return {"common": verdict(common), "pairwise": verdict(rows), "reading": reading}
 
 
 def summary_rows(points: Sequence[FrontPoint], levels: Sequence[float]) -> list[dict]:
-    """frontier_summary.csv: for each level and family, the joules (and Σu²) along its front, the
-    least joules among its evaluated points within the level, and the saving against the best
-    Σu² family and against `beta`."""
+    """frontier_summary.csv: for each level and family, the best single evaluated controller within
+    the level (its joules, knobs and seed spread; the least Σu² of one, too), the saving against the
+    best Σu² family and against `beta` on that reading; then the same on the hulls (`*_hull`: a mix
+    of controllers across missions, linear between vertices)."""
     fams = [f for f in FAMILIES if any(p.family == f for p in points)]
-    fronts_j = {f: front([p for p in points if p.family == f], "energy_j") for f in fams}
-    fronts_e = {f: front([p for p in points if p.family == f], "energy") for f in fams}
+    by = {f: [p for p in points if p.family == f] for f in fams}
+    hull_j = {f: front(by[f], "energy_j") for f in fams}
+    hull_e = {f: front(by[f], "energy") for f in fams}
+
+    def saving(ref: float, j: float) -> float:
+        return 100.0 * (ref - j) / ref if math.isfinite(ref) and math.isfinite(j) else math.nan
+
+    def best_sumsq(at: dict[str, float]) -> str | None:
+        sumsq = {f: at[f] for f in SUMSQ_FAMILIES if f in at and math.isfinite(at[f])}
+        return min(sumsq, key=lambda f: sumsq[f]) if sumsq else None
+
     rows = []
     for level in levels:
-        at = {f: energy_at(fronts_j[f], level) for f in fams}
-        sumsq = {f: at[f] for f in SUMSQ_FAMILIES if f in at and math.isfinite(at[f])}
-        best_f = min(sumsq, key=lambda f: sumsq[f]) if sumsq else None
+        single = {f: best_within(by[f], level) for f in fams}
+        at = {f: (math.nan if p is None else p.energy_j_mean) for f, p in single.items()}
+        at_hull = {f: energy_at(hull_j[f], level) for f in fams}
+        best_f, best_h = best_sumsq(at), best_sumsq(at_hull)
         for f in fams:
-            j = at[f]
-            jb = sumsq[best_f] if best_f is not None else math.nan
-            jbeta = at.get("beta", math.nan)
+            p = single[f]
+            pe = best_within(by[f], level, "energy")
             rows.append(
                 {
                     "error_level": level,
                     "family": f,
-                    "energy_j": j,
-                    "energy_j_evaluated": least_evaluated([p for p in points if p.family == f], level),
-                    "energy": energy_at(fronts_e[f], level, "energy"),
+                    "energy_j": at[f],
+                    "energy_j_evaluated": at[f],
+                    "energy": math.nan if pe is None else pe.energy_mean,
                     "best_sumsq_family": best_f or "",
-                    "saving_vs_best_sumsq_pct": 100.0 * (jb - j) / jb if best_f and math.isfinite(j) else math.nan,
-                    "saving_vs_beta_pct": 100.0 * (jbeta - j) / jbeta
-                    if math.isfinite(jbeta) and math.isfinite(j)
-                    else math.nan,
+                    "saving_vs_best_sumsq_pct": saving(at[best_f], at[f]) if best_f else math.nan,
+                    "saving_vs_beta_pct": saving(at.get("beta", math.nan), at[f]),
+                    "controller_alpha": math.nan if p is None else p.alpha,
+                    "controller_beta": math.nan if p is None else p.beta,
+                    "controller_gamma": math.nan if p is None else p.gamma,
+                    "controller_error": math.nan if p is None else p.error_mean,
+                    "controller_error_std": math.nan if p is None else p.error_std,
+                    "controller_energy_j_std": math.nan if p is None else p.energy_j_std,
+                    "energy_j_hull": at_hull[f],
+                    "energy_hull": energy_at(hull_e[f], level, "energy"),
+                    "best_sumsq_family_hull": best_h or "",
+                    "saving_vs_best_sumsq_hull_pct": saving(at_hull[best_h], at_hull[f]) if best_h else math.nan,
+                    "saving_vs_beta_hull_pct": saving(at_hull.get("beta", math.nan), at_hull[f]),
                 }
             )
     return rows
 
 
 # ---------------------------------------------------------------------------------------------
+# adaptive refinement
+
+Knobs = tuple[float, float, float]  # (α, β, γ)
+Evaluate = Callable[[list[Knobs], int], list[FrontPoint]]  # the new controllers of a round, run on the seeds
+
+
+def gaps(single: Sequence[FrontPoint], gap_error: float = GAP_ERROR, gap_joules_pct: float = GAP_JOULES_PCT):
+    """The neighbours (a, b) of a single-controller front (by error up) more than `gap_error` apart in
+    mean error and more than `gap_joules_pct` % (of a's, the larger) apart in mean joules."""
+    out = []
+    for a, b in zip(single, single[1:]):
+        if b.error_mean - a.error_mean > gap_error and _joules_gap_pct(a, b) > gap_joules_pct:
+            out.append((a, b))
+    return out
+
+
+def _joules_gap_pct(a: FrontPoint, b: FrontPoint) -> float:
+    top = max(abs(a.energy_j_mean), abs(b.energy_j_mean))
+    return 100.0 * abs(a.energy_j_mean - b.energy_j_mean) / top if top > 0 else 0.0
+
+
+def between(a: Knobs, b: Knobs, t: float) -> Knobs:
+    """The knobs a fraction t of the way from a to b: each in log space when both ends are > 0, else
+    linearly (from 0 to β: t·β), and as it is when both ends are equal."""
+
+    def one(x: float, y: float) -> float:
+        if x == y:
+            return x
+        if x > 0 and y > 0:
+            return float(math.exp(math.log(x) + t * (math.log(y) - math.log(x))))
+        return float(x + t * (y - x))
+
+    return (one(a[0], b[0]), one(a[1], b[1]), one(a[2], b[2]))
+
+
+def bisections(depth: int = REFINE_DEPTH) -> list[float]:
+    """The fractions tried along a gap, in order: 1/2; 1/4, 3/4; 1/8, 3/8, …; down to 1/2**depth."""
+    return [k / 2**d for d in range(1, depth + 1) for k in range(1, 2**d, 2)]
+
+
+def _key(k: Knobs) -> tuple:
+    return tuple(float(f"{v:.12g}") for v in k)
+
+
+@dataclass
+class FamilyRefinement:
+    """What refining one family did: the points it ran, its rounds, and the gaps left (each a
+    record: the two neighbours, how far apart, and why it stays: the budget or the bisection)."""
+
+    added: list[FrontPoint] = field(default_factory=list)
+    rounds: int = 0
+    gaps: list[dict] = field(default_factory=list)
+    stopped: str = "no gap"  # "no gap", "budget" (spent with gaps left) or "bisected" (gaps no bisection filled)
+    copied: int = 0  # points copied in from the families it holds
+
+
+def refine_family(
+    points: Sequence[FrontPoint],
+    evaluate: Evaluate,
+    *,
+    gap_error: float = GAP_ERROR,
+    gap_joules_pct: float = GAP_JOULES_PCT,
+    budget: int = REFINE_BUDGET,
+    depth: int = REFINE_DEPTH,
+) -> FamilyRefinement:
+    """Refine a family's single-controller front: each round takes, for every gap (`gaps`, the widest
+    first in units of the tolerances), the first fraction of `bisections` along the knobs between its
+    ends not run yet, and runs them all with `evaluate(knobs, round)` (the same seeds), until no gap is
+    left, every gap's bisections are run, or `budget` new points are. `points` is not changed."""
+    pts = list(points)
+    tried = {_key(p.knobs) for p in pts}
+    out = FamilyRefinement()
+    fractions = bisections(depth)
+    while True:
+        open_gaps = gaps(single_front(pts), gap_error, gap_joules_pct)
+        if not open_gaps:
+            out.stopped = "no gap"
+            break
+        open_gaps.sort(
+            key=lambda g: -min((g[1].error_mean - g[0].error_mean) / gap_error, _joules_gap_pct(*g) / gap_joules_pct)
+        )
+        todo: list[Knobs] = []
+        left: list[tuple[FrontPoint, FrontPoint, str]] = []
+        for a, b in open_gaps:
+            k = next((k for t in fractions if _key(k := between(a.knobs, b.knobs, t)) not in tried), None)
+            if k is None:
+                left.append((a, b, "bisected"))
+            elif len(out.added) + len(todo) >= budget:
+                left.append((a, b, "budget"))
+            else:
+                tried.add(_key(k))
+                todo.append(k)
+        if not todo:
+            out.gaps = [_gap_record(a, b, why, depth) for a, b, why in left]
+            out.stopped = "budget" if any(why == "budget" for _, _, why in left) else "bisected"
+            break
+        out.rounds += 1
+        new = evaluate(todo, out.rounds)
+        out.added += new
+        pts += new
+    return out
+
+
+def _gap_record(a: FrontPoint, b: FrontPoint, why: str, depth: int) -> dict:
+    return {
+        "lower_error": describe(a),
+        "lower_joules": describe(b),
+        "error_gap_m": b.error_mean - a.error_mean,
+        "joules_gap_pct": _joules_gap_pct(a, b),
+        "why": "the budget of new points is spent"
+        if why == "budget"
+        else f"{2**depth - 1} bisections of the knobs between them gave no point between them on the front",
+    }
+
+
+def refine_families(
+    points: list[FrontPoint],
+    families: Sequence[str],
+    evaluate: Callable[[str, list[Knobs], int], list[FrontPoint]],
+    *,
+    gap_error: float = GAP_ERROR,
+    gap_joules_pct: float = GAP_JOULES_PCT,
+    budget: int = REFINE_BUDGET,
+    depth: int = REFINE_DEPTH,
+) -> dict[str, FamilyRefinement]:
+    """`refine_family` for each of `families` in FAMILIES' order, the new points appended to `points`;
+    before a family is refined, the points run for the families it holds (SUPERSETS) are copied into
+    it, unless it has one with the same knobs."""
+    done: dict[str, FamilyRefinement] = {}
+    for f in [f for f in FAMILIES if f in families]:
+        own = [p for p in points if p.family == f]
+        have = {_key(p.knobs) for p in own}
+        copies = []
+        for sub, supers in SUPERSETS.items():
+            if f in supers and sub in done:
+                for p in done[sub].added:
+                    if _key(p.knobs) not in have:
+                        have.add(_key(p.knobs))
+                        copies.append(_copy(p, f))
+        points += copies
+        own += copies
+        r = refine_family(
+            own,
+            lambda knobs, rnd, f=f: evaluate(f, knobs, rnd),
+            gap_error=gap_error,
+            gap_joules_pct=gap_joules_pct,
+            budget=budget,
+            depth=depth,
+        )
+        r.copied = len(copies)
+        points += r.added
+        done[f] = r
+    return done
+
+
+def _copy(p: FrontPoint, family: str) -> FrontPoint:
+    from dataclasses import replace
+
+    return replace(
+        p,
+        family=family,
+        scenario_point=False,
+        on_front=False,
+        on_front_energy=False,
+        on_single_front=False,
+        on_single_front_energy=False,
+    )
+
+
+def refinement_record(done: dict[str, FamilyRefinement], gap_error, gap_joules_pct, budget, depth) -> dict:
+    """frontier.json's `refinement`: the tolerances, the budget, and per family its rounds, points
+    and the gaps that remain."""
+    return {
+        "gap_error_m": gap_error,
+        "gap_joules_pct": gap_joules_pct,
+        "rule": "a gap: neighbours of a single-controller front more than gap_error_m apart in mean error "
+        "and more than gap_joules_pct % (of the larger) apart in mean joules",
+        "budget_per_family": budget,
+        "bisection_depth": depth,
+        "gaps_remain": any(r.gaps for r in done.values()),
+        "families": {
+            f: {"rounds": r.rounds, "added": len(r.added), "copied": r.copied, "stopped": r.stopped, "gaps": r.gaps}
+            for f, r in done.items()
+        },
+    }
+
+
+# ---------------------------------------------------------------------------------------------
 # running the families
 
 
-def _family_plan(family: str, variant: str, alphas, betas, gammas, qp_solver: str, conic_solver: str):
+def _family_plan(
+    family: str, variant: str, alphas, betas, gammas, qp_solver: str, conic_solver: str, with_beta: bool = False
+):
     """The sweeps of one family: [(subfolder, axes, overrides)], the grid fields and the fixed
     fields of the variant. The electrical family is two: α × γ at β = 0 for the γ > 0 of `gammas`
-    (none if there are none), and its γ = 0 slice α × β, which is the quadratic cost."""
+    (none if there are none; α × β × γ `with_beta`), and its γ = 0 slice α × β, which is the
+    quadratic cost."""
     v = f"compare.{variant}"
     quadratic = [(f"{v}.cost", "quadratic"), (f"{v}.gamma", 0.0), (f"{v}.solver", qp_solver)]
     if family == "alpha":
@@ -277,17 +596,11 @@ def _family_plan(family: str, variant: str, alphas, betas, gammas, qp_solver: st
         return [(family, {f"{v}.alpha": alphas, f"{v}.beta": betas}, quadratic)]
     if family == "electrical":
         positive = [g for g in gammas if g > 0]
-        conic = (
-            [
-                (
-                    family,
-                    {f"{v}.alpha": alphas, f"{v}.gamma": positive},
-                    [(f"{v}.cost", "electrical"), (f"{v}.beta", 0.0), (f"{v}.solver", conic_solver)],
-                )
-            ]
-            if positive
-            else []
-        )
+        electrical = [(f"{v}.cost", "electrical"), (f"{v}.solver", conic_solver)]
+        axes = {f"{v}.alpha": alphas, f"{v}.beta": betas, f"{v}.gamma": positive} if with_beta else {}
+        if not with_beta:
+            axes, electrical = {f"{v}.alpha": alphas, f"{v}.gamma": positive}, electrical + [(f"{v}.beta", 0.0)]
+        conic = [(family, axes, electrical)] if positive else []
         return conic + [(GAMMA0, {f"{v}.alpha": alphas, f"{v}.beta": betas}, quadratic)]
     raise ArgumentError(f"unknown family {family!r}; allowed: {', '.join(FAMILIES)}")
 
@@ -313,7 +626,11 @@ def run_frontier(
     gammas: Iterable[float] | None = None,
     levels: Iterable[float] | None = None,
     qp_solver: str | None = None,
-    conic_solver: str = "clarabel",
+    conic_solver: str | None = None,
+    electrical_with_beta: bool | None = None,
+    gap_error: float = GAP_ERROR,
+    gap_joules_pct: float = GAP_JOULES_PCT,
+    refine_budget: int = REFINE_BUDGET,
     overrides: Iterable = (),
     variant: str | None = None,
     workers: int = 1,
@@ -322,11 +639,15 @@ def run_frontier(
     progress: Callable[[str], None] | None = None,
     on_progress: Callable[[int], None] | None = None,
 ) -> FrontierResult:
-    """Every family's sweep below `out_dir/<family>/` (which is created), then the fronts.
+    """Every family's sweep below `out_dir/<family>/` (which is created), the refinement of each
+    family's single-controller front (`refine_families`: its rounds in `out_dir/<family>/refine-<k>/`,
+    at most `refine_budget` new points a family, 0 for none), then the fronts.
 
-    `resume` completes the sweeps already there (a finished one costs nothing); without it a
-    family's old sweep files are replaced. `progress(text)` hears of each family as it starts,
-    `on_progress(n)` of each n new rows. Raises ArgumentError for a bad option, ScenarioError for a bad file."""
+    `conic_solver` is the electrical family's back-end (None: ELECTRICAL_SOLVER),
+    `electrical_with_beta` its grid (None: ELECTRICAL_WITH_BETA). `resume` completes the sweeps
+    already there (a finished one costs nothing); without it a family's old sweep files are
+    replaced. `progress(text)` hears of each family and round as it starts, `on_progress(n)` of
+    each n new rows. Raises ArgumentError for a bad option, ScenarioError for a bad file."""
     from mpc_depth.config import CONE_SOLVERS, load_scenario
     from mpc_depth.studies.sweep.definition import swept_variant
 
@@ -341,9 +662,12 @@ def run_frontier(
     require_thrust(scenario, "frontier: its fronts are the thrusters' joules (energy_j)")
     notes: list[str] = []
     qp_solver = _qp_solver(own, qp_solver, notes)
+    conic_solver = ELECTRICAL_SOLVER if conic_solver is None else conic_solver
     _conic(conic_solver, CONE_SOLVERS)
+    with_beta = ELECTRICAL_WITH_BETA if electrical_with_beta is None else bool(electrical_with_beta)
+    _checked_refinement(gap_error, gap_joules_pct, refine_budget)
     grids = _grids(points, own, alphas, betas, gammas, families)
-    level_list = _checked_size_and_levels(families, variant, grids, qp_solver, conic_solver, seeds, levels)
+    level_list = _checked_size_and_levels(families, variant, grids, qp_solver, conic_solver, seeds, levels, with_beta)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     run = _FamilyRun(
@@ -362,11 +686,23 @@ def run_frontier(
     )
     all_points: list[FrontPoint] = []
     for family in families:
-        for folder, axes, fixed in _family_plan(family, variant, *grids, qp_solver, conic_solver):
+        for folder, axes, fixed in _family_plan(family, variant, *grids, qp_solver, conic_solver, with_beta):
             sw, summary = run.sweep(folder, axes, fixed)
-            all_points += _points(family, sw, summary, metric, variant, own)
+            all_points += _points(family, sw, summary, metric, variant, own, folder)
+
+    def evaluate(family: str, knobs: list[Knobs], rnd: int) -> list[FrontPoint]:
+        folder = f"{family}/refine-{rnd}"
+        cells = [_variant_cell(variant_fields, k, qp_solver, conic_solver) for k in knobs]
+        sw, summary = run.sweep(folder, {f"compare.{variant}": cells}, [], what=f" (refinement round {rnd})")
+        return _points(family, sw, summary, metric, variant, own, folder, rnd)
+
+    variant_fields = _variant_fields(base_path, overrides, variant)
+    done = refine_families(
+        all_points, families, evaluate, gap_error=gap_error, gap_joules_pct=gap_joules_pct, budget=refine_budget
+    )
     _mark_fronts(all_points)
-    fronts = {f: front([p for p in all_points if p.family == f]) for f in families}
+    fronts = {f: single_front([p for p in all_points if p.family == f]) for f in families}
+    hulls = {f: front([p for p in all_points if p.family == f]) for f in families}
     if level_list is None:
         level_list = default_levels(fronts)
     if not level_list:
@@ -386,12 +722,43 @@ def run_frontier(
         summary_rows(all_points, level_list),
         compare_fronts(fronts),
         notes,
+        check_hull=compare_fronts(hulls, reading="hull"),
+        refinement=refinement_record(done, gap_error, gap_joules_pct, refine_budget, REFINE_DEPTH),
     )
 
 
-def _checked_size_and_levels(families, variant, grids, qp_solver, conic_solver, seeds, levels) -> list[float] | None:
+def _variant_fields(base_path: Path, overrides: list, variant: str) -> dict:
+    """The variant's own fields in the scenario (with the overrides): a refinement cell sets the
+    whole variant, these with its knobs."""
+    from mpc_depth.config import apply_overrides, load_scenario_dict
+
+    data = apply_overrides(load_scenario_dict(base_path), overrides)
+    own = (data.get("compare") or {}).get(variant)
+    return dict(own) if isinstance(own, dict) else {}
+
+
+def _variant_cell(fields: dict, knobs: Knobs, qp_solver: str, conic_solver: str) -> dict:
+    """One refinement cell, the variant's mapping: its fields, α, β, γ, and the cost and back-end
+    its γ takes (γ > 0: the electrical cost on the conic back-end; 0: the quadratic cost on the QP)."""
+    a, b, g = knobs
+    cost, solver = ("electrical", conic_solver) if g > 0 else ("quadratic", qp_solver)
+    return {**fields, "alpha": a, "beta": b, "gamma": g, "cost": cost, "solver": solver}
+
+
+def _checked_refinement(gap_error, gap_joules_pct, budget) -> None:
+    """The tolerances finite numbers > 0 and the budget a whole number >= 0."""
+    for name, value in (("--gap-error", gap_error), ("--gap-joules", gap_joules_pct)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf:
+            raise ArgumentError(f"{name}: expected a finite number > 0; found {value!r}")
+    if isinstance(budget, bool) or not isinstance(budget, int) or not 0 <= budget <= MAX_POINTS:
+        raise ArgumentError(f"--refine-budget: expected a whole number from 0 to {MAX_POINTS:,}; found {budget!r}")
+
+
+def _checked_size_and_levels(
+    families, variant, grids, qp_solver, conic_solver, seeds, levels, with_beta=False
+) -> list[float] | None:
     """`_check_size`, then the levels given (`_checked_levels`), before any sweep runs."""
-    _check_size(families, variant, grids, qp_solver, conic_solver, seeds)
+    _check_size(families, variant, grids, qp_solver, conic_solver, seeds, with_beta)
     return _checked_levels(levels)
 
 
@@ -407,14 +774,14 @@ def _checked_levels(levels) -> list[float] | None:
     return sorted(float(v) for v in values)
 
 
-def _check_size(families, variant, grids, qp_solver, conic_solver, seeds) -> None:
+def _check_size(families, variant, grids, qp_solver, conic_solver, seeds, with_beta=False) -> None:
     """Refuse a frontier whose sweeps hold more rows than one sweep may (MAX_ROWS), before any grid
     cell is built or checked, naming --points and the family that is too large."""
     from mpc_depth.config.grid import MAX_ROWS
 
     alphas, betas, gammas = grids
     for family in families:
-        for _, axes, _ in _family_plan(family, variant, alphas, betas, gammas, qp_solver, conic_solver):
+        for _, axes, _ in _family_plan(family, variant, alphas, betas, gammas, qp_solver, conic_solver, with_beta):
             rows = math.prod(len(v) for v in axes.values()) * seeds
             if rows > MAX_ROWS:
                 raise ArgumentError(
@@ -424,7 +791,7 @@ def _check_size(families, variant, grids, qp_solver, conic_solver, seeds) -> Non
 
 
 def _conic(conic_solver: str, cone_solvers) -> None:
-    if conic_solver not in cone_solvers:
+    if conic_solver not in cone_solvers and conic_solver != ELECTRICAL_SOLVER:
         raise ArgumentError(
             f"--conic-solver: {conic_solver!r} poses no power cones; allowed: {', '.join(cone_solvers)}"
         )
@@ -517,7 +884,7 @@ class _FamilyRun:
     progress: Callable[[str], None] | None
     on_progress: Callable[[int], None] | None
 
-    def sweep(self, folder: str, axes: dict, fixed: list) -> tuple:
+    def sweep(self, folder: str, axes: dict, fixed: list, what: str = "") -> tuple:
         """One family's sweep (its old files replaced unless resuming): (the Sweep, its summary rows)."""
         from mpc_depth.studies.sweep import make_sweep, run_sweep
 
@@ -528,7 +895,7 @@ class _FamilyRun:
             root_seed=self.root_seed,
             overrides=self.overrides + fixed,
             variant=self.variant,
-            name=f"{self.name}-frontier-{folder}",
+            name=f"{self.name}-frontier-{folder.replace('/', '-')}",
             label=f"frontier {folder}",
         )
         where = self.out_dir / folder
@@ -537,7 +904,7 @@ class _FamilyRun:
             for old in SWEEP_FILES:
                 (where / old).unlink(missing_ok=True)
         if self.progress:
-            what = " (γ = 0: the quadratic cost, α × β)" if folder == GAMMA0 else ""
+            what = " (γ = 0: the quadratic cost, α × β)" if folder == GAMMA0 else what
             self.progress(f"{folder}{what}: {len(sw.cells)} points × {self.seeds} seeds = {sw.n_runs} runs")
         res = run_sweep(
             sw,
@@ -550,13 +917,16 @@ class _FamilyRun:
         return sw, res.summary
 
 
-def _points(family: str, sw, summary: list[dict], metric: str, variant: str, own) -> list[FrontPoint]:
+def _points(
+    family: str, sw, summary: list[dict], metric: str, variant: str, own, source: str = "", rnd: int = 0
+) -> list[FrontPoint]:
     v = f"compare.{variant}"
     out = []
     for s in summary:
-        alpha = float(s.get(f"{v}.alpha", own.alpha))  # every family but beta sweeps α
-        beta = float(s.get(f"{v}.beta", 0.0))  # alpha and electrical at γ > 0 run at β = 0
-        gamma = float(s.get(f"{v}.gamma", 0.0))
+        cell = s.get(v) if isinstance(s.get(v), dict) else {}  # a refinement cell sets the whole variant
+        alpha = float(cell.get("alpha", s.get(f"{v}.alpha", own.alpha)))  # every family but beta sweeps α
+        beta = float(cell.get("beta", s.get(f"{v}.beta", 0.0)))  # alpha and electrical at γ > 0 run at β = 0
+        gamma = float(cell.get("gamma", s.get(f"{v}.gamma", 0.0)))
         p = FrontPoint(
             family,
             alpha,
@@ -570,8 +940,10 @@ def _points(family: str, sw, summary: list[dict], metric: str, variant: str, own
             s["energy_std"],
             s[f"{metric}_mean"],
             s[f"{metric}_std"],
+            round=rnd,
+            source=source or family,
         )
-        p.scenario_point = family == "beta" and alpha == own.alpha and beta == own.beta
+        p.scenario_point = family == "beta" and rnd == 0 and alpha == own.alpha and beta == own.beta
         out.append(p)
     return out
 
@@ -579,10 +951,16 @@ def _points(family: str, sw, summary: list[dict], metric: str, variant: str, own
 def _mark_fronts(points: list[FrontPoint]) -> None:
     for f in FAMILIES:
         fam = [p for p in points if p.family == f]
+        for p in fam:
+            p.on_front = p.on_front_energy = p.on_single_front = p.on_single_front_energy = False
         for p in front(fam, "energy_j"):
             p.on_front = True
         for p in front(fam, "energy"):
             p.on_front_energy = True
+        for p in single_front(fam, "energy_j"):
+            p.on_single_front = True
+        for p in single_front(fam, "energy"):
+            p.on_single_front_energy = True
 
 
 def empty_fronts(result: FrontierResult) -> str | None:
@@ -628,6 +1006,10 @@ def point_rows(result: FrontierResult) -> list[dict]:
             "on_front": p.on_front,
             "on_front_energy": p.on_front_energy,
             "scenario_point": p.scenario_point,
+            "on_single_front": p.on_single_front,
+            "on_single_front_energy": p.on_single_front_energy,
+            "round": p.round,
+            "source": p.source or p.family,
         }
         for p in result.points
     ]
@@ -653,7 +1035,10 @@ def write_frontier(out_dir: str | Path, result: FrontierResult) -> list[Path]:
             "scenario_alpha": result.scenario_alpha,
             "scenario_beta": result.scenario_beta,
             "levels": result.levels,
+            "electrical_solver": ELECTRICAL_SOLVER,
             "electrical_against_sumsq": result.check,
+            "electrical_against_sumsq_hull": result.check_hull,
+            "refinement": result.refinement,
             "notes": result.notes,
             **provenance(),
         },
