@@ -238,7 +238,7 @@ def test_frontier_figure_draws_one_std_bars_on_each_front(tmp_path, figures):
     (bars_e,) = _bars(ax_e)
     np.testing.assert_allclose(sorted(bars_e["y"]), [10.0, 20.0, 30.0])
     title = fig._suptitle.get_text()
-    assert "0.0–0.0" not in title and "the same joules as the best Σu² front (within 0.05 %)" in title
+    assert "0.0–0.0" not in title and "the same joules as the best Σu² controller (within 0.05 %)" in title
     assert "mean ± 1 std (bars) over 3 seeds per point" in title
 
 

@@ -249,6 +249,9 @@ def test_files_and_resume(short_frontier, tmp_path):
         ({"conic_solver": "daqp"}, "--conic-solver: 'daqp' poses no power cones"),
         ({"points": 1}, "--points: expected a whole number >= 2"),
         ({"gammas": [-1.0]}, "--gammas: expected numbers >= 0"),
+        ({"gap_error": 0.0}, "--gap-error: expected a finite number > 0"),
+        ({"gap_joules_pct": math.inf}, "--gap-joules: expected a finite number > 0"),
+        ({"refine_budget": -1}, "--refine-budget: expected a whole number from 0"),
     ],
 )
 def test_bad_input(tmp_path, kwargs, message):
@@ -279,11 +282,22 @@ def test_cli_end_to_end(tmp_path):
         args += ["--set", o]
     res = cli(*args)
     assert res.returncode == 0, res.stderr
-    assert "joules needed" in res.stdout and (out / "frontier.csv").exists() and not (out / "frontier.png").exists()
+    assert "joules of the best single controller" in res.stdout and "no gaps remain" in res.stdout
+    assert (out / "frontier.csv").exists() and not (out / "frontier.png").exists()
     again = cli(*args)
     assert again.returncode == 2 and "exists already" in again.stderr
     bad = cli("frontier", PAPER / "step.yaml", "--families", "alpha,delta", "--out", tmp_path / "x")
     assert bad.returncode == 2 and "delta" in bad.stderr
+    # a budget of one point: the gaps left are said, and recorded with the tolerances
+    short = [a for a in args if a not in (out,)]
+    short[short.index("--out") + 1] = tmp_path / "budget"
+    res = cli(*short, "--refine-budget", "1", "--gap-error", "0.0001", "--gap-joules", "0.5")
+    assert res.returncode == 0, res.stderr
+    assert "gaps remain" in res.stdout and "0.1 mm of error or 0.5 % of joules" in res.stdout
+    record = json.load(open(tmp_path / "budget" / "frontier.json"))["refinement"]
+    assert record["budget_per_family"] == 1 and record["gaps_remain"] is True
+    assert (record["gap_error_m"], record["gap_joules_pct"]) == (0.0001, 0.5)
+    assert all(r["added"] <= 1 for r in record["families"].values())
 
 
 @pytest.mark.slow

@@ -200,3 +200,19 @@ def test_a_refinement_cell_is_the_same_controller_as_the_grids(refined, tmp_path
         assert q.knobs == p.knobs
         assert q.error_mean == pytest.approx(p.error_mean, rel=1e-12)
         assert q.energy_j_mean == pytest.approx(p.energy_j_mean, rel=1e-12)
+
+
+def test_a_gamma0_point_the_electrical_refinement_runs_is_copied_back():
+    """With alpha_beta's budget spent, the electrical refinement runs γ = 0 controllers between γ = 0
+    neighbours: they are α × β controllers, so alpha_beta gets them too, and the electrical family
+    saves nothing over it (no γ > 0 point here)."""
+    points = [smooth(f, (a, 0.0, 0.0)) for f in ("alpha_beta", "electrical") for a in (LO, HI)]
+    done = refine_families(points, ["alpha_beta", "electrical"], lambda f, ks, r: [smooth(f, k) for k in ks], budget=3)
+    assert len(done["alpha_beta"].added) == 3 and len(done["electrical"].added) == 3
+    assert done["electrical"].copied == 3 and done["alpha_beta"].copied == 3
+    fam = {f: [p for p in points if p.family == f] for f in ("alpha_beta", "electrical")}
+    assert {p.knobs for p in fam["alpha_beta"]} == {p.knobs for p in fam["electrical"]}
+    c = compare_fronts({f: single_front(v) for f, v in fam.items()})["pairwise"]
+    assert c["max_saving_pct"] == 0.0 and c["min_saving_pct"] == 0.0
+    assert done["alpha_beta"].stopped == done["electrical"].stopped == "budget"
+    assert done["alpha_beta"].gaps and all("budget" in g["why"] for g in done["alpha_beta"].gaps)

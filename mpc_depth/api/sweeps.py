@@ -375,7 +375,7 @@ def frontier(
     gammas: Iterable[float] | None = None,
     levels: Iterable[float] | None = None,
     qp_solver: str | None = None,
-    conic_solver: str = "clarabel",
+    conic_solver: str | None = None,
     overrides: Iterable[str] = (),
     variant: str | None = None,
     root_seed: int = 0,
@@ -387,6 +387,10 @@ def frontier(
     plot: bool = False,
     progress=None,
     on_progress=None,
+    gap_error: float | None = None,
+    gap_joules_pct: float | None = None,
+    refine_budget: int | None = None,
+    electrical_with_beta: bool | None = None,
 ) -> FrontierResult:
     """The energy–error fronts of the knobs α, β, α × β and the electrical cost, as
     `mpc-depth frontier` traces them (the scenario checked first, as every command checks it).
@@ -405,7 +409,7 @@ def frontier(
         the scenario's α and β, and β = 0, always added); the summary's error levels (m).
     qp_solver, conic_solver, overrides, variant, root_seed, workers, scheduler : optional
         Back-ends of the Σu² families (default: the scenario's exact one, else daqp) and of the
-        electrical family (clarabel or scs); ``FIELD=VALUE`` texts; the variant the families start
+        electrical family (default: studies.frontier.ELECTRICAL_SOLVER; clarabel or scs); ``FIELD=VALUE`` texts; the variant the families start
         from; the root of the seed sequence; local workers per sweep (default: one per core); a Dask
         scheduler or Client.
     out, force, resume, plot, progress, on_progress : optional
@@ -413,6 +417,12 @@ def frontier(
         `out` (a function of the scenario's name: a new folder); write into a used one; complete
         the sweeps in it; draw frontier.png (without matplotlib: a note in ``notes``); callables
         given a line of text as each family starts, and the number of runs just finished.
+    gap_error, gap_joules_pct, refine_budget, electrical_with_beta : optional
+        The refinement of each family's single-controller front: a gap is neighbours more than
+        `gap_error` m apart in mean error and more than `gap_joules_pct` % apart in mean joules; at
+        most `refine_budget` new points a family (0: none); `electrical_with_beta` sweeps γ > 0 with
+        every β. Defaults: studies.frontier's GAP_ERROR (0.5 mm), GAP_JOULES_PCT (2 %),
+        REFINE_BUDGET and ELECTRICAL_WITH_BETA.
 
     Returns
     -------
@@ -424,7 +434,7 @@ def frontier(
     --------
     >>> import mpc_depth
     >>> res = mpc_depth.frontier(mpc_depth.paper_scenario("step"), seeds=1, points=2, families=["alpha", "electrical"],
-    ...                          gammas=[0.0, 0.01], overrides=["duration=40.0", "reference.levels=[[0.0, 1.0]]",
+    ...                          gammas=[0.0, 0.01], refine_budget=0, overrides=["duration=40.0", "reference.levels=[[0.0, 1.0]]",
     ...                                                         "metrics.error_window=[0.0, 40.0]", "metrics.steady_windows=[]"])
     >>> sorted({p.family for p in res.points}), len(res.points)
     (['alpha', 'electrical'], 10)
@@ -448,6 +458,10 @@ def frontier(
             levels=levels,
             qp_solver=qp_solver,
             conic_solver=conic_solver,
+            electrical_with_beta=electrical_with_beta,
+            gap_error=gap_error,
+            gap_joules_pct=gap_joules_pct,
+            refine_budget=refine_budget,
             overrides=override_list(overrides),
             variant=variant,
             workers=workers,

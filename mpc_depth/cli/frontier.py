@@ -25,6 +25,7 @@ from mpc_depth.cli import (
     out_console,
 )
 from mpc_depth.cli.examples import epilog
+from mpc_depth.studies.frontier import ELECTRICAL_SOLVER, GAP_ERROR, GAP_JOULES_PCT, REFINE_BUDGET
 
 
 @app.command(epilog=epilog("frontier"))
@@ -80,7 +81,40 @@ def frontier(
             help="Back-end of the Σu² families (default: the scenario's if it is an exact one, else daqp; closed: the clipped closed form)."
         ),
     ] = None,
-    conic_solver: Annotated[str, typer.Option(help="Back-end of the electrical family: clarabel or scs.")] = "clarabel",
+    conic_solver: Annotated[
+        str | None,
+        typer.Option(
+            help=f"Back-end of the electrical family's γ > 0 points (default: {ELECTRICAL_SOLVER}): clarabel or scs."
+        ),
+    ] = None,
+    electrical_beta: Annotated[
+        bool | None,
+        typer.Option(
+            "--electrical-beta/--no-electrical-beta",
+            help="Sweep the electrical family's γ > 0 with every β (α × β × γ; K times its γ > 0 runs) rather than "
+            "at β = 0 (the default).",
+            show_default=False,
+        ),
+    ] = None,
+    gap_error: Annotated[
+        float,
+        typer.Option(
+            help="Refinement: neighbours of a family's single-controller front further apart than this in mean "
+            "error (m) and than --gap-joules in mean joules are a gap; the knobs between them are bisected "
+            "(log space) and run on the same seeds."
+        ),
+    ] = GAP_ERROR,
+    gap_joules: Annotated[
+        float,
+        typer.Option(help="Refinement: the joules tolerance of a gap, in % of the larger of the two neighbours."),
+    ] = GAP_JOULES_PCT,
+    refine_budget: Annotated[
+        int,
+        typer.Option(
+            help="Refinement: at most this many new points per family (0: no refinement; the grid's gaps are still "
+            "reported). frontier.json records the rounds and the gaps that remain."
+        ),
+    ] = REFINE_BUDGET,
     variant: Annotated[
         str | None, typer.Option(help="The variant whose settings the families start from (the last non-baseline one).")
     ] = None,
@@ -104,7 +138,7 @@ def frontier(
 ) -> None:
     """Trace the energy–error fronts of four ways of tuning the MPC, on common noise seeds.
 
-    Families: alpha (β = 0, α varied), beta (the paper's knob, at the scenario's α), alpha_beta (both), and electrical (the thrusters' power in the cost: α × γ at β = 0, and α × β at γ = 0, where it is the quadratic cost, so that it holds every other family's points). Each family is a sweep in its own subfolder of --out (the electrical family's γ = 0 slice in electrical_gamma0; resumable, parallel, Dask). A front is the lower convex hull of the family's points. Writes frontier.csv (every point, its front marked), frontier_summary.csv (joules each family needs at the error levels, and the saving against the best Σu² family and against β), frontier.json and frontier.png.
+    Families: alpha (β = 0, α varied), beta (the paper's knob, at the scenario's α), alpha_beta (both), and electrical (the thrusters' power in the cost: α × γ at β = 0, and α × β at γ = 0, where it is the quadratic cost, so that it holds every other family's points). Each family is a sweep in its own subfolder of --out (the electrical family's γ = 0 slice in electrical_gamma0; resumable, parallel, Dask). A family's front is its non-dominated evaluated controllers (single controllers, each with its α, β, γ), refined where neighbours are further apart than --gap-error and --gap-joules (rounds in <family>/refine-<k>); the lower convex hull (a mix of controllers across missions) is a second reading. Writes frontier.csv (every point, both fronts marked), frontier_summary.csv (at each error level the best single controller of each family within it, named, and the saving against the best Σu² family and against β; the hull's readings in *_hull columns), frontier.json (with the refinement and the gaps that remain) and frontier.png.
     """
     _check_runs(workers, resume, out, force)
     fams = _families(families)
@@ -134,6 +168,10 @@ def frontier(
                 levels=level_values,
                 qp_solver=qp_solver,
                 conic_solver=conic_solver,
+                electrical_with_beta=electrical_beta,
+                gap_error=gap_error,
+                gap_joules_pct=gap_joules,
+                refine_budget=refine_budget,
                 overrides=set_ or [],
                 variant=variant,
                 root_seed=root_seed,
@@ -204,20 +242,15 @@ def _families(text: str) -> list[str]:
 
 
 def _report(result, elapsed: float) -> None:
-    """The table, the electrical front's check, the notes and warnings, the files written."""
+    """The table, the electrical front's check (single controllers, then the hulls), the refinement
+    and the gaps left, the notes and warnings, the files written."""
     out_console.print(_table(result))
-    for key, where in (("common", "where every front is defined"), ("pairwise", "wherever it and a Σu² front are")):
-        c = result.check.get(key) or {}
-        if c.get("compared"):
-            lo, hi = c["error_range"]
-            out_console.print(
-                f"electrical front against the best Σu² front {where} ({lo:.4g}–{hi:.4g} m, {c['compared']} front points): "
-                f"{'never more joules' if c['never_worse'] else 'more joules somewhere'}; saving from "
-                f"{round(c['min_saving_pct'], 2) + 0.0:+.2f} % (at {c['min_saving_at']:.4g} m) to {c['max_saving_pct']:+.2f} % "
-                f"(at {c['max_saving_at']:.4g} m)",
-                highlight=False,
-                soft_wrap=True,
-            )
+    for line in _controller_lines(result):
+        out_console.print(line, highlight=False, soft_wrap=True)
+    for line in _check_lines(result):
+        out_console.print(line, highlight=False, soft_wrap=True)
+    for line in _refinement_lines(result.refinement):
+        out_console.print(line, highlight=False, soft_wrap=True)
     for note in result.notes:
         err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
     bad_points = [p for p in result.points if p.runs_ok < p.seeds]
@@ -236,11 +269,73 @@ def _report(result, elapsed: float) -> None:
     )
 
 
+def _controller(c: dict | None) -> str:
+    """A controller of frontier.json's check: its knobs, mean ± std of error and joules."""
+    if not c:
+        return "—"
+    return (
+        f"α {c['alpha']:.3g}, β {c['beta']:.3g}, γ {c['gamma']:.3g} ({c['family']}; error {c['error_mean']:.4f} ± {c['error_std']:.4f} m, "
+        f"{c['energy_j_mean']:,.0f} ± {c['energy_j_std']:,.0f} J)"
+    )
+
+
+def _check_lines(result) -> list[str]:
+    lines = []
+    for check, what in ((result.check, "best single electrical controller"), (result.check_hull, "electrical hull")):
+        for key, where in (("common", "where every front is defined"), ("pairwise", "wherever it and a Σu² front are")):
+            c = (check or {}).get(key) or {}
+            if not c.get("compared"):
+                continue
+            lo, hi = c["error_range"]
+            against = "the best single Σu² controller" if check is result.check else "the best Σu² hull (mixes)"
+            line = (
+                f"{what} against {against} {where} ({lo:.4g}–{hi:.4g} m, {c['compared']} front points): "
+                f"{'never more joules' if c['never_worse'] else 'more joules somewhere'}; saving from "
+                f"{round(c['min_saving_pct'], 2) + 0.0:+.2f} % (at {c['min_saving_at']:.4g} m) to {c['max_saving_pct']:+.2f} % "
+                f"(at {c['max_saving_at']:.4g} m)"
+            )
+            if c.get("max_saving_controller"):
+                line += f", by {_controller(c['max_saving_controller'])} against {_controller(c['max_saving_against'])}"
+            lines.append(line)
+    return lines
+
+
+def _refinement_lines(record: dict) -> list[str]:
+    """A line per family refined, then whether gaps remain (and where frontier.json lists them)."""
+    if not record:
+        return []
+    tol = f"{1000 * record['gap_error_m']:g} mm of error or {record['gap_joules_pct']:g} % of joules"
+    lines = []
+    for f, r in record["families"].items():
+        copied = f" (+{r['copied']} copied from the families it holds)" if r["copied"] else ""
+        state = "no gap left" if not r["gaps"] else f"{len(r['gaps'])} gap{'s' if len(r['gaps']) != 1 else ''} left"
+        if r["gaps"]:
+            why = {"budget": "the budget is spent", "bisected": "bisection found no point between"}.get(
+                r["stopped"], ""
+            )
+            worst = max(r["gaps"], key=lambda g: g["error_gap_m"])
+            lo = worst["lower_error"]
+            state += (
+                f" ({why}; the widest from {lo['error_mean']:.4f} m: "
+                f"{1000 * worst['error_gap_m']:.2f} mm and {worst['joules_gap_pct']:.1f} %)"
+            )
+        lines.append(f"refinement of {f}: {r['rounds']} rounds, {r['added']} new points{copied}: {state}")
+    if record["gaps_remain"]:
+        lines.append(
+            f"gaps remain: some neighbours of a front are further apart than {tol} (frontier.json: refinement); "
+            "--refine-budget runs more points"
+        )
+    else:
+        lines.append(f"no gaps remain: every front's neighbours are within {tol}")
+    return lines
+
+
 def _table(result) -> Table:
     fams = [f for f in frontier_families() if result.family(f)]
     table = Table(
-        title=f"{result.scenario}: joules needed at each level of {result.metric} (mean over {result.seeds} seeds, "
-        "along each family's front; saved: by the electrical cost against the best Σu² family)",
+        title=f"{result.scenario}: joules of the best single controller within each level of {result.metric} (mean "
+        f"over {result.seeds} seeds); saved: by the electrical family's controller (named) against the best Σu² "
+        "family's; as a mix: the same on the hulls (mixes of controllers across missions)",
         title_justify="left",
     )
     short = {"alpha": "α", "beta": "β", "alpha_beta": "α×β", "electrical": "electrical"}
@@ -249,6 +344,7 @@ def _table(result) -> Table:
         table.add_column(short[f] + " (J)", justify="right", no_wrap=True)
     table.add_column("best Σu²", justify="left", no_wrap=True)
     table.add_column("saved", justify="right", no_wrap=True)
+    table.add_column("as a mix", justify="right", no_wrap=True)
     by_level: dict[float, dict[str, dict]] = {}
     for r in result.summary:
         by_level.setdefault(r["error_level"], {})[r["family"]] = r
@@ -259,7 +355,36 @@ def _table(result) -> Table:
             cells.append("—" if math.isnan(j) else f"{j:,.1f}")
         any_row = next(iter(rows.values()))
         cells.append(short.get(any_row["best_sumsq_family"], "—"))
-        e = rows.get("electrical", {}).get("saving_vs_best_sumsq_pct", math.nan)
-        cells.append("—" if math.isnan(e) else f"{e:.2f} %")
+        e = rows.get("electrical", {})
+        saved = e.get("saving_vs_best_sumsq_pct", math.nan)
+        cells.append("—" if math.isnan(saved) else f"{saved:.2f} %")
+        mix = e.get("saving_vs_best_sumsq_hull_pct", math.nan)
+        cells.append("—" if math.isnan(mix) else f"{mix:.2f} %")
         table.add_row(*cells)
     return table
+
+
+def _controller_lines(result) -> list[str]:
+    """Under the table: at each level, the electrical family's controller that the table reads and its
+    seed spread, and the best Σu² family's."""
+    by_level: dict[float, dict[str, dict]] = {}
+    for r in result.summary:
+        by_level.setdefault(r["error_level"], {})[r["family"]] = r
+    lines = []
+    for level, rows in by_level.items():
+        best = rows.get(next(iter(rows.values()))["best_sumsq_family"])
+        parts = [_row_controller(rows[f], f) for f in ("electrical",) if f in rows]
+        parts += [_row_controller(best, best["family"])] if best else []
+        if any(parts):
+            lines.append(f"at {level:.4f} m: " + "; ".join(p for p in parts if p))
+    return lines
+
+
+def _row_controller(r: dict, family: str) -> str:
+    if not r or math.isnan(r.get("controller_alpha", math.nan)):
+        return ""
+    return (
+        f"{family} α {r['controller_alpha']:.3g}, β {r['controller_beta']:.3g}, γ {r['controller_gamma']:.3g} "
+        f"({r['controller_error']:.4f} ± {r['controller_error_std']:.4f} m, "
+        f"{r['energy_j']:,.0f} ± {r['controller_energy_j_std']:,.0f} J)"
+    )

@@ -1,6 +1,10 @@
 """frontier.png: the energy–error fronts of `mpc-depth frontier` (frontier.py).
 
-matplotlib is imported inside the function, on a bare Figure (no pyplot), as in plots.py.
+Each family's single-controller front is drawn as the step it reads (an error budget buys the least
+joules of a controller within it: flat until the next controller, then down), with a marker on
+every evaluated controller of the front and nowhere else; its hull, a mix of controllers across
+missions, is a thin dotted line without markers. matplotlib is imported inside the function, on a
+bare Figure (no pyplot), as in plots.py.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ FAMILY_STYLES = {
     "alpha_beta": ("tab:green", "^"),
     "electrical": ("tab:red", "D"),
 }
+HULL_LABEL = "dotted, no markers: each family's hull (a mix of controllers across missions)"
 # (line style, width, z-order) of each family's front: the electrical family holds the α × β points,
 # so where its front is theirs it is drawn dashed and thin on top of a wide α × β line, and both show
 FAMILY_LINES = {
@@ -36,16 +41,17 @@ ENERGY_PANELS = (
 
 
 def plot_frontier(result, path) -> Path:
-    """frontier.png: each family's evaluated points (faint) and front (its lower convex hull, joined), joules and Σu²
-    against the error metric side by side, the scenario's point starred, the error levels of
+    """frontier.png: each family's evaluated points (faint), its single-controller front (steps, a marker
+    on each of its controllers) and its hull (dotted, no markers), joules and Σu² against the error
+    metric side by side, the scenario's point starred, the error levels of
     frontier_summary.csv dotted. The view is the error range where the fronts overlap and a
     little beyond; points far off it are left outside the axes (they are all in frontier.csv). A
     result with no front to draw is an IncompleteResultError ("nothing to plot")."""
-    from mpc_depth.studies.frontier import FAMILIES, front
+    from mpc_depth.studies.frontier import FAMILIES, single_front
 
     Figure = figure_class()
     fams = [f for f in FAMILIES if result.family(f)]
-    if not any(front(result.family(f), energy) for f in fams for energy, _ in ENERGY_PANELS):
+    if not any(single_front(result.family(f), energy) for f in fams for energy, _ in ENERGY_PANELS):
         raise IncompleteResultError(
             f"nothing to plot: no family of the frontier has a front ({len(result.points)} points, none with every "
             f"run ok and a finite energy and {result.metric}); frontier.csv holds the points"
@@ -57,7 +63,10 @@ def plot_frontier(result, path) -> Path:
         y_in = _family_curves(ax, result, fams, energy, view)
         y_in += _scenario_star(ax, result, energy)
         _frontier_axes(ax, result, view, y_in, label)
-    axes[0].set_title("joules: lower left is better; dotted: the error levels of frontier_summary.csv", fontsize=10)
+    axes[0].set_title(
+        "joules of single controllers (markers: evaluated); lower left is better; grey dotted: the error levels",
+        fontsize=10,
+    )
     axes[1].set_title("the same controllers by Σu²: the proxy the paper and the Σu² families minimise", fontsize=10)
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(handles), 3), fontsize=10, frameon=False)
@@ -73,9 +82,9 @@ def plot_frontier(result, path) -> Path:
 def _error_view(result, fams: list[str]) -> tuple[float, float]:
     """The error range shown: where the joule fronts overlap, 15 % wider below (not past the lowest
     front error by more than 5 %) and 35 % above; without an overlap all the fronts' errors."""
-    from mpc_depth.studies.frontier import front, overlap
+    from mpc_depth.studies.frontier import overlap, single_front
 
-    fronts_j = {f: front(result.family(f), "energy_j") for f in fams}
+    fronts_j = {f: single_front(result.family(f), "energy_j") for f in fams}
     span = overlap(fronts_j)
     all_err = [p.error_mean for f in fams for p in fronts_j[f] if math.isfinite(p.error_mean)]
     if span is not None and all(math.isfinite(v) for v in span):
@@ -93,10 +102,12 @@ def _error_view(result, fams: list[str]) -> tuple[float, float]:
 
 
 def _family_curves(ax, result, fams: list[str], energy: str, view: tuple[float, float]) -> list[float]:
-    """Each family's fully run points (faint) and its front (joined, labelled); returns the front's
-    energies inside the error view (they set the y range)."""
-    from mpc_depth.studies.frontier import FAMILY_LABELS, front
+    """Each family's fully run points (faint), its single-controller front (steps-post, markers on its
+    controllers, labelled) and its hull (dotted, no markers; one legend entry for all hulls); returns
+    the front's energies inside the error view (they set the y range)."""
+    from mpc_depth.studies.frontier import FAMILY_LABELS, front, single_front
 
+    hull_labelled = False
     x_lo, x_hi = view
     y_in = []
     for f in fams:
@@ -111,7 +122,7 @@ def _family_curves(ax, result, fams: list[str], energy: str, view: tuple[float, 
             marker=marker,
             linewidths=0,
         )
-        fr = front(result.family(f), energy)
+        fr = single_front(result.family(f), energy)
         fx = [p.error_mean for p in fr]
         fy = [getattr(p, f"{energy}_mean") for p in fr]
         if result.seeds > 1 and fr:  # ± 1 std over seeds of both the error and the energy
@@ -127,7 +138,32 @@ def _family_curves(ax, result, fams: list[str], energy: str, view: tuple[float, 
                 zorder=1,
             )
         ls, lw, z = FAMILY_LINES[f]
-        ax.plot(fx, fy, ls=ls, marker=marker, color=colour, ms=4, lw=lw, zorder=z, label=FAMILY_LABELS[f])
+        ax.plot(
+            fx,
+            fy,
+            ls=ls,
+            marker=marker,
+            color=colour,
+            ms=4,
+            lw=lw,
+            zorder=z,
+            label=FAMILY_LABELS[f],
+            drawstyle="steps-post",
+        )
+        hull = front(result.family(f), energy)
+        if len(hull) > 1:
+            ax.plot(
+                [p.error_mean for p in hull],
+                [getattr(p, f"{energy}_mean") for p in hull],
+                ls=":",
+                lw=0.9,
+                color=colour,
+                marker="None",
+                alpha=0.8,
+                zorder=z,
+                label=f"_hull {f}" if hull_labelled else HULL_LABEL,
+            )
+            hull_labelled = True
         y_in += [y for x, y in zip(fx, fy) if x_lo <= x <= x_hi]
     return y_in
 
@@ -178,16 +214,21 @@ def _frontier_axes(ax, result, view: tuple[float, float], y_in: list[float], lab
 
 
 def _verdict(result) -> str:
-    """The title's second line: how many fewer joules the electrical front needs than the best Σu²
-    front where both are defined, or "" when the check compared none (`saving_text`: never
+    """The title's second line: how many fewer joules the best single electrical controller needs than
+    the best single Σu² one within the same error, where both fronts are defined, naming the
+    controller of the largest saving; or "" when the check compared none (`saving_text`: never
     "0.0–0.0 %")."""
     check = (result.check or {}).get("pairwise") or {}
     if not check.get("compared"):
         return ""
     lo, hi = check["error_range"]
-    return f"\nwherever it and a Σu² front are defined ({lo:.4g}–{hi:.4g} m) the electrical front needs " + saving_text(
-        check["min_saving_pct"], check["max_saving_pct"], "the best Σu² front"
+    text = f"\nwithin each error from {lo:.4g} to {hi:.4g} m the best electrical controller needs " + saving_text(
+        check["min_saving_pct"], check["max_saving_pct"], "the best Σu² controller"
     )
+    c = check.get("max_saving_controller")
+    if c and check["max_saving_pct"] >= 0.05:
+        text += f" (most: α {c['alpha']:.3g}, β {c['beta']:.3g}, γ {c['gamma']:.3g} at {check['max_saving_at']:.4g} m)"
+    return text
 
 
 def _pct(value: float) -> str:

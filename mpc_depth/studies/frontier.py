@@ -48,7 +48,9 @@ of bisection stays, and is recorded as such. So every reading of a refined front
 error, or 2 % of joules, of its neighbour. The new points of `alpha` and `beta` are also points of
 `alpha_beta`, and those of the three Σu² families points of `electrical` (its γ = 0 slice): they are
 copied there (the same loop on the same seeds), so the order between the families holds after
-refinement. Each round is one sweep, `<family>/refine-<round>/` (resumable like the others).
+refinement; likewise a γ = 0 point the electrical refinement runs is copied into alpha_beta (and
+into alpha or beta when it is theirs), so a saving is never a refinement the other family missed.
+Each round is one sweep, `<family>/refine-<round>/` (resumable like the others).
 
 `frontier_summary.csv` gives the joules at the levels, with the saving of each family against the
 best Σu² family and against `beta`, on both readings; `compare_fronts` checks the electrical front
@@ -97,7 +99,6 @@ GAP_ERROR = 5e-4
 GAP_JOULES_PCT = 2.0
 REFINE_BUDGET = 60  # new points per family
 REFINE_DEPTH = 4  # bisection levels tried per gap (1/2; 1/4, 3/4; …: 15 points) before it is left as found
-SUPERSETS = {"alpha": ("alpha_beta", "electrical"), "beta": ("alpha_beta", "electrical"), "alpha_beta": ("electrical",)}
 
 
 def default_gammas(points: int) -> list[float]:
@@ -503,44 +504,76 @@ def _gap_record(a: FrontPoint, b: FrontPoint, why: str, depth: int) -> dict:
     }
 
 
+def family_holds(own_alpha: float | None = None) -> Callable[[str, Knobs], bool]:
+    """Whether a family holds a controller with these knobs: alpha β = γ = 0, beta α = the scenario's
+    (`own_alpha`) and γ = 0, alpha_beta γ = 0, electrical every one."""
+
+    def holds(family: str, knobs: Knobs) -> bool:
+        a, b, g = knobs
+        return {
+            "alpha": b == 0 and g == 0,
+            "beta": own_alpha is not None and a == own_alpha and g == 0,
+            "alpha_beta": g == 0,
+            "electrical": True,
+        }.get(family, False)
+
+    return holds
+
+
 def refine_families(
     points: list[FrontPoint],
     families: Sequence[str],
     evaluate: Callable[[str, list[Knobs], int], list[FrontPoint]],
     *,
+    holds: Callable[[str, Knobs], bool] | None = None,
     gap_error: float = GAP_ERROR,
     gap_joules_pct: float = GAP_JOULES_PCT,
     budget: int = REFINE_BUDGET,
     depth: int = REFINE_DEPTH,
 ) -> dict[str, FamilyRefinement]:
-    """`refine_family` for each of `families` in FAMILIES' order, the new points appended to `points`;
-    before a family is refined, the points run for the families it holds (SUPERSETS) are copied into
-    it, unless it has one with the same knobs."""
+    """`refine_family` for each of `families` in FAMILIES' order, the new points appended to `points`.
+    A point one family runs is a controller of every family that `holds` it (`family_holds`: alpha's
+    are alpha_beta's and electrical's, electrical's at γ = 0 alpha_beta's, …): it is copied into each
+    before that one is refined, and into the families refined before it at the end (the same loop
+    on the same seeds), so no family's front misses a controller another ran. The gaps recorded are
+    those of the final fronts."""
+    holds = holds or family_holds()
     done: dict[str, FamilyRefinement] = {}
-    for f in [f for f in FAMILIES if f in families]:
-        own = [p for p in points if p.family == f]
-        have = {_key(p.knobs) for p in own}
-        copies = []
-        for sub, supers in SUPERSETS.items():
-            if f in supers and sub in done:
-                for p in done[sub].added:
-                    if _key(p.knobs) not in have:
-                        have.add(_key(p.knobs))
-                        copies.append(_copy(p, f))
-        points += copies
-        own += copies
+    order = [f for f in FAMILIES if f in families]
+    for f in order:
+        copied = _share(points, f, [p for r in done.values() for p in r.added], holds)
         r = refine_family(
-            own,
+            [p for p in points if p.family == f],
             lambda knobs, rnd, f=f: evaluate(f, knobs, rnd),
             gap_error=gap_error,
             gap_joules_pct=gap_joules_pct,
             budget=budget,
             depth=depth,
         )
-        r.copied = len(copies)
+        r.copied = copied
         points += r.added
         done[f] = r
+    for f in order:  # back: what the later families ran
+        r = done[f]
+        r.copied += _share(points, f, [p for q in done.values() for p in q.added], holds)
+        left = gaps(single_front([p for p in points if p.family == f]), gap_error, gap_joules_pct)
+        why = "budget" if len(r.added) >= budget else "bisected"
+        r.gaps = [_gap_record(a, b, why, depth) for a, b in left]
+        r.stopped = why if left else "no gap"
     return done
+
+
+def _share(points: list[FrontPoint], family: str, ran: Sequence[FrontPoint], holds) -> int:
+    """Copy into `family` the points of `ran` (run for other families) that it holds and has no point
+    with the same knobs of; how many."""
+    have = {_key(p.knobs) for p in points if p.family == family}
+    copies = []
+    for p in ran:
+        if p.family != family and holds(family, p.knobs) and _key(p.knobs) not in have:
+            have.add(_key(p.knobs))
+            copies.append(_copy(p, family))
+    points += copies
+    return len(copies)
 
 
 def _copy(p: FrontPoint, family: str) -> FrontPoint:
@@ -628,9 +661,9 @@ def run_frontier(
     qp_solver: str | None = None,
     conic_solver: str | None = None,
     electrical_with_beta: bool | None = None,
-    gap_error: float = GAP_ERROR,
-    gap_joules_pct: float = GAP_JOULES_PCT,
-    refine_budget: int = REFINE_BUDGET,
+    gap_error: float | None = None,
+    gap_joules_pct: float | None = None,
+    refine_budget: int | None = None,
     overrides: Iterable = (),
     variant: str | None = None,
     workers: int = 1,
@@ -644,7 +677,8 @@ def run_frontier(
     at most `refine_budget` new points a family, 0 for none), then the fronts.
 
     `conic_solver` is the electrical family's back-end (None: ELECTRICAL_SOLVER),
-    `electrical_with_beta` its grid (None: ELECTRICAL_WITH_BETA). `resume` completes the sweeps
+    `electrical_with_beta` its grid (None: ELECTRICAL_WITH_BETA); `gap_error` (m), `gap_joules_pct`
+    and `refine_budget` default to GAP_ERROR, GAP_JOULES_PCT and REFINE_BUDGET. `resume` completes the sweeps
     already there (a finished one costs nothing); without it a family's old sweep files are
     replaced. `progress(text)` hears of each family and round as it starts, `on_progress(n)` of
     each n new rows. Raises ArgumentError for a bad option, ScenarioError for a bad file."""
@@ -665,6 +699,9 @@ def run_frontier(
     conic_solver = ELECTRICAL_SOLVER if conic_solver is None else conic_solver
     _conic(conic_solver, CONE_SOLVERS)
     with_beta = ELECTRICAL_WITH_BETA if electrical_with_beta is None else bool(electrical_with_beta)
+    gap_error = GAP_ERROR if gap_error is None else gap_error
+    gap_joules_pct = GAP_JOULES_PCT if gap_joules_pct is None else gap_joules_pct
+    refine_budget = REFINE_BUDGET if refine_budget is None else refine_budget
     _checked_refinement(gap_error, gap_joules_pct, refine_budget)
     grids = _grids(points, own, alphas, betas, gammas, families)
     level_list = _checked_size_and_levels(families, variant, grids, qp_solver, conic_solver, seeds, levels, with_beta)
@@ -698,7 +735,13 @@ def run_frontier(
 
     variant_fields = _variant_fields(base_path, overrides, variant)
     done = refine_families(
-        all_points, families, evaluate, gap_error=gap_error, gap_joules_pct=gap_joules_pct, budget=refine_budget
+        all_points,
+        families,
+        evaluate,
+        holds=family_holds(own.alpha),
+        gap_error=gap_error,
+        gap_joules_pct=gap_joules_pct,
+        budget=refine_budget,
     )
     _mark_fronts(all_points)
     fronts = {f: single_front([p for p in all_points if p.family == f]) for f in families}
