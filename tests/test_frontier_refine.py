@@ -119,7 +119,7 @@ def test_a_gap_no_bisection_fills_stays_and_says_so():
     start = [smooth("alpha", (LO, 0.0, 0.0)), smooth("alpha", (HI, 0.0, 0.0))]
     r = refine_family(start, Recorder(bump), budget=100, depth=4)
     assert len(r.added) == 15 and r.stopped == "bisected" and len(r.gaps) == 1
-    assert "15 bisections" in r.gaps[0]["why"]
+    assert r.gaps[0]["stopped"] == "bisected" and "every candidate between them" in r.gaps[0]["why"]
 
 
 def test_families_holding_anothers_points_get_its_new_points():

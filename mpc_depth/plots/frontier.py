@@ -222,12 +222,17 @@ def _verdict(result) -> str:
     if not check.get("compared"):
         return ""
     lo, hi = check["error_range"]
-    text = f"\nwithin each error from {lo:.4g} to {hi:.4g} m the best electrical controller needs " + saving_text(
-        check["min_saving_pct"], check["max_saving_pct"], "the best Σu² controller"
+    text = (
+        f"\nwithin each error budget from {lo:.4g} to {hi:.4g} m the best electrical controller needs "
+        + saving_text(check["min_saving_pct"], check["max_saving_pct"], "the best Σu² controller")
     )
     c = check.get("max_saving_controller")
     if c and check["max_saving_pct"] >= 0.05:
-        text += f" (most: α {c['alpha']:.3g}, β {c['beta']:.3g}, γ {c['gamma']:.3g} at {check['max_saving_at']:.4g} m)"
+        text += (
+            f"\nthe most at {check['max_saving_at']:.4g} m, by the controller α {c['alpha']:.3g}, β {c['beta']:.3g}, "
+            f"γ {c['gamma']:.3g} ({c['error_mean']:.4f} ± {c['error_std']:.4f} m, "
+            f"{c['energy_j_mean']:,.0f} ± {c['energy_j_std']:,.0f} J over the seeds)"
+        )
     return text
 
 

@@ -97,7 +97,7 @@ ELECTRICAL_WITH_BETA = False
 # and more than GAP_JOULES_PCT (%) of mean joules between neighbours of a single-controller front
 GAP_ERROR = 5e-4
 GAP_JOULES_PCT = 2.0
-REFINE_BUDGET = 60  # new points per family
+REFINE_BUDGET = 100  # new points per family
 REFINE_DEPTH = 4  # bisection levels tried per gap (1/2; 1/4, 3/4; …: 15 points) before it is left as found
 
 
@@ -425,8 +425,42 @@ def between(a: Knobs, b: Knobs, t: float) -> Knobs:
 
 
 def bisections(depth: int = REFINE_DEPTH) -> list[float]:
-    """The fractions tried along a gap, in order: 1/2; 1/4, 3/4; 1/8, 3/8, …; down to 1/2**depth."""
+    """The fractions tried along a path, in order: 1/2; 1/4, 3/4; 1/8, 3/8, …; down to 1/2**depth."""
     return [k / 2**d for d in range(1, depth + 1) for k in range(1, 2**d, 2)]
+
+
+def candidates(a: Knobs, b: Knobs, depth: int = REFINE_DEPTH) -> list[Knobs]:
+    """The knobs tried between two neighbours a and b, in order. First the straight path (every knob
+    moving at once, `between`); when more than one knob differs, then the corners (some knobs at b's
+    values, the rest at a's) and the paths through them, a knob at a time: the front of a family of
+    several knobs may turn from one knob to another between two points, where the straight path
+    runs through dominated controllers. Each path is bisected level by level (`bisections`), a
+    level of every path before the next."""
+    differ = [i for i in range(3) if a[i] != b[i]]
+    corners = []
+    for mask in range(1, 2 ** len(differ) - 1):
+        c = list(a)
+        for j, i in enumerate(differ):
+            if mask >> j & 1:
+                c[i] = b[i]
+        corners.append(tuple(c))
+    paths = [(a, b)] + [leg for c in corners for leg in ((a, c), (c, b))]
+    out: list[Knobs] = []
+    seen = {_key(a), _key(b)}
+    for d in range(1, depth + 1):
+        level = [k / 2**d for k in range(1, 2**d, 2)]
+        for n, (start, end) in enumerate(paths):
+            for t in level:
+                k = between(start, end, t)
+                if _key(k) not in seen:
+                    seen.add(_key(k))
+                    out.append(k)
+            if d == 1 and n == 0:  # after the straight path's midpoint, the corners
+                for c in corners:
+                    if _key(c) not in seen:
+                        seen.add(_key(c))
+                        out.append(c)
+    return out
 
 
 def _key(k: Knobs) -> tuple:
@@ -455,13 +489,12 @@ def refine_family(
     depth: int = REFINE_DEPTH,
 ) -> FamilyRefinement:
     """Refine a family's single-controller front: each round takes, for every gap (`gaps`, the widest
-    first in units of the tolerances), the first fraction of `bisections` along the knobs between its
-    ends not run yet, and runs them all with `evaluate(knobs, round)` (the same seeds), until no gap is
-    left, every gap's bisections are run, or `budget` new points are. `points` is not changed."""
+    first in units of the tolerances), the first of its `candidates` (the knobs between its ends,
+    bisected) not run yet, and runs them all with `evaluate(knobs, round)` (the same seeds), until no
+    gap is left, every gap's candidates are run, or `budget` new points are. `points` is not changed."""
     pts = list(points)
     tried = {_key(p.knobs) for p in pts}
     out = FamilyRefinement()
-    fractions = bisections(depth)
     while True:
         open_gaps = gaps(single_front(pts), gap_error, gap_joules_pct)
         if not open_gaps:
@@ -473,7 +506,7 @@ def refine_family(
         todo: list[Knobs] = []
         left: list[tuple[FrontPoint, FrontPoint, str]] = []
         for a, b in open_gaps:
-            k = next((k for t in fractions if _key(k := between(a.knobs, b.knobs, t)) not in tried), None)
+            k = next((k for k in candidates(a.knobs, b.knobs, depth) if _key(k) not in tried), None)
             if k is None:
                 left.append((a, b, "bisected"))
             elif len(out.added) + len(todo) >= budget:
@@ -482,7 +515,7 @@ def refine_family(
                 tried.add(_key(k))
                 todo.append(k)
         if not todo:
-            out.gaps = [_gap_record(a, b, why, depth) for a, b, why in left]
+            out.gaps = [_gap_record(a, b, why) for a, b, why in left]
             out.stopped = "budget" if any(why == "budget" for _, _, why in left) else "bisected"
             break
         out.rounds += 1
@@ -492,15 +525,21 @@ def refine_family(
     return out
 
 
-def _gap_record(a: FrontPoint, b: FrontPoint, why: str, depth: int) -> dict:
+GAP_REASONS = {
+    "budget": "the budget of new points is spent",
+    "bisected": "every candidate between them (bisections of the knobs, to REFINE_DEPTH levels) is run, none "
+    "on the front between them",
+}
+
+
+def _gap_record(a: FrontPoint, b: FrontPoint, why: str) -> dict:
     return {
         "lower_error": describe(a),
         "lower_joules": describe(b),
         "error_gap_m": b.error_mean - a.error_mean,
         "joules_gap_pct": _joules_gap_pct(a, b),
-        "why": "the budget of new points is spent"
-        if why == "budget"
-        else f"{2**depth - 1} bisections of the knobs between them gave no point between them on the front",
+        "stopped": why,
+        "why": GAP_REASONS[why],
     }
 
 
@@ -556,10 +595,18 @@ def refine_families(
     for f in order:  # back: what the later families ran
         r = done[f]
         r.copied += _share(points, f, [p for q in done.values() for p in q.added], holds)
-        left = gaps(single_front([p for p in points if p.family == f]), gap_error, gap_joules_pct)
-        why = "budget" if len(r.added) >= budget else "bisected"
-        r.gaps = [_gap_record(a, b, why, depth) for a, b in left]
-        r.stopped = why if left else "no gap"
+        own = [p for p in points if p.family == f]
+        tried = {_key(p.knobs) for p in own}
+        left = gaps(single_front(own), gap_error, gap_joules_pct)
+        r.gaps = [
+            _gap_record(
+                a, b, "bisected" if all(_key(k) in tried for k in candidates(a.knobs, b.knobs, depth)) else "budget"
+            )
+            for a, b in left
+        ]
+        r.stopped = (
+            "no gap" if not left else ("budget" if any(g["stopped"] == "budget" for g in r.gaps) else "bisected")
+        )
     return done
 
 
@@ -730,7 +777,9 @@ def run_frontier(
     def evaluate(family: str, knobs: list[Knobs], rnd: int) -> list[FrontPoint]:
         folder = f"{family}/refine-{rnd}"
         cells = [_variant_cell(variant_fields, k, qp_solver, conic_solver) for k in knobs]
-        sw, summary = run.sweep(folder, {f"compare.{variant}": cells}, [], what=f" (refinement round {rnd})")
+        sw, summary = run.sweep(
+            folder, {f"compare.{variant}": cells}, [], what=f" (refinement round {rnd})", stale_ok=True
+        )
         return _points(family, sw, summary, metric, variant, own, folder, rnd)
 
     variant_fields = _variant_fields(base_path, overrides, variant)
@@ -927,8 +976,10 @@ class _FamilyRun:
     progress: Callable[[str], None] | None
     on_progress: Callable[[int], None] | None
 
-    def sweep(self, folder: str, axes: dict, fixed: list, what: str = "") -> tuple:
-        """One family's sweep (its old files replaced unless resuming): (the Sweep, its summary rows)."""
+    def sweep(self, folder: str, axes: dict, fixed: list, what: str = "", stale_ok: bool = False) -> tuple:
+        """One family's sweep (its old files replaced unless resuming): (the Sweep, its summary rows).
+        `stale_ok` (a refinement round): when resuming, a sweep there that is not this one (a round
+        of other tolerances or a changed front) is replaced rather than refused."""
         from mpc_depth.studies.sweep import make_sweep, run_sweep
 
         sw = make_sweep(
@@ -943,7 +994,7 @@ class _FamilyRun:
         )
         where = self.out_dir / folder
         make_dirs(where)  # a dangling link there is named, not followed
-        if not self.resume:
+        if not self.resume or (stale_ok and _stale(where, sw)):
             for old in SWEEP_FILES:
                 (where / old).unlink(missing_ok=True)
         if self.progress:
@@ -958,6 +1009,19 @@ class _FamilyRun:
             on_progress=self.on_progress,
         )
         return sw, res.summary
+
+
+def _stale(where: Path, sw) -> bool:
+    """True when `where` holds a sweep.json of another sweep than `sw` (or one that cannot be read)."""
+    import json
+
+    meta = where / "sweep.json"
+    if not meta.is_file():
+        return False
+    try:
+        return json.loads(meta.read_text(encoding="utf-8")).get("fingerprint") != sw.fingerprint()
+    except (OSError, ValueError, AttributeError):
+        return True
 
 
 def _points(
