@@ -302,24 +302,35 @@ def test_cli_end_to_end(tmp_path):
 
 @pytest.mark.slow
 def test_paper_step_electrical_front_never_needs_more_joules(tmp_path):
-    """Acceptance, on the paper step with 3 seeds and the default grids: wherever the electrical
-    front and a Σu² front are both defined, the electrical one needs no more joules than the best
-    Σu² front, at every vertex of either (both are piecewise linear, so also in between); at each
-    Σu² vertex too, and within each error budget among single evaluated points."""
+    """Acceptance, on the paper step with 3 seeds, the default grids and the default refinement: no
+    gap is left on any family's single-controller front (neighbours within 0.5 mm of error or 2 % of
+    joules); wherever the electrical front and a Σu² front are both defined, the best electrical
+    controller needs no more joules than the best Σu² one within the same error, and the electrical
+    hull none more than the best Σu² hull, at every point of either."""
+    from mpc_depth.studies.frontier import GAP_ERROR, GAP_JOULES_PCT, gaps
+
     res = run_frontier(PAPER / "step.yaml", tmp_path, seeds=3, workers=2)
-    fronts = {f: front(res.family(f)) for f in FAMILIES}
-    assert res.check["pairwise"]["compared"] > 0 and res.check["pairwise"]["never_worse"] is True, res.check
-    assert res.check["common"]["never_worse"] is True
-    fr_e = fronts["electrical"]
+    assert res.refinement["gaps_remain"] is False, res.refinement
+    for f in FAMILIES:
+        fr = single_front(res.family(f))
+        assert gaps(fr, GAP_ERROR, GAP_JOULES_PCT) == [], f
+        for a, b in zip(fr, fr[1:]):
+            near = b.error_mean - a.error_mean <= GAP_ERROR
+            assert near or 100 * (a.energy_j_mean - b.energy_j_mean) / a.energy_j_mean <= GAP_JOULES_PCT, (f, a, b)
+    for check in (res.check, res.check_hull):
+        assert check["pairwise"]["compared"] > 0 and check["pairwise"]["never_worse"] is True, check
+        assert check["common"]["never_worse"] is True
+    fronts = {f: single_front(res.family(f)) for f in FAMILIES}
     for f in SUMSQ_FAMILIES:
         for p in fronts[f]:
-            j = energy_at(fr_e, p.error_mean)
-            if math.isfinite(j):
-                assert j <= p.energy_j_mean, (f, p)
             assert least_evaluated(res.family("electrical"), p.error_mean) <= p.energy_j_mean, (f, p)
+    fr_e = fronts["electrical"]
     # it starts at an error no higher than any Σu² front's and ends at joules no higher than theirs
     assert fr_e[0].error_mean <= min(fronts[f][0].error_mean for f in SUMSQ_FAMILIES)
     assert fr_e[-1].energy_j_mean <= min(fronts[f][-1].energy_j_mean for f in SUMSQ_FAMILIES)
+    # the saving at the paper's error is a named single controller with γ > 0
+    best = res.check["pairwise"]["max_saving_controller"]
+    assert best["family"] == "electrical" and best["gamma"] > 0
 
 
 def test_frontier_files_match_the_column_reference(short_frontier):
