@@ -68,6 +68,7 @@ __all__ = [
     "matplotlib_available",
     "parse_solver_options",
     "frontier_families",
+    "frontier_defaults",
     "table_metric_label",
     "format_table_value",
 ]
@@ -149,6 +150,19 @@ def frontier_families() -> tuple[str, ...]:
     from mpc_depth.studies.frontier import FAMILIES
 
     return tuple(FAMILIES)
+
+
+def frontier_defaults() -> dict:
+    """`frontier`'s defaults the command line states: the refinement's gap_error (m), gap_joules_pct
+    and refine_budget, and the electrical family's back-end (electrical_solver)."""
+    from mpc_depth.studies import frontier as f
+
+    return {
+        "gap_error": f.GAP_ERROR,
+        "gap_joules_pct": f.GAP_JOULES_PCT,
+        "refine_budget": f.REFINE_BUDGET,
+        "electrical_solver": f.ELECTRICAL_SOLVER,
+    }
 
 
 def table_metric_label(metric: str) -> str:

@@ -11,7 +11,7 @@ import typer
 from rich.table import Table
 
 from mpc_depth import api
-from mpc_depth.api.support import NewFolder, frontier_families
+from mpc_depth.api.support import NewFolder, frontier_defaults, frontier_families
 from mpc_depth.cli import (
     DEFAULT_WORKERS,
     EXIT_INTERRUPTED,
@@ -25,7 +25,8 @@ from mpc_depth.cli import (
     out_console,
 )
 from mpc_depth.cli.examples import epilog
-from mpc_depth.studies.frontier import ELECTRICAL_SOLVER, GAP_ERROR, GAP_JOULES_PCT, REFINE_BUDGET
+
+DEFAULTS = frontier_defaults()
 
 
 @app.command(epilog=epilog("frontier"))
@@ -84,7 +85,7 @@ def frontier(
     conic_solver: Annotated[
         str | None,
         typer.Option(
-            help=f"Back-end of the electrical family's γ > 0 points (default: {ELECTRICAL_SOLVER}): clarabel or scs."
+            help=f"Back-end of the electrical family's γ > 0 points (default: {DEFAULTS['electrical_solver']}): clarabel or scs."
         ),
     ] = None,
     electrical_beta: Annotated[
@@ -103,18 +104,18 @@ def frontier(
             "error (m) and than --gap-joules in mean joules are a gap; the knobs between them are bisected "
             "(log space) and run on the same seeds."
         ),
-    ] = GAP_ERROR,
+    ] = DEFAULTS["gap_error"],
     gap_joules: Annotated[
         float,
         typer.Option(help="Refinement: the joules tolerance of a gap, in % of the larger of the two neighbours."),
-    ] = GAP_JOULES_PCT,
+    ] = DEFAULTS["gap_joules_pct"],
     refine_budget: Annotated[
         int,
         typer.Option(
             help="Refinement: at most this many new points per family (0: no refinement; the grid's gaps are still "
             "reported). frontier.json records the rounds and the gaps that remain."
         ),
-    ] = REFINE_BUDGET,
+    ] = DEFAULTS["refine_budget"],
     variant: Annotated[
         str | None, typer.Option(help="The variant whose settings the families start from (the last non-baseline one).")
     ] = None,

@@ -437,14 +437,12 @@ def candidates(a: Knobs, b: Knobs, depth: int = REFINE_DEPTH) -> list[Knobs]:
     runs through dominated controllers. Each path is bisected level by level (`bisections`), a
     level of every path before the next."""
     differ = [i for i in range(3) if a[i] != b[i]]
-    corners = []
+    corners: list[Knobs] = []
     for mask in range(1, 2 ** len(differ) - 1):
-        c = list(a)
-        for j, i in enumerate(differ):
-            if mask >> j & 1:
-                c[i] = b[i]
-        corners.append(tuple(c))
-    paths = [(a, b)] + [leg for c in corners for leg in ((a, c), (c, b))]
+        at_b = {i for j, i in enumerate(differ) if mask >> j & 1}
+        pick = [b[i] if i in at_b else a[i] for i in range(3)]
+        corners.append((pick[0], pick[1], pick[2]))
+    paths: list[tuple[Knobs, Knobs]] = [(a, b)] + [leg for c in corners for leg in ((a, c), (c, b))]
     out: list[Knobs] = []
     seen = {_key(a), _key(b)}
     for d in range(1, depth + 1):
@@ -456,10 +454,10 @@ def candidates(a: Knobs, b: Knobs, depth: int = REFINE_DEPTH) -> list[Knobs]:
                     seen.add(_key(k))
                     out.append(k)
             if d == 1 and n == 0:  # after the straight path's midpoint, the corners
-                for c in corners:
-                    if _key(c) not in seen:
-                        seen.add(_key(c))
-                        out.append(c)
+                for corner in corners:
+                    if _key(corner) not in seen:
+                        seen.add(_key(corner))
+                        out.append(corner)
     return out
 
 
@@ -581,9 +579,13 @@ def refine_families(
     order = [f for f in FAMILIES if f in families]
     for f in order:
         copied = _share(points, f, [p for r in done.values() for p in r.added], holds)
+
+        def run_round(knobs: list[Knobs], rnd: int, f: str = f) -> list[FrontPoint]:
+            return evaluate(f, knobs, rnd)
+
         r = refine_family(
             [p for p in points if p.family == f],
-            lambda knobs, rnd, f=f: evaluate(f, knobs, rnd),
+            run_round,
             gap_error=gap_error,
             gap_joules_pct=gap_joules_pct,
             budget=budget,
@@ -676,7 +678,7 @@ def _family_plan(
         return [(family, {f"{v}.alpha": alphas, f"{v}.beta": betas}, quadratic)]
     if family == "electrical":
         positive = [g for g in gammas if g > 0]
-        electrical = [(f"{v}.cost", "electrical"), (f"{v}.solver", conic_solver)]
+        electrical: list[tuple[str, Any]] = [(f"{v}.cost", "electrical"), (f"{v}.solver", conic_solver)]
         axes = {f"{v}.alpha": alphas, f"{v}.beta": betas, f"{v}.gamma": positive} if with_beta else {}
         if not with_beta:
             axes, electrical = {f"{v}.alpha": alphas, f"{v}.gamma": positive}, electrical + [(f"{v}.beta", 0.0)]
@@ -1030,7 +1032,7 @@ def _points(
     v = f"compare.{variant}"
     out = []
     for s in summary:
-        cell = s.get(v) if isinstance(s.get(v), dict) else {}  # a refinement cell sets the whole variant
+        cell: dict = s[v] if isinstance(s.get(v), dict) else {}  # a refinement cell sets the whole variant
         alpha = float(cell.get("alpha", s.get(f"{v}.alpha", own.alpha)))  # every family but beta sweeps α
         beta = float(cell.get("beta", s.get(f"{v}.beta", 0.0)))  # alpha and electrical at γ > 0 run at β = 0
         gamma = float(cell.get("gamma", s.get(f"{v}.gamma", 0.0)))
