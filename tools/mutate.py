@@ -764,14 +764,14 @@ MUTANTS: list[Mutant] = [
     ),
     m(
         "frontier",
-        "        if hull and hull[-1].error_mean == p.error_mean:\n            continue",
+        "        if out and out[-1].error_mean == p.error_mean:\n            continue",
         "        if False:\n            continue",
         "a duplicate of the first vertex kept twice",
     ),
     m(
         "frontier",
-        "ok = np.array([p.runs_ok == p.seeds for p in points], dtype=bool)",
-        "ok = np.array([p.runs_ok > 0 for p in points], dtype=bool)",
+        "x = np.where(np.array([p.ok for p in points], dtype=bool), x, np.nan)",
+        "x = np.where(np.array([p.runs_ok > 0 for p in points], dtype=bool), x, np.nan)",
         "a point with a failed run on the front",
     ),
     m(
