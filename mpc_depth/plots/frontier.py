@@ -150,22 +150,28 @@ def _family_curves(ax, result, fams: list[str], energy: str, view: tuple[float, 
             label=FAMILY_LABELS[f],
             drawstyle="steps-post",
         )
-        hull = front(result.family(f), energy)
-        if len(hull) > 1:
-            ax.plot(
-                [p.error_mean for p in hull],
-                [getattr(p, f"{energy}_mean") for p in hull],
-                ls=":",
-                lw=0.9,
-                color=colour,
-                marker="None",
-                alpha=0.8,
-                zorder=z,
-                label=f"_hull {f}" if hull_labelled else HULL_LABEL,
-            )
-            hull_labelled = True
+        hull_labelled |= _hull_line(ax, front(result.family(f), energy), energy, colour, z, hull_labelled)
         y_in += [y for x, y in zip(fx, fy) if x_lo <= x <= x_hi]
     return y_in
+
+
+def _hull_line(ax, hull, energy: str, colour, z: int, labelled: bool) -> bool:
+    """A family's hull, dotted, thin, without markers (a mix of controllers, not one); labelled
+    HULL_LABEL unless one is already (`labelled`). True when it drew one."""
+    if len(hull) < 2:
+        return False
+    ax.plot(
+        [p.error_mean for p in hull],
+        [getattr(p, f"{energy}_mean") for p in hull],
+        ls=":",
+        lw=0.9,
+        color=colour,
+        marker="None",
+        alpha=0.8,
+        zorder=z,
+        label="_hull" if labelled else HULL_LABEL,
+    )
+    return True
 
 
 def _finite_or_zero(value: float) -> float:

@@ -43,8 +43,10 @@ single-controller front are more than `gap_error` (default 0.5 mm) apart in mean
 than `gap_joules_pct` (default 2 %, of the larger) apart in mean joules, the knobs between them are
 bisected (each knob in log space when both ends are > 0, else linearly: 0 and β give β/2) and the new
 controllers run on the same seeds, round after round, until no such gap remains or the budget of
-new points per family is spent. A gap whose segment yields no front point after REFINE_DEPTH levels
-of bisection stays, and is recorded as such. So every reading of a refined front is within 0.5 mm of
+new points per family is spent. Besides the straight path between the two, the corners between them
+and the paths through those, a knob at a time, are bisected (`candidates`): a front of several knobs
+may turn from one knob to another between two points. A gap none of whose candidates, REFINE_DEPTH
+levels deep, is on the front between them stays, and is recorded as such. So every reading of a refined front is within 0.5 mm of
 error, or 2 % of joules, of its neighbour. The new points of `alpha` and `beta` are also points of
 `alpha_beta`, and those of the three Σu² families points of `electrical` (its γ = 0 slice): they are
 copied there (the same loop on the same seeds), so the order between the families holds after
@@ -748,10 +750,7 @@ def run_frontier(
     conic_solver = ELECTRICAL_SOLVER if conic_solver is None else conic_solver
     _conic(conic_solver, CONE_SOLVERS)
     with_beta = ELECTRICAL_WITH_BETA if electrical_with_beta is None else bool(electrical_with_beta)
-    gap_error = GAP_ERROR if gap_error is None else gap_error
-    gap_joules_pct = GAP_JOULES_PCT if gap_joules_pct is None else gap_joules_pct
-    refine_budget = REFINE_BUDGET if refine_budget is None else refine_budget
-    _checked_refinement(gap_error, gap_joules_pct, refine_budget)
+    tolerances = _refinement_options(gap_error, gap_joules_pct, refine_budget)
     grids = _grids(points, own, alphas, betas, gammas, families)
     level_list = _checked_size_and_levels(families, variant, grids, qp_solver, conic_solver, seeds, levels, with_beta)
     out_dir = Path(out_dir)
@@ -775,49 +774,63 @@ def run_frontier(
         for folder, axes, fixed in _family_plan(family, variant, *grids, qp_solver, conic_solver, with_beta):
             sw, summary = run.sweep(folder, axes, fixed)
             all_points += _points(family, sw, summary, metric, variant, own, folder)
+    done = _refine(run, all_points, families, own, metric, (qp_solver, conic_solver), tolerances)
+    head: _Head = (scenario.name, variant, metric, seeds, root_seed, qp_solver, conic_solver, own.alpha, own.beta)
+    return _result(head, all_points, families, level_list, notes, refinement_record(done, *tolerances, REFINE_DEPTH))
 
-    def evaluate(family: str, knobs: list[Knobs], rnd: int) -> list[FrontPoint]:
-        folder = f"{family}/refine-{rnd}"
-        cells = [_variant_cell(variant_fields, k, qp_solver, conic_solver) for k in knobs]
-        sw, summary = run.sweep(
-            folder, {f"compare.{variant}": cells}, [], what=f" (refinement round {rnd})", stale_ok=True
-        )
-        return _points(family, sw, summary, metric, variant, own, folder, rnd)
 
-    variant_fields = _variant_fields(base_path, overrides, variant)
-    done = refine_families(
-        all_points,
-        families,
-        evaluate,
-        holds=family_holds(own.alpha),
-        gap_error=gap_error,
-        gap_joules_pct=gap_joules_pct,
-        budget=refine_budget,
-    )
-    _mark_fronts(all_points)
-    fronts = {f: single_front([p for p in all_points if p.family == f]) for f in families}
-    hulls = {f: front([p for p in all_points if p.family == f]) for f in families}
-    if level_list is None:
-        level_list = default_levels(fronts)
-    if not level_list:
+_Head = tuple[str, str, str, int, int, str, str, float, float]  # FrontierResult's fields up to `points`
+
+
+def _result(head: _Head, points: list[FrontPoint], families, levels, notes: list[str], refinement: dict):
+    """The FrontierResult of the points (their fronts marked), at `levels` (None: default_levels)."""
+    _mark_fronts(points)
+    fronts = {f: single_front([p for p in points if p.family == f]) for f in families}
+    hulls = {f: front([p for p in points if p.family == f]) for f in families}
+    if levels is None:
+        levels = default_levels(fronts)
+    if not levels:
         notes.append("the families' fronts do not overlap in error: no error levels to compare at")
     return FrontierResult(
-        scenario.name,
-        variant,
-        metric,
-        seeds,
-        root_seed,
-        qp_solver,
-        conic_solver,
-        own.alpha,
-        own.beta,
-        all_points,
-        level_list,
-        summary_rows(all_points, level_list),
+        *head,
+        points,
+        levels,
+        summary_rows(points, levels),
         compare_fronts(fronts),
         notes,
         check_hull=compare_fronts(hulls, reading="hull"),
-        refinement=refinement_record(done, gap_error, gap_joules_pct, refine_budget, REFINE_DEPTH),
+        refinement=refinement,
+    )
+
+
+def _refinement_options(gap_error, gap_joules_pct, refine_budget) -> tuple[float, float, int]:
+    """(gap_error, gap_joules_pct, refine_budget), the defaults filled in, checked."""
+    out = (
+        GAP_ERROR if gap_error is None else gap_error,
+        GAP_JOULES_PCT if gap_joules_pct is None else gap_joules_pct,
+        REFINE_BUDGET if refine_budget is None else refine_budget,
+    )
+    _checked_refinement(*out)
+    return out
+
+
+def _refine(run: _FamilyRun, points: list[FrontPoint], families, own, metric: str, solvers, tolerances):
+    """`refine_families` on the sweeps of `run`: each family's round k a sweep in
+    `<family>/refine-<k>/` whose cells set the whole variant (`_variant_cell`)."""
+    qp_solver, conic_solver = solvers
+    gap_error, gap_joules_pct, budget = tolerances
+    fields = _variant_fields(run.base_path, run.overrides, run.variant)
+
+    def evaluate(family: str, knobs: list[Knobs], rnd: int) -> list[FrontPoint]:
+        folder = f"{family}/refine-{rnd}"
+        cells = [_variant_cell(fields, k, qp_solver, conic_solver) for k in knobs]
+        axes = {f"compare.{run.variant}": cells}
+        sw, summary = run.sweep(folder, axes, [], what=f" (refinement round {rnd})", stale_ok=True)
+        return _points(family, sw, summary, metric, run.variant, own, folder, rnd)
+
+    holds = family_holds(own.alpha)
+    return refine_families(
+        points, families, evaluate, holds=holds, gap_error=gap_error, gap_joules_pct=gap_joules_pct, budget=budget
     )
 
 
