@@ -277,8 +277,9 @@ def default_levels(fronts: dict[str, list[FrontPoint]], count: int = 5) -> list[
 def compare_fronts(fronts: dict[str, list[FrontPoint]], energy: str = "energy_j", reading: str = "single") -> dict:
     """The electrical front against the lower envelope of the Σu² fronts, at every front point (of
     either) where both are defined. `reading` "single": the fronts are single-controller fronts,
-    read as the best controller within each error (defined from a front's least error on; a step
-    function, so its extremes are at these points); "hull": hulls, read linearly between vertices
+    read as the best controller within each error (defined between a front's least error and its
+    last point's, so that no saving is read against a family's cheapest controller far below the
+    error; a step function, so its extremes are at these points); "hull": hulls, read linearly between vertices
     (defined between a hull's ends; piecewise linear, so the same holds). Two ranges: `common`, where
     every front is defined (the range of the error levels), and `pairwise`, wherever the electrical
     front and at least one Σu² front are. In each, `max_saving_pct` and `min_saving_pct` (negative:
@@ -291,7 +292,7 @@ def compare_fronts(fronts: dict[str, list[FrontPoint]], energy: str = "energy_j"
     def read(pts, e) -> tuple[float, FrontPoint | None]:
         if reading == "hull":
             return energy_at(pts, e, energy), None
-        p = best_within(pts, e, energy)
+        p = best_within(pts, e, energy) if pts and e <= pts[-1].error_mean else None
         return (math.nan, None) if p is None else (float(getattr(p, f"{energy}_mean")), p)
 
     rows: list[dict[str, Any]] = []
