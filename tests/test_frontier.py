@@ -23,6 +23,7 @@ from mpc_depth.studies.frontier import (
     front,
     least_evaluated,
     run_frontier,
+    single_front,
     summary_rows,
     write_frontier,
 )
@@ -102,8 +103,10 @@ def test_a_family_holding_anothers_points_never_needs_more_joules():
         # family's front, at its least joules, before the smaller one's: nothing to compare there)
         extra = [pt("electrical", a, b) for a, b in zip(rng.uniform(0.04, 0.16, 6), rng.uniform(j.min(), 1500, 6))]
         big = [pt("electrical", p.error_mean, p.energy_j_mean) for p in small] + extra
-        c = compare_fronts({"alpha_beta": front(small), "electrical": front(big)})["pairwise"]
+        c = compare_fronts({"alpha_beta": front(small), "electrical": front(big)}, reading="hull")["pairwise"]
         assert c["compared"] > 0 and c["never_worse"] is True, c
+        s = compare_fronts({"alpha_beta": single_front(small), "electrical": single_front(big)})["pairwise"]
+        assert s["compared"] > 0 and s["never_worse"] is True, s
     # the counterexample for straight lines between non-dominated points: (0.06, 820) is not
     # dominated by (0.05, 1000) or (0.07, 600), but lies above their chord (800 at 0.06)
     small = [pt("alpha_beta", 0.05, 1000), pt("alpha_beta", 0.07, 600)]
@@ -117,24 +120,36 @@ def test_compare_fronts_and_levels():
         "alpha_beta": [pt("alpha_beta", 0.05, 950), pt("alpha_beta", 0.07, 640)],
         "electrical": [pt("electrical", 0.05, 900), pt("electrical", 0.06, 790), pt("electrical", 0.07, 590)],
     }
-    c = compare_fronts(fronts)["common"]
+    c = compare_fronts(fronts, reading="hull")["common"]
     # envelope at 0.05: 950 (α×β); at 0.06: min(800, 795) = 795; at 0.07: 600 (α)
     assert c["compared"] == 3 and c["never_worse"] is True
     assert c["max_saving_pct"] == pytest.approx(100 * 50 / 950)
     assert c["min_saving_pct"] == pytest.approx(100 * (795 - 790) / 795)
     fronts["electrical"][1] = pt("electrical", 0.06, 800)
-    assert compare_fronts(fronts)["common"]["never_worse"] is False  # 800 > 795
-    fronts["electrical"].append(pt("electrical", 0.08, 500))  # beyond the Σu² fronts: not compared
-    assert compare_fronts(fronts)["pairwise"]["compared"] == 3
+    assert compare_fronts(fronts, reading="hull")["common"]["never_worse"] is False  # 800 > 795
+    fronts["electrical"].append(pt("electrical", 0.08, 500))  # beyond the Σu² hulls: not compared
+    assert compare_fronts(fronts, reading="hull")["pairwise"]["compared"] == 3
     assert default_levels(fronts, 3) == pytest.approx([0.055, 0.06, 0.065])
     rows = summary_rows([p for f in fronts.values() for p in f], [0.06])
     by = {r["family"]: r for r in rows}
     assert by["electrical"]["best_sumsq_family"] == "alpha_beta"
-    # summary_rows takes each family's front itself: (0.06, 800) lies above the electrical chord
-    # (0.05, 900)–(0.07, 590), 745 at 0.06, so the front reads 745 there
-    assert by["electrical"]["energy_j"] == pytest.approx(745)
-    assert by["electrical"]["saving_vs_best_sumsq_pct"] == pytest.approx(100 * (795 - 745) / 795)
-    assert by["electrical"]["energy_j_evaluated"] == 800  # the one evaluated point within 0.06
+    # summary_rows takes each family's hull itself: (0.06, 800) lies above the electrical chord
+    # (0.05, 900)–(0.07, 590), 745 at 0.06, so the hull reads 745 there, a mix of two controllers
+    assert by["electrical"]["energy_j_hull"] == pytest.approx(745)
+    assert by["electrical"]["saving_vs_best_sumsq_hull_pct"] == pytest.approx(100 * (795 - 745) / 795)
+    assert by["electrical"]["best_sumsq_family_hull"] == "alpha_beta"
+    # the single-controller reading: the best evaluated controller within 0.06, named
+    e = by["electrical"]
+    assert e["energy_j"] == e["energy_j_evaluated"] == 800 and e["controller_error"] == 0.06
+    assert (e["controller_alpha"], e["controller_beta"], e["controller_gamma"]) == (0.01, 0.0, 0.0)
+    # within 0.06 the Σu² families' best single controllers are α's 1000 and α × β's 950
+    assert by["alpha_beta"]["energy_j"] == 950 and e["best_sumsq_family"] == "alpha_beta"
+    assert e["saving_vs_best_sumsq_pct"] == pytest.approx(100 * (950 - 800) / 950)
+    # and on single fronts the comparison names the controllers at its largest saving
+    single = {f: single_front(v) for f, v in fronts.items()}
+    s = compare_fronts(single)["pairwise"]
+    assert s["never_worse"] is True and s["max_saving_controller"]["family"] == "electrical"
+    assert s["max_saving_against"]["family"] in SUMSQ_FAMILIES
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +157,14 @@ def short_frontier(tmp_path_factory):
     out = tmp_path_factory.mktemp("frontier")
     rows = []
     res = run_frontier(
-        PAPER / "step.yaml", out, seeds=2, points=2, overrides=SHORT, gammas=[0.0, 0.01], on_progress=rows.append
+        PAPER / "step.yaml",
+        out,
+        seeds=2,
+        points=2,
+        overrides=SHORT,
+        gammas=[0.0, 0.01],
+        refine_budget=0,
+        on_progress=rows.append,
     )
     return out, res, sum(rows)
 
@@ -173,10 +195,11 @@ def test_the_electrical_family_holds_every_sumsq_familys_points(short_frontier):
             e = at_zero[(p.alpha, p.beta)]
             assert (e.error_mean, e.energy_j_mean, e.energy_mean) == (p.error_mean, p.energy_j_mean, p.energy_mean)
     for energy in ("energy_j", "energy"):
-        fronts = {f: front(res.family(f), energy) for f in FAMILIES}
-        c = compare_fronts(fronts, energy)["pairwise"]
-        assert c["compared"] > 0 and c["never_worse"] is True, (energy, c)
-    assert res.check["pairwise"]["never_worse"] is True
+        for reading, of in (("hull", front), ("single", single_front)):
+            fronts = {f: of(res.family(f), energy) for f in FAMILIES}
+            c = compare_fronts(fronts, energy, reading)["pairwise"]
+            assert c["compared"] > 0 and c["never_worse"] is True, (energy, reading, c)
+    assert res.check["pairwise"]["never_worse"] is True and res.check_hull["pairwise"]["never_worse"] is True
 
 
 def test_files_and_resume(short_frontier, tmp_path):
@@ -210,6 +233,7 @@ def test_files_and_resume(short_frontier, tmp_path):
         points=2,
         overrides=SHORT,
         gammas=[0.0, 0.01],
+        refine_budget=0,
         resume=True,
         on_progress=again.append,
     )
@@ -225,6 +249,9 @@ def test_files_and_resume(short_frontier, tmp_path):
         ({"conic_solver": "daqp"}, "--conic-solver: 'daqp' poses no power cones"),
         ({"points": 1}, "--points: expected a whole number >= 2"),
         ({"gammas": [-1.0]}, "--gammas: expected numbers >= 0"),
+        ({"gap_error": 0.0}, "--gap-error: expected a finite number > 0"),
+        ({"gap_joules_pct": math.inf}, "--gap-joules: expected a finite number > 0"),
+        ({"refine_budget": -1}, "--refine-budget: expected a whole number from 0"),
     ],
 )
 def test_bad_input(tmp_path, kwargs, message):
@@ -255,33 +282,55 @@ def test_cli_end_to_end(tmp_path):
         args += ["--set", o]
     res = cli(*args)
     assert res.returncode == 0, res.stderr
-    assert "joules needed" in res.stdout and (out / "frontier.csv").exists() and not (out / "frontier.png").exists()
+    assert "joules of the best single controller" in res.stdout and "no gaps remain" in res.stdout
+    assert (out / "frontier.csv").exists() and not (out / "frontier.png").exists()
     again = cli(*args)
     assert again.returncode == 2 and "exists already" in again.stderr
     bad = cli("frontier", PAPER / "step.yaml", "--families", "alpha,delta", "--out", tmp_path / "x")
     assert bad.returncode == 2 and "delta" in bad.stderr
+    # a budget of one point: the gaps left are said, and recorded with the tolerances
+    short = [a for a in args if a not in (out,)]
+    short[short.index("--out") + 1] = tmp_path / "budget"
+    res = cli(*short, "--refine-budget", "1", "--gap-error", "0.0001", "--gap-joules", "0.5")
+    assert res.returncode == 0, res.stderr
+    assert "gaps remain" in res.stdout and "0.1 mm of error or 0.5 % of joules" in res.stdout
+    record = json.load(open(tmp_path / "budget" / "frontier.json"))["refinement"]
+    assert record["budget_per_family"] == 1 and record["gaps_remain"] is True
+    assert (record["gap_error_m"], record["gap_joules_pct"]) == (0.0001, 0.5)
+    assert all(r["added"] <= 1 for r in record["families"].values())
 
 
 @pytest.mark.slow
 def test_paper_step_electrical_front_never_needs_more_joules(tmp_path):
-    """Acceptance, on the paper step with 3 seeds and the default grids: wherever the electrical
-    front and a Σu² front are both defined, the electrical one needs no more joules than the best
-    Σu² front, at every vertex of either (both are piecewise linear, so also in between); at each
-    Σu² vertex too, and within each error budget among single evaluated points."""
+    """Acceptance, on the paper step with 3 seeds, the default grids and the default refinement: no
+    gap is left on any family's single-controller front (neighbours within 0.5 mm of error or 2 % of
+    joules); wherever the electrical front and a Σu² front are both defined, the best electrical
+    controller needs no more joules than the best Σu² one within the same error, and the electrical
+    hull none more than the best Σu² hull, at every point of either."""
+    from mpc_depth.studies.frontier import GAP_ERROR, GAP_JOULES_PCT, gaps
+
     res = run_frontier(PAPER / "step.yaml", tmp_path, seeds=3, workers=2)
-    fronts = {f: front(res.family(f)) for f in FAMILIES}
-    assert res.check["pairwise"]["compared"] > 0 and res.check["pairwise"]["never_worse"] is True, res.check
-    assert res.check["common"]["never_worse"] is True
-    fr_e = fronts["electrical"]
+    assert res.refinement["gaps_remain"] is False, res.refinement
+    for f in FAMILIES:
+        fr = single_front(res.family(f))
+        assert gaps(fr, GAP_ERROR, GAP_JOULES_PCT) == [], f
+        for a, b in zip(fr, fr[1:]):
+            near = b.error_mean - a.error_mean <= GAP_ERROR
+            assert near or 100 * (a.energy_j_mean - b.energy_j_mean) / a.energy_j_mean <= GAP_JOULES_PCT, (f, a, b)
+    for check in (res.check, res.check_hull):
+        assert check["pairwise"]["compared"] > 0 and check["pairwise"]["never_worse"] is True, check
+        assert check["common"]["never_worse"] is True
+    fronts = {f: single_front(res.family(f)) for f in FAMILIES}
     for f in SUMSQ_FAMILIES:
         for p in fronts[f]:
-            j = energy_at(fr_e, p.error_mean)
-            if math.isfinite(j):
-                assert j <= p.energy_j_mean, (f, p)
             assert least_evaluated(res.family("electrical"), p.error_mean) <= p.energy_j_mean, (f, p)
+    fr_e = fronts["electrical"]
     # it starts at an error no higher than any Σu² front's and ends at joules no higher than theirs
     assert fr_e[0].error_mean <= min(fronts[f][0].error_mean for f in SUMSQ_FAMILIES)
     assert fr_e[-1].energy_j_mean <= min(fronts[f][-1].energy_j_mean for f in SUMSQ_FAMILIES)
+    # the saving at the paper's error is a named single controller with γ > 0
+    best = res.check["pairwise"]["max_saving_controller"]
+    assert best["family"] == "electrical" and best["gamma"] > 0
 
 
 def test_frontier_files_match_the_column_reference(short_frontier):
