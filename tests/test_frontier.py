@@ -172,14 +172,19 @@ def short_frontier(tmp_path_factory):
 def test_families_run_on_the_sweep_machinery(short_frontier):
     out, res, n_rows = short_frontier
     counts = {f: len(res.family(f)) for f in FAMILIES}
-    # β: 0, 3e-3 and the scenario's 1e-4; electrical: α × γ for γ = 0.01, and α × β at γ = 0
-    assert counts == {"alpha": 2, "beta": 3, "alpha_beta": 6, "electrical": 2 + 6}
+    # β: 0, 3e-3 and the scenario's 1e-4; electrical: α × β × γ for γ = 0.01 (ELECTRICAL_WITH_BETA), and
+    # α × β at γ = 0
+    assert counts == {"alpha": 2, "beta": 3, "alpha_beta": 6, "electrical": 6 + 6}
     assert n_rows == 2 * sum(counts.values())
     for folder in (*FAMILIES, "electrical_gamma0"):
         assert (out / folder / "sweep.csv").exists() and (out / folder / "sweep_summary.csv").exists()
     assert all(p.runs_ok == 2 for p in res.points)
-    assert res.qp_solver == "daqp" and res.conic_solver == "clarabel"
-    assert {(p.beta, p.gamma > 0) for p in res.family("electrical") if p.gamma > 0} == {(0.0, True)}
+    assert res.qp_solver == "daqp" and res.conic_solver == "native"
+    betas = {p.beta for p in res.family("electrical") if p.gamma > 0}
+    assert 0.0 in betas and len(betas) == 3  # γ > 0 with β > 0 too
+    # the γ > 0 points ran on the batch path (the compiled native solver), as the γ = 0 slice
+    rows = list(csv.DictReader(open(out / "electrical" / "sweep.csv")))
+    assert rows and {r["path"] for r in rows} == {"batch"} and {r["solver"] for r in rows} == {"native"}
     star = [p for p in res.points if p.scenario_point]
     assert len(star) == 1 and (star[0].family, star[0].alpha, star[0].beta) == ("beta", 0.01, 1e-4)
 

@@ -409,7 +409,7 @@ def frontier(
         the scenario's α and β, and β = 0, always added); the summary's error levels (m).
     qp_solver, conic_solver, overrides, variant, root_seed, workers, scheduler : optional
         Back-ends of the Σu² families (default: the scenario's exact one, else daqp) and of the
-        electrical family (default: studies.frontier.ELECTRICAL_SOLVER; clarabel or scs); ``FIELD=VALUE`` texts; the variant the families start
+        electrical family (default: studies.frontier.ELECTRICAL_SOLVER, native; or clarabel, scs); ``FIELD=VALUE`` texts; the variant the families start
         from; the root of the seed sequence; local workers per sweep (default: one per core); a Dask
         scheduler or Client.
     out, force, resume, plot, progress, on_progress : optional

@@ -85,15 +85,16 @@ def frontier(
     conic_solver: Annotated[
         str | None,
         typer.Option(
-            help=f"Back-end of the electrical family's γ > 0 points (default: {DEFAULTS['electrical_solver']}): clarabel or scs."
+            help=f"Back-end of the electrical family's γ > 0 points (default: {DEFAULTS['electrical_solver']}, the compiled "
+            "solver on the batch path): native, clarabel or scs (the same front, one run at a time)."
         ),
     ] = None,
     electrical_beta: Annotated[
         bool | None,
         typer.Option(
             "--electrical-beta/--no-electrical-beta",
-            help="Sweep the electrical family's γ > 0 with every β (α × β × γ; K times its γ > 0 runs) rather than "
-            "at β = 0 (the default).",
+            help="Sweep the electrical family's γ > 0 with every β (α × β × γ, the default; K times its γ > 0 runs) "
+            "or, with --no-electrical-beta, at β = 0 only.",
             show_default=False,
         ),
     ] = None,

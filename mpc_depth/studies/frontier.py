@@ -18,7 +18,7 @@ streams, SeedSequence(root_seed)):
 
 The Σu² families (and the γ = 0 slice) run the box-constrained QP (`--qp-solver`, DAQP by default,
 or the scenario's back-end when it is an exact one), the electrical family's γ > 0 points
-ELECTRICAL_SOLVER (`--conic-solver`; Clarabel's power-cone program today), so that every family
+ELECTRICAL_SOLVER (`--conic-solver`; the compiled native solver, on the batch path), so that every family
 puts the same box on the inputs of the horizon. The clipped closed form is a different controller
 when the bound is active (a few per cent of energy on the paper step), so it is used only if asked
 for.
@@ -80,20 +80,21 @@ FAMILY_LABELS = {
     "alpha": "α alone (β = 0)",
     "beta": "β at the scenario's α (the paper's knob)",
     "alpha_beta": "α × β",
-    "electrical": "electrical cost, α × γ and α × β at γ = 0",
+    "electrical": "electrical cost, γ > 0 with its γ = 0 slice (α × β)",
 }
 GAMMA0 = "electrical_gamma0"  # the subfolder of the electrical family's γ = 0 slice
 SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
 OUTPUTS = ("frontier.csv", "frontier_summary.csv", "frontier.png", "frontier.json")
 
 # The back-end of the electrical family's γ > 0 points (the power term), the one place it is named:
-# "clarabel" (the one-run path) until a compiled solver for it takes the batch path.
-ELECTRICAL_SOLVER = "clarabel"
-# The default electrical grid: False sweeps γ > 0 at β = 0 only (α × γ), True α × β × γ (γ > 0 with
-# β > 0 too; on the one-run path that is K times the γ > 0 runs, about 15 more minutes on the paper
-# step with 3 seeds, so it waits for the compiled solver). The refinement reaches β > 0 with γ > 0
-# either way, between a γ > 0 and a β > 0 neighbour.
-ELECTRICAL_WITH_BETA = False
+# "native", the compiled solver (kernel.power_qp) on the batch path; clarabel and scs give the same
+# front (every γ > 0 point to 3.7e-10 relative on the paper step) at about 6× the time.
+ELECTRICAL_SOLVER = "native"
+# The default electrical grid: True sweeps α × β × γ (γ > 0 with β > 0 too), False γ > 0 at β = 0 only
+# (α × γ; --no-electrical-beta). On the batch path the fuller grid costs seconds; on Clarabel it is
+# K times the γ > 0 runs, about 25–40 more minutes on the paper step with 3 seeds. The refinement
+# reaches β > 0 with γ > 0 either way, between a γ > 0 and a β > 0 neighbour.
+ELECTRICAL_WITH_BETA = True
 
 # Adaptive refinement's defaults (module docstring): a gap is more than GAP_ERROR (m) of mean error
 # and more than GAP_JOULES_PCT (%) of mean joules between neighbours of a single-controller front
