@@ -1,7 +1,8 @@
 # The paper's step with the thrusters' power in the MPC cost (controller.cost: electrical):
 #   J = ‖Y − R‖² + α²‖ΔU‖² + β‖U‖² + γ·Tc·Σ P(u(k+i)),  P from `power:` (|T|^1.5, momentum theory)
-# posed as a power-cone program and solved by Clarabel at every sample (`scs` cross-checks it:
-# mpc-depth compare-solvers configs/examples/electrical.yaml --variant electrical). The electrical
+# solved at every sample by the compiled solver (`native`; Clarabel and SCS pose it as a power-cone
+# program and cross-check it: mpc-depth compare-solvers configs/examples/electrical.yaml --variant
+# electrical). The electrical
 # variant is a point of the step's frontier (mpc-depth frontier configs/paper/step.yaml) at the
 # paper's mean error: about the same error as `energy` (α = 0.01, β = 1e-4), about a quarter fewer joules.
 name: step-electrical
@@ -25,9 +26,9 @@ controller:
 compare:
   conventional: {beta: 0.0}
   energy: {}                     # the paper's energy-aware MPC
-  electrical:                    # the power-cone program
+  electrical:                    # the thrusters' power in the cost
     cost: electrical
-    solver: clarabel             # or scs (slower; pip install 'mpc-depth[scs]')
+    solver: native               # the compiled solver; or clarabel, scs: the power-cone program (slower)
     alpha: 0.0535
     beta: 0.0
     gamma: 0.0017                # m² per joule

@@ -80,7 +80,7 @@ FAMILY_LABELS = {
     "alpha": "α alone (β = 0)",
     "beta": "β at the scenario's α (the paper's knob)",
     "alpha_beta": "α × β",
-    "electrical": "electrical cost, γ > 0 with its γ = 0 slice (α × β)",
+    "electrical": "electrical cost (γ ≥ 0: power in the cost)",
 }
 GAMMA0 = "electrical_gamma0"  # the subfolder of the electrical family's γ = 0 slice
 SWEEP_FILES = ("sweep.csv", "sweep.json", "sweep_summary.csv", "pareto.csv", "pareto.png")
