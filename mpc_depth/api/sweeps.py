@@ -437,7 +437,7 @@ def frontier(
     ...                          gammas=[0.0, 0.01], refine_budget=0, overrides=["duration=40.0", "reference.levels=[[0.0, 1.0]]",
     ...                                                         "metrics.error_window=[0.0, 40.0]", "metrics.steady_windows=[]"])
     >>> sorted({p.family for p in res.points}), len(res.points)
-    (['alpha', 'electrical'], 10)
+    (['alpha', 'electrical'], 14)
     """
     from mpc_depth.studies.frontier import OUTPUTS, run_frontier
 

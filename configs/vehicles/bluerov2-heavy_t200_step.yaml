@@ -4,10 +4,10 @@
 # cost prices thrust by the table's convex envelope. The frontier study of docs/findings.md runs it
 # as it is, with the map made symmetric (t200-16v-symmetric.csv beside this file) and with the
 # vehicle 20 N buoyant, so that it holds 20 N of forward thrust:
-#   mpc-depth frontier configs/studies/bluerov2_t200_step.yaml --seeds 3
-#   mpc-depth frontier configs/studies/bluerov2_t200_step.yaml --seeds 3 \
+#   mpc-depth frontier configs/vehicles/bluerov2-heavy_t200_step.yaml --seeds 3
+#   mpc-depth frontier configs/vehicles/bluerov2-heavy_t200_step.yaml --seeds 3 \
 #     --set "power.thruster={csv: t200-16v-symmetric.csv, count: 4, deadband: 0.392266}"
-#   mpc-depth frontier configs/studies/bluerov2_t200_step.yaml --seeds 3 --set plant.buoyancy=-20
+#   mpc-depth frontier configs/vehicles/bluerov2-heavy_t200_step.yaml --seeds 3 --set plant.buoyancy=-20
 name: bluerov2-t200-step
 description: "BlueROV2 Heavy with 4 x T200 at 16 V (bollard table): the paper's step"
 duration: 60.0
