@@ -468,84 +468,95 @@ def power_qp_max_iter(m):
 
 
 def power_work_size(m):
-    """The floats of power_qp_step's `work` for m variables: the Newton matrix's factor and five
+    """The floats of power_qp_step's `work` for m variables: the Newton matrix's factor and ten
     vectors (power_qp's), and g_U."""
-    return m * (m + 6)
+    return m * (m + 11)
+
+
+def power_root(t, e):
+    """|t|^(e−1), the factor of φ, φ' and φ'' that power_qp keeps for each input (√|t| for e = 1.5:
+    the one square root an input costs a J evaluation)."""
+    a = abs(t)
+    return math.sqrt(a) if e == 1.5 else a ** (e - 1.0)
 
 
 def power_term(t, c_rev, e):
     """φ(t) = c(t)|t|^e with c = 1 for t ≥ 0 and c_rev for t < 0 (c_rev = 1/ρ)."""
-    a = abs(t)
-    p = a * math.sqrt(a) if e == 1.5 else a**e
+    p = abs(t) * power_root(t, e)
     return p if t >= 0.0 else c_rev * p
 
 
-def power_slope(t, c_rev, e):
-    """φ'(t), continuous, 0 at t = 0 (e > 1)."""
-    a = abs(t)
-    d = 1.5 * math.sqrt(a) if e == 1.5 else e * a ** (e - 1.0)
+def power_slope(t, c_rev, e, r):
+    """φ'(t) from r = |t|^(e−1) (power_root): continuous, 0 at t = 0 (e > 1)."""
+    d = e * r
     return d if t >= 0.0 else -c_rev * d
 
 
-def power_curvature(t, c_rev, e):
-    """φ''(t) for t ≠ 0 (unbounded at 0 when e < 2)."""
-    a = abs(t)
-    h = 0.75 / math.sqrt(a) if e == 1.5 else e * (e - 1.0) * a ** (e - 2.0)
-    return h if t >= 0.0 else c_rev * h
-
-
 def power_change(a, b, c_rev, e):
-    """φ(a) − φ(b) without the cancellation of the difference of two near powers: for a and b of one
-    sign, |a|^e − |b|^e = |b|^e·expm1(e·log1p((|a| − |b|)/|b|)) (for e = 1.5 the exact algebraic
-    form (x³ − y³)/(x^1.5 + y^1.5) with x = |a|, y = |b|, as (x − y)(x² + xy + y²)/(x√x + y√y))."""
-    if (a >= 0.0) != (b >= 0.0) or a == 0.0 or b == 0.0:
-        return power_term(a, c_rev, e) - power_term(b, c_rev, e)
+    """φ(a) − φ(b) (power_change_roots)."""
+    return power_change_roots(a, b, power_root(a, e), power_root(b, e), c_rev, e)
+
+
+def power_change_roots(a, b, ra, rb, c_rev, e):
+    """φ(a) − φ(b) from the roots ra = |a|^(e−1) and rb = |b|^(e−1) (power_root), without the
+    cancellation of the difference of two near powers: for a and b of one sign, |a|^e − |b|^e =
+    |b|^e·expm1(e·log1p((|a| − |b|)/|b|)) (for e = 1.5 the exact algebraic form (x³ − y³)/(x^1.5 +
+    y^1.5) with x = |a|, y = |b|, as (x − y)(x² + xy + y²)/(x√x + y√y))."""
     x, y = abs(a), abs(b)
+    if (a >= 0.0) != (b >= 0.0) or a == 0.0 or b == 0.0:
+        pa, pb = x * ra, y * rb
+        return (pa if a >= 0.0 else c_rev * pa) - (pb if b >= 0.0 else c_rev * pb)
     if e == 1.5:
-        d = (x - y) * (x * x + x * y + y * y) / (x * math.sqrt(x) + y * math.sqrt(y))
+        d = (x - y) * (x * x + x * y + y * y) / (x * ra + y * rb)
     else:
-        d = y**e * math.expm1(e * math.log1p((x - y) / y))
+        d = y * rb * math.expm1(e * math.log1p((x - y) / y))
     return d if a > 0.0 else c_rev * d
 
 
 def power_prox(v, lam, c_rev, e):
-    """argmin over t of ½(t − v)² + lam·φ(t) (lam ≥ 0): the closed-form update of one coordinate.
+    """argmin over t of ½(t − v)² + lam·φ(t) (lam ≥ 0): the closed-form update of one coordinate
+    (power_prox_root)."""
+    return power_prox_root(v, lam, c_rev, e)[0]
+
+
+def power_prox_root(v, lam, c_rev, e):
+    """(t, |t|^(e−1)) for t = argmin ½(t − v)² + lam·φ(t) (lam ≥ 0).
 
     t has v's sign, and |t| solves |t| + e·c·lam·|t|^(e−1) = |v| (c of that side). For e = 1.5, with
     s = √|t|: s² + a·s − |v| = 0, a = 1.5·c·lam, so s = 2|v|/(a + √(a² + 4|v|)) (the root without
-    cancellation). For another e > 1, a safeguarded Newton iteration on [0, |v|]."""
+    cancellation), and s is the root returned: one square root. For another e > 1, a safeguarded
+    Newton iteration on [0, |v|]."""
     if v == 0.0 or lam == 0.0:
-        return v
+        return v, power_root(v, e)
     x = abs(v)
     c = lam if v > 0.0 else lam * c_rev
     if e == 1.5:
         a = 1.5 * c
         s = 2.0 * x / (a + math.sqrt(a * a + 4.0 * x))
-        t = s * s
-    else:
-        lo, hi = 0.0, x
-        t = min(x, (x / (e * c)) ** (1.0 / (e - 1.0)))
-        for _ in range(200):
-            f = t + e * c * t ** (e - 1.0) - x
-            if f > 0.0:
-                hi = t
-            else:
-                lo = t
-            step = f / (1.0 + e * (e - 1.0) * c * t ** (e - 2.0)) if t > 0.0 else 0.0
-            tn = t - step
-            if not (lo < tn < hi):
-                tn = 0.5 * (lo + hi)
-            if abs(tn - t) <= 1e-16 * t or hi - lo <= 1e-16 * hi:
-                t = tn
-                break
+        return (s * s if v > 0.0 else -(s * s)), s
+    lo, hi = 0.0, x
+    t = min(x, (x / (e * c)) ** (1.0 / (e - 1.0)))
+    for _ in range(200):
+        f = t + e * c * t ** (e - 1.0) - x
+        if f > 0.0:
+            hi = t
+        else:
+            lo = t
+        step = f / (1.0 + e * (e - 1.0) * c * t ** (e - 2.0)) if t > 0.0 else 0.0
+        tn = t - step
+        if not (lo < tn < hi):
+            tn = 0.5 * (lo + hi)
+        if abs(tn - t) <= 1e-16 * t or hi - lo <= 1e-16 * hi:
             t = tn
-    return t if v > 0.0 else -t
+            break
+        t = tn
+    return (t if v > 0.0 else -t), t ** (e - 1.0)
 
 
-def power_sweep(H, G, lo, hi, w, c_rev, e, x):
+def power_sweep(H, G, lo, hi, w, c_rev, e, x, rt):
     """One coordinate-descent sweep on ½xᵀHx + gᵀx + w·Σφ(x_i) over lo ≤ x_i ≤ hi: each x_i moves to
     its exact minimiser with the others held (power_prox, then the clip: the 1-D problem is convex).
-    G = Hx + g is kept up to date. J never rises."""
+    G = Hx + g and the roots rt = |x|^(e−1) are kept up to date. J never rises."""
     m = x.shape[0]
     for i in range(m):
         h = H[i, i]
@@ -557,138 +568,180 @@ def power_sweep(H, G, lo, hi, w, c_rev, e, x):
         delta = t - x[i]
         if delta != 0.0:
             x[i] = t
+            rt[i] = power_root(t, e)
             for j in range(m):
                 G[j] += H[j, i] * delta
 
 
-def power_residual(G, lo, hi, w, c_rev, e, x, scale):
+def power_residual(G, lo, hi, w, c_rev, e, x, rt, scale):
     """The KKT residual of x: the largest violation of stationarity with the bounds' multipliers,
-    ∇J_i = μ_i (μ_i ≥ 0 at lo, ≤ 0 at hi, 0 inside), times `scale` (NaN propagates)."""
+    ∇J_i = μ_i (μ_i ≥ 0 at lo, ≤ 0 at hi, 0 inside), times `scale` (NaN propagates); rt holds
+    |x_i|^(e−1) (power_root)."""
     worst = 0.0
     for i in range(x.shape[0]):
-        grad = G[i] + w * power_slope(x[i], c_rev, e)
+        grad = G[i] + w * power_slope(x[i], c_rev, e, rt[i])
         if x[i] <= lo:
             r = -grad if grad < 0.0 else 0.0
         elif x[i] >= hi:
             r = grad if grad > 0.0 else 0.0
         else:
             r = abs(grad)
-        r = r * scale
         if not r <= worst:  # (a NaN is kept)
             worst = r
-    return worst
+    return worst * scale
 
 
-def power_factor_solve(H, curv, free, nf, L, rhs):
-    """(H + diag curv)_II d_I = rhs on the free list I (nf entries), by a Cholesky factor into L, in
-    place in rhs. False when the matrix is not numerically positive definite."""
-    factored = True
-    for a in range(nf):  # (H + diag w φ'')_II = L Lᵀ
-        for b in range(a + 1):
-            acc = H[free[a], free[b]] + (curv[free[a]] if a == b else 0.0)
-            for c in range(b):
-                acc -= L[a, c] * L[b, c]
-            if a == b:
-                if not acc > 0.0:
-                    factored = False
-                    break
-                L[a, a] = math.sqrt(acc)
-            else:
-                L[a, b] = acc / L[b, b]
-        if not factored:
-            return False
+def power_factor_solve(H, curv, free, nf, L, inv, rhs, factor):
+    """(H + diag curv)_II d_I = rhs on the free list I (nf entries), in place in rhs, by a factor
+    L D Lᵀ (L unit lower triangular in L's lower triangle, L·D by rows in its upper one, 1/D in inv:
+    no square root and one division a row) computed here when `factor`, with the forward
+    substitution row by row, else by the factor in hand. False when the matrix is not numerically
+    positive definite (a pivot D ≤ 0)."""
     for a in range(nf):
-        acc = rhs[a]
-        for c in range(a):
-            acc -= L[a, c] * rhs[c]
-        rhs[a] = acc / L[a, a]
+        y = rhs[a]
+        if factor:
+            fa = free[a]
+            for b in range(a):
+                acc = H[fa, free[b]]
+                for c in range(b):
+                    acc -= L[c, a] * L[b, c]
+                L[b, a] = acc
+                L[a, b] = acc * inv[b]
+            acc = H[fa, fa] + curv[fa]
+            for c in range(a):
+                acc -= L[c, a] * L[a, c]
+                y -= L[a, c] * rhs[c]
+            if not acc > 0.0:
+                return False
+            inv[a] = 1.0 / acc
+        else:
+            for c in range(a):
+                y -= L[a, c] * rhs[c]
+        rhs[a] = y
     for a in range(nf - 1, -1, -1):
-        acc = rhs[a]
+        acc = rhs[a] * inv[a]
         for c in range(a + 1, nf):
             acc -= L[c, a] * rhs[c]
-        rhs[a] = acc / L[a, a]
+        rhs[a] = acc
     return True
 
 
-def power_newton(H, G, lo, hi, w, c_rev, e, x, lam, L, d, xt, rhs, curv, free):
-    """power_qp's semismooth Newton step from x (G = Hx + g): the direction d, then the point xt =
-    clip(x + α d) for α = 1, ½, … ⅟16, the first at which J does not rise. Returns 1 with xt, 0
-    when none (or the factorisation fails: power_qp sweeps instead), −1 on a non-finite J change.
-    L, d, xt, rhs and curv are m-float work vectors (L m × m), `free` m integers."""
+def power_direction(H, G, lo, hi, w, c_rev, e, x, hmax, L, inv, fset, d, rhs, curv, free, reuse):
+    """power_qp's semismooth Newton direction d from x (G = Hx + g), λ = 1/hmax: where the prox P
+    (power_prox_root, then the clip) clips or returns 0 the variable moves straight to P's value,
+    on the others (H + w·diag φ''(P))_II d_I = −(1/λ + wφ''(P))(x − P)_I − H_IA d_A, φ'' read at
+    P's value (from its root, no square root of its own).
+
+    With `reuse`, and the free set I that of the factor in hand (fset: 1.0 on the inputs it is of),
+    the matrix is that factor's (of the last iterate's curvatures: a simplified Newton step, for
+    the step after the tolerance is met, where they have not moved); else it is factorised.
+    Returns 2 (the factor in hand), 1 (factorised) or 0 (the factorisation failed: power_qp sweeps
+    instead)."""
     m = x.shape[0]
     nf = 0
+    lam = 1.0 / hmax
+    fixed = False
+    same = reuse
     for i in range(m):
-        p = power_prox(x[i] - lam * G[i], lam * w, c_rev, e)
+        p, r = power_prox_root(x[i] - lam * G[i], lam * w, c_rev, e)
         if p <= lo or p >= hi or p == 0.0:  # P' = 0: straight to P's value
             d[i] = (lo if p <= lo else (hi if p >= hi else 0.0)) - x[i]
             curv[i] = -1.0
+            fixed = True
+            same = same and fset[i] == 0.0
         else:
             d[i] = 0.0
-            curv[i] = w * power_curvature(p, c_rev, e)
-            rhs[nf] = -(1.0 + lam * curv[i]) * (x[i] - p) / lam
+            c = 1.0 if p > 0.0 else c_rev
+            k = 0.75 * c / r if e == 1.5 else e * (e - 1.0) * c * r / abs(p)
+            curv[i] = w * k
+            rhs[nf] = -(hmax + curv[i]) * (x[i] - p)
             free[nf] = i
             nf += 1
-    for a in range(nf):
-        i = free[a]
-        acc = rhs[a]
-        for j in range(m):
-            if curv[j] < 0.0:
-                acc -= H[i, j] * d[j]
-        rhs[a] = acc
-    taken = False
-    if power_factor_solve(H, curv, free, nf, L, rhs):
+            same = same and fset[i] == 1.0
+    if fixed:
         for a in range(nf):
-            d[free[a]] = rhs[a]
-        alpha = 1.0
-        for _ in range(5):  # the whole step, then halved up to four times, while J rises
-            for i in range(m):
-                t = x[i] + alpha * d[i]
-                xt[i] = lo if t < lo else (hi if t > hi else t)
-            change = 0.0  # J(xt) − J(x) = δ·(G + ½Hδ) + w·Σ(φ(xt) − φ(x)), δ = xt − x
-            for i in range(m):
-                di = xt[i] - x[i]
-                if di != 0.0:
-                    acc = 0.0
-                    for j in range(m):
-                        acc += H[i, j] * (xt[j] - x[j])
-                    change += di * (G[i] + 0.5 * acc) + w * power_change(xt[i], x[i], c_rev, e)
-            if not math.isfinite(change):
-                return -1
-            if change <= 0.0:
-                taken = True
-                break
-            alpha *= 0.5
-    return 1 if taken else 0
+            i = free[a]
+            acc = rhs[a]
+            for j in range(m):
+                if curv[j] < 0.0:
+                    acc -= H[i, j] * d[j]
+            rhs[a] = acc
+    if not same:
+        for i in range(m):
+            fset[i] = 1.0 if curv[i] >= 0.0 else 0.0
+    if not power_factor_solve(H, curv, free, nf, L, inv, rhs, not same):
+        fset[0] = -1.0  # no factor in hand
+        return 0
+    for a in range(nf):
+        d[free[a]] = rhs[a]
+    return 2 if same else 1
+
+
+def power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd):
+    """The point xt = clip(x + α d) for α = 1, ½, … ⅟16, the first at which J does not rise, with
+    its roots rtt and hd = H(xt − x). J's change is computed from the step, not as a difference of
+    two J: (xt − x)·(G + ½hd) + w·Σ(φ(xt) − φ(x)). Returns 1 with xt, 0 when none, −1 on a
+    non-finite change."""
+    m = x.shape[0]
+    alpha = 1.0
+    for _ in range(5):  # the whole step, then halved up to four times, while J rises
+        for i in range(m):
+            t = x[i] + alpha * d[i]
+            t = lo if t < lo else (hi if t > hi else t)
+            xt[i] = t
+            rtt[i] = rt[i] if t == x[i] else power_root(t, e)
+        for i in range(m):
+            hd[i] = 0.0
+        for j in range(m):  # by H's rows (H is symmetric): the sums of the m rows side by side
+            dj = xt[j] - x[j]
+            if dj != 0.0:
+                for i in range(m):
+                    hd[i] += H[j, i] * dj
+        change = 0.0
+        for i in range(m):
+            di = xt[i] - x[i]
+            if di != 0.0:
+                change += di * (G[i] + 0.5 * hd[i]) + w * power_change_roots(xt[i], x[i], rtt[i], rt[i], c_rev, e)
+        if not math.isfinite(change):
+            return -1
+        if change <= 0.0:
+            return 1
+        alpha *= 0.5
+    return 0
 
 
 def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     """min ½xᵀHx + gᵀx + w·Σ φ(x_i) subject to lo ≤ x_i ≤ hi, φ(t) = t^e for t ≥ 0 and c_rev·|t|^e
     below (w ≥ 0, e > 1, c_rev = 1/ρ > 0; H positive definite): the electrical cost's step in the
     absolute inputs U. x holds the start (clipped into the box; a non-finite entry starts at 0) and
-    receives the solution; `work` has m·(m + 5) floats, `free` m integers.
+    receives the solution; `work` has m·(m + 10) floats, `free` m integers.
 
     Semismooth Newton on the prox-gradient residual F(x) = x − P(x − λ(Hx + g)), P the prox of λwφ
-    followed by the clip (power_prox), λ = 1/max H_ii: where P clips or returns 0 its derivative is
-    0 and the variable moves straight to P's value; on the others the step solves
-    (H + w·diag φ''(P))_II d_I = −(1 + λwφ'')F_I/λ − H_IA d_A. φ'' (unbounded at 0 for e < 2) is
-    read at P's value, never at 0. A step is taken whole if J does not rise (J's change computed
-    from the step, not as a difference of two J), else halved up to four times, else one
-    coordinate-descent sweep (power_sweep), which never raises J, is taken instead: the iteration
-    converges from anywhere, superlinearly near the optimum.
+    followed by the clip, λ = 1/max H_ii (power_direction). A step is taken whole if J does not
+    rise, else halved up to four times (power_search), else one coordinate-descent sweep
+    (power_sweep), which never raises J, is taken instead: the iteration converges from anywhere,
+    superlinearly near the optimum. The roots |x_i|^(e−1) of the iterate are kept (rt), so that an
+    iteration takes one square root per input for the prox and one per input and J evaluation.
 
     It stops one step after the KKT residual (power_residual) of the problem scaled to x ∈ [−1, 1]-sized
     inputs (x/s, s = max(|lo|, |hi|)) and a unit largest curvature (J/(s²·max H_ii)) is at most
     `tol` (the residual bounds the distance to the optimum only through H's condition number,
     ~6e3 here: a residual of 1e-10 alone left first moves up to 7e-8 N off; the step after it,
-    superlinear, leaves them at rounding), or at once below tol/1000. Returns (QP_SOLVED, iterations), (QP_ITERATION_LIMIT, max_iter) or (QP_NON_FINITE,
-    iterations) when the data or an iterate is not finite."""
+    superlinear, leaves them at rounding), or at once below tol/1000 (a warm start that meets it
+    takes no step). Returns (QP_SOLVED, iterations), (QP_ITERATION_LIMIT, max_iter) or
+    (QP_NON_FINITE, iterations) when the data or an iterate is not finite."""
     m = x.shape[0]
     L = work[: m * m].reshape((m, m))
-    G = work[m * m : m * m + m]
-    d = work[m * m + m : m * m + 2 * m]
-    xt = work[m * m + 2 * m : m * m + 3 * m]
-    rhs = work[m * m + 3 * m : m * m + 4 * m]
-    curv = work[m * m + 4 * m : m * m + 5 * m]
+    G = work[m * (m + 0) : m * (m + 1)]
+    d = work[m * (m + 1) : m * (m + 2)]
+    xt = work[m * (m + 2) : m * (m + 3)]
+    rhs = work[m * (m + 3) : m * (m + 4)]
+    curv = work[m * (m + 4) : m * (m + 5)]
+    rt = work[m * (m + 5) : m * (m + 6)]
+    rtt = work[m * (m + 6) : m * (m + 7)]
+    hd = work[m * (m + 7) : m * (m + 8)]
+    inv = work[m * (m + 8) : m * (m + 9)]
+    fset = work[m * (m + 9) : m * (m + 10)]
     hmax = 0.0
     for i in range(m):
         if H[i, i] > hmax:
@@ -696,7 +749,6 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     s = max(abs(lo), abs(hi))
     if not (math.isfinite(hmax) and hmax > 0.0 and math.isfinite(w) and math.isfinite(s)):
         return QP_NON_FINITE, 0
-    lam = 1.0 / hmax
     scale = 1.0 / (s * hmax)
     for i in range(m):  # the start, in the box
         if not math.isfinite(x[i]):
@@ -705,31 +757,35 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
             x[i] = lo
         elif x[i] > hi:
             x[i] = hi
+        rt[i] = power_root(x[i], e)
     for i in range(m):
         acc = g[i]
         for j in range(m):
             acc += H[i, j] * x[j]
         G[i] = acc
+    fset[0] = -1.0  # no factor in hand
     done = False
+    stale = False  # the last step was on the factor in hand
     for it in range(max_iter):
-        res = power_residual(G, lo, hi, w, c_rev, e, x, scale)
+        res = power_residual(G, lo, hi, w, c_rev, e, x, rt, scale)
         if not math.isfinite(res):
             return QP_NON_FINITE, it
         if done or res <= 1e-3 * tol:
             return QP_SOLVED, it
-        done = res <= tol  # then one more step: Newton's next is far closer than the tolerance
-        taken = power_newton(H, G, lo, hi, w, c_rev, e, x, lam, L, d, xt, rhs, curv, free)
+        near = res <= tol
+        kind = power_direction(H, G, lo, hi, w, c_rev, e, x, hmax, L, inv, fset, d, rhs, curv, free, near and not stale)
+        stale = kind == 2
+        done = near and kind == 1  # then stop: a Newton step from here is far closer than the tolerance
+        taken = power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd) if kind > 0 else 0
         if taken < 0:
             return QP_NON_FINITE, it + 1
         if taken > 0:
             for i in range(m):
-                di = xt[i] - x[i]
-                if di != 0.0:
-                    x[i] = xt[i]
-                    for j in range(m):
-                        G[j] += H[j, i] * di
+                x[i] = xt[i]
+                rt[i] = rtt[i]
+                G[i] += hd[i]
         else:
-            power_sweep(H, G, lo, hi, w, c_rev, e, x)
+            power_sweep(H, G, lo, hi, w, c_rev, e, x, rt)
     return (QP_SOLVED if done else QP_ITERATION_LIMIT), max_iter
 
 
@@ -741,7 +797,7 @@ def power_qp_step(G, dstar, u_prev, lo, hi, w, c_rev, e, x, work, free, max_iter
     Returns power_qp's (exit, iterations); `work` has power_work_size(m) floats (power_qp's, and
     g_U in its last m)."""
     m = dstar.shape[0]
-    g = work[m * (m + 5) : m * (m + 6)]
+    g = work[m * (m + 10) : m * (m + 11)]
     for i in range(m):
         acc = 0.0
         for j in range(m):
@@ -895,15 +951,18 @@ JITTED = INLINED + (
     "box_qp_step",
     "power_qp_max_iter",
     "power_work_size",
+    "power_root",
     "power_term",
     "power_slope",
-    "power_curvature",
     "power_change",
+    "power_change_roots",
     "power_prox",
+    "power_prox_root",
     "power_sweep",
     "power_residual",
     "power_factor_solve",
-    "power_newton",
+    "power_direction",
+    "power_search",
     "power_qp",
     "power_qp_step",
     "power_shift",
@@ -1007,6 +1066,7 @@ def jit_options() -> dict:
     from numba.extending import register_jitable
 
     options = {"_nrt": False} if hasattr(getattr(numba_options, "DefaultOptions", None), "_nrt") else {}
+    options["error_model"] = "numpy"
     for name in JITTED:  # the loop inlined into each kernel, where its state kind is a constant
         register_jitable(forceinline=name in INLINED, **options)(globals()[name])
     return options
