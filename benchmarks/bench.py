@@ -412,7 +412,39 @@ def native_figures(gamma=0.0017, cells=410, small=10):
     return out
 
 
+TABLE = ["power.thruster={preset: t200-16v}", "controller.u_min=-16"]  # one T200 at 16 V, the paper's box
+
+
+def table_step_figures(gamma=0.002) -> dict:
+    """The table map's electrical cost per step inside the loop (µs, median over the run's steps, the
+    median of 3 runs in this one): on native (kernel.envelope_qp) and on DAQP by segments, against the
+    quadratic cost on DAQP on the same scenario (the issue's 3× is against that)."""
+    from mpc_depth.loop.simulate import simulate_variant
+
+    el = [*TABLE, *ELECTRICAL, f"controller.gamma={gamma}"]
+    cases = {
+        "native": energy_settings(overrides=[*el, "controller.solver=native"]),
+        "daqp segments": energy_settings(overrides=[*el, "controller.solver=daqp"]),
+        "daqp quadratic": energy_settings(overrides=[*TABLE, "controller.solver=daqp"]),
+    }
+    out = {}
+    for name, (sc, st) in cases.items():
+        simulate_variant(sc, "energy", st)  # warm up (numba's cache)
+        runs = [simulate_variant(sc, "energy", st) for _ in range(3)]
+        out[name] = float(np.median([np.median(t.solve_time) * 1e6 for t in runs]))
+        out[name, "iterations"] = float(np.median(runs[0].iterations))
+    return out
+
+
 def print_native() -> None:
+    t = table_step_figures()
+    print(
+        "\nthe table map's electrical cost (one T200 at 16 V, γ = 0.002 m²/J, the paper step), per step inside the "
+        f"loop, medians of 3 in this run: native {t['native']:.1f} µs ({t['native', 'iterations']:.0f} iterations "
+        f"median), daqp by segments {t['daqp segments']:.1f} µs, the quadratic cost on daqp {t['daqp quadratic']:.1f} µs: "
+        f"native / quadratic daqp {t['native'] / t['daqp quadratic']:.2f}× (target ≤ 3×), daqp segments / quadratic "
+        f"daqp {t['daqp segments'] / t['daqp quadratic']:.1f}×"
+    )
     f = native_figures()
     print(
         "\nthe electrical cost on native (γ = 0.0017 m²/J, β = 0, α = 0.0535): against Clarabel and the quadratic "

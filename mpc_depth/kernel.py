@@ -789,13 +789,249 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     return (QP_SOLVED if done else QP_ITERATION_LIMIT), max_iter
 
 
-def power_qp_step(G, dstar, u_prev, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
+# ---------------------------------------------------------------------------------------------
+# the electrical cost's step of a table map (cost.py's EnvelopeProblem): w·Σ P_env(U_i), P_env the
+# lower convex envelope of the measured points, max_j (a_j u + b_j): piecewise linear, with its
+# vertices V[0] < … < V[K] and slopes A[0] < … < A[K−1] (segment j on [V[j], V[j+1]])
+
+
+def envelope_prox(v, c, V, A, K):
+    """(t, where) for t = argmin ½(t − v)² + c·P_env(t) (c ≥ 0): soft thresholding by the slopes.
+    t = v − c·A[j] when that lies in segment j (where = j); the vertex V[j] when the slope jump
+    covers it, v − c·A[j] < V[j] < v − c·A[j−1] (where = −1 − j, a kink). Beyond the end vertices
+    the end segments continue (the box lies within them)."""
+    for j in range(K - 1):
+        t = v - c * A[j]
+        if t <= V[j + 1]:
+            if j > 0 and t < V[j]:
+                return V[j], -1 - j
+            return t, j
+    t = v - c * A[K - 1]
+    if K > 1 and t < V[K - 1]:
+        return V[K - 1], -K
+    return t, K - 1
+
+
+def envelope_slopes(t, V, A, K):
+    """(left, right): P_env's one-sided slopes at t, equal inside a segment, A[j−1] and A[j] at an
+    interior vertex V[j]."""
+    for j in range(1, K):
+        if t < V[j]:
+            return A[j - 1], A[j - 1]
+        if t == V[j]:
+            return A[j - 1], A[j]
+    return A[K - 1], A[K - 1]
+
+
+def envelope_change(a, b, V, A, K):
+    """P_env(a) − P_env(b) as the integral of its slope from b to a, segment by segment (no
+    cancellation of two near values of P_env)."""
+    left_end, right_end = (b, a) if a >= b else (a, b)
+    s = 0.0
+    for j in range(K):
+        left = left_end if j == 0 else max(left_end, V[j])
+        right = right_end if j == K - 1 else min(right_end, V[j + 1])
+        if right > left:
+            s += A[j] * (right - left)
+    return s if a >= b else -s
+
+
+def envelope_residual(G, lo, hi, w, V, A, K, x, scale):
+    """The KKT residual of x with P_env's subgradient: where x_i can rise, J's right derivative
+    G_i + w·right slope must be ≥ 0; where it can fall, its left derivative ≤ 0; the largest
+    violation, times `scale` (NaN when x or G is not finite)."""
+    worst = 0.0
+    for i in range(x.shape[0]):
+        if not (math.isfinite(x[i]) and math.isfinite(G[i])):
+            return math.nan
+        left, right = envelope_slopes(x[i], V, A, K)
+        r = 0.0
+        up = G[i] + w * right
+        down = G[i] + w * left
+        if x[i] < hi and up < 0.0:
+            r = -up
+        if x[i] > lo and down > r:
+            r = down
+        if r > worst:
+            worst = r
+    return worst * scale
+
+
+def envelope_direction(H, G, lo, hi, w, V, A, K, x, hmax, L, inv, fset, d, rhs, curv, target, free):
+    """envelope_qp's semismooth Newton direction d from x (G = Hx + g), λ = 1/hmax: an input whose
+    prox P(x − λG) (envelope_prox, then the clip) is at a kink or a limit moves straight there
+    (target, exact); the others, in a segment j where w·P_env is linear, solve H_II d_I =
+    −(G + w·A[j])_I − H_IA d_A: the step to the minimiser of that assignment of pieces. The matrix
+    is H's block on the free inputs alone, so the factor in hand (fset: 1.0 on its inputs, fset[0]
+    < 0 for none) serves whenever the free set is the same, exactly. Returns 1, or 0 when the
+    factorisation fails (envelope_qp sweeps instead)."""
+    m = x.shape[0]
+    nf = 0
+    lam = 1.0 / hmax
+    fixed = False
+    same = fset[0] >= 0.0
+    for i in range(m):
+        p, where = envelope_prox(x[i] - lam * G[i], lam * w, V, A, K)
+        if p <= lo or p >= hi or where < 0:  # P' = 0: straight to P's value
+            t = lo if p <= lo else (hi if p >= hi else p)
+            target[i] = t
+            d[i] = t - x[i]
+            curv[i] = -1.0
+            fixed = True
+            same = same and fset[i] == 0.0
+        else:
+            target[i] = math.nan
+            d[i] = 0.0
+            curv[i] = 0.0
+            rhs[nf] = -(G[i] + w * A[where])
+            free[nf] = i
+            nf += 1
+            same = same and fset[i] == 1.0
+    if fixed:
+        for a in range(nf):
+            i = free[a]
+            acc = rhs[a]
+            for j in range(m):
+                if curv[j] < 0.0:
+                    acc -= H[i, j] * d[j]
+            rhs[a] = acc
+    if not same:
+        for i in range(m):
+            fset[i] = 1.0 if curv[i] >= 0.0 else 0.0
+    if not power_factor_solve(H, curv, free, nf, L, inv, rhs, not same):
+        fset[0] = -1.0  # no factor in hand
+        return 0
+    for a in range(nf):
+        d[free[a]] = rhs[a]
+    return 1
+
+
+def envelope_search(H, G, lo, hi, w, V, A, K, x, d, target, xt, hd):
+    """The point xt = clip(x + α d) for α = 1, ½, … ⅟16 (at α = 1 the fixed inputs exactly at their
+    target), the first at which J does not rise, with hd = H(xt − x); J's change from the step,
+    (xt − x)·(G + ½hd) + w·Σ(P_env(xt) − P_env(x)) (envelope_change). Returns 1 with xt, 0 when none,
+    −1 on a non-finite change."""
+    m = x.shape[0]
+    alpha = 1.0
+    for _ in range(5):
+        for i in range(m):
+            if alpha == 1.0 and target[i] == target[i]:
+                xt[i] = target[i]
+            else:
+                t = x[i] + alpha * d[i]
+                xt[i] = lo if t < lo else (hi if t > hi else t)
+        for i in range(m):
+            hd[i] = 0.0
+        for j in range(m):
+            dj = xt[j] - x[j]
+            if dj != 0.0:
+                for i in range(m):
+                    hd[i] += H[j, i] * dj
+        change = 0.0
+        for i in range(m):
+            di = xt[i] - x[i]
+            if di != 0.0:
+                change += di * (G[i] + 0.5 * hd[i]) + w * envelope_change(xt[i], x[i], V, A, K)
+        if not math.isfinite(change):
+            return -1
+        if change <= 0.0:
+            return 1
+        alpha *= 0.5
+    return 0
+
+
+def envelope_sweep(H, G, lo, hi, w, V, A, K, x):
+    """One coordinate-descent sweep (each x_i to its exact minimiser with the others held:
+    envelope_prox, then the clip), G = Hx + g kept up to date. J never rises."""
+    m = x.shape[0]
+    for i in range(m):
+        h = H[i, i]
+        t = envelope_prox(x[i] - G[i] / h, w / h, V, A, K)[0]
+        t = lo if t < lo else (hi if t > hi else t)
+        delta = t - x[i]
+        if delta != 0.0:
+            x[i] = t
+            for j in range(m):
+                G[j] += H[j, i] * delta
+
+
+def envelope_qp(H, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol):
+    """min ½xᵀHx + gᵀx + w·Σ P_env(x_i) subject to lo ≤ x_i ≤ hi (w ≥ 0, P_env convex piecewise
+    linear: K segments, vertices V, slopes A; H positive definite): a table map's electrical step
+    in the absolute inputs U, as power_qp's for the power law. x holds the start (clipped into the
+    box; a non-finite entry starts at 0) and receives the solution; `work` has m·(m + 9) floats and
+    keeps the factor of H's free block from call to call (for the same H: zero it for a new one),
+    `free` m integers.
+
+    Semismooth Newton on the prox-gradient residual (envelope_direction): each step solves the
+    stationarity of one assignment of the inputs to segments, kinks and limits, so the iteration
+    ends exactly, at the KKT point, once the assignment is right; a line search on J
+    (envelope_search), else a coordinate-descent sweep (envelope_sweep), makes it converge from
+    anywhere. It stops as power_qp does, on the KKT residual with P_env's subgradient
+    (envelope_residual) in the same scaling: one step after it is at most `tol`, or at once below
+    tol/1000. Returns (QP_SOLVED, iterations), (QP_ITERATION_LIMIT, max_iter) or (QP_NON_FINITE,
+    iterations)."""
+    m = x.shape[0]
+    L = work[: m * m].reshape((m, m))
+    G = work[m * m : m * (m + 1)]
+    d = work[m * (m + 1) : m * (m + 2)]
+    xt = work[m * (m + 2) : m * (m + 3)]
+    rhs = work[m * (m + 3) : m * (m + 4)]
+    curv = work[m * (m + 4) : m * (m + 5)]
+    target = work[m * (m + 5) : m * (m + 6)]
+    hd = work[m * (m + 6) : m * (m + 7)]
+    inv = work[m * (m + 7) : m * (m + 8)]
+    fset = work[m * (m + 8) : m * (m + 9)]
+    hmax = 0.0
+    for i in range(m):
+        if H[i, i] > hmax:
+            hmax = H[i, i]
+    s = max(abs(lo), abs(hi))
+    finite = K > 0 and math.isfinite(hmax) and hmax > 0.0 and math.isfinite(w) and math.isfinite(s)
+    for j in range(K):
+        finite = finite and math.isfinite(A[j]) and math.isfinite(V[j]) and math.isfinite(V[j + 1])
+    if not finite:
+        return QP_NON_FINITE, 0
+    scale = 1.0 / (s * hmax)
+    for i in range(m):  # the start, in the box
+        if not math.isfinite(x[i]):
+            x[i] = 0.0
+        x[i] = lo if x[i] < lo else (hi if x[i] > hi else x[i])
+    for i in range(m):
+        acc = g[i]
+        for j in range(m):
+            acc += H[i, j] * x[j]
+        G[i] = acc
+    done = False
+    for it in range(max_iter):
+        res = envelope_residual(G, lo, hi, w, V, A, K, x, scale)
+        if not math.isfinite(res):
+            return QP_NON_FINITE, it
+        if done or res <= 1e-3 * tol:
+            return QP_SOLVED, it
+        done = res <= tol
+        taken = 0
+        if envelope_direction(H, G, lo, hi, w, V, A, K, x, hmax, L, inv, fset, d, rhs, curv, target, free):
+            taken = envelope_search(H, G, lo, hi, w, V, A, K, x, d, target, xt, hd)
+        if taken < 0:
+            return QP_NON_FINITE, it + 1
+        if taken > 0:
+            for i in range(m):
+                x[i] = xt[i]
+                G[i] += hd[i]
+        else:
+            envelope_sweep(H, G, lo, hi, w, V, A, K, x)
+    return (QP_SOLVED if done else QP_ITERATION_LIMIT), max_iter
+
+
+def power_qp_step(G, dstar, u_prev, lo, hi, w, c_rev, e, V, A, K, x, work, free, max_iter, tol):
     """The electrical cost's step from the MPC's unconstrained plan d* (= I_Δ ΔU*, kernel's plan
     form, with G = I_Δ⁻ᵀ H I_Δ⁻¹): in the inputs U = u(k−1) + d, the quadratic part is
     ½UᵀGU + g_Uᵀ U with g_U = −G (d* + u(k−1)·1), and the box lo ≤ U_i ≤ hi (u_min, u_max). x holds
     the warm start in U (the last sample's plan, shifted: `power_shift`) and receives the plan.
-    Returns power_qp's (exit, iterations); `work` has power_work_size(m) floats (power_qp's, and
-    g_U in its last m)."""
+    K = 0: the power law (power_qp: w, c_rev, e); K > 0: a table map's envelope of K segments
+    (envelope_qp: w, vertices V, slopes A; c_rev and e not read). Returns their (exit, iterations);
+    `work` has power_work_size(m) floats (theirs, and g_U in its last m)."""
     m = dstar.shape[0]
     g = work[m * (m + 10) : m * (m + 11)]
     for i in range(m):
@@ -803,6 +1039,8 @@ def power_qp_step(G, dstar, u_prev, lo, hi, w, c_rev, e, x, work, free, max_iter
         for j in range(m):
             acc -= G[i, j] * (dstar[j] + u_prev)
         g[i] = acc
+    if K > 0:
+        return envelope_qp(G, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol)
     return power_qp(G, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
 
 
@@ -827,14 +1065,17 @@ def plan_target(n, m, D, DR, dx, ey, ut, preview, R, start, out):
         out[r] = s
 
 
-def native_step(n, G, D, DR, dx, ey, ut, preview, R, up, lo, hi, w, c_rev, e, x, dstar, work, free, max_iter, tol):
+def native_step(
+    n, G, D, DR, dx, ey, ut, preview, R, up, lo, hi, w, c_rev, e, V, A, K, x, dstar, work, free, max_iter, tol
+):
     """The `native` back-end's sample on the one-run path, as the compiled batch takes it: the plan
     d* (plan_target, R = R(k+1)), the warm start shifted (power_shift), the electrical step
-    (power_qp_step); x receives the plan U. Returns power_qp's (exit, iterations)."""
+    (power_qp_step: the power law for K = 0, a table map's envelope else); x receives the plan U.
+    Returns (exit, iterations)."""
     m = dstar.shape[0]
     plan_target(n, m, D, DR, dx, ey, ut, preview, R, 0, dstar)
     power_shift(x)
-    return power_qp_step(G, dstar, up, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
+    return power_qp_step(G, dstar, up, lo, hi, w, c_rev, e, V, A, K, x, work, free, max_iter, tol)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -865,6 +1106,9 @@ class RunParams(NamedTuple):
     power_reverse: np.ndarray  # N: the reverse coefficient 1/ρ
     power_exponent: np.ndarray  # N: the power law's exponent e (1.5: momentum theory)
     power_tol: np.ndarray  # N: power_qp's KKT tolerance (POWER_TOL)
+    power_segments: np.ndarray  # N int: K, a table map's envelope segments (0: the power law)
+    power_vertices: np.ndarray  # N × (K_max + 1): the envelope's vertices V (N), the first K + 1 used
+    power_slopes: np.ndarray  # N × K_max: its slopes A (W/N), the first K used
     increment: np.ndarray  # N × K: the state increment's parameters (the module docstring)
     plant_kind: np.ndarray  # N int: PLANT_HEAVE or PLANT_LINEAR (all runs the same)
     plant: np.ndarray  # N × 6 (heave): mass (with uncertainty), d1, d2, sample time, sub-steps, force
@@ -966,9 +1210,17 @@ JITTED = INLINED + (
     "power_qp",
     "power_qp_step",
     "power_shift",
+    "envelope_prox",
+    "envelope_slopes",
+    "envelope_change",
+    "envelope_residual",
+    "envelope_direction",
+    "envelope_search",
+    "envelope_sweep",
+    "envelope_qp",
 )
 # compiled on their own too (`compiled`): the one-run path's calls into the kernel
-STANDALONE = ("native_step", "power_qp")
+STANDALONE = ("native_step", "power_qp", "envelope_qp")
 
 # The compiled batch's entry points, one per state kind the batch runs: the kind is a constant in
 # each, so that its loop holds only that kind's increment (behind a run-time branch on the kind the
@@ -998,6 +1250,7 @@ def unpacked(kind, dims, P, sig, out, s):
         P.power_reverse,
         P.power_exponent,
         P.power_tol,
+        (P.power_segments, P.power_vertices, P.power_slopes),
         P.increment,
         P.plant_kind,
         P.plant,
@@ -1061,12 +1314,15 @@ def jit_options() -> dict:
 
     The loop allocates nothing, so it is compiled without numba's reference counting (`_nrt`),
     which otherwise counts every array handed to a function at every step; a numba that does not
-    know the option compiles the same loop with counting (slower, the same numbers)."""
+    know the option compiles the same loop with counting (slower, the same numbers). numba's numpy
+    error model: a division by zero gives inf or NaN, as in numpy, without a check before every
+    division (the non-finite result is then a status: QP_NON_FINITE)."""
     from numba.core import options as numba_options
     from numba.extending import register_jitable
 
-    options = {"_nrt": False} if hasattr(getattr(numba_options, "DefaultOptions", None), "_nrt") else {}
-    options["error_model"] = "numpy"
+    options: dict = {"error_model": "numpy"}
+    if hasattr(getattr(numba_options, "DefaultOptions", None), "_nrt"):
+        options["_nrt"] = False
     for name in JITTED:  # the loop inlined into each kernel, where its state kind is a constant
         register_jitable(forceinline=name in INLINED, **options)(globals()[name])
     return options
@@ -1124,6 +1380,7 @@ def block_loop(
     PC,
     PE,
     PTOL,
+    TABLE,
     PARAMS,
     PKIND,
     PLANT,
@@ -1172,7 +1429,8 @@ def block_loop(
     (on R(k+1), with preview PRE[i]), the input box [UMIN[i], UMAX[i]], trim, whether the run
     solves the box QP (EXACT[i], with its plan form in the first MM[i] rows of D, DR, GD, iteration
     limit MAXIT[i]) or, with POWER[i], the electrical cost's step (power_qp_step: weight PW[i],
-    reverse coefficient PC[i], exponent PE[i], tolerance PTOL[i]; its plan X[i] is in the inputs U,
+    reverse coefficient PC[i], exponent PE[i], tolerance PTOL[i]; or a table map's envelope (TABLE: PK[i] > 0
+    segments, vertices PV[i] and slopes PA[i]); its plan X[i] is in the inputs U,
     warm-started from the last sample's) and its failure policy (POLICY_CODES, which `applied_input` applies; the caller
     raises on POLICY_RAISE). Every
     run has the plant kind PKIND[0] and (heave) the sub-step count PLANT[0, 4]: the caller groups
@@ -1185,6 +1443,7 @@ def block_loop(
     taking the records timed 25–50 % slower on the closed form (on a loaded machine, not confirmed),
     so it stays one function with plain array arguments (the 60-line rule's exception)."""
     N, n_samples = NOISE.shape
+    PK, PV, PA = TABLE  # the table maps' envelopes: segments, vertices, slopes
     n = len(dims)  # a tuple of n zeros: n is a constant of the compilation (one per state count)
     p = GR.shape[1]
     K = PARAMS.shape[1]
@@ -1260,6 +1519,9 @@ def block_loop(
                         PW[i],
                         PC[i],
                         PE[i],
+                        PV[i],
+                        PA[i],
+                        PK[i],
                         X[i, :m],
                         WORK[i],
                         FREE[i, :m],

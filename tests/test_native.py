@@ -336,9 +336,6 @@ def test_non_finite_is_a_failed_step():
 def test_native_refuses_what_it_cannot_solve():
     with pytest.raises(ScenarioError, match="native.*daqp"):
         scenario("controller.solver=native")  # the quadratic cost
-    table = "power.thruster={preset: t200-16v}"  # the T200's measured table
-    with pytest.raises(ScenarioError, match="native.*table map.*daqp"):
-        scenario(*electrical(), table)
     sc = scenario()
     with pytest.raises(BackendCapabilityError, match="native.*daqp"):
         EnergyMPC.from_settings(design_from_scenario(sc), sc.controller.model_copy(update={"solver": "native"}))

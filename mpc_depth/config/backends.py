@@ -63,7 +63,7 @@ REGISTRY: dict[str, BackendInfo] = {
         "NativeBackend",
         "numba",
         True,
-        "compiled semismooth Newton for the electrical cost (power law, momentum theory), as the batch path runs it",
+        "compiled semismooth Newton for the electrical cost (momentum theory, power law, table map), as the batch path runs it",
         "NativeBackend",
         quadratic=False,
     ),

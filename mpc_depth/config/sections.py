@@ -137,13 +137,12 @@ class NoiseSpec(Frozen):
 def cost_solver_problem(settings, thruster_model: str) -> str | None:
     """Why the variant's back-end cannot solve its electrical cost (gamma > 0), or None: the power
     term of momentum theory and a power law needs a cone back-end or native; a table map's envelope
-    is a QP with rows, which every back-end but the closed form and native takes; native takes only
-    the electrical cost."""
-    if settings.solver == "native" and (settings.cost != "electrical" or thruster_model == "table"):
-        what = "a table map's envelope (a QP)" if settings.cost == "electrical" else "the quadratic cost"
+    is a QP with rows, which every back-end but the closed form takes (native by its envelope's
+    prox); native takes only the electrical cost."""
+    if settings.solver == "native" and settings.cost != "electrical":
         return (
-            "back-end 'native' solves the electrical cost of momentum theory or a power law; "
-            f"for {what} use {', '.join(n for n in QUADRATIC_SOLVERS if n != 'closed')}"
+            "back-end 'native' solves the electrical cost (momentum theory, a power law or a table map's "
+            f"envelope); for the quadratic cost use {', '.join(n for n in QUADRATIC_SOLVERS if n != 'closed')}"
         )
     if settings.cost != "electrical" or not settings.gamma > 0:
         return None

@@ -110,15 +110,14 @@ class EnergyMPC:
             raise ValueError(f"expected cost quadratic | electrical, found {cost!r}")
         cones = solver in REGISTRY and REGISTRY[solver].cones
         table = thruster_map is not None and thruster_map.model == "table"
-        if solver == "native" and (cost != "electrical" or table):
+        if solver == "native" and cost != "electrical":
             from mpc_depth.errors import BackendCapabilityError
 
-            what = "a table map's electrical cost (its envelope's QP)" if cost == "electrical" else "the quadratic cost"
             raise BackendCapabilityError(
-                f"the native back-end solves the electrical cost of momentum theory or a power law; "
-                f"for {what} use daqp, osqp or clarabel"
+                "the native back-end solves the electrical cost (momentum theory, a power law or a table "
+                "map's envelope); for the quadratic cost use daqp, osqp or clarabel"
             )
-        if cost == "electrical" and table and gamma > 0:  # the envelope's epigraph: a QP (cost.py)
+        if cost == "electrical" and table and (gamma > 0 or solver == "native"):  # the envelope (cost.py)
             self._setup_envelope(thruster_map, gamma, solver, solver_options)
         elif cost == "electrical" and (gamma > 0 or (cones and not table)):
             self._setup_cones(

@@ -127,8 +127,6 @@ def unsupported_reason(scenario, settings) -> str | None:
     if settings.solver == "native":
         if not electrical:
             return "solver 'native' with the quadratic cost (native solves the electrical cost)"
-        if scenario.power.thruster.model == "table":
-            return "solver 'native' with a table map (its envelope is a QP for daqp, osqp or clarabel)"
         from mpc_depth.control.solvers.native import native_options
         from mpc_depth.errors import SolverOptionError
 
@@ -190,7 +188,7 @@ class Case:
     recorded: tuple  # (index, name) of the plant's states recorded beside z and v (simulate.recorded_states)
     inputs: LoopInputs
     u_min: float | None = None  # the box's lower limit; None: −u_max
-    power: tuple = ()  # the electrical cost on native: (w, 1/ρ, exponent, tol, max_iter); () for none
+    power: tuple = ()  # the electrical cost on native (_power_numbers); () for none
 
     @property
     def lower(self) -> float:
@@ -333,16 +331,22 @@ def make_case(scenario, settings, seed=None) -> Case:
 
 
 def _power_numbers(scenario, settings) -> tuple:
-    """The electrical cost's numbers as the native back-end takes them (cost.build_electrical's w,
-    the reverse coefficient 1/ρ, the exponent) and its options' tolerance and iteration cap."""
+    """The electrical cost's numbers as the native back-end takes them: (w, 1/ρ, exponent, tol,
+    max_iter, vertices, slopes). For momentum theory and the power law cost.build_electrical's w,
+    the reverse coefficient, the exponent and no envelope; for a table map cost.build_envelope's
+    w = γ·Tc and its envelope's vertices and slopes (1/ρ and the exponent not read)."""
     from mpc_depth.control.controller import cost_kwargs
     from mpc_depth.control.solvers.native import native_options
 
     kw = cost_kwargs(settings, scenario.power)
-    weight = float(kw["gamma"]) * float(scenario.sample_time) * float(kw["power_coefficient"])
     max_iter, tol = native_options(dict(settings.solver_options), settings.control_horizon)
+    if "thruster_map" in kw:
+        env = kw["thruster_map"].envelope()
+        weight = float(kw["gamma"]) * float(scenario.sample_time)
+        return (weight, 1.0, 1.5, tol, max_iter, tuple(env.vertices[:, 0]), tuple(env.slope))
+    weight = float(kw["gamma"]) * float(scenario.sample_time) * float(kw["power_coefficient"])
     reverse = float(kw.get("reverse_efficiency_ratio", 1.0))
-    return (weight, 1.0 / reverse, float(kw.get("power_exponent", 1.5)), tol, max_iter)
+    return (weight, 1.0 / reverse, float(kw.get("power_exponent", 1.5)), tol, max_iter, (), ())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -372,6 +376,7 @@ def _plan_arrays(cases: list[Case]) -> dict:
     exact = [c for c in cases if c.exact]
     M = max((c.plan.G.shape[0] for c in exact), default=1)
     preview_exact = any(c.preview for c in exact)
+    K = max((len(c.power[6]) for c in exact if c.power), default=0)
     a = dict(
         preview_gains=np.zeros((N, p)),
         plan_size=np.zeros(N, dtype=np.int64),
@@ -384,6 +389,9 @@ def _plan_arrays(cases: list[Case]) -> dict:
         power_reverse=np.ones(N),
         power_exponent=np.full(N, 1.5),
         power_tol=np.zeros(N),
+        power_segments=np.zeros(N, dtype=np.int64),
+        power_vertices=np.zeros((N, K + 1)),
+        power_slopes=np.zeros((N, max(K, 1))),
     )
     for i, c in enumerate(cases):
         a["preview_gains"][i, : len(c.gain_R)] = c.gain_R
@@ -395,6 +403,10 @@ def _plan_arrays(cases: list[Case]) -> dict:
                 a["electrical"][i] = True
                 a["power_weight"][i], a["power_reverse"][i], a["power_exponent"][i], a["power_tol"][i] = c.power[:4]
                 a["max_iter"][i] = c.power[4]
+                vertices, slopes = c.power[5], c.power[6]
+                a["power_segments"][i] = len(slopes)
+                a["power_vertices"][i, : len(vertices)] = vertices
+                a["power_slopes"][i, : len(slopes)] = slopes
             a["plan_state"][i, :m] = c.plan.D
             a["plan_hessian"][i, :m, :m] = c.plan.G
             if c.preview:

@@ -175,10 +175,15 @@ class LiftedBackend:
 
 
 def make_envelope_backend(name: str, options: dict | None = None):
-    """The table map's electrical-cost back-end by name: daqp and osqp by segments, the others
-    (clarabel, scs, qpsolvers:NAME) on the lifted QP; the closed form cannot take it."""
+    """The table map's electrical-cost back-end by name: daqp and osqp by segments, native by its
+    compiled solver (kernel.envelope_qp), the others (clarabel, scs, qpsolvers:NAME) on the lifted
+    QP; the closed form cannot take it."""
     if name in ("daqp", "osqp"):
         return SegmentQP(name, options)
+    if name == "native":  # the kernel's compiled solver, by the envelope's prox (solvers/native.py)
+        from mpc_depth.control.solvers.native import NativeBackend
+
+        return NativeBackend(options)
     if name == "closed":
         from mpc_depth.errors import BackendCapabilityError
 

@@ -9,7 +9,10 @@ with G = I_Δ⁻ᵀ H I_Δ⁻¹ (cost.py's H_U = DᵀHD, D = I_Δ⁻¹), g_U = I
 φ(u) = u₊^e + u₋^e/ρ: a semismooth Newton method with a line search on J and coordinate-descent
 sweeps, warm-started from the last sample's plan shifted, stopped on the KKT residual of a scaled
 problem (kernel.POWER_TOL) or its iteration cap. It takes momentum theory and the power law (any
-exponent > 1, the reverse ratio); a table map's envelope is a QP for daqp, osqp or clarabel.
+exponent > 1, the reverse ratio), and a table map (cost.EnvelopeProblem): φ is then the envelope
+P_env(u) = max_j (a_j u + b_j), w = γ·Tc, whose prox is closed form too (soft thresholding by the
+slopes: a point moves to a kink when the slope jump covers it), by kernel.envelope_qp, the same
+semismooth Newton method, which ends exactly once each input's segment, kink or limit is right.
 
 Options: `max_iter` (the cap, default kernel.power_qp_max_iter(m)) and `tol` (default
 kernel.POWER_TOL). An iteration cap or a non-finite value is a failed solve (`Solution.ok` false,
@@ -28,7 +31,7 @@ import time
 import numpy as np
 
 from mpc_depth import kernel as core
-from mpc_depth.control.cost import ElectricalProblem
+from mpc_depth.control.cost import ElectricalProblem, EnvelopeProblem
 from mpc_depth.control.qp import plan_form
 from mpc_depth.control.solvers.base import Solution, merge_options
 
@@ -67,36 +70,44 @@ class NativeBackend:
 
     def __init__(self, options: dict | None = None) -> None:
         self._options = dict(options or {})
-        self._problem: ElectricalProblem = None  # type: ignore[assignment]  # set by setup() before a solve
+        self._problem: ElectricalProblem | EnvelopeProblem = None  # type: ignore[assignment]  # set by setup()
 
-    def setup(self, problem: ElectricalProblem) -> None:
-        if not isinstance(problem, ElectricalProblem):
+    def setup(self, problem) -> None:
+        if not isinstance(problem, (ElectricalProblem, EnvelopeProblem)):
             from mpc_depth.errors import BackendCapabilityError
 
             raise BackendCapabilityError(
-                "the native back-end solves the electrical cost of momentum theory or a power law; "
-                "for the quadratic cost or a table map's envelope use daqp, osqp or clarabel"
+                "the native back-end solves the electrical cost (momentum theory, a power law or a table "
+                "map's envelope); for the quadratic cost use daqp, osqp or clarabel"
             )
         m = problem.m
         self.max_iter, self.tol = native_options(self._options, m)
         self._problem = problem
-        plan = plan_form(problem.qp)
+        qp = problem.qp
+        plan = plan_form(qp)
         self.G = np.ascontiguousarray(plan.G)
         self.D = np.ascontiguousarray(plan.D)
         self.D_R = np.ascontiguousarray(plan.D_R)
-        self._Dt = np.linalg.inv(problem.qp.A).T.copy()  # I_Δ⁻ᵀ: g_U from q
+        self._Dt = np.linalg.inv(qp.A).T.copy()  # I_Δ⁻ᵀ: g_U from q
         self.weight = float(problem.weight)
-        self.c_rev = 1.0 / float(problem.reverse_ratio)
-        self.exponent = float(problem.exponent)
-        self.lower, self.upper = float(problem.u_min), float(problem.u_max)
+        if isinstance(problem, EnvelopeProblem):  # the envelope's K segments (kernel.envelope_qp)
+            self.c_rev, self.exponent = 1.0, 1.5
+            self.vertices = np.ascontiguousarray(problem.vertices, dtype=float)
+            self.slopes = np.ascontiguousarray(problem.slope, dtype=float)
+            self.lower, self.upper = float(qp.lower), float(qp.u_max)
+        else:
+            self.c_rev = 1.0 / float(problem.reverse_ratio)
+            self.exponent = float(problem.exponent)
+            self.vertices, self.slopes = np.zeros(1), np.zeros(1)
+            self.lower, self.upper = float(problem.u_min), float(problem.u_max)
+        self.segments = len(self.slopes) if isinstance(problem, EnvelopeProblem) else 0
         self.U = np.zeros(m)  # the plan in U, the next sample's warm start
         self._dstar = np.zeros(m)
         self._work = np.zeros(core.power_work_size(m))
         self._free = np.zeros(m, dtype=np.int64)
-        self._g = np.zeros(m)
         self._no_preview = np.zeros(1)
         self._step = _compiled("native_step")
-        self._qp = _compiled("power_qp")
+        self._qp = _compiled("envelope_qp" if self.segments else "power_qp")
 
     def plan(self, dx: np.ndarray, ey: float, ut: float, reference, u_prev: float) -> tuple[int, int]:
         """The sample's plan into self.U from the state increment dx (an array of n), e_y (y − r,
@@ -119,6 +130,9 @@ class NativeBackend:
             self.weight,
             self.c_rev,
             self.exponent,
+            self.vertices,
+            self.slopes,
+            self.segments,
             self.U,
             self._dstar,
             self._work,
@@ -134,14 +148,14 @@ class NativeBackend:
         U = self.U
         U[:-1] = U[1:]
         g = self._Dt.dot(q) - self.G.dot(np.full(len(q), u_prev))
+        shape = (self.vertices, self.slopes, self.segments) if self.segments else (self.c_rev, self.exponent)
         exit_, iterations = self._qp(
             self.G,
             g,
             self.lower,
             self.upper,
             self.weight,
-            self.c_rev,
-            self.exponent,
+            *shape,
             U,
             self._work,
             self._free,
