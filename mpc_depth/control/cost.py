@@ -473,27 +473,11 @@ class EnvelopeProblem:
         tol = 1e-6 * max(1.0, abs(lo), abs(hi))
         kinks = [k for k in range(1, len(v) - 1) if lo + tol < v[k] < hi - tol]  # vertices inside the box
         u0 = np.minimum(np.maximum(u_prev + np.cumsum(np.asarray(dU, dtype=float)), lo), hi)
-        u = u0.copy()
-        # per input: the segment it is in (free) or −1, and where it is fixed: 'lo', 'hi' or a vertex index
-        seg = np.full(m, -1)
-        fixed: list = [None] * m
-        for i in range(m):
-            near = [k for k in kinks if abs(u[i] - v[k]) <= tol]
-            if u[i] <= lo + tol:
-                fixed[i], u[i] = "lo", lo
-            elif u[i] >= hi - tol:
-                fixed[i], u[i] = "hi", hi
-            elif near:
-                fixed[i], u[i] = near[0], v[near[0]]
-            else:
-                seg[i] = min(max(int(np.searchsorted(v, u[i], side="right")) - 1, 0), len(wa) - 1)
+        u, seg, fixed = self._polish_start(u0, kinks, tol)
 
         def side_slope(i: int, up: bool) -> float:
             """w·a of the segment on one side of fixed input i (up: towards u_max)."""
-            f = fixed[i]
-            x = lo if f == "lo" else hi if f == "hi" else v[f]
-            j = int(np.searchsorted(v, x, side="right")) - 1 if up else int(np.searchsorted(v, x, side="left")) - 1
-            return float(wa[min(max(j, 0), len(wa) - 1)])
+            return float(wa[self._side_segment(fixed[i], up)])
 
         rounds = 0
         done = False
@@ -524,23 +508,12 @@ class EnvelopeProblem:
                     continue
                 u[free] = target
             g = Hu @ (u - u_prev) + lin  # the smooth part's derivative in u
-            worst, release = 0.0, None
-            for i in map(int, np.flatnonzero(seg < 0)):
-                f = fixed[i]
-                up = g[i] + side_slope(i, True) if f != "hi" else np.inf  # < 0: J falls going up
-                down = g[i] + side_slope(i, False) if f != "lo" else -np.inf  # > 0: J falls going down
-                if up < -worst:
-                    worst, release = -up, (i, True)
-                if down > worst:
-                    worst, release = down, (i, False)
+            worst, release = _most_violated(g, seg, fixed, side_slope)
             if release is None or worst <= 1e-12 * (1.0 + float(np.abs(lin).max())):
                 done = True
                 break
             i, up = release
-            f = fixed[i]
-            x = lo if f == "lo" else hi if f == "hi" else v[f]
-            j = int(np.searchsorted(v, x, side="right")) - 1 if up else int(np.searchsorted(v, x, side="left")) - 1
-            seg[i], fixed[i] = min(max(j, 0), len(wa) - 1), None
+            seg[i], fixed[i] = self._side_segment(fixed[i], up), None
         f0 = self._objective_u(u0, u_prev, Hu, lin)
         f1 = self._objective_u(u, u_prev, Hu, lin)
         polished = bool(done and math.isfinite(f1) and f1 <= f0 + 1e-13 * (1.0 + abs(f0)))
@@ -549,6 +522,33 @@ class EnvelopeProblem:
     def _objective_u(self, u: np.ndarray, u_prev: float, Hu: np.ndarray, lin: np.ndarray) -> float:
         d = u - u_prev
         return float(d @ (0.5 * (Hu @ d) + lin)) + self.weight * float(self.envelope(u).sum())
+
+    def _side_segment(self, f, up: bool) -> int:
+        """The segment on one side (up: towards u_max) of where a fixed input is (f: 'lo', 'hi' or a
+        vertex index)."""
+        v = self.vertices
+        x = self.qp.lower if f == "lo" else self.qp.u_max if f == "hi" else v[f]
+        j = int(np.searchsorted(v, x, side="right")) - 1 if up else int(np.searchsorted(v, x, side="left")) - 1
+        return min(max(j, 0), len(self.slope) - 1)
+
+    def _polish_start(self, u0: np.ndarray, kinks: list, tol: float) -> tuple[np.ndarray, np.ndarray, list]:
+        """polish's start: per input the segment it is in (free) or −1, and where it is fixed ('lo',
+        'hi' or a vertex index): within `tol` of a limit or of a vertex inside the box, it is there."""
+        lo, hi, v = self.qp.lower, self.qp.u_max, self.vertices
+        u = u0.copy()
+        seg = np.full(self.m, -1)
+        fixed: list = [None] * self.m
+        for i in range(self.m):
+            near = [k for k in kinks if abs(u[i] - v[k]) <= tol]
+            if u[i] <= lo + tol:
+                fixed[i], u[i] = "lo", lo
+            elif u[i] >= hi - tol:
+                fixed[i], u[i] = "hi", hi
+            elif near:
+                fixed[i], u[i] = near[0], v[near[0]]
+            else:
+                seg[i] = min(max(int(np.searchsorted(v, u[i], side="right")) - 1, 0), len(self.slope) - 1)
+        return u, seg, fixed
 
     def lifted(self) -> LiftedQP:
         """The epigraph QP in [ΔU, t'] with t' = w·t (the power term's weight folded into the rows, so
@@ -583,6 +583,22 @@ class EnvelopeProblem:
     def lifted_linear(self, q: np.ndarray) -> np.ndarray:
         """The lifted QP's linear term [q, 1] (t' = w·t carries the weight)."""
         return np.concatenate([q, np.ones(self.m)])
+
+
+def _most_violated(g: np.ndarray, seg: np.ndarray, fixed: list, side_slope) -> tuple[float, tuple[int, bool] | None]:
+    """polish's release: among the fixed inputs, the one whose multiplier most violates the subgradient
+    of w·P_env (g the smooth part's derivative; side_slope(i, up) the w·a beside input i), as
+    (violation, (input, up)), or (0, None) when none does."""
+    worst, release = 0.0, None
+    for i in map(int, np.flatnonzero(seg < 0)):
+        f = fixed[i]
+        up = g[i] + side_slope(i, True) if f != "hi" else np.inf  # < 0: J falls going up
+        down = g[i] + side_slope(i, False) if f != "lo" else -np.inf  # > 0: J falls going down
+        if up < -worst:
+            worst, release = -up, (i, True)
+        if down > worst:
+            worst, release = down, (i, False)
+    return worst, release
 
 
 def build_envelope(qp: EnergyQP, tmap, *, gamma: float, sample_time: float) -> EnvelopeProblem:
