@@ -194,3 +194,15 @@ def test_iteration_cap_and_non_finite_are_failed_steps_on_a_table_map():
     work, free = np.zeros(core.power_work_size(8)), np.zeros(8, dtype=np.int64)
     exit_, _ = core.envelope_qp(H, np.ones(8), -16.0, 16.0, 0.1, V, A, len(A), np.zeros(8), work, free, 100, 1e-10)
     assert exit_ == core.QP_NON_FINITE
+
+
+def test_compare_solvers_compares_native_with_daqp_on_a_table_map(tmp_path):
+    """compare-solvers takes native beside DAQP's segments on a table map: the same first moves to
+    1e-9 N at every step of the short step, the J check passing."""
+    import mpc_depth
+
+    sc = scenario(solver="daqp", gamma=0.01)
+    res = mpc_depth.compare_solvers(sc, solvers=["daqp", "native"], out=tmp_path)
+    [row] = [r for r in res.rows if r["solver"] == "native"]
+    assert row["agrees"] and row["j_check_failed_steps"] == 0
+    assert max(row["max_diff_inactive"], row["max_diff_active"]) <= EXACT_ATOL

@@ -265,17 +265,18 @@ def comparison_plan(
 ) -> tuple[list[str], str, float, list[str]]:
     """(back-ends, reference, tolerance, back-ends left out) of one variant's comparison: for the
     electrical cost the back-ends with power cones (BackendCapabilityError when none is given), or
-    for a table map's (`table`: its envelope's QP) every exact back-end, judged by `tol`."""
+    for a table map's (`table`: its envelope's QP) every exact back-end (native too when given),
+    judged by `tol`."""
     from mpc_depth.control.solvers import is_installed
     from mpc_depth.studies.compare import choose_reference, has_cones, is_electrical
 
     if is_electrical(settings) and table:
-        names = [n for n in (given if given is not None else list(DEFAULT_SOLVERS)) if n not in ("closed", "native")]
+        names = [n for n in (given if given is not None else list(DEFAULT_SOLVERS)) if n != "closed"]
         skipped = [n for n in (given or []) if n not in names]
         if not names:
             raise BackendCapabilityError(
                 f"variant {variant!r} has the electrical cost of a table map (a QP with the envelope's rows), "
-                "which the closed form cannot take: compare daqp, osqp, clarabel"
+                "which the closed form cannot take: compare daqp, osqp, clarabel, native"
             )
         ref = reference if reference in names else ("daqp" if "daqp" in names else names[0])
         return (names if ref in names else [ref, *names]), ref, tol, skipped
