@@ -138,7 +138,8 @@ def shadow(sc):
 
     settings = dict(sc.variants())["e"]
     inputs = loop_inputs(sc, settings.state, settings.prediction_horizon, None)
-    return worst[0], run_loop(ctrl, plant_from_scenario(sc), inputs, "e", on_step)
+    traj = run_loop(ctrl, plant_from_scenario(sc), inputs, "e", on_step)
+    return worst[0], traj
 
 
 @pytest.mark.parametrize("table", [T200, NON_CONVEX])
@@ -206,3 +207,13 @@ def test_compare_solvers_compares_native_with_daqp_on_a_table_map(tmp_path):
     [row] = [r for r in res.rows if r["solver"] == "native"]
     assert row["agrees"] and row["j_check_failed_steps"] == 0
     assert max(row["max_diff_inactive"], row["max_diff_active"]) <= EXACT_ATOL
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["step.yaml", "sine.yaml", "triangle.yaml"])
+@pytest.mark.parametrize("gamma", [0.002, 0.05])
+def test_paper_scenarios_in_shadow_mode_on_a_table_map(name, gamma):
+    body = f"cost: electrical, solver: native, alpha: 0.0535, beta: 0.0, gamma: {gamma}"
+    sc = load_scenario(PAPER / name, [T200, "controller.u_min=-16", f"compare={{e: {{{body}}}}}", "baseline=e"])
+    worst, _ = shadow(sc)
+    assert worst <= EXACT_ATOL, worst
