@@ -171,7 +171,8 @@ def test_init_into_a_link_to_a_folder_writes_there_and_a_dangling_one_is_named(t
     real.mkdir()
     (tmp_path / "link").symlink_to(real)
     written = mpc_depth.init_configs(tmp_path / "link")
-    assert (real / "paper" / "step.yaml").is_file() and len(written) == len(list(real.rglob("*.yaml")))
+    files = [p for p in real.rglob("*") if p.is_file()]  # the scenarios and the tables beside them
+    assert (real / "paper" / "step.yaml").is_file() and len(written) == len(files)
     (tmp_path / "dangling").symlink_to(tmp_path / "nowhere")
     with pytest.raises(OutputError, match=r"dangling is a symbolic link to .*nowhere, which does not exist") as info:
         mpc_depth.init_configs(tmp_path / "dangling")
