@@ -775,10 +775,12 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
         near = res <= tol
         kind = power_direction(H, G, lo, hi, w, c_rev, e, x, hmax, L, inv, fset, d, rhs, curv, free, near and not stale)
         stale = kind == 2
-        done = near and kind == 1  # then stop: a Newton step from here is far closer than the tolerance
         taken = power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd) if kind > 0 else 0
         if taken < 0:
             return QP_NON_FINITE, it + 1
+        # then stop: a Newton step taken from within the tolerance is far closer than it (a failed line
+        # search, and the coordinate sweep in its place, leave the point at the tolerance: go on)
+        done = near and kind == 1 and taken > 0
         if taken > 0:
             for i in range(m):
                 x[i] = xt[i]
@@ -1009,12 +1011,12 @@ def envelope_qp(H, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol):
             return QP_NON_FINITE, it
         if done or res <= 1e-3 * tol:
             return QP_SOLVED, it
-        done = res <= tol
         taken = 0
         if envelope_direction(H, G, lo, hi, w, V, A, K, x, hmax, L, inv, fset, d, rhs, curv, target, free):
             taken = envelope_search(H, G, lo, hi, w, V, A, K, x, d, target, xt, hd)
         if taken < 0:
             return QP_NON_FINITE, it + 1
+        done = res <= tol and taken > 0  # a Newton step taken from within the tolerance (as power_qp)
         if taken > 0:
             for i in range(m):
                 x[i] = xt[i]

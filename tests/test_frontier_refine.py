@@ -6,6 +6,7 @@ sweep machinery on a short step."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from types import SimpleNamespace
@@ -179,6 +180,11 @@ def test_refinement_through_the_sweep_machinery(refined):
     assert saved["refinement"]["families"]["alpha"]["rounds"] == fam["alpha"]["rounds"]
     assert saved["electrical_solver"] == res.conic_solver
     assert res.check["pairwise"]["never_worse"] is True
+    # the back-end that ran, not the default: a frontier on another one says so
+    other = out / "other"
+    other.mkdir()
+    write_frontier(other, dataclasses.replace(res, conic_solver="clarabel"))
+    assert json.load(open(other / "frontier.json"))["electrical_solver"] == "clarabel"
 
 
 def test_a_refinement_cell_is_the_same_controller_as_the_grids(refined, tmp_path):

@@ -672,5 +672,11 @@ def test_mpc_depth_vehicles_lists_and_shows_the_thruster_presets():
     assert [r["name"] for r in rows] == ["t200-12v", "t200-16v", "t200-20v"]
     one = json.loads(cli("t200-12v", "--json").stdout)
     assert one["forward"][0] == [0.392266, 0.6] and len(one["forward"]) + len(one["reverse"]) == one["points"]
+    # the points are the shipped table's rows of non-zero thrust, read here from the file itself
+    from importlib import resources
+
+    text = resources.files("mpc_depth").joinpath("config", "thrusters", "t200-12v.csv").read_text(encoding="utf-8")
+    rows = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")][1:]
+    assert one["points"] == sum(float(ln.split(",")[0]) != 0 for ln in rows) > 150
     unknown = cli("t200-15v")
     assert unknown.returncode == 2 and "thruster presets are: t200-12v, t200-16v, t200-20v" in unknown.stderr

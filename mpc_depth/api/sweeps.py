@@ -401,8 +401,8 @@ def frontier(
         The scenario.
     seeds, points : int
         Noise seeds per point (common to every point and family); values per swept knob (K α, K β
-        with 0, K γ with 0; alpha_beta is K × K, electrical K α × the K−1 γ > 0 at β = 0 and α × β
-        at γ = 0, where it is the quadratic cost).
+        with 0, K γ with 0; alpha_beta is K × K, electrical K α × K β × the K−1 γ > 0 (at β = 0
+        only with ``electrical_with_beta=False``) and α × β at γ = 0, where it is the quadratic cost).
     error_metric, families, alphas, betas, gammas, levels : optional
         The error on the fronts' axis (mean_abs_error, …); the families (alpha, beta, alpha_beta,
         electrical); the grids (default: α 0.01 … 0.5, β 0 and 1e-6 … 3e-3, γ 0 and 1e-4 … 0.03;

@@ -80,8 +80,8 @@ def thrusters() -> list[dict[str, Any]]:
 
 def thruster(name: str) -> dict[str, Any]:
     """One thruster preset in full: `thrusters()`'s row and the table's points (`forward`, `reverse`:
-    [thrust N, power W] per thruster, as the table lists them; (0, 0) is implied). An unknown name raises ScenarioError with the
-    names (exit 2)."""
+    [thrust N, power W] per thruster, as the table lists them; (0, 0) is implied). An unknown name
+    raises UnknownPresetError (exit 2) with the names and a did-you-mean."""
     from mpc_depth.config import thruster as spec
 
     if name not in spec.preset_names():

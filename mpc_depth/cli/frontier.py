@@ -39,7 +39,7 @@ def frontier(
         int,
         typer.Option(
             help="Values per swept knob: K α, K β (with 0), K γ (with 0); alpha_beta is K × K, electrical "
-            "K α × the K−1 γ > 0 at β = 0, and α × β at γ = 0."
+            "K α × K β × the K−1 γ > 0 (at β = 0 only with --no-electrical-beta), and α × β at γ = 0."
         ),
     ] = 8,
     error_metric: Annotated[
@@ -140,7 +140,7 @@ def frontier(
 ) -> None:
     """Trace the energy–error fronts of four ways of tuning the MPC, on common noise seeds.
 
-    Families: alpha (β = 0, α varied), beta (the paper's knob, at the scenario's α), alpha_beta (both), and electrical (the thrusters' power in the cost: α × γ at β = 0, and α × β at γ = 0, where it is the quadratic cost, so that it holds every other family's points). Each family is a sweep in its own subfolder of --out (the electrical family's γ = 0 slice in electrical_gamma0; resumable, parallel, Dask). A family's front is its non-dominated evaluated controllers (single controllers, each with its α, β, γ), refined where neighbours are further apart than --gap-error and --gap-joules (rounds in <family>/refine-<k>); the lower convex hull (a mix of controllers across missions) is a second reading. Writes frontier.csv (every point, both fronts marked), frontier_summary.csv (at each error level the best single controller of each family within it, named, and the saving against the best Σu² family and against β; the hull's readings in *_hull columns), frontier.json (with the refinement and the gaps that remain) and frontier.png.
+    Families: alpha (β = 0, α varied), beta (the paper's knob, at the scenario's α), alpha_beta (both), and electrical (the thrusters' power in the cost: α × β × γ for γ > 0 on the compiled native solver, --no-electrical-beta for β = 0 only, and α × β at γ = 0, where it is the quadratic cost, so that it holds every other family's points). Each family is a sweep in its own subfolder of --out (the electrical family's γ = 0 slice in electrical_gamma0; resumable, parallel, Dask). A family's front is its non-dominated evaluated controllers (single controllers, each with its α, β, γ), refined where neighbours are further apart than --gap-error and --gap-joules (rounds in <family>/refine-<k>); the lower convex hull (a mix of controllers across missions) is a second reading. Writes frontier.csv (every point, both fronts marked), frontier_summary.csv (at each error level the best single controller of each family within it, named, and the saving against the best Σu² family and against β; the hull's readings in *_hull columns), frontier.json (with the refinement and the gaps that remain) and frontier.png.
     """
     _check_runs(workers, resume, out, force)
     fams = _families(families)
@@ -312,9 +312,11 @@ def _refinement_lines(record: dict) -> list[str]:
         copied = f" (+{r['copied']} copied from the families it holds)" if r["copied"] else ""
         state = "no gap left" if not r["gaps"] else f"{len(r['gaps'])} gap{'s' if len(r['gaps']) != 1 else ''} left"
         if r["gaps"]:
-            why = {"budget": "the budget is spent", "bisected": "bisection found no point between"}.get(
-                r["stopped"], ""
-            )
+            why = {
+                "budget": "the budget is spent",
+                "bisected": "bisection found no point between",
+                "copied": "opened by points copied in from other families after its refinement",
+            }.get(r["stopped"], "")
             worst = max(r["gaps"], key=lambda g: g["error_gap_m"])
             lo = worst["lower_error"]
             state += (

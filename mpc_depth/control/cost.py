@@ -458,10 +458,11 @@ class EnvelopeProblem:
         (at a vertex v_k: −w a_k ≤ g_i ≤ −w a_(k−1); at u_max: g_i + w a ≤ 0; at u_min: g_i + w a ≥ 0,
         g the smooth part's derivative); the most violated one is released into the segment on its
         side. J falls at every move and no assignment repeats (H_U is positive definite): the rounds
-        end at the KKT point, the optimum of this strictly convex problem, in at most a few rounds
-        from a good start. Returns (ΔU, info): info has `polished` (the KKT point was reached within
-        `max_rounds`, 4m + 8 by default, and its J is no higher than the given point's, up to rounding;
-        else the given ΔU) and `rounds`."""
+        end at the KKT point, the optimum of this strictly convex problem: in a few rounds from an
+        interior point's answer, in one round per segment end crossed from a poor one (a few hundred
+        from ΔU = 0 on a T200 table). Returns (ΔU, info): info has `polished` (the KKT point was
+        reached within `max_rounds`, 2m(J + 2) by default for J segments, and its J is no higher than
+        the given point's, up to rounding; else the given ΔU) and `rounds`."""
         m = self.m
         max_rounds = 2 * m * (len(self.slope) + 2) if max_rounds is None else max_rounds
         D = self._cache.get("D")

@@ -477,7 +477,8 @@ class FamilyRefinement:
     added: list[FrontPoint] = field(default_factory=list)
     rounds: int = 0
     gaps: list[dict] = field(default_factory=list)
-    stopped: str = "no gap"  # "no gap", "budget" (spent with gaps left) or "bisected" (gaps no bisection filled)
+    stopped: str = "no gap"  # "no gap", "budget" (spent with gaps left), "bisected" (gaps no bisection filled) or
+    # "copied" (opened by points copied in after the family's refinement ended)
     copied: int = 0  # points copied in from the families it holds
 
 
@@ -531,6 +532,8 @@ GAP_REASONS = {
     "budget": "the budget of new points is spent",
     "bisected": "every candidate between them (bisections of the knobs, to REFINE_DEPTH levels) is run, none "
     "on the front between them",
+    "copied": "points another family ran, copied in after this family's refinement ended, opened it (the "
+    "budget is not spent)",
 }
 
 
@@ -604,15 +607,19 @@ def refine_families(
         own = [p for p in points if p.family == f]
         tried = {_key(p.knobs) for p in own}
         left = gaps(single_front(own), gap_error, gap_joules_pct)
+        spent = len(r.added) >= budget
         r.gaps = [
             _gap_record(
-                a, b, "bisected" if all(_key(k) in tried for k in candidates(a.knobs, b.knobs, depth)) else "budget"
+                a,
+                b,
+                "bisected"
+                if all(_key(k) in tried for k in candidates(a.knobs, b.knobs, depth))
+                else ("budget" if spent else "copied"),
             )
             for a, b in left
         ]
-        r.stopped = (
-            "no gap" if not left else ("budget" if any(g["stopped"] == "budget" for g in r.gaps) else "bisected")
-        )
+        reasons = {g["stopped"] for g in r.gaps}
+        r.stopped = "no gap" if not left else next(w for w in ("budget", "copied", "bisected") if w in reasons)
     return done
 
 
@@ -1159,7 +1166,7 @@ def write_frontier(out_dir: str | Path, result: FrontierResult) -> list[Path]:
             "scenario_alpha": result.scenario_alpha,
             "scenario_beta": result.scenario_beta,
             "levels": result.levels,
-            "electrical_solver": ELECTRICAL_SOLVER,
+            "electrical_solver": result.conic_solver,
             "electrical_against_sumsq": result.check,
             "electrical_against_sumsq_hull": result.check_hull,
             "refinement": result.refinement,

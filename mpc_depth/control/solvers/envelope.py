@@ -169,8 +169,10 @@ class LiftedBackend:
         ok = sol.ok and x is not None and bool(np.all(np.isfinite(x)))
         if ok and self._polish:  # the interior point's answer to the exact optimum (EnvelopeProblem.polish)
             t0 = time.perf_counter()
-            x, _info = p.polish(x, q, u_prev)
-            sol = sol._replace(solve_time=sol.solve_time + time.perf_counter() - t0)
+            x, info = p.polish(x, q, u_prev)
+            # the raw answer is kept when the polish does not reach the KKT point: said in the status
+            status = sol.status if info["polished"] else f"{sol.status} (unpolished)"
+            sol = sol._replace(status=status, solve_time=sol.solve_time + time.perf_counter() - t0)
         return Solution(x if ok else None, ok, sol.status, sol.iterations, sol.solve_time)
 
 
