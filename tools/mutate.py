@@ -189,7 +189,7 @@ MUTANTS: list[Mutant] = [
         "np.array((*dx[::-1], y - r, u_prev - self.u_trim))",
         "Δz and Δv swapped on the per-step path",
     ),
-    m("qp", "ones * (-self.u_max - u_prev)", "ones * (-self.u_max + u_prev)", "lower bound shifted the wrong way"),
+    m("qp", "ones * (self.lower - u_prev)", "ones * (self.lower + u_prev)", "lower bound shifted the wrong way"),
     m("qp", "ones * (self.u_max - u_prev)", "ones * (self.u_max + u_prev)", "upper bound shifted the wrong way"),
     m(
         "qp",
@@ -305,7 +305,7 @@ MUTANTS: list[Mutant] = [
     ),
     m(
         "kernel",
-        "u_max * high - u_max * low, clipped",
+        "u_max * high + u_min * low, clipped",
         "u_max * high + u_max * low, clipped",
         "clipping a negative input to +u_max",
     ),
@@ -329,14 +329,14 @@ MUTANTS: list[Mutant] = [
     ),
     m(
         "kernel",
-        "room = u_max - ACTIVE_MARGIN",
-        "room = u_max + ACTIVE_MARGIN",
+        "high = (u_max - ACTIVE_MARGIN) - u_prev",
+        "high = (u_max + ACTIVE_MARGIN) - u_prev",
         "the plan is never seen on the box",
     ),
     m(
         "controller",
-        "plan_active(list(accumulate(x.tolist())), u_prev",
-        "plan_active(x.tolist(), u_prev",
+        "list(accumulate(x.tolist())), u_prev, self.u_min",
+        "x.tolist(), u_prev, self.u_min",
         "the plan's inputs without the running sum",
     ),
     m("controller", "float(self._gR @ reference)", "float(self._gR @ reference[::-1])", "preview reversed"),
@@ -347,7 +347,18 @@ MUTANTS: list[Mutant] = [
         "closed_form_move error with the wrong sign",
     ),
     m("controller", "lower, upper = qp.bounds(u_prev)", "lower, upper = qp.bounds(0.0)", "QP bounds as if u(k−1) = 0"),
-    m("controller", 'if self.on_failure == "raise":', 'if self.on_failure == "hold":', "hold raises, raise holds"),
+    m(
+        "controller",
+        'if self.on_failure == "raise":\n            raise SolverFailedError(f"{self.solver} failed',
+        'if self.on_failure == "hold":\n            raise SolverFailedError(f"{self.solver} failed',
+        "hold raises, raise holds",
+    ),
+    m(
+        "controller",
+        'if self.on_failure == "raise":\n            raise SolverFailedError(f"native failed',
+        'if self.on_failure == "hold":\n            raise SolverFailedError(f"native failed',
+        "native: hold raises, raise holds",
+    ),
     m("controller", 'u_trim=getattr(settings, "u_trim", 0.0)', "u_trim=0.0", "the scenario's u_trim dropped"),
     m(
         "controller",
@@ -474,7 +485,18 @@ MUTANTS: list[Mutant] = [
     m("metrics", "return np.abs(out, out=out)", "return out", "signed errors averaged"),
     m("metrics", "tol = band * abs(after - before)", "tol = band * abs(after)", "settling band of the target depth"),
     m("metrics", "t[first] - t_step, math.nan)", "t[first], math.nan)", "settling time from t = 0"),
-    m("metrics", "[..., None] * (1.0 - rtol)", "[..., None]", "saturation missed a hair inside"),
+    m(
+        "metrics",
+        "limit = np.asarray(u_max, dtype=float)[..., None] * (1.0 - rtol)",
+        "limit = np.asarray(u_max, dtype=float)[..., None]",
+        "saturation missed a hair inside",
+    ),
+    m(
+        "metrics",
+        "(u <= np.asarray(u_min, dtype=float)[..., None] * (1.0 - rtol))",
+        "(u <= np.asarray(u_min, dtype=float)[..., None])",
+        "saturation missed a hair inside the lower limit",
+    ),
     m(
         "metrics",
         "abs_true = _abs_difference(r, z)",
@@ -703,19 +725,19 @@ MUTANTS: list[Mutant] = [
     # --- the failure policies on the compiled batch (kernel.block_loop, batch.py) ------------------------------------
     m(
         "loopcore",
-        "u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, um)",
-        "u, clipped = applied_input(ok, POLICY[i], u, 0.0, u_closed, um)",
+        "u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, ul, um)",
+        "u, clipped = applied_input(ok, POLICY[i], u, 0.0, u_closed, ul, um)",
         "the batch's hold keeps 0, not u(k−1)",
     ),
     m(
         "loopcore",
-        "u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, um)",
-        "u, clipped = applied_input(ok, POLICY_FALLBACK, u, up, u_closed, um)",
+        "u, clipped = applied_input(ok, POLICY[i], u, up, u_closed, ul, um)",
+        "u, clipped = applied_input(ok, POLICY_FALLBACK, u, up, u_closed, ul, um)",
         "the batch falls back whatever the run's policy",
     ),
     m(
         "loopcore",
-        "ok = exit_ != QP_ITERATION_LIMIT",
+        "ok = exit_ >= 0",
         "ok = True",
         "the batch never sees a failed box-QP step",
     ),
@@ -1080,7 +1102,7 @@ AUTO_EQUIVALENT_RULES = [
         "at duration 0 the division gives NaN (0 J over 0 s, warnings ignored under np.errstate), as the else branch does",
     ),
     (
-        "QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1",
+        "QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT, QP_NON_FINITE = 0, 1, -1, -2",
         "1 -> 2",
         "the box-QP step's exits are only compared with each other's names, and 0, 2, −1 or 0, 1, −2 stay distinct",
     ),
@@ -1104,7 +1126,7 @@ AUTO_EQUIVALENT_RULES = [
         "one split or two differ only for a name with a second colon, which no qpsolvers solver has",
     ),
     (
-        "QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT = 0, 1, -1",
+        "QP_INTERIOR, QP_SOLVED, QP_ITERATION_LIMIT, QP_NON_FINITE = 0, 1, -1, -2",
         "0 -> 1",
         "an interior exit leaves the unconstrained plan d* in x, so taking it for a solved one applies u(k−1) + d*[0], the closed-form move the input already holds (tests/test_batch.py too cannot tell)",
     ),
