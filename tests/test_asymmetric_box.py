@@ -218,6 +218,8 @@ def test_saturated_fraction_counts_both_limits_of_an_asymmetric_box():
     assert saturated_fraction(u, [10.0]) == 0.6  # symmetric ±10: 10, −10 and 9.99999 (within 1e-6)
     assert saturated_fraction(u, [10.0], u_min=[-3.0]) == 0.8  # [−3, 10]: −10 counts too (below)
     assert saturated_fraction(np.array([-3.0, 1.0]), 10.0, u_min=-3.0) == 0.5
+    # a hair inside the lower limit (an interior point's stop) counts as at it, as at the upper one
+    assert saturated_fraction(np.array([-3.0 * (1 - 1e-7), 1.0]), 10.0, u_min=-3.0) == 0.5
 
 
 def test_u_min_in_the_scenario():

@@ -1,4 +1,4 @@
-"""Every code block of README.md and docs/tutorial.md runs, in a fresh copy of the repository's files.
+"""Every code block of README.md and the docs pages runs, in a fresh copy of the repository's files.
 
 What a block is, by its fence's language:
 - `sh`: each line is a shell command, run in order; `# exit N` at its end is the exit code it must
@@ -234,7 +234,13 @@ def test_every_block_has_a_known_language(doc):
         assert block.lang in LANGUAGES, f"{block}: give the fence a language: {sorted(LANGUAGES)}"
 
 
-@pytest.mark.parametrize("doc", DOCS)
+# the pages whose quick blocks take longest (25–42 s each on 2 busy cores: many short runs, tables over
+# seeds): their blocks run in the slow suite only (test_code_blocks_run_all runs every block of
+# every page), so that `make test` stays as quick as it was before these pages existed
+LONG_DOCS = {"docs/findings.md", "docs/scenarios.md", "docs/commands.md", "docs/vehicles.md"}
+
+
+@pytest.mark.parametrize("doc", [d for d in DOCS if d not in LONG_DOCS])
 def test_code_blocks_run(doc, tmp_path):
     assert run_doc(doc, tmp_path, slow=False) > 0
 

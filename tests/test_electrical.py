@@ -325,6 +325,7 @@ def test_electrical_on_a_cone_back_end_validates():
     assert sc.variant("conventional").cost == "electrical"  # variants inherit the controller's cost
 
 
+@pytest.mark.slow  # compare-solvers twice on the electrical cost (41 s on 2 busy cores); .ci/run gates the same command
 def test_compare_solvers_gates_the_conic_problem(tmp_path):
     """compare-solvers on an electrical variant: the cone back-ends only, the J check, exit 0; a
     loose SCS exits 1."""

@@ -586,6 +586,7 @@ def test_a_power_law_of_any_exponent_takes_the_cones():
             assert x.ok and z.ok and abs(x.x[0] - z.x[0]) <= 1e-5
 
 
+@pytest.mark.slow  # compare-solvers on the table cost (14 s on 2 busy cores); .ci/run gates the same command
 def test_compare_solvers_gates_the_table_cost(tmp_path):
     """compare-solvers on the table map's electrical cost: DAQP, OSQP and Clarabel, the J check at every
     step, first moves within 1e-6 N (exit 0); the closed form is left out, said so."""
