@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mpc_depth.api.inputs import OutLike, as_scenario, entry_point, flag, prepared_out, whole_number
+from mpc_depth.errors import ArgumentError
 from mpc_depth.output.results import atomic_write_files
 
 if TYPE_CHECKING:
@@ -120,6 +121,10 @@ def export(
         max_iter = whole_number(max_iter, "max_iter")
     if bound_seeds is not None:
         bound_seeds = whole_number(bound_seeds, "bound_seeds")
+        from mpc_depth.export.bound import MAX_SEEDS
+
+        if bound_seeds > MAX_SEEDS:
+            raise ArgumentError(f"bound_seeds: at most {MAX_SEEDS:,} noise streams; found {bound_seeds:,}")
     check, force = flag(check, "check"), flag(force, "force")
     from mpc_depth.api.inputs import check_scenario
     from mpc_depth.export.spec import check_request

@@ -18,8 +18,10 @@ from mpc_depth.api.inputs import (
     as_scenario,
     as_scenario_file,
     entry_point,
+    flag,
     grid_mapping,
     made_out,
+    number_list,
     override_list,
     typed,
 )
@@ -441,6 +443,13 @@ def frontier(
     """
     from mpc_depth.studies.frontier import OUTPUTS, run_frontier
 
+    alphas, betas, gammas = (
+        number_list(v, f"--{n}") for n, v in (("alphas", alphas), ("betas", betas), ("gammas", gammas))
+    )
+    if isinstance(levels, str):  # the range grammar; a sequence is checked with the options
+        levels = number_list(levels, "--levels", minimum=None, positive=True)
+    if electrical_with_beta is not None:
+        electrical_with_beta = flag(electrical_with_beta, "electrical_with_beta")
     sc = as_scenario(scenario, overrides, check=True)
     with tempfile.TemporaryDirectory(prefix="mpc-depth-frontier-") as tmp:
         folder = frontier_folder(sc.name, out, force, resume, Path(tmp), OUTPUTS)

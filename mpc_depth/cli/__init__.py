@@ -198,12 +198,20 @@ def _empty_argument(args: list[str]) -> str | None:
     `.`, so `--out ""` would write into the current folder: no option or argument takes ''."""
     for i, arg in enumerate(args):
         if arg.startswith("--") and arg.endswith("=") and len(arg) > 3:
-            return f"an empty value for {arg[:-1]}: give one ('.' names the current folder)"
+            return f"an empty value for {arg[:-1]}: give one{_folder_hint(arg[:-1])}"
         if arg == "":
             after = args[i - 1] if i and args[i - 1].startswith("-") else None
             where = f"value for {after}" if after else f"argument (number {i + 1} after mpc-depth)"
-            return f"an empty {where}: give one ('.' names the current folder)"
+            return f"an empty {where}: give one{_folder_hint(after)}"
     return None
+
+
+PATH_OPTIONS = ("--out", "-o")  # the options that name a folder (the arguments name files and folders)
+
+
+def _folder_hint(option: str | None) -> str:
+    """The hint for an empty path (an argument, or an option of PATH_OPTIONS); none for another option."""
+    return " ('.' names the current folder)" if option is None or option in PATH_OPTIONS else ""
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -116,6 +116,7 @@ class ThrusterSpec(Frozen):
         if not isinstance(data, dict):
             return data
         if data.get("preset") is not None:
+            _preset_model(data)
             data = {**_preset_fields(data["preset"]), **data}
         if "model" not in data:  # the fields say which model: a table's points, a power law's coefficients
             if any(data.get(f) is not None for f in TABLE_FIELDS):
@@ -168,6 +169,38 @@ class ThrusterSpec(Frozen):
         return self.deadband > 0.0 or self.time_constant is not None
 
 
+def _preset_model(data: dict) -> None:
+    """A preset is a measured table: a `model` other than table beside it would drop the table (and
+    the limits it gives) without a word, so it is refused."""
+    model = data.get("model")
+    if model is not None and model != "table":
+        raise_problems(
+            [
+                make_problem(
+                    ("model",),
+                    f"thruster preset {data['preset']!r} is a measured table (model table); model {model} beside it "
+                    "would discard the table: leave out the preset, or the model",
+                    model,
+                )
+            ]
+        )
+
+
+def _deadband_problems(spec: ThrusterSpec) -> list[InitErrorDetails]:
+    """A dead band as wide as every limit the thruster has lets no thrust through at all."""
+    limits = [v for v in spec.limits() if v is not None and v > 0]
+    if spec.deadband > 0 and limits and spec.deadband >= max(limits):
+        return [
+            make_problem(
+                ("deadband",),
+                f"the dead band ({fmt_num(spec.deadband)} N a thruster) reaches the thruster's largest thrust "
+                f"({fmt_num(max(limits))} N): no thrust would ever be produced",
+                spec.deadband,
+            )
+        ]
+    return []
+
+
 def _foreign(model: str) -> set[str]:
     return {f for other, fields in MODEL_FIELDS.items() if other != model for f in fields}
 
@@ -195,6 +228,8 @@ def _model_problems(spec: ThrusterSpec) -> list[InitErrorDetails]:
                 )
     if spec.model == "table":
         problems += _table_problems(spec)
+    if not problems:
+        problems += _deadband_problems(spec)
     return problems
 
 

@@ -53,7 +53,7 @@ def build_export(
     and the cap set from it (unless `max_iter` is given), and the files' text."""
     from mpc_depth.export.bound import sample_bound
     from mpc_depth.export.emit import files
-    from mpc_depth.export.spec import controller_spec, finite_spec, with_cap
+    from mpc_depth.export.spec import check_names, controller_spec, finite_spec, with_cap
 
     spec, mpc = controller_spec(scenario, variant, precision=precision, prefix=prefix, on_cap=on_cap, max_iter=max_iter)
     finite_spec(spec)
@@ -65,4 +65,6 @@ def build_export(
     note = bound.text() if bound is not None else ""
     if bound is not None and spec.max_iter != bound.cap:
         note += f" The cap was set at export to {spec.max_iter}."
-    return Export(spec, mpc, bound, files(spec, note))
+    text = files(spec, note)
+    check_names(spec.prefix, text)
+    return Export(spec, mpc, bound, text)

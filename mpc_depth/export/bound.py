@@ -27,6 +27,7 @@ from mpc_depth import kernel as core
 
 DEFAULT_SEEDS = 20  # noise streams of the sampling bound (the batch runs them in well under a second)
 PYTHON_SEEDS = 4  # on the one-run path (state: kalman, a Python plant), which is slower
+MAX_SEEDS = 10_000  # more is a typo: the loops' records alone would not fit in memory
 
 
 @dataclass(frozen=True)

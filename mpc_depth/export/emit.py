@@ -30,7 +30,9 @@ def number(value: float, precision: str) -> str:
     v = float(value)
     if not np.isfinite(v):
         raise ValueError(f"not a finite number: {v!r}")
-    text = repr(v) if precision == "double" else f"{v:.9g}"
+    # in float, the value float holds (a value below float's least magnitude is its 0, not a constant
+    # the compiler truncates with a warning)
+    text = repr(v) if precision == "double" else f"{float(np.float32(v)):.9g}"
     if not any(c in text for c in ".en"):
         text += ".0"
     return text + ("f" if precision == "float" else "")

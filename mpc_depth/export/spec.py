@@ -45,6 +45,18 @@ C_KEYWORDS = frozenset(
     "volatile while _Bool _Complex _Imaginary main".split()
 )
 PREFIX_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}")  # (a leading _ is the C library's)
+MAX_ITER_CAP = 2**31 - 1  # the C's iteration counter is an int32_t
+# <prefix>.h beside the C's #include <...>: a standard header's name would shadow it (CMake puts the
+# folder on the include path)
+C_HEADERS = frozenset(
+    "assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal stdalign stdarg "
+    "stdatomic stdbool stddef stdint stdio stdlib stdnoreturn string tgmath threads time uchar wchar wctype".split()
+)
+# the library's CMake target is named <prefix>: names CMake keeps for its own targets (any case)
+CMAKE_RESERVED = frozenset(
+    "all all_build clean depend edit_cache help install list_install_components package package_source "
+    "preinstall rebuild_cache run_tests test zero_check".split()
+)
 
 
 @dataclass(frozen=True)
@@ -119,12 +131,41 @@ def choose_variant(scenario, variant: str | None) -> str:
 
 
 def check_prefix(prefix) -> str:
-    """A C identifier of at most 31 characters that is not a keyword: the names' prefix."""
+    """A C identifier of at most 31 characters that is not a keyword, not a standard header's name
+    (<prefix>.h would shadow it) and not a target name CMake reserves: the names' prefix."""
     if not isinstance(prefix, str) or not PREFIX_PATTERN.fullmatch(prefix) or prefix in C_KEYWORDS:
         raise ArgumentError(
             f"prefix: expected a C identifier (a letter, then letters, digits or _; at most 31; not a C keyword), found {prefix!r}"
         )
+    if prefix.lower() in C_HEADERS:
+        raise ArgumentError(
+            f"prefix: {prefix!r} names a standard C header ({prefix}.h would shadow <{prefix.lower()}.h> "
+            "in the build); choose another prefix"
+        )
+    if prefix.lower() in CMAKE_RESERVED:
+        raise ArgumentError(
+            f"prefix: {prefix!r} is a target name CMake reserves (the library's target is named after the "
+            "prefix); choose another prefix"
+        )
     return prefix
+
+
+_DEFINED = re.compile(r"^\s*#define\s+(\w+)|^static\b[^=;{(]*?\b(\w+)\s*[\[(]", re.MULTILINE)
+
+
+def check_names(prefix: str, files: dict[str, str]) -> None:
+    """Refuse a prefix whose public names (<prefix>_step, <PREFIX>_ITERATION_LIMIT, …) are names the
+    C files define for themselves (a static function, a macro): the C would not compile, or a
+    macro would change the meaning of a status."""
+    public = set(re.findall(rf"\b(?:{prefix}|{prefix.upper()})_\w+", files[f"{prefix}.h"]))
+    for name in (f"{prefix}.c", "main.c"):
+        own = {a or b for a, b in _DEFINED.findall(files[name])} - {f"{prefix.upper()}_H"}
+        clash = sorted(public & own)
+        if clash:
+            raise ArgumentError(
+                f"prefix: {prefix!r} makes the public name {clash[0]}, which {name} defines for itself; "
+                "choose another prefix"
+            )
 
 
 def check_exportable(where: str, settings) -> None:
@@ -201,8 +242,11 @@ def controller_spec(
     m = plan.G.shape[0] if plan is not None else 0
     if max_iter is None:
         max_iter = core.qp_max_iter(m) if exact else 0
-    elif isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
-        raise ArgumentError(f"max_iter: expected a whole number >= 1, found {max_iter!r}")
+    elif isinstance(max_iter, bool) or not isinstance(max_iter, int) or not 1 <= max_iter <= MAX_ITER_CAP:
+        raise ArgumentError(
+            f"max_iter: expected a whole number from 1 to {MAX_ITER_CAP:,} (the C counts iterations in an "
+            f"int32_t), found {max_iter!r}"
+        )
     plant = plant_from_scenario(scenario)
     x0 = design_initial(model, plant, plant.initial(float(scenario.initial.depth), float(scenario.initial.velocity)))
     u_max = float(settings.u_max)
@@ -316,9 +360,21 @@ class KernelController:
         return StepResult(float(u), 0.0, bool(ok), int(iters), bool(active), "optimal" if ok else "iteration_limit")
 
 
+FLOAT_MAX = float(np.finfo(np.float32).max)  # the largest `float` constant the C may hold
+
+
 def finite_spec(spec: ControllerSpec) -> None:
-    """Every number of the spec finite (a design model that overflowed is refused, not written)."""
+    """Every number of the spec finite (a design model that overflowed is refused, not written),
+    and with --precision float within float's range (a larger constant does not compile)."""
     values = [*spec.gains, *spec.preview_gains, *spec.increment, *spec.x0, spec.u_min, spec.u_max, spec.u_trim]
+    values.append(spec.sample_time)
     arrays = [spec.plan_hessian, spec.plan_state, spec.plan_preview, *spec.design]
     if not all(math.isfinite(v) for v in values) or not all(np.isfinite(a).all() for a in arrays):
         raise ArgumentError(f"{spec.source}: the controller's numbers are not all finite; it cannot be exported")
+    if spec.precision == "float":
+        largest = max([abs(v) for v in values] + [float(np.abs(a).max()) for a in arrays if a.size])
+        if largest > FLOAT_MAX:
+            raise ArgumentError(
+                f"{spec.source}: precision float: a number of the controller ({largest:.6g}) is beyond float's range "
+                f"(±{FLOAT_MAX:.6g}); export it in double (--precision double) or with the vehicle's physical values"
+            )

@@ -231,8 +231,32 @@ def check_weights(label: str, scenario, variant: str, settings, model, cache: di
             f"{_field(scenario, variant, 'prediction_horizon')} (p = {p:,})"
         )
     electrical = getattr(s, "cost", "quadratic") == "electrical" and s.gamma > 0 and scenario.power is not None
-    if electrical and scenario.power.thruster.model != "table":  # (a table's envelope: linear rows, a QP)
+    if electrical and scenario.power.thruster.model != "table":
         _check_power(where, scenario, variant, s, trace)
+    elif electrical:  # a table's envelope: linear rows, a QP, with the same weight against tracking
+        _check_table_power(where, scenario, variant, s, trace)
+
+
+def _check_table_power(where: str, scenario, variant: str, s, trace: float) -> None:
+    """A table map's power term γ·Tc·m·P_env(u) at the box's wider limit u against the tracking
+    term tr(S_uᵀS_u)·u² there: refused past MAX_POWER_RATIO, naming γ (as `_check_power`)."""
+    from mpc_depth.vehicle.thruster import thruster_map
+
+    tmap = thruster_map(scenario.power.thruster, float(scenario.power.reverse_efficiency_ratio))
+    envelope = tmap.envelope()
+    u = max(abs(float(s.u_max)), abs(float(s.lower)))
+    power = float(max(envelope(float(s.u_max)), envelope(float(s.lower))))
+    if not (u > 0 and power > 0):
+        return
+    with np.errstate(over="ignore"):
+        per_gamma = float(np.float64(scenario.sample_time) * s.control_horizon * power / (u * u * trace))
+    g_max = MAX_POWER_RATIO / per_gamma if per_gamma > 0 else math.inf
+    if not s.gamma <= g_max:
+        raise ScenarioError(
+            f"{where}: {_field(scenario, variant, 'gamma')} = {s.gamma:.6g}: the thrusters' power term (the table's "
+            f"envelope) is more than {MAX_POWER_RATIO:.0e} times the tracking term at the input limit, so the solve "
+            f"fails or the controller never moves; allowed: gamma <= {g_max:.3g} m² per joule for this vehicle"
+        )
 
 
 def _check_power(where: str, scenario, variant: str, s, trace: float) -> None:
@@ -394,6 +418,12 @@ def _cells_to_check(sweep) -> list[int]:
         return list(range(n))  # many values of text or list fields: every cell
     strides = [math.prod(len(v) for v in list(sweep.axes.values())[k + 1 :]) for k in range(len(picks))]
     return [sum(i * st for i, st in zip(combo, strides)) for combo in itertools.product(*picks)]
+
+
+def check_cells(sweep) -> None:
+    """The weights, run lengths, Kalman filters and power models of a sweep's cells, as
+    `check_sweep` checks them (for a sweep whose back-ends are checked elsewhere: a frontier's)."""
+    _check_cells(sweep)
 
 
 def _check_cells(sweep) -> None:

@@ -778,11 +778,15 @@ def run_frontier(
         progress,
         on_progress,
     )
+    plans = [  # every family's sweep defined and checked before any runs
+        (family, folder, run.define(folder, axes, fixed))
+        for family in families
+        for folder, axes, fixed in _family_plan(family, variant, *grids, qp_solver, conic_solver, with_beta)
+    ]
     all_points: list[FrontPoint] = []
-    for family in families:
-        for folder, axes, fixed in _family_plan(family, variant, *grids, qp_solver, conic_solver, with_beta):
-            sw, summary = run.sweep(folder, axes, fixed)
-            all_points += _points(family, sw, summary, metric, variant, own, folder)
+    for family, folder, sw in plans:
+        sw, summary = run.run(folder, sw)
+        all_points += _points(family, sw, summary, metric, variant, own, folder)
     done = _refine(run, all_points, families, own, metric, (qp_solver, conic_solver), tolerances)
     head: _Head = (scenario.name, variant, metric, seeds, root_seed, qp_solver, conic_solver, own.alpha, own.beta)
     return _result(head, all_points, families, level_list, notes, refinement_record(done, *tolerances, REFINE_DEPTH))
@@ -1000,11 +1004,11 @@ class _FamilyRun:
     progress: Callable[[str], None] | None
     on_progress: Callable[[int], None] | None
 
-    def sweep(self, folder: str, axes: dict, fixed: list, what: str = "", stale_ok: bool = False) -> tuple:
-        """One family's sweep (its old files replaced unless resuming): (the Sweep, its summary rows).
-        `stale_ok` (a refinement round): when resuming, a sweep there that is not this one (a round
-        of other tolerances or a changed front) is replaced rather than refused."""
-        from mpc_depth.studies.sweep import make_sweep, run_sweep
+    def define(self, folder: str, axes: dict, fixed: list):
+        """One family's Sweep, every cell validated and its weights checked as `sweep` checks a
+        grid's (studies/check.py: an α, β or γ that swamps the tracking term is refused)."""
+        from mpc_depth.studies.check import check_cells
+        from mpc_depth.studies.sweep import make_sweep
 
         sw = make_sweep(
             self.base_path,
@@ -1016,6 +1020,19 @@ class _FamilyRun:
             name=f"{self.name}-frontier-{folder.replace('/', '-')}",
             label=f"frontier {folder}",
         )
+        check_cells(sw)
+        return sw
+
+    def sweep(self, folder: str, axes: dict, fixed: list, what: str = "", stale_ok: bool = False) -> tuple:
+        """One family's sweep (`define`), then `run`: (the Sweep, its summary rows)."""
+        return self.run(folder, self.define(folder, axes, fixed), what, stale_ok)
+
+    def run(self, folder: str, sw, what: str = "", stale_ok: bool = False) -> tuple:
+        """Run a defined sweep in its folder (its old files replaced unless resuming): (the Sweep,
+        its summary rows). `stale_ok` (a refinement round): when resuming, a sweep there that is not
+        this one (a round of other tolerances or a changed front) is replaced rather than refused."""
+        from mpc_depth.studies.sweep import run_sweep
+
         where = self.out_dir / folder
         make_dirs(where)  # a dangling link there is named, not followed
         if not self.resume or (stale_ok and _stale(where, sw)):
