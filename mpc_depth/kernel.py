@@ -55,6 +55,7 @@ QP_STATUS = {
     QP_NON_FINITE: "non_finite",
 }
 POWER_TOL = 1e-10  # power_qp's KKT residual in its scaled problem
+RESIDUAL_SIZE_CAP = 1e3  # the stopping test's input size: the box, at most this times the plan's (residual_size)
 # the failure policies (`on_failure`), as the compiled loop takes them
 POLICY_FALLBACK, POLICY_HOLD, POLICY_RAISE = 0, 1, 2
 POLICY_CODES = {"fallback": POLICY_FALLBACK, "hold": POLICY_HOLD, "raise": POLICY_RAISE}
@@ -710,6 +711,24 @@ def power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd):
     return 0
 
 
+def residual_size(g, x, s, hmax):
+    """The size of the inputs the electrical cost's stopping test reads (power_qp, envelope_qp): the
+    box's half-width s, but at most RESIDUAL_SIZE_CAP times the problem's own size, the larger of
+    1 (in the input's unit), the plan's |g_i|/max H_ii (the size of H⁻¹g) and the start's |x_i|. On a
+    box of sane width (within the cap of the plan) that is s, as it always was; on a box far wider
+    than any input it would reach (±1e14 N around inputs of tens of newtons) a residual scaled by s
+    alone passed at U = 0, and every step returned 0."""
+    size = 1.0
+    for i in range(x.shape[0]):
+        gi = abs(g[i]) / hmax
+        if gi > size:
+            size = gi
+        if abs(x[i]) > size:
+            size = abs(x[i])
+    size *= RESIDUAL_SIZE_CAP
+    return s if s < size else size
+
+
 def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     """min ½xᵀHx + gᵀx + w·Σ φ(x_i) subject to lo ≤ x_i ≤ hi, φ(t) = t^e for t ≥ 0 and c_rev·|t|^e
     below (w ≥ 0, e > 1, c_rev = 1/ρ > 0; H positive definite): the electrical cost's step in the
@@ -724,7 +743,8 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     iteration takes one square root per input for the prox and one per input and J evaluation.
 
     It stops one step after the KKT residual (power_residual) of the problem scaled to x ∈ [−1, 1]-sized
-    inputs (x/s, s = max(|lo|, |hi|)) and a unit largest curvature (J/(s²·max H_ii)) is at most
+    inputs (x/s, s = max(|lo|, |hi|), at most 1e3 times the plan's size: residual_size) and a unit
+    largest curvature (J/(s²·max H_ii)) is at most
     `tol` (the residual bounds the distance to the optimum only through H's condition number,
     ~6e3 here: a residual of 1e-10 alone left first moves up to 7e-8 N off; the step after it,
     superlinear, leaves them at rounding), or at once below tol/1000 (a warm start that meets it
@@ -749,7 +769,6 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     s = max(abs(lo), abs(hi))
     if not (math.isfinite(hmax) and hmax > 0.0 and math.isfinite(w) and math.isfinite(s)):
         return QP_NON_FINITE, 0
-    scale = 1.0 / (s * hmax)
     for i in range(m):  # the start, in the box
         if not math.isfinite(x[i]):
             x[i] = 0.0
@@ -758,6 +777,7 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
         elif x[i] > hi:
             x[i] = hi
         rt[i] = power_root(x[i], e)
+    scale = 1.0 / (residual_size(g, x, s, hmax) * hmax)
     for i in range(m):
         acc = g[i]
         for j in range(m):
@@ -994,11 +1014,11 @@ def envelope_qp(H, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol):
         finite = finite and math.isfinite(A[j]) and math.isfinite(V[j]) and math.isfinite(V[j + 1])
     if not finite:
         return QP_NON_FINITE, 0
-    scale = 1.0 / (s * hmax)
     for i in range(m):  # the start, in the box
         if not math.isfinite(x[i]):
             x[i] = 0.0
         x[i] = lo if x[i] < lo else (hi if x[i] > hi else x[i])
+    scale = 1.0 / (residual_size(g, x, s, hmax) * hmax)
     for i in range(m):
         acc = g[i]
         for j in range(m):
@@ -1191,6 +1211,7 @@ INLINED = (
     "power_direction",
     "power_search",
     "power_residual",
+    "residual_size",
 )
 # every piece the compiled loop calls: the inlined ones and the rest
 JITTED = INLINED + (
@@ -1215,6 +1236,7 @@ JITTED = INLINED + (
     "power_prox_root",
     "power_sweep",
     "power_residual",
+    "residual_size",
     "power_factor_solve",
     "power_direction",
     "power_search",

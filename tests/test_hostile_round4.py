@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import ROOT
 
@@ -142,3 +143,36 @@ def test_an_empty_option_that_is_not_a_folder_is_not_told_about_folders(args, tm
         [entry, "export", str(STEP), "--out", ""], capture_output=True, text=True, cwd=tmp_path, timeout=120
     )
     assert out.returncode == 2 and "('.' names the current folder)" in out.stderr
+
+
+@pytest.mark.parametrize("table", [False, True])
+def test_native_on_a_box_far_wider_than_its_inputs_still_solves(table):
+    """The native solver's stopping test is scaled by the problem's own size, not by the box alone: a
+    box of ±1e14 N, where the inputs stay within tens of newtons, gives the inputs of a box of ±1e4 N
+    (neither binds). Scaled by the box, the first sample's residual at U = 0 was already "solved":
+    every step returned u = 0, with no failure and exit 0."""
+    from mpc_depth.loop.simulate import simulate_variant
+
+    power = ["power.thruster={model: power_law, c_forward: 1.0, c_reverse: 1.45}"]
+    if table:
+        # T^1.5 W sampled up to 100 N, and one point at 1e15 N (a table's last point sets its range)
+        points = "[[0, 0], [10, 31.6], [100, 1000], [1e15, 3.16e22]]"
+        power = [f"power.thruster={{model: table, forward: {points}, reverse: {points}}}"]
+    u = {}
+    for limit in (1e4, 1e14):
+        sc = mpc_depth.load_scenario(
+            STEP,
+            SHORT
+            + power
+            + [
+                f"controller.u_max={limit}",
+                f"controller.u_min={-limit}",
+                "compare={e: {cost: electrical, solver: native, gamma: 0.0017, alpha: 0.0535, beta: 0}}",
+                "baseline=e",
+            ],
+        )
+        traj = simulate_variant(sc, "e", dict(sc.variants())["e"])
+        assert traj.ok.all()
+        u[limit] = traj.u
+    assert np.abs(u[1e4]).max() > 1.0  # the loop moves
+    np.testing.assert_allclose(u[1e14], u[1e4], rtol=0, atol=1e-6)
