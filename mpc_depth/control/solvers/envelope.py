@@ -9,13 +9,22 @@ input u_i held to one segment s_i the step is the box QP of qp.py with a linear 
 which DAQP solves on the same H as the quadratic cost (one factorisation, bounds and linear term
 updated). Its solution is the step's optimum when it is a KKT point of the whole problem: an input
 held at a vertex v (not a limit of the box) is optimal there when the smooth part's derivative g_i
-in u_i satisfies −w a_{right} ≤ g_i ≤ −w a_{left}, the subgradient of w·P_env at v. Otherwise it moves
-to the neighbouring segment, and the QP is solved again from there: the point in hand is feasible
-for the new segments and not optimal there, so J falls at every round, and there are finitely many
-assignments: the rounds end, at the epigraph QP's optimum (the same problem OSQP and Clarabel solve,
-exactly). The segments are warm-started from the step before (on the paper step with a T200 table:
-about 3 rounds a step on average, at most 15; each round is one DAQP solve and a few vector
-operations in Python, which is why the step costs several quadratic-cost steps).
+in u_i satisfies −w a_{right} ≤ g_i ≤ −w a_{left}, the subgradient of w·P_env at v; DAQP's multiplier
+of that bound is λ_i = −(g_i + w a_{s_i}), so the check is λ_i ≤ w(a_{s+1} − a_s) at a segment's upper
+vertex and −λ_i ≤ w(a_s − a_{s−1}) at its lower one (to MULTIPLIER_TOL; OSQP's box QP gives no
+multipliers: λ from ΔU). Otherwise the input moves to the neighbouring
+segment, and the QP is solved again from there: the point in hand is feasible for the new segments
+and not optimal there, so J falls at every round, and there are finitely many assignments: the
+rounds end, at the epigraph QP's optimum (the same problem OSQP and Clarabel solve, exactly).
+
+The first round's segments are a guess (SegmentQP.seed): those of the unconstrained plan −H⁻¹q,
+then those of the unconstrained plan with the slopes of the segments in hand, PREDICT_PASSES times.
+Only a guess: the answer is always DAQP's solve on the segments where the check holds, and when the
+guess is wrong the check fails and the rounds run as above (the first round's point is feasible for
+its segments; from there J falls): a wrong guess costs rounds, never exactness. On the paper step
+with a T200 table the guess is right on 84 % of the steps (one round; 1.17 on average, at most 3;
+from the last step's segments, as before, 2.75 on average and at most 15). A round is one DAQP
+solve and a few vector operations in Python.
 
 OSQP takes the same rounds (its box-QP solve, polished, in place of DAQP's): on the lifted QP its
 ADMM stalls short of its 1e-12 tolerance on about one state in five of the paper's range, at any
@@ -47,6 +56,10 @@ from mpc_depth.control.solvers.base import Solution
 from mpc_depth.control.solvers.daqp_ import EXIT_NAMES
 
 MAX_ROUNDS = 64  # segment rounds per step before the step is a failed solve
+PREDICT_PASSES = 2  # the seed's corrections by the envelope's slopes (SegmentQP.seed)
+# a vertex's multiplier may pass its slope jump by this much (DAQP's dual tolerance): two segments of
+# one slope (a jump of 1e-18 on the T200 tables) do not pass an input to and fro on rounding
+MULTIPLIER_TOL = 1e-12
 # Clarabel on the lifted QP: its box-QP tolerances (1e-13) leave a step AlmostSolved about one time in
 # 25 (the epigraph's LP part); at 1e-12 first moves are within 1e-8 N of the segments', and a step
 # that 1e-12 leaves unsolved is tried again at 1e-13; one state in 25 of the paper's range stays
@@ -66,68 +79,102 @@ class SegmentQP:
         self.name = name
         self._inner: Any = make_backend(name, options)
         self._problem: Any = None  # cost.EnvelopeProblem, set by setup()
-        self._seg: np.ndarray | None = None
+        self.rounds = 0  # the last step's rounds (box-QP solves)
 
     def setup(self, problem) -> None:
         self._inner.setup(problem.qp)
         self._problem = problem
         v, lo, hi = problem.vertices, problem.qp.lower, problem.qp.u_max
-        # the segments that meet the box's interior, and per segment its bounds on u and whether each
-        # bound is a vertex of the envelope (a kink: its multiplier is checked) or a limit of the box
-        self._first = max(int(np.searchsorted(v, lo, side="right")) - 1, 0)
-        self._last = min(int(np.searchsorted(v, hi, side="left")) - 1, len(problem.slope) - 1)
-        self._lo = np.maximum(v[:-1], lo)
-        self._hi = np.minimum(v[1:], hi)
-        index = np.arange(len(problem.slope))
-        self._lo_kink = (self._lo > lo) & (index > self._first)
-        self._hi_kink = (self._hi < hi) & (index < self._last)
-        self._wa = problem.weight * problem.slope  # w·a_j
+        # the segments that meet the box's interior, numbered from 0 here: segment j is the envelope's
+        # first + j, on [max(v_j, u_min), min(v_{j+1}, u_max)]
+        first = max(int(np.searchsorted(v, lo, side="right")) - 1, 0)
+        last = min(int(np.searchsorted(v, hi, side="left")) - 1, len(problem.slope) - 1)
+        seg_lo = np.maximum(v[first : last + 1], lo)
+        seg_hi = np.minimum(v[first + 1 : last + 2], hi)
+        wa = problem.weight * problem.slope[first : last + 1]  # w·a_j
+        # the multiplier beyond which a vertex is not optimal (the module docstring): the slope jump
+        # above, minus the one below, and MULTIPLIER_TOL; ±∞ where the bound is a limit of the box
+        jump = np.diff(wa) + MULTIPLIER_TOL
+        up = np.append(np.where(seg_hi[:-1] < hi, jump, np.inf), np.inf)
+        down = np.insert(np.where(seg_lo[1:] > lo, -jump, -np.inf), 0, -np.inf)
+        self._rows = np.ascontiguousarray(np.vstack([seg_lo, seg_hi, wa, up, down]))
+        self._interior = np.ascontiguousarray(v[first + 1 : last + 1])  # the vertices between them
         self._tol = 1e-9 * max(1.0, abs(lo), abs(hi))
-        self._seg = None
+        m = problem.m
+        lower = np.tril(np.ones((m, m)))  # I_Δ
+        predict = -lower @ np.linalg.inv(problem.qp.H)  # u − u(k−1) = −I_Δ H⁻¹ (q + I_Δᵀ w a_s)
+        self._predict = np.ascontiguousarray(np.hstack([predict @ lower.T, predict]))  # of z = [w a_s; q]
+        self._z = np.zeros(2 * m)
+        self._z_slopes, self._z_q = self._z[:m], self._z[m:]
+        self._upper = np.ascontiguousarray(lower.T)  # I_Δᵀ
+        self._none = bytes(m)  # m booleans all False, as bytes (the cheapest test of a small array)
+
+    def seed(self, q: np.ndarray, u_prev: float) -> np.ndarray:
+        """The segments the rounds start from: those of the unconstrained plan, then of the
+        unconstrained plan with the envelope's slopes on the segments in hand, PREDICT_PASSES times.
+        A guess: any segments serve (the rounds correct them)."""
+        between = self._interior - u_prev  # the vertices between the segments, in u − u(k−1)
+        predict, z, slopes, wa = self._predict, self._z, self._z_slopes, self._rows[2]
+        slopes.fill(0.0)
+        self._z_q[:] = q
+        seg = between.searchsorted(predict.dot(z), "right")
+        for _ in range(PREDICT_PASSES):
+            wa.take(seg, out=slopes)
+            seg = between.searchsorted(predict.dot(z), "right")
+        return seg
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, u_prev: float) -> Solution:
-        p = self._problem
-        daqp = self.name == "daqp"
-        model: Any = self._inner._model if daqp else None  # DAQP's workspace, called directly
         t0 = time.perf_counter()
-        seg = self._seg
-        if seg is None:
-            start = min(max(int(np.searchsorted(p.vertices, u_prev, side="right")) - 1, self._first), self._last)
-            seg = np.full(p.m, start)
+        seg = self.seed(q, u_prev)
+        rounds = self._daqp_rounds if self.name == "daqp" else self._box_qp_rounds
+        x, status, iterations = rounds(q, u_prev, seg)
+        return Solution(x, x is not None, status, iterations, time.perf_counter() - t0)
+
+    def _daqp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray) -> tuple:
+        """(ΔU or None, status, DAQP's iterations) from the segments `seg`: DAQP's box QP on them and
+        its multipliers checked at the vertices (the module docstring), until they hold."""
+        model: Any = self._inner._model  # DAQP's workspace, called directly
+        table, upper, none = self._rows, self._upper, self._none
         iterations = 0
-        wa, tol = self._wa, self._tol
-        for _round in range(MAX_ROUNDS):
-            lo, hi, slope = self._lo[seg], self._hi[seg], wa[seg]
-            lin = q + np.cumsum(slope[::-1])[::-1]  # q + w I_Δᵀ a_s
-            if daqp:
-                model.update(f=lin, bupper=hi - u_prev, blower=lo - u_prev)
-                x, fval, exitflag, info = model.solve()
-                iterations += int(info["iterations"])
-                ok = exitflag == 1 and math.isfinite(fval)
-                status = "optimal" if exitflag == 1 else EXIT_NAMES.get(int(exitflag), f"exitflag_{exitflag}")
-            else:
-                sol = self._inner.solve(lin, lo - u_prev, hi - u_prev)
-                x, ok, status = sol.x, sol.ok, sol.status
-                iterations += sol.iterations
-            if not ok:
-                self._seg = None
-                return Solution(None, False, status, iterations, time.perf_counter() - t0)
-            u = u_prev + np.cumsum(x)
-            at_hi = (u >= hi - tol) & self._hi_kink[seg]
-            at_lo = (u <= lo + tol) & self._lo_kink[seg]
-            if not (at_hi.any() or at_lo.any()):  # no input at a kink: the segments' optimum is the step's
-                self._seg = seg
-                return Solution(x, True, "optimal", iterations, time.perf_counter() - t0)
-            grad = p.qp.H @ x + q  # the smooth part's gradient in ΔU; in u: Dᵀ grad (D = I_Δ⁻¹)
-            g = grad - np.append(grad[1:], 0.0)
-            up = at_hi & (g + wa[np.minimum(seg + 1, self._last)] < 0.0)
-            down = at_lo & (g + wa[np.maximum(seg - 1, self._first)] > 0.0)
-            if not (up.any() or down.any()):
-                self._seg = seg
-                return Solution(x, True, "optimal", iterations, time.perf_counter() - t0)
+        for n in range(1, MAX_ROUNDS + 1):
+            self.rounds = n
+            rows = table.take(seg, axis=1)  # the bounds on u, w·a_s and the multipliers' thresholds
+            bounds = rows[:2] - u_prev
+            model.update(f=q + upper.dot(rows[2]), bupper=bounds[1], blower=bounds[0])
+            x, fval, exitflag, info = model.solve()
+            iterations += info["iterations"]
+            if exitflag != 1 or not math.isfinite(fval):
+                return None, EXIT_NAMES.get(int(exitflag), f"exitflag_{exitflag}"), iterations
+            lam = info["lam"]
+            up, down = lam > rows[3], lam < rows[4]  # to the segment above, below
+            if up.tobytes() == none and down.tobytes() == none:  # the step's optimum
+                return x, "optimal", iterations
             seg = seg + up - down
-        self._seg = None
-        return Solution(None, False, "segment_limit", iterations, time.perf_counter() - t0)
+        return None, "segment_limit", iterations
+
+    def _box_qp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray) -> tuple:
+        """_daqp_rounds through the back-end's box-QP adapter (OSQP's gives no multipliers: they are
+        λ = −(g + w a_s) from ΔU, g = Dᵀ(HΔU + q) the smooth part's derivative in u, D = I_Δ⁻¹)."""
+        table, upper, H, tol = self._rows, self._upper, self._problem.qp.H, self._tol
+        iterations = 0
+        for n in range(1, MAX_ROUNDS + 1):
+            self.rounds = n
+            rows = table.take(seg, axis=1)
+            bounds = rows[:2] - u_prev
+            sol = self._inner.solve(q + upper.dot(rows[2]), bounds[0], bounds[1])
+            iterations += sol.iterations
+            if not sol.ok:
+                return None, sol.status, iterations
+            x = sol.x
+            u = u_prev + np.cumsum(x)
+            grad = H.dot(x) + q
+            lam = np.append(grad[1:], 0.0) - grad - rows[2]
+            up = (lam > rows[3]) & (u >= rows[1] - tol)  # only at a bound: OSQP's λ is not exactly 0 off it
+            down = (lam < rows[4]) & (u <= rows[0] + tol)
+            if not (up.any() or down.any()):
+                return x, "optimal", iterations
+            seg = seg + up - down
+        return None, "segment_limit", iterations
 
 
 class LiftedBackend:

@@ -1,0 +1,183 @@
+"""DAQP and OSQP by segments on a table map's electrical cost (solvers/envelope.py's SegmentQP): the
+first round's segments are a guess (SegmentQP.seed), and the rounds reach the step's exact optimum
+from any segments: a wrong guess costs rounds, never the answer; the check at the vertices reads
+DAQP's multipliers, which are −(g + w a_s) (g the smooth part's derivative in u)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import PAPER
+
+from mpc_depth.config import load_scenario
+from mpc_depth.control.controller import EnergyMPC
+from mpc_depth.control.solvers import envelope
+from mpc_depth.loop.simulate import design_from_scenario, simulate_variant
+
+T200 = "power.thruster={preset: t200-16v}"
+NON_CONVEX = (
+    "power.thruster={forward: [[4, 12], [8, 16], [12, 36], [16, 40], [20, 70]], reverse: [[5, 5], [10, 40], [20, 60]]}"
+)
+SHORT = [
+    "duration=40.0",
+    "reference.levels=[[0.0, 1.0], [20.0, 0.0]]",
+    "metrics.error_window=[0.0, 40.0]",
+    "metrics.steady_windows=[[5.0, 20.0], [25.0, 40.0]]",
+]
+EXACT = 1e-9  # N: plans of two exact solves of the step
+
+
+def scenario(table=T200, gamma=0.002, solver="daqp"):
+    body = f"cost: electrical, solver: {solver}, alpha: 0.0535, beta: 0.0, gamma: {gamma}"
+    return load_scenario(
+        PAPER / "step.yaml", [*SHORT, table, "controller.u_min=-16", f"compare={{e: {{{body}}}}}", "baseline=e"]
+    )
+
+
+def controller(sc, solver="daqp"):
+    s = dict(sc.variants())["e"].model_copy(update={"solver": solver})
+    return EnergyMPC.from_settings(design_from_scenario(sc), s, power=sc.power)
+
+
+def steps(ctrl, n, seed=3):
+    """(q, lower, upper, u(k−1)) of n states over the range the paper's loops visit."""
+    rng = np.random.default_rng(seed)
+    qp = ctrl.qp
+    for _ in range(n):
+        dx, y, r, up = rng.normal(0, 0.01, 2), rng.normal(0.5, 0.5), float(rng.choice([0.0, 1.0])), rng.uniform(-12, 12)
+        yield (qp.linear_term_held(dx, y, r, up), *qp.bounds(up), float(up))
+
+
+def optimum(ctrl, q, u_prev):
+    """The step's optimum by EnvelopeProblem.polish from rest: another exact method, no segments."""
+    x, info = ctrl.electrical.polish(np.zeros(ctrl.qp.n_vars), q, u_prev)
+    assert info["polished"]
+    return x
+
+
+def seeded(backend, seg):
+    """The back-end with its seed replaced by the segments `seg` (numbered as SegmentQP's rows)."""
+    backend.seed = lambda q, u_prev: np.array(seg, dtype=np.intp)
+    return backend
+
+
+@pytest.mark.parametrize("table", [T200, NON_CONVEX])
+@pytest.mark.parametrize("gamma", [0.002, 0.05])
+def test_any_seed_reaches_the_steps_optimum(table, gamma):
+    """From random segments, and from the lowest and the highest for every input: the plan of the
+    guessed seed's solve to 1e-9 N, and the polish's from rest, with a J no higher (to rounding)."""
+    ctrl = controller(scenario(table, gamma))
+    backend, prob, m = ctrl.backend, ctrl.electrical, ctrl.qp.n_vars
+    segments = backend._rows.shape[1]
+    rng = np.random.default_rng(7)
+    for q, lo, hi, up in steps(ctrl, 12):
+        guess = backend.solve(q, lo, hi, up)
+        assert guess.ok and guess.status == "optimal"
+        polished = optimum(ctrl, q, up)
+        assert np.max(np.abs(guess.x - polished)) <= EXACT
+        for seg in [*rng.integers(0, segments, (4, m)), np.zeros(m), np.full(m, segments - 1)]:
+            sol = seeded(envelope.SegmentQP("daqp"), seg)
+            sol.setup(prob)
+            res = sol.solve(q, lo, hi, up)
+            assert res.ok and res.status == "optimal", res.status
+            assert np.max(np.abs(res.x - guess.x)) <= EXACT
+            assert prob.objective(res.x, q, up) <= prob.objective(polished, q, up) + 1e-12
+
+
+def test_a_wrong_seed_costs_rounds_not_the_answer():
+    """Steps whose guess is right (one round), started again with one input a segment off: more
+    rounds, the same plan; OSQP's rounds (no multipliers: they are read from ΔU) the same."""
+    ctrl = controller(scenario())
+    backend, prob = ctrl.backend, ctrl.electrical
+    segments = backend._rows.shape[1]
+    moved = 0
+    for q, lo, hi, up in steps(ctrl, 25):
+        right = backend.solve(q, lo, hi, up)
+        if backend.rounds != 1:
+            continue
+        seg = backend.seed(q, up)  # the segments of the one round
+        u = up + np.cumsum(right.x)
+        inside = np.flatnonzero((backend._rows[0, seg] + 1e-6 < u) & (u < backend._rows[1, seg] - 1e-6))
+        if inside.size == 0:
+            continue
+        i = int(inside[0])  # its optimum is not in the segment beside: the first round cannot end it
+        off = seg.copy()
+        off[i] += 1 if seg[i] + 1 < segments else -1
+        for name in ("daqp", "osqp"):
+            wrong = seeded(envelope.SegmentQP(name), off)
+            wrong.setup(prob)
+            res = wrong.solve(q, lo, hi, up)
+            assert res.ok and wrong.rounds >= 2, (name, wrong.rounds)
+            assert np.max(np.abs(res.x - right.x)) <= (EXACT if name == "daqp" else 1e-6)
+        moved += 1
+    assert moved >= 5
+
+
+def test_daqps_multipliers_are_the_kinks_check():
+    """On the segments of the optimum, DAQP's multipliers of the bounds on u equal −(g + w a_s) from
+    its ΔU (g = Dᵀ(HΔU + q)): the quantity the check at the vertices compares with the slope jumps."""
+    ctrl = controller(scenario(gamma=0.05))
+    backend, H = ctrl.backend, ctrl.qp.H
+    model = backend._inner._model
+    active = 0
+    for q, lo, hi, up in steps(ctrl, 25):
+        assert backend.solve(q, lo, hi, up).ok
+        seg = backend.seed(q, up)
+        rows = backend._rows.take(seg, axis=1)
+        model.update(f=q + backend._upper.dot(rows[2]), bupper=rows[1] - up, blower=rows[0] - up)
+        x, _, exitflag, info = model.solve()
+        assert exitflag == 1
+        grad = H @ x + q
+        g = grad - np.append(grad[1:], 0.0)
+        np.testing.assert_allclose(info["lam"], -(g + rows[2]), atol=1e-12)
+        active += int(np.count_nonzero(info["lam"]))
+    assert active > 0
+
+
+def test_the_guess_is_right_on_most_steps_of_the_paper_step(monkeypatch):
+    """The short paper step with the T200 table: one round on two steps in three (the guess right),
+    1.34 on average, at most 3 (from the last step's segments: 2.6, at most 13); every step optimal."""
+    sc = scenario()
+    rounds = []
+    original = envelope.SegmentQP.solve
+
+    def counted(self, *args):
+        sol = original(self, *args)
+        rounds.append(self.rounds)
+        return sol
+
+    monkeypatch.setattr(envelope.SegmentQP, "solve", counted)
+    traj = simulate_variant(sc, "e", dict(sc.variants())["e"])
+    assert traj.ok.all() and set(traj.status) == {"optimal"}
+    assert len(rounds) == len(traj.u)
+    assert np.mean(rounds) <= 1.5 and max(rounds) <= 4, (np.mean(rounds), max(rounds))
+
+
+@pytest.mark.parametrize("name", ["daqp", "osqp"])
+def test_the_round_limit_is_a_failed_step(name, monkeypatch):
+    """MAX_ROUNDS reached (here 1, from a wrong seed): status segment_limit, no plan; the same seed
+    with the limit as shipped: the optimum."""
+    ctrl = controller(scenario())
+    q, lo, hi, up = next(steps(ctrl, 1))
+    backend = seeded(envelope.SegmentQP(name), np.zeros(ctrl.qp.n_vars))
+    backend.setup(ctrl.electrical)
+    with monkeypatch.context() as patch:
+        patch.setattr(envelope, "MAX_ROUNDS", 1)
+        res = backend.solve(q, lo, hi, up)
+    assert not res.ok and res.x is None and res.status == "segment_limit"
+    res = backend.solve(q, lo, hi, up)
+    assert res.ok and backend.rounds > 1
+    assert np.max(np.abs(res.x - optimum(ctrl, q, up))) <= (EXACT if name == "daqp" else 1e-6)
+
+
+def test_a_failed_daqp_solve_is_a_failed_step():
+    """A NaN linear term: DAQP's objective is not finite, the step fails (no plan), and the next
+    step solves."""
+    ctrl = controller(scenario())
+    q, lo, hi, up = next(steps(ctrl, 1))
+    res = ctrl.backend.solve(np.full(ctrl.qp.n_vars, math.nan), lo, hi, up)
+    assert not res.ok and res.x is None
+    res = ctrl.backend.solve(q, lo, hi, up)
+    assert res.ok and np.max(np.abs(res.x - optimum(ctrl, q, up))) <= EXACT
