@@ -13,6 +13,7 @@ from conftest import PAPER
 
 from mpc_depth.config import load_scenario
 from mpc_depth.control.controller import EnergyMPC
+from mpc_depth.control.qp import plan_form
 from mpc_depth.control.solvers import envelope
 from mpc_depth.loop.simulate import design_from_scenario, simulate_variant
 
@@ -116,23 +117,28 @@ def test_a_wrong_seed_costs_rounds_not_the_answer():
 
 
 def test_daqps_multipliers_are_the_kinks_check():
-    """On the segments of the optimum, DAQP's multipliers of the bounds on u equal −(g + w a_s) from
-    its ΔU (g = Dᵀ(HΔU + q)): the quantity the check at the vertices compares with the slope jumps."""
+    """On the segments of the first round, DAQP's multipliers of the bounds on u equal −(g + w a_s)
+    (g = Gu + g_U the smooth part's derivative in u, G = I_Δ⁻ᵀ H I_Δ⁻¹, g_U = I_Δ⁻ᵀ q − G·1·u(k−1)):
+    what the check at the vertices compares with the slope jumps; bounds not active, exactly 0."""
     ctrl = controller(scenario(gamma=0.05))
-    backend, H = ctrl.backend, ctrl.qp.H
-    model = backend._inner._model
+    backend = ctrl.backend
+    G = plan_form(ctrl.qp).G
+    Dt = np.linalg.inv(ctrl.qp.A).T
     active = 0
-    for q, lo, hi, up in steps(ctrl, 25):
-        assert backend.solve(q, lo, hi, up).ok
+    for q, _lo, _hi, up in steps(ctrl, 25):
         seg = backend.seed(q, up)
         rows = backend._rows.take(seg, axis=1)
-        model.update(f=q + backend._upper.dot(rows[2]), bupper=rows[1] - up, blower=rows[0] - up)
-        x, _, exitflag, info = model.solve()
+        model = backend._model
+        model.update(f=rows[2] + Dt @ q - G @ np.full(len(q), up), bupper=rows[1], blower=rows[0])
+        backend._bounds_key = b""
+        u, _, exitflag, info = model.solve()
         assert exitflag == 1
-        grad = H @ x + q
-        g = grad - np.append(grad[1:], 0.0)
-        np.testing.assert_allclose(info["lam"], -(g + rows[2]), atol=1e-12)
-        active += int(np.count_nonzero(info["lam"]))
+        g = G @ u + Dt @ q - G @ np.full(len(q), up)
+        lam = info["lam"]
+        at_bound = (u <= rows[0] + 1e-9) | (u >= rows[1] - 1e-9)
+        np.testing.assert_allclose(lam, np.where(at_bound, -(g + rows[2]), 0.0), atol=1e-12)
+        assert np.all(lam[~at_bound] == 0.0)
+        active += int(np.count_nonzero(lam))
     assert active > 0
 
 

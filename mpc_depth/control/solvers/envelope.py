@@ -2,22 +2,25 @@
 segments, Clarabel (and SCS, qpsolvers) on the lifted epigraph QP: two formulations of one problem.
 
 **DAQP, by segments.** The envelope is linear on each of its segments [v_j, v_{j+1}], so with every
-input u_i held to one segment s_i the step is the box QP of qp.py with a linear term of its own,
+input u_i held to one segment s_i the step is a QP with a linear term of its own. DAQP solves it in
+the absolute inputs u = u(k−1)·1 + I_Δ ΔU, where the segments are simple bounds (native's form:
+G = I_Δ⁻ᵀ H I_Δ⁻¹, g_U = I_Δ⁻ᵀ q − G·1·u(k−1)),
 
-    min ½ΔUᵀHΔU + (q + w I_Δᵀ a_s)ᵀΔU   s.t.  max(u_min, v_{s_i}) ≤ u_i ≤ min(u_max, v_{s_i+1}),
+    min ½uᵀGu + (g_U + w a_s)ᵀu   s.t.  max(u_min, v_{s_i}) ≤ u_i ≤ min(u_max, v_{s_i+1}),
 
-which DAQP solves on the same H as the quadratic cost (one factorisation, bounds and linear term
-updated). Its solution is the step's optimum when it is a KKT point of the whole problem: an input
-held at a vertex v (not a limit of the box) is optimal there when the smooth part's derivative g_i
-in u_i satisfies −w a_{right} ≤ g_i ≤ −w a_{left}, the subgradient of w·P_env at v; DAQP's multiplier
-of that bound is λ_i = −(g_i + w a_{s_i}), so the check is λ_i ≤ w(a_{s+1} − a_s) at a segment's upper
-vertex and −λ_i ≤ w(a_s − a_{s−1}) at its lower one (to MULTIPLIER_TOL; OSQP's box QP gives no
-multipliers: λ from ΔU). Otherwise the input moves to the neighbouring
-segment, and the QP is solved again from there: the point in hand is feasible for the new segments
-and not optimal there, so J falls at every round, and there are finitely many assignments: the
-rounds end, at the epigraph QP's optimum (the same problem OSQP and Clarabel solve, exactly).
+in one workspace (G factorised once; the linear term updated at every round, the bounds only when
+the segments change: in u they do not depend on u(k−1)), and ΔU = I_Δ⁻¹(u − u(k−1)·1). Its
+solution is the step's optimum when it is a KKT point of the whole problem: an input held at a
+vertex v (not a limit of the box) is optimal there when the smooth part's derivative g_i in u_i
+satisfies −w a_{right} ≤ g_i ≤ −w a_{left}, the subgradient of w·P_env at v; DAQP's multiplier of
+that bound is λ_i = −(g_i + w a_{s_i}) (0 where no bound is active), so the check is
+λ_i ≤ w(a_{s+1} − a_s) at a segment's upper vertex and −λ_i ≤ w(a_s − a_{s−1}) at its lower one, to
+MULTIPLIER_TOL. Otherwise the input moves to the neighbouring segment, and the QP is solved again
+from there: the point in hand is feasible for the new segments and not optimal there, so J falls
+at every round, and there are finitely many assignments: the rounds end, at the epigraph QP's
+optimum (the same problem OSQP and Clarabel solve, exactly).
 
-The first round's segments are a guess (SegmentQP.seed): those of the unconstrained plan −H⁻¹q,
+The first round's segments are a guess (SegmentQP.seed): those of the unconstrained plan −G⁻¹g_U,
 then those of the unconstrained plan with the slopes of the segments in hand, PREDICT_PASSES times.
 Only a guess: the answer is always DAQP's solve on the segments where the check holds, and when the
 guess is wrong the check fails and the rounds run as above (the first round's point is feasible for
@@ -26,9 +29,10 @@ with a T200 table the guess is right on 84 % of the steps (one round; 1.17 on av
 from the last step's segments, as before, 2.75 on average and at most 15). A round is one DAQP
 solve and a few vector operations in Python.
 
-OSQP takes the same rounds (its box-QP solve, polished, in place of DAQP's): on the lifted QP its
-ADMM stalls short of its 1e-12 tolerance on about one state in five of the paper's range, at any
-tolerance from 1e-8 down, while on the segments' box QPs it converges as on the quadratic cost.
+OSQP takes the same rounds in ΔU (its box-QP solve on H, polished, in place of DAQP's; it gives no
+multipliers: λ is read from ΔU, at the inputs on a bound): on the lifted QP its ADMM stalls short of
+its 1e-12 tolerance on about one state in five of the paper's range, at any tolerance from 1e-8
+down, while on the segments' box QPs it converges as on the quadratic cost.
 
 **Clarabel, SCS, qpsolvers.** The lifted QP (cost.LiftedQP: [ΔU, t'], one row per input and
 segment) through the back-end's own box-QP adapter: an interior point on the epigraph, a check of
@@ -52,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from mpc_depth.control.qp import plan_form
 from mpc_depth.control.solvers.base import Solution
 from mpc_depth.control.solvers.daqp_ import EXIT_NAMES
 
@@ -79,14 +84,36 @@ class SegmentQP:
         self.name = name
         self._inner: Any = make_backend(name, options)
         self._problem: Any = None  # cost.EnvelopeProblem, set by setup()
+        self._model: Any = None  # DAQP's workspace on the QP in u (daqp only)
+        self._bounds_key = b""  # the segments whose bounds DAQP's workspace holds
         self.rounds = 0  # the last step's rounds (box-QP solves)
 
     def setup(self, problem) -> None:
-        self._inner.setup(problem.qp)
+        self._inner.setup(problem.qp)  # OSQP's rounds; for DAQP, its options checked
         self._problem = problem
+        self._segments(problem)
+        m = problem.m
+        G = plan_form(problem.qp).G  # I_Δ⁻ᵀ H I_Δ⁻¹
+        D = np.linalg.inv(problem.qp.A)  # I_Δ⁻¹: ΔU = D (u − u(k−1)·1)
+        # the QP in u: its linear term f = w a_s + Dᵀq − G·1·u(k−1) = F z, z = [w a_s; q; u(k−1)], and
+        # the unconstrained plan −G⁻¹ f (the seed's), of z too
+        F = np.hstack([np.eye(m), D.T, -G.sum(axis=1)[:, None]])
+        self._F = np.ascontiguousarray(F)
+        self._predict = np.ascontiguousarray(-np.linalg.solve(G, F))
+        self._z = np.zeros(2 * m + 1)
+        self._z_slopes, self._z_q = self._z[:m], self._z[m : 2 * m]
+        self._D = np.ascontiguousarray(D)
+        self._upper = np.ascontiguousarray(problem.qp.A.T)  # I_Δᵀ (OSQP's linear term in ΔU)
+        self._none = bytes(m)  # m booleans all False, as bytes (the cheapest test of a small array)
+        self._no_multipliers = bytes(8 * m)  # m multipliers all 0.0: no bound active
+        if self.name == "daqp":
+            self._model = self._daqp_model(np.ascontiguousarray(G), problem.qp)
+        self._bounds_key = b""
+
+    def _segments(self, problem) -> None:
+        """The segments that meet the box's interior, numbered from 0 here (segment j is the
+        envelope's first + j), as rows: bounds on u, w·a_j and the multipliers' thresholds."""
         v, lo, hi = problem.vertices, problem.qp.lower, problem.qp.u_max
-        # the segments that meet the box's interior, numbered from 0 here: segment j is the envelope's
-        # first + j, on [max(v_j, u_min), min(v_{j+1}, u_max)]
         first = max(int(np.searchsorted(v, lo, side="right")) - 1, 0)
         last = min(int(np.searchsorted(v, hi, side="left")) - 1, len(problem.slope) - 1)
         seg_lo = np.maximum(v[first : last + 1], lo)
@@ -100,61 +127,75 @@ class SegmentQP:
         self._rows = np.ascontiguousarray(np.vstack([seg_lo, seg_hi, wa, up, down]))
         self._interior = np.ascontiguousarray(v[first + 1 : last + 1])  # the vertices between them
         self._tol = 1e-9 * max(1.0, abs(lo), abs(hi))
-        m = problem.m
-        lower = np.tril(np.ones((m, m)))  # I_Δ
-        predict = -lower @ np.linalg.inv(problem.qp.H)  # u − u(k−1) = −I_Δ H⁻¹ (q + I_Δᵀ w a_s)
-        self._predict = np.ascontiguousarray(np.hstack([predict @ lower.T, predict]))  # of z = [w a_s; q]
-        self._z = np.zeros(2 * m)
-        self._z_slopes, self._z_q = self._z[:m], self._z[m:]
-        self._upper = np.ascontiguousarray(lower.T)  # I_Δᵀ
-        self._none = bytes(m)  # m booleans all False, as bytes (the cheapest test of a small array)
+
+    def _daqp_model(self, G: np.ndarray, qp) -> Any:
+        """DAQP's workspace on the QP in u: Hessian G, simple bounds (the box until a round sets the
+        segments'), with the settings DAQPBackend made of the options."""
+        import daqp
+
+        m = G.shape[0]
+        model = daqp.Model()
+        model.setup(G, np.zeros(m), np.zeros((0, m)), np.full(m, qp.u_max), np.full(m, qp.lower))
+        model.settings = self._inner._model.settings
+        return model
 
     def seed(self, q: np.ndarray, u_prev: float) -> np.ndarray:
         """The segments the rounds start from: those of the unconstrained plan, then of the
-        unconstrained plan with the envelope's slopes on the segments in hand, PREDICT_PASSES times.
-        A guess: any segments serve (the rounds correct them)."""
-        between = self._interior - u_prev  # the vertices between the segments, in u − u(k−1)
-        predict, z, slopes, wa = self._predict, self._z, self._z_slopes, self._rows[2]
-        slopes.fill(0.0)
+        unconstrained plan with the envelope's slopes on those segments (PREDICT_PASSES times). A
+        guess: any segments serve (the rounds correct them)."""
+        interior, predict, z, slopes, wa = self._interior, self._predict, self._z, self._z_slopes, self._rows[2]
         self._z_q[:] = q
-        seg = between.searchsorted(predict.dot(z), "right")
+        z[-1] = u_prev
+        slopes.fill(0.0)
+        seg = interior.searchsorted(predict.dot(z), "right")
         for _ in range(PREDICT_PASSES):
-            wa.take(seg, out=slopes)
-            seg = between.searchsorted(predict.dot(z), "right")
+            slopes[:] = wa[seg]
+            seg = interior.searchsorted(predict.dot(z), "right")
         return seg
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, u_prev: float) -> Solution:
         t0 = time.perf_counter()
         seg = self.seed(q, u_prev)
         rounds = self._daqp_rounds if self.name == "daqp" else self._box_qp_rounds
+        self._z_q[:] = q  # z for the rounds (the seed's too, which any seed may replace)
+        self._z[-1] = u_prev
         x, status, iterations = rounds(q, u_prev, seg)
         return Solution(x, x is not None, status, iterations, time.perf_counter() - t0)
 
     def _daqp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray) -> tuple:
-        """(ΔU or None, status, DAQP's iterations) from the segments `seg`: DAQP's box QP on them and
+        """(ΔU or None, status, DAQP's iterations) from the segments `seg`: DAQP's QP in u on them and
         its multipliers checked at the vertices (the module docstring), until they hold."""
-        model: Any = self._inner._model  # DAQP's workspace, called directly
-        table, upper, none = self._rows, self._upper, self._none
+        model: Any = self._model
+        table, F, z, slopes, none = self._rows, self._F, self._z, self._z_slopes, self._none
         iterations = 0
         for n in range(1, MAX_ROUNDS + 1):
             self.rounds = n
             rows = table.take(seg, axis=1)  # the bounds on u, w·a_s and the multipliers' thresholds
-            bounds = rows[:2] - u_prev
-            model.update(f=q + upper.dot(rows[2]), bupper=bounds[1], blower=bounds[0])
-            x, fval, exitflag, info = model.solve()
+            slopes[:] = rows[2]
+            key = seg.tobytes()
+            if key == self._bounds_key:  # the workspace's bounds are these segments' already
+                model.update(f=F.dot(z))
+            else:
+                model.update(f=F.dot(z), bupper=rows[1], blower=rows[0])
+                self._bounds_key = key
+            u, fval, exitflag, info = model.solve()
             iterations += info["iterations"]
             if exitflag != 1 or not math.isfinite(fval):
                 return None, EXIT_NAMES.get(int(exitflag), f"exitflag_{exitflag}"), iterations
             lam = info["lam"]
-            up, down = lam > rows[3], lam < rows[4]  # to the segment above, below
-            if up.tobytes() == none and down.tobytes() == none:  # the step's optimum
-                return x, "optimal", iterations
-            seg = seg + up - down
+            if lam.tobytes() != self._no_multipliers:  # a bound active: is it a vertex the input passes?
+                up, down = lam > rows[3], lam < rows[4]  # to the segment above, below
+                if up.tobytes() != none or down.tobytes() != none:
+                    seg = seg + up - down
+                    continue
+            x = self._D.dot(u)  # the step's optimum, as ΔU
+            x[0] -= u_prev
+            return x, "optimal", iterations
         return None, "segment_limit", iterations
 
     def _box_qp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray) -> tuple:
-        """_daqp_rounds through the back-end's box-QP adapter (OSQP's gives no multipliers: they are
-        λ = −(g + w a_s) from ΔU, g = Dᵀ(HΔU + q) the smooth part's derivative in u, D = I_Δ⁻¹)."""
+        """_daqp_rounds through the back-end's box-QP adapter in ΔU (OSQP's gives no multipliers: they
+        are λ = −(g + w a_s) from ΔU, g = Dᵀ(HΔU + q) the smooth part's derivative in u, D = I_Δ⁻¹)."""
         table, upper, H, tol = self._rows, self._upper, self._problem.qp.H, self._tol
         iterations = 0
         for n in range(1, MAX_ROUNDS + 1):
