@@ -59,8 +59,8 @@ def optimum(ctrl, q, u_prev):
 
 
 def seeded(backend, seg):
-    """The back-end with its seed replaced by the segments `seg` (numbered as SegmentQP's rows)."""
-    backend.seed = lambda q, u_prev: np.array(seg, dtype=np.intp)
+    """The back-end with its guess replaced by the segments `seg` (numbered as SegmentQP's rows)."""
+    backend._guess = lambda: np.array(seg, dtype=np.intp)
     return backend
 
 

@@ -140,12 +140,16 @@ class SegmentQP:
         return model
 
     def seed(self, q: np.ndarray, u_prev: float) -> np.ndarray:
-        """The segments the rounds start from: those of the unconstrained plan, then of the
-        unconstrained plan with the envelope's slopes on those segments (PREDICT_PASSES times). A
-        guess: any segments serve (the rounds correct them)."""
-        interior, predict, z, slopes, wa = self._interior, self._predict, self._z, self._z_slopes, self._rows[2]
+        """The segments the rounds start from, for q and u(k−1) (`_guess`)."""
         self._z_q[:] = q
-        z[-1] = u_prev
+        self._z[-1] = u_prev
+        return self._guess()
+
+    def _guess(self) -> np.ndarray:
+        """The segments of the unconstrained plan, then of the unconstrained plan with the envelope's
+        slopes on those segments (PREDICT_PASSES times), for the q and u(k−1) in z. A guess: any
+        segments serve (the rounds correct them)."""
+        interior, predict, z, slopes, wa = self._interior, self._predict, self._z, self._z_slopes, self._rows[2]
         slopes.fill(0.0)
         seg = interior.searchsorted(predict.dot(z), "right")
         for _ in range(PREDICT_PASSES):
@@ -155,11 +159,10 @@ class SegmentQP:
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, u_prev: float) -> Solution:
         t0 = time.perf_counter()
-        seg = self.seed(q, u_prev)
-        rounds = self._daqp_rounds if self.name == "daqp" else self._box_qp_rounds
-        self._z_q[:] = q  # z for the rounds (the seed's too, which any seed may replace)
+        self._z_q[:] = q  # z = [·; q; u(k−1)], for the guess and the rounds' linear term
         self._z[-1] = u_prev
-        x, status, iterations = rounds(q, u_prev, seg)
+        rounds = self._daqp_rounds if self.name == "daqp" else self._box_qp_rounds
+        x, status, iterations = rounds(q, u_prev, self._guess())
         return Solution(x, x is not None, status, iterations, time.perf_counter() - t0)
 
     def _daqp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray) -> tuple:
