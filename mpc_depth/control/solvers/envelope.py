@@ -101,13 +101,16 @@ class SegmentQP:
         self._F = np.ascontiguousarray(F)
         self._predict = np.ascontiguousarray(-np.linalg.solve(G, F))
         self._z = np.zeros(2 * m + 1)
-        self._z_slopes, self._z_q = self._z[:m], self._z[m : 2 * m]
+        self._z_slopes, self._z_q, self._z_plain = self._z[:m], self._z[m : 2 * m], self._z[m:]
+        self._predict_plain = np.ascontiguousarray(self._predict[:, m:])  # of [q; u(k−1)]
         self._D = np.ascontiguousarray(D)
         self._upper = np.ascontiguousarray(problem.qp.A.T)  # I_Δᵀ (OSQP's linear term in ΔU)
         self._none = bytes(m)  # m booleans all False, as bytes (the cheapest test of a small array)
         self._no_multipliers = bytes(8 * m)  # m multipliers all 0.0: no bound active
+        self._take_rounds = self._box_qp_rounds
         if self.name == "daqp":
             self._model = self._daqp_model(np.ascontiguousarray(G), problem.qp)
+            self._take_rounds = self._daqp_rounds
         self._bounds_key = b""
 
     def _segments(self, problem) -> None:
@@ -150,8 +153,7 @@ class SegmentQP:
         slopes on those segments (PREDICT_PASSES times), for the q and u(k−1) in z. A guess: any
         segments serve (the rounds correct them)."""
         interior, predict, z, slopes, wa = self._interior, self._predict, self._z, self._z_slopes, self._rows[2]
-        slopes.fill(0.0)
-        seg = interior.searchsorted(predict.dot(z), "right")
+        seg = interior.searchsorted(self._predict_plain.dot(self._z_plain), "right")  # no slopes
         for _ in range(PREDICT_PASSES):
             slopes[:] = wa[seg]
             seg = interior.searchsorted(predict.dot(z), "right")
@@ -161,8 +163,7 @@ class SegmentQP:
         t0 = time.perf_counter()
         self._z_q[:] = q  # z = [·; q; u(k−1)], for the guess and the rounds' linear term
         self._z[-1] = u_prev
-        rounds = self._daqp_rounds if self.name == "daqp" else self._box_qp_rounds
-        x, status, iterations = rounds(q, u_prev, self._guess())
+        x, status, iterations = self._take_rounds(q, u_prev, self._guess())
         return Solution(x, x is not None, status, iterations, time.perf_counter() - t0)
 
     def _daqp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray) -> tuple:
