@@ -60,7 +60,7 @@ def optimum(ctrl, q, u_prev):
 
 def seeded(backend, seg):
     """The back-end with its guess replaced by the segments `seg` (numbered as SegmentQP's rows)."""
-    backend._guess = lambda: np.array(seg, dtype=np.intp)
+    backend._guess = lambda plan: np.array(seg, dtype=np.intp)
     return backend
 
 
@@ -120,26 +120,45 @@ def test_daqps_multipliers_are_the_kinks_check():
     """On the segments of the first round, DAQP's multipliers of the bounds on u equal −(g + w a_s)
     (g = Gu + g_U the smooth part's derivative in u, G = I_Δ⁻ᵀ H I_Δ⁻¹, g_U = I_Δ⁻ᵀ q − G·1·u(k−1)):
     what the check at the vertices compares with the slope jumps; bounds not active, exactly 0."""
+    import daqp
+
     ctrl = controller(scenario(gamma=0.05))
     backend = ctrl.backend
-    G = plan_form(ctrl.qp).G
+    G = np.ascontiguousarray(plan_form(ctrl.qp).G)
     Dt = np.linalg.inv(ctrl.qp.A).T
+    m = len(G)
+    model = daqp.Model()
+    model.setup(G, np.zeros(m), np.zeros((0, m)), np.full(m, 16.0), np.full(m, -16.0))
+    model.settings = {**model.settings, "primal_tol": 1e-9}
     active = 0
     for q, _lo, _hi, up in steps(ctrl, 25):
-        seg = backend.seed(q, up)
-        rows = backend._rows.take(seg, axis=1)
-        model = backend._model
-        model.update(f=rows[2] + Dt @ q - G @ np.full(len(q), up), bupper=rows[1], blower=rows[0])
-        backend._bounds_key = b""
+        rows = backend._rows.take(backend.seed(q, up), axis=1)
+        g_u = Dt @ q - G @ np.full(m, up)
+        model.update(f=rows[2] + g_u, bupper=rows[1], blower=rows[0])
         u, _, exitflag, info = model.solve()
         assert exitflag == 1
-        g = G @ u + Dt @ q - G @ np.full(len(q), up)
-        lam = info["lam"]
+        lam, g = info["lam"], G @ u + g_u
         at_bound = (u <= rows[0] + 1e-9) | (u >= rows[1] - 1e-9)
         np.testing.assert_allclose(lam, np.where(at_bound, -(g + rows[2]), 0.0), atol=1e-12)
         assert np.all(lam[~at_bound] == 0.0)
         active += int(np.count_nonzero(lam))
     assert active > 0
+
+
+def test_the_bounds_written_in_place_are_daqps_and_passing_them_gives_the_same_plans(monkeypatch):
+    """daqp.Model reads the bounds from the arrays it was set up with (the rounds write the segments'
+    there and pass the linear term alone): so on this daqp; with the bounds passed at every update
+    instead (as when it would not), the same plans, bit for bit."""
+    ctrl = controller(scenario(gamma=0.05))
+    assert ctrl.backend._held
+    monkeypatch.setattr(envelope, "_bounds_held", lambda *args: False)
+    passed = envelope.SegmentQP("daqp")
+    passed.setup(ctrl.electrical)
+    assert not passed._held
+    for q, lo, hi, up in steps(ctrl, 25):
+        a, b = ctrl.backend.solve(q, lo, hi, up), passed.solve(q, lo, hi, up)
+        assert a.ok and b.ok
+        np.testing.assert_array_equal(a.x, b.x)
 
 
 def test_the_guess_is_right_on_most_steps_of_the_paper_step(monkeypatch):

@@ -85,7 +85,7 @@ class SegmentQP:
         self._inner: Any = make_backend(name, options)
         self._problem: Any = None  # cost.EnvelopeProblem, set by setup()
         self._model: Any = None  # DAQP's workspace on the QP in u (daqp only)
-        self._bounds_key = b""  # the segments whose bounds DAQP's workspace holds
+        self._held = False  # whether it reads its bounds from the rows in hand (self._R)
         self.rounds = 0  # the last step's rounds (box-QP solves)
 
     def setup(self, problem) -> None:
@@ -96,13 +96,14 @@ class SegmentQP:
         G = plan_form(problem.qp).G  # I_Δ⁻ᵀ H I_Δ⁻¹
         D = np.linalg.inv(problem.qp.A)  # I_Δ⁻¹: ΔU = D (u − u(k−1)·1)
         # the QP in u: its linear term f = w a_s + Dᵀq − G·1·u(k−1) = F z, z = [w a_s; q; u(k−1)], and
-        # the unconstrained plan −G⁻¹ f (the seed's), of z too
+        # the unconstrained plan −G⁻¹ f (the guess's), of z too; both without the slopes, of [q; u(k−1)]
         F = np.hstack([np.eye(m), D.T, -G.sum(axis=1)[:, None]])
-        self._F = np.ascontiguousarray(F)
-        self._predict = np.ascontiguousarray(-np.linalg.solve(G, F))
+        predict = -np.linalg.solve(G, F)
+        self._predict = np.ascontiguousarray(predict)
+        self._plain = np.ascontiguousarray(np.vstack([predict[:, m:], F[:, m:]]))
         self._z = np.zeros(2 * m + 1)
         self._z_slopes, self._z_q, self._z_plain = self._z[:m], self._z[m : 2 * m], self._z[m:]
-        self._predict_plain = np.ascontiguousarray(self._predict[:, m:])  # of [q; u(k−1)]
+        self._R = np.zeros((5, m))  # the rows of the segments in hand (DAQP's bounds, when held)
         self._D = np.ascontiguousarray(D)
         self._upper = np.ascontiguousarray(problem.qp.A.T)  # I_Δᵀ (OSQP's linear term in ΔU)
         self._none = bytes(m)  # m booleans all False, as bytes (the cheapest test of a small array)
@@ -111,7 +112,6 @@ class SegmentQP:
         if self.name == "daqp":
             self._model = self._daqp_model(np.ascontiguousarray(G), problem.qp)
             self._take_rounds = self._daqp_rounds
-        self._bounds_key = b""
 
     def _segments(self, problem) -> None:
         """The segments that meet the box's interior, numbered from 0 here (segment j is the
@@ -133,55 +133,60 @@ class SegmentQP:
 
     def _daqp_model(self, G: np.ndarray, qp) -> Any:
         """DAQP's workspace on the QP in u: Hessian G, simple bounds (the box until a round sets the
-        segments'), with the settings DAQPBackend made of the options."""
+        segments'), with the settings DAQPBackend made of the options; whether it reads its bounds
+        from the arrays it was given, the rows in hand's first two (`_bounds_held`)."""
         import daqp
 
         m = G.shape[0]
+        R = self._R
+        R[0], R[1] = qp.lower, qp.u_max
         model = daqp.Model()
-        model.setup(G, np.zeros(m), np.zeros((0, m)), np.full(m, qp.u_max), np.full(m, qp.lower))
+        model.setup(G, np.zeros(m), np.zeros((0, m)), R[1], R[0])
         model.settings = self._inner._model.settings
+        self._held = _bounds_held(model, G, R[1], R[0])
         return model
 
     def seed(self, q: np.ndarray, u_prev: float) -> np.ndarray:
         """The segments the rounds start from, for q and u(k−1) (`_guess`)."""
         self._z_q[:] = q
         self._z[-1] = u_prev
-        return self._guess()
+        return self._guess(self._plain.dot(self._z_plain)[: len(q)])
 
-    def _guess(self) -> np.ndarray:
-        """The segments of the unconstrained plan, then of the unconstrained plan with the envelope's
-        slopes on those segments (PREDICT_PASSES times), for the q and u(k−1) in z. A guess: any
-        segments serve (the rounds correct them)."""
+    def _guess(self, plan: np.ndarray) -> np.ndarray:
+        """The segments of the unconstrained plan `plan` (in u), then of the unconstrained plan with
+        the envelope's slopes on those segments (PREDICT_PASSES times, for the q and u(k−1) in z). A
+        guess: any segments serve (the rounds correct them)."""
         interior, predict, z, slopes, wa = self._interior, self._predict, self._z, self._z_slopes, self._rows[2]
-        seg = interior.searchsorted(self._predict_plain.dot(self._z_plain), "right")  # no slopes
+        seg = interior.searchsorted(plan, "right")
         for _ in range(PREDICT_PASSES):
-            slopes[:] = wa[seg]
+            wa.take(seg, out=slopes, mode="clip")  # (seg is in range: clip only spares take a buffer)
             seg = interior.searchsorted(predict.dot(z), "right")
         return seg
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, u_prev: float) -> Solution:
         t0 = time.perf_counter()
-        self._z_q[:] = q  # z = [·; q; u(k−1)], for the guess and the rounds' linear term
+        m = len(q)
+        self._z_q[:] = q  # z = [·; q; u(k−1)]
         self._z[-1] = u_prev
-        x, status, iterations = self._take_rounds(q, u_prev, self._guess())
+        plain = self._plain.dot(self._z_plain)  # the unconstrained plan, and f without the slopes
+        x, status, iterations = self._take_rounds(q, u_prev, self._guess(plain[:m]), plain[m:])
         return Solution(x, x is not None, status, iterations, time.perf_counter() - t0)
 
-    def _daqp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray) -> tuple:
-        """(ΔU or None, status, DAQP's iterations) from the segments `seg`: DAQP's QP in u on them and
-        its multipliers checked at the vertices (the module docstring), until they hold."""
+    def _daqp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray, plain: np.ndarray) -> tuple:
+        """(ΔU or None, status, DAQP's iterations) from the segments `seg`: DAQP's QP in u on them (its
+        linear term `plain` + w a_s) and its multipliers checked at the vertices (the module
+        docstring), until they hold."""
         model: Any = self._model
-        table, F, z, slopes, none = self._rows, self._F, self._z, self._z_slopes, self._none
+        table, none, held, rows = self._rows, self._none, self._held, self._R
         iterations = 0
         for n in range(1, MAX_ROUNDS + 1):
             self.rounds = n
-            rows = table.take(seg, axis=1)  # the bounds on u, w·a_s and the multipliers' thresholds
-            slopes[:] = rows[2]
-            key = seg.tobytes()
-            if key == self._bounds_key:  # the workspace's bounds are these segments' already
-                model.update(f=F.dot(z))
+            if held:  # the segments' bounds written where the workspace reads them: f alone passed
+                table.take(seg, axis=1, out=rows, mode="clip")  # bounds on u, w·a_s, the thresholds
+                model.update(f=plain + rows[2])
             else:
-                model.update(f=F.dot(z), bupper=rows[1], blower=rows[0])
-                self._bounds_key = key
+                rows = table.take(seg, axis=1)
+                model.update(f=plain + rows[2], bupper=rows[1], blower=rows[0])
             u, fval, exitflag, info = model.solve()
             iterations += info["iterations"]
             if exitflag != 1 or not math.isfinite(fval):
@@ -197,7 +202,7 @@ class SegmentQP:
             return x, "optimal", iterations
         return None, "segment_limit", iterations
 
-    def _box_qp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray) -> tuple:
+    def _box_qp_rounds(self, q: np.ndarray, u_prev: float, seg: np.ndarray, plain: np.ndarray) -> tuple:
         """_daqp_rounds through the back-end's box-QP adapter in ΔU (OSQP's gives no multipliers: they
         are λ = −(g + w a_s) from ΔU, g = Dᵀ(HΔU + q) the smooth part's derivative in u, D = I_Δ⁻¹)."""
         table, upper, H, tol = self._rows, self._upper, self._problem.qp.H, self._tol
@@ -266,6 +271,25 @@ class LiftedBackend:
             status = sol.status if info["polished"] else f"{sol.status} (unpolished)"
             sol = sol._replace(status=status, solve_time=sol.solve_time + time.perf_counter() - t0)
         return Solution(x if ok else None, ok, sol.status, sol.iterations, sol.solve_time)
+
+
+def _bounds_held(model: Any, G: np.ndarray, upper: np.ndarray, lower: np.ndarray) -> bool:
+    """Whether DAQP's workspace `model` (set up with the arrays `upper` and `lower`) reads its bounds
+    from them: daqp.Model keeps the arrays it is given (contiguous float64: no copy) and derives the
+    bounds' terms of its problem from them whenever the linear term is updated. Tried: bounds written
+    into the arrays that exclude the unconstrained plan must hold the solution; the box written back.
+    When they do not, the rounds pass the bounds at every update."""
+    box = upper.copy(), lower.copy()
+    span = box[0] - box[1]
+    target = box[1] + 0.25 * span  # the plan for this linear term, inside the box
+    upper[:] = box[1] + 0.8 * span
+    lower[:] = box[1] + 0.75 * span
+    model.update(f=-G.dot(target))
+    u, _, exitflag, _ = model.solve()
+    held = exitflag == 1 and bool(np.all((u >= lower - 1e-9) & (u <= upper + 1e-9)))
+    upper[:], lower[:] = box
+    model.update(f=np.zeros(len(upper)), bupper=upper, blower=lower)
+    return held
 
 
 def make_envelope_backend(name: str, options: dict | None = None):
