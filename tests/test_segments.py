@@ -163,7 +163,7 @@ def test_the_bounds_written_in_place_are_daqps_and_passing_them_gives_the_same_p
 
 def test_the_guess_is_right_on_most_steps_of_the_paper_step(monkeypatch):
     """The short paper step with the T200 table: one round on two steps in three (the guess right),
-    1.34 on average, at most 3 (from the last step's segments: 2.6, at most 13); every step optimal."""
+    1.36 on average, at most 3 (from the last step's segments: 2.6, at most 13); every step optimal."""
     sc = scenario()
     rounds = []
     original = envelope.SegmentQP.solve

@@ -8,8 +8,8 @@ G = I_Δ⁻ᵀ H I_Δ⁻¹, g_U = I_Δ⁻ᵀ q − G·1·u(k−1)),
 
     min ½uᵀGu + (g_U + w a_s)ᵀu   s.t.  max(u_min, v_{s_i}) ≤ u_i ≤ min(u_max, v_{s_i+1}),
 
-in one workspace (G factorised once; the linear term updated at every round, the bounds only when
-the segments change: in u they do not depend on u(k−1)), and ΔU = I_Δ⁻¹(u − u(k−1)·1). Its
+in one workspace (G factorised once; the linear term and the bounds updated at every round; in u
+the bounds are the segments' alone, not u(k−1)'s), and ΔU = I_Δ⁻¹(u − u(k−1)·1). Its
 solution is the step's optimum when it is a KKT point of the whole problem: an input held at a
 vertex v (not a limit of the box) is optimal there when the smooth part's derivative g_i in u_i
 satisfies −w a_{right} ≤ g_i ≤ −w a_{left}, the subgradient of w·P_env at v; DAQP's multiplier of
@@ -20,14 +20,17 @@ from there: the point in hand is feasible for the new segments and not optimal t
 at every round, and there are finitely many assignments: the rounds end, at the epigraph QP's
 optimum (the same problem OSQP and Clarabel solve, exactly).
 
-The first round's segments are a guess (SegmentQP.seed): those of the unconstrained plan −G⁻¹g_U,
-then those of the unconstrained plan with the slopes of the segments in hand, PREDICT_PASSES times.
-Only a guess: the answer is always DAQP's solve on the segments where the check holds, and when the
-guess is wrong the check fails and the rounds run as above (the first round's point is feasible for
-its segments; from there J falls): a wrong guess costs rounds, never exactness. On the paper step
-with a T200 table the guess is right on 84 % of the steps (one round; 1.17 on average, at most 3;
-from the last step's segments, as before, 2.75 on average and at most 15). A round is one DAQP
-solve and a few vector operations in Python.
+The first round's segments are a guess (SegmentQP.seed): those of the unconstrained plan with the
+envelope's slopes taken as a line (w a(u) ≈ c0 + c1 u, fitted over the box), then those of the
+unconstrained plan with the slopes of the segments in hand (PREDICT_PASSES times). Only a guess: the
+answer is always DAQP's solve on the segments where the check holds, and when the guess is wrong
+the check fails and the rounds run as above (the first round's point is feasible for its segments;
+from there J falls): a wrong guess costs rounds, never exactness. On the paper step with a T200
+table the guess is right on 78 % of the steps (one round; 1.25 on average, at most 4; from the last
+step's segments, as before, 2.76 on average and at most 15). A round is one DAQP solve and a few
+vector operations in Python; DAQP's workspace reads the bounds from the arrays it was set up with,
+so a round writes the segments' bounds there and passes it the linear term alone (checked at setup:
+`_bounds_held`; where it does not hold, the bounds are passed at every update).
 
 OSQP takes the same rounds in ΔU (its box-QP solve on H, polished, in place of DAQP's; it gives no
 multipliers: λ is read from ΔU, at the inputs on a bound): on the lifted QP its ADMM stalls short of
@@ -61,7 +64,7 @@ from mpc_depth.control.solvers.base import Solution
 from mpc_depth.control.solvers.daqp_ import EXIT_NAMES
 
 MAX_ROUNDS = 64  # segment rounds per step before the step is a failed solve
-PREDICT_PASSES = 2  # the seed's corrections by the envelope's slopes (SegmentQP.seed)
+PREDICT_PASSES = 1  # the guess's corrections by the slopes of the segments in hand (SegmentQP._guess)
 # a vertex's multiplier may pass its slope jump by this much (DAQP's dual tolerance): two segments of
 # one slope (a jump of 1e-18 on the T200 tables) do not pass an input to and fro on rounding
 MULTIPLIER_TOL = 1e-12
@@ -95,13 +98,17 @@ class SegmentQP:
         m = problem.m
         G = plan_form(problem.qp).G  # I_Δ⁻ᵀ H I_Δ⁻¹
         D = np.linalg.inv(problem.qp.A)  # I_Δ⁻¹: ΔU = D (u − u(k−1)·1)
-        # the QP in u: its linear term f = w a_s + Dᵀq − G·1·u(k−1) = F z, z = [w a_s; q; u(k−1)], and
-        # the unconstrained plan −G⁻¹ f (the guess's), of z too; both without the slopes, of [q; u(k−1)]
-        F = np.hstack([np.eye(m), D.T, -G.sum(axis=1)[:, None]])
+        # the QP in u: its linear term f = w a_s + Dᵀq − G·1·u(k−1) = F z for z = [w a_s; q; u(k−1); 1],
+        # and the unconstrained plan −G⁻¹ f (the guess's passes), of z too; the guess's first plan has
+        # the envelope's slopes as a line, w a(u) ≈ c0 + c1 u: −(G + c1 I)⁻¹ (f without them + c0)
+        F = np.hstack([np.eye(m), D.T, -G.sum(axis=1)[:, None], np.zeros((m, 1))])
         predict = -np.linalg.solve(G, F)
+        c0, c1 = self._slope_line()
+        first = -np.linalg.solve(G + c1 * np.eye(m), F + np.hstack([np.zeros((m, 2 * m + 1)), np.full((m, 1), c0)]))
         self._predict = np.ascontiguousarray(predict)
-        self._plain = np.ascontiguousarray(np.vstack([predict[:, m:], F[:, m:]]))
-        self._z = np.zeros(2 * m + 1)
+        self._plain = np.ascontiguousarray(np.vstack([first[:, m:], F[:, m:]]))  # of [q; u(k−1); 1]
+        self._z = np.zeros(2 * m + 2)
+        self._z[-1] = 1.0
         self._z_slopes, self._z_q, self._z_plain = self._z[:m], self._z[m : 2 * m], self._z[m:]
         self._R = np.zeros((5, m))  # the rows of the segments in hand (DAQP's bounds, when held)
         self._D = np.ascontiguousarray(D)
@@ -112,6 +119,15 @@ class SegmentQP:
         if self.name == "daqp":
             self._model = self._daqp_model(np.ascontiguousarray(G), problem.qp)
             self._take_rounds = self._daqp_rounds
+
+    def _slope_line(self) -> tuple[float, float]:
+        """(c0, c1): the line c0 + c1 u nearest the envelope's weighted slopes w a_j over the box
+        (least squares, each segment weighted by its width), c1 ≥ 0."""
+        lo, hi, wa = self._rows[:3]
+        width = np.sqrt(hi - lo)
+        fit = np.vstack([width, width * 0.5 * (lo + hi)]).T
+        c0, c1 = np.linalg.lstsq(fit, width * wa, rcond=None)[0]
+        return float(c0), max(float(c1), 0.0)
 
     def _segments(self, problem) -> None:
         """The segments that meet the box's interior, numbered from 0 here (segment j is the
@@ -149,13 +165,13 @@ class SegmentQP:
     def seed(self, q: np.ndarray, u_prev: float) -> np.ndarray:
         """The segments the rounds start from, for q and u(k−1) (`_guess`)."""
         self._z_q[:] = q
-        self._z[-1] = u_prev
+        self._z[-2] = u_prev
         return self._guess(self._plain.dot(self._z_plain)[: len(q)])
 
     def _guess(self, plan: np.ndarray) -> np.ndarray:
-        """The segments of the unconstrained plan `plan` (in u), then of the unconstrained plan with
-        the envelope's slopes on those segments (PREDICT_PASSES times, for the q and u(k−1) in z). A
-        guess: any segments serve (the rounds correct them)."""
+        """The segments of `plan` (in u: the unconstrained plan with the slopes as a line), then of the
+        unconstrained plan with the envelope's slopes on those segments (PREDICT_PASSES times, for the
+        q and u(k−1) in z). A guess: any segments serve (the rounds correct them)."""
         interior, predict, z, slopes, wa = self._interior, self._predict, self._z, self._z_slopes, self._rows[2]
         seg = interior.searchsorted(plan, "right")
         for _ in range(PREDICT_PASSES):
@@ -167,8 +183,8 @@ class SegmentQP:
         t0 = time.perf_counter()
         m = len(q)
         self._z_q[:] = q  # z = [·; q; u(k−1)]
-        self._z[-1] = u_prev
-        plain = self._plain.dot(self._z_plain)  # the unconstrained plan, and f without the slopes
+        self._z[-2] = u_prev
+        plain = self._plain.dot(self._z_plain)  # the guess's first plan, and f without the slopes
         x, status, iterations = self._take_rounds(q, u_prev, self._guess(plain[:m]), plain[m:])
         return Solution(x, x is not None, status, iterations, time.perf_counter() - t0)
 
