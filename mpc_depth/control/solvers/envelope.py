@@ -21,12 +21,13 @@ at every round, and there are finitely many assignments: the rounds end, at the 
 optimum (the same problem OSQP and Clarabel solve, exactly).
 
 The first round's segments are a guess (SegmentQP.seed): those of the unconstrained plan with the
-envelope's slopes taken as a line (w a(u) ≈ c0 + c1 u, fitted over the box), then those of the
-unconstrained plan with the slopes of the segments in hand (PREDICT_PASSES times). Only a guess: the
+envelope's slopes taken as a line (w a(u) ≈ c0 + c1 u, fitted to the segments near the trim input,
+where the steady plan's inputs are), then those of the unconstrained plan with the slopes of the
+segments in hand, PREDICT_PASSES times (none: on the paper step a pass gains nothing). Only a guess: the
 answer is always DAQP's solve on the segments where the check holds, and when the guess is wrong
 the check fails and the rounds run as above (the first round's point is feasible for its segments;
 from there J falls): a wrong guess costs rounds, never exactness. On the paper step with a T200
-table the guess is right on 78 % of the steps (one round; 1.25 on average, at most 4; from the last
+table the guess is right on 84 % of the steps (one round; 1.19 on average, at most 4; from the last
 step's segments, as before, 2.76 on average and at most 15). A round is one DAQP solve and a few
 vector operations in Python; DAQP's workspace reads the bounds from the arrays it was set up with,
 so a round writes the segments' bounds there and passes it the linear term alone (checked at setup:
@@ -64,7 +65,7 @@ from mpc_depth.control.solvers.base import Solution
 from mpc_depth.control.solvers.daqp_ import EXIT_NAMES
 
 MAX_ROUNDS = 64  # segment rounds per step before the step is a failed solve
-PREDICT_PASSES = 1  # the guess's corrections by the slopes of the segments in hand (SegmentQP._guess)
+PREDICT_PASSES = 0  # the guess's corrections by the slopes of the segments in hand (SegmentQP._guess)
 # a vertex's multiplier may pass its slope jump by this much (DAQP's dual tolerance): two segments of
 # one slope (a jump of 1e-18 on the T200 tables) do not pass an input to and fro on rounding
 MULTIPLIER_TOL = 1e-12
@@ -103,7 +104,7 @@ class SegmentQP:
         # the envelope's slopes as a line, w a(u) ≈ c0 + c1 u: −(G + c1 I)⁻¹ (f without them + c0)
         F = np.hstack([np.eye(m), D.T, -G.sum(axis=1)[:, None], np.zeros((m, 1))])
         predict = -np.linalg.solve(G, F)
-        c0, c1 = self._slope_line()
+        c0, c1 = self._slope_line(float(problem.qp.u_trim))
         first = -np.linalg.solve(G + c1 * np.eye(m), F + np.hstack([np.zeros((m, 2 * m + 1)), np.full((m, 1), c0)]))
         self._predict = np.ascontiguousarray(predict)
         self._plain = np.ascontiguousarray(np.vstack([first[:, m:], F[:, m:]]))  # of [q; u(k−1); 1]
@@ -120,13 +121,18 @@ class SegmentQP:
             self._model = self._daqp_model(np.ascontiguousarray(G), problem.qp)
             self._take_rounds = self._daqp_rounds
 
-    def _slope_line(self) -> tuple[float, float]:
-        """(c0, c1): the line c0 + c1 u nearest the envelope's weighted slopes w a_j over the box
-        (least squares, each segment weighted by its width), c1 ≥ 0."""
+    def _slope_line(self, trim: float) -> tuple[float, float]:
+        """(c0, c1): the line c0 + c1 u nearest the envelope's weighted slopes w a_j near the trim
+        input (least squares over the segments whose middle is within an eighth of the box of it,
+        each weighted by its width; all of them when that leaves fewer than two), c1 ≥ 0."""
         lo, hi, wa = self._rows[:3]
-        width = np.sqrt(hi - lo)
-        fit = np.vstack([width, width * 0.5 * (lo + hi)]).T
-        c0, c1 = np.linalg.lstsq(fit, width * wa, rcond=None)[0]
+        middle = 0.5 * (lo + hi)
+        near = np.abs(middle - trim) <= 0.125 * (hi[-1] - lo[0])
+        if np.count_nonzero(near) < 2:
+            near[:] = True
+        width = np.sqrt(hi - lo)[near]
+        fit = np.vstack([width, width * middle[near]]).T
+        c0, c1 = np.linalg.lstsq(fit, width * wa[near], rcond=None)[0]
         return float(c0), max(float(c1), 0.0)
 
     def _segments(self, problem) -> None:
