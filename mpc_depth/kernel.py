@@ -475,9 +475,9 @@ def power_rows(m):
 
 def power_work_size(m):
     """The floats of power_qp_step's `work` for m variables: power_qp's (the Newton matrix's factor,
-    eleven vectors and a flag: q·(q + 11) + 1 for q = power_rows(m)), and g_U (m)."""
+    thirteen vectors and a flag: q·(q + 13) + 1 for q = power_rows(m)), and g_U (m)."""
     q = power_rows(m)
-    return q * (q + 11) + 1 + m
+    return q * (q + 13) + 1 + m
 
 
 def power_root(t, e):
@@ -580,19 +580,15 @@ def power_sweep(H, G, lo, hi, w, c_rev, e, x, rt):
                 G[j] += H[j, i] * delta
 
 
-def power_residual(G, lo, hi, w, c_rev, e, x, rt, scale):
+def power_residual(G, hd, moved, lo, hi, w, c_rev, e, x, rt, scale, gr):
     """The KKT residual of x: the largest violation of stationarity with the bounds' multipliers,
     ∇J_i = μ_i (μ_i ≥ 0 at lo, ≤ 0 at hi, 0 inside), times `scale` (NaN propagates); rt holds
-    |x_i|^(e−1) (power_root)."""
-    return power_residual_moved(G, G, 0.0, lo, hi, w, c_rev, e, x, rt, scale)
-
-
-def power_residual_moved(G, hd, moved, lo, hi, w, c_rev, e, x, rt, scale):
-    """power_residual with the gradient G + moved·hd (moved 1.0: at a trial point of power_search,
-    whose H(xt − x) is hd; 0.0: G itself)."""
+    |x_i|^(e−1) (power_root), the gradient is G + moved·hd (moved 1.0: at a trial point of
+    power_search, whose H(xt − x) is hd; 0.0: G itself), and gr receives it."""
     worst = 0.0
     for i in range(x.shape[0]):
         grad = (G[i] + hd[i] if moved != 0.0 else G[i]) + w * power_slope(x[i], c_rev, e, rt[i])
+        gr[i] = grad
         if x[i] <= lo:
             r = -grad if grad < 0.0 else 0.0
         elif x[i] >= hi:
@@ -684,6 +680,54 @@ def power_classify(i, p, k, x, lo, hi, hmax, fset, d, rhs, curv, free, nf):
     return nf + 1, fset[i] == 1.0
 
 
+def power_point(v, a1, a2, k1, k2):
+    """(P, wφ''(P)) for e = 1.5 (power_prox_root's closed form): with a = 1.5·c·λw (a1 for v > 0, a2
+    below), D = a + √(a² + 4|v|), √|P| = 2|v|/D and wφ''(P) = 0.75·c·w/√|P| = k·D/(2|v|) (k = k1, k2);
+    both from the one division 1/(D·|v|) where |v|² and D·|v| stay normal."""
+    pos = v > 0.0
+    a = a1 if pos else a2
+    k = k1 if pos else k2
+    ax = abs(v)
+    den = a + math.sqrt(a * a + 4.0 * ax)
+    if 1e-150 < ax < 1e150:
+        r = 1.0 / (den * ax)
+        root = 2.0 * ax * ax * r
+        k = 0.5 * k * den * den * r
+    else:
+        root = 2.0 * ax / den
+        k = k / root
+    p = root * root
+    return (p if pos else -p), k
+
+
+def power_newton_points(gr, lo, hi, w, c_rev, e, x, rt, hmax, fset, d, rhs, curv, free):
+    """power_direction where every input is well inside, its prox step λ|∇J_i| (gr: ∇J at x, λ =
+    1/hmax) short of the limits and of 0 (P then moves each less than that, |P_i − x_i| ≤ λ|∇J_i|:
+    every input is free): Newton's own system on J, curvatures wφ''(x) from the roots rt (no square
+    root), right-hand side −∇J. Returns (nf = m, every input free in fset too), or (−1, False)
+    when an input is not so far inside (power_points then)."""
+    m = x.shape[0]
+    lam = 1.0 / hmax
+    for i in range(m):
+        t = x[i]
+        reach = lam * abs(gr[i])
+        if not (reach < abs(t) and reach < t - lo and reach < hi - t):
+            return -1, False
+    k1, k2 = 0.75 * w, 0.75 * w * c_rev
+    same = True
+    for i in range(m):
+        t = x[i]
+        if e == 1.5:
+            curv[i] = (k1 if t > 0.0 else k2) / rt[i]
+        else:
+            curv[i] = w * e * (e - 1.0) * (1.0 if t > 0.0 else c_rev) * rt[i] / abs(t)
+        rhs[i] = -gr[i]
+        free[i] = i
+        d[i] = 0.0
+        same = same and fset[i] == 1.0
+    return m, same
+
+
 def power_points(G, lo, hi, w, c_rev, e, x, hmax, fset, d, rhs, curv, free):
     """power_direction's prox values P(x − λG), λ = 1/hmax, with φ'' read at them, each input then
     classified (power_classify). For e = 1.5 the closed form of power_prox_root inline, with √|P|
@@ -698,14 +742,8 @@ def power_points(G, lo, hi, w, c_rev, e, x, hmax, fset, d, rhs, curv, free):
         a1, a2 = 1.5 * lw, 1.5 * lw * c_rev
         k1, k2 = 0.75 * w, 0.75 * w * c_rev
         for i in range(m):
-            v = x[i] - lam * G[i]
-            a = a1 if v > 0.0 else a2
-            ax = abs(v)
-            root = 2.0 * ax / (a + math.sqrt(a * a + 4.0 * ax))
-            p = root * root if v > 0.0 else -(root * root)
-            nf, kept = power_classify(
-                i, p, (k1 if v > 0.0 else k2) / root, x, lo, hi, hmax, fset, d, rhs, curv, free, nf
-            )
+            p, k = power_point(x[i] - lam * G[i], a1, a2, k1, k2)
+            nf, kept = power_classify(i, p, k, x, lo, hi, hmax, fset, d, rhs, curv, free, nf)
             same = same and kept
     else:
         for i in range(m):
@@ -717,18 +755,26 @@ def power_points(G, lo, hi, w, c_rev, e, x, hmax, fset, d, rhs, curv, free):
     return nf, nf < m, same
 
 
-def power_direction(H, G, lo, hi, w, c_rev, e, x, hmax, L, inv, fset, d, rhs, curv, free, reuse):
+def power_direction(
+    H, G, lo, hi, w, c_rev, e, x, rt, gr, hmax, L, inv, fset, d, rhs, curv, free, reuse, hd, fcurv, scratch
+):
     """power_qp's semismooth Newton direction d from x (G = Hx + g), λ = 1/hmax: where the prox P
     (power_points) clips or returns 0 the variable moves straight to P's value, on the others
     (H + w·diag φ''(P))_II d_I = −(1/λ + wφ''(P))(x − P)_I − H_IA d_A, φ'' read at P's value (from
     its root, no square root of its own).
 
     With `reuse`, and the free set I that of the factor in hand (fset: 1.0 on the inputs it is of),
-    the matrix is that factor's (of an earlier iterate's curvatures: a simplified Newton step, where
-    they have hardly moved); else it is factorised (power_factor). Returns 2 (the factor in hand),
-    1 (factorised) or 0 (the factorisation failed: power_qp sweeps instead)."""
+    the matrix is that factor's (of an earlier iterate's curvatures fcurv: a simplified Newton step,
+    where they have hardly moved); else it is factorised (power_factor). When every input is free,
+    hd receives Hd from the system solved, Hd = rhs − diag(fcurv)·d, without a product by H.
+    Returns (2: the factor in hand, 1: factorised, or 0: the factorisation failed, power_qp sweeps
+    instead; and whether hd holds Hd)."""
     m = x.shape[0]
-    nf, fixed, same = power_points(G, lo, hi, w, c_rev, e, x, hmax, fset, d, rhs, curv, free)
+    nf, same = power_newton_points(gr, lo, hi, w, c_rev, e, x, rt, hmax, fset, d, rhs, curv, free)
+    newton = nf >= 0
+    fixed = False
+    if not newton:
+        nf, fixed, same = power_points(G, lo, hi, w, c_rev, e, x, hmax, fset, d, rhs, curv, free)
     same = same and reuse
     if fixed:
         for a in range(nf):
@@ -741,38 +787,66 @@ def power_direction(H, G, lo, hi, w, c_rev, e, x, hmax, L, inv, fset, d, rhs, cu
     if not same:
         for i in range(m):
             fset[i] = 1.0 if curv[i] >= 0.0 else 0.0
+            fcurv[i] = curv[i]
         if not power_factor(H, curv, free, nf, L, inv):
             fset[0] = -1.0  # no factor in hand
-            return 0
+            return 0, False
+    if not fixed:
+        for i in range(m):
+            hd[i] = rhs[i]
     power_solve(L, inv, nf, rhs)
     for a in range(nf):
         d[free[a]] = rhs[a]
-    return 2 if same else 1
+    if newton:
+        power_correct(L, inv, e, x, d, rhs, curv, hd, scratch)
+    if not fixed:
+        for i in range(m):
+            hd[i] -= fcurv[i] * d[i]
+    return (2 if same else 1), not fixed
 
 
-def power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, bound, scale):
+def power_correct(L, inv, e, x, d, rhs, curv, hd, scratch):
+    """Chebyshev's correction of power_newton_points' Newton step d (every input free): the step to
+    second order, d + δ with M δ = −½·wφ‴(x)·d² (M the matrix of d's system, by the factor in hand;
+    wφ‴ = (e − 2)·wφ''/x, from the curvatures): the error after the step of order three in the
+    distance to the optimum, not two (from the last solution's neighbourhood the residual then falls
+    ~1e-2 → ~1e-6 → ~1e-15 in two steps, not three). Taken when |δ_i| ≤ |d_i|/2, and then hd
+    (the right-hand side of d's system: power_direction) takes the correction's."""
+    m = x.shape[0]
+    for i in range(m):
+        t = 0.5 * (2.0 - e) * curv[i] * d[i] * d[i] / x[i]
+        scratch[i] = t
+        rhs[i] = t
+    power_solve(L, inv, m, rhs)
+    for i in range(m):
+        if not abs(rhs[i]) <= 0.5 * abs(d[i]):
+            return
+    for i in range(m):
+        d[i] += rhs[i]
+        hd[i] += scratch[i]
+
+
+def power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, bound, scale, known, gr):
     """The point xt = clip(x + α d) for α = 1, ½, … ⅟16 with its roots rtt and hd = H(xt − x), and
     its KKT residual (power_residual): the whole step when its residual is at most `bound` (power_qp
     gives half the least residual so far, so that such steps drive the residual to 0), else the
-    first at which J does not rise. J's change is computed from the step, not as a difference of
-    two J: (xt − x)·(G + ½hd) + w·Σ(φ(xt) − φ(x)). Returns (1, residual) with xt, (0, 0) when
+    first at which J does not rise. With `known`, hd holds Hd (power_direction), which serves for
+    the whole step when no input clips. J's change is computed from the step, not as a difference
+    of two J: (xt − x)·(G + ½hd) + w·Σ(φ(xt) − φ(x)). Returns (1, residual) with xt, (0, 0) when
     none, (−1, 0) on a non-finite change."""
     m = x.shape[0]
     alpha = 1.0
     for k in range(5):  # the whole step, then halved up to four times, while J rises
+        inside = known and k == 0
         for i in range(m):
             t = x[i] + alpha * d[i]
+            inside = inside and lo <= t <= hi
             t = lo if t < lo else (hi if t > hi else t)
             xt[i] = t
             rtt[i] = rt[i] if t == x[i] else power_root(t, e)
-        for i in range(m):
-            hd[i] = 0.0
-        for j in range(m):  # by H's rows (H is symmetric): the sums of the m rows side by side
-            dj = xt[j] - x[j]
-            if dj != 0.0:
-                for i in range(m):
-                    hd[i] += H[j, i] * dj
-        res = power_residual_moved(G, hd, 1.0, lo, hi, w, c_rev, e, xt, rtt, scale) if k == 0 else 0.0
+        if not inside:
+            power_moved(H, x, xt, hd)
+        res = power_residual(G, hd, 1.0, lo, hi, w, c_rev, e, xt, rtt, scale, gr) if k == 0 else 0.0
         if k == 0 and res <= bound:
             return 1, res
         change = 0.0
@@ -783,17 +857,32 @@ def power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, bound, scale)
         if not math.isfinite(change):
             return -1, 0.0
         if change <= 0.0:
-            return 1, (res if k == 0 else power_residual_moved(G, hd, 1.0, lo, hi, w, c_rev, e, xt, rtt, scale))
+            return 1, (res if k == 0 else power_residual(G, hd, 1.0, lo, hi, w, c_rev, e, xt, rtt, scale, gr))
         alpha *= 0.5
     return 0, 0.0
 
 
+def power_moved(H, x, xt, hd):
+    """hd = H(xt − x), by H's rows (H is symmetric): the sums of the m rows side by side."""
+    m = x.shape[0]
+    for i in range(m):
+        hd[i] = 0.0
+    for j in range(m):
+        dj = xt[j] - x[j]
+        if dj != 0.0:
+            for i in range(m):
+                hd[i] += H[j, i] * dj
+
+
 def power_start(H, g, lo, hi, e, x, last, warm, rt, G):
-    """power_qp's start: x from the last solution (`warm`) or as given, in the box (a non-finite
-    entry at 0), with its roots rt = |x|^(e−1) and G = Hx + g."""
+    """power_qp's start: x from the last solution (`warm`: its roots are those rt holds) or as given,
+    in the box (a non-finite entry at 0), with its roots rt = |x|^(e−1) and G = Hx + g."""
     m = x.shape[0]
     for i in range(m):
         t = last[i] if warm else x[i]
+        if warm and lo <= t <= hi:
+            x[i] = t
+            continue
         if not math.isfinite(t):
             t = 0.0
         t = lo if t < lo else (hi if t > hi else t)
@@ -810,7 +899,7 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     """min ½xᵀHx + gᵀx + w·Σ φ(x_i) subject to lo ≤ x_i ≤ hi, φ(t) = t^e for t ≥ 0 and c_rev·|t|^e
     below (w ≥ 0, e > 1, c_rev = 1/ρ > 0; H positive definite): the electrical cost's step in the
     absolute inputs U. x holds the start (clipped into the box; a non-finite entry starts at 0) and
-    receives the solution; `work` has q·(q + 11) + 1 floats (q = power_rows(m)) and keeps the last solution and the
+    receives the solution; `work` has q·(q + 13) + 1 floats (q = power_rows(m)) and keeps the last solution and the
     Newton matrix's factor from call to call (for the same H: zero it for a new one), `free` m
     integers. When `work` holds a last solution, that is the start and x's is not read: the first
     step from it takes the factor in hand, the Newton matrix at the last solution (a free Newton
@@ -844,15 +933,12 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     inv = work[q * (q + 8) : q * (q + 9)]
     fset = work[q * (q + 9) : q * (q + 10)]
     last = work[q * (q + 10) : q * (q + 11)]
-    flag = q * (q + 11)  # 1.0: `last` holds the last solution, and L its Newton matrix's factor (fset)
-    hmax = 0.0
-    for i in range(m):
-        if H[i, i] > hmax:
-            hmax = H[i, i]
-    s = max(abs(lo), abs(hi))
-    if not (math.isfinite(hmax) and hmax > 0.0 and math.isfinite(w) and math.isfinite(s)):
+    fcurv = work[q * (q + 11) : q * (q + 12)]
+    gr = work[q * (q + 12) : q * (q + 13)]
+    flag = q * (q + 13)  # 1.0: `last` holds the last solution, and L its Newton matrix's factor (fset)
+    hmax, scale = power_scale(H, lo, hi, w)
+    if scale < 0.0:
         return QP_NON_FINITE, 0
-    scale = 1.0 / (s * hmax)
     warm = work[flag] == 1.0
     power_start(H, g, lo, hi, e, x, last, warm, rt, G)
     if not warm:
@@ -860,7 +946,7 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     work[flag] = 0.0
     done = False
     stale = False  # the last step was on the factor in hand
-    res = power_residual(G, lo, hi, w, c_rev, e, x, rt, scale)
+    res = power_residual(G, G, 0.0, lo, hi, w, c_rev, e, x, rt, scale, gr)
     least = res
     for it in range(max_iter):
         if not math.isfinite(res):
@@ -870,10 +956,14 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
             return QP_SOLVED, it
         near = res <= tol
         reuse = (near and not stale) or (warm and it == 0)
-        kind = power_direction(H, G, lo, hi, w, c_rev, e, x, hmax, L, inv, fset, d, rhs, curv, free, reuse)
+        kind, known = power_direction(
+            H, G, lo, hi, w, c_rev, e, x, rt, gr, hmax, L, inv, fset, d, rhs, curv, free, reuse, hd, fcurv, xt
+        )
         stale = kind == 2
         taken, moved = (
-            power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, 0.5 * least, scale) if kind > 0 else (0, 0.0)
+            power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, 0.5 * least, scale, known, gr)
+            if kind > 0
+            else (0, 0.0)
         )
         if taken < 0:
             return QP_NON_FINITE, it + 1
@@ -881,17 +971,35 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
         # search, and the coordinate sweep in its place, leave the point at the tolerance: go on)
         done = near and kind == 1 and taken > 0
         if taken > 0:
-            for i in range(m):
-                x[i] = xt[i]
-                rt[i] = rtt[i]
-                G[i] += hd[i]
+            power_take(x, rt, G, xt, rtt, hd)
             res = moved
         else:
             power_sweep(H, G, lo, hi, w, c_rev, e, x, rt)
-            res = power_residual(G, lo, hi, w, c_rev, e, x, rt, scale)
+            res = power_residual(G, G, 0.0, lo, hi, w, c_rev, e, x, rt, scale, gr)
         least = res if res < least else least
     power_keep(x, last, work, flag)
     return (QP_SOLVED if done else QP_ITERATION_LIMIT), max_iter
+
+
+def power_scale(H, lo, hi, w):
+    """(max H_ii, power_qp's scale 1/(s·max H_ii), s = max(|lo|, |hi|)); the scale −1 when the data
+    are not finite (or max H_ii ≤ 0)."""
+    hmax = 0.0
+    for i in range(H.shape[0]):
+        if H[i, i] > hmax:
+            hmax = H[i, i]
+    s = max(abs(lo), abs(hi))
+    if not (math.isfinite(hmax) and hmax > 0.0 and math.isfinite(w) and math.isfinite(s)):
+        return hmax, -1.0
+    return hmax, 1.0 / (s * hmax)
+
+
+def power_take(x, rt, G, xt, rtt, hd):
+    """power_qp's step taken: x = xt with its roots, G += H(xt − x)."""
+    for i in range(x.shape[0]):
+        x[i] = xt[i]
+        rt[i] = rtt[i]
+        G[i] += hd[i]
 
 
 def power_keep(x, last, work, flag):
@@ -1148,7 +1256,7 @@ def power_qp_step(G, dstar, u_prev, lo, hi, w, c_rev, e, V, A, K, x, work, free,
     `work` has power_work_size(m) floats (theirs, and g_U in its last m)."""
     m = dstar.shape[0]
     q = power_rows(m)
-    g = work[q * (q + 11) + 1 : q * (q + 11) + 1 + m]
+    g = work[q * (q + 13) + 1 : q * (q + 13) + 1 + m]
     for i in range(m):
         acc = 0.0
         for j in range(m):
@@ -1306,12 +1414,17 @@ INLINED = (
     "power_solve",
     "power_solve_block",
     "power_classify",
+    "power_newton_points",
+    "power_correct",
+    "power_point",
     "power_points",
     "power_direction",
     "power_search",
     "power_residual",
-    "power_residual_moved",
+    "power_moved",
     "power_start",
+    "power_scale",
+    "power_take",
     "power_keep",
 )
 # every piece the compiled loop calls: the inlined ones and the rest
@@ -1338,17 +1451,22 @@ JITTED = INLINED + (
     "power_prox_root",
     "power_sweep",
     "power_residual",
-    "power_residual_moved",
+    "power_moved",
     "power_factor",
     "power_block_size",
     "power_factor_block",
     "power_solve",
     "power_solve_block",
     "power_classify",
+    "power_newton_points",
+    "power_correct",
+    "power_point",
     "power_points",
     "power_direction",
     "power_search",
     "power_start",
+    "power_scale",
+    "power_take",
     "power_keep",
     "power_qp",
     "power_qp_step",
