@@ -874,9 +874,10 @@ def power_moved(H, x, xt, hd):
                 hd[i] += H[j, i] * dj
 
 
-def power_start(H, g, lo, hi, e, x, last, warm, rt, G):
+def power_start(H, g, lo, hi, e, x, last, warm, rt, G, centred):
     """power_qp's start: x from the last solution (`warm`: its roots are those rt holds) or as given,
-    in the box (a non-finite entry at 0), with its roots rt = |x|^(e−1) and G = Hx + g."""
+    in the box (a non-finite entry at 0), with its roots rt = |x|^(e−1) and G = Hx + g, or with
+    `centred` G = H(x − g) (g then the minimiser of the quadratic part: one product by H, not two)."""
     m = x.shape[0]
     for i in range(m):
         t = last[i] if warm else x[i]
@@ -888,11 +889,18 @@ def power_start(H, g, lo, hi, e, x, last, warm, rt, G):
         t = lo if t < lo else (hi if t > hi else t)
         x[i] = t
         rt[i] = power_root(t, e)
-    for i in range(m):
-        acc = g[i]
-        for j in range(m):
-            acc += H[i, j] * x[j]
-        G[i] = acc
+    if centred:
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc += H[i, j] * (x[j] - g[j])
+            G[i] = acc
+    else:
+        for i in range(m):
+            acc = g[i]
+            for j in range(m):
+                acc += H[i, j] * x[j]
+            G[i] = acc
 
 
 def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
@@ -919,6 +927,11 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     superlinear, leaves them at rounding), or at once below tol/1000 (a start that meets it
     takes no step). Returns (QP_SOLVED, iterations), (QP_ITERATION_LIMIT, max_iter) or
     (QP_NON_FINITE, iterations) when the data or an iterate is not finite."""
+    return power_qp_from(H, g, False, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
+
+
+def power_qp_from(H, g, centred, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
+    """power_qp, with `centred` on G = H(x − g) for g the quadratic part's minimiser (power_start)."""
     m = x.shape[0]
     q = power_rows(m)
     L = work[: q * q]
@@ -940,7 +953,7 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     if scale < 0.0:
         return QP_NON_FINITE, 0
     warm = work[flag] == 1.0
-    power_start(H, g, lo, hi, e, x, last, warm, rt, G)
+    power_start(H, g, lo, hi, e, x, last, warm, rt, G, centred)
     if not warm:
         fset[0] = -1.0  # no factor in hand
     work[flag] = 0.0
@@ -1257,14 +1270,16 @@ def power_qp_step(G, dstar, u_prev, lo, hi, w, c_rev, e, V, A, K, x, work, free,
     m = dstar.shape[0]
     q = power_rows(m)
     g = work[q * (q + 13) + 1 : q * (q + 13) + 1 + m]
-    for i in range(m):
-        acc = 0.0
-        for j in range(m):
-            acc -= G[i, j] * (dstar[j] + u_prev)
-        g[i] = acc
     if K > 0:
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc -= G[i, j] * (dstar[j] + u_prev)
+            g[i] = acc
         return envelope_qp(G, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol)
-    return power_qp(G, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
+    for i in range(m):  # the quadratic part's minimiser u(k−1) + d*: G = H(U − that) at the start
+        g[i] = dstar[i] + u_prev
+    return power_qp_from(G, g, True, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
 
 
 def power_shift(x):
@@ -1469,6 +1484,7 @@ JITTED = INLINED + (
     "power_take",
     "power_keep",
     "power_qp",
+    "power_qp_from",
     "power_qp_step",
     "power_shift",
     "envelope_prox",
