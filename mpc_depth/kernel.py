@@ -606,35 +606,54 @@ def power_factor(H, curv, free, nf, L, inv):
     triangle, L·D in its upper one (entry (b, a) = entry (a, b)·D[b] for a > b), 1/D in inv (no
     square root, one division a row). False when the matrix is not numerically positive definite
     (a pivot D ≤ 0)."""
-    size = power_block_size(nf, L, inv)
-    if size == POWER_BLOCK:
-        return power_factor_block(H, curv, free, nf, L, inv, POWER_BLOCK)
-    return power_factor_block(H, curv, free, nf, L, inv, nf)
+    if power_block_size(nf, L, inv) == POWER_BLOCK:
+        return power_factor_block(H, curv, free, nf, L, inv)
+    return power_factor_rows(H, curv, free, nf, L, inv)
 
 
 def power_block_size(nf, L, inv):
     """The rows of power_factor's and power_solve's block for nf free inputs: POWER_BLOCK when nf is at
-    most that and L and inv have room for it (the block is then a constant of the compilation, its
-    loops unroll: about half the time of loops over nf; the matrix is padded with the identity),
-    else nf."""
+    most that and L and inv have room for it (the matrix is padded with the identity: the loops,
+    over a constant of the compilation, unroll: less than half the time of loops over nf), else
+    nf."""
     return POWER_BLOCK if nf <= POWER_BLOCK and L.shape[0] >= POWER_BLOCK**2 and inv.shape[0] >= POWER_BLOCK else nf
 
 
-def power_factor_block(H, curv, free, nf, L, inv, size):
-    """power_factor on `size` ≥ nf rows, those past nf the identity's: row by row, each entry from the
-    rows before it ((b, a) = H_ab − Σ_c (a, c)·(c, b) for b < a, the products of L·D)."""
-    for a in range(size):
+def power_factor_rows(H, curv, free, nf, L, inv):
+    """power_factor on nf rows: row by row, each entry from the rows before it ((b, a) = H_ab −
+    Σ_c (a, c)·(c, b) for b < a, the products of L·D)."""
+    for a in range(nf):
+        fa = free[a]
+        for b in range(a):
+            acc = H[fa, free[b]]
+            for c in range(b):
+                acc -= L[a * nf + c] * L[c * nf + b]
+            L[b * nf + a] = acc
+            L[a * nf + b] = acc * inv[b]
+        acc = H[fa, fa] + curv[fa]
+        for c in range(a):
+            acc -= L[a * nf + c] * L[c * nf + a]
+        if not acc > 0.0:
+            return False
+        inv[a] = 1.0 / acc
+    return True
+
+
+def power_factor_block(H, curv, free, nf, L, inv):
+    """power_factor_rows on POWER_BLOCK ≥ nf rows (the global itself in the loops: a constant the
+    compiler unrolls them by, which an argument of that value is not), those past nf the identity's."""
+    for a in range(POWER_BLOCK):
         real = a < nf
         fa = free[a] if real else 0
         for b in range(a):
             acc = H[fa, free[b]] if real else 0.0
             for c in range(b):
-                acc -= L[a * size + c] * L[c * size + b]
-            L[b * size + a] = acc
-            L[a * size + b] = acc * inv[b]
+                acc -= L[a * POWER_BLOCK + c] * L[c * POWER_BLOCK + b]
+            L[b * POWER_BLOCK + a] = acc
+            L[a * POWER_BLOCK + b] = acc * inv[b]
         acc = H[fa, fa] + curv[fa] if real else 1.0
         for c in range(a):
-            acc -= L[a * size + c] * L[c * size + a]
+            acc -= L[a * POWER_BLOCK + c] * L[c * POWER_BLOCK + a]
         if not acc > 0.0:
             return False
         inv[a] = 1.0 / acc
@@ -643,25 +662,30 @@ def power_factor_block(H, curv, free, nf, L, inv, size):
 
 def power_solve(L, inv, nf, rhs):
     """(L D Lᵀ) y = rhs by the factor in hand (power_factor), in place in rhs's first nf entries (on
-    power_factor's block of POWER_BLOCK rows rhs needs room for them: those past nf are zeroed)."""
+    power_factor's block of POWER_BLOCK rows rhs needs room for them: those past nf are zeroed); in
+    each row's sum the entry solved last comes last (the chain is one product and one difference a
+    row)."""
     if power_block_size(nf, L, inv) == POWER_BLOCK:
-        power_solve_block(L, inv, nf, rhs, POWER_BLOCK)
-    else:
-        power_solve_block(L, inv, nf, rhs, nf)
-
-
-def power_solve_block(L, inv, nf, rhs, size):
-    """power_solve on `size` ≥ nf rows; in each row's sum the entry solved last comes last (the
-    substitutions' chain is one product and one difference a row)."""
-    for a in range(size):
-        y = rhs[a] if a < nf else 0.0
+        for a in range(POWER_BLOCK):
+            y = rhs[a] if a < nf else 0.0
+            for c in range(a):
+                y -= L[a * POWER_BLOCK + c] * rhs[c]
+            rhs[a] = y
+        for a in range(POWER_BLOCK - 1, -1, -1):
+            acc = rhs[a] * inv[a]
+            for c in range(POWER_BLOCK - 1, a, -1):
+                acc -= L[c * POWER_BLOCK + a] * rhs[c]
+            rhs[a] = acc
+        return
+    for a in range(nf):
+        y = rhs[a]
         for c in range(a):
-            y -= L[a * size + c] * rhs[c]
+            y -= L[a * nf + c] * rhs[c]
         rhs[a] = y
-    for a in range(size - 1, -1, -1):
+    for a in range(nf - 1, -1, -1):
         acc = rhs[a] * inv[a]
-        for c in range(size - 1, a, -1):
-            acc -= L[c * size + a] * rhs[c]
+        for c in range(nf - 1, a, -1):
+            acc -= L[c * nf + a] * rhs[c]
         rhs[a] = acc
 
 
@@ -700,12 +724,13 @@ def power_point(v, a1, a2, k1, k2):
     return (p if pos else -p), k
 
 
-def power_newton_points(gr, lo, hi, w, c_rev, e, x, rt, hmax, fset, d, rhs, curv, free):
+def power_newton_points(gr, lo, hi, w, c_rev, e, x, rt, hmax, fset, d, rhs, curv, free, coef):
     """power_direction where every input is well inside, its prox step λ|∇J_i| (gr: ∇J at x, λ =
     1/hmax) short of the limits and of 0 (P then moves each less than that, |P_i − x_i| ≤ λ|∇J_i|:
     every input is free): Newton's own system on J, curvatures wφ''(x) from the roots rt (no square
-    root), right-hand side −∇J. Returns (nf = m, every input free in fset too), or (−1, False)
-    when an input is not so far inside (power_points then)."""
+    root), right-hand side −∇J, and coef = ½(2 − e)·wφ''/x (power_correct's), both from one
+    division. Returns (nf = m, every input free in fset too), or (−1, False) when an input is not
+    so far inside (power_points then)."""
     m = x.shape[0]
     lam = 1.0 / hmax
     for i in range(m):
@@ -717,10 +742,15 @@ def power_newton_points(gr, lo, hi, w, c_rev, e, x, rt, hmax, fset, d, rhs, curv
     same = True
     for i in range(m):
         t = x[i]
-        if e == 1.5:
-            curv[i] = (k1 if t > 0.0 else k2) / rt[i]
+        if e == 1.5:  # 1/(√|t|·t): wφ'' = 0.75·c·w/√|t|, and that over t
+            r = 1.0 / (rt[i] * t)
+            k = k1 if t > 0.0 else k2
+            curv[i] = k * (t * r)
+            coef[i] = 0.25 * k * r
         else:
-            curv[i] = w * e * (e - 1.0) * (1.0 if t > 0.0 else c_rev) * rt[i] / abs(t)
+            r = 1.0 / t
+            curv[i] = w * e * (e - 1.0) * (1.0 if t > 0.0 else c_rev) * rt[i] * abs(r)
+            coef[i] = 0.5 * (2.0 - e) * curv[i] * r
         rhs[i] = -gr[i]
         free[i] = i
         d[i] = 0.0
@@ -770,7 +800,7 @@ def power_direction(
     Returns (2: the factor in hand, 1: factorised, or 0: the factorisation failed, power_qp sweeps
     instead; and whether hd holds Hd)."""
     m = x.shape[0]
-    nf, same = power_newton_points(gr, lo, hi, w, c_rev, e, x, rt, hmax, fset, d, rhs, curv, free)
+    nf, same = power_newton_points(gr, lo, hi, w, c_rev, e, x, rt, hmax, fset, d, rhs, curv, free, scratch)
     newton = nf >= 0
     fixed = False
     if not newton:
@@ -798,32 +828,31 @@ def power_direction(
     for a in range(nf):
         d[free[a]] = rhs[a]
     if newton:
-        power_correct(L, inv, e, x, d, rhs, curv, hd, scratch)
+        power_correct(L, inv, d[:m], rhs, hd, scratch)
     if not fixed:
         for i in range(m):
             hd[i] -= fcurv[i] * d[i]
     return (2 if same else 1), not fixed
 
 
-def power_correct(L, inv, e, x, d, rhs, curv, hd, scratch):
+def power_correct(L, inv, d, rhs, hd, coef):
     """Chebyshev's correction of power_newton_points' Newton step d (every input free): the step to
     second order, d + δ with M δ = −½·wφ‴(x)·d² (M the matrix of d's system, by the factor in hand;
-    wφ‴ = (e − 2)·wφ''/x, from the curvatures): the error after the step of order three in the
-    distance to the optimum, not two (from the last solution's neighbourhood the residual then falls
-    ~1e-2 → ~1e-6 → ~1e-15 in two steps, not three). Taken when |δ_i| ≤ |d_i|/2, and then hd
-    (the right-hand side of d's system: power_direction) takes the correction's."""
-    m = x.shape[0]
+    −½wφ‴ = ½(2 − e)·wφ''/x = coef): the error after the step of order three in the distance to
+    the optimum, not two (from the last solution's neighbourhood the residual then falls ~1e-2 →
+    ~1e-6 → ~1e-15 in two steps, not three). Taken when |δ_i| ≤ |d_i|/2, and then hd (the
+    right-hand side of d's system: power_direction) takes the correction's."""
+    m = d.shape[0]
     for i in range(m):
-        t = 0.5 * (2.0 - e) * curv[i] * d[i] * d[i] / x[i]
-        scratch[i] = t
-        rhs[i] = t
+        rhs[i] = coef[i] * d[i] * d[i]
     power_solve(L, inv, m, rhs)
     for i in range(m):
         if not abs(rhs[i]) <= 0.5 * abs(d[i]):
             return
     for i in range(m):
+        t = coef[i] * d[i] * d[i]
         d[i] += rhs[i]
-        hd[i] += scratch[i]
+        hd[i] += t
 
 
 def power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, bound, scale, known, gr):
@@ -1426,8 +1455,8 @@ INLINED = (
     "power_factor",
     "power_block_size",
     "power_factor_block",
+    "power_factor_rows",
     "power_solve",
-    "power_solve_block",
     "power_classify",
     "power_newton_points",
     "power_correct",
@@ -1470,8 +1499,8 @@ JITTED = INLINED + (
     "power_factor",
     "power_block_size",
     "power_factor_block",
+    "power_factor_rows",
     "power_solve",
-    "power_solve_block",
     "power_classify",
     "power_newton_points",
     "power_correct",
