@@ -903,11 +903,14 @@ def power_moved(H, x, xt, hd):
                 hd[i] += H[j, i] * dj
 
 
-def power_start(H, g, lo, hi, e, x, last, warm, rt, G, centred):
-    """power_qp's start: x from the last solution (`warm`: its roots are those rt holds) or as given,
-    in the box (a non-finite entry at 0), with its roots rt = |x|^(e−1) and G = Hx + g, or with
-    `centred` G = H(x − g) (g then the minimiser of the quadratic part: one product by H, not two)."""
+def power_start(H, g, lo, hi, e, x, last, warm, rt, G, centred, fset):
+    """power_qp's start: x from the last solution (`warm`: its roots are those rt holds, its factor
+    the one in hand; else none is: fset[0] = −1) or as given, in the box (a non-finite entry at 0),
+    with its roots rt = |x|^(e−1) and G = Hx + g, or with `centred` G = H(x − g) (g then the
+    minimiser of the quadratic part: one product by H, not two)."""
     m = x.shape[0]
+    if not warm:
+        fset[0] = -1.0
     for i in range(m):
         t = last[i] if warm else x[i]
         if warm and lo <= t <= hi:
@@ -936,11 +939,12 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     """min ½xᵀHx + gᵀx + w·Σ φ(x_i) subject to lo ≤ x_i ≤ hi, φ(t) = t^e for t ≥ 0 and c_rev·|t|^e
     below (w ≥ 0, e > 1, c_rev = 1/ρ > 0; H positive definite): the electrical cost's step in the
     absolute inputs U. x holds the start (clipped into the box; a non-finite entry starts at 0) and
-    receives the solution; `work` has q·(q + 13) + 1 floats (q = power_rows(m)) and keeps the last solution and the
-    Newton matrix's factor from call to call (for the same H: zero it for a new one), `free` m
-    integers. When `work` holds a last solution, that is the start and x's is not read: the first
-    step from it takes the factor in hand, the Newton matrix at the last solution (a free Newton
-    step, from the last problem's optimum to first order at this one's).
+    receives the solution; `work` has q·(q + 13) + 1 floats (q = power_rows(m)) and keeps the last
+    solution and the Newton matrix's factor from call to call (for the same H: with another the
+    answer is still this problem's, from a poorer start; zero it), `free` m integers. When `work`
+    holds a last solution, that is the start and x's is not read: the first step from it takes
+    the factor in hand, the Newton matrix at the last solution (a free Newton step, from the last
+    problem's optimum to first order at this one's).
 
     Semismooth Newton on the prox-gradient residual F(x) = x − P(x − λ(Hx + g)), P the prox of λwφ
     followed by the clip, λ = 1/max H_ii (power_direction). A step is taken whole if J does not
@@ -982,12 +986,11 @@ def power_qp_from(H, g, centred, lo, hi, w, c_rev, e, x, work, free, max_iter, t
     if scale < 0.0:
         return QP_NON_FINITE, 0
     warm = work[flag] == 1.0
-    power_start(H, g, lo, hi, e, x, last, warm, rt, G, centred)
-    if not warm:
-        fset[0] = -1.0  # no factor in hand
+    power_start(H, g, lo, hi, e, x, last, warm, rt, G, centred, fset)
     work[flag] = 0.0
     done = False
     stale = False  # the last step was on the factor in hand
+    own = False  # a factor made in this call in hand (Hd from its system: the last call's may be another H's)
     res = power_residual(G, G, 0.0, lo, hi, w, c_rev, e, x, rt, scale, gr)
     least = res
     for it in range(max_iter):
@@ -1002,8 +1005,9 @@ def power_qp_from(H, g, centred, lo, hi, w, c_rev, e, x, work, free, max_iter, t
             H, G, lo, hi, w, c_rev, e, x, rt, gr, hmax, L, inv, fset, d, rhs, curv, free, reuse, hd, fcurv, xt
         )
         stale = kind == 2
+        own = own or kind == 1
         taken, moved = (
-            power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, 0.5 * least, scale, known, gr)
+            power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, 0.5 * least, scale, known and own, gr)
             if kind > 0
             else (0, 0.0)
         )
