@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 from conftest import PAPER
+from test_native_envelope import NON_CONVEX, SHORT, T200  # the same maps and short step
 
 from mpc_depth.config import load_scenario
 from mpc_depth.control.controller import EnergyMPC
@@ -17,16 +18,6 @@ from mpc_depth.control.qp import plan_form
 from mpc_depth.control.solvers import envelope
 from mpc_depth.loop.simulate import design_from_scenario, simulate_variant
 
-T200 = "power.thruster={preset: t200-16v}"
-NON_CONVEX = (
-    "power.thruster={forward: [[4, 12], [8, 16], [12, 36], [16, 40], [20, 70]], reverse: [[5, 5], [10, 40], [20, 60]]}"
-)
-SHORT = [
-    "duration=40.0",
-    "reference.levels=[[0.0, 1.0], [20.0, 0.0]]",
-    "metrics.error_window=[0.0, 40.0]",
-    "metrics.steady_windows=[[5.0, 20.0], [25.0, 40.0]]",
-]
 EXACT = 1e-9  # N: plans of two exact solves of the step
 
 

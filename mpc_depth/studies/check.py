@@ -237,6 +237,18 @@ def check_weights(label: str, scenario, variant: str, settings, model, cache: di
         _check_table_power(where, scenario, variant, s, trace)
 
 
+def _refuse_gamma(where: str, scenario, variant: str, s, per_gamma: float, term: str, at: str) -> None:
+    """γ refused when its power term, per_gamma·γ times the tracking term at `at`, passes
+    MAX_POWER_RATIO: the field named, with the largest γ allowed."""
+    g_max = MAX_POWER_RATIO / per_gamma if per_gamma > 0 else math.inf
+    if not s.gamma <= g_max:
+        raise ScenarioError(
+            f"{where}: {_field(scenario, variant, 'gamma')} = {s.gamma:.6g}: the thrusters' {term} is more than "
+            f"{MAX_POWER_RATIO:.0e} times the tracking term at {at}, so the solve fails or the controller never "
+            f"moves; allowed: gamma <= {g_max:.3g} m² per joule for this vehicle"
+        )
+
+
 def _check_table_power(where: str, scenario, variant: str, s, trace: float) -> None:
     """A table map's power term γ·Tc·m·P_env(u) at the box's wider limit u against the tracking
     term tr(S_uᵀS_u)·u² there: refused past MAX_POWER_RATIO, naming γ (as `_check_power`)."""
@@ -250,13 +262,7 @@ def _check_table_power(where: str, scenario, variant: str, s, trace: float) -> N
         return
     with np.errstate(over="ignore"):
         per_gamma = float(np.float64(scenario.sample_time) * s.control_horizon * power / (u * u * trace))
-    g_max = MAX_POWER_RATIO / per_gamma if per_gamma > 0 else math.inf
-    if not s.gamma <= g_max:
-        raise ScenarioError(
-            f"{where}: {_field(scenario, variant, 'gamma')} = {s.gamma:.6g}: the thrusters' power term (the table's "
-            f"envelope) is more than {MAX_POWER_RATIO:.0e} times the tracking term at the input limit, so the solve "
-            f"fails or the controller never moves; allowed: gamma <= {g_max:.3g} m² per joule for this vehicle"
-        )
+    _refuse_gamma(where, scenario, variant, s, per_gamma, "power term (the table's envelope)", "the input limit")
 
 
 def _check_power(where: str, scenario, variant: str, s, trace: float) -> None:
@@ -269,13 +275,7 @@ def _check_power(where: str, scenario, variant: str, s, trace: float) -> None:
     m, u = s.control_horizon, float(s.u_max)
     with np.errstate(over="ignore"):
         per_gamma = float(np.float64(scenario.sample_time) * k * m / (np.sqrt(u) * trace))  # ratio / γ at ρ = 1
-    g_max = MAX_POWER_RATIO / per_gamma if per_gamma > 0 else math.inf
-    if not s.gamma <= g_max:
-        raise ScenarioError(
-            f"{where}: {_field(scenario, variant, 'gamma')} = {s.gamma:.6g}: the thrusters' power term is more "
-            f"than {MAX_POWER_RATIO:.0e} times the tracking term at u_max, so the conic solve fails or the "
-            f"controller never moves; allowed: gamma <= {g_max:.3g} m² per joule for this vehicle"
-        )
+    _refuse_gamma(where, scenario, variant, s, per_gamma, "power term", "u_max")
     if not s.gamma * per_gamma / min(rho, 1.0) <= MAX_POWER_RATIO:
         raise ScenarioError(
             f"{where}: power.reverse_efficiency_ratio = {rho:.6g}: reverse thrust's power (P/ratio) weighted "
