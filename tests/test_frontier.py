@@ -152,20 +152,15 @@ def test_compare_fronts_and_levels():
     assert s["max_saving_against"]["family"] in SUMSQ_FAMILIES
 
 
+# the short frontier of the module's fixture (and its resume): 2 seeds, 2 points a family, no refinement
+SHORT_FRONTIER = dict(seeds=2, points=2, overrides=SHORT, gammas=[0.0, 0.01], refine_budget=0)
+
+
 @pytest.fixture(scope="module")
 def short_frontier(tmp_path_factory):
     out = tmp_path_factory.mktemp("frontier")
     rows = []
-    res = run_frontier(
-        PAPER / "step.yaml",
-        out,
-        seeds=2,
-        points=2,
-        overrides=SHORT,
-        gammas=[0.0, 0.01],
-        refine_budget=0,
-        on_progress=rows.append,
-    )
+    res = run_frontier(PAPER / "step.yaml", out, **SHORT_FRONTIER, on_progress=rows.append)
     return out, res, sum(rows)
 
 
@@ -231,17 +226,7 @@ def test_files_and_resume(short_frontier, tmp_path):
     assert json.load(open(out / "frontier.json"))["metric"] == "mean_abs_error"
     assert (out / "frontier.png").stat().st_size > 10_000
     again = []
-    res2 = run_frontier(
-        PAPER / "step.yaml",
-        out,
-        seeds=2,
-        points=2,
-        overrides=SHORT,
-        gammas=[0.0, 0.01],
-        refine_budget=0,
-        resume=True,
-        on_progress=again.append,
-    )
+    res2 = run_frontier(PAPER / "step.yaml", out, **SHORT_FRONTIER, resume=True, on_progress=again.append)
     assert sum(again) == 0  # every sweep was complete
     assert [(p.family, p.energy_j_mean) for p in res2.points] == [(p.family, p.energy_j_mean) for p in res.points]
 

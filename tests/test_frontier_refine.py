@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 import pytest
 from conftest import PAPER
+from test_frontier import SHORT  # the same short step
 
 from mpc_depth.studies.frontier import (
     GAP_ERROR,
@@ -30,12 +31,6 @@ from mpc_depth.studies.frontier import (
     write_frontier,
 )
 
-SHORT = [
-    "duration=40.0",
-    "reference.levels=[[0.0, 1.0], [20.0, 0.0]]",
-    "metrics.error_window=[0.0, 40.0]",
-    "metrics.steady_windows=[[5.0, 20.0], [25.0, 40.0]]",
-]
 LO, HI = 0.01, 0.5
 
 
