@@ -7,7 +7,7 @@ OUT    ?= runs/paper-step
 # the fast suite's processes (pytest-xdist; each test file stays in one process)
 TEST_WORKERS ?= 2
 
-.PHONY: run test test-all lint bench docs install clean help
+.PHONY: run test test-all lint bench docs install bytecode clean help
 
 help:
 	@echo "make run        set up .venv, install, run the paper's step comparison (configs/paper/step.yaml)"
@@ -26,13 +26,18 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-run: $(STAMP)
+# the package's bytecode, compiled once: where the environment does not write it (PYTHONDONTWRITEBYTECODE),
+# every mpc-depth process would compile each module again (about 0.15 s a process; the tests start hundreds)
+bytecode: $(STAMP)
+	@$(BIN)/python -m compileall -q mpc_depth
+
+run: bytecode
 	$(BIN)/mpc-depth run configs/paper/step.yaml --out $(OUT) --force
 
-test: $(STAMP)
+test: bytecode
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
-test-all: $(STAMP)
+test-all: bytecode
 	$(BIN)/python -m pytest -q -m ""
 
 # the same checks as .pre-commit-config.yaml, on the whole tree
@@ -60,7 +65,7 @@ $(BENCH_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	@touch $(BENCH_STAMP)
 
-bench: $(BENCH_STAMP)
+bench: $(BENCH_STAMP) bytecode
 	$(BIN)/python benchmarks/bench.py
 
 clean:

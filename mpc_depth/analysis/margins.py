@@ -29,7 +29,7 @@ On the unit circle z = e^{jωTc}, 0 < ω ≤ π/Tc:
   deviation, from the closed loop's discrete Lyapunov equation).
 
 Crossings are bracketed on a grid of frequencies and refined by Brent's method; the peaks are the
-grid's largest values refined by a bounded scalar search. Pure numerics: numbers and arrays in,
+grid's largest values refined by a golden-section search. Pure numerics: numbers and arrays in,
 numbers out. tests/test_margins.py checks every number against python-control and against the
 loop's eigenvalues.
 """
@@ -142,29 +142,95 @@ def _grid() -> np.ndarray:
 
 
 def _roots(f, theta: np.ndarray, values: np.ndarray) -> list[float]:
-    """The θ where f changes sign between neighbours of the grid (exact zeros included), by brentq."""
-    from scipy.optimize import brentq
-
+    """The θ where f changes sign between neighbours of the grid (exact zeros included), by Brent's
+    method (_brent_root)."""
     out = []
     sign = np.sign(values)
     for i in np.flatnonzero(sign[:-1] * sign[1:] < 0):
-        out.append(float(brentq(f, theta[i], theta[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)))
+        a, b = float(theta[i]), float(theta[i + 1])
+        out.append(_brent_root(f, a, b, f(a), f(b)))
     out += [float(theta[i]) for i in np.flatnonzero(values == 0.0)]
     return sorted(out)
 
 
-def _peak(f, theta: np.ndarray, values: np.ndarray) -> tuple[float, float]:
-    """(max f, its θ): the grid's largest value, refined by a bounded search between its neighbours."""
-    from scipy.optimize import minimize_scalar
+ROOT_XTOL, ROOT_RTOL, ROOT_MAX_ITER = 1e-15, 4 * np.finfo(float).eps, 200
 
+
+def _brent_root(f, a: float, b: float, fa: float, fb: float) -> float:
+    """A root of f in [a, b] (f(a)·f(b) < 0) to ROOT_XTOL + ROOT_RTOL·|x|, by Brent's method
+    (inverse quadratic interpolation and the secant, bisection when they do not shrink the bracket
+    fast enough), step for step scipy.optimize.brentq's (its brentq.c): the same root, without
+    importing scipy.optimize (about 0.3 s a process, a third of `mpc-depth run`'s time). When the
+    ends do not differ in sign (a grid's sign change that rounding undoes at the ends), the end
+    nearer a zero."""
+    if not fa * fb < 0.0:
+        return a if abs(fa) <= abs(fb) else b
+    xpre, xcur, fpre, fcur = a, b, fa, fb
+    xblk = fblk = spre = scur = 0.0
+    for _ in range(ROOT_MAX_ITER):
+        if fpre != 0.0 and fcur != 0.0 and (fpre < 0.0) != (fcur < 0.0):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (ROOT_XTOL + ROOT_RTOL * abs(xcur)) / 2.0
+        sbis = (xblk - xcur) / 2.0
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:  # the secant
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:  # inverse quadratic interpolation
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre, scur = scur, stry
+            else:
+                spre = scur = sbis
+        else:
+            spre = scur = sbis
+        xpre, fpre = xcur, fcur
+        xcur += scur if abs(scur) > delta else (delta if sbis > 0.0 else -delta)
+        fcur = f(xcur)
+    return xcur
+
+
+PEAK_XTOL = 1e-12
+GOLDEN = (3.0 - math.sqrt(5.0)) / 2.0  # the golden section's inner point, 0.382 of the interval
+
+
+def _peak(f, theta: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """(max f, its θ): the grid's largest value, refined by a golden-section search between its
+    neighbours to PEAK_XTOL in θ (the grid's largest value kept when the search finds no larger)."""
     i = int(np.nanargmax(values))
-    lo, hi = theta[max(i - 1, 0)], theta[min(i + 1, theta.size - 1)]
+    lo, hi = float(theta[max(i - 1, 0)]), float(theta[min(i + 1, theta.size - 1)])
     best_theta, best = float(theta[i]), float(values[i])
     if hi > lo:
-        res = minimize_scalar(lambda s: -f(s), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
-        if -res.fun > best:
-            best_theta, best = float(res.x), float(-res.fun)
+        s, fs = _golden_max(f, lo, hi)
+        if fs > best:
+            best_theta, best = s, fs
     return best, best_theta
+
+
+def _golden_max(f, lo: float, hi: float) -> tuple[float, float]:
+    """(θ, f(θ)) at a maximum of f on [lo, hi] by golden-section search, to PEAK_XTOL: each step
+    keeps the part of the interval that holds the larger of two inner points (f unimodal there: the
+    grid's peak and its two neighbours bracket it). At a smooth peak f is flat to second order, so
+    its value is exact far below the θ tolerance."""
+    x1, x2 = lo + GOLDEN * (hi - lo), hi - GOLDEN * (hi - lo)
+    f1, f2 = f(x1), f(x2)
+    while hi - lo > PEAK_XTOL:
+        if f1 >= f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = lo + GOLDEN * (hi - lo)
+            f1 = f(x1)
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = hi - GOLDEN * (hi - lo)
+            f2 = f(x2)
+    return (x1, f1) if f1 >= f2 else (x2, f2)
 
 
 def _gain_margin(loop: _Loop, theta: np.ndarray, L: np.ndarray) -> tuple[float, float]:
