@@ -56,6 +56,7 @@ QP_STATUS = {
 }
 POWER_TOL = 1e-10  # power_qp's KKT residual in its scaled problem
 RESIDUAL_SIZE_CAP = 1e3  # the stopping test's input size: the box, at most this times the plan's (residual_size)
+POWER_BLOCK = 8  # power_qp's factor and solves on blocks of this many rows (a constant: loops unroll)
 # the failure policies (`on_failure`), as the compiled loop takes them
 POLICY_FALLBACK, POLICY_HOLD, POLICY_RAISE = 0, 1, 2
 POLICY_CODES = {"fallback": POLICY_FALLBACK, "hold": POLICY_HOLD, "raise": POLICY_RAISE}
@@ -468,10 +469,16 @@ def power_qp_max_iter(m):
     return 10 * m + 50
 
 
+def power_rows(m):
+    """The rows of power_qp's factor and vectors in `work` for m variables: at least POWER_BLOCK."""
+    return max(m, POWER_BLOCK)
+
+
 def power_work_size(m):
-    """The floats of power_qp_step's `work` for m variables: the Newton matrix's factor and ten
-    vectors (power_qp's), and g_U."""
-    return m * (m + 11)
+    """The floats of power_qp_step's `work` for m variables: power_qp's (the Newton matrix's factor,
+    thirteen vectors and a flag: q·(q + 13) + 1 for q = power_rows(m)), and g_U (m)."""
+    q = power_rows(m)
+    return q * (q + 13) + 1 + m
 
 
 def power_root(t, e):
@@ -574,13 +581,15 @@ def power_sweep(H, G, lo, hi, w, c_rev, e, x, rt):
                 G[j] += H[j, i] * delta
 
 
-def power_residual(G, lo, hi, w, c_rev, e, x, rt, scale):
+def power_residual(G, hd, moved, lo, hi, w, c_rev, e, x, rt, scale, gr):
     """The KKT residual of x: the largest violation of stationarity with the bounds' multipliers,
     ∇J_i = μ_i (μ_i ≥ 0 at lo, ≤ 0 at hi, 0 inside), times `scale` (NaN propagates); rt holds
-    |x_i|^(e−1) (power_root)."""
+    |x_i|^(e−1) (power_root), the gradient is G + moved·hd (moved 1.0: at a trial point of
+    power_search, whose H(xt − x) is hd; 0.0: G itself), and gr receives it."""
     worst = 0.0
     for i in range(x.shape[0]):
-        grad = G[i] + w * power_slope(x[i], c_rev, e, rt[i])
+        grad = (G[i] + hd[i] if moved != 0.0 else G[i]) + w * power_slope(x[i], c_rev, e, rt[i])
+        gr[i] = grad
         if x[i] <= lo:
             r = -grad if grad < 0.0 else 0.0
         elif x[i] >= hi:
@@ -592,73 +601,212 @@ def power_residual(G, lo, hi, w, c_rev, e, x, rt, scale):
     return worst * scale
 
 
-def power_factor_solve(H, curv, free, nf, L, inv, rhs, factor):
-    """(H + diag curv)_II d_I = rhs on the free list I (nf entries), in place in rhs, by a factor
-    L D Lᵀ (L unit lower triangular in L's lower triangle, L·D by rows in its upper one, 1/D in inv:
-    no square root and one division a row) computed here when `factor`, with the forward
-    substitution row by row, else by the factor in hand. False when the matrix is not numerically
-    positive definite (a pivot D ≤ 0)."""
+def power_factor(H, curv, free, nf, L, inv):
+    """The factor L D Lᵀ of (H + diag curv)_II on the free list I (nf entries), in the flat L (nf²
+    floats at least) by rows of `size` (power_block_size): L unit lower triangular in its lower
+    triangle, L·D in its upper one (entry (b, a) = entry (a, b)·D[b] for a > b), 1/D in inv (no
+    square root, one division a row). False when the matrix is not numerically positive definite
+    (a pivot D ≤ 0)."""
+    if power_block_size(nf, L, inv) == POWER_BLOCK:
+        return power_factor_block(H, curv, free, nf, L, inv)
+    return power_factor_rows(H, curv, free, nf, L, inv)
+
+
+def power_block_size(nf, L, inv):
+    """The rows of power_factor's and power_solve's block for nf free inputs: POWER_BLOCK when nf is at
+    most that and L and inv have room for it (the matrix is padded with the identity: the loops,
+    over a constant of the compilation, unroll: less than half the time of loops over nf), else
+    nf."""
+    return POWER_BLOCK if nf <= POWER_BLOCK and L.shape[0] >= POWER_BLOCK**2 and inv.shape[0] >= POWER_BLOCK else nf
+
+
+def power_factor_rows(H, curv, free, nf, L, inv):
+    """power_factor on nf rows: row by row, each entry from the rows before it ((b, a) = H_ab −
+    Σ_c (a, c)·(c, b) for b < a, the products of L·D)."""
     for a in range(nf):
-        y = rhs[a]
-        if factor:
-            fa = free[a]
-            for b in range(a):
-                acc = H[fa, free[b]]
-                for c in range(b):
-                    acc -= L[c, a] * L[b, c]
-                L[b, a] = acc
-                L[a, b] = acc * inv[b]
-            acc = H[fa, fa] + curv[fa]
-            for c in range(a):
-                acc -= L[c, a] * L[a, c]
-                y -= L[a, c] * rhs[c]
-            if not acc > 0.0:
-                return False
-            inv[a] = 1.0 / acc
-        else:
-            for c in range(a):
-                y -= L[a, c] * rhs[c]
-        rhs[a] = y
-    for a in range(nf - 1, -1, -1):
-        acc = rhs[a] * inv[a]
-        for c in range(a + 1, nf):
-            acc -= L[c, a] * rhs[c]
-        rhs[a] = acc
+        fa = free[a]
+        for b in range(a):
+            acc = H[fa, free[b]]
+            for c in range(b):
+                acc -= L[a * nf + c] * L[c * nf + b]
+            L[b * nf + a] = acc
+            L[a * nf + b] = acc * inv[b]
+        acc = H[fa, fa] + curv[fa]
+        for c in range(a):
+            acc -= L[a * nf + c] * L[c * nf + a]
+        if not acc > 0.0:
+            return False
+        inv[a] = 1.0 / acc
     return True
 
 
-def power_direction(H, G, lo, hi, w, c_rev, e, x, hmax, L, inv, fset, d, rhs, curv, free, reuse):
+def power_factor_block(H, curv, free, nf, L, inv):
+    """power_factor_rows on POWER_BLOCK ≥ nf rows (the global itself in the loops: a constant the
+    compiler unrolls them by, which an argument of that value is not), those past nf the identity's."""
+    for a in range(POWER_BLOCK):
+        real = a < nf
+        fa = free[a] if real else 0
+        for b in range(a):
+            acc = H[fa, free[b]] if real else 0.0
+            for c in range(b):
+                acc -= L[a * POWER_BLOCK + c] * L[c * POWER_BLOCK + b]
+            L[b * POWER_BLOCK + a] = acc
+            L[a * POWER_BLOCK + b] = acc * inv[b]
+        acc = H[fa, fa] + curv[fa] if real else 1.0
+        for c in range(a):
+            acc -= L[a * POWER_BLOCK + c] * L[c * POWER_BLOCK + a]
+        if not acc > 0.0:
+            return False
+        inv[a] = 1.0 / acc
+    return True
+
+
+def power_solve(L, inv, nf, rhs):
+    """(L D Lᵀ) y = rhs by the factor in hand (power_factor), in place in rhs's first nf entries (on
+    power_factor's block of POWER_BLOCK rows rhs needs room for them: those past nf are zeroed); in
+    each row's sum the entry solved last comes last (the chain is one product and one difference a
+    row)."""
+    if power_block_size(nf, L, inv) == POWER_BLOCK:
+        for a in range(POWER_BLOCK):
+            y = rhs[a] if a < nf else 0.0
+            for c in range(a):
+                y -= L[a * POWER_BLOCK + c] * rhs[c]
+            rhs[a] = y
+        for a in range(POWER_BLOCK - 1, -1, -1):
+            acc = rhs[a] * inv[a]
+            for c in range(POWER_BLOCK - 1, a, -1):
+                acc -= L[c * POWER_BLOCK + a] * rhs[c]
+            rhs[a] = acc
+        return
+    for a in range(nf):
+        y = rhs[a]
+        for c in range(a):
+            y -= L[a * nf + c] * rhs[c]
+        rhs[a] = y
+    for a in range(nf - 1, -1, -1):
+        acc = rhs[a] * inv[a]
+        for c in range(nf - 1, a, -1):
+            acc -= L[c * nf + a] * rhs[c]
+        rhs[a] = acc
+
+
+def power_classify(i, p, k, x, lo, hi, hmax, fset, d, rhs, curv, free, nf):
+    """Input i of power_direction from its prox value p and the curvature k = wφ''(p): where P clips
+    or returns 0 it moves straight to P's value (curv −1), else it joins the free list with its
+    right-hand side. Returns (nf, whether fset had it so: 1.0 free, 0.0 fixed)."""
+    if p <= lo or p >= hi or p == 0.0:  # P' = 0: straight to P's value
+        d[i] = (lo if p <= lo else (hi if p >= hi else 0.0)) - x[i]
+        curv[i] = -1.0
+        return nf, fset[i] == 0.0
+    d[i] = 0.0
+    curv[i] = k
+    rhs[nf] = -(hmax + k) * (x[i] - p)
+    free[nf] = i
+    return nf + 1, fset[i] == 1.0
+
+
+def power_point(v, a1, a2, k1, k2):
+    """(P, wφ''(P)) for e = 1.5 (power_prox_root's closed form): with a = 1.5·c·λw (a1 for v > 0, a2
+    below), D = a + √(a² + 4|v|), √|P| = 2|v|/D and wφ''(P) = 0.75·c·w/√|P| = k·D/(2|v|) (k = k1, k2);
+    both from the one division 1/(D·|v|) where |v|² and D·|v| stay normal."""
+    pos = v > 0.0
+    a = a1 if pos else a2
+    k = k1 if pos else k2
+    ax = abs(v)
+    den = a + math.sqrt(a * a + 4.0 * ax)
+    if 1e-150 < ax < 1e150:
+        r = 1.0 / (den * ax)
+        root = 2.0 * ax * ax * r
+        k = 0.5 * k * den * den * r
+    else:
+        root = 2.0 * ax / den
+        k = k / root
+    p = root * root
+    return (p if pos else -p), k
+
+
+def power_newton_points(gr, lo, hi, w, c_rev, e, x, rt, hmax, fset, d, rhs, curv, free, coef):
+    """power_direction where every input is well inside, its prox step λ|∇J_i| (gr: ∇J at x, λ =
+    1/hmax) short of the limits and of 0 (P then moves each less than that, |P_i − x_i| ≤ λ|∇J_i|:
+    every input is free): Newton's own system on J, curvatures wφ''(x) from the roots rt (no square
+    root), right-hand side −∇J, and coef = ½(2 − e)·wφ''/x (power_correct's), both from one
+    division. Returns (nf = m, every input free in fset too), or (−1, False) when an input is not
+    so far inside (power_points then)."""
+    m = x.shape[0]
+    lam = 1.0 / hmax
+    for i in range(m):
+        t = x[i]
+        reach = lam * abs(gr[i])
+        if not (reach < abs(t) and reach < t - lo and reach < hi - t):
+            return -1, False
+    k1, k2 = 0.75 * w, 0.75 * w * c_rev
+    same = True
+    for i in range(m):
+        t = x[i]
+        if e == 1.5:  # 1/(√|t|·t): wφ'' = 0.75·c·w/√|t|, and that over t
+            r = 1.0 / (rt[i] * t)
+            k = k1 if t > 0.0 else k2
+            curv[i] = k * (t * r)
+            coef[i] = 0.25 * k * r
+        else:
+            r = 1.0 / t
+            curv[i] = w * e * (e - 1.0) * (1.0 if t > 0.0 else c_rev) * rt[i] * abs(r)
+            coef[i] = 0.5 * (2.0 - e) * curv[i] * r
+        rhs[i] = -gr[i]
+        free[i] = i
+        d[i] = 0.0
+        same = same and fset[i] == 1.0
+    return m, same
+
+
+def power_points(G, lo, hi, w, c_rev, e, x, hmax, fset, d, rhs, curv, free):
+    """power_direction's prox values P(x − λG), λ = 1/hmax, with φ'' read at them, each input then
+    classified (power_classify). For e = 1.5 the closed form of power_prox_root inline, with √|P|
+    its one square root and φ''(P) = 0.75c/√|P|; else power_prox_root. Returns (nf, fixed: an input
+    moves straight to P's value, same: every input as fset has it)."""
+    m = x.shape[0]
+    lam = 1.0 / hmax
+    lw = lam * w
+    nf = 0
+    same = True
+    if e == 1.5 and lw > 0.0:
+        a1, a2 = 1.5 * lw, 1.5 * lw * c_rev
+        k1, k2 = 0.75 * w, 0.75 * w * c_rev
+        for i in range(m):
+            p, k = power_point(x[i] - lam * G[i], a1, a2, k1, k2)
+            nf, kept = power_classify(i, p, k, x, lo, hi, hmax, fset, d, rhs, curv, free, nf)
+            same = same and kept
+    else:
+        for i in range(m):
+            p, r = power_prox_root(x[i] - lam * G[i], lw, c_rev, e)
+            c = 1.0 if p > 0.0 else c_rev
+            k = w * (e * (e - 1.0) * c * r / abs(p)) if p != 0.0 else 0.0
+            nf, kept = power_classify(i, p, k, x, lo, hi, hmax, fset, d, rhs, curv, free, nf)
+            same = same and kept
+    return nf, nf < m, same
+
+
+def power_direction(
+    H, G, lo, hi, w, c_rev, e, x, rt, gr, hmax, L, inv, fset, d, rhs, curv, free, reuse, hd, fcurv, scratch
+):
     """power_qp's semismooth Newton direction d from x (G = Hx + g), λ = 1/hmax: where the prox P
-    (power_prox_root, then the clip) clips or returns 0 the variable moves straight to P's value,
-    on the others (H + w·diag φ''(P))_II d_I = −(1/λ + wφ''(P))(x − P)_I − H_IA d_A, φ'' read at
-    P's value (from its root, no square root of its own).
+    (power_points) clips or returns 0 the variable moves straight to P's value, on the others
+    (H + w·diag φ''(P))_II d_I = −(1/λ + wφ''(P))(x − P)_I − H_IA d_A, φ'' read at P's value (from
+    its root, no square root of its own).
 
     With `reuse`, and the free set I that of the factor in hand (fset: 1.0 on the inputs it is of),
-    the matrix is that factor's (of the last iterate's curvatures: a simplified Newton step, for
-    the step after the tolerance is met, where they have not moved); else it is factorised.
-    Returns 2 (the factor in hand), 1 (factorised) or 0 (the factorisation failed: power_qp sweeps
-    instead)."""
+    the matrix is that factor's (of an earlier iterate's curvatures fcurv: a simplified Newton step,
+    where they have hardly moved); else it is factorised (power_factor). When every input is free,
+    hd receives Hd from the system solved, Hd = rhs − diag(fcurv)·d, without a product by H.
+    Returns (2: the factor in hand, 1: factorised, or 0: the factorisation failed, power_qp sweeps
+    instead; and whether hd holds Hd)."""
     m = x.shape[0]
-    nf = 0
-    lam = 1.0 / hmax
+    nf, same = power_newton_points(gr, lo, hi, w, c_rev, e, x, rt, hmax, fset, d, rhs, curv, free, scratch)
+    newton = nf >= 0
     fixed = False
-    same = reuse
-    for i in range(m):
-        p, r = power_prox_root(x[i] - lam * G[i], lam * w, c_rev, e)
-        if p <= lo or p >= hi or p == 0.0:  # P' = 0: straight to P's value
-            d[i] = (lo if p <= lo else (hi if p >= hi else 0.0)) - x[i]
-            curv[i] = -1.0
-            fixed = True
-            same = same and fset[i] == 0.0
-        else:
-            d[i] = 0.0
-            c = 1.0 if p > 0.0 else c_rev
-            k = 0.75 * c / r if e == 1.5 else e * (e - 1.0) * c * r / abs(p)
-            curv[i] = w * k
-            rhs[nf] = -(hmax + curv[i]) * (x[i] - p)
-            free[nf] = i
-            nf += 1
-            same = same and fset[i] == 1.0
+    if not newton:
+        nf, fixed, same = power_points(G, lo, hi, w, c_rev, e, x, hmax, fset, d, rhs, curv, free)
+    same = same and reuse
     if fixed:
         for a in range(nf):
             i = free[a]
@@ -670,61 +818,148 @@ def power_direction(H, G, lo, hi, w, c_rev, e, x, hmax, L, inv, fset, d, rhs, cu
     if not same:
         for i in range(m):
             fset[i] = 1.0 if curv[i] >= 0.0 else 0.0
-    if not power_factor_solve(H, curv, free, nf, L, inv, rhs, not same):
-        fset[0] = -1.0  # no factor in hand
-        return 0
+            fcurv[i] = curv[i]
+        if not power_factor(H, curv, free, nf, L, inv):
+            fset[0] = -1.0  # no factor in hand
+            return 0, False
+    if not fixed:
+        for i in range(m):
+            hd[i] = rhs[i]
+    power_solve(L, inv, nf, rhs)
     for a in range(nf):
         d[free[a]] = rhs[a]
-    return 2 if same else 1
+    if newton:
+        power_correct(L, inv, d[:m], rhs, hd, scratch)
+    if not fixed:
+        for i in range(m):
+            hd[i] -= fcurv[i] * d[i]
+    return (2 if same else 1), not fixed
 
 
-def power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd):
-    """The point xt = clip(x + α d) for α = 1, ½, … ⅟16, the first at which J does not rise, with
-    its roots rtt and hd = H(xt − x). J's change is computed from the step, not as a difference of
-    two J: (xt − x)·(G + ½hd) + w·Σ(φ(xt) − φ(x)). Returns 1 with xt, 0 when none, −1 on a
-    non-finite change."""
+def power_correct(L, inv, d, rhs, hd, coef):
+    """Chebyshev's correction of power_newton_points' Newton step d (every input free): the step to
+    second order, d + δ with M δ = −½·wφ‴(x)·d² (M the matrix of d's system, by the factor in hand;
+    −½wφ‴ = ½(2 − e)·wφ''/x = coef): the error after the step of order three in the distance to
+    the optimum, not two (from the last solution's neighbourhood the residual then falls ~1e-2 →
+    ~1e-6 → ~1e-15 in two steps, not three). Taken when |δ_i| ≤ |d_i|/2, and then hd (the
+    right-hand side of d's system: power_direction) takes the correction's."""
+    m = d.shape[0]
+    for i in range(m):
+        rhs[i] = coef[i] * d[i] * d[i]
+    power_solve(L, inv, m, rhs)
+    for i in range(m):
+        if not abs(rhs[i]) <= 0.5 * abs(d[i]):
+            return
+    for i in range(m):
+        t = coef[i] * d[i] * d[i]
+        d[i] += rhs[i]
+        hd[i] += t
+
+
+def power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, bound, scale, known, gr):
+    """The point xt = clip(x + α d) for α = 1, ½, … ⅟16 with its roots rtt and hd = H(xt − x), and
+    its KKT residual (power_residual): the whole step when its residual is at most `bound` (power_qp
+    gives half the least residual so far, so that such steps drive the residual to 0), else the
+    first at which J does not rise. With `known`, hd holds Hd (power_direction), which serves for
+    the whole step when no input clips. J's change is computed from the step, not as a difference
+    of two J: (xt − x)·(G + ½hd) + w·Σ(φ(xt) − φ(x)). Returns (1, residual) with xt, (0, 0) when
+    none, (−1, 0) on a non-finite change."""
     m = x.shape[0]
     alpha = 1.0
-    for _ in range(5):  # the whole step, then halved up to four times, while J rises
+    for k in range(5):  # the whole step, then halved up to four times, while J rises
+        inside = known and k == 0
         for i in range(m):
             t = x[i] + alpha * d[i]
+            inside = inside and lo <= t <= hi
             t = lo if t < lo else (hi if t > hi else t)
             xt[i] = t
             rtt[i] = rt[i] if t == x[i] else power_root(t, e)
-        for i in range(m):
-            hd[i] = 0.0
-        for j in range(m):  # by H's rows (H is symmetric): the sums of the m rows side by side
-            dj = xt[j] - x[j]
-            if dj != 0.0:
-                for i in range(m):
-                    hd[i] += H[j, i] * dj
+        if not inside:
+            power_moved(H, x, xt, hd)
+        res = power_residual(G, hd, 1.0, lo, hi, w, c_rev, e, xt, rtt, scale, gr) if k == 0 else 0.0
+        if k == 0 and res <= bound:
+            return 1, res
         change = 0.0
         for i in range(m):
             di = xt[i] - x[i]
             if di != 0.0:
                 change += di * (G[i] + 0.5 * hd[i]) + w * power_change_roots(xt[i], x[i], rtt[i], rt[i], c_rev, e)
         if not math.isfinite(change):
-            return -1
+            return -1, 0.0
         if change <= 0.0:
-            return 1
+            return 1, (res if k == 0 else power_residual(G, hd, 1.0, lo, hi, w, c_rev, e, xt, rtt, scale, gr))
         alpha *= 0.5
-    return 0
+    return 0, 0.0
 
 
-def residual_size(g, x, s, hmax):
+def power_moved(H, x, xt, hd):
+    """hd = H(xt − x), by H's rows (H is symmetric): the sums of the m rows side by side."""
+    m = x.shape[0]
+    for i in range(m):
+        hd[i] = 0.0
+    for j in range(m):
+        dj = xt[j] - x[j]
+        if dj != 0.0:
+            for i in range(m):
+                hd[i] += H[j, i] * dj
+
+
+def power_start(H, g, lo, hi, e, x, last, warm, rt, G, centred, fset):
+    """power_qp's start: x from the last solution (`warm`: its roots are those rt holds, its factor
+    the one in hand; else none is: fset[0] = −1) or as given, in the box (a non-finite entry at 0),
+    with its roots rt = |x|^(e−1) and G = Hx + g, or with `centred` G = H(x − g) (g then the
+    minimiser of the quadratic part: one product by H, not two)."""
+    m = x.shape[0]
+    if not warm:
+        fset[0] = -1.0
+    for i in range(m):
+        t = last[i] if warm else x[i]
+        if warm and lo <= t <= hi:
+            x[i] = t
+            continue
+        if not math.isfinite(t):
+            t = 0.0
+        t = lo if t < lo else (hi if t > hi else t)
+        x[i] = t
+        rt[i] = power_root(t, e)
+    if centred:
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc += H[i, j] * (x[j] - g[j])
+            G[i] = acc
+    else:
+        for i in range(m):
+            acc = g[i]
+            for j in range(m):
+                acc += H[i, j] * x[j]
+            G[i] = acc
+
+
+def residual_size(H, g, centred, x, s, hmax):
     """The size of the inputs the electrical cost's stopping test reads (power_qp, envelope_qp): the
     box's half-width s, but at most RESIDUAL_SIZE_CAP times the problem's own size, the larger of
-    1 (in the input's unit), the plan's |g_i|/max H_ii (the size of H⁻¹g) and the start's |x_i|. On a
-    box of sane width (within the cap of the plan) that is s, as it always was; on a box far wider
-    than any input it would reach (±1e14 N around inputs of tens of newtons) a residual scaled by s
-    alone passed at U = 0, and every step returned 0."""
+    1 (in the input's unit), the plan's |g_i|/max H_ii (the size of H⁻¹g; with `centred` g is the
+    quadratic part's minimiser y and the linear term −Hy, formed only when the box is that wide)
+    and the start's |x_i|. On a box of sane width (within the cap of the plan) that is s, as it
+    always was; on a box far wider than any input it would reach (±1e14 N around inputs of tens of
+    newtons) a residual scaled by s alone passed at U = 0, and every step returned 0."""
+    m = x.shape[0]
     size = 1.0
-    for i in range(x.shape[0]):
-        gi = abs(g[i]) / hmax
-        if gi > size:
-            size = gi
+    for i in range(m):
         if abs(x[i]) > size:
             size = abs(x[i])
+    if s <= RESIDUAL_SIZE_CAP * size:
+        return s
+    for i in range(m):
+        gi = g[i]
+        if centred:
+            gi = 0.0
+            for j in range(m):
+                gi -= H[i, j] * g[j]
+        gi = abs(gi) / hmax
+        if gi > size:
+            size = gi
     size *= RESIDUAL_SIZE_CAP
     return s if s < size else size
 
@@ -733,7 +968,12 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     """min ½xᵀHx + gᵀx + w·Σ φ(x_i) subject to lo ≤ x_i ≤ hi, φ(t) = t^e for t ≥ 0 and c_rev·|t|^e
     below (w ≥ 0, e > 1, c_rev = 1/ρ > 0; H positive definite): the electrical cost's step in the
     absolute inputs U. x holds the start (clipped into the box; a non-finite entry starts at 0) and
-    receives the solution; `work` has m·(m + 10) floats, `free` m integers.
+    receives the solution; `work` has q·(q + 13) + 1 floats (q = power_rows(m)) and keeps the last
+    solution and the Newton matrix's factor from call to call (for the same H: with another the
+    answer is still this problem's, from a poorer start; zero it), `free` m integers. When `work`
+    holds a last solution, that is the start and x's is not read: the first step from it takes
+    the factor in hand, the Newton matrix at the last solution (a free Newton step, from the last
+    problem's optimum to first order at this one's).
 
     Semismooth Newton on the prox-gradient residual F(x) = x − P(x − λ(Hx + g)), P the prox of λwφ
     followed by the clip, λ = 1/max H_ii (power_direction). A step is taken whole if J does not
@@ -747,68 +987,102 @@ def power_qp(H, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
     largest curvature (J/(s²·max H_ii)) is at most
     `tol` (the residual bounds the distance to the optimum only through H's condition number,
     ~6e3 here: a residual of 1e-10 alone left first moves up to 7e-8 N off; the step after it,
-    superlinear, leaves them at rounding), or at once below tol/1000 (a warm start that meets it
+    superlinear, leaves them at rounding), or at once below tol/1000 (a start that meets it
     takes no step). Returns (QP_SOLVED, iterations), (QP_ITERATION_LIMIT, max_iter) or
     (QP_NON_FINITE, iterations) when the data or an iterate is not finite."""
+    return power_qp_from(H, g, False, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
+
+
+def power_qp_from(H, g, centred, lo, hi, w, c_rev, e, x, work, free, max_iter, tol):
+    """power_qp, with `centred` on G = H(x − g) for g the quadratic part's minimiser (power_start)."""
     m = x.shape[0]
-    L = work[: m * m].reshape((m, m))
-    G = work[m * (m + 0) : m * (m + 1)]
-    d = work[m * (m + 1) : m * (m + 2)]
-    xt = work[m * (m + 2) : m * (m + 3)]
-    rhs = work[m * (m + 3) : m * (m + 4)]
-    curv = work[m * (m + 4) : m * (m + 5)]
-    rt = work[m * (m + 5) : m * (m + 6)]
-    rtt = work[m * (m + 6) : m * (m + 7)]
-    hd = work[m * (m + 7) : m * (m + 8)]
-    inv = work[m * (m + 8) : m * (m + 9)]
-    fset = work[m * (m + 9) : m * (m + 10)]
-    hmax = 0.0
-    for i in range(m):
-        if H[i, i] > hmax:
-            hmax = H[i, i]
-    s = max(abs(lo), abs(hi))
-    if not (math.isfinite(hmax) and hmax > 0.0 and math.isfinite(w) and math.isfinite(s)):
+    q = power_rows(m)
+    L, G = work[: q * q], work[q * q : q * (q + 1)]
+    d = work[q * (q + 1) : q * (q + 2)]
+    xt = work[q * (q + 2) : q * (q + 3)]
+    rhs = work[q * (q + 3) : q * (q + 4)]
+    curv = work[q * (q + 4) : q * (q + 5)]
+    rt = work[q * (q + 5) : q * (q + 6)]
+    rtt = work[q * (q + 6) : q * (q + 7)]
+    hd = work[q * (q + 7) : q * (q + 8)]
+    inv = work[q * (q + 8) : q * (q + 9)]
+    fset = work[q * (q + 9) : q * (q + 10)]
+    last = work[q * (q + 10) : q * (q + 11)]
+    fcurv = work[q * (q + 11) : q * (q + 12)]
+    gr = work[q * (q + 12) : q * (q + 13)]
+    flag = q * (q + 13)  # 1.0: `last` holds the last solution, and L its Newton matrix's factor (fset)
+    hmax, s = power_scale(H, lo, hi, w)
+    if s < 0.0:
         return QP_NON_FINITE, 0
-    for i in range(m):  # the start, in the box
-        if not math.isfinite(x[i]):
-            x[i] = 0.0
-        if x[i] < lo:
-            x[i] = lo
-        elif x[i] > hi:
-            x[i] = hi
-        rt[i] = power_root(x[i], e)
-    scale = 1.0 / (residual_size(g, x, s, hmax) * hmax)
-    for i in range(m):
-        acc = g[i]
-        for j in range(m):
-            acc += H[i, j] * x[j]
-        G[i] = acc
-    fset[0] = -1.0  # no factor in hand
+    warm = work[flag] == 1.0
+    power_start(H, g, lo, hi, e, x, last, warm, rt, G, centred, fset)
+    work[flag] = 0.0
+    scale = 1.0 / (residual_size(H, g, centred, x, s, hmax) * hmax)
     done = False
     stale = False  # the last step was on the factor in hand
+    own = False  # a factor made in this call in hand (Hd from its system: the last call's may be another H's)
+    res = power_residual(G, G, 0.0, lo, hi, w, c_rev, e, x, rt, scale, gr)
+    least = res
     for it in range(max_iter):
-        res = power_residual(G, lo, hi, w, c_rev, e, x, rt, scale)
         if not math.isfinite(res):
             return QP_NON_FINITE, it
         if done or res <= 1e-3 * tol:
+            power_keep(x, last, work, flag)
             return QP_SOLVED, it
         near = res <= tol
-        kind = power_direction(H, G, lo, hi, w, c_rev, e, x, hmax, L, inv, fset, d, rhs, curv, free, near and not stale)
+        reuse = (near and not stale) or (warm and it == 0)
+        kind, known = power_direction(
+            H, G, lo, hi, w, c_rev, e, x, rt, gr, hmax, L, inv, fset, d, rhs, curv, free, reuse, hd, fcurv, xt
+        )
         stale = kind == 2
-        taken = power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd) if kind > 0 else 0
+        own = own or kind == 1
+        taken, moved = (
+            power_search(H, G, lo, hi, w, c_rev, e, x, rt, d, xt, rtt, hd, 0.5 * least, scale, known and own, gr)
+            if kind > 0
+            else (0, 0.0)
+        )
         if taken < 0:
             return QP_NON_FINITE, it + 1
         # then stop: a Newton step taken from within the tolerance is far closer than it (a failed line
         # search, and the coordinate sweep in its place, leave the point at the tolerance: go on)
         done = near and kind == 1 and taken > 0
         if taken > 0:
-            for i in range(m):
-                x[i] = xt[i]
-                rt[i] = rtt[i]
-                G[i] += hd[i]
+            power_take(x, rt, G, xt, rtt, hd)
+            res = moved
         else:
             power_sweep(H, G, lo, hi, w, c_rev, e, x, rt)
+            res = power_residual(G, G, 0.0, lo, hi, w, c_rev, e, x, rt, scale, gr)
+        least = res if res < least else least
+    power_keep(x, last, work, flag)
     return (QP_SOLVED if done else QP_ITERATION_LIMIT), max_iter
+
+
+def power_scale(H, lo, hi, w):
+    """(max H_ii, the box's half-width s = max(|lo|, |hi|)); s −1 when the data are not finite (or
+    max H_ii ≤ 0). power_qp's scale is 1/(size·max H_ii), size = residual_size's (s on a sane box)."""
+    hmax = 0.0
+    for i in range(H.shape[0]):
+        if H[i, i] > hmax:
+            hmax = H[i, i]
+    s = max(abs(lo), abs(hi))
+    if not (math.isfinite(hmax) and hmax > 0.0 and math.isfinite(w) and math.isfinite(s)):
+        return hmax, -1.0
+    return hmax, s
+
+
+def power_take(x, rt, G, xt, rtt, hd):
+    """power_qp's step taken: x = xt with its roots, G += H(xt − x)."""
+    for i in range(x.shape[0]):
+        x[i] = xt[i]
+        rt[i] = rtt[i]
+        G[i] += hd[i]
+
+
+def power_keep(x, last, work, flag):
+    """power_qp's solution (or last iterate) kept in `last` as the next call's start (work[flag] = 1)."""
+    for i in range(x.shape[0]):
+        last[i] = x[i]
+    work[flag] = 1.0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -920,9 +1194,10 @@ def envelope_direction(H, G, lo, hi, w, V, A, K, x, hmax, L, inv, fset, d, rhs, 
     if not same:
         for i in range(m):
             fset[i] = 1.0 if curv[i] >= 0.0 else 0.0
-    if not power_factor_solve(H, curv, free, nf, L, inv, rhs, not same):
-        fset[0] = -1.0  # no factor in hand
-        return 0
+        if not power_factor(H, curv, free, nf, L, inv):
+            fset[0] = -1.0  # no factor in hand
+            return 0
+    power_solve(L, inv, nf, rhs)
     for a in range(nf):
         d[free[a]] = rhs[a]
     return 1
@@ -981,7 +1256,7 @@ def envelope_qp(H, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol):
     """min ½xᵀHx + gᵀx + w·Σ P_env(x_i) subject to lo ≤ x_i ≤ hi (w ≥ 0, P_env convex piecewise
     linear: K segments, vertices V, slopes A; H positive definite): a table map's electrical step
     in the absolute inputs U, as power_qp's for the power law. x holds the start (clipped into the
-    box; a non-finite entry starts at 0) and receives the solution; `work` has m·(m + 9) floats and
+    box; a non-finite entry starts at 0) and receives the solution; `work` has q·(q + 9) floats (q = power_rows(m)) and
     keeps the factor of H's free block from call to call (for the same H: zero it for a new one),
     `free` m integers.
 
@@ -994,16 +1269,17 @@ def envelope_qp(H, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol):
     tol/1000. Returns (QP_SOLVED, iterations), (QP_ITERATION_LIMIT, max_iter) or (QP_NON_FINITE,
     iterations)."""
     m = x.shape[0]
-    L = work[: m * m].reshape((m, m))
-    G = work[m * m : m * (m + 1)]
-    d = work[m * (m + 1) : m * (m + 2)]
-    xt = work[m * (m + 2) : m * (m + 3)]
-    rhs = work[m * (m + 3) : m * (m + 4)]
-    curv = work[m * (m + 4) : m * (m + 5)]
-    target = work[m * (m + 5) : m * (m + 6)]
-    hd = work[m * (m + 6) : m * (m + 7)]
-    inv = work[m * (m + 7) : m * (m + 8)]
-    fset = work[m * (m + 8) : m * (m + 9)]
+    q = power_rows(m)
+    L = work[: q * q]
+    G = work[q * q : q * (q + 1)]
+    d = work[q * (q + 1) : q * (q + 2)]
+    xt = work[q * (q + 2) : q * (q + 3)]
+    rhs = work[q * (q + 3) : q * (q + 4)]
+    curv = work[q * (q + 4) : q * (q + 5)]
+    target = work[q * (q + 5) : q * (q + 6)]
+    hd = work[q * (q + 6) : q * (q + 7)]
+    inv = work[q * (q + 7) : q * (q + 8)]
+    fset = work[q * (q + 8) : q * (q + 9)]
     hmax = 0.0
     for i in range(m):
         if H[i, i] > hmax:
@@ -1018,7 +1294,7 @@ def envelope_qp(H, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol):
         if not math.isfinite(x[i]):
             x[i] = 0.0
         x[i] = lo if x[i] < lo else (hi if x[i] > hi else x[i])
-    scale = 1.0 / (residual_size(g, x, s, hmax) * hmax)
+    scale = 1.0 / (residual_size(H, g, False, x, s, hmax) * hmax)
     for i in range(m):
         acc = g[i]
         for j in range(m):
@@ -1055,15 +1331,18 @@ def power_qp_step(G, dstar, u_prev, lo, hi, w, c_rev, e, V, A, K, x, work, free,
     (envelope_qp: w, vertices V, slopes A; c_rev and e not read). Returns their (exit, iterations);
     `work` has power_work_size(m) floats (theirs, and g_U in its last m)."""
     m = dstar.shape[0]
-    g = work[m * (m + 10) : m * (m + 11)]
-    for i in range(m):
-        acc = 0.0
-        for j in range(m):
-            acc -= G[i, j] * (dstar[j] + u_prev)
-        g[i] = acc
+    q = power_rows(m)
+    g = work[q * (q + 13) + 1 : q * (q + 13) + 1 + m]
     if K > 0:
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc -= G[i, j] * (dstar[j] + u_prev)
+            g[i] = acc
         return envelope_qp(G, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol)
-    return power_qp(G, g, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
+    for i in range(m):  # the quadratic part's minimiser u(k−1) + d*: G = H(U − that) at the start
+        g[i] = dstar[i] + u_prev
+    return power_qp_from(G, g, True, lo, hi, w, c_rev, e, x, work, free, max_iter, tol)
 
 
 def power_shift(x):
@@ -1207,11 +1486,25 @@ INLINED = (
     "power_slope",
     "power_change_roots",
     "power_prox_root",
-    "power_factor_solve",
+    "power_factor",
+    "power_block_size",
+    "power_factor_block",
+    "power_factor_rows",
+    "power_solve",
+    "power_classify",
+    "power_newton_points",
+    "power_correct",
+    "power_point",
+    "power_points",
     "power_direction",
     "power_search",
     "power_residual",
     "residual_size",
+    "power_moved",
+    "power_start",
+    "power_scale",
+    "power_take",
+    "power_keep",
 )
 # every piece the compiled loop calls: the inlined ones and the rest
 JITTED = INLINED + (
@@ -1226,6 +1519,7 @@ JITTED = INLINED + (
     "box_qp",
     "box_qp_step",
     "power_qp_max_iter",
+    "power_rows",
     "power_work_size",
     "power_root",
     "power_term",
@@ -1237,10 +1531,25 @@ JITTED = INLINED + (
     "power_sweep",
     "power_residual",
     "residual_size",
-    "power_factor_solve",
+    "power_moved",
+    "power_factor",
+    "power_block_size",
+    "power_factor_block",
+    "power_factor_rows",
+    "power_solve",
+    "power_classify",
+    "power_newton_points",
+    "power_correct",
+    "power_point",
+    "power_points",
     "power_direction",
     "power_search",
+    "power_start",
+    "power_scale",
+    "power_take",
+    "power_keep",
     "power_qp",
+    "power_qp_from",
     "power_qp_step",
     "power_shift",
     "envelope_prox",

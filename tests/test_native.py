@@ -129,6 +129,59 @@ def test_power_qp_meets_an_independent_kkt_check(e, rho):
     assert np.median(iterations) <= 10
 
 
+@pytest.mark.parametrize("nf", [1, 3, 7, 8, 9, 12])
+def test_factor_and_solve_on_a_block_and_by_rows(nf):
+    """power_factor and power_solve (as plain Python) solve (H + diag curv)_II y = b on a free list
+    I, on the block of POWER_BLOCK rows padded with the identity (nf ≤ 8, room for it) and on nf
+    rows (nf > 8, or no room): against numpy."""
+    rng = np.random.default_rng(11)
+    m = 12
+    A = rng.normal(0, 1, (m, m))
+    H = A @ A.T + 0.1 * np.eye(m)
+    curv = rng.uniform(0, 1, m)
+    free = np.sort(rng.choice(m, nf, replace=False))
+    b = rng.normal(0, 1, nf)
+    exact = np.linalg.solve(H[np.ix_(free, free)] + np.diag(curv[free]), b)
+    for room in (core.POWER_BLOCK, nf):  # the block's room, or only nf's
+        size = max(room, nf)
+        L, inv, rhs = np.zeros(size * size), np.zeros(size), np.zeros(size)
+        rhs[:nf] = b
+        assert core.power_factor(H, curv, free, nf, L, inv)
+        core.power_solve(L, inv, nf, rhs)
+        np.testing.assert_allclose(rhs[:nf], exact, rtol=1e-10, atol=1e-12)
+    assert not core.power_factor(-H, curv * 0, free, nf, np.zeros(144), np.zeros(12))  # not positive definite
+
+
+@pytest.mark.parametrize("m", [3, 8, 12])
+@pytest.mark.parametrize("e", [1.5, 1.8])
+def test_power_qp_from_its_last_solution(m, e):
+    """A sequence of nearby problems with one `work` (the start is the last solution, its first
+    step on the factor in hand) ends where a fresh work does, in fewer iterations; horizons below,
+    at and above the factor's block of 8 rows."""
+    rng = np.random.default_rng(12)
+    A = rng.normal(0, 1, (m, m))
+    H = A @ A.T + 0.05 * np.eye(m)
+    work, free = np.zeros(core.power_work_size(m)), np.zeros(m, dtype=np.int64)
+    x = np.zeros(m)
+    warm, cold = [], []
+    g0 = rng.normal(0, 20, m)
+    for k in range(40):
+        g = g0 * math.cos(0.05 * k) + rng.normal(0, 0.2, m)
+        exit_, it = core.power_qp(H, g, -10.0, 16.0, 0.5, 1.4, e, x, work, free, 200, core.POWER_TOL)
+        assert exit_ == core.QP_SOLVED
+        assert kkt_residual(x, H, g, 0.5, 1.4, e, -10.0, 16.0) <= KKT_TOL
+        y = np.zeros(m)
+        exit_, it0 = core.power_qp(H, g, -10.0, 16.0, 0.5, 1.4, e, y, np.zeros_like(work), free, 200, core.POWER_TOL)
+        assert exit_ == core.QP_SOLVED
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-9)
+        warm.append(it)
+        cold.append(it0)
+    assert np.mean(warm[1:]) < np.mean(cold[1:])
+    # a work kept from another problem is a start only: the answer is this one's
+    exit_, _ = core.power_qp(2.0 * H, -g, -10.0, 16.0, 0.5, 1.4, e, x, work, free, 200, core.POWER_TOL)
+    assert exit_ == core.QP_SOLVED and kkt_residual(x, 2.0 * H, -g, 0.5, 1.4, e, -10.0, 16.0) <= KKT_TOL
+
+
 @pytest.fixture(scope="module")
 def paper_qp(paper_model):
     return build_qp(prediction_matrices(paper_model, 80, 8), 0.0535, 0.0, 16.0, 0.0, -12.0)

@@ -7,8 +7,10 @@ The step, in the absolute inputs U = u(k−1) + I_Δ ΔU, is
 
 with G = I_Δ⁻ᵀ H I_Δ⁻¹ (cost.py's H_U = DᵀHD, D = I_Δ⁻¹), g_U = I_Δ⁻ᵀ q − G·u(k−1)·1, w = γ·Tc·k and
 φ(u) = u₊^e + u₋^e/ρ: a semismooth Newton method with a line search on J and coordinate-descent
-sweeps, warm-started from the last sample's plan shifted, stopped on the KKT residual of a scaled
-problem (kernel.POWER_TOL) or its iteration cap. It takes momentum theory and the power law (any
+sweeps (Newton's own step on J with Chebyshev's second-order correction where every input is well
+inside), started from the last sample's solution with its first step on the factor in hand (the
+kernel's `work` keeps both), stopped on the KKT residual of a scaled problem (kernel.POWER_TOL) or
+its iteration cap. It takes momentum theory and the power law (any
 exponent > 1, the reverse ratio), and a table map (cost.EnvelopeProblem): φ is then the envelope
 P_env(u) = max_j (a_j u + b_j), w = γ·Tc, whose prox is closed form too (soft thresholding by the
 slopes: a point moves to a kink when the slope jump covers it), by kernel.envelope_qp, the same
@@ -143,7 +145,8 @@ class NativeBackend:
 
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, u_prev: float) -> Solution:
         """ΔU for the linear term q and u(k−1) (the box on I_Δ ΔU is implied by u(k−1) and the
-        limits): g_U = I_Δ⁻ᵀ q − G·u(k−1)·1, then kernel.power_qp from the last plan shifted."""
+        limits): g_U = I_Δ⁻ᵀ q − G·u(k−1)·1, then kernel.power_qp (from the last solution it keeps;
+        the last plan shifted before the first)."""
         t0 = time.perf_counter()
         U = self.U
         U[:-1] = U[1:]
