@@ -54,6 +54,15 @@ def test_an_iteration_cap_past_the_cs_counter_is_refused():
     assert mpc_depth.export(STEP, overrides=SHORT + ["controller.solver=daqp"], max_iter=2**31 - 1, bound_seeds=2)
 
 
+def test_an_iteration_cap_on_the_closed_form_is_refused(tmp_path):
+    # the closed form does not iterate: a cap there would change nothing, and nothing is written
+    out = tmp_path / "c"
+    with pytest.raises(ArgumentError, match="closed form, which has no iterations"):
+        mpc_depth.export(STEP, overrides=SHORT + ["controller.solver=closed"], max_iter=5, out=out)
+    assert not out.exists()
+    assert mpc_depth.export(STEP, overrides=SHORT + ["controller.solver=closed"], bound_seeds=2)
+
+
 def test_float_constants_are_within_floats_range():
     from mpc_depth.export.emit import number
 

@@ -403,6 +403,10 @@ def test_native_refuses_what_it_cannot_solve():
             dict(scenario(*electrical()).variants())["e"].model_copy(update={"solver_options": {"eps": 1.0}}),
             power=sc.power,
         )
+    for bad, why in ((0, "never met"), (0.0, "never met"), (1.0, r"\(0, 1\)"), (-1e-9, r"\(0, 1\)")):
+        tight = scenario(*electrical(solver_options=f"{{tol: {bad}}}"))
+        with pytest.raises(SolverOptionError, match=why):  # a tolerance of 0 would cap every step
+            make_case(tight, dict(tight.variants())["e"])
 
 
 def test_compare_solvers_compares_native_with_clarabel(tmp_path):

@@ -242,6 +242,11 @@ def controller_spec(
     m = plan.G.shape[0] if plan is not None else 0
     if max_iter is None:
         max_iter = core.qp_max_iter(m) if exact else 0
+    elif not exact:  # a setting that would change nothing: the closed form does not iterate
+        raise ArgumentError(
+            f"max_iter: variant {name!r} solves with the closed form, which has no iterations to cap; leave "
+            "--max-iter out, or export a variant on the box QP (controller.solver: daqp)"
+        )
     elif isinstance(max_iter, bool) or not isinstance(max_iter, int) or not 1 <= max_iter <= MAX_ITER_CAP:
         raise ArgumentError(
             f"max_iter: expected a whole number from 1 to {MAX_ITER_CAP:,} (the C counts iterations in an "

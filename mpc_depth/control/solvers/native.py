@@ -60,8 +60,11 @@ def native_options(options: dict, m: int) -> tuple[int, float]:
     cap, tol = merged["max_iter"], merged["tol"]
     if isinstance(cap, bool) or not isinstance(cap, int) or cap < 1:
         raise SolverOptionError(f"controller.solver_options: native max_iter must be an integer >= 1, found {cap!r}")
-    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (0 <= tol < 1):
-        raise SolverOptionError(f"controller.solver_options: native tol must be a number in [0, 1), found {tol!r}")
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not (0 < tol < 1):
+        raise SolverOptionError(
+            f"controller.solver_options: native tol must be a number in (0, 1), found {tol!r}"
+            + (" (a residual of 0 is never met: every step would end at its iteration cap)" if tol == 0 else "")
+        )
     return int(cap), float(tol)
 
 
