@@ -160,6 +160,7 @@ def test_native_on_a_box_far_wider_than_its_inputs_still_solves(table):
     box of ±1e14 N, where the inputs stay within tens of newtons, gives the inputs of a box of ±1e4 N
     (neither binds). Scaled by the box, the first sample's residual at U = 0 was already "solved":
     every step returned u = 0, with no failure and exit 0."""
+    from mpc_depth.loop.batch import make_case, run_cases
     from mpc_depth.loop.simulate import simulate_variant
 
     power = ["power.thruster={model: power_law, c_forward: 1.0, c_reverse: 1.45}"]
@@ -183,5 +184,8 @@ def test_native_on_a_box_far_wider_than_its_inputs_still_solves(table):
         traj = simulate_variant(sc, "e", dict(sc.variants())["e"])
         assert traj.ok.all()
         u[limit] = traj.u
+        (batch,) = run_cases([make_case(sc, dict(sc.variants())["e"])])  # the batch path's own stopping test
+        assert batch.ok.all()
+        np.testing.assert_allclose(batch.u, traj.u, rtol=0, atol=1e-9 * max(1.0, np.abs(traj.u).max()))
     assert np.abs(u[1e4]).max() > 1.0  # the loop moves
     np.testing.assert_allclose(u[1e14], u[1e4], rtol=0, atol=1e-6)
