@@ -312,7 +312,8 @@ class StandInQpsolvers:
     class SolverError(Exception):
         pass
 
-    available_solvers = ["daqp"]
+    available_solvers = dense_solvers = ["daqp"]
+    sparse_solvers: list[str] = []
 
     def __init__(self, answer):
         self.answer, self.calls = answer, []
@@ -366,6 +367,33 @@ def test_qpsolvers_backend_passes_options_through_and_maps_its_answer(monkeypatc
         assert sol.status == "error: no luck"
     else:
         assert sol.status == ("found" if ok else "not_found")
+
+
+@pytest.mark.parametrize("solver", ["osqp", "clarabel", "scs"])
+def test_qpsolvers_sparse_solvers_get_sparse_matrices(solver):
+    """A solver that takes only sparse matrices gets them from the set-up: qpsolvers would convert the
+    dense ones at every step and print a SparseConversionWarning on the user's terminal. The answer
+    is the one of qpsolvers' own conversion."""
+    qpsolvers = pytest.importorskip("qpsolvers")
+    if solver not in qpsolvers.available_solvers:
+        pytest.skip(f"qpsolvers has no {solver}")
+    import warnings
+
+    from mpc_depth.control.solvers.qpsolvers_ import QpsolversBackend
+
+    qp = box_qp(np.array([[2.0, 0.5, 0.0], [0.5, 2.0, 0.3], [0.0, 0.3, 1.0]]), np.eye(3), 1.0)
+    b = QpsolversBackend(solver)
+    b.setup(qp)
+    q = np.array([-1.0, 3.0, -4.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)  # qpsolvers' warnings (QPWarning) fail the solve
+        sol = b.solve(q, -np.ones(3), np.ones(3))
+    assert sol.ok
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        G = np.vstack([qp.A, -qp.A])
+        ref = qpsolvers.solve_problem(qpsolvers.Problem(qp.H, q, G, np.ones(6)), solver=solver)
+    np.testing.assert_array_equal(sol.x, ref.x)
 
 
 @pytest.mark.parametrize("name", ["closed", "osqp", "clarabel", "daqp", "scs"])

@@ -39,6 +39,11 @@ class QpsolversBackend:
         self._qpsolvers = qpsolvers
         self._H = qp.H
         self._G = np.vstack([qp.A, -qp.A])
+        sparse, dense = getattr(qpsolvers, "sparse_solvers", ()), getattr(qpsolvers, "dense_solvers", ())
+        if self._solver in sparse and self._solver not in dense:
+            import scipy.sparse as sp  # what such a solver takes: qpsolvers would convert (and warn) each step
+
+            self._H, self._G = sp.csc_matrix(self._H), sp.csc_matrix(self._G)
         if self._options:  # the options checked by the solver itself, on this QP from rest
             from mpc_depth.errors import SolverOptionError
 
