@@ -421,14 +421,10 @@ def _cells_to_check(sweep) -> list[int]:
 
 
 def check_cells(sweep) -> None:
-    """The weights, run lengths, Kalman filters and power models of a sweep's cells, as
-    `check_sweep` checks them (for a sweep whose back-ends are checked elsewhere: a frontier's)."""
-    _check_cells(sweep)
-
-
-def _check_cells(sweep) -> None:
-    """Every checked cell's run length and distinct weights (check_weights), for the variants a row
-    runs: a grid over α or β sets up one back-end, but each cell has its own Hessian."""
+    """Every checked cell's run length and distinct weights (check_weights: also the Kalman filters
+    and power models), for the variants a row runs: a grid over α or β sets up one back-end, but
+    each cell has its own Hessian. check_sweep calls it after the back-ends; a frontier, whose
+    back-ends are checked elsewhere, calls it alone."""
     from mpc_depth.loop.simulate import design_from_scenario
     from mpc_depth.studies.sweep.definition import alike_key
 
@@ -525,7 +521,7 @@ def check_sweep(sweep) -> None:
     first = sweep.cell_scenario(0)
     base = sweep.parsed_base or first
     check_scenario(base, str(sweep.base_path))  # what every cell shares, in the words `run` uses
-    _check_cells(sweep)
+    check_cells(sweep)
     setups = _backend_setups(sweep)
     for cell, name, s, sc in setups:
         _size(sweep.source, f"cell {cell}, variant {name!r}", sc.n_samples, s.prediction_horizon, s.control_horizon, 1)

@@ -170,9 +170,14 @@ class SegmentQP:
 
     def seed(self, q: np.ndarray, u_prev: float) -> np.ndarray:
         """The segments the rounds start from, for q and u(k−1) (`_guess`)."""
+        return self._guess(self._start(q, u_prev)[: len(q)])
+
+    def _start(self, q: np.ndarray, u_prev: float) -> np.ndarray:
+        """z = [·; q; u(k−1)] set, and its product by the rows in hand: the guess's first plan (the
+        first m entries) and the linear term f without the slopes (the rest)."""
         self._z_q[:] = q
         self._z[-2] = u_prev
-        return self._guess(self._plain.dot(self._z_plain)[: len(q)])
+        return self._plain.dot(self._z_plain)
 
     def _guess(self, plan: np.ndarray) -> np.ndarray:
         """The segments of `plan` (in u: the unconstrained plan with the slopes as a line), then of the
@@ -188,9 +193,7 @@ class SegmentQP:
     def solve(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, u_prev: float) -> Solution:
         t0 = time.perf_counter()
         m = len(q)
-        self._z_q[:] = q  # z = [·; q; u(k−1)]
-        self._z[-2] = u_prev
-        plain = self._plain.dot(self._z_plain)  # the guess's first plan, and f without the slopes
+        plain = self._start(q, u_prev)
         x, status, iterations = self._take_rounds(q, u_prev, self._guess(plain[:m]), plain[m:])
         return Solution(x, x is not None, status, iterations, time.perf_counter() - t0)
 
