@@ -417,6 +417,25 @@ def test_no_compiler_for_check(tmp_path, monkeypatch):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("writes", ["nothing", "junk"])
+def test_a_compiler_that_builds_no_library(tmp_path, step_qp, writes):
+    """A "compiler" that exits 0 without writing the library (CC=true), or writes a file that is no
+    library, is a failed check that says so and names the compiler, not the loader's message on a
+    file in a folder that is gone."""
+    sc, ex = step_qp
+    cc = tmp_path / "fakecc"
+    body = 'prev=; for a in "$@"; do [ "$prev" = -o ] && echo junk > "$a"; prev=$a; done' if writes == "junk" else ":"
+    cc.write_text(f"#!/bin/sh\n{body}\nexit 0\n")
+    cc.chmod(0o755)
+    with pytest.raises(
+        RuntimeError, match=r"exited 0 but wrote (no library|a library the loader refuses).*a C compiler"
+    ):
+        compile_export(ex.files, ex.spec, str(cc))
+    result = check_export(ex.spec, ex.mpc, sc, ex.files, compiler=str(cc), timing=False)
+    assert not result.passed and "could not be compiled and loaded" in result.problem
+    assert ("no library" in result.problem) == (writes == "nothing")
+
+
 # ---------------------------------------------------------------------------------------------
 # the command line
 

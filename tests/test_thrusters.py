@@ -359,6 +359,24 @@ def test_the_lag_in_a_heave_plant_is_the_exact_first_order_thrust():
     np.testing.assert_allclose(plant.produced, mean, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("tau", [1e6, 1e14, 1e300])
+def test_a_lag_far_longer_than_the_sample_records_the_thrust_it_makes(tau):
+    """A lag of τ ≫ Tc: the thrust over sample k is c·(1 − (τ/Tc)(1 − e^(−x))·e^(−kx)), x = Tc/τ,
+    which to second order in x is c·(x(k + ½) − x²(k² + k + ⅓)/2) (k ≪ 1/x), far under the command; recorded to the
+    rounding of the command's size. 1 − e^(−x) had lost every digit near the rounding: τ = 1e14 s
+    recorded 0.0128 N for 5e-15 N, τ = 1e300 s the whole command, which is never produced."""
+    from mpc_depth.vehicle.plant import HeavePlant, ThrusterPlant
+
+    ts, c = 0.1, 10.0
+    plant = ThrusterPlant(HeavePlant(30.0, 20.0, 0.0, ts), ThrusterMap(model="momentum", time_constant=tau), ts)
+    x = plant.initial(0.0, 0.0)
+    for _ in range(10):
+        x = plant.advance(x, c)
+    k, x = np.arange(10), ts / tau
+    exact = c * (x * (k + 0.5) - x * x * (k * k + k + 1 / 3) / 2)
+    np.testing.assert_allclose(plant.produced, exact, rtol=0, atol=1e-14 * c)
+
+
 def test_a_command_inside_the_dead_band_moves_nothing():
     """Two thrusters with a 0.4 N dead band each: 0.7 N in total (0.35 N each) is not produced, 0.9 N is."""
     from mpc_depth.vehicle.plant import HeavePlant, ThrusterPlant

@@ -320,11 +320,23 @@ def prepared_out(out: OutLike | None, force: bool, stale: Sequence[str] = (), na
     if out is None:
         return None
     if callable(out):
-        folder = new_output_dir(Path(out(name)))
+        folder = new_output_dir(out_folder(out(name), f"out({name!r}), the folder `out` gives", ""))
         if isinstance(out, NewFolder):
             out.path = folder
         return folder
-    return prepare_output_dir(Path(out), force, stale)
+    return prepare_output_dir(out_folder(out), force, stale)
+
+
+def out_folder(
+    out: object, what: str = "out", besides: str = ", a function of the run's name giving one, or None"
+) -> Path:
+    """`out` as a folder's path; a TypeError naming it (`what`) for anything but a str or os.PathLike
+    (a number or a flag would otherwise reach pathlib's message, which names no argument)."""
+    if isinstance(out, (str, os.PathLike)):
+        return Path(out)
+    raise TypeError(
+        f"{what}: expected a folder's path (str or os.PathLike){besides}; found {type(out).__name__} {out!r}"
+    )
 
 
 def made_out(out: OutLike, force: bool, stale: Sequence[str] = (), name: str = "") -> Path:

@@ -22,6 +22,7 @@ from mpc_depth.api.inputs import (
     grid_mapping,
     made_out,
     number_list,
+    out_folder,
     override_list,
     typed,
 )
@@ -238,7 +239,7 @@ def sweep_folder(name: str, out: OutLike | None, force: bool, resume: bool, work
     if not resume:
         return made_out(out, force, SWEEP_FILES, name)
     assert not callable(out)
-    folder = Path(out)
+    folder = out_folder(out)
     if not (folder / SWEEP_CSV).exists():
         raise OutputError(f"{folder}: no sweep.csv to resume")
     lock_output_dir(folder)
@@ -504,7 +505,7 @@ def frontier_folder(name: str, out: OutLike | None, force: bool, resume: bool, t
     if not resume:
         return made_out(out, force, stale, name)
     assert not callable(out)
-    folder = Path(out)
+    folder = out_folder(out)
     _check_resumable(folder)
     return folder
 

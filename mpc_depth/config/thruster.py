@@ -76,6 +76,7 @@ NEW_FIELDS = (
 G0 = 9.80665  # m/s², standard gravity: kgf to N
 MAX_EXPONENT = 4.0
 MIN_POINTS = 2  # points of non-zero thrust a table's side needs
+POWER_FALL = 0.05  # a side's power may fall this share of its largest power as thrust rises (measurement noise)
 _PACKAGE, _FOLDER = "mpc_depth.config", "thrusters"
 # a CSV header's column: its quantity and its unit, e.g. "thrust_n", "Force (Kg f)", "power_w", "Power (W)"
 _COLUMN = re.compile(r"^\s*(thrust|force|power)\s*[_ (\[]*\s*([a-z ]*?)\s*[)\]]?\s*$", re.IGNORECASE)
@@ -294,7 +295,30 @@ def side_problems(points: list, side: str, where: str = "", loc: tuple | None = 
                     t,
                 )
             )
-    return problems
+    return problems or _falling_power(points, side, where, loc)
+
+
+def _falling_power(points: list, side: str, where: str, loc: tuple) -> list[InitErrorDetails]:
+    """A side whose power falls, as its thrust rises, by more than POWER_FALL of its largest power
+    below a power measured at a smaller thrust: more thrust for less power is no thruster's (columns
+    swapped or reversed, a typing slip); the bollard data's last points dip by a few tenths of a
+    percent, which is kept as measured."""
+    top = max(p for _, p in points)
+    peak_t, peak = 0.0, 0.0
+    for i, (t, p) in enumerate(points):
+        if p > peak:
+            peak_t, peak = t, p
+        elif peak - p > POWER_FALL * top:
+            return [
+                make_problem(
+                    loc + (i, 1),
+                    f"{where}{side}: power falls from {fmt_num(peak)} W at {fmt_num(peak_t)} N to {fmt_num(p)} W at "
+                    f"{fmt_num(t)} N; a thruster's power rises with its thrust (a fall of up to "
+                    f"{100 * POWER_FALL:g} % of the side's largest power is taken as measurement noise)",
+                    p,
+                )
+            ]
+    return []
 
 
 # -- presets -------------------------------------------------------------------------------------

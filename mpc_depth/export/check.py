@@ -149,8 +149,14 @@ def compile_export(sources: dict[str, str], spec: ControllerSpec, compiler: str 
     if done.returncode != 0 or done.stderr.strip():
         folder.cleanup()
         raise RuntimeError(f"{' '.join(command)} failed:\n{done.stdout}{done.stderr}")
+    try:  # a "compiler" that exits 0 without writing the library (CC=true), or writes something else
+        lib = ctypes.CDLL(str(lib_path))
+    except OSError as exc:
+        made = "wrote no library" if not lib_path.exists() else f"wrote a library the loader refuses ({exc})"
+        folder.cleanup()
+        raise RuntimeError(f"{' '.join(command)} exited 0 but {made}: is {compiler!r} a C compiler?") from None
     real = ctypes.c_double if spec.precision == "double" else ctypes.c_float
-    return Compiled(ctypes.CDLL(str(lib_path)), real, folder)
+    return Compiled(lib, real, folder)
 
 
 @dataclass
@@ -299,7 +305,7 @@ def check_export(
     try:
         compiled = compile_export(sources, spec, compiler)
     except RuntimeError as exc:
-        return failed(spec, f"the generated C did not compile cleanly: {exc}")
+        return failed(spec, f"the generated C could not be compiled and loaded: {exc}")
     try:
         inputs = loop_inputs(scenario, spec.state, spec.prediction_horizon)
         run = c_loop(compiled, spec, plant_from_scenario(scenario), inputs)

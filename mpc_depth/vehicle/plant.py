@@ -163,7 +163,9 @@ class ThrusterPlant:
             h = self.sample_time / inner.substeps if self.heave else self.sample_time
             stages = 2 * inner.substeps + 1 if self.heave else 1
             self._decay = np.exp(-np.arange(stages) * 0.5 * h / self.tau)  # e^(−s/τ) at the stage times
-            self._mean = self.tau / self.sample_time * (1.0 - math.exp(-self.sample_time / self.tau))
+            # the mean of e^(−s/τ) over the sample, τ/Tc·(1 − e^(−Tc/τ)), with expm1: 1 − exp lost every
+            # digit once Tc/τ fell near the rounding (τ = 1e14 s gave 1.11, 1e300 s gave 0: thrust never made)
+            self._mean = -self.tau / self.sample_time * math.expm1(-self.sample_time / self.tau)
             self._end = math.exp(-self.sample_time / self.tau)
         self.thrust = 0.0
         self.produced: list[float] = []
