@@ -1280,12 +1280,8 @@ def envelope_qp(H, g, lo, hi, w, V, A, K, x, work, free, max_iter, tol):
     hd = work[q * (q + 6) : q * (q + 7)]
     inv = work[q * (q + 7) : q * (q + 8)]
     fset = work[q * (q + 8) : q * (q + 9)]
-    hmax = 0.0
-    for i in range(m):
-        if H[i, i] > hmax:
-            hmax = H[i, i]
-    s = max(abs(lo), abs(hi))
-    finite = K > 0 and math.isfinite(hmax) and hmax > 0.0 and math.isfinite(w) and math.isfinite(s)
+    hmax, s = power_scale(H, lo, hi, w)
+    finite = K > 0 and s >= 0.0
     for j in range(K):
         finite = finite and math.isfinite(A[j]) and math.isfinite(V[j]) and math.isfinite(V[j + 1])
     if not finite:

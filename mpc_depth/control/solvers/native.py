@@ -152,7 +152,7 @@ class NativeBackend:
         the last plan shifted before the first)."""
         t0 = time.perf_counter()
         U = self.U
-        U[:-1] = U[1:]
+        core.power_shift(U)
         g = self._Dt.dot(q) - self.G.dot(np.full(len(q), u_prev))
         shape = (self.vertices, self.slopes, self.segments) if self.segments else (self.c_rev, self.exponent)
         exit_, iterations = self._qp(
