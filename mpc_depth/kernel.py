@@ -830,10 +830,28 @@ def power_direction(
         d[free[a]] = rhs[a]
     if newton:
         power_correct(L, inv, d[:m], rhs, hd, scratch)
+        if power_stop_at_zero(x, d):
+            return (2 if same else 1), False
     if not fixed:
         for i in range(m):
             hd[i] -= fcurv[i] * d[i]
     return (2 if same else 1), not fixed
+
+
+def power_stop_at_zero(x, d):
+    """A Newton step on J (power_newton_points) that takes an input across 0 stops that input at
+    0: there φ'' is infinite, and Newton's model of c|t|^e (e < 2) past it sends t to about −t (for
+    |t|^1.5 exactly −t), so that an input whose optimum is near 0 swung from side to side and the
+    residual fell by a percent an iteration (the sine at α 0.01, β 1e-4, γ 0.005: 130 iterations
+    at the cap; stopped at 0, the prox-point step from there ends in 9). True when an input was
+    stopped (d then no longer solves the system: its Hd is not known)."""
+    stopped = False
+    for i in range(x.shape[0]):
+        t = x[i]
+        if t != 0.0 and (t > 0.0) != (t + d[i] > 0.0):
+            d[i] = -t
+            stopped = True
+    return stopped
 
 
 def power_correct(L, inv, d, rhs, hd, coef):
@@ -1490,6 +1508,7 @@ INLINED = (
     "power_classify",
     "power_newton_points",
     "power_correct",
+    "power_stop_at_zero",
     "power_point",
     "power_points",
     "power_direction",

@@ -320,6 +320,31 @@ def test_a_gamma_sweep_takes_the_batch_path(tmp_path):
 # faults are results
 
 
+# γ of the sine sweep (`sweep configs/paper/sine.yaml --grid controller.gamma=0.0001:0.03:10010 --set
+# controller.cost=electrical --set controller.solver=native`, seed 0's stream) whose runs each had a
+# step at the iteration cap: inputs whose optimum lies near 0 swung from side to side under Newton's
+# step on J (kernel.power_stop_at_zero)
+NEAR_ZERO_GAMMAS = (0.004966330302727546, 0.011738565291237886, 0.013784873613747627, 0.02086778898990908)
+
+
+def test_inputs_near_zero_converge_on_both_paths():
+    """The sine's energy variant (α 0.01, β 1e-4) at those γ: every step solved, in at most 20
+    iterations (the cap is 130; the rest of such a run takes at most 9), the batch equal to the
+    one-run path, and at the first γ every first move equal to Clarabel's to 1e-7 N (shadow mode)."""
+    seed = 4334430513956379144
+
+    def sine(gamma):
+        return scenario(*electrical(gamma=gamma, alpha=0.01, beta=1e-4), f"seed={seed}", name="sine.yaml")
+
+    cases = [make_case(sine(g), dict(sine(g).variants())["e"], seed) for g in NEAR_ZERO_GAMMAS]
+    for g, batch in zip(NEAR_ZERO_GAMMAS, run_cases(cases)):
+        assert batch.ok.all() and batch.iterations.max() <= 20, (g, int(batch.iterations.max()))
+    worst, one = shadow(sine(NEAR_ZERO_GAMMAS[0]))
+    assert worst <= FIRST_MOVE_ATOL, worst
+    assert one.ok.all() and one.iterations.max() <= 20
+    np.testing.assert_array_equal(one.u, run_cases(cases[:1])[0].u)
+
+
 def test_iteration_cap_is_a_failed_step_on_both_paths():
     """A cap of 1 iteration: the steps that need more fail with status iteration_limit, the policy
     (fallback: the clipped closed form) applies, on the one-run and the batch path alike; under
