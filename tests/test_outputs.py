@@ -121,7 +121,12 @@ def test_run_json_carries_the_margins_of_each_variant(run_dir):
     meta = json.loads((out / "run.json").read_text())
     keys = set(FILES["margins.csv"].columns) - {"point", "alpha", "beta"}
     assert set(meta["margins"]) == {row["controller"] for row in meta["metrics"]}
-    for margins in meta["margins"].values():
+    states = {row["controller"]: row["state"] for row in meta["metrics"]}
+    assert "true" in states.values() and set(states.values()) != {"true"}  # both kinds below
+    for name, margins in meta["margins"].items():
+        if states[name] != "true":  # an estimate in the loop: its margins are not the true-state loop's
+            assert set(margins) == {"note"} and f"{states[name]!r} state" in margins["note"]
+            continue
         assert set(margins) == keys
         assert margins["closed_loop_radius"] < 1.0 and margins["gain_margin"] > 1.0
 

@@ -332,8 +332,11 @@ def loop_margins(model: DiscreteModel, p: int, m: int, alpha: float, beta: float
 
 
 def scenario_margins(scenario) -> dict[str, dict]:
-    """{variant: margins as a dict} for each variant of a scenario with the quadratic cost (the
-    electrical cost's law is not linear: its variants map to a note instead)."""
+    """{variant: margins as a dict} for each variant of a scenario with the quadratic cost whose
+    controller is fed the true state, the loop these margins are of (the electrical cost's law is
+    not linear, and an estimate (model, measured, kalman) puts its own dynamics in the loop, with
+    other margins: LQG's can be far smaller than its state feedback's; those variants map to a note
+    instead)."""
     from mpc_depth.vehicle.build import design_from_scenario
 
     model = design_from_scenario(scenario)
@@ -341,6 +344,12 @@ def scenario_margins(scenario) -> dict[str, dict]:
     for name, s in scenario.variants():
         if getattr(s, "cost", "quadratic") != "quadratic":
             out[name] = {"note": "no linear law: the electrical cost's first move is a conic program's"}
+            continue
+        if s.state != "true":
+            out[name] = {
+                "note": f"not computed: the margins are those of the loop fed the true state (eq. 26); this "
+                f"variant's controller is fed its {s.state!r} state, whose dynamics are in its loop"
+            }
             continue
         margins = loop_margins(model, s.prediction_horizon, s.control_horizon, s.alpha, s.beta, scenario.sample_time)
         out[name] = margins.as_dict()

@@ -26,7 +26,7 @@ from mpc_depth.api.inputs import (
 )
 from mpc_depth.api.runs import paper_scenario
 from mpc_depth.control.solvers import QUADRATIC_SOLVERS, SOLVERS
-from mpc_depth.errors import ArgumentError, BackendCapabilityError
+from mpc_depth.errors import ArgumentError, BackendCapabilityError, ScenarioError
 from mpc_depth.output.results import (
     MARGINS_CSV,
     SOLVERS_CSV,
@@ -60,7 +60,8 @@ class SolverComparison:
     conic_tol : float
         The tolerance in N for a variant with the electrical cost (a power-cone program).
     skipped : dict
-        Variant -> back-ends left out because they pose no power cones.
+        Variant -> {back-end: why it was left out}: no power cones (the electrical cost), no
+        envelope rows (a table map's, for the closed form), the electrical cost only (native).
     scenario : str
         The scenario's name.
     out_dir : pathlib.Path or None
@@ -114,8 +115,8 @@ def compare_solvers(
         The scenario (checked first, as every command checks it).
     solvers, reference : optional
         Back-ends to compare (default closed, osqp, clarabel, daqp; for a variant with the
-        electrical cost the installed ones of clarabel and scs: only back-ends with power cones
-        take part there); the exact one that drives the loop (default: daqp if listed, else the
+        electrical cost the installed ones of clarabel, native and scs: only back-ends with power
+        cones take part there, and native only there); the exact one that drives the loop (default: daqp if listed, else the
         first exact one; for the electrical cost, the first with cones).
     tol, conic_tol : float
         The largest first-move difference (N) an exact back-end may show; the same for a variant
@@ -262,7 +263,7 @@ def comparison_plan(
     tol: float,
     conic_tol: float,
     table: bool = False,
-) -> tuple[list[str], str, float, list[str]]:
+) -> tuple[list[str], str, float, dict[str, str]]:
     """(back-ends, reference, tolerance, back-ends left out) of one variant's comparison: for the
     electrical cost the back-ends with power cones (BackendCapabilityError when none is given), or
     for a table map's (`table`: its envelope's QP) every exact back-end (native too when given),
@@ -272,7 +273,7 @@ def comparison_plan(
 
     if is_electrical(settings) and table:
         names = [n for n in (given if given is not None else list(DEFAULT_SOLVERS)) if n != "closed"]
-        skipped = [n for n in (given or []) if n not in names]
+        skipped = {n: "the closed form cannot take a table map's envelope" for n in given or [] if n not in names}
         if not names:
             raise BackendCapabilityError(
                 f"variant {variant!r} has the electrical cost of a table map (a QP with the envelope's rows), "
@@ -282,7 +283,7 @@ def comparison_plan(
         return (names if ref in names else [ref, *names]), ref, tol, skipped
     if is_electrical(settings):
         names = given if given is not None else [n for n in DEFAULT_CONE_SOLVERS if is_installed(n)]
-        skipped = [n for n in names if not has_cones(n)]
+        skipped = {n: "no power cones for the electrical cost" for n in names if not has_cones(n)}
         names = [n for n in names if has_cones(n)]
         if not names:
             raise BackendCapabilityError(
@@ -292,8 +293,15 @@ def comparison_plan(
         ref = reference if reference is not None and has_cones(reference) else names[0]
         return (names if ref in names else [ref, *names]), ref, conic_tol, skipped
     names = given if given is not None else list(DEFAULT_SOLVERS)
+    skipped = {n: "it solves the electrical cost only" for n in names if n == "native"}
+    names = [n for n in names if n not in skipped]
+    if not names:
+        raise BackendCapabilityError(
+            f"variant {variant!r} has the quadratic cost, which native does not solve (it is the electrical "
+            "cost's back-end): give --solvers among closed, osqp, clarabel, daqp, or --variant an electrical variant"
+        )
     ref = choose_reference(names, reference)
-    return (names if ref in names else [ref, *names]), ref, tol, []
+    return (names if ref in names else [ref, *names]), ref, tol, skipped
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -326,6 +334,8 @@ class StabilityMap:
         Seconds the grid took.
     out_dir : pathlib.Path or None
         The folder written, when `out` was given; ``written``: the files written there.
+    input_unit : str
+        The unit of the input: N for a thrust, rad for a fin (the noise-to-input gains are per metre).
     """
 
     alphas: Any
@@ -341,6 +351,7 @@ class StabilityMap:
     out_dir: Path | None = None
     written: list[str] = field(default_factory=list)
     margins: list[dict] = field(default_factory=list)
+    input_unit: str = "N"
 
     @property
     def stable(self) -> bool:
@@ -423,6 +434,7 @@ def stability(
         folder,
     )
     result.margins = point_margins(sc, model, result.points)
+    result.input_unit = "rad" if sc.plant.input == "fin" else "N"
     if folder is not None:
         write_rows_csv(folder / STABILITY_CSV, result.rows)
         result.written.append(STABILITY_CSV)
@@ -653,7 +665,13 @@ def checked_paper_dir(seeds: int, workers: int, paper_dir: PathLike | None) -> P
     if missing:
         raise ArgumentError(f"paper_dir: {where} lacks {', '.join(missing)}")
     for name in PAPER_SCENARIOS:  # every input checked before any work
-        as_scenario(where / name, check=True, runs=seeds)
+        scenario = as_scenario(where / name, check=True, runs=seeds)
+        lacking = [v for v in ("conventional", "energy") if v not in dict(scenario.variants())]
+        if lacking:
+            raise ScenarioError(
+                f"{where / name}: compare: reproduce runs the paper's variants conventional and energy "
+                f"(the tables' two columns); this file lacks {' and '.join(lacking)}"
+            )
     return where
 
 

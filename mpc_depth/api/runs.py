@@ -287,9 +287,12 @@ def run_warnings(result) -> list[str]:
     for name, s in sc.variants():
         radius = full_loop_radius(model, s.prediction_horizon, s.control_horizon, s.alpha, s.beta)
         if radius >= 1.0:
+            fed = (
+                "" if s.state == "true" else f"; computed fed the true state, this variant is fed its {s.state!r} state"
+            )
             out.append(
                 f"variant {name!r}: the full closed loop's spectral radius is {radius:.4f} >= 1 (unstable "
-                "without the input limit); see `mpc-depth stability`"
+                f"without the input limit{fed}); see `mpc-depth stability`"
             )
     from mpc_depth.vehicle.thruster import envelope_warnings
 

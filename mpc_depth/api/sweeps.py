@@ -127,7 +127,8 @@ def sweep(
         Local worker processes (default: one per core, as the command line; 1: in this process); a
         Dask scheduler address or Client.
     timing, fast, plot : bool
-        Keep wall-clock solve times in sweep.csv; run closed-form cells through the batch path;
+        Keep wall-clock solve times in sweep.csv (with ``fast=False`` only: the batch path times no
+        step); run closed-form cells through the batch path;
         draw pareto.png into `out` (without matplotlib: a note in ``notes``).
     on_stage, on_plan, on_start, on_progress : callable, optional
         Called with a line of text as each check starts; with (definition, folder, local workers)
@@ -158,6 +159,12 @@ def sweep(
     with tempfile.TemporaryDirectory(prefix="mpc-depth-sweep-") as tmp:
         definition = sweep_definition(file, grid, seeds, root_seed, overrides, variant, Path(tmp), on_stage)
         definition = definition if fast else replace(definition, fast=False)
+        if timing and definition.fast:
+            raise ArgumentError(
+                "timing (--timing): the batch path (fast, the default) runs the cells in one compiled loop and "
+                "times no step, so the solve_time columns would stay blank; with fast=False (--no-fast) each "
+                "cell runs through its back-end and its steps are timed"
+            )
         checked_sweep(definition, on_stage)
         folder = sweep_folder(definition.name, out, force, resume, workers, Path(tmp))
         if on_plan is not None:

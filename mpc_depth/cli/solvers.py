@@ -36,7 +36,7 @@ def compare_solvers(
         str | None,
         typer.Option(
             "--solvers",
-            help="Comma-separated back-ends to compare (default: closed,osqp,clarabel,daqp; for a variant with the electrical cost, the installed ones of clarabel, scs).",
+            help="Comma-separated back-ends to compare (default: closed,osqp,clarabel,daqp; for a variant with the electrical cost, the installed ones of clarabel, native, scs; native only there).",
         ),
     ] = None,
     reference: Annotated[
@@ -91,9 +91,8 @@ def compare_solvers(
         )
     out_console.print(_table(cmp, tol, conic_tol))
     for v, skipped in cmp.skipped.items():
-        err_console.print(
-            f"note: {v}: {', '.join(skipped)} skipped (no power cones for the electrical cost)", highlight=False
-        )
+        for name, why in skipped.items():
+            err_console.print(f"note: {v}: {name} skipped ({why})", highlight=False)
     err_console.print(f"wrote {cmp.out_dir}/solvers.csv", highlight=False)
     _report(cmp.rows, cmp.input_unit)
 

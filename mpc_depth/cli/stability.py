@@ -146,8 +146,9 @@ def _margins_table(grid) -> Table:
     table = Table(
         title=f"{grid.scenario}: margins of the unconstrained loop, broken at the plant's input",
         title_justify="left",
-        caption="GM gain, PM phase, DM delay margin; Ms = max |S|, Mt = max |T|; u/n: thrust per metre of "
-        "depth-sensor noise, RMS under white noise and peak over frequency (N/m)",
+        caption="GM gain, PM phase, DM delay margin; Ms = max |S|, Mt = max |T|; u/n: "
+        f"{'fin angle' if grid.input_unit == 'rad' else 'thrust'} per metre of depth-sensor noise, RMS under "
+        f"white noise and peak over frequency ({grid.input_unit}/m)",
         caption_justify="left",
     )
     for col in ("point", "GM dB", "PM °", "DM s", "Ms", "Mt", "u/n RMS", "u/n max"):

@@ -22,6 +22,7 @@ from mpc_depth.config.messages import RULE, did_you_mean, fmt_num, make_problem,
 from mpc_depth.config.plant import PlantSpec
 from mpc_depth.config.sections import (
     KALMAN_MIN_MEASUREMENT_STD,
+    MAX_SAMPLES,
     ControllerSettings,
     DisturbanceSpec,
     Float,
@@ -37,6 +38,7 @@ from mpc_depth.config.sections import (
     WaypointsReference,
     cost_solver_problem,
     none_is_empty,
+    window_has_sample,
 )
 
 
@@ -128,6 +130,24 @@ def _beyond_table(scenario, lower: float, upper: float) -> list:
                 )
             )
     return problems
+
+
+def _empty_windows(metrics: MetricsSpec, duration: float, sample_time: float) -> list:
+    """The problems of the metrics' windows that hold no sample of the run (for a run of at most
+    MAX_SAMPLES samples: a longer one is refused as such, before it starts)."""
+    n = int(round(duration / sample_time))
+    if not 0 < n <= MAX_SAMPLES:
+        return []
+    return [
+        make_problem(
+            loc,
+            f"holds no sample: a window [start, end) takes the samples start <= t < end, and they fall "
+            f"every {fmt_num(sample_time)} s from 0 to {fmt_num((n - 1) * sample_time)} s",
+            [start, end],
+        )
+        for loc, (start, end) in metrics._windows()
+        if not window_has_sample(start, end, n, sample_time)
+    ]
 
 
 class Scenario(Frozen):
@@ -331,6 +351,9 @@ class Scenario(Frozen):
             for loc, (start, end) in metrics._windows()
             if start < -tol or end > duration + tol
         ]
+        sample_time = info.data.get("sample_time")
+        if not problems and sample_time is not None:
+            problems = _empty_windows(metrics, duration, sample_time)
         raise_problems(problems)
         return metrics
 

@@ -283,6 +283,23 @@ class ControllerSettings(Frozen):
         return self
 
 
+MAX_SAMPLES = 100_000_000  # samples of one run: 80 GB of records, days of computing (studies/check.py refuses more)
+
+
+def window_has_sample(start: float, end: float, n: int, sample_time: float) -> bool:
+    """Whether the half-open window [start, end) holds one of the n samples t_k = k·sample_time, as
+    analysis.metrics.window_mask reads it (each end moved 1e-9 of the run's last time earlier, at
+    least 1e-9 s), without the n times: the first k at or after the start, then whether it is
+    before the end."""
+    eps = 1e-9 * max(1.0, (n - 1) * sample_time)
+    k = max(0, math.ceil((start - eps) / sample_time))
+    while k > 0 and (k - 1) * sample_time >= start - eps:  # ceil's rounding, either way
+        k -= 1
+    while k < n and k * sample_time < start - eps:
+        k += 1
+    return k < n and k * sample_time < end - eps
+
+
 class MetricsSpec(Frozen):
     error_window: Pair | None = None
     steady_windows: list[Pair] = Field(default_factory=list)

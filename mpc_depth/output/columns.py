@@ -161,7 +161,7 @@ TRAJECTORY = _group(
         ),
         "force_<variant>": (
             "N",
-            "the disturbance force on the vehicle (buoyancy, waves; positive up)",
+            "the disturbance force on the vehicle, −buoyancy + the waves (positive down, as the thrust u)",
             "with a disturbance",
         ),
         "current_<variant>": ("m/s", "the vertical water current", "with a disturbance"),
@@ -549,8 +549,10 @@ def outputs_markdown() -> str:
         "",
         "Written by `mpc-depth run`: `scenario` (the resolved scenario, every field), `source` (the file), "
         "`overrides` (the --set values), `seed`, `metrics` (the rows of metrics.csv), `margins` (per variant, "
-        "the unconstrained loop's margins with the keys and units of margins.csv less point, alpha and beta; "
-        "a `note` instead for the electrical cost, whose law is not linear), `columns` (the "
+        "the unconstrained loop's margins with the keys and units of margins.csv less point, alpha and beta, "
+        "for a controller fed the true state; a `note` instead for the electrical cost, whose law is not "
+        "linear, and for a variant fed a `model`, `measured` or `kalman` state, whose estimate puts its own "
+        "dynamics in the loop), `columns` (the "
         "reference of metrics.csv and trajectory.csv), and provenance: `versions` (mpc-depth, Python and "
         "the numerical packages), `platform`, `command`.",
         "",

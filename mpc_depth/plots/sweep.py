@@ -455,7 +455,7 @@ def plot_sweep(sweep_dir, metrics: Sequence[str] | None = None) -> list[Path]:
         else:
             _line(ax, rows, fields[0], axes_values[0], m, knee)
         ax.set_title(AXIS_LABELS.get(m, m), fontsize="medium")
-    fig.suptitle(_sweep_title(meta, sweep_dir, runs, len(fields)), fontsize="medium")
+    fig.suptitle(_sweep_title(meta, sweep_dir, runs, _heatmap_key(fields, axes_values, knee)), fontsize="medium")
     return [_save(fig, sweep_dir / (HEATMAP_PNG if len(fields) == 2 else LINEPLOT_PNG))]
 
 
@@ -535,14 +535,28 @@ def _read_knee(pareto_path: Path) -> dict | None:
     return next((dict(zip(header, row)) for _, row in body if row[header.index("knee")] == "true"), None)
 
 
-def _sweep_title(meta: dict, sweep_dir: Path, runs: int, n_fields: int) -> str:
-    """The heatmap figure's title: the sweep's name, its variant, the seeds per cell (and the marks' key)."""
+def _sweep_title(meta: dict, sweep_dir: Path, runs: int, key: str = "") -> str:
+    """The heatmap figure's title: the sweep's name, its variant, the seeds per cell (and the key of
+    the marks drawn, `_heatmap_key`)."""
     name = meta.get("name") or sweep_dir.resolve().name
     variant = meta.get("variant")
     what = f"variant {variant!r}, " if variant else ""
-    return f"{name}: {what}mean over {runs} seed{'s' if runs != 1 else ''} per cell" + (
-        "  (◇ knee of the Pareto front, ★ the paper's weights α = 0.01, β = 1e-4)" if n_fields == 2 else ""
-    )
+    return f"{name}: {what}mean over {runs} seed{'s' if runs != 1 else ''} per cell" + (f"  ({key})" if key else "")
+
+
+def _heatmap_key(fields: list[str], axes_values: list[list], knee: dict | None) -> str:
+    """The key of the marks a heatmap draws (`_heatmap`): the knee's ◇ where the knee lies on the grid,
+    the paper's ★ where the fields are α and β and its weights lie on the grid; '' for a line plot."""
+    if len(fields) != 2:
+        return ""
+    marks = []
+    if knee is not None and all(_index(v, knee[f]) is not None for f, v in zip(fields, axes_values)):
+        marks.append("◇ knee of the Pareto front")
+    if set(fields) == {"controller.alpha", "controller.beta"} and all(
+        _index(v, PAPER_POINT[f]) is not None for f, v in zip(fields, axes_values)
+    ):
+        marks.append("★ the paper's weights α = 0.01, β = 1e-4")
+    return ", ".join(marks)
 
 
 def _index(values: list, value) -> int | None:

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from mpc_depth.config.sections import MAX_SAMPLES
 from mpc_depth.errors import (
     ArgumentError,
     ProblemTooLargeError,
@@ -39,7 +40,6 @@ MAX_SECONDS = 7 * 24 * 3600.0  # a week of computing, estimated: beyond that a c
 STEP_SECONDS = 2e-6  # plant and loop per sample of one run (the one-run path, with margin)
 FLOP_SECONDS = 2e-9  # per floating-point operation of the controller
 RECORD_BYTES = 800.0  # memory per sample of one run at its peak (measured: about 530 B, paper step, 2 variants)
-MAX_SAMPLES = 100_000_000  # samples of one run: 80 GB of records, days of computing
 
 # The check's own work: the QP built (prediction, products, factorisation) and each variant's back-end
 # set up, of order m³ + p·m² per variant. Seconds per unit measured at p = m = 1500 and 2000 (2 cores):

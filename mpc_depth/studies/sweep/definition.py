@@ -361,7 +361,7 @@ def load_sweep(path: str | Path) -> Sweep:
         variant=data.get("variant"),
         noise_streams=data.get("noise_streams", "common"),
         name=data.get("name"),
-        pareto_x=pareto.get("x", "energy"),
+        pareto_x=pareto.get("x"),
         pareto_y=pareto.get("y", "mean_abs_error"),
         label=label,
         description=str(data.get("description", "")),
@@ -378,12 +378,14 @@ def make_sweep(
     variant: str | None = None,
     noise_streams: str = "common",
     name: str | None = None,
-    pareto_x: str = "energy",
+    pareto_x: str | None = None,
     pareto_y: str = "mean_abs_error",
     label: str = "<command line>",
     description: str = "",
 ) -> Sweep:
-    """A checked Sweep from its parts (the sweep file's fields, or the command line's)."""
+    """A checked Sweep from its parts (the sweep file's fields, or the command line's). The Pareto
+    front's x is Σu² (`energy`) by default, or the joules (`energy_j`) when the grid sweeps
+    sample_time (pareto_x_for)."""
     from mpc_depth.config import apply_overrides, load_scenario_dict, scenario_from_dict
 
     base_path = Path(base_path)
@@ -393,6 +395,7 @@ def make_sweep(
     _check_settings(root_seed, noise_streams, label)
     baseline = scenario.baseline_name
     variant = swept_variant(scenario, variant, f"{label}: variant", base_path.name)
+    pareto_x = pareto_x_for(axes, pareto_x, label)
     _check_grid(axes, len(seeds), (pareto_x, pareto_y), label)
     _check_name(name, label)
     _check_effective(axes, scenario, variant, baseline, label)
@@ -415,6 +418,23 @@ def make_sweep(
     _check_cells(sweep, label)
     _check_seeds(sweep, label)
     return sweep
+
+
+def pareto_x_for(axes: dict[str, list], pareto_x: str | None, label: str) -> str:
+    """The front's x metric: `pareto_x`, or by default Σu² (`energy`) but the joules (`energy_j`) on a
+    grid that sweeps sample_time. Σu² is a sum over the samples, so it halves with their number at
+    the same thrust (the paper step at Tc 0.2 s: 38,867 N² against 69,685 at 0.1 s, for more joules):
+    across sample times it is refused as the front's x."""
+    if "sample_time" not in axes:
+        return pareto_x or "energy"
+    if pareto_x in (None, "energy_j"):
+        return "energy_j"
+    if pareto_x in ("energy", "baseline_energy"):
+        raise ScenarioError(
+            f"{label}: pareto: x {pareto_x} (Σu²) is a sum over the samples, so cells of different "
+            "sample_time cannot be compared in it; use x: energy_j (joules, the default here) or mean_power_w"
+        )
+    return pareto_x
 
 
 def _seed_indices(seeds, label: str) -> list[int]:
