@@ -264,7 +264,7 @@ def comparison_plan(
     conic_tol: float,
     table: bool = False,
 ) -> tuple[list[str], str, float, dict[str, str]]:
-    """(back-ends, reference, tolerance, back-ends left out) of one variant's comparison: for the
+    """(back-ends, reference, tolerance, {back-end left out: why}) of one variant's comparison: for the
     electrical cost the back-ends with power cones (BackendCapabilityError when none is given), or
     for a table map's (`table`: its envelope's QP) every exact back-end (native too when given),
     judged by `tol`."""
