@@ -215,3 +215,28 @@ def test_the_stability_caption_gives_a_fins_unit():
 
     caption = str(_margins_table(result).caption)
     assert "fin angle per metre" in caption and "(rad/m)" in caption
+
+
+def test_a_preset_name_that_is_no_text_is_a_type_error():
+    with pytest.raises(TypeError, match=r"name: expected a vehicle preset's name \(text\); found NoneType"):
+        mpc_depth.vehicle(None)
+    with pytest.raises(TypeError, match=r"name: expected a thruster preset's name \(text\); found int"):
+        mpc_depth.thruster(3)
+
+
+@pytest.mark.parametrize("name", ["sine.yaml", "triangle.yaml"])
+def test_a_periodic_reference_shorter_than_two_samples_is_refused(name):
+    """The paper's sample time is 1/6 s: a period under 1/3 s is sampled as another, slower wave."""
+    path = ROOT / "configs" / "paper" / name
+    with pytest.raises(ScenarioError, match=r"reference.period: shorter than two samples.*aliased"):
+        load_scenario(path, ["reference.period=0.3"])
+    assert load_scenario(path, ["reference.period=0.34"]).reference.period == 0.34
+
+
+def test_plot_of_a_sweep_that_stopped_says_to_resume_it(tmp_path):
+    mpc_depth.sweep(STEP, grid={"controller.beta": [0.0, 1e-4]}, overrides=SHORT_STEP, workers=1, out=tmp_path / "s")
+    (tmp_path / "s" / "sweep_summary.csv").unlink()  # as a sweep stopped before its end leaves it
+    from mpc_depth.api.runs import plot_kind  # `mpc-depth plot FOLDER`'s reading of the folder
+
+    with pytest.raises(ArgumentError, match=r"holds sweep.csv but no sweep_summary.csv.*--resume"):
+        plot_kind(tmp_path / "s")

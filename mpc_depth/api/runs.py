@@ -148,7 +148,7 @@ def plot_run(run_dir: PathLike) -> list[Path]:
 def plot_kind(folder: PathLike) -> str:
     """What `plot_folder` draws for `folder`: "run" (it holds trajectory.csv) or "sweep" (it holds
     sweep_summary.csv). Raises ArgumentError for a folder that is neither, or no folder."""
-    from mpc_depth.output.results import SWEEP_SUMMARY_CSV, TRAJECTORY_CSV
+    from mpc_depth.output.results import SWEEP_CSV, SWEEP_SUMMARY_CSV, TRAJECTORY_CSV
 
     path = Path(folder)
     if not path.is_dir():
@@ -157,6 +157,11 @@ def plot_kind(folder: PathLike) -> str:
         return "run"
     if (path / SWEEP_SUMMARY_CSV).is_file():
         return "sweep"
+    if (path / SWEEP_CSV).is_file():  # rows, but no summary: the sweep stopped before its end
+        raise ArgumentError(
+            f"{folder} holds {SWEEP_CSV} but no {SWEEP_SUMMARY_CSV}: the sweep stopped before its end; "
+            f"complete it with `mpc-depth sweep ... --out {folder} --resume`, then plot"
+        )
     raise ArgumentError(
         f"{folder} holds neither {TRAJECTORY_CSV} nor {SWEEP_SUMMARY_CSV}; is it a folder "
         "written by `mpc-depth run` or `mpc-depth sweep`?"

@@ -24,6 +24,14 @@ def vehicles() -> list[dict[str, Any]]:
     return presets.table()
 
 
+def preset_name(name: object, what: str) -> str:
+    """`name` as a preset's name; a TypeError naming the argument for anything but text (None was
+    looked up as the preset 'None')."""
+    if not isinstance(name, str):
+        raise TypeError(f"name: expected a {what} preset's name (text); found {type(name).__name__} {name!r}")
+    return name
+
+
 def vehicle(name: str) -> dict[str, Any]:
     """One preset in full: its `plant:` fields, the published figures it reproduces, the suggested
     controller settings, its notes and citation, and its design model at the suggested sample
@@ -34,7 +42,7 @@ def vehicle(name: str) -> dict[str, Any]:
     from mpc_depth.config import presets, scenario_from_dict
     from mpc_depth.vehicle.build import design_from_scenario
 
-    preset = presets.get(name)
+    preset = presets.get(preset_name(name, "vehicle"))
     ts = float(preset.suggested["sample_time"])
     scenario = scenario_from_dict(
         {
@@ -84,7 +92,7 @@ def thruster(name: str) -> dict[str, Any]:
     raises UnknownPresetError (exit 2) with the names and a did-you-mean."""
     from mpc_depth.config import thruster as spec
 
-    if name not in spec.preset_names():
+    if preset_name(name, "thruster") not in spec.preset_names():
         from mpc_depth.config.messages import did_you_mean
         from mpc_depth.errors import UnknownPresetError
 

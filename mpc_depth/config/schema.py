@@ -33,8 +33,10 @@ from mpc_depth.config.sections import (
     NoiseSpec,
     PowerSpec,
     Reference,
+    SineReference,
     StepReference,
     Text,
+    TriangleReference,
     WaypointsReference,
     cost_solver_problem,
     none_is_empty,
@@ -236,6 +238,20 @@ class Scenario(Frozen):
                             ("points", i, 0), f"waypoint time must be within the run [0, {fmt_num(duration)}]", t
                         )
                     )
+        sample_time = info.data.get("sample_time")
+        if (
+            isinstance(ref, (SineReference, TriangleReference))
+            and sample_time is not None
+            and ref.period < 2 * sample_time
+        ):
+            problems.append(
+                make_problem(
+                    ("period",),
+                    f"shorter than two samples (2 × sample_time = {fmt_num(2 * sample_time)} s): the sampled "
+                    "reference is another, slower wave (aliased)",
+                    ref.period,
+                )
+            )
         raise_problems(problems)
         return ref
 
