@@ -830,7 +830,7 @@ def power_direction(
         d[free[a]] = rhs[a]
     if newton:
         power_correct(L, inv, d[:m], rhs, hd, scratch)
-        if power_stop_at_zero(x, d):
+        if e < 2.0 and power_stop_at_zero(x, d):
             return (2 if same else 1), False
     if not fixed:
         for i in range(m):
@@ -840,7 +840,8 @@ def power_direction(
 
 def power_stop_at_zero(x, d):
     """A Newton step on J (power_newton_points) that takes an input across 0 stops that input at
-    0: there φ'' is infinite, and Newton's model of c|t|^e (e < 2) past it sends t to about −t (for
+    0 (for e < 2, the caller's test: from e = 2 on φ'' is finite at 0, and a step across it is
+    Newton's own): there φ'' is infinite, and Newton's model of c|t|^e past it sends t to about −t (for
     |t|^1.5 exactly −t), so that an input whose optimum is near 0 swung from side to side and the
     residual fell by a percent an iteration (the sine at α 0.01, β 1e-4, γ 0.005: 130 iterations
     at the cap; stopped at 0, the prox-point step from there ends in 9). True when an input was

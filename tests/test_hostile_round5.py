@@ -115,9 +115,15 @@ def test_a_sample_time_grid_compares_joules_not_the_sum_of_squares(tmp_path):
     assert 0.1 in [float(r["sample_time"]) for r in res.front]  # Σu² had dropped it for Tc 0.2 s
     from mpc_depth.studies.sweep import make_sweep
 
-    with pytest.raises(ScenarioError, match="sum over the samples.*energy_j"):
+    with pytest.raises(ScenarioError, match="pareto: x energy .*sum over the samples.*energy_j"):
         make_sweep(STEP, {"sample_time": [0.1, 0.2]}, overrides=SHORT_STEP, pareto_x="energy")
+    with pytest.raises(ScenarioError, match="pareto: y energy .*sum over the samples"):
+        make_sweep(
+            STEP, {"sample_time": [0.1, 0.2]}, overrides=SHORT_STEP, pareto_x="mean_abs_error", pareto_y="energy"
+        )
     assert make_sweep(STEP, {"controller.beta": [0.0, 1e-4]}, overrides=SHORT_STEP).pareto_x == "energy"
+    one = {"sample_time": [0.1], "controller.beta": [0.0, 1e-4]}  # one sample time: Σu² compares
+    assert make_sweep(STEP, one, overrides=SHORT_STEP, pareto_x="energy").pareto_x == "energy"
 
 
 def test_sweep_timing_on_the_batch_path_is_refused(tmp_path):
@@ -126,6 +132,11 @@ def test_sweep_timing_on_the_batch_path_is_refused(tmp_path):
         mpc_depth.sweep(STEP, grid=grid, overrides=SHORT_STEP, workers=1, timing=True)
     rows = mpc_depth.sweep(STEP, grid=grid, overrides=SHORT_STEP, workers=1, timing=True, fast=False).rows
     assert all(r["solve_time_median_us"] > 0 for r in rows)
+    lag = [*SHORT_STEP, "power.thruster.time_constant=0.05"]  # a thruster lag: every cell on the one-run path
+    rows = mpc_depth.sweep(STEP, grid=grid, overrides=lag, workers=1, timing=True).rows
+    assert {r["path"] for r in rows} == {"single"} and all(r["solve_time_median_us"] > 0 for r in rows)
+    with pytest.raises(ArgumentError, match=r"timing \(--timing\): 2 of 2 cells take the batch path"):
+        mpc_depth.sweep(STEP, grid=grid, overrides=SHORT_STEP, workers=1, timing=True)
     done = subprocess.run(
         [sys.executable, "-m", "mpc_depth", "sweep", str(STEP), "--grid", "controller.beta=0,1e-4", "--timing"]
         + [f"--set={o}" for o in SHORT_STEP]
@@ -202,6 +213,8 @@ def test_compare_solvers_leaves_native_out_of_a_quadratic_variant():
     assert names == ["daqp"] and ref == "daqp" and list(skipped) == ["native"]
     with pytest.raises(BackendCapabilityError, match=r"variant 'energy' has the quadratic cost.*--solvers"):
         comparison_plan("energy", settings, ["native"], None, 1e-6, 1e-5)
+    with pytest.raises(BackendCapabilityError, match=r"variant 'energy' has the quadratic cost.*--reference"):
+        comparison_plan("energy", settings, ["closed", "daqp"], "native", 1e-6, 1e-5)
     help_text = subprocess.run(
         [sys.executable, "-m", "mpc_depth", "compare-solvers", "--help"], capture_output=True, text=True
     ).stdout
@@ -228,9 +241,15 @@ def test_a_preset_name_that_is_no_text_is_a_type_error():
 def test_a_periodic_reference_shorter_than_two_samples_is_refused(name):
     """The paper's sample time is 1/6 s: a period under 1/3 s is sampled as another, slower wave."""
     path = ROOT / "configs" / "paper" / name
-    with pytest.raises(ScenarioError, match=r"reference.period: shorter than two samples.*aliased"):
+    with pytest.raises(ScenarioError, match=r"reference.period: (at most|shorter than) two samples.*aliased"):
         load_scenario(path, ["reference.period=0.3"])
     assert load_scenario(path, ["reference.period=0.34"]).reference.period == 0.34
+    two = "reference.period=0.3333333333333333"  # two samples a period: a sine is flat there, a triangle alternates
+    if name == "sine.yaml":
+        with pytest.raises(ScenarioError, match=r"reference.period: at most two samples"):
+            load_scenario(path, [two])
+    else:
+        assert load_scenario(path, [two]).reference.period == pytest.approx(1 / 3)
 
 
 def test_plot_of_a_sweep_that_stopped_says_to_resume_it(tmp_path):

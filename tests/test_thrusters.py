@@ -375,6 +375,9 @@ def test_a_lag_far_longer_than_the_sample_records_the_thrust_it_makes(tau):
     k, x = np.arange(10), ts / tau
     exact = c * (x * (k + 0.5) - x * x * (k * k + k + 1 / 3) / 2)
     np.testing.assert_allclose(plant.produced, exact, rtol=0, atol=1e-14 * c)
+    assert all(-1e-14 * c <= p < 1e-6 * c for p in plant.produced)  # a thrust begun (to rounding), never the command
+    if tau == 1e6:  # where the thrust is above the rounding, to its own precision
+        np.testing.assert_allclose(plant.produced, exact, rtol=1e-6)
 
 
 def test_a_command_inside_the_dead_band_moves_nothing():

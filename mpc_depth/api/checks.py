@@ -267,7 +267,8 @@ def comparison_plan(
     """(back-ends, reference, tolerance, {back-end left out: why}) of one variant's comparison: for the
     electrical cost the back-ends with power cones (BackendCapabilityError when none is given), or
     for a table map's (`table`: its envelope's QP) every exact back-end (native too when given),
-    judged by `tol`."""
+    judged by `tol`; for the quadratic cost the back-ends given but native (the electrical cost's
+    only), which cannot be its reference either."""
     from mpc_depth.control.solvers import is_installed
     from mpc_depth.studies.compare import choose_reference, has_cones, is_electrical
 
@@ -295,10 +296,11 @@ def comparison_plan(
     names = given if given is not None else list(DEFAULT_SOLVERS)
     skipped = {n: "it solves the electrical cost only" for n in names if n == "native"}
     names = [n for n in names if n not in skipped]
-    if not names:
+    if not names or reference == "native":
         raise BackendCapabilityError(
             f"variant {variant!r} has the quadratic cost, which native does not solve (it is the electrical "
-            "cost's back-end): give --solvers among closed, osqp, clarabel, daqp, or --variant an electrical variant"
+            f"cost's back-end): give {'--reference' if names else '--solvers'} among osqp, clarabel, daqp "
+            "(closed beside one of them), or --variant an electrical variant"
         )
     ref = choose_reference(names, reference)
     return (names if ref in names else [ref, *names]), ref, tol, skipped

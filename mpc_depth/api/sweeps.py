@@ -127,8 +127,9 @@ def sweep(
         Local worker processes (default: one per core, as the command line; 1: in this process); a
         Dask scheduler address or Client.
     timing, fast, plot : bool
-        Keep wall-clock solve times in sweep.csv (with ``fast=False`` only: the batch path times no
-        step); run closed-form cells through the batch path;
+        Keep wall-clock solve times in sweep.csv (refused while cells take the batch path, which
+        times no step: with ``fast=False`` every cell is timed); run closed-form cells through the
+        batch path;
         draw pareto.png into `out` (without matplotlib: a note in ``notes``).
     on_stage, on_plan, on_start, on_progress : callable, optional
         Called with a line of text as each check starts; with (definition, folder, local workers)
@@ -159,12 +160,8 @@ def sweep(
     with tempfile.TemporaryDirectory(prefix="mpc-depth-sweep-") as tmp:
         definition = sweep_definition(file, grid, seeds, root_seed, overrides, variant, Path(tmp), on_stage)
         definition = definition if fast else replace(definition, fast=False)
-        if timing and definition.fast:
-            raise ArgumentError(
-                "timing (--timing): the batch path (fast, the default) runs the cells in one compiled loop and "
-                "times no step, so the solve_time columns would stay blank; with fast=False (--no-fast) each "
-                "cell runs through its back-end and its steps are timed"
-            )
+        if timing:
+            untimed_cells(definition)
         checked_sweep(definition, on_stage)
         folder = sweep_folder(definition.name, out, force, resume, workers, Path(tmp))
         if on_plan is not None:
@@ -186,6 +183,23 @@ def sweep(
         rows = [typed(r) for r in res.rows] if read_rows or out is None else None
         return SweepOutput(
             definition, res.summary, res.front, res.knee, None if out is None else folder, res, notes, rows
+        )
+
+
+def untimed_cells(definition) -> None:
+    """Refuse `timing` for a sweep with cells on the batch path, which times no step (their
+    solve_time columns would stay blank); the cells the one-run path takes are timed."""
+    from mpc_depth.studies.sweep.tasks import batch_reason
+
+    if not definition.fast:
+        return
+    batched = sum(batch_reason(definition, cell) is None for cell in range(len(definition.cells)))
+    if batched:
+        raise ArgumentError(
+            f"timing (--timing): {batched} of {len(definition.cells)} cells take the batch path (fast, the "
+            "default), which runs many runs in one compiled loop and times no step, so their solve_time "
+            "columns would stay blank; with fast=False (--no-fast) every cell runs through its back-end and "
+            "its steps are timed"
         )
 
 

@@ -69,7 +69,7 @@ def sweep(
         bool,
         typer.Option(
             "--timing/--no-timing",
-            help="Write wall-clock solve times into sweep.csv (they make rows differ run to run); with --no-fast only: the batch path times no step.",
+            help="Write wall-clock solve times into sweep.csv (they make rows differ run to run); refused while cells take the batch path, which times no step: add --no-fast.",
         ),
     ] = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Draw pareto.png (needs matplotlib).")] = True,

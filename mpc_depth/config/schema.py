@@ -134,6 +134,14 @@ def _beyond_table(scenario, lower: float, upper: float) -> list:
     return problems
 
 
+def _aliased(ref, sample_time: float) -> bool:
+    """A periodic reference its samples cannot show: a sine of at most two samples a period (at two,
+    sin(πk) = 0 at every sample: flat), a triangle of fewer than two (at two it still alternates)."""
+    if isinstance(ref, SineReference):
+        return ref.period <= 2 * sample_time
+    return isinstance(ref, TriangleReference) and ref.period < 2 * sample_time
+
+
 def _empty_windows(metrics: MetricsSpec, duration: float, sample_time: float) -> list:
     """The problems of the metrics' windows that hold no sample of the run (for a run of at most
     MAX_SAMPLES samples: a longer one is refused as such, before it starts)."""
@@ -239,16 +247,13 @@ class Scenario(Frozen):
                         )
                     )
         sample_time = info.data.get("sample_time")
-        if (
-            isinstance(ref, (SineReference, TriangleReference))
-            and sample_time is not None
-            and ref.period < 2 * sample_time
-        ):
+        if sample_time is not None and _aliased(ref, sample_time):
             problems.append(
                 make_problem(
                     ("period",),
-                    f"shorter than two samples (2 × sample_time = {fmt_num(2 * sample_time)} s): the sampled "
-                    "reference is another, slower wave (aliased)",
+                    f"{'at most' if isinstance(ref, SineReference) else 'shorter than'} two samples (2 × "
+                    f"sample_time = {fmt_num(2 * sample_time)} s): the sampled reference is another, slower "
+                    "wave (aliased), or flat",
                     ref.period,
                 )
             )

@@ -164,7 +164,7 @@ class ThrusterPlant:
             stages = 2 * inner.substeps + 1 if self.heave else 1
             self._decay = np.exp(-np.arange(stages) * 0.5 * h / self.tau)  # e^(−s/τ) at the stage times
             # the mean of e^(−s/τ) over the sample, τ/Tc·(1 − e^(−Tc/τ)), with expm1: 1 − exp lost every
-            # digit once Tc/τ fell near the rounding (τ = 1e14 s gave 1.11, 1e300 s gave 0: thrust never made)
+            # digit once Tc/τ fell near the rounding (τ = 1e14 s gave 1.11, 1e300 s gave 0, so the whole command was recorded)
             self._mean = -self.tau / self.sample_time * math.expm1(-self.sample_time / self.tau)
             self._end = math.exp(-self.sample_time / self.tau)
         self.thrust = 0.0

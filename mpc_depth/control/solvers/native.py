@@ -152,7 +152,7 @@ class NativeBackend:
         the last plan shifted before the first)."""
         t0 = time.perf_counter()
         U = self.U
-        core.power_shift(U)
+        U[:-1] = U[1:]  # kernel.power_shift, as a slice (the kernel's is compiled: here it would be a Python loop)
         g = self._Dt.dot(q) - self.G.dot(np.full(len(q), u_prev))
         shape = (self.vertices, self.slopes, self.segments) if self.segments else (self.c_rev, self.exponent)
         exit_, iterations = self._qp(

@@ -395,7 +395,7 @@ def make_sweep(
     _check_settings(root_seed, noise_streams, label)
     baseline = scenario.baseline_name
     variant = swept_variant(scenario, variant, f"{label}: variant", base_path.name)
-    pareto_x = pareto_x_for(axes, pareto_x, label)
+    pareto_x, pareto_y = pareto_x_for(axes, pareto_x, label), pareto_axis_for(axes, pareto_y, "y", label)
     _check_grid(axes, len(seeds), (pareto_x, pareto_y), label)
     _check_name(name, label)
     _check_effective(axes, scenario, variant, baseline, label)
@@ -422,19 +422,26 @@ def make_sweep(
 
 def pareto_x_for(axes: dict[str, list], pareto_x: str | None, label: str) -> str:
     """The front's x metric: `pareto_x`, or by default Σu² (`energy`) but the joules (`energy_j`) on a
-    grid that sweeps sample_time. Σu² is a sum over the samples, so it halves with their number at
+    grid whose sample_time varies. Σu² is a sum over the samples, so it halves with their number at
     the same thrust (the paper step at Tc 0.2 s: 38,867 N² against 69,685 at 0.1 s, for more joules):
-    across sample times it is refused as the front's x."""
-    if "sample_time" not in axes:
-        return pareto_x or "energy"
-    if pareto_x in (None, "energy_j"):
-        return "energy_j"
-    if pareto_x in ("energy", "baseline_energy"):
+    across sample times it is refused as either axis (pareto_axis_for)."""
+    if pareto_x is None:
+        return "energy_j" if _varying_sample_time(axes) else "energy"
+    return pareto_axis_for(axes, pareto_x, "x", label)
+
+
+def pareto_axis_for(axes: dict[str, list], metric: str, axis: str, label: str) -> str:
+    """`metric` as the front's `axis`, refused when it is Σu² and the grid's sample_time varies."""
+    if metric == "energy" and _varying_sample_time(axes):
         raise ScenarioError(
-            f"{label}: pareto: x {pareto_x} (Σu²) is a sum over the samples, so cells of different "
-            "sample_time cannot be compared in it; use x: energy_j (joules, the default here) or mean_power_w"
+            f"{label}: pareto: {axis} energy (Σu²) is a sum over the samples, so cells of different "
+            "sample_time cannot be compared in it; use energy_j (joules, the default x here) or mean_power_w"
         )
-    return pareto_x
+    return metric
+
+
+def _varying_sample_time(axes: dict[str, list]) -> bool:
+    return len({float(v) for v in axes.get("sample_time", [])}) > 1
 
 
 def _seed_indices(seeds, label: str) -> list[int]:
