@@ -297,10 +297,14 @@ def comparison_plan(
     skipped = {n: "it solves the electrical cost only" for n in names if n == "native"}
     names = [n for n in names if n not in skipped]
     if not names or reference == "native":
+        instead = (
+            "--reference osqp, clarabel or daqp"
+            if names
+            else "--solvers among osqp, clarabel, daqp (closed beside one)"
+        )
         raise BackendCapabilityError(
             f"variant {variant!r} has the quadratic cost, which native does not solve (it is the electrical "
-            f"cost's back-end): give {'--reference' if names else '--solvers'} among osqp, clarabel, daqp "
-            "(closed beside one of them), or --variant an electrical variant"
+            f"cost's back-end): give {instead}, or --variant an electrical variant"
         )
     ref = choose_reference(names, reference)
     return (names if ref in names else [ref, *names]), ref, tol, skipped
