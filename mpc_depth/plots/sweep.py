@@ -545,18 +545,26 @@ def _sweep_title(meta: dict, sweep_dir: Path, runs: int, key: str = "") -> str:
 
 
 def _heatmap_key(fields: list[str], axes_values: list[list], knee: dict | None) -> str:
-    """The key of the marks a heatmap draws (`_heatmap`): the knee's ◇ where the knee lies on the grid,
-    the paper's ★ where the fields are α and β and its weights lie on the grid; '' for a line plot."""
-    if len(fields) != 2:
-        return ""
-    marks = []
-    if knee is not None and all(_index(v, knee[f]) is not None for f, v in zip(fields, axes_values)):
-        marks.append("◇ knee of the Pareto front")
-    if set(fields) == {"controller.alpha", "controller.beta"} and all(
-        _index(v, PAPER_POINT[f]) is not None for f, v in zip(fields, axes_values)
-    ):
-        marks.append("★ the paper's weights α = 0.01, β = 1e-4")
-    return ", ".join(marks)
+    """The key of the marks a heatmap draws (`_heatmap_marks`); '' for a line plot or none."""
+    marks = _heatmap_marks(fields, axes_values, knee) if len(fields) == 2 else {}
+    return ", ".join(MARK_KEYS[m] for m in marks)
+
+
+MARK_KEYS = {"knee": "◇ knee of the Pareto front", "paper": "★ the paper's weights α = 0.01, β = 1e-4"}
+
+
+def _heatmap_marks(fields: list[str], axes_values: list[list], knee: dict | None) -> dict[str, tuple[int, int]]:
+    """The cells of a two-field heatmap's marks that lie on its grid: the knee's, and the paper's
+    weights' where the fields are α and β."""
+    points = {"knee": knee} if knee is not None else {}
+    if set(fields) == {"controller.alpha", "controller.beta"}:
+        points["paper"] = PAPER_POINT
+    out = {}
+    for mark, point in points.items():
+        i, j = (_index(v, point[f]) for f, v in zip(fields, axes_values))
+        if i is not None and j is not None:
+            out[mark] = (i, j)
+    return out
 
 
 def _index(values: list, value) -> int | None:
@@ -599,14 +607,10 @@ def _heatmap(fig, ax, rows, fields, axes_values, metric, knee) -> None:
     _ticks(ax, "y", ys, fields[1])
     ax.set_xlim(-0.5, len(xs) - 0.5)
     ax.set_ylim(-0.5, len(ys) - 0.5)
-    if knee is not None:
-        i, j = _index(xs, knee[fields[0]]), _index(ys, knee[fields[1]])
-        if i is not None and j is not None:
+    for mark, (i, j) in _heatmap_marks(fields, axes_values, knee).items():
+        if mark == "knee":
             ax.plot([i], [j], marker="D", ms=11, mfc="none", mec="red", mew=2.0, ls="none")
-    if set(fields) == {"controller.alpha", "controller.beta"}:
-        paper = {f: PAPER_POINT[f] for f in fields}
-        i, j = _index(xs, paper[fields[0]]), _index(ys, paper[fields[1]])
-        if i is not None and j is not None:
+        else:
             ax.plot([i], [j], marker="*", ms=16, color="gold", mec="black", ls="none")
 
 

@@ -384,8 +384,8 @@ def make_sweep(
     description: str = "",
 ) -> Sweep:
     """A checked Sweep from its parts (the sweep file's fields, or the command line's). The Pareto
-    front's x is Σu² (`energy`) by default, or the joules (`energy_j`) when the grid sweeps
-    sample_time (pareto_x_for)."""
+    front's x is Σu² (`energy`) by default, or the joules (`energy_j`) when the grid's sample_time
+    varies (pareto_x_for)."""
     from mpc_depth.config import apply_overrides, load_scenario_dict, scenario_from_dict
 
     base_path = Path(base_path)
